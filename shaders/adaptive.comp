@@ -1,0 +1,80 @@
+#version 450
+// The proposed method's ray caster (Sano et al. 4.2), one invocation per pixel.
+// CPU mirror: src/cpu/adaptive.rs
+#extension GL_EXT_samplerless_texture_functions : require
+layout(local_size_x = RAYCAST_GROUP, local_size_y = RAYCAST_GROUP) in;
+#include "params.glsl"
+layout(set = 0, binding = 1) uniform texture3D u_volume;
+layout(set = 0, binding = 2) uniform texture3D u_tau;
+layout(set = 0, binding = 3) uniform texture3D u_sigma;
+layout(set = 0, binding = 4) uniform sampler u_linear;
+layout(set = 0, binding = 5, rgba32f) uniform writeonly image2D u_out;
+layout(set = 0, binding = 6) uniform utexture3D u_attr;
+#include "filter.glsl"
+#include "transfer.glsl"
+#include "composite.glsl"
+#include "camera.glsl"
+#include "grid.glsl"
+#include "sample.glsl"
+#include "sample_scr.glsl"
+#include "attributes.glsl"
+
+void main() {
+    uvec2 px = gl_GlobalInvocationID.xy + P.tile.xy;
+    if (px.x >= P.image.x || px.y >= P.image.y) {
+        return;
+    }
+    vec3 o, d;
+    pixel_ray(px, o, d);
+    vec2 acc = vec2(0.0, 1.0);
+    uint samples = 0u, scr_samples = 0u, segments = 0u;
+    ivec3 dims = ivec3(P.dims.xyz);
+    float t0, t1;
+    if (ray_box(o, d, vec3(P.dims.xyz), t0, t1)) {
+        // mirrors: grid::walk
+        vec3 p0 = o + d * t0;
+        ivec3 cell;
+        vec3 next;
+        for (int a = 0; a < 3; a++) {
+            cell[a] = clamp(int(floor(p0[a] + 0.5)), 0, dims[a] - 1);
+            next[a] = crossing(o[a], d[a], cell[a]);
+        }
+        float t = t0;
+        // Guard: a ray crosses at most nx + ny + nz regions (protects against NaN).
+        uint guard = P.dims.x + P.dims.y + P.dims.z + 3u;
+        while (t < t1 && segments < guard) {
+            float tn = min(min(next.x, next.y), min(next.z, t1));
+            // visit: mirrors the closure of cpu::adaptive::march
+            uint a8 = texelFetch(u_attr, cell, 0).r;
+            bool is_scr = (a8 & ATTR_RMF_BIT) != 0u;
+            uint rrl = a8 & ATTR_RRL_MASK;
+            float ts = tn - t;
+            uint n = subintervals(ts, rrl);
+            float h = ts / float(max(n, 1u));
+            for (uint i = 0u; i < n; i++) {
+                vec3 p = o + d * (t + (float(i) + 0.5) * h);
+                vec2 s = is_scr ? sample_scr(p) : sample_rsc(p);
+                composite_subinterval(acc, s.x, s.y, h);
+            }
+            segments += 1u;
+            samples += n;
+            scr_samples += is_scr ? n : 0u;
+            if (tn >= t1) {
+                break;
+            }
+            bool outside = false;
+            for (int a = 0; a < 3; a++) {
+                if (next[a] == tn) {
+                    cell[a] += d[a] > 0.0 ? 1 : -1;
+                    outside = outside || cell[a] < 0 || cell[a] >= dims[a];
+                    next[a] = crossing(o[a], d[a], cell[a]);
+                }
+            }
+            t = tn;
+            if (outside) {
+                break;
+            }
+        }
+    }
+    imageStore(u_out, ivec2(px), vec4(acc.x, float(samples), float(scr_samples), float(segments)));
+}

@@ -1,0 +1,90 @@
+#version 450
+// Attribute pre-pass (Sano et al. 3-4.1), one invocation per voxel: voxel tau/sigma
+// (for (SC)R) and, when P.counts.z != 0, the RMF/RRL attribute byte (and D(c)
+// when P.counts.w != 0).
+// CPU mirror: src/cpu/attributes.rs
+#extension GL_EXT_samplerless_texture_functions : require
+layout(local_size_x = ATTR_GROUP, local_size_y = ATTR_GROUP, local_size_z = ATTR_GROUP) in;
+#include "params.glsl"
+layout(set = 0, binding = 1) uniform texture3D u_volume;
+layout(set = 0, binding = 2) uniform writeonly image3D u_tau_out;
+layout(set = 0, binding = 3) uniform writeonly image3D u_sigma_out;
+layout(set = 0, binding = 4, r8ui) uniform writeonly uimage3D u_attr_out;
+layout(set = 0, binding = 5, r32f) uniform writeonly image3D u_d_out;
+#include "filter.glsl"
+#include "transfer.glsl"
+#include "sample.glsl"
+#include "attributes.glsl"
+
+// The 4^3 R(SC) samples of the voxel region centred on voxel v, sharing the
+// 5^3 voxels they read. Same arithmetic as filter::reconstruct at
+// v + (sample_offset(i), sample_offset(j), sample_offset(k)):
+// offset -3/8, -1/8 -> base v - 1, t = 5/8, 7/8; offset 1/8, 3/8 -> base v, t = 1/8, 3/8.
+// mirrors: the sub-sample loop of cpu::attributes::attribute_voxel
+void region_samples(ivec3 v, out float ct[64], out float cs[64]) {
+    float vox[125];
+    for (int z = 0; z < 5; z++) {
+        for (int y = 0; y < 5; y++) {
+            for (int x = 0; x < 5; x++) {
+                vox[x + 5 * (y + 5 * z)] = voxel_value(v + ivec3(x, y, z) - 2);
+            }
+        }
+    }
+    const float ts[4] = float[4](0.625, 0.875, 0.125, 0.375);
+    for (int k = 0; k < 4; k++) {
+        int bk = k < 2 ? 0 : 1;
+        vec4 wz = catmull_rom(ts[k]), dz = c1_2ef(ts[k]);
+        for (int j = 0; j < 4; j++) {
+            int bj = j < 2 ? 0 : 1;
+            vec4 wy = catmull_rom(ts[j]), dy = c1_2ef(ts[j]);
+            for (int i = 0; i < 4; i++) {
+                int bi = i < 2 ? 0 : 1;
+                vec4 wx = catmull_rom(ts[i]), dx = c1_2ef(ts[i]);
+                float value = 0.0;
+                vec3 grad = vec3(0.0);
+                for (int c = 0; c < 4; c++) {
+                    for (int b = 0; b < 4; b++) {
+                        float sv = 0.0, sd = 0.0;
+                        for (int a = 0; a < 4; a++) {
+                            float val = vox[(bi + a) + 5 * ((bj + b) + 5 * (bk + c))];
+                            sv += wx[a] * val;
+                            sd += dx[a] * val;
+                        }
+                        value += wy[b] * wz[c] * sv;
+                        grad.x += wy[b] * wz[c] * sd;
+                        grad.y += dy[b] * wz[c] * sv;
+                        grad.z += wy[b] * dz[c] * sv;
+                    }
+                }
+                vec2 s = tau_sigma(value, grad / P.ratio.xyz);
+                ct[i + 4 * (j + 4 * k)] = s.x;
+                cs[i + 4 * (j + 4 * k)] = s.y;
+            }
+        }
+    }
+}
+
+void main() {
+    ivec3 v = ivec3(gl_GlobalInvocationID);
+    if (any(greaterThanEqual(v, ivec3(P.dims.xyz)))) {
+        return;
+    }
+    vec2 centre = sample_rsc(vec3(v));
+    imageStore(u_tau_out, v, vec4(P.march.z > 0.0 ? centre.x / P.march.z : 0.0));
+    imageStore(u_sigma_out, v, vec4(P.march.w > 0.0 ? centre.y / P.march.w : 0.0));
+    if (P.counts.z == 0u) {
+        return;
+    }
+    float ct[64], cs[64];
+    region_samples(v, ct, cs);
+    float ht[56], hs[56];
+    haar_coefficients(ct, ht);
+    haar_coefficients(cs, hs);
+    vec3 delta = P.ratio.xyz * 0.25;
+    float d = error_measure(centre.x, centre.y, haar_derivatives(ht, delta), haar_derivatives(hs, delta));
+    bool scr = is_constant(ht, P.attr.x) && is_constant(hs, P.attr.x);
+    imageStore(u_attr_out, v, uvec4(pack_attribute(scr, rrl_from_d(d, P.march.y, P.image.w))));
+    if (P.counts.w != 0u) {
+        imageStore(u_d_out, v, vec4(d));
+    }
+}

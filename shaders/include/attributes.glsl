@@ -1,0 +1,115 @@
+// Voxel-attribute math of the proposed method.
+
+// mirrors: attributes::sample_offset
+float sample_offset(int i) {
+    return (2.0 * float(i) - 3.0) / 8.0;
+}
+
+// mirrors: attributes::haar_sign
+float haar_sign(int high, int pos) {
+    return (high == 1 && pos == 0) ? -1.0 : 1.0;
+}
+
+// mirrors: attributes::haar_coefficients  (d[block * 7 + code - 1])
+void haar_coefficients(in float c[64], out float d[56]) {
+    for (int bz = 0; bz < 2; bz++) {
+        for (int by = 0; by < 2; by++) {
+            for (int bx = 0; bx < 2; bx++) {
+                int block = bx + 2 * (by + 2 * bz);
+                for (int code = 1; code < 8; code++) {
+                    int p = code & 1, q = (code >> 1) & 1, r = (code >> 2) & 1;
+                    float acc = 0.0;
+                    for (int c2 = 0; c2 < 2; c2++) {
+                        for (int b2 = 0; b2 < 2; b2++) {
+                            for (int a2 = 0; a2 < 2; a2++) {
+                                float s = haar_sign(p, a2) * haar_sign(q, b2) * haar_sign(r, c2);
+                                acc += s * c[(2 * bx + a2) + 4 * ((2 * by + b2) + 4 * (2 * bz + c2))];
+                            }
+                        }
+                    }
+                    d[block * 7 + code - 1] = acc / 8.0;
+                }
+            }
+        }
+    }
+}
+
+// mirrors: attributes::Derivatives
+struct Derivatives {
+    vec3 first;
+    vec3 second;
+    vec3 mixed;
+};
+
+// mirrors: attributes::haar_derivatives
+Derivatives haar_derivatives(in float d[56], vec3 delta) {
+    Derivatives out_d;
+    for (int a = 0; a < 3; a++) {
+        int code = 1 << a;
+        float sum = 0.0, diff = 0.0;
+        for (int block = 0; block < 8; block++) {
+            float v = d[block * 7 + code - 1];
+            sum += v;
+            diff += ((block >> a) & 1) == 1 ? v : -v;
+        }
+        out_d.first[a] = sum / (4.0 * delta[a]);
+        out_d.second[a] = diff / (4.0 * delta[a] * delta[a]);
+    }
+    ivec2 pairs[3] = ivec2[3](ivec2(0, 1), ivec2(1, 2), ivec2(2, 0));
+    for (int m = 0; m < 3; m++) {
+        int a = pairs[m].x, b = pairs[m].y;
+        int code = (1 << a) | (1 << b);
+        float sum = 0.0;
+        for (int block = 0; block < 8; block++) {
+            sum += d[block * 7 + code - 1];
+        }
+        out_d.mixed[m] = sum / (2.0 * delta[a] * delta[b]);
+    }
+    return out_d;
+}
+
+// mirrors: attributes::is_constant
+bool is_constant(in float d[56], float tolerance) {
+    for (int i = 0; i < 56; i++) {
+        if (abs(d[i]) > tolerance) {
+            return false;
+        }
+    }
+    return true;
+}
+
+float abs_sum(vec3 v) {
+    return abs(v.x) + abs(v.y) + abs(v.z);
+}
+
+// mirrors: attributes::error_measure  (Eq. 6)
+float error_measure(float tau, float sigma, Derivatives dt, Derivatives ds) {
+    return abs_sum(dt.second) + abs_sum(dt.mixed) + 2.0 * abs_sum(dt.first) * abs(sigma)
+        + abs(tau) * (sigma * sigma + abs_sum(ds.first));
+}
+
+// mirrors: attributes::rrl_from_d  (Eqs. 9-10; ldexp keeps 2^L exact)
+uint rrl_from_d(float d, float eb, uint bits) {
+    uint top = (1u << bits) - 1u;
+    for (uint level = 0u; level < top; level++) {
+        if (d <= 24.0 * eb * ldexp(1.0, int(level))) {
+            return level;
+        }
+    }
+    return top;
+}
+
+// mirrors: attributes::subintervals  (Eq. 12)
+uint subintervals(float t_s, uint rrl) {
+    if (t_s <= 0.0) {
+        return 0u;
+    }
+    float x = sqrt(t_s * t_s * t_s * ldexp(1.0, int(rrl)));
+    float n = ceil(x - SUBINTERVAL_SLACK);
+    return uint(clamp(n, 1.0, float(MAX_SEGMENT_SUBINTERVALS)));
+}
+
+// mirrors: attributes::pack
+uint pack_attribute(bool scr, uint rrl) {
+    return (rrl & ATTR_RRL_MASK) | (scr ? ATTR_RMF_BIT : 0u);
+}

@@ -1,0 +1,51 @@
+// Classification and shading.
+
+// mirrors: transfer::levoy_opacity
+float levoy_opacity(float f, float grad_len, vec4 iso) {
+    if (grad_len == 0.0) {
+        return f == iso.x ? iso.y : 0.0;
+    }
+    float d = abs(iso.x - f) / (iso.z * grad_len);
+    return d <= 1.0 ? iso.y * (1.0 - d) : 0.0;
+}
+
+// mirrors: transfer::classify
+float classify(float f, float grad_len) {
+    float clear = 1.0;
+    for (uint n = 0u; n < P.counts.x; n++) {
+        clear *= 1.0 - levoy_opacity(f, grad_len, P.iso[n]);
+    }
+    return 1.0 - clear;
+}
+
+// mirrors: glam::DVec3::normalize_or_zero
+vec3 normalize_or_zero(vec3 v) {
+    float l = length(v);
+    return l > 0.0 ? v / l : vec3(0.0);
+}
+
+// mirrors: transfer::phong
+float phong(vec3 grad) {
+    float len = length(grad);
+    float i = P.shading.x;
+    if (len > 0.0) {
+        vec3 n = grad / len;
+        for (uint l = 0u; l < P.counts.y; l++) {
+            vec3 dir = P.lights[l].xyz;
+            vec3 h = normalize_or_zero(dir + P.view.xyz);
+            float diff = abs(dot(n, dir));
+            float spec = pow(abs(dot(n, h)), P.shading.w);
+            i += P.lights[l].w * (P.shading.y * diff + P.shading.z * spec);
+        }
+    }
+    return 255.0 * i;
+}
+
+// mirrors: transfer::tau_sigma  (returns (tau, sigma))
+vec2 tau_sigma(float f, vec3 grad) {
+    float sigma = classify(f, length(grad));
+    if (sigma == 0.0) {
+        return vec2(0.0);
+    }
+    return vec2(phong(grad) * sigma, sigma);
+}

@@ -1,0 +1,46 @@
+#version 450
+// Constant-step ray casting: R(SC) or (SC)R (P.image.z), one invocation per pixel.
+// CPU mirror: src/cpu/raycast.rs
+#extension GL_EXT_samplerless_texture_functions : require
+layout(local_size_x = RAYCAST_GROUP, local_size_y = RAYCAST_GROUP) in;
+#include "params.glsl"
+layout(set = 0, binding = 1) uniform texture3D u_volume;
+layout(set = 0, binding = 2) uniform texture3D u_tau;
+layout(set = 0, binding = 3) uniform texture3D u_sigma;
+layout(set = 0, binding = 4) uniform sampler u_linear;
+layout(set = 0, binding = 5, rgba32f) uniform writeonly image2D u_out;
+#include "filter.glsl"
+#include "transfer.glsl"
+#include "composite.glsl"
+#include "camera.glsl"
+#include "grid.glsl"
+#include "sample.glsl"
+#include "sample_scr.glsl"
+
+// mirrors: cpu::raycast::chord_subintervals
+uint chord_subintervals(float len, float step) {
+    return uint(clamp(ceil(len / step), 1.0, float(MAX_RAY_SAMPLES)));
+}
+
+void main() {
+    uvec2 px = gl_GlobalInvocationID.xy + P.tile.xy;
+    if (px.x >= P.image.x || px.y >= P.image.y) {
+        return;
+    }
+    vec3 o, d;
+    pixel_ray(px, o, d);
+    vec2 acc = vec2(0.0, 1.0);
+    uint n = 0u;
+    bool scr = P.image.z == METHOD_SCR;
+    float t0, t1;
+    if (ray_box(o, d, vec3(P.dims.xyz), t0, t1)) {
+        n = chord_subintervals(t1 - t0, P.march.x);
+        float h = (t1 - t0) / float(n);
+        for (uint i = 0u; i < n; i++) {
+            vec3 p = o + d * (t0 + (float(i) + 0.5) * h);
+            vec2 ts = scr ? sample_scr(p) : sample_rsc(p);
+            composite_subinterval(acc, ts.x, ts.y, h);
+        }
+    }
+    imageStore(u_out, ivec2(px), vec4(acc.x, float(n), scr ? float(n) : 0.0, 0.0));
+}

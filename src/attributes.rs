@@ -1,0 +1,356 @@
+//! The voxel attributes of the proposed method (Sano et al. §3-4.1): the
+//! Haar analysis of the 4^3 tau/sigma samples of a voxel region, the error
+//! measure D(c) of Eq. (6), the RMF and the n-bit RRL of Eqs. (9)-(10), the
+//! subinterval count of Eq. (12), and the attribute byte layout.
+//!
+//! Pure functions of numbers: `cpu::attributes` feeds them from the volume and
+//! `shaders/include/attributes.glsl` mirrors each one for the GPU pass.
+//!
+//! Attribute byte (R8_UINT texel), defined once in `src/layout.rs`:
+//! bit 7 (`ATTR_RMF_BIT`) = RMF, set when the region is constant and (SC)R
+//! reconstructs it; bits 0..6 (`ATTR_RRL_MASK`) = RRL, 0..2^n - 1 for n bits.
+//!
+//! ## Sub-sample positions
+//! Sample `s = i + 4 (j + 4 k)`, `i, j, k` in 0..4, lies at offset
+//! `((2i - 3) / 8, (2j - 3) / 8, (2k - 3) / 8)` voxels from the voxel centre
+//! (the paper's `(2l - 3) h / 4` with `2h` = one voxel).
+//!
+//! ## Haar coefficients and derivative estimates
+//! The 4^3 samples form 2^3 blocks `(bx, by, bz)` of 2^3 samples. One level of
+//! the 3D Haar filter bank (low `(a + b) / 2`, high `(b - a) / 2` per axis,
+//! the 3D form of Eq. (8)) gives per block the seven detail coefficients
+//! `d^{pqr}`, `p, q, r` in {0, 1} not all 0 (`1` = high-pass along that axis).
+//!
+//! With `delta_a` the sub-sample spacing along axis `a` in ray-length units
+//! (a quarter voxel times the axis' spacing ratio), a Taylor expansion gives
+//! `d^{100}_b = (delta_x / 2) (tau_x + tau_xx X_b + tau_xy Y_b + tau_xz Z_b) + O(delta^3)`
+//! with block centres `X_b = +-delta_x`, hence the estimates used here:
+//!
+//! - `tau_x  = sum_b d^{100}_b / (4 delta_x)`
+//! - `tau_xx = sum_{by,bz} (d^{100}_{1,by,bz} - d^{100}_{0,by,bz}) / (4 delta_x^2)`
+//! - `tau_xy = sum_b d^{110}_b / (2 delta_x delta_y)`
+//!
+//! and the same with the axes permuted. These are exact for quadratic fields
+//! and O(delta^2) otherwise. The second-derivative formula is the paper's 3D
+//! formula; the paper's printed 3D first-derivative and cross-derivative
+//! formulas (`sum d / h`, `sum 4 d / h^2`) are its 2D formulas carried over and
+//! are off by a factor of 2 in 3D with the Eq. (8) normalisation, so the
+//! constants above are the ones derived for 3D (checked by the tests below).
+
+use crate::layout::{ATTR_RMF_BIT, ATTR_RRL_MASK, MAX_SEGMENT_SUBINTERVALS, SUBINTERVAL_SLACK};
+
+/// Index of sub-sample `(i, j, k)`.
+pub fn sample_index(i: usize, j: usize, k: usize) -> usize {
+    i + 4 * (j + 4 * k)
+}
+
+/// Offset of sub-sample coordinate `i` (0..4) from the voxel centre, voxels.
+pub fn sample_offset(i: usize) -> f64 {
+    (2.0 * i as f64 - 3.0) / 8.0
+}
+
+/// The seven Haar detail coefficients of each of the eight blocks:
+/// `haar[block][code - 1]`, block = `bx + 2 (by + 2 bz)`, code = `p + 2q + 4r`
+/// (1 = d^{100}, 2 = d^{010}, 3 = d^{110}, 4 = d^{001}, 5 = d^{101},
+/// 6 = d^{011}, 7 = d^{111}).
+pub fn haar_coefficients(c: &[f64; 64]) -> [[f64; 7]; 8] {
+    let mut out = [[0.0; 7]; 8];
+    for bz in 0..2 {
+        for by in 0..2 {
+            for bx in 0..2 {
+                let block = bx + 2 * (by + 2 * bz);
+                for code in 1..8usize {
+                    let (p, q, r) = (code & 1, (code >> 1) & 1, (code >> 2) & 1);
+                    let mut acc = 0.0;
+                    for c2 in 0..2 {
+                        for b2 in 0..2 {
+                            for a2 in 0..2 {
+                                let s = haar_sign(p, a2) * haar_sign(q, b2) * haar_sign(r, c2);
+                                acc += s * c[sample_index(2 * bx + a2, 2 * by + b2, 2 * bz + c2)];
+                            }
+                        }
+                    }
+                    out[block][code - 1] = acc / 8.0;
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Filter tap sign: low-pass `+1, +1`; high-pass `-1, +1`.
+fn haar_sign(high: usize, pos: usize) -> f64 {
+    if high == 1 && pos == 0 {
+        -1.0
+    } else {
+        1.0
+    }
+}
+
+/// First and second partial derivatives estimated from the Haar coefficients.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Derivatives {
+    /// (f_x, f_y, f_z)
+    pub first: [f64; 3],
+    /// (f_xx, f_yy, f_zz)
+    pub second: [f64; 3],
+    /// (f_xy, f_yz, f_zx)
+    pub mixed: [f64; 3],
+}
+
+/// Section 3.2's estimates (with the 3D constants derived in the module doc).
+/// `delta` is the sub-sample spacing per axis in ray-length units.
+pub fn haar_derivatives(d: &[[f64; 7]; 8], delta: [f64; 3]) -> Derivatives {
+    let mut out = Derivatives::default();
+    // Axis a's pure detail code is 1 << a.
+    for a in 0..3 {
+        let code = 1usize << a;
+        let mut sum = 0.0;
+        let mut diff = 0.0;
+        for (block, coeffs) in d.iter().enumerate() {
+            sum += coeffs[code - 1];
+            let hi = (block >> a) & 1 == 1;
+            diff += if hi {
+                coeffs[code - 1]
+            } else {
+                -coeffs[code - 1]
+            };
+        }
+        out.first[a] = sum / (4.0 * delta[a]);
+        out.second[a] = diff / (4.0 * delta[a] * delta[a]);
+    }
+    // Mixed: xy (code 3), yz (code 6), zx (code 5).
+    for (m, (a, b)) in [(0usize, 1usize), (1, 2), (2, 0)].into_iter().enumerate() {
+        let code = (1usize << a) | (1usize << b);
+        let sum: f64 = d.iter().map(|coeffs| coeffs[code - 1]).sum();
+        out.mixed[m] = sum / (2.0 * delta[a] * delta[b]);
+    }
+    out
+}
+
+/// True when every detail coefficient is within `tolerance` of zero.
+pub fn is_constant(d: &[[f64; 7]; 8], tolerance: f64) -> bool {
+    d.iter().flatten().all(|v| v.abs() <= tolerance)
+}
+
+/// Eq. (6): D(c) from tau and sigma at the centre and their derivatives.
+pub fn error_measure(tau: f64, sigma: f64, dt: &Derivatives, ds: &Derivatives) -> f64 {
+    let abs_sum = |v: [f64; 3]| v[0].abs() + v[1].abs() + v[2].abs();
+    abs_sum(dt.second)
+        + abs_sum(dt.mixed)
+        + 2.0 * abs_sum(dt.first) * sigma.abs()
+        + tau.abs() * (sigma * sigma + abs_sum(ds.first))
+}
+
+/// Eqs. (9)-(10): the RRL of a region with error measure `d` for error
+/// bound `eb` and `bits`-bit levels: the smallest L >= 0 with
+/// `D / (24 * 2^L) <= E_b`, or `2^n - 1` if none below it qualifies. The test
+/// is done as `D <= 24 * E_b * 2^L` (exact scaling by a power of two).
+pub fn rrl_from_d(d: f64, eb: f64, bits: u32) -> u32 {
+    let top = (1u32 << bits) - 1;
+    for level in 0..top {
+        if d <= 24.0 * eb * (level as f64).exp2() {
+            return level;
+        }
+    }
+    top
+}
+
+/// Eq. (12): subintervals of a voxel segment of length `t_s` at level
+/// `rrl`: `ceil(sqrt(t_s^3 2^RRL))`, at least 1 for a segment of positive
+/// length, at most `MAX_SEGMENT_SUBINTERVALS`. `SUBINTERVAL_SLACK` keeps
+/// rounding noise on an exact integer from adding a subinterval.
+pub fn subintervals(t_s: f64, rrl: u32) -> u32 {
+    if t_s <= 0.0 {
+        return 0;
+    }
+    let x = (t_s * t_s * t_s * (rrl as f64).exp2()).sqrt();
+    let n = (x - SUBINTERVAL_SLACK as f64).ceil();
+    n.clamp(1.0, MAX_SEGMENT_SUBINTERVALS as f64) as u32
+}
+
+/// Packs RMF and RRL into the attribute byte.
+pub fn pack(scr: bool, rrl: u32) -> u8 {
+    ((rrl & ATTR_RRL_MASK) | if scr { ATTR_RMF_BIT } else { 0 }) as u8
+}
+
+/// Unpacks the attribute byte into (RMF is (SC)R, RRL).
+pub fn unpack(a: u8) -> (bool, u32) {
+    let a = a as u32;
+    (a & ATTR_RMF_BIT != 0, a & ATTR_RRL_MASK)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Sample a field at the 4^3 sub-positions of a region centred at `c`,
+    /// with the offsets scaled by `h` (h = 1: a real voxel region).
+    fn sample(f: &dyn Fn([f64; 3]) -> f64, c: [f64; 3], h: f64) -> [f64; 64] {
+        let mut out = [0.0; 64];
+        for k in 0..4 {
+            for j in 0..4 {
+                for i in 0..4 {
+                    let p = [
+                        c[0] + h * sample_offset(i),
+                        c[1] + h * sample_offset(j),
+                        c[2] + h * sample_offset(k),
+                    ];
+                    out[sample_index(i, j, k)] = f(p);
+                }
+            }
+        }
+        out
+    }
+
+    fn estimate(f: &dyn Fn([f64; 3]) -> f64, c: [f64; 3], h: f64) -> Derivatives {
+        haar_derivatives(&haar_coefficients(&sample(f, c, h)), [h / 4.0; 3])
+    }
+
+    #[test]
+    fn exact_on_linear_and_quadratic_fields() {
+        let c = [0.3, -1.2, 2.0];
+        let lin = |p: [f64; 3]| 1.0 + 2.0 * p[0] - 3.0 * p[1] + 0.5 * p[2];
+        let e = estimate(&lin, c, 1.0);
+        for (got, want) in e.first.iter().zip([2.0, -3.0, 0.5]) {
+            assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+        }
+        assert!(e.second.iter().chain(&e.mixed).all(|v| v.abs() < 1e-12));
+
+        // f = x^2 + 2 y^2 - z^2 + 3xy - yz + 0.5 zx + x
+        let quad = |p: [f64; 3]| {
+            let [x, y, z] = p;
+            x * x + 2.0 * y * y - z * z + 3.0 * x * y - y * z + 0.5 * z * x + x
+        };
+        let [x, y, z] = c;
+        let e = estimate(&quad, c, 1.0);
+        let first = [
+            2.0 * x + 3.0 * y + 0.5 * z + 1.0,
+            4.0 * y + 3.0 * x - z,
+            -2.0 * z - y + 0.5 * x,
+        ];
+        let second = [2.0, 4.0, -2.0];
+        let mixed = [3.0, -1.0, 0.5];
+        for (got, want) in e
+            .first
+            .iter()
+            .zip(first)
+            .chain(e.second.iter().zip(second))
+            .chain(e.mixed.iter().zip(mixed))
+        {
+            assert!((got - want).abs() < 1e-10, "{got} vs {want}");
+        }
+    }
+
+    #[test]
+    fn trigonometric_field_error_is_second_order() {
+        let f =
+            |p: [f64; 3]| (1.1 * p[0] + 0.3).sin() * (0.7 * p[1]).cos() * (0.9 * p[2] - 0.2).sin();
+        // Analytic derivatives at c.
+        let c = [0.4, 0.2, -0.3];
+        let (a, b, g) = (1.1 * c[0] + 0.3, 0.7 * c[1], 0.9 * c[2] - 0.2);
+        let fx = 1.1 * a.cos() * b.cos() * g.sin();
+        let fxx = -1.21 * a.sin() * b.cos() * g.sin();
+        let fxy = -1.1 * 0.7 * a.cos() * b.sin() * g.sin();
+        let err = |h: f64| {
+            let e = estimate(&f, c, h);
+            [
+                (e.first[0] - fx).abs(),
+                (e.second[0] - fxx).abs(),
+                (e.mixed[0] - fxy).abs(),
+            ]
+        };
+        let (e1, e2) = (err(0.5), err(0.25));
+        for q in 0..3 {
+            let ratio = e1[q] / e2[q];
+            // O(h^2): halving h divides the error by ~4.
+            assert!(
+                (3.5..4.5).contains(&ratio),
+                "quantity {q}: ratio {ratio} ({} -> {})",
+                e1[q],
+                e2[q]
+            );
+        }
+    }
+
+    #[test]
+    fn anisotropic_spacing_scales_derivatives() {
+        // Region of a voxel 2.5 units long in z: sub-sample spacing 2.5/4 in z.
+        let r = [1.0, 1.0, 2.5];
+        let lin = |p: [f64; 3]| 3.0 * p[2];
+        let mut s = [0.0; 64];
+        for k in 0..4 {
+            for j in 0..4 {
+                for i in 0..4 {
+                    s[sample_index(i, j, k)] = lin([0.0, 0.0, r[2] * sample_offset(k)]);
+                }
+            }
+        }
+        let e = haar_derivatives(&haar_coefficients(&s), [r[0] / 4.0, r[1] / 4.0, r[2] / 4.0]);
+        assert!((e.first[2] - 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn constant_detection() {
+        let c = [5.0; 64];
+        assert!(is_constant(&haar_coefficients(&c), 0.0));
+        let mut c2 = c;
+        c2[37] += 1e-9;
+        assert!(!is_constant(&haar_coefficients(&c2), 0.0));
+        assert!(is_constant(&haar_coefficients(&c2), 1e-6));
+    }
+
+    #[test]
+    fn rrl_follows_eqs_9_and_10() {
+        // D / 24 = 8: level L satisfies 8 / 2^L <= E_b < 8 / 2^(L-1).
+        let d = 192.0;
+        assert_eq!(rrl_from_d(d, 8.0, 3), 0); // Eq. 10 lower clamp: D/24 <= E_b
+        assert_eq!(rrl_from_d(d, 100.0, 3), 0);
+        assert_eq!(rrl_from_d(d, 4.0, 3), 1); // 8/2 <= 4 < 8
+        assert_eq!(rrl_from_d(d, 5.0, 3), 1);
+        assert_eq!(rrl_from_d(d, 3.99, 3), 2); // 2 <= 3.99 < 4
+        assert_eq!(rrl_from_d(d, 2.0, 3), 2);
+        assert_eq!(rrl_from_d(d, 1.0, 3), 3);
+        assert_eq!(rrl_from_d(d, 0.125, 3), 6); // 8/64 <= 0.125: L = 6 = 2^3 - 2
+        assert_eq!(rrl_from_d(d, 0.1, 3), 7); // Eq. 10 upper clamp
+        assert_eq!(rrl_from_d(d, 0.0625, 3), 7); // 8/128: beyond the top, clamped
+        assert_eq!(rrl_from_d(d, 0.5, 1), 1); // n = 1: levels 0, 1 only
+        assert_eq!(rrl_from_d(d, 0.0, 7), 127); // E_b = 0: top wherever D > 0
+        assert_eq!(rrl_from_d(1e-300, 0.0, 2), 3);
+        assert_eq!(rrl_from_d(0.0, 0.0, 3), 0); // D = 0 satisfies D <= 0
+    }
+
+    #[test]
+    fn subintervals_follow_eq_12() {
+        assert_eq!(subintervals(1.0, 0), 1);
+        assert_eq!(subintervals(1.0, 2), 2);
+        assert_eq!(subintervals(1.0, 3), 3); // sqrt(8) = 2.83
+        assert_eq!(subintervals(1.0, 7), 12); // sqrt(128) = 11.3
+        assert_eq!(subintervals(0.5, 7), 4); // sqrt(16) = 4 exactly
+        assert_eq!(subintervals(1.0 + 1e-7, 0), 1); // float noise does not double
+        assert_eq!(subintervals(3f64.sqrt(), 7), 26);
+        assert_eq!(subintervals(0.0, 7), 0);
+        assert_eq!(subintervals(1e-6, 0), 1);
+        assert_eq!(subintervals(1.7, 127), MAX_SEGMENT_SUBINTERVALS);
+        // Inequality (11) holds for the count chosen: t_s h^2 <= 2^-RRL.
+        for rrl in 0..8 {
+            for t in [0.1, 0.37, 0.8, 1.0, 1.3, 1.7] {
+                let n = subintervals(t, rrl) as f64;
+                let h = t / n;
+                assert!(
+                    t * h * h <= (-(rrl as f64)).exp2() * 1.003,
+                    "t={t} rrl={rrl} n={n}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn attribute_byte_round_trips() {
+        for rrl in 0..128 {
+            for scr in [false, true] {
+                assert_eq!(unpack(pack(scr, rrl)), (scr, rrl));
+            }
+        }
+    }
+}

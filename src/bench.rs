@@ -1,0 +1,3 @@
+pub fn run(_json: bool, _quick: bool, _device: Option<String>) -> anyhow::Result<()> {
+    anyhow::bail!("bench: not built yet")
+}

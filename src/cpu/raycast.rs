@@ -1,0 +1,48 @@
+//! CPU mirror of `shaders/raycast.comp`: constant-step R(SC) and (SC)R.
+//!
+//! A ray's chord `[t0, t1]` through the integration box is cut into
+//! `n = ceil((t1 - t0) / step)` equal subintervals (so the actual step is at
+//! most the requested one and the last subinterval is never partial), each
+//! sampled at its midpoint and composited by `integral::composite_subinterval`.
+
+use glam::DVec3;
+
+use crate::cpu::RayStats;
+use crate::grid::ray_box;
+use crate::integral::{composite_subinterval, Accum};
+use crate::layout::MAX_RAY_SAMPLES;
+
+/// Number of subintervals of a chord of length `len` at `step`.
+/// Mirrors `chord_subintervals` in `raycast.comp`.
+pub fn chord_subintervals(len: f64, step: f64) -> u32 {
+    ((len / step).ceil()).clamp(1.0, MAX_RAY_SAMPLES as f64) as u32
+}
+
+/// Integrates one index-space ray at a constant step with the per-sample
+/// function `sample(p) -> (tau, sigma)`; `scr` tells the stats which
+/// reconstruction that is.
+pub fn march(
+    o: DVec3,
+    d: DVec3,
+    dims: DVec3,
+    step: f64,
+    scr: bool,
+    sample: impl Fn(DVec3) -> (f64, f64),
+) -> (f64, RayStats) {
+    let mut acc = Accum::default();
+    let mut st = RayStats::default();
+    if let Some((t0, t1)) = ray_box(o, d, dims) {
+        let n = chord_subintervals(t1 - t0, step);
+        let h = (t1 - t0) / n as f64;
+        for i in 0..n {
+            let m = t0 + (i as f64 + 0.5) * h;
+            let (tau, sigma) = sample(o + d * m);
+            composite_subinterval(&mut acc, tau, sigma, h);
+        }
+        st.samples = n as u64;
+        if scr {
+            st.scr_samples = n as u64;
+        }
+    }
+    (acc.intensity, st)
+}

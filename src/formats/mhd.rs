@@ -1,0 +1,392 @@
+//! MetaImage (`.mhd` / `.mha`) reader and writer.
+//!
+//! MetaImage is the text-header format of ITK's MetaIO library, documented
+//! at the ITK wiki page "MetaIO/Documentation" (Kitware). A header is a list
+//! of `Key = Value` lines; keys are case-sensitive; `ElementDataFile` must
+//! be the last key, and its value is either the name of the data file
+//! (relative to the header's folder) or `LOCAL`, meaning the binary data
+//! follows the header in the same file (the usual `.mha` layout).
+//!
+//! Only what `precast` needs is implemented: `NDims = 3`, `DimSize`,
+//! `ElementSpacing` (or `ElementSize` when spacing is absent; default
+//! `1 1 1`), `ElementType` `MET_UCHAR` / `MET_USHORT`,
+//! `ElementByteOrderMSB` / `BinaryDataByteOrderMSB`, `BinaryData = True`,
+//! `CompressedData = False`, `HeaderSize` (bytes to skip before the data;
+//! `-1` means "the data is the last bytes of the file"), and one
+//! `ElementDataFile`. Everything else is either ignored (orientation,
+//! offset, comments...) or refused with a message saying what is not
+//! supported. Unknown keys are ignored, as MetaIO does.
+//!
+//! The header is read line by line through a reader capped at
+//! [`MAX_HEADER_BYTES`], and every size in it is validated (with
+//! [`crate::volume::checked_voxel_count`]) before the data is read, so a
+//! hostile header cannot make us allocate more than the data file holds.
+
+use std::fs::File;
+use std::io::{BufRead, BufReader, Read};
+use std::path::{Path, PathBuf};
+
+use super::raw::{read_block, DataOffset};
+use super::{encode, in_file, io_err, Endian, ScalarType};
+use crate::volume::{checked_voxel_count, Volume, VolumeError};
+
+/// The largest header we parse. Real headers are a few hundred bytes; the
+/// cap bounds memory use when a `.mha` has no `ElementDataFile` line or a
+/// file is not a MetaImage at all.
+pub const MAX_HEADER_BYTES: u64 = 1 << 20;
+
+/// The longest header value we accept (bounds error messages, which quote
+/// values).
+const MAX_VALUE_BYTES: usize = 4096;
+
+/// The header keys we interpret, in the order we validate them.
+const KEYS: [&str; 12] = [
+    "ObjectType",
+    "NDims",
+    "DimSize",
+    "ElementSpacing",
+    "ElementSize",
+    "ElementType",
+    "ElementByteOrderMSB",
+    "BinaryDataByteOrderMSB",
+    "BinaryData",
+    "CompressedData",
+    "HeaderSize",
+    "ElementNumberOfChannels",
+];
+
+/// Raw header values of the keys in [`KEYS`], plus `ElementDataFile` and the
+/// byte length of the header text (where `LOCAL` data starts).
+struct RawHeader {
+    values: [Option<String>; KEYS.len()],
+    data_file: String,
+    header_len: u64,
+}
+
+impl RawHeader {
+    fn get(&self, key: &str) -> Option<&str> {
+        let i = KEYS.iter().position(|k| *k == key)?;
+        self.values[i].as_deref()
+    }
+}
+
+/// Reads a MetaImage volume (`.mhd` with a separate data file, or `.mha`
+/// with `ElementDataFile = LOCAL`).
+///
+/// Errors name the file at fault: the header for [`VolumeError::Format`]
+/// problems in it (malformed line, non-UTF-8 bytes, unsupported feature,
+/// invalid dims or spacing...), the data file for problems with the data
+/// (missing, wrong length).
+pub fn read(path: &Path) -> Result<Volume, VolumeError> {
+    let file = File::open(path).map_err(io_err(path))?;
+    let header = read_header(path, file)?;
+    let fmt = |msg: String| VolumeError::Format {
+        path: path.to_path_buf(),
+        msg,
+    };
+
+    if let Some(t) = header.get("ObjectType") {
+        if t != "Image" {
+            return Err(fmt(format!(
+                "ObjectType = {t}: only Image objects are supported"
+            )));
+        }
+    }
+    let ndims = header
+        .get("NDims")
+        .ok_or_else(|| fmt("missing NDims (must be 3)".into()))?;
+    if ndims != "3" {
+        return Err(fmt(format!(
+            "NDims = {ndims}: only 3-D volumes (NDims = 3) are supported"
+        )));
+    }
+
+    let dim_text = header
+        .get("DimSize")
+        .ok_or_else(|| fmt("missing DimSize".into()))?;
+    let dims: [u32; 3] = parse_three(dim_text, "DimSize", |s| {
+        s.parse::<u32>()
+            .ok()
+            .filter(|&d| d > 0)
+            .ok_or_else(|| format!("'{s}' is not a whole number in 1..={}", u32::MAX))
+    })
+    .map_err(fmt)?;
+    checked_voxel_count(dims).map_err(|e| in_file(path, e))?;
+
+    let (spacing_key, spacing_text) =
+        match (header.get("ElementSpacing"), header.get("ElementSize")) {
+            (Some(s), _) => ("ElementSpacing", s),
+            (None, Some(s)) => ("ElementSize", s),
+            (None, None) => ("ElementSpacing", "1 1 1"),
+        };
+    let spacing: [f64; 3] = parse_three(spacing_text, spacing_key, |s| {
+        s.parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite() && *v > 0.0)
+            .ok_or_else(|| format!("'{s}' is not a finite number > 0"))
+    })
+    .map_err(fmt)?;
+
+    let type_name = header
+        .get("ElementType")
+        .ok_or_else(|| fmt("missing ElementType".into()))?;
+    let scalar = scalar_from_met(type_name).ok_or_else(|| {
+        fmt(format!(
+            "unsupported element type {type_name} (supported: MET_UCHAR, MET_USHORT)"
+        ))
+    })?;
+
+    let msb = |key: &str| -> Result<Option<bool>, VolumeError> {
+        header
+            .get(key)
+            .map(|v| parse_bool(v).ok_or_else(|| fmt(format!("{key} = {v} is not True or False"))))
+            .transpose()
+    };
+    let endian = match (msb("ElementByteOrderMSB")?, msb("BinaryDataByteOrderMSB")?) {
+        (Some(a), Some(b)) if a != b => {
+            return Err(fmt(
+                "ElementByteOrderMSB and BinaryDataByteOrderMSB disagree".into(),
+            ))
+        }
+        (Some(true), _) | (_, Some(true)) => Endian::Big,
+        _ => Endian::Little,
+    };
+    if msb("BinaryData")? == Some(false) {
+        return Err(fmt(
+            "ASCII MetaImage data (BinaryData = False) is not supported".into(),
+        ));
+    }
+    if msb("CompressedData")? == Some(true) {
+        return Err(fmt(
+            "compressed MetaImage not supported yet (CompressedData = True)".into(),
+        ));
+    }
+    if let Some(c) = header.get("ElementNumberOfChannels") {
+        if c != "1" {
+            return Err(fmt(format!(
+                "ElementNumberOfChannels = {c}: only single-channel volumes are supported"
+            )));
+        }
+    }
+    let skip = match header.get("HeaderSize") {
+        None => DataOffset::At(0),
+        Some("-1") => DataOffset::FromEnd,
+        Some(v) => DataOffset::At(v.parse::<u64>().map_err(|_| {
+            fmt(format!(
+                "HeaderSize = {v} is not a byte count (a whole number >= 0, or -1)"
+            ))
+        })?),
+    };
+
+    let data_file = header.data_file.as_str();
+    let (data_path, offset) = if data_file == "LOCAL" {
+        let offset = match skip {
+            DataOffset::At(n) => DataOffset::At(header.header_len.saturating_add(n)),
+            DataOffset::FromEnd => DataOffset::FromEnd,
+        };
+        (path.to_path_buf(), offset)
+    } else if data_file == "LIST" || data_file.contains('%') {
+        return Err(fmt(format!(
+            "ElementDataFile = {data_file}: multi-file (LIST or pattern) data is not supported"
+        )));
+    } else {
+        let dir = path.parent().unwrap_or_else(|| Path::new(""));
+        (dir.join(data_file), skip)
+    };
+    read_block(&data_path, dims, scalar, endian, spacing, offset)
+}
+
+/// Reads header lines up to and including `ElementDataFile`.
+fn read_header(path: &Path, file: File) -> Result<RawHeader, VolumeError> {
+    let fmt = |msg: String| VolumeError::Format {
+        path: path.to_path_buf(),
+        msg,
+    };
+    let too_long = || {
+        format!(
+            "no ElementDataFile in the first {MAX_HEADER_BYTES} bytes \
+             (header too long, or not a MetaImage file)"
+        )
+    };
+    let mut reader = BufReader::new(file.take(MAX_HEADER_BYTES));
+    let mut values: [Option<String>; KEYS.len()] = Default::default();
+    let mut header_len = 0u64;
+    let mut line = Vec::new();
+    let mut number = 0u64;
+    loop {
+        number += 1;
+        line.clear();
+        let n = reader.read_until(b'\n', &mut line).map_err(io_err(path))?;
+        if n == 0 {
+            let msg = if header_len >= MAX_HEADER_BYTES {
+                too_long()
+            } else {
+                "missing ElementDataFile (it must be the last header field)".to_string()
+            };
+            return Err(fmt(msg));
+        }
+        header_len += n as u64;
+        if !line.ends_with(b"\n") && header_len >= MAX_HEADER_BYTES {
+            // The cap cut this line short: the header is too long.
+            return Err(fmt(too_long()));
+        }
+        let text = std::str::from_utf8(&line).map_err(|e| {
+            fmt(format!(
+                "header line {number} is not valid UTF-8 (bad byte at column {})",
+                e.valid_up_to() + 1
+            ))
+        })?;
+        let text = text.trim_start_matches('\u{feff}').trim();
+        if text.is_empty() {
+            continue;
+        }
+        let Some((key, value)) = text.split_once('=') else {
+            return Err(fmt(format!(
+                "header line {number} is not 'Key = Value': {:?}",
+                shorten(text)
+            )));
+        };
+        let (key, value) = (key.trim(), value.trim());
+        if value.len() > MAX_VALUE_BYTES {
+            return Err(fmt(format!(
+                "header line {number}: the value of {} is longer than {MAX_VALUE_BYTES} bytes",
+                shorten(key)
+            )));
+        }
+        if key == "ElementDataFile" {
+            if value.is_empty() {
+                return Err(fmt("ElementDataFile is empty".into()));
+            }
+            return Ok(RawHeader {
+                values,
+                data_file: value.to_string(),
+                header_len,
+            });
+        }
+        if let Some(i) = KEYS.iter().position(|k| *k == key) {
+            if values[i].is_some() {
+                return Err(fmt(format!("header line {number}: duplicate key {key}")));
+            }
+            values[i] = Some(value.to_string());
+        }
+    }
+}
+
+/// Parses exactly three whitespace-separated values of `key`.
+fn parse_three<T: Copy + Default>(
+    text: &str,
+    key: &str,
+    parse: impl Fn(&str) -> Result<T, String>,
+) -> Result<[T; 3], String> {
+    let mut out = [T::default(); 3];
+    let mut count = 0;
+    for token in text.split_whitespace() {
+        if count < 3 {
+            out[count] = parse(token).map_err(|e| format!("{key} = {text}: {e}"))?;
+        }
+        count += 1;
+    }
+    if count != 3 {
+        return Err(format!(
+            "{key} = {text}: expected 3 values (NDims = 3), found {count}"
+        ));
+    }
+    Ok(out)
+}
+
+/// MetaImage booleans: `True` / `False` (any case) or `1` / `0`.
+fn parse_bool(v: &str) -> Option<bool> {
+    if v.eq_ignore_ascii_case("true") || v == "1" {
+        Some(true)
+    } else if v.eq_ignore_ascii_case("false") || v == "0" {
+        Some(false)
+    } else {
+        None
+    }
+}
+
+/// The supported MetaImage element types.
+fn scalar_from_met(name: &str) -> Option<ScalarType> {
+    match name {
+        "MET_UCHAR" => Some(ScalarType::U8),
+        "MET_USHORT" => Some(ScalarType::U16),
+        _ => None,
+    }
+}
+
+/// The MetaImage name of a scalar type.
+fn met_name(scalar: ScalarType) -> &'static str {
+    match scalar {
+        ScalarType::U8 => "MET_UCHAR",
+        ScalarType::U16 => "MET_USHORT",
+    }
+}
+
+/// First 60 characters of `s`, for error messages.
+fn shorten(s: &str) -> String {
+    match s.char_indices().nth(60) {
+        Some((i, _)) => format!("{}...", &s[..i]),
+        None => s.to_string(),
+    }
+}
+
+/// Writes `vol` as MetaImage, little endian, 8-bit (`MET_UCHAR`) if
+/// `vol.bits == 8` else 16-bit (`MET_USHORT`).
+///
+/// For `NAME.mha` a single file with `ElementDataFile = LOCAL` is written;
+/// otherwise (normally `NAME.mhd`) the header goes to `path` and the data to
+/// `NAME.raw` beside it.
+pub fn write(path: &Path, vol: &Volume) -> Result<(), VolumeError> {
+    let fmt = |msg: String| VolumeError::Format {
+        path: path.to_path_buf(),
+        msg,
+    };
+    let scalar = ScalarType::for_bits(vol.bits)
+        .ok_or_else(|| fmt(format!("cannot write a volume of {} bits", vol.bits)))?;
+    let local = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("mha"));
+    let data_path: PathBuf = path.with_extension("raw");
+    let data_name =
+        if local {
+            "LOCAL".to_string()
+        } else {
+            if data_path == path {
+                return Err(fmt(
+                    "the header path must not end in .raw (the data goes to NAME.raw)".into(),
+                ));
+            }
+            match data_path.file_name().and_then(|n| n.to_str()) {
+                Some(n) if n.trim() == n && !n.contains(['\n', '\r', '%']) => n.to_string(),
+                _ => return Err(fmt(
+                    "data file name must be UTF-8 without '%', line breaks or surrounding spaces"
+                        .into(),
+                )),
+            }
+        };
+    let [nx, ny, nz] = vol.dims;
+    let [sx, sy, sz] = vol.spacing;
+    // `{}` on f64 prints the shortest text that parses back to the same
+    // value, so spacing round-trips exactly.
+    let header = format!(
+        "ObjectType = Image\n\
+         NDims = 3\n\
+         DimSize = {nx} {ny} {nz}\n\
+         ElementSpacing = {sx} {sy} {sz}\n\
+         ElementType = {}\n\
+         ElementByteOrderMSB = False\n\
+         BinaryData = True\n\
+         CompressedData = False\n\
+         ElementDataFile = {data_name}\n",
+        met_name(scalar)
+    );
+    let data = encode(&vol.data, scalar, Endian::Little);
+    if local {
+        let mut bytes = header.into_bytes();
+        bytes.extend_from_slice(&data);
+        std::fs::write(path, bytes).map_err(io_err(path))
+    } else {
+        std::fs::write(&data_path, data).map_err(io_err(&data_path))?;
+        std::fs::write(path, header).map_err(io_err(path))
+    }
+}

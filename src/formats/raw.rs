@@ -1,0 +1,142 @@
+//! Headerless raw volume files.
+//!
+//! A raw file is just voxels, x fastest, then y, then z, optionally after a
+//! fixed-size header to skip. Nothing in the file describes it, so the
+//! caller supplies a [`RawSpec`]; the reader then insists that the file is
+//! *exactly* `header_bytes + voxels * element size` long, because a raw file
+//! of the wrong length almost always means wrong dims or type, and reading it
+//! anyway gives a silently sheared image.
+//!
+//! Sizes are validated (overflow-checked, against [`Volume::MAX_VOXELS`] and
+//! against the file length) before any buffer is allocated, so a bogus spec
+//! such as 100000^3 fails at once. The block reader here is shared with the
+//! MetaImage reader.
+
+use std::fs::File;
+use std::io::{Read, Seek, SeekFrom};
+use std::path::Path;
+
+use super::{decode, encode, in_file, io_err, Endian, ScalarType};
+use crate::volume::{check_spacing, checked_voxel_count, Volume, VolumeError};
+
+/// How to interpret a headerless raw file.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
+pub struct RawSpec {
+    /// Number of voxels along x, y, z.
+    pub dims: [u32; 3],
+    /// Element type of each voxel.
+    pub scalar: ScalarType,
+    /// Byte order of multi-byte elements (ignored for 8-bit types).
+    pub endian: Endian,
+    /// Distance between voxel centres along x, y, z (finite, > 0).
+    pub spacing: [f64; 3],
+    /// Bytes to skip at the start of the file before the voxels.
+    #[serde(default)]
+    pub header_bytes: u64,
+}
+
+/// Where the voxel block starts in a file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum DataOffset {
+    /// At this byte offset; the file must end exactly where the block does.
+    At(u64),
+    /// The block is the last bytes of the file (MetaImage `HeaderSize = -1`).
+    FromEnd,
+}
+
+/// Reads a raw volume described by `spec`. The resulting volume has
+/// `bits = 8` for [`ScalarType::U8`] and `16` for [`ScalarType::U16`].
+///
+/// Errors ([`VolumeError::Format`] or [`VolumeError::Io`], naming the file):
+/// invalid dims or spacing (checked before the file is touched), a file
+/// length other than `header_bytes + voxels * element size` (the message
+/// gives both), or any I/O failure.
+pub fn read(path: &Path, spec: &RawSpec) -> Result<Volume, VolumeError> {
+    read_block(
+        path,
+        spec.dims,
+        spec.scalar,
+        spec.endian,
+        spec.spacing,
+        DataOffset::At(spec.header_bytes),
+    )
+}
+
+/// Shared block reader for raw and MetaImage data.
+pub(crate) fn read_block(
+    path: &Path,
+    dims: [u32; 3],
+    scalar: ScalarType,
+    endian: Endian,
+    spacing: [f64; 3],
+    offset: DataOffset,
+) -> Result<Volume, VolumeError> {
+    let voxels = checked_voxel_count(dims).map_err(|e| in_file(path, e))?;
+    check_spacing(spacing).map_err(|e| in_file(path, e))?;
+    // Cannot overflow: voxels <= 2^31 and the element size is small.
+    let data_bytes = voxels * scalar.size_bytes();
+    let format = |msg: String| VolumeError::Format {
+        path: path.to_path_buf(),
+        msg,
+    };
+
+    let mut file = File::open(path).map_err(io_err(path))?;
+    let file_len = file.metadata().map_err(io_err(path))?.len();
+    let describe = || {
+        format!(
+            "{} voxels ({}x{}x{}) of {} bytes = {} data bytes",
+            voxels,
+            dims[0],
+            dims[1],
+            dims[2],
+            scalar.size_bytes(),
+            data_bytes
+        )
+    };
+    let start = match offset {
+        DataOffset::At(header) => {
+            let expected = header
+                .checked_add(data_bytes)
+                .ok_or_else(|| format(format!("header size {header} + data size overflows u64")))?;
+            if file_len != expected {
+                let what = if file_len < expected {
+                    "file is truncated"
+                } else {
+                    "file is longer than expected"
+                };
+                return Err(format(format!(
+                    "{what}: expected {expected} bytes ({header} header bytes + {}), \
+                     but the file has {file_len} bytes",
+                    describe()
+                )));
+            }
+            header
+        }
+        DataOffset::FromEnd => file_len.checked_sub(data_bytes).ok_or_else(|| {
+            format(format!(
+                "file is truncated: expected at least {data_bytes} bytes ({}), \
+                 but the file has {file_len} bytes",
+                describe()
+            ))
+        })?,
+    };
+
+    // The length check above bounds the allocation by the real file size.
+    let len = usize::try_from(data_bytes)
+        .map_err(|_| format(format!("{data_bytes} data bytes do not fit in memory")))?;
+    let mut bytes = vec![0u8; len];
+    file.seek(SeekFrom::Start(start)).map_err(io_err(path))?;
+    file.read_exact(&mut bytes).map_err(io_err(path))?;
+    Volume::new(dims, spacing, scalar.bits(), decode(&bytes, scalar, endian))
+        .map_err(|e| in_file(path, e))
+}
+
+/// Writes the voxels of `vol` (no header) as 8-bit if `vol.bits == 8`,
+/// else as 16-bit with the given byte order.
+pub fn write(path: &Path, vol: &Volume, endian: Endian) -> Result<(), VolumeError> {
+    let scalar = ScalarType::for_bits(vol.bits).ok_or_else(|| VolumeError::Format {
+        path: path.to_path_buf(),
+        msg: format!("cannot write a volume of {} bits", vol.bits),
+    })?;
+    std::fs::write(path, encode(&vol.data, scalar, endian)).map_err(io_err(path))
+}

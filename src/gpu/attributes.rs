@@ -1,0 +1,154 @@
+//! The attribute pre-pass on the GPU (`shaders/attributes.comp`): one
+//! dispatch over the voxels writing the voxel tau/sigma textures and, for
+//! the adaptive method, the R8_UINT attribute texture (and optionally D(c)).
+//!
+//! The outputs are created per run (they are small next to the volume) and
+//! left in SHADER_READ_ONLY_OPTIMAL for the ray casters.
+
+use std::sync::Arc;
+
+use ash::vk;
+
+use crate::gpu::buffer::Buffer;
+use crate::gpu::context::Context;
+use crate::gpu::error::GpuResult;
+use crate::gpu::image::{record_image_barrier, Image};
+use crate::gpu::pipeline::{BindingKind, ComputePipeline};
+use crate::gpu::timer::TimestampQueries;
+use crate::layout::ATTR_GROUP;
+use crate::params::TexFormat;
+
+/// Binding layout of `attributes.comp`.
+pub const BINDINGS: &[BindingKind] = &[
+    BindingKind::UniformBuffer, // 0 params
+    BindingKind::SampledImage,  // 1 volume
+    BindingKind::StorageImage,  // 2 tau out
+    BindingKind::StorageImage,  // 3 sigma out
+    BindingKind::StorageImage,  // 4 attribute out
+    BindingKind::StorageImage,  // 5 D(c) out
+];
+
+/// Vulkan format of the voxel tau/sigma textures.
+pub fn tau_sigma_format(f: TexFormat) -> vk::Format {
+    match f {
+        TexFormat::R8 => vk::Format::R8_UNORM,
+        TexFormat::R16 => vk::Format::R16_UNORM,
+        TexFormat::R32f => vk::Format::R32_SFLOAT,
+    }
+}
+
+/// Textures produced by one run of the pass.
+pub struct AttributeTextures {
+    pub tau: Image,
+    pub sigma: Image,
+    /// Attribute bytes (a 1^3 placeholder when only tau/sigma were asked for).
+    pub attr: Image,
+    /// D(c) (a 1^3 placeholder unless asked for).
+    pub d: Image,
+    pub full: bool,
+    pub with_d: bool,
+    /// GPU time of the dispatch.
+    pub gpu_ms: Option<f64>,
+}
+
+impl AttributeTextures {
+    /// Bytes of GPU memory the ray casters read from these textures.
+    pub fn tau_sigma_bytes(&self) -> u64 {
+        self.tau.allocation_size() + self.sigma.allocation_size()
+    }
+}
+
+/// Runs the pass. `params` must already hold the block for this run.
+#[allow(clippy::too_many_arguments)]
+pub fn run(
+    ctx: &Arc<Context>,
+    pipeline: &ComputePipeline,
+    params: &Buffer,
+    volume: &Image,
+    format: TexFormat,
+    full: bool,
+    with_d: bool,
+) -> GpuResult<AttributeTextures> {
+    let dims = volume.extent();
+    let usage = vk::ImageUsageFlags::STORAGE
+        | vk::ImageUsageFlags::SAMPLED
+        | vk::ImageUsageFlags::TRANSFER_SRC;
+    let fmt = tau_sigma_format(format);
+    let tau = Image::new_3d(ctx, "voxel tau", dims, fmt, usage)?;
+    let sigma = Image::new_3d(ctx, "voxel sigma", dims, fmt, usage)?;
+    let attr_dims = if full { dims } else { [1, 1, 1] };
+    let attr = Image::new_3d(
+        ctx,
+        "voxel attributes",
+        attr_dims,
+        vk::Format::R8_UINT,
+        usage,
+    )?;
+    let d_dims = if full && with_d { dims } else { [1, 1, 1] };
+    let d = Image::new_3d(ctx, "voxel D(c)", d_dims, vk::Format::R32_SFLOAT, usage)?;
+
+    pipeline.bind_buffer(0, params);
+    pipeline.bind_sampled_image(1, volume);
+    pipeline.bind_storage_image(2, &tau);
+    pipeline.bind_storage_image(3, &sigma);
+    pipeline.bind_storage_image(4, &attr);
+    pipeline.bind_storage_image(5, &d);
+
+    let groups = dims.map(|n| n.div_ceil(ATTR_GROUP));
+    ctx.check_workgroups(groups)?;
+    let timer = TimestampQueries::new(ctx, "attribute pass timestamps", 2)?;
+    let outputs = [&tau, &sigma, &attr, &d];
+    ctx.run_commands("attribute pass", |cmd| {
+        timer.record_reset(cmd);
+        for img in outputs {
+            // fresh image -> shader storage writes (layout change only, nothing to wait for)
+            record_image_barrier(
+                ctx,
+                cmd,
+                img,
+                vk::ImageLayout::UNDEFINED,
+                vk::ImageLayout::GENERAL,
+                (
+                    vk::PipelineStageFlags::TOP_OF_PIPE,
+                    vk::AccessFlags::empty(),
+                ),
+                (
+                    vk::PipelineStageFlags::COMPUTE_SHADER,
+                    vk::AccessFlags::SHADER_WRITE,
+                ),
+            );
+        }
+        timer.record_write(cmd, 0, vk::PipelineStageFlags::TOP_OF_PIPE);
+        pipeline.record_dispatch(cmd, groups);
+        timer.record_write(cmd, 1, vk::PipelineStageFlags::BOTTOM_OF_PIPE);
+        for img in outputs {
+            // attribute-pass writes -> ray-caster sampled reads (RAW) and read-only layout
+            record_image_barrier(
+                ctx,
+                cmd,
+                img,
+                vk::ImageLayout::GENERAL,
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                (
+                    vk::PipelineStageFlags::COMPUTE_SHADER,
+                    vk::AccessFlags::SHADER_WRITE,
+                ),
+                (
+                    vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::SHADER_READ | vk::AccessFlags::TRANSFER_READ,
+                ),
+            );
+        }
+        Ok(())
+    })?;
+    let gpu_ms = timer.elapsed_ms(0, 1)?;
+    Ok(AttributeTextures {
+        tau,
+        sigma,
+        attr,
+        d,
+        full,
+        with_d,
+        gpu_ms,
+    })
+}

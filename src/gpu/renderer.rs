@@ -1,0 +1,329 @@
+//! `GpuRenderer`: the uploaded volume, the three pipelines, and the
+//! attribute textures cached across renders.
+//!
+//! Attributes depend on the volume, the transfer function, the texture
+//! format and (for the adaptive method) E_b, the RRL bits and the RMF
+//! tolerance, never on the camera or image size. `render` reruns the pass
+//! only when one of those changed (`attribute_passes` counts the runs), so a
+//! walk-through of camera moves reuses them, as the paper intends.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use ash::vk;
+use gpu_allocator::MemoryLocation;
+
+use crate::camera::Camera;
+use crate::gpu::attributes::{self, AttributeTextures};
+use crate::gpu::buffer::Buffer;
+use crate::gpu::context::Context;
+use crate::gpu::error::GpuResult;
+use crate::gpu::image::{download_image, upload_image, Image, Sampler};
+use crate::gpu::pipeline::{BindingKind, ComputePipeline};
+use crate::gpu::raycast;
+use crate::gpu::spirv;
+use crate::grid::Grid;
+use crate::params::{Method, Params, RenderOptions, TexFormat};
+use crate::picture::FloatImage;
+use crate::render::{Memory, RenderStats, Rendered};
+use crate::transfer::Transfer;
+use crate::volume::Volume;
+
+/// What the cached attribute textures were computed from.
+#[derive(Clone, Debug, PartialEq)]
+struct AttrKey {
+    transfer: Transfer,
+    format: TexFormat,
+    /// Adaptive parameters when the RMF/RRL were computed (`None`: only tau/sigma).
+    adaptive: Option<(u64, u32, u64)>,
+    with_d: bool,
+}
+
+/// Attribute images read back for inspection (`precast attributes`, tests).
+pub struct AttributeReadback {
+    pub tau: Vec<f32>,
+    pub sigma: Vec<f32>,
+    pub attr: Vec<u8>,
+    pub d: Vec<f32>,
+    pub gpu_ms: Option<f64>,
+}
+
+pub struct GpuRenderer {
+    // Field order is drop order: resources before the context they hold.
+    raycast: ComputePipeline,
+    adaptive: ComputePipeline,
+    attributes: ComputePipeline,
+    params: Buffer,
+    linear: Sampler,
+    volume: Image,
+    cached: Option<(AttrKey, AttributeTextures)>,
+    output: Option<Image>,
+    grid: Grid,
+    bits: u8,
+    /// How many times the attribute pass has run.
+    pub attribute_passes: u32,
+    ctx: Arc<Context>,
+}
+
+impl GpuRenderer {
+    /// Uploads `volume` (R8_UNORM or R16_UNORM) and builds the pipelines.
+    pub fn new(ctx: &Arc<Context>, volume: &Volume) -> GpuResult<GpuRenderer> {
+        let format = if volume.bits == 8 {
+            vk::Format::R8_UNORM
+        } else {
+            vk::Format::R16_UNORM
+        };
+        let image = Image::new_3d(
+            ctx,
+            "volume",
+            volume.dims,
+            format,
+            vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+        )?;
+        upload_image(
+            ctx,
+            &image,
+            &volume.to_le_bytes(),
+            vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+        )?;
+        let mut adaptive_bindings = raycast::BINDINGS.to_vec();
+        adaptive_bindings.truncate(7);
+        let raycast_bindings: Vec<BindingKind> = raycast::BINDINGS[..6].to_vec();
+        Ok(GpuRenderer {
+            raycast: ComputePipeline::new(ctx, "raycast", spirv::RAYCAST, &raycast_bindings, &[])?,
+            adaptive: ComputePipeline::new(
+                ctx,
+                "adaptive",
+                spirv::ADAPTIVE,
+                &adaptive_bindings,
+                &[],
+            )?,
+            attributes: ComputePipeline::new(
+                ctx,
+                "attributes",
+                spirv::ATTRIBUTES,
+                attributes::BINDINGS,
+                &[],
+            )?,
+            params: Buffer::new(
+                ctx,
+                "params",
+                std::mem::size_of::<Params>() as u64,
+                vk::BufferUsageFlags::UNIFORM_BUFFER,
+                MemoryLocation::CpuToGpu,
+            )?,
+            linear: Sampler::new(ctx, "trilinear clamp", true)?,
+            volume: image,
+            cached: None,
+            output: None,
+            grid: Grid::new(volume.dims, volume.spacing),
+            bits: volume.bits,
+            attribute_passes: 0,
+            ctx: ctx.clone(),
+        })
+    }
+
+    pub fn context(&self) -> &Arc<Context> {
+        &self.ctx
+    }
+
+    fn key(tf: &Transfer, opts: &RenderOptions, full: bool, with_d: bool) -> AttrKey {
+        AttrKey {
+            transfer: tf.clone(),
+            format: opts.tau_sigma_format,
+            adaptive: full.then(|| (opts.eb.to_bits(), opts.bits, opts.rmf_tolerance.to_bits())),
+            with_d,
+        }
+    }
+
+    /// Makes sure attribute textures for (`tf`, `opts`) exist; returns the
+    /// GPU time of the pass if it ran now.
+    fn ensure_attributes(
+        &mut self,
+        camera: &Camera,
+        tf: &Transfer,
+        opts: &RenderOptions,
+        full: bool,
+        with_d: bool,
+    ) -> GpuResult<Option<Option<f64>>> {
+        if let Some((k, _)) = &self.cached {
+            // A full (adaptive) set also serves (SC)R if the rest matches.
+            let reusable = k.transfer == *tf
+                && k.format == opts.tau_sigma_format
+                && (!with_d || k.with_d)
+                && match (full, &k.adaptive) {
+                    (false, _) => true,
+                    (true, Some(_)) => k.adaptive == Self::key(tf, opts, true, false).adaptive,
+                    (true, None) => false,
+                };
+            if reusable {
+                return Ok(None);
+            }
+        }
+        let params = Params::new(&self.grid, self.bits, camera, tf, opts);
+        let mut params = params;
+        params.counts[2] = full as u32;
+        params.counts[3] = with_d as u32;
+        self.params.write_bytes(0, bytemuck::bytes_of(&params))?;
+        self.cached = None;
+        let tex = attributes::run(
+            &self.ctx,
+            &self.attributes,
+            &self.params,
+            &self.volume,
+            opts.tau_sigma_format,
+            full,
+            with_d,
+        )?;
+        self.attribute_passes += 1;
+        let ms = tex.gpu_ms;
+        self.cached = Some((Self::key(tf, opts, full, with_d), tex));
+        Ok(Some(ms))
+    }
+
+    /// Renders one image.
+    pub fn render(
+        &mut self,
+        camera: &Camera,
+        tf: &Transfer,
+        opts: &RenderOptions,
+    ) -> GpuResult<Rendered> {
+        let start = Instant::now();
+        let mut attribute_ms = None;
+        let mut reused = false;
+        if opts.method != Method::Rsc {
+            match self.ensure_attributes(
+                camera,
+                tf,
+                opts,
+                opts.method == Method::Adaptive,
+                false,
+            )? {
+                Some(ms) => attribute_ms = ms,
+                None => reused = true,
+            }
+        }
+        let fits =
+            matches!(&self.output, Some(img) if img.extent()[..2] == [opts.width, opts.height]);
+        if !fits {
+            self.output = None;
+            self.output = Some(Image::new_2d(
+                &self.ctx,
+                "ray casting output",
+                [opts.width, opts.height],
+                vk::Format::R32G32B32A32_SFLOAT,
+                vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_SRC,
+            )?);
+        }
+        let Some(out) = self.output.as_ref() else {
+            unreachable!("output image just created")
+        };
+        let pipeline = if opts.method == Method::Adaptive {
+            &self.adaptive
+        } else {
+            &self.raycast
+        };
+        pipeline.bind_sampled_image(1, &self.volume);
+        // R(SC) reads no voxel tau/sigma; bind the volume as a stand-in so
+        // every binding is valid.
+        match &self.cached {
+            Some((_, tex)) if opts.method != Method::Rsc => {
+                pipeline.bind_sampled_image(2, &tex.tau);
+                pipeline.bind_sampled_image(3, &tex.sigma);
+                if opts.method == Method::Adaptive {
+                    pipeline.bind_sampled_image(6, &tex.attr);
+                }
+            }
+            _ => {
+                pipeline.bind_sampled_image(2, &self.volume);
+                pipeline.bind_sampled_image(3, &self.volume);
+            }
+        }
+        pipeline.bind_sampler(4, &self.linear);
+        let params = Params::new(&self.grid, self.bits, camera, tf, opts);
+        let result = raycast::run(&self.ctx, pipeline, &self.params, &params, out)?;
+        let mut stats = RenderStats::new(opts, self.ctx.device_name());
+        stats.backend = "gpu".into();
+        stats.raycast_ms = result.gpu_ms;
+        stats.attribute_ms = attribute_ms;
+        stats.attributes_reused = reused;
+        let mut data = Vec::with_capacity(result.texels.len());
+        for t in &result.texels {
+            data.push(t[0]);
+            stats.samples += t[1] as u64;
+            stats.scr_samples += t[2] as u64;
+            stats.segments += t[3] as u64;
+        }
+        stats.memory = Some(self.memory(opts.method));
+        stats.wall_ms = start.elapsed().as_secs_f64() * 1e3;
+        stats.finish();
+        Ok(Rendered {
+            image: FloatImage {
+                width: opts.width,
+                height: opts.height,
+                data,
+            },
+            stats,
+        })
+    }
+
+    /// GPU memory (bytes actually allocated) of the images `method` reads.
+    pub fn memory(&self, method: Method) -> Memory {
+        let voxels = self.grid.dims.iter().map(|&d| d as u64).product::<u64>();
+        let volume = self.volume.allocation_size();
+        let (ts, attr) = match &self.cached {
+            Some((_, t)) => (
+                t.tau_sigma_bytes(),
+                if t.full { t.attr.allocation_size() } else { 0 },
+            ),
+            None => (0, 0),
+        };
+        let (v, ts, a) = match method {
+            Method::Rsc => (volume, 0, 0),
+            Method::Scr => (0, ts, 0),
+            Method::Adaptive => (volume, ts, attr),
+        };
+        Memory {
+            voxels,
+            volume_bytes: v,
+            tau_sigma_bytes: ts,
+            attribute_bytes: a,
+        }
+    }
+
+    /// Runs (or reuses) the full attribute pass with D(c) and reads the
+    /// images back.
+    pub fn read_attributes(
+        &mut self,
+        camera: &Camera,
+        tf: &Transfer,
+        opts: &RenderOptions,
+    ) -> GpuResult<AttributeReadback> {
+        let ms = self
+            .ensure_attributes(camera, tf, opts, true, true)?
+            .flatten();
+        let (_, tex) = self.cached.as_ref().expect("attributes just ensured");
+        let to_f32 = |img: &Image| -> GpuResult<Vec<f32>> {
+            let bytes = download_image(&self.ctx, img, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)?;
+            Ok(match img.format() {
+                vk::Format::R8_UNORM => bytes.iter().map(|&b| b as f32 / 255.0).collect(),
+                vk::Format::R16_UNORM => bytemuck::pod_collect_to_vec::<u8, u16>(&bytes)
+                    .iter()
+                    .map(|&v| v as f32 / 65535.0)
+                    .collect(),
+                _ => bytemuck::pod_collect_to_vec::<u8, f32>(&bytes),
+            })
+        };
+        Ok(AttributeReadback {
+            tau: to_f32(&tex.tau)?,
+            sigma: to_f32(&tex.sigma)?,
+            attr: download_image(
+                &self.ctx,
+                &tex.attr,
+                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+            )?,
+            d: to_f32(&tex.d)?,
+            gpu_ms: ms,
+        })
+    }
+}

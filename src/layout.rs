@@ -1,0 +1,37 @@
+// Single definition of the constants that Rust and GLSL share.
+//
+// This file is `include!`d by `src/params.rs` (as Rust constants) and by
+// `build.rs`, which turns every `pub const NAME: TYPE = VALUE;` line into a
+// `#define NAME VALUE` prepended to every shader. Keep one constant per line,
+// with a plain literal value, so both readers agree.
+
+/// Bit of the attribute byte that holds the RMF: set = (SC)R, clear = R(SC).
+pub const ATTR_RMF_BIT: u32 = 128;
+/// Mask of the attribute byte that holds the RRL (up to 7 bits, n = 1..7).
+pub const ATTR_RRL_MASK: u32 = 127;
+/// Most RRL bits an attribute byte can hold (one bit is the RMF).
+pub const MAX_RRL_BITS: u32 = 7;
+/// Most iso surfaces a classification may combine (size of the GPU array).
+pub const MAX_ISO: u32 = 4;
+/// Most directional lights (size of the GPU array).
+pub const MAX_LIGHTS: u32 = 4;
+/// Cap on the subintervals of one voxel segment (Eq. 12 with RRL 127 would
+/// ask for ~1e19); a segment never takes more than this many samples.
+pub const MAX_SEGMENT_SUBINTERVALS: u32 = 4096;
+/// Cap on the samples of one constant-step ray (guards against GPU hangs).
+pub const MAX_RAY_SAMPLES: u32 = 1048576;
+/// Below this optical depth x = sigma*h the compositing weight (1-e^-x)/sigma
+/// is evaluated by its Taylor series (f32 has no expm1).
+pub const SERIES_THRESHOLD: f32 = 0.1;
+/// Slack subtracted inside Eq. 12's ceiling so that float noise on a segment
+/// length of exactly 1 voxel does not double the subintervals (relative excess
+/// of the error bound this allows: under 0.2 %).
+pub const SUBINTERVAL_SLACK: f32 = 0.001;
+/// Workgroup edge of the 2D ray-casting dispatches.
+pub const RAYCAST_GROUP: u32 = 8;
+/// Workgroup edge of the 3D attribute dispatch.
+pub const ATTR_GROUP: u32 = 4;
+/// Method ids in `Params::method`.
+pub const METHOD_RSC: u32 = 0;
+pub const METHOD_SCR: u32 = 1;
+pub const METHOD_ADAPTIVE: u32 = 2;

@@ -1,0 +1,31 @@
+//! # precast
+//!
+//! Controlled-precision volume ray casting after Sano, Kobayashi & Nakamura,
+//! *A Pre-attributed Resampling Algorithm for Controlled-Precision Volume
+//! Ray-Casting* (IPSJ 2000), on Vulkan compute with an f64 CPU reference.
+//!
+//! Layout:
+//! - model code shared by both backends: [`params`] (options and the GPU
+//!   parameter block), [`filter`], [`transfer`], [`integral`], [`attributes`],
+//!   [`grid`], [`camera`], [`volume`], [`formats`], [`scene`], [`picture`];
+//! - [`cpu`]: the reference renderer, one module per shader it mirrors;
+//! - [`gpu`]: the Vulkan layer and one module per pass;
+//! - [`render`]: the front door (`Renderer`).
+
+pub mod attributes;
+pub mod camera;
+pub mod cpu;
+pub mod error;
+pub mod filter;
+pub mod formats;
+pub mod gpu;
+pub mod grid;
+pub mod integral;
+pub mod params;
+pub mod picture;
+pub mod render;
+pub mod scene;
+pub mod transfer;
+pub mod volume;
+
+pub use params::layout;

@@ -1,0 +1,400 @@
+//! The `precast` command line: render, compare, inspect, benchmark.
+//! Library errors are wrapped with `anyhow` context here and printed as one
+//! clear message with a non-zero exit.
+
+mod bench;
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use anyhow::{bail, Context as _, Result};
+use clap::{Parser, Subcommand};
+
+use precast::gpu::{Context, ContextOptions};
+use precast::params::{Method, RenderOptions, TexFormat};
+use precast::picture::{load_gray_png, max_diff_u8, rms_u8, save_gray_png};
+use precast::render::{Backend, Renderer};
+use precast::scene::Scene;
+
+#[derive(Parser)]
+#[command(
+    name = "precast",
+    version,
+    about = "Controlled-precision volume ray casting on Vulkan (Sano et al. 2000)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+/// Options shared by commands that render.
+#[derive(clap::Args, Clone)]
+struct RenderArgs {
+    /// Ray-casting method (default: the scene's [render] method).
+    #[arg(long, value_enum)]
+    method: Option<Method>,
+    /// Constant step of R(SC) / (SC)R, in voxels.
+    #[arg(long)]
+    step: Option<f64>,
+    /// Error bound E_b of the adaptive method (0..255 intensity units).
+    #[arg(long)]
+    eb: Option<f64>,
+    /// RRL bits of the adaptive method (1..7).
+    #[arg(long)]
+    bits: Option<u32>,
+    /// Image size WxH.
+    #[arg(long)]
+    size: Option<String>,
+    /// Format of the voxel tau/sigma textures.
+    #[arg(long, value_enum)]
+    format: Option<TexFormat>,
+    /// RMF tolerance: largest |Haar coefficient| counted as zero.
+    #[arg(long)]
+    rmf_tolerance: Option<f64>,
+    /// Vulkan device by index or name substring (see `precast info`).
+    #[arg(long)]
+    device: Option<String>,
+    /// Turn on the Vulkan validation layer (also PRECAST_VALIDATE=1).
+    #[arg(long)]
+    validate: bool,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Render a scene to an 8-bit gray PNG.
+    Render {
+        scene: PathBuf,
+        #[arg(short, long)]
+        out: PathBuf,
+        #[command(flatten)]
+        args: RenderArgs,
+        #[arg(long, value_enum, default_value = "gpu")]
+        backend: Backend,
+        /// Print a one-line JSON summary.
+        #[arg(long)]
+        json: bool,
+    },
+    /// RMS of pixel differences between two PNGs (Sano et al. 5.1).
+    Rms { a: PathBuf, b: PathBuf },
+    /// Volume statistics of a scene and the Vulkan devices.
+    Info { scene: Option<PathBuf> },
+    /// Run the attribute pass; print the RRL histogram and RMF fraction and
+    /// write PNG slices of RRL, RMF and D(c).
+    Attributes {
+        scene: PathBuf,
+        #[command(flatten)]
+        args: RenderArgs,
+        /// Folder for the slice PNGs.
+        #[arg(long, default_value = "attributes")]
+        out: PathBuf,
+        /// Slice (z index) to write; default the middle.
+        #[arg(long)]
+        slice: Option<u32>,
+        #[arg(long, value_enum, default_value = "gpu")]
+        backend: Backend,
+    },
+    /// Shader benchmarks (GPU times, samples/s, ratios).
+    Bench {
+        /// Print JSON instead of a table.
+        #[arg(long)]
+        json: bool,
+        /// Smaller sizes, for a quick check.
+        #[arg(long)]
+        quick: bool,
+        #[arg(long)]
+        device: Option<String>,
+    },
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32)> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .with_context(|| format!("--size must look like 256x256, got '{s}'"))?;
+    let w: u32 = w
+        .trim()
+        .parse()
+        .with_context(|| format!("--size width '{w}' is not a whole number"))?;
+    let h: u32 = h
+        .trim()
+        .parse()
+        .with_context(|| format!("--size height '{h}' is not a whole number"))?;
+    Ok((w, h))
+}
+
+fn options(scene: &Scene, a: &RenderArgs) -> Result<RenderOptions> {
+    let mut o = scene.render.clone();
+    if let Some(m) = a.method {
+        o.method = m;
+    }
+    if let Some(v) = a.step {
+        o.step = v;
+    }
+    if let Some(v) = a.eb {
+        o.eb = v;
+    }
+    if let Some(v) = a.bits {
+        o.bits = v;
+    }
+    if let Some(s) = &a.size {
+        (o.width, o.height) = parse_size(s)?;
+    }
+    if let Some(f) = a.format {
+        o.tau_sigma_format = f;
+    }
+    if let Some(t) = a.rmf_tolerance {
+        o.rmf_tolerance = t;
+    }
+    o.validate()
+        .map_err(|m| anyhow::anyhow!("invalid option: {m}"))?;
+    Ok(o)
+}
+
+fn context(device: Option<String>, validate: bool) -> Result<Arc<Context>> {
+    let mut opts = ContextOptions::from_env(device);
+    opts.validation |= validate;
+    Ok(Context::new(&opts)?)
+}
+
+/// Fails if the validation layer reported errors during the run.
+fn check_validation(ctx: &Context) -> Result<()> {
+    if ctx.validation_enabled() && ctx.validation_errors() > 0 {
+        bail!(
+            "{} Vulkan validation error(s):\n{}",
+            ctx.validation_errors(),
+            ctx.validation_messages().join("\n")
+        );
+    }
+    Ok(())
+}
+
+fn load_scene(path: &Path) -> Result<Scene> {
+    Ok(Scene::load(path)?)
+}
+
+fn main() {
+    if let Err(e) = run(Cli::parse()) {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.cmd {
+        Cmd::Render {
+            scene,
+            out,
+            args,
+            backend,
+            json,
+        } => {
+            let sc = load_scene(&scene)?;
+            let opts = options(&sc, &args)?;
+            let ctx = match backend {
+                Backend::Gpu => Some(context(args.device.clone(), args.validate)?),
+                Backend::Cpu => None,
+            };
+            let mut r = Renderer::new(&sc, backend, ctx.clone())?;
+            let bar = (backend == Backend::Cpu && !json).then(|| {
+                let b = indicatif::ProgressBar::new(opts.height as u64);
+                b.set_style(
+                    indicatif::ProgressStyle::with_template(
+                        "{msg} [{bar:40}] {pos}/{len} rows, {eta} left",
+                    )
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                );
+                b.set_message(format!("rendering {} on the CPU", opts.method.name()));
+                b
+            });
+            let res = r.render_with_progress(&sc.camera, &opts, bar.as_ref())?;
+            if let Some(b) = bar {
+                b.finish_and_clear();
+            }
+            res.image.save_png(&out)?;
+            if let Some(c) = &ctx {
+                check_validation(c)?;
+            }
+            if json {
+                println!("{}", serde_json::to_string(&res.stats)?);
+            } else {
+                let s = &res.stats;
+                println!(
+                    "{}: {} {}x{} on {} — {} samples ({:.1}/ray, {:.0}% (SC)R), ray casting {}, attributes {}, wall {:.1} ms",
+                    out.display(),
+                    s.method,
+                    s.width,
+                    s.height,
+                    s.device,
+                    s.samples,
+                    s.mean_samples_per_ray,
+                    100.0 * s.scr_fraction,
+                    fmt_ms(s.raycast_ms),
+                    if s.attributes_reused { "reused".into() } else { fmt_ms(s.attribute_ms) },
+                    s.wall_ms
+                );
+            }
+        }
+        Cmd::Rms { a, b } => {
+            let (wa, ha, pa) = load_gray_png(&a)?;
+            let (wb, hb, pb) = load_gray_png(&b)?;
+            if (wa, ha) != (wb, hb) {
+                bail!(
+                    "images differ in size: {} is {wa}x{ha}, {} is {wb}x{hb}",
+                    a.display(),
+                    b.display()
+                );
+            }
+            let rms = rms_u8(&pa, &pb).context("empty images")?;
+            println!(
+                "rms {rms:.6} max {} ({} pixels)",
+                max_diff_u8(&pa, &pb),
+                pa.len()
+            );
+        }
+        Cmd::Info { scene } => {
+            if let Some(path) = scene {
+                let sc = load_scene(&path)?;
+                let v = &sc.volume;
+                let (lo, hi) = v.min_max();
+                println!("scene {}", path.display());
+                println!(
+                    "  volume {}x{}x{} voxels, {}-bit, spacing {:?}, values {lo}..{hi}",
+                    v.dims[0], v.dims[1], v.dims[2], v.bits, v.spacing
+                );
+                println!("  iso surfaces {:?}", sc.transfer.surfaces);
+                println!("  render defaults {:?}", sc.render);
+            }
+            match Context::list_devices() {
+                Ok(devs) => {
+                    println!("Vulkan devices:");
+                    for d in devs {
+                        println!(
+                            "  [{}] {} ({}, Vulkan {}, {}){}",
+                            d.index,
+                            d.name,
+                            d.kind,
+                            d.api_version,
+                            d.driver,
+                            d.reason
+                                .map(|r| format!(": not usable: {r}"))
+                                .unwrap_or_default()
+                        );
+                    }
+                }
+                Err(e) => println!("Vulkan: {e}"),
+            }
+        }
+        Cmd::Attributes {
+            scene,
+            args,
+            out,
+            slice,
+            backend,
+        } => attributes_cmd(&scene, &args, &out, slice, backend)?,
+        Cmd::Bench {
+            json,
+            quick,
+            device,
+        } => bench::run(json, quick, device)?,
+    }
+    Ok(())
+}
+
+fn fmt_ms(v: Option<f64>) -> String {
+    v.map(|v| format!("{v:.2} ms"))
+        .unwrap_or_else(|| "n/a".into())
+}
+
+fn attributes_cmd(
+    scene: &Path,
+    args: &RenderArgs,
+    out: &Path,
+    slice: Option<u32>,
+    backend: Backend,
+) -> Result<()> {
+    let sc = load_scene(scene)?;
+    let mut opts = options(&sc, args)?;
+    opts.method = Method::Adaptive;
+    let [nx, ny, nz] = sc.volume.dims;
+    let z = slice.unwrap_or(nz / 2);
+    if z >= nz {
+        bail!("--slice {z} is outside the volume (0..{nz})");
+    }
+    let (attr, d, ms) = match backend {
+        Backend::Gpu => {
+            let ctx = context(args.device.clone(), args.validate)?;
+            let mut g = precast::gpu::GpuRenderer::new(&ctx, &sc.volume)?;
+            let a = g.read_attributes(&sc.camera, &sc.transfer, &opts)?;
+            check_validation(&ctx)?;
+            (a.attr, a.d, a.gpu_ms)
+        }
+        Backend::Cpu => {
+            let t = std::time::Instant::now();
+            let a = precast::cpu::attributes::compute(&sc.volume, &sc.transfer, &opts, true);
+            (a.attr, a.d, Some(t.elapsed().as_secs_f64() * 1e3))
+        }
+    };
+    let levels = 1usize << opts.bits;
+    let mut hist = vec![0u64; levels];
+    let mut scr = 0u64;
+    for &a in &attr {
+        let (s, r) = precast::attributes::unpack(a);
+        hist[(r as usize).min(levels - 1)] += 1;
+        scr += s as u64;
+    }
+    let n = attr.len() as f64;
+    println!(
+        "attributes of {} (E_b = {}, {} bits): pass {}",
+        scene.display(),
+        opts.eb,
+        opts.bits,
+        fmt_ms(ms)
+    );
+    println!(
+        "RMF: {:.2}% of voxel regions use (SC)R",
+        100.0 * scr as f64 / n
+    );
+    println!("RRL histogram:");
+    for (l, c) in hist.iter().enumerate() {
+        println!("  {l:3}: {c:8} ({:5.2}%)", 100.0 * *c as f64 / n);
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let plane = (nx * ny) as usize;
+    let off = z as usize * plane;
+    let top = (levels - 1).max(1) as f64;
+    let rrl: Vec<u8> = attr[off..off + plane]
+        .iter()
+        .map(|&a| (precast::attributes::unpack(a).1 as f64 / top * 255.0).round() as u8)
+        .collect();
+    let rmf: Vec<u8> = attr[off..off + plane]
+        .iter()
+        .map(|&a| {
+            if precast::attributes::unpack(a).0 {
+                255
+            } else {
+                0
+            }
+        })
+        .collect();
+    let dmax = d
+        .iter()
+        .cloned()
+        .fold(0.0f32, f32::max)
+        .max(f32::MIN_POSITIVE);
+    // D(c) spans decades: log scale from dmax/1e4 to dmax.
+    let dimg: Vec<u8> = d[off..off + plane]
+        .iter()
+        .map(|&v| {
+            if v <= 0.0 {
+                0
+            } else {
+                ((1.0 + (v / dmax).log10() / 4.0).clamp(0.0, 1.0) * 255.0).round() as u8
+            }
+        })
+        .collect();
+    for (name, px) in [("rrl", &rrl), ("rmf", &rmf), ("d", &dimg)] {
+        let p = out.join(format!("{name}_z{z}.png"));
+        save_gray_png(&p, nx, ny, px)?;
+        println!("wrote {}", p.display());
+    }
+    Ok(())
+}

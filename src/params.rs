@@ -1,0 +1,258 @@
+//! Render settings and the one GPU parameter block.
+//!
+//! `Params` is the only uniform block of every shader (`shaders/include/params.glsl`
+//! declares the same members in the same order). It is `#[repr(C)]` and built
+//! only from 16-byte vectors so its std140 layout equals its Rust layout; the
+//! test `tests/shaders.rs` reads every member offset out of the compiled SPIR-V
+//! with naga and compares it with `offset_of!` here, so the two cannot drift.
+
+use glam::DVec3;
+
+use crate::camera::{Camera, Projection};
+use crate::grid::Grid;
+use crate::transfer::Transfer;
+
+#[path = "layout.rs"]
+pub mod layout;
+
+/// The ray-casting method.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// R(SC): reconstruct value and gradient, then classify and shade, per sample.
+    Rsc,
+    /// (SC)R: trilinear interpolation of voxel tau and sigma computed in advance.
+    Scr,
+    /// The pre-attributed adaptive method (attribute pass + Eq. 12 sampling).
+    Adaptive,
+}
+
+impl Method {
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Rsc => "rsc",
+            Method::Scr => "scr",
+            Method::Adaptive => "adaptive",
+        }
+    }
+    pub fn id(self) -> u32 {
+        match self {
+            Method::Rsc => layout::METHOD_RSC,
+            Method::Scr => layout::METHOD_SCR,
+            Method::Adaptive => layout::METHOD_ADAPTIVE,
+        }
+    }
+}
+
+/// Storage format of the voxel intensity and opacity textures.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum TexFormat {
+    /// 8-bit unsigned normalised (the paper's Table 1: 1 byte each).
+    R8,
+    /// 16-bit unsigned normalised.
+    R16,
+    /// 32-bit float.
+    R32f,
+}
+
+impl TexFormat {
+    pub fn bytes(self) -> u32 {
+        match self {
+            TexFormat::R8 => 1,
+            TexFormat::R16 => 2,
+            TexFormat::R32f => 4,
+        }
+    }
+    /// Round-trip a value in [0, 1] through the format, as the GPU stores it.
+    pub fn quantize(self, v: f64) -> f64 {
+        let v = v.clamp(0.0, 1.0);
+        match self {
+            TexFormat::R8 => (v * 255.0).round() / 255.0,
+            TexFormat::R16 => (v * 65535.0).round() / 65535.0,
+            TexFormat::R32f => v as f32 as f64,
+        }
+    }
+}
+
+/// Everything about one render other than the scene content.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderOptions {
+    pub method: Method,
+    /// Constant step of R(SC) and (SC)R, in ray-length units (voxels).
+    pub step: f64,
+    /// Error bound E_b of the adaptive method (0..255 intensity units).
+    pub eb: f64,
+    /// RRL bits n of the adaptive method, 1..7.
+    pub bits: u32,
+    pub width: u32,
+    pub height: u32,
+    /// Format of the voxel tau/sigma textures ((SC)R and adaptive).
+    pub tau_sigma_format: TexFormat,
+    /// Largest |Haar coefficient| still counted as zero for the RMF (default 0).
+    pub rmf_tolerance: f64,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            method: Method::Rsc,
+            step: 0.1,
+            eb: 1.0,
+            bits: 3,
+            width: 256,
+            height: 256,
+            tau_sigma_format: TexFormat::R8,
+            rmf_tolerance: 0.0,
+        }
+    }
+}
+
+/// Smallest constant step accepted (the paper's finest is 0.01).
+pub const MIN_STEP: f64 = 1e-3;
+/// Largest image edge accepted.
+pub const MAX_IMAGE_EDGE: u32 = 16384;
+
+impl RenderOptions {
+    /// Checks every option; the message names the bad one and its value.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.step.is_finite() && self.step >= MIN_STEP) {
+            return Err(format!(
+                "step must be a number >= {MIN_STEP} voxel, got {}",
+                self.step
+            ));
+        }
+        if !(self.eb.is_finite() && self.eb >= 0.0) {
+            return Err(format!(
+                "error bound E_b must be a finite number >= 0, got {}",
+                self.eb
+            ));
+        }
+        if !(1..=layout::MAX_RRL_BITS).contains(&self.bits) {
+            return Err(format!(
+                "RRL bits must be in 1..={}, got {}",
+                layout::MAX_RRL_BITS,
+                self.bits
+            ));
+        }
+        if self.width == 0
+            || self.height == 0
+            || self.width > MAX_IMAGE_EDGE
+            || self.height > MAX_IMAGE_EDGE
+        {
+            return Err(format!(
+                "image size must be 1..={MAX_IMAGE_EDGE} per side, got {}x{}",
+                self.width, self.height
+            ));
+        }
+        if !(self.rmf_tolerance.is_finite() && self.rmf_tolerance >= 0.0) {
+            return Err(format!(
+                "RMF tolerance must be a finite number >= 0, got {}",
+                self.rmf_tolerance
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The uniform block shared by every shader (std140; see module doc).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Params {
+    /// Eye in ray-length units (world / unit); w: 0 orthographic, 1 perspective.
+    pub cam_eye: [f32; 4],
+    /// Unit forward; w: half view height (orthographic) or tan(fov/2).
+    pub cam_forward: [f32; 4],
+    /// Unit right; w unused.
+    pub cam_right: [f32; 4],
+    /// Unit image up; w unused.
+    pub cam_up: [f32; 4],
+    /// Volume size (nx, ny, nz); w: volume bits (8 or 16).
+    pub dims: [u32; 4],
+    /// Index step length per axis in ray-length units; w: raw value scale of
+    /// the UNORM volume texture (255 or 65535).
+    pub ratio: [f32; 4],
+    /// Index coordinates of the volume centre; w unused.
+    pub centre: [f32; 4],
+    /// (width, height, method id, RRL bits).
+    pub image: [u32; 4],
+    /// (step, E_b, tau scale, sigma scale): voxel tau = texel * tau scale.
+    pub march: [f32; 4],
+    /// (ambient, diffuse, specular, shininess).
+    pub shading: [f32; 4],
+    /// Fixed unit view vector for the half-vector; w unused.
+    pub view: [f32; 4],
+    /// (iso count, light count, 0, 0).
+    pub counts: [u32; 4],
+    /// (RMF tolerance, 0, 0, 0).
+    pub attr: [f32; 4],
+    /// Ray casting: pixel origin (x, y) of the tile being dispatched; z, w unused.
+    pub tile: [u32; 4],
+    /// Per surface (value, opacity, thickness, 0).
+    pub iso: [[f32; 4]; layout::MAX_ISO as usize],
+    /// Per light (direction xyz, intensity).
+    pub lights: [[f32; 4]; layout::MAX_LIGHTS as usize],
+}
+
+fn v4(v: DVec3, w: f64) -> [f32; 4] {
+    [v.x as f32, v.y as f32, v.z as f32, w as f32]
+}
+
+impl Params {
+    /// Builds the block; `bits` is the volume's stored precision.
+    pub fn new(
+        grid: &Grid,
+        bits: u8,
+        camera: &Camera,
+        tf: &Transfer,
+        opts: &RenderOptions,
+    ) -> Params {
+        let unit = grid.unit();
+        let b = camera.basis();
+        let (kind, wscale) = match camera.projection {
+            Projection::Orthographic { height } => (0.0, 0.5 * height / unit),
+            Projection::Perspective { fov_y } => (1.0, (0.5 * fov_y.to_radians()).tan()),
+        };
+        let mut iso = [[0.0f32; 4]; layout::MAX_ISO as usize];
+        for (dst, s) in iso.iter_mut().zip(&tf.surfaces) {
+            *dst = [s.value as f32, s.opacity as f32, s.thickness as f32, 0.0];
+        }
+        let mut lights = [[0.0f32; 4]; layout::MAX_LIGHTS as usize];
+        for (dst, l) in lights.iter_mut().zip(&tf.shading.lights) {
+            *dst = v4(l.direction, l.intensity);
+        }
+        let sh = &tf.shading;
+        Params {
+            cam_eye: v4(camera.eye / unit, kind),
+            cam_forward: v4(b.forward, wscale),
+            cam_right: v4(b.right, 0.0),
+            cam_up: v4(b.up, 0.0),
+            dims: [grid.dims[0], grid.dims[1], grid.dims[2], bits as u32],
+            ratio: v4(grid.ratio(), ((1u32 << bits) - 1) as f64),
+            centre: v4(grid.centre(), 0.0),
+            image: [opts.width, opts.height, opts.method.id(), opts.bits],
+            march: [
+                opts.step as f32,
+                opts.eb as f32,
+                tf.tau_max() as f32,
+                tf.sigma_max() as f32,
+            ],
+            shading: [
+                sh.ambient as f32,
+                sh.diffuse as f32,
+                sh.specular as f32,
+                sh.shininess as f32,
+            ],
+            view: v4(sh.view, 0.0),
+            counts: [tf.surfaces.len() as u32, sh.lights.len() as u32, 0, 0],
+            attr: [opts.rmf_tolerance as f32, 0.0, 0.0, 0.0],
+            tile: [0; 4],
+            iso,
+            lights,
+        }
+    }
+}

@@ -1,0 +1,399 @@
+//! Scene files (TOML): a volume source, a camera, the classification and
+//! shading, and default render options. Parsing is strict: unknown keys,
+//! wrong types, missing required keys and out-of-range numbers are errors
+//! that name the file, the key and the problem. Paths inside a scene are
+//! relative to the scene file's folder.
+//!
+//! See README.md ("Scene format") for the schema with examples.
+
+use std::path::{Path, PathBuf};
+
+use glam::DVec3;
+use serde::Deserialize;
+
+use crate::camera::{Camera, Projection};
+use crate::error::{Error, Result};
+use crate::formats::{self, raw::RawSpec, Endian, ScalarType};
+use crate::layout::{MAX_ISO, MAX_LIGHTS};
+use crate::params::{Method, RenderOptions, TexFormat};
+use crate::transfer::{IsoSurface, Light, Shading, Transfer};
+use crate::volume::{self, Volume};
+
+/// A loaded scene.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// The file it came from (or a label for built-in scenes).
+    pub path: PathBuf,
+    pub volume: Volume,
+    pub camera: Camera,
+    pub transfer: Transfer,
+    /// Defaults for the CLI; flags override them.
+    pub render: RenderOptions,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SceneFile {
+    #[serde(default)]
+    #[allow(dead_code)]
+    description: Option<String>,
+    volume: VolumeSpec,
+    camera: CameraSpec,
+    iso: Vec<IsoSurface>,
+    #[serde(default)]
+    shading: ShadingSpec,
+    #[serde(default)]
+    light: Vec<LightSpec>,
+    #[serde(default)]
+    render: RenderSpec,
+}
+
+#[derive(Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+enum VolumeSpec {
+    /// Marschner-Lobb test function, `size`^3 samples.
+    MarschnerLobb { size: u32, bits: u8 },
+    /// MetaImage file, optionally cropped and requantized.
+    File {
+        path: PathBuf,
+        #[serde(default)]
+        crop: Option<CropSpec>,
+        #[serde(default)]
+        window: Option<[f64; 2]>,
+        #[serde(default)]
+        bits: Option<u8>,
+    },
+    /// Headerless raw file.
+    Raw {
+        path: PathBuf,
+        dims: [u32; 3],
+        #[serde(rename = "type")]
+        scalar: ScalarType,
+        #[serde(default = "little")]
+        endian: Endian,
+        #[serde(default = "unit_spacing")]
+        spacing: [f64; 3],
+        #[serde(default)]
+        header_bytes: u64,
+    },
+    /// Linear ramp along one axis (tests).
+    Ramp {
+        dims: [u32; 3],
+        bits: u8,
+        axis: usize,
+        offset: f64,
+        slope: f64,
+        #[serde(default = "unit_spacing")]
+        spacing: [f64; 3],
+    },
+    /// Constant field (tests).
+    Constant {
+        dims: [u32; 3],
+        bits: u8,
+        value: u16,
+    },
+}
+
+fn little() -> Endian {
+    Endian::Little
+}
+fn unit_spacing() -> [f64; 3] {
+    [1.0; 3]
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CropSpec {
+    start: [u32; 3],
+    size: [u32; 3],
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraSpec {
+    projection: String,
+    eye: [f64; 3],
+    #[serde(default)]
+    target: [f64; 3],
+    up: [f64; 3],
+    #[serde(default)]
+    height: Option<f64>,
+    #[serde(default)]
+    fov: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct ShadingSpec {
+    ambient: f64,
+    diffuse: f64,
+    specular: f64,
+    shininess: f64,
+    view: Option<[f64; 3]>,
+}
+
+impl Default for ShadingSpec {
+    fn default() -> Self {
+        ShadingSpec {
+            ambient: 0.15,
+            diffuse: 0.65,
+            specular: 0.2,
+            shininess: 20.0,
+            view: None,
+        }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LightSpec {
+    direction: [f64; 3],
+    #[serde(default = "one")]
+    intensity: f64,
+}
+fn one() -> f64 {
+    1.0
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct RenderSpec {
+    width: Option<u32>,
+    height: Option<u32>,
+    method: Option<Method>,
+    step: Option<f64>,
+    eb: Option<f64>,
+    bits: Option<u32>,
+    tau_sigma_format: Option<TexFormat>,
+    rmf_tolerance: Option<f64>,
+}
+
+impl Scene {
+    /// Loads and validates a scene file.
+    pub fn load(path: &Path) -> Result<Scene> {
+        let text = std::fs::read(path).map_err(|e| Error::Io {
+            path: path.to_path_buf(),
+            source: e,
+        })?;
+        let text = String::from_utf8(text).map_err(|e| Error::Scene {
+            path: path.to_path_buf(),
+            msg: format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
+        })?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        Scene::parse(&text, path, base)
+    }
+
+    /// Parses scene text; `label` names it in errors and `base` resolves
+    /// relative paths.
+    pub fn parse(text: &str, label: &Path, base: &Path) -> Result<Scene> {
+        let err = |msg: String| Error::Scene {
+            path: label.to_path_buf(),
+            msg,
+        };
+        let file: SceneFile =
+            toml::from_str(text).map_err(|e| err(e.to_string().trim_end().to_string()))?;
+        let volume = load_volume(file.volume, base)?;
+
+        let camera = camera_from(&file.camera).map_err(err)?;
+        camera.validate().map_err(err)?;
+
+        if file.iso.is_empty() || file.iso.len() > MAX_ISO as usize {
+            return Err(err(format!(
+                "need 1..={MAX_ISO} [[iso]] surfaces, got {}",
+                file.iso.len()
+            )));
+        }
+        for (i, s) in file.iso.iter().enumerate() {
+            if !s.value.is_finite() {
+                return Err(err(format!(
+                    "iso[{i}].value must be finite, got {}",
+                    s.value
+                )));
+            }
+            if !(s.opacity.is_finite() && (0.0..=1.0).contains(&s.opacity)) {
+                return Err(err(format!(
+                    "iso[{i}].opacity must be in [0, 1], got {}",
+                    s.opacity
+                )));
+            }
+            if !(s.thickness.is_finite() && s.thickness > 0.0) {
+                return Err(err(format!(
+                    "iso[{i}].thickness must be > 0, got {}",
+                    s.thickness
+                )));
+            }
+        }
+        let sh = &file.shading;
+        for (k, v) in [
+            ("ambient", sh.ambient),
+            ("diffuse", sh.diffuse),
+            ("specular", sh.specular),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(err(format!(
+                    "shading.{k} must be a finite number >= 0, got {v}"
+                )));
+            }
+        }
+        if !(sh.shininess.is_finite() && sh.shininess > 0.0) {
+            return Err(err(format!(
+                "shading.shininess must be > 0, got {}",
+                sh.shininess
+            )));
+        }
+        let view = match sh.view {
+            Some(v) => unit(v, "shading.view").map_err(err)?,
+            None => (camera.eye - camera.target).normalize(),
+        };
+        if file.light.len() > MAX_LIGHTS as usize {
+            return Err(err(format!(
+                "at most {MAX_LIGHTS} [[light]] entries, got {}",
+                file.light.len()
+            )));
+        }
+        let mut lights = Vec::new();
+        for (i, l) in file.light.iter().enumerate() {
+            let direction = unit(l.direction, &format!("light[{i}].direction")).map_err(err)?;
+            if !(l.intensity.is_finite() && l.intensity >= 0.0) {
+                return Err(err(format!(
+                    "light[{i}].intensity must be >= 0, got {}",
+                    l.intensity
+                )));
+            }
+            lights.push(Light {
+                direction,
+                intensity: l.intensity,
+            });
+        }
+        if lights.is_empty() {
+            lights.push(Light {
+                direction: view,
+                intensity: 1.0,
+            });
+        }
+        let transfer = Transfer {
+            surfaces: file.iso.clone(),
+            shading: Shading {
+                ambient: sh.ambient,
+                diffuse: sh.diffuse,
+                specular: sh.specular,
+                shininess: sh.shininess,
+                view,
+                lights,
+            },
+        };
+
+        let d = RenderOptions::default();
+        let r = &file.render;
+        let render = RenderOptions {
+            method: r.method.unwrap_or(d.method),
+            step: r.step.unwrap_or(d.step),
+            eb: r.eb.unwrap_or(d.eb),
+            bits: r.bits.unwrap_or(d.bits),
+            width: r.width.unwrap_or(d.width),
+            height: r.height.unwrap_or(d.height),
+            tau_sigma_format: r.tau_sigma_format.unwrap_or(d.tau_sigma_format),
+            rmf_tolerance: r.rmf_tolerance.unwrap_or(d.rmf_tolerance),
+        };
+        render
+            .validate()
+            .map_err(|m| err(format!("[render]: {m}")))?;
+        Ok(Scene {
+            path: label.to_path_buf(),
+            volume,
+            camera,
+            transfer,
+            render,
+        })
+    }
+}
+
+fn unit(v: [f64; 3], name: &str) -> std::result::Result<DVec3, String> {
+    let v = DVec3::from_array(v);
+    if !v.is_finite() || v.length() == 0.0 {
+        return Err(format!(
+            "{name} must be a finite non-zero vector, got {v:?}"
+        ));
+    }
+    Ok(v.normalize())
+}
+
+fn camera_from(c: &CameraSpec) -> std::result::Result<Camera, String> {
+    let projection =
+        match c.projection.as_str() {
+            "orthographic" => Projection::Orthographic {
+                height: c
+                    .height
+                    .ok_or("camera.height is required for an orthographic camera")?,
+            },
+            "perspective" => Projection::Perspective {
+                fov_y: c
+                    .fov
+                    .ok_or("camera.fov is required for a perspective camera")?,
+            },
+            other => return Err(format!(
+                "camera.projection must be \"orthographic\" or \"perspective\", got \"{other}\""
+            )),
+        };
+    Ok(Camera {
+        eye: DVec3::from_array(c.eye),
+        target: DVec3::from_array(c.target),
+        up: DVec3::from_array(c.up),
+        projection,
+    })
+}
+
+fn load_volume(spec: VolumeSpec, base: &Path) -> Result<Volume> {
+    Ok(match spec {
+        VolumeSpec::MarschnerLobb { size, bits } => volume::marschner_lobb(size, bits)?,
+        VolumeSpec::File {
+            path,
+            crop,
+            window,
+            bits,
+        } => {
+            let mut v = formats::read_path(&base.join(path))?;
+            if let Some(c) = crop {
+                v = v.crop(c.start, c.size)?;
+            }
+            match (window, bits) {
+                (Some([lo, hi]), b) => v.requantize(lo, hi, b.unwrap_or(v.bits))?,
+                (None, Some(b)) if b != v.bits => {
+                    let max = v.max_value();
+                    v.requantize(0.0, max, b)?
+                }
+                _ => v,
+            }
+        }
+        VolumeSpec::Raw {
+            path,
+            dims,
+            scalar,
+            endian,
+            spacing,
+            header_bytes,
+        } => formats::raw::read(
+            &base.join(path),
+            &RawSpec {
+                dims,
+                scalar,
+                endian,
+                spacing,
+                header_bytes,
+            },
+        )?,
+        VolumeSpec::Ramp {
+            dims,
+            bits,
+            axis,
+            offset,
+            slope,
+            spacing,
+        } => {
+            let mut v = volume::linear_ramp(dims, bits, axis, offset, slope)?;
+            v = Volume::new(v.dims, spacing, v.bits, v.data)?;
+            v
+        }
+        VolumeSpec::Constant { dims, bits, value } => volume::constant(dims, bits, value)?,
+    })
+}

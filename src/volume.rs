@@ -1,0 +1,457 @@
+//! The scalar volume that every renderer in `precast` samples, plus synthetic
+//! test volumes.
+//!
+//! A [`Volume`] is a dense 3-D grid of unsigned integers with a declared
+//! *stored precision* (`bits`, 8 or 16). The precision is part of the type
+//! rather than implied by the storage because the renderer controls sampling
+//! precision explicitly (Sano, Kobayashi & Nakamura 2000): a value of 255 means
+//! "full scale" in an 8-bit volume but not in a 16-bit one, so classification
+//! and GPU upload must know which. Voxels are always held as `u16` on the CPU
+//! (x fastest, then y, then z) so one code path serves both precisions; only
+//! [`Volume::to_le_bytes`] narrows 8-bit volumes to one byte per voxel.
+//!
+//! Every constructor validates its input and returns [`VolumeError`] instead
+//! of panicking, and sizes are checked with overflow-safe arithmetic against
+//! [`Volume::MAX_VOXELS`] *before* anything is allocated, because dimensions
+//! often come straight from untrusted file headers.
+//!
+//! The synthetic volumes ([`marschner_lobb`], [`constant`], [`linear_ramp`],
+//! [`sphere`]) exist for tests and for image-quality comparisons whose exact
+//! answer is known analytically.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong when building, transforming or reading a
+/// volume.
+///
+/// Readers in [`crate::formats`] report problems as [`VolumeError::Io`] or
+/// [`VolumeError::Format`], which always name the file; [`VolumeError::Invalid`]
+/// comes from in-memory construction and transformation, where there is no file.
+#[derive(Debug, thiserror::Error)]
+pub enum VolumeError {
+    /// The operating system refused an operation on `path` (missing file,
+    /// permissions, short read...).
+    #[error("{path}: {source}")]
+    Io {
+        /// The file the operation was on.
+        path: PathBuf,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file at `path` is not a volume we can read: malformed header,
+    /// truncated data, size mismatch, unsupported feature... `msg` says exactly
+    /// what, with expected and actual values where there are any.
+    #[error("{path}: {msg}")]
+    Format {
+        /// The file that is malformed.
+        path: PathBuf,
+        /// What is wrong with it.
+        msg: String,
+    },
+    /// Parameters that do not describe a valid volume: a zero dimension, a
+    /// voxel count that overflows or exceeds [`Volume::MAX_VOXELS`], spacing
+    /// that is not finite and positive, `bits` other than 8 or 16, a data
+    /// length that disagrees with the dimensions, or a value `>= 2^bits`.
+    #[error("invalid volume: {0}")]
+    Invalid(String),
+}
+
+/// A dense 3-D scalar volume.
+///
+/// Invariants (checked by [`Volume::new`], relied on everywhere else):
+/// every dimension is `>= 1` and their product is at most
+/// [`Volume::MAX_VOXELS`]; every spacing is finite and `> 0`; `bits` is 8 or
+/// 16; `data.len()` equals the voxel count; every value is `< 2^bits`.
+/// The fields are public for convenient reading; code that changes them must
+/// keep the invariants (or go through [`Volume::new`] again).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Volume {
+    /// Number of voxels along x, y and z.
+    pub dims: [u32; 3],
+    /// World distance (e.g. mm) between adjacent voxel centres along x, y, z.
+    pub spacing: [f64; 3],
+    /// Stored precision: 8 or 16 bits.
+    pub bits: u8,
+    /// Voxel values, x fastest, then y, then z; each `< 2^bits`.
+    pub data: Vec<u16>,
+}
+
+impl Volume {
+    /// The largest voxel count any constructor or reader accepts (2^31, i.e.
+    /// 4 GiB of 16-bit data). Larger requests are refused before allocating.
+    pub const MAX_VOXELS: u64 = 1 << 31;
+
+    /// Builds a volume, validating every invariant listed on [`Volume`].
+    pub fn new(
+        dims: [u32; 3],
+        spacing: [f64; 3],
+        bits: u8,
+        data: Vec<u16>,
+    ) -> Result<Volume, VolumeError> {
+        let count = checked_voxel_count(dims)?;
+        check_spacing(spacing)?;
+        let max = max_raw(bits)?;
+        if data.len() as u64 != count {
+            return Err(VolumeError::Invalid(format!(
+                "data has {} values but dims {}x{}x{} need {}",
+                data.len(),
+                dims[0],
+                dims[1],
+                dims[2],
+                count
+            )));
+        }
+        if let Some((i, &v)) = data.iter().enumerate().find(|&(_, &v)| v > max) {
+            return Err(VolumeError::Invalid(format!(
+                "value {v} at index {i} does not fit in {bits} bits (max {max})"
+            )));
+        }
+        Ok(Volume {
+            dims,
+            spacing,
+            bits,
+            data,
+        })
+    }
+
+    /// Number of voxels, `nx * ny * nz`.
+    pub fn voxel_count(&self) -> u64 {
+        self.dims.iter().map(|&d| u64::from(d)).product()
+    }
+
+    /// Full-scale value of the stored precision, `2^bits - 1`, as `f64`.
+    pub fn max_value(&self) -> f64 {
+        ((1u32 << self.bits) - 1) as f64
+    }
+
+    /// Raw value at integer voxel coordinates with clamp-to-edge addressing:
+    /// each coordinate is clamped into `[0, n - 1]` along its axis, so any
+    /// `i64` is accepted.
+    pub fn get(&self, x: i64, y: i64, z: i64) -> f64 {
+        let c = |v: i64, n: u32| v.clamp(0, i64::from(n) - 1) as usize;
+        let (nx, ny) = (self.dims[0] as usize, self.dims[1] as usize);
+        let i = c(x, self.dims[0]) + nx * (c(y, self.dims[1]) + ny * c(z, self.dims[2]));
+        f64::from(self.data[i])
+    }
+
+    /// Index into [`Volume::data`] of voxel `(x, y, z)`; no bounds check
+    /// beyond the one indexing `data` will do.
+    pub fn index(&self, x: u32, y: u32, z: u32) -> usize {
+        let (nx, ny) = (self.dims[0] as usize, self.dims[1] as usize);
+        x as usize + nx * (y as usize + ny * z as usize)
+    }
+
+    /// Smallest and largest raw value.
+    pub fn min_max(&self) -> (u16, u16) {
+        self.data
+            .iter()
+            .fold((u16::MAX, u16::MIN), |(lo, hi), &v| (lo.min(v), hi.max(v)))
+    }
+
+    /// Smallest of the three spacings (useful for choosing a ray step).
+    pub fn min_spacing(&self) -> f64 {
+        self.spacing[0].min(self.spacing[1]).min(self.spacing[2])
+    }
+
+    /// World-space extent of the grid, `(n - 1) * spacing` per axis: the
+    /// distance between the first and last voxel centres.
+    pub fn extent(&self) -> [f64; 3] {
+        [0, 1, 2].map(|a| f64::from(self.dims[a] - 1) * self.spacing[a])
+    }
+
+    /// Histogram with one bin per raw value (`2^bits` bins).
+    pub fn histogram(&self) -> Vec<u64> {
+        let mut h = vec![0u64; 1usize << self.bits];
+        for &v in &self.data {
+            h[v as usize] += 1;
+        }
+        h
+    }
+
+    /// Crops the box `[start, start + size)` per axis, keeping spacing and
+    /// precision. Errors if the box is empty or leaves the volume.
+    pub fn crop(&self, start: [u32; 3], size: [u32; 3]) -> Result<Volume, VolumeError> {
+        for a in 0..3 {
+            let end = u64::from(start[a]) + u64::from(size[a]);
+            if size[a] == 0 || end > u64::from(self.dims[a]) {
+                return Err(VolumeError::Invalid(format!(
+                    "crop {}..{} along axis {} is empty or outside 0..{}",
+                    start[a], end, a, self.dims[a]
+                )));
+            }
+        }
+        let mut data = Vec::with_capacity(checked_voxel_count(size)? as usize);
+        for z in start[2]..start[2] + size[2] {
+            for y in start[1]..start[1] + size[1] {
+                let row = self.index(start[0], y, z);
+                data.extend_from_slice(&self.data[row..row + size[0] as usize]);
+            }
+        }
+        Volume::new(size, self.spacing, self.bits, data)
+    }
+
+    /// Maps the raw window `[lo, hi]` linearly onto `0..=2^bits - 1` with
+    /// rounding, clamping values outside the window:
+    /// `q = round(clamp((v - lo) / (hi - lo), 0, 1) * (2^bits - 1))`.
+    /// Errors unless `lo` and `hi` are finite with `hi > lo`, or if `bits` is
+    /// not 8 or 16.
+    pub fn requantize(&self, lo: f64, hi: f64, bits: u8) -> Result<Volume, VolumeError> {
+        let max = f64::from(max_raw(bits)?);
+        if !(lo.is_finite() && hi.is_finite() && hi > lo) {
+            return Err(VolumeError::Invalid(format!(
+                "requantize window [{lo}, {hi}] must be finite with hi > lo"
+            )));
+        }
+        // Evaluated literally in the documented order (no precomputed
+        // reciprocal) so that an independent implementation of the formula
+        // reproduces exact ties such as 1963 / 3926 * 255 = 127.5 -> 128.
+        let data = self
+            .data
+            .iter()
+            .map(|&v| ((f64::from(v) - lo) / (hi - lo)).clamp(0.0, 1.0) * max)
+            .map(|q| q.round() as u16)
+            .collect();
+        Volume::new(self.dims, self.spacing, bits, data)
+    }
+
+    /// Voxel bytes for GPU upload: one byte per voxel if `bits == 8`, else
+    /// two bytes little endian, in the same x-fastest order as `data`.
+    pub fn to_le_bytes(&self) -> Vec<u8> {
+        if self.bits == 8 {
+            // Every value is < 256 by the invariant, so this never truncates.
+            self.data.iter().map(|&v| v as u8).collect()
+        } else {
+            self.data.iter().flat_map(|v| v.to_le_bytes()).collect()
+        }
+    }
+}
+
+/// Voxel count of `dims`, checking that no dimension is zero and that the
+/// product neither overflows nor exceeds [`Volume::MAX_VOXELS`]. Readers call
+/// this before reading or allocating anything.
+pub fn checked_voxel_count(dims: [u32; 3]) -> Result<u64, VolumeError> {
+    if dims.contains(&0) {
+        return Err(VolumeError::Invalid(format!(
+            "dims {}x{}x{} contain a zero",
+            dims[0], dims[1], dims[2]
+        )));
+    }
+    let count = dims
+        .iter()
+        .try_fold(1u64, |acc, &d| acc.checked_mul(u64::from(d)));
+    match count {
+        Some(n) if n <= Volume::MAX_VOXELS => Ok(n),
+        _ => Err(VolumeError::Invalid(format!(
+            "dims {}x{}x{} exceed the limit of {} voxels",
+            dims[0],
+            dims[1],
+            dims[2],
+            Volume::MAX_VOXELS
+        ))),
+    }
+}
+
+/// Checks that every spacing is finite and `> 0`.
+pub fn check_spacing(spacing: [f64; 3]) -> Result<(), VolumeError> {
+    if spacing.iter().all(|s| s.is_finite() && *s > 0.0) {
+        Ok(())
+    } else {
+        Err(VolumeError::Invalid(format!(
+            "spacing {} {} {} must be finite and > 0",
+            spacing[0], spacing[1], spacing[2]
+        )))
+    }
+}
+
+/// `2^bits - 1` for the supported precisions (8 or 16), else an error.
+fn max_raw(bits: u8) -> Result<u16, VolumeError> {
+    match bits {
+        8 => Ok(u8::MAX as u16),
+        16 => Ok(u16::MAX),
+        _ => Err(VolumeError::Invalid(format!(
+            "bits must be 8 or 16, got {bits}"
+        ))),
+    }
+}
+
+/// Builds a volume by evaluating `f(x, y, z) -> raw value` (already
+/// rounded) at every voxel, rejecting any value outside `0..=2^bits - 1`
+/// (or NaN) before it is narrowed to `u16`.
+fn from_fn(
+    dims: [u32; 3],
+    spacing: [f64; 3],
+    bits: u8,
+    mut f: impl FnMut(u32, u32, u32) -> f64,
+) -> Result<Volume, VolumeError> {
+    let count = checked_voxel_count(dims)?;
+    check_spacing(spacing)?;
+    let max = f64::from(max_raw(bits)?);
+    let mut data = Vec::with_capacity(count as usize);
+    for z in 0..dims[2] {
+        for y in 0..dims[1] {
+            for x in 0..dims[0] {
+                let v = f(x, y, z);
+                // `!(..)` also catches NaN.
+                if !(0.0..=max).contains(&v) {
+                    return Err(VolumeError::Invalid(format!(
+                        "value {v} at voxel ({x}, {y}, {z}) is outside 0..={max}"
+                    )));
+                }
+                data.push(v as u16);
+            }
+        }
+    }
+    Volume::new(dims, spacing, bits, data)
+}
+
+/// Frequency `f_M` of the Marschner & Lobb test signal.
+pub const MARSCHNER_LOBB_FM: f64 = 6.0;
+/// Modulation depth `alpha` of the Marschner & Lobb test signal.
+pub const MARSCHNER_LOBB_ALPHA: f64 = 0.25;
+
+/// The continuous Marschner & Lobb test function (S. R. Marschner and
+/// R. J. Lobb, "An Evaluation of Reconstruction Filters for Volume
+/// Rendering", IEEE Visualization 1994), with `f_M = 6`, `alpha = 0.25`:
+///
+/// `rho(x,y,z) = (1 - sin(pi z / 2) + alpha (1 + rho_r(sqrt(x^2 + y^2)))) / (2 (1 + alpha))`,
+/// `rho_r(r) = cos(2 pi f_M cos(pi r / 2))`.
+///
+/// On `[-1, 1]^3` its values lie in `[0, 1]`. Most of its energy is near the
+/// Nyquist limit of a 41^3 sampling, which is what makes it a hard test of
+/// reconstruction filters.
+pub fn marschner_lobb_value(x: f64, y: f64, z: f64) -> f64 {
+    use std::f64::consts::PI;
+    let (fm, alpha) = (MARSCHNER_LOBB_FM, MARSCHNER_LOBB_ALPHA);
+    let r = (x * x + y * y).sqrt();
+    let rho_r = (2.0 * PI * fm * (PI * r / 2.0).cos()).cos();
+    (1.0 - (PI * z / 2.0).sin() + alpha * (1.0 + rho_r)) / (2.0 * (1.0 + alpha))
+}
+
+/// Samples [`marschner_lobb_value`] on `n^3` points spanning `[-1, 1]^3`
+/// inclusive (`x_i = -1 + 2 i / (n - 1)`), quantized as
+/// `round(rho * (2^bits - 1))`, spacing 1 on every axis. The paper's standard
+/// sampling is `n = 41`. Errors if `n < 2`, `n^3` is too large, or `bits` is
+/// not 8 or 16.
+pub fn marschner_lobb(n: u32, bits: u8) -> Result<Volume, VolumeError> {
+    if n < 2 {
+        return Err(VolumeError::Invalid(format!(
+            "Marschner-Lobb needs n >= 2 samples per axis, got {n}"
+        )));
+    }
+    let max = f64::from(max_raw(bits)?);
+    // -1 + 2i/(n-1), written as (2i - (n-1)) / (n-1) so that the exact
+    // integer numerator makes x_{n-1-i} == -x_i bit for bit: the sampled
+    // volume is then exactly symmetric under x -> -x and x <-> y.
+    let coord = |i: u32| (2.0 * f64::from(i) - f64::from(n - 1)) / f64::from(n - 1);
+    from_fn([n; 3], [1.0; 3], bits, |x, y, z| {
+        // Clamp guards against rounding a hair outside [0, 1].
+        let rho = marschner_lobb_value(coord(x), coord(y), coord(z)).clamp(0.0, 1.0);
+        (rho * max).round()
+    })
+}
+
+/// A volume of `dims` (spacing 1) where every voxel is `value`. Errors if
+/// `value >= 2^bits` or the dims are invalid.
+pub fn constant(dims: [u32; 3], bits: u8, value: u16) -> Result<Volume, VolumeError> {
+    from_fn(dims, [1.0; 3], bits, |_, _, _| f64::from(value))
+}
+
+/// A linear ramp along `axis` (0 = x, 1 = y, 2 = z), spacing 1:
+/// `value(i, j, k) = round(offset + slope * coord[axis])` where `coord` is the
+/// voxel index. Errors if `axis > 2`, `offset` or `slope` is not finite, or
+/// any value leaves `0..=2^bits - 1`.
+pub fn linear_ramp(
+    dims: [u32; 3],
+    bits: u8,
+    axis: usize,
+    offset: f64,
+    slope: f64,
+) -> Result<Volume, VolumeError> {
+    if axis > 2 {
+        return Err(VolumeError::Invalid(format!(
+            "ramp axis must be 0, 1 or 2, got {axis}"
+        )));
+    }
+    if !(offset.is_finite() && slope.is_finite()) {
+        return Err(VolumeError::Invalid(format!(
+            "ramp offset {offset} and slope {slope} must be finite"
+        )));
+    }
+    from_fn(dims, [1.0; 3], bits, |x, y, z| {
+        (offset + slope * f64::from([x, y, z][axis])).round()
+    })
+}
+
+/// A soft-edged ball, for anisotropy tests:
+/// `value = round(max * clamp(0.5 + (radius - dist) / (2 edge), 0, 1))`,
+/// where `max = 2^bits - 1` and `dist` is the world-space (spacing-scaled)
+/// distance of the voxel centre from the volume centre, the point midway
+/// between the first and last voxel centres. The value crosses `max / 2` at
+/// `dist == radius` and ramps linearly over a shell `edge` thick.
+/// Errors unless `radius` is finite and `edge` is finite and `> 0`.
+pub fn sphere(
+    dims: [u32; 3],
+    spacing: [f64; 3],
+    bits: u8,
+    radius: f64,
+    edge: f64,
+) -> Result<Volume, VolumeError> {
+    if !(radius.is_finite() && edge.is_finite() && edge > 0.0) {
+        return Err(VolumeError::Invalid(format!(
+            "sphere radius {radius} must be finite and edge {edge} finite and > 0"
+        )));
+    }
+    let max = f64::from(max_raw(bits)?);
+    let centre = [0, 1, 2].map(|a| f64::from(dims[a].saturating_sub(1)) / 2.0);
+    from_fn(dims, spacing, bits, |x, y, z| {
+        let d2: f64 = [x, y, z]
+            .iter()
+            .enumerate()
+            .map(|(a, &i)| ((f64::from(i) - centre[a]) * spacing[a]).powi(2))
+            .sum();
+        let t = 0.5 + (radius - d2.sqrt()) / (2.0 * edge);
+        (max * t.clamp(0.0, 1.0)).round()
+    })
+}
+
+/// First slice (z index) of the shipped "Jaw" crop within
+/// `headsq_64x64x93_u16le.raw`; see `scenes/data/README.md` for the reasoning.
+pub const JAW_Z_START: u32 = 29;
+/// Number of slices in the "Jaw" crop (the paper's Jaw is 64^3).
+pub const JAW_Z_SIZE: u32 = 64;
+/// Raw window `[lo, hi]` mapped onto 0..=255 for the "Jaw" crop.
+pub const JAW_WINDOW: (f64, f64) = (0.0, 3926.0);
+
+/// Crops `[start, start + size)` and then [`Volume::requantize`]s the window
+/// `[lo, hi]` to `bits`: the one operation used to derive a shipped,
+/// lower-precision data set from a full scan.
+pub fn crop_requantize(
+    vol: &Volume,
+    start: [u32; 3],
+    size: [u32; 3],
+    window: (f64, f64),
+    bits: u8,
+) -> Result<Volume, VolumeError> {
+    vol.crop(start, size)?.requantize(window.0, window.1, bits)
+}
+
+/// Derives the shipped 64^3 8-bit "Jaw" from the full
+/// `headsq_64x64x93_u16le` CT: slices `JAW_Z_START .. JAW_Z_START + 64` with x
+/// and y whole, window [`JAW_WINDOW`] to 8 bits. Errors if `full` is not a
+/// 64x64x93 16-bit volume.
+pub fn jaw_from_headsq(full: &Volume) -> Result<Volume, VolumeError> {
+    if full.dims != [64, 64, 93] || full.bits != 16 {
+        return Err(VolumeError::Invalid(format!(
+            "expected the 64x64x93 16-bit headsq CT, got {}x{}x{} at {} bits",
+            full.dims[0], full.dims[1], full.dims[2], full.bits
+        )));
+    }
+    crop_requantize(
+        full,
+        [0, 0, JAW_Z_START],
+        [64, 64, JAW_Z_SIZE],
+        JAW_WINDOW,
+        8,
+    )
+}

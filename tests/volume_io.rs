@@ -1,0 +1,942 @@
+//! Integration tests for the volume type, the synthetic volumes, the raw and
+//! MetaImage readers/writers, and the shipped data in `scenes/data`.
+//!
+//! Bad inputs are written to a fresh folder under `std::env::temp_dir()`;
+//! every error test checks both the variant and that the message names the
+//! file and the problem. The jaw-regeneration test needs the source CT in
+//! `../shared/data` beside the crate and fails (rather than skipping) when it
+//! is missing, so a broken checkout cannot pass silently.
+
+use std::path::{Path, PathBuf};
+
+use precast::formats::mhd;
+use precast::formats::raw::{self, RawSpec};
+use precast::formats::{read_path, Endian, ScalarType};
+use precast::volume::{
+    checked_voxel_count, constant, jaw_from_headsq, linear_ramp, marschner_lobb,
+    marschner_lobb_value, sphere, Volume, VolumeError, JAW_WINDOW, JAW_Z_SIZE, JAW_Z_START,
+};
+
+/// A fresh, empty folder for one test.
+fn temp_dir(test: &str) -> PathBuf {
+    let dir =
+        std::env::temp_dir().join(format!("precast-volume-io-{}-{}", std::process::id(), test));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn data_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/data")
+}
+
+/// Asserts `err` is a `Format` error for the file called `file` whose
+/// message contains every one of `needles`.
+fn assert_format(err: VolumeError, file: &str, needles: &[&str]) {
+    let text = err.to_string();
+    match &err {
+        VolumeError::Format { path, .. } => assert!(
+            path.ends_with(file),
+            "error path {} should be {file}: {text}",
+            path.display()
+        ),
+        other => panic!("expected a Format error naming {file}, got {other:?}"),
+    }
+    assert!(text.contains(file), "message should name {file}: {text}");
+    for n in needles {
+        assert!(text.contains(n), "message should contain {n:?}: {text}");
+    }
+}
+
+/// Asserts `err` is an `Io` error for the file called `file`.
+fn assert_io(err: VolumeError, file: &str, kind: std::io::ErrorKind) {
+    let text = err.to_string();
+    match &err {
+        VolumeError::Io { path, source } => {
+            assert!(path.ends_with(file), "path {} != {file}", path.display());
+            assert_eq!(source.kind(), kind, "{text}");
+        }
+        other => panic!("expected an Io error naming {file}, got {other:?}"),
+    }
+    assert!(text.contains(file), "message should name {file}: {text}");
+}
+
+fn assert_invalid(err: VolumeError, needle: &str) {
+    match &err {
+        VolumeError::Invalid(msg) => assert!(msg.contains(needle), "{msg:?} lacks {needle:?}"),
+        other => panic!("expected Invalid containing {needle:?}, got {other:?}"),
+    }
+}
+
+/// A 16-bit pattern whose bytes differ, so byte-order mistakes show.
+fn pattern(dims: [u32; 3], bits: u8, spacing: [f64; 3]) -> Volume {
+    let n = checked_voxel_count(dims).unwrap();
+    let mask = if bits == 8 { 0xff } else { 0xffff };
+    let data = (0..n)
+        .map(|i| ((i.wrapping_mul(2_654_435_761) >> 7) & mask) as u16)
+        .collect();
+    Volume::new(dims, spacing, bits, data).unwrap()
+}
+
+fn write_header(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// A valid 4x3x2 MET_UCHAR header with `extra` lines spliced in before
+/// `ElementDataFile`, and its 24-byte data file.
+fn header_with(dir: &Path, name: &str, lines: &[&str]) -> PathBuf {
+    std::fs::write(dir.join("d.raw"), [7u8; 24]).unwrap();
+    let mut text = String::new();
+    for l in lines {
+        text.push_str(l);
+        text.push('\n');
+    }
+    write_header(dir, name, &text)
+}
+
+const GOOD: [&str; 5] = [
+    "NDims = 3",
+    "DimSize = 4 3 2",
+    "ElementSpacing = 1 1 1",
+    "ElementType = MET_UCHAR",
+    "ElementDataFile = d.raw",
+];
+
+/// `GOOD` with the line starting with `key` replaced by `line` (or removed
+/// when `line` is empty).
+fn good_with(key: &str, line: &str) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for l in GOOD {
+        if l.starts_with(key) {
+            if !line.is_empty() {
+                out.push(line.to_string());
+            }
+        } else {
+            out.push(l.to_string());
+        }
+    }
+    out
+}
+
+fn header_lines(dir: &Path, name: &str, lines: &[String]) -> PathBuf {
+    let refs: Vec<&str> = lines.iter().map(String::as_str).collect();
+    header_with(dir, name, &refs)
+}
+
+// ---------------------------------------------------------------- Volume
+
+#[test]
+fn volume_new_validates() {
+    let ok = Volume::new([2, 1, 1], [1.0, 2.0, 3.0], 8, vec![0, 255]).unwrap();
+    assert_eq!(ok.voxel_count(), 2);
+    assert_eq!(ok.max_value(), 255.0);
+    assert_eq!(ok.min_spacing(), 1.0);
+    assert_eq!(ok.min_max(), (0, 255));
+
+    assert_invalid(
+        Volume::new([0, 1, 1], [1.0; 3], 8, vec![]).unwrap_err(),
+        "zero",
+    );
+    assert_invalid(
+        Volume::new([2, 1, 1], [1.0; 3], 12, vec![0, 0]).unwrap_err(),
+        "bits",
+    );
+    assert_invalid(
+        Volume::new([2, 1, 1], [1.0; 3], 8, vec![0]).unwrap_err(),
+        "data has 1 values",
+    );
+    assert_invalid(
+        Volume::new([2, 1, 1], [1.0; 3], 8, vec![0, 256]).unwrap_err(),
+        "256",
+    );
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert_invalid(
+            Volume::new([1, 1, 1], [1.0, bad, 1.0], 8, vec![0]).unwrap_err(),
+            "spacing",
+        );
+    }
+    assert_eq!(
+        Volume::new([1, 1, 1], [1.0; 3], 16, vec![65535])
+            .unwrap()
+            .max_value(),
+        65535.0
+    );
+}
+
+#[test]
+fn voxel_count_limits() {
+    assert_eq!(checked_voxel_count([2048, 1024, 1024]).unwrap(), 1 << 31);
+    assert_invalid(
+        checked_voxel_count([2048, 1024, 1025]).unwrap_err(),
+        "exceed",
+    );
+    assert_invalid(checked_voxel_count([u32::MAX; 3]).unwrap_err(), "exceed");
+    assert_invalid(checked_voxel_count([100_000; 3]).unwrap_err(), "exceed");
+    assert_invalid(checked_voxel_count([5, 0, 5]).unwrap_err(), "zero");
+}
+
+#[test]
+fn get_clamps_to_edge() {
+    let v = linear_ramp([4, 3, 2], 8, 0, 10.0, 1.0).unwrap();
+    assert_eq!(v.get(0, 0, 0), 10.0);
+    assert_eq!(v.get(3, 2, 1), 13.0);
+    assert_eq!(v.get(-5, 0, 0), 10.0);
+    assert_eq!(v.get(99, -1, 7), 13.0);
+    assert_eq!(v.get(i64::MIN, i64::MAX, i64::MIN), 10.0);
+    let z = linear_ramp([2, 2, 3], 8, 2, 0.0, 5.0).unwrap();
+    assert_eq!(z.get(0, 0, 2), 10.0);
+    assert_eq!(z.get(0, 0, 100), 10.0);
+    assert_eq!(z.get(1, 1, -100), 0.0);
+}
+
+#[test]
+fn crop_keeps_spacing_and_checks_range() {
+    let v = pattern([5, 4, 3], 16, [0.5, 0.25, 2.0]);
+    let c = v.crop([1, 2, 1], [3, 2, 2]).unwrap();
+    assert_eq!(c.dims, [3, 2, 2]);
+    assert_eq!(c.spacing, v.spacing);
+    assert_eq!(c.bits, 16);
+    for z in 0..2 {
+        for y in 0..2 {
+            for x in 0..3 {
+                assert_eq!(c.get(x, y, z), v.get(x + 1, y + 2, z + 1));
+            }
+        }
+    }
+    assert_eq!(v.crop([0; 3], v.dims).unwrap(), v);
+    assert_invalid(v.crop([3, 0, 0], [3, 1, 1]).unwrap_err(), "axis 0");
+    assert_invalid(v.crop([0, 0, 0], [1, 0, 1]).unwrap_err(), "axis 1");
+    assert_invalid(v.crop([0, 0, u32::MAX], [1, 1, 2]).unwrap_err(), "axis 2");
+}
+
+#[test]
+fn requantize_rounds_and_clamps() {
+    let v = Volume::new([6, 1, 1], [1.0; 3], 16, vec![0, 100, 150, 175, 200, 60000]).unwrap();
+    let q = v.requantize(100.0, 200.0, 8).unwrap();
+    assert_eq!(q.bits, 8);
+    // (150-100)/100*255 = 127.5 rounds away from zero; 175 -> 191.25.
+    assert_eq!(q.data, vec![0, 0, 128, 191, 255, 255]);
+    let back = q.requantize(0.0, 255.0, 16).unwrap();
+    assert_eq!(back.data[2], (128.0f64 / 255.0 * 65535.0).round() as u16);
+    assert_invalid(v.requantize(5.0, 5.0, 8).unwrap_err(), "hi > lo");
+    assert_invalid(v.requantize(5.0, 1.0, 8).unwrap_err(), "hi > lo");
+    assert_invalid(v.requantize(f64::NAN, 1.0, 8).unwrap_err(), "hi > lo");
+    assert_invalid(v.requantize(0.0, 1.0, 4).unwrap_err(), "bits");
+}
+
+#[test]
+fn le_bytes_for_upload() {
+    let v8 = Volume::new([3, 1, 1], [1.0; 3], 8, vec![1, 2, 255]).unwrap();
+    assert_eq!(v8.to_le_bytes(), vec![1, 2, 255]);
+    let v16 = Volume::new([2, 1, 1], [1.0; 3], 16, vec![0x1234, 0xabcd]).unwrap();
+    assert_eq!(v16.to_le_bytes(), vec![0x34, 0x12, 0xcd, 0xab]);
+}
+
+// ------------------------------------------------------- synthetic volumes
+
+/// Marschner & Lobb 1994, written out again here independently of the
+/// library: -1 + 2i/(n-1) coordinates, f_M = 6, alpha = 0.25.
+fn ml_reference(n: u32, i: u32, j: u32, k: u32) -> f64 {
+    let pi = std::f64::consts::PI;
+    let c = |i: u32| -1.0 + 2.0 * i as f64 / (n - 1) as f64;
+    let (x, y, z) = (c(i), c(j), c(k));
+    let rho_r = |r: f64| (2.0 * pi * 6.0 * (pi * r / 2.0).cos()).cos();
+    (1.0 - (pi * z / 2.0).sin() + 0.25 * (1.0 + rho_r((x * x + y * y).sqrt()))) / (2.0 * 1.25)
+}
+
+#[test]
+fn marschner_lobb_matches_formula() {
+    let v = marschner_lobb(41, 8).unwrap();
+    assert_eq!(v.dims, [41; 3]);
+    assert_eq!(v.spacing, [1.0; 3]);
+    assert_eq!(v.bits, 8);
+    // Known closed forms: centre r = 0, z = 0 gives (1 + 0.5) / 2.5 = 0.6.
+    assert_eq!(v.get(20, 20, 20), 153.0);
+    assert_eq!(v.get(20, 20, 0), 255.0); // z = -1: (2 + 0.5) / 2.5 = 1
+    assert_eq!(v.get(20, 20, 40), 51.0); // z = +1: 0.5 / 2.5 = 0.2
+    for &(i, j, k) in &[
+        (0, 0, 0),
+        (40, 40, 40),
+        (10, 25, 3),
+        (7, 33, 38),
+        (31, 2, 19),
+        (13, 13, 27),
+    ] {
+        let expect = (255.0 * ml_reference(41, i, j, k)).round();
+        assert_eq!(
+            v.get(i as i64, j as i64, k as i64),
+            expect,
+            "at {i},{j},{k}"
+        );
+    }
+    // The 16-bit sampling agrees with the same reference.
+    let w = marschner_lobb(17, 16).unwrap();
+    for &(i, j, k) in &[(0, 0, 0), (3, 9, 14), (16, 1, 8)] {
+        let expect = (65535.0 * ml_reference(17, i, j, k)).round();
+        assert_eq!(w.get(i as i64, j as i64, k as i64), expect);
+    }
+    // The continuous function against the reference, away from the grid.
+    for &(x, y, z) in &[
+        (0.3f64, -0.7f64, 0.1f64),
+        (-0.99, 0.05, -0.5),
+        (0.0, 0.0, 0.77),
+    ] {
+        let pi = std::f64::consts::PI;
+        let r: f64 = (x * x + y * y).sqrt();
+        let rho_r = (12.0 * pi * (pi * r / 2.0).cos()).cos();
+        let expect = (1.0 - (pi * z / 2.0).sin() + 0.25 * (1.0 + rho_r)) / 2.5;
+        assert!((marschner_lobb_value(x, y, z) - expect).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn marschner_lobb_range_and_symmetry() {
+    let n = 41;
+    let v = marschner_lobb(n, 8).unwrap();
+    let (lo, hi) = v.min_max();
+    assert!(hi <= 255);
+    // The signal really spans the range (not all one value).
+    assert!(lo < 10 && hi > 245, "range {lo}..{hi}");
+    let last = i64::from(n - 1);
+    for k in 0..=last {
+        for j in 0..=last {
+            for i in 0..=last {
+                let a = v.get(i, j, k);
+                assert_eq!(a, v.get(last - i, j, k), "x -> -x at {i},{j},{k}");
+                assert_eq!(a, v.get(i, last - j, k), "y -> -y at {i},{j},{k}");
+                assert_eq!(a, v.get(j, i, k), "x <-> y at {i},{j},{k}");
+            }
+        }
+    }
+    // Not symmetric in z: the sin term makes low z bright.
+    assert!(v.get(20, 20, 0) > v.get(20, 20, last));
+    assert_invalid(marschner_lobb(1, 8).unwrap_err(), "n >= 2");
+    assert_invalid(marschner_lobb(8, 12).unwrap_err(), "bits");
+    assert_invalid(marschner_lobb(100_000, 8).unwrap_err(), "exceed");
+}
+
+#[test]
+fn constant_volume() {
+    let v = constant([3, 4, 5], 16, 1000).unwrap();
+    assert_eq!(v.voxel_count(), 60);
+    assert!(v.data.iter().all(|&x| x == 1000));
+    assert_eq!(v.min_max(), (1000, 1000));
+    assert_eq!(v.spacing, [1.0; 3]);
+    assert_eq!(constant([1, 1, 1], 8, 255).unwrap().data, vec![255]);
+    assert_invalid(constant([1, 1, 1], 8, 256).unwrap_err(), "256");
+    assert_invalid(constant([1, 0, 1], 8, 0).unwrap_err(), "zero");
+}
+
+#[test]
+fn linear_ramp_volume() {
+    for axis in 0..3 {
+        let v = linear_ramp([5, 6, 7], 8, axis, 3.0, 2.5).unwrap();
+        for z in 0..7i64 {
+            for y in 0..6i64 {
+                for x in 0..5i64 {
+                    let c = [x, y, z][axis] as f64;
+                    assert_eq!(v.get(x, y, z), (3.0 + 2.5 * c).round());
+                }
+            }
+        }
+    }
+    let down = linear_ramp([10, 1, 1], 16, 0, 65535.0, -1000.0).unwrap();
+    assert_eq!(down.get(0, 0, 0), 65535.0);
+    assert_eq!(down.get(9, 0, 0), 56535.0);
+    assert_invalid(
+        linear_ramp([10, 1, 1], 8, 0, 0.0, 30.0).unwrap_err(),
+        "outside",
+    );
+    assert_invalid(
+        linear_ramp([10, 1, 1], 8, 0, -1.0, 0.0).unwrap_err(),
+        "outside",
+    );
+    assert_invalid(linear_ramp([1, 1, 1], 8, 3, 0.0, 0.0).unwrap_err(), "axis");
+    assert_invalid(
+        linear_ramp([1, 1, 1], 8, 0, f64::NAN, 0.0).unwrap_err(),
+        "finite",
+    );
+}
+
+#[test]
+fn sphere_volume() {
+    // Isotropic: centre full, corners empty, half value at the radius.
+    let v = sphere([21, 21, 21], [1.0; 3], 8, 6.0, 2.0).unwrap();
+    assert_eq!(v.get(10, 10, 10), 255.0);
+    assert_eq!(v.get(0, 0, 0), 0.0);
+    assert_eq!(v.get(16, 10, 10), 128.0); // dist 6 = radius: round(127.5)
+    assert_eq!(v.get(10, 4, 10), 128.0);
+    assert_eq!(v.get(10, 10, 17), 64.0); // dist 7: round(255 * 0.25)
+                                         // Symmetric about the centre on every axis.
+    for (x, y, z) in [(3, 7, 12), (15, 2, 9), (10, 20, 0)] {
+        let a = v.get(x, y, z);
+        assert_eq!(a, v.get(20 - x, y, z));
+        assert_eq!(a, v.get(x, 20 - y, z));
+        assert_eq!(a, v.get(x, y, 20 - z));
+        assert_eq!(a, v.get(y, x, z));
+    }
+    // Anisotropic: z spacing 2 reaches the radius in half as many voxels.
+    let a = sphere([21, 21, 21], [1.0, 1.0, 2.0], 8, 6.0, 1.0).unwrap();
+    assert_eq!(a.spacing, [1.0, 1.0, 2.0]);
+    assert_eq!(a.get(16, 10, 10), 128.0);
+    assert_eq!(a.get(10, 10, 13), 128.0);
+    assert_eq!(a.get(10, 10, 14), 0.0);
+    assert_eq!(a.get(10, 10, 12), 255.0);
+    // Even dims: the centre lies between voxels.
+    let e = sphere([4, 4, 4], [1.0; 3], 16, 10.0, 1.0).unwrap();
+    assert!(e.data.iter().all(|&x| x == 65535));
+    assert_invalid(
+        sphere([4, 4, 4], [1.0; 3], 8, 1.0, 0.0).unwrap_err(),
+        "edge",
+    );
+    assert_invalid(
+        sphere([4, 4, 4], [1.0, -1.0, 1.0], 8, 1.0, 1.0).unwrap_err(),
+        "spacing",
+    );
+}
+
+// ---------------------------------------------------------------- raw I/O
+
+#[test]
+fn raw_round_trip_all_types_and_endians() {
+    let dir = temp_dir("raw_round_trip");
+    for (bits, scalar) in [(8, ScalarType::U8), (16, ScalarType::U16)] {
+        for endian in [Endian::Little, Endian::Big] {
+            let vol = pattern([7, 5, 3], bits, [0.1, 3.2, 1.5]);
+            let path = dir.join(format!("v{bits}_{endian:?}.raw"));
+            raw::write(&path, &vol, endian).unwrap();
+            let bytes = std::fs::read(&path).unwrap();
+            assert_eq!(bytes.len() as u64, vol.voxel_count() * (bits as u64 / 8));
+            if bits == 16 {
+                let first = match endian {
+                    Endian::Little => vol.data[1].to_le_bytes(),
+                    Endian::Big => vol.data[1].to_be_bytes(),
+                };
+                assert_eq!(&bytes[2..4], &first[..]);
+            }
+            let spec = RawSpec {
+                dims: vol.dims,
+                scalar,
+                endian,
+                spacing: vol.spacing,
+                header_bytes: 0,
+            };
+            let back = raw::read(&path, &spec).unwrap();
+            assert_eq!(back, vol);
+
+            // The same data behind a 13-byte header.
+            let with_header = dir.join(format!("h{bits}_{endian:?}.raw"));
+            let mut b = vec![0xEEu8; 13];
+            b.extend_from_slice(&bytes);
+            std::fs::write(&with_header, b).unwrap();
+            let spec = RawSpec {
+                header_bytes: 13,
+                ..spec
+            };
+            assert_eq!(raw::read(&with_header, &spec).unwrap(), vol);
+        }
+    }
+    // Big- and little-endian files of 16-bit data differ.
+    assert_ne!(
+        std::fs::read(dir.join("v16_Little.raw")).unwrap(),
+        std::fs::read(dir.join("v16_Big.raw")).unwrap()
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn spec(dims: [u32; 3], scalar: ScalarType) -> RawSpec {
+    RawSpec {
+        dims,
+        scalar,
+        endian: Endian::Little,
+        spacing: [1.0; 3],
+        header_bytes: 0,
+    }
+}
+
+#[test]
+fn raw_bad_inputs() {
+    let dir = temp_dir("raw_bad");
+    let p = dir.join("short.raw");
+    std::fs::write(&p, [0u8; 100]).unwrap();
+
+    // Truncated: 5x5x5 u8 needs 125 bytes.
+    let e = raw::read(&p, &spec([5, 5, 5], ScalarType::U8)).unwrap_err();
+    assert_format(
+        e,
+        "short.raw",
+        &["truncated", "expected 125 bytes", "has 100 bytes"],
+    );
+    // 16-bit doubles the need.
+    let e = raw::read(&p, &spec([10, 6, 1], ScalarType::U16)).unwrap_err();
+    assert_format(
+        e,
+        "short.raw",
+        &["truncated", "expected 120 bytes", "of 2 bytes"],
+    );
+    // Too long: dims disagree with the file size the other way.
+    let e = raw::read(&p, &spec([9, 11, 1], ScalarType::U8)).unwrap_err();
+    assert_format(
+        e,
+        "short.raw",
+        &["longer", "expected 99 bytes", "has 100 bytes"],
+    );
+    // Header bytes count towards the expected size.
+    let s = RawSpec {
+        header_bytes: 10,
+        ..spec([10, 10, 1], ScalarType::U8)
+    };
+    let e = raw::read(&p, &s).unwrap_err();
+    assert_format(e, "short.raw", &["expected 110 bytes", "10 header bytes"]);
+    let s = RawSpec {
+        header_bytes: u64::MAX,
+        ..spec([10, 10, 1], ScalarType::U8)
+    };
+    assert_format(raw::read(&p, &s).unwrap_err(), "short.raw", &["overflow"]);
+
+    // Enormous dims fail at once, before touching (or allocating for) the file.
+    let t = std::time::Instant::now();
+    for dims in [[100_000; 3], [u32::MAX; 3], [2048, 1024, 1025]] {
+        let e = raw::read(&p, &spec(dims, ScalarType::U16)).unwrap_err();
+        assert_format(e, "short.raw", &["exceed", "voxels"]);
+    }
+    // Exactly MAX_VOXELS is allowed, and then fails on the file length
+    // without allocating 4 GiB.
+    let e = raw::read(&p, &spec([2048, 1024, 1024], ScalarType::U16)).unwrap_err();
+    assert_format(e, "short.raw", &["truncated", "expected 4294967296 bytes"]);
+    assert!(
+        t.elapsed().as_secs() < 2,
+        "size checks must not read or allocate"
+    );
+    // Validation happens before the file is opened.
+    let e = raw::read(&dir.join("nope.raw"), &spec([100_000; 3], ScalarType::U8)).unwrap_err();
+    assert_format(e, "nope.raw", &["exceed"]);
+
+    // Zero dim.
+    let e = raw::read(&p, &spec([0, 10, 10], ScalarType::U8)).unwrap_err();
+    assert_format(e, "short.raw", &["zero"]);
+    // Bad spacing.
+    for bad in [0.0, -2.0, f64::NAN, f64::NEG_INFINITY] {
+        let s = RawSpec {
+            spacing: [1.0, 1.0, bad],
+            ..spec([10, 10, 1], ScalarType::U8)
+        };
+        assert_format(raw::read(&p, &s).unwrap_err(), "short.raw", &["spacing"]);
+    }
+    // Missing file.
+    let e = raw::read(&dir.join("missing.raw"), &spec([1, 1, 1], ScalarType::U8)).unwrap_err();
+    assert_io(e, "missing.raw", std::io::ErrorKind::NotFound);
+    // read_path refuses raw files and says what to do instead.
+    assert_format(read_path(&p).unwrap_err(), "short.raw", &["raw parameters"]);
+    // Writing an impossible volume (fields edited past the invariants).
+    let mut v = constant([1, 1, 1], 8, 0).unwrap();
+    v.bits = 12;
+    assert_format(
+        raw::write(&dir.join("w.raw"), &v, Endian::Little).unwrap_err(),
+        "w.raw",
+        &["12 bits"],
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+// ---------------------------------------------------------- MetaImage I/O
+
+#[test]
+fn mhd_round_trip() {
+    let dir = temp_dir("mhd_round_trip");
+    for bits in [8, 16] {
+        let vol = pattern([9, 4, 6], bits, [0.1, 3.2, 1.0 / 3.0]);
+        let path = dir.join(format!("vol{bits}.mhd"));
+        mhd::write(&path, &vol).unwrap();
+        assert!(dir.join(format!("vol{bits}.raw")).exists());
+        assert_eq!(mhd::read(&path).unwrap(), vol);
+        assert_eq!(read_path(&path).unwrap(), vol);
+        // Single-file .mha with LOCAL data.
+        let mha = dir.join(format!("vol{bits}.MHA"));
+        mhd::write(&mha, &vol).unwrap();
+        let text = std::fs::read(&mha).unwrap();
+        assert!(text.windows(23).any(|w| w == b"ElementDataFile = LOCAL"));
+        assert_eq!(read_path(&mha).unwrap(), vol);
+    }
+    assert_format(
+        mhd::write(&dir.join("x.raw"), &constant([1, 1, 1], 8, 0).unwrap()).unwrap_err(),
+        "x.raw",
+        &[".raw"],
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn mhd_header_variants() {
+    let dir = temp_dir("mhd_variants");
+    // Big endian 16-bit via BinaryDataByteOrderMSB, a 5-byte HeaderSize,
+    // CRLF line endings, extra spaces, unknown keys and ElementSize fallback.
+    let vals: Vec<u16> = (0..8).map(|i| 0x0102 * i + 3).collect();
+    let mut bytes = vec![9u8; 5];
+    for v in &vals {
+        bytes.extend_from_slice(&v.to_be_bytes());
+    }
+    std::fs::write(dir.join("be.dat"), &bytes).unwrap();
+    write_header(
+        &dir,
+        "be.mhd",
+        "ObjectType = Image\r\nNDims=3\r\n  DimSize =  2 2   2 \r\nAnatomicalOrientation = RAI\r\n\
+         ElementSize = 0.5 0.5 2\r\nElementType = MET_USHORT\r\nBinaryDataByteOrderMSB = True\r\n\
+         BinaryData = True\r\nCompressedData = False\r\nHeaderSize = 5\r\nElementDataFile = be.dat\r\n",
+    );
+    let v = mhd::read(&dir.join("be.mhd")).unwrap();
+    assert_eq!(v.dims, [2, 2, 2]);
+    assert_eq!(v.spacing, [0.5, 0.5, 2.0]);
+    assert_eq!(v.bits, 16);
+    assert_eq!(v.data, vals);
+
+    // HeaderSize = -1: the data is the last bytes; ElementSpacing wins over
+    // ElementSize; no spacing at all means 1 1 1.
+    write_header(
+        &dir,
+        "tail.mhd",
+        "NDims = 3\nDimSize = 2 2 2\nElementSize = 9 9 9\nElementSpacing = 1 2 3\n\
+         ElementType = MET_USHORT\nElementByteOrderMSB = True\nHeaderSize = -1\nElementDataFile = be.dat",
+    );
+    let t = mhd::read(&dir.join("tail.mhd")).unwrap();
+    assert_eq!(t.spacing, [1.0, 2.0, 3.0]);
+    assert_eq!(t.data, vals);
+    std::fs::write(dir.join("d.raw"), [7u8; 24]).unwrap();
+    let p = header_lines(&dir, "nospacing.mhd", &good_with("ElementSpacing", ""));
+    assert_eq!(mhd::read(&p).unwrap().spacing, [1.0; 3]);
+
+    // A hand-made .mha: data right after the header line.
+    let mut mha =
+        b"NDims = 3\nDimSize = 3 1 1\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n".to_vec();
+    mha.extend_from_slice(&[1, 2, 250]);
+    std::fs::write(dir.join("local.mha"), &mha).unwrap();
+    assert_eq!(
+        mhd::read(&dir.join("local.mha")).unwrap().data,
+        vec![1, 2, 250]
+    );
+    // ... with one byte missing.
+    mha.pop();
+    std::fs::write(dir.join("short.mha"), &mha).unwrap();
+    assert_format(
+        mhd::read(&dir.join("short.mha")).unwrap_err(),
+        "short.mha",
+        &["truncated", "expected 77 bytes", "has 76 bytes"],
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn mhd_bad_inputs() {
+    let dir = temp_dir("mhd_bad");
+    let read = |name: &str| mhd::read(&dir.join(name)).unwrap_err();
+
+    // Baseline sanity: the good header reads.
+    let p = header_with(&dir, "good.mhd", &GOOD);
+    assert_eq!(mhd::read(&p).unwrap().data, vec![7; 24]);
+
+    // Spacing: negative, zero, NaN, infinite, not a number, wrong count.
+    for (i, bad) in ["1 -1 1", "0 1 1", "1 1 NaN", "inf 1 1", "1 one 1", "1 1"]
+        .iter()
+        .enumerate()
+    {
+        let name = format!("spacing{i}.mhd");
+        header_lines(
+            &dir,
+            &name,
+            &good_with("ElementSpacing", &format!("ElementSpacing = {bad}")),
+        );
+        assert_format(read(&name), &name, &["ElementSpacing", bad]);
+    }
+    header_lines(
+        &dir,
+        "size.mhd",
+        &good_with("ElementSpacing", "ElementSize = 1 0 1"),
+    );
+    assert_format(read("size.mhd"), "size.mhd", &["ElementSize", "> 0"]);
+
+    // Element types.
+    header_lines(
+        &dir,
+        "float.mhd",
+        &good_with("ElementType", "ElementType = MET_FLOAT"),
+    );
+    assert_format(
+        read("float.mhd"),
+        "float.mhd",
+        &["unsupported element type MET_FLOAT"],
+    );
+    header_lines(
+        &dir,
+        "lower.mhd",
+        &good_with("ElementType", "ElementType = met_uchar"),
+    );
+    assert_format(
+        read("lower.mhd"),
+        "lower.mhd",
+        &["unsupported element type met_uchar"],
+    );
+    header_lines(&dir, "notype.mhd", &good_with("ElementType", ""));
+    assert_format(read("notype.mhd"), "notype.mhd", &["missing ElementType"]);
+
+    // Dimensionality and dims.
+    header_lines(&dir, "ndims2.mhd", &good_with("NDims", "NDims = 2"));
+    assert_format(read("ndims2.mhd"), "ndims2.mhd", &["NDims = 2", "3-D"]);
+    header_lines(&dir, "nondims.mhd", &good_with("NDims", ""));
+    assert_format(read("nondims.mhd"), "nondims.mhd", &["missing NDims"]);
+    header_lines(&dir, "dim0.mhd", &good_with("DimSize", "DimSize = 4 0 2"));
+    assert_format(read("dim0.mhd"), "dim0.mhd", &["DimSize", "'0'"]);
+    header_lines(
+        &dir,
+        "dimneg.mhd",
+        &good_with("DimSize", "DimSize = 4 -3 2"),
+    );
+    assert_format(read("dimneg.mhd"), "dimneg.mhd", &["DimSize", "'-3'"]);
+    header_lines(&dir, "dim2.mhd", &good_with("DimSize", "DimSize = 4 3"));
+    assert_format(
+        read("dim2.mhd"),
+        "dim2.mhd",
+        &["expected 3 values", "found 2"],
+    );
+    header_lines(&dir, "nodim.mhd", &good_with("DimSize", ""));
+    assert_format(read("nodim.mhd"), "nodim.mhd", &["missing DimSize"]);
+    let t = std::time::Instant::now();
+    header_lines(
+        &dir,
+        "huge.mhd",
+        &good_with("DimSize", "DimSize = 100000 100000 100000"),
+    );
+    assert_format(read("huge.mhd"), "huge.mhd", &["exceed"]);
+    header_lines(
+        &dir,
+        "max.mhd",
+        &good_with("DimSize", "DimSize = 4294967295 4294967295 4294967295"),
+    );
+    assert_format(read("max.mhd"), "max.mhd", &["exceed"]);
+    header_lines(
+        &dir,
+        "big.mhd",
+        &good_with("DimSize", "DimSize = 4294967296 1 1"),
+    );
+    assert_format(read("big.mhd"), "big.mhd", &["'4294967296'"]);
+    assert!(t.elapsed().as_secs() < 2);
+    // Dims that disagree with the data file: the message names the data file.
+    header_lines(
+        &dir,
+        "mismatch.mhd",
+        &good_with("DimSize", "DimSize = 4 3 3"),
+    );
+    assert_format(
+        read("mismatch.mhd"),
+        "d.raw",
+        &["expected 36 bytes", "has 24 bytes"],
+    );
+
+    // ElementDataFile missing, empty, unsupported forms, or pointing nowhere.
+    header_lines(&dir, "nodata.mhd", &good_with("ElementDataFile", ""));
+    assert_format(
+        read("nodata.mhd"),
+        "nodata.mhd",
+        &["missing ElementDataFile"],
+    );
+    header_lines(
+        &dir,
+        "emptydata.mhd",
+        &good_with("ElementDataFile", "ElementDataFile ="),
+    );
+    assert_format(
+        read("emptydata.mhd"),
+        "emptydata.mhd",
+        &["ElementDataFile is empty"],
+    );
+    header_lines(
+        &dir,
+        "list.mhd",
+        &good_with("ElementDataFile", "ElementDataFile = LIST"),
+    );
+    assert_format(read("list.mhd"), "list.mhd", &["LIST"]);
+    header_lines(
+        &dir,
+        "pattern.mhd",
+        &good_with("ElementDataFile", "ElementDataFile = s%03d.raw 1 2 1"),
+    );
+    assert_format(read("pattern.mhd"), "pattern.mhd", &["not supported"]);
+    header_lines(
+        &dir,
+        "gone.mhd",
+        &good_with("ElementDataFile", "ElementDataFile = gone.raw"),
+    );
+    assert_io(read("gone.mhd"), "gone.raw", std::io::ErrorKind::NotFound);
+
+    // Compression and other unsupported encodings.
+    let mut lines = good_with("ElementDataFile", "CompressedData = True");
+    lines.push("ElementDataFile = d.raw".into());
+    header_lines(&dir, "zip.mhd", &lines);
+    assert_format(
+        read("zip.mhd"),
+        "zip.mhd",
+        &["compressed MetaImage not supported yet"],
+    );
+    let mut lines = good_with("ElementDataFile", "BinaryData = False");
+    lines.push("ElementDataFile = d.raw".into());
+    header_lines(&dir, "ascii.mhd", &lines);
+    assert_format(read("ascii.mhd"), "ascii.mhd", &["BinaryData = False"]);
+    let mut lines = good_with("ElementDataFile", "ElementNumberOfChannels = 3");
+    lines.push("ElementDataFile = d.raw".into());
+    header_lines(&dir, "rgb.mhd", &lines);
+    assert_format(read("rgb.mhd"), "rgb.mhd", &["ElementNumberOfChannels = 3"]);
+    let mut lines = good_with("ElementDataFile", "ElementByteOrderMSB = maybe");
+    lines.push("ElementDataFile = d.raw".into());
+    header_lines(&dir, "msb.mhd", &lines);
+    assert_format(read("msb.mhd"), "msb.mhd", &["ElementByteOrderMSB = maybe"]);
+    let mut lines = good_with("ElementDataFile", "ElementByteOrderMSB = True");
+    lines.push("BinaryDataByteOrderMSB = False".into());
+    lines.push("ElementDataFile = d.raw".into());
+    header_lines(&dir, "msb2.mhd", &lines);
+    assert_format(read("msb2.mhd"), "msb2.mhd", &["disagree"]);
+    let mut lines = good_with("ElementDataFile", "HeaderSize = -7");
+    lines.push("ElementDataFile = d.raw".into());
+    header_lines(&dir, "hs.mhd", &lines);
+    assert_format(read("hs.mhd"), "hs.mhd", &["HeaderSize = -7"]);
+    header_lines(
+        &dir,
+        "tube.mhd",
+        &good_with("NDims", "ObjectType = Tube\nNDims = 3"),
+    );
+    assert_format(read("tube.mhd"), "tube.mhd", &["ObjectType = Tube"]);
+
+    // Malformed lines: no '=', duplicate key, keys are case-sensitive.
+    header_lines(&dir, "noeq.mhd", &good_with("NDims", "NDims 3"));
+    assert_format(read("noeq.mhd"), "noeq.mhd", &["line 1", "Key = Value"]);
+    header_lines(&dir, "dup.mhd", &good_with("NDims", "NDims = 3\nNDims = 3"));
+    assert_format(
+        read("dup.mhd"),
+        "dup.mhd",
+        &["line 2", "duplicate key NDims"],
+    );
+    header_lines(&dir, "case.mhd", &good_with("NDims", "ndims = 3"));
+    assert_format(read("case.mhd"), "case.mhd", &["missing NDims"]);
+
+    // Non-UTF-8 bytes in the header.
+    let mut bytes = b"NDims = 3\nDimSize = 4 3 2\nElementType = MET_UCHAR\nComment = caf".to_vec();
+    bytes.extend_from_slice(&[0xE9, 0xFF, b'\n']);
+    bytes.extend_from_slice(b"ElementDataFile = d.raw\n");
+    std::fs::write(dir.join("latin1.mhd"), &bytes).unwrap();
+    assert_format(
+        read("latin1.mhd"),
+        "latin1.mhd",
+        &["line 4", "not valid UTF-8"],
+    );
+    // Binary junk with no newline: bounded read, clear error, no hang.
+    std::fs::write(dir.join("junk.mhd"), vec![b'A'; 3 << 20]).unwrap();
+    assert_format(
+        read("junk.mhd"),
+        "junk.mhd",
+        &["no ElementDataFile in the first 1048576 bytes"],
+    );
+    std::fs::write(dir.join("long.mhd"), "Comment = x\n".repeat(100_000)).unwrap();
+    assert_format(
+        read("long.mhd"),
+        "long.mhd",
+        &["no ElementDataFile in the first"],
+    );
+    let long_value = format!("NDims = 3\nElementType = {}\n", "X".repeat(5000));
+    std::fs::write(dir.join("longvalue.mhd"), long_value).unwrap();
+    assert_format(
+        read("longvalue.mhd"),
+        "longvalue.mhd",
+        &["line 2", "ElementType", "longer than 4096"],
+    );
+    std::fs::write(dir.join("empty.mhd"), b"").unwrap();
+    assert_format(read("empty.mhd"), "empty.mhd", &["missing ElementDataFile"]);
+
+    // A missing header.
+    assert_io(
+        read("absent.mhd"),
+        "absent.mhd",
+        std::io::ErrorKind::NotFound,
+    );
+    assert_io(
+        read_path(&dir.join("absent.mha")).unwrap_err(),
+        "absent.mha",
+        std::io::ErrorKind::NotFound,
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+// ----------------------------------------------------------- shipped data
+
+#[test]
+fn shipped_full_ct() {
+    let path = data_dir().join("headsq_64x64x93_u16le.mhd");
+    let v = read_path(&path).unwrap();
+    assert_eq!(v.dims, [64, 64, 93]);
+    assert_eq!(v.spacing, [3.2, 3.2, 1.5]);
+    assert_eq!(v.bits, 16);
+    assert_eq!(v.min_max(), (0, 3926));
+    // The raw file is the plain little-endian voxel array.
+    let bytes = std::fs::read(data_dir().join("headsq_64x64x93_u16le.raw")).unwrap();
+    assert_eq!(bytes, v.to_le_bytes());
+    // Anatomy sanity: the brightest voxels (teeth, fillings) are in the jaw.
+    let teeth_z: Vec<u32> = (0..93u32)
+        .filter(|&z| (0..64).any(|y| (0..64).any(|x| v.get(x, y, z as i64) > 3000.0)))
+        .collect();
+    assert!(teeth_z.iter().filter(|&&z| (41..=71).contains(&z)).count() >= 25);
+}
+
+#[test]
+fn shipped_jaw_matches_regeneration() {
+    let jaw_path = data_dir().join("jaw_64x64x64_u8.mhd");
+    let jaw = mhd::read(&jaw_path).unwrap();
+    assert_eq!(jaw.dims, [64, 64, 64]);
+    assert_eq!(jaw.bits, 8);
+    assert_eq!(jaw.spacing, [3.2, 3.2, 1.5]);
+    assert_eq!(jaw.min_max(), (0, 255));
+
+    let full = mhd::read(&data_dir().join("headsq_64x64x93_u16le.mhd")).unwrap();
+    let regen = jaw_from_headsq(&full).unwrap();
+    assert_eq!(regen, jaw);
+    // Written with the recorded parameters: slices 29..93, window 0..3926.
+    assert_eq!(
+        (JAW_Z_START, JAW_Z_SIZE, JAW_WINDOW),
+        (29, 64, (0.0, 3926.0))
+    );
+    let by_hand = full
+        .crop([0, 0, 29], [64, 64, 64])
+        .unwrap()
+        .requantize(0.0, 3926.0, 8)
+        .unwrap();
+    assert_eq!(by_hand, jaw);
+    let bytes = std::fs::read(data_dir().join("jaw_64x64x64_u8.raw")).unwrap();
+    assert_eq!(bytes, jaw.to_le_bytes());
+    // The crop holds the teeth (above 3000 raw, 195 in 8 bits) and the
+    // chin, whose lowest bone is at full-CT slice 89 (jaw slice 60).
+    assert!((0..64).any(|y| (0..64).any(|x| jaw.get(x, y, 41 - 29) >= 195.0)));
+    assert!((0..32).any(|y| (0..64).any(|x| jaw.get(x, y, 89 - 29) >= 84.0)));
+}
+
+#[test]
+fn jaw_regenerates_from_shared_source() {
+    let shared = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
+    let src = shared.join("headsq_64x64x93_u16le.mhd");
+    assert!(
+        src.is_file(),
+        "source CT {} is missing: this test needs the shared data folder \
+         (../shared/data beside the crate) to check that scenes/data/jaw_64x64x64_u8 \
+         is reproducible",
+        src.display()
+    );
+    let full = mhd::read(&src).unwrap();
+    let shipped_full = mhd::read(&data_dir().join("headsq_64x64x93_u16le.mhd")).unwrap();
+    assert_eq!(
+        full, shipped_full,
+        "scenes/data copy differs from the source"
+    );
+    let jaw = mhd::read(&data_dir().join("jaw_64x64x64_u8.mhd")).unwrap();
+    assert_eq!(jaw_from_headsq(&full).unwrap(), jaw);
+    assert_invalid(
+        jaw_from_headsq(&constant([64, 64, 64], 16, 0).unwrap()).unwrap_err(),
+        "64x64x93",
+    );
+}

@@ -2,14 +2,14 @@
 // The proposed method's ray caster (Sano et al. 4.2), one invocation per pixel.
 // CPU mirror: src/cpu/adaptive.rs
 #extension GL_EXT_samplerless_texture_functions : require
+#extension GL_EXT_control_flow_attributes : require
 layout(local_size_x = RAYCAST_GROUP, local_size_y = RAYCAST_GROUP) in;
 #include "params.glsl"
 layout(set = 0, binding = 1) uniform texture3D u_volume;
 layout(set = 0, binding = 2) uniform texture3D u_tau;
 layout(set = 0, binding = 3) uniform texture3D u_sigma;
-layout(set = 0, binding = 4) uniform sampler u_linear;
-layout(set = 0, binding = 5, rgba32f) uniform writeonly image2D u_out;
-layout(set = 0, binding = 6) uniform utexture3D u_attr;
+layout(set = 0, binding = 4, rgba32f) uniform writeonly image2D u_out;
+layout(set = 0, binding = 5) uniform utexture3D u_attr;
 #include "filter.glsl"
 #include "transfer.glsl"
 #include "composite.glsl"
@@ -35,7 +35,7 @@ void main() {
         vec3 p0 = o + d * t0;
         ivec3 cell;
         vec3 next;
-        for (int a = 0; a < 3; a++) {
+        [[unroll]] for (int a = 0; a < 3; a++) {
             cell[a] = clamp(int(floor(p0[a] + 0.5)), 0, dims[a] - 1);
             next[a] = crossing(o[a], d[a], cell[a]);
         }
@@ -63,7 +63,7 @@ void main() {
                 break;
             }
             bool outside = false;
-            for (int a = 0; a < 3; a++) {
+            [[unroll]] for (int a = 0; a < 3; a++) {
                 if (next[a] == tn) {
                     cell[a] += d[a] > 0.0 ? 1 : -1;
                     outside = outside || cell[a] < 0 || cell[a] >= dims[a];

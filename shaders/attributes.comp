@@ -4,6 +4,7 @@
 // when P.counts.w != 0).
 // CPU mirror: src/cpu/attributes.rs
 #extension GL_EXT_samplerless_texture_functions : require
+#extension GL_EXT_control_flow_attributes : require
 layout(local_size_x = ATTR_GROUP, local_size_y = ATTR_GROUP, local_size_z = ATTR_GROUP) in;
 #include "params.glsl"
 layout(set = 0, binding = 1) uniform texture3D u_volume;
@@ -23,29 +24,29 @@ layout(set = 0, binding = 5, r32f) uniform writeonly image3D u_d_out;
 // mirrors: the sub-sample loop of cpu::attributes::attribute_voxel
 void region_samples(ivec3 v, out float ct[64], out float cs[64]) {
     float vox[125];
-    for (int z = 0; z < 5; z++) {
-        for (int y = 0; y < 5; y++) {
-            for (int x = 0; x < 5; x++) {
+    [[unroll]] for (int z = 0; z < 5; z++) {
+        [[unroll]] for (int y = 0; y < 5; y++) {
+            [[unroll]] for (int x = 0; x < 5; x++) {
                 vox[x + 5 * (y + 5 * z)] = voxel_value(v + ivec3(x, y, z) - 2);
             }
         }
     }
     const float ts[4] = float[4](0.625, 0.875, 0.125, 0.375);
-    for (int k = 0; k < 4; k++) {
+    [[unroll]] for (int k = 0; k < 4; k++) {
         int bk = k < 2 ? 0 : 1;
         vec4 wz = catmull_rom(ts[k]), dz = c1_2ef(ts[k]);
-        for (int j = 0; j < 4; j++) {
+        [[unroll]] for (int j = 0; j < 4; j++) {
             int bj = j < 2 ? 0 : 1;
             vec4 wy = catmull_rom(ts[j]), dy = c1_2ef(ts[j]);
-            for (int i = 0; i < 4; i++) {
+            [[unroll]] for (int i = 0; i < 4; i++) {
                 int bi = i < 2 ? 0 : 1;
                 vec4 wx = catmull_rom(ts[i]), dx = c1_2ef(ts[i]);
                 float value = 0.0;
                 vec3 grad = vec3(0.0);
-                for (int c = 0; c < 4; c++) {
-                    for (int b = 0; b < 4; b++) {
+                [[unroll]] for (int c = 0; c < 4; c++) {
+                    [[unroll]] for (int b = 0; b < 4; b++) {
                         float sv = 0.0, sd = 0.0;
-                        for (int a = 0; a < 4; a++) {
+                        [[unroll]] for (int a = 0; a < 4; a++) {
                             float val = vox[(bi + a) + 5 * ((bj + b) + 5 * (bk + c))];
                             sv += wx[a] * val;
                             sd += dx[a] * val;

@@ -2,13 +2,13 @@
 // Constant-step ray casting: R(SC) or (SC)R (P.image.z), one invocation per pixel.
 // CPU mirror: src/cpu/raycast.rs
 #extension GL_EXT_samplerless_texture_functions : require
+#extension GL_EXT_control_flow_attributes : require
 layout(local_size_x = RAYCAST_GROUP, local_size_y = RAYCAST_GROUP) in;
 #include "params.glsl"
 layout(set = 0, binding = 1) uniform texture3D u_volume;
 layout(set = 0, binding = 2) uniform texture3D u_tau;
 layout(set = 0, binding = 3) uniform texture3D u_sigma;
-layout(set = 0, binding = 4) uniform sampler u_linear;
-layout(set = 0, binding = 5, rgba32f) uniform writeonly image2D u_out;
+layout(set = 0, binding = 4, rgba32f) uniform writeonly image2D u_out;
 #include "filter.glsl"
 #include "transfer.glsl"
 #include "composite.glsl"

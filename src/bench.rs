@@ -1,3 +1,269 @@
-pub fn run(_json: bool, _quick: bool, _device: Option<String>) -> anyhow::Result<()> {
-    anyhow::bail!("bench: not built yet")
+//! `precast bench`: shader-level benchmarks on the GPU path, printing numbers
+//! (never asserting them). Every ratio compares runs made in this one
+//! process on the same device.
+//!
+//! - R(SC) and (SC)R on Marschner 256^2 at steps 1, 0.5, 0.25, 0.1: GPU time,
+//!   samples/s, and the (SC)R / R(SC) cost per sample;
+//! - the adaptive method on Marschner and the jaw: attribute-pass time,
+//!   frame time at E_b = 0, 1, 10, RMS to the step-0.01 R(SC) reference, and
+//!   R(SC) at the step whose RMS matches (found by bisection on log(step)
+//!   between rendered steps), rendered and timed in the same run;
+//! - GPU memory per voxel of each method (allocated image sizes).
+
+use std::path::Path;
+
+use anyhow::Result;
+use serde::Serialize;
+
+use precast::gpu::{Context, ContextOptions, GpuRenderer};
+use precast::params::{Method, RenderOptions};
+use precast::picture::rms_u8;
+use precast::scene::Scene;
+
+#[derive(Serialize)]
+struct PassRow {
+    scene: String,
+    method: String,
+    step: Option<f64>,
+    eb: Option<f64>,
+    gpu_ms: f64,
+    samples: u64,
+    samples_per_s: f64,
+    rms: Option<f64>,
+}
+
+#[derive(Serialize)]
+struct AdaptiveRow {
+    scene: String,
+    eb: f64,
+    bits: u32,
+    attribute_ms: f64,
+    frame_ms: f64,
+    rms: f64,
+    scr_fraction: f64,
+    mean_samples_per_ray: f64,
+    rsc_matching_step: f64,
+    rsc_matching_rms: f64,
+    rsc_matching_ms: f64,
+    speedup: f64,
+}
+
+#[derive(Serialize)]
+struct Report {
+    device: String,
+    driver: String,
+    size: u32,
+    passes: Vec<PassRow>,
+    scr_over_rsc_cost_per_sample: Vec<(f64, f64)>,
+    adaptive: Vec<AdaptiveRow>,
+    bytes_per_voxel: Vec<(String, String, f64)>,
+}
+
+/// Median GPU ray-casting time of `reps` renders after one warm-up.
+fn timed(
+    r: &mut GpuRenderer,
+    sc: &Scene,
+    o: &RenderOptions,
+    reps: usize,
+) -> Result<(precast::render::Rendered, f64)> {
+    let mut out = r.render(&sc.camera, &sc.transfer, o)?;
+    let mut t = Vec::new();
+    for _ in 0..reps {
+        out = r.render(&sc.camera, &sc.transfer, o)?;
+        t.push(out.stats.raycast_ms.unwrap_or(out.stats.wall_ms));
+    }
+    t.sort_by(f64::total_cmp);
+    Ok((out, t[t.len() / 2]))
+}
+
+pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
+    let ctx = Context::new(&ContextOptions::from_env(device))?;
+    let size = if quick { 128 } else { 256 };
+    let reps = if quick { 1 } else { 3 };
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut rep = Report {
+        device: ctx.device_name().into(),
+        driver: ctx.driver_info().into(),
+        size,
+        passes: vec![],
+        scr_over_rsc_cost_per_sample: vec![],
+        adaptive: vec![],
+        bytes_per_voxel: vec![],
+    };
+    for name in ["marschner", "jaw"] {
+        let sc = Scene::load(&root.join(format!("{name}.toml")))?;
+        let mut r = GpuRenderer::new(&ctx, &sc.volume)?;
+        let base = RenderOptions {
+            width: size,
+            height: size,
+            ..sc.render.clone()
+        };
+        let opt = |m: Method, step: f64, eb: f64| RenderOptions {
+            method: m,
+            step,
+            eb,
+            ..base.clone()
+        };
+        if !json {
+            eprintln!("[{name}] reference: R(SC) step 0.01 ...");
+        }
+        let reference = r
+            .render(&sc.camera, &sc.transfer, &opt(Method::Rsc, 0.01, 0.0))?
+            .image
+            .to_u8();
+        let rms = |img: &precast::picture::FloatImage| {
+            rms_u8(&reference, &img.to_u8()).unwrap_or(f64::NAN)
+        };
+        // Constant-step methods.
+        let mut curve = Vec::new(); // (step, rms, ms) for R(SC)
+        for step in [1.0, 0.5, 0.25, 0.1, 0.05] {
+            let mut per_sample = [0.0; 2];
+            for (k, m) in [Method::Rsc, Method::Scr].into_iter().enumerate() {
+                if m == Method::Scr && step < 0.1 {
+                    continue;
+                }
+                let (out, ms) = timed(&mut r, &sc, &opt(m, step, 0.0), reps)?;
+                let e = rms(&out.image);
+                per_sample[k] = ms / out.stats.samples as f64;
+                if m == Method::Rsc {
+                    curve.push((step, e, ms));
+                }
+                rep.passes.push(PassRow {
+                    scene: name.into(),
+                    method: m.name().into(),
+                    step: Some(step),
+                    eb: None,
+                    gpu_ms: ms,
+                    samples: out.stats.samples,
+                    samples_per_s: out.stats.samples as f64 / (ms * 1e-3),
+                    rms: Some(e),
+                });
+            }
+            if name == "marschner" && per_sample[1] > 0.0 {
+                rep.scr_over_rsc_cost_per_sample
+                    .push((step, per_sample[1] / per_sample[0]));
+            }
+        }
+        // Adaptive.
+        for eb in [0.0, 1.0, 10.0] {
+            let o = opt(Method::Adaptive, base.step, eb);
+            let mut fresh = GpuRenderer::new(&ctx, &sc.volume)?;
+            let first = fresh.render(&sc.camera, &sc.transfer, &o)?;
+            let attribute_ms = first.stats.attribute_ms.unwrap_or(f64::NAN);
+            let (out, ms) = timed(&mut fresh, &sc, &o, reps)?;
+            let e = rms(&out.image);
+            // R(SC) step with the same RMS: bracket on the measured curve,
+            // then bisect on log(step) with real renders.
+            let (mut lo, mut hi) = (0.01f64, 1.0f64);
+            for w in curve.windows(2) {
+                let ((s0, e0, _), (s1, e1, _)) = (w[0], w[1]);
+                if e0 >= e && e1 <= e {
+                    (lo, hi) = (s1, s0);
+                }
+            }
+            let (mut best_step, mut best_rms, mut best_ms) = (lo, f64::NAN, f64::NAN);
+            for _ in 0..if quick { 3 } else { 5 } {
+                let mid = (lo.ln() * 0.5 + hi.ln() * 0.5).exp();
+                let (ro, rms_ms) = timed(&mut r, &sc, &opt(Method::Rsc, mid, 0.0), reps.min(1))?;
+                let re = rms(&ro.image);
+                (best_step, best_rms, best_ms) = (mid, re, rms_ms);
+                if re > e {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            // Time the matching step properly.
+            let (ro, rms_ms) = timed(&mut r, &sc, &opt(Method::Rsc, lo, 0.0), reps)?;
+            if rms(&ro.image) <= e {
+                (best_step, best_rms, best_ms) = (lo, rms(&ro.image), rms_ms);
+            }
+            rep.adaptive.push(AdaptiveRow {
+                scene: name.into(),
+                eb,
+                bits: o.bits,
+                attribute_ms,
+                frame_ms: ms,
+                rms: e,
+                scr_fraction: out.stats.scr_fraction,
+                mean_samples_per_ray: out.stats.mean_samples_per_ray,
+                rsc_matching_step: best_step,
+                rsc_matching_rms: best_rms,
+                rsc_matching_ms: best_ms,
+                speedup: best_ms / ms,
+            });
+            if eb == 0.0 {
+                for m in [Method::Rsc, Method::Scr, Method::Adaptive] {
+                    let mem = fresh.memory(m);
+                    rep.bytes_per_voxel
+                        .push((name.into(), m.name().into(), mem.bytes_per_voxel()));
+                }
+            }
+        }
+    }
+    if json {
+        println!("{}", serde_json::to_string(&rep)?);
+        return Ok(());
+    }
+    println!(
+        "device: {} ({}), images {size}x{size}",
+        rep.device, rep.driver
+    );
+    println!(
+        "\n{:<10} {:<9} {:>6} {:>10} {:>11} {:>12} {:>8}",
+        "scene", "method", "step", "GPU ms", "samples", "samples/s", "RMS"
+    );
+    for p in &rep.passes {
+        println!(
+            "{:<10} {:<9} {:>6} {:>10.1} {:>11} {:>12.3e} {:>8.3}",
+            p.scene,
+            p.method,
+            p.step.map(|s| s.to_string()).unwrap_or_default(),
+            p.gpu_ms,
+            p.samples,
+            p.samples_per_s,
+            p.rms.unwrap_or(f64::NAN)
+        );
+    }
+    println!("\n(SC)R / R(SC) cost per sample (Marschner):");
+    for (s, q) in &rep.scr_over_rsc_cost_per_sample {
+        println!("  step {s:<5} {q:.3}");
+    }
+    println!(
+        "\n{:<10} {:>5} {:>4} {:>9} {:>9} {:>7} {:>6} {:>8} {:>9} {:>8} {:>9} {:>8}",
+        "scene",
+        "E_b",
+        "bits",
+        "attr ms",
+        "frame ms",
+        "RMS",
+        "(SC)R",
+        "smp/ray",
+        "R(SC) st",
+        "its RMS",
+        "its ms",
+        "speedup"
+    );
+    for a in &rep.adaptive {
+        println!(
+            "{:<10} {:>5} {:>4} {:>9.1} {:>9.1} {:>7.3} {:>5.0}% {:>8.1} {:>9.4} {:>8.3} {:>9.1} {:>7.2}x",
+            a.scene,
+            a.eb,
+            a.bits,
+            a.attribute_ms,
+            a.frame_ms,
+            a.rms,
+            100.0 * a.scr_fraction,
+            a.mean_samples_per_ray,
+            a.rsc_matching_step,
+            a.rsc_matching_rms,
+            a.rsc_matching_ms,
+            a.speedup
+        );
+    }
+    println!("\nGPU memory, bytes per voxel (allocated images each method reads):");
+    for (s, m, b) in &rep.bytes_per_voxel {
+        println!("  {s:<10} {m:<9} {b:.3}");
+    }
+    Ok(())
 }

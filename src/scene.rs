@@ -319,22 +319,23 @@ fn unit(v: [f64; 3], name: &str) -> std::result::Result<DVec3, String> {
 }
 
 fn camera_from(c: &CameraSpec) -> std::result::Result<Camera, String> {
-    let projection =
-        match c.projection.as_str() {
-            "orthographic" => Projection::Orthographic {
-                height: c
-                    .height
-                    .ok_or("camera.height is required for an orthographic camera")?,
-            },
-            "perspective" => Projection::Perspective {
-                fov_y: c
-                    .fov
-                    .ok_or("camera.fov is required for a perspective camera")?,
-            },
-            other => return Err(format!(
+    let projection = match c.projection.as_str() {
+        "orthographic" => Projection::Orthographic {
+            height: c
+                .height
+                .ok_or("camera.height is required for an orthographic camera")?,
+        },
+        "perspective" => Projection::Perspective {
+            fov_y: c
+                .fov
+                .ok_or("camera.fov is required for a perspective camera")?,
+        },
+        other => {
+            return Err(format!(
                 "camera.projection must be \"orthographic\" or \"perspective\", got \"{other}\""
-            )),
-        };
+            ))
+        }
+    };
     Ok(Camera {
         eye: DVec3::from_array(c.eye),
         target: DVec3::from_array(c.target),

@@ -12,16 +12,16 @@ float haar_sign(int high, int pos) {
 
 // mirrors: attributes::haar_coefficients  (d[block * 7 + code - 1])
 void haar_coefficients(in float c[64], out float d[56]) {
-    for (int bz = 0; bz < 2; bz++) {
-        for (int by = 0; by < 2; by++) {
-            for (int bx = 0; bx < 2; bx++) {
+    [[unroll]] for (int bz = 0; bz < 2; bz++) {
+        [[unroll]] for (int by = 0; by < 2; by++) {
+            [[unroll]] for (int bx = 0; bx < 2; bx++) {
                 int block = bx + 2 * (by + 2 * bz);
-                for (int code = 1; code < 8; code++) {
+                [[unroll]] for (int code = 1; code < 8; code++) {
                     int p = code & 1, q = (code >> 1) & 1, r = (code >> 2) & 1;
                     float acc = 0.0;
-                    for (int c2 = 0; c2 < 2; c2++) {
-                        for (int b2 = 0; b2 < 2; b2++) {
-                            for (int a2 = 0; a2 < 2; a2++) {
+                    [[unroll]] for (int c2 = 0; c2 < 2; c2++) {
+                        [[unroll]] for (int b2 = 0; b2 < 2; b2++) {
+                            [[unroll]] for (int a2 = 0; a2 < 2; a2++) {
                                 float s = haar_sign(p, a2) * haar_sign(q, b2) * haar_sign(r, c2);
                                 acc += s * c[(2 * bx + a2) + 4 * ((2 * by + b2) + 4 * (2 * bz + c2))];
                             }
@@ -44,10 +44,10 @@ struct Derivatives {
 // mirrors: attributes::haar_derivatives
 Derivatives haar_derivatives(in float d[56], vec3 delta) {
     Derivatives out_d;
-    for (int a = 0; a < 3; a++) {
+    [[unroll]] for (int a = 0; a < 3; a++) {
         int code = 1 << a;
         float sum = 0.0, diff = 0.0;
-        for (int block = 0; block < 8; block++) {
+        [[unroll]] for (int block = 0; block < 8; block++) {
             float v = d[block * 7 + code - 1];
             sum += v;
             diff += ((block >> a) & 1) == 1 ? v : -v;
@@ -56,11 +56,11 @@ Derivatives haar_derivatives(in float d[56], vec3 delta) {
         out_d.second[a] = diff / (4.0 * delta[a] * delta[a]);
     }
     ivec2 pairs[3] = ivec2[3](ivec2(0, 1), ivec2(1, 2), ivec2(2, 0));
-    for (int m = 0; m < 3; m++) {
+    [[unroll]] for (int m = 0; m < 3; m++) {
         int a = pairs[m].x, b = pairs[m].y;
         int code = (1 << a) | (1 << b);
         float sum = 0.0;
-        for (int block = 0; block < 8; block++) {
+        [[unroll]] for (int block = 0; block < 8; block++) {
             sum += d[block * 7 + code - 1];
         }
         out_d.mixed[m] = sum / (2.0 * delta[a] * delta[b]);
@@ -70,7 +70,7 @@ Derivatives haar_derivatives(in float d[56], vec3 delta) {
 
 // mirrors: attributes::is_constant
 bool is_constant(in float d[56], float tolerance) {
-    for (int i = 0; i < 56; i++) {
+    [[unroll]] for (int i = 0; i < 56; i++) {
         if (abs(d[i]) > tolerance) {
             return false;
         }

@@ -28,10 +28,10 @@ void reconstruct(vec3 p, out float value, out vec3 grad) {
     vec4 dx = c1_2ef(t.x), dy = c1_2ef(t.y), dz = c1_2ef(t.z);
     value = 0.0;
     grad = vec3(0.0);
-    for (int k = 0; k < 4; k++) {
-        for (int j = 0; j < 4; j++) {
+    [[unroll]] for (int k = 0; k < 4; k++) {
+        [[unroll]] for (int j = 0; j < 4; j++) {
             float sv = 0.0, sd = 0.0;
-            for (int i = 0; i < 4; i++) {
+            [[unroll]] for (int i = 0; i < 4; i++) {
                 float v = voxel_value(i0 + ivec3(i, j, k));
                 sv += wx[i] * v;
                 sd += dx[i] * v;

@@ -8,7 +8,7 @@ bool ray_box(vec3 o, vec3 d, vec3 dims, out float t0, out float t1) {
     vec3 hi = dims - 0.5;
     t0 = 0.0;
     t1 = INF;
-    for (int a = 0; a < 3; a++) {
+    [[unroll]] for (int a = 0; a < 3; a++) {
         if (d[a] == 0.0) {
             if (o[a] < lo[a] || o[a] > hi[a]) {
                 return false;

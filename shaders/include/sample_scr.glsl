@@ -1,9 +1,30 @@
-// (SC)R sample. Expects u_tau, u_sigma (texture3D) and u_linear (sampler).
+// (SC)R sample. Expects u_tau and u_sigma (texture3D of normalised voxel tau/sigma).
 
-// mirrors: cpu::VoxelTauSigma::sample_scr (hardware trilinear, clamp to edge)
+// mirrors: filter::linear
+vec2 linear_weights(float t) {
+    return vec2(1.0 - t, t);
+}
+
+// mirrors: cpu::VoxelTauSigma::sample_scr (filter::trilinear on both
+// textures, clamp to edge). Done with texelFetch and f32 weights rather
+// than the sampler's filtering, whose weight precision varies by device
+// (llvmpipe uses 8-bit fixed point), so every device matches the reference.
 vec2 sample_scr(vec3 p) {
-    vec3 uv = (p + 0.5) / vec3(P.dims.xyz);
-    float tau = texture(sampler3D(u_tau, u_linear), uv).r;
-    float sigma = texture(sampler3D(u_sigma, u_linear), uv).r;
+    vec3 b = floor(p);
+    vec3 t = p - b;
+    ivec3 i0 = ivec3(b);
+    ivec3 hi = ivec3(P.dims.xyz) - 1;
+    vec2 wx = linear_weights(t.x), wy = linear_weights(t.y), wz = linear_weights(t.z);
+    float tau = 0.0, sigma = 0.0;
+    [[unroll]] for (int k = 0; k < 2; k++) {
+        [[unroll]] for (int j = 0; j < 2; j++) {
+            [[unroll]] for (int i = 0; i < 2; i++) {
+                ivec3 c = clamp(i0 + ivec3(i, j, k), ivec3(0), hi);
+                float w = wx[i] * wy[j] * wz[k];
+                tau += w * texelFetch(u_tau, c, 0).r;
+                sigma += w * texelFetch(u_sigma, c, 0).r;
+            }
+        }
+    }
     return vec2(tau * P.march.z, sigma * P.march.w);
 }

@@ -23,15 +23,14 @@ use crate::params::Params;
 pub const TILE: u32 = 128;
 
 /// Binding layout shared by `raycast.comp` and `adaptive.comp` (the
-/// adaptive shader adds binding 6).
+/// adaptive shader adds binding 5).
 pub const BINDINGS: &[BindingKind] = &[
     BindingKind::UniformBuffer, // 0 params
     BindingKind::SampledImage,  // 1 volume
     BindingKind::SampledImage,  // 2 voxel tau
     BindingKind::SampledImage,  // 3 voxel sigma
-    BindingKind::Sampler,       // 4 trilinear sampler
-    BindingKind::StorageImage,  // 5 output
-    BindingKind::SampledImage,  // 6 attributes (adaptive only)
+    BindingKind::StorageImage,  // 4 output
+    BindingKind::SampledImage,  // 5 attributes (adaptive only)
 ];
 
 /// What one ray-casting run returns.
@@ -53,7 +52,7 @@ pub fn run(
 ) -> GpuResult<RaycastOutput> {
     let [w, h, _] = output.extent();
     pipeline.bind_buffer(0, params);
-    pipeline.bind_storage_image(5, output);
+    pipeline.bind_storage_image(4, output);
     let timer = TimestampQueries::new(ctx, "ray casting timestamps", 2)?;
     let mut total_ms = Some(0.0);
     let mut first = true;

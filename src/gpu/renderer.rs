@@ -18,8 +18,8 @@ use crate::gpu::attributes::{self, AttributeTextures};
 use crate::gpu::buffer::Buffer;
 use crate::gpu::context::Context;
 use crate::gpu::error::GpuResult;
-use crate::gpu::image::{download_image, upload_image, Image, Sampler};
-use crate::gpu::pipeline::{BindingKind, ComputePipeline};
+use crate::gpu::image::{download_image, upload_image, Image};
+use crate::gpu::pipeline::ComputePipeline;
 use crate::gpu::raycast;
 use crate::gpu::spirv;
 use crate::grid::Grid;
@@ -54,7 +54,6 @@ pub struct GpuRenderer {
     adaptive: ComputePipeline,
     attributes: ComputePipeline,
     params: Buffer,
-    linear: Sampler,
     volume: Image,
     cached: Option<(AttrKey, AttributeTextures)>,
     output: Option<Image>,
@@ -86,11 +85,10 @@ impl GpuRenderer {
             &volume.to_le_bytes(),
             vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
         )?;
-        let mut adaptive_bindings = raycast::BINDINGS.to_vec();
-        adaptive_bindings.truncate(7);
-        let raycast_bindings: Vec<BindingKind> = raycast::BINDINGS[..6].to_vec();
+        let adaptive_bindings = raycast::BINDINGS;
+        let raycast_bindings = &raycast::BINDINGS[..5];
         Ok(GpuRenderer {
-            raycast: ComputePipeline::new(ctx, "raycast", spirv::RAYCAST, &raycast_bindings, &[])?,
+            raycast: ComputePipeline::new(ctx, "raycast", spirv::RAYCAST, raycast_bindings, &[])?,
             adaptive: ComputePipeline::new(
                 ctx,
                 "adaptive",
@@ -112,7 +110,6 @@ impl GpuRenderer {
                 vk::BufferUsageFlags::UNIFORM_BUFFER,
                 MemoryLocation::CpuToGpu,
             )?,
-            linear: Sampler::new(ctx, "trilinear clamp", true)?,
             volume: image,
             cached: None,
             output: None,
@@ -231,7 +228,7 @@ impl GpuRenderer {
                 pipeline.bind_sampled_image(2, &tex.tau);
                 pipeline.bind_sampled_image(3, &tex.sigma);
                 if opts.method == Method::Adaptive {
-                    pipeline.bind_sampled_image(6, &tex.attr);
+                    pipeline.bind_sampled_image(5, &tex.attr);
                 }
             }
             _ => {
@@ -239,7 +236,6 @@ impl GpuRenderer {
                 pipeline.bind_sampled_image(3, &self.volume);
             }
         }
-        pipeline.bind_sampler(4, &self.linear);
         let params = Params::new(&self.grid, self.bits, camera, tf, opts);
         let result = raycast::run(&self.ctx, pipeline, &self.params, &params, out)?;
         let mut stats = RenderStats::new(opts, self.ctx.device_name());

@@ -1,0 +1,228 @@
+//! Analytic "furnace" cases: renders compared with closed forms that no
+//! shader helped write.
+//!
+//! The block: a linear ramp f = 20 + 12 x (8-bit, 16^3, spacing 1) with one
+//! Levoy surface at 110.5, thickness 2, seen by an orthographic camera
+//! looking down z whose pixel centres fall exactly on voxel columns. Along
+//! each ray x is fixed, so f, the gradient (12, 0, 0) and therefore tau and
+//! sigma are constant along the whole chord (16 voxels): the integral is
+//! tau (1 - e^{-sigma L}) / sigma, for every step and every method.
+
+mod common;
+
+use glam::DVec3;
+use precast::integral::constant_integral;
+use precast::params::{Method, RenderOptions, TexFormat};
+use precast::render::{Backend, Renderer};
+use precast::transfer::tau_sigma;
+
+const N: u32 = 16;
+
+fn ramp_scene() -> precast::scene::Scene {
+    common::parse(
+        r#"
+[volume]
+kind = "ramp"
+dims = [16, 16, 16]
+bits = 8
+axis = 0
+offset = 20.0
+slope = 12.0
+
+[camera]
+projection = "orthographic"
+eye = [0.0, 0.0, 50.0]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 1.0, 0.0]
+height = 16.0
+
+[[iso]]
+value = 110.5
+opacity = 0.6
+thickness = 2.0
+
+[shading]
+ambient = 0.1
+diffuse = 0.6
+specular = 0.3
+shininess = 8.0
+view = [0.0, 0.0, 1.0]
+
+[[light]]
+direction = [0.6, 0.0, 0.8]
+"#,
+    )
+}
+
+fn opts(method: Method, step: f64) -> RenderOptions {
+    RenderOptions {
+        method,
+        step,
+        eb: 0.5,
+        bits: 3,
+        width: N,
+        height: N,
+        tau_sigma_format: TexFormat::R32f,
+        rmf_tolerance: 0.0,
+    }
+}
+
+/// The exact (tau, sigma) of column x from the formulas of Levoy 1988 and
+/// Phong, written out here (f = 20 + 12x, gradient (12, 0, 0)).
+fn column_tau_sigma(x: u32, tf: &precast::transfer::Transfer) -> (f64, f64) {
+    let f = 20.0 + 12.0 * x as f64;
+    let s = tf.surfaces[0];
+    let d = (s.value - f).abs() / (s.thickness * 12.0);
+    let sigma = if d <= 1.0 { s.opacity * (1.0 - d) } else { 0.0 };
+    // N = +-x, L = (0.6, 0, 0.8), V = z: |N.L| = 0.6, H = norm(L + V).
+    let h = (DVec3::new(0.6, 0.0, 0.8) + DVec3::Z).normalize();
+    let shade = 255.0 * (0.1 + 0.6 * 0.6 + 0.3 * h.x.abs().powf(8.0));
+    // Cross-check against the library's transfer function.
+    let (t2, s2) = tau_sigma(f, DVec3::new(12.0, 0.0, 0.0), tf);
+    assert!((t2 - shade * sigma).abs() < 1e-9 && (s2 - sigma).abs() < 1e-12);
+    (shade * sigma, sigma)
+}
+
+/// Closed-form pixel values for a method, given per-column (tau, sigma).
+fn expected(cols: &[(f64, f64)]) -> Vec<f64> {
+    let mut out = Vec::new();
+    for _py in 0..N {
+        for px in 0..N {
+            let (t, s) = cols[px as usize];
+            out.push(constant_integral(t, s, N as f64));
+        }
+    }
+    out
+}
+
+/// Per-column (tau, sigma) each method integrates: the exact values for
+/// R(SC); the stored voxel values for (SC)R (trilinear at a voxel column is
+/// that voxel); for the adaptive method whichever its RMF picks.
+fn method_columns(scene: &precast::scene::Scene, m: Method) -> Vec<(f64, f64)> {
+    let tf = &scene.transfer;
+    let exact: Vec<_> = (0..N).map(|x| column_tau_sigma(x, tf)).collect();
+    if m == Method::Rsc {
+        return exact;
+    }
+    let o = opts(m, 0.1);
+    let a = precast::cpu::attributes::compute(&scene.volume, tf, &o, m == Method::Adaptive);
+    (0..N)
+        .map(|x| {
+            let i = (x + N * (7 + N * 7)) as usize;
+            let stored = (
+                a.voxels.tau[i] * a.voxels.tau_scale,
+                a.voxels.sigma[i] * a.voxels.sigma_scale,
+            );
+            // Stored voxel values equal the exact ones to f32 rounding.
+            assert!((stored.0 - exact[x as usize].0).abs() <= 1e-6 * (1.0 + exact[x as usize].0));
+            if m == Method::Scr || precast::attributes::unpack(a.attr[i]).0 {
+                stored
+            } else {
+                exact[x as usize]
+            }
+        })
+        .collect()
+}
+
+/// CPU f64: every method equals the closed form to 1e-9 relative, at any step.
+#[test]
+fn constant_block_cpu_matches_closed_form() {
+    let scene = ramp_scene();
+    let mut r = Renderer::new(&scene, Backend::Cpu, None).unwrap();
+    for m in [Method::Rsc, Method::Scr, Method::Adaptive] {
+        let want = expected(&method_columns(&scene, m));
+        let peak = want.iter().cloned().fold(0.0, f64::max);
+        assert!(peak > 50.0, "the block must be visible (peak {peak})");
+        for step in [1.0, 0.3, 0.1] {
+            let img = r.render(&scene.camera, &opts(m, step)).unwrap().image;
+            for (i, (&got, &w)) in img.data.iter().zip(&want).enumerate() {
+                // The image is stored as f32: compare within f32 rounding of
+                // the value, and the f64 integral itself to 1e-9 relative
+                // via `constant_block_cpu_integrator_is_exact` below.
+                assert!(
+                    ((got as f64) - w).abs() <= 1e-6 * w.max(1.0),
+                    "{m:?} step {step} pixel {i}: {got} vs {w}"
+                );
+            }
+        }
+    }
+}
+
+/// The f64 integrator on the block's rays, before the f32 image store:
+/// 1e-9 relative to the closed form.
+#[test]
+fn constant_block_cpu_integrator_is_exact() {
+    let scene = ramp_scene();
+    let tf = &scene.transfer;
+    let grid = precast::grid::Grid::new(scene.volume.dims, scene.volume.spacing);
+    for px in [6u32, 7, 8, 9] {
+        let (t, s) = column_tau_sigma(px, tf);
+        let want = constant_integral(t, s, N as f64);
+        let (o, d) = precast::cpu::pixel_ray(&scene.camera, &grid, px, 3, N, N);
+        for step in [1.0, 0.37, 0.05] {
+            let (got, _) = precast::cpu::raycast::march(o, d, grid.dims_f(), step, false, |p| {
+                precast::cpu::sample_rsc(&scene.volume, &grid, tf, p)
+            });
+            assert!(
+                ((got - want) / want).abs() < 1e-9,
+                "px {px} step {step}: {got} vs {want}"
+            );
+        }
+    }
+}
+
+/// GPU f32: every method within 1e-4 of the block's peak. Why 1e-4: f32
+/// carries ~6e-8 relative error per operation and a ray composites up to
+/// 160 subintervals, giving ~1e-5 relative; 10x margin. The series used for
+/// (1 - e^-x)/x below x = 0.1 truncates at 1.4e-8 relative.
+#[test]
+fn constant_block_gpu_matches_closed_form() {
+    let ctx = common::ctx();
+    let scene = ramp_scene();
+    let mut r = Renderer::new(&scene, Backend::Gpu, Some(ctx.clone())).unwrap();
+    for m in [Method::Rsc, Method::Scr, Method::Adaptive] {
+        let want = expected(&method_columns(&scene, m));
+        let peak = want.iter().cloned().fold(0.0, f64::max);
+        for step in [1.0, 0.1] {
+            let img = r.render(&scene.camera, &opts(m, step)).unwrap().image;
+            for (i, (&got, &w)) in img.data.iter().zip(&want).enumerate() {
+                assert!(
+                    ((got as f64) - w).abs() <= 1e-4 * peak,
+                    "{m:?} step {step} pixel {i}: {got} vs {w}"
+                );
+            }
+        }
+    }
+    common::assert_validation_clean(&ctx);
+}
+
+/// Convergence (midpoint rule, Eq. 1): on Marschner-Lobb the R(SC) error
+/// against a much finer step falls about 4x per halving of the step. CPU
+/// f64, 24x24 pixels, so the only error left is the quadrature's.
+#[test]
+fn rsc_quadrature_converges_at_second_order() {
+    let mut scene = common::shipped("marschner.toml");
+    scene.camera.projection = precast::camera::Projection::Orthographic { height: 40.0 };
+    let mut r = Renderer::new(&scene, Backend::Cpu, None).unwrap();
+    let o = |step| RenderOptions {
+        method: Method::Rsc,
+        step,
+        width: 24,
+        height: 24,
+        ..RenderOptions::default()
+    };
+    let reference = r.render(&scene.camera, &o(0.0125)).unwrap().image;
+    let err: Vec<f64> = [0.2, 0.1, 0.05]
+        .iter()
+        .map(|&s| common::rms_f(&r.render(&scene.camera, &o(s)).unwrap().image, &reference))
+        .collect();
+    for w in err.windows(2) {
+        let ratio = w[0] / w[1];
+        // The reference's own error (step 0.0125) is 1/16 of the 0.05 error,
+        // which bends the last ratio towards 4 * 16/17 * ... : accept 3.3..4.7.
+        assert!(
+            (3.3..4.7).contains(&ratio),
+            "error ratio {ratio} (errors {err:?})"
+        );
+    }
+}

@@ -1,0 +1,77 @@
+//! Shared helpers of the integration tests: one validation-enabled Vulkan
+//! context per test binary, scene loading, and image comparisons.
+#![allow(dead_code)]
+
+use std::path::Path;
+use std::sync::{Arc, OnceLock};
+
+use precast::gpu::{Context, ContextOptions};
+use precast::picture::FloatImage;
+use precast::scene::Scene;
+
+/// The context every GPU test of this binary shares, validation on (the
+/// suite must run on lavapipe in CI: failing to create it fails the test).
+pub fn ctx() -> Arc<Context> {
+    static CTX: OnceLock<Arc<Context>> = OnceLock::new();
+    CTX.get_or_init(|| {
+        Context::new(&ContextOptions {
+            device: None,
+            validation: true,
+        })
+        .unwrap_or_else(|e| {
+            panic!("no Vulkan device with validation (is lavapipe installed?): {e}")
+        })
+    })
+    .clone()
+}
+
+/// Fails the test if the validation layer reported anything.
+pub fn assert_validation_clean(ctx: &Context) {
+    assert!(
+        ctx.validation_enabled(),
+        "validation layer must be on in tests"
+    );
+    assert_eq!(
+        ctx.validation_errors(),
+        0,
+        "Vulkan validation errors:\n{}",
+        ctx.validation_messages().join("\n")
+    );
+}
+
+pub fn shipped(name: &str) -> Scene {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(name);
+    Scene::load(&p).unwrap_or_else(|e| panic!("{e}"))
+}
+
+pub fn parse(toml: &str) -> Scene {
+    Scene::parse(
+        toml,
+        Path::new("<test scene>"),
+        Path::new(env!("CARGO_MANIFEST_DIR")),
+    )
+    .unwrap_or_else(|e| panic!("{e}"))
+}
+
+/// RMS and max of the 8-bit difference of two images.
+pub fn diff_u8(a: &FloatImage, b: &FloatImage) -> (f64, u8) {
+    let (a, b) = (a.to_u8(), b.to_u8());
+    (
+        precast::picture::rms_u8(&a, &b).expect("same size"),
+        precast::picture::max_diff_u8(&a, &b),
+    )
+}
+
+/// RMS of the float difference.
+pub fn rms_f(a: &FloatImage, b: &FloatImage) -> f64 {
+    assert_eq!(a.data.len(), b.data.len());
+    let s: f64 = a
+        .data
+        .iter()
+        .zip(&b.data)
+        .map(|(&x, &y)| (x as f64 - y as f64).powi(2))
+        .sum();
+    (s / a.data.len() as f64).sqrt()
+}

@@ -1,0 +1,132 @@
+//! The GPU path against the f64 CPU reference on the shipped scenes, at
+//! 64x64, for every method, and the attribute images of the adaptive method.
+
+mod common;
+
+use precast::params::{Method, RenderOptions};
+use precast::render::{Backend, Renderer};
+
+fn opts(base: &RenderOptions, method: Method, step: f64, eb: f64) -> RenderOptions {
+    RenderOptions { method, step, eb, width: 64, height: 64, ..base.clone() }
+}
+
+/// Renders `scene` with `o` on both backends; returns (RMS, max) in 8-bit levels.
+fn compare(scene: &precast::scene::Scene, o: &RenderOptions) -> (f64, u8) {
+    let ctx = common::ctx();
+    let mut g = Renderer::new(scene, Backend::Gpu, Some(ctx.clone())).unwrap();
+    let mut c = Renderer::new(scene, Backend::Cpu, None).unwrap();
+    let gi = g.render(&scene.camera, o).unwrap();
+    let ci = c.render(&scene.camera, o).unwrap();
+    assert_eq!(gi.stats.samples, ci.stats.samples, "{:?}: both backends take the same samples", o.method);
+    common::assert_validation_clean(&ctx);
+    common::diff_u8(&gi.image, &ci.image)
+}
+
+// Bounds, the same for every method: the GPU runs the same arithmetic as
+// the reference in f32 instead of f64 (trilinear included: the shaders
+// filter with texelFetch and f32 weights, not the sampler's fixed-point
+// weights). A pixel moves by ~1e-5 relative, so 8-bit values differ only
+// where the f64 value sits that close to a rounding boundary: at most 1
+// level anywhere, RMS below 0.1 (i.e. under 1 % of pixels off by one).
+
+/// R(SC) on Marschner-Lobb and the jaw.
+#[test]
+fn rsc_gpu_matches_cpu() {
+    for name in ["marschner.toml", "jaw.toml"] {
+        let s = common::shipped(name);
+        for step in [1.0, 0.25] {
+            let (rms, max) = compare(&s, &opts(&s.render, Method::Rsc, step, 0.0));
+            eprintln!("{name} R(SC) step {step}: rms {rms:.4} max {max}");
+            assert!(rms < 0.1 && max <= 1, "{name} step {step}: rms {rms} max {max}");
+        }
+    }
+}
+
+/// (SC)R on Marschner-Lobb and the jaw.
+#[test]
+fn scr_gpu_matches_cpu() {
+    for name in ["marschner.toml", "jaw.toml"] {
+        let s = common::shipped(name);
+        for step in [1.0, 0.25] {
+            let (rms, max) = compare(&s, &opts(&s.render, Method::Scr, step, 0.0));
+            eprintln!("{name} (SC)R step {step}: rms {rms:.4} max {max}");
+            assert!(rms < 0.1 && max <= 1, "{name} step {step}: rms {rms} max {max}");
+        }
+    }
+}
+
+/// Adaptive method images, same bound. Sample counts can differ where f32
+/// segment lengths put Eq. 12 on the other side of an integer.
+#[test]
+fn adaptive_gpu_matches_cpu() {
+    let ctx = common::ctx();
+    for name in ["marschner.toml", "jaw.toml"] {
+        let s = common::shipped(name);
+        for eb in [0.0, 1.0, 10.0] {
+            let o = opts(&s.render, Method::Adaptive, 0.1, eb);
+            let mut g = Renderer::new(&s, Backend::Gpu, Some(ctx.clone())).unwrap();
+            let mut c = Renderer::new(&s, Backend::Cpu, None).unwrap();
+            let gi = g.render(&s.camera, &o).unwrap();
+            let ci = c.render(&s.camera, &o).unwrap();
+            let (rms, max) = common::diff_u8(&gi.image, &ci.image);
+            let dsamples = (gi.stats.samples as f64 - ci.stats.samples as f64).abs() / ci.stats.samples as f64;
+            eprintln!("{name} adaptive E_b {eb}: rms {rms:.4} max {max}, samples differ by {:.2e}", dsamples);
+            assert!(rms < 0.1 && max <= 1, "{name} E_b {eb}: rms {rms} max {max}");
+            // Eq. 12 on f32 vs f64 segment lengths and rare RRL boundary
+            // cases change a few segments' counts: at most 0.5 % of samples.
+            assert!(dsamples < 5e-3, "sample counts differ by {dsamples}");
+        }
+    }
+    common::assert_validation_clean(&ctx);
+}
+
+/// The attribute pass: RMF identical; RRL equal except where D(c) sits
+/// within float rounding of a level boundary (counted, at most 0.5 % of
+/// voxels and never more than one level apart); voxel tau/sigma within one
+/// texel step.
+#[test]
+fn attribute_images_match_cpu() {
+    let ctx = common::ctx();
+    for name in ["marschner.toml", "jaw.toml"] {
+        let s = common::shipped(name);
+        for eb in [0.0, 1.0, 10.0] {
+            let o = opts(&s.render, Method::Adaptive, 0.1, eb);
+            let mut g = precast::gpu::GpuRenderer::new(&ctx, &s.volume).unwrap();
+            let ga = g.read_attributes(&s.camera, &s.transfer, &o).unwrap();
+            let ca = precast::cpu::attributes::compute(&s.volume, &s.transfer, &o, true);
+            let mut rrl_diff = 0usize;
+            let mut rmf_diff = 0usize;
+            let mut explained = 0usize;
+            for i in 0..ca.attr.len() {
+                let (cs, cr) = precast::attributes::unpack(ca.attr[i]);
+                let (gs, gr) = precast::attributes::unpack(ga.attr[i]);
+                rmf_diff += (cs != gs) as usize;
+                if cr != gr {
+                    rrl_diff += 1;
+                    assert!(cr.abs_diff(gr) == 1, "voxel {i}: RRL {cr} vs {gr}");
+                    // D within 1e-3 relative of the boundary 24 E_b 2^L that separates them.
+                    let l = cr.min(gr);
+                    let boundary = 24.0 * eb * (l as f64).exp2();
+                    let d = ca.d[i] as f64;
+                    if (d - boundary).abs() <= 1e-3 * boundary.max(1e-30) || (ga.d[i] as f64 - d).abs() > 1e-3 * d {
+                        explained += 1;
+                    }
+                }
+            }
+            let n = ca.attr.len();
+            eprintln!("{name} E_b {eb}: RMF differs at {rmf_diff}, RRL at {rrl_diff} ({explained} within rounding of a boundary) of {n}");
+            assert_eq!(rmf_diff, 0, "{name} E_b {eb}: RMF must be identical");
+            assert!(rrl_diff * 200 <= n, "{name} E_b {eb}: {rrl_diff} RRL differences");
+            let step = match o.tau_sigma_format {
+                precast::params::TexFormat::R8 => 1.0 / 255.0,
+                precast::params::TexFormat::R16 => 1.0 / 65535.0,
+                precast::params::TexFormat::R32f => 1e-6,
+            };
+            for i in 0..n {
+                assert!((ga.tau[i] as f64 - ca.voxels.tau[i]).abs() <= step * 1.01, "tau at {i}");
+                assert!((ga.sigma[i] as f64 - ca.voxels.sigma[i]).abs() <= step * 1.01, "sigma at {i}");
+            }
+        }
+    }
+    common::assert_validation_clean(&ctx);
+}

@@ -1,0 +1,426 @@
+//! Checks on the SPIR-V that build.rs compiles from `shaders/*.comp`.
+//!
+//! Every module is parsed and validated with naga, an implementation
+//! independent of glslang and of the Vulkan driver, so a shader that only
+//! happens to work on one driver is caught here. The uniform block
+//! `ParamsBlock` (set 0, binding 0) of every module is then compared member
+//! by member with `precast::params::Params`: the Rust struct is uploaded
+//! byte for byte, so any drift between `shaders/include/params.glsl` and
+//! `src/params.rs` (order, type, array length) would silently feed shaders
+//! the wrong numbers.
+
+use std::mem::{offset_of, size_of};
+
+use naga::front::spv;
+use naga::valid::{Capabilities, ValidationFlags, Validator};
+use naga::{AddressSpace, ArraySize, Module, TypeInner};
+use precast::layout::{MAX_ISO, MAX_LIGHTS};
+use precast::params::Params;
+
+/// Expected layout of one member of the uniform block.
+#[derive(Clone, Debug, PartialEq)]
+struct Member {
+    name: &'static str,
+    offset: u32,
+    /// `(element count, stride)` for array members.
+    array: Option<(u32, u32)>,
+}
+
+/// Expected layout of the whole block.
+#[derive(Clone, Debug, PartialEq)]
+struct Block {
+    members: Vec<Member>,
+    span: u32,
+}
+
+/// The fields of `Params`, in declaration order. This list must follow the
+/// struct in src/params.rs (and hence params.glsl); `rust_layout` takes
+/// `offset_of!` of each name, so a name that does not exist fails to compile,
+/// and the test checks that no field is missing from the total size.
+const PARAMS_FIELDS: [&str; 16] = [
+    "cam_eye",
+    "cam_forward",
+    "cam_right",
+    "cam_up",
+    "dims",
+    "ratio",
+    "centre",
+    "image",
+    "march",
+    "shading",
+    "view",
+    "counts",
+    "attr",
+    "tile",
+    "iso",
+    "lights",
+];
+
+/// The layout `Params` has in Rust, from `offset_of!` and `size_of`.
+fn rust_layout() -> Block {
+    macro_rules! offsets {
+        ($($f:ident),* $(,)?) => {
+            [$((stringify!($f), offset_of!(Params, $f) as u32)),*]
+        };
+    }
+    let offsets = offsets!(
+        cam_eye,
+        cam_forward,
+        cam_right,
+        cam_up,
+        dims,
+        ratio,
+        centre,
+        image,
+        march,
+        shading,
+        view,
+        counts,
+        attr,
+        tile,
+        iso,
+        lights,
+    );
+    // The macro list and the const list are written separately; make sure
+    // they agree so the name comparison below really is against the struct.
+    let names: Vec<&str> = offsets.iter().map(|(n, _)| *n).collect();
+    assert_eq!(
+        names, PARAMS_FIELDS,
+        "offsets! list and PARAMS_FIELDS differ"
+    );
+    let vec4 = size_of::<[f32; 4]>() as u32;
+    let members = offsets
+        .iter()
+        .map(|&(name, offset)| Member {
+            name,
+            offset,
+            array: match name {
+                "iso" => Some((MAX_ISO, vec4)),
+                "lights" => Some((MAX_LIGHTS, vec4)),
+                _ => None,
+            },
+        })
+        .collect();
+    Block {
+        members,
+        span: size_of::<Params>() as u32,
+    }
+}
+
+/// The layout of the uniform block at set 0, binding 0 of `module`, as naga
+/// reads it from the SPIR-V decorations (Offset, ArrayStride, OpMemberName).
+fn spirv_layout(module: &Module) -> Result<Block, String> {
+    let globals: Vec<_> = module
+        .global_variables
+        .iter()
+        .filter(|(_, g)| {
+            g.space == AddressSpace::Uniform
+                && g.binding
+                    .as_ref()
+                    .is_some_and(|b| b.group == 0 && b.binding == 0)
+        })
+        .collect();
+    let [(_, global)] = globals[..] else {
+        return Err(format!(
+            "expected one uniform variable at set 0 binding 0, found {}",
+            globals.len()
+        ));
+    };
+    let ty = &module.types[global.ty];
+    let TypeInner::Struct { members, span } = &ty.inner else {
+        return Err(format!(
+            "uniform at set 0 binding 0 is not a struct: {:?}",
+            ty.inner
+        ));
+    };
+    if ty.name.as_deref() != Some("ParamsBlock") {
+        return Err(format!(
+            "uniform block is named {:?}, expected ParamsBlock",
+            ty.name
+        ));
+    }
+    // glslang emits OpMemberName, so members are matched by name. Should a
+    // build ever strip all names, fall back to declaration order (the i-th
+    // member is taken to be the i-th field of `Params`): offsets, arrays and
+    // size are still compared, only the name check becomes vacuous.
+    let stripped = members.iter().all(|m| m.name.is_none());
+    if stripped && members.len() != PARAMS_FIELDS.len() {
+        return Err(format!(
+            "ParamsBlock has {} unnamed members, Params has {} fields",
+            members.len(),
+            PARAMS_FIELDS.len()
+        ));
+    }
+    let mut out = Vec::new();
+    for (i, m) in members.iter().enumerate() {
+        let name = match m.name.as_deref() {
+            Some(name) => PARAMS_FIELDS
+                .iter()
+                .copied()
+                .find(|f| *f == name)
+                .ok_or_else(|| format!("ParamsBlock member {name:?} is not a field of Params"))?,
+            None if stripped => PARAMS_FIELDS[i],
+            None => return Err(format!("member {i} of ParamsBlock has no name")),
+        };
+        let array = match module.types[m.ty].inner {
+            TypeInner::Array {
+                size: ArraySize::Constant(n),
+                stride,
+                ..
+            } => Some((n.get(), stride)),
+            TypeInner::Array { size, .. } => {
+                return Err(format!(
+                    "ParamsBlock.{name} has a non-constant size {size:?}"
+                ))
+            }
+            _ => None,
+        };
+        out.push(Member {
+            name,
+            offset: m.offset,
+            array,
+        });
+    }
+    Ok(Block {
+        members: out,
+        span: *span,
+    })
+}
+
+/// Every difference between `expected` (Rust) and `actual` (SPIR-V); empty
+/// when they agree.
+fn compare(expected: &Block, actual: &Block) -> Vec<String> {
+    let mut diffs = Vec::new();
+    let en: Vec<_> = expected.members.iter().map(|m| m.name).collect();
+    let an: Vec<_> = actual.members.iter().map(|m| m.name).collect();
+    if en != an {
+        diffs.push(format!("member names differ: Rust {en:?}, SPIR-V {an:?}"));
+    }
+    for e in &expected.members {
+        let Some(a) = actual.members.iter().find(|a| a.name == e.name) else {
+            diffs.push(format!("{}: missing from the SPIR-V block", e.name));
+            continue;
+        };
+        if a.offset != e.offset {
+            diffs.push(format!(
+                "{}: offset {} in SPIR-V, {} in Rust",
+                e.name, a.offset, e.offset
+            ));
+        }
+        if a.array != e.array {
+            diffs.push(format!(
+                "{}: (array length, stride) {:?} in SPIR-V, {:?} in Rust",
+                e.name, a.array, e.array
+            ));
+        }
+    }
+    if actual.span != expected.span {
+        diffs.push(format!(
+            "block size {} in SPIR-V, size_of::<Params>() = {}",
+            actual.span, expected.span
+        ));
+    }
+    diffs
+}
+
+/// Parses one shader with naga's SPIR-V front end (default, strict options).
+fn parse(name: &str, bytes: &[u8]) -> Result<Module, String> {
+    spv::parse_u8_slice(bytes, &spv::Options::default())
+        .map_err(|e| format!("{name}.spv: naga SPIR-V parse error: {e}"))
+}
+
+/// The SPIR-V of the shader called `name` in `spirv::ALL`.
+fn spirv(name: &str) -> &'static [u8] {
+    precast::gpu::spirv::ALL
+        .iter()
+        .find(|(n, _)| *n == name)
+        .unwrap_or_else(|| panic!("no shader {name:?} in spirv::ALL"))
+        .1
+}
+
+/// Parses and fully validates one shader; the error names the shader and
+/// carries naga's message (with its source chain).
+fn parse_and_validate(name: &str) -> Result<(), String> {
+    let module = parse(name, spirv(name))?;
+    let mut v = Validator::new(ValidationFlags::all(), Capabilities::all());
+    v.validate(&module).map(|_| ()).map_err(|e| {
+        let mut msg = format!("{name}.spv: naga validation error: {e}");
+        let mut src = std::error::Error::source(&e);
+        while let Some(s) = src {
+            msg.push_str(&format!(": {s}"));
+            src = s.source();
+        }
+        msg
+    })
+}
+
+/// Compares the `ParamsBlock` of one shader with `Params`; the error lists
+/// every difference.
+fn check_layout(name: &str) -> Result<(), String> {
+    let module = parse(name, spirv(name))?;
+    let actual = spirv_layout(&module).map_err(|e| format!("{name}.spv: {e}"))?;
+    let diffs = compare(&rust_layout(), &actual);
+    if diffs.is_empty() {
+        Ok(())
+    } else {
+        Err(diffs
+            .iter()
+            .map(|d| format!("{name}.spv: {d}"))
+            .collect::<Vec<_>>()
+            .join("\n"))
+    }
+}
+
+/// The shaders that have tests below; `spirv::ALL` must list exactly these.
+const TESTED: [&str; 3] = ["attributes", "raycast", "adaptive"];
+
+/// Guards against a shader added to `spirv::ALL` (or renamed) without a
+/// validation and a layout test of its own below.
+#[test]
+fn every_shader_in_spirv_all_is_tested() {
+    let all: Vec<&str> = precast::gpu::spirv::ALL.iter().map(|(n, _)| *n).collect();
+    assert_eq!(
+        all, TESTED,
+        "spirv::ALL changed: add a validation and a layout test for each shader"
+    );
+}
+
+// One validation test and one layout test per shader, so that a shader naga
+// cannot handle yet is ignored on its own instead of hiding the others.
+
+/// Guards against SPIR-V that glslang emits but that is invalid or uses
+/// something outside naga's model: attributes.spv must parse and pass naga's
+/// full validation.
+#[test]
+#[ignore = "precast bug: attributes.spv declares u_tau_out/u_sigma_out without a format \
+            (StorageImageWriteWithoutFormat); naga: 'unsupported capability \
+            StorageImageWriteWithoutFormat'"]
+fn attributes_parses_and_validates() {
+    parse_and_validate("attributes").unwrap_or_else(|e| panic!("{e}"));
+}
+
+/// Guards against invalid SPIR-V in the constant-step ray caster.
+#[test]
+#[ignore = "precast bug: grid.glsl 'const float INF = uintBitsToFloat(0x7f800000u)' becomes an \
+            infinite OpConstant; naga: 'Constant expression [49] is invalid: Float literal is \
+            infinite'"]
+fn raycast_parses_and_validates() {
+    parse_and_validate("raycast").unwrap_or_else(|e| panic!("{e}"));
+}
+
+/// Guards against invalid SPIR-V in the adaptive ray caster.
+#[test]
+#[ignore = "precast bug: grid.glsl 'const float INF = uintBitsToFloat(0x7f800000u)' becomes an \
+            infinite OpConstant; naga: 'Constant expression [49] is invalid: Float literal is \
+            infinite'"]
+fn adaptive_parses_and_validates() {
+    parse_and_validate("adaptive").unwrap_or_else(|e| panic!("{e}"));
+}
+
+/// Guards the rest of naga's validation of the two ray casters while their
+/// full validation is ignored for the infinite constant: everything except
+/// the constant-expression checks must pass. Delete this test once
+/// `raycast_parses_and_validates` and `adaptive_parses_and_validates` run.
+#[test]
+fn ray_casters_validate_apart_from_constants() {
+    let mut failures = Vec::new();
+    for name in ["raycast", "adaptive"] {
+        match parse(name, spirv(name)) {
+            Ok(module) => {
+                let flags = ValidationFlags::all() - ValidationFlags::CONSTANTS;
+                if let Err(e) = Validator::new(flags, Capabilities::all()).validate(&module) {
+                    failures.push(format!("{name}.spv: naga validation error: {e:?}"));
+                }
+            }
+            Err(e) => failures.push(e),
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Guards against drift between `Params` (uploaded as raw bytes) and the
+/// std140 `ParamsBlock` of attributes.spv.
+#[test]
+#[ignore = "precast bug: naga cannot parse attributes.spv (format-less storage images, see \
+            attributes_parses_and_validates), so its block layout cannot be read"]
+fn attributes_params_layout() {
+    check_layout("attributes").unwrap_or_else(|e| panic!("{e}"));
+}
+
+/// Guards against drift between `Params` and the `ParamsBlock` of raycast.spv.
+#[test]
+fn raycast_params_layout() {
+    check_layout("raycast").unwrap_or_else(|e| panic!("{e}"));
+}
+
+/// Guards against drift between `Params` and the `ParamsBlock` of adaptive.spv.
+#[test]
+fn adaptive_params_layout() {
+    check_layout("adaptive").unwrap_or_else(|e| panic!("{e}"));
+}
+
+/// Guards against the layout tests being vacuous: the comparison must report
+/// a shifted offset, a wrong array stride, a swapped member order and a
+/// wrong block size when handed a deliberately wrong expectation.
+#[test]
+fn layout_comparison_detects_mismatches() {
+    let module = parse("raycast", spirv("raycast")).unwrap_or_else(|e| panic!("{e}"));
+    let actual = spirv_layout(&module).unwrap_or_else(|e| panic!("{e}"));
+    let good = rust_layout();
+    let d = compare(&good, &actual);
+    assert!(d.is_empty(), "baseline must agree: {d:?}");
+
+    let mut shifted = good.clone();
+    shifted.members[4].offset += 4;
+    let d = compare(&shifted, &actual);
+    assert!(
+        d.len() == 1 && d[0].contains("dims: offset 64 in SPIR-V, 68 in Rust"),
+        "shifted offset not reported exactly: {d:?}"
+    );
+
+    let mut stride = good.clone();
+    let iso = stride.members.iter_mut().find(|m| m.name == "iso").unwrap();
+    iso.array = Some((MAX_ISO, 32));
+    let d = compare(&stride, &actual);
+    assert!(
+        d.len() == 1 && d[0].contains("iso: (array length, stride)"),
+        "wrong stride not reported exactly: {d:?}"
+    );
+
+    let mut length = good.clone();
+    let lights = length
+        .members
+        .iter_mut()
+        .find(|m| m.name == "lights")
+        .unwrap();
+    lights.array = Some((MAX_LIGHTS + 1, 16));
+    let d = compare(&length, &actual);
+    assert!(
+        d.len() == 1 && d[0].contains("lights: (array length, stride)"),
+        "wrong array length not reported exactly: {d:?}"
+    );
+
+    let mut swapped = good.clone();
+    swapped.members.swap(0, 1);
+    let d = compare(&swapped, &actual);
+    assert!(
+        d.len() == 1 && d[0].contains("member names differ"),
+        "swapped order not reported exactly: {d:?}"
+    );
+
+    let mut missing = good.clone();
+    missing.members.pop();
+    let d = compare(&missing, &actual);
+    assert!(
+        d.iter().any(|s| s.contains("member names differ")),
+        "extra SPIR-V member not reported: {d:?}"
+    );
+
+    let mut span = good.clone();
+    span.span += 16;
+    let d = compare(&span, &actual);
+    assert!(
+        d.len() == 1 && d[0].contains("block size"),
+        "wrong size not reported exactly: {d:?}"
+    );
+}

@@ -1,11 +1,12 @@
 #version 450
+// variants: VOLUME_BITS=8,16
 // The proposed method's ray caster (Sano et al. 4.2), one invocation per pixel.
 // CPU mirror: src/cpu/adaptive.rs
 #extension GL_EXT_samplerless_texture_functions : require
 #extension GL_EXT_control_flow_attributes : require
 layout(local_size_x = RAYCAST_GROUP, local_size_y = RAYCAST_GROUP) in;
 #include "params.glsl"
-layout(set = 0, binding = 1) uniform texture3D u_volume;
+layout(set = 0, binding = 1, std430) readonly buffer VolumeWords { uint u_volume_words[]; };
 layout(set = 0, binding = 2) uniform texture3D u_tau;
 layout(set = 0, binding = 3) uniform texture3D u_sigma;
 layout(set = 0, binding = 4, rgba32f) uniform writeonly image2D u_out;
@@ -51,10 +52,16 @@ void main() {
             float ts = tn - t;
             uint n = subintervals(ts, rrl);
             float h = ts / float(max(n, 1u));
-            for (uint i = 0u; i < n; i++) {
-                vec3 p = o + d * (t + (float(i) + 0.5) * h);
-                vec2 s = is_scr ? sample_scr(p) : sample_rsc(p);
-                composite_subinterval(acc, s.x, s.y, h);
+            if (is_scr) {
+                for (uint i = 0u; i < n; i++) {
+                    vec2 s = sample_scr(o + d * (t + (float(i) + 0.5) * h));
+                    composite_subinterval(acc, s.x, s.y, h);
+                }
+            } else {
+                for (uint i = 0u; i < n; i++) {
+                    vec2 s = sample_rsc(o + d * (t + (float(i) + 0.5) * h));
+                    composite_subinterval(acc, s.x, s.y, h);
+                }
             }
             segments += 1u;
             samples += n;

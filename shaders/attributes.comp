@@ -1,4 +1,5 @@
 #version 450
+// variants: VOLUME_BITS=8,16 TS_FORMAT=r8,r16,r32f
 // Attribute pre-pass (Sano et al. 3-4.1), one invocation per voxel: voxel tau/sigma
 // (for (SC)R) and, when P.counts.z != 0, the RMF/RRL attribute byte (and D(c)
 // when P.counts.w != 0).
@@ -7,9 +8,9 @@
 #extension GL_EXT_control_flow_attributes : require
 layout(local_size_x = ATTR_GROUP, local_size_y = ATTR_GROUP, local_size_z = ATTR_GROUP) in;
 #include "params.glsl"
-layout(set = 0, binding = 1) uniform texture3D u_volume;
-layout(set = 0, binding = 2) uniform writeonly image3D u_tau_out;
-layout(set = 0, binding = 3) uniform writeonly image3D u_sigma_out;
+layout(set = 0, binding = 1, std430) readonly buffer VolumeWords { uint u_volume_words[]; };
+layout(set = 0, binding = 2, TS_FORMAT) uniform writeonly image3D u_tau_out;
+layout(set = 0, binding = 3, TS_FORMAT) uniform writeonly image3D u_sigma_out;
 layout(set = 0, binding = 4, r8ui) uniform writeonly uimage3D u_attr_out;
 layout(set = 0, binding = 5, r32f) uniform writeonly image3D u_d_out;
 #include "filter.glsl"

@@ -1,11 +1,12 @@
 #version 450
+// variants: VOLUME_BITS=8,16
 // Constant-step ray casting: R(SC) or (SC)R (P.image.z), one invocation per pixel.
 // CPU mirror: src/cpu/raycast.rs
 #extension GL_EXT_samplerless_texture_functions : require
 #extension GL_EXT_control_flow_attributes : require
 layout(local_size_x = RAYCAST_GROUP, local_size_y = RAYCAST_GROUP) in;
 #include "params.glsl"
-layout(set = 0, binding = 1) uniform texture3D u_volume;
+layout(set = 0, binding = 1, std430) readonly buffer VolumeWords { uint u_volume_words[]; };
 layout(set = 0, binding = 2) uniform texture3D u_tau;
 layout(set = 0, binding = 3) uniform texture3D u_sigma;
 layout(set = 0, binding = 4, rgba32f) uniform writeonly image2D u_out;
@@ -36,10 +37,17 @@ void main() {
     if (ray_box(o, d, vec3(P.dims.xyz), t0, t1)) {
         n = chord_subintervals(t1 - t0, P.march.x);
         float h = (t1 - t0) / float(n);
-        for (uint i = 0u; i < n; i++) {
-            vec3 p = o + d * (t0 + (float(i) + 0.5) * h);
-            vec2 ts = scr ? sample_scr(p) : sample_rsc(p);
-            composite_subinterval(acc, ts.x, ts.y, h);
+        // Two loops rather than a per-sample choice: the method is uniform.
+        if (scr) {
+            for (uint i = 0u; i < n; i++) {
+                vec2 ts = sample_scr(o + d * (t0 + (float(i) + 0.5) * h));
+                composite_subinterval(acc, ts.x, ts.y, h);
+            }
+        } else {
+            for (uint i = 0u; i < n; i++) {
+                vec2 ts = sample_rsc(o + d * (t0 + (float(i) + 0.5) * h));
+                composite_subinterval(acc, ts.x, ts.y, h);
+            }
         }
     }
     imageStore(u_out, ivec2(px), vec4(acc.x, float(n), scr ? float(n) : 0.0, 0.0));

@@ -247,7 +247,7 @@ mod tests {
         let f =
             |p: [f64; 3]| (1.1 * p[0] + 0.3).sin() * (0.7 * p[1]).cos() * (0.9 * p[2] - 0.2).sin();
         // Analytic derivatives at c.
-        let c = [0.4, 0.2, -0.3];
+        let c: [f64; 3] = [0.4, 0.2, -0.3];
         let (a, b, g) = (1.1 * c[0] + 0.3, 0.7 * c[1], 0.9 * c[2] - 0.2);
         let fx = 1.1 * a.cos() * b.cos() * g.sin();
         let fxx = -1.21 * a.sin() * b.cos() * g.sin();

@@ -12,17 +12,16 @@ pub enum Error {
     Volume(#[from] VolumeError),
     #[error(transparent)]
     Gpu(#[from] GpuError),
-    #[error("scene {path}: {msg}")]
+    #[error("scene {}: {msg}", path.display())]
     Scene { path: PathBuf, msg: String },
     #[error("invalid render option: {0}")]
     Options(String),
-    #[error("image {path}: {msg}")]
+    #[error("image {}: {msg}", path.display())]
     Image { path: PathBuf, msg: String },
-    #[error("{path}: {source}")]
+    #[error("{}: {cause}", path.display())]
     Io {
         path: PathBuf,
-        #[source]
-        source: std::io::Error,
+        cause: std::io::Error,
     },
 }
 

@@ -149,7 +149,7 @@ mod tests {
         }
         // ...but not cubics (so the test above can tell).
         let cubic = |x: f64| x * x * x;
-        assert!((recon1(cubic, 0.5, catmull_rom) - 0.125).abs() > 1e-3);
+        assert!((recon1(cubic, 0.25, catmull_rom) - 0.015625).abs() > 1e-3);
     }
 
     #[test]

@@ -93,7 +93,7 @@ mod tests {
     fn midpoint_rule_is_second_order() {
         // tau(t) = a + b t, sigma constant: I = int (a + b t) e^{-s t} dt on [0, L]
         // = a (1 - e^{-sL})/s + b (1 - e^{-sL}(1 + sL)) / s^2.
-        let (a0, b, s, l) = (10.0, 3.0, 0.4, 5.0);
+        let (a0, b, s, l): (f64, f64, f64, f64) = (10.0, 3.0, 0.4, 5.0);
         let e = (-s * l).exp();
         let exact = a0 * (1.0 - e) / s + b * (1.0 - e * (1.0 + s * l)) / (s * s);
         let err = |n: usize| {

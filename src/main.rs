@@ -34,10 +34,10 @@ struct RenderArgs {
     #[arg(long, value_enum)]
     method: Option<Method>,
     /// Constant step of R(SC) / (SC)R, in voxels.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     step: Option<f64>,
     /// Error bound E_b of the adaptive method (0..255 intensity units).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     eb: Option<f64>,
     /// RRL bits of the adaptive method (1..7).
     #[arg(long)]
@@ -49,7 +49,7 @@ struct RenderArgs {
     #[arg(long, value_enum)]
     format: Option<TexFormat>,
     /// RMF tolerance: largest |Haar coefficient| counted as zero.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     rmf_tolerance: Option<f64>,
     /// Vulkan device by index or name substring (see `precast info`).
     #[arg(long)]

@@ -173,7 +173,7 @@ impl Scene {
     pub fn load(path: &Path) -> Result<Scene> {
         let text = std::fs::read(path).map_err(|e| Error::Io {
             path: path.to_path_buf(),
-            source: e,
+            cause: e,
         })?;
         let text = String::from_utf8(text).map_err(|e| Error::Scene {
             path: path.to_path_buf(),

@@ -31,13 +31,14 @@ use std::path::PathBuf;
 pub enum VolumeError {
     /// The operating system refused an operation on `path` (missing file,
     /// permissions, short read...).
-    #[error("{path}: {source}")]
+    // The cause is part of the message, not a `source()`, so a printed
+    // error chain does not repeat it.
+    #[error("{}: {cause}", path.display())]
     Io {
         /// The file the operation was on.
         path: PathBuf,
         /// The underlying error.
-        #[source]
-        source: std::io::Error,
+        cause: std::io::Error,
     },
     /// The file at `path` is not a volume we can read: malformed header,
     /// truncated data, size mismatch, unsupported feature... `msg` says exactly

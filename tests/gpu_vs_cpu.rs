@@ -7,7 +7,14 @@ use precast::params::{Method, RenderOptions};
 use precast::render::{Backend, Renderer};
 
 fn opts(base: &RenderOptions, method: Method, step: f64, eb: f64) -> RenderOptions {
-    RenderOptions { method, step, eb, width: 64, height: 64, ..base.clone() }
+    RenderOptions {
+        method,
+        step,
+        eb,
+        width: 64,
+        height: 64,
+        ..base.clone()
+    }
 }
 
 /// Renders `scene` with `o` on both backends; returns (RMS, max) in 8-bit levels.
@@ -17,7 +24,11 @@ fn compare(scene: &precast::scene::Scene, o: &RenderOptions) -> (f64, u8) {
     let mut c = Renderer::new(scene, Backend::Cpu, None).unwrap();
     let gi = g.render(&scene.camera, o).unwrap();
     let ci = c.render(&scene.camera, o).unwrap();
-    assert_eq!(gi.stats.samples, ci.stats.samples, "{:?}: both backends take the same samples", o.method);
+    assert_eq!(
+        gi.stats.samples, ci.stats.samples,
+        "{:?}: both backends take the same samples",
+        o.method
+    );
     common::assert_validation_clean(&ctx);
     common::diff_u8(&gi.image, &ci.image)
 }
@@ -37,7 +48,10 @@ fn rsc_gpu_matches_cpu() {
         for step in [1.0, 0.25] {
             let (rms, max) = compare(&s, &opts(&s.render, Method::Rsc, step, 0.0));
             eprintln!("{name} R(SC) step {step}: rms {rms:.4} max {max}");
-            assert!(rms < 0.1 && max <= 1, "{name} step {step}: rms {rms} max {max}");
+            assert!(
+                rms < 0.1 && max <= 1,
+                "{name} step {step}: rms {rms} max {max}"
+            );
         }
     }
 }
@@ -50,7 +64,10 @@ fn scr_gpu_matches_cpu() {
         for step in [1.0, 0.25] {
             let (rms, max) = compare(&s, &opts(&s.render, Method::Scr, step, 0.0));
             eprintln!("{name} (SC)R step {step}: rms {rms:.4} max {max}");
-            assert!(rms < 0.1 && max <= 1, "{name} step {step}: rms {rms} max {max}");
+            assert!(
+                rms < 0.1 && max <= 1,
+                "{name} step {step}: rms {rms} max {max}"
+            );
         }
     }
 }
@@ -69,9 +86,16 @@ fn adaptive_gpu_matches_cpu() {
             let gi = g.render(&s.camera, &o).unwrap();
             let ci = c.render(&s.camera, &o).unwrap();
             let (rms, max) = common::diff_u8(&gi.image, &ci.image);
-            let dsamples = (gi.stats.samples as f64 - ci.stats.samples as f64).abs() / ci.stats.samples as f64;
-            eprintln!("{name} adaptive E_b {eb}: rms {rms:.4} max {max}, samples differ by {:.2e}", dsamples);
-            assert!(rms < 0.1 && max <= 1, "{name} E_b {eb}: rms {rms} max {max}");
+            let dsamples =
+                (gi.stats.samples as f64 - ci.stats.samples as f64).abs() / ci.stats.samples as f64;
+            eprintln!(
+                "{name} adaptive E_b {eb}: rms {rms:.4} max {max}, samples differ by {:.2e}",
+                dsamples
+            );
+            assert!(
+                rms < 0.1 && max <= 1,
+                "{name} E_b {eb}: rms {rms} max {max}"
+            );
             // Eq. 12 on f32 vs f64 segment lengths and rare RRL boundary
             // cases change a few segments' counts: at most 0.5 % of samples.
             assert!(dsamples < 5e-3, "sample counts differ by {dsamples}");
@@ -108,7 +132,9 @@ fn attribute_images_match_cpu() {
                     let l = cr.min(gr);
                     let boundary = 24.0 * eb * (l as f64).exp2();
                     let d = ca.d[i] as f64;
-                    if (d - boundary).abs() <= 1e-3 * boundary.max(1e-30) || (ga.d[i] as f64 - d).abs() > 1e-3 * d {
+                    if (d - boundary).abs() <= 1e-3 * boundary.max(1e-30)
+                        || (ga.d[i] as f64 - d).abs() > 1e-3 * d
+                    {
                         explained += 1;
                     }
                 }
@@ -116,15 +142,24 @@ fn attribute_images_match_cpu() {
             let n = ca.attr.len();
             eprintln!("{name} E_b {eb}: RMF differs at {rmf_diff}, RRL at {rrl_diff} ({explained} within rounding of a boundary) of {n}");
             assert_eq!(rmf_diff, 0, "{name} E_b {eb}: RMF must be identical");
-            assert!(rrl_diff * 200 <= n, "{name} E_b {eb}: {rrl_diff} RRL differences");
+            assert!(
+                rrl_diff * 200 <= n,
+                "{name} E_b {eb}: {rrl_diff} RRL differences"
+            );
             let step = match o.tau_sigma_format {
                 precast::params::TexFormat::R8 => 1.0 / 255.0,
                 precast::params::TexFormat::R16 => 1.0 / 65535.0,
                 precast::params::TexFormat::R32f => 1e-6,
             };
             for i in 0..n {
-                assert!((ga.tau[i] as f64 - ca.voxels.tau[i]).abs() <= step * 1.01, "tau at {i}");
-                assert!((ga.sigma[i] as f64 - ca.voxels.sigma[i]).abs() <= step * 1.01, "sigma at {i}");
+                assert!(
+                    (ga.tau[i] as f64 - ca.voxels.tau[i]).abs() <= step * 1.01,
+                    "tau at {i}"
+                );
+                assert!(
+                    (ga.sigma[i] as f64 - ca.voxels.sigma[i]).abs() <= step * 1.01,
+                    "sigma at {i}"
+                );
             }
         }
     }

@@ -229,19 +229,27 @@ fn parse(name: &str, bytes: &[u8]) -> Result<Module, String> {
         .map_err(|e| format!("{name}.spv: naga SPIR-V parse error: {e}"))
 }
 
-/// The SPIR-V of the shader called `name` in `spirv::ALL`.
+/// The SPIR-V of shader `name` (its first variant).
 fn spirv(name: &str) -> &'static [u8] {
-    precast::gpu::spirv::ALL
+    precast::gpu::spirv::VARIANTS
         .iter()
-        .find(|(n, _)| *n == name)
-        .unwrap_or_else(|| panic!("no shader {name:?} in spirv::ALL"))
-        .1
+        .find(|(n, _, _)| *n == name)
+        .unwrap_or_else(|| panic!("no shader {name:?} in spirv::VARIANTS"))
+        .2
+}
+
+/// Every compiled variant as (label, bytes).
+fn variants() -> Vec<(String, &'static [u8])> {
+    precast::gpu::spirv::VARIANTS
+        .iter()
+        .map(|(n, k, b)| (format!("{n}[{k}]"), *b))
+        .collect()
 }
 
 /// Parses and fully validates one shader; the error names the shader and
 /// carries naga's message (with its source chain).
-fn parse_and_validate(name: &str) -> Result<(), String> {
-    let module = parse(name, spirv(name))?;
+fn parse_and_validate(name: &str, bytes: &[u8]) -> Result<(), String> {
+    let module = parse(name, bytes)?;
     let mut v = Validator::new(ValidationFlags::all(), Capabilities::all());
     v.validate(&module).map(|_| ()).map_err(|e| {
         let mut msg = format!("{name}.spv: naga validation error: {e}");
@@ -256,8 +264,8 @@ fn parse_and_validate(name: &str) -> Result<(), String> {
 
 /// Compares the `ParamsBlock` of one shader with `Params`; the error lists
 /// every difference.
-fn check_layout(name: &str) -> Result<(), String> {
-    let module = parse(name, spirv(name))?;
+fn check_layout(name: &str, bytes: &[u8]) -> Result<(), String> {
+    let module = parse(name, bytes)?;
     let actual = spirv_layout(&module).map_err(|e| format!("{name}.spv: {e}"))?;
     let diffs = compare(&rust_layout(), &actual);
     if diffs.is_empty() {
@@ -271,92 +279,47 @@ fn check_layout(name: &str) -> Result<(), String> {
     }
 }
 
-/// The shaders that have tests below; `spirv::ALL` must list exactly these.
-const TESTED: [&str; 3] = ["attributes", "raycast", "adaptive"];
+/// The shaders the renderer loads; the compiled variants must cover exactly these.
+const TESTED: [&str; 3] = ["adaptive", "attributes", "raycast"];
 
-/// Guards against a shader added to `spirv::ALL` (or renamed) without a
-/// validation and a layout test of its own below.
+/// Guards against a shader added (or renamed) without being covered here.
 #[test]
-fn every_shader_in_spirv_all_is_tested() {
-    let all: Vec<&str> = precast::gpu::spirv::ALL.iter().map(|(n, _)| *n).collect();
+fn every_shader_is_covered() {
+    let mut stems: Vec<&str> = precast::gpu::spirv::VARIANTS
+        .iter()
+        .map(|(n, _, _)| *n)
+        .collect();
+    stems.sort();
+    stems.dedup();
     assert_eq!(
-        all, TESTED,
-        "spirv::ALL changed: add a validation and a layout test for each shader"
+        stems, TESTED,
+        "shader set changed: check the renderer loads each one"
     );
+    // 2 volume bit depths x (1 + 1 + 3 tau/sigma formats).
+    assert_eq!(precast::gpu::spirv::VARIANTS.len(), 10);
 }
-
-// One validation test and one layout test per shader, so that a shader naga
-// cannot handle yet is ignored on its own instead of hiding the others.
 
 /// Guards against SPIR-V that glslang emits but that is invalid or uses
-/// something outside naga's model: attributes.spv must parse and pass naga's
+/// something outside naga's model: every variant must parse and pass naga's
 /// full validation.
 #[test]
-#[ignore = "precast bug: attributes.spv declares u_tau_out/u_sigma_out without a format \
-            (StorageImageWriteWithoutFormat); naga: 'unsupported capability \
-            StorageImageWriteWithoutFormat'"]
-fn attributes_parses_and_validates() {
-    parse_and_validate("attributes").unwrap_or_else(|e| panic!("{e}"));
-}
-
-/// Guards against invalid SPIR-V in the constant-step ray caster.
-#[test]
-#[ignore = "precast bug: grid.glsl 'const float INF = uintBitsToFloat(0x7f800000u)' becomes an \
-            infinite OpConstant; naga: 'Constant expression [49] is invalid: Float literal is \
-            infinite'"]
-fn raycast_parses_and_validates() {
-    parse_and_validate("raycast").unwrap_or_else(|e| panic!("{e}"));
-}
-
-/// Guards against invalid SPIR-V in the adaptive ray caster.
-#[test]
-#[ignore = "precast bug: grid.glsl 'const float INF = uintBitsToFloat(0x7f800000u)' becomes an \
-            infinite OpConstant; naga: 'Constant expression [49] is invalid: Float literal is \
-            infinite'"]
-fn adaptive_parses_and_validates() {
-    parse_and_validate("adaptive").unwrap_or_else(|e| panic!("{e}"));
-}
-
-/// Guards the rest of naga's validation of the two ray casters while their
-/// full validation is ignored for the infinite constant: everything except
-/// the constant-expression checks must pass. Delete this test once
-/// `raycast_parses_and_validates` and `adaptive_parses_and_validates` run.
-#[test]
-fn ray_casters_validate_apart_from_constants() {
-    let mut failures = Vec::new();
-    for name in ["raycast", "adaptive"] {
-        match parse(name, spirv(name)) {
-            Ok(module) => {
-                let flags = ValidationFlags::all() - ValidationFlags::CONSTANTS;
-                if let Err(e) = Validator::new(flags, Capabilities::all()).validate(&module) {
-                    failures.push(format!("{name}.spv: naga validation error: {e:?}"));
-                }
-            }
-            Err(e) => failures.push(e),
-        }
-    }
+fn every_variant_parses_and_validates() {
+    let failures: Vec<String> = variants()
+        .iter()
+        .filter_map(|(n, b)| parse_and_validate(n, b).err())
+        .collect();
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 /// Guards against drift between `Params` (uploaded as raw bytes) and the
-/// std140 `ParamsBlock` of attributes.spv.
+/// std140 `ParamsBlock` of every variant.
 #[test]
-#[ignore = "precast bug: naga cannot parse attributes.spv (format-less storage images, see \
-            attributes_parses_and_validates), so its block layout cannot be read"]
-fn attributes_params_layout() {
-    check_layout("attributes").unwrap_or_else(|e| panic!("{e}"));
-}
-
-/// Guards against drift between `Params` and the `ParamsBlock` of raycast.spv.
-#[test]
-fn raycast_params_layout() {
-    check_layout("raycast").unwrap_or_else(|e| panic!("{e}"));
-}
-
-/// Guards against drift between `Params` and the `ParamsBlock` of adaptive.spv.
-#[test]
-fn adaptive_params_layout() {
-    check_layout("adaptive").unwrap_or_else(|e| panic!("{e}"));
+fn every_variant_params_layout() {
+    let failures: Vec<String> = variants()
+        .iter()
+        .filter_map(|(n, b)| check_layout(n, b).err())
+        .collect();
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 /// Guards against the layout tests being vacuous: the comparison must report

@@ -1,4 +1,6 @@
-// Reconstruction filters. Expects `u_volume` (texture3D, UNORM) declared before inclusion.
+// Reconstruction filters. Expects the volume's storage buffer `u_volume_words`
+// (voxels x fastest, packed 4 per word at 8 bits or 2 per word at 16 bits,
+// little endian) declared before inclusion.
 
 // mirrors: filter::catmull_rom
 vec4 catmull_rom(float t) {
@@ -13,17 +15,42 @@ vec4 c1_2ef(float t) {
     return vec4(-0.5 * u * u, 1.5 * t * t - 2.0 * t, -1.5 * t * t + t + 0.5, 0.5 * t * t);
 }
 
+// VOLUME_BITS (8 or 16) is a compile-time variant of every shader (see
+// build.rs), so the unpacking below has no run-time branch.
+// The raw value of voxel index `idx` (x + nx (y + ny z)).
+float voxel_at(uint idx) {
+    if (VOLUME_BITS == 8u) {
+        return float((u_volume_words[idx >> 2u] >> ((idx & 3u) * 8u)) & 255u);
+    }
+    return float((u_volume_words[idx >> 1u] >> ((idx & 1u) * 16u)) & 65535u);
+}
+
 // mirrors: volume::Volume::get (clamp to edge, raw units)
 float voxel_value(ivec3 c) {
     c = clamp(c, ivec3(0), ivec3(P.dims.xyz) - 1);
-    return texelFetch(u_volume, c, 0).r * P.ratio.w;
+    return voxel_at(uint(c.x) + P.dims.x * (uint(c.y) + P.dims.y * uint(c.z)));
 }
 
-// mirrors: filter::reconstruct
-void reconstruct(vec3 p, out float value, out vec3 grad) {
-    vec3 b = floor(p);
-    vec3 t = p - b;
-    ivec3 i0 = ivec3(b) - 1;
+// The 4^3 voxels around base voxel `b` (samples b - 1 .. b + 2 per axis,
+// clamped to the edge), x fastest. mirrors: the sample loop of filter::reconstruct
+void load_neighbourhood(ivec3 b, out float v[64]) {
+    ivec3 hi = ivec3(P.dims.xyz) - 1;
+    ivec4 xs = clamp(ivec4(b.x - 1) + ivec4(0, 1, 2, 3), ivec4(0), ivec4(hi.x));
+    ivec4 ys = clamp(ivec4(b.y - 1) + ivec4(0, 1, 2, 3), ivec4(0), ivec4(hi.y));
+    ivec4 zs = clamp(ivec4(b.z - 1) + ivec4(0, 1, 2, 3), ivec4(0), ivec4(hi.z));
+    [[unroll]] for (int k = 0; k < 4; k++) {
+        [[unroll]] for (int j = 0; j < 4; j++) {
+            uint row = P.dims.x * (uint(ys[j]) + P.dims.y * uint(zs[k]));
+            [[unroll]] for (int i = 0; i < 4; i++) {
+                v[i + 4 * (j + 4 * k)] = voxel_at(row + uint(xs[i]));
+            }
+        }
+    }
+}
+
+// mirrors: filter::reconstruct (the weighting, given the loaded neighbourhood
+// and the fraction t = p - floor(p))
+void reconstruct_from(in float v[64], vec3 t, out float value, out vec3 grad) {
     vec4 wx = catmull_rom(t.x), wy = catmull_rom(t.y), wz = catmull_rom(t.z);
     vec4 dx = c1_2ef(t.x), dy = c1_2ef(t.y), dz = c1_2ef(t.z);
     value = 0.0;
@@ -32,9 +59,9 @@ void reconstruct(vec3 p, out float value, out vec3 grad) {
         [[unroll]] for (int j = 0; j < 4; j++) {
             float sv = 0.0, sd = 0.0;
             [[unroll]] for (int i = 0; i < 4; i++) {
-                float v = voxel_value(i0 + ivec3(i, j, k));
-                sv += wx[i] * v;
-                sd += dx[i] * v;
+                float x = v[i + 4 * (j + 4 * k)];
+                sv += wx[i] * x;
+                sd += dx[i] * x;
             }
             value += wy[j] * wz[k] * sv;
             grad.x += wy[j] * wz[k] * sd;

@@ -1,6 +1,8 @@
 // Ray / box and voxel-region crossings.
 
-const float INF = uintBitsToFloat(0x7f800000u);
+// "No crossing": larger than any ray parameter. A finite stand-in for
+// infinity (naga rejects infinite constants); mirrors f64::INFINITY in grid.rs.
+const float INF = 3.0e38;
 
 // mirrors: grid::ray_box
 bool ray_box(vec3 o, vec3 d, vec3 dims, out float t0, out float t1) {

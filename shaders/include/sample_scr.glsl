@@ -9,22 +9,34 @@ vec2 linear_weights(float t) {
 // textures, clamp to edge). Done with texelFetch and f32 weights rather
 // than the sampler's filtering, whose weight precision varies by device
 // (llvmpipe uses 8-bit fixed point), so every device matches the reference.
+// The 2^3 voxel tau/sigma of the last cell, refetched only when the cell changes.
+ivec3 g_scr_base = ivec3(-2147483647);
+vec2 g_scr_vox[8];
+
 vec2 sample_scr(vec3 p) {
     vec3 b = floor(p);
     vec3 t = p - b;
     ivec3 i0 = ivec3(b);
-    ivec3 hi = ivec3(P.dims.xyz) - 1;
-    vec2 wx = linear_weights(t.x), wy = linear_weights(t.y), wz = linear_weights(t.z);
-    float tau = 0.0, sigma = 0.0;
-    [[unroll]] for (int k = 0; k < 2; k++) {
-        [[unroll]] for (int j = 0; j < 2; j++) {
-            [[unroll]] for (int i = 0; i < 2; i++) {
-                ivec3 c = clamp(i0 + ivec3(i, j, k), ivec3(0), hi);
-                float w = wx[i] * wy[j] * wz[k];
-                tau += w * texelFetch(u_tau, c, 0).r;
-                sigma += w * texelFetch(u_sigma, c, 0).r;
+    if (any(notEqual(i0, g_scr_base))) {
+        g_scr_base = i0;
+        ivec3 hi = ivec3(P.dims.xyz) - 1;
+        [[unroll]] for (int k = 0; k < 2; k++) {
+            [[unroll]] for (int j = 0; j < 2; j++) {
+                [[unroll]] for (int i = 0; i < 2; i++) {
+                    ivec3 c = clamp(i0 + ivec3(i, j, k), ivec3(0), hi);
+                    g_scr_vox[i + 2 * (j + 2 * k)] = vec2(texelFetch(u_tau, c, 0).r, texelFetch(u_sigma, c, 0).r);
+                }
             }
         }
     }
-    return vec2(tau * P.march.z, sigma * P.march.w);
+    vec2 wx = linear_weights(t.x), wy = linear_weights(t.y), wz = linear_weights(t.z);
+    vec2 ts = vec2(0.0);
+    [[unroll]] for (int k = 0; k < 2; k++) {
+        [[unroll]] for (int j = 0; j < 2; j++) {
+            [[unroll]] for (int i = 0; i < 2; i++) {
+                ts += (wx[i] * wy[j] * wz[k]) * g_scr_vox[i + 2 * (j + 2 * k)];
+            }
+        }
+    }
+    return vec2(ts.x * P.march.z, ts.y * P.march.w);
 }

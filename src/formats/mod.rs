@@ -130,8 +130,8 @@ pub(crate) fn in_file(path: &Path, err: VolumeError) -> VolumeError {
 
 /// An [`VolumeError::Io`] for `path`.
 pub(crate) fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> VolumeError + '_ {
-    move |source| VolumeError::Io {
+    move |cause| VolumeError::Io {
         path: path.to_path_buf(),
-        source,
+        cause,
     }
 }

@@ -21,7 +21,7 @@ use crate::params::TexFormat;
 /// Binding layout of `attributes.comp`.
 pub const BINDINGS: &[BindingKind] = &[
     BindingKind::UniformBuffer, // 0 params
-    BindingKind::SampledImage,  // 1 volume
+    BindingKind::StorageBuffer, // 1 volume words
     BindingKind::StorageImage,  // 2 tau out
     BindingKind::StorageImage,  // 3 sigma out
     BindingKind::StorageImage,  // 4 attribute out
@@ -64,12 +64,12 @@ pub fn run(
     ctx: &Arc<Context>,
     pipeline: &ComputePipeline,
     params: &Buffer,
-    volume: &Image,
+    volume: &Buffer,
+    dims: [u32; 3],
     format: TexFormat,
     full: bool,
     with_d: bool,
 ) -> GpuResult<AttributeTextures> {
-    let dims = volume.extent();
     let usage = vk::ImageUsageFlags::STORAGE
         | vk::ImageUsageFlags::SAMPLED
         | vk::ImageUsageFlags::TRANSFER_SRC;
@@ -88,7 +88,7 @@ pub fn run(
     let d = Image::new_3d(ctx, "voxel D(c)", d_dims, vk::Format::R32_SFLOAT, usage)?;
 
     pipeline.bind_buffer(0, params);
-    pipeline.bind_sampled_image(1, volume);
+    pipeline.bind_buffer(1, volume);
     pipeline.bind_storage_image(2, &tau);
     pipeline.bind_storage_image(3, &sigma);
     pipeline.bind_storage_image(4, &attr);

@@ -19,15 +19,16 @@ pub use context::{Context, ContextOptions};
 pub use error::GpuError;
 pub use renderer::GpuRenderer;
 
-/// SPIR-V of every shader, compiled by build.rs.
+/// SPIR-V of every shader variant, compiled by build.rs.
 pub mod spirv {
-    pub const ATTRIBUTES: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/attributes.spv"));
-    pub const RAYCAST: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/raycast.spv"));
-    pub const ADAPTIVE: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/adaptive.spv"));
-    /// (name, bytes) of every shader, for validation tests.
-    pub const ALL: &[(&str, &[u8])] = &[
-        ("attributes", ATTRIBUTES),
-        ("raycast", RAYCAST),
-        ("adaptive", ADAPTIVE),
-    ];
+    include!(concat!(env!("OUT_DIR"), "/shader_variants.rs"));
+
+    /// The variant of shader `stem` whose defines are `key`
+    /// (e.g. `"VOLUME_BITS=8,TS_FORMAT=r8"`).
+    pub fn get(stem: &str, key: &str) -> Option<&'static [u8]> {
+        VARIANTS
+            .iter()
+            .find(|(s, k, _)| *s == stem && *k == key)
+            .map(|v| v.2)
+    }
 }

@@ -15,7 +15,7 @@ use gpu_allocator::MemoryLocation;
 
 use crate::camera::Camera;
 use crate::gpu::attributes::{self, AttributeTextures};
-use crate::gpu::buffer::Buffer;
+use crate::gpu::buffer::{upload_buffer, Buffer};
 use crate::gpu::context::Context;
 use crate::gpu::error::GpuResult;
 use crate::gpu::image::{download_image, upload_image, Image};
@@ -52,9 +52,11 @@ pub struct GpuRenderer {
     // Field order is drop order: resources before the context they hold.
     raycast: ComputePipeline,
     adaptive: ComputePipeline,
-    attributes: ComputePipeline,
+    /// One attribute pipeline per tau/sigma texture format.
+    attributes: Vec<(TexFormat, ComputePipeline)>,
     params: Buffer,
-    volume: Image,
+    volume: Buffer,
+    placeholder: Image,
     cached: Option<(AttrKey, AttributeTextures)>,
     output: Option<Image>,
     grid: Grid,
@@ -65,44 +67,81 @@ pub struct GpuRenderer {
 }
 
 impl GpuRenderer {
-    /// Uploads `volume` (R8_UNORM or R16_UNORM) and builds the pipelines.
+    /// Uploads `volume` and builds the pipelines.
+    ///
+    /// The voxel values live in a storage buffer (x fastest, packed 4 per
+    /// 32-bit word at 8 bits, 2 at 16 bits: 1 or 2 bytes per voxel as the
+    /// paper's Table 1), not a 3D texture: R(SC) reads 64 of them per cell
+    /// with integer addressing, and on llvmpipe a buffer load is markedly
+    /// cheaper than a `texelFetch`. The 3D image limit still applies (the
+    /// voxel tau/sigma/attribute textures have the volume's size).
     pub fn new(ctx: &Arc<Context>, volume: &Volume) -> GpuResult<GpuRenderer> {
-        let format = if volume.bits == 8 {
-            vk::Format::R8_UNORM
-        } else {
-            vk::Format::R16_UNORM
-        };
-        let image = Image::new_3d(
+        let max3d = ctx.limits().max_image_dimension3_d;
+        if volume.dims.iter().any(|&d| d > max3d) {
+            return Err(crate::gpu::GpuError::Limit {
+                what: format!(
+                    "volume {}x{}x{}",
+                    volume.dims[0], volume.dims[1], volume.dims[2]
+                ),
+                detail: format!("maxImageDimension3D is {max3d}"),
+            });
+        }
+        let words = upload_buffer(
             ctx,
             "volume",
-            volume.dims,
-            format,
+            &volume.to_le_bytes(),
+            vk::BufferUsageFlags::STORAGE_BUFFER,
+        )?;
+        // Stand-in for the voxel tau/sigma bindings of R(SC), which reads none.
+        let placeholder = Image::new_3d(
+            ctx,
+            "placeholder texture",
+            [1, 1, 1],
+            vk::Format::R8_UNORM,
             vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
         )?;
         upload_image(
             ctx,
-            &image,
-            &volume.to_le_bytes(),
+            &placeholder,
+            &[0],
             vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
         )?;
+        let bits = format!("VOLUME_BITS={}", volume.bits);
+        let shader = |stem: &str, key: &str| {
+            spirv::get(stem, key)
+                .ok_or_else(|| crate::gpu::GpuError::Spirv(format!("{stem} [{key}] was not built")))
+        };
+        let ts = |f: TexFormat| match f {
+            TexFormat::R8 => "r8",
+            TexFormat::R16 => "r16",
+            TexFormat::R32f => "r32f",
+        };
+        let mut attributes = Vec::new();
+        for f in [TexFormat::R8, TexFormat::R16, TexFormat::R32f] {
+            let code = shader("attributes", &format!("{bits},TS_FORMAT={}", ts(f)))?;
+            attributes.push((
+                f,
+                ComputePipeline::new(ctx, "attributes", code, attributes::BINDINGS, &[])?,
+            ));
+        }
         let adaptive_bindings = raycast::BINDINGS;
         let raycast_bindings = &raycast::BINDINGS[..5];
         Ok(GpuRenderer {
-            raycast: ComputePipeline::new(ctx, "raycast", spirv::RAYCAST, raycast_bindings, &[])?,
+            raycast: ComputePipeline::new(
+                ctx,
+                "raycast",
+                shader("raycast", &bits)?,
+                raycast_bindings,
+                &[],
+            )?,
             adaptive: ComputePipeline::new(
                 ctx,
                 "adaptive",
-                spirv::ADAPTIVE,
-                &adaptive_bindings,
+                shader("adaptive", &bits)?,
+                adaptive_bindings,
                 &[],
             )?,
-            attributes: ComputePipeline::new(
-                ctx,
-                "attributes",
-                spirv::ATTRIBUTES,
-                attributes::BINDINGS,
-                &[],
-            )?,
+            attributes,
             params: Buffer::new(
                 ctx,
                 "params",
@@ -110,7 +149,8 @@ impl GpuRenderer {
                 vk::BufferUsageFlags::UNIFORM_BUFFER,
                 MemoryLocation::CpuToGpu,
             )?,
-            volume: image,
+            volume: words,
+            placeholder,
             cached: None,
             output: None,
             grid: Grid::new(volume.dims, volume.spacing),
@@ -165,9 +205,14 @@ impl GpuRenderer {
         self.cached = None;
         let tex = attributes::run(
             &self.ctx,
-            &self.attributes,
+            self.attributes
+                .iter()
+                .find(|(f, _)| *f == opts.tau_sigma_format)
+                .map(|(_, p)| p)
+                .expect("a pipeline per format"),
             &self.params,
             &self.volume,
+            self.grid.dims,
             opts.tau_sigma_format,
             full,
             with_d,
@@ -220,7 +265,7 @@ impl GpuRenderer {
         } else {
             &self.raycast
         };
-        pipeline.bind_sampled_image(1, &self.volume);
+        pipeline.bind_buffer(1, &self.volume);
         // R(SC) reads no voxel tau/sigma; bind the volume as a stand-in so
         // every binding is valid.
         match &self.cached {
@@ -232,8 +277,8 @@ impl GpuRenderer {
                 }
             }
             _ => {
-                pipeline.bind_sampled_image(2, &self.volume);
-                pipeline.bind_sampled_image(3, &self.volume);
+                pipeline.bind_sampled_image(2, &self.placeholder);
+                pipeline.bind_sampled_image(3, &self.placeholder);
             }
         }
         let params = Params::new(&self.grid, self.bits, camera, tf, opts);

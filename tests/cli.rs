@@ -1,0 +1,619 @@
+//! The `precast` binary on bad input: every case must exit with status 1 and
+//! one clear message on stderr that names the problem (and the file, where a
+//! file is involved), never a panic, a signal or a Vulkan crash.
+//!
+//! Inputs are written to a fresh folder under `std::env::temp_dir()` per
+//! test. Checks that happen before rendering use `--backend cpu` and tiny
+//! images so the suite is fast; the device-limit case uses the GPU backend
+//! with `PRECAST_VALIDATE=1`.
+
+use std::ffi::OsStr;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// A fresh, empty folder for one test.
+fn temp_dir(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("precast-cli-{}-{test}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Writes `contents` to `dir/name` and returns the path.
+fn write(dir: &Path, name: &str, contents: impl AsRef<[u8]>) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, contents).unwrap();
+    p
+}
+
+/// Runs the binary with `args`; `gpu` turns the validation layer on.
+fn precast<I, S>(args: I, gpu: bool) -> Output
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<OsStr>,
+{
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_precast"));
+    cmd.args(args).env_remove("RUST_BACKTRACE");
+    if gpu {
+        cmd.env("PRECAST_VALIDATE", "1");
+    } else {
+        cmd.env_remove("PRECAST_VALIDATE");
+    }
+    cmd.output().expect("cannot run the precast binary")
+}
+
+/// Renders `scene` on the CPU with the `extra` flags (at 8x8 unless they set `--size`).
+fn render_cpu(dir: &Path, scene: &Path, extra: &[&str]) -> Output {
+    let out = dir.join("out.png");
+    let mut args: Vec<&OsStr> = vec![
+        "render".as_ref(),
+        scene.as_os_str(),
+        "-o".as_ref(),
+        out.as_os_str(),
+        "--backend".as_ref(),
+        "cpu".as_ref(),
+    ];
+    if !extra.iter().any(|a| a.starts_with("--size")) {
+        args.extend(["--size", "8x8"].map(OsStr::new));
+    }
+    args.extend(extra.iter().map(|s| OsStr::new(*s)));
+    precast(args, false)
+}
+
+/// Asserts a clean failure: exit code 1 (not a signal, not clap's 2, not a
+/// panic's 101), no panic text, and every one of `needles` on stderr.
+fn assert_fails(out: &Output, needles: &[&str]) {
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::ExitStatusExt;
+        assert!(
+            out.status.signal().is_none(),
+            "killed by signal {:?}\nstderr:\n{stderr}",
+            out.status.signal()
+        );
+    }
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "expected exit code 1\nstdout:\n{stdout}\nstderr:\n{stderr}"
+    );
+    for bad in ["panicked", "RUST_BACKTRACE"] {
+        assert!(!stderr.contains(bad), "stderr mentions {bad:?}:\n{stderr}");
+    }
+    for n in needles {
+        assert!(stderr.contains(n), "stderr should contain {n:?}:\n{stderr}");
+    }
+}
+
+/// A small constant volume whose camera block is `camera` (without the
+/// `[camera]` header and without `height`, which `height` supplies).
+fn scene_with_camera(camera: &str, height: &str) -> String {
+    format!(
+        r#"[volume]
+kind = "constant"
+dims = [4, 4, 4]
+bits = 8
+value = 100
+
+[camera]
+projection = "orthographic"
+{camera}
+{height}
+
+[[iso]]
+value = 50.5
+opacity = 1.0
+thickness = 1.0
+"#
+    )
+}
+
+const GOOD_CAMERA: &str = "eye = [0.0, -10.0, 0.0]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 0.0, 1.0]";
+const GOOD_HEIGHT: &str = "height = 10.0";
+
+/// A valid scene (the baseline every malformed case departs from).
+fn good_scene() -> String {
+    scene_with_camera(GOOD_CAMERA, GOOD_HEIGHT)
+}
+
+/// A scene with a u8 raw volume at `data` (absolute path).
+fn raw_scene(data: &Path, dims: &str, spacing: &str) -> String {
+    format!(
+        r#"[volume]
+kind = "raw"
+path = "{}"
+dims = {dims}
+type = "u8"
+spacing = {spacing}
+
+[camera]
+projection = "orthographic"
+{GOOD_CAMERA}
+{GOOD_HEIGHT}
+
+[[iso]]
+value = 50.5
+opacity = 1.0
+thickness = 1.0
+"#,
+        data.display()
+    )
+}
+
+/// Writes a camera-variant scene and renders it on the CPU.
+fn render_camera(test: &str, camera: &str, height: &str) -> (PathBuf, Output) {
+    let dir = temp_dir(test);
+    let scene = write(&dir, "scene.toml", scene_with_camera(camera, height));
+    let out = render_cpu(&dir, &scene, &[]);
+    (scene, out)
+}
+
+/// Writes a raw scene plus a data file of `bytes` bytes (`None`: no file).
+fn render_raw(test: &str, bytes: Option<usize>, dims: &str, spacing: &str) -> (PathBuf, Output) {
+    let dir = temp_dir(test);
+    let data = dir.join("volume.raw");
+    if let Some(n) = bytes {
+        std::fs::write(&data, vec![7u8; n]).unwrap();
+    }
+    let scene = write(&dir, "scene.toml", raw_scene(&data, dims, spacing));
+    let out = render_cpu(&dir, &scene, &[]);
+    (data, out)
+}
+
+/// Renders the good scene on the CPU with extra render flags.
+fn render_with_flags(test: &str, flags: &[&str]) -> Output {
+    let dir = temp_dir(test);
+    let scene = write(&dir, "scene.toml", good_scene());
+    render_cpu(&dir, &scene, flags)
+}
+
+fn s(p: &Path) -> String {
+    p.display().to_string()
+}
+
+// --- baseline ---------------------------------------------------------------
+
+/// Guards the fixtures: the unmodified scenes must render, or every failure below proves nothing.
+#[test]
+fn good_scenes_render() {
+    let dir = temp_dir("good");
+    let scene = write(&dir, "scene.toml", good_scene());
+    let out = render_cpu(&dir, &scene, &[]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let data = write(&dir, "volume.raw", [7u8; 64]);
+    let scene = write(
+        &dir,
+        "raw.toml",
+        raw_scene(&data, "[4, 4, 4]", "[1.0, 1.0, 1.0]"),
+    );
+    let out = render_cpu(&dir, &scene, &[]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+// --- scene files ------------------------------------------------------------
+
+/// Guards a missing scene file: the error names the path and says it does not exist.
+#[test]
+fn missing_scene_file() {
+    let dir = temp_dir("missing-scene");
+    let scene = dir.join("nope.toml");
+    let out = render_cpu(&dir, &scene, &[]);
+    assert_fails(&out, &[&s(&scene), "No such file or directory"]);
+}
+
+/// Guards against the OS error being printed twice ("...: No such file (os error 2): No such file (os error 2)").
+#[test]
+fn missing_file_message_is_not_repeated() {
+    let dir = temp_dir("missing-once");
+    let scene = dir.join("nope.toml");
+    let out = render_cpu(&dir, &scene, &[]);
+    assert_fails(&out, &[&s(&scene)]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(stderr.matches("os error 2").count(), 1, "{stderr}");
+
+    let (data, out) = render_raw("missing-once-data", None, "[4, 4, 4]", "[1.0, 1.0, 1.0]");
+    assert_fails(&out, &[&s(&data)]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(stderr.matches("os error 2").count(), 1, "{stderr}");
+}
+
+/// Guards a scene that is not TOML at all: a TOML parse error naming the file.
+#[test]
+fn scene_not_toml() {
+    let dir = temp_dir("not-toml");
+    let scene = write(&dir, "scene.toml", "this is [not toml\n");
+    let out = render_cpu(&dir, &scene, &[]);
+    assert_fails(&out, &[&s(&scene), "TOML parse error", "line 1"]);
+}
+
+/// Guards strict parsing of the top level: an unknown key is named, not ignored.
+#[test]
+fn unknown_top_level_key() {
+    let dir = temp_dir("unknown-top");
+    let scene = write(&dir, "scene.toml", format!("colour = 1\n{}", good_scene()));
+    let out = render_cpu(&dir, &scene, &[]);
+    assert_fails(&out, &[&s(&scene), "unknown field `colour`"]);
+}
+
+/// Guards strict parsing inside [camera]: an unknown key is named with the valid ones.
+#[test]
+fn unknown_camera_key() {
+    let (scene, out) = render_camera(
+        "unknown-camera",
+        &format!("{GOOD_CAMERA}\nzoom = 2.0"),
+        GOOD_HEIGHT,
+    );
+    assert_fails(&out, &[&s(&scene), "unknown field `zoom`", "projection"]);
+}
+
+/// Guards a scene without [camera]: the missing table is named.
+#[test]
+fn missing_camera() {
+    let dir = temp_dir("missing-camera");
+    let text = good_scene();
+    let start = text.find("[camera]").unwrap();
+    let end = text.find("[[iso]]").unwrap();
+    let text = format!("{}{}", &text[..start], &text[end..]);
+    let scene = write(&dir, "scene.toml", text);
+    let out = render_cpu(&dir, &scene, &[]);
+    assert_fails(&out, &[&s(&scene), "missing field `camera`"]);
+}
+
+/// Guards a wrongly typed camera value (`eye = "x"`): the type error is shown.
+#[test]
+fn camera_wrong_type() {
+    let (scene, out) = render_camera(
+        "wrong-type",
+        "eye = \"x\"\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 0.0, 1.0]",
+        GOOD_HEIGHT,
+    );
+    assert_fails(
+        &out,
+        &[
+            &s(&scene),
+            "invalid type",
+            "expected an array of length 3",
+            "eye",
+        ],
+    );
+}
+
+/// Guards a NaN camera vector (valid TOML): rejected as not finite, not rendered as garbage.
+#[test]
+fn camera_nan_eye() {
+    let (scene, out) = render_camera(
+        "nan-eye",
+        "eye = [nan, 0, 0]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 0.0, 1.0]",
+        GOOD_HEIGHT,
+    );
+    assert_fails(&out, &[&s(&scene), "camera.eye is not finite"]);
+}
+
+/// Guards a zero `up` vector (would normalise to NaN).
+#[test]
+fn camera_zero_up() {
+    let (scene, out) = render_camera(
+        "zero-up",
+        "eye = [0.0, -10.0, 0.0]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 0.0, 0.0]",
+        GOOD_HEIGHT,
+    );
+    assert_fails(&out, &[&s(&scene), "camera.up is the zero vector"]);
+}
+
+/// Guards eye == target (no view direction).
+#[test]
+fn camera_eye_equals_target() {
+    let (scene, out) = render_camera(
+        "eye-target",
+        "eye = [1.0, 2.0, 3.0]\ntarget = [1.0, 2.0, 3.0]\nup = [0.0, 0.0, 1.0]",
+        GOOD_HEIGHT,
+    );
+    assert_fails(&out, &[&s(&scene), "camera.eye equals camera.target"]);
+}
+
+/// Guards `up` parallel to the view direction (degenerate frame).
+#[test]
+fn camera_up_parallel_to_view() {
+    let (scene, out) = render_camera(
+        "up-parallel",
+        "eye = [0.0, -10.0, 0.0]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 3.0, 0.0]",
+        GOOD_HEIGHT,
+    );
+    assert_fails(
+        &out,
+        &[&s(&scene), "camera.up is parallel to the view direction"],
+    );
+}
+
+/// Guards a negative orthographic `camera.height`.
+#[test]
+fn camera_negative_height() {
+    let (scene, out) = render_camera("neg-height", GOOD_CAMERA, "height = -1.0");
+    assert_fails(
+        &out,
+        &[&s(&scene), "camera.height must be a positive number", "-1"],
+    );
+}
+
+/// Guards a zero orthographic `camera.height`.
+#[test]
+fn camera_zero_height() {
+    let (scene, out) = render_camera("zero-height", GOOD_CAMERA, "height = 0.0");
+    assert_fails(
+        &out,
+        &[
+            &s(&scene),
+            "camera.height must be a positive number",
+            "got 0",
+        ],
+    );
+}
+
+// --- raw volumes ------------------------------------------------------------
+
+/// Guards a raw file shorter than its dims: "truncated", with both byte counts and the path.
+#[test]
+fn raw_truncated() {
+    let (data, out) = render_raw("raw-truncated", Some(63), "[4, 4, 4]", "[1.0, 1.0, 1.0]");
+    assert_fails(
+        &out,
+        &[
+            &s(&data),
+            "file is truncated",
+            "expected 64 bytes",
+            "has 63 bytes",
+        ],
+    );
+}
+
+/// Guards a raw file longer than its dims (wrong dims or type): never read silently.
+#[test]
+fn raw_too_long() {
+    let (data, out) = render_raw("raw-long", Some(65), "[4, 4, 4]", "[1.0, 1.0, 1.0]");
+    assert_fails(
+        &out,
+        &[
+            &s(&data),
+            "file is longer than expected",
+            "expected 64 bytes",
+            "has 65 bytes",
+        ],
+    );
+}
+
+/// Guards dims whose product overflows: rejected before any allocation.
+#[test]
+fn raw_dims_overflow() {
+    let (data, out) = render_raw(
+        "raw-overflow",
+        Some(64),
+        "[4294967295, 4294967295, 4294967295]",
+        "[1.0, 1.0, 1.0]",
+    );
+    assert_fails(
+        &out,
+        &[
+            &s(&data),
+            "4294967295x4294967295x4294967295",
+            "exceed the limit",
+        ],
+    );
+}
+
+/// Guards a zero dimension.
+#[test]
+fn raw_zero_dim() {
+    let (data, out) = render_raw("raw-zero-dim", Some(64), "[4, 0, 4]", "[1.0, 1.0, 1.0]");
+    assert_fails(&out, &[&s(&data), "dims 4x0x4 contain a zero"]);
+}
+
+/// Guards a negative spacing.
+#[test]
+fn raw_negative_spacing() {
+    let (data, out) = render_raw("raw-neg-spacing", Some(64), "[4, 4, 4]", "[1.0, -1.0, 1.0]");
+    assert_fails(&out, &[&s(&data), "spacing", "must be finite and > 0"]);
+}
+
+/// Guards a scene whose raw data file is missing: the data path (not just the scene) is named.
+#[test]
+fn raw_missing_data_file() {
+    let (data, out) = render_raw("raw-missing", None, "[4, 4, 4]", "[1.0, 1.0, 1.0]");
+    assert_fails(&out, &[&s(&data), "No such file or directory"]);
+}
+
+// --- device limits ----------------------------------------------------------
+
+/// Guards a volume wider than maxImageDimension3D: a clear limit error on the GPU backend, not a Vulkan crash.
+#[test]
+fn volume_exceeds_device_3d_limit() {
+    // 5000 exceeds lavapipe's 4096; on a device with a larger limit use one more than it.
+    let ctx = precast::gpu::Context::new(&precast::gpu::ContextOptions {
+        device: None,
+        validation: false,
+    })
+    .expect("a Vulkan device (lavapipe) is needed for this test");
+    let limit = ctx.limits().max_image_dimension3_d;
+    drop(ctx);
+    let n = 5000.max(limit as usize + 1);
+
+    let dir = temp_dir("device-limit");
+    let data = write(&dir, "volume.raw", vec![7u8; n]);
+    let scene = write(
+        &dir,
+        "scene.toml",
+        raw_scene(&data, &format!("[{n}, 1, 1]"), "[1.0, 1.0, 1.0]"),
+    );
+    let png = dir.join("out.png");
+    let args: [&OsStr; 7] = [
+        "render".as_ref(),
+        scene.as_os_str(),
+        "-o".as_ref(),
+        png.as_os_str(),
+        "--size".as_ref(),
+        "8x8".as_ref(),
+        "--validate".as_ref(),
+    ];
+    let out = precast(args, true);
+    assert_fails(
+        &out,
+        &[
+            &format!("{n}x1x1"),
+            "exceeds device limit",
+            &format!("maxImageDimension3D is {limit}"),
+        ],
+    );
+    assert!(!png.exists(), "no image may be written");
+}
+
+// --- render options ---------------------------------------------------------
+
+/// Guards `--step 0` (would never advance along the ray).
+#[test]
+fn step_zero() {
+    let out = render_with_flags("step-zero", &["--step", "0"]);
+    assert_fails(
+        &out,
+        &["invalid option", "step must be a number >=", "got 0"],
+    );
+}
+
+/// Guards `--step -1` written with a space: clap must take -1 as the value, and the range check reject it.
+#[test]
+fn step_negative() {
+    let out = render_with_flags("step-neg", &["--step", "-1"]);
+    assert_fails(&out, &["step must be a number >=", "got -1"]);
+}
+
+/// Guards a negative step given as `--step=-1`, which does reach the range check.
+#[test]
+fn step_negative_with_equals() {
+    let out = render_with_flags("step-neg-eq", &["--step=-1"]);
+    assert_fails(
+        &out,
+        &["invalid option", "step must be a number >=", "got -1"],
+    );
+}
+
+/// Guards `--step nan` (parses as f64, must still be rejected).
+#[test]
+fn step_nan() {
+    let out = render_with_flags("step-nan", &["--step", "nan"]);
+    assert_fails(
+        &out,
+        &["invalid option", "step must be a number >=", "got NaN"],
+    );
+}
+
+/// Guards `--eb -1` written with a space: clap must take -1 as the value, and the range check reject it.
+#[test]
+fn eb_negative() {
+    let out = render_with_flags("eb-neg", &["--eb", "-1"]);
+    assert_fails(
+        &out,
+        &["error bound E_b must be a finite number >= 0", "got -1"],
+    );
+}
+
+/// Guards a negative error bound given as `--eb=-1`, which does reach the range check.
+#[test]
+fn eb_negative_with_equals() {
+    let out = render_with_flags("eb-neg-eq", &["--eb=-1"]);
+    assert_fails(
+        &out,
+        &[
+            "invalid option",
+            "error bound E_b must be a finite number >= 0",
+            "got -1",
+        ],
+    );
+}
+
+/// Guards `--eb nan`.
+#[test]
+fn eb_nan() {
+    let out = render_with_flags("eb-nan", &["--eb", "nan"]);
+    assert_fails(
+        &out,
+        &[
+            "invalid option",
+            "error bound E_b must be a finite number >= 0",
+            "got NaN",
+        ],
+    );
+}
+
+/// Guards `--bits 0` (below the RRL range).
+#[test]
+fn bits_zero() {
+    let out = render_with_flags("bits-zero", &["--bits", "0"]);
+    assert_fails(
+        &out,
+        &["invalid option", "RRL bits must be in 1..=7", "got 0"],
+    );
+}
+
+/// Guards `--bits 8` (the attribute byte has room for 7 RRL bits only).
+#[test]
+fn bits_eight() {
+    let out = render_with_flags("bits-eight", &["--bits", "8"]);
+    assert_fails(
+        &out,
+        &["invalid option", "RRL bits must be in 1..=7", "got 8"],
+    );
+}
+
+/// Guards a zero-width image size.
+#[test]
+fn size_zero_width() {
+    let out = render_with_flags("size-zero", &["--size", "0x10"]);
+    assert_fails(&out, &["invalid option", "image size must be", "got 0x10"]);
+}
+
+/// Guards a size that is not WxH.
+#[test]
+fn size_not_wxh() {
+    let out = render_with_flags("size-abc", &["--size", "abc"]);
+    assert_fails(&out, &["--size must look like 256x256", "got 'abc'"]);
+}
+
+// --- rms --------------------------------------------------------------------
+
+/// Guards `precast rms` with a missing image: the path and the cause are named.
+#[test]
+fn rms_missing_file() {
+    let dir = temp_dir("rms-missing");
+    let a = dir.join("a.png");
+    image::GrayImage::new(4, 4).save(&a).unwrap();
+    let b = dir.join("missing.png");
+    let out = precast([OsStr::new("rms"), a.as_os_str(), b.as_os_str()], false);
+    assert_fails(&out, &[&s(&b), "No such file or directory"]);
+}
+
+/// Guards `precast rms` on images of different sizes: both sizes and both paths are named.
+#[test]
+fn rms_size_mismatch() {
+    let dir = temp_dir("rms-size");
+    let a = dir.join("a.png");
+    let b = dir.join("b.png");
+    image::GrayImage::new(8, 8).save(&a).unwrap();
+    image::GrayImage::new(4, 6).save(&b).unwrap();
+    let out = precast([OsStr::new("rms"), a.as_os_str(), b.as_os_str()], false);
+    assert_fails(
+        &out,
+        &[
+            "images differ in size",
+            &format!("{} is 8x8", a.display()),
+            &format!("{} is 4x6", b.display()),
+        ],
+    );
+}

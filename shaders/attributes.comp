@@ -1,8 +1,8 @@
 #version 450
 // variants: VOLUME_BITS=8,16 TS_FORMAT=r8,r16,r32f
 // Attribute pre-pass (Sano et al. 3-4.1), one invocation per voxel: voxel tau/sigma
-// (for (SC)R) and, when P.counts.z != 0, the RMF/RRL attribute byte (and D(c)
-// when P.counts.w != 0).
+// (for (SC)R) and, when P.counts.z != 0, the RMF/RRL attribute byte and D(c)
+// (read by rmf_support.comp, the pass's second dispatch).
 // CPU mirror: src/cpu/attributes.rs
 #extension GL_EXT_samplerless_texture_functions : require
 #extension GL_EXT_control_flow_attributes : require
@@ -86,7 +86,5 @@ void main() {
     float d = error_measure(centre.x, centre.y, haar_derivatives(ht, delta), haar_derivatives(hs, delta));
     bool scr = is_constant(ht, P.attr.x) && is_constant(hs, P.attr.x);
     imageStore(u_attr_out, v, uvec4(pack_attribute(scr, rrl_from_d(d, P.march.y, P.image.w))));
-    if (P.counts.w != 0u) {
-        imageStore(u_d_out, v, vec4(d));
-    }
+    imageStore(u_d_out, v, vec4(d));
 }

@@ -280,7 +280,7 @@ fn check_layout(name: &str, bytes: &[u8]) -> Result<(), String> {
 }
 
 /// The shaders the renderer loads; the compiled variants must cover exactly these.
-const TESTED: [&str; 3] = ["adaptive", "attributes", "raycast"];
+const TESTED: [&str; 4] = ["adaptive", "attributes", "raycast", "rmf_support"];
 
 /// Guards against a shader added (or renamed) without being covered here.
 #[test]
@@ -295,8 +295,8 @@ fn every_shader_is_covered() {
         stems, TESTED,
         "shader set changed: check the renderer loads each one"
     );
-    // 2 volume bit depths x (1 + 1 + 3 tau/sigma formats).
-    assert_eq!(precast::gpu::spirv::VARIANTS.len(), 10);
+    // 2 volume bit depths x (1 + 1 + 3 tau/sigma formats) + 3 formats.
+    assert_eq!(precast::gpu::spirv::VARIANTS.len(), 13);
 }
 
 /// Guards against SPIR-V that glslang emits but that is invalid or uses

@@ -6,7 +6,7 @@ use rayon::prelude::*;
 
 use crate::attributes::{
     error_measure, haar_coefficients, haar_derivatives, is_constant, pack, rrl_from_d,
-    sample_index, sample_offset,
+    sample_index, sample_offset, unpack,
 };
 use crate::cpu::{sample_rsc, VoxelTauSigma};
 use crate::grid::Grid;
@@ -110,12 +110,67 @@ pub fn compute(vol: &Volume, tf: &Transfer, opts: &RenderOptions, full: bool) ->
         sigma_scale,
     };
     let (attr, d) = if full {
-        (
-            results.iter().map(|r| r.attr).collect(),
-            results.iter().map(|r| r.d as f32).collect(),
-        )
+        let mut attr: Vec<u8> = results.iter().map(|r| r.attr).collect();
+        let d: Vec<f32> = results.iter().map(|r| r.d as f32).collect();
+        rmf_support(&voxels, &d, opts, &mut attr);
+        (attr, d)
     } else {
         (Vec::new(), Vec::new())
     };
     AttributeVolume { voxels, attr, d }
+}
+
+/// The support condition of the RMF (mirrors `shaders/rmf_support.comp`): a
+/// region keeps (SC)R only if the stored voxel tau/sigma of the 3^3 voxels
+/// that trilinear interpolation inside it reads all equal its own. A region
+/// demoted to R(SC) takes its RRL from the largest D(c) of those 3^3 voxels:
+/// its own samples are constant, so its own D is 0 and would give one
+/// subinterval, while the field it now reconstructs comes from the
+/// neighbours (measured: jaw E_b = 0 RMS 0.107 with its own D, 0.068 with this).
+///
+/// Why: Sano et al. set (SC)R where the region's own Haar coefficients vanish,
+/// relying on Sec. 2.2.1's observation that (SC)R is exact where the field is
+/// constant. But (SC)R at a point of the region interpolates the voxels
+/// around it, and next to a surface those carry the surface's opacity: a
+/// region just outside a Levoy shell, constant (zero) itself, would be given
+/// up to half its neighbour's opacity. Measured on the shipped scenes at
+/// 64x64, the literal rule leaves E_b = 0 at RMS 2.7 (Marschner) and 2.1
+/// (jaw) against the step-0.01 reference, far worse than R(SC) at step 0.1
+/// (0.16, 0.06); with this condition (SC)R is used only where it is exact,
+/// which is the premise the paper states, and "any region touching a
+/// non-constant tau or sigma" is R(SC).
+pub fn rmf_support(voxels: &VoxelTauSigma, d: &[f32], opts: &RenderOptions, attr: &mut [u8]) {
+    let [nx, ny, nz] = voxels.dims.map(|d| d as i64);
+    let index = |x: i64, y: i64, z: i64| {
+        (x.clamp(0, nx - 1) + nx * (y.clamp(0, ny - 1) + ny * z.clamp(0, nz - 1))) as usize
+    };
+    // New attribute of every (SC)R region whose support is not constant.
+    let demoted: Vec<Option<u8>> = (0..attr.len())
+        .into_par_iter()
+        .map(|i| {
+            let (scr, _) = unpack(attr[i]);
+            if !scr {
+                return None;
+            }
+            let (x, y, z) = (i as i64 % nx, (i as i64 / nx) % ny, i as i64 / (nx * ny));
+            let (t0, s0) = (voxels.tau[i], voxels.sigma[i]);
+            let mut same = true;
+            let mut dmax = 0.0f32;
+            for dz in -1..=1 {
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        let j = index(x + dx, y + dy, z + dz);
+                        same &= voxels.tau[j] == t0 && voxels.sigma[j] == s0;
+                        dmax = dmax.max(d[j]);
+                    }
+                }
+            }
+            (!same).then(|| pack(false, rrl_from_d(dmax as f64, opts.eb, opts.bits)))
+        })
+        .collect();
+    for (a, n) in attr.iter_mut().zip(demoted) {
+        if let Some(n) = n {
+            *a = n;
+        }
+    }
 }

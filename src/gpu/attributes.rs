@@ -37,18 +37,29 @@ pub fn tau_sigma_format(f: TexFormat) -> vk::Format {
     }
 }
 
+/// Binding layout of `rmf_support.comp`.
+pub const SUPPORT_BINDINGS: &[BindingKind] = &[
+    BindingKind::UniformBuffer, // 0 params
+    BindingKind::SampledImage,  // 1 voxel tau (GENERAL)
+    BindingKind::SampledImage,  // 2 voxel sigma (GENERAL)
+    BindingKind::StorageImage,  // 3 attributes (read-modify-write)
+    BindingKind::SampledImage,  // 4 D(c) (GENERAL)
+];
+
 /// Textures produced by one run of the pass.
 pub struct AttributeTextures {
     pub tau: Image,
     pub sigma: Image,
     /// Attribute bytes (a 1^3 placeholder when only tau/sigma were asked for).
     pub attr: Image,
-    /// D(c) (a 1^3 placeholder unless asked for).
-    pub d: Image,
+    /// D(c), if asked for.
+    pub d: Option<Image>,
     pub full: bool,
     pub with_d: bool,
-    /// GPU time of the dispatch.
+    /// GPU time of both dispatches.
     pub gpu_ms: Option<f64>,
+    /// (tau/sigma evaluation, Haar analysis and D(c); RMF support check).
+    pub split_ms: Option<(f64, f64)>,
 }
 
 impl AttributeTextures {
@@ -63,6 +74,7 @@ impl AttributeTextures {
 pub fn run(
     ctx: &Arc<Context>,
     pipeline: &ComputePipeline,
+    support: &ComputePipeline,
     params: &Buffer,
     volume: &Buffer,
     dims: [u32; 3],
@@ -84,7 +96,8 @@ pub fn run(
         vk::Format::R8_UINT,
         usage,
     )?;
-    let d_dims = if full && with_d { dims } else { [1, 1, 1] };
+    // D(c) is needed by the second dispatch; kept afterwards only if asked for.
+    let d_dims = if full { dims } else { [1, 1, 1] };
     let d = Image::new_3d(ctx, "voxel D(c)", d_dims, vk::Format::R32_SFLOAT, usage)?;
 
     pipeline.bind_buffer(0, params);
@@ -96,7 +109,14 @@ pub fn run(
 
     let groups = dims.map(|n| n.div_ceil(ATTR_GROUP));
     ctx.check_workgroups(groups)?;
-    let timer = TimestampQueries::new(ctx, "attribute pass timestamps", 2)?;
+    if full {
+        support.bind_buffer(0, params);
+        support.bind_sampled_image_in_layout(1, &tau, vk::ImageLayout::GENERAL);
+        support.bind_sampled_image_in_layout(2, &sigma, vk::ImageLayout::GENERAL);
+        support.bind_storage_image(3, &attr);
+        support.bind_sampled_image_in_layout(4, &d, vk::ImageLayout::GENERAL);
+    }
+    let timer = TimestampQueries::new(ctx, "attribute pass timestamps", 3)?;
     let outputs = [&tau, &sigma, &attr, &d];
     ctx.run_commands("attribute pass", |cmd| {
         timer.record_reset(cmd);
@@ -121,6 +141,12 @@ pub fn run(
         timer.record_write(cmd, 0, vk::PipelineStageFlags::TOP_OF_PIPE);
         pipeline.record_dispatch(cmd, groups);
         timer.record_write(cmd, 1, vk::PipelineStageFlags::BOTTOM_OF_PIPE);
+        if full {
+            // first dispatch's tau/sigma/attribute writes -> support check's reads (RAW)
+            crate::gpu::pipeline::record_compute_barrier(ctx, cmd);
+            support.record_dispatch(cmd, groups);
+        }
+        timer.record_write(cmd, 2, vk::PipelineStageFlags::BOTTOM_OF_PIPE);
         for img in outputs {
             // attribute-pass writes -> ray-caster sampled reads (RAW) and read-only layout
             record_image_barrier(
@@ -141,7 +167,12 @@ pub fn run(
         }
         Ok(())
     })?;
-    let gpu_ms = timer.elapsed_ms(0, 1)?;
+    let gpu_ms = timer.elapsed_ms(0, 2)?;
+    let split_ms = match (timer.elapsed_ms(0, 1)?, timer.elapsed_ms(1, 2)?) {
+        (Some(a), Some(b)) => Some((a, b)),
+        _ => None,
+    };
+    let d = with_d.then_some(d);
     Ok(AttributeTextures {
         tau,
         sigma,
@@ -150,5 +181,6 @@ pub fn run(
         full,
         with_d,
         gpu_ms,
+        split_ms,
     })
 }

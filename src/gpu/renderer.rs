@@ -54,6 +54,7 @@ pub struct GpuRenderer {
     adaptive: ComputePipeline,
     /// One attribute pipeline per tau/sigma texture format.
     attributes: Vec<(TexFormat, ComputePipeline)>,
+    support: Vec<(TexFormat, ComputePipeline)>,
     params: Buffer,
     volume: Buffer,
     placeholder: Image,
@@ -117,11 +118,17 @@ impl GpuRenderer {
             TexFormat::R32f => "r32f",
         };
         let mut attributes = Vec::new();
+        let mut support = Vec::new();
         for f in [TexFormat::R8, TexFormat::R16, TexFormat::R32f] {
             let code = shader("attributes", &format!("{bits},TS_FORMAT={}", ts(f)))?;
             attributes.push((
                 f,
                 ComputePipeline::new(ctx, "attributes", code, attributes::BINDINGS, &[])?,
+            ));
+            let code = shader("rmf_support", &format!("TS_FORMAT={}", ts(f)))?;
+            support.push((
+                f,
+                ComputePipeline::new(ctx, "rmf support", code, attributes::SUPPORT_BINDINGS, &[])?,
             ));
         }
         let adaptive_bindings = raycast::BINDINGS;
@@ -142,6 +149,7 @@ impl GpuRenderer {
                 &[],
             )?,
             attributes,
+            support,
             params: Buffer::new(
                 ctx,
                 "params",
@@ -206,6 +214,11 @@ impl GpuRenderer {
         let tex = attributes::run(
             &self.ctx,
             self.attributes
+                .iter()
+                .find(|(f, _)| *f == opts.tau_sigma_format)
+                .map(|(_, p)| p)
+                .expect("a pipeline per format"),
+            self.support
                 .iter()
                 .find(|(f, _)| *f == opts.tau_sigma_format)
                 .map(|(_, p)| p)
@@ -363,7 +376,10 @@ impl GpuRenderer {
                 &tex.attr,
                 vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
             )?,
-            d: to_f32(&tex.d)?,
+            d: match &tex.d {
+                Some(d) => to_f32(d)?,
+                None => Vec::new(),
+            },
             gpu_ms: ms,
         })
     }

@@ -52,6 +52,12 @@ void main() {
             float ts = tn - t;
             uint n = subintervals(ts, rrl);
             float h = ts / float(max(n, 1u));
+            // An (SC)R region whose own voxel tau and sigma are 0 has, by the
+            // RMF support condition, only zeros around it: every sample would
+            // be exactly (0, 0), which composites to nothing. Skip it.
+            if (is_scr && texelFetch(u_tau, cell, 0).r == 0.0 && texelFetch(u_sigma, cell, 0).r == 0.0) {
+                n = 0u;
+            }
             if (is_scr) {
                 for (uint i = 0u; i < n; i++) {
                     vec2 s = sample_scr(o + d * (t + (float(i) + 0.5) * h));

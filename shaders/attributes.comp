@@ -23,14 +23,21 @@ layout(set = 0, binding = 5, r32f) uniform writeonly image3D u_d_out;
 // v + (sample_offset(i), sample_offset(j), sample_offset(k)):
 // offset -3/8, -1/8 -> base v - 1, t = 5/8, 7/8; offset 1/8, 3/8 -> base v, t = 1/8, 3/8.
 // mirrors: the sub-sample loop of cpu::attributes::attribute_voxel
-void region_samples(ivec3 v, out float ct[64], out float cs[64]) {
+// Returns false without computing anything when the 5^3 voxels are all equal
+// (every sub-sample is then the centre's tau/sigma; mirrors the `same_value` case).
+bool region_samples(ivec3 v, out float ct[64], out float cs[64]) {
     float vox[125];
+    bool same_value = true;
     [[unroll]] for (int z = 0; z < 5; z++) {
         [[unroll]] for (int y = 0; y < 5; y++) {
             [[unroll]] for (int x = 0; x < 5; x++) {
                 vox[x + 5 * (y + 5 * z)] = voxel_value(v + ivec3(x, y, z) - 2);
+                same_value = same_value && vox[x + 5 * (y + 5 * z)] == vox[0];
             }
         }
+    }
+    if (same_value) {
+        return false;
     }
     const float ts[4] = float[4](0.625, 0.875, 0.125, 0.375);
     [[unroll]] for (int k = 0; k < 4; k++) {
@@ -64,6 +71,7 @@ void region_samples(ivec3 v, out float ct[64], out float cs[64]) {
             }
         }
     }
+    return true;
 }
 
 void main() {
@@ -78,7 +86,12 @@ void main() {
         return;
     }
     float ct[64], cs[64];
-    region_samples(v, ct, cs);
+    if (!region_samples(v, ct, cs)) {
+        [[unroll]] for (int i = 0; i < 64; i++) {
+            ct[i] = centre.x;
+            cs[i] = centre.y;
+        }
+    }
     float ht[56], hs[56];
     haar_coefficients(ct, ht);
     haar_coefficients(cs, hs);

@@ -214,6 +214,10 @@ impl CpuRenderer {
                         d,
                         vol.dims,
                         |c| a.attr[(c[0] as u32 + nx * (c[1] as u32 + ny * c[2] as u32)) as usize],
+                        |c| {
+                            let i = (c[0] as u32 + nx * (c[1] as u32 + ny * c[2] as u32)) as usize;
+                            a.voxels.tau[i] == 0.0 && a.voxels.sigma[i] == 0.0
+                        },
                         |p| cpu::sample_rsc(&vol, &grid, tf, p),
                         |p| a.voxels.sample_scr(p),
                     )

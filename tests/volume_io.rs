@@ -52,9 +52,9 @@ fn assert_format(err: VolumeError, file: &str, needles: &[&str]) {
 fn assert_io(err: VolumeError, file: &str, kind: std::io::ErrorKind) {
     let text = err.to_string();
     match &err {
-        VolumeError::Io { path, source } => {
+        VolumeError::Io { path, cause } => {
             assert!(path.ends_with(file), "path {} != {file}", path.display());
-            assert_eq!(source.kind(), kind, "{text}");
+            assert_eq!(cause.kind(), kind, "{text}");
         }
         other => panic!("expected an Io error naming {file}, got {other:?}"),
     }

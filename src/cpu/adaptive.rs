@@ -12,12 +12,19 @@ use crate::grid::{ray_box, walk};
 use crate::integral::{composite_subinterval, Accum};
 
 /// Integrates one index-space ray adaptively. `attr(voxel)` is the region's
-/// attribute byte; `rsc` and `scr` are the two per-sample reconstructions.
+/// attribute byte and `empty(voxel)` tells whether its stored voxel tau and
+/// sigma are both 0; `rsc` and `scr` are the two per-sample reconstructions.
+///
+/// An (SC)R region that is empty is skipped: by the RMF support condition
+/// (`cpu::attributes::rmf_support`) the voxels its interpolation reads are all
+/// zero, so each of its samples would composite (0, 0), which changes
+/// nothing. The skipped subintervals are not counted as samples.
 pub fn march(
     o: DVec3,
     d: DVec3,
     dims: [u32; 3],
     attr: impl Fn([i32; 3]) -> u8,
+    empty: impl Fn([i32; 3]) -> bool,
     rsc: impl Fn(DVec3) -> (f64, f64),
     scr: impl Fn(DVec3) -> (f64, f64),
 ) -> (f64, RayStats) {
@@ -28,7 +35,11 @@ pub fn march(
         walk(o, d, dims, t0, t1, |voxel, ta, tb| {
             let (is_scr, rrl) = unpack(attr(voxel));
             let ts = tb - ta;
-            let n = subintervals(ts, rrl);
+            let n = if is_scr && empty(voxel) {
+                0
+            } else {
+                subintervals(ts, rrl)
+            };
             let h = ts / n.max(1) as f64;
             for i in 0..n {
                 let p = o + d * (ta + (i as f64 + 0.5) * h);

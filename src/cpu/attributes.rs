@@ -52,9 +52,17 @@ pub fn attribute_voxel(
             d: 0.0,
         };
     }
-    let mut ct = [0.0; 64];
-    let mut cs = [0.0; 64];
-    for k in 0..4 {
+    let mut ct = [tau; 64];
+    let mut cs = [sigma; 64];
+    // The 4^3 sub-samples read the 5^3 voxels v - 2 ..= v + 2. If those are
+    // all equal, every sub-sample has that value and a zero gradient, i.e.
+    // the centre's tau and sigma: skip the 64 reconstructions (and round-off
+    // cannot make a constant region look non-constant).
+    let [x, y, z] = v.map(|a| a as i64);
+    let v0 = vol.get(x, y, z);
+    let flat = (-2..=2)
+        .all(|dz| (-2..=2).all(|dy| (-2..=2).all(|dx| vol.get(x + dx, y + dy, z + dz) == v0)));
+    for k in (0..4).filter(|_| !flat) {
         for j in 0..4 {
             for i in 0..4 {
                 let p = c + DVec3::new(sample_offset(i), sample_offset(j), sample_offset(k));

@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Installs what precast needs at run and test time on Debian/Ubuntu, if it is
+# missing: the Vulkan loader, Mesa's lavapipe (a CPU Vulkan driver, used when
+# there is no GPU), the Khronos validation layer (the tests count its errors),
+# and a C++ compiler (the glslang crate builds its C++ once per clean build).
+# Idempotent and quiet when everything is present. Rust itself (cargo 1.85+)
+# must already be installed.
+set -euo pipefail
+need=()
+for pkg in libvulkan1 mesa-vulkan-drivers vulkan-validationlayers g++; do
+    dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || need+=("$pkg")
+done
+if [ ${#need[@]} -gt 0 ]; then
+    echo "precast setup: installing ${need[*]}" >&2
+    sudo=""
+    [ "$(id -u)" -ne 0 ] && sudo="sudo"
+    $sudo apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${need[@]}" >&2
+fi
+if ! command -v cargo >/dev/null 2>&1; then
+    [ -f "$HOME/.cargo/env" ] && . "$HOME/.cargo/env"
+fi
+command -v cargo >/dev/null 2>&1 || { echo "precast setup: cargo not found; install Rust (https://rustup.rs) first" >&2; exit 1; }

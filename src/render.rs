@@ -45,6 +45,9 @@ pub struct Memory {
     pub volume_bytes: u64,
     pub tau_sigma_bytes: u64,
     pub attribute_bytes: u64,
+    /// Bytes per voxel of the texel formats alone (allocations of small
+    /// images are padded to the allocator's granularity).
+    pub texel_bytes_per_voxel: f64,
 }
 
 impl Memory {

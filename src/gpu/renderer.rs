@@ -325,23 +325,26 @@ impl GpuRenderer {
     pub fn memory(&self, method: Method) -> Memory {
         let voxels = self.grid.dims.iter().map(|&d| d as u64).product::<u64>();
         let volume = self.volume.allocation_size();
-        let (ts, attr) = match &self.cached {
-            Some((_, t)) => (
+        let (ts, attr, ts_texel) = match &self.cached {
+            Some((k, t)) => (
                 t.tau_sigma_bytes(),
                 if t.full { t.attr.allocation_size() } else { 0 },
+                2.0 * k.format.bytes() as f64,
             ),
-            None => (0, 0),
+            None => (0, 0, 0.0),
         };
-        let (v, ts, a) = match method {
-            Method::Rsc => (volume, 0, 0),
-            Method::Scr => (0, ts, 0),
-            Method::Adaptive => (volume, ts, attr),
+        let vol_texel = self.bits as f64 / 8.0;
+        let (v, ts, a, texel) = match method {
+            Method::Rsc => (volume, 0, 0, vol_texel),
+            Method::Scr => (0, ts, 0, ts_texel),
+            Method::Adaptive => (volume, ts, attr, vol_texel + ts_texel + 1.0),
         };
         Memory {
             voxels,
             volume_bytes: v,
             tau_sigma_bytes: ts,
             attribute_bytes: a,
+            texel_bytes_per_voxel: texel,
         }
     }
 

@@ -56,7 +56,7 @@ struct Report {
     passes: Vec<PassRow>,
     scr_over_rsc_cost_per_sample: Vec<(f64, f64)>,
     adaptive: Vec<AdaptiveRow>,
-    bytes_per_voxel: Vec<(String, String, f64)>,
+    bytes_per_voxel: Vec<(String, String, f64, f64)>,
 }
 
 /// Median GPU ray-casting time of `reps` renders after one warm-up.
@@ -196,7 +196,7 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
                 for m in [Method::Rsc, Method::Scr, Method::Adaptive] {
                     let mem = fresh.memory(m);
                     rep.bytes_per_voxel
-                        .push((name.into(), m.name().into(), mem.bytes_per_voxel()));
+                        .push((name.into(), m.name().into(), mem.bytes_per_voxel(), mem.texel_bytes_per_voxel));
                 }
             }
         }
@@ -261,9 +261,9 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
             a.speedup
         );
     }
-    println!("\nGPU memory, bytes per voxel (allocated images each method reads):");
-    for (s, m, b) in &rep.bytes_per_voxel {
-        println!("  {s:<10} {m:<9} {b:.3}");
+    println!("\nGPU memory per voxel of what each method reads (allocated bytes; texel-format bytes):");
+    for (s, m, b, t) in &rep.bytes_per_voxel {
+        println!("  {s:<10} {m:<9} {b:.3}  {t:.3}");
     }
     Ok(())
 }

@@ -92,6 +92,16 @@ void main() {
             cs[i] = centre.y;
         }
     }
+    if (P.counts.z == 2u) {
+        // Timing mode (Table 2): stop after the tau/sigma evaluation, keeping
+        // its result alive through a store the caller discards.
+        float sum = 0.0;
+        for (int i = 0; i < 64; i++) {
+            sum += ct[i] + cs[i];
+        }
+        imageStore(u_d_out, v, vec4(sum));
+        return;
+    }
     float ht[56], hs[56];
     haar_coefficients(ct, ht);
     haar_coefficients(cs, hs);

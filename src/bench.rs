@@ -195,8 +195,12 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
             if eb == 0.0 {
                 for m in [Method::Rsc, Method::Scr, Method::Adaptive] {
                     let mem = fresh.memory(m);
-                    rep.bytes_per_voxel
-                        .push((name.into(), m.name().into(), mem.bytes_per_voxel(), mem.texel_bytes_per_voxel));
+                    rep.bytes_per_voxel.push((
+                        name.into(),
+                        m.name().into(),
+                        mem.bytes_per_voxel(),
+                        mem.texel_bytes_per_voxel,
+                    ));
                 }
             }
         }
@@ -261,7 +265,9 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
             a.speedup
         );
     }
-    println!("\nGPU memory per voxel of what each method reads (allocated bytes; texel-format bytes):");
+    println!(
+        "\nGPU memory per voxel of what each method reads (allocated bytes; texel-format bytes):"
+    );
     for (s, m, b, t) in &rep.bytes_per_voxel {
         println!("  {s:<10} {m:<9} {b:.3}  {t:.3}");
     }

@@ -93,6 +93,35 @@ enum Cmd {
         #[arg(long, value_enum, default_value = "gpu")]
         backend: Backend,
     },
+    /// Reproduce the paper's evaluation for one scene (Figs. 3-6, Tables 1-2).
+    Experiment {
+        scene: PathBuf,
+        /// Output folder (results.csv/json, images/, rms_vs_time.png, grid.png).
+        #[arg(long, default_value = "experiment")]
+        out: PathBuf,
+        /// Image edge in pixels (the paper: 256).
+        #[arg(long, default_value_t = 256)]
+        size: u32,
+        /// Steps of R(SC) and (SC)R.
+        #[arg(long, value_delimiter = ',', default_values_t = vec![1.0, 0.5, 0.25, 0.1])]
+        steps: Vec<f64>,
+        /// Error bounds of the adaptive method.
+        #[arg(long, value_delimiter = ',', default_values_t = vec![0.0, 0.5, 1.0, 2.0, 5.0, 10.0])]
+        ebs: Vec<f64>,
+        /// RRL bit counts of the adaptive method.
+        #[arg(long, value_delimiter = ',', default_values_t = vec![1, 2, 3])]
+        bits: Vec<u32>,
+        /// Timed repeats after a warm-up (median reported).
+        #[arg(long, default_value_t = 3)]
+        reps: usize,
+        /// Backend of the step-0.01 reference.
+        #[arg(long, value_enum, default_value = "gpu")]
+        reference_backend: Backend,
+        #[arg(long)]
+        device: Option<String>,
+        #[arg(long)]
+        validate: bool,
+    },
     /// Shader benchmarks (GPU times, samples/s, ratios).
     Bench {
         /// Print JSON instead of a table.
@@ -295,6 +324,30 @@ fn run(cli: Cli) -> Result<()> {
             quick,
             device,
         } => bench::run(json, quick, device)?,
+        Cmd::Experiment {
+            scene,
+            out,
+            size,
+            steps,
+            ebs,
+            bits,
+            reps,
+            reference_backend,
+            device,
+            validate,
+        } => {
+            let cfg = precast::experiment::ExperimentConfig {
+                out,
+                size,
+                steps,
+                ebs,
+                bits,
+                reps,
+                reference_backend,
+                reference_step: 0.01,
+            };
+            experiment_cmd(&scene, &cfg, device, validate)?
+        }
     }
     Ok(())
 }
@@ -396,5 +449,69 @@ fn attributes_cmd(
         save_gray_png(&p, nx, ny, px)?;
         println!("wrote {}", p.display());
     }
+    Ok(())
+}
+
+fn experiment_cmd(
+    scene: &Path,
+    cfg: &precast::experiment::ExperimentConfig,
+    device: Option<String>,
+    validate: bool,
+) -> Result<()> {
+    let sc = load_scene(scene)?;
+    let ctx = context(device, validate)?;
+    let total = 1 + 2 * cfg.steps.len() + cfg.ebs.len() * cfg.bits.len();
+    let bar = indicatif::ProgressBar::new(total as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "[{bar:30}] {pos}/{len} {msg} ({elapsed} elapsed, ~{eta} left)",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let report = precast::experiment::run(&sc, cfg, ctx.clone(), Some(&bar))?;
+    bar.finish_and_clear();
+    check_validation(&ctx)?;
+    let reference = if report.reference_reused {
+        "reused from cache".to_string()
+    } else {
+        format!("rendered ({})", fmt_ms(report.reference_ms))
+    };
+    println!(
+        "{} on {} at {}x{}; reference {reference}",
+        report.scene, report.device, cfg.size, cfg.size
+    );
+    println!(
+        "{:<9} {:>6} {:>5} {:>4} {:>10} {:>10} {:>9} {:>8}",
+        "method", "step", "E_b", "bits", "GPU ms", "wall ms", "smp/ray", "RMS"
+    );
+    let o = |v: Option<String>| v.unwrap_or_default();
+    for r in &report.rows {
+        println!(
+            "{:<9} {:>6} {:>5} {:>4} {:>10.1} {:>10.1} {:>9.1} {:>8.3}",
+            r.method,
+            o(r.step.map(|v| v.to_string())),
+            o(r.eb.map(|v| v.to_string())),
+            o(r.bits.map(|v| v.to_string())),
+            r.gpu_ms,
+            r.wall_ms,
+            r.samples_per_ray,
+            r.rms
+        );
+    }
+    println!("Table 1, bytes per voxel (allocated images/buffers; texel formats; the paper):");
+    for t in &report.table1 {
+        println!(
+            "  {:<9} {:.3}  {:.3}  (paper {:.1})",
+            t.method, t.bytes_per_voxel, t.memory.texel_bytes_per_voxel, t.paper_bytes_per_voxel
+        );
+    }
+    let t2 = &report.table2;
+    println!(
+        "Table 2, attribute pass: tau/sigma evaluation {}, wavelets + attributes {}, RMF support check {}",
+        fmt_ms(t2.evaluation_ms),
+        fmt_ms(t2.wavelet_ms),
+        fmt_ms(t2.support_ms)
+    );
+    println!("wrote {}", cfg.out.display());
     Ok(())
 }

@@ -172,8 +172,16 @@ fn attribute_images_match_cpu() {
 fn head_ct_16_bit_perspective_gpu_matches_cpu() {
     let s = common::shipped("head_ct.toml");
     assert_eq!(s.volume.bits, 16);
-    for (m, step) in [(Method::Rsc, 0.5), (Method::Scr, 0.5), (Method::Adaptive, 0.5)] {
-        let o = RenderOptions { width: 48, height: 48, ..opts(&s.render, m, step, 1.0) };
+    for (m, step) in [
+        (Method::Rsc, 0.5),
+        (Method::Scr, 0.5),
+        (Method::Adaptive, 0.5),
+    ] {
+        let o = RenderOptions {
+            width: 48,
+            height: 48,
+            ..opts(&s.render, m, step, 1.0)
+        };
         let (rms, max) = compare(&s, &o);
         eprintln!("head_ct {m:?}: rms {rms:.4} max {max}");
         assert!(rms < 0.1 && max <= 1, "head_ct {m:?}: rms {rms} max {max}");
@@ -190,6 +198,12 @@ fn renders_are_deterministic() {
     let a = r.render(&s.camera, &o).unwrap().image;
     let mut r2 = Renderer::new(&s, Backend::Gpu, Some(ctx.clone())).unwrap();
     let b = r2.render(&s.camera, &o).unwrap().image;
-    assert!(a.data.iter().zip(&b.data).all(|(x, y)| x.to_bits() == y.to_bits()), "renders differ");
+    assert!(
+        a.data
+            .iter()
+            .zip(&b.data)
+            .all(|(x, y)| x.to_bits() == y.to_bits()),
+        "renders differ"
+    );
     common::assert_validation_clean(&ctx);
 }

@@ -81,6 +81,7 @@ pub fn run(
     format: TexFormat,
     full: bool,
     with_d: bool,
+    evaluate_only: bool,
 ) -> GpuResult<AttributeTextures> {
     let usage = vk::ImageUsageFlags::STORAGE
         | vk::ImageUsageFlags::SAMPLED
@@ -141,7 +142,7 @@ pub fn run(
         timer.record_write(cmd, 0, vk::PipelineStageFlags::TOP_OF_PIPE);
         pipeline.record_dispatch(cmd, groups);
         timer.record_write(cmd, 1, vk::PipelineStageFlags::BOTTOM_OF_PIPE);
-        if full {
+        if full && !evaluate_only {
             // first dispatch's tau/sigma/attribute writes -> support check's reads (RAW)
             crate::gpu::pipeline::record_compute_barrier(ctx, cmd);
             support.record_dispatch(cmd, groups);

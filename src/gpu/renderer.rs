@@ -39,6 +39,18 @@ struct AttrKey {
     with_d: bool,
 }
 
+/// The attribute pass timed in parts (Table 2 of the paper); `None` where
+/// the device has no timestamps.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct AttributeTiming {
+    /// tau and sigma by R(SC) at the 4^3 points of every voxel region.
+    pub evaluation_ms: Option<f64>,
+    /// Haar coefficients, derivative estimates, D(c), RMF and RRL.
+    pub wavelet_ms: Option<f64>,
+    /// The RMF support check (second dispatch).
+    pub support_ms: Option<f64>,
+}
+
 /// Attribute images read back for inspection (`precast attributes`, tests).
 pub struct AttributeReadback {
     pub tau: Vec<f32>,
@@ -208,7 +220,6 @@ impl GpuRenderer {
         let params = Params::new(&self.grid, self.bits, camera, tf, opts);
         let mut params = params;
         params.counts[2] = full as u32;
-        params.counts[3] = with_d as u32;
         self.params.write_bytes(0, bytemuck::bytes_of(&params))?;
         self.cached = None;
         let tex = attributes::run(
@@ -229,6 +240,7 @@ impl GpuRenderer {
             opts.tau_sigma_format,
             full,
             with_d,
+            false,
         )?;
         self.attribute_passes += 1;
         let ms = tex.gpu_ms;
@@ -346,6 +358,75 @@ impl GpuRenderer {
             attribute_bytes: a,
             texel_bytes_per_voxel: texel,
         }
+    }
+
+    /// Times the attribute pass in its parts (the paper's Table 2), without
+    /// touching the cached attributes: the tau/sigma evaluation at the 4^3
+    /// points per region (a run of the first dispatch that stops there), the
+    /// Haar analysis, D(c) and RRL (the rest of the first dispatch), and the
+    /// RMF support check (the second dispatch). Each the median of `reps`.
+    pub fn time_attribute_parts(
+        &mut self,
+        camera: &Camera,
+        tf: &Transfer,
+        opts: &RenderOptions,
+        reps: usize,
+    ) -> GpuResult<AttributeTiming> {
+        let pipeline = self
+            .attributes
+            .iter()
+            .find(|(f, _)| *f == opts.tau_sigma_format)
+            .map(|(_, p)| p)
+            .expect("a pipeline per format");
+        let support = self
+            .support
+            .iter()
+            .find(|(f, _)| *f == opts.tau_sigma_format)
+            .map(|(_, p)| p)
+            .expect("a pipeline per format");
+        let mut eval = Vec::new();
+        let mut first = Vec::new();
+        let mut second = Vec::new();
+        for _ in 0..reps.max(1) {
+            for mode in [2u32, 1] {
+                let mut params = Params::new(&self.grid, self.bits, camera, tf, opts);
+                params.counts[2] = mode;
+                self.params.write_bytes(0, bytemuck::bytes_of(&params))?;
+                let t = attributes::run(
+                    &self.ctx,
+                    pipeline,
+                    support,
+                    &self.params,
+                    &self.volume,
+                    self.grid.dims,
+                    opts.tau_sigma_format,
+                    true,
+                    false,
+                    mode == 2,
+                )?;
+                if let Some((a, b)) = t.split_ms {
+                    if mode == 2 {
+                        eval.push(a);
+                    } else {
+                        first.push(a);
+                        second.push(b);
+                    }
+                }
+            }
+        }
+        let median = |mut v: Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            v.get(v.len() / 2).copied()
+        };
+        let (e, f, s) = (median(eval), median(first), median(second));
+        Ok(AttributeTiming {
+            evaluation_ms: e,
+            wavelet_ms: match (e, f) {
+                (Some(e), Some(f)) => Some((f - e).max(0.0)),
+                _ => None,
+            },
+            support_ms: s,
+        })
     }
 
     /// Runs (or reuses) the full attribute pass with D(c) and reads the

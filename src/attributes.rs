@@ -338,7 +338,8 @@ mod tests {
                 let n = subintervals(t, rrl) as f64;
                 let h = t / n;
                 assert!(
-                    t * h * h <= (-(rrl as f64)).exp2() * 1.003,
+                    // SUBINTERVAL_SLACK lets the bound be exceeded by 1/(1 - 0.001)^2 < 1.0021.
+                    t * h * h <= (-(rrl as f64)).exp2() * 1.0021,
                     "t={t} rrl={rrl} n={n}"
                 );
             }

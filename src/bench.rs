@@ -48,6 +48,19 @@ struct AdaptiveRow {
     speedup: f64,
 }
 
+/// How one pass scales with image size or volume size.
+#[derive(Serialize)]
+struct ScalingRow {
+    /// "image" (Marschner 32^3, N x N pixels) or "volume" (Marschner N^3, 256^2 pixels).
+    axis: String,
+    n: u32,
+    method: String,
+    gpu_ms: f64,
+    samples_per_s: f64,
+    samples_per_ray: f64,
+    attribute_ms: Option<f64>,
+}
+
 #[derive(Serialize)]
 struct Report {
     device: String,
@@ -57,6 +70,87 @@ struct Report {
     scr_over_rsc_cost_per_sample: Vec<(f64, f64)>,
     adaptive: Vec<AdaptiveRow>,
     bytes_per_voxel: Vec<(String, String, f64, f64)>,
+    scaling: Vec<ScalingRow>,
+    /// Fitted exponent k of time ~ n^k per (axis, method).
+    exponents: Vec<(String, String, f64)>,
+}
+
+/// Least-squares slope of log(y) against log(x).
+fn loglog_slope(points: &[(f64, f64)]) -> f64 {
+    let n = points.len() as f64;
+    let (sx, sy) = points.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0.ln(), a.1 + p.1.ln()));
+    let (mx, my) = (sx / n, sy / n);
+    let (num, den) = points.iter().fold((0.0, 0.0), |a, p| {
+        let dx = p.0.ln() - mx;
+        (a.0 + dx * (p.1.ln() - my), a.1 + dx * dx)
+    });
+    num / den
+}
+
+/// Image-size and volume-size sweeps of R(SC) (step 0.5) and the adaptive
+/// method (E_b = 1) on Marschner-Lobb volumes.
+fn scaling(ctx: &std::sync::Arc<Context>, base: &Scene, quick: bool, rep: &mut Report) -> Result<()> {
+    let images: &[u32] = if quick { &[128, 256] } else { &[128, 256, 512, 1024] };
+    let volumes: &[u32] = if quick { &[32, 64] } else { &[32, 64, 128, 256] };
+    let methods = [(Method::Rsc, 0.5, 0.0), (Method::Adaptive, 0.1, 1.0)];
+    let run_one = |axis: &str, n: u32, sc: &Scene, size: u32, rep: &mut Report| -> Result<()> {
+        let mut r = GpuRenderer::new(ctx, &sc.volume)?;
+        for (m, step, eb) in methods {
+            let o = RenderOptions { method: m, step, eb, width: size, height: size, ..sc.render.clone() };
+            let first = r.render(&sc.camera, &sc.transfer, &o)?;
+            let (out, ms) = timed(&mut r, sc, &o, 1)?;
+            rep.scaling.push(ScalingRow {
+                axis: axis.into(),
+                n,
+                method: m.name().into(),
+                gpu_ms: ms,
+                samples_per_s: out.stats.samples as f64 / (ms * 1e-3),
+                samples_per_ray: out.stats.mean_samples_per_ray,
+                attribute_ms: first.stats.attribute_ms,
+            });
+        }
+        Ok(())
+    };
+    for &n in images {
+        run_one("image", n, base, n, rep)?;
+    }
+    for &n in volumes {
+        let mut sc = base.clone();
+        sc.volume = precast::volume::marschner_lobb(n, 8)?;
+        let k = n as f64 / base.volume.dims[0] as f64;
+        sc.camera.eye *= k;
+        sc.camera.target *= k;
+        if let precast::camera::Projection::Orthographic { height } = &mut sc.camera.projection {
+            *height *= k;
+        }
+        run_one("volume", n, &sc, 256, rep)?;
+    }
+    for axis in ["image", "volume"] {
+        for (m, _, _) in methods {
+            let pts: Vec<(f64, f64)> =
+                rep.scaling.iter().filter(|s| s.axis == axis && s.method == m.name()).map(|s| (s.n as f64, s.gpu_ms)).collect();
+            rep.exponents.push((axis.into(), m.name().into(), loglog_slope(&pts)));
+        }
+    }
+    println!("\nScaling (Marschner-Lobb; image axis: 32^3 volume at N^2 pixels; volume axis: N^3 at 256^2):");
+    println!("{:<7} {:>5} {:<9} {:>10} {:>12} {:>9} {:>9}", "axis", "N", "method", "GPU ms", "samples/s", "smp/ray", "attr ms");
+    for s in &rep.scaling {
+        println!(
+            "{:<7} {:>5} {:<9} {:>10.1} {:>12.3e} {:>9.1} {:>9}",
+            s.axis,
+            s.n,
+            s.method,
+            s.gpu_ms,
+            s.samples_per_s,
+            s.samples_per_ray,
+            s.attribute_ms.map(|v| format!("{v:.1}")).unwrap_or_default()
+        );
+    }
+    println!("Fitted exponents, time ~ N^k:");
+    for (a, m, k) in &rep.exponents {
+        println!("  {a:<7} {m:<9} k = {k:.2}");
+    }
+    Ok(())
 }
 
 /// Median GPU ray-casting time of `reps` renders after one warm-up.
@@ -89,6 +183,8 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
         scr_over_rsc_cost_per_sample: vec![],
         adaptive: vec![],
         bytes_per_voxel: vec![],
+        scaling: vec![],
+        exponents: vec![],
     };
     for name in ["marschner", "jaw"] {
         let sc = Scene::load(&root.join(format!("{name}.toml")))?;
@@ -205,6 +301,11 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
             }
         }
     }
+    if !json {
+        eprintln!("[scaling] image and volume sweeps ...");
+    }
+    let marschner = Scene::load(&root.join("marschner.toml"))?;
+    scaling(&ctx, &marschner, quick, &mut rep)?;
     if json {
         println!("{}", serde_json::to_string(&rep)?);
         return Ok(());

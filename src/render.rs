@@ -303,6 +303,7 @@ impl Renderer {
     ) -> Result<Rendered> {
         opts.validate().map_err(Error::Options)?;
         camera.validate().map_err(Error::Options)?;
+        self.transfer.validate().map_err(Error::Options)?;
         match &mut self.inner {
             Inner::Cpu(r) => Ok(r.render(camera, &self.transfer, opts, progress)),
             Inner::Gpu(r) => Ok(r.render(camera, &self.transfer, opts)?),

@@ -14,7 +14,7 @@ use serde::Deserialize;
 use crate::camera::{Camera, Projection};
 use crate::error::{Error, Result};
 use crate::formats::{self, raw::RawSpec, Endian, ScalarType};
-use crate::layout::{MAX_ISO, MAX_LIGHTS};
+use crate::layout::MAX_LIGHTS;
 use crate::params::{Method, RenderOptions, TexFormat};
 use crate::transfer::{IsoSurface, Light, Shading, Transfer};
 use crate::volume::{self, Volume};
@@ -197,50 +197,7 @@ impl Scene {
         let camera = camera_from(&file.camera).map_err(err)?;
         camera.validate().map_err(err)?;
 
-        if file.iso.is_empty() || file.iso.len() > MAX_ISO as usize {
-            return Err(err(format!(
-                "need 1..={MAX_ISO} [[iso]] surfaces, got {}",
-                file.iso.len()
-            )));
-        }
-        for (i, s) in file.iso.iter().enumerate() {
-            if !s.value.is_finite() {
-                return Err(err(format!(
-                    "iso[{i}].value must be finite, got {}",
-                    s.value
-                )));
-            }
-            if !(s.opacity.is_finite() && (0.0..=1.0).contains(&s.opacity)) {
-                return Err(err(format!(
-                    "iso[{i}].opacity must be in [0, 1], got {}",
-                    s.opacity
-                )));
-            }
-            if !(s.thickness.is_finite() && s.thickness > 0.0) {
-                return Err(err(format!(
-                    "iso[{i}].thickness must be > 0, got {}",
-                    s.thickness
-                )));
-            }
-        }
         let sh = &file.shading;
-        for (k, v) in [
-            ("ambient", sh.ambient),
-            ("diffuse", sh.diffuse),
-            ("specular", sh.specular),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(err(format!(
-                    "shading.{k} must be a finite number >= 0, got {v}"
-                )));
-            }
-        }
-        if !(sh.shininess.is_finite() && sh.shininess > 0.0) {
-            return Err(err(format!(
-                "shading.shininess must be > 0, got {}",
-                sh.shininess
-            )));
-        }
         let view = match sh.view {
             Some(v) => unit(v, "shading.view").map_err(err)?,
             None => (camera.eye - camera.target).normalize(),
@@ -283,6 +240,7 @@ impl Scene {
             },
         };
 
+        transfer.validate().map_err(err)?;
         let d = RenderOptions::default();
         let r = &file.render;
         let render = RenderOptions {

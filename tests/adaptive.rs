@@ -189,11 +189,10 @@ fn rmf_on_constant_and_ramp_fields() {
             diffs.len(),
             diffs[..diffs.len().min(10)].join("\n")
         );
-        let [nx, ny, _] = scene.volume.dims;
+        let nx = scene.volume.dims[0];
         for (i, &a) in cpu.attr.iter().enumerate() {
             let (scr, _) = precast::attributes::unpack(a);
             let x = i as u32 % nx;
-            let _ = ny;
             if name == "constant" {
                 assert!(scr, "constant field: voxel {i} must be (SC)R");
             } else {

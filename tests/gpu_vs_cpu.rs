@@ -132,15 +132,17 @@ fn attribute_images_match_cpu() {
                     let l = cr.min(gr);
                     let boundary = 24.0 * eb * (l as f64).exp2();
                     let d = ca.d[i] as f64;
-                    if (d - boundary).abs() <= 1e-3 * boundary.max(1e-30)
-                        || (ga.d[i] as f64 - d).abs() > 1e-3 * d
-                    {
+                    // Demoted regions (own D = 0) take the largest D of
+                    // their 3^3 neighbourhood; check that one instead.
+                    let d = if d == 0.0 { neighbourhood_max(&ca.d, s.volume.dims, i) } else { d };
+                    if (d - boundary).abs() <= 1e-3 * boundary.max(1e-30) {
                         explained += 1;
                     }
                 }
             }
             let n = ca.attr.len();
             eprintln!("{name} E_b {eb}: RMF differs at {rmf_diff}, RRL at {rrl_diff} ({explained} within rounding of a boundary) of {n}");
+            assert_eq!(explained, rrl_diff, "{name} E_b {eb}: an RRL differs away from a level boundary");
             assert_eq!(rmf_diff, 0, "{name} E_b {eb}: RMF must be identical");
             assert!(
                 rrl_diff * 200 <= n,
@@ -206,4 +208,20 @@ fn renders_are_deterministic() {
         "renders differ"
     );
     common::assert_validation_clean(&ctx);
+}
+
+/// Largest value of `d` over the 3^3 voxels around voxel `i` (clamped).
+fn neighbourhood_max(d: &[f32], dims: [u32; 3], i: usize) -> f64 {
+    let [nx, ny, nz] = dims.map(|v| v as i64);
+    let (x, y, z) = (i as i64 % nx, (i as i64 / nx) % ny, i as i64 / (nx * ny));
+    let mut m = 0.0f64;
+    for dz in -1..=1 {
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                let j = (x + dx).clamp(0, nx - 1) + nx * ((y + dy).clamp(0, ny - 1) + ny * (z + dz).clamp(0, nz - 1));
+                m = m.max(d[j as usize] as f64);
+            }
+        }
+    }
+    m
 }

@@ -417,28 +417,28 @@ fn format_requirements() -> Vec<(
     vk::FormatFeatureFlags,
     &'static str,
 )> {
-    let volume = vk::FormatFeatureFlags::SAMPLED_IMAGE
-        | vk::FormatFeatureFlags::STORAGE_IMAGE
-        | vk::FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR;
+    // The shaders read textures with texelFetch only (no filtering), so
+    // linear filtering is not required.
+    let volume = vk::FormatFeatureFlags::SAMPLED_IMAGE | vk::FormatFeatureFlags::STORAGE_IMAGE;
     let mask = vk::FormatFeatureFlags::STORAGE_IMAGE | vk::FormatFeatureFlags::SAMPLED_IMAGE;
     vec![
         (
             vk::Format::R8_UNORM,
             vk::ImageType::TYPE_3D,
             volume,
-            "R8_UNORM 3D sampled+storage+linear",
+            "R8_UNORM 3D sampled+storage",
         ),
         (
             vk::Format::R16_UNORM,
             vk::ImageType::TYPE_3D,
             volume,
-            "R16_UNORM 3D sampled+storage+linear",
+            "R16_UNORM 3D sampled+storage",
         ),
         (
             vk::Format::R32_SFLOAT,
             vk::ImageType::TYPE_3D,
             volume,
-            "R32_SFLOAT 3D sampled+storage+linear",
+            "R32_SFLOAT 3D sampled+storage",
         ),
         (
             vk::Format::R8_UINT,
@@ -447,10 +447,10 @@ fn format_requirements() -> Vec<(
             "R8_UINT 3D sampled+storage",
         ),
         (
-            vk::Format::R32_SFLOAT,
+            vk::Format::R32G32B32A32_SFLOAT,
             vk::ImageType::TYPE_2D,
             vk::FormatFeatureFlags::STORAGE_IMAGE,
-            "R32_SFLOAT 2D storage",
+            "R32G32B32A32_SFLOAT 2D storage",
         ),
     ]
 }
@@ -548,6 +548,13 @@ fn evaluate_device(inst: &InstanceOwner, index: usize, pd: vk::PhysicalDevice) -
     }
     let (queue_family, timestamp_valid_bits) = chosen.unwrap_or((0, 0));
 
+    // The attribute pass writes r8/r16/r8ui storage images: SPIR-V's
+    // StorageImageExtendedFormats capability.
+    // SAFETY: pd belongs to this live instance.
+    let feats = unsafe { inst.instance.get_physical_device_features(pd) };
+    if feats.shader_storage_image_extended_formats == vk::FALSE {
+        reasons.push(String::from("shaderStorageImageExtendedFormats unsupported (needed for r8/r16/r8ui storage images)"));
+    }
     for (format, ty, needed, label) in format_requirements() {
         // SAFETY: pd is valid; format is a core format.
         let fp = unsafe { instance.get_physical_device_format_properties(pd, format) };
@@ -696,7 +703,8 @@ impl Context {
 
         // SAFETY: pd belongs to this live instance.
         let supported = unsafe { inst.instance.get_physical_device_features(pd) };
-        // Optional conveniences: enabled when present, never required.
+        // Extended storage formats are required (checked in evaluate_device);
+        // the without-format features are optional conveniences.
         let features = vk::PhysicalDeviceFeatures {
             shader_storage_image_write_without_format: supported
                 .shader_storage_image_write_without_format,

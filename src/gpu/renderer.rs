@@ -255,6 +255,9 @@ impl GpuRenderer {
         tf: &Transfer,
         opts: &RenderOptions,
     ) -> GpuResult<Rendered> {
+        // The parameter block holds a bounded number of surfaces and lights.
+        tf.validate().map_err(crate::gpu::GpuError::Usage)?;
+        opts.validate().map_err(crate::gpu::GpuError::Usage)?;
         let start = Instant::now();
         let mut attribute_ms = None;
         let mut reused = false;

@@ -32,6 +32,10 @@ void main() {
     ivec3 dims = ivec3(P.dims.xyz);
     float t0, t1;
     if (ray_box(o, d, vec3(P.dims.xyz), t0, t1)) {
+        // Walk from the entry point (as cpu::adaptive::march).
+        o += d * t0;
+        t1 -= t0;
+        t0 = 0.0;
         // mirrors: grid::walk
         vec3 p0 = o + d * t0;
         ivec3 cell;

@@ -35,8 +35,12 @@ void main() {
     bool scr = P.image.z == METHOD_SCR;
     float t0, t1;
     if (ray_box(o, d, vec3(P.dims.xyz), t0, t1)) {
-        n = chord_subintervals(t1 - t0, P.march.x);
-        float h = (t1 - t0) / float(n);
+        // Measure from the entry point (as cpu::raycast::march).
+        o += d * t0;
+        float len = t1 - t0;
+        t0 = 0.0;
+        n = chord_subintervals(len, P.march.x);
+        float h = len / float(n);
         // Two loops rather than a per-sample choice: the method is uniform.
         if (scr) {
             for (uint i = 0u; i < n; i++) {

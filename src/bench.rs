@@ -78,7 +78,9 @@ struct Report {
 /// Least-squares slope of log(y) against log(x).
 fn loglog_slope(points: &[(f64, f64)]) -> f64 {
     let n = points.len() as f64;
-    let (sx, sy) = points.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0.ln(), a.1 + p.1.ln()));
+    let (sx, sy) = points
+        .iter()
+        .fold((0.0, 0.0), |a, p| (a.0 + p.0.ln(), a.1 + p.1.ln()));
     let (mx, my) = (sx / n, sy / n);
     let (num, den) = points.iter().fold((0.0, 0.0), |a, p| {
         let dx = p.0.ln() - mx;
@@ -89,14 +91,34 @@ fn loglog_slope(points: &[(f64, f64)]) -> f64 {
 
 /// Image-size and volume-size sweeps of R(SC) (step 0.5) and the adaptive
 /// method (E_b = 1) on Marschner-Lobb volumes.
-fn scaling(ctx: &std::sync::Arc<Context>, base: &Scene, quick: bool, rep: &mut Report) -> Result<()> {
-    let images: &[u32] = if quick { &[128, 256] } else { &[128, 256, 512, 1024] };
-    let volumes: &[u32] = if quick { &[32, 64] } else { &[32, 64, 128, 256] };
+fn scaling(
+    ctx: &std::sync::Arc<Context>,
+    base: &Scene,
+    quick: bool,
+    rep: &mut Report,
+) -> Result<()> {
+    let images: &[u32] = if quick {
+        &[128, 256]
+    } else {
+        &[128, 256, 512, 1024]
+    };
+    let volumes: &[u32] = if quick {
+        &[32, 64]
+    } else {
+        &[32, 64, 128, 256]
+    };
     let methods = [(Method::Rsc, 0.5, 0.0), (Method::Adaptive, 0.1, 1.0)];
     let run_one = |axis: &str, n: u32, sc: &Scene, size: u32, rep: &mut Report| -> Result<()> {
         let mut r = GpuRenderer::new(ctx, &sc.volume)?;
         for (m, step, eb) in methods {
-            let o = RenderOptions { method: m, step, eb, width: size, height: size, ..sc.render.clone() };
+            let o = RenderOptions {
+                method: m,
+                step,
+                eb,
+                width: size,
+                height: size,
+                ..sc.render.clone()
+            };
             let first = r.render(&sc.camera, &sc.transfer, &o)?;
             let (out, ms) = timed(&mut r, sc, &o, 1)?;
             rep.scaling.push(ScalingRow {
@@ -127,13 +149,21 @@ fn scaling(ctx: &std::sync::Arc<Context>, base: &Scene, quick: bool, rep: &mut R
     }
     for axis in ["image", "volume"] {
         for (m, _, _) in methods {
-            let pts: Vec<(f64, f64)> =
-                rep.scaling.iter().filter(|s| s.axis == axis && s.method == m.name()).map(|s| (s.n as f64, s.gpu_ms)).collect();
-            rep.exponents.push((axis.into(), m.name().into(), loglog_slope(&pts)));
+            let pts: Vec<(f64, f64)> = rep
+                .scaling
+                .iter()
+                .filter(|s| s.axis == axis && s.method == m.name())
+                .map(|s| (s.n as f64, s.gpu_ms))
+                .collect();
+            rep.exponents
+                .push((axis.into(), m.name().into(), loglog_slope(&pts)));
         }
     }
     println!("\nScaling (Marschner-Lobb; image axis: 32^3 volume at N^2 pixels; volume axis: N^3 at 256^2):");
-    println!("{:<7} {:>5} {:<9} {:>10} {:>12} {:>9} {:>9}", "axis", "N", "method", "GPU ms", "samples/s", "smp/ray", "attr ms");
+    println!(
+        "{:<7} {:>5} {:<9} {:>10} {:>12} {:>9} {:>9}",
+        "axis", "N", "method", "GPU ms", "samples/s", "smp/ray", "attr ms"
+    );
     for s in &rep.scaling {
         println!(
             "{:<7} {:>5} {:<9} {:>10.1} {:>12.3e} {:>9.1} {:>9}",
@@ -143,7 +173,9 @@ fn scaling(ctx: &std::sync::Arc<Context>, base: &Scene, quick: bool, rep: &mut R
             s.gpu_ms,
             s.samples_per_s,
             s.samples_per_ray,
-            s.attribute_ms.map(|v| format!("{v:.1}")).unwrap_or_default()
+            s.attribute_ms
+                .map(|v| format!("{v:.1}"))
+                .unwrap_or_default()
         );
     }
     println!("Fitted exponents, time ~ N^k:");

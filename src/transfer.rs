@@ -121,34 +121,60 @@ impl Transfer {
     pub fn validate(&self) -> Result<(), String> {
         use crate::layout::{MAX_ISO, MAX_LIGHTS};
         if self.surfaces.is_empty() || self.surfaces.len() > MAX_ISO as usize {
-            return Err(format!("need 1..={MAX_ISO} [[iso]] surfaces, got {}", self.surfaces.len()));
+            return Err(format!(
+                "need 1..={MAX_ISO} [[iso]] surfaces, got {}",
+                self.surfaces.len()
+            ));
         }
         for (i, s) in self.surfaces.iter().enumerate() {
             if !s.value.is_finite() {
                 return Err(format!("iso[{i}].value must be finite, got {}", s.value));
             }
             if !(s.opacity.is_finite() && (0.0..=1.0).contains(&s.opacity)) {
-                return Err(format!("iso[{i}].opacity must be in [0, 1], got {}", s.opacity));
+                return Err(format!(
+                    "iso[{i}].opacity must be in [0, 1], got {}",
+                    s.opacity
+                ));
             }
             if !(s.thickness.is_finite() && s.thickness > 0.0) {
-                return Err(format!("iso[{i}].thickness must be > 0, got {}", s.thickness));
+                return Err(format!(
+                    "iso[{i}].thickness must be > 0, got {}",
+                    s.thickness
+                ));
             }
         }
         let sh = &self.shading;
         if sh.lights.len() > MAX_LIGHTS as usize {
-            return Err(format!("at most {MAX_LIGHTS} lights, got {}", sh.lights.len()));
+            return Err(format!(
+                "at most {MAX_LIGHTS} lights, got {}",
+                sh.lights.len()
+            ));
         }
-        for (k, v) in [("ambient", sh.ambient), ("diffuse", sh.diffuse), ("specular", sh.specular)] {
+        for (k, v) in [
+            ("ambient", sh.ambient),
+            ("diffuse", sh.diffuse),
+            ("specular", sh.specular),
+        ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(format!("shading.{k} must be a finite number >= 0, got {v}"));
             }
         }
         if !(sh.shininess.is_finite() && sh.shininess > 0.0) {
-            return Err(format!("shading.shininess must be > 0, got {}", sh.shininess));
+            return Err(format!(
+                "shading.shininess must be > 0, got {}",
+                sh.shininess
+            ));
         }
         let unit = |v: DVec3| v.is_finite() && (v.length() - 1.0).abs() < 1e-6;
-        if !unit(sh.view) || sh.lights.iter().any(|l| !unit(l.direction) || !(l.intensity.is_finite() && l.intensity >= 0.0)) {
-            return Err("shading view and light directions must be unit vectors, intensities >= 0".into());
+        if !unit(sh.view)
+            || sh
+                .lights
+                .iter()
+                .any(|l| !unit(l.direction) || !(l.intensity.is_finite() && l.intensity >= 0.0))
+        {
+            return Err(
+                "shading view and light directions must be unit vectors, intensities >= 0".into(),
+            );
         }
         Ok(())
     }

@@ -26,7 +26,10 @@ fn config(out: std::path::PathBuf) -> ExperimentConfig {
 fn experiment_runs_end_to_end() {
     let ctx = common::ctx();
     // GPU times come from timestamp queries (lavapipe has them).
-    assert!(ctx.supports_timestamps(), "the device must support timestamps for this test");
+    assert!(
+        ctx.supports_timestamps(),
+        "the device must support timestamps for this test"
+    );
     let out = std::env::temp_dir().join(format!("precast-experiment-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let scene = common::shipped("marschner.toml");

@@ -24,9 +24,19 @@ fn compare(scene: &precast::scene::Scene, o: &RenderOptions) -> (f64, u8) {
     let mut c = Renderer::new(scene, Backend::Cpu, None).unwrap();
     let gi = g.render(&scene.camera, o).unwrap();
     let ci = c.render(&scene.camera, o).unwrap();
-    assert_eq!(
-        gi.stats.samples, ci.stats.samples,
-        "{:?}: both backends take the same samples",
+    // Sample counts: ceil(L / step) (constant step) or Eq. 12 (adaptive) can
+    // land on the other side of an integer when f32 and f64 chord or segment
+    // lengths differ in the last digits: at most one subinterval per ray for
+    // the constant-step methods, 0.5 % of all samples for the adaptive one.
+    let (gs, cs) = (gi.stats.samples as f64, ci.stats.samples as f64);
+    let allowed = if o.method == Method::Adaptive {
+        5e-3 * cs
+    } else {
+        (o.width * o.height) as f64
+    };
+    assert!(
+        (gs - cs).abs() <= allowed,
+        "{:?}: {gs} vs {cs} samples",
         o.method
     );
     common::assert_validation_clean(&ctx);
@@ -134,7 +144,11 @@ fn attribute_images_match_cpu() {
                     let d = ca.d[i] as f64;
                     // Demoted regions (own D = 0) take the largest D of
                     // their 3^3 neighbourhood; check that one instead.
-                    let d = if d == 0.0 { neighbourhood_max(&ca.d, s.volume.dims, i) } else { d };
+                    let d = if d == 0.0 {
+                        neighbourhood_max(&ca.d, s.volume.dims, i)
+                    } else {
+                        d
+                    };
                     if (d - boundary).abs() <= 1e-3 * boundary.max(1e-30) {
                         explained += 1;
                     }
@@ -142,7 +156,10 @@ fn attribute_images_match_cpu() {
             }
             let n = ca.attr.len();
             eprintln!("{name} E_b {eb}: RMF differs at {rmf_diff}, RRL at {rrl_diff} ({explained} within rounding of a boundary) of {n}");
-            assert_eq!(explained, rrl_diff, "{name} E_b {eb}: an RRL differs away from a level boundary");
+            assert_eq!(
+                explained, rrl_diff,
+                "{name} E_b {eb}: an RRL differs away from a level boundary"
+            );
             assert_eq!(rmf_diff, 0, "{name} E_b {eb}: RMF must be identical");
             assert!(
                 rrl_diff * 200 <= n,
@@ -218,7 +235,8 @@ fn neighbourhood_max(d: &[f32], dims: [u32; 3], i: usize) -> f64 {
     for dz in -1..=1 {
         for dy in -1..=1 {
             for dx in -1..=1 {
-                let j = (x + dx).clamp(0, nx - 1) + nx * ((y + dy).clamp(0, ny - 1) + ny * (z + dz).clamp(0, nz - 1));
+                let j = (x + dx).clamp(0, nx - 1)
+                    + nx * ((y + dy).clamp(0, ny - 1) + ny * (z + dz).clamp(0, nz - 1));
                 m = m.max(d[j as usize] as f64);
             }
         }

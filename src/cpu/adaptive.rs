@@ -32,7 +32,10 @@ pub fn march(
     let mut st = RayStats::default();
     let dims_f = DVec3::new(dims[0] as f64, dims[1] as f64, dims[2] as f64);
     if let Some((t0, t1)) = ray_box(o, d, dims_f) {
-        walk(o, d, dims, t0, t1, |voxel, ta, tb| {
+        // Walk from the entry point: keeps the f32 mirror's segment lengths
+        // (differences of ray parameters) accurate far from the eye.
+        let o = o + d * t0;
+        walk(o, d, dims, 0.0, t1 - t0, |voxel, ta, tb| {
             let (is_scr, rrl) = unpack(attr(voxel));
             let ts = tb - ta;
             let n = if is_scr && empty(voxel) {

@@ -32,10 +32,12 @@ pub fn march(
     let mut acc = Accum::default();
     let mut st = RayStats::default();
     if let Some((t0, t1)) = ray_box(o, d, dims) {
-        let n = chord_subintervals(t1 - t0, step);
-        let h = (t1 - t0) / n as f64;
+        // Measure from the entry point: keeps the f32 mirror's parameters small.
+        let (o, len) = (o + d * t0, t1 - t0);
+        let n = chord_subintervals(len, step);
+        let h = len / n as f64;
         for i in 0..n {
-            let m = t0 + (i as f64 + 0.5) * h;
+            let m = (i as f64 + 0.5) * h;
             let (tau, sigma) = sample(o + d * m);
             composite_subinterval(&mut acc, tau, sigma, h);
         }

@@ -553,7 +553,9 @@ fn evaluate_device(inst: &InstanceOwner, index: usize, pd: vk::PhysicalDevice) -
     // SAFETY: pd belongs to this live instance.
     let feats = unsafe { inst.instance.get_physical_device_features(pd) };
     if feats.shader_storage_image_extended_formats == vk::FALSE {
-        reasons.push(String::from("shaderStorageImageExtendedFormats unsupported (needed for r8/r16/r8ui storage images)"));
+        reasons.push(String::from(
+            "shaderStorageImageExtendedFormats unsupported (needed for r8/r16/r8ui storage images)",
+        ));
     }
     for (format, ty, needed, label) in format_requirements() {
         // SAFETY: pd is valid; format is a core format.

@@ -24,7 +24,7 @@ layout(set = 0, binding = 5, r32f) uniform writeonly image3D u_d_out;
 // offset -3/8, -1/8 -> base v - 1, t = 5/8, 7/8; offset 1/8, 3/8 -> base v, t = 1/8, 3/8.
 // mirrors: the sub-sample loop of cpu::attributes::attribute_voxel
 // Returns false without computing anything when the 5^3 voxels are all equal
-// (every sub-sample is then the centre's tau/sigma; mirrors the `same_value` case).
+// (every sub-sample is then the centre's tau/sigma; mirrors the `flat` case of cpu::attributes::attribute_voxel).
 bool region_samples(ivec3 v, out float ct[64], out float cs[64]) {
     float vox[125];
     bool same_value = true;

@@ -368,8 +368,10 @@ fn write_outputs(report: &Report, cfg: &ExperimentConfig, images: &Path) -> Resu
     let p = cfg.out.join("results.csv");
     std::fs::write(&p, csv).map_err(io(&p))?;
     let p = cfg.out.join("results.json");
-    let json =
-        serde_json::to_string_pretty(report).map_err(|e| Error::Options(format!("JSON: {e}")))?;
+    let json = serde_json::to_string_pretty(report).map_err(|e| Error::Image {
+        path: p.clone(),
+        msg: format!("cannot encode JSON: {e}"),
+    })?;
     std::fs::write(&p, json).map_err(io(&p))?;
 
     // Figs. 5-6: RMS against rendering time, one curve per method / RRL bits.

@@ -1,9 +1,10 @@
-// Single definition of the constants that Rust and GLSL share.
-//
-// This file is `include!`d by `src/params.rs` (as Rust constants) and by
-// `build.rs`, which turns every `pub const NAME: TYPE = VALUE;` line into a
-// `#define NAME VALUE` prepended to every shader. Keep one constant per line,
-// with a plain literal value, so both readers agree.
+//! Single definition of the constants that Rust and GLSL share.
+//!
+//! This file is the module `params::layout` (re-exported as
+//! `precast::layout`) and is also read by `build.rs`, which turns every
+//! `pub const NAME: TYPE = VALUE;` line into a `#define NAME VALUE`
+//! prepended to every shader. Keep one constant per line, with a plain
+//! literal value, so both readers agree.
 
 /// Bit of the attribute byte that holds the RMF: set = (SC)R, clear = R(SC).
 pub const ATTR_RMF_BIT: u32 = 128;

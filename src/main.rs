@@ -238,10 +238,11 @@ fn run(cli: Cli) -> Result<()> {
             if let Some(b) = bar {
                 b.finish_and_clear();
             }
-            res.image.save_png(&out)?;
+            // A render the validation layer objected to writes no image.
             if let Some(c) = &ctx {
                 check_validation(c)?;
             }
+            res.image.save_png(&out)?;
             if json {
                 println!("{}", serde_json::to_string(&res.stats)?);
             } else {

@@ -174,7 +174,8 @@ pub struct Params {
     /// Volume size (nx, ny, nz); w: volume bits (8 or 16).
     pub dims: [u32; 4],
     /// Index step length per axis in ray-length units; w: raw value scale of
-    /// the UNORM volume texture (255 or 65535).
+    /// 8-bit volumes 255, 16-bit 65535 (informational; the shaders read raw
+    /// integer values from the volume buffer).
     pub ratio: [f32; 4],
     /// Index coordinates of the volume centre; w unused.
     pub centre: [f32; 4],

@@ -183,22 +183,28 @@ impl CpuRenderer {
         progress: Option<&indicatif::ProgressBar>,
     ) -> Rendered {
         let start = Instant::now();
-        let vol = self.volume.clone();
-        let grid = Grid::new(vol.dims, vol.spacing);
         let (w, h) = (opts.width, opts.height);
         let mut stats = RenderStats::new(opts, "cpu (f64 reference)");
         stats.backend = "cpu".into();
+        if opts.method != Method::Rsc {
+            let (_, ms) = self.attributes(tf, opts, opts.method == Method::Adaptive);
+            stats.attribute_ms = ms;
+            stats.attributes_reused = ms.is_none();
+        }
+        let vol = &self.volume;
+        let grid = Grid::new(vol.dims, vol.spacing);
+        let cached = self.cached.as_ref().map(|c| &c.3);
         let (image, rs): (FloatImage, RayStats) = match opts.method {
             Method::Rsc => cpu::render_pixels(w, h, progress, |px, py| {
                 let (o, d) = cpu::pixel_ray(camera, &grid, px, py, w, h);
                 cpu::raycast::march(o, d, grid.dims_f(), opts.step, false, |p| {
-                    cpu::sample_rsc(&vol, &grid, tf, p)
+                    cpu::sample_rsc(vol, &grid, tf, p)
                 })
             }),
             Method::Scr => {
-                let (a, ms) = self.attributes(tf, opts, false);
-                stats.attribute_ms = ms;
-                stats.attributes_reused = ms.is_none();
+                let Some(a) = cached else {
+                    unreachable!("attributes computed above")
+                };
                 let vox = &a.voxels;
                 cpu::render_pixels(w, h, progress, |px, py| {
                     let (o, d) = cpu::pixel_ray(camera, &grid, px, py, w, h);
@@ -206,9 +212,9 @@ impl CpuRenderer {
                 })
             }
             Method::Adaptive => {
-                let (a, ms) = self.attributes(tf, opts, true);
-                stats.attribute_ms = ms;
-                stats.attributes_reused = ms.is_none();
+                let Some(a) = cached else {
+                    unreachable!("attributes computed above")
+                };
                 let [nx, ny, _] = vol.dims;
                 cpu::render_pixels(w, h, progress, |px, py| {
                     let (o, d) = cpu::pixel_ray(camera, &grid, px, py, w, h);
@@ -221,7 +227,7 @@ impl CpuRenderer {
                             let i = (c[0] as u32 + nx * (c[1] as u32 + ny * c[2] as u32)) as usize;
                             a.voxels.tau[i] == 0.0 && a.voxels.sigma[i] == 0.0
                         },
-                        |p| cpu::sample_rsc(&vol, &grid, tf, p),
+                        |p| cpu::sample_rsc(vol, &grid, tf, p),
                         |p| a.voxels.sample_scr(p),
                     )
                 })

@@ -1,6 +1,8 @@
-//! The attribute pre-pass on the GPU (`shaders/attributes.comp`): one
+//! The attribute pre-pass on the GPU: `shaders/attributes.comp`, one
 //! dispatch over the voxels writing the voxel tau/sigma textures and, for
-//! the adaptive method, the R8_UINT attribute texture (and optionally D(c)).
+//! the adaptive method, the R8_UINT attribute texture and D(c); then
+//! `shaders/rmf_support.comp`, a second dispatch applying the RMF support
+//! condition (see `cpu::attributes::rmf_support`).
 //!
 //! The outputs are created per run (they are small next to the volume) and
 //! left in SHADER_READ_ONLY_OPTIMAL for the ray casters.

@@ -294,7 +294,7 @@ impl GpuRenderer {
             &self.raycast
         };
         pipeline.bind_buffer(1, &self.volume);
-        // R(SC) reads no voxel tau/sigma; bind the volume as a stand-in so
+        // R(SC) reads no voxel tau/sigma; bind a 1^3 placeholder so
         // every binding is valid.
         match &self.cached {
             Some((_, tex)) if opts.method != Method::Rsc => {

@@ -75,7 +75,8 @@ bool region_samples(ivec3 v, out float ct[64], out float cs[64]) {
 }
 
 void main() {
-    ivec3 v = ivec3(gl_GlobalInvocationID);
+    // The pass is dispatched in z slabs; P.tile.z is the slab's first slice.
+    ivec3 v = ivec3(gl_GlobalInvocationID) + ivec3(0, 0, int(P.tile.z));
     if (any(greaterThanEqual(v, ivec3(P.dims.xyz)))) {
         return;
     }

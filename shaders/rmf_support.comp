@@ -18,7 +18,8 @@ layout(set = 0, binding = 4) uniform texture3D u_d;
 #include "attributes.glsl"
 
 void main() {
-    ivec3 v = ivec3(gl_GlobalInvocationID);
+    // The pass is dispatched in z slabs; P.tile.z is the slab's first slice.
+    ivec3 v = ivec3(gl_GlobalInvocationID) + ivec3(0, 0, int(P.tile.z));
     ivec3 hi = ivec3(P.dims.xyz) - 1;
     if (any(greaterThan(v, hi))) {
         return;

@@ -126,6 +126,11 @@ fn attribute_images_match_cpu() {
         for eb in [0.0, 1.0, 10.0] {
             let o = opts(&s.render, Method::Adaptive, 0.1, eb);
             let mut g = precast::gpu::GpuRenderer::new(&ctx, &s.volume).unwrap();
+            if eb == 1.0 {
+                // Small slabs: many submissions whose boundaries the RMF
+                // support check must read across.
+                g.attribute_slab_voxels = 3 * 4096;
+            }
             let ga = g.read_attributes(&s.camera, &s.transfer, &o).unwrap();
             let ca = precast::cpu::attributes::compute(&s.volume, &s.transfer, &o, true);
             let mut rrl_diff = 0usize;

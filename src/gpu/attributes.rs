@@ -18,7 +18,7 @@ use crate::gpu::image::{record_image_barrier, Image};
 use crate::gpu::pipeline::{BindingKind, ComputePipeline};
 use crate::gpu::timer::TimestampQueries;
 use crate::layout::ATTR_GROUP;
-use crate::params::TexFormat;
+use crate::params::{Params, TexFormat};
 
 /// Binding layout of `attributes.comp`.
 pub const BINDINGS: &[BindingKind] = &[
@@ -71,19 +71,24 @@ impl AttributeTextures {
     }
 }
 
-/// Runs the pass. `params` must already hold the block for this run.
+/// Voxels per submission of the pass.
+pub const SLAB_VOXELS: u64 = 1 << 20;
+
+/// Runs the pass with the parameter block `base` (written to `params` per slab).
 #[allow(clippy::too_many_arguments)]
 pub fn run(
     ctx: &Arc<Context>,
     pipeline: &ComputePipeline,
     support: &ComputePipeline,
     params: &Buffer,
+    base: &Params,
     volume: &Buffer,
     dims: [u32; 3],
     format: TexFormat,
     full: bool,
     with_d: bool,
     evaluate_only: bool,
+    slab_voxels: u64,
 ) -> GpuResult<AttributeTextures> {
     let usage = vk::ImageUsageFlags::STORAGE
         | vk::ImageUsageFlags::SAMPLED
@@ -119,62 +124,95 @@ pub fn run(
         support.bind_storage_image(3, &attr);
         support.bind_sampled_image_in_layout(4, &d, vk::ImageLayout::GENERAL);
     }
-    let timer = TimestampQueries::new(ctx, "attribute pass timestamps", 3)?;
+    // Slabs of whole z workgroups, at most SLAB_VOXELS voxels each, one
+    // submission per slab, so no submission runs long (desktop watchdogs,
+    // the fence timeout); the slab's first slice travels in Params::tile.z.
+    let plane = dims[0] as u64 * dims[1] as u64 * ATTR_GROUP as u64;
+    let slab = ((slab_voxels / plane.max(1)) as u32).clamp(1, groups[2]);
+    let mut steps: Vec<(bool, u32)> = (0..groups[2])
+        .step_by(slab as usize)
+        .map(|z| (false, z))
+        .collect();
+    if full && !evaluate_only {
+        steps.extend((0..groups[2]).step_by(slab as usize).map(|z| (true, z)));
+    }
+    let timer = TimestampQueries::new(ctx, "attribute pass timestamps", 2)?;
     let outputs = [&tau, &sigma, &attr, &d];
-    ctx.run_commands("attribute pass", |cmd| {
-        timer.record_reset(cmd);
-        for img in outputs {
-            // fresh image -> shader storage writes (layout change only, nothing to wait for)
-            record_image_barrier(
-                ctx,
-                cmd,
-                img,
-                vk::ImageLayout::UNDEFINED,
-                vk::ImageLayout::GENERAL,
-                (
-                    vk::PipelineStageFlags::TOP_OF_PIPE,
-                    vk::AccessFlags::empty(),
-                ),
-                (
-                    vk::PipelineStageFlags::COMPUTE_SHADER,
-                    vk::AccessFlags::SHADER_WRITE,
-                ),
-            );
-        }
-        timer.record_write(cmd, 0, vk::PipelineStageFlags::TOP_OF_PIPE);
-        pipeline.record_dispatch(cmd, groups);
-        timer.record_write(cmd, 1, vk::PipelineStageFlags::BOTTOM_OF_PIPE);
-        if full && !evaluate_only {
-            // first dispatch's tau/sigma/attribute writes -> support check's reads (RAW)
-            crate::gpu::pipeline::record_compute_barrier(ctx, cmd);
-            support.record_dispatch(cmd, groups);
-        }
-        timer.record_write(cmd, 2, vk::PipelineStageFlags::BOTTOM_OF_PIPE);
-        for img in outputs {
-            // attribute-pass writes -> ray-caster sampled reads (RAW) and read-only layout
-            record_image_barrier(
-                ctx,
-                cmd,
-                img,
-                vk::ImageLayout::GENERAL,
-                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                (
-                    vk::PipelineStageFlags::COMPUTE_SHADER,
-                    vk::AccessFlags::SHADER_WRITE,
-                ),
-                (
-                    vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
-                    vk::AccessFlags::SHADER_READ | vk::AccessFlags::TRANSFER_READ,
-                ),
-            );
-        }
-        Ok(())
-    })?;
-    let gpu_ms = timer.elapsed_ms(0, 2)?;
-    let split_ms = match (timer.elapsed_ms(0, 1)?, timer.elapsed_ms(1, 2)?) {
+    let (mut first_ms, mut support_ms) = (Some(0.0), Some(0.0));
+    let last = steps.len() - 1;
+    for (k, &(is_support, z0)) in steps.iter().enumerate() {
+        let mut p = *base;
+        p.tile = [0, 0, z0 * ATTR_GROUP, 0];
+        params.write_bytes(0, bytemuck::bytes_of(&p))?;
+        let n = slab.min(groups[2] - z0);
+        ctx.run_commands("attribute pass", |cmd| {
+            timer.record_reset(cmd);
+            if k == 0 {
+                for img in outputs {
+                    // fresh image -> shader storage writes (layout change only, nothing to wait for)
+                    record_image_barrier(
+                        ctx,
+                        cmd,
+                        img,
+                        vk::ImageLayout::UNDEFINED,
+                        vk::ImageLayout::GENERAL,
+                        (
+                            vk::PipelineStageFlags::TOP_OF_PIPE,
+                            vk::AccessFlags::empty(),
+                        ),
+                        (
+                            vk::PipelineStageFlags::COMPUTE_SHADER,
+                            vk::AccessFlags::SHADER_WRITE,
+                        ),
+                    );
+                }
+            } else {
+                // earlier slabs' tau/sigma/attribute/D writes -> this dispatch's reads (RAW)
+                crate::gpu::pipeline::record_compute_barrier(ctx, cmd);
+            }
+            timer.record_write(cmd, 0, vk::PipelineStageFlags::TOP_OF_PIPE);
+            let pass = if is_support { support } else { pipeline };
+            pass.record_dispatch(cmd, [groups[0], groups[1], n]);
+            timer.record_write(cmd, 1, vk::PipelineStageFlags::BOTTOM_OF_PIPE);
+            if k == last {
+                for img in outputs {
+                    // attribute-pass writes -> ray-caster sampled reads (RAW) and read-only layout
+                    record_image_barrier(
+                        ctx,
+                        cmd,
+                        img,
+                        vk::ImageLayout::GENERAL,
+                        vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+                        (
+                            vk::PipelineStageFlags::COMPUTE_SHADER,
+                            vk::AccessFlags::SHADER_WRITE,
+                        ),
+                        (
+                            vk::PipelineStageFlags::COMPUTE_SHADER
+                                | vk::PipelineStageFlags::TRANSFER,
+                            vk::AccessFlags::SHADER_READ | vk::AccessFlags::TRANSFER_READ,
+                        ),
+                    );
+                }
+            }
+            Ok(())
+        })?;
+        let dt = timer.elapsed_ms(0, 1)?;
+        let acc = if is_support {
+            &mut support_ms
+        } else {
+            &mut first_ms
+        };
+        *acc = match (*acc, dt) {
+            (Some(a), Some(b)) => Some(a + b),
+            _ => None,
+        };
+    }
+    let split_ms = match (first_ms, support_ms) {
         (Some(a), Some(b)) => Some((a, b)),
         _ => None,
     };
+    let gpu_ms = split_ms.map(|(a, b)| a + b);
     let d = with_d.then_some(d);
     Ok(AttributeTextures {
         tau,

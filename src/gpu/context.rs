@@ -1016,7 +1016,15 @@ impl Context {
                 sub.pending = false;
                 Ok(())
             }
-            Err(vk::Result::TIMEOUT) => Err(GpuError::Timeout(label.to_string())),
+            Err(vk::Result::TIMEOUT) => {
+                // The caller will free the resources this work uses as soon
+                // as the error propagates: wait for the device first (a hung
+                // device ends in DEVICE_LOST), so nothing is freed in use.
+                // SAFETY: the device is valid; waiting idle has no other precondition.
+                let _ = unsafe { d.device_wait_idle() };
+                sub.pending = false;
+                Err(GpuError::Timeout(label.to_string()))
+            }
             Err(vk::Result::ERROR_DEVICE_LOST) => Err(GpuError::DeviceLost(label.to_string())),
             Err(e) => Err(vk_error("vkWaitForFences", e)),
         }

@@ -76,6 +76,9 @@ pub struct GpuRenderer {
     bits: u8,
     /// How many times the attribute pass has run.
     pub attribute_passes: u32,
+    /// Voxels per submission of the attribute pass (default
+    /// `attributes::SLAB_VOXELS`; tests shrink it to exercise slabbing).
+    pub attribute_slab_voxels: u64,
     ctx: Arc<Context>,
 }
 
@@ -176,6 +179,7 @@ impl GpuRenderer {
             grid: Grid::new(volume.dims, volume.spacing),
             bits: volume.bits,
             attribute_passes: 0,
+            attribute_slab_voxels: attributes::SLAB_VOXELS,
             ctx: ctx.clone(),
         })
     }
@@ -235,12 +239,14 @@ impl GpuRenderer {
                 .map(|(_, p)| p)
                 .expect("a pipeline per format"),
             &self.params,
+            &params,
             &self.volume,
             self.grid.dims,
             opts.tau_sigma_format,
             full,
             with_d,
             false,
+            self.attribute_slab_voxels,
         )?;
         self.attribute_passes += 1;
         let ms = tex.gpu_ms;
@@ -400,12 +406,14 @@ impl GpuRenderer {
                     pipeline,
                     support,
                     &self.params,
+                    &params,
                     &self.volume,
                     self.grid.dims,
                     opts.tau_sigma_format,
                     true,
                     false,
                     mode == 2,
+                    self.attribute_slab_voxels,
                 )?;
                 if let Some((a, b)) = t.split_ms {
                     if mode == 2 {

@@ -159,6 +159,11 @@ fn scaling(
                 .push((axis.into(), m.name().into(), loglog_slope(&pts)));
         }
     }
+    Ok(())
+}
+
+/// The scaling table of the text report.
+fn print_scaling(rep: &Report) {
     println!("\nScaling (Marschner-Lobb; image axis: 32^3 volume at N^2 pixels; volume axis: N^3 at 256^2):");
     println!(
         "{:<7} {:>5} {:<9} {:>10} {:>12} {:>9} {:>9}",
@@ -182,7 +187,6 @@ fn scaling(
     for (a, m, k) in &rep.exponents {
         println!("  {a:<7} {m:<9} k = {k:.2}");
     }
-    Ok(())
 }
 
 /// Median GPU ray-casting time of `reps` renders after one warm-up.
@@ -404,5 +408,6 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
     for (s, m, b, t) in &rep.bytes_per_voxel {
         println!("  {s:<10} {m:<9} {b:.3}  {t:.3}");
     }
+    print_scaling(&rep);
     Ok(())
 }

@@ -393,13 +393,13 @@ fn write_outputs(report: &Report, cfg: &ExperimentConfig, images: &Path) -> Resu
         });
     }
     for &b in &cfg.bits {
-        let mut pts: Vec<(f64, f64)> = report
+        let pts: Vec<(f64, f64)> = report
             .rows
             .iter()
             .filter(|r| r.bits == Some(b))
             .map(|r| (r.gpu_ms, r.rms))
             .collect();
-        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        // In E_b order, as the paper's figures connect them.
         series.push(plot::Series {
             name: format!("adaptive {b} bits"),
             points: pts,

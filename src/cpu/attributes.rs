@@ -134,7 +134,7 @@ pub fn compute(vol: &Volume, tf: &Transfer, opts: &RenderOptions, full: bool) ->
 /// demoted to R(SC) takes its RRL from the largest D(c) of those 3^3 voxels:
 /// its own samples are constant, so its own D is 0 and would give one
 /// subinterval, while the field it now reconstructs comes from the
-/// neighbours (measured: jaw E_b = 0 RMS 0.107 with its own D, 0.068 with this).
+/// neighbours (measured at 64x64: jaw E_b = 0 RMS 0.107 with its own D, 0.068 with this).
 ///
 /// Why: Sano et al. set (SC)R where the region's own Haar coefficients vanish,
 /// relying on Sec. 2.2.1's observation that (SC)R is exact where the field is

@@ -1,16 +1,19 @@
 //! Volume file readers and writers.
 //!
-//! Two formats are supported: headerless raw files ([`raw`]), whose layout
-//! the caller must describe with a [`raw::RawSpec`], and MetaImage
-//! (`.mhd` header + data file, or `.mha` with the data after the header;
-//! [`mhd`]), the small text-header format of ITK/VTK/3D Slicer.
+//! Supported: headerless raw files ([`raw`]), whose layout the caller must
+//! describe with a [`raw::RawSpec`]; MetaImage (`.mhd` header + data file, or
+//! `.mha` with the data after the header; [`mhd`]); NRRD (`.nrrd` attached or
+//! `.nhdr` detached, raw or gzip; [`nrrd`]); NIfTI-1 (`.nii`, `.nii.gz`;
+//! [`nifti`]). All read 8- and 16-bit unsigned voxels.
 //!
-//! Both readers reduce to one primitive, decoding a block of bytes of a
+//! The readers reduce to one primitive, decoding a block of bytes of a
 //! given [`ScalarType`] and [`Endian`] into `u16` voxels; new element types
 //! (i8, i16, f32...) are meant to be added by extending [`ScalarType`] and
 //! [`decode`], not by touching the readers. Every error names the file.
 
 pub mod mhd;
+pub mod nifti;
+pub mod nrrd;
 pub mod raw;
 
 use std::path::Path;
@@ -94,22 +97,33 @@ pub fn encode(data: &[u16], scalar: ScalarType, endian: Endian) -> Vec<u8> {
     }
 }
 
-/// Reads a volume, choosing the format by extension: `.mhd` and `.mha`
-/// (any case) go to [`mhd::read`]. Anything else is an error, since a
+/// Reads a volume, choosing the format by file name (any case): `.mhd` and
+/// `.mha` go to [`mhd::read`], `.nrrd` and `.nhdr` to [`nrrd::read`], `.nii`
+/// and `.nii.gz` to [`nifti::read`]. Anything else is an error, since a
 /// headerless raw file cannot be read without its dims, type, byte order
 /// and spacing: use [`raw::read`] with a [`raw::RawSpec`] for those.
 pub fn read_path(path: &Path) -> Result<Volume, VolumeError> {
+    let name = path
+        .file_name()
+        .and_then(|n| n.to_str())
+        .map(str::to_ascii_lowercase)
+        .unwrap_or_default();
+    if name.ends_with(".nii.gz") {
+        return nifti::read(path);
+    }
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
     match ext.as_deref() {
         Some("mhd") | Some("mha") => mhd::read(path),
+        Some("nrrd") | Some("nhdr") => nrrd::read(path),
+        Some("nii") => nifti::read(path),
         _ => Err(VolumeError::Format {
             path: path.to_path_buf(),
-            msg: "unrecognised volume file extension (expected .mhd or .mha); \
-                  for a headerless raw file give its raw parameters \
-                  (dims, scalar type, endianness, spacing, header bytes)"
+            msg: "unrecognised volume file extension (expected .mhd, .mha, .nrrd, \
+                  .nhdr, .nii or .nii.gz); for a headerless raw file give its raw \
+                  parameters (dims, scalar type, endianness, spacing, header bytes)"
                 .to_string(),
         }),
     }

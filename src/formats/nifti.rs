@@ -1,0 +1,437 @@
+//! NIfTI-1 single-file (`.nii`, and gzipped `.nii.gz`) reader and writer.
+//!
+//! NIfTI-1 is the neuroimaging format defined by the NIfTI Data Format
+//! Working Group in `nifti1.h` (<https://nifti.nimh.nih.gov/nifti-1/>): a
+//! fixed 348-byte binary header, a 4-byte extension flag, optional
+//! extensions, then the voxels from byte `vox_offset` on, x fastest. There
+//! is no byte-order field: a reader tells it from `sizeof_hdr`, which is 348
+//! in the writer's byte order, and the voxels use the same order. A
+//! `.nii.gz` file is the whole `.nii` gzip-compressed.
+//!
+//! The header is parsed here directly (it is a few fixed offsets, see
+//! [`HEADER_BYTES`]) rather than through a crate. Only what `precast` needs
+//! is read: magic `n+1` (single file), `dim[0] = 3` (or 4 with
+//! `dim[4] = 1`), `dim[1..=3]`, `datatype` 2 (`uint8`) or 512 (`uint16`)
+//! with a matching `bitpix`, `pixdim[1..=3]` as spacing, and `vox_offset`.
+//! Orientation (`qform` / `sform`), units and intent are ignored: voxels are
+//! taken in file order. Value scaling (`scl_slope` / `scl_inter`) other than
+//! the identity is refused rather than silently dropped; like the reference
+//! library `nifti1_io.c`, a non-finite slope or intercept counts as 0, and a
+//! zero slope means "no scaling".
+//!
+//! Whether a file is gzipped is decided from its first two bytes (the gzip
+//! magic), not its name. Sizes are validated before the data is read, the
+//! plain file must be exactly `vox_offset` + voxel bytes long, and gzipped
+//! data is read through a cap of one byte more than expected (see
+//! [`super::nrrd`]), so neither a bad header nor a gzip bomb can make us
+//! allocate more than the volume needs.
+
+use std::fs::File;
+use std::io::{self, BufReader, BufWriter, Read, Seek, SeekFrom, Write};
+use std::path::Path;
+
+use flate2::bufread::MultiGzDecoder;
+use flate2::write::GzEncoder;
+use flate2::Compression;
+
+use super::nrrd::{check_decoded_len, gzip_err, read_at_most};
+use super::raw::{read_block, DataOffset};
+use super::{decode, encode, in_file, io_err, Endian, ScalarType};
+use crate::volume::{checked_voxel_count, Volume, VolumeError};
+
+/// Size of the NIfTI-1 header (`sizeof_hdr`).
+pub const HEADER_BYTES: usize = 348;
+
+/// The smallest `vox_offset` of a single-file NIfTI-1: the header plus the
+/// 4-byte extension flag.
+pub const MIN_VOX_OFFSET: u64 = 352;
+
+// Byte offsets of the header fields we use (nifti1.h, `nifti_1_header`).
+const OFF_DIM: usize = 40; // short dim[8]
+const OFF_DATATYPE: usize = 70; // short datatype
+const OFF_BITPIX: usize = 72; // short bitpix
+const OFF_PIXDIM: usize = 76; // float pixdim[8]
+const OFF_VOX_OFFSET: usize = 108; // float vox_offset
+const OFF_SCL_SLOPE: usize = 112; // float scl_slope
+const OFF_SCL_INTER: usize = 116; // float scl_inter
+const OFF_XYZT_UNITS: usize = 123; // char xyzt_units
+const OFF_DESCRIP: usize = 148; // char descrip[80]
+const OFF_MAGIC: usize = 344; // char magic[4]
+
+/// `datatype` codes (nifti1.h `NIFTI_TYPE_*`).
+const DT_UINT8: i16 = 2;
+const DT_UINT16: i16 = 512;
+
+/// What the header says about the voxels.
+struct Header {
+    endian: Endian,
+    dims: [u32; 3],
+    scalar: ScalarType,
+    spacing: [f64; 3],
+    vox_offset: u64,
+}
+
+/// Reads a NIfTI-1 single-file volume, plain (`.nii`) or gzipped
+/// (`.nii.gz`; detected from the content).
+///
+/// Errors ([`VolumeError::Format`] or [`VolumeError::Io`], naming the file):
+/// a header that is not NIfTI-1 (`sizeof_hdr`, magic), unsupported
+/// dimensionality, datatype or scaling, invalid dims, spacing or
+/// `vox_offset`, data of the wrong length, a corrupt gzip stream, or any
+/// I/O failure.
+pub fn read(path: &Path) -> Result<Volume, VolumeError> {
+    let fmt = |msg: String| VolumeError::Format {
+        path: path.to_path_buf(),
+        msg,
+    };
+    let mut file = File::open(path).map_err(io_err(path))?;
+    let file_len = file.metadata().map_err(io_err(path))?.len();
+    let mut start = [0u8; 2];
+    let gzipped = file_len >= 2 && {
+        file.read_exact(&mut start).map_err(io_err(path))?;
+        file.seek(SeekFrom::Start(0)).map_err(io_err(path))?;
+        start == [0x1f, 0x8b]
+    };
+
+    if !gzipped {
+        if file_len < HEADER_BYTES as u64 {
+            return Err(fmt(format!(
+                "file is {file_len} bytes, shorter than the {HEADER_BYTES}-byte NIfTI-1 header"
+            )));
+        }
+        let mut raw = [0u8; HEADER_BYTES];
+        file.read_exact(&mut raw).map_err(io_err(path))?;
+        let h = parse_header(path, &raw)?;
+        if h.vox_offset > file_len {
+            return Err(fmt(format!(
+                "vox_offset {} is beyond the end of the file ({file_len} bytes)",
+                h.vox_offset
+            )));
+        }
+        drop(file);
+        return read_block(
+            path,
+            h.dims,
+            h.scalar,
+            h.endian,
+            h.spacing,
+            DataOffset::At(h.vox_offset),
+        );
+    }
+
+    let mut decoder = MultiGzDecoder::new(BufReader::new(file));
+    let raw = read_at_most(&mut decoder, HEADER_BYTES as u64).map_err(gzip_err(path))?;
+    if raw.len() < HEADER_BYTES {
+        return Err(fmt(format!(
+            "gzip data decompresses to {} bytes, shorter than the {HEADER_BYTES}-byte \
+             NIfTI-1 header",
+            raw.len()
+        )));
+    }
+    let h = parse_header(path, &raw)?;
+    let skip = h.vox_offset - HEADER_BYTES as u64;
+    let skipped =
+        io::copy(&mut (&mut decoder).take(skip), &mut io::sink()).map_err(gzip_err(path))?;
+    if skipped < skip {
+        return Err(fmt(format!(
+            "vox_offset {} is beyond the end of the decompressed data ({} bytes)",
+            h.vox_offset,
+            HEADER_BYTES as u64 + skipped
+        )));
+    }
+    // Cannot overflow: the voxel count was checked against MAX_VOXELS.
+    let data_bytes =
+        checked_voxel_count(h.dims).map_err(|e| in_file(path, e))? * h.scalar.size_bytes();
+    let bytes = read_at_most(&mut decoder, data_bytes + 1).map_err(gzip_err(path))?;
+    check_decoded_len(
+        path,
+        bytes.len(),
+        h.dims,
+        h.scalar,
+        "voxel data after vox_offset",
+    )?;
+    Volume::new(
+        h.dims,
+        h.spacing,
+        h.scalar.bits(),
+        decode(&bytes, h.scalar, h.endian),
+    )
+    .map_err(|e| in_file(path, e))
+}
+
+/// Validates the 348 header bytes `h` of `path` and extracts what we use.
+fn parse_header(path: &Path, h: &[u8]) -> Result<Header, VolumeError> {
+    let fmt = |msg: String| VolumeError::Format {
+        path: path.to_path_buf(),
+        msg,
+    };
+    let word = |o: usize| [h[o], h[o + 1], h[o + 2], h[o + 3]];
+    let (le, be) = (i32::from_le_bytes(word(0)), i32::from_be_bytes(word(0)));
+    let endian = if le == HEADER_BYTES as i32 {
+        Endian::Little
+    } else if be == HEADER_BYTES as i32 {
+        Endian::Big
+    } else if le == 540 || be == 540 {
+        return Err(fmt(
+            "sizeof_hdr is 540: NIfTI-2 is not supported (precast reads NIfTI-1)".to_string(),
+        ));
+    } else {
+        return Err(fmt(format!(
+            "sizeof_hdr is {le} (expected {HEADER_BYTES} in either byte order): \
+             not a NIfTI-1 file"
+        )));
+    };
+    let short = |o: usize| match endian {
+        Endian::Little => i16::from_le_bytes([h[o], h[o + 1]]),
+        Endian::Big => i16::from_be_bytes([h[o], h[o + 1]]),
+    };
+    let float = |o: usize| match endian {
+        Endian::Little => f32::from_le_bytes(word(o)),
+        Endian::Big => f32::from_be_bytes(word(o)),
+    };
+
+    match &h[OFF_MAGIC..OFF_MAGIC + 4] {
+        b"n+1\0" => {}
+        b"ni1\0" => {
+            return Err(fmt(
+                "magic ni1: two-file NIfTI-1 (.hdr + .img) is not supported; \
+                 use a single-file .nii"
+                    .to_string(),
+            ))
+        }
+        other => {
+            return Err(fmt(format!(
+                "bad magic {:?} (expected \"n+1\\0\"): not a single-file NIfTI-1 \
+                 (an ANALYZE 7.5 header?)",
+                String::from_utf8_lossy(other)
+            )))
+        }
+    }
+
+    let dim = |i: usize| short(OFF_DIM + 2 * i);
+    let (ndim, dim4) = (dim(0), dim(4));
+    if !(ndim == 3 || (ndim == 4 && dim4 == 1)) {
+        let extra = if ndim == 4 {
+            format!(" with dim[4] = {dim4}")
+        } else {
+            String::new()
+        };
+        return Err(fmt(format!(
+            "dim[0] = {ndim}{extra}: only 3-D volumes are supported \
+             (dim[0] = 3, or 4 with dim[4] = 1)"
+        )));
+    }
+    let mut dims = [0u32; 3];
+    for (a, d) in dims.iter_mut().enumerate() {
+        let v = dim(a + 1);
+        *d = u32::try_from(v)
+            .ok()
+            .filter(|&v| v > 0)
+            .ok_or_else(|| fmt(format!("dim[{}] = {v} is not a size >= 1", a + 1)))?;
+    }
+    checked_voxel_count(dims).map_err(|e| in_file(path, e))?;
+
+    let (datatype, bitpix) = (short(OFF_DATATYPE), short(OFF_BITPIX));
+    let (scalar, bits) = match datatype {
+        DT_UINT8 => (ScalarType::U8, 8),
+        DT_UINT16 => (ScalarType::U16, 16),
+        other => {
+            return Err(fmt(format!(
+                "unsupported NIfTI datatype {other}{} (precast reads datatype 2, uint8, \
+                 and 512, uint16)",
+                datatype_name(other)
+            )))
+        }
+    };
+    if bitpix != bits {
+        return Err(fmt(format!(
+            "bitpix {bitpix} does not match datatype {datatype} ({bits} bits per voxel)"
+        )));
+    }
+
+    let mut spacing = [0.0f64; 3];
+    for (a, s) in spacing.iter_mut().enumerate() {
+        let v = float(OFF_PIXDIM + 4 * (a + 1));
+        if !(v.is_finite() && v > 0.0) {
+            return Err(fmt(format!(
+                "pixdim[{}] = {v} is not a finite spacing > 0",
+                a + 1
+            )));
+        }
+        *s = widen(v);
+    }
+
+    let offset = float(OFF_VOX_OFFSET);
+    if !(offset.is_finite() && offset.fract() == 0.0 && offset >= MIN_VOX_OFFSET as f32) {
+        return Err(fmt(format!(
+            "vox_offset {offset} is invalid (it must be a whole number of bytes >= \
+             {MIN_VOX_OFFSET})"
+        )));
+    }
+    // Saturates for absurd values, which then fail the length checks.
+    let vox_offset = offset as u64;
+
+    let (slope, inter) = (float(OFF_SCL_SLOPE), float(OFF_SCL_INTER));
+    let finite_or_zero = |v: f32| if v.is_finite() { v } else { 0.0 };
+    let (s, i) = (finite_or_zero(slope), finite_or_zero(inter));
+    if s != 0.0 && !(s == 1.0 && i == 0.0) {
+        return Err(fmt(format!(
+            "NIfTI scaling (scl_slope/scl_inter) not supported yet: scl_slope = {slope}, \
+             scl_inter = {inter} would change the voxel values"
+        )));
+    }
+
+    Ok(Header {
+        endian,
+        dims,
+        scalar,
+        spacing,
+        vox_offset,
+    })
+}
+
+/// An `f32` header value as the `f64` of its shortest decimal form, so that a
+/// spacing written as `3.2` (stored as the nearest `f32`) reads back as
+/// `3.2`, not `3.2000000476837158`.
+fn widen(v: f32) -> f64 {
+    v.to_string().parse::<f64>().unwrap_or(f64::from(v))
+}
+
+/// `" (name)"` for the nifti1.h datatype codes, for error messages.
+fn datatype_name(code: i16) -> &'static str {
+    match code {
+        0 => " (unknown)",
+        1 => " (binary)",
+        4 => " (int16)",
+        8 => " (int32)",
+        16 => " (float32)",
+        32 => " (complex64)",
+        64 => " (float64)",
+        128 => " (rgb24)",
+        256 => " (int8)",
+        768 => " (uint32)",
+        1024 => " (int64)",
+        1280 => " (uint64)",
+        1536 => " (float128)",
+        1792 => " (complex128)",
+        2048 => " (complex256)",
+        2304 => " (rgba32)",
+        _ => "",
+    }
+}
+
+/// Writes `vol` as a little-endian single-file NIfTI-1: gzipped if the file
+/// name ends in `.gz` (normally `NAME.nii.gz`, any case), else plain
+/// (`NAME.nii`). The voxels are `uint8` (datatype 2) if `vol.bits == 8`, else
+/// `uint16` (512), from `vox_offset` 352, with no extensions, no scaling,
+/// spacing in `pixdim[1..=3]` (as `f32`, units mm) and no orientation
+/// (`qform_code = sform_code = 0`), since a [`Volume`] carries none.
+///
+/// Errors if a dimension exceeds the format's 32767 or a spacing does not
+/// fit an `f32` (overflows, or rounds to 0).
+pub fn write(path: &Path, vol: &Volume) -> Result<(), VolumeError> {
+    let fmt = |msg: String| VolumeError::Format {
+        path: path.to_path_buf(),
+        msg,
+    };
+    let scalar = ScalarType::for_bits(vol.bits)
+        .ok_or_else(|| fmt(format!("cannot write a volume of {} bits", vol.bits)))?;
+    let (datatype, bitpix) = match scalar {
+        ScalarType::U8 => (DT_UINT8, 8i16),
+        ScalarType::U16 => (DT_UINT16, 16i16),
+    };
+    let gzip = path
+        .file_name()
+        .and_then(|n| n.to_str())
+        .is_some_and(|n| n.to_ascii_lowercase().ends_with(".gz"));
+
+    let mut h = vec![0u8; MIN_VOX_OFFSET as usize];
+    let mut put = |o: usize, bytes: &[u8]| h[o..o + bytes.len()].copy_from_slice(bytes);
+    put(0, &(HEADER_BYTES as i32).to_le_bytes());
+    let mut dim = [1i16; 8];
+    dim[0] = 3;
+    for a in 0..3 {
+        dim[a + 1] = i16::try_from(vol.dims[a]).map_err(|_| {
+            fmt(format!(
+                "dims {}x{}x{} do not fit NIfTI-1 (at most {} per axis)",
+                vol.dims[0],
+                vol.dims[1],
+                vol.dims[2],
+                i16::MAX
+            ))
+        })?;
+    }
+    for (i, d) in dim.iter().enumerate() {
+        put(OFF_DIM + 2 * i, &d.to_le_bytes());
+    }
+    put(OFF_DATATYPE, &datatype.to_le_bytes());
+    put(OFF_BITPIX, &bitpix.to_le_bytes());
+    let mut pixdim = [1.0f32; 8];
+    for a in 0..3 {
+        let s = vol.spacing[a] as f32;
+        if !(s.is_finite() && s > 0.0) {
+            return Err(fmt(format!(
+                "spacing {:?} does not fit a NIfTI-1 f32 pixdim",
+                vol.spacing[a]
+            )));
+        }
+        pixdim[a + 1] = s;
+    }
+    for (i, p) in pixdim.iter().enumerate() {
+        put(OFF_PIXDIM + 4 * i, &p.to_le_bytes());
+    }
+    put(OFF_VOX_OFFSET, &(MIN_VOX_OFFSET as f32).to_le_bytes());
+    put(OFF_SCL_SLOPE, &1.0f32.to_le_bytes());
+    put(OFF_SCL_INTER, &0.0f32.to_le_bytes());
+    put(OFF_XYZT_UNITS, &[2]); // NIFTI_UNITS_MM
+    put(OFF_DESCRIP, b"precast");
+    put(OFF_MAGIC, b"n+1\0");
+    // Bytes 348..352, the extension flag, stay 0: no extensions.
+
+    let data = encode(&vol.data, scalar, Endian::Little);
+    let file = File::create(path).map_err(io_err(path))?;
+    let mut out = BufWriter::new(file);
+    if gzip {
+        let mut encoder = GzEncoder::new(&mut out, Compression::default());
+        encoder.write_all(&h).map_err(io_err(path))?;
+        encoder.write_all(&data).map_err(io_err(path))?;
+        encoder.finish().map_err(io_err(path))?;
+    } else {
+        out.write_all(&h).map_err(io_err(path))?;
+        out.write_all(&data).map_err(io_err(path))?;
+    }
+    out.flush().map_err(io_err(path))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn widen_keeps_decimal_spacing() {
+        assert_eq!(widen(3.2), 3.2);
+        assert_eq!(widen(0.5), 0.5);
+        assert_eq!(widen(1.0e-3), 1.0e-3);
+        // Always the same f32 again.
+        for v in [f32::MAX, f32::MIN_POSITIVE, 3.2000003, 1.0 / 3.0] {
+            assert_eq!(widen(v) as f32, v);
+        }
+    }
+
+    #[test]
+    fn header_offsets_match_nifti1_h() {
+        // The layout of nifti_1_header: the fields we use are where the C
+        // struct puts them (no padding; every field is naturally aligned).
+        assert_eq!(OFF_DIM, 4 + 10 + 18 + 4 + 2 + 1 + 1);
+        assert_eq!(OFF_DATATYPE, OFF_DIM + 16 + 3 * 4 + 2);
+        assert_eq!(OFF_PIXDIM, OFF_BITPIX + 2 + 2);
+        assert_eq!(OFF_VOX_OFFSET, OFF_PIXDIM + 32);
+        assert_eq!(OFF_XYZT_UNITS, OFF_SCL_INTER + 4 + 2 + 1);
+        assert_eq!(OFF_DESCRIP, OFF_XYZT_UNITS + 1 + 4 * 4 + 2 * 4);
+        assert_eq!(
+            OFF_MAGIC,
+            OFF_DESCRIP + 80 + 24 + 2 * 2 + 6 * 4 + 12 * 4 + 16
+        );
+        assert_eq!(OFF_MAGIC + 4, HEADER_BYTES);
+    }
+}

@@ -1,0 +1,1011 @@
+//! Integration tests for the NRRD and NIfTI-1 readers and writers.
+//!
+//! Round trips use a pattern whose bytes all differ (so byte-order and
+//! offset mistakes show) and anisotropic spacing; hand-written files check
+//! the readers against the specs rather than against our own writers
+//! (NRRD: teem.sourceforge.net/nrrd/format.html; NIfTI-1: nifti1.h). Bad
+//! inputs are written to a fresh folder under `std::env::temp_dir()`, and
+//! every error test checks the variant and that the message names the file
+//! and the problem.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use precast::formats::{mhd, nifti, nrrd, read_path};
+use precast::volume::{checked_voxel_count, Volume, VolumeError};
+
+/// A fresh, empty folder for one test.
+fn temp_dir(test: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!(
+        "precast-nrrd-nifti-{}-{}",
+        std::process::id(),
+        test
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn data_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/data")
+}
+
+/// Asserts `err` is a `Format` error for the file called `file` whose
+/// message contains every one of `needles`.
+#[track_caller]
+fn assert_format(err: VolumeError, file: &str, needles: &[&str]) {
+    let text = err.to_string();
+    match &err {
+        VolumeError::Format { path, .. } => assert!(
+            path.ends_with(file),
+            "error path {} should be {file}: {text}",
+            path.display()
+        ),
+        other => panic!("expected a Format error naming {file}, got {other:?}"),
+    }
+    assert!(text.contains(file), "message should name {file}: {text}");
+    for n in needles {
+        assert!(text.contains(n), "message should contain {n:?}: {text}");
+    }
+}
+
+/// Asserts `err` is an `Io` error for the file called `file`.
+#[track_caller]
+fn assert_io(err: VolumeError, file: &str, kind: std::io::ErrorKind) {
+    let text = err.to_string();
+    match &err {
+        VolumeError::Io { path, cause } => {
+            assert!(path.ends_with(file), "path {} != {file}", path.display());
+            assert_eq!(cause.kind(), kind, "{text}");
+        }
+        other => panic!("expected an Io error naming {file}, got {other:?}"),
+    }
+    assert!(text.contains(file), "message should name {file}: {text}");
+}
+
+/// A pattern whose bytes differ, so byte-order mistakes show.
+fn pattern(dims: [u32; 3], bits: u8, spacing: [f64; 3]) -> Volume {
+    let n = checked_voxel_count(dims).unwrap();
+    let mask = if bits == 8 { 0xff } else { 0xffff };
+    let data = (0..n)
+        .map(|i| ((i.wrapping_mul(2_654_435_761) >> 7) & mask) as u16)
+        .collect();
+    Volume::new(dims, spacing, bits, data).unwrap()
+}
+
+const SPACING: [f64; 3] = [1.0, 0.5, 2.5];
+
+fn gzip(bytes: &[u8]) -> Vec<u8> {
+    let mut e = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+    e.write_all(bytes).unwrap();
+    e.finish().unwrap()
+}
+
+fn put(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, bytes).unwrap();
+    path
+}
+
+/// An attached NRRD: `header` (its lines, without the blank line), the
+/// blank line, then `data`.
+fn nrrd_file(dir: &Path, name: &str, header: &str, data: &[u8]) -> PathBuf {
+    let mut bytes = header.as_bytes().to_vec();
+    bytes.push(b'\n');
+    bytes.extend_from_slice(data);
+    put(dir, name, &bytes)
+}
+
+/// A valid 4x3x2 uint8 attached header (24 voxels), one field per line.
+const GOOD: &str = "NRRD0004\n\
+                    type: uint8\n\
+                    dimension: 3\n\
+                    sizes: 4 3 2\n\
+                    spacings: 1 0.5 2.5\n\
+                    encoding: raw\n";
+
+/// `GOOD` with the line starting with `field` replaced by `line` (or
+/// removed when `line` is empty).
+fn good_with(field: &str, line: &str) -> String {
+    let mut out = String::new();
+    for l in GOOD.lines() {
+        if l.starts_with(field) {
+            if !line.is_empty() {
+                out.push_str(line);
+                out.push('\n');
+            }
+        } else {
+            out.push_str(l);
+            out.push('\n');
+        }
+    }
+    out
+}
+
+/// Fields of a NIfTI-1 header, written by hand from the nifti1.h layout
+/// (independently of `nifti::write`).
+#[derive(Clone)]
+struct Nii {
+    big_endian: bool,
+    sizeof_hdr: i32,
+    dim: [i16; 8],
+    datatype: i16,
+    bitpix: i16,
+    pixdim: [f32; 8],
+    vox_offset: f32,
+    slope: f32,
+    inter: f32,
+    magic: [u8; 4],
+}
+
+impl Nii {
+    /// A valid little-endian 4x3x2 uint8 header with spacing 1, 0.5, 2.5.
+    fn good() -> Nii {
+        Nii {
+            big_endian: false,
+            sizeof_hdr: 348,
+            dim: [3, 4, 3, 2, 1, 1, 1, 1],
+            datatype: 2,
+            bitpix: 8,
+            pixdim: [1.0, 1.0, 0.5, 2.5, 1.0, 1.0, 1.0, 1.0],
+            vox_offset: 352.0,
+            slope: 0.0,
+            inter: 0.0,
+            magic: *b"n+1\0",
+        }
+    }
+
+    /// The header (padded with zeros up to `vox_offset`, or to 352) then
+    /// `data`.
+    fn bytes(&self, data: &[u8]) -> Vec<u8> {
+        let len = if self.vox_offset.is_finite() && self.vox_offset >= 352.0 {
+            (self.vox_offset as usize).min(1 << 16)
+        } else {
+            352
+        };
+        let mut h = vec![0u8; len];
+        let be = self.big_endian;
+        let mut set = |o: usize, b: &[u8]| h[o..o + b.len()].copy_from_slice(b);
+        let i32b = |v: i32| if be { v.to_be_bytes() } else { v.to_le_bytes() };
+        let i16b = |v: i16| if be { v.to_be_bytes() } else { v.to_le_bytes() };
+        let f32b = |v: f32| if be { v.to_be_bytes() } else { v.to_le_bytes() };
+        set(0, &i32b(self.sizeof_hdr));
+        for (i, d) in self.dim.iter().enumerate() {
+            set(40 + 2 * i, &i16b(*d));
+        }
+        set(70, &i16b(self.datatype));
+        set(72, &i16b(self.bitpix));
+        for (i, p) in self.pixdim.iter().enumerate() {
+            set(76 + 4 * i, &f32b(*p));
+        }
+        set(108, &f32b(self.vox_offset));
+        set(112, &f32b(self.slope));
+        set(116, &f32b(self.inter));
+        set(344, &self.magic);
+        h.extend_from_slice(data);
+        h
+    }
+}
+
+// ------------------------------------------------------------- round trips
+
+#[test]
+fn nrrd_round_trips() {
+    // Guards: writer and reader agree for every NRRD layout we write.
+    let dir = temp_dir("nrrd_round_trips");
+    for bits in [8u8, 16] {
+        let vol = pattern([5, 4, 3], bits, SPACING);
+        for gz in [false, true] {
+            for ext in ["nrrd", "nhdr", "NHDR"] {
+                let path = dir.join(format!("v{bits}{gz}.{ext}"));
+                nrrd::write(&path, &vol, gz).unwrap();
+                let back = nrrd::read(&path).unwrap();
+                assert_eq!(back, vol, "{}", path.display());
+                assert_eq!(back.spacing, SPACING);
+                assert_eq!(read_path(&path).unwrap(), vol);
+                let detached = ext.eq_ignore_ascii_case("nhdr");
+                let data = dir.join(format!("v{bits}{gz}.{}", if gz { "raw.gz" } else { "raw" }));
+                assert_eq!(data.exists(), detached, "{}", data.display());
+                let text = std::fs::read(&path).unwrap();
+                let has = |s: &str| text.windows(s.len()).any(|w| w == s.as_bytes());
+                assert!(has(if gz {
+                    "encoding: gzip\n"
+                } else {
+                    "encoding: raw\n"
+                }));
+                assert_eq!(has("data file: "), detached);
+                if detached {
+                    let _ = std::fs::remove_file(&data);
+                }
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn nrrd_hand_written_variants() {
+    // Guards: headers as other tools write them (both byte orders, type
+    // aliases, comments, key/values, CRLF, space directions, skips).
+    let dir = temp_dir("nrrd_variants");
+    let vals: Vec<u16> = (0..24).map(|i| 0x0102 * i + 3).collect();
+    let be: Vec<u8> = vals.iter().flat_map(|v| v.to_be_bytes()).collect();
+    let le: Vec<u8> = vals.iter().flat_map(|v| v.to_le_bytes()).collect();
+    let common = "dimension: 3\nsizes: 4 3 2\n";
+    let cases: Vec<(&str, String, Vec<u8>)> = vec![
+        (
+            "be_raw.nrrd",
+            format!("NRRD0004\ntype: unsigned short\n{common}endian: big\nencoding: raw\n"),
+            be.clone(),
+        ),
+        (
+            "le_raw.nrrd",
+            format!("NRRD0001\ntype: uint16_t\n{common}endian: little\nencoding: raw\n"),
+            le.clone(),
+        ),
+        (
+            "be_gz.nrrd",
+            format!("NRRD0005\ntype: ushort\n{common}endian: big\nencoding: gzip\n"),
+            gzip(&be),
+        ),
+        (
+            "le_gz.nrrd",
+            format!("NRRD0003\ntype: uint16\n{common}endian: LITTLE\nencoding: gz\n"),
+            gzip(&le),
+        ),
+    ];
+    for (name, header, data) in &cases {
+        let v = nrrd::read(&nrrd_file(&dir, name, header, data)).unwrap();
+        assert_eq!(v.dims, [4, 3, 2], "{name}");
+        assert_eq!(v.bits, 16, "{name}");
+        assert_eq!(v.spacing, [1.0; 3], "{name}");
+        assert_eq!(v.data, vals, "{name}");
+    }
+
+    // Comments, key/value pairs, CRLF, case-insensitive fields, space
+    // directions (spacing = vector length) and a byte skip.
+    let mut bytes = b"NRRD0004\r\n# made by hand\r\ncontent: my:=thing\r\nType: uchar\r\n\
+        dimension: 3\r\nspace dimension: 3\r\nsizes: 4 3 2\r\nmodality:=CT\r\n\
+        space directions: (0,-1,0) (0.375,0,0.5) (0,0,2.5)\r\nspace origin: (1,2,3)\r\n\
+        kinds: domain domain domain\r\nbyte skip: 3\r\nencoding: raw\r\n\r\n"
+        .to_vec();
+    bytes.extend_from_slice(&[9, 9, 9]);
+    bytes.extend((0..24u8).map(|i| i * 10));
+    let v = nrrd::read(&put(&dir, "crlf.nrrd", &bytes)).unwrap();
+    assert_eq!(v.bits, 8);
+    assert_eq!(v.spacing, [1.0, 0.625, 2.5]);
+    assert_eq!(v.data, (0..24u16).map(|i| i * 10).collect::<Vec<_>>());
+
+    // Detached header in another folder, line skip then byte skip, no
+    // blank line at the end.
+    std::fs::create_dir_all(dir.join("sub")).unwrap();
+    let mut data = b"first line\nsecond\n##".to_vec();
+    data.extend_from_slice(&be);
+    put(&dir, "sub/d.dat", &data);
+    let header = "NRRD0004\ntype: uint16\ndimension: 3\nsizes: 4 3 2\nspacings: 1 0.5 2.5\n\
+                  endian: big\nencoding: raw\ndatafile: sub/d.dat\nline skip: 2\nbyte skip: 2";
+    let v = nrrd::read(&put(&dir, "det.nhdr", header.as_bytes())).unwrap();
+    assert_eq!((v.data.clone(), v.spacing), (vals.clone(), SPACING));
+    // byte skip -1: the data is the last bytes of the data file.
+    let header = header.replace("line skip: 2\nbyte skip: 2", "byte skip: -1");
+    let v = nrrd::read(&put(&dir, "tail.nhdr", header.as_bytes())).unwrap();
+    assert_eq!(v.data, vals);
+    // gzip with a byte skip: skipped in the decompressed stream.
+    let mut skipped = vec![0xAA; 5];
+    skipped.extend_from_slice(&le);
+    let header =
+        format!("NRRD0004\ntype: uint16\n{common}endian: little\nencoding: gzip\nbyte skip: 5\n");
+    let v = nrrd::read(&nrrd_file(&dir, "gzskip.nrrd", &header, &gzip(&skipped))).unwrap();
+    assert_eq!(v.data, vals);
+    // Concatenated gzip members are one stream.
+    let mut two = gzip(&le[..10]);
+    two.extend_from_slice(&gzip(&le[10..]));
+    let header = format!("NRRD0004\ntype: uint16\n{common}endian: little\nencoding: gzip\n");
+    let v = nrrd::read(&nrrd_file(&dir, "members.nrrd", &header, &two)).unwrap();
+    assert_eq!(v.data, vals);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn nifti_round_trips() {
+    // Guards: writer and reader agree for .nii and .nii.gz, 8 and 16 bits.
+    let dir = temp_dir("nifti_round_trips");
+    for bits in [8u8, 16] {
+        let vol = pattern([5, 4, 3], bits, SPACING);
+        for name in ["v.nii", "v.nii.gz", "V.NII.GZ"] {
+            let path = dir.join(format!("{bits}{name}"));
+            nifti::write(&path, &vol).unwrap();
+            let bytes = std::fs::read(&path).unwrap();
+            let gz = name.to_ascii_lowercase().ends_with(".gz");
+            assert_eq!(bytes[..2] == [0x1f, 0x8b], gz, "{name}");
+            if !gz {
+                assert_eq!(bytes.len() as u64, 352 + 60 * u64::from(bits / 8));
+            }
+            let back = nifti::read(&path).unwrap();
+            assert_eq!(back, vol, "{}", path.display());
+            assert_eq!(back.spacing, SPACING);
+            assert_eq!(read_path(&path).unwrap(), vol);
+        }
+    }
+    // A spacing that is not an exact f32 reads back as the same decimal.
+    let vol = pattern([2, 2, 2], 8, [3.2, 0.1, 1.0 / 3.0]);
+    nifti::write(&dir.join("dec.nii"), &vol).unwrap();
+    let back = nifti::read(&dir.join("dec.nii")).unwrap();
+    assert_eq!(back.spacing[..2], [3.2, 0.1]);
+    assert_eq!(back.spacing[2] as f32, (1.0f64 / 3.0) as f32);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn nifti_hand_written_variants() {
+    // Guards: files from other writers: big endian, 4-D with one volume,
+    // extensions before vox_offset, identity or NaN (= none) scaling.
+    let dir = temp_dir("nifti_variants");
+    let vals: Vec<u16> = (0..24).map(|i| 0x0102 * i + 3).collect();
+    let be: Vec<u8> = vals.iter().flat_map(|v| v.to_be_bytes()).collect();
+    let le: Vec<u8> = vals.iter().flat_map(|v| v.to_le_bytes()).collect();
+    let mut h16 = Nii::good();
+    (h16.datatype, h16.bitpix) = (512, 16);
+
+    let mut big = h16.clone();
+    big.big_endian = true;
+    let v = nifti::read(&put(&dir, "be.nii", &big.bytes(&be))).unwrap();
+    assert_eq!((v.dims, v.bits, v.spacing), ([4, 3, 2], 16, SPACING));
+    assert_eq!(v.data, vals);
+    let v = nifti::read(&put(&dir, "be.nii.gz", &gzip(&big.bytes(&be)))).unwrap();
+    assert_eq!(v.data, vals);
+    let v = nifti::read(&put(&dir, "le.nii", &h16.bytes(&le))).unwrap();
+    assert_eq!(v.data, vals);
+
+    let mut odd = h16.clone();
+    odd.dim[0] = 4;
+    odd.dim[4] = 1;
+    odd.dim[5] = 7; // beyond dim[0]: ignored
+    odd.vox_offset = 368.0;
+    odd.slope = 1.0;
+    let v = nifti::read(&put(&dir, "odd.nii", &odd.bytes(&le))).unwrap();
+    assert_eq!(v.data, vals);
+    let v = nifti::read(&put(&dir, "odd.nii.gz", &gzip(&odd.bytes(&le)))).unwrap();
+    assert_eq!(v.data, vals);
+    let mut nan = Nii::good();
+    (nan.slope, nan.inter) = (f32::NAN, f32::NAN);
+    let u8s: Vec<u8> = (0..24).collect();
+    let v = nifti::read(&put(&dir, "nan.nii", &nan.bytes(&u8s))).unwrap();
+    assert_eq!(v.data, (0..24).collect::<Vec<u16>>());
+    // Content decides gzip, not the name.
+    let v = nifti::read(&put(&dir, "named.nii", &gzip(&nan.bytes(&u8s)))).unwrap();
+    assert_eq!(v.bits, 8);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn shipped_ct_round_trips() {
+    // Guards: a real 16-bit CT survives NRRD (raw, gzip, detached) and
+    // NIfTI (.nii, .nii.gz) unchanged, spacing 3.2 3.2 1.5 included.
+    let dir = temp_dir("shipped_ct");
+    let ct = mhd::read(&data_dir().join("headsq_64x64x93_u16le.mhd")).unwrap();
+    assert_eq!((ct.dims, ct.spacing), ([64, 64, 93], [3.2, 3.2, 1.5]));
+    for (name, gz) in [
+        ("ct.nrrd", false),
+        ("ctz.nrrd", true),
+        ("ct.nhdr", false),
+        ("ctz.nhdr", true),
+    ] {
+        let path = dir.join(name);
+        nrrd::write(&path, &ct, gz).unwrap();
+        assert_eq!(read_path(&path).unwrap(), ct, "{name}");
+    }
+    for name in ["ct.nii", "ct.nii.gz"] {
+        let path = dir.join(name);
+        nifti::write(&path, &ct).unwrap();
+        assert_eq!(read_path(&path).unwrap(), ct, "{name}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+// ------------------------------------------------------------ bad inputs
+
+#[test]
+fn nrrd_bad_inputs() {
+    // Guards: every malformed NRRD gives a clear error naming the file and
+    // the problem, never a panic or a wrong image.
+    let dir = temp_dir("nrrd_bad");
+    let read = |name: &str| nrrd::read(&dir.join(name)).unwrap_err();
+    let d24 = [7u8; 24];
+    let bad = |name: &str, header: &str, needles: &[&str]| {
+        nrrd_file(&dir, name, header, &d24);
+        assert_format(read(name), name, needles);
+    };
+
+    // Baseline sanity: the good header reads.
+    let p = nrrd_file(&dir, "good.nrrd", GOOD, &d24);
+    assert_eq!(nrrd::read(&p).unwrap().data, vec![7; 24]);
+
+    // Magic.
+    bad(
+        "magic.nrrd",
+        &GOOD.replace("NRRD0004", "NRRX0004"),
+        &["bad magic", "NRRX0004"],
+    );
+    bad(
+        "version.nrrd",
+        &GOOD.replace("NRRD0004", "NRRD0009"),
+        &["unsupported NRRD version"],
+    );
+    put(&dir, "empty.nrrd", b"");
+    assert_format(read("empty.nrrd"), "empty.nrrd", &["bad magic"]);
+    put(&dir, "png.nrrd", b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR");
+    assert_format(read("png.nrrd"), "png.nrrd", &["bad magic"]);
+
+    // Dimension and sizes.
+    bad(
+        "dim2.nrrd",
+        &good_with("dimension", "dimension: 2"),
+        &["dimension: 2", "3-D"],
+    );
+    bad(
+        "nodim.nrrd",
+        &good_with("dimension", ""),
+        &["missing 'dimension'"],
+    );
+    bad(
+        "size0.nrrd",
+        &good_with("sizes", "sizes: 4 0 2"),
+        &["sizes", "'0'"],
+    );
+    bad(
+        "sizeneg.nrrd",
+        &good_with("sizes", "sizes: 4 -3 2"),
+        &["sizes", "'-3'"],
+    );
+    bad(
+        "size2.nrrd",
+        &good_with("sizes", "sizes: 4 3"),
+        &["expected 3 values", "found 2"],
+    );
+    bad(
+        "nosizes.nrrd",
+        &good_with("sizes", ""),
+        &["missing 'sizes'"],
+    );
+    let t = std::time::Instant::now();
+    bad(
+        "sizemax.nrrd",
+        &good_with("sizes", "sizes: 4294967295 4294967295 4294967295"),
+        &["exceed"],
+    );
+    bad(
+        "sizebig.nrrd",
+        &good_with("sizes", "sizes: 100000 100000 100000"),
+        &["exceed"],
+    );
+    bad(
+        "size33.nrrd",
+        &good_with("sizes", "sizes: 4294967296 1 1"),
+        &["'4294967296'"],
+    );
+    assert!(t.elapsed().as_secs() < 2);
+
+    // Type.
+    bad(
+        "float.nrrd",
+        &good_with("type", "type: float"),
+        &["unsupported NRRD type float", "8- and 16-bit unsigned"],
+    );
+    bad(
+        "short.nrrd",
+        &good_with("type", "type: short"),
+        &["unsupported NRRD type short"],
+    );
+    bad("notype.nrrd", &good_with("type", ""), &["missing 'type'"]);
+
+    // Encoding and endianness.
+    bad(
+        "zstd.nrrd",
+        &good_with("encoding", "encoding: zstd"),
+        &["unknown encoding zstd"],
+    );
+    for e in ["ascii", "hex", "bzip2"] {
+        let name = format!("{e}.nrrd");
+        let msg = format!("unsupported encoding {e}");
+        bad(
+            &name,
+            &good_with("encoding", &format!("encoding: {e}")),
+            &[&msg],
+        );
+    }
+    bad(
+        "noenc.nrrd",
+        &good_with("encoding", ""),
+        &["missing 'encoding'"],
+    );
+    bad(
+        "noendian.nrrd",
+        &good_with("type", "type: uint16"),
+        &["missing 'endian'", "16-bit"],
+    );
+    bad(
+        "endian.nrrd",
+        &good_with("type", "type: uint16\nendian: middle"),
+        &["endian: middle"],
+    );
+
+    // Spacing.
+    bad(
+        "spneg.nrrd",
+        &good_with("spacings", "spacings: 1 -1 1"),
+        &["spacings", "'-1'"],
+    );
+    bad(
+        "spnan.nrrd",
+        &good_with("spacings", "spacings: 1 nan 1"),
+        &["spacings", "'nan'"],
+    );
+    bad(
+        "spzero.nrrd",
+        &good_with("spacings", "spacings: 0 1 1"),
+        &["spacings", "'0'"],
+    );
+    bad(
+        "spnone.nrrd",
+        &good_with("spacings", "space directions: (1,0,0) none (0,0,1)"),
+        &["space directions", "'none'"],
+    );
+    bad(
+        "spvec0.nrrd",
+        &good_with("spacings", "space directions: (1,0,0) (0,0,0) (0,0,1)"),
+        &["space directions", "length 0"],
+    );
+    bad(
+        "spboth.nrrd",
+        &good_with(
+            "spacings",
+            "spacings: 1 1 1\nspace directions: (1,0,0) (0,1,0) (0,0,1)",
+        ),
+        &["both", "space directions"],
+    );
+
+    // Malformed lines.
+    bad(
+        "dup.nrrd",
+        &good_with("sizes", "sizes: 4 3 2\nSizes: 4 3 2"),
+        &["duplicate field 'sizes'"],
+    );
+    bad(
+        "nocolon.nrrd",
+        &good_with("sizes", "sizes = 4 3 2"),
+        &["line 4", "field: value"],
+    );
+    let mut bytes = b"NRRD0004\ntype: uint8\ncontent: caf".to_vec();
+    bytes.extend_from_slice(&[0xE9, 0xFF, b'\n']);
+    bytes.extend_from_slice(GOOD.split_once("uint8\n").unwrap().1.as_bytes());
+    bytes.push(b'\n');
+    bytes.extend_from_slice(&d24);
+    put(&dir, "latin1.nrrd", &bytes);
+    assert_format(
+        read("latin1.nrrd"),
+        "latin1.nrrd",
+        &["line 3", "not valid UTF-8"],
+    );
+    let mut junk = b"NRRD0004\n".to_vec();
+    junk.extend(std::iter::repeat_n(b'A', 3 << 20));
+    put(&dir, "junk.nrrd", &junk);
+    assert_format(read("junk.nrrd"), "junk.nrrd", &["first 1048576 bytes"]);
+    put(&dir, "noblank.nrrd", GOOD.as_bytes());
+    assert_format(
+        read("noblank.nrrd"),
+        "noblank.nrrd",
+        &["no 'data file'", "blank line"],
+    );
+
+    // Raw data of the wrong length (expected: header, blank line, 24 bytes).
+    let header_len = GOOD.len() + 1;
+    nrrd_file(&dir, "short.nrrd", GOOD, &d24[..23]);
+    let expected = format!("expected {} bytes", header_len + 24);
+    assert_format(read("short.nrrd"), "short.nrrd", &["truncated", &expected]);
+    nrrd_file(&dir, "long.nrrd", GOOD, &[7u8; 25]);
+    assert_format(
+        read("long.nrrd"),
+        "long.nrrd",
+        &["longer than expected", &expected],
+    );
+
+    // Skips.
+    bad(
+        "bs.nrrd",
+        &good_with("encoding", "encoding: raw\nbyte skip: -2"),
+        &["byte skip: -2"],
+    );
+    bad(
+        "ls.nrrd",
+        &good_with("encoding", "encoding: raw\nline skip: x"),
+        &["line skip: x"],
+    );
+    bad(
+        "lsend.nrrd",
+        &good_with("encoding", "encoding: raw\nline skip: 5"),
+        &["line skip: 5", "past the end"],
+    );
+
+    // Gzip: corrupt, truncated, too short, byte skip -1.
+    let gz_header = good_with("encoding", "encoding: gzip");
+    nrrd_file(
+        &dir,
+        "corrupt.nrrd",
+        &gz_header,
+        b"this is not gzip data at all",
+    );
+    assert_format(read("corrupt.nrrd"), "corrupt.nrrd", &["gzip", "corrupt"]);
+    let mut flipped = gzip(&(0..24).collect::<Vec<u8>>());
+    flipped[12] ^= 0xFF;
+    nrrd_file(&dir, "flipped.nrrd", &gz_header, &flipped);
+    assert_format(read("flipped.nrrd"), "flipped.nrrd", &["gzip"]);
+    let whole = gzip(&d24);
+    nrrd_file(&dir, "cut.nrrd", &gz_header, &whole[..whole.len() / 2]);
+    assert_format(read("cut.nrrd"), "cut.nrrd", &["gzip", "truncated"]);
+    nrrd_file(&dir, "gzshort.nrrd", &gz_header, &gzip(&d24[..20]));
+    assert_format(
+        read("gzshort.nrrd"),
+        "gzshort.nrrd",
+        &[
+            "gzip data is truncated",
+            "24 bytes",
+            "decompresses to 20 bytes",
+        ],
+    );
+    nrrd_file(&dir, "gzlong.nrrd", &gz_header, &gzip(&[7u8; 30]));
+    assert_format(
+        read("gzlong.nrrd"),
+        "gzlong.nrrd",
+        &["gzip data is longer than expected"],
+    );
+    let mut trailing = gzip(&d24);
+    trailing.extend_from_slice(b"junk");
+    nrrd_file(&dir, "trailing.nrrd", &gz_header, &trailing);
+    assert_format(read("trailing.nrrd"), "trailing.nrrd", &["gzip"]);
+    bad(
+        "gzend.nrrd",
+        &good_with("encoding", "encoding: gzip\nbyte skip: -1"),
+        &["byte skip: -1", "gzip"],
+    );
+
+    // Detached data: missing, multi-file, wrong length (names the data file).
+    put(
+        &dir,
+        "gone.nhdr",
+        good_with("encoding", "encoding: raw\ndata file: gone.raw").as_bytes(),
+    );
+    assert_io(read("gone.nhdr"), "gone.raw", std::io::ErrorKind::NotFound);
+    put(
+        &dir,
+        "list.nhdr",
+        good_with("encoding", "encoding: raw\ndata file: LIST").as_bytes(),
+    );
+    assert_format(read("list.nhdr"), "list.nhdr", &["LIST", "not supported"]);
+    put(&dir, "d23.raw", &d24[..23]);
+    put(
+        &dir,
+        "d23.nhdr",
+        good_with("encoding", "encoding: raw\ndata file: d23.raw").as_bytes(),
+    );
+    assert_format(
+        read("d23.nhdr"),
+        "d23.raw",
+        &["truncated", "expected 24 bytes", "has 23 bytes"],
+    );
+    put(
+        &dir,
+        "gz23.nhdr",
+        good_with("encoding", "encoding: gzip\ndata file: d23.raw").as_bytes(),
+    );
+    assert_format(read("gz23.nhdr"), "d23.raw", &["gzip"]);
+
+    // Missing header; read_path dispatches .nrrd and .nhdr here.
+    assert_io(
+        read("absent.nrrd"),
+        "absent.nrrd",
+        std::io::ErrorKind::NotFound,
+    );
+    assert_format(
+        read_path(&dir.join("dim2.nrrd")).unwrap_err(),
+        "dim2.nrrd",
+        &["dimension"],
+    );
+    assert_io(
+        read_path(&dir.join("absent.NHDR")).unwrap_err(),
+        "absent.NHDR",
+        std::io::ErrorKind::NotFound,
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn nifti_bad_inputs() {
+    // Guards: every malformed NIfTI gives a clear error naming the file and
+    // the problem, never a panic or a wrong image.
+    let dir = temp_dir("nifti_bad");
+    let read = |name: &str| nifti::read(&dir.join(name)).unwrap_err();
+    let d24: Vec<u8> = (0..24).collect();
+    let bad = |name: &str, h: &Nii, needles: &[&str]| {
+        put(&dir, name, &h.bytes(&d24));
+        assert_format(read(name), name, needles);
+        // The same inside gzip.
+        let gz = format!("{name}.gz");
+        put(&dir, &gz, &gzip(&h.bytes(&d24)));
+        assert_format(read(&gz), &gz, needles);
+    };
+    let with = |f: &dyn Fn(&mut Nii)| {
+        let mut h = Nii::good();
+        f(&mut h);
+        h
+    };
+
+    // Baseline sanity: the good header reads.
+    put(&dir, "good.nii", &Nii::good().bytes(&d24));
+    assert_eq!(nifti::read(&dir.join("good.nii")).unwrap().spacing, SPACING);
+
+    // Not NIfTI-1.
+    bad(
+        "size.nii",
+        &with(&|h| h.sizeof_hdr = 349),
+        &["sizeof_hdr is 349", "not a NIfTI-1"],
+    );
+    bad("nifti2.nii", &with(&|h| h.sizeof_hdr = 540), &["NIfTI-2"]);
+    bad("magic.nii", &with(&|h| h.magic = *b"n+2\0"), &["bad magic"]);
+    bad(
+        "nomagic.nii",
+        &with(&|h| h.magic = [0; 4]),
+        &["bad magic", "ANALYZE"],
+    );
+    bad(
+        "ni1.nii",
+        &with(&|h| h.magic = *b"ni1\0"),
+        &["ni1", "two-file"],
+    );
+
+    // Dimensions.
+    bad("dim2.nii", &with(&|h| h.dim[0] = 2), &["dim[0] = 2", "3-D"]);
+    bad(
+        "dim4.nii",
+        &with(&|h| (h.dim[0], h.dim[4]) = (4, 3)),
+        &["dim[0] = 4 with dim[4] = 3", "3-D"],
+    );
+    bad("dimzero.nii", &with(&|h| h.dim[2] = 0), &["dim[2] = 0"]);
+    bad("dimneg.nii", &with(&|h| h.dim[1] = -5), &["dim[1] = -5"]);
+    bad(
+        "dimhuge.nii",
+        &with(&|h| h.dim[1..4].fill(i16::MAX)),
+        &["exceed"],
+    );
+
+    // Datatype and bitpix.
+    bad(
+        "float.nii",
+        &with(&|h| (h.datatype, h.bitpix) = (16, 32)),
+        &["unsupported NIfTI datatype 16 (float32)"],
+    );
+    bad(
+        "int16.nii",
+        &with(&|h| (h.datatype, h.bitpix) = (4, 16)),
+        &["unsupported NIfTI datatype 4 (int16)"],
+    );
+    bad(
+        "bitpix.nii",
+        &with(&|h| h.datatype = 512),
+        &["bitpix 8", "datatype 512"],
+    );
+
+    // Spacing.
+    bad(
+        "pixneg.nii",
+        &with(&|h| h.pixdim[2] = -1.0),
+        &["pixdim[2] = -1"],
+    );
+    bad(
+        "pixnan.nii",
+        &with(&|h| h.pixdim[3] = f32::NAN),
+        &["pixdim[3] = NaN"],
+    );
+    bad(
+        "pixzero.nii",
+        &with(&|h| h.pixdim[1] = 0.0),
+        &["pixdim[1] = 0"],
+    );
+
+    // vox_offset.
+    bad(
+        "off100.nii",
+        &with(&|h| h.vox_offset = 100.0),
+        &["vox_offset 100", ">= 352"],
+    );
+    bad(
+        "offfrac.nii",
+        &with(&|h| h.vox_offset = 352.5),
+        &["vox_offset 352.5"],
+    );
+    bad(
+        "offnan.nii",
+        &with(&|h| h.vox_offset = f32::NAN),
+        &["vox_offset NaN"],
+    );
+    let far = with(&|h| h.vox_offset = 1.0e6);
+    let mut bytes = far.bytes(&[]);
+    bytes.truncate(352);
+    bytes.extend_from_slice(&d24);
+    put(&dir, "far.nii", &bytes);
+    assert_format(
+        read("far.nii"),
+        "far.nii",
+        &["vox_offset 1000000 is beyond the end of the file (376 bytes)"],
+    );
+    put(&dir, "far.nii.gz", &gzip(&bytes));
+    assert_format(
+        read("far.nii.gz"),
+        "far.nii.gz",
+        &["vox_offset 1000000 is beyond the end of the decompressed data (376 bytes)"],
+    );
+
+    // Scaling.
+    let scaling = "NIfTI scaling (scl_slope/scl_inter) not supported yet";
+    bad(
+        "slope.nii",
+        &with(&|h| h.slope = 2.0),
+        &[scaling, "scl_slope = 2"],
+    );
+    bad(
+        "inter.nii",
+        &with(&|h| (h.slope, h.inter) = (1.0, -1024.0)),
+        &[scaling, "-1024"],
+    );
+
+    // Data of the wrong length.
+    let good = Nii::good();
+    put(&dir, "short.nii", &good.bytes(&d24[..23]));
+    assert_format(
+        read("short.nii"),
+        "short.nii",
+        &["truncated", "expected 376 bytes"],
+    );
+    put(&dir, "long.nii", &good.bytes(&[1u8; 25]));
+    assert_format(read("long.nii"), "long.nii", &["longer than expected"]);
+    put(&dir, "short.nii.gz", &gzip(&good.bytes(&d24[..23])));
+    assert_format(
+        read("short.nii.gz"),
+        "short.nii.gz",
+        &["truncated", "decompresses to 23 bytes"],
+    );
+    put(&dir, "long.nii.gz", &gzip(&good.bytes(&[1u8; 25])));
+    assert_format(
+        read("long.nii.gz"),
+        "long.nii.gz",
+        &["longer than expected"],
+    );
+
+    // Too short for a header; corrupt gzip.
+    put(&dir, "tiny.nii", &good.bytes(&[])[..100]);
+    assert_format(read("tiny.nii"), "tiny.nii", &["100 bytes", "348-byte"]);
+    put(&dir, "empty.nii", b"");
+    assert_format(read("empty.nii"), "empty.nii", &["0 bytes", "348-byte"]);
+    put(&dir, "tiny.nii.gz", &gzip(&good.bytes(&[])[..100]));
+    assert_format(
+        read("tiny.nii.gz"),
+        "tiny.nii.gz",
+        &["100 bytes", "348-byte"],
+    );
+    let whole = gzip(&good.bytes(&d24));
+    put(&dir, "cut.nii.gz", &whole[..whole.len() - 12]);
+    assert_format(read("cut.nii.gz"), "cut.nii.gz", &["gzip"]);
+    let mut junk = vec![0x1f, 0x8b];
+    junk.extend_from_slice(&[0x55; 400]);
+    put(&dir, "junk.nii.gz", &junk);
+    assert_format(read("junk.nii.gz"), "junk.nii.gz", &["gzip", "corrupt"]);
+
+    // Missing file, through read_path too.
+    assert_io(
+        read("absent.nii"),
+        "absent.nii",
+        std::io::ErrorKind::NotFound,
+    );
+    assert_io(
+        read_path(&dir.join("absent.Nii.Gz")).unwrap_err(),
+        "absent.Nii.Gz",
+        std::io::ErrorKind::NotFound,
+    );
+    // Writer limits.
+    let wide = Volume::new([40_000, 1, 1], [1.0; 3], 8, vec![0; 40_000]).unwrap();
+    assert_format(
+        nifti::write(&dir.join("wide.nii"), &wide).unwrap_err(),
+        "wide.nii",
+        &["32767"],
+    );
+    let fine = Volume::new([1, 1, 1], [1e-50, 1.0, 1.0], 8, vec![0]).unwrap();
+    assert_format(
+        nifti::write(&dir.join("fine.nii"), &fine).unwrap_err(),
+        "fine.nii",
+        &["f32"],
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn gzip_bombs_are_capped() {
+    // Guards: a small file that inflates far beyond the declared size is
+    // refused quickly, without inflating (or allocating) all of it.
+    let dir = temp_dir("gzip_bomb");
+    let zeros = vec![0u8; 64 << 20];
+    let bomb = gzip(&zeros);
+    assert!(bomb.len() < 1 << 20);
+    let header = good_with("encoding", "encoding: gzip");
+    nrrd_file(&dir, "bomb.nrrd", &header, &bomb);
+    let mut nii = Nii::good().bytes(&[]);
+    nii.extend_from_slice(&zeros);
+    put(&dir, "bomb.nii.gz", &gzip(&nii));
+    let t = std::time::Instant::now();
+    assert_format(
+        nrrd::read(&dir.join("bomb.nrrd")).unwrap_err(),
+        "bomb.nrrd",
+        &["longer than expected"],
+    );
+    assert_format(
+        nifti::read(&dir.join("bomb.nii.gz")).unwrap_err(),
+        "bomb.nii.gz",
+        &["longer than expected"],
+    );
+    // Inflating the full 64 MiB twice would take far longer than this.
+    assert!(t.elapsed().as_millis() < 500, "{:?}", t.elapsed());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn read_path_names_the_new_formats() {
+    // Guards: an unknown extension says which ones are supported.
+    let err = read_path(Path::new("volume.vtk")).unwrap_err();
+    assert_format(
+        err,
+        "volume.vtk",
+        &[".nrrd", ".nhdr", ".nii.gz", "raw parameters"],
+    );
+}
+
+/// The head CT renders identically from its MetaImage file and from NRRD and
+/// NIfTI copies (same voxels, same spacing, so the same image on the GPU).
+#[test]
+fn head_ct_renders_the_same_from_every_format() {
+    let dir = std::env::temp_dir().join(format!("precast-formats-render-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let vol =
+        precast::formats::mhd::read(&root.join("scenes/data/headsq_64x64x93_u16le.mhd")).unwrap();
+    precast::formats::nrrd::write(&dir.join("head.nrrd"), &vol, true).unwrap();
+    precast::formats::nifti::write(&dir.join("head.nii.gz"), &vol).unwrap();
+    let scene_text = std::fs::read_to_string(root.join("scenes/head_ct.toml")).unwrap();
+    let render = |path: &str| {
+        let text = scene_text.replace("data/headsq_64x64x93_u16le.mhd", path);
+        let scene = precast::scene::Scene::parse(
+            &text,
+            std::path::Path::new("head"),
+            root.join("scenes").as_path(),
+        )
+        .unwrap();
+        let mut r =
+            precast::render::Renderer::new(&scene, precast::render::Backend::Cpu, None).unwrap();
+        let o = precast::params::RenderOptions {
+            width: 24,
+            height: 24,
+            step: 1.0,
+            ..scene.render.clone()
+        };
+        r.render(&scene.camera, &o).unwrap().image.data
+    };
+    let mhd = render("data/headsq_64x64x93_u16le.mhd");
+    assert!(mhd.iter().any(|&v| v > 10.0), "the head must be visible");
+    for copy in ["head.nrrd", "head.nii.gz"] {
+        let p = dir.join(copy);
+        assert_eq!(
+            render(p.to_str().unwrap()),
+            mhd,
+            "{copy} renders differently"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

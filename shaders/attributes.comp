@@ -18,25 +18,42 @@ layout(set = 0, binding = 5, r32f) uniform writeonly image3D u_d_out;
 #include "sample.glsl"
 #include "attributes.glsl"
 
+// mirrors: attributes::far_from_surfaces
+bool far_from_surfaces(float lo, float hi) {
+    float range = hi - lo;
+    for (uint n = 0u; n < P.counts.x; n++) {
+        vec4 s = P.iso[n];
+        float m = (FAR_VALUE_MARGIN + FAR_GRADIENT_MARGIN * s.z) * range;
+        if (s.x >= lo - m && s.x <= hi + m) {
+            return false;
+        }
+    }
+    return true;
+}
+
 // The 4^3 R(SC) samples of the voxel region centred on voxel v, sharing the
 // 5^3 voxels they read. Same arithmetic as filter::reconstruct at
 // v + (sample_offset(i), sample_offset(j), sample_offset(k)):
 // offset -3/8, -1/8 -> base v - 1, t = 5/8, 7/8; offset 1/8, 3/8 -> base v, t = 1/8, 3/8.
 // mirrors: the sub-sample loop of cpu::attributes::attribute_voxel
-// Returns false without computing anything when the 5^3 voxels are all equal
-// (every sub-sample is then the centre's tau/sigma; mirrors the `flat` case of cpu::attributes::attribute_voxel).
+// Returns false without computing anything when every sub-sample is known to
+// equal the centre's tau/sigma: the 5^3 voxels are all equal, or no iso
+// surface is reachable from their value range (see far_from_surfaces).
+// mirrors: the `skip` case of cpu::attributes::attribute_voxel
 bool region_samples(ivec3 v, out float ct[64], out float cs[64]) {
     float vox[125];
-    bool same_value = true;
+    float lo = 3.0e38, hi = -3.0e38;
     [[unroll]] for (int z = 0; z < 5; z++) {
         [[unroll]] for (int y = 0; y < 5; y++) {
             [[unroll]] for (int x = 0; x < 5; x++) {
-                vox[x + 5 * (y + 5 * z)] = voxel_value(v + ivec3(x, y, z) - 2);
-                same_value = same_value && vox[x + 5 * (y + 5 * z)] == vox[0];
+                float val = voxel_value(v + ivec3(x, y, z) - 2);
+                vox[x + 5 * (y + 5 * z)] = val;
+                lo = min(lo, val);
+                hi = max(hi, val);
             }
         }
     }
-    if (same_value) {
+    if (hi == lo || far_from_surfaces(lo, hi)) {
         return false;
     }
     const float ts[4] = float[4](0.625, 0.875, 0.125, 0.375);

@@ -169,6 +169,22 @@ pub fn subintervals(t_s: f64, rrl: u32) -> u32 {
     n.clamp(1.0, MAX_SEGMENT_SUBINTERVALS as f64) as u32
 }
 
+/// True when no iso surface can give opacity anywhere reconstructed from
+/// voxels with values in `[lo, hi]`: Catmull-Rom keeps the value within
+/// `FAR_VALUE_MARGIN * (hi - lo)` of that range and C1-2EF the gradient
+/// below `FAR_GRADIENT_MARGIN * (hi - lo)` per unit length, so Levoy's
+/// `|f_v - f| <= r |grad f|` cannot hold if `f_v` is further than
+/// `(FAR_VALUE_MARGIN + FAR_GRADIENT_MARGIN r) (hi - lo)` from the range.
+/// Lets the attribute pass skip regions in empty space exactly.
+pub fn far_from_surfaces(lo: f64, hi: f64, surfaces: &[crate::transfer::IsoSurface]) -> bool {
+    use crate::layout::{FAR_GRADIENT_MARGIN, FAR_VALUE_MARGIN};
+    let range = hi - lo;
+    surfaces.iter().all(|s| {
+        let m = (FAR_VALUE_MARGIN as f64 + FAR_GRADIENT_MARGIN as f64 * s.thickness) * range;
+        s.value < lo - m || s.value > hi + m
+    })
+}
+
 /// Packs RMF and RRL into the attribute byte.
 pub fn pack(scr: bool, rrl: u32) -> u8 {
     ((rrl & ATTR_RRL_MASK) | if scr { ATTR_RMF_BIT } else { 0 }) as u8

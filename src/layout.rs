@@ -28,6 +28,13 @@ pub const SERIES_THRESHOLD: f32 = 0.1;
 /// length of exactly 1 voxel does not double the subintervals (relative excess
 /// of the error bound this allows: under 0.2 %).
 pub const SUBINTERVAL_SLACK: f32 = 0.001;
+/// Bound on |f - v| / range for Catmull-Rom reconstruction from voxels
+/// spanning `range` (the negative lobes: (1.25^3 - 1) / 2 = 0.477, rounded up;
+/// 1.25 is the largest sum of |weights| of the Catmull-Rom filter).
+pub const FAR_VALUE_MARGIN: f32 = 0.5;
+/// Bound on |gradient| / range per unit length (sqrt(3) * 1.5 * 1.25^2 =
+/// 4.06, rounded up; 1.5 is the largest sum of |weights| of C1-2EF).
+pub const FAR_GRADIENT_MARGIN: f32 = 4.1;
 /// Workgroup edge of the 2D ray-casting dispatches.
 pub const RAYCAST_GROUP: u32 = 8;
 /// Workgroup edge of the 3D attribute dispatch.

@@ -383,3 +383,60 @@ fn bad_adaptive_options_are_refused() {
         assert!(e.contains(needle), "{e}");
     }
 }
+
+/// The attribute pass's "far from every surface" skip is exact: on random
+/// voxel blocks, an iso value just outside the bound of
+/// `attributes::far_from_surfaces` gives sigma = 0 at all 64 sub-samples,
+/// however steep or rough the block (so skipping them changes nothing).
+#[test]
+fn far_from_surfaces_bound_is_safe() {
+    let mut rng = Rng(0x2545f4914f6cdd1d);
+    for trial in 0..300 {
+        let data: Vec<u16> = (0..7 * 7 * 7)
+            .map(|_| 40 + (rng.next() * 60.0) as u16)
+            .collect();
+        let spacing = if trial % 2 == 0 {
+            [1.0, 1.0, 1.0]
+        } else {
+            [1.0, 1.7, 2.5]
+        };
+        let vol = precast::volume::Volume::new([7, 7, 7], spacing, 8, data).unwrap();
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for z in 1..=5 {
+            for y in 1..=5 {
+                for x in 1..=5 {
+                    lo = lo.min(vol.get(x, y, z));
+                    hi = hi.max(vol.get(x, y, z));
+                }
+            }
+        }
+        let r = 0.5 + 2.0 * rng.next();
+        let m = (precast::layout::FAR_VALUE_MARGIN as f64
+            + precast::layout::FAR_GRADIENT_MARGIN as f64 * r)
+            * (hi - lo);
+        let value = if trial % 3 == 0 {
+            lo - m * 1.0001
+        } else {
+            hi + m * 1.0001
+        };
+        let iso = precast::transfer::IsoSurface {
+            value,
+            opacity: 1.0,
+            thickness: r,
+        };
+        assert!(precast::attributes::far_from_surfaces(lo, hi, &[iso]));
+        let mut scene = common::shipped("marschner.toml");
+        scene.transfer.surfaces = vec![iso];
+        let grid = precast::grid::Grid::new(vol.dims, vol.spacing);
+        for k in 0..4 {
+            for j in 0..4 {
+                for i in 0..4 {
+                    let o = |q| precast::attributes::sample_offset(q);
+                    let p = DVec3::new(3.0 + o(i), 3.0 + o(j), 3.0 + o(k));
+                    let (_, sigma) = precast::cpu::sample_rsc(&vol, &grid, &scene.transfer, p);
+                    assert_eq!(sigma, 0.0, "trial {trial}: opacity at {p:?}");
+                }
+            }
+        }
+    }
+}

@@ -5,8 +5,8 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::attributes::{
-    error_measure, haar_coefficients, haar_derivatives, is_constant, pack, rrl_from_d,
-    sample_index, sample_offset, unpack,
+    error_measure, far_from_surfaces, haar_coefficients, haar_derivatives, is_constant, pack,
+    rrl_from_d, sample_index, sample_offset, unpack,
 };
 use crate::cpu::{sample_rsc, VoxelTauSigma};
 use crate::grid::Grid;
@@ -56,13 +56,23 @@ pub fn attribute_voxel(
     let mut cs = [sigma; 64];
     // The 4^3 sub-samples read the 5^3 voxels v - 2 ..= v + 2. If those are
     // all equal, every sub-sample has that value and a zero gradient, i.e.
-    // the centre's tau and sigma: skip the 64 reconstructions (and round-off
-    // cannot make a constant region look non-constant).
+    // the centre's tau and sigma (and round-off cannot make a constant region
+    // look non-constant); if no iso surface is reachable from their value
+    // range, every sub-sample has sigma = 0, as the centre has. Either way,
+    // skip the 64 reconstructions.
     let [x, y, z] = v.map(|a| a as i64);
-    let v0 = vol.get(x, y, z);
-    let flat = (-2..=2)
-        .all(|dz| (-2..=2).all(|dy| (-2..=2).all(|dx| vol.get(x + dx, y + dy, z + dz) == v0)));
-    for k in (0..4).filter(|_| !flat) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for dz in -2..=2 {
+        for dy in -2..=2 {
+            for dx in -2..=2 {
+                let val = vol.get(x + dx, y + dy, z + dz);
+                lo = lo.min(val);
+                hi = hi.max(val);
+            }
+        }
+    }
+    let skip = hi == lo || far_from_surfaces(lo, hi, &tf.surfaces);
+    for k in (0..4).filter(|_| !skip) {
         for j in 0..4 {
             for i in 0..4 {
                 let p = c + DVec3::new(sample_offset(i), sample_offset(j), sample_offset(k));

@@ -7,6 +7,9 @@
 //! `../shared/data` beside the crate and fails (rather than skipping) when it
 //! is missing, so a broken checkout cannot pass silently.
 
+mod common;
+use common::files::{assert_format, assert_io, data_dir, pattern, temp_dir};
+
 use std::path::{Path, PathBuf};
 
 use precast::formats::mhd;
@@ -17,65 +20,11 @@ use precast::volume::{
     marschner_lobb_value, sphere, Volume, VolumeError, JAW_WINDOW, JAW_Z_SIZE, JAW_Z_START,
 };
 
-/// A fresh, empty folder for one test.
-fn temp_dir(test: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("precast-volume-io-{}-{}", std::process::id(), test));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn data_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/data")
-}
-
-/// Asserts `err` is a `Format` error for the file called `file` whose
-/// message contains every one of `needles`.
-fn assert_format(err: VolumeError, file: &str, needles: &[&str]) {
-    let text = err.to_string();
-    match &err {
-        VolumeError::Format { path, .. } => assert!(
-            path.ends_with(file),
-            "error path {} should be {file}: {text}",
-            path.display()
-        ),
-        other => panic!("expected a Format error naming {file}, got {other:?}"),
-    }
-    assert!(text.contains(file), "message should name {file}: {text}");
-    for n in needles {
-        assert!(text.contains(n), "message should contain {n:?}: {text}");
-    }
-}
-
-/// Asserts `err` is an `Io` error for the file called `file`.
-fn assert_io(err: VolumeError, file: &str, kind: std::io::ErrorKind) {
-    let text = err.to_string();
-    match &err {
-        VolumeError::Io { path, cause } => {
-            assert!(path.ends_with(file), "path {} != {file}", path.display());
-            assert_eq!(cause.kind(), kind, "{text}");
-        }
-        other => panic!("expected an Io error naming {file}, got {other:?}"),
-    }
-    assert!(text.contains(file), "message should name {file}: {text}");
-}
-
 fn assert_invalid(err: VolumeError, needle: &str) {
     match &err {
         VolumeError::Invalid(msg) => assert!(msg.contains(needle), "{msg:?} lacks {needle:?}"),
         other => panic!("expected Invalid containing {needle:?}, got {other:?}"),
     }
-}
-
-/// A 16-bit pattern whose bytes differ, so byte-order mistakes show.
-fn pattern(dims: [u32; 3], bits: u8, spacing: [f64; 3]) -> Volume {
-    let n = checked_voxel_count(dims).unwrap();
-    let mask = if bits == 8 { 0xff } else { 0xffff };
-    let data = (0..n)
-        .map(|i| ((i.wrapping_mul(2_654_435_761) >> 7) & mask) as u16)
-        .collect();
-    Volume::new(dims, spacing, bits, data).unwrap()
 }
 
 fn write_header(dir: &Path, name: &str, text: &str) -> PathBuf {

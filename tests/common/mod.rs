@@ -2,6 +2,8 @@
 //! context per test binary, scene loading, and image comparisons.
 #![allow(dead_code)]
 
+pub mod files;
+
 use std::path::Path;
 use std::sync::{Arc, OnceLock};
 

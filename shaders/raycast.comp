@@ -38,18 +38,17 @@ void main() {
         // Measure from the entry point (as cpu::raycast::march).
         o += d * t0;
         float len = t1 - t0;
-        t0 = 0.0;
         n = chord_subintervals(len, P.march.x);
         float h = len / float(n);
         // Two loops rather than a per-sample choice: the method is uniform.
         if (scr) {
             for (uint i = 0u; i < n; i++) {
-                vec2 ts = sample_scr(o + d * (t0 + (float(i) + 0.5) * h));
+                vec2 ts = sample_scr(o + d * ((float(i) + 0.5) * h));
                 composite_subinterval(acc, ts.x, ts.y, h);
             }
         } else {
             for (uint i = 0u; i < n; i++) {
-                vec2 ts = sample_rsc(o + d * (t0 + (float(i) + 0.5) * h));
+                vec2 ts = sample_rsc(o + d * ((float(i) + 0.5) * h));
                 composite_subinterval(acc, ts.x, ts.y, h);
             }
         }

@@ -14,9 +14,9 @@ use ash::vk;
 use crate::gpu::buffer::Buffer;
 use crate::gpu::context::Context;
 use crate::gpu::error::GpuResult;
-use crate::gpu::image::{record_image_barrier, Image};
+use crate::gpu::image::{record_fresh_for_storage, record_image_barrier, Image};
 use crate::gpu::pipeline::{BindingKind, ComputePipeline};
-use crate::gpu::timer::TimestampQueries;
+use crate::gpu::timer::{add_ms, TimestampQueries};
 use crate::layout::ATTR_GROUP;
 use crate::params::{Params, TexFormat};
 
@@ -149,22 +149,7 @@ pub fn run(
             timer.record_reset(cmd);
             if k == 0 {
                 for img in outputs {
-                    // fresh image -> shader storage writes (layout change only, nothing to wait for)
-                    record_image_barrier(
-                        ctx,
-                        cmd,
-                        img,
-                        vk::ImageLayout::UNDEFINED,
-                        vk::ImageLayout::GENERAL,
-                        (
-                            vk::PipelineStageFlags::TOP_OF_PIPE,
-                            vk::AccessFlags::empty(),
-                        ),
-                        (
-                            vk::PipelineStageFlags::COMPUTE_SHADER,
-                            vk::AccessFlags::SHADER_WRITE,
-                        ),
-                    );
+                    record_fresh_for_storage(ctx, cmd, img);
                 }
             } else {
                 // earlier slabs' tau/sigma/attribute/D writes -> this dispatch's reads (RAW)
@@ -203,10 +188,7 @@ pub fn run(
         } else {
             &mut first_ms
         };
-        *acc = match (*acc, dt) {
-            (Some(a), Some(b)) => Some(a + b),
-            _ => None,
-        };
+        *acc = add_ms(*acc, dt);
     }
     let split_ms = match (first_ms, support_ms) {
         (Some(a), Some(b)) => Some((a, b)),

@@ -283,6 +283,27 @@ impl Drop for Image {
     }
 }
 
+/// Record the transition of a freshly created image to GENERAL for compute
+/// shader storage writes.
+pub fn record_fresh_for_storage(ctx: &Context, cmd: vk::CommandBuffer, image: &Image) {
+    // fresh image -> shader storage writes (layout change only, nothing to wait for)
+    record_image_barrier(
+        ctx,
+        cmd,
+        image,
+        vk::ImageLayout::UNDEFINED,
+        vk::ImageLayout::GENERAL,
+        (
+            vk::PipelineStageFlags::TOP_OF_PIPE,
+            vk::AccessFlags::empty(),
+        ),
+        (
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::SHADER_WRITE,
+        ),
+    );
+}
+
 /// Record one image memory barrier over the whole image.
 #[allow(clippy::too_many_arguments)]
 pub fn record_image_barrier(

@@ -13,9 +13,9 @@ use ash::vk;
 use crate::gpu::buffer::Buffer;
 use crate::gpu::context::Context;
 use crate::gpu::error::GpuResult;
-use crate::gpu::image::{download_image, record_image_barrier, Image};
+use crate::gpu::image::{download_image, record_fresh_for_storage, Image};
 use crate::gpu::pipeline::{BindingKind, ComputePipeline};
-use crate::gpu::timer::TimestampQueries;
+use crate::gpu::timer::{add_ms, TimestampQueries};
 use crate::layout::RAYCAST_GROUP;
 use crate::params::Params;
 
@@ -71,22 +71,7 @@ pub fn run(
             ctx.run_commands("ray casting", |cmd| {
                 timer.record_reset(cmd);
                 if is_first {
-                    // fresh output image -> storage writes (layout change only)
-                    record_image_barrier(
-                        ctx,
-                        cmd,
-                        output,
-                        vk::ImageLayout::UNDEFINED,
-                        vk::ImageLayout::GENERAL,
-                        (
-                            vk::PipelineStageFlags::TOP_OF_PIPE,
-                            vk::AccessFlags::empty(),
-                        ),
-                        (
-                            vk::PipelineStageFlags::COMPUTE_SHADER,
-                            vk::AccessFlags::SHADER_WRITE,
-                        ),
-                    );
+                    record_fresh_for_storage(ctx, cmd, output);
                 }
                 timer.record_write(cmd, 0, vk::PipelineStageFlags::TOP_OF_PIPE);
                 pipeline.record_dispatch(cmd, groups);
@@ -94,10 +79,7 @@ pub fn run(
                 Ok(())
             })?;
             first = false;
-            total_ms = match (total_ms, timer.elapsed_ms(0, 1)?) {
-                (Some(t), Some(dt)) => Some(t + dt),
-                _ => None,
-            };
+            total_ms = add_ms(total_ms, timer.elapsed_ms(0, 1)?);
         }
     }
     let bytes = download_image(ctx, output, vk::ImageLayout::GENERAL)?;

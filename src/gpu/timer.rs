@@ -147,3 +147,11 @@ impl Drop for TimestampQueries {
         unsafe { self.ctx.device().destroy_query_pool(self.pool, None) };
     }
 }
+
+/// Sum of two optional timings; `None` if either is missing (no timestamps).
+pub fn add_ms(a: Option<f64>, b: Option<f64>) -> Option<f64> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some(a + b),
+        _ => None,
+    }
+}

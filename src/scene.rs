@@ -53,7 +53,9 @@ struct SceneFile {
 enum VolumeSpec {
     /// Marschner-Lobb test function, `size`^3 samples.
     MarschnerLobb { size: u32, bits: u8 },
-    /// MetaImage file, optionally cropped and requantized.
+    /// A volume file (MetaImage, NRRD, NIfTI-1) or a DICOM series folder,
+    /// optionally cropped and requantized through a value window (required
+    /// for signed, float and rescaled data; see `FileVolume::to_volume`).
     File {
         path: PathBuf,
         #[serde(default)]
@@ -75,6 +77,10 @@ enum VolumeSpec {
         spacing: [f64; 3],
         #[serde(default)]
         header_bytes: u64,
+        #[serde(default)]
+        window: Option<[f64; 2]>,
+        #[serde(default)]
+        bits: Option<u8>,
     },
     /// Linear ramp along one axis (tests).
     Ramp {
@@ -311,18 +317,12 @@ fn load_volume(spec: VolumeSpec, base: &Path) -> Result<Volume> {
             window,
             bits,
         } => {
-            let mut v = formats::read_path(&base.join(path))?;
+            let file = formats::load_path(&base.join(path))?;
+            let mut v = file.to_volume(window, bits)?;
             if let Some(c) = crop {
                 v = v.crop(c.start, c.size)?;
             }
-            match (window, bits) {
-                (Some([lo, hi]), b) => v.requantize(lo, hi, b.unwrap_or(v.bits))?,
-                (None, Some(b)) if b != v.bits => {
-                    let max = v.max_value();
-                    v.requantize(0.0, max, b)?
-                }
-                _ => v,
-            }
+            v
         }
         VolumeSpec::Raw {
             path,
@@ -331,7 +331,9 @@ fn load_volume(spec: VolumeSpec, base: &Path) -> Result<Volume> {
             endian,
             spacing,
             header_bytes,
-        } => formats::raw::read(
+            window,
+            bits,
+        } => formats::raw::load(
             &base.join(path),
             &RawSpec {
                 dims,
@@ -340,7 +342,8 @@ fn load_volume(spec: VolumeSpec, base: &Path) -> Result<Volume> {
                 spacing,
                 header_bytes,
             },
-        )?,
+        )?
+        .to_volume(window, bits)?,
         VolumeSpec::Ramp {
             dims,
             bits,

@@ -432,14 +432,22 @@ fn nrrd_bad_inputs() {
 
     // Type.
     bad(
-        "float.nrrd",
-        &good_with("type", "type: float"),
-        &["unsupported NRRD type float", "8- and 16-bit unsigned"],
+        "double.nrrd",
+        &good_with("type", "type: double"),
+        &[
+            "unsupported NRRD type double",
+            "uint8, int8, uint16, int16 and float",
+        ],
     );
     bad(
-        "short.nrrd",
-        &good_with("type", "type: short"),
-        &["unsupported NRRD type short"],
+        "int32.nrrd",
+        &good_with("type", "type: int32"),
+        &["unsupported NRRD type int32"],
+    );
+    bad(
+        "float.nrrd",
+        &good_with("type", "type: float"),
+        &["missing 'endian' field (required for 4-byte data)"],
     );
     bad("notype.nrrd", &good_with("type", ""), &["missing 'type'"]);
 
@@ -466,7 +474,7 @@ fn nrrd_bad_inputs() {
     bad(
         "noendian.nrrd",
         &good_with("type", "type: uint16"),
-        &["missing 'endian'", "16-bit"],
+        &["missing 'endian'", "2-byte data"],
     );
     bad(
         "endian.nrrd",
@@ -724,14 +732,20 @@ fn nifti_bad_inputs() {
 
     // Datatype and bitpix.
     bad(
-        "float.nii",
-        &with(&|h| (h.datatype, h.bitpix) = (16, 32)),
-        &["unsupported NIfTI datatype 16 (float32)"],
+        "double.nii",
+        &with(&|h| (h.datatype, h.bitpix) = (64, 64)),
+        &["unsupported NIfTI datatype 64 (float64)"],
     );
     bad(
-        "int16.nii",
-        &with(&|h| (h.datatype, h.bitpix) = (4, 16)),
-        &["unsupported NIfTI datatype 4 (int16)"],
+        "int32.nii",
+        &with(&|h| (h.datatype, h.bitpix) = (8, 32)),
+        &["unsupported NIfTI datatype 8 (int32)"],
+    );
+    // float32 with only 24 bytes of data: the length check names the type size.
+    bad(
+        "float.nii",
+        &with(&|h| (h.datatype, h.bitpix) = (16, 32)),
+        &["truncated", "of 4 bytes"],
     );
     bad(
         "bitpix.nii",
@@ -790,11 +804,13 @@ fn nifti_bad_inputs() {
     );
 
     // Scaling.
-    let scaling = "NIfTI scaling (scl_slope/scl_inter) not supported yet";
+    // Scaling is kept as the rescale, so reading without a window refuses
+    // it (the values are no longer the stored bytes) and quotes the range.
+    let scaling = "need an explicit value window";
     bad(
         "slope.nii",
         &with(&|h| h.slope = 2.0),
-        &[scaling, "scl_slope = 2"],
+        &[scaling, "slope 2 and intercept 0", "0 ..= 46"],
     );
     bad(
         "inter.nii",

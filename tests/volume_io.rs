@@ -479,13 +479,14 @@ fn raw_bad_inputs() {
     assert_io(e, "missing.raw", std::io::ErrorKind::NotFound);
     // read_path refuses raw files and says what to do instead.
     assert_format(read_path(&p).unwrap_err(), "short.raw", &["raw parameters"]);
-    // Writing an impossible volume (fields edited past the invariants).
-    let mut v = constant([1, 1, 1], 8, 0).unwrap();
-    v.bits = 12;
+    // A raw file has nowhere to keep a rescale: refused, not dropped.
+    let v = constant([1, 1, 1], 8, 0).unwrap();
+    let mut fv = precast::formats::FileVolume::from_volume(&dir.join("w.raw"), &v);
+    fv.rescale = (2.0, 0.0);
     assert_format(
-        raw::write(&dir.join("w.raw"), &v, Endian::Little).unwrap_err(),
+        raw::write_samples(&dir.join("w.raw"), &fv, Endian::Little).unwrap_err(),
         "w.raw",
-        &["12 bits"],
+        &["cannot record a value rescale"],
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -609,12 +610,12 @@ fn mhd_bad_inputs() {
     header_lines(
         &dir,
         "float.mhd",
-        &good_with("ElementType", "ElementType = MET_FLOAT"),
+        &good_with("ElementType", "ElementType = MET_DOUBLE"),
     );
     assert_format(
         read("float.mhd"),
         "float.mhd",
-        &["unsupported element type MET_FLOAT"],
+        &["unsupported element type MET_DOUBLE", "MET_FLOAT"],
     );
     header_lines(
         &dir,
@@ -722,11 +723,8 @@ fn mhd_bad_inputs() {
     let mut lines = good_with("ElementDataFile", "CompressedData = True");
     lines.push("ElementDataFile = d.raw".into());
     header_lines(&dir, "zip.mhd", &lines);
-    assert_format(
-        read("zip.mhd"),
-        "zip.mhd",
-        &["compressed MetaImage not supported yet"],
-    );
+    // d.raw holds plain bytes, not a zlib stream.
+    assert_format(read("zip.mhd"), "d.raw", &["zlib stream is corrupt"]);
     let mut lines = good_with("ElementDataFile", "BinaryData = False");
     lines.push("ElementDataFile = d.raw".into());
     header_lines(&dir, "ascii.mhd", &lines);

@@ -9,10 +9,13 @@
 //!
 //! Only what `precast` needs is implemented: `NDims = 3`, `DimSize`,
 //! `ElementSpacing` (or `ElementSize` when spacing is absent; default
-//! `1 1 1`), `ElementType` `MET_UCHAR` / `MET_USHORT`,
-//! `ElementByteOrderMSB` / `BinaryDataByteOrderMSB`, `BinaryData = True`,
-//! `CompressedData = False`, `HeaderSize` (bytes to skip before the data;
-//! `-1` means "the data is the last bytes of the file"), and one
+//! `1 1 1`), `ElementType` `MET_UCHAR` / `MET_CHAR` / `MET_USHORT` /
+//! `MET_SHORT` / `MET_FLOAT`, `ElementByteOrderMSB` /
+//! `BinaryDataByteOrderMSB`, `BinaryData = True`, `CompressedData` (zlib,
+//! as MetaIO writes it; `CompressedDataSize` is not needed since the
+//! stream is decoded to exactly the voxel bytes), `HeaderSize` (bytes to
+//! skip before the data; `-1` means "the data is the last bytes of the
+//! file", not allowed with compression), and one
 //! `ElementDataFile`. Everything else is either ignored (orientation,
 //! offset, comments...) or refused with a message saying what is not
 //! supported. Unknown keys are ignored, as MetaIO does.
@@ -23,11 +26,16 @@
 //! hostile header cannot make us allocate more than the data file holds.
 
 use std::fs::File;
-use std::io::{BufRead, BufReader, Read};
+use std::io::{BufRead, BufReader, ErrorKind, Read, Seek, SeekFrom, Write};
+
+use flate2::read::ZlibDecoder;
+use flate2::write::ZlibEncoder;
+use flate2::Compression;
 use std::path::{Path, PathBuf};
 
+use super::nrrd::{check_decoded_len, read_at_most};
 use super::raw::{read_block, DataOffset};
-use super::{encode, in_file, io_err, Endian, ScalarType};
+use super::{decode, encode, in_file, io_err, Endian, FileVolume, ScalarType};
 use crate::volume::{checked_voxel_count, Volume, VolumeError};
 
 /// The largest header we parse. Real headers are a few hundred bytes; the
@@ -40,7 +48,7 @@ pub const MAX_HEADER_BYTES: u64 = 1 << 20;
 const MAX_VALUE_BYTES: usize = 4096;
 
 /// The header keys we interpret, in the order we validate them.
-const KEYS: [&str; 12] = [
+const KEYS: [&str; 13] = [
     "ObjectType",
     "NDims",
     "DimSize",
@@ -51,6 +59,7 @@ const KEYS: [&str; 12] = [
     "BinaryDataByteOrderMSB",
     "BinaryData",
     "CompressedData",
+    "CompressedDataSize",
     "HeaderSize",
     "ElementNumberOfChannels",
 ];
@@ -78,6 +87,11 @@ impl RawHeader {
 /// invalid dims or spacing...), the data file for problems with the data
 /// (missing, wrong length).
 pub fn read(path: &Path) -> Result<Volume, VolumeError> {
+    load(path)?.to_volume(None, None)
+}
+
+/// Like [`read`], without converting the values (any [`ScalarType`]).
+pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
     let file = File::open(path).map_err(io_err(path))?;
     let header = read_header(path, file)?;
     let fmt = |msg: String| VolumeError::Format {
@@ -132,7 +146,8 @@ pub fn read(path: &Path) -> Result<Volume, VolumeError> {
         .ok_or_else(|| fmt("missing ElementType".into()))?;
     let scalar = scalar_from_met(type_name).ok_or_else(|| {
         fmt(format!(
-            "unsupported element type {type_name} (supported: MET_UCHAR, MET_USHORT)"
+            "unsupported element type {type_name} (supported: MET_UCHAR, MET_CHAR, \
+             MET_USHORT, MET_SHORT, MET_FLOAT)"
         ))
     })?;
 
@@ -156,10 +171,11 @@ pub fn read(path: &Path) -> Result<Volume, VolumeError> {
             "ASCII MetaImage data (BinaryData = False) is not supported".into(),
         ));
     }
-    if msb("CompressedData")? == Some(true) {
-        return Err(fmt(
-            "compressed MetaImage not supported yet (CompressedData = True)".into(),
-        ));
+    let compressed = msb("CompressedData")? == Some(true);
+    if let Some(v) = header.get("CompressedDataSize") {
+        if v.parse::<u64>().is_err() {
+            return Err(fmt(format!("CompressedDataSize = {v} is not a byte count")));
+        }
     }
     if let Some(c) = header.get("ElementNumberOfChannels") {
         if c != "1" {
@@ -193,7 +209,68 @@ pub fn read(path: &Path) -> Result<Volume, VolumeError> {
         let dir = path.parent().unwrap_or_else(|| Path::new(""));
         (dir.join(data_file), skip)
     };
-    read_block(&data_path, dims, scalar, endian, spacing, offset)
+    if !compressed {
+        return read_block(&data_path, dims, scalar, endian, spacing, offset);
+    }
+    let DataOffset::At(start) = offset else {
+        return Err(fmt(
+            "HeaderSize = -1 cannot locate compressed data (the stream length is unknown)".into(),
+        ));
+    };
+    read_zlib(&data_path, start, dims, scalar, endian, spacing)
+}
+
+/// Reads zlib-compressed voxels (MetaIO's `CompressedData = True`) starting
+/// at byte `start` of `path`; the stream must decode to exactly the voxel
+/// bytes. Memory is bounded by the voxel bytes, whatever the stream claims.
+fn read_zlib(
+    path: &Path,
+    start: u64,
+    dims: [u32; 3],
+    scalar: ScalarType,
+    endian: Endian,
+    spacing: [f64; 3],
+) -> Result<FileVolume, VolumeError> {
+    let voxels = checked_voxel_count(dims).map_err(|e| in_file(path, e))?;
+    // Cannot overflow: voxels <= 2^31 and the element size is small.
+    let data_bytes = voxels * scalar.size_bytes();
+    let mut file = File::open(path).map_err(io_err(path))?;
+    let len = file.metadata().map_err(io_err(path))?.len();
+    if start >= len {
+        return Err(VolumeError::Format {
+            path: path.to_path_buf(),
+            msg: format!(
+                "compressed data would start at byte {start}, but the file has {len} bytes"
+            ),
+        });
+    }
+    file.seek(SeekFrom::Start(start)).map_err(io_err(path))?;
+    let decoder = ZlibDecoder::new(BufReader::new(file));
+    let bytes = read_at_most(decoder, data_bytes + 1).map_err(zlib_err(path))?;
+    check_decoded_len(path, bytes.len(), dims, scalar, "zlib data")?;
+    FileVolume::new(
+        path,
+        dims,
+        spacing,
+        decode(&bytes, scalar, endian),
+        (1.0, 0.0),
+    )
+}
+
+/// A corrupt zlib stream is a format error, anything else stays I/O.
+fn zlib_err(path: &Path) -> impl FnOnce(std::io::Error) -> VolumeError + '_ {
+    move |cause| match cause.kind() {
+        ErrorKind::InvalidInput | ErrorKind::InvalidData | ErrorKind::UnexpectedEof => {
+            VolumeError::Format {
+                path: path.to_path_buf(),
+                msg: format!("zlib stream is corrupt or truncated ({cause})"),
+            }
+        }
+        _ => VolumeError::Io {
+            path: path.to_path_buf(),
+            cause,
+        },
+    }
 }
 
 /// Reads header lines up to and including `ElementDataFile`.
@@ -309,7 +386,10 @@ fn parse_bool(v: &str) -> Option<bool> {
 fn scalar_from_met(name: &str) -> Option<ScalarType> {
     match name {
         "MET_UCHAR" => Some(ScalarType::U8),
+        "MET_CHAR" => Some(ScalarType::I8),
         "MET_USHORT" => Some(ScalarType::U16),
+        "MET_SHORT" => Some(ScalarType::I16),
+        "MET_FLOAT" => Some(ScalarType::F32),
         _ => None,
     }
 }
@@ -318,7 +398,10 @@ fn scalar_from_met(name: &str) -> Option<ScalarType> {
 fn met_name(scalar: ScalarType) -> &'static str {
     match scalar {
         ScalarType::U8 => "MET_UCHAR",
+        ScalarType::I8 => "MET_CHAR",
         ScalarType::U16 => "MET_USHORT",
+        ScalarType::I16 => "MET_SHORT",
+        ScalarType::F32 => "MET_FLOAT",
     }
 }
 
@@ -331,18 +414,27 @@ fn shorten(s: &str) -> String {
 }
 
 /// Writes `vol` as MetaImage, little endian, 8-bit (`MET_UCHAR`) if
-/// `vol.bits == 8` else 16-bit (`MET_USHORT`).
+/// `vol.bits == 8` else 16-bit (`MET_USHORT`), uncompressed.
 ///
 /// For `NAME.mha` a single file with `ElementDataFile = LOCAL` is written;
 /// otherwise (normally `NAME.mhd`) the header goes to `path` and the data to
 /// `NAME.raw` beside it.
 pub fn write(path: &Path, vol: &Volume) -> Result<(), VolumeError> {
+    write_samples(path, &FileVolume::from_volume(path, vol), false)
+}
+
+/// Writes the stored values of `vol` (any type) as MetaImage, zlib
+/// compressed if `compress`. MetaImage has no rescale key, so a
+/// non-identity rescale is refused rather than lost.
+pub fn write_samples(path: &Path, vol: &FileVolume, compress: bool) -> Result<(), VolumeError> {
     let fmt = |msg: String| VolumeError::Format {
         path: path.to_path_buf(),
         msg,
     };
-    let scalar = ScalarType::for_bits(vol.bits)
-        .ok_or_else(|| fmt(format!("cannot write a volume of {} bits", vol.bits)))?;
+    if vol.rescale != (1.0, 0.0) {
+        return Err(fmt("MetaImage cannot record a value rescale".into()));
+    }
+    let scalar = vol.samples.scalar();
     let local = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("mha"));
@@ -376,11 +468,17 @@ pub fn write(path: &Path, vol: &Volume) -> Result<(), VolumeError> {
          ElementType = {}\n\
          ElementByteOrderMSB = False\n\
          BinaryData = True\n\
-         CompressedData = False\n\
+         CompressedData = {}\n\
          ElementDataFile = {data_name}\n",
-        met_name(scalar)
+        met_name(scalar),
+        if compress { "True" } else { "False" }
     );
-    let data = encode(&vol.data, scalar, Endian::Little);
+    let mut data = encode(&vol.samples, Endian::Little);
+    if compress {
+        let mut z = ZlibEncoder::new(Vec::new(), Compression::default());
+        z.write_all(&data).map_err(io_err(path))?;
+        data = z.finish().map_err(io_err(path))?;
+    }
     if local {
         let mut bytes = header.into_bytes();
         bytes.extend_from_slice(&data);

@@ -11,13 +11,15 @@
 //! The header is parsed here directly (it is a few fixed offsets, see
 //! [`HEADER_BYTES`]) rather than through a crate. Only what `precast` needs
 //! is read: magic `n+1` (single file), `dim[0] = 3` (or 4 with
-//! `dim[4] = 1`), `dim[1..=3]`, `datatype` 2 (`uint8`) or 512 (`uint16`)
-//! with a matching `bitpix`, `pixdim[1..=3]` as spacing, and `vox_offset`.
-//! Orientation (`qform` / `sform`), units and intent are ignored: voxels are
-//! taken in file order. Value scaling (`scl_slope` / `scl_inter`) other than
-//! the identity is refused rather than silently dropped; like the reference
-//! library `nifti1_io.c`, a non-finite slope or intercept counts as 0, and a
-//! zero slope means "no scaling".
+//! `dim[4] = 1`), `dim[1..=3]`, `datatype` 2 (`uint8`), 256 (`int8`), 512
+//! (`uint16`), 4 (`int16`) or 16 (`float32`) with a matching `bitpix`,
+//! `pixdim[1..=3]` as spacing, `vox_offset`, and the value scaling
+//! `scl_slope` / `scl_inter`, kept as the [`FileVolume`] rescale (so scaled
+//! data needs a window in physical units, like any non-`u8`/`u16` data);
+//! like the reference library `nifti1_io.c`, a non-finite slope or
+//! intercept counts as 0, and a zero slope means "no scaling". Orientation
+//! (`qform` / `sform`), units and intent are ignored: voxels are taken in
+//! file order.
 //!
 //! Whether a file is gzipped is decided from its first two bytes (the gzip
 //! magic), not its name. Sizes are validated before the data is read, the
@@ -36,7 +38,7 @@ use flate2::Compression;
 
 use super::nrrd::{check_decoded_len, gzip_err, read_at_most};
 use super::raw::{read_block, DataOffset};
-use super::{decode, encode, in_file, io_err, Endian, ScalarType};
+use super::{decode, encode, in_file, io_err, Endian, FileVolume, ScalarType};
 use crate::volume::{checked_voxel_count, Volume, VolumeError};
 
 /// Size of the NIfTI-1 header (`sizeof_hdr`).
@@ -60,6 +62,9 @@ const OFF_MAGIC: usize = 344; // char magic[4]
 
 /// `datatype` codes (nifti1.h `NIFTI_TYPE_*`).
 const DT_UINT8: i16 = 2;
+const DT_INT16: i16 = 4;
+const DT_FLOAT32: i16 = 16;
+const DT_INT8: i16 = 256;
 const DT_UINT16: i16 = 512;
 
 /// What the header says about the voxels.
@@ -69,6 +74,7 @@ struct Header {
     scalar: ScalarType,
     spacing: [f64; 3],
     vox_offset: u64,
+    rescale: (f64, f64),
 }
 
 /// Reads a NIfTI-1 single-file volume, plain (`.nii`) or gzipped
@@ -80,6 +86,12 @@ struct Header {
 /// `vox_offset`, data of the wrong length, a corrupt gzip stream, or any
 /// I/O failure.
 pub fn read(path: &Path) -> Result<Volume, VolumeError> {
+    load(path)?.to_volume(None, None)
+}
+
+/// Like [`read`], without converting the values (any supported datatype,
+/// with `scl_slope` / `scl_inter` as the rescale).
+pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
     let fmt = |msg: String| VolumeError::Format {
         path: path.to_path_buf(),
         msg,
@@ -109,14 +121,16 @@ pub fn read(path: &Path) -> Result<Volume, VolumeError> {
             )));
         }
         drop(file);
-        return read_block(
+        let mut v = read_block(
             path,
             h.dims,
             h.scalar,
             h.endian,
             h.spacing,
             DataOffset::At(h.vox_offset),
-        );
+        )?;
+        v.rescale = h.rescale;
+        return Ok(v);
     }
 
     let mut decoder = MultiGzDecoder::new(BufReader::new(file));
@@ -150,13 +164,13 @@ pub fn read(path: &Path) -> Result<Volume, VolumeError> {
         h.scalar,
         "voxel data after vox_offset",
     )?;
-    Volume::new(
+    FileVolume::new(
+        path,
         h.dims,
         h.spacing,
-        h.scalar.bits(),
         decode(&bytes, h.scalar, h.endian),
+        h.rescale,
     )
-    .map_err(|e| in_file(path, e))
 }
 
 /// Validates the 348 header bytes `h` of `path` and extracts what we use.
@@ -234,11 +248,14 @@ fn parse_header(path: &Path, h: &[u8]) -> Result<Header, VolumeError> {
     let (datatype, bitpix) = (short(OFF_DATATYPE), short(OFF_BITPIX));
     let (scalar, bits) = match datatype {
         DT_UINT8 => (ScalarType::U8, 8),
+        DT_INT8 => (ScalarType::I8, 8),
         DT_UINT16 => (ScalarType::U16, 16),
+        DT_INT16 => (ScalarType::I16, 16),
+        DT_FLOAT32 => (ScalarType::F32, 32),
         other => {
             return Err(fmt(format!(
-                "unsupported NIfTI datatype {other}{} (precast reads datatype 2, uint8, \
-                 and 512, uint16)",
+                "unsupported NIfTI datatype {other}{} (precast reads 2 uint8, 256 int8, \
+                 512 uint16, 4 int16 and 16 float32)",
                 datatype_name(other)
             )))
         }
@@ -274,12 +291,11 @@ fn parse_header(path: &Path, h: &[u8]) -> Result<Header, VolumeError> {
     let (slope, inter) = (float(OFF_SCL_SLOPE), float(OFF_SCL_INTER));
     let finite_or_zero = |v: f32| if v.is_finite() { v } else { 0.0 };
     let (s, i) = (finite_or_zero(slope), finite_or_zero(inter));
-    if s != 0.0 && !(s == 1.0 && i == 0.0) {
-        return Err(fmt(format!(
-            "NIfTI scaling (scl_slope/scl_inter) not supported yet: scl_slope = {slope}, \
-             scl_inter = {inter} would change the voxel values"
-        )));
-    }
+    let rescale = if s == 0.0 {
+        (1.0, 0.0)
+    } else {
+        (widen(s), widen(i))
+    };
 
     Ok(Header {
         endian,
@@ -287,6 +303,7 @@ fn parse_header(path: &Path, h: &[u8]) -> Result<Header, VolumeError> {
         scalar,
         spacing,
         vox_offset,
+        rescale,
     })
 }
 
@@ -330,16 +347,30 @@ fn datatype_name(code: i16) -> &'static str {
 /// Errors if a dimension exceeds the format's 32767 or a spacing does not
 /// fit an `f32` (overflows, or rounds to 0).
 pub fn write(path: &Path, vol: &Volume) -> Result<(), VolumeError> {
+    write_samples(path, &FileVolume::from_volume(path, vol))
+}
+
+/// Writes the stored values of `vol` (any type), its rescale as
+/// `scl_slope` / `scl_inter` (as `f32`; refused if they do not fit exactly).
+pub fn write_samples(path: &Path, vol: &FileVolume) -> Result<(), VolumeError> {
     let fmt = |msg: String| VolumeError::Format {
         path: path.to_path_buf(),
         msg,
     };
-    let scalar = ScalarType::for_bits(vol.bits)
-        .ok_or_else(|| fmt(format!("cannot write a volume of {} bits", vol.bits)))?;
-    let (datatype, bitpix) = match scalar {
+    let (datatype, bitpix) = match vol.samples.scalar() {
         ScalarType::U8 => (DT_UINT8, 8i16),
-        ScalarType::U16 => (DT_UINT16, 16i16),
+        ScalarType::I8 => (DT_INT8, 8),
+        ScalarType::U16 => (DT_UINT16, 16),
+        ScalarType::I16 => (DT_INT16, 16),
+        ScalarType::F32 => (DT_FLOAT32, 32),
     };
+    let (slope, inter) = (vol.rescale.0 as f32, vol.rescale.1 as f32);
+    if widen(slope) != vol.rescale.0 || widen(inter) != vol.rescale.1 {
+        return Err(fmt(format!(
+            "rescale {:?} does not fit NIfTI's f32 scl_slope / scl_inter exactly",
+            vol.rescale
+        )));
+    }
     let gzip = path
         .file_name()
         .and_then(|n| n.to_str())
@@ -381,14 +412,14 @@ pub fn write(path: &Path, vol: &Volume) -> Result<(), VolumeError> {
         put(OFF_PIXDIM + 4 * i, &p.to_le_bytes());
     }
     put(OFF_VOX_OFFSET, &(MIN_VOX_OFFSET as f32).to_le_bytes());
-    put(OFF_SCL_SLOPE, &1.0f32.to_le_bytes());
-    put(OFF_SCL_INTER, &0.0f32.to_le_bytes());
+    put(OFF_SCL_SLOPE, &slope.to_le_bytes());
+    put(OFF_SCL_INTER, &inter.to_le_bytes());
     put(OFF_XYZT_UNITS, &[2]); // NIFTI_UNITS_MM
     put(OFF_DESCRIP, b"precast");
     put(OFF_MAGIC, b"n+1\0");
     // Bytes 348..352, the extension flag, stay 0: no extensions.
 
-    let data = encode(&vol.data, scalar, Endian::Little);
+    let data = encode(&vol.samples, Endian::Little);
     let file = File::create(path).map_err(io_err(path))?;
     let mut out = BufWriter::new(file);
     if gzip {

@@ -40,7 +40,7 @@ use flate2::write::GzEncoder;
 use flate2::Compression;
 
 use super::raw::{read_block, DataOffset};
-use super::{decode, encode, in_file, io_err, Endian, ScalarType};
+use super::{decode, encode, in_file, io_err, Endian, FileVolume, ScalarType};
 use crate::volume::{checked_voxel_count, Volume, VolumeError};
 
 /// The largest header we parse. Real headers are well under a kilobyte; the
@@ -97,6 +97,11 @@ enum Encoding {
 /// dimension, invalid sizes or spacing...), the data file for problems with
 /// the data (missing, wrong length, corrupt gzip stream).
 pub fn read(path: &Path) -> Result<Volume, VolumeError> {
+    load(path)?.to_volume(None, None)
+}
+
+/// Like [`read`], without converting the values (any [`ScalarType`]).
+pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
     let file = File::open(path).map_err(io_err(path))?;
     let header = read_header(path, file)?;
     let fmt = |msg: String| VolumeError::Format {
@@ -119,7 +124,8 @@ pub fn read(path: &Path) -> Result<Volume, VolumeError> {
     let type_name = need("type")?;
     let scalar = scalar_from_nrrd(type_name).ok_or_else(|| {
         fmt(format!(
-            "unsupported NRRD type {type_name} (precast reads 8- and 16-bit unsigned voxels)"
+            "unsupported NRRD type {type_name} (precast reads uint8, int8, uint16, int16 \
+             and float voxels)"
         ))
     })?;
 
@@ -157,11 +163,12 @@ pub fn read(path: &Path) -> Result<Volume, VolumeError> {
     let endian = match (scalar, endian) {
         (_, Some(e)) => e,
         // Single bytes have no byte order.
-        (ScalarType::U8, None) => Endian::Little,
-        (ScalarType::U16, None) => {
-            return Err(fmt(
-                "missing 'endian' field (required for 16-bit data)".to_string()
-            ))
+        (ScalarType::U8 | ScalarType::I8, None) => Endian::Little,
+        (s, None) => {
+            return Err(fmt(format!(
+                "missing 'endian' field (required for {}-byte data)",
+                s.size_bytes()
+            )))
         }
     };
 
@@ -432,9 +439,14 @@ fn scalar_from_nrrd(name: &str) -> Option<ScalarType> {
         .collect();
     match words.join(" ").as_str() {
         "uchar" | "unsigned char" | "uint8" | "uint8_t" => Some(ScalarType::U8),
+        "signed char" | "int8" | "int8_t" => Some(ScalarType::I8),
         "ushort" | "unsigned short" | "unsigned short int" | "uint16" | "uint16_t" => {
             Some(ScalarType::U16)
         }
+        "short" | "short int" | "signed short" | "signed short int" | "int16" | "int16_t" => {
+            Some(ScalarType::I16)
+        }
+        "float" => Some(ScalarType::F32),
         _ => None,
     }
 }
@@ -443,7 +455,10 @@ fn scalar_from_nrrd(name: &str) -> Option<ScalarType> {
 fn nrrd_name(scalar: ScalarType) -> &'static str {
     match scalar {
         ScalarType::U8 => "uint8",
+        ScalarType::I8 => "int8",
         ScalarType::U16 => "uint16",
+        ScalarType::I16 => "int16",
+        ScalarType::F32 => "float",
     }
 }
 
@@ -581,7 +596,7 @@ fn read_gzip(
     scalar: ScalarType,
     endian: Endian,
     spacing: [f64; 3],
-) -> Result<Volume, VolumeError> {
+) -> Result<FileVolume, VolumeError> {
     let fmt = |msg: String| VolumeError::Format {
         path: path.to_path_buf(),
         msg,
@@ -601,8 +616,13 @@ fn read_gzip(
     }
     let bytes = read_at_most(&mut decoder, data_bytes + 1).map_err(gzip_err(path))?;
     check_decoded_len(path, bytes.len(), dims, scalar, "gzip data")?;
-    Volume::new(dims, spacing, scalar.bits(), decode(&bytes, scalar, endian))
-        .map_err(|e| in_file(path, e))
+    FileVolume::new(
+        path,
+        dims,
+        spacing,
+        decode(&bytes, scalar, endian),
+        (1.0, 0.0),
+    )
 }
 
 /// Reads at most `limit` bytes from `reader` (through [`Read::take`]);
@@ -707,12 +727,20 @@ fn shorten(s: &str) -> String {
 /// data to `NAME.raw` (`NAME.raw.gz` if `gzip`) beside it; for any other
 /// name (normally `NAME.nrrd`) the data is attached after the header.
 pub fn write(path: &Path, vol: &Volume, gzip: bool) -> Result<(), VolumeError> {
+    write_samples(path, &FileVolume::from_volume(path, vol), gzip)
+}
+
+/// Writes the stored values of `vol` (any type) as NRRD. A non-identity
+/// rescale is refused rather than lost (plain NRRD has no field for it).
+pub fn write_samples(path: &Path, vol: &FileVolume, gzip: bool) -> Result<(), VolumeError> {
     let fmt = |msg: String| VolumeError::Format {
         path: path.to_path_buf(),
         msg,
     };
-    let scalar = ScalarType::for_bits(vol.bits)
-        .ok_or_else(|| fmt(format!("cannot write a volume of {} bits", vol.bits)))?;
+    if vol.rescale != (1.0, 0.0) {
+        return Err(fmt("NRRD cannot record a value rescale".to_string()));
+    }
+    let scalar = vol.samples.scalar();
     let detached = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("nhdr"));
@@ -731,7 +759,7 @@ pub fn write(path: &Path, vol: &Volume, gzip: bool) -> Result<(), VolumeError> {
          spacings: {sx} {sy} {sz}\n",
         nrrd_name(scalar)
     );
-    if scalar == ScalarType::U16 {
+    if scalar.size_bytes() > 1 {
         header.push_str("endian: little\n");
     }
     header.push_str(if gzip {
@@ -739,7 +767,7 @@ pub fn write(path: &Path, vol: &Volume, gzip: bool) -> Result<(), VolumeError> {
     } else {
         "encoding: raw\n"
     });
-    let data = encode(&vol.data, scalar, Endian::Little);
+    let data = encode(&vol.samples, Endian::Little);
     if detached {
         let name =
             match data_path.file_name().and_then(|n| n.to_str()) {
@@ -809,7 +837,21 @@ mod tests {
         ] {
             assert_eq!(scalar_from_nrrd(n), Some(ScalarType::U16), "{n}");
         }
-        for n in ["short", "float", "uint32", "block", ""] {
+        for n in ["signed char", "int8", "INT8_T"] {
+            assert_eq!(scalar_from_nrrd(n), Some(ScalarType::I8), "{n}");
+        }
+        for n in [
+            "short",
+            "short int",
+            "signed  short",
+            "signed short int",
+            "int16",
+            "int16_t",
+        ] {
+            assert_eq!(scalar_from_nrrd(n), Some(ScalarType::I16), "{n}");
+        }
+        assert_eq!(scalar_from_nrrd("float"), Some(ScalarType::F32));
+        for n in ["char", "double", "uint32", "block", ""] {
             assert_eq!(scalar_from_nrrd(n), None, "{n}");
         }
     }

@@ -16,7 +16,7 @@ use std::fs::File;
 use std::io::{Read, Seek, SeekFrom};
 use std::path::Path;
 
-use super::{decode, encode, in_file, io_err, Endian, ScalarType};
+use super::{decode, encode, in_file, io_err, Endian, FileVolume, ScalarType};
 use crate::volume::{check_spacing, checked_voxel_count, Volume, VolumeError};
 
 /// How to interpret a headerless raw file.
@@ -45,13 +45,19 @@ pub(crate) enum DataOffset {
 }
 
 /// Reads a raw volume described by `spec`. The resulting volume has
-/// `bits = 8` for [`ScalarType::U8`] and `16` for [`ScalarType::U16`].
+/// `bits = 8` for [`ScalarType::U8`] and `16` for [`ScalarType::U16`];
+/// other types need a window ([`load`] + [`FileVolume::to_volume`]).
 ///
 /// Errors ([`VolumeError::Format`] or [`VolumeError::Io`], naming the file):
 /// invalid dims or spacing (checked before the file is touched), a file
 /// length other than `header_bytes + voxels * element size` (the message
 /// gives both), or any I/O failure.
 pub fn read(path: &Path, spec: &RawSpec) -> Result<Volume, VolumeError> {
+    load(path, spec)?.to_volume(None, None)
+}
+
+/// Like [`read`], without converting the values (any [`ScalarType`]).
+pub fn load(path: &Path, spec: &RawSpec) -> Result<FileVolume, VolumeError> {
     read_block(
         path,
         spec.dims,
@@ -70,7 +76,7 @@ pub(crate) fn read_block(
     endian: Endian,
     spacing: [f64; 3],
     offset: DataOffset,
-) -> Result<Volume, VolumeError> {
+) -> Result<FileVolume, VolumeError> {
     let voxels = checked_voxel_count(dims).map_err(|e| in_file(path, e))?;
     check_spacing(spacing).map_err(|e| in_file(path, e))?;
     // Cannot overflow: voxels <= 2^31 and the element size is small.
@@ -127,16 +133,30 @@ pub(crate) fn read_block(
     let mut bytes = vec![0u8; len];
     file.seek(SeekFrom::Start(start)).map_err(io_err(path))?;
     file.read_exact(&mut bytes).map_err(io_err(path))?;
-    Volume::new(dims, spacing, scalar.bits(), decode(&bytes, scalar, endian))
-        .map_err(|e| in_file(path, e))
+    FileVolume::new(
+        path,
+        dims,
+        spacing,
+        decode(&bytes, scalar, endian),
+        (1.0, 0.0),
+    )
 }
 
 /// Writes the voxels of `vol` (no header) as 8-bit if `vol.bits == 8`,
 /// else as 16-bit with the given byte order.
 pub fn write(path: &Path, vol: &Volume, endian: Endian) -> Result<(), VolumeError> {
-    let scalar = ScalarType::for_bits(vol.bits).ok_or_else(|| VolumeError::Format {
-        path: path.to_path_buf(),
-        msg: format!("cannot write a volume of {} bits", vol.bits),
-    })?;
-    std::fs::write(path, encode(&vol.data, scalar, endian)).map_err(io_err(path))
+    write_samples(path, &FileVolume::from_volume(path, vol), endian)
+}
+
+/// Writes the stored values of `vol` (any type, no header) with the given
+/// byte order. A raw file has nowhere to keep a rescale, so a non-identity
+/// one is refused rather than lost.
+pub fn write_samples(path: &Path, vol: &FileVolume, endian: Endian) -> Result<(), VolumeError> {
+    if vol.rescale != (1.0, 0.0) {
+        return Err(VolumeError::Format {
+            path: path.to_path_buf(),
+            msg: "a raw file cannot record a value rescale".to_string(),
+        });
+    }
+    std::fs::write(path, encode(&vol.samples, endian)).map_err(io_err(path))
 }

@@ -1,0 +1,432 @@
+//! Signed, float and rescaled voxels (i8, i16, f32, slope/intercept), the
+//! explicit value window that converts them, compressed MetaImage, and DICOM
+//! series: round trips through every writer, the conversion formula checked
+//! against hand-computed values, and the series-assembly errors (missing,
+//! duplicated and foreign slices).
+
+mod common;
+
+use std::path::Path;
+
+use common::files::{assert_format, temp_dir};
+use precast::formats::{
+    self, dicom, load_path, mhd, nifti, nrrd, raw, Endian, FileVolume, Samples, ScalarType,
+};
+
+const DIMS: [u32; 3] = [5, 4, 3];
+const SPACING: [f64; 3] = [0.5, 0.75, 2.5];
+
+/// A pattern of `t` covering negative, zero, positive and extreme values
+/// of the type, different at every voxel.
+fn pattern(t: ScalarType) -> Samples {
+    let n = (DIMS[0] * DIMS[1] * DIMS[2]) as usize;
+    let i = 0..n as i64;
+    match t {
+        ScalarType::U8 => Samples::U8(i.map(|k| (k * 37 % 256) as u8).collect()),
+        ScalarType::I8 => Samples::I8(i.map(|k| ((k * 37 % 256) - 128) as i8).collect()),
+        ScalarType::U16 => Samples::U16(i.map(|k| (k * 4099 % 65536) as u16).collect()),
+        ScalarType::I16 => Samples::I16(i.map(|k| ((k * 4099 % 65536) - 32768) as i16).collect()),
+        ScalarType::F32 => Samples::F32(
+            i.map(|k| match k {
+                0 => f32::MIN_POSITIVE,
+                1 => f32::MAX,
+                _ => (k as f32 - 30.0) * 1.25e3 + 0.125,
+            })
+            .collect(),
+        ),
+    }
+}
+
+fn file_volume(dir: &Path, t: ScalarType, rescale: (f64, f64)) -> FileVolume {
+    FileVolume::new(dir, DIMS, SPACING, pattern(t), rescale).unwrap()
+}
+
+#[test]
+fn every_type_round_trips_through_every_writer() {
+    let dir = temp_dir("types_round_trip");
+    for t in ScalarType::ALL {
+        let v = file_volume(&dir, t, (1.0, 0.0));
+        let check = |path: &Path, got: FileVolume| {
+            assert_eq!(got.samples, v.samples, "{} {t:?}", path.display());
+            assert_eq!(got.dims, DIMS, "{}", path.display());
+            assert_eq!(got.spacing, SPACING, "{}", path.display());
+            assert_eq!(got.rescale, (1.0, 0.0), "{}", path.display());
+        };
+        let name = t.name();
+        for endian in [Endian::Little, Endian::Big] {
+            let p = dir.join(format!("{name}-{endian:?}.raw"));
+            raw::write_samples(&p, &v, endian).unwrap();
+            let spec = raw::RawSpec {
+                dims: DIMS,
+                scalar: t,
+                endian,
+                spacing: SPACING,
+                header_bytes: 0,
+            };
+            check(&p, raw::load(&p, &spec).unwrap());
+        }
+        for (file, compress) in [("a.mhd", false), ("b.mhd", true), ("c.mha", true)] {
+            let p = dir.join(format!("{name}-{file}"));
+            mhd::write_samples(&p, &v, compress).unwrap();
+            check(&p, load_path(&p).unwrap());
+        }
+        for (file, gzip) in [("a.nrrd", false), ("b.nrrd", true), ("c.nhdr", true)] {
+            let p = dir.join(format!("{name}-{file}"));
+            nrrd::write_samples(&p, &v, gzip).unwrap();
+            check(&p, load_path(&p).unwrap());
+        }
+        for file in ["a.nii", "b.nii.gz"] {
+            let p = dir.join(format!("{name}-{file}"));
+            nifti::write_samples(&p, &v).unwrap();
+            check(&p, load_path(&p).unwrap());
+        }
+        if t != ScalarType::F32 {
+            let p = dir.join(format!("{name}-dicom"));
+            dicom::write_series(&p, &v).unwrap();
+            check(&p, load_path(&p).unwrap());
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn rescale_round_trips_where_the_format_has_one() {
+    let dir = temp_dir("rescale_round_trip");
+    let v = file_volume(&dir, ScalarType::I16, (0.5, -1024.0));
+    let p = dir.join("r.nii.gz");
+    nifti::write_samples(&p, &v).unwrap();
+    let got = load_path(&p).unwrap();
+    assert_eq!(
+        (got.samples.clone(), got.rescale),
+        (v.samples.clone(), v.rescale)
+    );
+    let d = dir.join("series");
+    dicom::write_series(&d, &v).unwrap();
+    let got = load_path(&d).unwrap();
+    assert_eq!((got.samples, got.rescale), (v.samples.clone(), v.rescale));
+    // Formats without a rescale field refuse rather than drop it.
+    let e = mhd::write_samples(&dir.join("r.mhd"), &v, false).unwrap_err();
+    assert_format(e, "r.mhd", &["cannot record a value rescale"]);
+    let e = nrrd::write_samples(&dir.join("r.nrrd"), &v, false).unwrap_err();
+    assert_format(e, "r.nrrd", &["cannot record a value rescale"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn window_conversion_follows_the_documented_formula() {
+    // Hand-computed: window [-1000, 1000] onto 8 bits, q = round(clamp((v -
+    // lo) / (hi - lo), 0, 1) * 255). Physical values are slope * stored +
+    // intercept, here stored = -2000, -1000, 0, 1, 500, 3000 with (2, 0).
+    let dir = Path::new("hand");
+    let stored = vec![-1000i16, -500, 0, 1, 250, 1500];
+    let v = FileVolume::new(dir, [6, 1, 1], [1.0; 3], Samples::I16(stored), (2.0, 0.0)).unwrap();
+    let vol = v.to_volume(Some([-1000.0, 1000.0]), Some(8)).unwrap();
+    // -2000 -> 0 (clamped), -1000 -> 0, 0 -> 127.5 -> 128, 2 -> 128.01 -> 128,
+    // 500 -> 191.25 -> 191, 3000 -> 255 (clamped).
+    assert_eq!(vol.data, vec![0, 0, 128, 128, 191, 255]);
+    assert_eq!(vol.bits, 8);
+    // bits defaults to 16 for i16 and 8 for i8.
+    assert_eq!(v.to_volume(Some([-1000.0, 1000.0]), None).unwrap().bits, 16);
+    let i8v = FileVolume::new(
+        dir,
+        [2, 1, 1],
+        [1.0; 3],
+        Samples::I8(vec![-128, 127]),
+        (1.0, 0.0),
+    )
+    .unwrap();
+    let q = i8v.to_volume(Some([-128.0, 127.0]), None).unwrap();
+    assert_eq!((q.bits, q.data), (8, vec![0, 255]));
+    // f32: exact ends of the window, infinities clamp.
+    let f = FileVolume::new(
+        dir,
+        [4, 1, 1],
+        [1.0; 3],
+        Samples::F32(vec![0.0, 1.0, f32::INFINITY, f32::NEG_INFINITY]),
+        (1.0, 0.0),
+    )
+    .unwrap();
+    assert_eq!(
+        f.to_volume(Some([0.0, 1.0]), Some(16)).unwrap().data,
+        vec![0, 65535, 65535, 0]
+    );
+    // u8 with no rescale and no window is taken as it is.
+    let u = FileVolume::new(
+        dir,
+        [2, 1, 1],
+        [1.0; 3],
+        Samples::U8(vec![3, 250]),
+        (1.0, 0.0),
+    )
+    .unwrap();
+    assert_eq!(u.to_volume(None, None).unwrap().data, vec![3, 250]);
+}
+
+#[test]
+fn signed_float_and_rescaled_data_need_a_window() {
+    let dir = Path::new("vol.nii");
+    let i = FileVolume::new(
+        dir,
+        [3, 1, 1],
+        [1.0; 3],
+        Samples::I16(vec![-1024, 0, 3071]),
+        (1.0, 0.0),
+    )
+    .unwrap();
+    assert_format(
+        i.to_volume(None, None).unwrap_err(),
+        "vol.nii",
+        &[
+            "i16 voxels need an explicit value window",
+            "window = [lo, hi]",
+            "-1024 ..= 3071",
+        ],
+    );
+    let r = FileVolume::new(
+        dir,
+        [2, 1, 1],
+        [1.0; 3],
+        Samples::U16(vec![0, 4095]),
+        (1.0, -1024.0),
+    )
+    .unwrap();
+    assert_format(
+        r.to_volume(None, Some(16)).unwrap_err(),
+        "vol.nii",
+        &[
+            "u16 voxels rescaled by slope 1 and intercept -1024",
+            "-1024 ..= 3071",
+        ],
+    );
+    let nan = FileVolume::new(
+        dir,
+        [3, 1, 1],
+        [1.0; 3],
+        Samples::F32(vec![0.0, f32::NAN, 1.0]),
+        (1.0, 0.0),
+    )
+    .unwrap();
+    assert_format(
+        nan.to_volume(Some([0.0, 1.0]), None).unwrap_err(),
+        "vol.nii",
+        &["voxel 1 is NaN"],
+    );
+    for w in [
+        [1.0, 1.0],
+        [2.0, 1.0],
+        [f64::NAN, 1.0],
+        [0.0, f64::INFINITY],
+    ] {
+        assert_format(
+            i.to_volume(Some(w), None).unwrap_err(),
+            "vol.nii",
+            &["must be finite with hi > lo"],
+        );
+    }
+    assert_format(
+        i.to_volume(Some([0.0, 1.0]), Some(12)).unwrap_err(),
+        "vol.nii",
+        &["bits must be 8 or 16, got 12"],
+    );
+    // The renderer-volume reader refuses a signed file without a window.
+    let d = temp_dir("need_window");
+    let p = d.join("s.nrrd");
+    nrrd::write_samples(
+        &p,
+        &FileVolume {
+            path: p.clone(),
+            ..i.clone()
+        },
+        false,
+    )
+    .unwrap();
+    assert_format(
+        formats::read_path(&p).unwrap_err(),
+        "s.nrrd",
+        &["i16 voxels need an explicit value window"],
+    );
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Writes a series and returns its folder and slice paths (slice0000...).
+fn series(dir: &Path, name: &str, nz: u32) -> (std::path::PathBuf, Vec<std::path::PathBuf>) {
+    let d = dir.join(name);
+    let n = (DIMS[0] * DIMS[1] * nz) as usize;
+    let v = FileVolume::new(
+        &d,
+        [DIMS[0], DIMS[1], nz],
+        SPACING,
+        Samples::I16((0..n as i16).map(|k| k * 7 - 100).collect()),
+        (1.0, -1024.0),
+    )
+    .unwrap();
+    dicom::write_series(&d, &v).unwrap();
+    let files = (0..nz)
+        .map(|k| d.join(format!("slice{k:04}.dcm")))
+        .collect();
+    (d, files)
+}
+
+#[test]
+fn dicom_series_order_comes_from_positions_not_names() {
+    let dir = temp_dir("dicom_order");
+    let (d, files) = series(&dir, "s", 4);
+    let want = load_path(&d).unwrap();
+    // Rename the slices so that name order is reversed: the volume is the same.
+    for (k, f) in files.iter().enumerate() {
+        std::fs::rename(f, d.join(format!("x{}.dcm", 9 - k))).unwrap();
+    }
+    let got = load_path(&d).unwrap();
+    assert_eq!(got.samples, want.samples);
+    assert_eq!(got.spacing, SPACING);
+    assert_eq!(got.rescale, (1.0, -1024.0));
+    // A hidden file and a DICOMDIR are not slices.
+    std::fs::write(d.join(".DS_Store"), b"junk").unwrap();
+    std::fs::write(d.join("DICOMDIR"), b"junk").unwrap();
+    assert_eq!(load_path(&d).unwrap().samples, want.samples);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn dicom_series_errors_name_the_file_and_the_problem() {
+    let dir = temp_dir("dicom_bad");
+    // A missing slice: the gap after slice 1 is twice the spacing.
+    let (d, files) = series(&dir, "missing", 5);
+    std::fs::remove_file(&files[2]).unwrap();
+    assert_format(
+        load_path(&d).unwrap_err(),
+        "slice0003.dcm",
+        &[
+            "missing slice(s)",
+            "gap of 5.0000 mm",
+            "slice0001.dcm",
+            "spacing is 2.5000 mm",
+        ],
+    );
+    // A duplicated slice: a copy under another name at the same position.
+    let (d, files) = series(&dir, "dup", 3);
+    std::fs::copy(&files[1], d.join("slice0001-copy.dcm")).unwrap();
+    let e = load_path(&d).unwrap_err();
+    assert!(e.to_string().contains("duplicate slice"), "{e}");
+    assert!(e.to_string().contains("slice0001"), "{e}");
+    // A slice of another series.
+    let (d, _) = series(&dir, "mixed", 3);
+    let other = dir.join("other");
+    let v = FileVolume::new(
+        &other,
+        [DIMS[0], DIMS[1], 1],
+        SPACING,
+        Samples::U8(vec![1; 20]),
+        (1.0, 0.0),
+    )
+    .unwrap();
+    dicom::write_series(&other, &v).unwrap();
+    std::fs::copy(other.join("slice0000.dcm"), d.join("zz.dcm")).unwrap();
+    let e = load_path(&d).unwrap_err().to_string();
+    assert!(
+        e.contains("zz.dcm") && e.contains("one folder must hold one series"),
+        "{e}"
+    );
+    // A file that is not DICOM.
+    let (d, _) = series(&dir, "foreign", 2);
+    std::fs::write(d.join("notes.txt"), b"scanned on tuesday").unwrap();
+    assert_format(
+        load_path(&d).unwrap_err(),
+        "notes.txt",
+        &["not a readable DICOM file"],
+    );
+    // A truncated slice.
+    let (d, files) = series(&dir, "truncated", 2);
+    let bytes = std::fs::read(&files[1]).unwrap();
+    std::fs::write(&files[1], &bytes[..bytes.len() - 7]).unwrap();
+    let e = load_path(&d).unwrap_err().to_string();
+    assert!(e.contains("slice0001.dcm"), "{e}");
+    // An empty folder.
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    assert_format(load_path(&empty).unwrap_err(), "empty", &["no DICOM files"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn dicom_per_slice_rescale_becomes_float() {
+    let dir = temp_dir("dicom_rescale");
+    let a = dir.join("a");
+    let b = dir.join("b");
+    let slice = |d: &Path, rescale| {
+        FileVolume::new(
+            d,
+            [2, 2, 1],
+            [1.0, 1.0, 2.0],
+            Samples::I16(vec![0, 1, 2, 3]),
+            rescale,
+        )
+        .unwrap()
+    };
+    dicom::write_series(&a, &slice(&a, (1.0, 0.0))).unwrap();
+    dicom::write_series(&b, &slice(&b, (2.0, -10.0))).unwrap();
+    let mut c = std::fs::read(b.join("slice0000.dcm")).unwrap();
+    // Move slice b to z = 2 by rewriting its position text "0\0\0" -> "0\0\2"
+    // (same length, so the DICOM element lengths stay valid).
+    let at = c.windows(5).position(|w| w == b"0\\0\\0").unwrap();
+    c[at + 4] = b'2';
+    std::fs::write(a.join("slice0001.dcm"), &c).unwrap();
+    let got = load_path(&a).unwrap();
+    assert_eq!(got.rescale, (1.0, 0.0));
+    assert_eq!(
+        got.samples,
+        Samples::F32(vec![0.0, 1.0, 2.0, 3.0, -10.0, -8.0, -6.0, -4.0])
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The head CT renders identically from its MetaImage file and from a DICOM
+/// series of signed HU-like values (stored = raw - 1024, intercept +1024)
+/// read through the window [0, 65535], which maps physical values onto
+/// themselves at 16 bits.
+#[test]
+fn head_ct_renders_the_same_from_dicom() {
+    let dir = temp_dir("head_dicom");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let vol = mhd::read(&root.join("scenes/data/headsq_64x64x93_u16le.mhd")).unwrap();
+    let d = dir.join("head");
+    let stored: Vec<i16> = vol
+        .data
+        .iter()
+        .map(|&v| (i32::from(v) - 1024) as i16)
+        .collect();
+    let fv = FileVolume::new(
+        &d,
+        vol.dims,
+        vol.spacing,
+        Samples::I16(stored),
+        (1.0, 1024.0),
+    )
+    .unwrap();
+    dicom::write_series(&d, &fv).unwrap();
+    let scene_text = std::fs::read_to_string(root.join("scenes/head_ct.toml")).unwrap();
+    let render = |volume: &str| {
+        let text = scene_text.replace("path = \"data/headsq_64x64x93_u16le.mhd\"", volume);
+        let scene =
+            precast::scene::Scene::parse(&text, Path::new("head"), root.join("scenes").as_path())
+                .unwrap();
+        assert_eq!(scene.volume.spacing, vol.spacing);
+        let mut r =
+            precast::render::Renderer::new(&scene, precast::render::Backend::Cpu, None).unwrap();
+        let o = precast::params::RenderOptions {
+            width: 24,
+            height: 24,
+            step: 1.0,
+            ..scene.render.clone()
+        };
+        r.render(&scene.camera, &o).unwrap().image.data
+    };
+    let want = render("path = \"data/headsq_64x64x93_u16le.mhd\"");
+    assert!(want.iter().any(|&v| v > 10.0), "the head must be visible");
+    let from_dicom = render(&format!(
+        "path = {:?}\nwindow = [0.0, 65535.0]\nbits = 16",
+        d.to_str().unwrap()
+    ));
+    assert_eq!(from_dicom, want);
+    let _ = std::fs::remove_dir_all(&dir);
+}

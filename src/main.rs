@@ -122,6 +122,27 @@ enum Cmd {
         #[arg(long)]
         validate: bool,
     },
+    /// Read a volume file (or DICOM series folder) and print its type,
+    /// size, spacing, rescale and value range: what a scene's `window`
+    /// needs.
+    Inspect { volume: PathBuf },
+    /// Convert a volume between formats (.mhd/.mha/.nrrd/.nhdr/.nii/.nii.gz,
+    /// or a DICOM series folder for OUT ending in '/'). Without --window the
+    /// stored values are written as they are; with it, the renderer's
+    /// unsigned 8/16-bit values.
+    Convert {
+        input: PathBuf,
+        output: PathBuf,
+        /// Value window LO,HI (physical units), as a scene's `window`.
+        #[arg(long, allow_hyphen_values = true, value_name = "LO,HI")]
+        window: Option<String>,
+        /// Bits (8 or 16) of the converted values (with --window).
+        #[arg(long)]
+        bits: Option<u8>,
+        /// Compress (zlib MetaImage, gzip NRRD).
+        #[arg(long)]
+        compress: bool,
+    },
     /// Shader benchmarks (GPU times, samples/s, ratios).
     Bench {
         /// Print JSON instead of a table.
@@ -196,8 +217,12 @@ fn check_validation(ctx: &Context) -> Result<()> {
     Ok(())
 }
 
+/// Loads a scene; errors from reading its volume also name the scene.
 fn load_scene(path: &Path) -> Result<Scene> {
-    Ok(Scene::load(path)?)
+    Scene::load(path).map_err(|e| match e {
+        precast::error::Error::Scene { .. } => anyhow::Error::new(e),
+        other => anyhow::Error::new(other).context(format!("scene {}", path.display())),
+    })
 }
 
 fn main() {
@@ -207,8 +232,85 @@ fn main() {
     }
 }
 
+/// Writes `v` to `out`, the format chosen by the name (see `Cmd::Convert`).
+fn write_volume(out: &Path, v: &precast::formats::FileVolume, compress: bool) -> Result<()> {
+    use precast::formats::{dicom, mhd, nifti, nrrd};
+    let text = out.to_string_lossy();
+    let lower = text.to_ascii_lowercase();
+    if text.ends_with('/') || out.is_dir() {
+        dicom::write_series(out, v)?;
+    } else if lower.ends_with(".mhd") || lower.ends_with(".mha") {
+        mhd::write_samples(out, v, compress)?;
+    } else if lower.ends_with(".nrrd") || lower.ends_with(".nhdr") {
+        nrrd::write_samples(out, v, compress)?;
+    } else if lower.ends_with(".nii") || lower.ends_with(".nii.gz") {
+        nifti::write_samples(out, v)?;
+    } else {
+        bail!(
+            "{}: unrecognised output format (use .mhd, .mha, .nrrd, .nhdr, .nii, .nii.gz, \
+             or a folder name ending in '/' for a DICOM series)",
+            out.display()
+        );
+    }
+    Ok(())
+}
+
 fn run(cli: Cli) -> Result<()> {
     match cli.cmd {
+        Cmd::Inspect { volume } => {
+            let v = precast::formats::load_path(&volume)
+                .with_context(|| format!("reading {}", volume.display()))?;
+            let [nx, ny, nz] = v.dims;
+            println!("{}", volume.display());
+            println!("  type      {}", v.samples.scalar().name());
+            println!("  dims      {nx} x {ny} x {nz}");
+            println!(
+                "  spacing   {} x {} x {}",
+                v.spacing[0], v.spacing[1], v.spacing[2]
+            );
+            println!(
+                "  rescale   slope {} intercept {}",
+                v.rescale.0, v.rescale.1
+            );
+            match v.range() {
+                Some((lo, hi)) => println!("  range     {lo} ..= {hi}"),
+                None => println!("  range     (no finite value)"),
+            }
+            if v.is_direct() {
+                println!(
+                    "  renders   as stored ({}-bit); a window is optional",
+                    v.samples.scalar().bits()
+                );
+            } else {
+                println!("  renders   only with `window = [lo, hi]` in the scene's [volume] table");
+            }
+        }
+        Cmd::Convert {
+            input,
+            output,
+            window,
+            bits,
+            compress,
+        } => {
+            let v = precast::formats::load_path(&input)
+                .with_context(|| format!("reading {}", input.display()))?;
+            let v = match window {
+                Some(w) => {
+                    let pair = w
+                        .split_once(',')
+                        .and_then(|(a, b)| Some([a.trim().parse().ok()?, b.trim().parse().ok()?]))
+                        .with_context(|| {
+                            format!("--window must be LO,HI (two numbers), got '{w}'")
+                        })?;
+                    let vol = v.to_volume(Some(pair), bits)?;
+                    precast::formats::FileVolume::from_volume(&output, &vol)
+                }
+                None if bits.is_some() => bail!("--bits needs --window"),
+                None => v,
+            };
+            write_volume(&output, &v, compress)?;
+            println!("{} -> {}", input.display(), output.display());
+        }
         Cmd::Render {
             scene,
             out,

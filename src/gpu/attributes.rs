@@ -94,6 +94,21 @@ pub fn run(
         | vk::ImageUsageFlags::SAMPLED
         | vk::ImageUsageFlags::TRANSFER_SRC;
     let fmt = tau_sigma_format(format);
+    let voxels: u64 = dims.iter().map(|&d| u64::from(d)).product();
+    let texel = match format {
+        TexFormat::R8 => 1,
+        TexFormat::R16 => 2,
+        TexFormat::R32f => 4,
+    };
+    // tau + sigma, and (adaptive) the R8 attributes and the f32 D(c).
+    let need = voxels * (2 * texel + if full { 1 + 4 } else { 0 });
+    ctx.check_memory(
+        &format!(
+            "attribute textures for {}x{}x{} ({format:?} tau/sigma)",
+            dims[0], dims[1], dims[2]
+        ),
+        need,
+    )?;
     let tau = Image::new_3d(ctx, "voxel tau", dims, fmt, usage)?;
     let sigma = Image::new_3d(ctx, "voxel sigma", dims, fmt, usage)?;
     let attr_dims = if full { dims } else { [1, 1, 1] };

@@ -682,6 +682,15 @@ pub struct Context {
     physical_device: vk::PhysicalDevice,
     properties: vk::PhysicalDeviceProperties,
     max_allocation_size: u64,
+    /// Size of the largest DEVICE_LOCAL memory heap.
+    device_local_bytes: u64,
+    /// A smaller device-memory budget set with [`Context::limit_device_memory`].
+    budget_override: Mutex<Option<u64>>,
+    /// The pass during which the device was lost, if it was.
+    lost: Mutex<Option<String>>,
+    /// A fault to report from the next submission of a matching pass
+    /// ([`Context::inject_fault`]).
+    injected: Mutex<Option<(String, vk::Result)>>,
     timestamp_valid_bits: u32,
     device_name: String,
     driver: String,
@@ -761,6 +770,14 @@ impl Context {
             source,
         })?;
 
+        // SAFETY: pd belongs to this live instance.
+        let memory = unsafe { inst.instance.get_physical_device_memory_properties(pd) };
+        let device_local_bytes = memory.memory_heaps[..memory.memory_heap_count as usize]
+            .iter()
+            .filter(|h| h.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL))
+            .map(|h| h.size)
+            .max()
+            .unwrap_or(0);
         let ctx = Context {
             allocator: Mutex::new(Some(allocator)),
             orphans: Mutex::new(Vec::new()),
@@ -770,6 +787,10 @@ impl Context {
             physical_device: pd,
             properties: cand.properties,
             max_allocation_size: cand.max_allocation_size,
+            device_local_bytes,
+            budget_override: Mutex::new(None),
+            lost: Mutex::new(None),
+            injected: Mutex::new(None),
             timestamp_valid_bits: cand.timestamp_valid_bits,
             device_name: cand.info.name.clone(),
             driver: cand.info.driver.clone(),
@@ -940,6 +961,59 @@ impl Context {
             .map_or(0, |a| a.generate_report().total_allocated_bytes)
     }
 
+    /// Size of the largest device-local memory heap, or the smaller budget
+    /// set by [`Context::limit_device_memory`].
+    pub fn device_memory_budget(&self) -> u64 {
+        lock(&self.budget_override).unwrap_or(self.device_local_bytes)
+    }
+
+    /// Caps the device memory precast will plan to use (e.g. to leave room
+    /// for other applications; tests use it to exercise the refusal).
+    pub fn limit_device_memory(&self, bytes: u64) {
+        *lock(&self.budget_override) = Some(bytes.min(self.device_local_bytes));
+    }
+
+    /// Refuses, before anything is allocated, a request for `bytes` of device
+    /// memory (for `what`) that cannot fit next to what is already in use:
+    /// the error gives the numbers, so a too-large volume fails fast with a
+    /// message instead of an allocation failure half way through a pass.
+    pub fn check_memory(&self, what: &str, bytes: u64) -> GpuResult<()> {
+        check_budget(
+            what,
+            bytes,
+            self.allocated_bytes(),
+            self.device_memory_budget(),
+        )
+    }
+
+    /// Makes the next submission whose label starts with `pass` fail with
+    /// `result` as if `vkQueueSubmit` had returned it (nothing is submitted).
+    /// For testing the fault paths (device loss, out of memory), which real
+    /// drivers cannot be made to produce on demand.
+    #[doc(hidden)]
+    pub fn inject_fault(&self, pass: &str, result: vk::Result) {
+        *lock(&self.injected) = Some((pass.to_string(), result));
+    }
+
+    /// The pass during which the device was lost, if it was: after that no
+    /// work is submitted, and every pass fails with [`GpuError::DeviceLost`].
+    pub fn lost_during(&self) -> Option<String> {
+        lock(&self.lost).clone()
+    }
+
+    /// Records a loss (first pass wins) and returns the error for `label`.
+    fn device_lost(&self, label: &str) -> GpuError {
+        let mut lost = lock(&self.lost);
+        let first = lost.get_or_insert_with(|| label.to_string()).clone();
+        if first == label {
+            GpuError::DeviceLost(label.to_string())
+        } else {
+            GpuError::DeviceLost(format!(
+                "{label} (the device was lost earlier, during {first})"
+            ))
+        }
+    }
+
     /// Check a dispatch size against `maxComputeWorkGroupCount`.
     pub fn check_workgroups(&self, groups: [u32; 3]) -> GpuResult<()> {
         let max = self.properties.limits.max_compute_work_group_count;
@@ -959,6 +1033,20 @@ impl Context {
         label: &str,
         record: impl FnOnce(vk::CommandBuffer) -> GpuResult<()>,
     ) -> GpuResult<()> {
+        if self.lost_during().is_some() {
+            return Err(self.device_lost(label));
+        }
+        let injected = {
+            let mut slot = lock(&self.injected);
+            match slot.as_ref() {
+                Some((pass, r)) if label.starts_with(pass.as_str()) => {
+                    let r = *r;
+                    *slot = None;
+                    Some(r)
+                }
+                _ => None,
+            }
+        };
         let d = self.device();
         let pool_info = vk::CommandPoolCreateInfo::default()
             .flags(vk::CommandPoolCreateFlags::TRANSIENT)
@@ -1001,11 +1089,20 @@ impl Context {
             let _queue = lock(&self.queue_lock);
             // SAFETY: the queue is externally synchronised by queue_lock; cmd is
             // executable; the fence is unsignaled and not in use.
-            unsafe { d.queue_submit(self.queue, &[submit], sub.fence) }.map_err(|r| {
+            let submitted = match injected {
+                Some(r) => Err(r),
+                // SAFETY: as above.
+                None => unsafe { d.queue_submit(self.queue, &[submit], sub.fence) },
+            };
+            submitted.map_err(|r| {
                 if r == vk::Result::ERROR_DEVICE_LOST {
-                    GpuError::DeviceLost(label.to_string())
+                    self.device_lost(label)
                 } else {
-                    vk_error("vkQueueSubmit", r)
+                    GpuError::Pass {
+                        pass: label.to_string(),
+                        call: "vkQueueSubmit",
+                        result: r,
+                    }
                 }
             })?;
         }
@@ -1025,8 +1122,14 @@ impl Context {
                 sub.pending = false;
                 Err(GpuError::Timeout(label.to_string()))
             }
-            Err(vk::Result::ERROR_DEVICE_LOST) => Err(GpuError::DeviceLost(label.to_string())),
-            Err(e) => Err(vk_error("vkWaitForFences", e)),
+            // The work may count as pending: the pool and fence are orphaned
+            // and destroyed after vkDeviceWaitIdle when the context drops.
+            Err(vk::Result::ERROR_DEVICE_LOST) => Err(self.device_lost(label)),
+            Err(e) => Err(GpuError::Pass {
+                pass: label.to_string(),
+                call: "vkWaitForFences",
+                result: e,
+            }),
         }
     }
 }
@@ -1079,9 +1182,42 @@ impl Drop for Context {
     }
 }
 
+/// The budget rule of [`Context::check_memory`], separate so that it can be
+/// tested with any numbers.
+pub fn check_budget(what: &str, bytes: u64, in_use: u64, budget: u64) -> GpuResult<()> {
+    if in_use.saturating_add(bytes) <= budget {
+        return Ok(());
+    }
+    let mib = |b: u64| b as f64 / MIB as f64;
+    Err(GpuError::Limit {
+        what: what.to_string(),
+        detail: format!(
+            "it needs {:.1} MiB of device memory, {:.1} MiB are in use and the \
+             device-local budget is {:.1} MiB",
+            mib(bytes),
+            mib(in_use),
+            mib(budget)
+        ),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn budget_rule() {
+        assert!(check_budget("x", 10, 20, 30).is_ok());
+        let e = check_budget("volume 512x512x512", 3 * MIB, MIB, 3 * MIB)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(
+            e,
+            "volume 512x512x512 exceeds device limit: it needs 3.0 MiB of device memory, \
+             1.0 MiB are in use and the device-local budget is 3.0 MiB"
+        );
+        assert!(check_budget("x", u64::MAX, 1, u64::MAX).is_err());
+    }
 
     fn cand(index: usize, name: &str, rank: u32, usable: bool) -> Candidate {
         Candidate {

@@ -32,6 +32,13 @@ pub enum GpuError {
     },
     #[error("{what} exceeds device limit: {detail}")]
     Limit { what: String, detail: String },
+    /// A Vulkan call of a pass (submission, wait) failed, e.g. out of memory.
+    #[error("{pass}: {call} failed: {result}")]
+    Pass {
+        pass: String,
+        call: &'static str,
+        result: vk::Result,
+    },
     #[error("GPU work '{0}' timed out")]
     Timeout(String),
     #[error("device lost during {0}")]

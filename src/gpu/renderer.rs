@@ -102,6 +102,16 @@ impl GpuRenderer {
                 detail: format!("maxImageDimension3D is {max3d}"),
             });
         }
+        let dims = format!(
+            "volume {}x{}x{} ({}-bit)",
+            volume.dims[0], volume.dims[1], volume.dims[2], volume.bits
+        );
+        let voxels = volume.voxel_count();
+        let volume_bytes = voxels * u64::from(volume.bits / 8);
+        // The smallest set a render needs beside the volume: R8 tau and sigma
+        // and the R8 attribute image (1 B/voxel each); larger tau/sigma
+        // formats are checked again when their textures are made.
+        ctx.check_memory(&dims, volume_bytes + 3 * voxels)?;
         let words = upload_buffer(
             ctx,
             "volume",

@@ -1,0 +1,167 @@
+#!/usr/bin/env python3
+"""Regenerates the malformed-input corpus of tests/corpus.rs.
+
+Run from the crate root after `cargo build --release` (the DICOM cases are
+made from a valid series written by `precast convert`, then damaged):
+
+    python3 tests/corpus/make_corpus.py
+
+Each case is one file or folder in tests/corpus/cases/ and one line of
+EXPECTED.tsv: its name, then the text its error message must contain.
+"""
+import gzip, os, shutil, struct, subprocess, zlib
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+CASES = os.path.join(HERE, "cases")
+SUPPORT = os.path.join(HERE, "support")
+ROOT = os.path.dirname(os.path.dirname(HERE))
+PRECAST = os.path.join(ROOT, "target", "release", "precast")
+expected = []
+
+
+def case(name, data, needle):
+    with open(os.path.join(CASES, name), "wb") as f:
+        f.write(data if isinstance(data, bytes) else data.encode())
+    expected.append((name, needle))
+
+
+shutil.rmtree(CASES, ignore_errors=True)
+shutil.rmtree(SUPPORT, ignore_errors=True)
+os.makedirs(CASES)
+os.makedirs(SUPPORT)
+
+# ---------------------------------------------------------------- MetaImage
+def mha(lines, data=b"\x07" * 24):
+    return ("\n".join(lines) + "\n").encode() + data
+
+GOOD = ["ObjectType = Image", "NDims = 3", "DimSize = 4 3 2",
+        "ElementSpacing = 1 1 1", "ElementType = MET_UCHAR"]
+LOCAL = "ElementDataFile = LOCAL"
+def swap(lines, key, line):
+    return [line if l.startswith(key) else l for l in lines]
+
+case("mhd_truncated.mha", mha(GOOD + [LOCAL], b"\x07" * 10), "truncated")
+case("mhd_too_long.mha", mha(GOOD + [LOCAL], b"\x07" * 30), "longer than expected")
+case("mhd_overflow.mha", mha(swap(GOOD, "DimSize", "DimSize = 100000 100000 100000") + [LOCAL]), "exceed")
+case("mhd_zero_spacing.mha", mha(swap(GOOD, "ElementSpacing", "ElementSpacing = 1 0 1") + [LOCAL]), "> 0")
+case("mhd_negative_spacing.mha", mha(swap(GOOD, "ElementSpacing", "ElementSpacing = 1 1 -2") + [LOCAL]), "> 0")
+case("mhd_unknown_type.mha", mha(swap(GOOD, "ElementType", "ElementType = MET_DOUBLE") + [LOCAL]), "unsupported element type MET_DOUBLE")
+case("mhd_bad_zlib.mha", mha(GOOD + ["CompressedData = True", LOCAL], b"not a zlib stream at all"), "zlib stream is corrupt")
+case("mhd_short_zlib.mha", mha(GOOD + ["CompressedData = True", LOCAL], zlib.compress(b"\x07" * 20)), "zlib data is truncated")
+case("mhd_non_utf8.mha", mha(GOOD + ["Comment = caf\xe9".encode("latin-1").decode("latin-1"), LOCAL]).replace("caf\u00e9".encode(), b"caf\xe9"), "not valid UTF-8")
+case("mhd_ndims2.mha", mha(swap(GOOD, "NDims", "NDims = 2") + [LOCAL]), "only 3-D")
+case("mhd_missing_data.mhd", mha(GOOD + ["ElementDataFile = nothere.raw"], b""), "nothere.raw")
+case("mhd_list.mhd", mha(GOOD + ["ElementDataFile = LIST"], b""), "multi-file")
+case("mhd_no_datafile.mha", mha(GOOD, b""), "missing ElementDataFile")
+
+# --------------------------------------------------------------------- NRRD
+def nrrd(fields, data=b"\x07" * 24, magic="NRRD0004"):
+    return (magic + "\n" + "\n".join(fields) + "\n\n").encode() + data
+
+NGOOD = ["type: uint8", "dimension: 3", "sizes: 4 3 2", "spacings: 1 1 1", "encoding: raw"]
+case("nrrd_truncated.nrrd", nrrd(NGOOD, b"\x07" * 5), "truncated")
+case("nrrd_bad_magic.nrrd", nrrd(NGOOD, magic="NRRX0004"), "magic")
+case("nrrd_overflow.nrrd", nrrd(swap(NGOOD, "sizes", "sizes: 4000000000 4000000000 4000000000")), "exceed")
+case("nrrd_zero_spacing.nrrd", nrrd(swap(NGOOD, "spacings", "spacings: 1 0 1")), "> 0")
+case("nrrd_unknown_encoding.nrrd", nrrd(swap(NGOOD, "encoding", "encoding: zstd")), "unknown encoding zstd")
+case("nrrd_bad_gzip.nrrd", nrrd(swap(NGOOD, "encoding", "encoding: gzip"), b"\x1f\x8b\x08\x00garbage!"), "gzip stream is corrupt")
+case("nrrd_no_endian.nrrd", nrrd(swap(NGOOD, "type", "type: uint16"), b"\x07" * 48), "missing 'endian'")
+case("nrrd_non_utf8.nrrd", nrrd(NGOOD + ["content: \xff\xfe"]).replace("\xff\xfe".encode(), b"\xff\xfe"), "UTF-8")
+case("nrrd_dimension4.nrrd", nrrd(swap(NGOOD, "dimension", "dimension: 4")), "only 3-D")
+case("nrrd_type_double.nrrd", nrrd(swap(NGOOD, "type", "type: double")), "unsupported NRRD type double")
+
+# -------------------------------------------------------------------- NIfTI
+def nii(dim=(3, 4, 3, 2, 1, 1, 1, 1), datatype=2, bitpix=8, pixdim=(1, 1, 1, 1, 1, 1, 1, 1),
+        vox_offset=352.0, magic=b"n+1\0", sizeof=348, data=b"\x07" * 24):
+    h = bytearray(352)
+    struct.pack_into("<i", h, 0, sizeof)
+    struct.pack_into("<8h", h, 40, *dim)
+    struct.pack_into("<h", h, 70, datatype)
+    struct.pack_into("<h", h, 72, bitpix)
+    struct.pack_into("<8f", h, 76, *pixdim)
+    struct.pack_into("<f", h, 108, vox_offset)
+    h[344:348] = magic
+    return bytes(h) + data
+
+case("nifti_short_header.nii", nii()[:100], "shorter than the 348-byte")
+case("nifti_bad_sizeof.nii", nii(sizeof=1234), "sizeof_hdr")
+case("nifti_bad_magic.nii", nii(magic=b"xyz\0"), "bad magic")
+case("nifti_truncated.nii", nii(data=b"\x07" * 3), "truncated")
+case("nifti_bad_gzip.nii.gz", b"\x1f\x8b\x08\x00" + b"\x00" * 40, "gzip stream is corrupt")
+case("nifti_zero_pixdim.nii", nii(pixdim=(1, 1, 0, 1, 1, 1, 1, 1)), "pixdim[2]")
+case("nifti_float64.nii", nii(datatype=64, bitpix=64), "unsupported NIfTI datatype 64")
+case("nifti_negative_dim.nii", nii(dim=(3, 4, -3, 2, 1, 1, 1, 1)), "dim[2] = -3")
+
+# -------------------------------------------------------------------- DICOM
+series = os.path.join(SUPPORT, "series5")
+small = os.path.join(SUPPORT, "small_i16.nrrd")
+with open(small, "wb") as f:
+    f.write(nrrd(["type: int16", "dimension: 3", "sizes: 4 3 5", "spacings: 0.5 0.5 2",
+                  "endian: little", "encoding: raw"], struct.pack("<60h", *range(-30, 30))))
+subprocess.run([PRECAST, "convert", small, series + "/"], check=True, stdout=subprocess.DEVNULL)
+slices = sorted(os.listdir(series))
+
+def dicom_case(name, keep, needle, extra=None):
+    d = os.path.join(CASES, name)
+    os.makedirs(d)
+    for s in keep:
+        shutil.copy(os.path.join(series, s), d)
+    if extra:
+        extra(d)
+    expected.append((name, needle))
+
+dicom_case("dicom_missing_slice", slices[:2] + slices[3:], "missing slice(s)")
+dicom_case("dicom_duplicate_slice", slices,
+           "duplicate slice", lambda d: shutil.copy(os.path.join(series, slices[1]), os.path.join(d, "copy.dcm")))
+dicom_case("dicom_not_dicom", [], "not a readable DICOM file",
+           lambda d: open(os.path.join(d, "readme.txt"), "w").write("not an image\n"))
+def truncate(d):
+    p = os.path.join(d, slices[1])
+    b = open(p, "rb").read()
+    open(p, "wb").write(b[: len(b) // 2])
+dicom_case("dicom_truncated_slice", slices, slices[1], truncate)
+dicom_case("dicom_empty", [], "no DICOM files",
+           lambda d: open(os.path.join(d, ".gitkeep"), "w").close())
+
+# ------------------------------------------------------------------- scenes
+CAM = """[camera]
+projection = "orthographic"
+eye = [0.0, 0.0, 100.0]
+up = [0.0, 1.0, 0.0]
+height = 40.0
+"""
+ISO = """[[iso]]
+value = 100.0
+opacity = 1.0
+thickness = 1.0
+"""
+ML = """[volume]
+kind = "marschner-lobb"
+size = 8
+bits = 8
+"""
+case("scene_wrong_type.toml", ML + CAM + ISO + "[render]\nwidth = \"big\"\n", "invalid type")
+case("scene_unknown_key.toml", ML + CAM + ISO + "[render]\nwidht = 64\n", "unknown field `widht`")
+case("scene_missing_camera.toml", ML + ISO, "missing field `camera`")
+case("scene_nan_eb.toml", ML + CAM + ISO + "[render]\neb = nan\n", "E_b")
+case("scene_huge_volume.toml", ML.replace("size = 8", "size = 100000") + CAM + ISO, "exceed")
+case("scene_bad_toml.toml", "[volume\nkind = 1\n", "TOML parse error")
+case("scene_not_utf8.toml", b"description = \"\xff\"\n", "not UTF-8")
+case("scene_missing_file.toml", '[volume]\nkind = "file"\npath = "../support/gone.mhd"\n' + CAM + ISO, "gone.mhd")
+case("scene_signed_no_window.toml", '[volume]\nkind = "file"\npath = "../support/small_i16.nrrd"\n' + CAM + ISO,
+     "i16 voxels need an explicit value window")
+case("scene_raw_length.toml", '[volume]\nkind = "raw"\npath = "../support/small_i16.nrrd"\ndims = [4, 3, 5]\ntype = "u16"\n' + CAM + ISO,
+     "longer than expected")
+case("scene_bad_window.toml", '[volume]\nkind = "file"\npath = "../support/small_i16.nrrd"\nwindow = [5.0, 1.0]\n' + CAM + ISO,
+     "hi > lo")
+case("scene_zero_size.toml", ML + CAM + ISO + "[render]\nwidth = 0\n", "image size must be 1..=16384")
+with open(os.path.join(SUPPORT, "nan_f32.nii"), "wb") as f:
+    f.write(nii(datatype=16, bitpix=32, data=struct.pack("<24f", *([1.0] * 23 + [float("nan")]))))
+case("scene_nan_voxels.toml", '[volume]\nkind = "file"\npath = "../support/nan_f32.nii"\nwindow = [0.0, 2.0]\n' + CAM + ISO,
+     "voxel 23 is NaN")
+
+with open(os.path.join(HERE, "EXPECTED.tsv"), "w") as f:
+    f.write("# case\ttext its error must contain (generated by make_corpus.py)\n")
+    for name, needle in expected:
+        f.write(f"{name}\t{needle}\n")
+print(f"{len(expected)} cases")

@@ -14,6 +14,9 @@ pub enum Error {
     Gpu(#[from] GpuError),
     #[error("scene {}: {msg}", path.display())]
     Scene { path: PathBuf, msg: String },
+    /// The viewer's window or event loop (no display, window creation...).
+    #[error("window: {0}")]
+    Window(String),
     #[error("invalid render option: {0}")]
     Options(String),
     #[error("image {}: {msg}", path.display())]

@@ -28,6 +28,7 @@ pub mod plot;
 pub mod render;
 pub mod scene;
 pub mod transfer;
+pub mod viewer;
 pub mod volume;
 
 pub use params::layout;

@@ -143,6 +143,35 @@ enum Cmd {
         #[arg(long)]
         compress: bool,
     },
+    /// Walk through a scene in a window (X11 or Wayland). Keys: press H in
+    /// the window, or see README.md.
+    View {
+        scene: PathBuf,
+        #[command(flatten)]
+        args: RenderArgs,
+        /// Scripted: render this many frames of the scene's camera path, then exit.
+        #[arg(long)]
+        frames: Option<u32>,
+        /// Scripted: save the last frame (without the overlay) as PNG.
+        #[arg(long)]
+        screenshot: Option<PathBuf>,
+        /// Scripted: orbit this many degrees over the frames, ending at the
+        /// scene's camera.
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        orbit: f64,
+        /// Scripted: after frame K, resize the window to WxH (K:WxH).
+        #[arg(long)]
+        resize: Option<String>,
+        /// Present without waiting for vertical blank (MAILBOX/IMMEDIATE).
+        #[arg(long)]
+        no_vsync: bool,
+        /// Render every frame at full resolution, also while moving.
+        #[arg(long)]
+        no_progressive: bool,
+        /// Print a JSON report at exit.
+        #[arg(long)]
+        json: bool,
+    },
     /// Shader benchmarks (GPU times, samples/s, ratios).
     Bench {
         /// Print JSON instead of a table.
@@ -257,6 +286,66 @@ fn write_volume(out: &Path, v: &precast::formats::FileVolume, compress: bool) ->
 
 fn run(cli: Cli) -> Result<()> {
     match cli.cmd {
+        Cmd::View {
+            scene,
+            args,
+            frames,
+            screenshot,
+            orbit,
+            resize,
+            no_vsync,
+            no_progressive,
+            json,
+        } => {
+            let sc = load_scene(&scene)?;
+            let opts = options(&sc, &args)?;
+            if !orbit.is_finite() {
+                bail!("--orbit must be a finite number of degrees, got {orbit}");
+            }
+            if frames == Some(0) {
+                bail!("--frames must be at least 1");
+            }
+            if screenshot.is_some() && frames.is_none() {
+                bail!("--screenshot needs --frames (interactively, press P)");
+            }
+            let resize = match resize {
+                None => None,
+                Some(r) => {
+                    let (k, s) = r
+                        .split_once(':')
+                        .with_context(|| format!("--resize must look like 3:320x200, got '{r}'"))?;
+                    let k: u32 = k
+                        .trim()
+                        .parse()
+                        .with_context(|| format!("--resize frame '{k}' is not a whole number"))?;
+                    let (w, h) = parse_size(s)?;
+                    Some((k, [w, h]))
+                }
+            };
+            let report = precast::viewer::run(precast::viewer::ViewerOptions {
+                scene,
+                size: [opts.width, opts.height],
+                frames,
+                screenshot,
+                orbit,
+                resize,
+                vsync: !no_vsync,
+                progressive: !no_progressive,
+                device: args.device.clone(),
+                validate: args.validate,
+                render: opts,
+            })?;
+            if json {
+                println!("{}", serde_json::to_string(&report)?);
+            }
+            if report.validation_errors > 0 {
+                bail!(
+                    "{} Vulkan validation error(s):\n{}",
+                    report.validation_errors,
+                    report.validation_messages.join("\n")
+                );
+            }
+        }
         Cmd::Inspect { volume } => {
             let v = precast::formats::load_path(&volume)
                 .with_context(|| format!("reading {}", volume.display()))?;

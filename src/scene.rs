@@ -279,6 +279,11 @@ fn unit(v: [f64; 3], name: &str) -> std::result::Result<DVec3, String> {
             "{name} must be a finite non-zero vector, got {v:?}"
         ));
     }
+    // A vector already of unit length is kept bit for bit, so that a
+    // saved view (`with_view`) loads back exactly.
+    if (v.length() - 1.0).abs() < 1e-12 {
+        return Ok(v);
+    }
     Ok(v.normalize())
 }
 
@@ -357,5 +362,98 @@ fn load_volume(spec: VolumeSpec, base: &Path) -> Result<Volume> {
             v
         }
         VolumeSpec::Constant { dims, bits, value } => volume::constant(dims, bits, value)?,
+    })
+}
+
+/// The text of a scene file that reproduces an interactive view: `original`
+/// (the scene's own text, so the volume, comments-free, stays as written)
+/// with `[camera]`, `[[iso]]`, `[shading]` (the view vector made explicit,
+/// since its default follows the camera), `[[light]]` and the `[render]`
+/// options replaced by `camera`, `transfer` and `render`. Loading the result
+/// renders the same image headless as the viewer showed (tested).
+pub fn with_view(
+    original: &str,
+    label: &Path,
+    camera: &Camera,
+    transfer: &Transfer,
+    render: &RenderOptions,
+) -> Result<String> {
+    use toml::{Table, Value};
+    let mut doc: Table = original
+        .parse()
+        .map_err(|e: toml::de::Error| Error::Scene {
+            path: label.to_path_buf(),
+            msg: e.to_string(),
+        })?;
+    let v3 = |v: DVec3| Value::Array(vec![v.x.into(), v.y.into(), v.z.into()]);
+    let mut cam = Table::new();
+    match camera.projection {
+        Projection::Orthographic { height } => {
+            cam.insert("projection".into(), "orthographic".into());
+            cam.insert("height".into(), height.into());
+        }
+        Projection::Perspective { fov_y } => {
+            cam.insert("projection".into(), "perspective".into());
+            cam.insert("fov".into(), fov_y.into());
+        }
+    }
+    cam.insert("eye".into(), v3(camera.eye));
+    cam.insert("target".into(), v3(camera.target));
+    cam.insert("up".into(), v3(camera.up));
+    doc.insert("camera".into(), Value::Table(cam));
+    let iso = transfer
+        .surfaces
+        .iter()
+        .map(|s| {
+            let mut t = Table::new();
+            t.insert("value".into(), s.value.into());
+            t.insert("opacity".into(), s.opacity.into());
+            t.insert("thickness".into(), s.thickness.into());
+            Value::Table(t)
+        })
+        .collect();
+    doc.insert("iso".into(), Value::Array(iso));
+    let sh = &transfer.shading;
+    let mut shading = Table::new();
+    shading.insert("ambient".into(), sh.ambient.into());
+    shading.insert("diffuse".into(), sh.diffuse.into());
+    shading.insert("specular".into(), sh.specular.into());
+    shading.insert("shininess".into(), sh.shininess.into());
+    shading.insert("view".into(), v3(sh.view));
+    doc.insert("shading".into(), Value::Table(shading));
+    let lights = sh
+        .lights
+        .iter()
+        .map(|l| {
+            let mut t = Table::new();
+            t.insert("direction".into(), v3(l.direction));
+            t.insert("intensity".into(), l.intensity.into());
+            Value::Table(t)
+        })
+        .collect();
+    doc.insert("light".into(), Value::Array(lights));
+    let method = match render.method {
+        Method::Rsc => "rsc",
+        Method::Scr => "scr",
+        Method::Adaptive => "adaptive",
+    };
+    let format = match render.tau_sigma_format {
+        TexFormat::R8 => "r8",
+        TexFormat::R16 => "r16",
+        TexFormat::R32f => "r32f",
+    };
+    let mut r = Table::new();
+    r.insert("width".into(), i64::from(render.width).into());
+    r.insert("height".into(), i64::from(render.height).into());
+    r.insert("method".into(), method.into());
+    r.insert("step".into(), render.step.into());
+    r.insert("eb".into(), render.eb.into());
+    r.insert("bits".into(), i64::from(render.bits).into());
+    r.insert("tau_sigma_format".into(), format.into());
+    r.insert("rmf_tolerance".into(), render.rmf_tolerance.into());
+    doc.insert("render".into(), Value::Table(r));
+    toml::to_string(&doc).map_err(|e| Error::Scene {
+        path: label.to_path_buf(),
+        msg: format!("cannot write the view: {e}"),
     })
 }

@@ -440,6 +440,7 @@ fn volume_exceeds_device_3d_limit() {
     let ctx = precast::gpu::Context::new(&precast::gpu::ContextOptions {
         device: None,
         validation: false,
+        window: None,
     })
     .expect("a Vulkan device (lavapipe) is needed for this test");
     let limit = ctx.limits().max_image_dimension3_d;

@@ -21,6 +21,7 @@ fn own_context() -> Arc<Context> {
     Context::new(&ContextOptions {
         device: None,
         validation: true,
+        window: None,
     })
     .expect("no Vulkan device with validation (is lavapipe installed?)")
 }

@@ -44,6 +44,19 @@ pub struct ContextOptions {
     pub device: Option<String>,
     /// Enable `VK_LAYER_KHRONOS_validation` plus a debug-utils messenger.
     pub validation: bool,
+    /// Present to this window: the instance gets the platform's surface
+    /// extensions, the context owns a `VkSurfaceKHR` for it, only devices
+    /// whose compute queue family can present to it are usable, and the
+    /// device gets `VK_KHR_swapchain`. `None` (the default) is headless.
+    pub window: Option<WindowHandles>,
+}
+
+/// The raw handles of a window to present to (from `raw-window-handle`).
+/// The window must outlive the [`Context`] made with it.
+#[derive(Clone, Copy, Debug)]
+pub struct WindowHandles {
+    pub display: raw_window_handle::RawDisplayHandle,
+    pub window: raw_window_handle::RawWindowHandle,
 }
 
 impl ContextOptions {
@@ -58,7 +71,11 @@ impl ContextOptions {
                 )
             })
             .unwrap_or(false);
-        ContextOptions { device, validation }
+        ContextOptions {
+            device,
+            validation,
+            window: None,
+        }
     }
 }
 
@@ -213,9 +230,12 @@ unsafe extern "system" fn debug_messenger_callback(
     vk::FALSE
 }
 
-/// Owns the loader entry, the instance and the debug messenger.
+/// Owns the loader entry, the instance, the debug messenger and the surface.
 struct InstanceOwner {
     instance: ash::Instance,
+    /// The window surface and its loader (`VK_NULL_HANDLE` when headless).
+    surface: vk::SurfaceKHR,
+    surface_loader: Option<ash::khr::surface::Instance>,
     debug_utils: Option<ash::ext::debug_utils::Instance>,
     messenger: vk::DebugUtilsMessengerEXT,
     /// API version requested for the instance (caps the usable device version).
@@ -228,6 +248,13 @@ struct InstanceOwner {
 
 impl Drop for InstanceOwner {
     fn drop(&mut self) {
+        if let Some(sl) = &self.surface_loader {
+            if self.surface != vk::SurfaceKHR::null() {
+                // SAFETY: the surface was created from this instance; the device
+                // and its swapchains are destroyed (DeviceOwner drops first).
+                unsafe { sl.destroy_surface(self.surface, None) };
+            }
+        }
         if let Some(du) = &self.debug_utils {
             if self.messenger != vk::DebugUtilsMessengerEXT::null() {
                 // SAFETY: the messenger was created from this instance and is
@@ -261,7 +288,7 @@ fn has_extension(list: &[vk::ExtensionProperties], name: &CStr) -> bool {
         .any(|e| e.extension_name_as_c_str().is_ok_and(|n| n == name))
 }
 
-fn create_instance(validation: bool) -> GpuResult<InstanceOwner> {
+fn create_instance(validation: bool, window: Option<&WindowHandles>) -> GpuResult<InstanceOwner> {
     // SAFETY: loading the Vulkan loader library runs its initialisers; the
     // returned Entry keeps it loaded for as long as any function pointer is used.
     let entry = unsafe { ash::Entry::load() }.map_err(|e| GpuError::Loader(e.to_string()))?;
@@ -294,6 +321,21 @@ fn create_instance(validation: bool) -> GpuResult<InstanceOwner> {
         flags |= vk::InstanceCreateFlags::ENUMERATE_PORTABILITY_KHR;
     }
 
+    if let Some(w) = window {
+        let needed = ash_window::enumerate_required_extensions(w.display)
+            .vk("ash_window::enumerate_required_extensions")?;
+        for &name in needed {
+            // SAFETY: ash-window returns pointers to static NUL-terminated names.
+            let cname = unsafe { CStr::from_ptr(name) };
+            if !has_extension(&global_exts, cname) {
+                return Err(GpuError::Usage(format!(
+                    "cannot present to the window: instance extension {} is not available",
+                    cname.to_string_lossy()
+                )));
+            }
+            extensions.push(name);
+        }
+    }
     let mut use_debug_utils = has_extension(&global_exts, ash::ext::debug_utils::NAME);
     let mut sync_validation = false;
     if validation {
@@ -368,6 +410,8 @@ fn create_instance(validation: bool) -> GpuResult<InstanceOwner> {
 
     let mut owner = InstanceOwner {
         instance,
+        surface: vk::SurfaceKHR::null(),
+        surface_loader: None,
         debug_utils: None,
         messenger: vk::DebugUtilsMessengerEXT::null(),
         api_version,
@@ -384,6 +428,19 @@ fn create_instance(validation: bool) -> GpuResult<InstanceOwner> {
                 .vk("vkCreateDebugUtilsMessengerEXT")?;
         }
         owner.debug_utils = Some(du);
+    }
+    if let Some(w) = window {
+        // SAFETY: the handles come from a live window that outlives the
+        // context (a documented requirement of `ContextOptions::window`), and
+        // the instance has the extensions ash-window asked for.
+        owner.surface = unsafe {
+            ash_window::create_surface(&owner.entry, &owner.instance, w.display, w.window, None)
+        }
+        .vk("vkCreate*SurfaceKHR")?;
+        owner.surface_loader = Some(ash::khr::surface::Instance::new(
+            &owner.entry,
+            &owner.instance,
+        ));
     }
     Ok(owner)
 }
@@ -702,8 +759,32 @@ pub struct Context {
 impl Context {
     /// Load Vulkan, pick a device per `opts`, create the device, queue and allocator.
     pub fn new(opts: &ContextOptions) -> GpuResult<Arc<Context>> {
-        let inst = create_instance(opts.validation)?;
-        let candidates = evaluate_all(&inst)?;
+        let inst = create_instance(opts.validation, opts.window.as_ref())?;
+        let mut candidates = evaluate_all(&inst)?;
+        if let Some(sl) = &inst.surface_loader {
+            for c in candidates.iter_mut().filter(|c| c.info.usable) {
+                // SAFETY: live physical device, family index from its list, live surface.
+                let present = unsafe {
+                    sl.get_physical_device_surface_support(
+                        c.physical_device,
+                        c.queue_family,
+                        inst.surface,
+                    )
+                }
+                .unwrap_or(false);
+                let reason = if !present {
+                    Some("its compute queue family cannot present to the window")
+                } else if !has_extension(&c.extensions, ash::khr::swapchain::NAME) {
+                    Some("it lacks VK_KHR_swapchain")
+                } else {
+                    None
+                };
+                if let Some(r) = reason {
+                    c.info.usable = false;
+                    c.info.reason = Some(r.to_string());
+                }
+            }
+        }
         let chosen = select(&candidates, opts.device.as_deref())?;
         let Some(cand) = candidates.iter().find(|c| c.info.index == chosen) else {
             return Err(GpuError::NoDevice(device_lines(
@@ -729,6 +810,9 @@ impl Context {
         // Required by the spec whenever a (portability) device advertises it.
         if has_extension(&cand.extensions, ash::khr::portability_subset::NAME) {
             device_exts.push(ash::khr::portability_subset::NAME.as_ptr());
+        }
+        if inst.surface_loader.is_some() {
+            device_exts.push(ash::khr::swapchain::NAME.as_ptr());
         }
         let priorities = [1.0f32];
         let queue_infos = [vk::DeviceQueueCreateInfo::default()
@@ -803,9 +887,23 @@ impl Context {
         Ok(Arc::new(ctx))
     }
 
+    /// The window surface and its instance-level loader (windowed contexts).
+    pub fn surface(&self) -> Option<(vk::SurfaceKHR, &ash::khr::surface::Instance)> {
+        self.inst
+            .surface_loader
+            .as_ref()
+            .map(|l| (self.inst.surface, l))
+    }
+
+    /// The queue every pass (and presentation) is submitted to, with the
+    /// lock that serialises access to it.
+    pub fn queue(&self) -> (vk::Queue, &Mutex<()>) {
+        (self.queue, &self.queue_lock)
+    }
+
     /// Every physical device with its usability verdict (for `precast info`).
     pub fn list_devices() -> GpuResult<Vec<DeviceInfo>> {
-        let inst = create_instance(false)?;
+        let inst = create_instance(false, None)?;
         Ok(evaluate_all(&inst)?.into_iter().map(|c| c.info).collect())
     }
 

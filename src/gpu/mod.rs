@@ -3,7 +3,8 @@
 //! (`timer`), and one module per pass: `attributes` (the pre-pass) and
 //! `raycast` (the constant-step and adaptive ray casters). `renderer` ties
 //! them into `GpuRenderer`, which owns the uploaded volume and caches the
-//! attribute textures across camera moves.
+//! attribute textures across camera moves. `swapchain` presents frames to
+//! a window for the viewer (the only module that needs a surface).
 
 pub mod attributes;
 pub mod buffer;
@@ -13,9 +14,10 @@ pub mod image;
 pub mod pipeline;
 pub mod raycast;
 pub mod renderer;
+pub mod swapchain;
 pub mod timer;
 
-pub use context::{Context, ContextOptions};
+pub use context::{Context, ContextOptions, WindowHandles};
 pub use error::GpuError;
 pub use renderer::GpuRenderer;
 

@@ -19,6 +19,7 @@ pub fn ctx() -> Arc<Context> {
         Context::new(&ContextOptions {
             device: None,
             validation: true,
+            window: None,
         })
         .unwrap_or_else(|e| {
             panic!("no Vulkan device with validation (is lavapipe installed?): {e}")

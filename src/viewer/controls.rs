@@ -1,0 +1,214 @@
+//! Camera manipulation of the viewer, as pure functions on [`Camera`] so
+//! they are testable without a window: orbit (turntable about the scene's
+//! up axis and the camera's right axis, around the target), pan (eye and
+//! target together in the image plane), zoom (towards the target; the
+//! orthographic view height scales with it), fly (eye and target together
+//! along the view, which may enter the volume), look (turn the view about
+//! the eye), and the six axis views.
+
+use glam::{DMat3, DVec3};
+
+use crate::camera::{Camera, Projection};
+
+/// Rotates the eye about `target`: `yaw` radians about `world_up`, then
+/// `pitch` about the camera's right axis, stopping 1 degree short of the
+/// poles so the view never becomes parallel to `world_up`.
+pub fn orbit(c: &Camera, world_up: DVec3, yaw: f64, pitch: f64) -> Camera {
+    let up = world_up.normalize();
+    let offset = c.eye - c.target;
+    let r = offset.length();
+    let turned = DMat3::from_axis_angle(up, yaw) * offset;
+    let right = turned.cross(up).normalize_or_zero();
+    let limit = 89f64.to_radians();
+    let elevation = (turned.normalize().dot(up)).clamp(-1.0, 1.0).asin();
+    let new_elevation = (elevation + pitch).clamp(-limit, limit);
+    let tilted = if right == DVec3::ZERO {
+        turned
+    } else {
+        DMat3::from_axis_angle(right, new_elevation - elevation) * turned
+    };
+    Camera {
+        eye: c.target + tilted.normalize() * r,
+        up,
+        ..*c
+    }
+}
+
+/// Moves eye and target by `dx`, `dy` in units of the view height (the
+/// orthographic height, or for perspective the height of the view at the
+/// target's distance), so a drag across the window pans by one view.
+pub fn pan(c: &Camera, dx: f64, dy: f64) -> Camera {
+    let b = c.basis();
+    let h = view_height(c);
+    let d = (b.right * -dx + b.up * dy) * h;
+    Camera {
+        eye: c.eye + d,
+        target: c.target + d,
+        ..*c
+    }
+}
+
+/// World height of the view at the target.
+pub fn view_height(c: &Camera) -> f64 {
+    match c.projection {
+        Projection::Orthographic { height } => height,
+        Projection::Perspective { fov_y } => {
+            2.0 * (c.target - c.eye).length() * (0.5 * fov_y.to_radians()).tan()
+        }
+    }
+}
+
+/// Scales the eye's distance to the target by `factor` (> 0; < 1 zooms
+/// in), and an orthographic view height with it. The distance stays at
+/// least 1e-3 so the view direction stays defined.
+pub fn zoom(c: &Camera, factor: f64) -> Camera {
+    let f = if factor.is_finite() && factor > 0.0 {
+        factor
+    } else {
+        1.0
+    };
+    let offset = c.eye - c.target;
+    let len = offset.length();
+    let new_len = (len * f).max(1e-3);
+    let projection = match c.projection {
+        Projection::Orthographic { height } => Projection::Orthographic {
+            height: height * new_len / len,
+        },
+        p => p,
+    };
+    Camera {
+        eye: c.target + offset * (new_len / len),
+        projection,
+        ..*c
+    }
+}
+
+/// Moves eye and target together: `forward` along the view, `right` and
+/// `up` along the image axes (world units).
+pub fn fly(c: &Camera, forward: f64, right: f64, up: f64) -> Camera {
+    let b = c.basis();
+    let d = b.forward * forward + b.right * right + b.up * up;
+    Camera {
+        eye: c.eye + d,
+        target: c.target + d,
+        ..*c
+    }
+}
+
+/// Turns the view about the eye (mouse look): `yaw` about `world_up`,
+/// `pitch` about the right axis, keeping the target's distance.
+pub fn look(c: &Camera, world_up: DVec3, yaw: f64, pitch: f64) -> Camera {
+    // Looking is orbiting the target about the eye.
+    let swapped = Camera {
+        eye: c.target,
+        target: c.eye,
+        ..*c
+    };
+    let o = orbit(&swapped, world_up, yaw, -pitch);
+    Camera {
+        eye: c.eye,
+        target: o.eye,
+        up: o.up,
+        ..*c
+    }
+}
+
+/// The view along world axis `axis` (0 x, 1 y, 2 z), from the positive side
+/// if `positive`, at the current distance from the target, with a fixed up
+/// (z for the x and y views, y for the z views).
+pub fn axis_view(c: &Camera, axis: usize, positive: bool) -> Camera {
+    let r = (c.eye - c.target).length();
+    let mut dir = DVec3::ZERO;
+    dir[axis.min(2)] = if positive { 1.0 } else { -1.0 };
+    let up = if axis >= 2 { DVec3::Y } else { DVec3::Z };
+    Camera {
+        eye: c.target + dir * r,
+        up,
+        ..*c
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cam() -> Camera {
+        Camera {
+            eye: DVec3::new(0.0, -100.0, 0.0),
+            target: DVec3::new(1.0, 2.0, 3.0),
+            up: DVec3::Z,
+            projection: Projection::Orthographic { height: 40.0 },
+        }
+    }
+
+    fn close(a: DVec3, b: DVec3) -> bool {
+        (a - b).length() < 1e-9
+    }
+
+    #[test]
+    fn orbit_keeps_distance_and_target_and_stops_at_poles() {
+        let c = cam();
+        let r = (c.eye - c.target).length();
+        let o = orbit(&c, DVec3::Z, 0.7, 0.3);
+        assert!(((o.eye - o.target).length() - r).abs() < 1e-9);
+        assert_eq!(o.target, c.target);
+        // A full turn of yaw comes back.
+        let full = orbit(&c, DVec3::Z, std::f64::consts::TAU, 0.0);
+        assert!(close(full.eye, c.eye));
+        // Pitching far past the pole stops at 89 degrees and stays valid.
+        let p = orbit(&c, DVec3::Z, 0.0, 10.0);
+        let elev = (p.eye - p.target)
+            .normalize()
+            .dot(DVec3::Z)
+            .asin()
+            .to_degrees();
+        assert!((elev - 89.0).abs() < 1e-6, "{elev}");
+        assert!(p.validate().is_ok());
+    }
+
+    #[test]
+    fn pan_moves_eye_and_target_together_by_view_heights() {
+        let c = cam();
+        let p = pan(&c, 0.5, 0.0);
+        assert!(close(p.eye - c.eye, p.target - c.target));
+        assert!(((p.eye - c.eye).length() - 20.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn zoom_scales_distance_and_ortho_height() {
+        let c = cam();
+        let z = zoom(&c, 0.5);
+        let r0 = (c.eye - c.target).length();
+        assert!(((z.eye - z.target).length() - 0.5 * r0).abs() < 1e-9);
+        assert_eq!(z.projection, Projection::Orthographic { height: 20.0 });
+        assert_eq!(zoom(&c, f64::NAN), c);
+        assert!(zoom(&c, 1e-30).validate().is_ok());
+    }
+
+    #[test]
+    fn fly_enters_the_volume_and_look_turns_about_the_eye() {
+        let c = cam();
+        let f = fly(&c, 100.0, 0.0, 0.0);
+        let step = (c.target - c.eye).normalize() * 100.0;
+        assert!(close(f.eye, c.eye + step));
+        let l = look(&c, DVec3::Z, 0.4, 0.2);
+        assert_eq!(l.eye, c.eye);
+        let d0 = (c.target - c.eye).length();
+        assert!(((l.target - l.eye).length() - d0).abs() < 1e-9);
+        assert!(l.validate().is_ok());
+    }
+
+    #[test]
+    fn axis_views_look_along_the_axis() {
+        let c = cam();
+        for axis in 0..3 {
+            for positive in [true, false] {
+                let v = axis_view(&c, axis, positive);
+                assert!(v.validate().is_ok());
+                let f = (v.target - v.eye).normalize();
+                let s = if positive { -1.0 } else { 1.0 };
+                assert!((f[axis] - s).abs() < 1e-12, "{axis} {positive} {f:?}");
+            }
+        }
+    }
+}

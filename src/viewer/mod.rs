@@ -336,7 +336,8 @@ impl App {
         let scale = if coarse { f64::from(d * d) } else { 1.0 };
         let wall = rendered.stats.raycast_ms.unwrap_or(rendered.stats.wall_ms);
         self.full_ms_estimate = Some(wall * scale);
-        let lines = self.overlay_lines(&rendered.stats, coarse);
+        let render_ms = started.elapsed().as_secs_f64() * 1e3;
+        let lines = self.overlay_lines(&rendered.stats, coarse, render_ms);
         let Some(gpu) = self.gpu.as_mut() else {
             return Ok(());
         };
@@ -395,11 +396,19 @@ impl App {
         Ok(())
     }
 
-    fn overlay_lines(&self, s: &crate::render::RenderStats, coarse: bool) -> Vec<String> {
+    /// Status text; `render_ms` is this frame's time so far (rendering done,
+    /// composing and presenting to come, which take a small fraction).
+    fn overlay_lines(
+        &self,
+        s: &crate::render::RenderStats,
+        coarse: bool,
+        render_ms: f64,
+    ) -> Vec<String> {
         let r = &self.render;
-        let previous = self.frame_ms.last().map_or(String::from("-"), |ms| {
-            format!("{ms:.0} ms ({:.1} fps)", 1e3 / ms.max(1e-3))
-        });
+        let frame = format!(
+            "{render_ms:.0} ms ({:.1} fps)",
+            1e3 / render_ms.max(1e-3)
+        );
         let method = match r.method {
             Method::Rsc => format!("R(SC) step {}", r.step),
             Method::Scr => format!("(SC)R step {}", r.step),
@@ -414,7 +423,7 @@ impl App {
                 if self.fly { "  [fly]" } else { "" }
             ),
             format!(
-                "previous frame {previous}  ray casting {}",
+                "frame {frame}  ray casting {}",
                 s.raycast_ms.map_or("-".into(), |v| format!("{v:.1} ms")),
             ),
             format!(
@@ -463,7 +472,8 @@ impl App {
         let ctrl = self.modifiers.control_key();
         let dist = (self.camera.eye - self.camera.target).length().max(1.0);
         let fly_step = 0.05 * dist;
-        let mut moved = true;
+        let camera_before = self.camera;
+        let mut handled = true;
         match key {
             Key::Named(NamedKey::Escape) => {
                 if self.fly {
@@ -570,12 +580,18 @@ impl App {
                 }
                 "p" => self.screenshot()?,
                 "c" => self.save_view()?,
-                _ => moved = false,
+                _ => handled = false,
             },
-            _ => moved = false,
+            _ => handled = false,
         }
-        if moved {
+        if self.camera != camera_before {
+            // A camera move: coarse frames until the view settles.
             self.touch();
+        } else if handled {
+            // Anything else: one full-resolution frame.
+            if let Some(w) = &self.window {
+                w.request_redraw();
+            }
         }
         Ok(())
     }

@@ -1283,7 +1283,10 @@ impl Drop for Context {
 /// The budget rule of [`Context::check_memory`], separate so that it can be
 /// tested with any numbers.
 pub fn check_budget(what: &str, bytes: u64, in_use: u64, budget: u64) -> GpuResult<()> {
-    if in_use.saturating_add(bytes) <= budget {
+    if in_use
+        .checked_add(bytes)
+        .is_some_and(|total| total <= budget)
+    {
         return Ok(());
     }
     let mib = |b: u64| b as f64 / MIB as f64;

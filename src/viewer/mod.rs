@@ -405,10 +405,7 @@ impl App {
         render_ms: f64,
     ) -> Vec<String> {
         let r = &self.render;
-        let frame = format!(
-            "{render_ms:.0} ms ({:.1} fps)",
-            1e3 / render_ms.max(1e-3)
-        );
+        let frame = format!("{render_ms:.0} ms ({:.1} fps)", 1e3 / render_ms.max(1e-3));
         let method = match r.method {
             Method::Rsc => format!("R(SC) step {}", r.step),
             Method::Scr => format!("(SC)R step {}", r.step),

@@ -218,3 +218,51 @@ fn saved_view_loads_back_and_renders_identically() {
     );
     common::assert_validation_clean(&ctx);
 }
+
+/// Faults while the viewer runs are errors naming the pass (injected with
+/// the PRECAST_INJECT_FAULT test hook, since no driver loses a surface or a
+/// device on demand), with exit status 1 and no panic.
+#[test]
+fn viewer_faults_name_the_pass() {
+    let x = Xvfb::start();
+    for (fault, needle) in [
+        (
+            "presentation=surface-lost",
+            "window surface lost during presentation (vkQueuePresentKHR)",
+        ),
+        (
+            "presentation=device-lost",
+            "device lost during presentation",
+        ),
+        (
+            "attribute pass=device-lost",
+            "device lost during attribute pass",
+        ),
+        (
+            "ray casting=out-of-memory",
+            "ray casting: vkQueueSubmit failed",
+        ),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_precast"))
+            .args([
+                "view",
+                "scenes/jaw.toml",
+                "--size",
+                "32x32",
+                "--frames",
+                "3",
+            ])
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .env("DISPLAY", &x.display)
+            .env_remove("WAYLAND_DISPLAY")
+            .env("PRECAST_INJECT_FAULT", fault)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{fault}: {err}");
+        assert!(
+            err.contains(needle) && !err.contains("panicked"),
+            "{fault}: {err}"
+        );
+    }
+}

@@ -882,6 +882,22 @@ impl Context {
             dev,
             inst,
         };
+        // Test hook for the fault paths of whole programs (the viewer, the
+        // CLI): PRECAST_INJECT_FAULT=PASS=FAULT, FAULT one of device-lost,
+        // out-of-memory, surface-lost; see `inject_fault`.
+        if let Ok(spec) = std::env::var("PRECAST_INJECT_FAULT") {
+            if let Some((pass, fault)) = spec.split_once('=') {
+                let r = match fault.trim() {
+                    "device-lost" => Some(vk::Result::ERROR_DEVICE_LOST),
+                    "out-of-memory" => Some(vk::Result::ERROR_OUT_OF_DEVICE_MEMORY),
+                    "surface-lost" => Some(vk::Result::ERROR_SURFACE_LOST_KHR),
+                    _ => None,
+                };
+                if let Some(r) = r {
+                    ctx.inject_fault(pass.trim(), r);
+                }
+            }
+        }
         ctx.set_name(ctx.dev.device.handle(), "precast device");
         ctx.set_name(queue, "precast compute queue");
         Ok(Arc::new(ctx))
@@ -1093,6 +1109,19 @@ impl Context {
         *lock(&self.injected) = Some((pass.to_string(), result));
     }
 
+    /// The fault injected for the pass `label`, once.
+    pub(crate) fn take_injected(&self, label: &str) -> Option<vk::Result> {
+        let mut slot = lock(&self.injected);
+        match slot.as_ref() {
+            Some((pass, r)) if label.starts_with(pass.as_str()) => {
+                let r = *r;
+                *slot = None;
+                Some(r)
+            }
+            _ => None,
+        }
+    }
+
     /// The pass during which the device was lost, if it was: after that no
     /// work is submitted, and every pass fails with [`GpuError::DeviceLost`].
     pub fn lost_during(&self) -> Option<String> {
@@ -1100,7 +1129,7 @@ impl Context {
     }
 
     /// Records a loss (first pass wins) and returns the error for `label`.
-    fn device_lost(&self, label: &str) -> GpuError {
+    pub(crate) fn device_lost(&self, label: &str) -> GpuError {
         let mut lost = lock(&self.lost);
         let first = lost.get_or_insert_with(|| label.to_string()).clone();
         if first == label {
@@ -1134,17 +1163,7 @@ impl Context {
         if self.lost_during().is_some() {
             return Err(self.device_lost(label));
         }
-        let injected = {
-            let mut slot = lock(&self.injected);
-            match slot.as_ref() {
-                Some((pass, r)) if label.starts_with(pass.as_str()) => {
-                    let r = *r;
-                    *slot = None;
-                    Some(r)
-                }
-                _ => None,
-            }
-        };
+        let injected = self.take_injected(label);
         let d = self.device();
         let pool_info = vk::CommandPoolCreateInfo::default()
             .flags(vk::CommandPoolCreateFlags::TRANSIENT)

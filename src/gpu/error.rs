@@ -43,6 +43,9 @@ pub enum GpuError {
     Timeout(String),
     #[error("device lost during {0}")]
     DeviceLost(String),
+    /// The window surface went away (e.g. the display server closed it).
+    #[error("window surface lost during {0}")]
+    SurfaceLost(String),
     #[error("invalid SPIR-V for {0}")]
     Spirv(String),
     /// Validation was requested but the layer (or `VK_EXT_debug_utils`) is not installed.

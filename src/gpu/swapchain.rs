@@ -63,6 +63,9 @@ pub struct Swapchain {
 fn surface_error(call: &'static str, r: vk::Result) -> GpuError {
     match r {
         vk::Result::ERROR_DEVICE_LOST => GpuError::DeviceLost("presentation".to_string()),
+        vk::Result::ERROR_SURFACE_LOST_KHR => {
+            GpuError::SurfaceLost(format!("presentation ({call})"))
+        }
         _ => GpuError::Pass {
             pass: "presentation".to_string(),
             call,
@@ -461,10 +464,16 @@ impl Swapchain {
             .wait_semaphores(&signals)
             .swapchains(&swapchains)
             .image_indices(&indices);
-        // SAFETY: as above; the image index was acquired from this swapchain.
-        let shown = match unsafe { self.loader.queue_present(queue, &present) } {
+        let result = match ctx.take_injected("presentation") {
+            // The submit above still runs, so nothing is left pending.
+            Some(r) => Err(r),
+            // SAFETY: as above; the image index was acquired from this swapchain.
+            None => unsafe { self.loader.queue_present(queue, &present) },
+        };
+        let shown = match result {
             Ok(false) => Presented::Ok,
             Ok(true) | Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => Presented::Recreate,
+            Err(vk::Result::ERROR_DEVICE_LOST) => return Err(ctx.device_lost("presentation")),
             Err(r) => return Err(surface_error("vkQueuePresentKHR", r)),
         };
         Ok(shown)

@@ -333,7 +333,7 @@ fn dicom_series_errors_name_the_file_and_the_problem() {
     assert_format(
         load_path(&d).unwrap_err(),
         "notes.txt",
-        &["not a readable DICOM file"],
+        &["not a DICOM Part 10 file"],
     );
     // A truncated slice.
     let (d, files) = series(&dir, "truncated", 2);

@@ -232,10 +232,244 @@ fn slice_gap(slices: &[Slice], depth: &dyn Fn(&Slice) -> f64) -> Result<f64, Vol
     Ok(gaps.iter().sum::<f64>() / gaps.len() as f64)
 }
 
+/// Deepest nesting of sequences and items accepted (real files use a few).
+const MAX_NESTING: usize = 32;
+
+/// Checks the element structure of a DICOM Part 10 file before dicom-rs
+/// parses it: the preamble and `DICM`, and that no element, item or
+/// fragment claims more bytes than remain in its container, and nesting
+/// stays under [`MAX_NESTING`]. dicom-parser 0.10 allocates (and zeroes) a
+/// value's claimed length before reading it, so a 1 KB file claiming a 4 GB
+/// element made it allocate 4 GB (found by `fuzz/` dicom); and it recurses
+/// into nested sequences without a bound. This check turns both into
+/// errors that name the element.
+pub fn check_structure(bytes: &[u8]) -> Result<(), String> {
+    if bytes.len() < 132 || &bytes[128..132] != b"DICM" {
+        return Err("not a DICOM Part 10 file (no \"DICM\" after the 128-byte preamble)".into());
+    }
+    // The meta group (0002,xxxx) is explicit VR little endian; its
+    // transfer syntax says how the rest is encoded.
+    let mut pos = 132;
+    let mut ts = String::new();
+    while pos + 4 <= bytes.len() && u16::from_le_bytes([bytes[pos], bytes[pos + 1]]) == 0x0002 {
+        let (next, value) = element(bytes, pos, bytes.len(), true, false)?;
+        let elem = u16::from_le_bytes([bytes[pos + 2], bytes[pos + 3]]);
+        if elem == 0x0010 {
+            if let Some((a, b)) = value {
+                ts = String::from_utf8_lossy(&bytes[a..b])
+                    .trim_end_matches(['\0', ' '])
+                    .to_string();
+            }
+        }
+        pos = next;
+    }
+    // (explicit VR, big endian) of the data set (PS3.5 A.1-A.3).
+    let (explicit, big) = match ts.as_str() {
+        "1.2.840.10008.1.2" => (false, false),
+        "1.2.840.10008.1.2.2" => (true, true),
+        "1.2.840.10008.1.2.1.99" => {
+            return Err("deflated transfer syntax (1.2.840.10008.1.2.1.99) is not supported".into())
+        }
+        _ => (true, false),
+    };
+    scan(
+        bytes,
+        pos,
+        bytes.len(),
+        explicit,
+        big,
+        Contents::Elements,
+        0,
+    )
+    .map(|_| ())
+}
+
+/// The tag at `pos` (the caller checked 4 bytes are there).
+fn tag_at(b: &[u8], pos: usize, big: bool) -> (u16, u16) {
+    let w = |p: usize| {
+        let a = [b[p], b[p + 1]];
+        if big {
+            u16::from_be_bytes(a)
+        } else {
+            u16::from_le_bytes(a)
+        }
+    };
+    (w(pos), w(pos + 2))
+}
+
+/// Reads the element header at `pos`; returns where the value ends (or
+/// starts, for undefined length) and the value's byte range (`None` for
+/// undefined length), checking that a defined length fits before `end`.
+#[allow(clippy::type_complexity)]
+fn element(
+    b: &[u8],
+    pos: usize,
+    end: usize,
+    explicit: bool,
+    big: bool,
+) -> Result<(usize, Option<(usize, usize)>), String> {
+    let u32at = |p: usize| {
+        let a = [b[p], b[p + 1], b[p + 2], b[p + 3]];
+        if big {
+            u32::from_be_bytes(a)
+        } else {
+            u32::from_le_bytes(a)
+        }
+    };
+    if pos + 8 > end {
+        return Err(format!("truncated element header at byte {pos}"));
+    }
+    let (group, elem) = tag_at(b, pos, big);
+    let (header, len) = if group == 0xFFFE || !explicit {
+        (8, u32at(pos + 4))
+    } else if is_long_vr([b[pos + 4], b[pos + 5]]) {
+        if pos + 12 > end {
+            return Err(format!("truncated element header at byte {pos}"));
+        }
+        (12, u32at(pos + 8))
+    } else {
+        let a = [b[pos + 6], b[pos + 7]];
+        let short = if big {
+            u16::from_be_bytes(a)
+        } else {
+            u16::from_le_bytes(a)
+        };
+        (8, u32::from(short))
+    };
+    let start = pos + header;
+    if len == u32::MAX {
+        return Ok((start, None));
+    }
+    let stop = start
+        .checked_add(len as usize)
+        .filter(|&s| s <= end)
+        .ok_or_else(|| {
+            format!(
+                "element ({group:04X},{elem:04X}) at byte {pos} claims {len} bytes, \
+                 but only {} remain",
+                end.saturating_sub(start)
+            )
+        })?;
+    Ok((stop, Some((start, stop))))
+}
+
+/// Explicit VRs with a 4-byte length (PS3.5 7.1.2).
+fn is_long_vr(vr: [u8; 2]) -> bool {
+    matches!(
+        &vr,
+        b"OB"
+            | b"OD"
+            | b"OF"
+            | b"OL"
+            | b"OV"
+            | b"OW"
+            | b"SQ"
+            | b"UC"
+            | b"UR"
+            | b"UT"
+            | b"UN"
+            | b"SV"
+            | b"UV"
+    )
+}
+
+/// Whether the standard dictionary says `(group, elem)` is a sequence (for
+/// implicit VR, where the file does not say).
+fn is_sequence_tag(group: u16, elem: u16) -> bool {
+    use dicom_core::dictionary::{DataDictionary, DataDictionaryEntry, VirtualVr};
+    dicom_dictionary_std::StandardDataDictionary
+        .by_tag(dicom_core::Tag(group, elem))
+        .is_some_and(|e| e.vr() == VirtualVr::Exact(VR::SQ))
+}
+
+/// What a container holds.
+#[derive(Clone, Copy, PartialEq)]
+enum Contents {
+    /// Data elements (a data set, a sequence item).
+    Elements,
+    /// Items of a sequence.
+    Items,
+    /// Fragments of encapsulated pixel data (opaque bytes in items).
+    Fragments,
+}
+
+/// Scans `b[pos..end]` (or up to the delimiter closing an undefined-length
+/// container); returns the position after it.
+fn scan(
+    b: &[u8],
+    mut pos: usize,
+    end: usize,
+    explicit: bool,
+    big: bool,
+    contents: Contents,
+    depth: usize,
+) -> Result<usize, String> {
+    if depth > MAX_NESTING {
+        return Err(format!(
+            "sequences nested deeper than {MAX_NESTING} at byte {pos}"
+        ));
+    }
+    while pos < end {
+        let (next, value) = element(b, pos, end, explicit, big)?;
+        let (group, elem) = tag_at(b, pos, big);
+        if group == 0xFFFE {
+            if elem == 0xE00D || elem == 0xE0DD {
+                // Item or sequence delimiter: ends the current container.
+                return Ok(next);
+            }
+            // An item: elements inside, unless it is a pixel fragment.
+            let inner = if contents == Contents::Fragments {
+                None
+            } else {
+                Some(Contents::Elements)
+            };
+            pos = match (value, inner) {
+                (None, Some(c)) => scan(b, next, end, explicit, big, c, depth + 1)?,
+                (None, None) => return Err(format!("pixel fragment at byte {pos} has no length")),
+                (Some((a, z)), Some(c)) => {
+                    scan(b, a, z, explicit, big, c, depth + 1)?;
+                    z
+                }
+                (Some((_, z)), None) => z,
+            };
+            continue;
+        }
+        let vr = if explicit {
+            Some([b[pos + 4], b[pos + 5]])
+        } else {
+            None
+        };
+        let sequence = match vr {
+            Some(v) => &v == b"SQ",
+            None => is_sequence_tag(group, elem),
+        };
+        pos = match value {
+            Some((a, z)) if sequence => {
+                scan(b, a, z, explicit, big, Contents::Items, depth + 1)?;
+                z
+            }
+            Some((_, z)) => z,
+            // Undefined length: a sequence (explicit SQ, implicit by the
+            // dictionary, or UN holding an implicit-VR sequence) or
+            // encapsulated pixel data.
+            None if sequence => scan(b, next, end, explicit, big, Contents::Items, depth + 1)?,
+            None if vr == Some(*b"UN") => {
+                scan(b, next, end, false, big, Contents::Items, depth + 1)?
+            }
+            None => scan(b, next, end, explicit, big, Contents::Fragments, depth + 1)?,
+        };
+    }
+    Ok(pos)
+}
+
 /// Parses one slice file.
 fn read_slice(path: &Path) -> Result<Slice, VolumeError> {
     let err = |msg: String| format_err(path, msg);
+    let bytes = std::fs::read(path).map_err(super::io_err(path))?;
+    check_structure(&bytes).map_err(&err)?;
+    drop(bytes);
     let obj = OpenFileOptions::new()
+        .read_preamble(dicom_object::file::ReadPreamble::Always)
         .open_file(path)
         .map_err(|e| err(format!("not a readable DICOM file: {e}")))?;
     let get = |tag, name: &str| {

@@ -113,13 +113,30 @@ def dicom_case(name, keep, needle, extra=None):
 dicom_case("dicom_missing_slice", slices[:2] + slices[3:], "missing slice(s)")
 dicom_case("dicom_duplicate_slice", slices,
            "duplicate slice", lambda d: shutil.copy(os.path.join(series, slices[1]), os.path.join(d, "copy.dcm")))
-dicom_case("dicom_not_dicom", [], "not a readable DICOM file",
+dicom_case("dicom_not_dicom", [], "not a DICOM Part 10 file",
            lambda d: open(os.path.join(d, "readme.txt"), "w").write("not an image\n"))
 def truncate(d):
     p = os.path.join(d, slices[1])
     b = open(p, "rb").read()
     open(p, "wb").write(b[: len(b) // 2])
 dicom_case("dicom_truncated_slice", slices, slices[1], truncate)
+def huge_length(d):
+    # Found by the dicom fuzz target: an element claiming ~4 GB in a small
+    # file made dicom-parser allocate all of it before failing.
+    p = os.path.join(d, slices[0])
+    b = bytearray(open(p, "rb").read())
+    at = b.find(b"\xe0\x7f\x10\x00OW")  # (7FE0,0010) PixelData, explicit VR LE
+    struct.pack_into("<I", b, at + 8, 0xFFFFFFF0)
+    open(p, "wb").write(bytes(b))
+dicom_case("dicom_huge_length", slices, "claims 4294967280 bytes", huge_length)
+def deep(d):
+    p = os.path.join(d, slices[0])
+    b = bytearray(open(p, "rb").read())
+    at = b.find(b"\xe0\x7f\x10\x00OW")
+    # 40 nested undefined-length sequences in place of the pixel data.
+    nest = b"".join(b"\x08\x00\x15\x11SQ\x00\x00\xff\xff\xff\xff" + b"\xfe\xff\x00\xe0\xff\xff\xff\xff" for _ in range(40))
+    open(p, "wb").write(bytes(b[:at]) + nest)
+dicom_case("dicom_deep_nesting", slices, "nested deeper than 32", deep)
 dicom_case("dicom_empty", [], "no DICOM files",
            lambda d: open(os.path.join(d, ".gitkeep"), "w").close())
 

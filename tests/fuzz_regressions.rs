@@ -1,0 +1,88 @@
+//! Inputs the fuzz targets (`fuzz/`) found problems with, kept as
+//! regression tests: each runs through the same path as its target and
+//! must now end in a clear error (the text listed here), not a crash, an
+//! abort or a multi-gigabyte allocation.
+//!
+//! - dicom/huge-claimed-length: an 839-byte file whose element claims
+//!   55769 bytes (and, in its mutations, up to 4 GB); dicom-parser allocated
+//!   and zeroed the claimed length before reading, so such files cost
+//!   gigabytes (3.5 GB RSS, 4 inputs/s under the fuzzer). Now refused by
+//!   `formats::dicom::check_structure` before parsing.
+
+mod common;
+
+use std::path::Path;
+
+/// Splits at the fuzz targets' file marker (see fuzz/fuzz_targets/common.rs).
+fn split(data: &[u8]) -> (&[u8], &[u8]) {
+    match data.windows(3).position(|w| w == [0xFF, 0x00, 0xFF]) {
+        Some(i) => (&data[..i], &data[i + 3..]),
+        None => (data, &[]),
+    }
+}
+
+#[test]
+fn dicom_findings_are_clear_errors() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz_regressions/dicom");
+    let cases = [(
+        "huge-claimed-length",
+        "claims 55769 bytes, but only 401 remain",
+    )];
+    let listed: Vec<&str> = cases.iter().map(|c| c.0).collect();
+    let mut on_disk: Vec<String> = std::fs::read_dir(&root)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    on_disk.sort();
+    assert_eq!(on_disk, listed, "every kept input needs an expectation");
+    for (name, needle) in cases {
+        let data = std::fs::read(root.join(name)).unwrap();
+        let dir = common::files::temp_dir(&format!("fuzz-dicom-{name}"));
+        let (a, b) = split(&data);
+        std::fs::write(dir.join("a.dcm"), a).unwrap();
+        if !b.is_empty() {
+            std::fs::write(dir.join("b.dcm"), b).unwrap();
+        }
+        let err = precast::formats::load_path(&dir).unwrap_err().to_string();
+        assert!(err.contains(needle), "{name}: {err}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+#[test]
+fn dicom_structure_check_bounds_lengths_and_nesting() {
+    use precast::formats::dicom::check_structure;
+    // A valid slice written by precast passes.
+    let dir = common::files::temp_dir("fuzz-dicom-valid");
+    let v = precast::formats::FileVolume::new(
+        &dir,
+        [3, 2, 1],
+        [1.0; 3],
+        precast::formats::Samples::U16(vec![1, 2, 3, 4, 5, 6]),
+        (1.0, 0.0),
+    )
+    .unwrap();
+    precast::formats::dicom::write_series(&dir, &v).unwrap();
+    let good = std::fs::read(dir.join("slice0000.dcm")).unwrap();
+    assert_eq!(check_structure(&good), Ok(()));
+    // Every truncation of it is refused or passes, without panicking.
+    for n in 0..good.len() {
+        let _ = check_structure(&good[..n]);
+    }
+    assert!(check_structure(&good[..100])
+        .unwrap_err()
+        .contains("Part 10"));
+    // The pixel data claiming ~4 GB.
+    let at = good
+        .windows(6)
+        .position(|w| w == b"\xe0\x7f\x10\x00OW")
+        .unwrap();
+    let mut huge = good.clone();
+    huge[at + 8..at + 12].copy_from_slice(&0xFFFF_FFF0u32.to_le_bytes());
+    let e = check_structure(&huge).unwrap_err();
+    assert!(
+        e.contains("(7FE0,0010)") && e.contains("claims 4294967280 bytes"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,7 +1,15 @@
 #version 450
-// variants: VOLUME_BITS=8,16
+// variants: VOLUME_BITS=8,16 NONEMPTY_SCR=0,1
 // The proposed method's ray caster (Sano et al. 4.2), one invocation per pixel.
 // CPU mirror: src/cpu/adaptive.rs
+//
+// NONEMPTY_SCR = 0 is the variant for attributes in which every region with
+// RMF = (SC)R is empty (voxel tau = sigma = 0; the RMF support pass counts
+// the others): such regions are skipped by their RMF bit alone and the shader
+// has no (SC)R sampling path. The image is the same as NONEMPTY_SCR = 1's; the
+// variant exists because SIMD devices that run both sides of a branch with
+// lanes masked off (llvmpipe among them) would otherwise pay for 16 texel
+// fetches of an (SC)R sample at every R(SC) sample.
 #extension GL_EXT_samplerless_texture_functions : require
 #extension GL_EXT_control_flow_attributes : require
 layout(local_size_x = RAYCAST_GROUP, local_size_y = RAYCAST_GROUP) in;
@@ -11,6 +19,7 @@ layout(set = 0, binding = 2) uniform texture3D u_tau;
 layout(set = 0, binding = 3) uniform texture3D u_sigma;
 layout(set = 0, binding = 4, rgba32f) uniform writeonly image2D u_out;
 layout(set = 0, binding = 5) uniform utexture3D u_attr;
+
 #include "filter.glsl"
 #include "transfer.glsl"
 #include "composite.glsl"
@@ -44,53 +53,84 @@ void main() {
             cell[a] = clamp(int(floor(p0[a] + 0.5)), 0, dims[a] - 1);
             next[a] = crossing(o[a], d[a], cell[a]);
         }
-        float t = t0;
+        // The walk and the sampling are one flat loop: each pass takes one
+        // subinterval sample, first stepping through as many regions as it
+        // takes to reach one with a sample left. On SIMD devices neighbouring
+        // rays cross region boundaries at different samples; nested loops
+        // (regions outside, subintervals inside) would make every lane wait,
+        // in every region, for the lane with the most subintervals there,
+        // while the flat loop costs each group only its longest ray's total.
+        // The samples and their order along each ray are those of the nested
+        // form (cpu::adaptive::march), so the image is the same.
+        float t = t0, tn = t0, h = 0.0;
+        uint n = 0u, i = 0u;
+        bool is_scr = false, first = true, done = false;
         // Guard: a ray crosses at most nx + ny + nz regions (protects against NaN).
         uint guard = P.dims.x + P.dims.y + P.dims.z + 3u;
-        while (t < t1 && segments < guard) {
-            float tn = min(min(next.x, next.y), min(next.z, t1));
-            // visit: mirrors the closure of cpu::adaptive::march
-            uint a8 = texelFetch(u_attr, cell, 0).r;
-            bool is_scr = (a8 & ATTR_RMF_BIT) != 0u;
-            uint rrl = a8 & ATTR_RRL_MASK;
-            float ts = tn - t;
-            uint n = subintervals(ts, rrl);
-            float h = ts / float(max(n, 1u));
-            // An (SC)R region whose own voxel tau and sigma are 0 has, by the
-            // RMF support condition, only zeros around it: every sample would
-            // be exactly (0, 0), which composites to nothing. Skip it.
-            if (is_scr && texelFetch(u_tau, cell, 0).r == 0.0 && texelFetch(u_sigma, cell, 0).r == 0.0) {
-                n = 0u;
+        while (true) {
+            while (i >= n) {
+                if (!first) {
+                    // Leave the finished region: mirrors the step of grid::walk.
+                    if (tn >= t1 || segments >= guard) {
+                        done = true;
+                        break;
+                    }
+                    bool outside = false;
+                    [[unroll]] for (int a = 0; a < 3; a++) {
+                        if (next[a] == tn) {
+                            cell[a] += d[a] > 0.0 ? 1 : -1;
+                            outside = outside || cell[a] < 0 || cell[a] >= dims[a];
+                            next[a] = crossing(o[a], d[a], cell[a]);
+                        }
+                    }
+                    t = tn;
+                    if (outside || !(t < t1)) {
+                        done = true;
+                        break;
+                    }
+                }
+                first = false;
+                tn = min(min(next.x, next.y), min(next.z, t1));
+                // visit: mirrors the closure of cpu::adaptive::march
+                uint a8 = texelFetch(u_attr, cell, 0).r;
+                is_scr = (a8 & ATTR_RMF_BIT) != 0u;
+                uint rrl = a8 & ATTR_RRL_MASK;
+                float ts = tn - t;
+                n = subintervals(ts, rrl);
+                h = ts / float(max(n, 1u));
+                // An (SC)R region whose own voxel tau and sigma are 0 has, by the
+                // RMF support condition, only zeros around it: every sample would
+                // be exactly (0, 0), which composites to nothing. Skip it.
+#if NONEMPTY_SCR
+                if (is_scr && texelFetch(u_tau, cell, 0).r == 0.0 && texelFetch(u_sigma, cell, 0).r == 0.0) {
+                    n = 0u;
+                }
+#else
+                if (is_scr) {
+                    n = 0u;
+                }
+#endif
+                i = 0u;
+                segments += 1u;
+                samples += n;
+                scr_samples += is_scr ? n : 0u;
             }
+            if (done) {
+                break;
+            }
+            vec3 p = o + d * (t + (float(i) + 0.5) * h);
+#if NONEMPTY_SCR
+            vec2 s;
             if (is_scr) {
-                for (uint i = 0u; i < n; i++) {
-                    vec2 s = sample_scr(o + d * (t + (float(i) + 0.5) * h));
-                    composite_subinterval(acc, s.x, s.y, h);
-                }
+                s = sample_scr(p);
             } else {
-                for (uint i = 0u; i < n; i++) {
-                    vec2 s = sample_rsc(o + d * (t + (float(i) + 0.5) * h));
-                    composite_subinterval(acc, s.x, s.y, h);
-                }
+                s = sample_rsc(p);
             }
-            segments += 1u;
-            samples += n;
-            scr_samples += is_scr ? n : 0u;
-            if (tn >= t1) {
-                break;
-            }
-            bool outside = false;
-            [[unroll]] for (int a = 0; a < 3; a++) {
-                if (next[a] == tn) {
-                    cell[a] += d[a] > 0.0 ? 1 : -1;
-                    outside = outside || cell[a] < 0 || cell[a] >= dims[a];
-                    next[a] = crossing(o[a], d[a], cell[a]);
-                }
-            }
-            t = tn;
-            if (outside) {
-                break;
-            }
+#else
+            vec2 s = sample_rsc(p);
+#endif
+            composite_subinterval(acc, s.x, s.y, h);
+            i += 1u;
         }
     }
     imageStore(u_out, ivec2(px), vec4(acc.x, float(samples), float(scr_samples), float(segments)));

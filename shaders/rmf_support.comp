@@ -15,6 +15,10 @@ layout(set = 0, binding = 1) uniform texture3D u_tau;
 layout(set = 0, binding = 2) uniform texture3D u_sigma;
 layout(set = 0, binding = 3, r8ui) uniform uimage3D u_attr;
 layout(set = 0, binding = 4) uniform texture3D u_d;
+// How many regions keep RMF = (SC)R with a non-zero voxel tau or sigma: the
+// renderer picks the adaptive ray caster without an (SC)R sampling path when
+// there are none (see adaptive.comp, NONEMPTY_SCR).
+layout(set = 0, binding = 5, std430) buffer SupportCounts { uint u_nonempty_scr; };
 #include "attributes.glsl"
 
 void main() {
@@ -43,5 +47,7 @@ void main() {
     }
     if (!same) {
         imageStore(u_attr, v, uvec4(pack_attribute(false, rrl_from_d(dmax, P.march.y, P.image.w))));
+    } else if (t0 != 0.0 || s0 != 0.0) {
+        atomicAdd(u_nonempty_scr, 1u);
     }
 }

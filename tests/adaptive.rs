@@ -210,6 +210,51 @@ fn rmf_on_constant_and_ramp_fields() {
     common::assert_validation_clean(&ctx);
 }
 
+/// The RMF support pass counts the (SC)R regions that hold something, and
+/// the ray caster variant for "all (SC)R regions empty" (no (SC)R sampling
+/// path) is chosen only when the count is 0 and gives the same image, bit for
+/// bit, as the general variant: on the shipped scenes every (SC)R region is
+/// empty; in a constant field sitting exactly on its iso value every region
+/// is (SC)R and opaque.
+#[test]
+fn empty_scr_variant_is_exact_and_chosen_by_the_count() {
+    let ctx = common::ctx();
+    let on_iso = common::parse(
+        "[volume]\nkind = \"constant\"\ndims = [8, 8, 8]\nbits = 8\nvalue = 90\n\
+         [camera]\nprojection = \"orthographic\"\neye = [0.0, 0.0, 30.0]\nup = [0.0, 1.0, 0.0]\nheight = 10.0\n\
+         [[iso]]\nvalue = 90.0\nopacity = 0.5\nthickness = 1.0\n",
+    );
+    let o = small(Method::Adaptive, 1.0, 8);
+    let mut g = precast::gpu::GpuRenderer::new(&ctx, &on_iso.volume).unwrap();
+    g.render(&on_iso.camera, &on_iso.transfer, &o).unwrap();
+    assert_eq!(
+        g.nonempty_scr_regions(),
+        Some(512),
+        "8^3 opaque (SC)R regions"
+    );
+    for name in ["marschner.toml", "jaw.toml"] {
+        let scene = common::shipped(name);
+        let o = small(Method::Adaptive, 1.0, 48);
+        let mut g = precast::gpu::GpuRenderer::new(&ctx, &scene.volume).unwrap();
+        let fast = g.render(&scene.camera, &scene.transfer, &o).unwrap();
+        assert_eq!(g.nonempty_scr_regions(), Some(0), "{name}");
+        g.general_adaptive = true;
+        let general = g.render(&scene.camera, &scene.transfer, &o).unwrap();
+        assert!(general.stats.attributes_reused, "{name}: same attributes");
+        assert_eq!(fast.stats.samples, general.stats.samples, "{name}");
+        assert_eq!(fast.stats.segments, general.stats.segments, "{name}");
+        let diff = fast
+            .image
+            .data
+            .iter()
+            .zip(&general.image.data)
+            .filter(|(a, b)| a.to_bits() != b.to_bits())
+            .count();
+        assert_eq!(diff, 0, "{name}: pixels differing between the variants");
+    }
+    common::assert_validation_clean(&ctx);
+}
+
 /// Attributes depend on everything but the view: camera moves reuse them,
 /// a change of E_b, bits or classification recomputes them (counted).
 #[test]

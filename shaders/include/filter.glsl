@@ -25,6 +25,30 @@ float voxel_at(uint idx) {
     return float((u_volume_words[idx >> 1u] >> ((idx & 1u) * 16u)) & 65535u);
 }
 
+// The raw values of four voxels of one x row, indices idx (non-decreasing,
+// spanning at most 3 voxels: x - 1 .. x + 2 clamped to the row). Same values
+// as voxel_at on each, with fewer loads: the four lie in at most 2 words at
+// 8 bits and 3 at 16 bits, and a storage-buffer load with a different index
+// per invocation is the costliest instruction of R(SC) on SIMD devices
+// (llvmpipe serialises it per lane), so each word is loaded once.
+vec4 voxel_row(uvec4 idx) {
+    if (VOLUME_BITS == 8u) {
+        uint w0 = idx.x >> 2u;
+        uint lo = u_volume_words[w0];
+        uint hi = u_volume_words[idx.w >> 2u];
+        uvec4 word = mix(uvec4(lo), uvec4(hi), greaterThan(idx >> 2u, uvec4(w0)));
+        return vec4((word >> ((idx & 3u) * 8u)) & 255u);
+    }
+    uint w0 = idx.x >> 1u;
+    uint w2 = idx.w >> 1u;
+    uint a = u_volume_words[w0];
+    uint b = u_volume_words[min(w0 + 1u, w2)];
+    uint c = u_volume_words[w2];
+    uvec4 k = (idx >> 1u) - uvec4(w0);
+    uvec4 word = mix(mix(uvec4(a), uvec4(b), equal(k, uvec4(1u))), uvec4(c), equal(k, uvec4(2u)));
+    return vec4((word >> ((idx & 1u) * 16u)) & 65535u);
+}
+
 // mirrors: volume::Volume::get (clamp to edge, raw units)
 float voxel_value(ivec3 c) {
     c = clamp(c, ivec3(0), ivec3(P.dims.xyz) - 1);
@@ -41,8 +65,9 @@ void load_neighbourhood(ivec3 b, out float v[64]) {
     [[unroll]] for (int k = 0; k < 4; k++) {
         [[unroll]] for (int j = 0; j < 4; j++) {
             uint row = P.dims.x * (uint(ys[j]) + P.dims.y * uint(zs[k]));
+            vec4 r = voxel_row(uvec4(row) + uvec4(xs));
             [[unroll]] for (int i = 0; i < 4; i++) {
-                v[i + 4 * (j + 4 * k)] = voxel_at(row + uint(xs[i]));
+                v[i + 4 * (j + 4 * k)] = r[i];
             }
         }
     }

@@ -3,7 +3,7 @@
 // Consecutive samples along a ray mostly fall in the same voxel cell, so the
 // 4^3 neighbourhood of the last sample is kept (per invocation) and fetched
 // again only when the base voxel changes: the arithmetic is exactly that of
-// filter::reconstruct, with 64 texel fetches per cell instead of per sample.
+// filter::reconstruct, with 64 voxel reads per cell instead of per sample.
 ivec3 g_rsc_base = ivec3(-2147483647);
 float g_rsc_vox[64];
 

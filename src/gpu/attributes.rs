@@ -10,6 +10,7 @@
 use std::sync::Arc;
 
 use ash::vk;
+use gpu_allocator::MemoryLocation;
 
 use crate::gpu::buffer::Buffer;
 use crate::gpu::context::Context;
@@ -46,6 +47,7 @@ pub const SUPPORT_BINDINGS: &[BindingKind] = &[
     BindingKind::SampledImage,  // 2 voxel sigma (GENERAL)
     BindingKind::StorageImage,  // 3 attributes (read-modify-write)
     BindingKind::SampledImage,  // 4 D(c) (GENERAL)
+    BindingKind::StorageBuffer, // 5 count of non-empty (SC)R regions (atomic)
 ];
 
 /// Textures produced by one run of the pass.
@@ -62,6 +64,11 @@ pub struct AttributeTextures {
     pub gpu_ms: Option<f64>,
     /// (tau/sigma evaluation, Haar analysis and D(c); RMF support check).
     pub split_ms: Option<(f64, f64)>,
+    /// Regions whose final RMF is (SC)R and whose voxel tau or sigma is not
+    /// 0, counted by the RMF support dispatch (`None` when it did not run).
+    /// When 0, every (SC)R region is empty and the adaptive ray caster's
+    /// `NONEMPTY_SCR=0` variant renders the same image.
+    pub nonempty_scr_regions: Option<u32>,
 }
 
 impl AttributeTextures {
@@ -122,6 +129,14 @@ pub fn run(
     // D(c) is needed by the second dispatch; kept afterwards only if asked for.
     let d_dims = if full { dims } else { [1, 1, 1] };
     let d = Image::new_3d(ctx, "voxel D(c)", d_dims, vk::Format::R32_SFLOAT, usage)?;
+    let counts = Buffer::new(
+        ctx,
+        "RMF support counts",
+        4,
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+        MemoryLocation::GpuToCpu,
+    )?;
+    counts.write_bytes(0, &0u32.to_le_bytes())?;
 
     pipeline.bind_buffer(0, params);
     pipeline.bind_buffer(1, volume);
@@ -138,6 +153,7 @@ pub fn run(
         support.bind_sampled_image_in_layout(2, &sigma, vk::ImageLayout::GENERAL);
         support.bind_storage_image(3, &attr);
         support.bind_sampled_image_in_layout(4, &d, vk::ImageLayout::GENERAL);
+        support.bind_buffer(5, &counts);
     }
     // Slabs of whole z workgroups, at most SLAB_VOXELS voxels each, one
     // submission per slab, so no submission runs long (desktop watchdogs,
@@ -194,6 +210,22 @@ pub fn run(
                         ),
                     );
                 }
+                let host = vk::MemoryBarrier::default()
+                    .src_access_mask(vk::AccessFlags::SHADER_WRITE)
+                    .dst_access_mask(vk::AccessFlags::HOST_READ);
+                // support-pass atomic count -> host read after the fence (RAW)
+                // SAFETY: cmd is recording inside run_commands; a memory barrier has no handles.
+                unsafe {
+                    ctx.device().cmd_pipeline_barrier(
+                        cmd,
+                        vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::PipelineStageFlags::HOST,
+                        vk::DependencyFlags::empty(),
+                        &[host],
+                        &[],
+                        &[],
+                    )
+                };
             }
             Ok(())
         })?;
@@ -211,6 +243,14 @@ pub fn run(
     };
     let gpu_ms = split_ms.map(|(a, b)| a + b);
     let d = with_d.then_some(d);
+    let nonempty_scr_regions = if full && !evaluate_only {
+        let b = counts.read_bytes()?;
+        b.get(..4)
+            .and_then(|w| <[u8; 4]>::try_from(w).ok())
+            .map(u32::from_le_bytes)
+    } else {
+        None
+    };
     Ok(AttributeTextures {
         tau,
         sigma,
@@ -220,5 +260,6 @@ pub fn run(
         with_d,
         gpu_ms,
         split_ms,
+        nonempty_scr_regions,
     })
 }

@@ -63,7 +63,8 @@ pub struct AttributeReadback {
 pub struct GpuRenderer {
     // Field order is drop order: resources before the context they hold.
     raycast: ComputePipeline,
-    adaptive: ComputePipeline,
+    /// The adaptive ray caster: `[NONEMPTY_SCR=0, NONEMPTY_SCR=1]`.
+    adaptive: [ComputePipeline; 2],
     /// One attribute pipeline per tau/sigma texture format.
     attributes: Vec<(TexFormat, ComputePipeline)>,
     support: Vec<(TexFormat, ComputePipeline)>,
@@ -76,6 +77,10 @@ pub struct GpuRenderer {
     bits: u8,
     /// How many times the attribute pass has run.
     pub attribute_passes: u32,
+    /// Always use the adaptive variant with the (SC)R sampling path (tests
+    /// compare the two variants' images).
+    #[doc(hidden)]
+    pub general_adaptive: bool,
     /// Voxels per submission of the attribute pass (default
     /// `attributes::SLAB_VOXELS`; tests shrink it to exercise slabbing).
     pub attribute_slab_voxels: u64,
@@ -166,13 +171,22 @@ impl GpuRenderer {
                 raycast_bindings,
                 &[],
             )?,
-            adaptive: ComputePipeline::new(
-                ctx,
-                "adaptive",
-                shader("adaptive", &bits)?,
-                adaptive_bindings,
-                &[],
-            )?,
+            adaptive: [
+                ComputePipeline::new(
+                    ctx,
+                    "adaptive (empty (SC)R regions)",
+                    shader("adaptive", &format!("{bits},NONEMPTY_SCR=0"))?,
+                    adaptive_bindings,
+                    &[],
+                )?,
+                ComputePipeline::new(
+                    ctx,
+                    "adaptive",
+                    shader("adaptive", &format!("{bits},NONEMPTY_SCR=1"))?,
+                    adaptive_bindings,
+                    &[],
+                )?,
+            ],
             attributes,
             support,
             params: Buffer::new(
@@ -189,9 +203,18 @@ impl GpuRenderer {
             grid: Grid::new(volume.dims, volume.spacing),
             bits: volume.bits,
             attribute_passes: 0,
+            general_adaptive: false,
             attribute_slab_voxels: attributes::SLAB_VOXELS,
             ctx: ctx.clone(),
         })
+    }
+
+    /// Regions of the cached attributes with RMF = (SC)R and a non-zero
+    /// voxel tau or sigma (`None` before an adaptive attribute pass).
+    pub fn nonempty_scr_regions(&self) -> Option<u32> {
+        self.cached
+            .as_ref()
+            .and_then(|(_, t)| t.nonempty_scr_regions)
     }
 
     pub fn context(&self) -> &Arc<Context> {
@@ -305,7 +328,14 @@ impl GpuRenderer {
             unreachable!("output image just created")
         };
         let pipeline = if opts.method == Method::Adaptive {
-            &self.adaptive
+            // Without (SC)R regions that hold anything, the variant with no
+            // (SC)R sampling path gives the same image, faster.
+            match &self.cached {
+                Some((_, tex)) if tex.nonempty_scr_regions == Some(0) && !self.general_adaptive => {
+                    &self.adaptive[0]
+                }
+                _ => &self.adaptive[1],
+            }
         } else {
             &self.raycast
         };

@@ -31,10 +31,10 @@ bool far_from_surfaces(float lo, float hi) {
     return true;
 }
 
-// The 4^3 R(SC) samples of the voxel region centred on voxel v, sharing the
-// 5^3 voxels they read. Same arithmetic as filter::reconstruct at
-// v + (sample_offset(i), sample_offset(j), sample_offset(k)):
-// offset -3/8, -1/8 -> base v - 1, t = 5/8, 7/8; offset 1/8, 3/8 -> base v, t = 1/8, 3/8.
+// The 4^3 R(SC) samples of the voxel region centred on voxel v, from the
+// 5^3 voxels they read (reconstruct_region: the weights of
+// filter::reconstruct at v + (sample_offset(i), sample_offset(j),
+// sample_offset(k)), applied one axis at a time).
 // mirrors: the sub-sample loop of cpu::attributes::attribute_voxel
 // Returns false without computing anything when every sub-sample is known to
 // equal the centre's tau/sigma: the 5^3 voxels are all equal, or no iso
@@ -43,10 +43,19 @@ bool far_from_surfaces(float lo, float hi) {
 bool region_samples(ivec3 v, out float ct[64], out float cs[64]) {
     float vox[125];
     float lo = 3.0e38, hi = -3.0e38;
+    // Row by row (clamp to edge per axis, as voxel_value): four voxels
+    // through voxel_row's shared word loads, the fifth alone.
+    ivec3 top = ivec3(P.dims.xyz) - 1;
+    ivec4 xs = clamp(ivec4(v.x - 2) + ivec4(0, 1, 2, 3), ivec4(0), ivec4(top.x));
+    uint x4 = uint(clamp(v.x + 2, 0, top.x));
     [[unroll]] for (int z = 0; z < 5; z++) {
+        uint zz = uint(clamp(v.z + z - 2, 0, top.z));
         [[unroll]] for (int y = 0; y < 5; y++) {
+            uint row = P.dims.x * (uint(clamp(v.y + y - 2, 0, top.y)) + P.dims.y * zz);
+            vec4 r = voxel_row(uvec4(row) + uvec4(xs));
+            float r4 = voxel_at(row + x4);
             [[unroll]] for (int x = 0; x < 5; x++) {
-                float val = voxel_value(v + ivec3(x, y, z) - 2);
+                float val = x < 4 ? r[x] : r4;
                 vox[x + 5 * (y + 5 * z)] = val;
                 lo = min(lo, val);
                 hi = max(hi, val);
@@ -56,37 +65,13 @@ bool region_samples(ivec3 v, out float ct[64], out float cs[64]) {
     if (hi == lo || far_from_surfaces(lo, hi)) {
         return false;
     }
-    const float ts[4] = float[4](0.625, 0.875, 0.125, 0.375);
-    [[unroll]] for (int k = 0; k < 4; k++) {
-        int bk = k < 2 ? 0 : 1;
-        vec4 wz = catmull_rom(ts[k]), dz = c1_2ef(ts[k]);
-        [[unroll]] for (int j = 0; j < 4; j++) {
-            int bj = j < 2 ? 0 : 1;
-            vec4 wy = catmull_rom(ts[j]), dy = c1_2ef(ts[j]);
-            [[unroll]] for (int i = 0; i < 4; i++) {
-                int bi = i < 2 ? 0 : 1;
-                vec4 wx = catmull_rom(ts[i]), dx = c1_2ef(ts[i]);
-                float value = 0.0;
-                vec3 grad = vec3(0.0);
-                [[unroll]] for (int c = 0; c < 4; c++) {
-                    [[unroll]] for (int b = 0; b < 4; b++) {
-                        float sv = 0.0, sd = 0.0;
-                        [[unroll]] for (int a = 0; a < 4; a++) {
-                            float val = vox[(bi + a) + 5 * ((bj + b) + 5 * (bk + c))];
-                            sv += wx[a] * val;
-                            sd += dx[a] * val;
-                        }
-                        value += wy[b] * wz[c] * sv;
-                        grad.x += wy[b] * wz[c] * sd;
-                        grad.y += dy[b] * wz[c] * sv;
-                        grad.z += wy[b] * dz[c] * sv;
-                    }
-                }
-                vec2 s = tau_sigma(value, grad / P.ratio.xyz);
-                ct[i + 4 * (j + 4 * k)] = s.x;
-                cs[i + 4 * (j + 4 * k)] = s.y;
-            }
-        }
+    float value[64];
+    vec3 grad[64];
+    reconstruct_region(vox, value, grad);
+    [[unroll]] for (int n = 0; n < 64; n++) {
+        vec2 s = tau_sigma(value[n], grad[n] / P.ratio.xyz);
+        ct[n] = s.x;
+        cs[n] = s.y;
     }
     return true;
 }

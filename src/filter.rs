@@ -86,6 +86,87 @@ pub fn reconstruct(vol: &Volume, p: DVec3) -> (f64, DVec3) {
     (value, grad)
 }
 
+/// Fraction `t` and first index (into the 5 voxels c - 2 ..= c + 2) of the
+/// 4 taps of sub-sample `i` (0..4) of the voxel region centred on voxel c:
+/// offsets -3/8, -1/8 have base c - 1 (t = 5/8, 7/8), offsets 1/8, 3/8 base
+/// c (t = 1/8, 3/8). The sub-sample offsets are those of
+/// `attributes::sample_offset`.
+pub fn region_tap(i: usize) -> (f64, usize) {
+    const T: [f64; 4] = [0.625, 0.875, 0.125, 0.375];
+    (T[i], usize::from(i >= 2))
+}
+
+/// `reconstruct` at the 4^3 sub-samples of the voxel region centred on a
+/// voxel, given the 5^3 voxels around it (`vox[x + 5 (y + 5 z)]`, the voxel
+/// at c + (x, y, z) - 2, clamped to the edge by the caller). Returns the
+/// values and index-space gradients at sample `i + 4 (j + 4 k)`.
+///
+/// The same weights as `reconstruct`, applied one axis at a time (x, then
+/// y, then z) so that the partial sums are shared between the samples: about
+/// 2,800 multiply-adds for the region instead of 64 x 250. The result equals
+/// 64 calls of `reconstruct` up to rounding (tested).
+pub fn reconstruct_region(vox: &[f64; 125]) -> ([f64; 64], [DVec3; 64]) {
+    let cr: [([f64; 4], [f64; 4], usize); 4] = std::array::from_fn(|i| {
+        let (t, b) = region_tap(i);
+        (catmull_rom(t), c1_2ef(t), b)
+    });
+    // Along x: per row (y, z) and sample i, the value and derivative sums.
+    let mut xv = [[0.0; 25]; 4];
+    let mut xd = [[0.0; 25]; 4];
+    for (i, (w, dw, b)) in cr.iter().enumerate() {
+        for row in 0..25 {
+            let (mut sv, mut sd) = (0.0, 0.0);
+            for a in 0..4 {
+                let v = vox[b + a + 5 * row];
+                sv += w[a] * v;
+                sd += dw[a] * v;
+            }
+            xv[i][row] = sv;
+            xd[i][row] = sd;
+        }
+    }
+    // Along y: per (i, j) and slice z: value (wy wx), d/dy (dy wx), d/dx (wy dx).
+    let mut yv = [[[0.0; 5]; 4]; 4];
+    let mut yy = [[[0.0; 5]; 4]; 4];
+    let mut yx = [[[0.0; 5]; 4]; 4];
+    for i in 0..4 {
+        for (j, (w, dw, b)) in cr.iter().enumerate() {
+            for z in 0..5 {
+                let (mut sv, mut sy, mut sx) = (0.0, 0.0, 0.0);
+                for c in 0..4 {
+                    let row = b + c + 5 * z;
+                    sv += w[c] * xv[i][row];
+                    sy += dw[c] * xv[i][row];
+                    sx += w[c] * xd[i][row];
+                }
+                yv[i][j][z] = sv;
+                yy[i][j][z] = sy;
+                yx[i][j][z] = sx;
+            }
+        }
+    }
+    // Along z.
+    let mut value = [0.0; 64];
+    let mut grad = [DVec3::ZERO; 64];
+    for (k, (w, dw, b)) in cr.iter().enumerate() {
+        for j in 0..4 {
+            for i in 0..4 {
+                let (mut f, mut g) = (0.0, DVec3::ZERO);
+                for c in 0..4 {
+                    let z = b + c;
+                    f += w[c] * yv[i][j][z];
+                    g.x += w[c] * yx[i][j][z];
+                    g.y += w[c] * yy[i][j][z];
+                    g.z += dw[c] * yv[i][j][z];
+                }
+                value[i + 4 * (j + 4 * k)] = f;
+                grad[i + 4 * (j + 4 * k)] = g;
+            }
+        }
+    }
+    (value, grad)
+}
+
 /// Trilinear interpolation of a scalar field given at voxel positions
 /// (`get(i, j, k)`, clamp-to-edge done by the caller) at index-space `p`.
 pub fn trilinear(get: impl Fn(i64, i64, i64) -> f64, p: DVec3) -> f64 {
@@ -107,6 +188,61 @@ pub fn trilinear(get: impl Fn(i64, i64, i64) -> f64, p: DVec3) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The separable region reconstruction equals `reconstruct` at each of
+    /// the 64 sub-samples (up to f64 rounding of differently ordered sums),
+    /// on random voxels, including regions clamped at the volume's corner.
+    #[test]
+    fn region_reconstruction_equals_pointwise() {
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 40) as u16 % 4096
+        };
+        let dims = [7u32, 6, 5];
+        let data: Vec<u16> = (0..7 * 6 * 5).map(|_| rnd()).collect();
+        let vol = Volume::new(dims, [1.0; 3], 16, data).unwrap();
+        for c in [[3i64, 3, 2], [0, 0, 0], [6, 5, 4], [1, 4, 3]] {
+            let mut vox = [0.0; 125];
+            for z in 0..5 {
+                for y in 0..5 {
+                    for x in 0..5 {
+                        vox[x + 5 * (y + 5 * z)] = vol.get(
+                            c[0] + x as i64 - 2,
+                            c[1] + y as i64 - 2,
+                            c[2] + z as i64 - 2,
+                        );
+                    }
+                }
+            }
+            let (value, grad) = reconstruct_region(&vox);
+            for k in 0..4 {
+                for j in 0..4 {
+                    for i in 0..4 {
+                        let off = |n: usize| (2.0 * n as f64 - 3.0) / 8.0;
+                        let p = DVec3::new(
+                            c[0] as f64 + off(i),
+                            c[1] as f64 + off(j),
+                            c[2] as f64 + off(k),
+                        );
+                        let (f, g) = reconstruct(&vol, p);
+                        let s = i + 4 * (j + 4 * k);
+                        assert!(
+                            (value[s] - f).abs() <= 1e-9 * 4096.0,
+                            "{c:?} {s}: {} vs {f}",
+                            value[s]
+                        );
+                        assert!(
+                            (grad[s] - g).abs().max_element() <= 1e-9 * 4096.0,
+                            "{c:?} {s}"
+                        );
+                    }
+                }
+            }
+        }
+    }
 
     /// 1D reconstruction of samples `s(i)` at x with the given 4-tap weights.
     fn recon1(s: impl Fn(f64) -> f64, x: f64, w: fn(f64) -> [f64; 4]) -> f64 {

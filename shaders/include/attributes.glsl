@@ -106,7 +106,9 @@ uint subintervals(float t_s, uint rrl) {
     }
     float x = sqrt(t_s * t_s * t_s * ldexp(1.0, int(rrl)));
     float n = ceil(x - SUBINTERVAL_SLACK);
-    return uint(clamp(n, 1.0, float(MAX_SEGMENT_SUBINTERVALS)));
+    // The outer min keeps the cap even if n were NaN (float-to-uint of NaN
+    // is undefined), so no segment can loop for billions of samples.
+    return min(uint(clamp(n, 1.0, float(MAX_SEGMENT_SUBINTERVALS))), MAX_SEGMENT_SUBINTERVALS);
 }
 
 // mirrors: attributes::pack

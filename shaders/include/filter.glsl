@@ -73,6 +73,74 @@ void load_neighbourhood(ivec3 b, out float v[64]) {
     }
 }
 
+// mirrors: filter::region_tap (fraction t of sub-sample i's taps; its first
+// tap is at index i >= 2 ? 1 : 0 of the 5 voxels around the centre)
+const float REGION_T[4] = float[4](0.625, 0.875, 0.125, 0.375);
+
+// mirrors: filter::reconstruct_region (the 4^3 sub-samples of a voxel region
+// from its 5^3 voxels, one axis at a time; sample i + 4 (j + 4 k))
+void reconstruct_region(in float vox[125], out float value[64], out vec3 grad[64]) {
+    vec4 w[4], dw[4];
+    [[unroll]] for (int i = 0; i < 4; i++) {
+        w[i] = catmull_rom(REGION_T[i]);
+        dw[i] = c1_2ef(REGION_T[i]);
+    }
+    // Along x: per sample i and row (y, z), value and derivative sums.
+    float xv[100], xd[100];
+    [[unroll]] for (int i = 0; i < 4; i++) {
+        int b = i >= 2 ? 1 : 0;
+        [[unroll]] for (int row = 0; row < 25; row++) {
+            float sv = 0.0, sd = 0.0;
+            [[unroll]] for (int a = 0; a < 4; a++) {
+                float v = vox[b + a + 5 * row];
+                sv += w[i][a] * v;
+                sd += dw[i][a] * v;
+            }
+            xv[25 * i + row] = sv;
+            xd[25 * i + row] = sd;
+        }
+    }
+    // Along y: per (i, j) and slice z: value, d/dy, d/dx.
+    float yv[80], yy[80], yx[80];
+    [[unroll]] for (int i = 0; i < 4; i++) {
+        [[unroll]] for (int j = 0; j < 4; j++) {
+            int b = j >= 2 ? 1 : 0;
+            [[unroll]] for (int z = 0; z < 5; z++) {
+                float sv = 0.0, sy = 0.0, sx = 0.0;
+                [[unroll]] for (int c = 0; c < 4; c++) {
+                    int row = 25 * i + b + c + 5 * z;
+                    sv += w[j][c] * xv[row];
+                    sy += dw[j][c] * xv[row];
+                    sx += w[j][c] * xd[row];
+                }
+                int o = 5 * (i + 4 * j) + z;
+                yv[o] = sv;
+                yy[o] = sy;
+                yx[o] = sx;
+            }
+        }
+    }
+    // Along z.
+    [[unroll]] for (int k = 0; k < 4; k++) {
+        int b = k >= 2 ? 1 : 0;
+        [[unroll]] for (int j = 0; j < 4; j++) {
+            [[unroll]] for (int i = 0; i < 4; i++) {
+                float f = 0.0;
+                vec3 g = vec3(0.0);
+                [[unroll]] for (int c = 0; c < 4; c++) {
+                    int o = 5 * (i + 4 * j) + b + c;
+                    f += w[k][c] * yv[o];
+                    g.x += w[k][c] * yx[o];
+                    g.y += w[k][c] * yy[o];
+                    g.z += dw[k][c] * yv[o];
+                }
+                value[i + 4 * (j + 4 * k)] = f;
+                grad[i + 4 * (j + 4 * k)] = g;
+            }
+        }
+    }
+}
+
 // mirrors: filter::reconstruct (the weighting, given the loaded neighbourhood
 // and the fraction t = p - floor(p))
 void reconstruct_from(in float v[64], vec3 t, out float value, out vec3 grad) {

@@ -6,12 +6,13 @@ use rayon::prelude::*;
 
 use crate::attributes::{
     error_measure, far_from_surfaces, haar_coefficients, haar_derivatives, is_constant, pack,
-    rrl_from_d, sample_index, sample_offset, unpack,
+    rrl_from_d, unpack,
 };
 use crate::cpu::{sample_rsc, VoxelTauSigma};
+use crate::filter::reconstruct_region;
 use crate::grid::Grid;
 use crate::params::{RenderOptions, TexFormat};
-use crate::transfer::Transfer;
+use crate::transfer::{tau_sigma, Transfer};
 use crate::volume::Volume;
 
 /// Everything the attribute pass produces.
@@ -72,14 +73,21 @@ pub fn attribute_voxel(
         }
     }
     let skip = hi == lo || far_from_surfaces(lo, hi, &tf.surfaces);
-    for k in (0..4).filter(|_| !skip) {
-        for j in 0..4 {
-            for i in 0..4 {
-                let p = c + DVec3::new(sample_offset(i), sample_offset(j), sample_offset(k));
-                let (t, s) = sample_rsc(vol, grid, tf, p);
-                ct[sample_index(i, j, k)] = t;
-                cs[sample_index(i, j, k)] = s;
+    if !skip {
+        // The 4^3 reconstructions at c + (sample_offset(i), .., ..), shared
+        // along each axis (filter::reconstruct_region).
+        let mut vox = [0.0; 125];
+        for dz in 0..5 {
+            for dy in 0..5 {
+                for dx in 0..5 {
+                    vox[dx + 5 * (dy + 5 * dz)] =
+                        vol.get(x + dx as i64 - 2, y + dy as i64 - 2, z + dz as i64 - 2);
+                }
             }
+        }
+        let (value, grad) = reconstruct_region(&vox);
+        for s in 0..64 {
+            (ct[s], cs[s]) = tau_sigma(value[s], grad[s] / grid.ratio(), tf);
         }
     }
     let (ht, hs) = (haar_coefficients(&ct), haar_coefficients(&cs));

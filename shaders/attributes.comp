@@ -31,18 +31,11 @@ bool far_from_surfaces(float lo, float hi) {
     return true;
 }
 
-// The 4^3 R(SC) samples of the voxel region centred on voxel v, from the
-// 5^3 voxels they read (reconstruct_region: the weights of
-// filter::reconstruct at v + (sample_offset(i), sample_offset(j),
-// sample_offset(k)), applied one axis at a time).
-// mirrors: the sub-sample loop of cpu::attributes::attribute_voxel
-// Returns false without computing anything when every sub-sample is known to
-// equal the centre's tau/sigma: the 5^3 voxels are all equal, or no iso
-// surface is reachable from their value range (see far_from_surfaces).
-// mirrors: the `skip` case of cpu::attributes::attribute_voxel
-bool region_samples(ivec3 v, out float ct[64], out float cs[64]) {
-    float vox[125];
-    float lo = 3.0e38, hi = -3.0e38;
+// The 5^3 voxels around voxel v (clamp to edge per axis, as voxel_value),
+// x fastest, and their range.
+void load_region(ivec3 v, out float vox[125], out float lo, out float hi) {
+    lo = 3.0e38;
+    hi = -3.0e38;
     // Row by row (clamp to edge per axis, as voxel_value): four voxels
     // through voxel_row's shared word loads, the fifth alone.
     ivec3 top = ivec3(P.dims.xyz) - 1;
@@ -62,6 +55,37 @@ bool region_samples(ivec3 v, out float ct[64], out float cs[64]) {
             }
         }
     }
+}
+
+// R(SC) at the voxel itself from its 5^3 neighbourhood: the 4^3 around it
+// in load_neighbourhood's order, at fraction 0, so the same arithmetic and
+// result as sample_rsc(vec3(v)) without reading the voxels again.
+// mirrors: cpu::sample_rsc at the voxel (the `tau, sigma` of attribute_voxel)
+vec2 centre_sample(in float vox[125]) {
+    float n[64];
+    [[unroll]] for (int k = 0; k < 4; k++) {
+        [[unroll]] for (int j = 0; j < 4; j++) {
+            [[unroll]] for (int i = 0; i < 4; i++) {
+                n[i + 4 * (j + 4 * k)] = vox[(i + 1) + 5 * ((j + 1) + 5 * (k + 1))];
+            }
+        }
+    }
+    float f;
+    vec3 g;
+    reconstruct_from(n, vec3(0.0), f, g);
+    return tau_sigma(f, g / P.ratio.xyz);
+}
+
+// The 4^3 R(SC) samples of the voxel region centred on voxel v, from the
+// 5^3 voxels they read (reconstruct_region: the weights of
+// filter::reconstruct at v + (sample_offset(i), sample_offset(j),
+// sample_offset(k)), applied one axis at a time).
+// mirrors: the sub-sample loop of cpu::attributes::attribute_voxel
+// Returns false without computing anything when every sub-sample is known to
+// equal the centre's tau/sigma: the 5^3 voxels are all equal, or no iso
+// surface is reachable from their value range (see far_from_surfaces).
+// mirrors: the `skip` case of cpu::attributes::attribute_voxel
+bool region_samples(in float vox[125], float lo, float hi, out float ct[64], out float cs[64]) {
     if (hi == lo || far_from_surfaces(lo, hi)) {
         return false;
     }
@@ -82,14 +106,17 @@ void main() {
     if (any(greaterThanEqual(v, ivec3(P.dims.xyz)))) {
         return;
     }
-    vec2 centre = sample_rsc(vec3(v));
+    float vox[125];
+    float lo, hi;
+    load_region(v, vox, lo, hi);
+    vec2 centre = centre_sample(vox);
     imageStore(u_tau_out, v, vec4(P.march.z > 0.0 ? centre.x / P.march.z : 0.0));
     imageStore(u_sigma_out, v, vec4(P.march.w > 0.0 ? centre.y / P.march.w : 0.0));
     if (P.counts.z == 0u) {
         return;
     }
     float ct[64], cs[64];
-    if (!region_samples(v, ct, cs)) {
+    if (!region_samples(vox, lo, hi, ct, cs)) {
         [[unroll]] for (int i = 0; i < 64; i++) {
             ct[i] = centre.x;
             cs[i] = centre.y;

@@ -564,27 +564,37 @@ fn attributes_cmd(
     if z >= nz {
         bail!("--slice {z} is outside the volume (0..{nz})");
     }
-    let (attr, d, ms) = match backend {
+    let (attr, d, ms, filled) = match backend {
         Backend::Gpu => {
             let ctx = context(args.device.clone(), args.validate)?;
             let mut g = precast::gpu::GpuRenderer::new(&ctx, &sc.volume)?;
             let a = g.read_attributes(&sc.camera, &sc.transfer, &opts)?;
             check_validation(&ctx)?;
-            (a.attr, a.d, a.gpu_ms)
+            let filled: Vec<bool> = a
+                .tau
+                .iter()
+                .zip(&a.sigma)
+                .map(|(&t, &s)| t != 0.0 || s != 0.0)
+                .collect();
+            (a.attr, a.d, a.gpu_ms, filled)
         }
         Backend::Cpu => {
             let t = std::time::Instant::now();
             let a = precast::cpu::attributes::compute(&sc.volume, &sc.transfer, &opts, true);
-            (a.attr, a.d, Some(t.elapsed().as_secs_f64() * 1e3))
+            let filled: Vec<bool> = (a.voxels.tau.iter().zip(&a.voxels.sigma))
+                .map(|(&t, &s)| t != 0.0 || s != 0.0)
+                .collect();
+            (a.attr, a.d, Some(t.elapsed().as_secs_f64() * 1e3), filled)
         }
     };
     let levels = 1usize << opts.bits;
     let mut hist = vec![0u64; levels];
-    let mut scr = 0u64;
-    for &a in &attr {
+    let (mut scr, mut scr_filled) = (0u64, 0u64);
+    for (&a, &f) in attr.iter().zip(&filled) {
         let (s, r) = precast::attributes::unpack(a);
         hist[(r as usize).min(levels - 1)] += 1;
         scr += s as u64;
+        scr_filled += (s && f) as u64;
     }
     let n = attr.len() as f64;
     println!(
@@ -595,7 +605,7 @@ fn attributes_cmd(
         fmt_ms(ms)
     );
     println!(
-        "RMF: {:.2}% of voxel regions use (SC)R",
+        "RMF: {:.2}% of voxel regions use (SC)R; {scr_filled} of them hold a non-zero voxel tau or sigma (the others are skipped by the ray caster)",
         100.0 * scr as f64 / n
     );
     println!("RRL histogram:");

@@ -8,6 +8,11 @@
 //!   and zeroed the claimed length before reading, so such files cost
 //!   gigabytes (3.5 GB RSS, 4 inputs/s under the fuzzer). Now refused by
 //!   `formats::dicom::check_structure` before parsing.
+//! - dicom/unknown-vr-long-length: an element with the unknown VR "U@",
+//!   which dicom-parser reads as UN (4-byte length, here 4292345853) while the
+//!   structure check read a 2-byte length; dicom-parser then asked for a 4 GB
+//!   buffer. The check now treats every VR outside PS3.5's 2-byte-length list
+//!   as having a 4-byte length.
 
 mod common;
 
@@ -24,10 +29,19 @@ fn split(data: &[u8]) -> (&[u8], &[u8]) {
 #[test]
 fn dicom_findings_are_clear_errors() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz_regressions/dicom");
-    let cases = [(
-        "huge-claimed-length",
-        "claims 55769 bytes, but only 401 remain",
-    )];
+    let cases = [
+        (
+            "huge-claimed-length",
+            // Read as dicom-parser reads it (an unknown VR has a 4-byte
+            // length), its first bad element is an earlier one than the
+            // 55769-byte claim the first structure check reported.
+            "element (D9D9,D9D9) at byte 430 claims 3654932953 bytes, but only 397 remain",
+        ),
+        (
+            "unknown-vr-long-length",
+            "element (0028,0010) at byte 586 claims 4292345853 bytes, but only 120 remain",
+        ),
+    ];
     let listed: Vec<&str> = cases.iter().map(|c| c.0).collect();
     let mut on_disk: Vec<String> = std::fs::read_dir(&root)
         .unwrap()

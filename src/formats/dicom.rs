@@ -353,23 +353,35 @@ fn element(
     Ok((stop, Some((start, stop))))
 }
 
-/// Explicit VRs with a 4-byte length (PS3.5 7.1.2).
+/// Explicit VRs with a 4-byte length: all but the 2-byte-length VRs of
+/// PS3.5 7.1.2 (Table 7.1-2). An unknown VR is read as UN, whose length has 4
+/// bytes, as dicom-parser does; checking it as a 2-byte length let a claimed
+/// 4 GB value through to dicom-parser's allocation (a fuzz finding, kept in
+/// tests/fuzz_regressions/dicom/unknown-vr-long-length).
 fn is_long_vr(vr: [u8; 2]) -> bool {
-    matches!(
+    !matches!(
         &vr,
-        b"OB"
-            | b"OD"
-            | b"OF"
-            | b"OL"
-            | b"OV"
-            | b"OW"
-            | b"SQ"
-            | b"UC"
-            | b"UR"
-            | b"UT"
-            | b"UN"
-            | b"SV"
-            | b"UV"
+        b"AE"
+            | b"AS"
+            | b"AT"
+            | b"CS"
+            | b"DA"
+            | b"DS"
+            | b"DT"
+            | b"FL"
+            | b"FD"
+            | b"IS"
+            | b"LO"
+            | b"LT"
+            | b"PN"
+            | b"SH"
+            | b"SL"
+            | b"SS"
+            | b"ST"
+            | b"TM"
+            | b"UI"
+            | b"UL"
+            | b"US"
     )
 }
 

@@ -100,3 +100,36 @@ fn dicom_structure_check_bounds_lengths_and_nesting() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A slice whose Rows x Columns claim far more pixels than its pixel data
+/// holds is refused before any decoder allocates the claimed image (the
+/// dicom fuzzer's inputs of a few KB cost up to 1.3 GB before this check).
+#[test]
+fn dicom_pixel_count_is_checked_before_decoding() {
+    let dir = common::files::temp_dir("fuzz-dicom-rows");
+    let v = precast::formats::FileVolume::new(
+        &dir,
+        [3, 2, 1],
+        [1.0; 3],
+        precast::formats::Samples::U16(vec![1, 2, 3, 4, 5, 6]),
+        (1.0, 0.0),
+    )
+    .unwrap();
+    precast::formats::dicom::write_series(&dir, &v).unwrap();
+    let path = dir.join("slice0000.dcm");
+    let mut bytes = std::fs::read(&path).unwrap();
+    // (0028,0010) Rows, US, length 2: claim 60000 rows.
+    let at = bytes
+        .windows(8)
+        .position(|w| w == b"\x28\x00\x10\x00US\x02\x00")
+        .unwrap();
+    bytes[at + 8..at + 10].copy_from_slice(&60000u16.to_le_bytes());
+    std::fs::write(&path, &bytes).unwrap();
+    let e = precast::formats::load_path(&dir).unwrap_err().to_string();
+    assert!(
+        e.contains("slice0000.dcm")
+            && e.contains("PixelData holds 12 bytes, Rows x Columns = 3x60000 16-bit pixels need 360000"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

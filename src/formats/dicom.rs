@@ -29,6 +29,7 @@
 
 use std::path::{Path, PathBuf};
 
+use dicom_core::header::HasLength;
 use dicom_core::value::PrimitiveValue;
 use dicom_core::{DataElement, VR};
 use dicom_dictionary_std::{tags, uids};
@@ -587,7 +588,36 @@ fn read_slice(path: &Path) -> Result<Slice, VolumeError> {
     }
     let thickness = opt_float(tags::SLICE_THICKNESS, "SliceThickness")?.filter(|&t| t > 0.0);
 
-    need(tags::PIXEL_DATA, "PixelData")?;
+    // The decoders allocate Rows x Columns samples (and precast 8 bytes per
+    // sample) from the header's word alone: check that the pixel data can
+    // hold that many before decoding, so a small file claiming a huge image
+    // fails fast (a fuzz finding: inputs of a few KB cost up to 1.3 GB).
+    let pixel = need(tags::PIXEL_DATA, "PixelData")?;
+    let want = u64::from(rows) * u64::from(cols) * u64::from(bits_allocated / 8);
+    match pixel.value() {
+        dicom_core::value::Value::PixelSequence(seq) => {
+            // Encapsulated (RLE here): a PackBits run of 2 bytes decodes to at
+            // most 128, so a frame holds at most 64x its compressed size.
+            let have: u64 = seq.fragments().iter().map(|f| f.len() as u64).sum();
+            if want > 64 * have + 64 {
+                return Err(err(format!(
+                    "PixelData is {have} compressed bytes, too few for {cols}x{rows} \
+                     {bits_allocated}-bit pixels ({want} bytes)"
+                )));
+            }
+        }
+        _ => {
+            let have = pixel.header().length().get().map(u64::from);
+            // Odd lengths are padded to even (PS3.5 7.1.1).
+            if have != Some(want) && have != Some(want + 1) {
+                return Err(err(format!(
+                    "PixelData holds {} bytes, Rows x Columns = {cols}x{rows} \
+                     {bits_allocated}-bit pixels need {want}",
+                    have.map_or("an undefined number of".to_string(), |h| h.to_string())
+                )));
+            }
+        }
+    }
     let decoded = obj
         .decode_pixel_data()
         .map_err(|e| err(format!("cannot decode PixelData: {e}")))?;

@@ -13,6 +13,12 @@
 //!   structure check read a 2-byte length; dicom-parser then asked for a 4 GB
 //!   buffer. The check now treats every VR outside PS3.5's 2-byte-length list
 //!   as having a 4-byte length.
+//! - dicom/binary-length-not-multiple: an SL element of 6 bytes;
+//!   dicom-parser reads one 4-byte value and continues mid-value, taking
+//!   text for the next header and its length (775 MB). The structure check
+//!   now refuses binary values whose length is not a whole number of values.
+//! - (dicom_pixel_count_is_checked_before_decoding) Rows x Columns far
+//!   beyond the pixel data made the decoders allocate up to 1.3 GB.
 
 mod common;
 
@@ -30,6 +36,10 @@ fn split(data: &[u8]) -> (&[u8], &[u8]) {
 fn dicom_findings_are_clear_errors() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz_regressions/dicom");
     let cases = [
+        (
+            "binary-length-not-multiple",
+            "element (0020,0027) at byte 450 has VR SL but a length of 6 bytes, not a multiple of 4",
+        ),
         (
             "huge-claimed-length",
             // Read as dicom-parser reads it (an unknown VR has a 4-byte

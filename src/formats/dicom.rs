@@ -386,6 +386,28 @@ fn is_long_vr(vr: [u8; 2]) -> bool {
     )
 }
 
+/// Bytes per value of the binary VRs (PS3.5 6.2).
+fn binary_value_size(vr: [u8; 2]) -> Option<usize> {
+    match &vr {
+        b"SS" | b"US" | b"OW" => Some(2),
+        b"AT" | b"FL" | b"SL" | b"UL" | b"OF" | b"OL" => Some(4),
+        b"FD" | b"SV" | b"UV" | b"OD" | b"OV" => Some(8),
+        _ => None,
+    }
+}
+
+/// The standard dictionary's VR of `(group, elem)`, when it names one.
+fn dictionary_vr(group: u16, elem: u16) -> Option<[u8; 2]> {
+    use dicom_core::dictionary::{DataDictionary, DataDictionaryEntry, VirtualVr};
+    match dicom_dictionary_std::StandardDataDictionary
+        .by_tag(dicom_core::Tag(group, elem))?
+        .vr()
+    {
+        VirtualVr::Exact(v) => v.to_string().as_bytes().try_into().ok(),
+        _ => None,
+    }
+}
+
 /// Whether the standard dictionary says `(group, elem)` is a sequence (for
 /// implicit VR, where the file does not say).
 fn is_sequence_tag(group: u16, elem: u16) -> bool {
@@ -456,6 +478,23 @@ fn scan(
             Some(v) => &v == b"SQ",
             None => is_sequence_tag(group, elem),
         };
+        // Binary values come in whole numbers: dicom-parser reads
+        // floor(len / size) of them and goes on mid-value, so the next
+        // "header" it reads is data (a fuzz finding: it then took text for a
+        // 775 MB length). Implicit VR: the dictionary's VR.
+        if let Some((a, z)) = value {
+            let vr = vr.or_else(|| dictionary_vr(group, elem));
+            if let Some(size) = vr.and_then(binary_value_size) {
+                if (z - a) % size != 0 {
+                    let name = String::from_utf8_lossy(&vr.unwrap_or_default()).into_owned();
+                    return Err(format!(
+                        "element ({group:04X},{elem:04X}) at byte {pos} has VR {name} but a \
+                         length of {} bytes, not a multiple of {size}",
+                        z - a
+                    ));
+                }
+            }
+        }
         pos = match value {
             Some((a, z)) if sequence => {
                 scan(b, a, z, explicit, big, Contents::Items, depth + 1)?;

@@ -17,6 +17,12 @@
 //!   dicom-parser reads one 4-byte value and continues mid-value, taking
 //!   text for the next header and its length (775 MB). The structure check
 //!   now refuses binary values whose length is not a whole number of values.
+//! - dicom/meta-group-off-group-tag: a tag of another group inside the file
+//!   meta group. dicom-object reads the meta group by its length (0002,0000),
+//!   found the big-endian transfer syntax after that tag and parsed the data
+//!   set as big endian, where a 402 MB length appears; the structure check
+//!   stopped at the foreign tag and checked the data set as little endian.
+//!   It now reads the meta group as dicom-object does.
 //! - (dicom_pixel_count_is_checked_before_decoding) Rows x Columns far
 //!   beyond the pixel data made the decoders allocate up to 1.3 GB.
 
@@ -46,6 +52,10 @@ fn dicom_findings_are_clear_errors() {
             // length), its first bad element is an earlier one than the
             // 55769-byte claim the first structure check reported.
             "element (D9D9,D9D9) at byte 430 claims 3654932953 bytes, but only 397 remain",
+        ),
+        (
+            "meta-group-off-group-tag",
+            "element (0000,0000) at byte 358 claims 402653184 bytes, but only 24 remain",
         ),
         (
             "unknown-vr-long-length",
@@ -138,7 +148,9 @@ fn dicom_pixel_count_is_checked_before_decoding() {
     let e = precast::formats::load_path(&dir).unwrap_err().to_string();
     assert!(
         e.contains("slice0000.dcm")
-            && e.contains("PixelData holds 12 bytes, Rows x Columns = 3x60000 16-bit pixels need 360000"),
+            && e.contains(
+                "PixelData holds 12 bytes, Rows x Columns = 3x60000 16-bit pixels need 360000"
+            ),
         "{e}"
     );
     let _ = std::fs::remove_dir_all(&dir);

@@ -249,19 +249,40 @@ pub fn check_structure(bytes: &[u8]) -> Result<(), String> {
         return Err("not a DICOM Part 10 file (no \"DICM\" after the 128-byte preamble)".into());
     }
     // The meta group (0002,xxxx) is explicit VR little endian; its
-    // transfer syntax says how the rest is encoded.
-    let mut pos = 132;
-    let mut ts = String::new();
-    while pos + 4 <= bytes.len() && u16::from_le_bytes([bytes[pos], bytes[pos + 1]]) == 0x0002 {
-        let (next, value) = element(bytes, pos, bytes.len(), true, false)?;
-        let elem = u16::from_le_bytes([bytes[pos + 2], bytes[pos + 3]]);
-        if elem == 0x0010 {
-            if let Some((a, b)) = value {
-                ts = String::from_utf8_lossy(&bytes[a..b])
-                    .trim_end_matches(['\0', ' '])
-                    .to_string();
-            }
+    // transfer syntax says how the rest is encoded. Read as dicom-object
+    // reads it: (0002,0000) first, holding the group's length, then elements
+    // of any tag until that many bytes are read; the data set starts where
+    // the last of them ends. (Stopping at the first tag outside group 2
+    // instead let a file's data set be checked in another transfer syntax
+    // than dicom-parser used: a fuzz finding.)
+    let (next, value) = element(bytes, 132, bytes.len(), true, false)?;
+    let group_length = match (tag_at(bytes, 132, false), value) {
+        ((0x0002, 0x0000), Some((a, z))) if z - a == 4 => {
+            u32::from_le_bytes([bytes[a], bytes[a + 1], bytes[a + 2], bytes[a + 3]])
         }
+        _ => {
+            return Err(
+                "the file meta group does not start with its 4-byte group length (0002,0000)"
+                    .into(),
+            )
+        }
+    };
+    let mut pos = next;
+    let mut read = 0u64;
+    let mut ts = String::new();
+    while read < u64::from(group_length) {
+        let (next, value) = element(bytes, pos, bytes.len(), true, false)?;
+        let Some((a, b)) = value else {
+            return Err(format!(
+                "file meta element at byte {pos} has an undefined length"
+            ));
+        };
+        if tag_at(bytes, pos, false) == (0x0002, 0x0010) {
+            ts = String::from_utf8_lossy(&bytes[a..b])
+                .trim_end_matches(['\0', ' '])
+                .to_string();
+        }
+        read += (next - pos) as u64;
         pos = next;
     }
     // (explicit VR, big endian) of the data set (PS3.5 A.1-A.3).

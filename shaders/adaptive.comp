@@ -19,7 +19,6 @@ layout(set = 0, binding = 2) uniform texture3D u_tau;
 layout(set = 0, binding = 3) uniform texture3D u_sigma;
 layout(set = 0, binding = 4, rgba32f) uniform writeonly image2D u_out;
 layout(set = 0, binding = 5) uniform utexture3D u_attr;
-
 #include "filter.glsl"
 #include "transfer.glsl"
 #include "composite.glsl"

@@ -31,13 +31,13 @@ bool far_from_surfaces(float lo, float hi) {
     return true;
 }
 
-// The 5^3 voxels around voxel v (clamp to edge per axis, as voxel_value),
-// x fastest, and their range.
+// The 5^3 voxels around voxel v (clamped to the edge per axis), x fastest,
+// and their range. Row by row: four voxels through voxel_row's shared word
+// loads, the fifth alone.
+// mirrors: filter::region_voxels (and the range of cpu::attributes::attribute_voxel)
 void load_region(ivec3 v, out float vox[125], out float lo, out float hi) {
     lo = 3.0e38;
     hi = -3.0e38;
-    // Row by row (clamp to edge per axis, as voxel_value): four voxels
-    // through voxel_row's shared word loads, the fifth alone.
     ivec3 top = ivec3(P.dims.xyz) - 1;
     ivec4 xs = clamp(ivec4(v.x - 2) + ivec4(0, 1, 2, 3), ivec4(0), ivec4(top.x));
     uint x4 = uint(clamp(v.x + 2, 0, top.x));

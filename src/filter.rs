@@ -96,6 +96,25 @@ pub fn region_tap(i: usize) -> (f64, usize) {
     (T[i], usize::from(i >= 2))
 }
 
+/// The 5^3 voxels around voxel `c` (c - 2 ..= c + 2 per axis, clamped to the
+/// edge as `Volume::get`), `x + 5 (y + 5 z)`: what the 4^3 sub-samples of its
+/// region read. GLSL mirror: `load_region` in attributes.comp.
+pub fn region_voxels(vol: &Volume, c: [i64; 3]) -> [f64; 125] {
+    let mut vox = [0.0; 125];
+    for z in 0..5 {
+        for y in 0..5 {
+            for x in 0..5 {
+                vox[x + 5 * (y + 5 * z)] = vol.get(
+                    c[0] + x as i64 - 2,
+                    c[1] + y as i64 - 2,
+                    c[2] + z as i64 - 2,
+                );
+            }
+        }
+    }
+    vox
+}
+
 /// `reconstruct` at the 4^3 sub-samples of the voxel region centred on a
 /// voxel, given the 5^3 voxels around it (`vox[x + 5 (y + 5 z)]`, the voxel
 /// at c + (x, y, z) - 2, clamped to the edge by the caller). Returns the
@@ -205,18 +224,7 @@ mod tests {
         let data: Vec<u16> = (0..7 * 6 * 5).map(|_| rnd()).collect();
         let vol = Volume::new(dims, [1.0; 3], 16, data).unwrap();
         for c in [[3i64, 3, 2], [0, 0, 0], [6, 5, 4], [1, 4, 3]] {
-            let mut vox = [0.0; 125];
-            for z in 0..5 {
-                for y in 0..5 {
-                    for x in 0..5 {
-                        vox[x + 5 * (y + 5 * z)] = vol.get(
-                            c[0] + x as i64 - 2,
-                            c[1] + y as i64 - 2,
-                            c[2] + z as i64 - 2,
-                        );
-                    }
-                }
-            }
+            let vox = region_voxels(&vol, c);
             let (value, grad) = reconstruct_region(&vox);
             for k in 0..4 {
                 for j in 0..4 {

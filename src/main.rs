@@ -549,6 +549,15 @@ fn fmt_ms(v: Option<f64>) -> String {
         .unwrap_or_else(|| "n/a".into())
 }
 
+/// Per voxel: is its stored tau or sigma non-zero?
+fn holds_something<T: Copy + Default + PartialEq>(tau: &[T], sigma: &[T]) -> Vec<bool> {
+    let zero = T::default();
+    tau.iter()
+        .zip(sigma)
+        .map(|(&t, &s)| t != zero || s != zero)
+        .collect()
+}
+
 fn attributes_cmd(
     scene: &Path,
     args: &RenderArgs,
@@ -570,20 +579,13 @@ fn attributes_cmd(
             let mut g = precast::gpu::GpuRenderer::new(&ctx, &sc.volume)?;
             let a = g.read_attributes(&sc.camera, &sc.transfer, &opts)?;
             check_validation(&ctx)?;
-            let filled: Vec<bool> = a
-                .tau
-                .iter()
-                .zip(&a.sigma)
-                .map(|(&t, &s)| t != 0.0 || s != 0.0)
-                .collect();
+            let filled = holds_something(&a.tau, &a.sigma);
             (a.attr, a.d, a.gpu_ms, filled)
         }
         Backend::Cpu => {
             let t = std::time::Instant::now();
             let a = precast::cpu::attributes::compute(&sc.volume, &sc.transfer, &opts, true);
-            let filled: Vec<bool> = (a.voxels.tau.iter().zip(&a.voxels.sigma))
-                .map(|(&t, &s)| t != 0.0 || s != 0.0)
-                .collect();
+            let filled = holds_something(&a.voxels.tau, &a.voxels.sigma);
             (a.attr, a.d, Some(t.elapsed().as_secs_f64() * 1e3), filled)
         }
     };

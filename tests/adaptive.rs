@@ -146,17 +146,23 @@ fn small(method: Method, eb: f64, size: u32) -> RenderOptions {
     }
 }
 
+/// An 8^3 field of constant value 90 seen along -z, with one iso surface at
+/// `iso` (opacity 0.5, thickness 1).
+fn constant_field(iso: f64) -> precast::scene::Scene {
+    common::parse(&format!(
+        "[volume]\nkind = \"constant\"\ndims = [8, 8, 8]\nbits = 8\nvalue = 90\n\
+         [camera]\nprojection = \"orthographic\"\neye = [0.0, 0.0, 30.0]\nup = [0.0, 1.0, 0.0]\nheight = 10.0\n\
+         [[iso]]\nvalue = {iso:.1}\nopacity = 0.5\nthickness = 1.0\n"
+    ))
+}
+
 /// RMF on constructed fields (CPU and GPU): a constant field is (SC)R
 /// everywhere; in the ramp, the regions whose tau/sigma vary, and their
 /// neighbours, are R(SC); empty regions far from the surface are (SC)R.
 #[test]
 fn rmf_on_constant_and_ramp_fields() {
     let ctx = common::ctx();
-    let constant = common::parse(
-        "[volume]\nkind = \"constant\"\ndims = [8, 8, 8]\nbits = 8\nvalue = 90\n\
-         [camera]\nprojection = \"orthographic\"\neye = [0.0, 0.0, 30.0]\nup = [0.0, 1.0, 0.0]\nheight = 10.0\n\
-         [[iso]]\nvalue = 90.5\nopacity = 0.5\nthickness = 1.0\n",
-    );
+    let constant = constant_field(90.5);
     let ramp = common::parse(
         "[volume]\nkind = \"ramp\"\ndims = [16, 8, 8]\nbits = 8\naxis = 0\noffset = 20.0\nslope = 12.0\n\
          [camera]\nprojection = \"orthographic\"\neye = [0.0, 0.0, 30.0]\nup = [0.0, 1.0, 0.0]\nheight = 10.0\n\
@@ -219,11 +225,7 @@ fn rmf_on_constant_and_ramp_fields() {
 #[test]
 fn empty_scr_variant_is_exact_and_chosen_by_the_count() {
     let ctx = common::ctx();
-    let on_iso = common::parse(
-        "[volume]\nkind = \"constant\"\ndims = [8, 8, 8]\nbits = 8\nvalue = 90\n\
-         [camera]\nprojection = \"orthographic\"\neye = [0.0, 0.0, 30.0]\nup = [0.0, 1.0, 0.0]\nheight = 10.0\n\
-         [[iso]]\nvalue = 90.0\nopacity = 0.5\nthickness = 1.0\n",
-    );
+    let on_iso = constant_field(90.0);
     let o = small(Method::Adaptive, 1.0, 8);
     let mut g = precast::gpu::GpuRenderer::new(&ctx, &on_iso.volume).unwrap();
     g.render(&on_iso.camera, &on_iso.transfer, &o).unwrap();

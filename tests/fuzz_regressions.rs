@@ -38,6 +38,22 @@ fn split(data: &[u8]) -> (&[u8], &[u8]) {
     }
 }
 
+/// A fresh folder holding a valid one-slice 3x2 16-bit series written by
+/// precast (`slice0000.dcm`).
+fn one_slice_series(name: &str) -> std::path::PathBuf {
+    let dir = common::files::temp_dir(name);
+    let v = precast::formats::FileVolume::new(
+        &dir,
+        [3, 2, 1],
+        [1.0; 3],
+        precast::formats::Samples::U16(vec![1, 2, 3, 4, 5, 6]),
+        (1.0, 0.0),
+    )
+    .unwrap();
+    precast::formats::dicom::write_series(&dir, &v).unwrap();
+    dir
+}
+
 #[test]
 fn dicom_findings_are_clear_errors() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz_regressions/dicom");
@@ -87,16 +103,7 @@ fn dicom_findings_are_clear_errors() {
 fn dicom_structure_check_bounds_lengths_and_nesting() {
     use precast::formats::dicom::check_structure;
     // A valid slice written by precast passes.
-    let dir = common::files::temp_dir("fuzz-dicom-valid");
-    let v = precast::formats::FileVolume::new(
-        &dir,
-        [3, 2, 1],
-        [1.0; 3],
-        precast::formats::Samples::U16(vec![1, 2, 3, 4, 5, 6]),
-        (1.0, 0.0),
-    )
-    .unwrap();
-    precast::formats::dicom::write_series(&dir, &v).unwrap();
+    let dir = one_slice_series("fuzz-dicom-valid");
     let good = std::fs::read(dir.join("slice0000.dcm")).unwrap();
     assert_eq!(check_structure(&good), Ok(()));
     // Every truncation of it is refused or passes, without panicking.
@@ -126,16 +133,7 @@ fn dicom_structure_check_bounds_lengths_and_nesting() {
 /// dicom fuzzer's inputs of a few KB cost up to 1.3 GB before this check).
 #[test]
 fn dicom_pixel_count_is_checked_before_decoding() {
-    let dir = common::files::temp_dir("fuzz-dicom-rows");
-    let v = precast::formats::FileVolume::new(
-        &dir,
-        [3, 2, 1],
-        [1.0; 3],
-        precast::formats::Samples::U16(vec![1, 2, 3, 4, 5, 6]),
-        (1.0, 0.0),
-    )
-    .unwrap();
-    precast::formats::dicom::write_series(&dir, &v).unwrap();
+    let dir = one_slice_series("fuzz-dicom-rows");
     let path = dir.join("slice0000.dcm");
     let mut bytes = std::fs::read(&path).unwrap();
     // (0028,0010) Rows, US, length 2: claim 60000 rows.

@@ -25,8 +25,8 @@ float voxel_at(uint idx) {
     return float((u_volume_words[idx >> 1u] >> ((idx & 1u) * 16u)) & 65535u);
 }
 
-// The raw values of four voxels of one x row, indices idx (non-decreasing,
-// spanning at most 3 voxels: x - 1 .. x + 2 clamped to the row). Same values
+// The raw values of four voxels of one x row, indices idx (four consecutive
+// x positions clamped to the row: non-decreasing, at most 3 apart). Same values
 // as voxel_at on each, with fewer loads: the four lie in at most 2 words at
 // 8 bits and 3 at 16 bits, and a storage-buffer load with a different index
 // per invocation is the costliest instruction of R(SC) on SIMD devices
@@ -47,12 +47,6 @@ vec4 voxel_row(uvec4 idx) {
     uvec4 k = (idx >> 1u) - uvec4(w0);
     uvec4 word = mix(mix(uvec4(a), uvec4(b), equal(k, uvec4(1u))), uvec4(c), equal(k, uvec4(2u)));
     return vec4((word >> ((idx & 1u) * 16u)) & 65535u);
-}
-
-// mirrors: volume::Volume::get (clamp to edge, raw units)
-float voxel_value(ivec3 c) {
-    c = clamp(c, ivec3(0), ivec3(P.dims.xyz) - 1);
-    return voxel_at(uint(c.x) + P.dims.x * (uint(c.y) + P.dims.y * uint(c.z)));
 }
 
 // The 4^3 voxels around base voxel `b` (samples b - 1 .. b + 2 per axis,

@@ -9,7 +9,7 @@ use crate::attributes::{
     rrl_from_d, unpack,
 };
 use crate::cpu::{sample_rsc, VoxelTauSigma};
-use crate::filter::reconstruct_region;
+use crate::filter::{reconstruct_region, region_voxels};
 use crate::grid::Grid;
 use crate::params::{RenderOptions, TexFormat};
 use crate::transfer::{tau_sigma, Transfer};
@@ -61,30 +61,13 @@ pub fn attribute_voxel(
     // look non-constant); if no iso surface is reachable from their value
     // range, every sub-sample has sigma = 0, as the centre has. Either way,
     // skip the 64 reconstructions.
-    let [x, y, z] = v.map(|a| a as i64);
-    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-    for dz in -2..=2 {
-        for dy in -2..=2 {
-            for dx in -2..=2 {
-                let val = vol.get(x + dx, y + dy, z + dz);
-                lo = lo.min(val);
-                hi = hi.max(val);
-            }
-        }
-    }
+    let vox = region_voxels(vol, v.map(i64::from));
+    let lo = vox.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = vox.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let skip = hi == lo || far_from_surfaces(lo, hi, &tf.surfaces);
     if !skip {
         // The 4^3 reconstructions at c + (sample_offset(i), .., ..), shared
         // along each axis (filter::reconstruct_region).
-        let mut vox = [0.0; 125];
-        for dz in 0..5 {
-            for dy in 0..5 {
-                for dx in 0..5 {
-                    vox[dx + 5 * (dy + 5 * dz)] =
-                        vol.get(x + dx as i64 - 2, y + dy as i64 - 2, z + dz as i64 - 2);
-                }
-            }
-        }
         let (value, grad) = reconstruct_region(&vox);
         for s in 0..64 {
             (ct[s], cs[s]) = tau_sigma(value[s], grad[s] / grid.ratio(), tf);

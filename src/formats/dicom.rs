@@ -417,7 +417,8 @@ fn binary_value_size(vr: [u8; 2]) -> Option<usize> {
     }
 }
 
-/// The standard dictionary's VR of `(group, elem)`, when it names one.
+/// The standard dictionary's VR of `(group, elem)`, when it names one (for
+/// implicit VR, where the file does not say).
 fn dictionary_vr(group: u16, elem: u16) -> Option<[u8; 2]> {
     use dicom_core::dictionary::{DataDictionary, DataDictionaryEntry, VirtualVr};
     match dicom_dictionary_std::StandardDataDictionary
@@ -427,15 +428,6 @@ fn dictionary_vr(group: u16, elem: u16) -> Option<[u8; 2]> {
         VirtualVr::Exact(v) => v.to_string().as_bytes().try_into().ok(),
         _ => None,
     }
-}
-
-/// Whether the standard dictionary says `(group, elem)` is a sequence (for
-/// implicit VR, where the file does not say).
-fn is_sequence_tag(group: u16, elem: u16) -> bool {
-    use dicom_core::dictionary::{DataDictionary, DataDictionaryEntry, VirtualVr};
-    dicom_dictionary_std::StandardDataDictionary
-        .by_tag(dicom_core::Tag(group, elem))
-        .is_some_and(|e| e.vr() == VirtualVr::Exact(VR::SQ))
 }
 
 /// What a container holds.
@@ -490,21 +482,18 @@ fn scan(
             };
             continue;
         }
+        // The file's VR, or under implicit VR the dictionary's.
         let vr = if explicit {
             Some([b[pos + 4], b[pos + 5]])
         } else {
-            None
+            dictionary_vr(group, elem)
         };
-        let sequence = match vr {
-            Some(v) => &v == b"SQ",
-            None => is_sequence_tag(group, elem),
-        };
+        let sequence = vr == Some(*b"SQ");
         // Binary values come in whole numbers: dicom-parser reads
         // floor(len / size) of them and goes on mid-value, so the next
         // "header" it reads is data (a fuzz finding: it then took text for a
-        // 775 MB length). Implicit VR: the dictionary's VR.
+        // 775 MB length).
         if let Some((a, z)) = value {
-            let vr = vr.or_else(|| dictionary_vr(group, elem));
             if let Some(size) = vr.and_then(binary_value_size) {
                 if (z - a) % size != 0 {
                     let name = String::from_utf8_lossy(&vr.unwrap_or_default()).into_owned();
@@ -526,7 +515,7 @@ fn scan(
             // dictionary, or UN holding an implicit-VR sequence) or
             // encapsulated pixel data.
             None if sequence => scan(b, next, end, explicit, big, Contents::Items, depth + 1)?,
-            None if vr == Some(*b"UN") => {
+            None if explicit && vr == Some(*b"UN") => {
                 scan(b, next, end, false, big, Contents::Items, depth + 1)?
             }
             None => scan(b, next, end, explicit, big, Contents::Fragments, depth + 1)?,

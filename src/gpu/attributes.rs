@@ -210,22 +210,16 @@ pub fn run(
                         ),
                     );
                 }
-                let host = vk::MemoryBarrier::default()
-                    .src_access_mask(vk::AccessFlags::SHADER_WRITE)
-                    .dst_access_mask(vk::AccessFlags::HOST_READ);
                 // support-pass atomic count -> host read after the fence (RAW)
-                // SAFETY: cmd is recording inside run_commands; a memory barrier has no handles.
-                unsafe {
-                    ctx.device().cmd_pipeline_barrier(
-                        cmd,
+                crate::gpu::pipeline::record_memory_barrier(
+                    ctx,
+                    cmd,
+                    (
                         vk::PipelineStageFlags::COMPUTE_SHADER,
-                        vk::PipelineStageFlags::HOST,
-                        vk::DependencyFlags::empty(),
-                        &[host],
-                        &[],
-                        &[],
-                    )
-                };
+                        vk::AccessFlags::SHADER_WRITE,
+                    ),
+                    (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
+                );
             }
             Ok(())
         })?;

@@ -383,24 +383,46 @@ impl Drop for ShaderModule<'_> {
     }
 }
 
-/// Record a global barrier between two dispatches in one command buffer.
-pub fn record_compute_barrier(ctx: &Context, cmd: vk::CommandBuffer) {
+/// Record a global memory barrier from `src` to `dst` (stages, accesses);
+/// callers say beside the call which hazard it prevents.
+pub fn record_memory_barrier(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    src: (vk::PipelineStageFlags, vk::AccessFlags),
+    dst: (vk::PipelineStageFlags, vk::AccessFlags),
+) {
     let barrier = vk::MemoryBarrier::default()
-        .src_access_mask(vk::AccessFlags::SHADER_WRITE)
-        .dst_access_mask(vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE);
-    // compute write -> next dispatch's read/write of the same buffers/images (RAW/WAW)
+        .src_access_mask(src.1)
+        .dst_access_mask(dst.1);
     // SAFETY: cmd is recording (caller contract); a memory barrier has no handles.
     unsafe {
         ctx.device().cmd_pipeline_barrier(
             cmd,
-            vk::PipelineStageFlags::COMPUTE_SHADER,
-            vk::PipelineStageFlags::COMPUTE_SHADER,
+            src.0,
+            dst.0,
             vk::DependencyFlags::empty(),
             &[barrier],
             &[],
             &[],
         )
     };
+}
+
+/// Record a global barrier between two dispatches in one command buffer.
+pub fn record_compute_barrier(ctx: &Context, cmd: vk::CommandBuffer) {
+    // compute write -> next dispatch's read/write of the same buffers/images (RAW/WAW)
+    record_memory_barrier(
+        ctx,
+        cmd,
+        (
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::SHADER_WRITE,
+        ),
+        (
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+        ),
+    );
 }
 
 #[cfg(test)]

@@ -8,7 +8,7 @@
 #extension GL_EXT_control_flow_attributes : require
 layout(local_size_x = ATTR_GROUP, local_size_y = ATTR_GROUP, local_size_z = ATTR_GROUP) in;
 #include "params.glsl"
-layout(set = 0, binding = 1, std430) readonly buffer VolumeWords { uint u_volume_words[]; };
+layout(set = 0, binding = 1) uniform utexture3D u_volume_tiles;
 layout(set = 0, binding = 2, TS_FORMAT) uniform writeonly image3D u_tau_out;
 layout(set = 0, binding = 3, TS_FORMAT) uniform writeonly image3D u_sigma_out;
 layout(set = 0, binding = 4, r8ui) uniform writeonly uimage3D u_attr_out;
@@ -32,23 +32,24 @@ bool far_from_surfaces(float lo, float hi) {
 }
 
 // The 5^3 voxels around voxel v (clamped to the edge per axis), x fastest,
-// and their range. Row by row: four voxels through voxel_row's shared word
-// loads, the fifth alone.
+// and their range, from 4 (6 at 16 bits) tiles per slice (load_slice_tiles).
 // mirrors: filter::region_voxels (and the range of cpu::attributes::attribute_voxel)
 void load_region(ivec3 v, out float vox[125], out float lo, out float hi) {
     lo = 3.0e38;
     hi = -3.0e38;
     ivec3 top = ivec3(P.dims.xyz) - 1;
-    ivec4 xs = clamp(ivec4(v.x - 2) + ivec4(0, 1, 2, 3), ivec4(0), ivec4(top.x));
-    uint x4 = uint(clamp(v.x + 2, 0, top.x));
+    uint xs[5], ys[5];
+    [[unroll]] for (int i = 0; i < 5; i++) {
+        xs[i] = uint(clamp(v.x + i - 2, 0, top.x));
+        ys[i] = uint(clamp(v.y + i - 2, 0, top.y));
+    }
     [[unroll]] for (int z = 0; z < 5; z++) {
-        uint zz = uint(clamp(v.z + z - 2, 0, top.z));
+        uvec4 t[2u * TILE_SPAN];
+        load_slice_tiles(uint(clamp(v.z + z - 2, 0, top.z)), xs[0], xs[4], ys[0], ys[4], t);
         [[unroll]] for (int y = 0; y < 5; y++) {
-            uint row = P.dims.x * (uint(clamp(v.y + y - 2, 0, top.y)) + P.dims.y * zz);
-            vec4 r = voxel_row(uvec4(row) + uvec4(xs));
-            float r4 = voxel_at(row + x4);
+            uvec4 w = row_words(t, ys[0], ys[y]);
             [[unroll]] for (int x = 0; x < 5; x++) {
-                float val = x < 4 ? r[x] : r4;
+                float val = row_voxel(w, xs[0], xs[x]);
                 vox[x + 5 * (y + 5 * z)] = val;
                 lo = min(lo, val);
                 hi = max(hi, val);

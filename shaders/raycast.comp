@@ -6,7 +6,7 @@
 #extension GL_EXT_control_flow_attributes : require
 layout(local_size_x = RAYCAST_GROUP, local_size_y = RAYCAST_GROUP) in;
 #include "params.glsl"
-layout(set = 0, binding = 1, std430) readonly buffer VolumeWords { uint u_volume_words[]; };
+layout(set = 0, binding = 1) uniform utexture3D u_volume_tiles;
 layout(set = 0, binding = 2) uniform texture3D u_tau;
 layout(set = 0, binding = 3) uniform texture3D u_sigma;
 layout(set = 0, binding = 4, rgba32f) uniform writeonly image2D u_out;

@@ -35,6 +35,11 @@ pub const FAR_VALUE_MARGIN: f32 = 0.5;
 /// Bound on |gradient| / range per unit length (sqrt(3) * 1.5 * 1.25^2 =
 /// 4.06, rounded up; 1.5 is the largest sum of |weights| of C1-2EF).
 pub const FAR_GRADIENT_MARGIN: f32 = 4.1;
+/// Bytes of one tile of the GPU volume buffer (one `uvec4`): 4 x 4 voxels of
+/// a slice at 8 bits, 4 x 2 at 16 bits (see `Volume::to_gpu_tiles`).
+pub const VOLUME_TILE_BYTES: u32 = 16;
+/// Voxel columns (x) of one tile of the GPU volume buffer.
+pub const VOLUME_TILE_X: u32 = 4;
 /// Workgroup edge of the 2D ray-casting dispatches.
 pub const RAYCAST_GROUP: u32 = 8;
 /// Workgroup edge of the 3D attribute dispatch.

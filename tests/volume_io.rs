@@ -183,6 +183,44 @@ fn le_bytes_for_upload() {
     assert_eq!(v16.to_le_bytes(), vec![0x34, 0x12, 0xcd, 0xab]);
 }
 
+/// The GPU tile layout as documented on `Volume::to_gpu_tiles`, written out
+/// again: tiles of 4 columns x (16 / (4 * bytes)) rows, row-major inside,
+/// tiles x fastest; every voxel lands once where the shaders look for it and
+/// the bytes past the volume's edge are zero.
+#[test]
+fn gpu_tiles_hold_every_voxel_where_documented() {
+    for bits in [8u8, 16] {
+        for dims in [[1u32, 1, 1], [5, 7, 3], [8, 4, 2], [9, 2, 4]] {
+            let n = (dims[0] * dims[1] * dims[2]) as usize;
+            let max = if bits == 8 { 255 } else { 65535 };
+            let data: Vec<u16> = (0..n).map(|i| (1 + i * 97 % max) as u16).collect();
+            let v = Volume::new(dims, [1.0; 3], bits, data.clone()).unwrap();
+            let bytes = usize::from(bits / 8);
+            let rows = 16 / (4 * bytes);
+            assert_eq!(v.gpu_tile_rows() as usize, rows);
+            let [nx, ny, nz] = dims.map(|d| d as usize);
+            let (ntx, nty) = (nx.div_ceil(4), ny.div_ceil(rows));
+            let tiles = v.to_gpu_tiles();
+            assert_eq!(tiles.len(), ntx * nty * nz * 16, "{bits} bits {dims:?}");
+            let mut seen = vec![false; tiles.len()];
+            for z in 0..nz {
+                for y in 0..ny {
+                    for x in 0..nx {
+                        let tile = (x / 4) + ntx * ((y / rows) + nty * z);
+                        let at = tile * 16 + bytes * ((x % 4) + 4 * (y % rows));
+                        let mut raw = [0u8; 2];
+                        raw[..bytes].copy_from_slice(&tiles[at..at + bytes]);
+                        assert_eq!(u16::from_le_bytes(raw), data[x + nx * (y + ny * z)]);
+                        seen[at..at + bytes].iter_mut().for_each(|s| *s = true);
+                    }
+                }
+            }
+            let stray = tiles.iter().zip(&seen).filter(|(&b, &s)| !s && b != 0).count();
+            assert_eq!(stray, 0, "padding bytes must be zero ({bits} bits {dims:?})");
+        }
+    }
+}
+
 // ------------------------------------------------------- synthetic volumes
 
 /// Marschner & Lobb 1994, written out again here independently of the

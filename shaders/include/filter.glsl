@@ -1,6 +1,5 @@
-// Reconstruction filters. Expects the volume's storage buffer `u_volume_words`
-// (voxels x fastest, packed 4 per word at 8 bits or 2 per word at 16 bits,
-// little endian) declared before inclusion.
+// Reconstruction filters. Expects the volume's tile image `u_volume_tiles`
+// (see load_slice_tiles) declared before inclusion.
 
 // mirrors: filter::catmull_rom
 vec4 catmull_rom(float t) {
@@ -15,53 +14,74 @@ vec4 c1_2ef(float t) {
     return vec4(-0.5 * u * u, 1.5 * t * t - 2.0 * t, -1.5 * t * t + t + 0.5, 0.5 * t * t);
 }
 
+// The volume image `u_volume_tiles` (RGBA32_UINT, one texel per tile) holds
+// the voxels in tiles of 4 x TILE_ROWS voxels of one slice, row-major inside;
+// texel (x / 4, y / TILE_ROWS, z). mirrors: Volume::to_gpu_tiles (layout
+// documented there)
 // VOLUME_BITS (8 or 16) is a compile-time variant of every shader (see
 // build.rs), so the unpacking below has no run-time branch.
-// The raw value of voxel index `idx` (x + nx (y + ny z)).
-float voxel_at(uint idx) {
-    if (VOLUME_BITS == 8u) {
-        return float((u_volume_words[idx >> 2u] >> ((idx & 3u) * 8u)) & 255u);
+const uint TILE_ROWS = VOLUME_TILE_BYTES / (VOLUME_TILE_X * (VOLUME_BITS / 8u));
+// Tile rows that 4 or 5 consecutive voxel rows can touch.
+const uint TILE_SPAN = VOLUME_BITS == 8u ? 2u : 3u;
+const uint VOXEL_MASK = VOLUME_BITS == 8u ? 255u : 65535u;
+
+// The tiles of slice z that hold columns x0..x1 and rows y0..y1 (x1 - x0 and
+// y1 - y0 at most 4): t[2 m + c] is tile column c (0: the one of x0, 1: the
+// one of x1, possibly the same) of tile row m above y0's (clamped to y1's).
+// A tile is one 16-byte texel fetch: on llvmpipe a fetch is one gather, while
+// a storage-buffer load with a per-invocation address loops over the lanes
+// per 32-bit word, so fetches of whole tiles are what keeps R(SC) cheap.
+void load_slice_tiles(uint z, uint x0, uint x1, uint y0, uint y1, out uvec4 t[2u * TILE_SPAN]) {
+    int tx0 = int(x0 / VOLUME_TILE_X), tx1 = int(x1 / VOLUME_TILE_X);
+    uint ty0 = y0 / TILE_ROWS, ty1 = y1 / TILE_ROWS;
+    [[unroll]] for (uint m = 0u; m < TILE_SPAN; m++) {
+        int ty = int(min(ty0 + m, ty1));
+        t[2u * m] = texelFetch(u_volume_tiles, ivec3(tx0, ty, int(z)), 0);
+        t[2u * m + 1u] = texelFetch(u_volume_tiles, ivec3(tx1, ty, int(z)), 0);
     }
-    return float((u_volume_words[idx >> 1u] >> ((idx & 1u) * 16u)) & 65535u);
 }
 
-// The raw values of four voxels of one x row, indices idx (four consecutive
-// x positions clamped to the row: non-decreasing, at most 3 apart). Same values
-// as voxel_at on each, with fewer loads: the four lie in at most 2 words at
-// 8 bits and 3 at 16 bits, and a storage-buffer load with a different index
-// per invocation is the costliest instruction of R(SC) on SIMD devices
-// (llvmpipe serialises it per lane), so each word is loaded once.
-vec4 voxel_row(uvec4 idx) {
-    if (VOLUME_BITS == 8u) {
-        uint w0 = idx.x >> 2u;
-        uint lo = u_volume_words[w0];
-        uint hi = u_volume_words[idx.w >> 2u];
-        uvec4 word = mix(uvec4(lo), uvec4(hi), greaterThan(idx >> 2u, uvec4(w0)));
-        return vec4((word >> ((idx & 3u) * 8u)) & 255u);
+// Component k (0..3) of a uvec4, by selection (k differs per invocation).
+uint pick_word(uvec4 v, uint k) {
+    return k == 0u ? v.x : (k == 1u ? v.y : (k == 2u ? v.z : v.w));
+}
+
+// The words of row y in the two tile columns of a slice's tiles (loaded with
+// first row y0): (column 0 word 0, word 1, column 1 word 0, word 1); one word
+// per tile row at 8 bits (the last two are then unused), two at 16.
+uvec4 row_words(in uvec4 t[2u * TILE_SPAN], uint y0, uint y) {
+    uint m = y / TILE_ROWS - y0 / TILE_ROWS;
+    uvec4 a = t[0], b = t[1];
+    [[unroll]] for (uint n = 1u; n < TILE_SPAN; n++) {
+        a = m == n ? t[2u * n] : a;
+        b = m == n ? t[2u * n + 1u] : b;
     }
-    uint w0 = idx.x >> 1u;
-    uint w2 = idx.w >> 1u;
-    uint a = u_volume_words[w0];
-    uint b = u_volume_words[min(w0 + 1u, w2)];
-    uint c = u_volume_words[w2];
-    uvec4 k = (idx >> 1u) - uvec4(w0);
-    uvec4 word = mix(mix(uvec4(a), uvec4(b), equal(k, uvec4(1u))), uvec4(c), equal(k, uvec4(2u)));
-    return vec4((word >> ((idx & 1u) * 16u)) & 65535u);
+    uint k = (y % TILE_ROWS) * (4u / TILE_ROWS);
+    return uvec4(pick_word(a, k), pick_word(a, k + 1u), pick_word(b, k), pick_word(b, k + 1u));
+}
+
+// The raw value of voxel column x of a row's words (row_words; x0 is the
+// first column the tiles were loaded for).
+float row_voxel(uvec4 w, uint x0, uint x) {
+    uint c = x % VOLUME_TILE_X;
+    uint k = (x / VOLUME_TILE_X != x0 / VOLUME_TILE_X ? 2u : 0u) + c * VOLUME_BITS / 32u;
+    return float((pick_word(w, k) >> ((c * VOLUME_BITS) & 31u)) & VOXEL_MASK);
 }
 
 // The 4^3 voxels around base voxel `b` (samples b - 1 .. b + 2 per axis,
 // clamped to the edge), x fastest. mirrors: the sample loop of filter::reconstruct
 void load_neighbourhood(ivec3 b, out float v[64]) {
     ivec3 hi = ivec3(P.dims.xyz) - 1;
-    ivec4 xs = clamp(ivec4(b.x - 1) + ivec4(0, 1, 2, 3), ivec4(0), ivec4(hi.x));
-    ivec4 ys = clamp(ivec4(b.y - 1) + ivec4(0, 1, 2, 3), ivec4(0), ivec4(hi.y));
-    ivec4 zs = clamp(ivec4(b.z - 1) + ivec4(0, 1, 2, 3), ivec4(0), ivec4(hi.z));
+    uvec4 xs = uvec4(clamp(ivec4(b.x - 1) + ivec4(0, 1, 2, 3), ivec4(0), ivec4(hi.x)));
+    uvec4 ys = uvec4(clamp(ivec4(b.y - 1) + ivec4(0, 1, 2, 3), ivec4(0), ivec4(hi.y)));
+    uvec4 zs = uvec4(clamp(ivec4(b.z - 1) + ivec4(0, 1, 2, 3), ivec4(0), ivec4(hi.z)));
     [[unroll]] for (int k = 0; k < 4; k++) {
+        uvec4 t[2u * TILE_SPAN];
+        load_slice_tiles(zs[k], xs.x, xs.w, ys.x, ys.w, t);
         [[unroll]] for (int j = 0; j < 4; j++) {
-            uint row = P.dims.x * (uint(ys[j]) + P.dims.y * uint(zs[k]));
-            vec4 r = voxel_row(uvec4(row) + uvec4(xs));
+            uvec4 w = row_words(t, ys.x, ys[j]);
             [[unroll]] for (int i = 0; i < 4; i++) {
-                v[i + 4 * (j + 4 * k)] = r[i];
+                v[i + 4 * (j + 4 * k)] = row_voxel(w, xs.x, xs[i]);
             }
         }
     }

@@ -1,4 +1,4 @@
-// R(SC) sample. Expects u_volume_words (see filter.glsl).
+// R(SC) sample. Expects u_volume_tiles (see filter.glsl).
 //
 // Consecutive samples along a ray mostly fall in the same voxel cell, so the
 // 4^3 neighbourhood of the last sample is kept (per invocation) and fetched

@@ -24,7 +24,7 @@ use crate::params::{Params, TexFormat};
 /// Binding layout of `attributes.comp`.
 pub const BINDINGS: &[BindingKind] = &[
     BindingKind::UniformBuffer, // 0 params
-    BindingKind::StorageBuffer, // 1 volume words
+    BindingKind::SampledImage,  // 1 volume tiles
     BindingKind::StorageImage,  // 2 tau out
     BindingKind::StorageImage,  // 3 sigma out
     BindingKind::StorageImage,  // 4 attribute out
@@ -89,7 +89,7 @@ pub fn run(
     support: &ComputePipeline,
     params: &Buffer,
     base: &Params,
-    volume: &Buffer,
+    volume: &Image,
     dims: [u32; 3],
     format: TexFormat,
     full: bool,
@@ -139,7 +139,7 @@ pub fn run(
     counts.write_bytes(0, &0u32.to_le_bytes())?;
 
     pipeline.bind_buffer(0, params);
-    pipeline.bind_buffer(1, volume);
+    pipeline.bind_sampled_image(1, volume);
     pipeline.bind_storage_image(2, &tau);
     pipeline.bind_storage_image(3, &sigma);
     pipeline.bind_storage_image(4, &attr);

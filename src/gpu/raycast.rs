@@ -26,7 +26,7 @@ pub const TILE: u32 = 128;
 /// adaptive shader adds binding 5).
 pub const BINDINGS: &[BindingKind] = &[
     BindingKind::UniformBuffer, // 0 params
-    BindingKind::StorageBuffer, // 1 volume words
+    BindingKind::SampledImage,  // 1 volume tiles
     BindingKind::SampledImage,  // 2 voxel tau
     BindingKind::SampledImage,  // 3 voxel sigma
     BindingKind::StorageImage,  // 4 output

@@ -15,7 +15,7 @@ use gpu_allocator::MemoryLocation;
 
 use crate::camera::Camera;
 use crate::gpu::attributes::{self, AttributeTextures};
-use crate::gpu::buffer::{upload_buffer, Buffer};
+use crate::gpu::buffer::Buffer;
 use crate::gpu::context::Context;
 use crate::gpu::error::GpuResult;
 use crate::gpu::image::{download_image, upload_image, Image};
@@ -69,7 +69,7 @@ pub struct GpuRenderer {
     attributes: Vec<(TexFormat, ComputePipeline)>,
     support: Vec<(TexFormat, ComputePipeline)>,
     params: Buffer,
-    volume: Buffer,
+    volume: Image,
     placeholder: Image,
     cached: Option<(AttrKey, AttributeTextures)>,
     output: Option<Image>,
@@ -90,12 +90,16 @@ pub struct GpuRenderer {
 impl GpuRenderer {
     /// Uploads `volume` and builds the pipelines.
     ///
-    /// The voxel values live in a storage buffer (x fastest, packed 4 per
-    /// 32-bit word at 8 bits, 2 at 16 bits: 1 or 2 bytes per voxel as the
-    /// paper's Table 1), not a 3D texture: R(SC) reads 64 of them per cell
-    /// with integer addressing, and on llvmpipe a buffer load is markedly
-    /// cheaper than a `texelFetch`. The 3D image limit still applies (the
-    /// voxel tau/sigma/attribute textures have the volume's size).
+    /// The voxel values live in an RGBA32_UINT 3D image whose texels are
+    /// tiles of 4 x 4 voxels of a slice at 8 bits, 4 x 2 at 16
+    /// ([`Volume::to_gpu_tiles`]; 1 or 2 bytes per voxel as the paper's
+    /// Table 1, plus padding to whole tiles), read with `texelFetch`: R(SC)
+    /// reads a 4^3 neighbourhood in 16 (24) texel fetches, which on llvmpipe
+    /// costs half of the 32 (48) per-invocation word loads of a packed
+    /// storage buffer (measured: Marschner-Lobb at step 1, 215 -> 105 ms),
+    /// because a fetch is one gather per texel while a storage-buffer load
+    /// is a loop over lanes per word. The 3D image limit applies to the
+    /// voxel tau/sigma/attribute textures, which have the volume's size.
     pub fn new(ctx: &Arc<Context>, volume: &Volume) -> GpuResult<GpuRenderer> {
         let max3d = ctx.limits().max_image_dimension3_d;
         if volume.dims.iter().any(|&d| d > max3d) {
@@ -117,11 +121,22 @@ impl GpuRenderer {
         // and the R8 attribute image (1 B/voxel each); larger tau/sigma
         // formats are checked again when their textures are made.
         ctx.check_memory(&dims, volume_bytes + 3 * voxels)?;
-        let words = upload_buffer(
+        let tiles = Image::new_3d(
             ctx,
-            "volume",
-            &volume.to_le_bytes(),
-            vk::BufferUsageFlags::STORAGE_BUFFER,
+            "volume tiles",
+            [
+                volume.dims[0].div_ceil(crate::layout::VOLUME_TILE_X),
+                volume.dims[1].div_ceil(volume.gpu_tile_rows()),
+                volume.dims[2],
+            ],
+            vk::Format::R32G32B32A32_UINT,
+            vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+        )?;
+        upload_image(
+            ctx,
+            &tiles,
+            &volume.to_gpu_tiles(),
+            vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
         )?;
         // Stand-in for the voxel tau/sigma bindings of R(SC), which reads none.
         let placeholder = Image::new_3d(
@@ -196,7 +211,7 @@ impl GpuRenderer {
                 vk::BufferUsageFlags::UNIFORM_BUFFER,
                 MemoryLocation::CpuToGpu,
             )?,
-            volume: words,
+            volume: tiles,
             placeholder,
             cached: None,
             output: None,
@@ -339,7 +354,7 @@ impl GpuRenderer {
         } else {
             &self.raycast
         };
-        pipeline.bind_buffer(1, &self.volume);
+        pipeline.bind_sampled_image(1, &self.volume);
         // R(SC) reads no voxel tau/sigma; bind a 1^3 placeholder so
         // every binding is valid.
         match &self.cached {

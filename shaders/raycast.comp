@@ -1,6 +1,10 @@
 #version 450
-// variants: VOLUME_BITS=8,16
-// Constant-step ray casting: R(SC) or (SC)R (P.image.z), one invocation per pixel.
+// variants: VOLUME_BITS=8,16 RAYCAST_METHOD=0,1
+// Constant-step ray casting, one invocation per pixel: R(SC) (RAYCAST_METHOD =
+// METHOD_RSC) or (SC)R (METHOD_SCR). The method is a compile-time variant, not
+// a run-time choice, because SIMD devices that run both sides of a branch
+// (llvmpipe) would otherwise pay one masked iteration of the other method's
+// loop per ray (for (SC)R, a whole R(SC) sample).
 // CPU mirror: src/cpu/raycast.rs
 #extension GL_EXT_samplerless_texture_functions : require
 #extension GL_EXT_control_flow_attributes : require
@@ -32,7 +36,7 @@ void main() {
     pixel_ray(px, o, d);
     vec2 acc = vec2(0.0, 1.0);
     uint n = 0u;
-    bool scr = P.image.z == METHOD_SCR;
+    const bool scr = RAYCAST_METHOD == METHOD_SCR;
     float t0, t1;
     if (ray_box(o, d, vec3(P.dims.xyz), t0, t1)) {
         // Measure from the entry point (as cpu::raycast::march).
@@ -40,7 +44,6 @@ void main() {
         float len = t1 - t0;
         n = chord_subintervals(len, P.march.x);
         float h = len / float(n);
-        // Two loops rather than a per-sample choice: the method is uniform.
         if (scr) {
             for (uint i = 0u; i < n; i++) {
                 vec2 ts = sample_scr(o + d * ((float(i) + 0.5) * h));

@@ -295,9 +295,9 @@ fn every_shader_is_covered() {
         stems, TESTED,
         "shader set changed: check the renderer loads each one"
     );
-    // 2 volume bit depths x (2 adaptive + 1 raycast + 3 attribute tau/sigma
-    // formats) + 3 RMF-support formats.
-    assert_eq!(precast::gpu::spirv::VARIANTS.len(), 15);
+    // 2 volume bit depths x (2 adaptive + 2 raycast methods + 3 attribute
+    // tau/sigma formats) + 3 RMF-support formats.
+    assert_eq!(precast::gpu::spirv::VARIANTS.len(), 17);
 }
 
 /// Guards against SPIR-V that glslang emits but that is invalid or uses

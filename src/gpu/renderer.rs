@@ -23,6 +23,7 @@ use crate::gpu::pipeline::ComputePipeline;
 use crate::gpu::raycast;
 use crate::gpu::spirv;
 use crate::grid::Grid;
+use crate::layout::{METHOD_RSC, METHOD_SCR};
 use crate::params::{Method, Params, RenderOptions, TexFormat};
 use crate::picture::FloatImage;
 use crate::render::{Memory, RenderStats, Rendered};
@@ -62,7 +63,8 @@ pub struct AttributeReadback {
 
 pub struct GpuRenderer {
     // Field order is drop order: resources before the context they hold.
-    raycast: ComputePipeline,
+    /// Constant-step ray casters, indexed by `Method::Rsc` (0) / `Scr` (1).
+    raycast: [ComputePipeline; 2],
     /// The adaptive ray caster: `[NONEMPTY_SCR=0, NONEMPTY_SCR=1]`.
     adaptive: [ComputePipeline; 2],
     /// One attribute pipeline per tau/sigma texture format.
@@ -179,13 +181,22 @@ impl GpuRenderer {
         let adaptive_bindings = raycast::BINDINGS;
         let raycast_bindings = &raycast::BINDINGS[..5];
         Ok(GpuRenderer {
-            raycast: ComputePipeline::new(
-                ctx,
-                "raycast",
-                shader("raycast", &bits)?,
-                raycast_bindings,
-                &[],
-            )?,
+            raycast: [
+                ComputePipeline::new(
+                    ctx,
+                    "raycast R(SC)",
+                    shader("raycast", &format!("{bits},RAYCAST_METHOD={METHOD_RSC}"))?,
+                    raycast_bindings,
+                    &[],
+                )?,
+                ComputePipeline::new(
+                    ctx,
+                    "raycast (SC)R",
+                    shader("raycast", &format!("{bits},RAYCAST_METHOD={METHOD_SCR}"))?,
+                    raycast_bindings,
+                    &[],
+                )?,
+            ],
             adaptive: [
                 ComputePipeline::new(
                     ctx,
@@ -351,8 +362,10 @@ impl GpuRenderer {
                 }
                 _ => &self.adaptive[1],
             }
+        } else if opts.method == Method::Scr {
+            &self.raycast[1]
         } else {
-            &self.raycast
+            &self.raycast[0]
         };
         pipeline.bind_sampled_image(1, &self.volume);
         // R(SC) reads no voxel tau/sigma; bind a 1^3 placeholder so

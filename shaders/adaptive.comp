@@ -29,7 +29,7 @@ layout(set = 0, binding = 5) uniform utexture3D u_attr;
 #include "attributes.glsl"
 
 void main() {
-    uvec2 px = gl_GlobalInvocationID.xy + P.tile.xy;
+    uvec2 px = invocation_pixel();
     if (px.x >= P.image.x || px.y >= P.image.y) {
         return;
     }

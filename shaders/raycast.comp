@@ -28,7 +28,7 @@ uint chord_subintervals(float len, float step) {
 }
 
 void main() {
-    uvec2 px = gl_GlobalInvocationID.xy + P.tile.xy;
+    uvec2 px = invocation_pixel();
     if (px.x >= P.image.x || px.y >= P.image.y) {
         return;
     }

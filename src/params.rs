@@ -191,7 +191,9 @@ pub struct Params {
     pub counts: [u32; 4],
     /// (RMF tolerance, 0, 0, 0).
     pub attr: [f32; 4],
-    /// Ray casting: pixel origin (x, y) of the tile being dispatched; z, w unused.
+    /// Ray casting: pixel origin (x, y) of the tile being dispatched, the
+    /// workgroup-to-block stride and the tile's blocks per row
+    /// (`gpu::raycast::block_stride`). Attribute pass: z = first slice of the slab.
     pub tile: [u32; 4],
     /// Per surface (value, opacity, thickness, 0).
     pub iso: [[f32; 4]; layout::MAX_ISO as usize],

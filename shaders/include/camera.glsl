@@ -1,5 +1,22 @@
 // Pixel rays.
 
+// The pixel of this invocation. Ray-casting dispatches are one-dimensional:
+// workgroup g covers the RAYCAST_GROUP^2 block (g * P.tile.z) mod N of the
+// tile (N = gl_NumWorkGroups.x blocks, P.tile.w of them per row, the stride
+// P.tile.z coprime to N, so every block is covered once). Why: some drivers
+// hand each of their T threads one contiguous run of N / T workgroups
+// (llvmpipe's compute thread pool does), and a tile's work is rarely spread
+// evenly between its top and bottom halves; the stride (near N times the
+// golden ratio, see gpu::raycast::block_stride) spreads every contiguous run
+// over the whole tile. On GPUs, which schedule workgroups dynamically, the
+// order is immaterial.
+uvec2 invocation_pixel() {
+    // N <= (TILE / RAYCAST_GROUP)^2 = 256 keeps g * stride far below 2^32.
+    uint block = (gl_WorkGroupID.x * P.tile.z) % gl_NumWorkGroups.x;
+    uvec2 b = uvec2(block % P.tile.w, block / P.tile.w);
+    return b * uvec2(RAYCAST_GROUP) + gl_LocalInvocationID.xy + P.tile.xy;
+}
+
 // mirrors: camera::screen
 vec2 screen(uvec2 px) {
     float w = float(P.image.x), h = float(P.image.y);

@@ -33,6 +33,29 @@ pub const BINDINGS: &[BindingKind] = &[
     BindingKind::SampledImage,  // 5 attributes (adaptive only)
 ];
 
+/// The stride by which workgroup g of a tile's one-dimensional dispatch takes
+/// pixel block (g * stride) mod `blocks` (see `invocation_pixel` in
+/// shaders/include/camera.glsl): the integer nearest `blocks` / phi (phi the
+/// golden ratio) that is coprime to `blocks`, so the map is a permutation and
+/// any run of consecutive workgroups is spread evenly over the tile (the
+/// Fibonacci-hashing property of the golden ratio, Knuth TAOCP 6.4).
+pub fn block_stride(blocks: u32) -> u32 {
+    if blocks <= 2 {
+        return 1;
+    }
+    let gcd = |mut a: u32, mut b: u32| {
+        while b != 0 {
+            (a, b) = (b, a % b);
+        }
+        a
+    };
+    let start = (f64::from(blocks) * 0.618_033_988_749_895).round() as u32;
+    (start..blocks)
+        .chain(1..start)
+        .find(|&k| gcd(k, blocks) == 1)
+        .unwrap_or(1)
+}
+
 /// What one ray-casting run returns.
 pub struct RaycastOutput {
     /// RGBA32F texels, row-major.
@@ -58,14 +81,12 @@ pub fn run(
     let mut first = true;
     for y0 in (0..h).step_by(TILE as usize) {
         for x0 in (0..w).step_by(TILE as usize) {
+            let blocks_x = TILE.min(w - x0).div_ceil(RAYCAST_GROUP);
+            let blocks = blocks_x * TILE.min(h - y0).div_ceil(RAYCAST_GROUP);
             let mut p = *base;
-            p.tile = [x0, y0, 0, 0];
+            p.tile = [x0, y0, block_stride(blocks), blocks_x];
             params.write_bytes(0, bytemuck::bytes_of(&p))?;
-            let groups = [
-                TILE.min(w - x0).div_ceil(RAYCAST_GROUP),
-                TILE.min(h - y0).div_ceil(RAYCAST_GROUP),
-                1,
-            ];
+            let groups = [blocks, 1, 1];
             ctx.check_workgroups(groups)?;
             let is_first = first;
             ctx.run_commands("ray casting", |cmd| {
@@ -88,4 +109,36 @@ pub fn run(
         texels,
         gpu_ms: total_ms,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every tile size gives a permutation of its blocks (each block drawn
+    /// once), and the first half of the workgroups, which llvmpipe's thread
+    /// pool hands to one of two threads, covers each half of the tile's rows
+    /// about equally: within 10 % of half of them, where the row-major order
+    /// gives all of the top half to one thread and none of the bottom.
+    #[test]
+    fn block_stride_permutes_and_spreads_runs() {
+        let max_blocks = (TILE / RAYCAST_GROUP).pow(2);
+        for blocks in 1..=max_blocks {
+            let k = block_stride(blocks);
+            let mut seen = vec![false; blocks as usize];
+            for g in 0..blocks {
+                let b = (g * k) % blocks;
+                assert!(!seen[b as usize], "{blocks} blocks, stride {k}: block {b} twice");
+                seen[b as usize] = true;
+            }
+        }
+        let side = TILE / RAYCAST_GROUP;
+        let blocks = side * side;
+        let k = block_stride(blocks);
+        let top = (0..blocks / 2)
+            .filter(|g| (g * k) % blocks / side < side / 2)
+            .count() as f64;
+        let half = f64::from(blocks / 4);
+        assert!((top - half).abs() <= 0.1 * half, "{top} of the first half in the top rows");
+    }
 }

@@ -21,7 +21,7 @@ layout(set = 0, binding = 5, r32f) uniform writeonly image3D u_d_out;
 // mirrors: attributes::far_from_surfaces
 bool far_from_surfaces(float lo, float hi) {
     float range = hi - lo;
-    for (uint n = 0u; n < P.counts.x; n++) {
+    [[unroll]] for (uint n = 0u; n < ISO_COUNT; n++) {
         vec4 s = P.iso[n];
         float m = (FAR_VALUE_MARGIN + FAR_GRADIENT_MARGIN * s.z) * range;
         if (s.x >= lo - m && s.x <= hi + m) {

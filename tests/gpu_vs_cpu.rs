@@ -114,6 +114,63 @@ fn adaptive_gpu_matches_cpu() {
     common::assert_validation_clean(&ctx);
 }
 
+/// The shading shaders are specialised per transfer-function shape (iso
+/// surface and light counts are specialization constants): other shapes than
+/// the shipped scenes' 1 x 1, including no light and the most surfaces and
+/// lights allowed, and a change of shape on one GPU renderer (which rebuilds
+/// its pipelines), match the reference under the same bound.
+#[test]
+fn transfer_shapes_gpu_match_cpu() {
+    use precast::transfer::{IsoSurface, Light};
+    let ctx = common::ctx();
+    let s = common::shipped("jaw.toml");
+    let iso = |value, opacity| IsoSurface {
+        value,
+        opacity,
+        thickness: 1.5,
+    };
+    let light = |x, y, z, intensity| Light {
+        direction: glam::DVec3::new(x, y, z).normalize(),
+        intensity,
+    };
+    let base = s.transfer.clone();
+    let mut shapes = Vec::new();
+    let mut t = base.clone();
+    t.shading.lights.clear();
+    shapes.push(("1 surface, no light", t));
+    let mut t = base.clone();
+    t.surfaces = vec![iso(60.5, 0.3), iso(140.5, 0.6), iso(190.5, 0.8), iso(230.5, 1.0)];
+    t.shading.lights = vec![
+        light(0.4, -0.6, 0.7, 0.5),
+        light(-0.5, 0.2, 0.8, 0.3),
+        light(0.0, 1.0, 0.1, 0.2),
+        light(0.3, 0.3, -0.9, 0.1),
+    ];
+    shapes.push(("4 surfaces, 4 lights", t));
+    let mut t = base.clone();
+    t.surfaces.push(iso(200.5, 0.5));
+    t.shading.lights.push(light(-0.5, 0.2, 0.8, 0.4));
+    shapes.push(("2 surfaces, 2 lights", t));
+    let mut g = Renderer::new(&s, Backend::Gpu, Some(ctx.clone())).unwrap();
+    for (what, tf) in shapes {
+        let mut c = Renderer::new(&s, Backend::Cpu, None).unwrap();
+        g.set_transfer(tf.clone());
+        c.set_transfer(tf);
+        for o in [
+            opts(&s.render, Method::Rsc, 0.5, 0.0),
+            opts(&s.render, Method::Adaptive, 0.1, 1.0),
+        ] {
+            let gi = g.render(&s.camera, &o).unwrap();
+            let ci = c.render(&s.camera, &o).unwrap();
+            let (rms, max) = common::diff_u8(&gi.image, &ci.image);
+            eprintln!("{what} {:?}: rms {rms:.4} max {max}", o.method);
+            assert!(rms < 0.1 && max <= 1, "{what} {:?}: rms {rms} max {max}", o.method);
+            assert!(gi.stats.samples > 0 && gi.image.data.iter().any(|&v| v > 1.0));
+        }
+    }
+    common::assert_validation_clean(&ctx);
+}
+
 /// The attribute pass: RMF identical; RRL equal except where D(c) sits
 /// within float rounding of a level boundary (counted, at most 0.5 % of
 /// voxels and never more than one level apart); voxel tau/sigma within one

@@ -1,5 +1,15 @@
 // Classification and shading.
 
+// How many iso surfaces (1..MAX_ISO) and lights (0..MAX_LIGHTS) the transfer
+// function has: specialization constants, set per pipeline by gpu::renderer
+// from the same Transfer that fills P.iso / P.lights (P.counts holds the same
+// numbers). With constant trip counts the loops below unroll and index the
+// parameter block with constants; as loops with a run-time bound they cost
+// llvmpipe more than the shading itself (measured: the attribute pass on the
+// jaw 748 -> 316 ms, R(SC) at step 0.1 on Marschner-Lobb 479 -> 400 ms).
+layout(constant_id = 0) const uint ISO_COUNT = 1u;
+layout(constant_id = 1) const uint LIGHT_COUNT = 1u;
+
 // mirrors: transfer::levoy_opacity
 float levoy_opacity(float f, float grad_len, vec4 iso) {
     if (grad_len == 0.0) {
@@ -12,7 +22,7 @@ float levoy_opacity(float f, float grad_len, vec4 iso) {
 // mirrors: transfer::classify
 float classify(float f, float grad_len) {
     float clear = 1.0;
-    for (uint n = 0u; n < P.counts.x; n++) {
+    [[unroll]] for (uint n = 0u; n < ISO_COUNT; n++) {
         clear *= 1.0 - levoy_opacity(f, grad_len, P.iso[n]);
     }
     return 1.0 - clear;
@@ -30,7 +40,7 @@ float phong(vec3 grad) {
     float i = P.shading.x;
     if (len > 0.0) {
         vec3 n = grad / len;
-        for (uint l = 0u; l < P.counts.y; l++) {
+        [[unroll]] for (uint l = 0u; l < LIGHT_COUNT; l++) {
             vec3 dir = P.lights[l].xyz;
             vec3 h = normalize_or_zero(dir + P.view.xyz);
             float diff = abs(dot(n, dir));

@@ -61,14 +61,95 @@ pub struct AttributeReadback {
     pub gpu_ms: Option<f64>,
 }
 
-pub struct GpuRenderer {
-    // Field order is drop order: resources before the context they hold.
-    /// Constant-step ray casters, indexed by `Method::Rsc` (0) / `Scr` (1).
-    raycast: [ComputePipeline; 2],
+/// The pipelines whose shaders classify and shade, specialised for one
+/// transfer-function shape: `ISO_COUNT` (constant_id 0) iso surfaces and
+/// `LIGHT_COUNT` (constant_id 1) lights (see shaders/include/transfer.glsl).
+struct ShadedPipelines {
+    /// (iso surfaces, lights) these were specialised for.
+    counts: (u32, u32),
+    /// Constant-step R(SC).
+    rsc: ComputePipeline,
     /// The adaptive ray caster: `[NONEMPTY_SCR=0, NONEMPTY_SCR=1]`.
     adaptive: [ComputePipeline; 2],
     /// One attribute pipeline per tau/sigma texture format.
     attributes: Vec<(TexFormat, ComputePipeline)>,
+}
+
+impl ShadedPipelines {
+    fn new(ctx: &Arc<Context>, bits: u8, counts: (u32, u32)) -> GpuResult<ShadedPipelines> {
+        let spec = [(0, counts.0), (1, counts.1)];
+        let bits = format!("VOLUME_BITS={bits}");
+        let mut attributes = Vec::new();
+        for f in [TexFormat::R8, TexFormat::R16, TexFormat::R32f] {
+            let code = shader("attributes", &format!("{bits},TS_FORMAT={}", ts_key(f)))?;
+            attributes.push((
+                f,
+                ComputePipeline::new(ctx, "attributes", code, attributes::BINDINGS, &spec)?,
+            ));
+        }
+        let adaptive = |key: &str, name: &str| {
+            ComputePipeline::new(
+                ctx,
+                name,
+                shader("adaptive", &format!("{bits},NONEMPTY_SCR={key}"))?,
+                raycast::BINDINGS,
+                &spec,
+            )
+        };
+        Ok(ShadedPipelines {
+            counts,
+            rsc: ComputePipeline::new(
+                ctx,
+                "raycast R(SC)",
+                shader("raycast", &format!("{bits},RAYCAST_METHOD={METHOD_RSC}"))?,
+                &raycast::BINDINGS[..5],
+                &spec,
+            )?,
+            adaptive: [
+                adaptive("0", "adaptive (empty (SC)R regions)")?,
+                adaptive("1", "adaptive")?,
+            ],
+            attributes,
+        })
+    }
+
+    fn attributes(&self, format: TexFormat) -> &ComputePipeline {
+        self.attributes
+            .iter()
+            .find(|(f, _)| *f == format)
+            .map(|(_, p)| p)
+            .expect("a pipeline per format")
+    }
+}
+
+/// The SPIR-V of one built shader variant.
+fn shader(stem: &str, key: &str) -> GpuResult<&'static [u8]> {
+    spirv::get(stem, key)
+        .ok_or_else(|| crate::gpu::GpuError::Spirv(format!("{stem} [{key}] was not built")))
+}
+
+/// The `TS_FORMAT` variant key of a tau/sigma texture format.
+fn ts_key(f: TexFormat) -> &'static str {
+    match f {
+        TexFormat::R8 => "r8",
+        TexFormat::R16 => "r16",
+        TexFormat::R32f => "r32f",
+    }
+}
+
+/// (iso surfaces, lights) of a transfer function: the specialisation of
+/// the shading pipelines.
+fn shading_counts(tf: &Transfer) -> (u32, u32) {
+    (tf.surfaces.len() as u32, tf.shading.lights.len() as u32)
+}
+
+pub struct GpuRenderer {
+    // Field order is drop order: resources before the context they hold.
+    /// The pipelines that classify and shade, for the transfer function
+    /// shape they were specialised for (built on first use).
+    shaded: Option<ShadedPipelines>,
+    /// Constant-step (SC)R, which reads shaded voxels and shades nothing.
+    scr: ComputePipeline,
     support: Vec<(TexFormat, ComputePipeline)>,
     params: Buffer,
     volume: Image,
@@ -154,66 +235,26 @@ impl GpuRenderer {
             &[0],
             vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
         )?;
-        let bits = format!("VOLUME_BITS={}", volume.bits);
-        let shader = |stem: &str, key: &str| {
-            spirv::get(stem, key)
-                .ok_or_else(|| crate::gpu::GpuError::Spirv(format!("{stem} [{key}] was not built")))
-        };
-        let ts = |f: TexFormat| match f {
-            TexFormat::R8 => "r8",
-            TexFormat::R16 => "r16",
-            TexFormat::R32f => "r32f",
-        };
-        let mut attributes = Vec::new();
         let mut support = Vec::new();
         for f in [TexFormat::R8, TexFormat::R16, TexFormat::R32f] {
-            let code = shader("attributes", &format!("{bits},TS_FORMAT={}", ts(f)))?;
-            attributes.push((
-                f,
-                ComputePipeline::new(ctx, "attributes", code, attributes::BINDINGS, &[])?,
-            ));
-            let code = shader("rmf_support", &format!("TS_FORMAT={}", ts(f)))?;
+            let code = shader("rmf_support", &format!("TS_FORMAT={}", ts_key(f)))?;
             support.push((
                 f,
                 ComputePipeline::new(ctx, "rmf support", code, attributes::SUPPORT_BINDINGS, &[])?,
             ));
         }
-        let adaptive_bindings = raycast::BINDINGS;
-        let raycast_bindings = &raycast::BINDINGS[..5];
         Ok(GpuRenderer {
-            raycast: [
-                ComputePipeline::new(
-                    ctx,
-                    "raycast R(SC)",
-                    shader("raycast", &format!("{bits},RAYCAST_METHOD={METHOD_RSC}"))?,
-                    raycast_bindings,
-                    &[],
+            shaded: None,
+            scr: ComputePipeline::new(
+                ctx,
+                "raycast (SC)R",
+                shader(
+                    "raycast",
+                    &format!("VOLUME_BITS={},RAYCAST_METHOD={METHOD_SCR}", volume.bits),
                 )?,
-                ComputePipeline::new(
-                    ctx,
-                    "raycast (SC)R",
-                    shader("raycast", &format!("{bits},RAYCAST_METHOD={METHOD_SCR}"))?,
-                    raycast_bindings,
-                    &[],
-                )?,
-            ],
-            adaptive: [
-                ComputePipeline::new(
-                    ctx,
-                    "adaptive (empty (SC)R regions)",
-                    shader("adaptive", &format!("{bits},NONEMPTY_SCR=0"))?,
-                    adaptive_bindings,
-                    &[],
-                )?,
-                ComputePipeline::new(
-                    ctx,
-                    "adaptive",
-                    shader("adaptive", &format!("{bits},NONEMPTY_SCR=1"))?,
-                    adaptive_bindings,
-                    &[],
-                )?,
-            ],
-            attributes,
+                &raycast::BINDINGS[..5],
+                &[],
+            )?,
             support,
             params: Buffer::new(
                 ctx,
@@ -241,6 +282,21 @@ impl GpuRenderer {
         self.cached
             .as_ref()
             .and_then(|(_, t)| t.nonempty_scr_regions)
+    }
+
+    /// Builds the shading pipelines for `tf`'s shape unless built already.
+    fn ensure_shaded(&mut self, tf: &Transfer) -> GpuResult<()> {
+        let counts = shading_counts(tf);
+        if self.shaded.as_ref().is_some_and(|p| p.counts == counts) {
+            return Ok(());
+        }
+        self.shaded = None;
+        self.shaded = Some(ShadedPipelines::new(&self.ctx, self.bits, counts)?);
+        Ok(())
+    }
+
+    fn shaded(&self) -> &ShadedPipelines {
+        self.shaded.as_ref().expect("ensure_shaded ran first")
     }
 
     pub fn context(&self) -> &Arc<Context> {
@@ -280,6 +336,7 @@ impl GpuRenderer {
                 return Ok(None);
             }
         }
+        self.ensure_shaded(tf)?;
         let params = Params::new(&self.grid, self.bits, camera, tf, opts);
         let mut params = params;
         params.counts[2] = full as u32;
@@ -287,11 +344,7 @@ impl GpuRenderer {
         self.cached = None;
         let tex = attributes::run(
             &self.ctx,
-            self.attributes
-                .iter()
-                .find(|(f, _)| *f == opts.tau_sigma_format)
-                .map(|(_, p)| p)
-                .expect("a pipeline per format"),
+            self.shaded().attributes(opts.tau_sigma_format),
             self.support
                 .iter()
                 .find(|(f, _)| *f == opts.tau_sigma_format)
@@ -338,6 +391,9 @@ impl GpuRenderer {
                 None => reused = true,
             }
         }
+        if opts.method != Method::Scr {
+            self.ensure_shaded(tf)?;
+        }
         let fits =
             matches!(&self.output, Some(img) if img.extent()[..2] == [opts.width, opts.height]);
         if !fits {
@@ -358,14 +414,14 @@ impl GpuRenderer {
             // (SC)R sampling path gives the same image, faster.
             match &self.cached {
                 Some((_, tex)) if tex.nonempty_scr_regions == Some(0) && !self.general_adaptive => {
-                    &self.adaptive[0]
+                    &self.shaded().adaptive[0]
                 }
-                _ => &self.adaptive[1],
+                _ => &self.shaded().adaptive[1],
             }
         } else if opts.method == Method::Scr {
-            &self.raycast[1]
+            &self.scr
         } else {
-            &self.raycast[0]
+            &self.shaded().rsc
         };
         pipeline.bind_sampled_image(1, &self.volume);
         // R(SC) reads no voxel tau/sigma; bind a 1^3 placeholder so
@@ -449,12 +505,8 @@ impl GpuRenderer {
         opts: &RenderOptions,
         reps: usize,
     ) -> GpuResult<AttributeTiming> {
-        let pipeline = self
-            .attributes
-            .iter()
-            .find(|(f, _)| *f == opts.tau_sigma_format)
-            .map(|(_, p)| p)
-            .expect("a pipeline per format");
+        self.ensure_shaded(tf)?;
+        let pipeline = self.shaded().attributes(opts.tau_sigma_format);
         let support = self
             .support
             .iter()

@@ -12,7 +12,7 @@
 // fetches of an (SC)R sample at every R(SC) sample.
 #extension GL_EXT_samplerless_texture_functions : require
 #extension GL_EXT_control_flow_attributes : require
-layout(local_size_x = RAYCAST_GROUP, local_size_y = RAYCAST_GROUP) in;
+layout(local_size_x = RAYCAST_GROUP * RAYCAST_GROUP) in;
 #include "params.glsl"
 layout(set = 0, binding = 1) uniform utexture3D u_volume_tiles;
 layout(set = 0, binding = 2) uniform texture3D u_tau;

@@ -40,7 +40,8 @@ pub const FAR_GRADIENT_MARGIN: f32 = 4.1;
 pub const VOLUME_TILE_BYTES: u32 = 16;
 /// Voxel columns (x) of one tile of the GPU volume buffer.
 pub const VOLUME_TILE_X: u32 = 4;
-/// Workgroup edge of the 2D ray-casting dispatches.
+/// Edge of the square pixel block one ray-casting workgroup covers (a
+/// multiple of 4; see `invocation_pixel` in shaders/include/camera.glsl).
 pub const RAYCAST_GROUP: u32 = 8;
 /// Workgroup edge of the 3D attribute dispatch.
 pub const ATTR_GROUP: u32 = 4;

@@ -1,6 +1,7 @@
 // Pixel rays.
 
-// The pixel of this invocation. Ray-casting dispatches are one-dimensional:
+// The pixel of this invocation. Ray-casting dispatches and workgroups are
+// one-dimensional (RAYCAST_GROUP^2 invocations per workgroup):
 // workgroup g covers the RAYCAST_GROUP^2 block (g * P.tile.z) mod N of the
 // tile (N = gl_NumWorkGroups.x blocks, P.tile.w of them per row, the stride
 // P.tile.z coprime to N, so every block is covered once). Why: some drivers
@@ -14,7 +15,15 @@ uvec2 invocation_pixel() {
     // N <= (TILE / RAYCAST_GROUP)^2 = 256 keeps g * stride far below 2^32.
     uint block = (gl_WorkGroupID.x * P.tile.z) % gl_NumWorkGroups.x;
     uvec2 b = uvec2(block % P.tile.w, block / P.tile.w);
-    return b * uvec2(RAYCAST_GROUP) + gl_LocalInvocationID.xy + P.tile.xy;
+    // Inside the block, each run of 8 consecutive invocations (one SIMD
+    // vector on 256-bit CPUs, a quarter of a 32-wide GPU subgroup) covers a
+    // 4 x 2 pixel patch rather than 8 pixels of a row: neighbouring rays are
+    // closer, so lanes diverge less (adaptive caster on the jaw: -5 %).
+    uint l = gl_LocalInvocationID.x;
+    uint run = l / 8u, lane = l % 8u;
+    uint per_row = RAYCAST_GROUP / 4u;
+    uvec2 local = uvec2((run % per_row) * 4u + lane % 4u, (run / per_row) * 2u + lane / 4u);
+    return b * uvec2(RAYCAST_GROUP) + local + P.tile.xy;
 }
 
 // mirrors: camera::screen

@@ -199,6 +199,8 @@ pub struct Params {
     pub iso: [[f32; 4]; layout::MAX_ISO as usize],
     /// Per light (direction xyz, intensity).
     pub lights: [[f32; 4]; layout::MAX_LIGHTS as usize],
+    /// Per light, the half-way vector `transfer::half_vector` (xyz; w unused).
+    pub halfway: [[f32; 4]; layout::MAX_LIGHTS as usize],
 }
 
 fn v4(v: DVec3, w: f64) -> [f32; 4] {
@@ -225,8 +227,10 @@ impl Params {
             *dst = [s.value as f32, s.opacity as f32, s.thickness as f32, 0.0];
         }
         let mut lights = [[0.0f32; 4]; layout::MAX_LIGHTS as usize];
-        for (dst, l) in lights.iter_mut().zip(&tf.shading.lights) {
+        let mut halfway = [[0.0f32; 4]; layout::MAX_LIGHTS as usize];
+        for ((dst, h), l) in lights.iter_mut().zip(&mut halfway).zip(&tf.shading.lights) {
             *dst = v4(l.direction, l.intensity);
+            *h = v4(crate::transfer::half_vector(l, &tf.shading), 0.0);
         }
         let sh = &tf.shading;
         Params {
@@ -256,6 +260,7 @@ impl Params {
             tile: [0; 4],
             iso,
             lights,
+            halfway,
         }
     }
 }

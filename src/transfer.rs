@@ -91,13 +91,20 @@ pub fn classify(f: f64, grad_len: f64, surfaces: &[IsoSurface]) -> f64 {
 /// (world units). Two-sided: the normal is `grad / |grad|` and the cosines
 /// are taken in absolute value, so a surface is lit the same from either
 /// side. A zero gradient gets ambient light only.
+/// Blinn's half-way vector of `light` and the fixed view vector (zero if
+/// they are opposite). It depends on no sample, so the GPU receives it
+/// precomputed in the parameter block (`Params::halfway`).
+pub fn half_vector(light: &Light, shading: &Shading) -> DVec3 {
+    (light.direction + shading.view).normalize_or_zero()
+}
+
 pub fn phong(grad: DVec3, shading: &Shading) -> f64 {
     let len = grad.length();
     let mut i = shading.ambient;
     if len > 0.0 {
         let n = grad / len;
         for l in &shading.lights {
-            let h = (l.direction + shading.view).normalize_or_zero();
+            let h = half_vector(l, shading);
             let diff = n.dot(l.direction).abs();
             let spec = n.dot(h).abs().powf(shading.shininess);
             i += l.intensity * (shading.diffuse * diff + shading.specular * spec);

@@ -37,7 +37,7 @@ struct Block {
 /// struct in src/params.rs (and hence params.glsl); `rust_layout` takes
 /// `offset_of!` of each name, so a name that does not exist fails to compile,
 /// and the test checks that no field is missing from the total size.
-const PARAMS_FIELDS: [&str; 16] = [
+const PARAMS_FIELDS: [&str; 17] = [
     "cam_eye",
     "cam_forward",
     "cam_right",
@@ -54,6 +54,7 @@ const PARAMS_FIELDS: [&str; 16] = [
     "tile",
     "iso",
     "lights",
+    "halfway",
 ];
 
 /// The layout `Params` has in Rust, from `offset_of!` and `size_of`.
@@ -80,6 +81,7 @@ fn rust_layout() -> Block {
         tile,
         iso,
         lights,
+        halfway,
     );
     // The macro list and the const list are written separately; make sure
     // they agree so the name comparison below really is against the struct.
@@ -96,7 +98,7 @@ fn rust_layout() -> Block {
             offset,
             array: match name {
                 "iso" => Some((MAX_ISO, vec4)),
-                "lights" => Some((MAX_LIGHTS, vec4)),
+                "lights" | "halfway" => Some((MAX_LIGHTS, vec4)),
                 _ => None,
             },
         })

@@ -17,4 +17,5 @@ layout(set = 0, binding = 0, std140) uniform ParamsBlock {
     uvec4 tile;
     vec4 iso[MAX_ISO];
     vec4 lights[MAX_LIGHTS];
+    vec4 halfway[MAX_LIGHTS];
 } P;

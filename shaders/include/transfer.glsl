@@ -28,12 +28,6 @@ float classify(float f, float grad_len) {
     return 1.0 - clear;
 }
 
-// mirrors: glam::DVec3::normalize_or_zero
-vec3 normalize_or_zero(vec3 v) {
-    float l = length(v);
-    return l > 0.0 ? v / l : vec3(0.0);
-}
-
 // mirrors: transfer::phong
 float phong(vec3 grad) {
     float len = length(grad);
@@ -42,7 +36,7 @@ float phong(vec3 grad) {
         vec3 n = grad / len;
         [[unroll]] for (uint l = 0u; l < LIGHT_COUNT; l++) {
             vec3 dir = P.lights[l].xyz;
-            vec3 h = normalize_or_zero(dir + P.view.xyz);
+            vec3 h = P.halfway[l].xyz; // transfer::half_vector, computed on the host
             float diff = abs(dot(n, dir));
             float spec = pow(abs(dot(n, h)), P.shading.w);
             i += P.lights[l].w * (P.shading.y * diff + P.shading.z * spec);

@@ -267,7 +267,14 @@ impl Renderer {
                     Some(c) => c,
                     None => Context::new(&ContextOptions::from_env(None))?,
                 };
-                Inner::Gpu(Box::new(GpuRenderer::new(&ctx, &scene.volume)?))
+                let mut g = GpuRenderer::new(&ctx, &scene.volume)?;
+                // Build the scene's shading pipelines now rather than inside
+                // the first render (an invalid transfer function is reported
+                // by render, which validates it first).
+                if scene.transfer.validate().is_ok() {
+                    g.prepare_shading(&scene.transfer)?;
+                }
+                Inner::Gpu(Box::new(g))
             }
         };
         Ok(Renderer {

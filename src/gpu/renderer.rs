@@ -284,6 +284,15 @@ impl GpuRenderer {
             .and_then(|(_, t)| t.nonempty_scr_regions)
     }
 
+    /// Builds the shading pipelines for `tf`'s shape (its iso surface and
+    /// light counts) unless built already. Rendering does this itself on
+    /// first use; calling it beforehand keeps the build (about 1.5 s on
+    /// llvmpipe) out of the first render's wall time.
+    pub fn prepare_shading(&mut self, tf: &Transfer) -> GpuResult<()> {
+        tf.validate().map_err(crate::gpu::GpuError::Usage)?;
+        self.ensure_shaded(tf)
+    }
+
     /// Builds the shading pipelines for `tf`'s shape unless built already.
     fn ensure_shaded(&mut self, tf: &Transfer) -> GpuResult<()> {
         let counts = shading_counts(tf);

@@ -199,7 +199,14 @@ impl GpuRenderer {
             volume.dims[0], volume.dims[1], volume.dims[2], volume.bits
         );
         let voxels = volume.voxel_count();
-        let volume_bytes = voxels * u64::from(volume.bits / 8);
+        let tile_extent = [
+            volume.dims[0].div_ceil(crate::layout::VOLUME_TILE_X),
+            volume.dims[1].div_ceil(volume.gpu_tile_rows()),
+            volume.dims[2],
+        ];
+        // The tiled volume image, padding to whole tiles included.
+        let volume_bytes = tile_extent.iter().map(|&e| u64::from(e)).product::<u64>()
+            * u64::from(crate::layout::VOLUME_TILE_BYTES);
         // The smallest set a render needs beside the volume: R8 tau and sigma
         // and the R8 attribute image (1 B/voxel each); larger tau/sigma
         // formats are checked again when their textures are made.
@@ -207,11 +214,7 @@ impl GpuRenderer {
         let tiles = Image::new_3d(
             ctx,
             "volume tiles",
-            [
-                volume.dims[0].div_ceil(crate::layout::VOLUME_TILE_X),
-                volume.dims[1].div_ceil(volume.gpu_tile_rows()),
-                volume.dims[2],
-            ],
+            tile_extent,
             vk::Format::R32G32B32A32_UINT,
             vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
         )?;

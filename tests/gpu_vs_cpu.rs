@@ -114,6 +114,50 @@ fn adaptive_gpu_matches_cpu() {
     common::assert_validation_clean(&ctx);
 }
 
+/// Volume edges that are not tile edges: Marschner-Lobb at 13^3 (the GPU's
+/// 4 x 4 tiles at 8 bits, 4 x 2 at 16, are padded in x and y, and the clamped
+/// neighbourhoods at the faces repeat voxels) at both bit depths, every
+/// method, same bound as above.
+#[test]
+fn odd_sized_volumes_gpu_match_cpu() {
+    for bits in [8, 16] {
+        let s = common::parse(&format!(
+            r#"
+[volume]
+kind = "marschner-lobb"
+size = 13
+bits = {bits}
+
+[camera]
+projection = "orthographic"
+eye = [30.0, -55.0, 75.0]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 0.0, 1.0]
+height = 22.0
+
+[[iso]]
+value = {iso}
+opacity = 1.0
+thickness = 1.0
+
+[[light]]
+direction = [0.4, -0.6, 0.7]
+intensity = 1.0
+"#,
+            iso = if bits == 8 { 127.5 } else { 32767.5 },
+        ));
+        for (m, step, eb) in [
+            (Method::Rsc, 0.25, 0.0),
+            (Method::Scr, 0.25, 0.0),
+            (Method::Adaptive, 0.1, 0.0),
+        ] {
+            let (rms, max) = compare(&s, &opts(&s.render, m, step, eb));
+            eprintln!("13^3 {bits}-bit {m:?}: rms {rms:.4} max {max}");
+            assert!(rms < 0.1 && max <= 1, "{bits}-bit {m:?}: rms {rms} max {max}");
+        }
+    }
+}
+
 /// The shading shaders are specialised per transfer-function shape (iso
 /// surface and light counts are specialization constants): other shapes than
 /// the shipped scenes' 1 x 1, including no light and the most surfaces and

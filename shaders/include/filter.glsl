@@ -80,8 +80,20 @@ void load_neighbourhood(ivec3 b, out float v[64]) {
         load_slice_tiles(zs[k], xs.x, xs.w, ys.x, ys.w, t);
         [[unroll]] for (int j = 0; j < 4; j++) {
             uvec4 w = row_words(t, ys.x, ys[j]);
-            [[unroll]] for (int i = 0; i < 4; i++) {
-                v[i + 4 * (j + 4 * k)] = row_voxel(w, xs.x, xs[i]);
+            if (VOLUME_BITS == 8u) {
+                // The 4 bytes from column xs.x on, in one word (a funnel
+                // shift of the two tile columns' words): voxel i is byte
+                // xs[i] - xs.x of it (the clamped columns at an edge repeat
+                // a byte; bytes past the loaded tiles are never used).
+                uint r = (xs.x % VOLUME_TILE_X) * 8u;
+                uint window = (w.x >> r) | ((w.z << 1u) << (31u - r));
+                [[unroll]] for (int i = 0; i < 4; i++) {
+                    v[i + 4 * (j + 4 * k)] = float((window >> ((xs[i] - xs.x) * 8u)) & 255u);
+                }
+            } else {
+                [[unroll]] for (int i = 0; i < 4; i++) {
+                    v[i + 4 * (j + 4 * k)] = row_voxel(w, xs.x, xs[i]);
+                }
             }
         }
     }

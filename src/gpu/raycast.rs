@@ -4,7 +4,10 @@
 //! The image is dispatched in tiles of at most `TILE` x `TILE` pixels, one
 //! submission each, so that no single dispatch runs long enough to trip a
 //! desktop driver's watchdog; the tile origin travels in `Params::tile`.
-//! Output texels are (intensity, samples, (SC)R samples, segments).
+//! Each tile is a one-dimensional dispatch of pixel blocks taken in a
+//! golden-ratio stride order ([`block_stride`]), so that drivers which give
+//! each thread a contiguous run of workgroups (llvmpipe) share a tile's work
+//! evenly. Output texels are (intensity, samples, (SC)R samples, segments).
 
 use std::sync::Arc;
 

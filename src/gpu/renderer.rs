@@ -76,6 +76,8 @@ struct ShadedPipelines {
 }
 
 impl ShadedPipelines {
+    /// Builds every shading pipeline for `bits`-bit volumes, specialised for
+    /// `counts` = (iso surfaces, lights).
     fn new(ctx: &Arc<Context>, bits: u8, counts: (u32, u32)) -> GpuResult<ShadedPipelines> {
         let spec = [(0, counts.0), (1, counts.1)];
         let bits = format!("VOLUME_BITS={bits}");
@@ -171,7 +173,12 @@ pub struct GpuRenderer {
 }
 
 impl GpuRenderer {
-    /// Uploads `volume` and builds the pipelines.
+    /// Uploads `volume` and builds the pipelines that do not shade ((SC)R,
+    /// the RMF support pass); the shading ones are specialised per
+    /// transfer-function shape and built by [`prepare_shading`] or the first
+    /// render that needs them.
+    ///
+    /// [`prepare_shading`]: GpuRenderer::prepare_shading
     ///
     /// The voxel values live in an RGBA32_UINT 3D image whose texels are
     /// tiles of 4 x 4 voxels of a slice at 8 bits, 4 x 2 at 16

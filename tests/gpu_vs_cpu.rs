@@ -153,7 +153,10 @@ intensity = 1.0
         ] {
             let (rms, max) = compare(&s, &opts(&s.render, m, step, eb));
             eprintln!("13^3 {bits}-bit {m:?}: rms {rms:.4} max {max}");
-            assert!(rms < 0.1 && max <= 1, "{bits}-bit {m:?}: rms {rms} max {max}");
+            assert!(
+                rms < 0.1 && max <= 1,
+                "{bits}-bit {m:?}: rms {rms} max {max}"
+            );
         }
     }
 }
@@ -183,7 +186,12 @@ fn transfer_shapes_gpu_match_cpu() {
     t.shading.lights.clear();
     shapes.push(("1 surface, no light", t));
     let mut t = base.clone();
-    t.surfaces = vec![iso(60.5, 0.3), iso(140.5, 0.6), iso(190.5, 0.8), iso(230.5, 1.0)];
+    t.surfaces = vec![
+        iso(60.5, 0.3),
+        iso(140.5, 0.6),
+        iso(190.5, 0.8),
+        iso(230.5, 1.0),
+    ];
     t.shading.lights = vec![
         light(0.4, -0.6, 0.7, 0.5),
         light(-0.5, 0.2, 0.8, 0.3),
@@ -208,7 +216,11 @@ fn transfer_shapes_gpu_match_cpu() {
             let ci = c.render(&s.camera, &o).unwrap();
             let (rms, max) = common::diff_u8(&gi.image, &ci.image);
             eprintln!("{what} {:?}: rms {rms:.4} max {max}", o.method);
-            assert!(rms < 0.1 && max <= 1, "{what} {:?}: rms {rms} max {max}", o.method);
+            assert!(
+                rms < 0.1 && max <= 1,
+                "{what} {:?}: rms {rms} max {max}",
+                o.method
+            );
             assert!(gi.stats.samples > 0 && gi.image.data.iter().any(|&v| v > 1.0));
         }
     }

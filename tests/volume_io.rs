@@ -215,8 +215,15 @@ fn gpu_tiles_hold_every_voxel_where_documented() {
                     }
                 }
             }
-            let stray = tiles.iter().zip(&seen).filter(|(&b, &s)| !s && b != 0).count();
-            assert_eq!(stray, 0, "padding bytes must be zero ({bits} bits {dims:?})");
+            let stray = tiles
+                .iter()
+                .zip(&seen)
+                .filter(|(&b, &s)| !s && b != 0)
+                .count();
+            assert_eq!(
+                stray, 0,
+                "padding bytes must be zero ({bits} bits {dims:?})"
+            );
         }
     }
 }

@@ -131,7 +131,10 @@ mod tests {
             let mut seen = vec![false; blocks as usize];
             for g in 0..blocks {
                 let b = (g * k) % blocks;
-                assert!(!seen[b as usize], "{blocks} blocks, stride {k}: block {b} twice");
+                assert!(
+                    !seen[b as usize],
+                    "{blocks} blocks, stride {k}: block {b} twice"
+                );
                 seen[b as usize] = true;
             }
         }
@@ -142,6 +145,9 @@ mod tests {
             .filter(|g| (g * k) % blocks / side < side / 2)
             .count() as f64;
         let half = f64::from(blocks / 4);
-        assert!((top - half).abs() <= 0.1 * half, "{top} of the first half in the top rows");
+        assert!(
+            (top - half).abs() <= 0.1 * half,
+            "{top} of the first half in the top rows"
+        );
     }
 }

@@ -34,7 +34,7 @@ bool far_from_surfaces(float lo, float hi) {
 // The 5^3 voxels around voxel v (clamped to the edge per axis), x fastest,
 // and their range, from 4 (6 at 16 bits) tiles per slice (load_slice_tiles).
 // mirrors: filter::region_voxels (and the range of cpu::attributes::attribute_voxel)
-void load_region(ivec3 v, out float vox[125], out float lo, out float hi) {
+void region_voxels(ivec3 v, out float vox[125], out float lo, out float hi) {
     lo = 3.0e38;
     hi = -3.0e38;
     ivec3 top = ivec3(P.dims.xyz) - 1;
@@ -109,7 +109,7 @@ void main() {
     }
     float vox[125];
     float lo, hi;
-    load_region(v, vox, lo, hi);
+    region_voxels(v, vox, lo, hi);
     vec2 centre = centre_sample(vox);
     imageStore(u_tau_out, v, vec4(P.march.z > 0.0 ? centre.x / P.march.z : 0.0));
     imageStore(u_sigma_out, v, vec4(P.march.w > 0.0 ? centre.y / P.march.w : 0.0));

@@ -98,7 +98,7 @@ pub fn region_tap(i: usize) -> (f64, usize) {
 
 /// The 5^3 voxels around voxel `c` (c - 2 ..= c + 2 per axis, clamped to the
 /// edge as `Volume::get`), `x + 5 (y + 5 z)`: what the 4^3 sub-samples of its
-/// region read. GLSL mirror: `load_region` in attributes.comp.
+/// region read. GLSL mirror: `region_voxels` in attributes.comp.
 pub fn region_voxels(vol: &Volume, c: [i64; 3]) -> [f64; 125] {
     let mut vox = [0.0; 125];
     for z in 0..5 {

@@ -187,7 +187,10 @@ pub struct Params {
     pub shading: [f32; 4],
     /// Fixed unit view vector for the half-vector; w unused.
     pub view: [f32; 4],
-    /// (iso count, light count, 0, 0).
+    /// (iso count, light count, attribute-pass mode, 0). The shaders take the
+    /// counts from their pipelines' specialization constants (ISO_COUNT,
+    /// LIGHT_COUNT, built from the same Transfer); x and y are kept so a GPU
+    /// capture of the block shows the shape it was rendered with.
     pub counts: [u32; 4],
     /// (RMF tolerance, 0, 0, 0).
     pub attr: [f32; 4],

@@ -216,7 +216,7 @@ impl Volume {
         Volume::new(self.dims, self.spacing, bits, data)
     }
 
-    /// Rows (y) of one tile of the GPU volume buffer at this volume's
+    /// Rows (y) of one tile of the GPU volume image at this volume's
     /// precision: a tile holds [`layout::VOLUME_TILE_BYTES`] bytes of
     /// [`layout::VOLUME_TILE_X`] columns.
     ///
@@ -227,7 +227,20 @@ impl Volume {
         VOLUME_TILE_BYTES / (VOLUME_TILE_X * u32::from(self.bits / 8))
     }
 
-    /// Voxel bytes for the GPU volume buffer, in tiles: a tile is the
+    /// Tiles per axis of the GPU volume image (its extent in texels):
+    /// whole tiles of [`layout::VOLUME_TILE_X`] columns and
+    /// [`gpu_tile_rows`](Self::gpu_tile_rows) rows per slice.
+    ///
+    /// [`layout::VOLUME_TILE_X`]: crate::layout::VOLUME_TILE_X
+    pub fn gpu_tile_extent(&self) -> [u32; 3] {
+        [
+            self.dims[0].div_ceil(crate::layout::VOLUME_TILE_X),
+            self.dims[1].div_ceil(self.gpu_tile_rows()),
+            self.dims[2],
+        ]
+    }
+
+    /// Voxel bytes for the GPU volume image, in tiles: a tile is the
     /// `VOLUME_TILE_X` x [`gpu_tile_rows`](Self::gpu_tile_rows) block of voxels
     /// of one slice (4 x 4 at 8 bits, 4 x 2 at 16), row-major inside, each
     /// voxel 1 or 2 bytes little endian, 16 bytes per tile; tiles are ordered
@@ -236,18 +249,18 @@ impl Volume {
     /// read them).
     ///
     /// Why tiles: R(SC) reads a 4^3 neighbourhood (the attribute pass a 5^3
-    /// one) at a per-invocation address, and SIMD devices that serialise such
-    /// loads per lane (llvmpipe does) pay per load instruction, not per byte.
-    /// Any 4 or 5 consecutive columns lie in 2 tile columns and as many rows
-    /// in 2 tile rows (3 at 16 bits), so one slice of a neighbourhood is 4
-    /// (6) 16-byte loads instead of 8 (12) word loads in the linear layout.
+    /// one) at a per-invocation address, and SIMD devices pay per fetch
+    /// instruction, not per byte (llvmpipe gathers each texel fetch). Any 4
+    /// or 5 consecutive columns lie in 2 tile columns and as many rows in 2
+    /// tile rows (3 at 16 bits), so one slice of a neighbourhood is 4 (6)
+    /// 16-byte texel fetches instead of 8 (12) word reads of a linear layout.
     /// `shaders/include/filter.glsl` (`load_slice_tiles`) mirrors this.
     pub fn to_gpu_tiles(&self) -> Vec<u8> {
         use crate::layout::{VOLUME_TILE_BYTES, VOLUME_TILE_X};
-        let [nx, ny, nz] = self.dims.map(|d| d as usize);
+        let [nx, ny, _] = self.dims.map(|d| d as usize);
         let (tw, th) = (VOLUME_TILE_X as usize, self.gpu_tile_rows() as usize);
         let bytes = usize::from(self.bits / 8);
-        let (ntx, nty) = (nx.div_ceil(tw), ny.div_ceil(th));
+        let [ntx, nty, nz] = self.gpu_tile_extent().map(|d| d as usize);
         let mut out = vec![0u8; ntx * nty * nz * VOLUME_TILE_BYTES as usize];
         for z in 0..nz {
             for y in 0..ny {

@@ -50,18 +50,20 @@ fn compare(scene: &precast::scene::Scene, o: &RenderOptions) -> (f64, u8) {
 // where the f64 value sits that close to a rounding boundary: at most 1
 // level anywhere, RMS below 0.1 (i.e. under 1 % of pixels off by one).
 
+/// Prints and checks one comparison against the bound above.
+fn assert_within_f32_bound(what: &str, (rms, max): (f64, u8)) {
+    eprintln!("{what}: rms {rms:.4} max {max}");
+    assert!(rms < 0.1 && max <= 1, "{what}: rms {rms} max {max}");
+}
+
 /// R(SC) on Marschner-Lobb and the jaw.
 #[test]
 fn rsc_gpu_matches_cpu() {
     for name in ["marschner.toml", "jaw.toml"] {
         let s = common::shipped(name);
         for step in [1.0, 0.25] {
-            let (rms, max) = compare(&s, &opts(&s.render, Method::Rsc, step, 0.0));
-            eprintln!("{name} R(SC) step {step}: rms {rms:.4} max {max}");
-            assert!(
-                rms < 0.1 && max <= 1,
-                "{name} step {step}: rms {rms} max {max}"
-            );
+            let d = compare(&s, &opts(&s.render, Method::Rsc, step, 0.0));
+            assert_within_f32_bound(&format!("{name} R(SC) step {step}"), d);
         }
     }
 }
@@ -72,12 +74,8 @@ fn scr_gpu_matches_cpu() {
     for name in ["marschner.toml", "jaw.toml"] {
         let s = common::shipped(name);
         for step in [1.0, 0.25] {
-            let (rms, max) = compare(&s, &opts(&s.render, Method::Scr, step, 0.0));
-            eprintln!("{name} (SC)R step {step}: rms {rms:.4} max {max}");
-            assert!(
-                rms < 0.1 && max <= 1,
-                "{name} step {step}: rms {rms} max {max}"
-            );
+            let d = compare(&s, &opts(&s.render, Method::Scr, step, 0.0));
+            assert_within_f32_bound(&format!("{name} (SC)R step {step}"), d);
         }
     }
 }
@@ -95,16 +93,11 @@ fn adaptive_gpu_matches_cpu() {
             let mut c = Renderer::new(&s, Backend::Cpu, None).unwrap();
             let gi = g.render(&s.camera, &o).unwrap();
             let ci = c.render(&s.camera, &o).unwrap();
-            let (rms, max) = common::diff_u8(&gi.image, &ci.image);
             let dsamples =
                 (gi.stats.samples as f64 - ci.stats.samples as f64).abs() / ci.stats.samples as f64;
-            eprintln!(
-                "{name} adaptive E_b {eb}: rms {rms:.4} max {max}, samples differ by {:.2e}",
-                dsamples
-            );
-            assert!(
-                rms < 0.1 && max <= 1,
-                "{name} E_b {eb}: rms {rms} max {max}"
+            assert_within_f32_bound(
+                &format!("{name} adaptive E_b {eb} (samples differ by {dsamples:.2e})"),
+                common::diff_u8(&gi.image, &ci.image),
             );
             // Eq. 12 on f32 vs f64 segment lengths and rare RRL boundary
             // cases change a few segments' counts: at most 0.5 % of samples.
@@ -151,12 +144,8 @@ intensity = 1.0
             (Method::Scr, 0.25, 0.0),
             (Method::Adaptive, 0.1, 0.0),
         ] {
-            let (rms, max) = compare(&s, &opts(&s.render, m, step, eb));
-            eprintln!("13^3 {bits}-bit {m:?}: rms {rms:.4} max {max}");
-            assert!(
-                rms < 0.1 && max <= 1,
-                "{bits}-bit {m:?}: rms {rms} max {max}"
-            );
+            let d = compare(&s, &opts(&s.render, m, step, eb));
+            assert_within_f32_bound(&format!("13^3 {bits}-bit {m:?}"), d);
         }
     }
 }
@@ -214,12 +203,9 @@ fn transfer_shapes_gpu_match_cpu() {
         ] {
             let gi = g.render(&s.camera, &o).unwrap();
             let ci = c.render(&s.camera, &o).unwrap();
-            let (rms, max) = common::diff_u8(&gi.image, &ci.image);
-            eprintln!("{what} {:?}: rms {rms:.4} max {max}", o.method);
-            assert!(
-                rms < 0.1 && max <= 1,
-                "{what} {:?}: rms {rms} max {max}",
-                o.method
+            assert_within_f32_bound(
+                &format!("{what} {:?}", o.method),
+                common::diff_u8(&gi.image, &ci.image),
             );
             assert!(gi.stats.samples > 0 && gi.image.data.iter().any(|&v| v > 1.0));
         }
@@ -319,9 +305,7 @@ fn head_ct_16_bit_perspective_gpu_matches_cpu() {
             height: 48,
             ..opts(&s.render, m, step, 1.0)
         };
-        let (rms, max) = compare(&s, &o);
-        eprintln!("head_ct {m:?}: rms {rms:.4} max {max}");
-        assert!(rms < 0.1 && max <= 1, "head_ct {m:?}: rms {rms} max {max}");
+        assert_within_f32_bound(&format!("head_ct {m:?}"), compare(&s, &o));
     }
 }
 

@@ -6,7 +6,7 @@
 // numbers). With constant trip counts the loops below unroll and index the
 // parameter block with constants; as loops with a run-time bound they cost
 // llvmpipe more than the shading itself (measured: the attribute pass on the
-// jaw 748 -> 316 ms, R(SC) at step 0.1 on Marschner-Lobb 479 -> 400 ms).
+// jaw 748 -> 351 ms, R(SC) at step 0.1 on Marschner-Lobb 479 -> 400 ms).
 layout(constant_id = 0) const uint ISO_COUNT = 1u;
 layout(constant_id = 1) const uint LIGHT_COUNT = 1u;
 

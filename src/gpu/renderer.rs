@@ -116,12 +116,41 @@ impl ShadedPipelines {
     }
 
     fn attributes(&self, format: TexFormat) -> &ComputePipeline {
-        self.attributes
-            .iter()
-            .find(|(f, _)| *f == format)
-            .map(|(_, p)| p)
-            .expect("a pipeline per format")
+        for_format(&self.attributes, format)
     }
+}
+
+/// The pipeline built for tau/sigma texture `format` (one is built per format).
+fn for_format(pipelines: &[(TexFormat, ComputePipeline)], format: TexFormat) -> &ComputePipeline {
+    pipelines
+        .iter()
+        .find(|(f, _)| *f == format)
+        .map(|(_, p)| p)
+        .expect("a pipeline per format")
+}
+
+/// A read-only 3D texture holding `texels` (tightly packed, x fastest).
+fn sampled_3d(
+    ctx: &Arc<Context>,
+    name: &str,
+    extent: [u32; 3],
+    format: vk::Format,
+    texels: &[u8],
+) -> GpuResult<Image> {
+    let image = Image::new_3d(
+        ctx,
+        name,
+        extent,
+        format,
+        vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
+    )?;
+    upload_image(
+        ctx,
+        &image,
+        texels,
+        vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
+    )?;
+    Ok(image)
 }
 
 /// The SPIR-V of one built shader variant.
@@ -206,11 +235,7 @@ impl GpuRenderer {
             volume.dims[0], volume.dims[1], volume.dims[2], volume.bits
         );
         let voxels = volume.voxel_count();
-        let tile_extent = [
-            volume.dims[0].div_ceil(crate::layout::VOLUME_TILE_X),
-            volume.dims[1].div_ceil(volume.gpu_tile_rows()),
-            volume.dims[2],
-        ];
+        let tile_extent = volume.gpu_tile_extent();
         // The tiled volume image, padding to whole tiles included.
         let volume_bytes = tile_extent.iter().map(|&e| u64::from(e)).product::<u64>()
             * u64::from(crate::layout::VOLUME_TILE_BYTES);
@@ -218,32 +243,20 @@ impl GpuRenderer {
         // and the R8 attribute image (1 B/voxel each); larger tau/sigma
         // formats are checked again when their textures are made.
         ctx.check_memory(&dims, volume_bytes + 3 * voxels)?;
-        let tiles = Image::new_3d(
+        let tiles = sampled_3d(
             ctx,
             "volume tiles",
             tile_extent,
             vk::Format::R32G32B32A32_UINT,
-            vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
-        )?;
-        upload_image(
-            ctx,
-            &tiles,
             &volume.to_gpu_tiles(),
-            vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
         )?;
         // Stand-in for the voxel tau/sigma bindings of R(SC), which reads none.
-        let placeholder = Image::new_3d(
+        let placeholder = sampled_3d(
             ctx,
             "placeholder texture",
             [1, 1, 1],
             vk::Format::R8_UNORM,
-            vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
-        )?;
-        upload_image(
-            ctx,
-            &placeholder,
             &[0],
-            vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
         )?;
         let mut support = Vec::new();
         for f in [TexFormat::R8, TexFormat::R16, TexFormat::R32f] {
@@ -364,11 +377,7 @@ impl GpuRenderer {
         let tex = attributes::run(
             &self.ctx,
             self.shaded().attributes(opts.tau_sigma_format),
-            self.support
-                .iter()
-                .find(|(f, _)| *f == opts.tau_sigma_format)
-                .map(|(_, p)| p)
-                .expect("a pipeline per format"),
+            for_format(&self.support, opts.tau_sigma_format),
             &self.params,
             &params,
             &self.volume,
@@ -526,12 +535,7 @@ impl GpuRenderer {
     ) -> GpuResult<AttributeTiming> {
         self.ensure_shaded(tf)?;
         let pipeline = self.shaded().attributes(opts.tau_sigma_format);
-        let support = self
-            .support
-            .iter()
-            .find(|(f, _)| *f == opts.tau_sigma_format)
-            .map(|(_, p)| p)
-            .expect("a pipeline per format");
+        let support = for_format(&self.support, opts.tau_sigma_format);
         let mut eval = Vec::new();
         let mut first = Vec::new();
         let mut second = Vec::new();

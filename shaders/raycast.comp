@@ -1,18 +1,28 @@
 #version 450
-// variants: VOLUME_BITS=8,16 RAYCAST_METHOD=0,1
+// variants: VOLUME_BITS=8,16 RAYCAST_METHOD=0,1,3
 // Constant-step ray casting, one invocation per pixel: R(SC) (RAYCAST_METHOD =
 // METHOD_RSC) or (SC)R (METHOD_SCR). The method is a compile-time variant, not
 // a run-time choice, because SIMD devices that run both sides of a branch
 // (llvmpipe) would otherwise pay one masked iteration of the other method's
-// loop per ray (for (SC)R, a whole R(SC) sample).
+// loop per ray (for (SC)R, a whole R(SC) sample). METHOD_SCR_CELLS is (SC)R
+// reading the cell-gathered R8 tau/sigma (binding 2; see scr_cells.comp):
+// the same interpolation with one texel fetch per cell instead of 16.
 // CPU mirror: src/cpu/raycast.rs
 #extension GL_EXT_samplerless_texture_functions : require
 #extension GL_EXT_control_flow_attributes : require
 layout(local_size_x = RAYCAST_GROUP * RAYCAST_GROUP) in;
 #include "params.glsl"
 layout(set = 0, binding = 1) uniform utexture3D u_volume_tiles;
+// (#if cannot compare with the u32 literals of src/layout.rs: 1 is
+// METHOD_SCR, 3 METHOD_SCR_CELLS, checked by the array size below.)
+const int method_ids_agree[METHOD_SCR == 1u && METHOD_SCR_CELLS == 3u ? 1 : -1] = int[1](0);
+#if RAYCAST_METHOD == 3
+#define SCR_CELLS
+layout(set = 0, binding = 2) uniform utexture3D u_scr_cells;
+#else
 layout(set = 0, binding = 2) uniform texture3D u_tau;
 layout(set = 0, binding = 3) uniform texture3D u_sigma;
+#endif
 layout(set = 0, binding = 4, rgba32f) uniform writeonly image2D u_out;
 #include "filter.glsl"
 #include "transfer.glsl"
@@ -21,6 +31,14 @@ layout(set = 0, binding = 4, rgba32f) uniform writeonly image2D u_out;
 #include "grid.glsl"
 #include "sample.glsl"
 #include "sample_scr.glsl"
+
+#if RAYCAST_METHOD == 3
+#define SAMPLE sample_scr_cell
+#elif RAYCAST_METHOD == 1
+#define SAMPLE sample_scr
+#else
+#define SAMPLE sample_rsc
+#endif
 
 // mirrors: cpu::raycast::chord_subintervals
 uint chord_subintervals(float len, float step) {
@@ -36,7 +54,7 @@ void main() {
     pixel_ray(px, o, d);
     vec2 acc = vec2(0.0, 1.0);
     uint n = 0u;
-    const bool scr = RAYCAST_METHOD == METHOD_SCR;
+    const bool scr = RAYCAST_METHOD != METHOD_RSC;
     float t0, t1;
     if (ray_box(o, d, vec3(P.dims.xyz), t0, t1)) {
         // Measure from the entry point (as cpu::raycast::march).
@@ -44,16 +62,9 @@ void main() {
         float len = t1 - t0;
         n = chord_subintervals(len, P.march.x);
         float h = len / float(n);
-        if (scr) {
-            for (uint i = 0u; i < n; i++) {
-                vec2 ts = sample_scr(o + d * ((float(i) + 0.5) * h));
-                composite_subinterval(acc, ts.x, ts.y, h);
-            }
-        } else {
-            for (uint i = 0u; i < n; i++) {
-                vec2 ts = sample_rsc(o + d * ((float(i) + 0.5) * h));
-                composite_subinterval(acc, ts.x, ts.y, h);
-            }
+        for (uint i = 0u; i < n; i++) {
+            vec2 ts = SAMPLE(o + d * ((float(i) + 0.5) * h));
+            composite_subinterval(acc, ts.x, ts.y, h);
         }
     }
     imageStore(u_out, ivec2(px), vec4(acc.x, float(n), scr ? float(n) : 0.0, 0.0));

@@ -3,7 +3,8 @@
 //! process on the same device.
 //!
 //! - R(SC) and (SC)R on Marschner 256^2 at steps 1, 0.5, 0.25, 0.1: GPU time,
-//!   samples/s, and the (SC)R / R(SC) cost per sample;
+//!   samples/s, and the (SC)R / R(SC) cost per sample, (SC)R read from the
+//!   cell-gathered R8 tau/sigma (the default) and from the plain textures;
 //! - the adaptive method on Marschner and the jaw: attribute-pass time,
 //!   frame time at E_b = 0, 1, 10, RMS to the step-0.01 R(SC) reference, and
 //!   R(SC) at the step whose RMS matches (found by bisection on log(step)
@@ -67,7 +68,8 @@ struct Report {
     driver: String,
     size: u32,
     passes: Vec<PassRow>,
-    scr_over_rsc_cost_per_sample: Vec<(f64, f64)>,
+    /// (step, cell-gathered (SC)R / R(SC), plain (SC)R / R(SC)).
+    scr_over_rsc_cost_per_sample: Vec<(f64, f64, f64)>,
     adaptive: Vec<AdaptiveRow>,
     bytes_per_voxel: Vec<(String, String, f64, f64)>,
     scaling: Vec<ScalingRow>,
@@ -236,6 +238,10 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
             eb,
             ..base.clone()
         };
+        let plain = |o: RenderOptions| RenderOptions {
+            scr_cells: false,
+            ..o
+        };
         if !json {
             eprintln!("[{name}] reference: R(SC) step 0.01 ...");
         }
@@ -249,20 +255,27 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
         // Constant-step methods.
         let mut curve = Vec::new(); // (step, rms, ms) for R(SC)
         for step in [1.0, 0.5, 0.25, 0.1, 0.05] {
-            let mut per_sample = [0.0; 2];
-            for (k, m) in [Method::Rsc, Method::Scr].into_iter().enumerate() {
-                if m == Method::Scr && step < 0.1 {
+            // (SC)R from the cell-gathered R8 tau/sigma (the default) and
+            // from the plain textures.
+            let mut per_sample = [0.0; 3];
+            let runs = [
+                ("rsc", opt(Method::Rsc, step, 0.0)),
+                ("scr", opt(Method::Scr, step, 0.0)),
+                ("scr-plain", plain(opt(Method::Scr, step, 0.0))),
+            ];
+            for (k, (label, o)) in runs.into_iter().enumerate() {
+                if o.method == Method::Scr && step < 0.1 {
                     continue;
                 }
-                let (out, ms) = timed(&mut r, &sc, &opt(m, step, 0.0), reps)?;
+                let (out, ms) = timed(&mut r, &sc, &o, reps)?;
                 let e = rms(&out.image);
                 per_sample[k] = ms / out.stats.samples as f64;
-                if m == Method::Rsc {
+                if o.method == Method::Rsc {
                     curve.push((step, e, ms));
                 }
                 rep.passes.push(PassRow {
                     scene: name.into(),
-                    method: m.name().into(),
+                    method: label.into(),
                     step: Some(step),
                     eb: None,
                     gpu_ms: ms,
@@ -272,8 +285,11 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
                 });
             }
             if name == "marschner" && per_sample[1] > 0.0 {
-                rep.scr_over_rsc_cost_per_sample
-                    .push((step, per_sample[1] / per_sample[0]));
+                rep.scr_over_rsc_cost_per_sample.push((
+                    step,
+                    per_sample[1] / per_sample[0],
+                    per_sample[2] / per_sample[0],
+                ));
             }
         }
         // Adaptive.
@@ -325,11 +341,17 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
                 speedup: best_ms / ms,
             });
             if eb == 0.0 {
-                for m in [Method::Rsc, Method::Scr, Method::Adaptive] {
-                    let mem = fresh.memory(m);
+                // (SC)R's from `r`, which rendered it with both layouts.
+                let mems = [
+                    ("rsc", fresh.memory(Method::Rsc, false)),
+                    ("scr", r.memory(Method::Scr, true)),
+                    ("scr-plain", r.memory(Method::Scr, false)),
+                    ("adaptive", fresh.memory(Method::Adaptive, false)),
+                ];
+                for (label, mem) in mems {
                     rep.bytes_per_voxel.push((
                         name.into(),
-                        m.name().into(),
+                        label.into(),
                         mem.bytes_per_voxel(),
                         mem.texel_bytes_per_voxel,
                     ));
@@ -366,9 +388,9 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
             p.rms.unwrap_or(f64::NAN)
         );
     }
-    println!("\n(SC)R / R(SC) cost per sample (Marschner):");
-    for (s, q) in &rep.scr_over_rsc_cost_per_sample {
-        println!("  step {s:<5} {q:.3}");
+    println!("\n(SC)R / R(SC) cost per sample (Marschner; cell-gathered, plain textures):");
+    for (s, q, p) in &rep.scr_over_rsc_cost_per_sample {
+        println!("  step {s:<5} {q:.3}  {p:.3}");
     }
     println!(
         "\n{:<10} {:>5} {:>4} {:>9} {:>9} {:>7} {:>6} {:>8} {:>9} {:>8} {:>9} {:>8}",

@@ -306,16 +306,32 @@ pub fn run(
             ..o.clone()
         },
     )?;
+    // And a constant-step (SC)R render, which adds its cell-gathered copy.
+    gpu.render(
+        cam,
+        tf,
+        &RenderOptions {
+            method: Method::Scr,
+            width: 8,
+            height: 8,
+            ..o.clone()
+        },
+    )?;
     let table1 = [
-        (Method::Rsc, 1.0),
-        (Method::Scr, 2.0),
-        (Method::Adaptive, 3.5),
+        (Method::Rsc, false, 1.0),
+        (Method::Scr, false, 2.0),
+        (Method::Scr, true, 2.0),
+        (Method::Adaptive, false, 3.5),
     ]
     .into_iter()
-    .map(|(m, paper)| {
-        let memory = gpu.memory(m);
+    .map(|(m, cells, paper)| {
+        let memory = gpu.memory(m, cells);
         MemoryRow {
-            method: m.name().into(),
+            method: if cells {
+                "scr (cell-gathered)".into()
+            } else {
+                m.name().into()
+            },
             memory,
             bytes_per_voxel: memory.bytes_per_voxel(),
             paper_bytes_per_voxel: paper,

@@ -49,3 +49,6 @@ pub const ATTR_GROUP: u32 = 4;
 pub const METHOD_RSC: u32 = 0;
 pub const METHOD_SCR: u32 = 1;
 pub const METHOD_ADAPTIVE: u32 = 2;
+/// `RAYCAST_METHOD` of the raycast.comp variant doing (SC)R from the
+/// cell-gathered R8 tau/sigma (never in `Params::method`, which says (SC)R).
+pub const METHOD_SCR_CELLS: u32 = 3;

@@ -51,6 +51,11 @@ struct RenderArgs {
     /// RMF tolerance: largest |Haar coefficient| counted as zero.
     #[arg(long, allow_negative_numbers = true)]
     rmf_tolerance: Option<f64>,
+    /// (SC)R reads the plain R8 tau/sigma textures (2 B/voxel) instead of
+    /// their cell-gathered copy (16 B/voxel more, about 3x faster here; the
+    /// same image).
+    #[arg(long)]
+    scr_plain: bool,
     /// Vulkan device by index or name substring (see `precast info`).
     #[arg(long)]
     device: Option<String>,
@@ -222,6 +227,9 @@ fn options(scene: &Scene, a: &RenderArgs) -> Result<RenderOptions> {
     }
     if let Some(t) = a.rmf_tolerance {
         o.rmf_tolerance = t;
+    }
+    if a.scr_plain {
+        o.scr_cells = false;
     }
     o.validate()
         .map_err(|m| anyhow::anyhow!("invalid option: {m}"))?;

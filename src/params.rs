@@ -95,6 +95,11 @@ pub struct RenderOptions {
     pub tau_sigma_format: TexFormat,
     /// Largest |Haar coefficient| still counted as zero for the RMF (default 0).
     pub rmf_tolerance: f64,
+    /// Constant-step (SC)R at R8 tau/sigma reads a cell-gathered copy (one
+    /// 16-byte texel per cell instead of 16 fetches; 16 B/voxel more GPU
+    /// memory; the same image). `false` reads the plain textures (2 B/voxel).
+    /// No effect at R16 / R32F or on other methods (see `cpu::scr_cells`).
+    pub scr_cells: bool,
 }
 
 impl Default for RenderOptions {
@@ -108,6 +113,7 @@ impl Default for RenderOptions {
             height: 256,
             tau_sigma_format: TexFormat::R8,
             rmf_tolerance: 0.0,
+            scr_cells: true,
         }
     }
 }

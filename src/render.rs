@@ -89,6 +89,8 @@ pub struct RenderStats {
     /// Wall time of the whole call.
     pub wall_ms: f64,
     pub memory: Option<Memory>,
+    /// (SC)R on the GPU: "cells" (the cell-gathered R8 tau/sigma) or "plain".
+    pub scr_layout: Option<String>,
 }
 
 impl RenderStats {

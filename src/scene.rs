@@ -172,6 +172,7 @@ struct RenderSpec {
     bits: Option<u32>,
     tau_sigma_format: Option<TexFormat>,
     rmf_tolerance: Option<f64>,
+    scr_cells: Option<bool>,
 }
 
 impl Scene {
@@ -258,6 +259,7 @@ impl Scene {
             height: r.height.unwrap_or(d.height),
             tau_sigma_format: r.tau_sigma_format.unwrap_or(d.tau_sigma_format),
             rmf_tolerance: r.rmf_tolerance.unwrap_or(d.rmf_tolerance),
+            scr_cells: r.scr_cells.unwrap_or(d.scr_cells),
         };
         render
             .validate()
@@ -451,6 +453,7 @@ pub fn with_view(
     r.insert("bits".into(), i64::from(render.bits).into());
     r.insert("tau_sigma_format".into(), format.into());
     r.insert("rmf_tolerance".into(), render.rmf_tolerance.into());
+    r.insert("scr_cells".into(), render.scr_cells.into());
     doc.insert("render".into(), Value::Table(r));
     toml::to_string(&doc).map_err(|e| Error::Scene {
         path: label.to_path_buf(),

@@ -64,6 +64,7 @@ fn opts(method: Method, step: f64) -> RenderOptions {
         height: N,
         tau_sigma_format: TexFormat::R32f,
         rmf_tolerance: 0.0,
+        scr_cells: true,
     }
 }
 
@@ -190,6 +191,56 @@ fn constant_block_gpu_matches_closed_form() {
                 assert!(
                     ((got as f64) - w).abs() <= 1e-4 * peak,
                     "{m:?} step {step} pixel {i}: {got} vs {w}"
+                );
+            }
+        }
+    }
+    common::assert_validation_clean(&ctx);
+}
+
+/// (SC)R from R8 voxel tau/sigma, the format its cell-gathered copy exists
+/// for, read both ways (cells, plain textures): the closed form of the
+/// integral of the stored (8-bit) values, which trilinear interpolation
+/// reproduces exactly on a ray along a voxel column. Same 1e-4 bound and
+/// reason as above; the R8 values themselves are within half a level of the
+/// exact ones (checked, so the case stays the analytic one).
+#[test]
+fn constant_block_gpu_scr_r8_matches_closed_form() {
+    let ctx = common::ctx();
+    let scene = ramp_scene();
+    let tf = &scene.transfer;
+    let r8 = |cells: bool, step: f64| RenderOptions {
+        tau_sigma_format: TexFormat::R8,
+        scr_cells: cells,
+        ..opts(Method::Scr, step)
+    };
+    let a = precast::cpu::attributes::compute(&scene.volume, tf, &r8(true, 1.0), false);
+    let cols: Vec<(f64, f64)> = (0..N)
+        .map(|x| {
+            let i = (x + N * (7 + N * 7)) as usize;
+            let (t, s) = column_tau_sigma(x, tf);
+            let stored = (
+                a.voxels.tau[i] * a.voxels.tau_scale,
+                a.voxels.sigma[i] * a.voxels.sigma_scale,
+            );
+            assert!((stored.0 - t).abs() <= 0.5 / 255.0 * a.voxels.tau_scale * 1.0001);
+            assert!((stored.1 - s).abs() <= 0.5 / 255.0 * a.voxels.sigma_scale * 1.0001);
+            stored
+        })
+        .collect();
+    let want = expected(&cols);
+    let peak = want.iter().cloned().fold(0.0, f64::max);
+    assert!(peak > 50.0, "the block must be visible (peak {peak})");
+    let mut r = Renderer::new(&scene, Backend::Gpu, Some(ctx.clone())).unwrap();
+    for cells in [true, false] {
+        for step in [1.0, 0.1] {
+            let out = r.render(&scene.camera, &r8(cells, step)).unwrap();
+            let layout = if cells { "cells" } else { "plain" };
+            assert_eq!(out.stats.scr_layout.as_deref(), Some(layout));
+            for (i, (&got, &w)) in out.image.data.iter().zip(&want).enumerate() {
+                assert!(
+                    ((got as f64) - w).abs() <= 1e-4 * peak,
+                    "{layout} step {step} pixel {i}: {got} vs {w}"
                 );
             }
         }

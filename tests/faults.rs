@@ -70,6 +70,21 @@ fn memory_budget_refuses_before_allocating() {
     );
     // The refusal left the renderer usable.
     r.render(&scene.camera, &o).unwrap();
+    // (SC)R's cell-gathered copy (16 B/voxel: 4 MiB) does not fit either;
+    // the error says so and names the way out, which works.
+    let scr = small(&scene.render, Method::Scr);
+    let e = r.render(&scene.camera, &scr).err().unwrap().to_string();
+    assert!(
+        e.contains("(SC)R cell-gathered tau/sigma for 64x64x64")
+            && e.contains("--scr-plain")
+            && e.contains("exceeds device limit"),
+        "{e}"
+    );
+    let plain = RenderOptions {
+        scr_cells: false,
+        ..scr
+    };
+    r.render(&scene.camera, &plain).unwrap();
     drop(r);
     drop(ctx);
     assert_eq!(counters.errors(), 0, "{:?}", counters.messages());

@@ -68,16 +68,87 @@ fn rsc_gpu_matches_cpu() {
     }
 }
 
-/// (SC)R on Marschner-Lobb and the jaw.
+/// (SC)R on Marschner-Lobb and the jaw, from the cell-gathered R8 tau/sigma
+/// (the default), from the plain R8 textures, and at R16 (where there are
+/// no cells); same bound. The GPU's two R8 layouts differ only in the order
+/// of the f32 trilinear sums, so they must also agree with each other
+/// within the same bound.
 #[test]
 fn scr_gpu_matches_cpu() {
+    let ctx = common::ctx();
     for name in ["marschner.toml", "jaw.toml"] {
         let s = common::shipped(name);
+        let mut g = Renderer::new(&s, Backend::Gpu, Some(ctx.clone())).unwrap();
         for step in [1.0, 0.25] {
-            let d = compare(&s, &opts(&s.render, Method::Scr, step, 0.0));
+            let o = opts(&s.render, Method::Scr, step, 0.0);
+            let d = compare(&s, &o);
             assert_within_f32_bound(&format!("{name} (SC)R step {step}"), d);
+            let plain = RenderOptions {
+                scr_cells: false,
+                ..o.clone()
+            };
+            let d = compare(&s, &plain);
+            assert_within_f32_bound(&format!("{name} (SC)R plain step {step}"), d);
+            let r16 = RenderOptions {
+                tau_sigma_format: precast::params::TexFormat::R16,
+                ..o.clone()
+            };
+            let d = compare(&s, &r16);
+            assert_within_f32_bound(&format!("{name} (SC)R R16 step {step}"), d);
+            let a = g.render(&s.camera, &o).unwrap();
+            let b = g.render(&s.camera, &plain).unwrap();
+            let c = g.render(&s.camera, &r16).unwrap();
+            assert_eq!(a.stats.scr_layout.as_deref(), Some("cells"));
+            assert_eq!(b.stats.scr_layout.as_deref(), Some("plain"));
+            assert_eq!(c.stats.scr_layout.as_deref(), Some("plain"));
+            assert_within_f32_bound(
+                &format!("{name} (SC)R cells vs plain step {step}"),
+                common::diff_u8(&a.image, &b.image),
+            );
         }
     }
+    common::assert_validation_clean(&ctx);
+}
+
+/// The cell-gathered image holds, texel for texel, what
+/// `cpu::scr_cells::gather` (whose layout test is written from the
+/// documentation) makes of the GPU's own R8 tau/sigma: a re-layout of
+/// bytes, exact. Odd dimensions, so the clamped far faces are covered.
+#[test]
+fn scr_cells_are_the_documented_gather() {
+    let ctx = common::ctx();
+    let s = common::parse(
+        r#"
+[volume]
+kind = "marschner-lobb"
+size = 13
+bits = 8
+[camera]
+projection = "orthographic"
+eye = [30.0, -55.0, 75.0]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 0.0, 1.0]
+height = 20.0
+[[iso]]
+value = 127.5
+opacity = 1.0
+thickness = 1.0
+[[light]]
+direction = [0.4, -0.6, 0.7]
+"#,
+    );
+    let o = opts(&s.render, Method::Scr, 0.5, 0.0);
+    let mut g = precast::gpu::GpuRenderer::new(&ctx, &s.volume).unwrap();
+    let cells = g.read_scr_cells(&s.camera, &s.transfer, &o).unwrap();
+    let ga = g.read_attributes(&s.camera, &s.transfer, &o).unwrap();
+    let byte = |v: &[f32]| -> Vec<u8> { v.iter().map(|&x| (x * 255.0).round() as u8).collect() };
+    let (tau, sigma) = (byte(&ga.tau), byte(&ga.sigma));
+    assert!(tau.iter().any(|&b| b > 0) && sigma.iter().any(|&b| b > 0));
+    let want = precast::cpu::scr_cells::gather(&tau, &sigma, s.volume.dims);
+    assert_eq!(cells.len(), want.len());
+    let bad = cells.iter().zip(&want).filter(|(a, b)| a != b).count();
+    assert_eq!(bad, 0, "{bad} of {} cells differ", want.len());
+    common::assert_validation_clean(&ctx);
 }
 
 /// Adaptive method images, same bound. Sample counts can differ where f32

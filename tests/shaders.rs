@@ -282,7 +282,13 @@ fn check_layout(name: &str, bytes: &[u8]) -> Result<(), String> {
 }
 
 /// The shaders the renderer loads; the compiled variants must cover exactly these.
-const TESTED: [&str; 4] = ["adaptive", "attributes", "raycast", "rmf_support"];
+const TESTED: [&str; 5] = [
+    "adaptive",
+    "attributes",
+    "raycast",
+    "rmf_support",
+    "scr_cells",
+];
 
 /// Guards against a shader added (or renamed) without being covered here.
 #[test]
@@ -297,9 +303,9 @@ fn every_shader_is_covered() {
         stems, TESTED,
         "shader set changed: check the renderer loads each one"
     );
-    // 2 volume bit depths x (2 adaptive + 2 raycast methods + 3 attribute
-    // tau/sigma formats) + 3 RMF-support formats.
-    assert_eq!(precast::gpu::spirv::VARIANTS.len(), 17);
+    // 2 volume bit depths x (2 adaptive + 3 raycast methods + 3 attribute
+    // tau/sigma formats) + 3 RMF-support formats + 1 cell gather.
+    assert_eq!(precast::gpu::spirv::VARIANTS.len(), 20);
 }
 
 /// Guards against SPIR-V that glslang emits but that is invalid or uses

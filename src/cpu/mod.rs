@@ -1,13 +1,14 @@
 //! The f64 CPU reference renderer: one module per shader it mirrors
 //! (`attributes` <-> `shaders/attributes.comp`, `raycast` <-> `shaders/raycast.comp`,
-//! `adaptive` <-> `shaders/adaptive.comp`), plus the per-sample functions of
-//! `shaders/include/sample.glsl` here. Rows are rendered in parallel with
+//! `adaptive` <-> `shaders/adaptive.comp`, `scr_cells` <-> `shaders/scr_cells.comp`),
+//! plus the per-sample functions of `shaders/include/sample.glsl` here. Rows are rendered in parallel with
 //! rayon; every pixel is a pure function of its ray, so the result does not
 //! depend on the thread count.
 
 pub mod adaptive;
 pub mod attributes;
 pub mod raycast;
+pub mod scr_cells;
 
 use glam::DVec3;
 use rayon::prelude::*;

@@ -58,6 +58,9 @@ pub struct AttributeTextures {
     pub attr: Image,
     /// D(c), if asked for.
     pub d: Option<Image>,
+    /// The (SC)R cell-gathered copy of R8 tau/sigma, made on first use
+    /// (`gpu::scr_cells`).
+    pub cells: Option<Image>,
     pub full: bool,
     pub with_d: bool,
     /// GPU time of both dispatches.
@@ -250,6 +253,7 @@ pub fn run(
         sigma,
         attr,
         d,
+        cells: None,
         full,
         with_d,
         gpu_ms,

@@ -1,7 +1,8 @@
 //! The Vulkan layer: a headless context (`context`), RAII resources
 //! (`buffer`, `image`), compute pipelines (`pipeline`), timestamp queries
-//! (`timer`), and one module per pass: `attributes` (the pre-pass) and
-//! `raycast` (the constant-step and adaptive ray casters). `renderer` ties
+//! (`timer`), and one module per pass: `attributes` (the pre-pass),
+//! `scr_cells` (the cell gather of constant-step (SC)R) and `raycast` (the
+//! constant-step and adaptive ray casters). `renderer` ties
 //! them into `GpuRenderer`, which owns the uploaded volume and caches the
 //! attribute textures across camera moves. `swapchain` presents frames to
 //! a window for the viewer (the only module that needs a surface).
@@ -14,6 +15,7 @@ pub mod image;
 pub mod pipeline;
 pub mod raycast;
 pub mod renderer;
+pub mod scr_cells;
 pub mod swapchain;
 pub mod timer;
 

@@ -1,9 +1,14 @@
 //! The ray-casting passes on the GPU: `raycast.comp` (constant-step R(SC) and
 //! (SC)R) and `adaptive.comp` (the proposed method), one invocation per pixel.
 //!
-//! The image is dispatched in tiles of at most `TILE` x `TILE` pixels, one
-//! submission each, so that no single dispatch runs long enough to trip a
-//! desktop driver's watchdog; the tile origin travels in `Params::tile`.
+//! The image is dispatched in square tiles, one submission each, sized by
+//! [`tile_edge`] so that no dispatch can take more than [`TILE_SAMPLES`]
+//! samples (a bound on the work, not a guess): no single dispatch runs long
+//! enough to trip a desktop driver's watchdog or the fence timeout, and light
+//! renders are one dispatch, which matters on llvmpipe, where each dispatch
+//! costs about 1 ms however small (measured: 10 dispatches of one 8 x 8
+//! workgroup, 10.6 ms; of 256^2 pixels, 3.3 ms each). The tile origin
+//! travels in `Params::tile`.
 //! Each tile is a one-dimensional dispatch of pixel blocks taken in a
 //! golden-ratio stride order ([`block_stride`]), so that drivers which give
 //! each thread a contiguous run of workgroups (llvmpipe) share a tile's work
@@ -19,11 +24,52 @@ use crate::gpu::error::GpuResult;
 use crate::gpu::image::{download_image, record_fresh_for_storage, Image};
 use crate::gpu::pipeline::{BindingKind, ComputePipeline};
 use crate::gpu::timer::{add_ms, TimestampQueries};
-use crate::layout::RAYCAST_GROUP;
-use crate::params::Params;
+use crate::grid::Grid;
+use crate::layout::{MAX_RAY_SAMPLES, MAX_SEGMENT_SUBINTERVALS, RAYCAST_GROUP};
+use crate::params::{Method, Params, RenderOptions};
 
 /// Largest tile edge, pixels.
-pub const TILE: u32 = 128;
+pub const MAX_TILE: u32 = 1024;
+
+/// Most samples one tile's dispatch may take in the worst case: 2^27, about
+/// 5 s of R(SC) on llvmpipe with 2 cores (2.5e7 samples/s), about 0.1 s on a
+/// desktop GPU (1e9 samples/s and up); inside the 60 s fence timeout and a
+/// 2 s display watchdog. (The bound is a worst case: typical rays are much
+/// shorter than the volume's diagonal.)
+pub const TILE_SAMPLES: f64 = 134_217_728.0;
+
+/// An upper bound on the midpoint samples of any one ray of `opts` through
+/// `grid` (rays are clipped to the volume box, whose diagonal `diag` in
+/// ray-length units is the longest chord):
+/// - constant step h: ceil(diag / h), capped at `MAX_RAY_SAMPLES`;
+/// - adaptive: a ray crosses at most nx + ny + nz regions, and with the top
+///   level L = 2^n - 1 and segments of at most the cell diagonal t_max,
+///   sum ceil(sqrt(t_s^3 2^L)) <= sqrt(2^L t_max) sum t_s + segments
+///   (Eq. 12), each segment capped at `MAX_SEGMENT_SUBINTERVALS`.
+pub fn worst_samples_per_ray(grid: &Grid, opts: &RenderOptions) -> f64 {
+    let diag = (grid.dims_f() * grid.ratio()).length();
+    match opts.method {
+        Method::Rsc | Method::Scr => (diag / opts.step)
+            .ceil()
+            .clamp(1.0, f64::from(MAX_RAY_SAMPLES)),
+        Method::Adaptive => {
+            let segments = grid.dims.iter().map(|&d| f64::from(d)).sum::<f64>() + 1.0;
+            let top = 2f64.powi((1i32 << opts.bits.min(7)) - 1);
+            let t_max = grid.ratio().length();
+            let bound = (top * t_max).sqrt() * diag + segments;
+            bound.min(segments * f64::from(MAX_SEGMENT_SUBINTERVALS))
+        }
+    }
+}
+
+/// The edge of the square tiles for rays of at most `per_ray` samples: the
+/// largest multiple of `RAYCAST_GROUP` whose square takes at most
+/// `TILE_SAMPLES`, within `RAYCAST_GROUP ..= MAX_TILE`.
+pub fn tile_edge(per_ray: f64) -> u32 {
+    let edge = (TILE_SAMPLES / per_ray.max(1.0)).sqrt();
+    let blocks = (edge / f64::from(RAYCAST_GROUP)).floor() as u32;
+    (blocks * RAYCAST_GROUP).clamp(RAYCAST_GROUP, MAX_TILE)
+}
 
 /// Binding layout shared by `raycast.comp` and `adaptive.comp` (the
 /// adaptive shader adds binding 5).
@@ -67,14 +113,16 @@ pub struct RaycastOutput {
     pub gpu_ms: Option<f64>,
 }
 
-/// Renders all tiles into `output` (RGBA32F, GENERAL layout after the call)
-/// and reads it back. `params` is rewritten per tile from `base`.
+/// Renders all tiles (of edge `tile`, see [`tile_edge`]) into `output`
+/// (RGBA32F, GENERAL layout after the call) and reads it back. `params` is
+/// rewritten per tile from `base`.
 pub fn run(
     ctx: &Arc<Context>,
     pipeline: &ComputePipeline,
     params: &Buffer,
     base: &Params,
     output: &Image,
+    tile: u32,
 ) -> GpuResult<RaycastOutput> {
     let [w, h, _] = output.extent();
     pipeline.bind_buffer(0, params);
@@ -82,10 +130,11 @@ pub fn run(
     let timer = TimestampQueries::new(ctx, "ray casting timestamps", 2)?;
     let mut total_ms = Some(0.0);
     let mut first = true;
-    for y0 in (0..h).step_by(TILE as usize) {
-        for x0 in (0..w).step_by(TILE as usize) {
-            let blocks_x = TILE.min(w - x0).div_ceil(RAYCAST_GROUP);
-            let blocks = blocks_x * TILE.min(h - y0).div_ceil(RAYCAST_GROUP);
+    let tile = tile.clamp(RAYCAST_GROUP, MAX_TILE);
+    for y0 in (0..h).step_by(tile as usize) {
+        for x0 in (0..w).step_by(tile as usize) {
+            let blocks_x = tile.min(w - x0).div_ceil(RAYCAST_GROUP);
+            let blocks = blocks_x * tile.min(h - y0).div_ceil(RAYCAST_GROUP);
             let mut p = *base;
             p.tile = [x0, y0, block_stride(blocks), blocks_x];
             params.write_bytes(0, bytemuck::bytes_of(&p))?;
@@ -125,7 +174,7 @@ mod tests {
     /// gives all of the top half to one thread and none of the bottom.
     #[test]
     fn block_stride_permutes_and_spreads_runs() {
-        let max_blocks = (TILE / RAYCAST_GROUP).pow(2);
+        let max_blocks = (MAX_TILE / RAYCAST_GROUP).pow(2);
         for blocks in 1..=max_blocks {
             let k = block_stride(blocks);
             let mut seen = vec![false; blocks as usize];
@@ -138,16 +187,68 @@ mod tests {
                 seen[b as usize] = true;
             }
         }
-        let side = TILE / RAYCAST_GROUP;
-        let blocks = side * side;
-        let k = block_stride(blocks);
-        let top = (0..blocks / 2)
-            .filter(|g| (g * k) % blocks / side < side / 2)
-            .count() as f64;
-        let half = f64::from(blocks / 4);
-        assert!(
-            (top - half).abs() <= 0.1 * half,
-            "{top} of the first half in the top rows"
-        );
+        for side in [8, 16, 32, 64, MAX_TILE / RAYCAST_GROUP] {
+            let blocks = side * side;
+            let k = block_stride(blocks);
+            let top = (0..blocks / 2)
+                .filter(|g| (g * k) % blocks / side < side / 2)
+                .count() as f64;
+            let half = f64::from(blocks / 4);
+            assert!(
+                (top - half).abs() <= 0.1 * half,
+                "{side}^2 blocks: {top} of the first half in the top rows"
+            );
+        }
+    }
+
+    /// The tile bound holds: a tile of the chosen edge times the worst case
+    /// per ray stays within TILE_SAMPLES unless the edge is already the
+    /// smallest; and the worst case per ray is a bound, checked against the
+    /// exact count of Eq. (12) subintervals summed over the regions of the
+    /// volume's diagonal ray at the top level (the longest chord, cut into
+    /// the regions an exact walk gives).
+    #[test]
+    fn tiles_bound_the_work_per_dispatch() {
+        for per_ray in [1.0, 55.0, 554.0, 5540.0, 1e5, 1e7] {
+            let e = tile_edge(per_ray);
+            assert_eq!(e % RAYCAST_GROUP, 0);
+            assert!(
+                e == RAYCAST_GROUP || f64::from(e * e) * per_ray <= TILE_SAMPLES,
+                "edge {e} for {per_ray}"
+            );
+            assert!(
+                e == MAX_TILE || f64::from((e + RAYCAST_GROUP).pow(2)) * per_ray > TILE_SAMPLES,
+                "edge {e} for {per_ray} is not the largest"
+            );
+        }
+        let grid = Grid::new([13, 7, 5], [1.0, 1.0, 2.0]);
+        for bits in 1..=7u32 {
+            let opts = RenderOptions {
+                method: Method::Adaptive,
+                bits,
+                ..RenderOptions::default()
+            };
+            let bound = worst_samples_per_ray(&grid, &opts);
+            let level = (1i32 << bits) - 1;
+            // Corner-to-corner ray through the integration box [-1/2, n - 1/2].
+            let lo = glam::DVec3::splat(-0.5);
+            let hi = grid.dims_f() - 0.5;
+            let len = ((hi - lo) * grid.ratio()).length();
+            let dir = (hi - lo) / len;
+            let mut exact = 0.0;
+            crate::grid::walk(lo, dir, grid.dims, 0.0, len, |_, t0, t1| {
+                let ts: f64 = t1 - t0;
+                let n = (ts.powi(3) * 2f64.powi(level)).sqrt().ceil();
+                exact += n.min(f64::from(MAX_SEGMENT_SUBINTERVALS));
+            });
+            assert!(exact <= bound, "bits {bits}: {exact} > bound {bound}");
+        }
+        let step = RenderOptions {
+            method: Method::Rsc,
+            step: 0.01,
+            ..RenderOptions::default()
+        };
+        let chord = (grid.dims_f() * grid.ratio()).length();
+        assert!(worst_samples_per_ray(&grid, &step) >= chord / 0.01);
     }
 }

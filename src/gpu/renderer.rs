@@ -21,9 +21,10 @@ use crate::gpu::error::GpuResult;
 use crate::gpu::image::{download_image, upload_image, Image};
 use crate::gpu::pipeline::ComputePipeline;
 use crate::gpu::raycast;
+use crate::gpu::scr_cells;
 use crate::gpu::spirv;
 use crate::grid::Grid;
-use crate::layout::{METHOD_RSC, METHOD_SCR};
+use crate::layout::{METHOD_RSC, METHOD_SCR, METHOD_SCR_CELLS};
 use crate::params::{Method, Params, RenderOptions, TexFormat};
 use crate::picture::FloatImage;
 use crate::render::{Memory, RenderStats, Rendered};
@@ -179,8 +180,12 @@ pub struct GpuRenderer {
     /// The pipelines that classify and shade, for the transfer function
     /// shape they were specialised for (built on first use).
     shaded: Option<ShadedPipelines>,
-    /// Constant-step (SC)R, which reads shaded voxels and shades nothing.
+    /// Constant-step (SC)R, which reads shaded voxels and shades nothing:
+    /// from the plain tau/sigma textures, and from the cell-gathered R8 ones.
     scr: ComputePipeline,
+    scr_cells: ComputePipeline,
+    /// The cell gather (`scr_cells.comp`).
+    cell_gather: ComputePipeline,
     support: Vec<(TexFormat, ComputePipeline)>,
     params: Buffer,
     volume: Image,
@@ -266,16 +271,27 @@ impl GpuRenderer {
                 ComputePipeline::new(ctx, "rmf support", code, attributes::SUPPORT_BINDINGS, &[])?,
             ));
         }
-        Ok(GpuRenderer {
-            shaded: None,
-            scr: ComputePipeline::new(
+        let scr = |method: u32, name: &str| {
+            ComputePipeline::new(
                 ctx,
-                "raycast (SC)R",
+                name,
                 shader(
                     "raycast",
-                    &format!("VOLUME_BITS={},RAYCAST_METHOD={METHOD_SCR}", volume.bits),
+                    &format!("VOLUME_BITS={},RAYCAST_METHOD={method}", volume.bits),
                 )?,
                 &raycast::BINDINGS[..5],
+                &[],
+            )
+        };
+        Ok(GpuRenderer {
+            shaded: None,
+            scr: scr(METHOD_SCR, "raycast (SC)R")?,
+            scr_cells: scr(METHOD_SCR_CELLS, "raycast (SC)R cells")?,
+            cell_gather: ComputePipeline::new(
+                ctx,
+                "(SC)R cell gather",
+                shader("scr_cells", "")?,
+                scr_cells::BINDINGS,
                 &[],
             )?,
             support,
@@ -394,6 +410,41 @@ impl GpuRenderer {
         Ok(Some(ms))
     }
 
+    /// Whether a render with `opts` reads the cell-gathered tau/sigma:
+    /// constant-step (SC)R at R8 unless turned off (see `cpu::scr_cells`).
+    fn uses_cells(opts: &RenderOptions) -> bool {
+        opts.method == Method::Scr && opts.scr_cells && opts.tau_sigma_format == TexFormat::R8
+    }
+
+    /// Makes the cell-gathered copy of the cached R8 tau/sigma unless it
+    /// exists; returns the GPU time of the gather if it ran now.
+    fn ensure_cells(
+        &mut self,
+        camera: &Camera,
+        tf: &Transfer,
+        opts: &RenderOptions,
+    ) -> GpuResult<Option<Option<f64>>> {
+        let params = Params::new(&self.grid, self.bits, camera, tf, opts);
+        let Some((_, tex)) = self.cached.as_mut() else {
+            unreachable!("attributes ensured before the cells")
+        };
+        if tex.cells.is_some() {
+            return Ok(None);
+        }
+        let (cells, ms) = scr_cells::run(
+            &self.ctx,
+            &self.cell_gather,
+            &self.params,
+            &params,
+            &tex.tau,
+            &tex.sigma,
+            self.grid.dims,
+            self.attribute_slab_voxels,
+        )?;
+        tex.cells = Some(cells);
+        Ok(Some(ms))
+    }
+
     /// Renders one image.
     pub fn render(
         &mut self,
@@ -417,6 +468,14 @@ impl GpuRenderer {
             )? {
                 Some(ms) => attribute_ms = ms,
                 None => reused = true,
+            }
+        }
+        let cells = Self::uses_cells(opts);
+        if cells {
+            if let Some(ms) = self.ensure_cells(camera, tf, opts)? {
+                attribute_ms =
+                    Some(attribute_ms.unwrap_or(0.0) + ms.unwrap_or(0.0)).filter(|_| ms.is_some());
+                reused = false;
             }
         }
         if opts.method != Method::Scr {
@@ -446,6 +505,8 @@ impl GpuRenderer {
                 }
                 _ => &self.shaded().adaptive[1],
             }
+        } else if cells {
+            &self.scr_cells
         } else if opts.method == Method::Scr {
             &self.scr
         } else {
@@ -455,6 +516,10 @@ impl GpuRenderer {
         // R(SC) reads no voxel tau/sigma; bind a 1^3 placeholder so
         // every binding is valid.
         match &self.cached {
+            Some((_, AttributeTextures { cells: Some(c), .. })) if cells => {
+                pipeline.bind_sampled_image(2, c);
+                pipeline.bind_sampled_image(3, &self.placeholder);
+            }
             Some((_, tex)) if opts.method != Method::Rsc => {
                 pipeline.bind_sampled_image(2, &tex.tau);
                 pipeline.bind_sampled_image(3, &tex.sigma);
@@ -468,7 +533,8 @@ impl GpuRenderer {
             }
         }
         let params = Params::new(&self.grid, self.bits, camera, tf, opts);
-        let result = raycast::run(&self.ctx, pipeline, &self.params, &params, out)?;
+        let tile = raycast::tile_edge(raycast::worst_samples_per_ray(&self.grid, opts));
+        let result = raycast::run(&self.ctx, pipeline, &self.params, &params, out, tile)?;
         let mut stats = RenderStats::new(opts, self.ctx.device_name());
         stats.backend = "gpu".into();
         stats.raycast_ms = result.gpu_ms;
@@ -481,7 +547,9 @@ impl GpuRenderer {
             stats.scr_samples += t[2] as u64;
             stats.segments += t[3] as u64;
         }
-        stats.memory = Some(self.memory(opts.method));
+        stats.memory = Some(self.memory(opts.method, cells));
+        stats.scr_layout =
+            (opts.method == Method::Scr).then(|| if cells { "cells" } else { "plain" }.to_string());
         stats.wall_ms = start.elapsed().as_secs_f64() * 1e3;
         stats.finish();
         Ok(Rendered {
@@ -494,8 +562,9 @@ impl GpuRenderer {
         })
     }
 
-    /// GPU memory (bytes actually allocated) of the images `method` reads.
-    pub fn memory(&self, method: Method) -> Memory {
+    /// GPU memory (bytes actually allocated) of the images `method` reads
+    /// (for (SC)R, from the cell-gathered copy if `scr_cells`: 16 B/voxel).
+    pub fn memory(&self, method: Method, scr_cells: bool) -> Memory {
         let voxels = self.grid.dims.iter().map(|&d| d as u64).product::<u64>();
         let volume = self.volume.allocation_size();
         let (ts, attr, ts_texel) = match &self.cached {
@@ -507,9 +576,18 @@ impl GpuRenderer {
             None => (0, 0, 0.0),
         };
         let vol_texel = self.bits as f64 / 8.0;
+        let cells = match &self.cached {
+            Some((_, AttributeTextures { cells: Some(c), .. })) if scr_cells => {
+                Some(c.allocation_size())
+            }
+            _ => None,
+        };
         let (v, ts, a, texel) = match method {
             Method::Rsc => (volume, 0, 0, vol_texel),
-            Method::Scr => (0, ts, 0, ts_texel),
+            Method::Scr => match cells {
+                Some(c) => (0, c, 0, scr_cells::CELL_BYTES as f64),
+                None => (0, ts, 0, ts_texel),
+            },
             Method::Adaptive => (volume, ts, attr, vol_texel + ts_texel + 1.0),
         };
         Memory {
@@ -581,6 +659,30 @@ impl GpuRenderer {
             },
             support_ms: s,
         })
+    }
+
+    /// The cell-gathered (SC)R texels for `opts` (made as a (SC)R render
+    /// would make them), read back: for tests of the layout against
+    /// `cpu::scr_cells::gather`.
+    #[doc(hidden)]
+    pub fn read_scr_cells(
+        &mut self,
+        camera: &Camera,
+        tf: &Transfer,
+        opts: &RenderOptions,
+    ) -> GpuResult<Vec<[u32; 4]>> {
+        let o = RenderOptions {
+            method: Method::Scr,
+            tau_sigma_format: TexFormat::R8,
+            ..opts.clone()
+        };
+        self.ensure_attributes(camera, tf, &o, false, false)?;
+        self.ensure_cells(camera, tf, &o)?;
+        let Some((_, AttributeTextures { cells: Some(c), .. })) = &self.cached else {
+            unreachable!("cells just ensured")
+        };
+        let bytes = download_image(&self.ctx, c, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)?;
+        Ok(bytemuck::pod_collect_to_vec::<u8, [u32; 4]>(&bytes))
     }
 
     /// Runs (or reuses) the full attribute pass with D(c) and reads the

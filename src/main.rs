@@ -713,7 +713,7 @@ fn experiment_cmd(
     println!("Table 1, bytes per voxel (allocated images/buffers; texel formats; the paper):");
     for t in &report.table1 {
         println!(
-            "  {:<9} {:.3}  {:.3}  (paper {:.1})",
+            "  {:<20} {:>6.3}  {:>6.3}  (paper {:.1})",
             t.method, t.bytes_per_voxel, t.memory.texel_bytes_per_voxel, t.paper_bytes_per_voxel
         );
     }

@@ -472,9 +472,14 @@ impl GpuRenderer {
         }
         let cells = Self::uses_cells(opts);
         if cells {
+            // The gather is part of (SC)R's pre-pass: its time adds to the
+            // attribute pass's, or is the pre-pass time if those were reused.
             if let Some(ms) = self.ensure_cells(camera, tf, opts)? {
-                attribute_ms =
-                    Some(attribute_ms.unwrap_or(0.0) + ms.unwrap_or(0.0)).filter(|_| ms.is_some());
+                attribute_ms = if reused {
+                    ms
+                } else {
+                    crate::gpu::timer::add_ms(attribute_ms, ms)
+                };
                 reused = false;
             }
         }

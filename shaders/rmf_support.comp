@@ -17,8 +17,21 @@ layout(set = 0, binding = 3, r8ui) uniform uimage3D u_attr;
 layout(set = 0, binding = 4) uniform texture3D u_d;
 // How many regions keep RMF = (SC)R with a non-zero voxel tau or sigma: the
 // renderer picks the adaptive ray caster without an (SC)R sampling path when
-// there are none (see adaptive.comp, NONEMPTY_SCR).
-layout(set = 0, binding = 5, std430) buffer SupportCounts { uint u_nonempty_scr; };
+// there are none (see adaptive.comp, NONEMPTY_SCR). And the largest final RRL
+// of any region, which bounds the work of a ray (gpu::raycast::tile_edge).
+layout(set = 0, binding = 5, std430) buffer SupportCounts {
+    uint u_nonempty_scr;
+    uint u_max_rrl;
+};
+
+// Raises u_max_rrl to `rrl` (the plain read first keeps most invocations
+// off the atomic once the maximum is reached; a stale read only costs an
+// extra atomic).
+void note_rrl(uint rrl) {
+    if (rrl > u_max_rrl) {
+        atomicMax(u_max_rrl, rrl);
+    }
+}
 #include "attributes.glsl"
 
 void main() {
@@ -30,6 +43,7 @@ void main() {
     }
     uint a = imageLoad(u_attr, v).r;
     if ((a & ATTR_RMF_BIT) == 0u) {
+        note_rrl(a & ATTR_RRL_MASK);
         return;
     }
     float t0 = texelFetch(u_tau, v, 0).r;
@@ -46,8 +60,13 @@ void main() {
         }
     }
     if (!same) {
-        imageStore(u_attr, v, uvec4(pack_attribute(false, rrl_from_d(dmax, P.march.y, P.image.w))));
-    } else if (t0 != 0.0 || s0 != 0.0) {
-        atomicAdd(u_nonempty_scr, 1u);
+        uint rrl = rrl_from_d(dmax, P.march.y, P.image.w);
+        imageStore(u_attr, v, uvec4(pack_attribute(false, rrl)));
+        note_rrl(rrl);
+    } else {
+        note_rrl(a & ATTR_RRL_MASK);
+        if (t0 != 0.0 || s0 != 0.0) {
+            atomicAdd(u_nonempty_scr, 1u);
+        }
     }
 }

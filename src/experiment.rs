@@ -317,6 +317,8 @@ pub fn run(
             ..o.clone()
         },
     )?;
+    // The cell-gathered row only when the render above read the cells.
+    let cells = o.scr_cells && o.tau_sigma_format == crate::params::TexFormat::R8;
     let table1 = [
         (Method::Rsc, false, 1.0),
         (Method::Scr, false, 2.0),
@@ -324,6 +326,7 @@ pub fn run(
         (Method::Adaptive, false, 3.5),
     ]
     .into_iter()
+    .filter(|&(m, c, _)| !(m == Method::Scr && c) || cells)
     .map(|(m, cells, paper)| {
         let memory = gpu.memory(m, cells);
         MemoryRow {

@@ -52,8 +52,8 @@ struct RenderArgs {
     #[arg(long, allow_negative_numbers = true)]
     rmf_tolerance: Option<f64>,
     /// (SC)R reads the plain R8 tau/sigma textures (2 B/voxel) instead of
-    /// their cell-gathered copy (16 B/voxel more, about 3x faster here; the
-    /// same image).
+    /// their cell-gathered copy (16 B/voxel more, about 4x faster here; the
+    /// same image up to f32 rounding).
     #[arg(long)]
     scr_plain: bool,
     /// Vulkan device by index or name substring (see `precast info`).

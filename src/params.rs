@@ -97,8 +97,10 @@ pub struct RenderOptions {
     pub rmf_tolerance: f64,
     /// Constant-step (SC)R at R8 tau/sigma reads a cell-gathered copy (one
     /// 16-byte texel per cell instead of 16 fetches; 16 B/voxel more GPU
-    /// memory; the same image). `false` reads the plain textures (2 B/voxel).
-    /// No effect at R16 / R32F or on other methods (see `cpu::scr_cells`).
+    /// memory, kept with the cached attributes until they are replaced; the
+    /// same image up to f32 rounding). `false` reads the plain textures
+    /// (2 B/voxel). No effect at R16 / R32F or on other methods (see
+    /// `cpu::scr_cells`).
     pub scr_cells: bool,
 }
 

@@ -113,7 +113,8 @@ fn scr_gpu_matches_cpu() {
 /// The cell-gathered image holds, texel for texel, what
 /// `cpu::scr_cells::gather` (whose layout test is written from the
 /// documentation) makes of the GPU's own R8 tau/sigma: a re-layout of
-/// bytes, exact. Odd dimensions, so the clamped far faces are covered.
+/// bytes, exact. Odd dimensions, so the clamped far faces are covered, and
+/// the gather split into z slabs.
 #[test]
 fn scr_cells_are_the_documented_gather() {
     let ctx = common::ctx();
@@ -139,6 +140,9 @@ direction = [0.4, -0.6, 0.7]
     );
     let o = opts(&s.render, Method::Scr, 0.5, 0.0);
     let mut g = precast::gpu::GpuRenderer::new(&ctx, &s.volume).unwrap();
+    // Slabs of one workgroup layer (4 slices): several submissions, each
+    // offset in z, the last one alone making the image readable.
+    g.attribute_slab_voxels = 13 * 13 * 4;
     let cells = g.read_scr_cells(&s.camera, &s.transfer, &o).unwrap();
     let ga = g.read_attributes(&s.camera, &s.transfer, &o).unwrap();
     let byte = |v: &[f32]| -> Vec<u8> { v.iter().map(|&x| (x * 255.0).round() as u8).collect() };
@@ -336,6 +340,14 @@ fn attribute_images_match_cpu() {
                 "{name} E_b {eb}: an RRL differs away from a level boundary"
             );
             assert_eq!(rmf_diff, 0, "{name} E_b {eb}: RMF must be identical");
+            // The support pass's largest RRL (which sizes the ray-casting
+            // tiles) is the largest in the image it wrote.
+            let largest = ga
+                .attr
+                .iter()
+                .map(|&a| precast::attributes::unpack(a).1)
+                .max();
+            assert_eq!(g.max_rrl(), largest, "{name} E_b {eb}: largest RRL");
             assert!(
                 rrl_diff * 200 <= n,
                 "{name} E_b {eb}: {rrl_diff} RRL differences"

@@ -67,7 +67,8 @@ impl VoxelTauSigma {
         data[(x + nx * (y + ny * z)) as usize]
     }
     /// (SC)R at index-space `p`: trilinear interpolation of the voxel
-    /// textures (clamp to edge). Mirrors `sample_scr` in `sample.glsl`.
+    /// textures (clamp to edge). Mirrors `sample_scr` and `sample_scr_cell`
+    /// in `sample_scr.glsl`.
     pub fn sample_scr(&self, p: DVec3) -> (f64, f64) {
         let tau = filter::trilinear(|x, y, z| self.at(&self.tau, x, y, z), p);
         let sigma = filter::trilinear(|x, y, z| self.at(&self.sigma, x, y, z), p);

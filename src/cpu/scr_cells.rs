@@ -4,11 +4,12 @@
 //! Trilinear interpolation reads the 2^3 voxels of one cell. Stored as two
 //! R8 textures those are 16 texel fetches per cell, which on llvmpipe is
 //! most of an (SC)R sample's cost; gathered here, a cell is one 16-byte texel.
-//! The price is memory: 16 bytes per voxel instead of 2 (the paper's Table 1
-//! counts 2 for (SC)R), which is why the gathered copy is made only for
+//! The price is memory: 16 bytes per voxel on top of the 2 of the R8 textures
+//! it is made from (the paper's Table 1 counts 2 for (SC)R), which is why the gathered copy is made only for
 //! constant-step (SC)R, only at R8 tau/sigma, and can be turned off
 //! (`RenderOptions::scr_cells`). It changes no value: the bytes are the R8
-//! textures' bytes, interpolated the same way.
+//! textures' bytes, interpolated the same way (up to the order of the f32
+//! sums).
 
 /// The cell texel of every voxel (x fastest), as the GPU pass writes it:
 /// texel (x, y, z) describes the cell whose lowest corner is voxel (x, y, z),
@@ -83,7 +84,13 @@ mod tests {
                 }
             }
         }
-        // The last cell repeats the last voxel in every corner.
+        // Two cells written out by hand: cell (1, 0, 0) has corners at voxel
+        // indices 1, 2, 4, 5 (z = 0) and 7, 8, 10, 11 (z = 1), tau = index + 1,
+        // sigma = 200 - index; the last cell repeats the last voxel.
+        assert_eq!(
+            cells[1],
+            [0x0605_0302, 0x0c0b_0908, 0xc3c4_c6c7, 0xbdbe_c0c1]
+        );
         assert_eq!(
             cells[n - 1],
             [0x0c0c_0c0c, 0x0c0c_0c0c, 0xbdbd_bdbd, 0xbdbd_bdbd]

@@ -47,7 +47,7 @@ pub const SUPPORT_BINDINGS: &[BindingKind] = &[
     BindingKind::SampledImage,  // 2 voxel sigma (GENERAL)
     BindingKind::StorageImage,  // 3 attributes (read-modify-write)
     BindingKind::SampledImage,  // 4 D(c) (GENERAL)
-    BindingKind::StorageBuffer, // 5 count of non-empty (SC)R regions (atomic)
+    BindingKind::StorageBuffer, // 5 count of non-empty (SC)R regions, largest RRL (atomics)
 ];
 
 /// Textures produced by one run of the pass.
@@ -72,6 +72,10 @@ pub struct AttributeTextures {
     /// When 0, every (SC)R region is empty and the adaptive ray caster's
     /// `NONEMPTY_SCR=0` variant renders the same image.
     pub nonempty_scr_regions: Option<u32>,
+    /// The largest final RRL of any region, found by the same dispatch
+    /// (`None` when it did not run): bounds the adaptive caster's work per
+    /// ray for its tile size (`gpu::raycast::worst_samples_per_ray`).
+    pub max_rrl: Option<u32>,
 }
 
 impl AttributeTextures {
@@ -135,11 +139,11 @@ pub fn run(
     let counts = Buffer::new(
         ctx,
         "RMF support counts",
-        4,
+        8,
         vk::BufferUsageFlags::STORAGE_BUFFER,
         MemoryLocation::GpuToCpu,
     )?;
-    counts.write_bytes(0, &0u32.to_le_bytes())?;
+    counts.write_bytes(0, &[0u8; 8])?;
 
     pipeline.bind_buffer(0, params);
     pipeline.bind_sampled_image(1, volume);
@@ -240,13 +244,17 @@ pub fn run(
     };
     let gpu_ms = split_ms.map(|(a, b)| a + b);
     let d = with_d.then_some(d);
-    let nonempty_scr_regions = if full && !evaluate_only {
+    // (non-empty (SC)R regions, largest RRL), as the support dispatch counted them.
+    let (nonempty_scr_regions, max_rrl) = if full && !evaluate_only {
         let b = counts.read_bytes()?;
-        b.get(..4)
-            .and_then(|w| <[u8; 4]>::try_from(w).ok())
-            .map(u32::from_le_bytes)
+        let word = |k: usize| {
+            b.get(4 * k..4 * k + 4)
+                .and_then(|w| <[u8; 4]>::try_from(w).ok())
+                .map(u32::from_le_bytes)
+        };
+        (word(0), word(1))
     } else {
-        None
+        (None, None)
     };
     Ok(AttributeTextures {
         tau,
@@ -259,5 +267,6 @@ pub fn run(
         gpu_ms,
         split_ms,
         nonempty_scr_regions,
+        max_rrl,
     })
 }

@@ -3,7 +3,8 @@
 //!
 //! The image is dispatched in square tiles, one submission each, sized by
 //! [`tile_edge`] so that no dispatch can take more than [`TILE_SAMPLES`]
-//! samples (a bound on the work, not a guess): no single dispatch runs long
+//! samples (a bound on the work, not a guess; only a smallest tile,
+//! `MIN_TILE`, can exceed it, when single rays are that heavy): no single dispatch runs long
 //! enough to trip a desktop driver's watchdog or the fence timeout, and light
 //! renders are one dispatch, which matters on llvmpipe, where each dispatch
 //! costs about 1 ms however small (measured: 10 dispatches of one 8 x 8
@@ -31,6 +32,12 @@ use crate::params::{Method, Params, RenderOptions};
 /// Largest tile edge, pixels.
 pub const MAX_TILE: u32 = 1024;
 
+/// Smallest tile edge, pixels: 16 workgroups, so a dispatch still spreads
+/// over a CPU device's threads (a one-workgroup dispatch runs on one core:
+/// measured on the jaw at 5 RRL bits, E_b = 0, 8 x 8 tiles took 54 s where
+/// 128 x 128 took 26 s).
+pub const MIN_TILE: u32 = 4 * RAYCAST_GROUP;
+
 /// Most samples one tile's dispatch may take in the worst case: 2^27, about
 /// 5 s of R(SC) on llvmpipe with 2 cores (2.5e7 samples/s), about 0.1 s on a
 /// desktop GPU (1e9 samples/s and up); inside the 60 s fence timeout and a
@@ -42,11 +49,12 @@ pub const TILE_SAMPLES: f64 = 134_217_728.0;
 /// `grid` (rays are clipped to the volume box, whose diagonal `diag` in
 /// ray-length units is the longest chord):
 /// - constant step h: ceil(diag / h), capped at `MAX_RAY_SAMPLES`;
-/// - adaptive: a ray crosses at most nx + ny + nz regions, and with the top
-///   level L = 2^n - 1 and segments of at most the cell diagonal t_max,
-///   sum ceil(sqrt(t_s^3 2^L)) <= sqrt(2^L t_max) sum t_s + segments
+/// - adaptive: a ray crosses at most nx + ny + nz regions, and with the
+///   largest level L present (`max_rrl`, from the attribute pass; the top
+///   level 2^n - 1 if unknown) and segments of at most the cell diagonal
+///   t_max, sum ceil(sqrt(t_s^3 2^L)) <= sqrt(2^L t_max) sum t_s + segments
 ///   (Eq. 12), each segment capped at `MAX_SEGMENT_SUBINTERVALS`.
-pub fn worst_samples_per_ray(grid: &Grid, opts: &RenderOptions) -> f64 {
+pub fn worst_samples_per_ray(grid: &Grid, opts: &RenderOptions, max_rrl: Option<u32>) -> f64 {
     let diag = (grid.dims_f() * grid.ratio()).length();
     match opts.method {
         Method::Rsc | Method::Scr => (diag / opts.step)
@@ -54,7 +62,8 @@ pub fn worst_samples_per_ray(grid: &Grid, opts: &RenderOptions) -> f64 {
             .clamp(1.0, f64::from(MAX_RAY_SAMPLES)),
         Method::Adaptive => {
             let segments = grid.dims.iter().map(|&d| f64::from(d)).sum::<f64>() + 1.0;
-            let top = 2f64.powi((1i32 << opts.bits.min(7)) - 1);
+            let top_level = (1u32 << opts.bits.min(7)) - 1;
+            let top = 2f64.powi(max_rrl.unwrap_or(top_level).min(top_level) as i32);
             let t_max = grid.ratio().length();
             let bound = (top * t_max).sqrt() * diag + segments;
             bound.min(segments * f64::from(MAX_SEGMENT_SUBINTERVALS))
@@ -64,11 +73,11 @@ pub fn worst_samples_per_ray(grid: &Grid, opts: &RenderOptions) -> f64 {
 
 /// The edge of the square tiles for rays of at most `per_ray` samples: the
 /// largest multiple of `RAYCAST_GROUP` whose square takes at most
-/// `TILE_SAMPLES`, within `RAYCAST_GROUP ..= MAX_TILE`.
+/// `TILE_SAMPLES`, within `MIN_TILE ..= MAX_TILE`.
 pub fn tile_edge(per_ray: f64) -> u32 {
     let edge = (TILE_SAMPLES / per_ray.max(1.0)).sqrt();
     let blocks = (edge / f64::from(RAYCAST_GROUP)).floor() as u32;
-    (blocks * RAYCAST_GROUP).clamp(RAYCAST_GROUP, MAX_TILE)
+    (blocks * RAYCAST_GROUP).clamp(MIN_TILE, MAX_TILE)
 }
 
 /// Binding layout shared by `raycast.comp` and `adaptive.comp` (the
@@ -130,7 +139,7 @@ pub fn run(
     let timer = TimestampQueries::new(ctx, "ray casting timestamps", 2)?;
     let mut total_ms = Some(0.0);
     let mut first = true;
-    let tile = tile.clamp(RAYCAST_GROUP, MAX_TILE);
+    let tile = tile.clamp(MIN_TILE, MAX_TILE);
     for y0 in (0..h).step_by(tile as usize) {
         for x0 in (0..w).step_by(tile as usize) {
             let blocks_x = tile.min(w - x0).div_ceil(RAYCAST_GROUP);
@@ -213,7 +222,7 @@ mod tests {
             let e = tile_edge(per_ray);
             assert_eq!(e % RAYCAST_GROUP, 0);
             assert!(
-                e == RAYCAST_GROUP || f64::from(e * e) * per_ray <= TILE_SAMPLES,
+                e == MIN_TILE || f64::from(e * e) * per_ray <= TILE_SAMPLES,
                 "edge {e} for {per_ray}"
             );
             assert!(
@@ -228,7 +237,7 @@ mod tests {
                 bits,
                 ..RenderOptions::default()
             };
-            let bound = worst_samples_per_ray(&grid, &opts);
+            let bound = worst_samples_per_ray(&grid, &opts, None);
             let level = (1i32 << bits) - 1;
             // Corner-to-corner ray through the integration box [-1/2, n - 1/2].
             let lo = glam::DVec3::splat(-0.5);
@@ -242,6 +251,19 @@ mod tests {
                 exact += n.min(f64::from(MAX_SEGMENT_SUBINTERVALS));
             });
             assert!(exact <= bound, "bits {bits}: {exact} > bound {bound}");
+            // Knowing the largest level present tightens the bound, which
+            // still holds for every level up to it.
+            for max in 0..=level as u32 {
+                let b = worst_samples_per_ray(&grid, &opts, Some(max));
+                assert!(b <= bound);
+                let mut exact = 0.0;
+                crate::grid::walk(lo, dir, grid.dims, 0.0, len, |_, t0, t1| {
+                    let ts: f64 = t1 - t0;
+                    let n = (ts.powi(3) * 2f64.powi(max as i32)).sqrt().ceil();
+                    exact += n.min(f64::from(MAX_SEGMENT_SUBINTERVALS));
+                });
+                assert!(exact <= b, "bits {bits}, max RRL {max}: {exact} > {b}");
+            }
         }
         let step = RenderOptions {
             method: Method::Rsc,
@@ -249,6 +271,6 @@ mod tests {
             ..RenderOptions::default()
         };
         let chord = (grid.dims_f() * grid.ratio()).length();
-        assert!(worst_samples_per_ray(&grid, &step) >= chord / 0.01);
+        assert!(worst_samples_per_ray(&grid, &step, None) >= chord / 0.01);
     }
 }

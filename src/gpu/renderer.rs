@@ -323,6 +323,12 @@ impl GpuRenderer {
             .and_then(|(_, t)| t.nonempty_scr_regions)
     }
 
+    /// The largest RRL of the cached attributes (`None` before an adaptive
+    /// attribute pass).
+    pub fn max_rrl(&self) -> Option<u32> {
+        self.cached.as_ref().and_then(|(_, t)| t.max_rrl)
+    }
+
     /// Builds the shading pipelines for `tf`'s shape (its iso surface and
     /// light counts) unless built already. Rendering does this itself on
     /// first use; calling it beforehand keeps the build (about 1.5 s on
@@ -538,7 +544,11 @@ impl GpuRenderer {
             }
         }
         let params = Params::new(&self.grid, self.bits, camera, tf, opts);
-        let tile = raycast::tile_edge(raycast::worst_samples_per_ray(&self.grid, opts));
+        let max_rrl = match &self.cached {
+            Some((_, tex)) if opts.method == Method::Adaptive => tex.max_rrl,
+            _ => None,
+        };
+        let tile = raycast::tile_edge(raycast::worst_samples_per_ray(&self.grid, opts, max_rrl));
         let result = raycast::run(&self.ctx, pipeline, &self.params, &params, out, tile)?;
         let mut stats = RenderStats::new(opts, self.ctx.device_name());
         stats.backend = "gpu".into();

@@ -191,7 +191,10 @@ fn print_scaling(rep: &Report) {
     }
 }
 
-/// Median GPU ray-casting time of `reps` renders after one warm-up.
+/// Median GPU ray-casting time of at least `reps` renders after one
+/// warm-up; passes faster than 100 ms get more (up to 15, about 300 ms of
+/// renders), since on a shared machine a short pass is the one a single
+/// hiccup moves most.
 fn timed(
     r: &mut GpuRenderer,
     sc: &Scene,
@@ -199,6 +202,12 @@ fn timed(
     reps: usize,
 ) -> Result<(precast::render::Rendered, f64)> {
     let mut out = r.render(&sc.camera, &sc.transfer, o)?;
+    let warm = out.stats.raycast_ms.unwrap_or(out.stats.wall_ms).max(1e-3);
+    let reps = if reps > 1 {
+        reps.max(((300.0 / warm).ceil() as usize).min(15))
+    } else {
+        reps
+    };
     let mut t = Vec::new();
     for _ in 0..reps {
         out = r.render(&sc.camera, &sc.transfer, o)?;

@@ -12,7 +12,8 @@
 // over the whole tile. On GPUs, which schedule workgroups dynamically, the
 // order is immaterial.
 uvec2 invocation_pixel() {
-    // N <= (TILE / RAYCAST_GROUP)^2 = 256 keeps g * stride far below 2^32.
+    // N <= (MAX_TILE / RAYCAST_GROUP)^2 = 16384 (gpu::raycast) keeps
+    // g * stride below 2^28, far from overflowing 32 bits.
     uint block = (gl_WorkGroupID.x * P.tile.z) % gl_NumWorkGroups.x;
     uvec2 b = uvec2(block % P.tile.w, block / P.tile.w);
     // Inside the block, each run of 8 consecutive invocations (one SIMD

@@ -110,6 +110,40 @@ fn scr_gpu_matches_cpu() {
     common::assert_validation_clean(&ctx);
 }
 
+/// Tiling changes no pixel: every method rendered at 100 x 72 in tiles of
+/// 32 and 40 pixels (partial tiles at the right and bottom, several tile
+/// origins, each tile's own block order) equals the one-dispatch image bit
+/// for bit, since every pixel is a function of its ray alone.
+#[test]
+fn tiled_renders_equal_one_dispatch() {
+    let ctx = common::ctx();
+    let s = common::shipped("jaw.toml");
+    let mut g = precast::gpu::GpuRenderer::new(&ctx, &s.volume).unwrap();
+    for (m, step) in [
+        (Method::Rsc, 0.5),
+        (Method::Scr, 0.5),
+        (Method::Adaptive, 0.1),
+    ] {
+        let o = RenderOptions {
+            width: 100,
+            height: 72,
+            ..opts(&s.render, m, step, 1.0)
+        };
+        g.tile_override = Some(precast::gpu::raycast::MAX_TILE);
+        let whole = g.render(&s.camera, &s.transfer, &o).unwrap();
+        for edge in [32, 40] {
+            g.tile_override = Some(edge);
+            let tiled = g.render(&s.camera, &s.transfer, &o).unwrap();
+            assert_eq!(
+                tiled.image.data, whole.image.data,
+                "{m:?} in {edge}-pixel tiles"
+            );
+            assert_eq!(tiled.stats.samples, whole.stats.samples);
+        }
+    }
+    common::assert_validation_clean(&ctx);
+}
+
 /// The cell-gathered image holds, texel for texel, what
 /// `cpu::scr_cells::gather` (whose layout test is written from the
 /// documentation) makes of the GPU's own R8 tau/sigma: a re-layout of

@@ -203,6 +203,10 @@ pub struct GpuRenderer {
     /// Voxels per submission of the attribute pass (default
     /// `attributes::SLAB_VOXELS`; tests shrink it to exercise slabbing).
     pub attribute_slab_voxels: u64,
+    /// Ray-casting tile edge instead of `raycast::tile_edge`'s (tests set it
+    /// to exercise tiling; clamped to `MIN_TILE ..= MAX_TILE`).
+    #[doc(hidden)]
+    pub tile_override: Option<u32>,
     ctx: Arc<Context>,
 }
 
@@ -311,6 +315,7 @@ impl GpuRenderer {
             attribute_passes: 0,
             general_adaptive: false,
             attribute_slab_voxels: attributes::SLAB_VOXELS,
+            tile_override: None,
             ctx: ctx.clone(),
         })
     }
@@ -548,7 +553,9 @@ impl GpuRenderer {
             Some((_, tex)) if opts.method == Method::Adaptive => tex.max_rrl,
             _ => None,
         };
-        let tile = raycast::tile_edge(raycast::worst_samples_per_ray(&self.grid, opts, max_rrl));
+        let tile = self.tile_override.unwrap_or_else(|| {
+            raycast::tile_edge(raycast::worst_samples_per_ray(&self.grid, opts, max_rrl))
+        });
         let result = raycast::run(&self.ctx, pipeline, &self.params, &params, out, tile)?;
         let mut stats = RenderStats::new(opts, self.ctx.device_name());
         stats.backend = "gpu".into();

@@ -118,26 +118,23 @@ fn scr_gpu_matches_cpu() {
 fn tiled_renders_equal_one_dispatch() {
     let ctx = common::ctx();
     let s = common::shipped("jaw.toml");
-    let mut g = precast::gpu::GpuRenderer::new(&ctx, &s.volume).unwrap();
-    for (m, step) in [
-        (Method::Rsc, 0.5),
-        (Method::Scr, 0.5),
-        (Method::Adaptive, 0.1),
-    ] {
+    // A fresh renderer (and output image) per render, so that a pixel no
+    // tile writes cannot keep an earlier render's value.
+    let render = |o: &RenderOptions, edge: u32| {
+        let mut g = precast::gpu::GpuRenderer::new(&ctx, &s.volume).unwrap();
+        g.tile_override = Some(edge);
+        g.render(&s.camera, &s.transfer, o).unwrap()
+    };
+    for (m, step) in [(Method::Rsc, 0.5), (Method::Scr, 0.5), (Method::Adaptive, 0.1)] {
         let o = RenderOptions {
             width: 100,
             height: 72,
             ..opts(&s.render, m, step, 1.0)
         };
-        g.tile_override = Some(precast::gpu::raycast::MAX_TILE);
-        let whole = g.render(&s.camera, &s.transfer, &o).unwrap();
+        let whole = render(&o, precast::gpu::raycast::MAX_TILE);
         for edge in [32, 40] {
-            g.tile_override = Some(edge);
-            let tiled = g.render(&s.camera, &s.transfer, &o).unwrap();
-            assert_eq!(
-                tiled.image.data, whole.image.data,
-                "{m:?} in {edge}-pixel tiles"
-            );
+            let tiled = render(&o, edge);
+            assert_eq!(tiled.image.data, whole.image.data, "{m:?} in {edge}-pixel tiles");
             assert_eq!(tiled.stats.samples, whole.stats.samples);
         }
     }

@@ -125,7 +125,11 @@ fn tiled_renders_equal_one_dispatch() {
         g.tile_override = Some(edge);
         g.render(&s.camera, &s.transfer, o).unwrap()
     };
-    for (m, step) in [(Method::Rsc, 0.5), (Method::Scr, 0.5), (Method::Adaptive, 0.1)] {
+    for (m, step) in [
+        (Method::Rsc, 0.5),
+        (Method::Scr, 0.5),
+        (Method::Adaptive, 0.1),
+    ] {
         let o = RenderOptions {
             width: 100,
             height: 72,
@@ -134,7 +138,10 @@ fn tiled_renders_equal_one_dispatch() {
         let whole = render(&o, precast::gpu::raycast::MAX_TILE);
         for edge in [32, 40] {
             let tiled = render(&o, edge);
-            assert_eq!(tiled.image.data, whole.image.data, "{m:?} in {edge}-pixel tiles");
+            assert_eq!(
+                tiled.image.data, whole.image.data,
+                "{m:?} in {edge}-pixel tiles"
+            );
             assert_eq!(tiled.stats.samples, whole.stats.samples);
         }
     }

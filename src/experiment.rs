@@ -306,8 +306,9 @@ pub fn run(
             ..o.clone()
         },
     )?;
-    // And a constant-step (SC)R render, which adds its cell-gathered copy.
-    gpu.render(
+    // And a constant-step (SC)R render, which adds its cell-gathered copy
+    // (unless the scene turns it off or its format has none: then no row).
+    let scr = gpu.render(
         cam,
         tf,
         &RenderOptions {
@@ -317,8 +318,7 @@ pub fn run(
             ..o.clone()
         },
     )?;
-    // The cell-gathered row only when the render above read the cells.
-    let cells = o.scr_cells && o.tau_sigma_format == crate::params::TexFormat::R8;
+    let cells = scr.stats.scr_layout.as_deref() == Some("cells");
     let table1 = [
         (Method::Rsc, false, 1.0),
         (Method::Scr, false, 2.0),

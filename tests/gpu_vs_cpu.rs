@@ -156,26 +156,7 @@ fn tiled_renders_equal_one_dispatch() {
 #[test]
 fn scr_cells_are_the_documented_gather() {
     let ctx = common::ctx();
-    let s = common::parse(
-        r#"
-[volume]
-kind = "marschner-lobb"
-size = 13
-bits = 8
-[camera]
-projection = "orthographic"
-eye = [30.0, -55.0, 75.0]
-target = [0.0, 0.0, 0.0]
-up = [0.0, 0.0, 1.0]
-height = 20.0
-[[iso]]
-value = 127.5
-opacity = 1.0
-thickness = 1.0
-[[light]]
-direction = [0.4, -0.6, 0.7]
-"#,
-    );
+    let s = small_marschner(8);
     let o = opts(&s.render, Method::Scr, 0.5, 0.0);
     let mut g = precast::gpu::GpuRenderer::new(&ctx, &s.volume).unwrap();
     // Slabs of one workgroup layer (4 slices): several submissions, each
@@ -220,15 +201,12 @@ fn adaptive_gpu_matches_cpu() {
     common::assert_validation_clean(&ctx);
 }
 
-/// Volume edges that are not tile edges: Marschner-Lobb at 13^3 (the GPU's
-/// 4 x 4 tiles at 8 bits, 4 x 2 at 16, are padded in x and y, and the clamped
-/// neighbourhoods at the faces repeat voxels) at both bit depths, every
-/// method, same bound as above.
-#[test]
-fn odd_sized_volumes_gpu_match_cpu() {
-    for bits in [8, 16] {
-        let s = common::parse(&format!(
-            r#"
+/// Marschner-Lobb at 13^3 with `bits` bits (odd edges: the GPU's 4 x 4
+/// volume tiles, 4 x 2 at 16 bits, are padded in x and y), one iso surface
+/// at the mid value, one light.
+fn small_marschner(bits: u8) -> precast::scene::Scene {
+    common::parse(&format!(
+        r#"
 [volume]
 kind = "marschner-lobb"
 size = 13
@@ -250,8 +228,18 @@ thickness = 1.0
 direction = [0.4, -0.6, 0.7]
 intensity = 1.0
 "#,
-            iso = if bits == 8 { 127.5 } else { 32767.5 },
-        ));
+        iso = if bits == 8 { 127.5 } else { 32767.5 },
+    ))
+}
+
+/// Volume edges that are not tile edges: Marschner-Lobb at 13^3 (the GPU's
+/// 4 x 4 tiles at 8 bits, 4 x 2 at 16, are padded in x and y, and the clamped
+/// neighbourhoods at the faces repeat voxels) at both bit depths, every
+/// method, same bound as above.
+#[test]
+fn odd_sized_volumes_gpu_match_cpu() {
+    for bits in [8, 16] {
+        let s = small_marschner(bits);
         for (m, step, eb) in [
             (Method::Rsc, 0.25, 0.0),
             (Method::Scr, 0.25, 0.0),

@@ -88,6 +88,20 @@ impl AttributeTextures {
 /// Voxels per submission of the pass.
 pub const SLAB_VOXELS: u64 = 1 << 20;
 
+/// The z slabs of a voxel dispatch of `groups` workgroups (edge
+/// `ATTR_GROUP`) over `dims`: whole workgroup layers, at most `slab_voxels`
+/// voxels each (at least one layer), as (first layer, layers). One
+/// submission per slab, so no submission runs long (desktop watchdogs, the
+/// fence timeout); used by this pass and the (SC)R cell gather.
+pub fn slabs(dims: [u32; 3], groups: [u32; 3], slab_voxels: u64) -> Vec<(u32, u32)> {
+    let layer = u64::from(dims[0]) * u64::from(dims[1]) * u64::from(ATTR_GROUP);
+    let slab = (slab_voxels / layer.max(1)).clamp(1, u64::from(groups[2].max(1))) as u32;
+    (0..groups[2])
+        .step_by(slab as usize)
+        .map(|z0| (z0, slab.min(groups[2] - z0)))
+        .collect()
+}
+
 /// Runs the pass with the parameter block `base` (written to `params` per slab).
 #[allow(clippy::too_many_arguments)]
 pub fn run(
@@ -162,27 +176,21 @@ pub fn run(
         support.bind_sampled_image_in_layout(4, &d, vk::ImageLayout::GENERAL);
         support.bind_buffer(5, &counts);
     }
-    // Slabs of whole z workgroups, at most SLAB_VOXELS voxels each, one
-    // submission per slab, so no submission runs long (desktop watchdogs,
-    // the fence timeout); the slab's first slice travels in Params::tile.z.
-    let plane = dims[0] as u64 * dims[1] as u64 * ATTR_GROUP as u64;
-    let slab = ((slab_voxels / plane.max(1)) as u32).clamp(1, groups[2]);
-    let mut steps: Vec<(bool, u32)> = (0..groups[2])
-        .step_by(slab as usize)
-        .map(|z| (false, z))
-        .collect();
+    // One submission per slab (`slabs`); the slab's first slice travels in
+    // Params::tile.z.
+    let slabs = slabs(dims, groups, slab_voxels);
+    let mut steps: Vec<(bool, u32, u32)> = slabs.iter().map(|&(z, n)| (false, z, n)).collect();
     if full && !evaluate_only {
-        steps.extend((0..groups[2]).step_by(slab as usize).map(|z| (true, z)));
+        steps.extend(slabs.iter().map(|&(z, n)| (true, z, n)));
     }
     let timer = TimestampQueries::new(ctx, "attribute pass timestamps", 2)?;
     let outputs = [&tau, &sigma, &attr, &d];
     let (mut first_ms, mut support_ms) = (Some(0.0), Some(0.0));
     let last = steps.len() - 1;
-    for (k, &(is_support, z0)) in steps.iter().enumerate() {
+    for (k, &(is_support, z0, n)) in steps.iter().enumerate() {
         let mut p = *base;
         p.tile = [0, 0, z0 * ATTR_GROUP, 0];
         params.write_bytes(0, bytemuck::bytes_of(&p))?;
-        let n = slab.min(groups[2] - z0);
         ctx.run_commands("attribute pass", |cmd| {
             timer.record_reset(cmd);
             if k == 0 {
@@ -269,4 +277,36 @@ pub fn run(
         nonempty_scr_regions,
         max_rrl,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Slabs cover every workgroup layer once, in order, each within the
+    /// voxel budget unless it is a single layer; a budget beyond u32 does
+    /// not wrap.
+    #[test]
+    fn slabs_cover_the_layers_within_budget() {
+        for (dims, budget) in [
+            ([13, 13, 13], 13 * 13 * 4),
+            ([64, 64, 64], 1 << 20),
+            ([64, 64, 64], 1),
+            ([512, 512, 300], SLAB_VOXELS),
+            ([64, 64, 64], u64::MAX),
+        ] {
+            let groups = dims.map(|n: u32| n.div_ceil(ATTR_GROUP));
+            let s = slabs(dims, groups, budget);
+            let mut next = 0;
+            for &(z0, n) in &s {
+                assert_eq!(z0, next, "{dims:?} {budget}");
+                assert!(n >= 1);
+                let voxels = u64::from(dims[0]) * u64::from(dims[1]) * u64::from(n * ATTR_GROUP);
+                assert!(n == 1 || voxels <= budget, "{dims:?} {budget}: {n} layers");
+                next = z0 + n;
+            }
+            assert_eq!(next, groups[2]);
+        }
+        assert_eq!(slabs([64, 64, 64], [16, 16, 16], u64::MAX), vec![(0, 16)]);
+    }
 }

@@ -421,6 +421,11 @@ impl GpuRenderer {
         Ok(Some(ms))
     }
 
+    /// The cell-gathered (SC)R copy of the cached attributes, if made.
+    fn cells(&self) -> Option<&Image> {
+        self.cached.as_ref().and_then(|(_, t)| t.cells.as_ref())
+    }
+
     /// Whether a render with `opts` reads the cell-gathered tau/sigma:
     /// constant-step (SC)R at R8 unless turned off (see `cpu::scr_cells`).
     fn uses_cells(opts: &RenderOptions) -> bool {
@@ -435,13 +440,13 @@ impl GpuRenderer {
         tf: &Transfer,
         opts: &RenderOptions,
     ) -> GpuResult<Option<Option<f64>>> {
+        if self.cells().is_some() {
+            return Ok(None);
+        }
         let params = Params::new(&self.grid, self.bits, camera, tf, opts);
         let Some((_, tex)) = self.cached.as_mut() else {
             unreachable!("attributes ensured before the cells")
         };
-        if tex.cells.is_some() {
-            return Ok(None);
-        }
         let (cells, ms) = scr_cells::run(
             &self.ctx,
             &self.cell_gather,
@@ -531,12 +536,12 @@ impl GpuRenderer {
         pipeline.bind_sampled_image(1, &self.volume);
         // R(SC) reads no voxel tau/sigma; bind a 1^3 placeholder so
         // every binding is valid.
-        match &self.cached {
-            Some((_, AttributeTextures { cells: Some(c), .. })) if cells => {
+        match (&self.cached, self.cells()) {
+            (_, Some(c)) if cells => {
                 pipeline.bind_sampled_image(2, c);
                 pipeline.bind_sampled_image(3, &self.placeholder);
             }
-            Some((_, tex)) if opts.method != Method::Rsc => {
+            (Some((_, tex)), _) if opts.method != Method::Rsc => {
                 pipeline.bind_sampled_image(2, &tex.tau);
                 pipeline.bind_sampled_image(3, &tex.sigma);
                 if opts.method == Method::Adaptive {
@@ -549,10 +554,7 @@ impl GpuRenderer {
             }
         }
         let params = Params::new(&self.grid, self.bits, camera, tf, opts);
-        let max_rrl = match &self.cached {
-            Some((_, tex)) if opts.method == Method::Adaptive => tex.max_rrl,
-            _ => None,
-        };
+        let max_rrl = self.max_rrl().filter(|_| opts.method == Method::Adaptive);
         let tile = self.tile_override.unwrap_or_else(|| {
             raycast::tile_edge(raycast::worst_samples_per_ray(&self.grid, opts, max_rrl))
         });
@@ -598,12 +600,10 @@ impl GpuRenderer {
             None => (0, 0, 0.0),
         };
         let vol_texel = self.bits as f64 / 8.0;
-        let cells = match &self.cached {
-            Some((_, AttributeTextures { cells: Some(c), .. })) if scr_cells => {
-                Some(c.allocation_size())
-            }
-            _ => None,
-        };
+        let cells = self
+            .cells()
+            .filter(|_| scr_cells)
+            .map(Image::allocation_size);
         let (v, ts, a, texel) = match method {
             Method::Rsc => (volume, 0, 0, vol_texel),
             Method::Scr => match cells {
@@ -700,7 +700,7 @@ impl GpuRenderer {
         };
         self.ensure_attributes(camera, tf, &o, false, false)?;
         self.ensure_cells(camera, tf, &o)?;
-        let Some((_, AttributeTextures { cells: Some(c), .. })) = &self.cached else {
+        let Some(c) = self.cells() else {
             unreachable!("cells just ensured")
         };
         let bytes = download_image(&self.ctx, c, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)?;

@@ -67,17 +67,14 @@ pub fn run(
     pipeline.bind_storage_image(3, &cells);
     let groups = dims.map(|n| n.div_ceil(ATTR_GROUP));
     ctx.check_workgroups(groups)?;
-    // Slabs of whole z workgroups, one submission each (as the attribute pass).
-    let plane = dims[0] as u64 * dims[1] as u64 * ATTR_GROUP as u64;
-    let slab = ((slab_voxels / plane.max(1)) as u32).clamp(1, groups[2]);
+    // One submission per slab, as the attribute pass.
+    let slabs = crate::gpu::attributes::slabs(dims, groups, slab_voxels);
     let timer = TimestampQueries::new(ctx, "(SC)R cell gather timestamps", 2)?;
     let mut total = Some(0.0);
-    let starts: Vec<u32> = (0..groups[2]).step_by(slab as usize).collect();
-    for (k, &z0) in starts.iter().enumerate() {
+    for (k, &(z0, n)) in slabs.iter().enumerate() {
         let mut p = *base;
         p.tile = [0, 0, z0 * ATTR_GROUP, 0];
         params.write_bytes(0, bytemuck::bytes_of(&p))?;
-        let n = slab.min(groups[2] - z0);
         ctx.run_commands("(SC)R cell gather", |cmd| {
             timer.record_reset(cmd);
             if k == 0 {
@@ -88,7 +85,7 @@ pub fn run(
             timer.record_write(cmd, 0, vk::PipelineStageFlags::TOP_OF_PIPE);
             pipeline.record_dispatch(cmd, [groups[0], groups[1], n]);
             timer.record_write(cmd, 1, vk::PipelineStageFlags::BOTTOM_OF_PIPE);
-            if k + 1 == starts.len() {
+            if k + 1 == slabs.len() {
                 // gather writes -> ray-caster sampled reads (RAW) and read-only layout
                 record_image_barrier(
                     ctx,

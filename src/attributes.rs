@@ -100,6 +100,9 @@ pub struct Derivatives {
 
 /// Section 3.2's estimates (with the 3D constants derived in the module doc).
 /// `delta` is the sub-sample spacing per axis in ray-length units.
+// Indexed loops on purpose: they read as the axis formulas above and as
+// the GLSL mirror (attributes.glsl) does.
+#[allow(clippy::needless_range_loop)]
 pub fn haar_derivatives(d: &[[f64; 7]; 8], delta: [f64; 3]) -> Derivatives {
     let mut out = Derivatives::default();
     // Axis a's pure detail code is 1 << a.

@@ -46,6 +46,13 @@ struct AdaptiveRow {
     rsc_matching_step: f64,
     rsc_matching_rms: f64,
     rsc_matching_ms: f64,
+    /// R(SC)'s samples per ray at the matching step.
+    rsc_matching_samples_per_ray: f64,
+    /// R(SC)'s samples over the adaptive method's, at equal RMS: the speedup
+    /// on a device where a sample costs the same in either caster and the
+    /// region walk is free (llvmpipe runs both sides of every branch, so
+    /// there an adaptive sample costs at least a constant-step one).
+    sample_ratio: f64,
     speedup: f64,
 }
 
@@ -75,6 +82,10 @@ struct Report {
     scaling: Vec<ScalingRow>,
     /// Fitted exponent k of time ~ n^k per (axis, method).
     exponents: Vec<(String, String, f64)>,
+    /// Whether the Vulkan validation layer was on (PRECAST_VALIDATE=1), and
+    /// the errors it reported over the whole run (any fails the command).
+    validation_layer: bool,
+    validation_errors: u32,
 }
 
 /// Least-squares slope of log(y) against log(x).
@@ -203,8 +214,11 @@ fn timed(
 ) -> Result<(precast::render::Rendered, f64)> {
     let mut out = r.render(&sc.camera, &sc.transfer, o)?;
     let warm = out.stats.raycast_ms.unwrap_or(out.stats.wall_ms).max(1e-3);
+    // An odd count of at least 3 (so the median is one render, not the
+    // larger of two: this VM's hiccups only ever slow a render down),
+    // covering about 0.6 s, at most 15.
     let reps = if reps > 1 {
-        reps.max(((300.0 / warm).ceil() as usize).min(15))
+        ((600.0 / warm).ceil() as usize).clamp(reps.max(3), 15) | 1
     } else {
         reps
     };
@@ -232,6 +246,8 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
         bytes_per_voxel: vec![],
         scaling: vec![],
         exponents: vec![],
+        validation_layer: ctx.validation_enabled(),
+        validation_errors: 0,
     };
     for name in ["marschner", "jaw"] {
         let sc = Scene::load(&root.join(format!("{name}.toml")))?;
@@ -319,11 +335,13 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
                 }
             }
             let (mut best_step, mut best_rms, mut best_ms) = (lo, f64::NAN, f64::NAN);
+            let mut best_spr = f64::NAN;
             for _ in 0..if quick { 3 } else { 5 } {
                 let mid = (lo.ln() * 0.5 + hi.ln() * 0.5).exp();
                 let (ro, rms_ms) = timed(&mut r, &sc, &opt(Method::Rsc, mid, 0.0), reps.min(1))?;
                 let re = rms(&ro.image);
                 (best_step, best_rms, best_ms) = (mid, re, rms_ms);
+                best_spr = ro.stats.mean_samples_per_ray;
                 if re > e {
                     hi = mid;
                 } else {
@@ -334,6 +352,7 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
             let (ro, rms_ms) = timed(&mut r, &sc, &opt(Method::Rsc, lo, 0.0), reps)?;
             if rms(&ro.image) <= e {
                 (best_step, best_rms, best_ms) = (lo, rms(&ro.image), rms_ms);
+                best_spr = ro.stats.mean_samples_per_ray;
             }
             rep.adaptive.push(AdaptiveRow {
                 scene: name.into(),
@@ -347,6 +366,8 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
                 rsc_matching_step: best_step,
                 rsc_matching_rms: best_rms,
                 rsc_matching_ms: best_ms,
+                rsc_matching_samples_per_ray: best_spr,
+                sample_ratio: best_spr / out.stats.mean_samples_per_ray,
                 speedup: best_ms / ms,
             });
             if eb == 0.0 {
@@ -373,9 +394,10 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
     }
     let marschner = Scene::load(&root.join("marschner.toml"))?;
     scaling(&ctx, &marschner, quick, &mut rep)?;
+    rep.validation_errors = ctx.validation_errors();
     if json {
         println!("{}", serde_json::to_string(&rep)?);
-        return Ok(());
+        return crate::check_validation(&ctx);
     }
     println!(
         "device: {} ({}), images {size}x{size}",
@@ -402,7 +424,7 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
         println!("  step {s:<5} {q:.3}  {p:.3}");
     }
     println!(
-        "\n{:<10} {:>5} {:>4} {:>9} {:>9} {:>7} {:>6} {:>8} {:>9} {:>8} {:>9} {:>8}",
+        "\n{:<10} {:>5} {:>4} {:>9} {:>9} {:>7} {:>6} {:>8} {:>9} {:>8} {:>9} {:>8} {:>9} {:>8}",
         "scene",
         "E_b",
         "bits",
@@ -414,11 +436,13 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
         "R(SC) st",
         "its RMS",
         "its ms",
+        "its smp",
+        "smp ratio",
         "speedup"
     );
     for a in &rep.adaptive {
         println!(
-            "{:<10} {:>5} {:>4} {:>9.1} {:>9.1} {:>7.3} {:>5.0}% {:>8.1} {:>9.4} {:>8.3} {:>9.1} {:>7.2}x",
+            "{:<10} {:>5} {:>4} {:>9.1} {:>9.1} {:>7.3} {:>5.0}% {:>8.1} {:>9.4} {:>8.3} {:>9.1} {:>8.1} {:>8.2}x {:>7.2}x",
             a.scene,
             a.eb,
             a.bits,
@@ -430,6 +454,8 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
             a.rsc_matching_step,
             a.rsc_matching_rms,
             a.rsc_matching_ms,
+            a.rsc_matching_samples_per_ray,
+            a.sample_ratio,
             a.speedup
         );
     }
@@ -440,5 +466,5 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
         println!("  {s:<10} {m:<9} {b:.3}  {t:.3}");
     }
     print_scaling(&rep);
-    Ok(())
+    crate::check_validation(&ctx)
 }

@@ -188,6 +188,8 @@ pub fn reconstruct_region(vox: &[f64; 125]) -> ([f64; 64], [DVec3; 64]) {
 
 /// Trilinear interpolation of a scalar field given at voxel positions
 /// (`get(i, j, k)`, clamp-to-edge done by the caller) at index-space `p`.
+// Indexed loops on purpose: i, j, k are also the voxel offsets.
+#[allow(clippy::needless_range_loop)]
 pub fn trilinear(get: impl Fn(i64, i64, i64) -> f64, p: DVec3) -> f64 {
     let (ix, tx) = split(p.x);
     let (iy, ty) = split(p.y);

@@ -253,7 +253,7 @@ pub struct Renderer {
 }
 
 enum Inner {
-    Cpu(CpuRenderer),
+    Cpu(Box<CpuRenderer>),
     Gpu(Box<GpuRenderer>),
 }
 
@@ -263,7 +263,7 @@ impl Renderer {
     /// (`PRECAST_VALIDATE=1` turns validation on).
     pub fn new(scene: &Scene, backend: Backend, ctx: Option<Arc<Context>>) -> Result<Renderer> {
         let inner = match backend {
-            Backend::Cpu => Inner::Cpu(CpuRenderer::new(&scene.volume)),
+            Backend::Cpu => Inner::Cpu(Box::new(CpuRenderer::new(&scene.volume))),
             Backend::Gpu => {
                 let ctx = match ctx {
                     Some(c) => c,

@@ -177,7 +177,7 @@ impl Transfer {
             || sh
                 .lights
                 .iter()
-                .any(|l| !unit(l.direction) || !(l.intensity.is_finite() && l.intensity >= 0.0))
+                .any(|l| !(unit(l.direction) && l.intensity.is_finite() && l.intensity >= 0.0))
         {
             return Err(
                 "shading view and light directions must be unit vectors, intensities >= 0".into(),

@@ -1,0 +1,101 @@
+//! `precast bench --quick --json` end to end, with the validation layer on:
+//! the benchmark is a shipped command, so it must run and report every row
+//! the README's tables are made of. Nothing here is a timing: times are only
+//! checked to be measured (finite and positive); what is asserted are the
+//! properties the benchmark is there to show and that do not depend on the
+//! machine's speed.
+
+use serde_json::Value;
+
+fn num(v: &Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("`{key}` is not a number in {v}"))
+}
+
+#[test]
+fn quick_benchmark_reports_every_row() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_precast"))
+        .args(["bench", "--quick", "--json"])
+        .env("PRECAST_VALIDATE", "1")
+        .env_remove("RUST_BACKTRACE")
+        .output()
+        .expect("cannot run the precast binary");
+    assert!(
+        out.status.success(),
+        "bench failed (a validation error fails it too):\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rep: Value =
+        serde_json::from_slice(&out.stdout).expect("bench --json prints one JSON object");
+    // CI installs the layer; a run without it would prove nothing here.
+    assert_eq!(
+        rep["validation_layer"], true,
+        "the validation layer was not on"
+    );
+    assert_eq!(rep["validation_errors"], 0);
+
+    // Constant-step passes: both scenes, every method, measured.
+    let passes = rep["passes"].as_array().expect("passes");
+    for scene in ["marschner", "jaw"] {
+        for method in ["rsc", "scr", "scr-plain"] {
+            let rows: Vec<_> = passes
+                .iter()
+                .filter(|p| p["scene"] == scene && p["method"] == method)
+                .collect();
+            assert!(!rows.is_empty(), "no {method} rows for {scene}");
+            for p in rows {
+                let ms = num(p, "gpu_ms");
+                assert!(ms.is_finite() && ms > 0.0, "{scene} {method}: gpu_ms {ms}");
+            }
+        }
+    }
+
+    // The adaptive method against R(SC) at equal RMS, E_b 0 / 1 / 10.
+    let adaptive = rep["adaptive"].as_array().expect("adaptive rows");
+    for scene in ["marschner", "jaw"] {
+        for eb in [0.0, 1.0, 10.0] {
+            let a = adaptive
+                .iter()
+                .find(|a| a["scene"] == scene && num(a, "eb") == eb)
+                .unwrap_or_else(|| panic!("no adaptive row for {scene} E_b {eb}"));
+            for key in ["attribute_ms", "frame_ms", "rsc_matching_ms", "speedup"] {
+                let v = num(a, key);
+                assert!(v.is_finite() && v > 0.0, "{scene} E_b {eb}: {key} = {v}");
+            }
+            // The bisection must end on an R(SC) render no worse than the
+            // adaptive image (it keeps the finer end of its bracket), else
+            // "equal RMS" would flatter R(SC).
+            let (rms, rsc_rms) = (num(a, "rms"), num(a, "rsc_matching_rms"));
+            assert!(
+                rsc_rms <= rms,
+                "{scene} E_b {eb}: R(SC) match has RMS {rsc_rms} > adaptive {rms}"
+            );
+            // The paper's claim (Sec. 5.3), independent of speed: at equal
+            // RMS the adaptive method resamples less than R(SC). Measured
+            // here 2.4x-2.9x (Marschner) and 5.4x-6.2x (jaw); 1 is the claim.
+            let ratio = num(a, "sample_ratio");
+            assert!(
+                ratio > 1.0,
+                "{scene} E_b {eb}: adaptive takes more samples than R(SC) at equal RMS ({ratio})"
+            );
+        }
+    }
+
+    // Memory per voxel (texel formats, the paper's Table 1) on the jaw:
+    // R(SC) 1 byte, plain (SC)R 2, adaptive at most 4 for 8-bit data.
+    let mem = rep["bytes_per_voxel"].as_array().expect("bytes_per_voxel");
+    let texel = |method: &str| {
+        mem.iter()
+            .find(|m| m[0] == "jaw" && m[1] == method)
+            .and_then(|m| m[3].as_f64())
+            .unwrap_or_else(|| panic!("no jaw {method} memory row"))
+    };
+    assert_eq!(texel("rsc"), 1.0);
+    assert_eq!(texel("scr-plain"), 2.0);
+    assert!(
+        texel("adaptive") <= 4.0,
+        "adaptive {} B/voxel",
+        texel("adaptive")
+    );
+}

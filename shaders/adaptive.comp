@@ -9,7 +9,7 @@
 // has no (SC)R sampling path. The image is the same as NONEMPTY_SCR = 1's; the
 // variant exists because SIMD devices that run both sides of a branch with
 // lanes masked off (llvmpipe among them) would otherwise pay for 16 texel
-// fetches of an (SC)R sample at every R(SC) sample.
+// fetches of an (SC)R cell at every run of R(SC) samples.
 #extension GL_EXT_samplerless_texture_functions : require
 #extension GL_EXT_control_flow_attributes : require
 layout(local_size_x = RAYCAST_GROUP * RAYCAST_GROUP) in;
@@ -52,15 +52,17 @@ void main() {
             cell[a] = clamp(int(floor(p0[a] + 0.5)), 0, dims[a] - 1);
             next[a] = crossing(o[a], d[a], cell[a]);
         }
-        // The walk and the sampling are one flat loop: each pass takes one
-        // subinterval sample, first stepping through as many regions as it
-        // takes to reach one with a sample left. On SIMD devices neighbouring
-        // rays cross region boundaries at different samples; nested loops
-        // (regions outside, subintervals inside) would make every lane wait,
-        // in every region, for the lane with the most subintervals there,
-        // while the flat loop costs each group only its longest ray's total.
-        // The samples and their order along each ray are those of the nested
-        // form (cpu::adaptive::march), so the image is the same.
+        // The walk and the sampling are one flat loop: each pass first steps
+        // through as many regions as it takes to reach one with a sample
+        // left, then takes that region's next samples that lie in one voxel
+        // cell (a run, reading the cell's voxels once; see sample.glsl). On
+        // SIMD devices neighbouring rays cross region boundaries at different
+        // samples; nested loops (regions outside, subintervals inside) would
+        // make every lane wait, in every region, for the lane with the most
+        // subintervals there, while a pass waits only for the longest run
+        // (a few samples). The samples and their order along each ray are
+        // those of the nested form (cpu::adaptive::march), so the image is
+        // the same.
         float t = t0, tn = t0, h = 0.0;
         uint n = 0u, i = 0u;
         bool is_scr = false, first = true, done = false;
@@ -117,19 +119,25 @@ void main() {
             if (done) {
                 break;
             }
+            // The region's next samples that fall in one voxel cell, as one
+            // run sharing the cell's voxels (sample.glsl); (SC)R reads the
+            // same cell (scr_cell and rsc_cell agree).
             vec3 p = o + d * (t + (float(i) + 0.5) * h);
+            ivec3 c = rsc_cell(p);
+            rsc_load(c);
 #if NONEMPTY_SCR
-            vec2 s;
-            if (is_scr) {
-                s = sample_scr(p);
-            } else {
-                s = sample_rsc(p);
-            }
-#else
-            vec2 s = sample_rsc(p);
+            scr_load(c);
 #endif
-            composite_subinterval(acc, s.x, s.y, h);
-            i += 1u;
+            do {
+#if NONEMPTY_SCR
+                vec2 s = is_scr ? scr_at(p, c) : rsc_at(p, c);
+#else
+                vec2 s = rsc_at(p, c);
+#endif
+                composite_subinterval(acc, s.x, s.y, h);
+                i += 1u;
+                p = o + d * (t + (float(i) + 0.5) * h);
+            } while (i < n && all(equal(rsc_cell(p), c)));
         }
     }
     imageStore(u_out, ivec2(px), vec4(acc.x, float(samples), float(scr_samples), float(segments)));

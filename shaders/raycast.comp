@@ -1,5 +1,5 @@
 #version 450
-// variants: VOLUME_BITS=8,16 RAYCAST_METHOD=0,1,3
+// variants: VOLUME_BITS=8,16 RAYCAST_METHOD=0,1,3 RAYCAST_RUNS=0,1
 // Constant-step ray casting, one invocation per pixel: R(SC) (RAYCAST_METHOD =
 // METHOD_RSC) or (SC)R (METHOD_SCR). The method is a compile-time variant, not
 // a run-time choice, because SIMD devices that run both sides of a branch
@@ -32,12 +32,20 @@ layout(set = 0, binding = 4, rgba32f) uniform writeonly image2D u_out;
 #include "sample.glsl"
 #include "sample_scr.glsl"
 
+// The method's sample in three parts (see sample.glsl): the cell a
+// sample reads, loading that cell's data, sampling inside the loaded cell.
 #if RAYCAST_METHOD == 3
-#define SAMPLE sample_scr_cell
+#define CELL_OF scr_cells_cell
+#define LOAD_CELL scr_cells_load
+#define SAMPLE_AT scr_cells_at
 #elif RAYCAST_METHOD == 1
-#define SAMPLE sample_scr
+#define CELL_OF scr_cell
+#define LOAD_CELL scr_load
+#define SAMPLE_AT scr_at
 #else
-#define SAMPLE sample_rsc
+#define CELL_OF rsc_cell
+#define LOAD_CELL rsc_load
+#define SAMPLE_AT rsc_at
 #endif
 
 // mirrors: cpu::raycast::chord_subintervals
@@ -62,9 +70,29 @@ void main() {
         float len = t1 - t0;
         n = chord_subintervals(len, P.march.x);
         float h = len / float(n);
-        for (uint i = 0u; i < n; i++) {
-            vec2 ts = SAMPLE(o + d * ((float(i) + 0.5) * h));
+        // Samples i = 0 .. n - 1 in order. RAYCAST_RUNS = 1 takes them in
+        // runs that share one cell's data (sample.glsl), reading a cell once
+        // per run; RAYCAST_RUNS = 0 reads the cell at every sample, which is
+        // cheaper when runs are about one sample long (coarse steps; see
+        // gpu::raycast::takes_runs). Either way the samples, their
+        // arithmetic and their order are the same, and so is the image.
+        uint i = 0u;
+        while (i < n) {
+            vec3 p = o + d * ((float(i) + 0.5) * h);
+            ivec3 c = CELL_OF(p);
+            LOAD_CELL(c);
+#if RAYCAST_RUNS
+            do {
+                vec2 ts = SAMPLE_AT(p, c);
+                composite_subinterval(acc, ts.x, ts.y, h);
+                i++;
+                p = o + d * ((float(i) + 0.5) * h);
+            } while (i < n && all(equal(CELL_OF(p), c)));
+#else
+            vec2 ts = SAMPLE_AT(p, c);
             composite_subinterval(acc, ts.x, ts.y, h);
+            i++;
+#endif
         }
     }
     imageStore(u_out, ivec2(px), vec4(acc.x, float(n), scr ? float(n) : 0.0, 0.0));

@@ -110,6 +110,44 @@ fn scr_gpu_matches_cpu() {
     common::assert_validation_clean(&ctx);
 }
 
+/// Runs change no pixel: constant-step (SC)R from either layout, with its
+/// samples taken in runs per cell (RAYCAST_RUNS = 1) and one at a time, at
+/// a step where the default is runs (0.25) and one where it is not (1), is
+/// the same image bit for bit (the same samples, arithmetic and order).
+/// (R(SC) and the adaptive caster always take runs; their GPU-vs-CPU tests
+/// cover them.)
+#[test]
+fn scr_runs_equal_single_samples() {
+    let ctx = common::ctx();
+    let s = common::shipped("jaw.toml");
+    let mut g = precast::gpu::GpuRenderer::new(&ctx, &s.volume).unwrap();
+    for step in [0.25, 1.0] {
+        for cells in [true, false] {
+            let o = RenderOptions {
+                width: 96,
+                height: 80,
+                scr_cells: cells,
+                ..opts(&s.render, Method::Scr, step, 0.0)
+            };
+            let mut images = Vec::new();
+            for runs in [true, false] {
+                g.runs_override = Some(runs);
+                images.push(g.render(&s.camera, &s.transfer, &o).unwrap().image);
+            }
+            let what = format!("(SC)R step {step}, cells {cells}");
+            assert!(
+                images[0].data == images[1].data,
+                "{what}: runs and single samples differ"
+            );
+            assert!(
+                images[0].data.iter().any(|&v| v > 0.0),
+                "{what}: an empty image proves nothing"
+            );
+        }
+    }
+    common::assert_validation_clean(&ctx);
+}
+
 /// Tiling changes no pixel: every method rendered at 100 x 72 in tiles of
 /// 32 and 40 pixels (partial tiles at the right and bottom, several tile
 /// origins, each tile's own block order) equals the one-dispatch image bit

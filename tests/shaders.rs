@@ -303,9 +303,10 @@ fn every_shader_is_covered() {
         stems, TESTED,
         "shader set changed: check the renderer loads each one"
     );
-    // 2 volume bit depths x (2 adaptive + 3 raycast methods + 3 attribute
-    // tau/sigma formats) + 3 RMF-support formats + 1 cell gather.
-    assert_eq!(precast::gpu::spirv::VARIANTS.len(), 20);
+    // 2 volume bit depths x (2 adaptive + 3 raycast methods x 2 sample
+    // schedules (RAYCAST_RUNS) + 3 attribute tau/sigma formats) + 3
+    // RMF-support formats + 1 cell gather.
+    assert_eq!(precast::gpu::spirv::VARIANTS.len(), 26);
 }
 
 /// Guards against SPIR-V that glslang emits but that is invalid or uses

@@ -1,22 +1,31 @@
-// R(SC) sample. Expects u_volume_tiles (see filter.glsl).
+// R(SC) samples. Expects u_volume_tiles (see filter.glsl).
 //
-// Consecutive samples along a ray mostly fall in the same voxel cell, so the
-// 4^3 neighbourhood of the last sample is kept (per invocation) and fetched
-// again only when the base voxel changes: the arithmetic is exactly that of
-// filter::reconstruct, with 64 voxel reads per cell instead of per sample.
-ivec3 g_rsc_base = ivec3(-2147483647);
+// Ray casters take samples in runs: all the consecutive samples of a ray
+// that fall in one voxel cell (one base voxel floor(p)) share the cell's 4^3
+// neighbourhood, loaded once by rsc_load at the start of the run, and each
+// is then reconstructed by rsc_at from the loaded voxels. The arithmetic of a
+// sample is exactly that of filter::reconstruct (cpu::sample_rsc); only the
+// number of voxel reads changes. Why runs rather than a per-sample "refetch
+// if the cell changed": SIMD devices that execute both sides of a branch
+// with lanes masked off (llvmpipe) pay such a refetch at every sample, while
+// the loop over a run ends for real once every lane has left its cell.
 float g_rsc_vox[64];
 
-// mirrors: cpu::sample_rsc
-vec2 sample_rsc(vec3 p) {
-    vec3 b = floor(p);
-    ivec3 ib = ivec3(b);
-    if (any(notEqual(ib, g_rsc_base))) {
-        g_rsc_base = ib;
-        load_neighbourhood(ib, g_rsc_vox);
-    }
+// The cell (base voxel) whose neighbourhood a sample at p reads.
+ivec3 rsc_cell(vec3 p) {
+    return ivec3(floor(p));
+}
+
+// Loads the 4^3 neighbourhood of cell c for rsc_at.
+void rsc_load(ivec3 c) {
+    load_neighbourhood(c, g_rsc_vox);
+}
+
+// mirrors: cpu::sample_rsc (p must lie in cell c = rsc_cell(p), the cell
+// last given to rsc_load)
+vec2 rsc_at(vec3 p, ivec3 c) {
     float f;
     vec3 g;
-    reconstruct_from(g_rsc_vox, p - b, f, g);
+    reconstruct_from(g_rsc_vox, p - vec3(c), f, g);
     return tau_sigma(f, g / P.ratio.xyz);
 }

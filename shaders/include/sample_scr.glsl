@@ -1,77 +1,99 @@
-// (SC)R samples. sample_scr expects u_tau and u_sigma (texture3D of
-// normalised voxel tau/sigma); sample_scr_cell (when SCR_CELLS is defined)
-// expects u_scr_cells, the cell-gathered R8 tau/sigma of scr_cells.comp.
+// (SC)R samples, taken in runs per cell as R(SC)'s (see sample.glsl):
+// scr_cell / scr_load / scr_at expect u_tau and u_sigma (texture3D of
+// normalised voxel tau/sigma); scr_cells_cell / scr_cells_load /
+// scr_cells_at (when SCR_CELLS is defined) expect u_scr_cells, the
+// cell-gathered R8 tau/sigma of scr_cells.comp.
 
-// mirrors: filter::linear
-vec2 linear_weights(float t) {
-    return vec2(1.0 - t, t);
+// Trilinear interpolation in polynomial form, set up once per run:
+// f(t) = z0(t) + t_z z1(t), with z0 = a + b t_x + t_y (c + e t_x) the
+// bilinear interpolation of the cell's z = 0 corners and z1 that of the
+// z-differences. The same function as filter::trilinear (its weights
+// multiplied out), in 6 multiply-adds per sample instead of 8 weights.
+// (a, b, c, e) of the bilinear interpolation of corners v00 .. v11 (v_ij at
+// x = i, y = j).
+vec4 bilinear_coefficients(float v00, float v10, float v01, float v11) {
+    return vec4(v00, v10 - v00, v01 - v00, (v11 - v10) - (v01 - v00));
+}
+
+float bilinear_poly(vec4 k, vec2 t) {
+    return k.x + t.x * k.y + t.y * (k.z + t.x * k.w);
+}
+
+// Coefficients of the cell with corners lo (z = 0) and hi (z = 1), each
+// (v00, v10, v01, v11), scaled by s: [0] for z0, [1] for z1.
+void trilinear_coefficients(vec4 lo, vec4 hi, float s, out vec4 k[2]) {
+    lo *= s;
+    hi = hi * s - lo;
+    k[0] = bilinear_coefficients(lo.x, lo.y, lo.z, lo.w);
+    k[1] = bilinear_coefficients(hi.x, hi.y, hi.z, hi.w);
+}
+
+float trilinear_poly(in vec4 k[2], vec3 t) {
+    return bilinear_poly(k[0], t.xy) + t.z * bilinear_poly(k[1], t.xy);
 }
 
 #ifndef SCR_CELLS
 
+// The run's cell in polynomial form (trilinear_coefficients): tau, sigma.
+// Loaded per run of samples in one cell, as rsc_load (sample.glsl).
+vec4 g_scr_tau[2], g_scr_sigma[2];
+
+// The cell whose 2^3 voxels a sample at p reads.
+ivec3 scr_cell(vec3 p) {
+    return ivec3(floor(p));
+}
+
+// Loads the 2^3 voxel tau/sigma of cell c (clamped to the edge) for scr_at.
+void scr_load(ivec3 c) {
+    ivec3 hi = ivec3(P.dims.xyz) - 1;
+    vec4 tau[2], sigma[2];
+    [[unroll]] for (int k = 0; k < 2; k++) {
+        [[unroll]] for (int n = 0; n < 4; n++) {
+            ivec3 v = clamp(c + ivec3(n & 1, n >> 1, k), ivec3(0), hi);
+            tau[k][n] = texelFetch(u_tau, v, 0).r;
+            sigma[k][n] = texelFetch(u_sigma, v, 0).r;
+        }
+    }
+    trilinear_coefficients(tau[0], tau[1], P.march.z, g_scr_tau);
+    trilinear_coefficients(sigma[0], sigma[1], P.march.w, g_scr_sigma);
+}
+
 // mirrors: cpu::VoxelTauSigma::sample_scr (filter::trilinear on both
-// textures, clamp to edge). Done with texelFetch and f32 weights rather
+// textures, clamp to edge). Done with texelFetch and f32 arithmetic rather
 // than the sampler's filtering, whose weight precision varies by device
 // (llvmpipe uses 8-bit fixed point), so every device matches the reference.
-// The 2^3 voxel tau/sigma of the last cell, refetched only when the cell changes.
-ivec3 g_scr_base = ivec3(-2147483647);
-vec2 g_scr_vox[8];
-
-vec2 sample_scr(vec3 p) {
-    vec3 b = floor(p);
-    vec3 t = p - b;
-    ivec3 i0 = ivec3(b);
-    if (any(notEqual(i0, g_scr_base))) {
-        g_scr_base = i0;
-        ivec3 hi = ivec3(P.dims.xyz) - 1;
-        [[unroll]] for (int k = 0; k < 2; k++) {
-            [[unroll]] for (int j = 0; j < 2; j++) {
-                [[unroll]] for (int i = 0; i < 2; i++) {
-                    ivec3 c = clamp(i0 + ivec3(i, j, k), ivec3(0), hi);
-                    g_scr_vox[i + 2 * (j + 2 * k)] = vec2(texelFetch(u_tau, c, 0).r, texelFetch(u_sigma, c, 0).r);
-                }
-            }
-        }
-    }
-    vec2 wx = linear_weights(t.x), wy = linear_weights(t.y), wz = linear_weights(t.z);
-    vec2 ts = vec2(0.0);
-    [[unroll]] for (int k = 0; k < 2; k++) {
-        [[unroll]] for (int j = 0; j < 2; j++) {
-            [[unroll]] for (int i = 0; i < 2; i++) {
-                ts += (wx[i] * wy[j] * wz[k]) * g_scr_vox[i + 2 * (j + 2 * k)];
-            }
-        }
-    }
-    return vec2(ts.x * P.march.z, ts.y * P.march.w);
+// p must lie in cell c = scr_cell(p), the cell last given to scr_load.
+vec2 scr_at(vec3 p, ivec3 c) {
+    vec3 t = p - vec3(c);
+    return vec2(trilinear_poly(g_scr_tau, t), trilinear_poly(g_scr_sigma, t));
 }
 
 #else
-// The corners of the last cell (tau at z, tau at z + 1, sigma at z, sigma at
-// z + 1; component i + 2 j is corner (i, j)), refetched only when the cell changes.
-ivec3 g_cell_base = ivec3(-2147483647);
-vec4 g_cell[4];
+// The run's cell in polynomial form (trilinear_coefficients): tau, sigma.
+// Loaded per run of samples in one cell, as rsc_load (sample.glsl).
+vec4 g_cell_tau[2], g_cell_sigma[2];
 
-// mirrors: cpu::VoxelTauSigma::sample_scr, the same trilinear interpolation
-// with clamp to edge, written as interpolation at p clamped to the voxel
-// centres (identical: past the last centre both corners of an axis clamp to
-// it), so that every sample reads one cell of u_scr_cells (one texel, layout
-// in cpu::scr_cells::gather) instead of 8 texels of each of two textures.
-vec2 sample_scr_cell(vec3 p) {
-    vec3 q = clamp(p, vec3(0.0), vec3(P.dims.xyz) - 1.0);
-    vec3 b = floor(q);
-    vec3 t = q - b;
-    ivec3 i0 = ivec3(b);
-    if (any(notEqual(i0, g_cell_base))) {
-        g_cell_base = i0;
-        uvec4 w = texelFetch(u_scr_cells, i0, 0);
-        [[unroll]] for (int k = 0; k < 4; k++) {
-            g_cell[k] = unpackUnorm4x8(w[k]);
-        }
-    }
-    vec2 wx = linear_weights(t.x), wy = linear_weights(t.y), wz = linear_weights(t.z);
-    vec4 wxy = vec4(wx.x * wy.x, wx.y * wy.x, wx.x * wy.y, wx.y * wy.y);
-    float tau = wz.x * dot(wxy, g_cell[0]) + wz.y * dot(wxy, g_cell[1]);
-    float sigma = wz.x * dot(wxy, g_cell[2]) + wz.y * dot(wxy, g_cell[3]);
-    return vec2(tau * P.march.z, sigma * P.march.w);
+// The cell a sample at p reads: interpolation is done at p clamped to the
+// voxel centres (identical to clamp-to-edge trilinear: past the last centre
+// both corners of an axis clamp to it), so every cell is a whole texel of
+// u_scr_cells (layout in cpu::scr_cells::gather).
+ivec3 scr_cells_cell(vec3 p) {
+    return ivec3(floor(clamp(p, vec3(0.0), vec3(P.dims.xyz) - 1.0)));
+}
+
+// Loads cell c's texel (one fetch instead of 8 texels of each of two textures).
+void scr_cells_load(ivec3 c) {
+    // Words: tau at z, tau at z + 1, sigma at z, sigma at z + 1; byte i + 2 j
+    // of a word is corner (i, j).
+    uvec4 w = texelFetch(u_scr_cells, c, 0);
+    trilinear_coefficients(unpackUnorm4x8(w.x), unpackUnorm4x8(w.y), P.march.z, g_cell_tau);
+    trilinear_coefficients(unpackUnorm4x8(w.z), unpackUnorm4x8(w.w), P.march.w, g_cell_sigma);
+}
+
+// mirrors: cpu::VoxelTauSigma::sample_scr (p must lie in cell c =
+// scr_cells_cell(p), the cell last given to scr_cells_load)
+vec2 scr_cells_at(vec3 p, ivec3 c) {
+    vec3 t = clamp(p, vec3(0.0), vec3(P.dims.xyz) - 1.0) - vec3(c);
+    return vec2(trilinear_poly(g_cell_tau, t), trilinear_poly(g_cell_sigma, t));
 }
 #endif

@@ -45,6 +45,21 @@ pub const MIN_TILE: u32 = 4 * RAYCAST_GROUP;
 /// shorter than the volume's diagonal.)
 pub const TILE_SAMPLES: f64 = 134_217_728.0;
 
+/// Steps below which constant-step (SC)R takes its samples in runs per
+/// voxel cell (`RAYCAST_RUNS=1`, reading a cell once per run) rather than
+/// reading the cell at every sample. A cell's chord is 2/3 voxel on average,
+/// so a run holds about 2 / (3 step) samples: 1.3 at step 0.5, 0.7 at step 1,
+/// where the run loop's own overhead outweighs the reads it saves (measured
+/// on llvmpipe: (SC)R at step 1, 7.5 ms with reads per sample, 8.9 with runs;
+/// at step 0.1 plain (SC)R 230 -> 100 ms). R(SC), whose cell read is 16
+/// fetches, and the adaptive caster take runs at every step.
+pub const RUN_STEP: f64 = 0.5;
+
+/// Whether the constant-step caster takes runs for `opts` (see [`RUN_STEP`]).
+pub fn takes_runs(opts: &RenderOptions) -> bool {
+    opts.method != Method::Scr || opts.step < RUN_STEP
+}
+
 /// An upper bound on the midpoint samples of any one ray of `opts` through
 /// `grid` (rays are clipped to the volume box, whose diagonal `diag` in
 /// ray-length units is the longest chord):

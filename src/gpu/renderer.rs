@@ -104,7 +104,12 @@ impl ShadedPipelines {
             rsc: ComputePipeline::new(
                 ctx,
                 "raycast R(SC)",
-                shader("raycast", &format!("{bits},RAYCAST_METHOD={METHOD_RSC}"))?,
+                // Runs at every step (measured no slower at step 1 and up to
+                // 3x faster at fine steps; see raycast::takes_runs).
+                shader(
+                    "raycast",
+                    &format!("{bits},RAYCAST_METHOD={METHOD_RSC},RAYCAST_RUNS=1"),
+                )?,
                 &raycast::BINDINGS[..5],
                 &spec,
             )?,
@@ -180,10 +185,10 @@ pub struct GpuRenderer {
     /// The pipelines that classify and shade, for the transfer function
     /// shape they were specialised for (built on first use).
     shaded: Option<ShadedPipelines>,
-    /// Constant-step (SC)R, which reads shaded voxels and shades nothing:
-    /// from the plain tau/sigma textures, and from the cell-gathered R8 ones.
-    scr: ComputePipeline,
-    scr_cells: ComputePipeline,
+    /// Constant-step (SC)R, which reads shaded voxels and shades nothing,
+    /// built on first use: keyed by (`RAYCAST_METHOD`: from the plain
+    /// tau/sigma textures or the cell-gathered R8 ones, `RAYCAST_RUNS`).
+    scr: Vec<((u32, bool), ComputePipeline)>,
     /// The cell gather (`scr_cells.comp`).
     cell_gather: ComputePipeline,
     support: Vec<(TexFormat, ComputePipeline)>,
@@ -207,6 +212,10 @@ pub struct GpuRenderer {
     /// to exercise tiling; clamped to `MIN_TILE ..= MAX_TILE`).
     #[doc(hidden)]
     pub tile_override: Option<u32>,
+    /// Whether constant-step (SC)R takes runs, instead of
+    /// `raycast::takes_runs`'s choice (tests set it to compare the two).
+    #[doc(hidden)]
+    pub runs_override: Option<bool>,
     ctx: Arc<Context>,
 }
 
@@ -275,22 +284,9 @@ impl GpuRenderer {
                 ComputePipeline::new(ctx, "rmf support", code, attributes::SUPPORT_BINDINGS, &[])?,
             ));
         }
-        let scr = |method: u32, name: &str| {
-            ComputePipeline::new(
-                ctx,
-                name,
-                shader(
-                    "raycast",
-                    &format!("VOLUME_BITS={},RAYCAST_METHOD={method}", volume.bits),
-                )?,
-                &raycast::BINDINGS[..5],
-                &[],
-            )
-        };
         Ok(GpuRenderer {
             shaded: None,
-            scr: scr(METHOD_SCR, "raycast (SC)R")?,
-            scr_cells: scr(METHOD_SCR_CELLS, "raycast (SC)R cells")?,
+            scr: Vec::new(),
             cell_gather: ComputePipeline::new(
                 ctx,
                 "(SC)R cell gather",
@@ -316,6 +312,7 @@ impl GpuRenderer {
             general_adaptive: false,
             attribute_slab_voxels: attributes::SLAB_VOXELS,
             tile_override: None,
+            runs_override: None,
             ctx: ctx.clone(),
         })
     }
@@ -421,6 +418,31 @@ impl GpuRenderer {
         Ok(Some(ms))
     }
 
+    /// Builds the constant-step (SC)R pipeline for `key` = (`RAYCAST_METHOD`,
+    /// `RAYCAST_RUNS`) unless built.
+    fn ensure_scr(&mut self, key: (u32, bool)) -> GpuResult<()> {
+        if self.scr.iter().any(|(k, _)| *k == key) {
+            return Ok(());
+        }
+        let (method, runs) = key;
+        let name = match (method == METHOD_SCR_CELLS, runs) {
+            (false, false) => "raycast (SC)R",
+            (false, true) => "raycast (SC)R, runs",
+            (true, false) => "raycast (SC)R cells",
+            (true, true) => "raycast (SC)R cells, runs",
+        };
+        let code = shader(
+            "raycast",
+            &format!(
+                "VOLUME_BITS={},RAYCAST_METHOD={method},RAYCAST_RUNS={}",
+                self.bits, runs as u32
+            ),
+        )?;
+        let pipeline = ComputePipeline::new(&self.ctx, name, code, &raycast::BINDINGS[..5], &[])?;
+        self.scr.push((key, pipeline));
+        Ok(())
+    }
+
     /// The cell-gathered (SC)R copy of the cached attributes, if made.
     fn cells(&self) -> Option<&Image> {
         self.cached.as_ref().and_then(|(_, t)| t.cells.as_ref())
@@ -502,6 +524,14 @@ impl GpuRenderer {
         if opts.method != Method::Scr {
             self.ensure_shaded(tf)?;
         }
+        let scr_key = (
+            if cells { METHOD_SCR_CELLS } else { METHOD_SCR },
+            self.runs_override
+                .unwrap_or_else(|| raycast::takes_runs(opts)),
+        );
+        if opts.method == Method::Scr {
+            self.ensure_scr(scr_key)?;
+        }
         let fits =
             matches!(&self.output, Some(img) if img.extent()[..2] == [opts.width, opts.height]);
         if !fits {
@@ -526,10 +556,11 @@ impl GpuRenderer {
                 }
                 _ => &self.shaded().adaptive[1],
             }
-        } else if cells {
-            &self.scr_cells
         } else if opts.method == Method::Scr {
-            &self.scr
+            match self.scr.iter().find(|(k, _)| *k == scr_key) {
+                Some((_, p)) => p,
+                None => unreachable!("ensure_scr ran"),
+            }
         } else {
             &self.shaded().rsc
         };

@@ -34,39 +34,64 @@ void note_rrl(uint rrl) {
 }
 #include "attributes.glsl"
 
+// Each invocation takes SUPPORT_RUN voxels along x and reads the 3^3
+// neighbourhoods of all of them once, as one (SUPPORT_RUN + 2) x 3 x 3
+// block: 3 (SUPPORT_RUN + 2) / SUPPORT_RUN texels per voxel and image
+// instead of 27 (SIMD devices pay every fetch of a masked branch). Results
+// are per voxel, the same whatever the grouping.
+const int SPAN = int(SUPPORT_RUN) + 2;
 void main() {
     // The pass is dispatched in z slabs; P.tile.z is the slab's first slice.
-    ivec3 v = ivec3(gl_GlobalInvocationID) + ivec3(0, 0, int(P.tile.z));
+    ivec3 v0 = ivec3(gl_GlobalInvocationID) * ivec3(int(SUPPORT_RUN), 1, 1) + ivec3(0, 0, int(P.tile.z));
     ivec3 hi = ivec3(P.dims.xyz) - 1;
-    if (any(greaterThan(v, hi))) {
+    if (any(greaterThan(v0, hi))) {
         return;
     }
-    uint a = imageLoad(u_attr, v).r;
-    if ((a & ATTR_RMF_BIT) == 0u) {
-        note_rrl(a & ATTR_RRL_MASK);
-        return;
-    }
-    float t0 = texelFetch(u_tau, v, 0).r;
-    float s0 = texelFetch(u_sigma, v, 0).r;
-    bool same = true;
-    float dmax = 0.0;
-    [[unroll]] for (int z = -1; z <= 1; z++) {
-        [[unroll]] for (int y = -1; y <= 1; y++) {
-            [[unroll]] for (int x = -1; x <= 1; x++) {
-                ivec3 c = clamp(v + ivec3(x, y, z), ivec3(0), hi);
-                same = same && texelFetch(u_tau, c, 0).r == t0 && texelFetch(u_sigma, c, 0).r == s0;
-                dmax = max(dmax, texelFetch(u_d, c, 0).r);
+    // Block (x, y, z) = voxel v0 + (x - 1, y - 1, z - 1), clamped per axis.
+    float bt[SPAN * 9], bs[SPAN * 9], bd[SPAN * 9];
+    [[unroll]] for (int z = 0; z < 3; z++) {
+        [[unroll]] for (int y = 0; y < 3; y++) {
+            [[unroll]] for (int x = 0; x < SPAN; x++) {
+                ivec3 c = clamp(v0 + ivec3(x - 1, y - 1, z - 1), ivec3(0), hi);
+                int i = x + SPAN * (y + 3 * z);
+                bt[i] = texelFetch(u_tau, c, 0).r;
+                bs[i] = texelFetch(u_sigma, c, 0).r;
+                bd[i] = texelFetch(u_d, c, 0).r;
             }
         }
     }
-    if (!same) {
-        uint rrl = rrl_from_d(dmax, P.march.y, P.image.w);
-        imageStore(u_attr, v, uvec4(pack_attribute(false, rrl)));
-        note_rrl(rrl);
-    } else {
-        note_rrl(a & ATTR_RRL_MASK);
-        if (t0 != 0.0 || s0 != 0.0) {
-            atomicAdd(u_nonempty_scr, 1u);
+    uint max_rrl = 0u, nonempty = 0u;
+    [[unroll]] for (int j = 0; j < int(SUPPORT_RUN); j++) {
+        ivec3 v = v0 + ivec3(j, 0, 0);
+        if (v.x <= hi.x) {
+            uint a = imageLoad(u_attr, v).r;
+            uint rrl = a & ATTR_RRL_MASK;
+            if ((a & ATTR_RMF_BIT) != 0u) {
+                int centre = (j + 1) + SPAN * (1 + 3 * 1);
+                float t0 = bt[centre], s0 = bs[centre];
+                bool same = true;
+                float dmax = 0.0;
+                [[unroll]] for (int z = 0; z < 3; z++) {
+                    [[unroll]] for (int y = 0; y < 3; y++) {
+                        [[unroll]] for (int x = 0; x < 3; x++) {
+                            int i = (j + x) + SPAN * (y + 3 * z);
+                            same = same && bt[i] == t0 && bs[i] == s0;
+                            dmax = max(dmax, bd[i]);
+                        }
+                    }
+                }
+                if (!same) {
+                    rrl = rrl_from_d(dmax, P.march.y, P.image.w);
+                    imageStore(u_attr, v, uvec4(pack_attribute(false, rrl)));
+                } else if (t0 != 0.0 || s0 != 0.0) {
+                    nonempty += 1u;
+                }
+            }
+            max_rrl = max(max_rrl, rrl);
         }
+    }
+    note_rrl(max_rrl);
+    if (nonempty != 0u) {
+        atomicAdd(u_nonempty_scr, nonempty);
     }
 }

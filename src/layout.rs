@@ -45,6 +45,9 @@ pub const VOLUME_TILE_X: u32 = 4;
 pub const RAYCAST_GROUP: u32 = 8;
 /// Workgroup edge of the 3D attribute dispatch.
 pub const ATTR_GROUP: u32 = 4;
+/// Voxels along x that one invocation of the RMF support dispatch handles
+/// (see shaders/rmf_support.comp).
+pub const SUPPORT_RUN: u32 = 4;
 /// Method ids in `Params::method`.
 pub const METHOD_RSC: u32 = 0;
 pub const METHOD_SCR: u32 = 1;

@@ -18,7 +18,7 @@ use crate::gpu::error::GpuResult;
 use crate::gpu::image::{record_fresh_for_storage, record_image_barrier, Image};
 use crate::gpu::pipeline::{BindingKind, ComputePipeline};
 use crate::gpu::timer::{add_ms, TimestampQueries};
-use crate::layout::ATTR_GROUP;
+use crate::layout::{ATTR_GROUP, SUPPORT_RUN};
 use crate::params::{Params, TexFormat};
 
 /// Binding layout of `attributes.comp`.
@@ -168,6 +168,8 @@ pub fn run(
 
     let groups = dims.map(|n| n.div_ceil(ATTR_GROUP));
     ctx.check_workgroups(groups)?;
+    // The support dispatch's invocations take SUPPORT_RUN voxels along x each.
+    let support_groups_x = dims[0].div_ceil(ATTR_GROUP * SUPPORT_RUN);
     if full {
         support.bind_buffer(0, params);
         support.bind_sampled_image_in_layout(1, &tau, vk::ImageLayout::GENERAL);
@@ -202,8 +204,12 @@ pub fn run(
                 crate::gpu::pipeline::record_compute_barrier(ctx, cmd);
             }
             timer.record_write(cmd, 0, vk::PipelineStageFlags::TOP_OF_PIPE);
-            let pass = if is_support { support } else { pipeline };
-            pass.record_dispatch(cmd, [groups[0], groups[1], n]);
+            let (pass, gx) = if is_support {
+                (support, support_groups_x)
+            } else {
+                (pipeline, groups[0])
+            };
+            pass.record_dispatch(cmd, [gx, groups[1], n]);
             timer.record_write(cmd, 1, vk::PipelineStageFlags::BOTTOM_OF_PIPE);
             if k == last {
                 for img in outputs {

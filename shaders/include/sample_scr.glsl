@@ -28,6 +28,7 @@ void trilinear_coefficients(vec4 lo, vec4 hi, float s, out vec4 k[2]) {
     k[1] = bilinear_coefficients(hi.x, hi.y, hi.z, hi.w);
 }
 
+// mirrors: filter::trilinear (in the polynomial form above)
 float trilinear_poly(in vec4 k[2], vec3 t) {
     return bilinear_poly(k[0], t.xy) + t.z * bilinear_poly(k[1], t.xy);
 }

@@ -130,9 +130,9 @@ void main() {
 #endif
             do {
 #if NONEMPTY_SCR
-                vec2 s = is_scr ? scr_at(p, c) : rsc_at(p, c);
+                vec2 s = is_scr ? sample_scr(p, c) : sample_rsc(p, c);
 #else
-                vec2 s = rsc_at(p, c);
+                vec2 s = sample_rsc(p, c);
 #endif
                 composite_subinterval(acc, s.x, s.y, h);
                 i += 1u;

@@ -60,7 +60,7 @@ void region_voxels(ivec3 v, out float vox[125], out float lo, out float hi) {
 
 // R(SC) at the voxel itself from its 5^3 neighbourhood: the 4^3 around it
 // in load_neighbourhood's order, at fraction 0, so the same arithmetic and
-// result as sample_rsc(vec3(v)) without reading the voxels again.
+// result as sample_rsc(vec3(v), v) without reading the voxels again.
 // mirrors: cpu::sample_rsc at the voxel (the `tau, sigma` of attribute_voxel)
 vec2 centre_sample(in float vox[125]) {
     float n[64];

@@ -37,15 +37,15 @@ layout(set = 0, binding = 4, rgba32f) uniform writeonly image2D u_out;
 #if RAYCAST_METHOD == 3
 #define CELL_OF scr_cells_cell
 #define LOAD_CELL scr_cells_load
-#define SAMPLE_AT scr_cells_at
+#define SAMPLE_AT sample_scr_cell
 #elif RAYCAST_METHOD == 1
 #define CELL_OF scr_cell
 #define LOAD_CELL scr_load
-#define SAMPLE_AT scr_at
+#define SAMPLE_AT sample_scr
 #else
 #define CELL_OF rsc_cell
 #define LOAD_CELL rsc_load
-#define SAMPLE_AT rsc_at
+#define SAMPLE_AT sample_rsc
 #endif
 
 // mirrors: cpu::raycast::chord_subintervals
@@ -74,8 +74,10 @@ void main() {
         // runs that share one cell's data (sample.glsl), reading a cell once
         // per run; RAYCAST_RUNS = 0 reads the cell at every sample, which is
         // cheaper when runs are about one sample long (coarse steps; see
-        // gpu::raycast::takes_runs). Either way the samples, their
-        // arithmetic and their order are the same, and so is the image.
+        // gpu::raycast::takes_runs, which uses it for (SC)R only: the
+        // R(SC) variant with RAYCAST_RUNS = 0 is built but not loaded).
+        // Either way the samples, their arithmetic and their order are the
+        // same, and so is the image.
         uint i = 0u;
         while (i < n) {
             vec3 p = o + d * ((float(i) + 0.5) * h);

@@ -3,7 +3,7 @@
 // Ray casters take samples in runs: all the consecutive samples of a ray
 // that fall in one voxel cell (one base voxel floor(p)) share the cell's 4^3
 // neighbourhood, loaded once by rsc_load at the start of the run, and each
-// is then reconstructed by rsc_at from the loaded voxels. The arithmetic of a
+// is then reconstructed by sample_rsc from the loaded voxels. The arithmetic of a
 // sample is exactly that of filter::reconstruct (cpu::sample_rsc); only the
 // number of voxel reads changes. Why runs rather than a per-sample "refetch
 // if the cell changed": SIMD devices that execute both sides of a branch
@@ -16,14 +16,14 @@ ivec3 rsc_cell(vec3 p) {
     return ivec3(floor(p));
 }
 
-// Loads the 4^3 neighbourhood of cell c for rsc_at.
+// Loads the 4^3 neighbourhood of cell c for sample_rsc.
 void rsc_load(ivec3 c) {
     load_neighbourhood(c, g_rsc_vox);
 }
 
 // mirrors: cpu::sample_rsc (p must lie in cell c = rsc_cell(p), the cell
 // last given to rsc_load)
-vec2 rsc_at(vec3 p, ivec3 c) {
+vec2 sample_rsc(vec3 p, ivec3 c) {
     float f;
     vec3 g;
     reconstruct_from(g_rsc_vox, p - vec3(c), f, g);

@@ -1,7 +1,7 @@
 // (SC)R samples, taken in runs per cell as R(SC)'s (see sample.glsl):
-// scr_cell / scr_load / scr_at expect u_tau and u_sigma (texture3D of
+// scr_cell / scr_load / sample_scr expect u_tau and u_sigma (texture3D of
 // normalised voxel tau/sigma); scr_cells_cell / scr_cells_load /
-// scr_cells_at (when SCR_CELLS is defined) expect u_scr_cells, the
+// sample_scr_cell (when SCR_CELLS is defined) expect u_scr_cells, the
 // cell-gathered R8 tau/sigma of scr_cells.comp.
 
 // Trilinear interpolation in polynomial form, set up once per run:
@@ -44,7 +44,7 @@ ivec3 scr_cell(vec3 p) {
     return ivec3(floor(p));
 }
 
-// Loads the 2^3 voxel tau/sigma of cell c (clamped to the edge) for scr_at.
+// Loads the 2^3 voxel tau/sigma of cell c (clamped to the edge) for sample_scr.
 void scr_load(ivec3 c) {
     ivec3 hi = ivec3(P.dims.xyz) - 1;
     vec4 tau[2], sigma[2];
@@ -64,7 +64,7 @@ void scr_load(ivec3 c) {
 // than the sampler's filtering, whose weight precision varies by device
 // (llvmpipe uses 8-bit fixed point), so every device matches the reference.
 // p must lie in cell c = scr_cell(p), the cell last given to scr_load.
-vec2 scr_at(vec3 p, ivec3 c) {
+vec2 sample_scr(vec3 p, ivec3 c) {
     vec3 t = p - vec3(c);
     return vec2(trilinear_poly(g_scr_tau, t), trilinear_poly(g_scr_sigma, t));
 }
@@ -93,7 +93,7 @@ void scr_cells_load(ivec3 c) {
 
 // mirrors: cpu::VoxelTauSigma::sample_scr (p must lie in cell c =
 // scr_cells_cell(p), the cell last given to scr_cells_load)
-vec2 scr_cells_at(vec3 p, ivec3 c) {
+vec2 sample_scr_cell(vec3 p, ivec3 c) {
     vec3 t = clamp(p, vec3(0.0), vec3(P.dims.xyz) - 1.0) - vec3(c);
     return vec2(trilinear_poly(g_cell_tau, t), trilinear_poly(g_cell_sigma, t));
 }

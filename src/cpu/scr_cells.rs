@@ -17,7 +17,8 @@
 /// their last voxels). Word k (0 or 1) holds the tau bytes of the corners at
 /// z + k and word 2 + k their sigma bytes; corner (x + i, y + j) is byte
 /// i + 2 j (bits 8 (i + 2 j) ..), so `unpackUnorm4x8` of a word gives the
-/// four corners in the order of `sample_scr_cell`'s weights.
+/// four corners in the (v00, v10, v01, v11) order `trilinear_coefficients`
+/// takes (`scr_cells_load` in sample_scr.glsl).
 pub fn gather(tau: &[u8], sigma: &[u8], dims: [u32; 3]) -> Vec<[u32; 4]> {
     let [nx, ny, nz] = dims.map(|d| d as usize);
     let at = |x: usize, y: usize, z: usize| x + nx * (y + ny * z);

@@ -102,6 +102,15 @@ pub fn slabs(dims: [u32; 3], groups: [u32; 3], slab_voxels: u64) -> Vec<(u32, u3
         .collect()
 }
 
+/// The parameter block of the slab starting at workgroup layer `z0`: `base`
+/// with the slab's first slice in `Params::tile.z`, where the slabbed
+/// shaders (`attributes.comp`, `rmf_support.comp`, `scr_cells.comp`) read it.
+pub fn slab_params(base: &Params, z0: u32) -> Params {
+    let mut p = *base;
+    p.tile = [0, 0, z0 * ATTR_GROUP, 0];
+    p
+}
+
 /// Runs the pass with the parameter block `base` (written to `params` per slab).
 #[allow(clippy::too_many_arguments)]
 pub fn run(
@@ -178,8 +187,7 @@ pub fn run(
         support.bind_sampled_image_in_layout(4, &d, vk::ImageLayout::GENERAL);
         support.bind_buffer(5, &counts);
     }
-    // One submission per slab (`slabs`); the slab's first slice travels in
-    // Params::tile.z.
+    // One submission per slab (`slabs`, `slab_params`).
     let slabs = slabs(dims, groups, slab_voxels);
     let mut steps: Vec<(bool, u32, u32)> = slabs.iter().map(|&(z, n)| (false, z, n)).collect();
     if full && !evaluate_only {
@@ -190,9 +198,7 @@ pub fn run(
     let (mut first_ms, mut support_ms) = (Some(0.0), Some(0.0));
     let last = steps.len() - 1;
     for (k, &(is_support, z0, n)) in steps.iter().enumerate() {
-        let mut p = *base;
-        p.tile = [0, 0, z0 * ATTR_GROUP, 0];
-        params.write_bytes(0, bytemuck::bytes_of(&p))?;
+        params.write_bytes(0, bytemuck::bytes_of(&slab_params(base, z0)))?;
         ctx.run_commands("attribute pass", |cmd| {
             timer.record_reset(cmd);
             if k == 0 {

@@ -246,6 +246,21 @@ mod tests {
             );
         }
         let grid = Grid::new([13, 7, 5], [1.0, 1.0, 2.0]);
+        // Corner-to-corner ray through the integration box [-1/2, n - 1/2].
+        let lo = glam::DVec3::splat(-0.5);
+        let hi = grid.dims_f() - 0.5;
+        let len = ((hi - lo) * grid.ratio()).length();
+        let dir = (hi - lo) / len;
+        // Exact Eq. (12) subintervals along it at RRL `level` everywhere.
+        let exact = |level: u32| {
+            let mut n = 0.0;
+            crate::grid::walk(lo, dir, grid.dims, 0.0, len, |_, t0, t1| {
+                let ts: f64 = t1 - t0;
+                let k = (ts.powi(3) * 2f64.powi(level as i32)).sqrt().ceil();
+                n += k.min(f64::from(MAX_SEGMENT_SUBINTERVALS));
+            });
+            n
+        };
         for bits in 1..=7u32 {
             let opts = RenderOptions {
                 method: Method::Adaptive,
@@ -253,31 +268,22 @@ mod tests {
                 ..RenderOptions::default()
             };
             let bound = worst_samples_per_ray(&grid, &opts, None);
-            let level = (1i32 << bits) - 1;
-            // Corner-to-corner ray through the integration box [-1/2, n - 1/2].
-            let lo = glam::DVec3::splat(-0.5);
-            let hi = grid.dims_f() - 0.5;
-            let len = ((hi - lo) * grid.ratio()).length();
-            let dir = (hi - lo) / len;
-            let mut exact = 0.0;
-            crate::grid::walk(lo, dir, grid.dims, 0.0, len, |_, t0, t1| {
-                let ts: f64 = t1 - t0;
-                let n = (ts.powi(3) * 2f64.powi(level)).sqrt().ceil();
-                exact += n.min(f64::from(MAX_SEGMENT_SUBINTERVALS));
-            });
-            assert!(exact <= bound, "bits {bits}: {exact} > bound {bound}");
+            let level = (1u32 << bits) - 1;
+            assert!(
+                exact(level) <= bound,
+                "bits {bits}: {} > bound {bound}",
+                exact(level)
+            );
             // Knowing the largest level present tightens the bound, which
             // still holds for every level up to it.
-            for max in 0..=level as u32 {
+            for max in 0..=level {
                 let b = worst_samples_per_ray(&grid, &opts, Some(max));
                 assert!(b <= bound);
-                let mut exact = 0.0;
-                crate::grid::walk(lo, dir, grid.dims, 0.0, len, |_, t0, t1| {
-                    let ts: f64 = t1 - t0;
-                    let n = (ts.powi(3) * 2f64.powi(max as i32)).sqrt().ceil();
-                    exact += n.min(f64::from(MAX_SEGMENT_SUBINTERVALS));
-                });
-                assert!(exact <= b, "bits {bits}, max RRL {max}: {exact} > {b}");
+                assert!(
+                    exact(max) <= b,
+                    "bits {bits}, max RRL {max}: {} > {b}",
+                    exact(max)
+                );
             }
         }
         let step = RenderOptions {

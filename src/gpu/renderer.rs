@@ -189,8 +189,8 @@ pub struct GpuRenderer {
     /// built on first use: keyed by (`RAYCAST_METHOD`: from the plain
     /// tau/sigma textures or the cell-gathered R8 ones, `RAYCAST_RUNS`).
     scr: Vec<((u32, bool), ComputePipeline)>,
-    /// The cell gather (`scr_cells.comp`).
-    cell_gather: ComputePipeline,
+    /// The cell gather (`scr_cells.comp`), built on first use.
+    cell_gather: Option<ComputePipeline>,
     support: Vec<(TexFormat, ComputePipeline)>,
     params: Buffer,
     volume: Image,
@@ -287,13 +287,7 @@ impl GpuRenderer {
         Ok(GpuRenderer {
             shaded: None,
             scr: Vec::new(),
-            cell_gather: ComputePipeline::new(
-                ctx,
-                "(SC)R cell gather",
-                shader("scr_cells", "")?,
-                scr_cells::BINDINGS,
-                &[],
-            )?,
+            cell_gather: None,
             support,
             params: Buffer::new(
                 ctx,
@@ -465,13 +459,25 @@ impl GpuRenderer {
         if self.cells().is_some() {
             return Ok(None);
         }
+        if self.cell_gather.is_none() {
+            self.cell_gather = Some(ComputePipeline::new(
+                &self.ctx,
+                "(SC)R cell gather",
+                shader("scr_cells", "")?,
+                scr_cells::BINDINGS,
+                &[],
+            )?);
+        }
+        let Some(gather) = self.cell_gather.as_ref() else {
+            unreachable!("just built")
+        };
         let params = Params::new(&self.grid, self.bits, camera, tf, opts);
         let Some((_, tex)) = self.cached.as_mut() else {
             unreachable!("attributes ensured before the cells")
         };
         let (cells, ms) = scr_cells::run(
             &self.ctx,
-            &self.cell_gather,
+            gather,
             &self.params,
             &params,
             &tex.tau,

@@ -72,8 +72,7 @@ pub fn run(
     let timer = TimestampQueries::new(ctx, "(SC)R cell gather timestamps", 2)?;
     let mut total = Some(0.0);
     for (k, &(z0, n)) in slabs.iter().enumerate() {
-        let mut p = *base;
-        p.tile = [0, 0, z0 * ATTR_GROUP, 0];
+        let p = crate::gpu::attributes::slab_params(base, z0);
         params.write_bytes(0, bytemuck::bytes_of(&p))?;
         ctx.run_commands("(SC)R cell gather", |cmd| {
             timer.record_reset(cmd);

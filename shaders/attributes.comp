@@ -1,18 +1,43 @@
 #version 450
-// variants: VOLUME_BITS=8,16 TS_FORMAT=r8,r16,r32f
-// Attribute pre-pass (Sano et al. 3-4.1), one invocation per voxel: voxel tau/sigma
-// (for (SC)R) and, when P.counts.z != 0, the RMF/RRL attribute byte and D(c)
-// (read by rmf_support.comp, the pass's second dispatch).
+// variants: VOLUME_BITS=8,16 TS_FORMAT=r8,r16,r32f ATTR_LIST=0,1
+// Attribute pre-pass (Sano et al. 3-4.1), in two dispatches of this shader:
+// - ATTR_LIST=0, one invocation per voxel: voxel tau/sigma (for (SC)R) and,
+//   when P.counts.z != 0, the attribute byte and D(c) of every region whose
+//   4^3 sub-samples are known to equal its centre's (region_is_constant);
+//   the other regions go on a work list.
+// - ATTR_LIST=1, one invocation per listed region (an indirect dispatch whose
+//   size the first dispatch counted): the 64 R(SC) sub-samples, their Haar
+//   analysis, D(c) and the attribute byte.
+// The split is a schedule, not a change of the result: every region gets
+// what cpu::attributes::attribute_voxel computes. It keeps the regions that
+// need no reconstruction off the SIMD lanes of the expensive part (llvmpipe
+// runs both sides of every `if` on a whole vector of lanes).
+// rmf_support.comp, the pass's last dispatch, reads the attributes and D(c).
 // CPU mirror: src/cpu/attributes.rs
 #extension GL_EXT_samplerless_texture_functions : require
 #extension GL_EXT_control_flow_attributes : require
+#if ATTR_LIST == 1
+layout(local_size_x = ATTR_LIST_GROUP) in;
+#else
 layout(local_size_x = ATTR_GROUP, local_size_y = ATTR_GROUP, local_size_z = ATTR_GROUP) in;
+#endif
 #include "params.glsl"
 layout(set = 0, binding = 1) uniform utexture3D u_volume_tiles;
 layout(set = 0, binding = 2, TS_FORMAT) uniform writeonly image3D u_tau_out;
 layout(set = 0, binding = 3, TS_FORMAT) uniform writeonly image3D u_sigma_out;
 layout(set = 0, binding = 4, r8ui) uniform writeonly uimage3D u_attr_out;
 layout(set = 0, binding = 5, r32f) uniform writeonly image3D u_d_out;
+// The regions that need their sub-samples reconstructed, as voxel indices
+// x + dims.x (y + dims.y (z - slab's first slice)), with the indirect
+// dispatch size of the ATTR_LIST=1 dispatch: u_list_groups counts
+// ATTR_LIST_GROUP-sized groups in rows of at most P.tile.w groups
+// (layout::ATTR_LIST_ROW unless a test shrinks it). The host zeroes the
+// header (z = 1) before each slab. Layout: gpu::attributes::WORK_LIST_HEADER.
+layout(set = 0, binding = 6, std430) buffer WorkList {
+    uint u_list_groups[3];
+    uint u_list_count;
+    uint u_list[];
+};
 #include "filter.glsl"
 #include "transfer.glsl"
 #include "sample.glsl"
@@ -77,19 +102,20 @@ vec2 centre_sample(in float vox[125]) {
     return tau_sigma(f, g / P.ratio.xyz);
 }
 
+// True when every sub-sample of the region is known to equal the centre's
+// tau/sigma without computing it: its 5^3 voxels are all equal, or no iso
+// surface is reachable from their value range (see far_from_surfaces).
+// mirrors: the `skip` case of cpu::attributes::attribute_voxel
+bool region_is_constant(float lo, float hi) {
+    return hi == lo || far_from_surfaces(lo, hi);
+}
+
 // The 4^3 R(SC) samples of the voxel region centred on voxel v, from the
 // 5^3 voxels they read (reconstruct_region: the weights of
 // filter::reconstruct at v + (sample_offset(i), sample_offset(j),
 // sample_offset(k)), applied one axis at a time).
 // mirrors: the sub-sample loop of cpu::attributes::attribute_voxel
-// Returns false without computing anything when every sub-sample is known to
-// equal the centre's tau/sigma: the 5^3 voxels are all equal, or no iso
-// surface is reachable from their value range (see far_from_surfaces).
-// mirrors: the `skip` case of cpu::attributes::attribute_voxel
-bool region_samples(in float vox[125], float lo, float hi, out float ct[64], out float cs[64]) {
-    if (hi == lo || far_from_surfaces(lo, hi)) {
-        return false;
-    }
+void region_samples(in float vox[125], out float ct[64], out float cs[64]) {
     float value[64];
     vec3 grad[64];
     reconstruct_region(vox, value, grad);
@@ -98,9 +124,17 @@ bool region_samples(in float vox[125], float lo, float hi, out float ct[64], out
         ct[n] = s.x;
         cs[n] = s.y;
     }
-    return true;
 }
 
+// Stores the attribute byte and D(c) of region v from its Haar derivative
+// estimates and whether all its coefficients vanish.
+void store_attributes(ivec3 v, vec2 centre, Derivatives dt, Derivatives ds, bool scr) {
+    float d = error_measure(centre.x, centre.y, dt, ds);
+    imageStore(u_attr_out, v, uvec4(pack_attribute(scr, rrl_from_d(d, P.march.y, P.image.w))));
+    imageStore(u_d_out, v, vec4(d));
+}
+
+#if ATTR_LIST == 0
 void main() {
     // The pass is dispatched in z slabs; P.tile.z is the slab's first slice.
     ivec3 v = ivec3(gl_GlobalInvocationID) + ivec3(0, 0, int(P.tile.z));
@@ -116,13 +150,41 @@ void main() {
     if (P.counts.z == 0u) {
         return;
     }
-    float ct[64], cs[64];
-    if (!region_samples(vox, lo, hi, ct, cs)) {
-        [[unroll]] for (int i = 0; i < 64; i++) {
-            ct[i] = centre.x;
-            cs[i] = centre.y;
+    if (region_is_constant(lo, hi)) {
+        // Every sub-sample equals the centre: all Haar coefficients are 0,
+        // so are the derivative estimates, and the region is (SC)R.
+        if (P.counts.z == 1u) {
+            Derivatives zero = Derivatives(vec3(0.0), vec3(0.0), vec3(0.0));
+            store_attributes(v, centre, zero, zero, true);
+        }
+    } else {
+        uint i = atomicAdd(u_list_count, 1u);
+        u_list[i] = uint(v.x) + P.dims.x * (uint(v.y) + P.dims.y * (uint(v.z) - P.tile.z));
+        if (i % ATTR_LIST_GROUP == 0u) {
+            // Entry i opens group g: the dispatch needs min(g + 1, row)
+            // groups per row and g / row + 1 rows.
+            uint g = i / ATTR_LIST_GROUP, row = P.tile.w;
+            atomicMax(u_list_groups[0], min(g + 1u, row));
+            atomicMax(u_list_groups[1], g / row + 1u);
         }
     }
+}
+#else
+void main() {
+    uint group = gl_WorkGroupID.x + gl_NumWorkGroups.x * gl_WorkGroupID.y;
+    uint e = group * ATTR_LIST_GROUP + gl_LocalInvocationID.x;
+    if (e >= u_list_count) {
+        return;
+    }
+    uint entry = u_list[e];
+    uint plane = P.dims.x * P.dims.y;
+    ivec3 v = ivec3(entry % P.dims.x, (entry / P.dims.x) % P.dims.y, entry / plane + P.tile.z);
+    float vox[125];
+    float lo, hi;
+    region_voxels(v, vox, lo, hi);
+    vec2 centre = centre_sample(vox);
+    float ct[64], cs[64];
+    region_samples(vox, ct, cs);
     if (P.counts.z == 2u) {
         // Timing mode (Table 2): stop after the tau/sigma evaluation, keeping
         // its result alive through a store the caller discards.
@@ -137,8 +199,7 @@ void main() {
     haar_coefficients(ct, ht);
     haar_coefficients(cs, hs);
     vec3 delta = P.ratio.xyz * 0.25;
-    float d = error_measure(centre.x, centre.y, haar_derivatives(ht, delta), haar_derivatives(hs, delta));
     bool scr = is_constant(ht, P.attr.x) && is_constant(hs, P.attr.x);
-    imageStore(u_attr_out, v, uvec4(pack_attribute(scr, rrl_from_d(d, P.march.y, P.image.w))));
-    imageStore(u_d_out, v, vec4(d));
+    store_attributes(v, centre, haar_derivatives(ht, delta), haar_derivatives(hs, delta), scr);
 }
+#endif

@@ -52,25 +52,41 @@ pub fn sample_offset(i: usize) -> f64 {
 /// The seven Haar detail coefficients of each of the eight blocks:
 /// `haar[block][code - 1]`, block = `bx + 2 (by + 2 bz)`, code = `p + 2q + 4r`
 /// (1 = d^{100}, 2 = d^{010}, 3 = d^{110}, 4 = d^{001}, 5 = d^{101},
-/// 6 = d^{011}, 7 = d^{111}).
+/// 6 = d^{011}, 7 = d^{111}): the sum over the block's 2^3 samples with the
+/// sign `haar_sign` gives per axis, over 8 (Eq. 8 in 3D).
+///
+/// Computed as the filter bank does it, one axis at a time: each pair along
+/// x becomes (sum, difference), then along y, then along z. Besides being
+/// cheaper, this is exact on a constant block (every difference is c - c or
+/// 2^k c - 2^k c), where summing the eight signed samples in turn is not:
+/// -c - c - c rounds, and for 2 in 3 random constants d^{001} came out a
+/// rounding error away from 0, which made a constant region R(SC).
 pub fn haar_coefficients(c: &[f64; 64]) -> [[f64; 7]; 8] {
     let mut out = [[0.0; 7]; 8];
     for bz in 0..2 {
         for by in 0..2 {
             for bx in 0..2 {
                 let block = bx + 2 * (by + 2 * bz);
-                for code in 1..8usize {
-                    let (p, q, r) = (code & 1, (code >> 1) & 1, (code >> 2) & 1);
-                    let mut acc = 0.0;
-                    for c2 in 0..2 {
-                        for b2 in 0..2 {
-                            for a2 in 0..2 {
-                                let s = haar_sign(p, a2) * haar_sign(q, b2) * haar_sign(r, c2);
-                                acc += s * c[sample_index(2 * bx + a2, 2 * by + b2, 2 * bz + c2)];
-                            }
-                        }
+                // s[a + 2 b + 4 c]: sample (a, b, c) of the block; after the
+                // stage of each axis, bit `axis` of the index says "difference".
+                let mut s = [0.0; 8];
+                for (k, v) in s.iter_mut().enumerate() {
+                    *v = c[sample_index(
+                        2 * bx + (k & 1),
+                        2 * by + ((k >> 1) & 1),
+                        2 * bz + (k >> 2),
+                    )];
+                }
+                for axis in 0..3 {
+                    let step = 1 << axis;
+                    for k in (0..8).filter(|k| k & step == 0) {
+                        let (lo, hi) = (s[k], s[k + step]);
+                        s[k] = lo + hi;
+                        s[k + step] = hi - lo;
                     }
-                    out[block][code - 1] = acc / 8.0;
+                }
+                for code in 1..8 {
+                    out[block][code - 1] = s[code] / 8.0;
                 }
             }
         }
@@ -79,7 +95,7 @@ pub fn haar_coefficients(c: &[f64; 64]) -> [[f64; 7]; 8] {
 }
 
 /// Filter tap sign: low-pass `+1, +1`; high-pass `-1, +1`.
-fn haar_sign(high: usize, pos: usize) -> f64 {
+pub fn haar_sign(high: usize, pos: usize) -> f64 {
     if high == 1 && pos == 0 {
         -1.0
     } else {
@@ -307,6 +323,71 @@ mod tests {
         }
         let e = haar_derivatives(&haar_coefficients(&s), [r[0] / 4.0, r[1] / 4.0, r[2] / 4.0]);
         assert!((e.first[2] - 3.0).abs() < 1e-12);
+    }
+
+    /// Eq. 8 in 3D as written: each coefficient the signed sum of its block's
+    /// eight samples, over 8, summed in sample order.
+    fn signed_sums(c: &[f64; 64]) -> [[f64; 7]; 8] {
+        let mut out = [[0.0; 7]; 8];
+        for (block, coefficients) in out.iter_mut().enumerate() {
+            let (bx, by, bz) = (block & 1, (block >> 1) & 1, block >> 2);
+            for code in 1..8 {
+                let mut acc = 0.0;
+                for k in 0..8 {
+                    let (a, b, cc) = (k & 1, (k >> 1) & 1, k >> 2);
+                    let s = haar_sign(code & 1, a)
+                        * haar_sign((code >> 1) & 1, b)
+                        * haar_sign(code >> 2, cc);
+                    acc += s * c[sample_index(2 * bx + a, 2 * by + b, 2 * bz + cc)];
+                }
+                coefficients[code - 1] = acc / 8.0;
+            }
+        }
+        out
+    }
+
+    /// The filter-bank stages compute Eq. 8's signed sums (to rounding), on
+    /// pseudo-random samples; a swapped sign or stage order fails this.
+    #[test]
+    fn haar_stages_equal_the_signed_sums() {
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..200 {
+            let mut c = [0.0; 64];
+            for v in c.iter_mut() {
+                x ^= x << 13;
+                x ^= x >> 7;
+                x ^= x << 17;
+                *v = (x >> 11) as f64 / (1u64 << 53) as f64 * 512.0 - 256.0;
+            }
+            let (a, b) = (haar_coefficients(&c), signed_sums(&c));
+            for block in 0..8 {
+                for code in 0..7 {
+                    // Sums of 8 terms of magnitude <= 256: rounding below 1e-12.
+                    assert!((a[block][code] - b[block][code]).abs() < 1e-12);
+                }
+            }
+        }
+    }
+
+    /// A constant block has all coefficients exactly 0, whatever the
+    /// constant, so the RMF's tolerance 0 finds every constant region. The
+    /// signed sums in sample order do not: -c - c - c rounds, and the check
+    /// below that they miss some of these constants keeps the test honest.
+    #[test]
+    fn haar_of_a_constant_block_is_exactly_zero() {
+        let mut missed_by_sums = 0;
+        for n in 1..2000 {
+            let v = n as f64 * 0.1273 + 1.0 / n as f64;
+            let c = [v; 64];
+            assert!(
+                haar_coefficients(&c).iter().flatten().all(|&d| d == 0.0),
+                "constant {v}"
+            );
+            if !is_constant(&signed_sums(&c), 0.0) {
+                missed_by_sums += 1;
+            }
+        }
+        assert!(missed_by_sums > 0);
     }
 
     #[test]

@@ -45,6 +45,13 @@ pub const VOLUME_TILE_X: u32 = 4;
 pub const RAYCAST_GROUP: u32 = 8;
 /// Workgroup edge of the 3D attribute dispatch.
 pub const ATTR_GROUP: u32 = 4;
+/// Invocations per workgroup of the attribute pass's work-list dispatch
+/// (shaders/attributes.comp, `ATTR_LIST=1`).
+pub const ATTR_LIST_GROUP: u32 = 64;
+/// Most workgroups per row of that indirect dispatch (`Params::tile.w`):
+/// 65535, the smallest `maxComputeWorkGroupCount[0]` (and `[1]`) Vulkan
+/// allows; longer lists take several rows.
+pub const ATTR_LIST_ROW: u32 = 65535;
 /// Voxels along x that one invocation of the RMF support dispatch handles
 /// (see shaders/rmf_support.comp).
 pub const SUPPORT_RUN: u32 = 4;

@@ -263,6 +263,15 @@ fn load_scene(path: &Path) -> Result<Scene> {
 }
 
 fn main() {
+    // Rust ignores SIGPIPE, so a print to a closed pipe (`precast attributes
+    // ... | head`) would panic; with the default action the process ends
+    // quietly, as Unix tools do.
+    #[cfg(unix)]
+    // SAFETY: first thing in main, before any other thread exists; SIG_DFL
+    // is a valid disposition for SIGPIPE and no handler is replaced.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     if let Err(e) = run(Cli::parse()) {
         eprintln!("error: {e:#}");
         std::process::exit(1);

@@ -204,7 +204,8 @@ pub struct Params {
     pub attr: [f32; 4],
     /// Ray casting: pixel origin (x, y) of the tile being dispatched, the
     /// workgroup-to-block stride and the tile's blocks per row
-    /// (`gpu::raycast::block_stride`). Attribute pass: z = first slice of the slab.
+    /// (`gpu::raycast::block_stride`). Attribute pass: z = first slice of the
+    /// slab, w = workgroups per row of its work-list dispatch.
     pub tile: [u32; 4],
     /// Per surface (value, opacity, thickness, 0).
     pub iso: [[f32; 4]; layout::MAX_ISO as usize],

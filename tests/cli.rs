@@ -618,3 +618,32 @@ fn rms_size_mismatch() {
         ],
     );
 }
+
+/// Guards against a panic when stdout is a pipe its reader has closed
+/// (`precast rms a b | head -c0`): the process ends as Unix tools do (by
+/// SIGPIPE), with nothing on stderr. Rust's runtime ignores SIGPIPE, so
+/// without `main`'s reset the print panicked with "failed printing to
+/// stdout".
+#[test]
+fn closed_stdout_is_not_a_panic() {
+    use std::process::Stdio;
+    let dir = temp_dir("closed-stdout");
+    let a = dir.join("a.png");
+    image::GrayImage::new(4, 4).save(&a).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_precast"))
+        .args([OsStr::new("rms"), a.as_os_str(), a.as_os_str()])
+        .env_remove("RUST_BACKTRACE")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("cannot run the precast binary");
+    // Close the reading end before the child gets to print.
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !stderr.contains("panicked") && stderr.trim().is_empty(),
+        "status {:?}, stderr: {stderr}",
+        out.status
+    );
+}

@@ -53,9 +53,10 @@ fn memory_budget_refuses_before_allocating() {
         "{e}"
     );
     // Room for the volume and the adaptive method's R8 textures (tau, sigma,
-    // attributes: 1 B/voxel each, f32 D(c): 4, so 1.75 MiB), not for R32F
-    // tau/sigma (13 B/voxel: 3.25 MiB).
-    ctx.limit_device_memory(5 << 19);
+    // attributes: 1 B/voxel each) with what the pass needs while it runs
+    // (f32 D(c) and the u32 work list, 4 B/voxel each): 2.75 MiB, not for
+    // R32F tau/sigma (17 B/voxel: 4.25 MiB).
+    ctx.limit_device_memory(7 << 19);
     let mut r = Renderer::new(&scene, Backend::Gpu, Some(ctx.clone())).unwrap();
     let o = small(&scene.render, Method::Adaptive);
     r.render(&scene.camera, &o).unwrap();

@@ -369,6 +369,11 @@ fn attribute_images_match_cpu() {
                 // support check must read across.
                 g.attribute_slab_voxels = 3 * 4096;
             }
+            if eb == 10.0 {
+                // Work-list rows of 3 groups (192 regions): the list takes
+                // many rows, the last one part-filled.
+                g.attribute_list_row = 3;
+            }
             let ga = g.read_attributes(&s.camera, &s.transfer, &o).unwrap();
             let ca = precast::cpu::attributes::compute(&s.volume, &s.transfer, &o, true);
             let mut rrl_diff = 0usize;

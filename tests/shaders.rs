@@ -304,9 +304,9 @@ fn every_shader_is_covered() {
         "shader set changed: check the renderer loads each one"
     );
     // 2 volume bit depths x (2 adaptive + 3 raycast methods x 2 sample
-    // schedules (RAYCAST_RUNS) + 3 attribute tau/sigma formats) + 3
-    // RMF-support formats + 1 cell gather.
-    assert_eq!(precast::gpu::spirv::VARIANTS.len(), 26);
+    // schedules (RAYCAST_RUNS) + 3 attribute tau/sigma formats x 2
+    // dispatches (ATTR_LIST)) + 3 RMF-support formats + 1 cell gather.
+    assert_eq!(precast::gpu::spirv::VARIANTS.len(), 32);
 }
 
 /// Guards against SPIR-V that glslang emits but that is invalid or uses

@@ -5,29 +5,29 @@ float sample_offset(int i) {
     return (2.0 * float(i) - 3.0) / 8.0;
 }
 
-// mirrors: attributes::haar_sign
-float haar_sign(int high, int pos) {
-    return (high == 1 && pos == 0) ? -1.0 : 1.0;
-}
-
-// mirrors: attributes::haar_coefficients  (d[block * 7 + code - 1])
+// mirrors: attributes::haar_coefficients  (d[block * 7 + code - 1]; the same
+// stages: (sum, difference) of each pair along x, then y, then z)
 void haar_coefficients(in float c[64], out float d[56]) {
     [[unroll]] for (int bz = 0; bz < 2; bz++) {
         [[unroll]] for (int by = 0; by < 2; by++) {
             [[unroll]] for (int bx = 0; bx < 2; bx++) {
                 int block = bx + 2 * (by + 2 * bz);
-                [[unroll]] for (int code = 1; code < 8; code++) {
-                    int p = code & 1, q = (code >> 1) & 1, r = (code >> 2) & 1;
-                    float acc = 0.0;
-                    [[unroll]] for (int c2 = 0; c2 < 2; c2++) {
-                        [[unroll]] for (int b2 = 0; b2 < 2; b2++) {
-                            [[unroll]] for (int a2 = 0; a2 < 2; a2++) {
-                                float s = haar_sign(p, a2) * haar_sign(q, b2) * haar_sign(r, c2);
-                                acc += s * c[(2 * bx + a2) + 4 * ((2 * by + b2) + 4 * (2 * bz + c2))];
-                            }
+                float s[8];
+                [[unroll]] for (int k = 0; k < 8; k++) {
+                    s[k] = c[(2 * bx + (k & 1)) + 4 * ((2 * by + ((k >> 1) & 1)) + 4 * (2 * bz + (k >> 2)))];
+                }
+                [[unroll]] for (int axis = 0; axis < 3; axis++) {
+                    int step = 1 << axis;
+                    [[unroll]] for (int k = 0; k < 8; k++) {
+                        if ((k & step) == 0) {
+                            float lo = s[k], hi = s[k + step];
+                            s[k] = lo + hi;
+                            s[k + step] = hi - lo;
                         }
                     }
-                    d[block * 7 + code - 1] = acc / 8.0;
+                }
+                [[unroll]] for (int code = 1; code < 8; code++) {
+                    d[block * 7 + code - 1] = s[code] / 8.0;
                 }
             }
         }

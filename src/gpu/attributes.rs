@@ -1,8 +1,15 @@
 //! The attribute pre-pass on the GPU: `shaders/attributes.comp`, one
 //! dispatch over the voxels writing the voxel tau/sigma textures and, for
-//! the adaptive method, the R8_UINT attribute texture and D(c); then
-//! `shaders/rmf_support.comp`, a second dispatch applying the RMF support
-//! condition (see `cpu::attributes::rmf_support`).
+//! the adaptive method, the R8_UINT attribute texture and D(c) of the
+//! regions known to be constant, listing the others; an indirect dispatch
+//! of the same shader (`ATTR_LIST=1`) over that work list for their 4^3
+//! reconstructions; then `shaders/rmf_support.comp`, a dispatch applying the
+//! RMF support condition (see `cpu::attributes::rmf_support`).
+//!
+//! The work list is there for SIMD devices without real branches
+//! (llvmpipe runs both sides of an `if` on every vector of lanes): in one
+//! dispatch every region paid for the 64 reconstructions, which 53 % of the
+//! jaw's regions skip.
 //!
 //! The outputs are created per run (they are small next to the volume) and
 //! left in SHADER_READ_ONLY_OPTIMAL for the ray casters.
@@ -18,7 +25,7 @@ use crate::gpu::error::GpuResult;
 use crate::gpu::image::{record_fresh_for_storage, record_image_barrier, Image};
 use crate::gpu::pipeline::{BindingKind, ComputePipeline};
 use crate::gpu::timer::{add_ms, TimestampQueries};
-use crate::layout::{ATTR_GROUP, SUPPORT_RUN};
+use crate::layout::{ATTR_GROUP, ATTR_LIST_ROW, SUPPORT_RUN};
 use crate::params::{Params, TexFormat};
 
 /// Binding layout of `attributes.comp`.
@@ -29,7 +36,15 @@ pub const BINDINGS: &[BindingKind] = &[
     BindingKind::StorageImage,  // 3 sigma out
     BindingKind::StorageImage,  // 4 attribute out
     BindingKind::StorageImage,  // 5 D(c) out
+    BindingKind::StorageBuffer, // 6 work list (header + entries)
 ];
+
+/// Bytes before the entries of the work list: the indirect dispatch size
+/// (`VkDispatchIndirectCommand`, x y z) and the entry count, all u32.
+pub const WORK_LIST_HEADER: u64 = 16;
+
+/// The header the host writes before each slab: no groups (z = 1), no entries.
+const EMPTY_WORK_LIST: [u32; 4] = [0, 0, 1, 0];
 
 /// Vulkan format of the voxel tau/sigma textures.
 pub fn tau_sigma_format(f: TexFormat) -> vk::Format {
@@ -104,18 +119,30 @@ pub fn slabs(dims: [u32; 3], groups: [u32; 3], slab_voxels: u64) -> Vec<(u32, u3
 
 /// The parameter block of the slab starting at workgroup layer `z0`: `base`
 /// with the slab's first slice in `Params::tile.z`, where the slabbed
-/// shaders (`attributes.comp`, `rmf_support.comp`, `scr_cells.comp`) read it.
+/// shaders (`attributes.comp`, `rmf_support.comp`, `scr_cells.comp`) read it;
+/// `tile.w` stays `base`'s (the attribute pass's work-list row, `list_row`).
 pub fn slab_params(base: &Params, z0: u32) -> Params {
     let mut p = *base;
-    p.tile = [0, 0, z0 * ATTR_GROUP, 0];
+    p.tile = [0, 0, z0 * ATTR_GROUP, base.tile[3]];
     p
 }
 
-/// Runs the pass with the parameter block `base` (written to `params` per slab).
+/// Workgroups per row of the work-list dispatch for a requested `row`:
+/// 1 ..= `ATTR_LIST_ROW` and within the device's `maxComputeWorkGroupCount[0]`.
+pub fn list_row(ctx: &Context, row: u32) -> u32 {
+    row.clamp(
+        1,
+        ATTR_LIST_ROW.min(ctx.limits().max_compute_work_group_count[0]),
+    )
+}
+
+/// Runs the pass with the parameter block `base` (written to `params` per
+/// slab; its `tile.w` must hold a `list_row`).
 #[allow(clippy::too_many_arguments)]
 pub fn run(
     ctx: &Arc<Context>,
     pipeline: &ComputePipeline,
+    list_pipeline: &ComputePipeline,
     support: &ComputePipeline,
     params: &Buffer,
     base: &Params,
@@ -137,8 +164,20 @@ pub fn run(
         TexFormat::R16 => 2,
         TexFormat::R32f => 4,
     };
-    // tau + sigma, and (adaptive) the R8 attributes and the f32 D(c).
-    let need = voxels * (2 * texel + if full { 1 + 4 } else { 0 });
+    let groups = dims.map(|n| n.div_ceil(ATTR_GROUP));
+    ctx.check_workgroups(groups)?;
+    let slabs = slabs(dims, groups, slab_voxels);
+    // The work list holds up to one entry per voxel of the largest slab.
+    let slab_plane = u64::from(dims[0]) * u64::from(dims[1]);
+    let list_entries = slabs
+        .iter()
+        .map(|&(z0, n)| slab_plane * u64::from((n * ATTR_GROUP).min(dims[2] - z0 * ATTR_GROUP)))
+        .max()
+        .unwrap_or(1);
+    let list_bytes = WORK_LIST_HEADER + 4 * if full { list_entries } else { 1 };
+    // tau + sigma, and (adaptive) the R8 attributes, the f32 D(c) and the
+    // work list (the last two only while the pass runs).
+    let need = voxels * (2 * texel + if full { 1 + 4 } else { 0 }) + list_bytes;
     ctx.check_memory(
         &format!(
             "attribute textures for {}x{}x{} ({format:?} tau/sigma)",
@@ -167,16 +206,31 @@ pub fn run(
         MemoryLocation::GpuToCpu,
     )?;
     counts.write_bytes(0, &[0u8; 8])?;
+    let list = Buffer::new(
+        ctx,
+        "attribute work list",
+        list_bytes,
+        vk::BufferUsageFlags::STORAGE_BUFFER
+            | vk::BufferUsageFlags::INDIRECT_BUFFER
+            | vk::BufferUsageFlags::TRANSFER_DST,
+        MemoryLocation::GpuOnly,
+    )?;
 
-    pipeline.bind_buffer(0, params);
-    pipeline.bind_sampled_image(1, volume);
-    pipeline.bind_storage_image(2, &tau);
-    pipeline.bind_storage_image(3, &sigma);
-    pipeline.bind_storage_image(4, &attr);
-    pipeline.bind_storage_image(5, &d);
-
-    let groups = dims.map(|n| n.div_ceil(ATTR_GROUP));
-    ctx.check_workgroups(groups)?;
+    // Both dispatches of attributes.comp share BINDINGS.
+    let passes: &[&ComputePipeline] = if full {
+        &[pipeline, list_pipeline]
+    } else {
+        &[pipeline]
+    };
+    for p in passes {
+        p.bind_buffer(0, params);
+        p.bind_sampled_image(1, volume);
+        p.bind_storage_image(2, &tau);
+        p.bind_storage_image(3, &sigma);
+        p.bind_storage_image(4, &attr);
+        p.bind_storage_image(5, &d);
+        p.bind_buffer(6, &list);
+    }
     // The support dispatch's invocations take SUPPORT_RUN voxels along x each.
     let support_groups_x = dims[0].div_ceil(ATTR_GROUP * SUPPORT_RUN);
     if full {
@@ -188,7 +242,6 @@ pub fn run(
         support.bind_buffer(5, &counts);
     }
     // One submission per slab (`slabs`, `slab_params`).
-    let slabs = slabs(dims, groups, slab_voxels);
     let mut steps: Vec<(bool, u32, u32)> = slabs.iter().map(|&(z, n)| (false, z, n)).collect();
     if full && !evaluate_only {
         steps.extend(slabs.iter().map(|&(z, n)| (true, z, n)));
@@ -209,13 +262,72 @@ pub fn run(
                 // earlier slabs' tau/sigma/attribute/D writes -> this dispatch's reads (RAW)
                 crate::gpu::pipeline::record_compute_barrier(ctx, cmd);
             }
+            let listing = full && !is_support;
+            if listing {
+                if k > 0 {
+                    // the previous slab's list reads -> this slab's header reset (WAR)
+                    crate::gpu::pipeline::record_memory_barrier(
+                        ctx,
+                        cmd,
+                        (
+                            vk::PipelineStageFlags::COMPUTE_SHADER
+                                | vk::PipelineStageFlags::DRAW_INDIRECT,
+                            vk::AccessFlags::SHADER_READ | vk::AccessFlags::INDIRECT_COMMAND_READ,
+                        ),
+                        (
+                            vk::PipelineStageFlags::TRANSFER,
+                            vk::AccessFlags::TRANSFER_WRITE,
+                        ),
+                    );
+                }
+                // SAFETY: cmd is recording; the list buffer is live, has
+                // TRANSFER_DST usage and holds at least the 16-byte header.
+                unsafe {
+                    ctx.device().cmd_update_buffer(
+                        cmd,
+                        list.raw(),
+                        0,
+                        bytemuck::cast_slice(&EMPTY_WORK_LIST),
+                    );
+                }
+                // header reset -> the first dispatch's atomics on it (RAW/WAW)
+                crate::gpu::pipeline::record_memory_barrier(
+                    ctx,
+                    cmd,
+                    (
+                        vk::PipelineStageFlags::TRANSFER,
+                        vk::AccessFlags::TRANSFER_WRITE,
+                    ),
+                    (
+                        vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+                    ),
+                );
+            }
             timer.record_write(cmd, 0, vk::PipelineStageFlags::TOP_OF_PIPE);
-            let (pass, gx) = if is_support {
-                (support, support_groups_x)
+            if is_support {
+                support.record_dispatch(cmd, [support_groups_x, groups[1], n]);
             } else {
-                (pipeline, groups[0])
-            };
-            pass.record_dispatch(cmd, [gx, groups[1], n]);
+                pipeline.record_dispatch(cmd, [groups[0], groups[1], n]);
+            }
+            if listing {
+                // work list and its dispatch size -> the list dispatch's indirect
+                // and shader reads (RAW)
+                crate::gpu::pipeline::record_memory_barrier(
+                    ctx,
+                    cmd,
+                    (
+                        vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::AccessFlags::SHADER_WRITE,
+                    ),
+                    (
+                        vk::PipelineStageFlags::DRAW_INDIRECT
+                            | vk::PipelineStageFlags::COMPUTE_SHADER,
+                        vk::AccessFlags::INDIRECT_COMMAND_READ | vk::AccessFlags::SHADER_READ,
+                    ),
+                );
+                list_pipeline.record_dispatch_indirect(cmd, &list, 0);
+            }
             timer.record_write(cmd, 1, vk::PipelineStageFlags::BOTTOM_OF_PIPE);
             if k == last {
                 for img in outputs {

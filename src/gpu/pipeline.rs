@@ -333,12 +333,11 @@ impl ComputePipeline {
         );
     }
 
-    /// Record bind pipeline + descriptor set + `vkCmdDispatch(groups)`.
-    /// (Check sizes first with `Context::check_workgroups` if they come from user input.)
-    pub fn record_dispatch(&self, cmd: vk::CommandBuffer, groups: [u32; 3]) {
+    /// Record bind pipeline + descriptor set.
+    fn record_bind(&self, cmd: vk::CommandBuffer) {
         let device = self.ctx.device();
-        // SAFETY: cmd is recording (caller contract); pipeline, layout and set are
-        // live objects of this device and the set matches the layout.
+        // SAFETY: cmd is recording (callers' contract); pipeline, layout and set
+        // are live objects of this device and the set matches the layout.
         unsafe {
             device.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.pipeline);
             if self.set != vk::DescriptorSet::null() {
@@ -351,8 +350,34 @@ impl ComputePipeline {
                     &[],
                 );
             }
-            device.cmd_dispatch(cmd, groups[0], groups[1], groups[2]);
         }
+    }
+
+    /// Record bind pipeline + descriptor set + `vkCmdDispatch(groups)`.
+    /// (Check sizes first with `Context::check_workgroups` if they come from user input.)
+    pub fn record_dispatch(&self, cmd: vk::CommandBuffer, groups: [u32; 3]) {
+        self.record_bind(cmd);
+        // SAFETY: cmd is recording with this pipeline and its set bound.
+        unsafe {
+            self.ctx
+                .device()
+                .cmd_dispatch(cmd, groups[0], groups[1], groups[2])
+        };
+    }
+
+    /// Record bind pipeline + descriptor set + `vkCmdDispatchIndirect` with
+    /// the group counts at `offset` of `args` (written by an earlier dispatch,
+    /// with a barrier to DRAW_INDIRECT between).
+    pub fn record_dispatch_indirect(&self, cmd: vk::CommandBuffer, args: &Buffer, offset: u64) {
+        self.record_bind(cmd);
+        // SAFETY: cmd is recording with this pipeline and its set bound; args
+        // is a live buffer with INDIRECT_BUFFER usage holding 12 bytes at the
+        // 4-aligned `offset`.
+        unsafe {
+            self.ctx
+                .device()
+                .cmd_dispatch_indirect(cmd, args.raw(), offset)
+        };
     }
 }
 

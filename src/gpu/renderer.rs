@@ -72,8 +72,10 @@ struct ShadedPipelines {
     rsc: ComputePipeline,
     /// The adaptive ray caster: `[NONEMPTY_SCR=0, NONEMPTY_SCR=1]`.
     adaptive: [ComputePipeline; 2],
-    /// One attribute pipeline per tau/sigma texture format.
+    /// One attribute pipeline per tau/sigma texture format: its first
+    /// dispatch (`ATTR_LIST=0`) and its work-list dispatch (`ATTR_LIST=1`).
     attributes: Vec<(TexFormat, ComputePipeline)>,
+    attribute_lists: Vec<(TexFormat, ComputePipeline)>,
 }
 
 impl ShadedPipelines {
@@ -83,12 +85,19 @@ impl ShadedPipelines {
         let spec = [(0, counts.0), (1, counts.1)];
         let bits = format!("VOLUME_BITS={bits}");
         let mut attributes = Vec::new();
+        let mut attribute_lists = Vec::new();
         for f in [TexFormat::R8, TexFormat::R16, TexFormat::R32f] {
-            let code = shader("attributes", &format!("{bits},TS_FORMAT={}", ts_key(f)))?;
-            attributes.push((
-                f,
-                ComputePipeline::new(ctx, "attributes", code, attributes::BINDINGS, &spec)?,
-            ));
+            for (list, name, out) in [
+                (0, "attributes", &mut attributes),
+                (1, "attributes (work list)", &mut attribute_lists),
+            ] {
+                let key = format!("{bits},TS_FORMAT={},ATTR_LIST={list}", ts_key(f));
+                let code = shader("attributes", &key)?;
+                out.push((
+                    f,
+                    ComputePipeline::new(ctx, name, code, attributes::BINDINGS, &spec)?,
+                ));
+            }
         }
         let adaptive = |key: &str, name: &str| {
             ComputePipeline::new(
@@ -118,11 +127,16 @@ impl ShadedPipelines {
                 adaptive("1", "adaptive")?,
             ],
             attributes,
+            attribute_lists,
         })
     }
 
-    fn attributes(&self, format: TexFormat) -> &ComputePipeline {
-        for_format(&self.attributes, format)
+    /// The attribute pass's (first, work-list) pipelines for `format`.
+    fn attributes(&self, format: TexFormat) -> (&ComputePipeline, &ComputePipeline) {
+        (
+            for_format(&self.attributes, format),
+            for_format(&self.attribute_lists, format),
+        )
     }
 }
 
@@ -208,6 +222,11 @@ pub struct GpuRenderer {
     /// Voxels per submission of the attribute pass (default
     /// `attributes::SLAB_VOXELS`; tests shrink it to exercise slabbing).
     pub attribute_slab_voxels: u64,
+    /// Workgroups per row of the attribute pass's work-list dispatch
+    /// (default `layout::ATTR_LIST_ROW`; tests shrink it so long lists take
+    /// several rows; clamped by `attributes::list_row`).
+    #[doc(hidden)]
+    pub attribute_list_row: u32,
     /// Ray-casting tile edge instead of `raycast::tile_edge`'s (tests set it
     /// to exercise tiling; clamped to `MIN_TILE ..= MAX_TILE`).
     #[doc(hidden)]
@@ -305,6 +324,7 @@ impl GpuRenderer {
             attribute_passes: 0,
             general_adaptive: false,
             attribute_slab_voxels: attributes::SLAB_VOXELS,
+            attribute_list_row: crate::layout::ATTR_LIST_ROW,
             tile_override: None,
             runs_override: None,
             ctx: ctx.clone(),
@@ -390,11 +410,14 @@ impl GpuRenderer {
         let params = Params::new(&self.grid, self.bits, camera, tf, opts);
         let mut params = params;
         params.counts[2] = full as u32;
+        params.tile[3] = attributes::list_row(&self.ctx, self.attribute_list_row);
         self.params.write_bytes(0, bytemuck::bytes_of(&params))?;
         self.cached = None;
+        let (first, list) = self.shaded().attributes(opts.tau_sigma_format);
         let tex = attributes::run(
             &self.ctx,
-            self.shaded().attributes(opts.tau_sigma_format),
+            first,
+            list,
             for_format(&self.support, opts.tau_sigma_format),
             &self.params,
             &params,
@@ -671,7 +694,7 @@ impl GpuRenderer {
         reps: usize,
     ) -> GpuResult<AttributeTiming> {
         self.ensure_shaded(tf)?;
-        let pipeline = self.shaded().attributes(opts.tau_sigma_format);
+        let (pipeline, list) = self.shaded().attributes(opts.tau_sigma_format);
         let support = for_format(&self.support, opts.tau_sigma_format);
         let mut eval = Vec::new();
         let mut first = Vec::new();
@@ -680,10 +703,12 @@ impl GpuRenderer {
             for mode in [2u32, 1] {
                 let mut params = Params::new(&self.grid, self.bits, camera, tf, opts);
                 params.counts[2] = mode;
+                params.tile[3] = attributes::list_row(&self.ctx, self.attribute_list_row);
                 self.params.write_bytes(0, bytemuck::bytes_of(&params))?;
                 let t = attributes::run(
                     &self.ctx,
                     pipeline,
+                    list,
                     support,
                     &self.params,
                     &params,

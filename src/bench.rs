@@ -321,8 +321,16 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
         for eb in [0.0, 1.0, 10.0] {
             let o = opt(Method::Adaptive, base.step, eb);
             let mut fresh = GpuRenderer::new(&ctx, &sc.volume)?;
-            let first = fresh.render(&sc.camera, &sc.transfer, &o)?;
-            let attribute_ms = first.stats.attribute_ms.unwrap_or(f64::NAN);
+            fresh.render(&sc.camera, &sc.transfer, &o)?;
+            // The attribute pass of a render runs once, with whatever the
+            // device does on a pipeline's first use (llvmpipe compiles
+            // then); time it like a frame instead: the median of `reps`
+            // runs of all its dispatches.
+            let parts = fresh.time_attribute_parts(&sc.camera, &sc.transfer, &o, reps)?;
+            let attribute_ms = match (parts.evaluation_ms, parts.wavelet_ms, parts.support_ms) {
+                (Some(e), Some(w), Some(s)) => e + w + s,
+                _ => f64::NAN,
+            };
             let (out, ms) = timed(&mut fresh, &sc, &o, reps)?;
             let e = rms(&out.image);
             // R(SC) step with the same RMS: bracket on the measured curve,

@@ -38,6 +38,16 @@ layout(set = 0, binding = 6, std430) buffer WorkList {
     uint u_list_count;
     uint u_list[];
 };
+
+// The work-list entry of voxel v of the slab starting at slice P.tile.z.
+uint list_entry(ivec3 v) {
+    return uint(v.x) + P.dims.x * (uint(v.y) + P.dims.y * (uint(v.z) - P.tile.z));
+}
+
+// The voxel of work-list entry e (inverse of list_entry).
+ivec3 list_voxel(uint e) {
+    return ivec3(e % P.dims.x, (e / P.dims.x) % P.dims.y, e / (P.dims.x * P.dims.y) + P.tile.z);
+}
 #include "filter.glsl"
 #include "transfer.glsl"
 #include "sample.glsl"
@@ -159,7 +169,7 @@ void main() {
         }
     } else {
         uint i = atomicAdd(u_list_count, 1u);
-        u_list[i] = uint(v.x) + P.dims.x * (uint(v.y) + P.dims.y * (uint(v.z) - P.tile.z));
+        u_list[i] = list_entry(v);
         if (i % ATTR_LIST_GROUP == 0u) {
             // Entry i opens group g: the dispatch needs min(g + 1, row)
             // groups per row and g / row + 1 rows.
@@ -176,12 +186,11 @@ void main() {
     if (e >= u_list_count) {
         return;
     }
-    uint entry = u_list[e];
-    uint plane = P.dims.x * P.dims.y;
-    ivec3 v = ivec3(entry % P.dims.x, (entry / P.dims.x) % P.dims.y, entry / plane + P.tile.z);
+    ivec3 v = list_voxel(u_list[e]);
     float vox[125];
     float lo, hi;
     region_voxels(v, vox, lo, hi);
+    // Again, in f32: the first dispatch stored it quantised to the texture.
     vec2 centre = centre_sample(vox);
     float ct[64], cs[64];
     region_samples(vox, ct, cs);

@@ -326,11 +326,10 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
             // device does on a pipeline's first use (llvmpipe compiles
             // then); time it like a frame instead: the median of `reps`
             // runs of all its dispatches.
-            let parts = fresh.time_attribute_parts(&sc.camera, &sc.transfer, &o, reps)?;
-            let attribute_ms = match (parts.evaluation_ms, parts.wavelet_ms, parts.support_ms) {
-                (Some(e), Some(w), Some(s)) => e + w + s,
-                _ => f64::NAN,
-            };
+            let attribute_ms = fresh
+                .time_attribute_parts(&sc.camera, &sc.transfer, &o, reps)?
+                .total_ms()
+                .unwrap_or(f64::NAN);
             let (out, ms) = timed(&mut fresh, &sc, &o, reps)?;
             let e = rms(&out.image);
             // R(SC) step with the same RMS: bracket on the measured curve,

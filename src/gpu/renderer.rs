@@ -49,8 +49,15 @@ pub struct AttributeTiming {
     pub evaluation_ms: Option<f64>,
     /// Haar coefficients, derivative estimates, D(c), RMF and RRL.
     pub wavelet_ms: Option<f64>,
-    /// The RMF support check (second dispatch).
+    /// The RMF support check (last dispatch).
     pub support_ms: Option<f64>,
+}
+
+impl AttributeTiming {
+    /// The whole pass: the full first dispatches and the support check.
+    pub fn total_ms(&self) -> Option<f64> {
+        Some(self.evaluation_ms? + self.wavelet_ms? + self.support_ms?)
+    }
 }
 
 /// Attribute images read back for inspection (`precast attributes`, tests).
@@ -407,10 +414,7 @@ impl GpuRenderer {
             }
         }
         self.ensure_shaded(tf)?;
-        let params = Params::new(&self.grid, self.bits, camera, tf, opts);
-        let mut params = params;
-        params.counts[2] = full as u32;
-        params.tile[3] = attributes::list_row(&self.ctx, self.attribute_list_row);
+        let params = self.attribute_params(camera, tf, opts, full as u32);
         self.params.write_bytes(0, bytemuck::bytes_of(&params))?;
         self.cached = None;
         let (first, list) = self.shaded().attributes(opts.tau_sigma_format);
@@ -433,6 +437,22 @@ impl GpuRenderer {
         let ms = tex.gpu_ms;
         self.cached = Some((Self::key(tf, opts, full, with_d), tex));
         Ok(Some(ms))
+    }
+
+    /// The attribute pass's parameter block: `Params::counts.z` = `mode`
+    /// (0 tau/sigma only, 1 full, 2 stop after the evaluation) and the
+    /// work-list row in `tile.w` (`attributes::run` adds each slab's `tile.z`).
+    fn attribute_params(
+        &self,
+        camera: &Camera,
+        tf: &Transfer,
+        opts: &RenderOptions,
+        mode: u32,
+    ) -> Params {
+        let mut params = Params::new(&self.grid, self.bits, camera, tf, opts);
+        params.counts[2] = mode;
+        params.tile[3] = attributes::list_row(&self.ctx, self.attribute_list_row);
+        params
     }
 
     /// Builds the constant-step (SC)R pipeline for `key` = (`RAYCAST_METHOD`,
@@ -701,9 +721,7 @@ impl GpuRenderer {
         let mut second = Vec::new();
         for _ in 0..reps.max(1) {
             for mode in [2u32, 1] {
-                let mut params = Params::new(&self.grid, self.bits, camera, tf, opts);
-                params.counts[2] = mode;
-                params.tile[3] = attributes::list_row(&self.ctx, self.attribute_list_row);
+                let params = self.attribute_params(camera, tf, opts, mode);
                 self.params.write_bytes(0, bytemuck::bytes_of(&params))?;
                 let t = attributes::run(
                     &self.ctx,

@@ -3,9 +3,9 @@
 //!
 //! Bad inputs are written to a fresh folder under `std::env::temp_dir()`;
 //! every error test checks both the variant and that the message names the
-//! file and the problem. The jaw-regeneration test needs the source CT in
-//! `../shared/data` beside the crate and fails (rather than skipping) when it
-//! is missing, so a broken checkout cannot pass silently.
+//! file and the problem. The shipped data is checked against the checksums
+//! recorded beside it (`scenes/data/SHA256SUMS`) and the jaw is regenerated
+//! from the shipped full CT; no test reads outside the repository.
 
 mod common;
 use common::files::{assert_format, assert_io, data_dir, pattern, temp_dir};
@@ -908,27 +908,58 @@ fn shipped_jaw_matches_regeneration() {
     assert!((0..32).any(|y| (0..64).any(|x| jaw.get(x, y, 89 - 29) >= 84.0)));
 }
 
+/// The sha256 the source CT's provenance records for the joined VTK
+/// `headsq/quarter` slices (pyvista/vtk-data at 126ee906; see
+/// scenes/data/README.md). Written here, not read from the data folder, so a
+/// swapped data file cannot vouch for itself.
+const SOURCE_CT_SHA256: &str = "74011a3339b1a56ca85c8c6920a46c0f80bddcc660bd9f78512888e06c496ce3";
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// Every shipped data file has the checksum recorded beside it
+/// (`scenes/data/SHA256SUMS`, `sha256sum -c` format, also the README's
+/// table), nothing unrecorded ships, and the full CT is the recorded source
+/// byte for byte; `shipped_jaw_matches_regeneration` then derives the jaw
+/// from that copy. Nothing outside the repository is read.
 #[test]
-fn jaw_regenerates_from_shared_source() {
-    let shared = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
-    let src = shared.join("headsq_64x64x93_u16le.mhd");
-    assert!(
-        src.is_file(),
-        "source CT {} is missing: this test needs the shared data folder \
-         (../shared/data beside the crate) to check that scenes/data/jaw_64x64x64_u8 \
-         is reproducible",
-        src.display()
-    );
-    let full = mhd::read(&src).unwrap();
-    let shipped_full = mhd::read(&data_dir().join("headsq_64x64x93_u16le.mhd")).unwrap();
-    assert_eq!(
-        full, shipped_full,
-        "scenes/data copy differs from the source"
-    );
-    let jaw = mhd::read(&data_dir().join("jaw_64x64x64_u8.mhd")).unwrap();
-    assert_eq!(jaw_from_headsq(&full).unwrap(), jaw);
+fn shipped_data_matches_recorded_checksums() {
+    let sums = std::fs::read_to_string(data_dir().join("SHA256SUMS")).unwrap();
+    let readme = std::fs::read_to_string(data_dir().join("README.md")).unwrap();
+    let mut listed = Vec::new();
+    for line in sums.lines().filter(|l| !l.trim().is_empty()) {
+        let (sum, name) = line.split_once("  ").expect("`SUM  NAME` lines");
+        let bytes = std::fs::read(data_dir().join(name)).unwrap();
+        assert_eq!(sha256_hex(&bytes), sum, "{name} differs from SHA256SUMS");
+        assert!(
+            readme.contains(&format!("| `{name}` |")) && readme.contains(&format!("`{sum}`")),
+            "scenes/data/README.md does not record {name} with sha256 {sum}"
+        );
+        listed.push(name.to_string());
+    }
+    for entry in std::fs::read_dir(data_dir()).unwrap() {
+        let name = entry.unwrap().file_name().to_string_lossy().to_string();
+        assert!(
+            ["README.md", "SHA256SUMS"].contains(&name.as_str()) || listed.contains(&name),
+            "scenes/data/{name} ships without a recorded checksum"
+        );
+    }
+    let raw = std::fs::read(data_dir().join("headsq_64x64x93_u16le.raw")).unwrap();
+    assert_eq!(sha256_hex(&raw), SOURCE_CT_SHA256, "the full CT is not the recorded source");
+    // The checksum is not vacuous: one flipped bit changes it.
+    let mut flipped = raw.clone();
+    flipped[1000] ^= 1;
+    assert_ne!(sha256_hex(&flipped), SOURCE_CT_SHA256);
+    let full = mhd::read(&data_dir().join("headsq_64x64x93_u16le.mhd")).unwrap();
     assert_invalid(
         jaw_from_headsq(&constant([64, 64, 64], 16, 0).unwrap()).unwrap_err(),
         "64x64x93",
     );
+    let jaw = mhd::read(&data_dir().join("jaw_64x64x64_u8.mhd")).unwrap();
+    assert_eq!(jaw_from_headsq(&full).unwrap(), jaw);
 }

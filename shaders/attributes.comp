@@ -125,14 +125,12 @@ bool region_is_constant(float lo, float hi) {
 // filter::reconstruct at v + (sample_offset(i), sample_offset(j),
 // sample_offset(k)), applied one axis at a time).
 // mirrors: the sub-sample loop of cpu::attributes::attribute_voxel
-void region_samples(in float vox[125], out float ct[64], out float cs[64]) {
+void region_samples(in float vox[125], out vec2 c[64]) {
     float value[64];
     vec3 grad[64];
     reconstruct_region(vox, value, grad);
     [[unroll]] for (int n = 0; n < 64; n++) {
-        vec2 s = tau_sigma(value[n], grad[n] / P.ratio.xyz);
-        ct[n] = s.x;
-        cs[n] = s.y;
+        c[n] = tau_sigma(value[n], grad[n] / P.ratio.xyz);
     }
 }
 
@@ -192,23 +190,24 @@ void main() {
     region_voxels(v, vox, lo, hi);
     // Again, in f32: the first dispatch stored it quantised to the texture.
     vec2 centre = centre_sample(vox);
-    float ct[64], cs[64];
-    region_samples(vox, ct, cs);
+    vec2 c[64];
+    region_samples(vox, c);
     if (P.counts.z == 2u) {
         // Timing mode (Table 2): stop after the tau/sigma evaluation, keeping
         // its result alive through a store the caller discards.
         float sum = 0.0;
         for (int i = 0; i < 64; i++) {
-            sum += ct[i] + cs[i];
+            sum += c[i].x + c[i].y;
         }
         imageStore(u_d_out, v, vec4(sum));
         return;
     }
-    float ht[56], hs[56];
-    haar_coefficients(ct, ht);
-    haar_coefficients(cs, hs);
+    vec2 h[56];
+    haar_coefficients(c, h);
     vec3 delta = P.ratio.xyz * 0.25;
-    bool scr = is_constant(ht, P.attr.x) && is_constant(hs, P.attr.x);
-    store_attributes(v, centre, haar_derivatives(ht, delta), haar_derivatives(hs, delta), scr);
+    bool scr = is_constant(h, P.attr.x);
+    Derivatives dt, ds;
+    haar_derivatives(h, delta, dt, ds);
+    store_attributes(v, centre, dt, ds, scr);
 }
 #endif

@@ -215,6 +215,54 @@ pub fn unpack(a: u8) -> (bool, u32) {
     (a & ATTR_RMF_BIT != 0, a & ATTR_RRL_MASK)
 }
 
+/// What a set of attributes is computed from. Both renderers cache their
+/// attributes under the key they were made for and reuse them for a render
+/// whose key they [`serve`](AttributeKey::serves): this is the one rule for
+/// when cached attributes are stale. Neither the camera nor the image size
+/// is in it, so a walk-through reuses them, as the paper intends.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AttributeKey {
+    pub transfer: crate::transfer::Transfer,
+    pub format: crate::params::TexFormat,
+    /// What the RMF and RRL depend on (E_b, RRL bits and RMF tolerance, the
+    /// floats as bit patterns) when they were computed; `None`: the voxel
+    /// tau/sigma alone, which is all (SC)R reads.
+    pub adaptive: Option<(u64, u32, u64)>,
+}
+
+impl AttributeKey {
+    /// The attributes a render with `opts` reads.
+    pub fn for_render(
+        tf: &crate::transfer::Transfer,
+        opts: &crate::params::RenderOptions,
+    ) -> AttributeKey {
+        let full = opts.method == crate::params::Method::Adaptive;
+        let mut key = AttributeKey::full(tf, opts);
+        if !full {
+            key.adaptive = None;
+        }
+        key
+    }
+
+    /// The whole set (tau/sigma, RMF and RRL) for `opts`'s adaptive parameters.
+    pub fn full(tf: &crate::transfer::Transfer, opts: &crate::params::RenderOptions) -> AttributeKey {
+        AttributeKey {
+            transfer: tf.clone(),
+            format: opts.tau_sigma_format,
+            adaptive: Some((opts.eb.to_bits(), opts.bits, opts.rmf_tolerance.to_bits())),
+        }
+    }
+
+    /// Whether attributes made for `self` serve a render that needs `need`:
+    /// the same transfer function and format, and for an adaptive render
+    /// the same adaptive parameters (a full set also serves (SC)R).
+    pub fn serves(&self, need: &AttributeKey) -> bool {
+        self.transfer == need.transfer
+            && self.format == need.format
+            && (need.adaptive.is_none() || self.adaptive == need.adaptive)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -27,6 +27,7 @@ pub mod picture;
 pub mod plot;
 pub mod render;
 pub mod scene;
+pub mod stats;
 pub mod transfer;
 pub mod viewer;
 pub mod volume;

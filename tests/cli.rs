@@ -441,6 +441,7 @@ fn volume_exceeds_device_3d_limit() {
         device: None,
         validation: false,
         window: None,
+        ..Default::default()
     })
     .expect("a Vulkan device (lavapipe) is needed for this test");
     let limit = ctx.limits().max_image_dimension3_d;

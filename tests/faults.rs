@@ -22,6 +22,7 @@ fn own_context() -> Arc<Context> {
         device: None,
         validation: true,
         window: None,
+        ..Default::default()
     })
     .expect("no Vulkan device with validation (is lavapipe installed?)")
 }

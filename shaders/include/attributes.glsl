@@ -7,29 +7,22 @@ float sample_offset(int i) {
 
 // mirrors: attributes::haar_coefficients  (d[block * 7 + code - 1]; the same
 // stages: (sum, difference) of each pair along x, then y, then z)
-void haar_coefficients(in float c[64], out float d[56]) {
-    [[unroll]] for (int bz = 0; bz < 2; bz++) {
-        [[unroll]] for (int by = 0; by < 2; by++) {
-            [[unroll]] for (int bx = 0; bx < 2; bx++) {
-                int block = bx + 2 * (by + 2 * bz);
-                float s[8];
-                [[unroll]] for (int k = 0; k < 8; k++) {
-                    s[k] = c[(2 * bx + (k & 1)) + 4 * ((2 * by + ((k >> 1) & 1)) + 4 * (2 * bz + (k >> 2)))];
-                }
-                [[unroll]] for (int axis = 0; axis < 3; axis++) {
-                    int step = 1 << axis;
-                    [[unroll]] for (int k = 0; k < 8; k++) {
-                        if ((k & step) == 0) {
-                            float lo = s[k], hi = s[k + step];
-                            s[k] = lo + hi;
-                            s[k + step] = hi - lo;
-                        }
-                    }
-                }
-                [[unroll]] for (int code = 1; code < 8; code++) {
-                    d[block * 7 + code - 1] = s[code] / 8.0;
-                }
-            }
+void haar_coefficients(in vec2 c[64], out vec2 d[56]) {
+    [[unroll]] for (int block = 0; block < 8; block++) {
+        int bx = block & 1, by = (block >> 1) & 1, bz = block >> 2;
+        vec2 s[8];
+        [[unroll]] for (int k = 0; k < 8; k++) {
+            s[k] = c[(2 * bx + (k & 1)) + 4 * ((2 * by + ((k >> 1) & 1)) + 4 * (2 * bz + (k >> 2)))];
+        }
+        [[unroll]] for (int q = 0; q < 12; q++) {
+            int axis = q >> 2, p = q & 3, step = 1 << axis;
+            int k = ((p >> axis) << (axis + 1)) | (p & (step - 1));
+            vec2 lo = s[k], hi = s[k + step];
+            s[k] = lo + hi;
+            s[k + step] = hi - lo;
+        }
+        [[unroll]] for (int code = 1; code < 8; code++) {
+            d[block * 7 + code - 1] = s[code] / 8.0;
         }
     }
 }
@@ -42,40 +35,40 @@ struct Derivatives {
 };
 
 // mirrors: attributes::haar_derivatives
-Derivatives haar_derivatives(in float d[56], vec3 delta) {
-    Derivatives out_d;
+void haar_derivatives(in vec2 d[56], vec3 delta, out Derivatives dt, out Derivatives ds) {
     [[unroll]] for (int a = 0; a < 3; a++) {
         int code = 1 << a;
-        float sum = 0.0, diff = 0.0;
+        vec2 sum = vec2(0.0), diff = vec2(0.0);
         [[unroll]] for (int block = 0; block < 8; block++) {
-            float v = d[block * 7 + code - 1];
+            vec2 v = d[block * 7 + code - 1];
             sum += v;
             diff += ((block >> a) & 1) == 1 ? v : -v;
         }
-        out_d.first[a] = sum / (4.0 * delta[a]);
-        out_d.second[a] = diff / (4.0 * delta[a] * delta[a]);
+        vec2 first = sum / (4.0 * delta[a]);
+        vec2 second = diff / (4.0 * delta[a] * delta[a]);
+        dt.first[a] = first.x; ds.first[a] = first.y;
+        dt.second[a] = second.x; ds.second[a] = second.y;
     }
     ivec2 pairs[3] = ivec2[3](ivec2(0, 1), ivec2(1, 2), ivec2(2, 0));
     [[unroll]] for (int m = 0; m < 3; m++) {
         int a = pairs[m].x, b = pairs[m].y;
         int code = (1 << a) | (1 << b);
-        float sum = 0.0;
+        vec2 sum = vec2(0.0);
         [[unroll]] for (int block = 0; block < 8; block++) {
             sum += d[block * 7 + code - 1];
         }
-        out_d.mixed[m] = sum / (2.0 * delta[a] * delta[b]);
+        vec2 mixed = sum / (2.0 * delta[a] * delta[b]);
+        dt.mixed[m] = mixed.x; ds.mixed[m] = mixed.y;
     }
-    return out_d;
 }
 
 // mirrors: attributes::is_constant
-bool is_constant(in float d[56], float tolerance) {
+bool is_constant(in vec2 d[56], float tolerance) {
+    uint big = 0u;
     [[unroll]] for (int i = 0; i < 56; i++) {
-        if (abs(d[i]) > tolerance) {
-            return false;
-        }
+        big += any(greaterThan(abs(d[i]), vec2(tolerance))) ? 1u : 0u;
     }
-    return true;
+    return big == 0u;
 }
 
 float abs_sum(vec3 v) {

@@ -106,62 +106,60 @@ const float REGION_T[4] = float[4](0.625, 0.875, 0.125, 0.375);
 // mirrors: filter::reconstruct_region (the 4^3 sub-samples of a voxel region
 // from its 5^3 voxels, one axis at a time; sample i + 4 (j + 4 k))
 void reconstruct_region(in float vox[125], out float value[64], out vec3 grad[64]) {
+    // Weights of tap a for the four sub-samples at once (lane i = sample i).
     vec4 w[4], dw[4];
-    [[unroll]] for (int i = 0; i < 4; i++) {
-        w[i] = catmull_rom(REGION_T[i]);
-        dw[i] = c1_2ef(REGION_T[i]);
+    [[unroll]] for (int a = 0; a < 4; a++) {
+        w[a] = vec4(catmull_rom(REGION_T[0])[a], catmull_rom(REGION_T[1])[a],
+                    catmull_rom(REGION_T[2])[a], catmull_rom(REGION_T[3])[a]);
+        dw[a] = vec4(c1_2ef(REGION_T[0])[a], c1_2ef(REGION_T[1])[a],
+                     c1_2ef(REGION_T[2])[a], c1_2ef(REGION_T[3])[a]);
     }
-    // Along x: per sample i and row (y, z), value and derivative sums.
-    float xv[100], xd[100];
-    [[unroll]] for (int i = 0; i < 4; i++) {
-        int b = i >= 2 ? 1 : 0;
-        [[unroll]] for (int row = 0; row < 25; row++) {
-            float sv = 0.0, sd = 0.0;
-            [[unroll]] for (int a = 0; a < 4; a++) {
-                float v = vox[b + a + 5 * row];
-                sv += w[i][a] * v;
-                sd += dw[i][a] * v;
-            }
-            xv[25 * i + row] = sv;
-            xd[25 * i + row] = sd;
+    // Along x: per row (y, z), value and derivative sums of the four
+    // samples (their first taps at column 0, 0, 1, 1).
+    vec4 xv[25], xd[25];
+    [[unroll]] for (int row = 0; row < 25; row++) {
+        vec4 sv = vec4(0.0), sd = vec4(0.0);
+        [[unroll]] for (int a = 0; a < 4; a++) {
+            float v0 = vox[a + 5 * row], v1 = vox[1 + a + 5 * row];
+            vec4 v = vec4(v0, v0, v1, v1);
+            sv += w[a] * v;
+            sd += dw[a] * v;
         }
+        xv[row] = sv;
+        xd[row] = sd;
     }
-    // Along y: per (i, j) and slice z: value, d/dy, d/dx.
-    float yv[80], yy[80], yx[80];
-    [[unroll]] for (int i = 0; i < 4; i++) {
-        [[unroll]] for (int j = 0; j < 4; j++) {
-            int b = j >= 2 ? 1 : 0;
-            [[unroll]] for (int z = 0; z < 5; z++) {
-                float sv = 0.0, sy = 0.0, sx = 0.0;
-                [[unroll]] for (int c = 0; c < 4; c++) {
-                    int row = 25 * i + b + c + 5 * z;
-                    sv += w[j][c] * xv[row];
-                    sy += dw[j][c] * xv[row];
-                    sx += w[j][c] * xd[row];
-                }
-                int o = 5 * (i + 4 * j) + z;
-                yv[o] = sv;
-                yy[o] = sy;
-                yx[o] = sx;
+    // Along y: per (j, z), value, d/dy and d/dx of the four x samples.
+    vec4 yv[20], yy[20], yx[20];
+    [[unroll]] for (int j = 0; j < 4; j++) {
+        int b = j >= 2 ? 1 : 0;
+        [[unroll]] for (int z = 0; z < 5; z++) {
+            vec4 sv = vec4(0.0), sy = vec4(0.0), sx = vec4(0.0);
+            [[unroll]] for (int c = 0; c < 4; c++) {
+                int row = b + c + 5 * z;
+                sv += w[c][j] * xv[row];
+                sy += dw[c][j] * xv[row];
+                sx += w[c][j] * xd[row];
             }
+            yv[5 * j + z] = sv;
+            yy[5 * j + z] = sy;
+            yx[5 * j + z] = sx;
         }
     }
     // Along z.
     [[unroll]] for (int k = 0; k < 4; k++) {
         int b = k >= 2 ? 1 : 0;
         [[unroll]] for (int j = 0; j < 4; j++) {
+            vec4 f = vec4(0.0), gx = vec4(0.0), gy = vec4(0.0), gz = vec4(0.0);
+            [[unroll]] for (int c = 0; c < 4; c++) {
+                int o = 5 * j + b + c;
+                f += w[c][k] * yv[o];
+                gx += w[c][k] * yx[o];
+                gy += w[c][k] * yy[o];
+                gz += dw[c][k] * yv[o];
+            }
             [[unroll]] for (int i = 0; i < 4; i++) {
-                float f = 0.0;
-                vec3 g = vec3(0.0);
-                [[unroll]] for (int c = 0; c < 4; c++) {
-                    int o = 5 * (i + 4 * j) + b + c;
-                    f += w[k][c] * yv[o];
-                    g.x += w[k][c] * yx[o];
-                    g.y += w[k][c] * yy[o];
-                    g.z += dw[k][c] * yv[o];
-                }
-                value[i + 4 * (j + 4 * k)] = f;
-                grad[i + 4 * (j + 4 * k)] = g;
+                value[i + 4 * (j + 4 * k)] = f[i];
+                grad[i + 4 * (j + 4 * k)] = vec3(gx[i], gy[i], gz[i]);
             }
         }
     }

@@ -8,6 +8,7 @@
 pub mod adaptive;
 pub mod attributes;
 pub mod raycast;
+pub mod renderer;
 pub mod scr_cells;
 
 use glam::DVec3;

@@ -136,24 +136,72 @@ pub fn list_row(ctx: &Context, row: u32) -> u32 {
     )
 }
 
-/// Runs the pass with the parameter block `base` (written to `params` per
-/// slab; its `tile.w` must hold a `list_row`).
-#[allow(clippy::too_many_arguments)]
-pub fn run(
-    ctx: &Arc<Context>,
-    pipeline: &ComputePipeline,
-    list_pipeline: &ComputePipeline,
-    support: &ComputePipeline,
-    params: &Buffer,
-    base: &Params,
-    volume: &Image,
-    dims: [u32; 3],
-    format: TexFormat,
-    full: bool,
-    with_d: bool,
-    evaluate_only: bool,
-    slab_voxels: u64,
-) -> GpuResult<AttributeTextures> {
+/// What one run of the pass computes, with the pipelines that needs
+/// beyond the first dispatch's. The mode is also the shader's
+/// `Params::counts.z` (`code`).
+#[derive(Clone, Copy)]
+pub enum AttributeMode<'a> {
+    /// Voxel tau/sigma only: all that (SC)R reads.
+    TauSigma,
+    /// tau/sigma, RMF and RRL (the adaptive method); D(c) is kept for
+    /// read-back if `keep_d`.
+    Full {
+        list: &'a ComputePipeline,
+        support: &'a ComputePipeline,
+        keep_d: bool,
+    },
+    /// Timing (the paper's Table 2): the first dispatch and the listed
+    /// regions' tau/sigma evaluation, stopping before their Haar analysis.
+    EvaluateOnly { list: &'a ComputePipeline },
+}
+
+impl AttributeMode<'_> {
+    /// The mode as `attributes.comp` reads it from `Params::counts.z`.
+    pub fn code(&self) -> u32 {
+        match self {
+            AttributeMode::TauSigma => 0,
+            AttributeMode::Full { .. } => 1,
+            AttributeMode::EvaluateOnly { .. } => 2,
+        }
+    }
+}
+
+/// One run of the pass: its pipelines, parameter block and volume.
+pub struct AttributeJob<'a> {
+    /// `attributes.comp` with `ATTR_LIST=0` (the first dispatch).
+    pub voxels: &'a ComputePipeline,
+    pub mode: AttributeMode<'a>,
+    /// The uniform buffer the slabs' parameter blocks are written to.
+    pub params: &'a Buffer,
+    /// The render's parameter block; its `tile.w` must hold a `list_row`
+    /// (`run` sets the mode and each slab's first slice).
+    pub base: &'a Params,
+    pub volume: &'a Image,
+    pub dims: [u32; 3],
+    pub format: TexFormat,
+    /// Voxels per submission (`SLAB_VOXELS`; tests shrink it).
+    pub slab_voxels: u64,
+}
+
+/// Runs the pass.
+pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTextures> {
+    let (pipeline, params, volume, dims, format) =
+        (job.voxels, job.params, job.volume, job.dims, job.format);
+    let (list_pipeline, support, with_d) = match job.mode {
+        AttributeMode::TauSigma => (None, None, false),
+        AttributeMode::Full {
+            list,
+            support,
+            keep_d,
+        } => (Some(list), Some(support), keep_d),
+        AttributeMode::EvaluateOnly { list } => (Some(list), None, false),
+    };
+    let full = list_pipeline.is_some();
+    let evaluate_only = support.is_none();
+    let mut base = *job.base;
+    base.counts[2] = job.mode.code();
+    let base = &base;
+    let slab_voxels = job.slab_voxels;
     let usage = vk::ImageUsageFlags::STORAGE
         | vk::ImageUsageFlags::SAMPLED
         | vk::ImageUsageFlags::TRANSFER_SRC;
@@ -217,12 +265,7 @@ pub fn run(
     )?;
 
     // Both dispatches of attributes.comp share BINDINGS.
-    let passes: &[&ComputePipeline] = if full {
-        &[pipeline, list_pipeline]
-    } else {
-        &[pipeline]
-    };
-    for p in passes {
+    for p in std::iter::once(pipeline).chain(list_pipeline) {
         p.bind_buffer(0, params);
         p.bind_sampled_image(1, volume);
         p.bind_storage_image(2, &tau);
@@ -233,7 +276,7 @@ pub fn run(
     }
     // The support dispatch's invocations take SUPPORT_RUN voxels along x each.
     let support_groups_x = dims[0].div_ceil(ATTR_GROUP * SUPPORT_RUN);
-    if full {
+    if let Some(support) = support {
         support.bind_buffer(0, params);
         support.bind_sampled_image_in_layout(1, &tau, vk::ImageLayout::GENERAL);
         support.bind_sampled_image_in_layout(2, &sigma, vk::ImageLayout::GENERAL);
@@ -305,12 +348,12 @@ pub fn run(
                 );
             }
             timer.record_write(cmd, 0, vk::PipelineStageFlags::TOP_OF_PIPE);
-            if is_support {
+            if let (true, Some(support)) = (is_support, support) {
                 support.record_dispatch(cmd, [support_groups_x, groups[1], n]);
             } else {
                 pipeline.record_dispatch(cmd, [groups[0], groups[1], n]);
             }
-            if listing {
+            if let (true, Some(list_pipeline)) = (listing, list_pipeline) {
                 // work list and its dispatch size -> the list dispatch's indirect
                 // and shader reads (RAW)
                 crate::gpu::pipeline::record_memory_barrier(

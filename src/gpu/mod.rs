@@ -1,4 +1,6 @@
-//! The Vulkan layer: a headless context (`context`), RAII resources
+//! The Vulkan layer, split as wgpu-hal splits it: the instance and its
+//! validation messenger (`instance`), device selection (`adapter`), the
+//! device, queue and allocator (`context`), submission (`submit`); RAII resources
 //! (`buffer`, `image`), compute pipelines (`pipeline`), timestamp queries
 //! (`timer`), and one module per pass: `attributes` (the pre-pass),
 //! `scr_cells` (the cell gather of constant-step (SC)R) and `raycast` (the
@@ -7,19 +9,26 @@
 //! attribute textures across camera moves. `swapchain` presents frames to
 //! a window for the viewer (the only module that needs a surface).
 
+pub mod adapter;
 pub mod attributes;
 pub mod buffer;
 pub mod context;
 pub mod error;
 pub mod image;
+pub mod instance;
 pub mod pipeline;
+pub mod pipeline_cache;
+pub mod pipelines;
 pub mod raycast;
 pub mod renderer;
 pub mod scr_cells;
+pub mod submit;
 pub mod swapchain;
 pub mod timer;
 
+pub use adapter::DeviceInfo;
 pub use context::{Context, ContextOptions, WindowHandles};
+pub use instance::ValidationCounters;
 pub use error::GpuError;
 pub use renderer::GpuRenderer;
 

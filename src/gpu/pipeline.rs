@@ -7,7 +7,9 @@
 //! The binding kinds are declared up front so the `bind_*` calls can check that
 //! a resource of the right kind goes to each slot.
 
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
+use std::time::Instant;
 
 use ash::vk;
 
@@ -72,6 +74,11 @@ pub struct ComputePipeline {
     /// vkUpdateDescriptorSets needs the set externally synchronised.
     update_lock: Mutex<()>,
     name: String,
+    /// Wall time of building the module, layouts and pipeline.
+    build_ms: f64,
+    /// Whether a dispatch was recorded with it (drivers may finish
+    /// compiling a pipeline at its first use: llvmpipe does).
+    dispatched: AtomicBool,
     ctx: Arc<Context>,
 }
 
@@ -86,6 +93,7 @@ impl ComputePipeline {
         spec: &[(u32, u32)],
     ) -> GpuResult<ComputePipeline> {
         let words = spirv_words(name, spirv)?;
+        let t0 = Instant::now();
         let device = ctx.device();
         // Handles are filled in as they are created; Drop destroys the non-null ones.
         let mut p = ComputePipeline {
@@ -97,6 +105,8 @@ impl ComputePipeline {
             bindings: bindings.to_vec(),
             update_lock: Mutex::new(()),
             name: name.to_string(),
+            build_ms: 0.0,
+            dispatched: AtomicBool::new(false),
             ctx: Arc::clone(ctx),
         };
 
@@ -159,7 +169,7 @@ impl ComputePipeline {
         // SAFETY: module and layout are live objects of this device; all
         // referenced arrays outlive the call.
         let created = unsafe {
-            device.create_compute_pipelines(vk::PipelineCache::null(), &[pipeline_info], None)
+            device.create_compute_pipelines(ctx.pipeline_cache(), &[pipeline_info], None)
         };
         p.pipeline = match created {
             Ok(v) => v
@@ -176,7 +186,9 @@ impl ComputePipeline {
             }
         };
         ctx.set_name(p.pipeline, name);
+        ctx.pipeline_created();
         drop(module);
+        p.build_ms = t0.elapsed().as_secs_f64() * 1e3;
 
         if !bindings.is_empty() {
             let mut sizes: Vec<vk::DescriptorPoolSize> = Vec::new();
@@ -213,6 +225,20 @@ impl ComputePipeline {
 
     pub fn raw(&self) -> vk::Pipeline {
         self.pipeline
+    }
+
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Wall time `new` took (shader module, layouts, pipeline), ms.
+    pub fn build_ms(&self) -> f64 {
+        self.build_ms
+    }
+
+    /// Whether a dispatch has been recorded with this pipeline.
+    pub fn dispatched(&self) -> bool {
+        self.dispatched.load(Ordering::Relaxed)
     }
 
     pub fn layout(&self) -> vk::PipelineLayout {
@@ -335,6 +361,7 @@ impl ComputePipeline {
 
     /// Record bind pipeline + descriptor set.
     fn record_bind(&self, cmd: vk::CommandBuffer) {
+        self.dispatched.store(true, Ordering::Relaxed);
         let device = self.ctx.device();
         // SAFETY: cmd is recording (callers' contract); pipeline, layout and set
         // are live objects of this device and the set matches the layout.

@@ -1,11 +1,10 @@
-//! `GpuRenderer`: the uploaded volume, the three pipelines, and the
-//! attribute textures cached across renders.
+//! `GpuRenderer`: the uploaded volume, the pipelines (built on first use,
+//! `gpu::pipelines`), and the attribute textures cached across renders.
 //!
-//! Attributes depend on the volume, the transfer function, the texture
-//! format and (for the adaptive method) E_b, the RRL bits and the RMF
-//! tolerance, never on the camera or image size. `render` reruns the pass
-//! only when one of those changed (`attribute_passes` counts the runs), so a
-//! walk-through of camera moves reuses them, as the paper intends.
+//! Attributes are cached under the [`AttributeKey`] they were made for and
+//! reused whenever it serves the next render's (the camera and image size
+//! are not in it), so a walk-through of camera moves reuses them, as the
+//! paper intends; `attribute_passes` counts the runs.
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -13,33 +12,23 @@ use std::time::Instant;
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
+use crate::attributes::AttributeKey;
 use crate::camera::Camera;
-use crate::gpu::attributes::{self, AttributeTextures};
+use crate::gpu::attributes::{self, AttributeJob, AttributeMode, AttributeTextures};
 use crate::gpu::buffer::Buffer;
 use crate::gpu::context::Context;
 use crate::gpu::error::GpuResult;
 use crate::gpu::image::{download_image, upload_image, Image};
 use crate::gpu::pipeline::ComputePipeline;
+use crate::gpu::pipelines::{Pass, PipelineKey, Pipelines};
 use crate::gpu::raycast;
 use crate::gpu::scr_cells;
-use crate::gpu::spirv;
 use crate::grid::Grid;
-use crate::layout::{METHOD_RSC, METHOD_SCR, METHOD_SCR_CELLS};
 use crate::params::{Method, Params, RenderOptions, TexFormat};
 use crate::picture::FloatImage;
-use crate::render::{Memory, RenderStats, Rendered};
+use crate::stats::{Memory, RenderStats, Rendered};
 use crate::transfer::Transfer;
 use crate::volume::Volume;
-
-/// What the cached attribute textures were computed from.
-#[derive(Clone, Debug, PartialEq)]
-struct AttrKey {
-    transfer: Transfer,
-    format: TexFormat,
-    /// Adaptive parameters when the RMF/RRL were computed (`None`: only tau/sigma).
-    adaptive: Option<(u64, u32, u64)>,
-    with_d: bool,
-}
 
 /// The attribute pass timed in parts (Table 2 of the paper); `None` where
 /// the device has no timestamps.
@@ -69,91 +58,46 @@ pub struct AttributeReadback {
     pub gpu_ms: Option<f64>,
 }
 
-/// The pipelines whose shaders classify and shade, specialised for one
-/// transfer-function shape: `ISO_COUNT` (constant_id 0) iso surfaces and
-/// `LIGHT_COUNT` (constant_id 1) lights (see shaders/include/transfer.glsl).
-struct ShadedPipelines {
-    /// (iso surfaces, lights) these were specialised for.
-    counts: (u32, u32),
-    /// Constant-step R(SC).
-    rsc: ComputePipeline,
-    /// The adaptive ray caster: `[NONEMPTY_SCR=0, NONEMPTY_SCR=1]`.
-    adaptive: [ComputePipeline; 2],
-    /// One attribute pipeline per tau/sigma texture format: its first
-    /// dispatch (`ATTR_LIST=0`) and its work-list dispatch (`ATTR_LIST=1`).
-    attributes: Vec<(TexFormat, ComputePipeline)>,
-    attribute_lists: Vec<(TexFormat, ComputePipeline)>,
+/// What a render's pre-pass step did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Prepass {
+    /// The cached textures served the render.
+    Reused,
+    /// It ran now; its GPU time (`None` without timestamps).
+    Ran(Option<f64>),
 }
 
-impl ShadedPipelines {
-    /// Builds every shading pipeline for `bits`-bit volumes, specialised for
-    /// `counts` = (iso surfaces, lights).
-    fn new(ctx: &Arc<Context>, bits: u8, counts: (u32, u32)) -> GpuResult<ShadedPipelines> {
-        let spec = [(0, counts.0), (1, counts.1)];
-        let bits = format!("VOLUME_BITS={bits}");
-        let mut attributes = Vec::new();
-        let mut attribute_lists = Vec::new();
-        for f in [TexFormat::R8, TexFormat::R16, TexFormat::R32f] {
-            for (list, name, out) in [
-                (0, "attributes", &mut attributes),
-                (1, "attributes (work list)", &mut attribute_lists),
-            ] {
-                let key = format!("{bits},TS_FORMAT={},ATTR_LIST={list}", ts_key(f));
-                let code = shader("attributes", &key)?;
-                out.push((
-                    f,
-                    ComputePipeline::new(ctx, name, code, attributes::BINDINGS, &spec)?,
-                ));
-            }
+/// Settings tests use to exercise code paths a normal render takes only on
+/// large inputs, or to compare variants; the defaults are what renders use.
+#[doc(hidden)]
+#[derive(Clone, Debug)]
+pub struct TestKnobs {
+    /// Always use the adaptive variant with the (SC)R sampling path.
+    pub general_adaptive: bool,
+    /// Voxels per submission of the attribute pass and the cell gather
+    /// (default `attributes::SLAB_VOXELS`).
+    pub attribute_slab_voxels: u64,
+    /// Workgroups per row of the work-list dispatch (default
+    /// `layout::ATTR_LIST_ROW`; clamped by `attributes::list_row`).
+    pub attribute_list_row: u32,
+    /// Ray-casting tile edge instead of `raycast::tile_edge`'s (clamped to
+    /// `MIN_TILE ..= MAX_TILE`).
+    pub tile: Option<u32>,
+    /// Whether constant-step (SC)R takes runs, instead of
+    /// `raycast::takes_runs`'s choice.
+    pub runs: Option<bool>,
+}
+
+impl Default for TestKnobs {
+    fn default() -> Self {
+        TestKnobs {
+            general_adaptive: false,
+            attribute_slab_voxels: attributes::SLAB_VOXELS,
+            attribute_list_row: crate::layout::ATTR_LIST_ROW,
+            tile: None,
+            runs: None,
         }
-        let adaptive = |key: &str, name: &str| {
-            ComputePipeline::new(
-                ctx,
-                name,
-                shader("adaptive", &format!("{bits},NONEMPTY_SCR={key}"))?,
-                raycast::BINDINGS,
-                &spec,
-            )
-        };
-        Ok(ShadedPipelines {
-            counts,
-            rsc: ComputePipeline::new(
-                ctx,
-                "raycast R(SC)",
-                // Runs at every step (measured no slower at step 1 and up to
-                // 3x faster at fine steps; see raycast::takes_runs).
-                shader(
-                    "raycast",
-                    &format!("{bits},RAYCAST_METHOD={METHOD_RSC},RAYCAST_RUNS=1"),
-                )?,
-                &raycast::BINDINGS[..5],
-                &spec,
-            )?,
-            adaptive: [
-                adaptive("0", "adaptive (empty (SC)R regions)")?,
-                adaptive("1", "adaptive")?,
-            ],
-            attributes,
-            attribute_lists,
-        })
     }
-
-    /// The attribute pass's (first, work-list) pipelines for `format`.
-    fn attributes(&self, format: TexFormat) -> (&ComputePipeline, &ComputePipeline) {
-        (
-            for_format(&self.attributes, format),
-            for_format(&self.attribute_lists, format),
-        )
-    }
-}
-
-/// The pipeline built for tau/sigma texture `format` (one is built per format).
-fn for_format(pipelines: &[(TexFormat, ComputePipeline)], format: TexFormat) -> &ComputePipeline {
-    pipelines
-        .iter()
-        .find(|(f, _)| *f == format)
-        .map(|(_, p)| p)
-        .expect("a pipeline per format")
 }
 
 /// A read-only 3D texture holding `texels` (tightly packed, x fastest).
@@ -180,89 +124,40 @@ fn sampled_3d(
     Ok(image)
 }
 
-/// The SPIR-V of one built shader variant.
-fn shader(stem: &str, key: &str) -> GpuResult<&'static [u8]> {
-    spirv::get(stem, key)
-        .ok_or_else(|| crate::gpu::GpuError::Spirv(format!("{stem} [{key}] was not built")))
-}
-
-/// The `TS_FORMAT` variant key of a tau/sigma texture format.
-fn ts_key(f: TexFormat) -> &'static str {
-    match f {
-        TexFormat::R8 => "r8",
-        TexFormat::R16 => "r16",
-        TexFormat::R32f => "r32f",
-    }
-}
-
-/// (iso surfaces, lights) of a transfer function: the specialisation of
-/// the shading pipelines.
-fn shading_counts(tf: &Transfer) -> (u32, u32) {
-    (tf.surfaces.len() as u32, tf.shading.lights.len() as u32)
-}
-
 pub struct GpuRenderer {
     // Field order is drop order: resources before the context they hold.
-    /// The pipelines that classify and shade, for the transfer function
-    /// shape they were specialised for (built on first use).
-    shaded: Option<ShadedPipelines>,
-    /// Constant-step (SC)R, which reads shaded voxels and shades nothing,
-    /// built on first use: keyed by (`RAYCAST_METHOD`: from the plain
-    /// tau/sigma textures or the cell-gathered R8 ones, `RAYCAST_RUNS`).
-    scr: Vec<((u32, bool), ComputePipeline)>,
-    /// The cell gather (`scr_cells.comp`), built on first use.
-    cell_gather: Option<ComputePipeline>,
-    support: Vec<(TexFormat, ComputePipeline)>,
+    pipelines: Pipelines,
     params: Buffer,
     volume: Image,
+    /// Stand-in for bindings a pass does not read (R(SC)'s voxel tau/sigma).
     placeholder: Image,
-    cached: Option<(AttrKey, AttributeTextures)>,
+    /// The attribute textures and the key they were made for.
+    cached: Option<(AttributeKey, AttributeTextures)>,
     output: Option<Image>,
     grid: Grid,
     bits: u8,
+    /// Set when a pass of the current render is its pipeline's first dispatch.
+    first_dispatch: bool,
     /// How many times the attribute pass has run.
     pub attribute_passes: u32,
-    /// Always use the adaptive variant with the (SC)R sampling path (tests
-    /// compare the two variants' images).
     #[doc(hidden)]
-    pub general_adaptive: bool,
-    /// Voxels per submission of the attribute pass (default
-    /// `attributes::SLAB_VOXELS`; tests shrink it to exercise slabbing).
-    pub attribute_slab_voxels: u64,
-    /// Workgroups per row of the attribute pass's work-list dispatch
-    /// (default `layout::ATTR_LIST_ROW`; tests shrink it so long lists take
-    /// several rows; clamped by `attributes::list_row`).
-    #[doc(hidden)]
-    pub attribute_list_row: u32,
-    /// Ray-casting tile edge instead of `raycast::tile_edge`'s (tests set it
-    /// to exercise tiling; clamped to `MIN_TILE ..= MAX_TILE`).
-    #[doc(hidden)]
-    pub tile_override: Option<u32>,
-    /// Whether constant-step (SC)R takes runs, instead of
-    /// `raycast::takes_runs`'s choice (tests set it to compare the two).
-    #[doc(hidden)]
-    pub runs_override: Option<bool>,
+    pub knobs: TestKnobs,
     ctx: Arc<Context>,
 }
 
 impl GpuRenderer {
-    /// Uploads `volume` and builds the pipelines that do not shade ((SC)R,
-    /// the RMF support pass); the shading ones are specialised per
-    /// transfer-function shape and built by [`prepare_shading`] or the first
-    /// render that needs them.
-    ///
-    /// [`prepare_shading`]: GpuRenderer::prepare_shading
+    /// Uploads `volume`; pipelines are built by the first render that needs
+    /// each (or by [`prepare`](GpuRenderer::prepare)).
     ///
     /// The voxel values live in an RGBA32_UINT 3D image whose texels are
     /// tiles of 4 x 4 voxels of a slice at 8 bits, 4 x 2 at 16
     /// ([`Volume::to_gpu_tiles`]; 1 or 2 bytes per voxel as the paper's
     /// Table 1, plus padding to whole tiles), read with `texelFetch`: R(SC)
-    /// reads a 4^3 neighbourhood in 16 (24) texel fetches, which on llvmpipe
-    /// costs half of the 32 (48) per-invocation word loads of a packed
-    /// storage buffer (measured: Marschner-Lobb at step 1, 215 -> 105 ms),
-    /// because a fetch is one gather per texel while a storage-buffer load
-    /// is a loop over lanes per word. The 3D image limit applies to the
-    /// voxel tau/sigma/attribute textures, which have the volume's size.
+    /// reads a 4^3 neighbourhood in 16 (24) texel fetches, where a packed
+    /// storage buffer would cost 32 (48) per-invocation word loads, and on
+    /// llvmpipe a fetch is one gather while a storage-buffer load loops over
+    /// the lanes per word. The 3D image limit applies to the voxel
+    /// tau/sigma/attribute textures, which have the volume's size.
     pub fn new(ctx: &Arc<Context>, volume: &Volume) -> GpuResult<GpuRenderer> {
         let max3d = ctx.limits().max_image_dimension3_d;
         if volume.dims.iter().any(|&d| d > max3d) {
@@ -294,7 +189,6 @@ impl GpuRenderer {
             vk::Format::R32G32B32A32_UINT,
             &volume.to_gpu_tiles(),
         )?;
-        // Stand-in for the voxel tau/sigma bindings of R(SC), which reads none.
         let placeholder = sampled_3d(
             ctx,
             "placeholder texture",
@@ -302,19 +196,8 @@ impl GpuRenderer {
             vk::Format::R8_UNORM,
             &[0],
         )?;
-        let mut support = Vec::new();
-        for f in [TexFormat::R8, TexFormat::R16, TexFormat::R32f] {
-            let code = shader("rmf_support", &format!("TS_FORMAT={}", ts_key(f)))?;
-            support.push((
-                f,
-                ComputePipeline::new(ctx, "rmf support", code, attributes::SUPPORT_BINDINGS, &[])?,
-            ));
-        }
         Ok(GpuRenderer {
-            shaded: None,
-            scr: Vec::new(),
-            cell_gather: None,
-            support,
+            pipelines: Pipelines::new(volume.bits),
             params: Buffer::new(
                 ctx,
                 "params",
@@ -328,12 +211,9 @@ impl GpuRenderer {
             output: None,
             grid: Grid::new(volume.dims, volume.spacing),
             bits: volume.bits,
+            first_dispatch: false,
             attribute_passes: 0,
-            general_adaptive: false,
-            attribute_slab_voxels: attributes::SLAB_VOXELS,
-            attribute_list_row: crate::layout::ATTR_LIST_ROW,
-            tile_override: None,
-            runs_override: None,
+            knobs: TestKnobs::default(),
             ctx: ctx.clone(),
         })
     }
@@ -352,132 +232,138 @@ impl GpuRenderer {
         self.cached.as_ref().and_then(|(_, t)| t.max_rrl)
     }
 
-    /// Builds the shading pipelines for `tf`'s shape (its iso surface and
-    /// light counts) unless built already. Rendering does this itself on
-    /// first use; calling it beforehand keeps the build (about 1.5 s on
-    /// llvmpipe) out of the first render's wall time.
-    pub fn prepare_shading(&mut self, tf: &Transfer) -> GpuResult<()> {
-        tf.validate().map_err(crate::gpu::GpuError::Usage)?;
-        self.ensure_shaded(tf)
-    }
-
-    /// Builds the shading pipelines for `tf`'s shape unless built already.
-    fn ensure_shaded(&mut self, tf: &Transfer) -> GpuResult<()> {
-        let counts = shading_counts(tf);
-        if self.shaded.as_ref().is_some_and(|p| p.counts == counts) {
-            return Ok(());
-        }
-        self.shaded = None;
-        self.shaded = Some(ShadedPipelines::new(&self.ctx, self.bits, counts)?);
-        Ok(())
-    }
-
-    fn shaded(&self) -> &ShadedPipelines {
-        self.shaded.as_ref().expect("ensure_shaded ran first")
-    }
-
     pub fn context(&self) -> &Arc<Context> {
         &self.ctx
     }
 
-    fn key(tf: &Transfer, opts: &RenderOptions, full: bool, with_d: bool) -> AttrKey {
-        AttrKey {
-            transfer: tf.clone(),
-            format: opts.tau_sigma_format,
-            adaptive: full.then(|| (opts.eb.to_bits(), opts.bits, opts.rmf_tolerance.to_bits())),
-            with_d,
+    /// How many pipelines are built.
+    pub fn pipelines_built(&self) -> usize {
+        self.pipelines.len()
+    }
+
+    /// Forgets the cached attribute textures, so the next render reruns the
+    /// pass (for timing the pass as a render runs it).
+    pub fn forget_attributes(&mut self) {
+        self.cached = None;
+    }
+
+    /// The pre-pass pipelines a render with `opts` dispatches (in order).
+    fn prepass_passes(opts: &RenderOptions) -> Vec<Pass> {
+        let f = opts.tau_sigma_format;
+        match opts.method {
+            Method::Rsc => vec![],
+            Method::Scr if Self::uses_cells(opts) => vec![Pass::AttributeVoxels(f), Pass::CellGather],
+            Method::Scr => vec![Pass::AttributeVoxels(f)],
+            Method::Adaptive => vec![
+                Pass::AttributeVoxels(f),
+                Pass::AttributeList(f),
+                Pass::RmfSupport(f),
+            ],
         }
     }
 
-    /// Makes sure attribute textures for (`tf`, `opts`) exist; returns the
-    /// GPU time of the pass if it ran now.
+    /// The ray caster a render with `opts` dispatches, given the cached
+    /// attributes (the adaptive variant depends on them).
+    fn raycast_pass(&self, opts: &RenderOptions) -> Pass {
+        match opts.method {
+            Method::Rsc => Pass::Rsc,
+            Method::Scr => Pass::Scr {
+                cells: Self::uses_cells(opts),
+                runs: self.knobs.runs.unwrap_or_else(|| raycast::takes_runs(opts)),
+            },
+            // Without (SC)R regions that hold anything, the variant with no
+            // (SC)R sampling path gives the same image, faster.
+            Method::Adaptive => Pass::Adaptive {
+                scr_path: self.knobs.general_adaptive || self.nonempty_scr_regions() != Some(0),
+            },
+        }
+    }
+
+    /// Builds, ahead of the first render, the pipelines a render of `tf`
+    /// with `opts` will dispatch (for the adaptive caster, the general
+    /// variant unless attributes are cached), so that render's wall time
+    /// holds only its passes.
+    pub fn prepare(&mut self, tf: &Transfer, opts: &RenderOptions) -> GpuResult<()> {
+        tf.validate().map_err(crate::gpu::GpuError::Usage)?;
+        opts.validate().map_err(crate::gpu::GpuError::Usage)?;
+        let mut passes = Self::prepass_passes(opts);
+        passes.push(self.raycast_pass(opts));
+        for pass in passes {
+            self.pipelines.ensure(&self.ctx, PipelineKey::new(pass, tf))?;
+        }
+        Ok(())
+    }
+
+    /// The pipeline for `pass` and `tf`, built if needed; notes whether
+    /// this is its first dispatch.
+    fn pipeline(&mut self, pass: Pass, tf: &Transfer) -> GpuResult<PipelineKey> {
+        let key = PipelineKey::new(pass, tf);
+        self.pipelines.ensure(&self.ctx, key)?;
+        self.first_dispatch |= !self.pipelines.get(key)?.dispatched();
+        Ok(key)
+    }
+
+    /// Makes sure attribute textures serving `need` exist (with D(c) if
+    /// `keep_d`).
     fn ensure_attributes(
         &mut self,
         camera: &Camera,
         tf: &Transfer,
         opts: &RenderOptions,
-        full: bool,
-        with_d: bool,
-    ) -> GpuResult<Option<Option<f64>>> {
-        if let Some((k, _)) = &self.cached {
-            // A full (adaptive) set also serves (SC)R if the rest matches.
-            let reusable = k.transfer == *tf
-                && k.format == opts.tau_sigma_format
-                && (!with_d || k.with_d)
-                && match (full, &k.adaptive) {
-                    (false, _) => true,
-                    (true, Some(_)) => k.adaptive == Self::key(tf, opts, true, false).adaptive,
-                    (true, None) => false,
-                };
-            if reusable {
-                return Ok(None);
+        need: AttributeKey,
+        keep_d: bool,
+    ) -> GpuResult<Prepass> {
+        if let Some((k, t)) = &self.cached {
+            if k.serves(&need) && (!keep_d || t.with_d) {
+                return Ok(Prepass::Reused);
             }
         }
-        self.ensure_shaded(tf)?;
-        let params = self.attribute_params(camera, tf, opts, full as u32);
-        self.params.write_bytes(0, bytemuck::bytes_of(&params))?;
+        let f = opts.tau_sigma_format;
+        let full = need.adaptive.is_some();
+        let voxels = self.pipeline(Pass::AttributeVoxels(f), tf)?;
+        let rest = if full {
+            Some((
+                self.pipeline(Pass::AttributeList(f), tf)?,
+                self.pipeline(Pass::RmfSupport(f), tf)?,
+            ))
+        } else {
+            None
+        };
+        let params = self.attribute_params(camera, tf, opts);
         self.cached = None;
-        let (first, list) = self.shaded().attributes(opts.tau_sigma_format);
+        let mode = match rest {
+            Some((list, support)) => AttributeMode::Full {
+                list: self.pipelines.get(list)?,
+                support: self.pipelines.get(support)?,
+                keep_d,
+            },
+            None => AttributeMode::TauSigma,
+        };
         let tex = attributes::run(
             &self.ctx,
-            first,
-            list,
-            for_format(&self.support, opts.tau_sigma_format),
-            &self.params,
-            &params,
-            &self.volume,
-            self.grid.dims,
-            opts.tau_sigma_format,
-            full,
-            with_d,
-            false,
-            self.attribute_slab_voxels,
+            &AttributeJob {
+                voxels: self.pipelines.get(voxels)?,
+                mode,
+                params: &self.params,
+                base: &params,
+                volume: &self.volume,
+                dims: self.grid.dims,
+                format: f,
+                slab_voxels: self.knobs.attribute_slab_voxels,
+            },
         )?;
         self.attribute_passes += 1;
         let ms = tex.gpu_ms;
-        self.cached = Some((Self::key(tf, opts, full, with_d), tex));
-        Ok(Some(ms))
+        self.cached = Some((need, tex));
+        Ok(Prepass::Ran(ms))
     }
 
-    /// The attribute pass's parameter block: `Params::counts.z` = `mode`
-    /// (0 tau/sigma only, 1 full, 2 stop after the evaluation) and the
-    /// work-list row in `tile.w` (`attributes::run` adds each slab's `tile.z`).
-    fn attribute_params(
-        &self,
-        camera: &Camera,
-        tf: &Transfer,
-        opts: &RenderOptions,
-        mode: u32,
-    ) -> Params {
+    /// The attribute pass's parameter block, with the work-list row in
+    /// `tile.w` (`attributes::run` sets the mode and each slab's `tile.z`).
+    fn attribute_params(&self, camera: &Camera, tf: &Transfer, opts: &RenderOptions) -> Params {
         let mut params = Params::new(&self.grid, self.bits, camera, tf, opts);
-        params.counts[2] = mode;
-        params.tile[3] = attributes::list_row(&self.ctx, self.attribute_list_row);
+        params.tile[3] = attributes::list_row(&self.ctx, self.knobs.attribute_list_row);
         params
-    }
-
-    /// Builds the constant-step (SC)R pipeline for `key` = (`RAYCAST_METHOD`,
-    /// `RAYCAST_RUNS`) unless built.
-    fn ensure_scr(&mut self, key: (u32, bool)) -> GpuResult<()> {
-        if self.scr.iter().any(|(k, _)| *k == key) {
-            return Ok(());
-        }
-        let (method, runs) = key;
-        let name = match (method == METHOD_SCR_CELLS, runs) {
-            (false, false) => "raycast (SC)R",
-            (false, true) => "raycast (SC)R, runs",
-            (true, false) => "raycast (SC)R cells",
-            (true, true) => "raycast (SC)R cells, runs",
-        };
-        let code = shader(
-            "raycast",
-            &format!(
-                "VOLUME_BITS={},RAYCAST_METHOD={method},RAYCAST_RUNS={}",
-                self.bits, runs as u32
-            ),
-        )?;
-        let pipeline = ComputePipeline::new(&self.ctx, name, code, &raycast::BINDINGS[..5], &[])?;
-        self.scr.push((key, pipeline));
-        Ok(())
     }
 
     /// The cell-gathered (SC)R copy of the cached attributes, if made.
@@ -492,31 +378,23 @@ impl GpuRenderer {
     }
 
     /// Makes the cell-gathered copy of the cached R8 tau/sigma unless it
-    /// exists; returns the GPU time of the gather if it ran now.
+    /// exists.
     fn ensure_cells(
         &mut self,
         camera: &Camera,
         tf: &Transfer,
         opts: &RenderOptions,
-    ) -> GpuResult<Option<Option<f64>>> {
+    ) -> GpuResult<Prepass> {
         if self.cells().is_some() {
-            return Ok(None);
+            return Ok(Prepass::Reused);
         }
-        if self.cell_gather.is_none() {
-            self.cell_gather = Some(ComputePipeline::new(
-                &self.ctx,
-                "(SC)R cell gather",
-                shader("scr_cells", "")?,
-                scr_cells::BINDINGS,
-                &[],
-            )?);
-        }
-        let Some(gather) = self.cell_gather.as_ref() else {
-            unreachable!("just built")
-        };
+        let gather = self.pipeline(Pass::CellGather, tf)?;
         let params = Params::new(&self.grid, self.bits, camera, tf, opts);
+        let gather = self.pipelines.get(gather)?;
         let Some((_, tex)) = self.cached.as_mut() else {
-            unreachable!("attributes ensured before the cells")
+            return Err(crate::gpu::GpuError::Usage(String::from(
+                "the (SC)R cell gather needs the voxel tau/sigma first",
+            )));
         };
         let (cells, ms) = scr_cells::run(
             &self.ctx,
@@ -526,10 +404,10 @@ impl GpuRenderer {
             &tex.tau,
             &tex.sigma,
             self.grid.dims,
-            self.attribute_slab_voxels,
+            self.knobs.attribute_slab_voxels,
         )?;
         tex.cells = Some(cells);
-        Ok(Some(ms))
+        Ok(Prepass::Ran(ms))
     }
 
     /// Renders one image.
@@ -543,44 +421,30 @@ impl GpuRenderer {
         tf.validate().map_err(crate::gpu::GpuError::Usage)?;
         opts.validate().map_err(crate::gpu::GpuError::Usage)?;
         let start = Instant::now();
-        let mut attribute_ms = None;
-        let mut reused = false;
+        self.first_dispatch = false;
+        let mut prepass = Prepass::Reused;
         if opts.method != Method::Rsc {
-            match self.ensure_attributes(
+            prepass = self.ensure_attributes(
                 camera,
                 tf,
                 opts,
-                opts.method == Method::Adaptive,
+                AttributeKey::for_render(tf, opts),
                 false,
-            )? {
-                Some(ms) => attribute_ms = ms,
-                None => reused = true,
-            }
+            )?;
         }
         let cells = Self::uses_cells(opts);
         if cells {
             // The gather is part of (SC)R's pre-pass: its time adds to the
             // attribute pass's, or is the pre-pass time if those were reused.
-            if let Some(ms) = self.ensure_cells(camera, tf, opts)? {
-                attribute_ms = if reused {
-                    ms
-                } else {
-                    crate::gpu::timer::add_ms(attribute_ms, ms)
-                };
-                reused = false;
-            }
+            prepass = match (prepass, self.ensure_cells(camera, tf, opts)?) {
+                (p, Prepass::Reused) => p,
+                (Prepass::Reused, ran) => ran,
+                (Prepass::Ran(a), Prepass::Ran(b)) => {
+                    Prepass::Ran(crate::gpu::timer::add_ms(a, b))
+                }
+            };
         }
-        if opts.method != Method::Scr {
-            self.ensure_shaded(tf)?;
-        }
-        let scr_key = (
-            if cells { METHOD_SCR_CELLS } else { METHOD_SCR },
-            self.runs_override
-                .unwrap_or_else(|| raycast::takes_runs(opts)),
-        );
-        if opts.method == Method::Scr {
-            self.ensure_scr(scr_key)?;
-        }
+        let key = self.pipeline(self.raycast_pass(opts), tf)?;
         let fits =
             matches!(&self.output, Some(img) if img.extent()[..2] == [opts.width, opts.height]);
         if !fits {
@@ -596,26 +460,52 @@ impl GpuRenderer {
         let Some(out) = self.output.as_ref() else {
             unreachable!("output image just created")
         };
-        let pipeline = if opts.method == Method::Adaptive {
-            // Without (SC)R regions that hold anything, the variant with no
-            // (SC)R sampling path gives the same image, faster.
-            match &self.cached {
-                Some((_, tex)) if tex.nonempty_scr_regions == Some(0) && !self.general_adaptive => {
-                    &self.shaded().adaptive[0]
-                }
-                _ => &self.shaded().adaptive[1],
-            }
-        } else if opts.method == Method::Scr {
-            match self.scr.iter().find(|(k, _)| *k == scr_key) {
-                Some((_, p)) => p,
-                None => unreachable!("ensure_scr ran"),
-            }
-        } else {
-            &self.shaded().rsc
+        let pipeline = self.pipelines.get(key)?;
+        self.bind_inputs(pipeline, opts, cells);
+        let params = Params::new(&self.grid, self.bits, camera, tf, opts);
+        let max_rrl = self.max_rrl().filter(|_| opts.method == Method::Adaptive);
+        let tile = self.knobs.tile.unwrap_or_else(|| {
+            raycast::tile_edge(raycast::worst_samples_per_ray(&self.grid, opts, max_rrl))
+        });
+        let result = raycast::run(&self.ctx, pipeline, &self.params, &params, out, tile)?;
+        let mut stats = RenderStats::new(opts, self.ctx.device_name());
+        stats.backend = "gpu".into();
+        stats.raycast_ms = result.gpu_ms;
+        (stats.attribute_ms, stats.attributes_reused) = match prepass {
+            Prepass::Ran(ms) => (ms, false),
+            Prepass::Reused => (None, opts.method != Method::Rsc),
         };
+        let mut data = Vec::with_capacity(result.texels.len());
+        for t in &result.texels {
+            data.push(t[0]);
+            stats.samples += t[1] as u64;
+            stats.scr_samples += t[2] as u64;
+            stats.segments += t[3] as u64;
+        }
+        stats.memory = Some(self.memory(opts.method, cells));
+        stats.scr_layout =
+            (opts.method == Method::Scr).then(|| if cells { "cells" } else { "plain" }.to_string());
+        stats.pipelines = self.pipelines.take_log();
+        stats.pipeline_ms = stats.pipelines.iter().map(|b| b.ms).sum();
+        stats.first_use = self.first_dispatch;
+        stats.pipeline_cache = Some(self.ctx.pipeline_cache_status().to_string());
+        stats.wall_ms = start.elapsed().as_secs_f64() * 1e3;
+        stats.finish();
+        Ok(Rendered {
+            image: FloatImage {
+                width: opts.width,
+                height: opts.height,
+                data,
+            },
+            stats,
+        })
+    }
+
+    /// Binds the volume and the tau/sigma (or cell) and attribute textures
+    /// a ray caster reads; a 1^3 placeholder where it reads none (R(SC)'s
+    /// tau/sigma), so every binding is valid.
+    fn bind_inputs(&self, pipeline: &ComputePipeline, opts: &RenderOptions, cells: bool) {
         pipeline.bind_sampled_image(1, &self.volume);
-        // R(SC) reads no voxel tau/sigma; bind a 1^3 placeholder so
-        // every binding is valid.
         match (&self.cached, self.cells()) {
             (_, Some(c)) if cells => {
                 pipeline.bind_sampled_image(2, c);
@@ -633,37 +523,6 @@ impl GpuRenderer {
                 pipeline.bind_sampled_image(3, &self.placeholder);
             }
         }
-        let params = Params::new(&self.grid, self.bits, camera, tf, opts);
-        let max_rrl = self.max_rrl().filter(|_| opts.method == Method::Adaptive);
-        let tile = self.tile_override.unwrap_or_else(|| {
-            raycast::tile_edge(raycast::worst_samples_per_ray(&self.grid, opts, max_rrl))
-        });
-        let result = raycast::run(&self.ctx, pipeline, &self.params, &params, out, tile)?;
-        let mut stats = RenderStats::new(opts, self.ctx.device_name());
-        stats.backend = "gpu".into();
-        stats.raycast_ms = result.gpu_ms;
-        stats.attribute_ms = attribute_ms;
-        stats.attributes_reused = reused;
-        let mut data = Vec::with_capacity(result.texels.len());
-        for t in &result.texels {
-            data.push(t[0]);
-            stats.samples += t[1] as u64;
-            stats.scr_samples += t[2] as u64;
-            stats.segments += t[3] as u64;
-        }
-        stats.memory = Some(self.memory(opts.method, cells));
-        stats.scr_layout =
-            (opts.method == Method::Scr).then(|| if cells { "cells" } else { "plain" }.to_string());
-        stats.wall_ms = start.elapsed().as_secs_f64() * 1e3;
-        stats.finish();
-        Ok(Rendered {
-            image: FloatImage {
-                width: opts.width,
-                height: opts.height,
-                data,
-            },
-            stats,
-        })
     }
 
     /// GPU memory (bytes actually allocated) of the images `method` reads
@@ -703,9 +562,9 @@ impl GpuRenderer {
 
     /// Times the attribute pass in its parts (the paper's Table 2), without
     /// touching the cached attributes: the tau/sigma evaluation at the 4^3
-    /// points per region (a run of the first dispatch that stops there), the
-    /// Haar analysis, D(c) and RRL (the rest of the first dispatch), and the
-    /// RMF support check (the second dispatch). Each the median of `reps`.
+    /// points per region (a run of the pass that stops there), the Haar
+    /// analysis, D(c) and RRL (the rest of the first dispatches), and the
+    /// RMF support check (the last dispatch). Each the median of `reps`.
     pub fn time_attribute_parts(
         &mut self,
         camera: &Camera,
@@ -713,33 +572,45 @@ impl GpuRenderer {
         opts: &RenderOptions,
         reps: usize,
     ) -> GpuResult<AttributeTiming> {
-        self.ensure_shaded(tf)?;
-        let (pipeline, list) = self.shaded().attributes(opts.tau_sigma_format);
-        let support = for_format(&self.support, opts.tau_sigma_format);
+        let f = opts.tau_sigma_format;
+        let voxels = self.pipeline(Pass::AttributeVoxels(f), tf)?;
+        let list = self.pipeline(Pass::AttributeList(f), tf)?;
+        let support = self.pipeline(Pass::RmfSupport(f), tf)?;
+        let params = self.attribute_params(camera, tf, opts);
+        let (voxels, list, support) = (
+            self.pipelines.get(voxels)?,
+            self.pipelines.get(list)?,
+            self.pipelines.get(support)?,
+        );
         let mut eval = Vec::new();
         let mut first = Vec::new();
         let mut second = Vec::new();
         for _ in 0..reps.max(1) {
-            for mode in [2u32, 1] {
-                let params = self.attribute_params(camera, tf, opts, mode);
-                self.params.write_bytes(0, bytemuck::bytes_of(&params))?;
+            for evaluate_only in [true, false] {
+                let mode = if evaluate_only {
+                    AttributeMode::EvaluateOnly { list }
+                } else {
+                    AttributeMode::Full {
+                        list,
+                        support,
+                        keep_d: false,
+                    }
+                };
                 let t = attributes::run(
                     &self.ctx,
-                    pipeline,
-                    list,
-                    support,
-                    &self.params,
-                    &params,
-                    &self.volume,
-                    self.grid.dims,
-                    opts.tau_sigma_format,
-                    true,
-                    false,
-                    mode == 2,
-                    self.attribute_slab_voxels,
+                    &AttributeJob {
+                        voxels,
+                        mode,
+                        params: &self.params,
+                        base: &params,
+                        volume: &self.volume,
+                        dims: self.grid.dims,
+                        format: f,
+                        slab_voxels: self.knobs.attribute_slab_voxels,
+                    },
                 )?;
                 if let Some((a, b)) = t.split_ms {
-                    if mode == 2 {
+                    if evaluate_only {
                         eval.push(a);
                     } else {
                         first.push(a);
@@ -748,11 +619,11 @@ impl GpuRenderer {
                 }
             }
         }
-        let median = |mut v: Vec<f64>| {
-            v.sort_by(f64::total_cmp);
-            v.get(v.len() / 2).copied()
-        };
-        let (e, f, s) = (median(eval), median(first), median(second));
+        let (e, f, s) = (
+            crate::stats::median(eval),
+            crate::stats::median(first),
+            crate::stats::median(second),
+        );
         Ok(AttributeTiming {
             evaluation_ms: e,
             wavelet_ms: match (e, f) {
@@ -778,7 +649,7 @@ impl GpuRenderer {
             tau_sigma_format: TexFormat::R8,
             ..opts.clone()
         };
-        self.ensure_attributes(camera, tf, &o, false, false)?;
+        self.ensure_attributes(camera, tf, &o, AttributeKey::for_render(tf, &o), false)?;
         self.ensure_cells(camera, tf, &o)?;
         let Some(c) = self.cells() else {
             unreachable!("cells just ensured")
@@ -795,10 +666,13 @@ impl GpuRenderer {
         tf: &Transfer,
         opts: &RenderOptions,
     ) -> GpuResult<AttributeReadback> {
-        let ms = self
-            .ensure_attributes(camera, tf, opts, true, true)?
-            .flatten();
-        let (_, tex) = self.cached.as_ref().expect("attributes just ensured");
+        let ms = match self.ensure_attributes(camera, tf, opts, AttributeKey::full(tf, opts), true)? {
+            Prepass::Ran(ms) => ms,
+            Prepass::Reused => None,
+        };
+        let Some((_, tex)) = self.cached.as_ref() else {
+            unreachable!("attributes just ensured")
+        };
         let to_f32 = |img: &Image| -> GpuResult<Vec<f32>> {
             let bytes = download_image(&self.ctx, img, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)?;
             Ok(match img.format() {

@@ -129,7 +129,7 @@ struct App {
     window: Option<Window>,
     error: Option<Error>,
     report: ViewerReport,
-    validation: Option<crate::gpu::context::ValidationCounters>,
+    validation: Option<crate::gpu::ValidationCounters>,
     // Input state.
     modifiers: ModifiersState,
     cursor: Option<(f64, f64)>,

@@ -20,6 +20,7 @@ pub fn ctx() -> Arc<Context> {
             device: None,
             validation: true,
             window: None,
+            ..Default::default()
         })
         .unwrap_or_else(|e| {
             panic!("no Vulkan device with validation (is lavapipe installed?): {e}")

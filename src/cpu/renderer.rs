@@ -1,0 +1,133 @@
+//! The f64 CPU reference renderer: the same three methods and the same
+//! attribute caching as `gpu::GpuRenderer`, pixel by pixel in parallel
+//! (`cpu::render_pixels`).
+
+use std::time::Instant;
+
+use crate::attributes::AttributeKey;
+use crate::camera::Camera;
+use crate::cpu::{self, attributes::AttributeVolume, RayStats};
+use crate::grid::Grid;
+use crate::params::{Method, RenderOptions};
+use crate::picture::FloatImage;
+use crate::stats::{RenderStats, Rendered};
+use crate::transfer::Transfer;
+use crate::volume::Volume;
+
+/// CPU reference renderer with the same attribute caching as the GPU one.
+pub struct CpuRenderer {
+    volume: Volume,
+    /// The attributes last computed, with the key they were made for.
+    cached: Option<(AttributeKey, AttributeVolume)>,
+    /// How many times the attribute pass has run.
+    pub attribute_passes: u32,
+}
+
+impl CpuRenderer {
+    pub fn new(volume: &Volume) -> CpuRenderer {
+        CpuRenderer {
+            volume: volume.clone(),
+            cached: None,
+            attribute_passes: 0,
+        }
+    }
+
+    /// The attribute volume a render with `opts` reads (the whole set for
+    /// `full`), recomputed only when the cached one does not serve it
+    /// ([`AttributeKey::serves`]); the time of the pass if it ran.
+    pub fn attributes(
+        &mut self,
+        tf: &Transfer,
+        opts: &RenderOptions,
+        full: bool,
+    ) -> (&AttributeVolume, Option<f64>) {
+        let need = if full {
+            AttributeKey::full(tf, opts)
+        } else {
+            AttributeKey {
+                adaptive: None,
+                ..AttributeKey::full(tf, opts)
+            }
+        };
+        let mut ms = None;
+        if !self.cached.as_ref().is_some_and(|(k, _)| k.serves(&need)) {
+            let t = Instant::now();
+            let a = cpu::attributes::compute(&self.volume, tf, opts, full);
+            ms = Some(t.elapsed().as_secs_f64() * 1e3);
+            self.attribute_passes += 1;
+            self.cached = Some((need, a));
+        }
+        let Some((_, a)) = self.cached.as_ref() else {
+            unreachable!("computed above")
+        };
+        (a, ms)
+    }
+
+    pub fn render(
+        &mut self,
+        camera: &Camera,
+        tf: &Transfer,
+        opts: &RenderOptions,
+        progress: Option<&indicatif::ProgressBar>,
+    ) -> Rendered {
+        let start = Instant::now();
+        let (w, h) = (opts.width, opts.height);
+        let mut stats = RenderStats::new(opts, "cpu (f64 reference)");
+        stats.backend = "cpu".into();
+        if opts.method != Method::Rsc {
+            let (_, ms) = self.attributes(tf, opts, opts.method == Method::Adaptive);
+            stats.attribute_ms = ms;
+            stats.attributes_reused = ms.is_none();
+        }
+        let vol = &self.volume;
+        let grid = Grid::new(vol.dims, vol.spacing);
+        let cached = self.cached.as_ref().map(|c| &c.1);
+        let (image, rs): (FloatImage, RayStats) = match opts.method {
+            Method::Rsc => cpu::render_pixels(w, h, progress, |px, py| {
+                let (o, d) = cpu::pixel_ray(camera, &grid, px, py, w, h);
+                cpu::raycast::march(o, d, grid.dims_f(), opts.step, false, |p| {
+                    cpu::sample_rsc(vol, &grid, tf, p)
+                })
+            }),
+            Method::Scr => {
+                let Some(a) = cached else {
+                    unreachable!("attributes computed above")
+                };
+                let vox = &a.voxels;
+                cpu::render_pixels(w, h, progress, |px, py| {
+                    let (o, d) = cpu::pixel_ray(camera, &grid, px, py, w, h);
+                    cpu::raycast::march(o, d, grid.dims_f(), opts.step, true, |p| vox.sample_scr(p))
+                })
+            }
+            Method::Adaptive => {
+                let Some(a) = cached else {
+                    unreachable!("attributes computed above")
+                };
+                let [nx, ny, _] = vol.dims;
+                cpu::render_pixels(w, h, progress, |px, py| {
+                    let (o, d) = cpu::pixel_ray(camera, &grid, px, py, w, h);
+                    cpu::adaptive::march(
+                        o,
+                        d,
+                        vol.dims,
+                        |c| a.attr[(c[0] as u32 + nx * (c[1] as u32 + ny * c[2] as u32)) as usize],
+                        |c| {
+                            let i = (c[0] as u32 + nx * (c[1] as u32 + ny * c[2] as u32)) as usize;
+                            a.voxels.tau[i] == 0.0 && a.voxels.sigma[i] == 0.0
+                        },
+                        |p| cpu::sample_rsc(vol, &grid, tf, p),
+                        |p| a.voxels.sample_scr(p),
+                    )
+                })
+            }
+        };
+        stats.samples = rs.samples;
+        stats.scr_samples = rs.scr_samples;
+        stats.segments = rs.segments;
+        stats.wall_ms = start.elapsed().as_secs_f64() * 1e3;
+        stats.raycast_ms = Some(stats.wall_ms - stats.attribute_ms.unwrap_or(0.0));
+        stats.finish();
+        Rendered { image, stats }
+    }
+}
+

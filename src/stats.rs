@@ -1,0 +1,120 @@
+//! What a render reports besides its image: statistics, timings and the
+//! memory a method reads. Below both backends (`cpu`, `gpu`), which fill it,
+//! and the front door (`render`), which hands it out; `--json` prints it.
+
+use crate::params::{Method, RenderOptions};
+use crate::picture::FloatImage;
+
+/// GPU memory a method reads (the paper's Table 1, measured).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Memory {
+    pub voxels: u64,
+    pub volume_bytes: u64,
+    pub tau_sigma_bytes: u64,
+    pub attribute_bytes: u64,
+    /// Bytes per voxel of the texel formats alone (allocations of small
+    /// images are padded to the allocator's granularity).
+    pub texel_bytes_per_voxel: f64,
+}
+
+impl Memory {
+    pub fn total(&self) -> u64 {
+        self.volume_bytes + self.tau_sigma_bytes + self.attribute_bytes
+    }
+    pub fn bytes_per_voxel(&self) -> f64 {
+        self.total() as f64 / self.voxels.max(1) as f64
+    }
+}
+
+/// Statistics of one render (the CLI's `--json` line).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct RenderStats {
+    pub method: String,
+    pub backend: String,
+    pub device: String,
+    pub width: u32,
+    pub height: u32,
+    pub step: Option<f64>,
+    pub eb: Option<f64>,
+    pub bits: Option<u32>,
+    /// Midpoint samples (subintervals) taken over the whole image.
+    pub samples: u64,
+    /// Of which by (SC)R.
+    pub scr_samples: u64,
+    /// Voxel segments walked (adaptive).
+    pub segments: u64,
+    /// Mean subintervals per pixel.
+    pub mean_samples_per_ray: f64,
+    /// Fraction of samples taken by (SC)R.
+    pub scr_fraction: f64,
+    /// GPU time of the attribute pass if it ran for this render.
+    pub attribute_ms: Option<f64>,
+    /// True when cached attributes were reused.
+    pub attributes_reused: bool,
+    /// GPU time of ray casting (timestamp queries).
+    pub raycast_ms: Option<f64>,
+    /// Wall time of the whole call.
+    pub wall_ms: f64,
+    pub memory: Option<Memory>,
+    /// (SC)R on the GPU: "cells" (the cell-gathered R8 tau/sigma) or "plain".
+    pub scr_layout: Option<String>,
+    /// Pipelines built for this render (each is built once per renderer,
+    /// when a render first needs it), with their build times.
+    pub pipelines: Vec<PipelineBuild>,
+    /// Sum of `pipelines`' build times, ms.
+    pub pipeline_ms: f64,
+    /// Whether a pass of this render was the first dispatch of its pipeline.
+    /// Drivers may finish compiling a pipeline there (llvmpipe does), so
+    /// such a pass's GPU time includes a one-time cost.
+    pub first_use: bool,
+    /// The persistent pipeline cache (GPU): `off`, `new`, `loaded (N bytes)`
+    /// or `ignored (why)`.
+    pub pipeline_cache: Option<String>,
+}
+
+/// One pipeline build: which, and its wall time.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct PipelineBuild {
+    pub name: String,
+    pub ms: f64,
+}
+
+impl RenderStats {
+    pub fn new(opts: &RenderOptions, device: &str) -> RenderStats {
+        let adaptive = opts.method == Method::Adaptive;
+        RenderStats {
+            method: opts.method.name().into(),
+            device: device.into(),
+            width: opts.width,
+            height: opts.height,
+            step: (!adaptive).then_some(opts.step),
+            eb: adaptive.then_some(opts.eb),
+            bits: adaptive.then_some(opts.bits),
+            ..Default::default()
+        }
+    }
+    /// Fills the derived means.
+    pub fn finish(&mut self) {
+        let pixels = (self.width as u64 * self.height as u64).max(1);
+        self.mean_samples_per_ray = self.samples as f64 / pixels as f64;
+        self.scr_fraction = if self.samples > 0 {
+            self.scr_samples as f64 / self.samples as f64
+        } else {
+            0.0
+        };
+    }
+}
+
+/// An image and how it was made.
+#[derive(Clone, Debug)]
+pub struct Rendered {
+    pub image: FloatImage,
+    pub stats: RenderStats,
+}
+
+
+/// The median of `v` (the upper one of an even count), `None` if empty.
+pub fn median(mut v: Vec<f64>) -> Option<f64> {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied()
+}

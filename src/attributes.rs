@@ -245,7 +245,10 @@ impl AttributeKey {
     }
 
     /// The whole set (tau/sigma, RMF and RRL) for `opts`'s adaptive parameters.
-    pub fn full(tf: &crate::transfer::Transfer, opts: &crate::params::RenderOptions) -> AttributeKey {
+    pub fn full(
+        tf: &crate::transfer::Transfer,
+        opts: &crate::params::RenderOptions,
+    ) -> AttributeKey {
         AttributeKey {
             transfer: tf.clone(),
             format: opts.tau_sigma_format,

@@ -8,7 +8,8 @@
 //!
 //! The reference is cached in the output folder under a key hashed from
 //! everything that determines it (volume data, transfer function, camera,
-//! size, step, backend), so re-runs reuse it.
+//! size, step, backend, and the build of precast that renders it), so
+//! re-runs of one build reuse it.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -28,8 +29,9 @@ use crate::scene::Scene;
 #[derive(Clone, Debug)]
 pub struct ExperimentConfig {
     pub out: PathBuf,
-    /// Image edge (the paper: 256).
-    pub size: u32,
+    /// Image size in pixels (the paper: 256 x 256).
+    pub width: u32,
+    pub height: u32,
     /// Steps of R(SC) and (SC)R.
     pub steps: Vec<f64>,
     /// Error bounds of the adaptive method.
@@ -48,7 +50,8 @@ impl Default for ExperimentConfig {
     fn default() -> Self {
         ExperimentConfig {
             out: PathBuf::from("experiment"),
-            size: 256,
+            width: 256,
+            height: 256,
             steps: vec![1.0, 0.5, 0.25, 0.1],
             ebs: vec![0.0, 0.5, 1.0, 2.0, 5.0, 10.0],
             bits: vec![1, 2, 3],
@@ -94,7 +97,8 @@ pub struct MemoryRow {
 pub struct Report {
     pub scene: String,
     pub device: String,
-    pub size: u32,
+    pub width: u32,
+    pub height: u32,
     pub reference_reused: bool,
     pub reference_ms: Option<f64>,
     pub rows: Vec<Row>,
@@ -115,18 +119,39 @@ fn reference_key(scene: &Scene, cfg: &ExperimentConfig) -> String {
     let mut h = 0xcbf29ce484222325u64;
     h = fnv1a(&scene.volume.to_le_bytes(), h);
     let meta = format!(
-        "{:?} {:?} {} {:?} {:?} {} {} {:?}",
+        "{:?} {:?} {} {:?} {:?} {:?} {} {:?}",
         scene.volume.dims,
         scene.volume.spacing,
         scene.volume.bits,
         scene.transfer,
         scene.camera,
-        cfg.size,
+        (cfg.width, cfg.height),
         cfg.reference_step,
         cfg.reference_backend
     );
     h = fnv1a(meta.as_bytes(), h);
+    // The renderer that made it: a reference from another build of precast
+    // (another shader, another f64 reference) is not reused.
+    let renderer = format!(
+        "{} {:016x} {:016x}",
+        env!("CARGO_PKG_VERSION"),
+        crate::gpu::pipeline_cache::shader_hash(),
+        executable_hash()
+    );
+    h = fnv1a(renderer.as_bytes(), h);
     format!("{h:016x}")
+}
+
+/// Hash of the running executable (which holds the CPU reference and the
+/// parameter-block code beside the shaders); 0 if it cannot be read.
+fn executable_hash() -> u64 {
+    static HASH: std::sync::OnceLock<u64> = std::sync::OnceLock::new();
+    *HASH.get_or_init(|| {
+        std::env::current_exe()
+            .and_then(std::fs::read)
+            .map(|b| fnv1a(&b, 0xcbf29ce484222325))
+            .unwrap_or(0)
+    })
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
@@ -137,9 +162,9 @@ fn io(path: &Path) -> impl FnOnce(std::io::Error) -> Error + '_ {
 }
 
 /// Loads a cached reference (raw little-endian f32 pixels), if present and whole.
-fn load_reference(path: &Path, size: u32) -> Option<FloatImage> {
+fn load_reference(path: &Path, (width, height): (u32, u32)) -> Option<FloatImage> {
     let bytes = std::fs::read(path).ok()?;
-    if bytes.len() != (size * size * 4) as usize {
+    if bytes.len() != width as usize * height as usize * 4 {
         return None;
     }
     let data = bytes
@@ -147,8 +172,8 @@ fn load_reference(path: &Path, size: u32) -> Option<FloatImage> {
         .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
         .collect();
     Some(FloatImage {
-        width: size,
-        height: size,
+        width,
+        height,
         data,
     })
 }
@@ -162,8 +187,11 @@ pub fn run(
 ) -> Result<Report> {
     let check = |ok: bool, msg: String| if ok { Ok(()) } else { Err(Error::Options(msg)) };
     check(
-        cfg.size >= 8 && cfg.size <= 4096,
-        format!("experiment size must be 8..=4096, got {}", cfg.size),
+        (8..=4096).contains(&cfg.width) && (8..=4096).contains(&cfg.height),
+        format!(
+            "experiment size must be 8..=4096 per side, got {}x{}",
+            cfg.width, cfg.height
+        ),
     )?;
     check(
         cfg.reps >= 1,
@@ -176,8 +204,8 @@ pub fn run(
     let images = cfg.out.join("images");
     std::fs::create_dir_all(&images).map_err(io(&images))?;
     let base = RenderOptions {
-        width: cfg.size,
-        height: cfg.size,
+        width: cfg.width,
+        height: cfg.height,
         ..scene.render.clone()
     };
     let mut gpu = GpuRenderer::new(&ctx, &scene.volume)?;
@@ -198,7 +226,8 @@ pub fn run(
         step: cfg.reference_step,
         ..base.clone()
     };
-    let (reference, reused, reference_ms) = match load_reference(&ref_path, cfg.size) {
+    let (reference, reused, reference_ms) = match load_reference(&ref_path, (cfg.width, cfg.height))
+    {
         Some(img) => (img, true, None),
         None => {
             let out = match cfg.reference_backend {
@@ -347,7 +376,8 @@ pub fn run(
     let report = Report {
         scene: scene.path.display().to_string(),
         device: ctx.device_name().into(),
-        size: cfg.size,
+        width: cfg.width,
+        height: cfg.height,
         reference_reused: reused,
         reference_ms,
         rows,

@@ -12,6 +12,7 @@
 //! - [`gpu`]: the Vulkan layer and one module per pass;
 //! - [`render`]: the front door (`Renderer`).
 
+pub mod attribute_maps;
 pub mod attributes;
 pub mod camera;
 pub mod cpu;

@@ -79,8 +79,14 @@ impl TexFormat {
     }
 }
 
-/// Everything about one render other than the scene content.
-#[derive(Clone, Debug, PartialEq)]
+/// Everything about one render other than the scene content. This is the
+/// one definition of every render option: a scene's `[render]` table
+/// deserialises into it (missing keys take [`Default`], unknown keys are
+/// refused), the viewer's saved views serialise it, the CLI overrides it
+/// field by field (`cli::RenderArgs::apply`), and [`RenderOptions::validate`]
+/// checks it before any render.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct RenderOptions {
     pub method: Method,
     /// Constant step of R(SC) and (SC)R, in ray-length units (voxels).

@@ -15,7 +15,7 @@ use crate::camera::{Camera, Projection};
 use crate::error::{Error, Result};
 use crate::formats::{self, raw::RawSpec, Endian, ScalarType};
 use crate::layout::MAX_LIGHTS;
-use crate::params::{Method, RenderOptions, TexFormat};
+use crate::params::RenderOptions;
 use crate::transfer::{IsoSurface, Light, Shading, Transfer};
 use crate::volume::{self, Volume};
 
@@ -45,7 +45,7 @@ struct SceneFile {
     #[serde(default)]
     light: Vec<LightSpec>,
     #[serde(default)]
-    render: RenderSpec,
+    render: RenderOptions,
 }
 
 #[derive(Deserialize)]
@@ -161,20 +161,6 @@ fn one() -> f64 {
     1.0
 }
 
-#[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-struct RenderSpec {
-    width: Option<u32>,
-    height: Option<u32>,
-    method: Option<Method>,
-    step: Option<f64>,
-    eb: Option<f64>,
-    bits: Option<u32>,
-    tau_sigma_format: Option<TexFormat>,
-    rmf_tolerance: Option<f64>,
-    scr_cells: Option<bool>,
-}
-
 impl Scene {
     /// Loads and validates a scene file.
     pub fn load(path: &Path) -> Result<Scene> {
@@ -248,19 +234,7 @@ impl Scene {
         };
 
         transfer.validate().map_err(err)?;
-        let d = RenderOptions::default();
-        let r = &file.render;
-        let render = RenderOptions {
-            method: r.method.unwrap_or(d.method),
-            step: r.step.unwrap_or(d.step),
-            eb: r.eb.unwrap_or(d.eb),
-            bits: r.bits.unwrap_or(d.bits),
-            width: r.width.unwrap_or(d.width),
-            height: r.height.unwrap_or(d.height),
-            tau_sigma_format: r.tau_sigma_format.unwrap_or(d.tau_sigma_format),
-            rmf_tolerance: r.rmf_tolerance.unwrap_or(d.rmf_tolerance),
-            scr_cells: r.scr_cells.unwrap_or(d.scr_cells),
-        };
+        let render = file.render;
         render
             .validate()
             .map_err(|m| err(format!("[render]: {m}")))?;
@@ -434,27 +408,11 @@ pub fn with_view(
         })
         .collect();
     doc.insert("light".into(), Value::Array(lights));
-    let method = match render.method {
-        Method::Rsc => "rsc",
-        Method::Scr => "scr",
-        Method::Adaptive => "adaptive",
-    };
-    let format = match render.tau_sigma_format {
-        TexFormat::R8 => "r8",
-        TexFormat::R16 => "r16",
-        TexFormat::R32f => "r32f",
-    };
-    let mut r = Table::new();
-    r.insert("width".into(), i64::from(render.width).into());
-    r.insert("height".into(), i64::from(render.height).into());
-    r.insert("method".into(), method.into());
-    r.insert("step".into(), render.step.into());
-    r.insert("eb".into(), render.eb.into());
-    r.insert("bits".into(), i64::from(render.bits).into());
-    r.insert("tau_sigma_format".into(), format.into());
-    r.insert("rmf_tolerance".into(), render.rmf_tolerance.into());
-    r.insert("scr_cells".into(), render.scr_cells.into());
-    doc.insert("render".into(), Value::Table(r));
+    let r = Value::try_from(render).map_err(|e| Error::Scene {
+        path: label.to_path_buf(),
+        msg: format!("cannot write the render options: {e}"),
+    })?;
+    doc.insert("render".into(), r);
     toml::to_string(&doc).map_err(|e| Error::Scene {
         path: label.to_path_buf(),
         msg: format!("cannot write the view: {e}"),

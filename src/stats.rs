@@ -112,7 +112,6 @@ pub struct Rendered {
     pub stats: RenderStats,
 }
 
-
 /// The median of `v` (the upper one of an even count), `None` if empty.
 pub fn median(mut v: Vec<f64>) -> Option<f64> {
     v.sort_by(f64::total_cmp);

@@ -9,7 +9,8 @@ use precast::render::Backend;
 fn config(out: std::path::PathBuf) -> ExperimentConfig {
     ExperimentConfig {
         out,
-        size: 64,
+        width: 64,
+        height: 64,
         steps: vec![1.0, 0.25, 0.1],
         ebs: vec![0.0, 10.0],
         bits: vec![3],

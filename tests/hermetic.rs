@@ -61,7 +61,10 @@ fn scene_volume_paths_stay_inside_the_crate() {
     let mut all = Vec::new();
     files(&r, &mut all);
     let mut scenes = 0;
-    for f in all.iter().filter(|p| p.extension().is_some_and(|e| e == "toml")) {
+    for f in all
+        .iter()
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+    {
         let Ok(text) = std::fs::read_to_string(f) else {
             continue;
         };
@@ -92,7 +95,9 @@ fn scene_volume_paths_stay_inside_the_crate() {
 fn no_source_reaches_beside_the_checkout() {
     let r = root();
     let mut all = Vec::new();
-    for d in ["src", "tests", "scripts", ".ci", "fuzz", "scenes", "shaders"] {
+    for d in [
+        "src", "tests", "scripts", ".ci", "fuzz", "scenes", "shaders",
+    ] {
         files(&r.join(d), &mut all);
     }
     all.push(r.join("build.rs"));

@@ -950,7 +950,11 @@ fn shipped_data_matches_recorded_checksums() {
         );
     }
     let raw = std::fs::read(data_dir().join("headsq_64x64x93_u16le.raw")).unwrap();
-    assert_eq!(sha256_hex(&raw), SOURCE_CT_SHA256, "the full CT is not the recorded source");
+    assert_eq!(
+        sha256_hex(&raw),
+        SOURCE_CT_SHA256,
+        "the full CT is not the recorded source"
+    );
     // The checksum is not vacuous: one flipped bit changes it.
     let mut flipped = raw.clone();
     flipped[1000] ^= 1;

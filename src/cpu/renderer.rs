@@ -130,4 +130,3 @@ impl CpuRenderer {
         Rendered { image, stats }
     }
 }
-

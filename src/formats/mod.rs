@@ -444,6 +444,31 @@ pub fn load_path(path: &Path) -> Result<FileVolume, VolumeError> {
     }
 }
 
+/// Writes `v` to `out` in the format its name asks for: `.mhd` / `.mha`
+/// (MetaImage, zlib with `compress`), `.nrrd` / `.nhdr` (gzip with
+/// `compress`), `.nii` / `.nii.gz`, or a DICOM series for a folder (a name
+/// ending in `/`, or an existing folder).
+pub fn write_path(out: &Path, v: &FileVolume, compress: bool) -> Result<(), VolumeError> {
+    let text = out.to_string_lossy();
+    let lower = text.to_ascii_lowercase();
+    if text.ends_with('/') || out.is_dir() {
+        dicom::write_series(out, v)
+    } else if lower.ends_with(".mhd") || lower.ends_with(".mha") {
+        mhd::write_samples(out, v, compress)
+    } else if lower.ends_with(".nrrd") || lower.ends_with(".nhdr") {
+        nrrd::write_samples(out, v, compress)
+    } else if lower.ends_with(".nii") || lower.ends_with(".nii.gz") {
+        nifti::write_samples(out, v)
+    } else {
+        Err(VolumeError::Format {
+            path: out.to_path_buf(),
+            msg: "unrecognised output format (use .mhd, .mha, .nrrd, .nhdr, .nii, .nii.gz, \
+                  or a folder name ending in '/' for a DICOM series)"
+                .to_string(),
+        })
+    }
+}
+
 /// Turns a validation failure of data read from `path` into a
 /// [`VolumeError::Format`] naming the file, so that reader errors always
 /// say which file is at fault.

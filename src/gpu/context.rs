@@ -498,7 +498,6 @@ impl Context {
             self.device_memory_budget(),
         )
     }
-
 }
 
 impl Drop for Context {

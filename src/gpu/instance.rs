@@ -186,7 +186,10 @@ pub(crate) fn has_extension(list: &[vk::ExtensionProperties], name: &CStr) -> bo
         .any(|e| e.extension_name_as_c_str().is_ok_and(|n| n == name))
 }
 
-pub(crate) fn create_instance(validation: bool, window: Option<&WindowHandles>) -> GpuResult<InstanceOwner> {
+pub(crate) fn create_instance(
+    validation: bool,
+    window: Option<&WindowHandles>,
+) -> GpuResult<InstanceOwner> {
     // SAFETY: loading the Vulkan loader library runs its initialisers; the
     // returned Entry keeps it loaded for as long as any function pointer is used.
     let entry = unsafe { ash::Entry::load() }.map_err(|e| GpuError::Loader(e.to_string()))?;

@@ -28,8 +28,8 @@ pub mod timer;
 
 pub use adapter::DeviceInfo;
 pub use context::{Context, ContextOptions, WindowHandles};
-pub use instance::ValidationCounters;
 pub use error::GpuError;
+pub use instance::ValidationCounters;
 pub use renderer::GpuRenderer;
 
 /// SPIR-V of every shader variant, compiled by build.rs.

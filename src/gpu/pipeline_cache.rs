@@ -194,9 +194,7 @@ pub fn open_envelope<'a>(file: &'a [u8], key: &CacheKey) -> Result<&'a [u8], Str
         uuid,
         shader_hash: u64_at(file, at),
     };
-    if (found.vendor_id, found.device_id, found.uuid)
-        != (key.vendor_id, key.device_id, key.uuid)
-    {
+    if (found.vendor_id, found.device_id, found.uuid) != (key.vendor_id, key.device_id, key.uuid) {
         return Err(String::from("made for another device"));
     }
     if found.driver_version != key.driver_version {
@@ -287,7 +285,10 @@ impl PipelineCache {
                 // SAFETY: as above, with no initial data.
                 let raw = unsafe { device.create_pipeline_cache(&empty, None) }
                     .vk("vkCreatePipelineCache")?;
-                (raw, CacheStatus::Ignored(format!("the driver refused it ({e})")))
+                (
+                    raw,
+                    CacheStatus::Ignored(format!("the driver refused it ({e})")),
+                )
             }
             Err(e) => return Err(crate::gpu::error::vk_error("vkCreatePipelineCache", e)),
         };
@@ -352,7 +353,10 @@ fn read_capped(path: &Path) -> Result<Option<Vec<u8>>, String> {
         return Err(String::from("not a regular file"));
     }
     if meta.len() > MAX_FILE_BYTES {
-        return Err(format!("{} bytes, larger than any cache precast writes", meta.len()));
+        return Err(format!(
+            "{} bytes, larger than any cache precast writes",
+            meta.len()
+        ));
     }
     std::fs::read(path)
         .map(Some)
@@ -423,11 +427,20 @@ mod tests {
         let mut flipped = good.clone();
         *flipped.last_mut().unwrap() ^= 0x40;
         refused(&flipped, &key(), "checksum");
-        let other_device = CacheKey { device_id: 8, ..key() };
+        let other_device = CacheKey {
+            device_id: 8,
+            ..key()
+        };
         refused(&good, &other_device, "another device");
-        let other_driver = CacheKey { driver_version: 1, ..key() };
+        let other_driver = CacheKey {
+            driver_version: 1,
+            ..key()
+        };
         refused(&good, &other_driver, "another driver version");
-        let other_shaders = CacheKey { shader_hash: 1, ..key() };
+        let other_shaders = CacheKey {
+            shader_hash: 1,
+            ..key()
+        };
         refused(&good, &other_shaders, "other shaders");
         // A consistent envelope around a blob for another device, or with a
         // broken Vulkan header, is refused by the inner check.
@@ -440,7 +453,11 @@ mod tests {
         let mut bad_version = blob();
         bad_version[4] = 2;
         refused(&envelope(&key(), &bad_version), &key(), "version");
-        refused(&envelope(&key(), &blob()[..20]), &key(), "shorter than its Vulkan header");
+        refused(
+            &envelope(&key(), &blob()[..20]),
+            &key(),
+            "shorter than its Vulkan header",
+        );
     }
 
     #[test]

@@ -68,15 +68,29 @@ impl Pass {
     fn variant(self, bits: u8) -> (&'static str, String) {
         let b = format!("VOLUME_BITS={bits}");
         match self {
-            Pass::AttributeVoxels(f) => ("attributes", format!("{b},TS_FORMAT={},ATTR_LIST=0", ts_key(f))),
-            Pass::AttributeList(f) => ("attributes", format!("{b},TS_FORMAT={},ATTR_LIST=1", ts_key(f))),
+            Pass::AttributeVoxels(f) => (
+                "attributes",
+                format!("{b},TS_FORMAT={},ATTR_LIST=0", ts_key(f)),
+            ),
+            Pass::AttributeList(f) => (
+                "attributes",
+                format!("{b},TS_FORMAT={},ATTR_LIST=1", ts_key(f)),
+            ),
             Pass::RmfSupport(f) => ("rmf_support", format!("TS_FORMAT={}", ts_key(f))),
-            Pass::Rsc => ("raycast", format!("{b},RAYCAST_METHOD={METHOD_RSC},RAYCAST_RUNS=1")),
+            Pass::Rsc => (
+                "raycast",
+                format!("{b},RAYCAST_METHOD={METHOD_RSC},RAYCAST_RUNS=1"),
+            ),
             Pass::Scr { cells, runs } => {
                 let method = if cells { METHOD_SCR_CELLS } else { METHOD_SCR };
-                ("raycast", format!("{b},RAYCAST_METHOD={method},RAYCAST_RUNS={}", runs as u32))
+                (
+                    "raycast",
+                    format!("{b},RAYCAST_METHOD={method},RAYCAST_RUNS={}", runs as u32),
+                )
             }
-            Pass::Adaptive { scr_path } => ("adaptive", format!("{b},NONEMPTY_SCR={}", scr_path as u32)),
+            Pass::Adaptive { scr_path } => {
+                ("adaptive", format!("{b},NONEMPTY_SCR={}", scr_path as u32))
+            }
             Pass::CellGather => ("scr_cells", String::new()),
         }
     }
@@ -177,7 +191,10 @@ impl Pipelines {
             .find(|(k, _)| *k == key)
             .map(|(_, p)| p)
             .ok_or_else(|| {
-                GpuError::Usage(format!("pipeline {} used before it was built", key.pass.name()))
+                GpuError::Usage(format!(
+                    "pipeline {} used before it was built",
+                    key.pass.name()
+                ))
             })
     }
 
@@ -208,7 +225,11 @@ mod tests {
         let formats = [TexFormat::R8, TexFormat::R16, TexFormat::R32f];
         let mut passes = vec![Pass::Rsc, Pass::CellGather];
         for f in formats {
-            passes.extend([Pass::AttributeVoxels(f), Pass::AttributeList(f), Pass::RmfSupport(f)]);
+            passes.extend([
+                Pass::AttributeVoxels(f),
+                Pass::AttributeList(f),
+                Pass::RmfSupport(f),
+            ]);
         }
         for cells in [false, true] {
             for runs in [false, true] {

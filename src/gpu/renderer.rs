@@ -252,7 +252,9 @@ impl GpuRenderer {
         let f = opts.tau_sigma_format;
         match opts.method {
             Method::Rsc => vec![],
-            Method::Scr if Self::uses_cells(opts) => vec![Pass::AttributeVoxels(f), Pass::CellGather],
+            Method::Scr if Self::uses_cells(opts) => {
+                vec![Pass::AttributeVoxels(f), Pass::CellGather]
+            }
             Method::Scr => vec![Pass::AttributeVoxels(f)],
             Method::Adaptive => vec![
                 Pass::AttributeVoxels(f),
@@ -289,7 +291,8 @@ impl GpuRenderer {
         let mut passes = Self::prepass_passes(opts);
         passes.push(self.raycast_pass(opts));
         for pass in passes {
-            self.pipelines.ensure(&self.ctx, PipelineKey::new(pass, tf))?;
+            self.pipelines
+                .ensure(&self.ctx, PipelineKey::new(pass, tf))?;
         }
         Ok(())
     }
@@ -439,9 +442,7 @@ impl GpuRenderer {
             prepass = match (prepass, self.ensure_cells(camera, tf, opts)?) {
                 (p, Prepass::Reused) => p,
                 (Prepass::Reused, ran) => ran,
-                (Prepass::Ran(a), Prepass::Ran(b)) => {
-                    Prepass::Ran(crate::gpu::timer::add_ms(a, b))
-                }
+                (Prepass::Ran(a), Prepass::Ran(b)) => Prepass::Ran(crate::gpu::timer::add_ms(a, b)),
             };
         }
         let key = self.pipeline(self.raycast_pass(opts), tf)?;
@@ -666,10 +667,11 @@ impl GpuRenderer {
         tf: &Transfer,
         opts: &RenderOptions,
     ) -> GpuResult<AttributeReadback> {
-        let ms = match self.ensure_attributes(camera, tf, opts, AttributeKey::full(tf, opts), true)? {
-            Prepass::Ran(ms) => ms,
-            Prepass::Reused => None,
-        };
+        let ms =
+            match self.ensure_attributes(camera, tf, opts, AttributeKey::full(tf, opts), true)? {
+                Prepass::Ran(ms) => ms,
+                Prepass::Reused => None,
+            };
         let Some((_, tex)) = self.cached.as_ref() else {
             unreachable!("attributes just ensured")
         };

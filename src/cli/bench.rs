@@ -231,8 +231,22 @@ fn timed(
     Ok((out, t[t.len() / 2]))
 }
 
-pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
-    let ctx = Context::new(&ContextOptions::from_env(device))?;
+/// Shader benchmarks (GPU times, samples/s, ratios).
+#[derive(clap::Args)]
+pub struct Args {
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// Smaller sizes, for a quick check.
+    #[arg(long)]
+    quick: bool,
+    #[arg(long)]
+    device: Option<String>,
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let (json, quick) = (a.json, a.quick);
+    let ctx = Context::new(&ContextOptions::from_env(a.device))?;
     let size = if quick { 128 } else { 256 };
     let reps = if quick { 1 } else { 3 };
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
@@ -404,7 +418,7 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
     rep.validation_errors = ctx.validation_errors();
     if json {
         println!("{}", serde_json::to_string(&rep)?);
-        return crate::check_validation(&ctx);
+        return super::check_validation(&ctx);
     }
     println!(
         "device: {} ({}), images {size}x{size}",
@@ -473,5 +487,5 @@ pub fn run(json: bool, quick: bool, device: Option<String>) -> Result<()> {
         println!("  {s:<10} {m:<9} {b:.3}  {t:.3}");
     }
     print_scaling(&rep);
-    crate::check_validation(&ctx)
+    super::check_validation(&ctx)
 }

@@ -1,0 +1,210 @@
+//! The `precast` command line: one module per command, each with its clap
+//! arguments and a `run`; here the command enum and what several commands
+//! share (the render flags and the one function that applies them to a
+//! scene's options, context creation, the validation check).
+//!
+//! Library errors are wrapped with `anyhow` context here and printed as one
+//! clear message with a non-zero exit; no library logic lives in this tree.
+
+pub mod attributes;
+pub mod bench;
+pub mod experiment;
+pub mod info;
+pub mod render;
+pub mod rms;
+pub mod view;
+pub mod volume;
+
+use std::path::Path;
+use std::sync::Arc;
+
+use anyhow::{bail, Context as _, Result};
+use clap::{Parser, Subcommand};
+
+use precast::gpu::{Context, ContextOptions};
+use precast::params::{Method, RenderOptions, TexFormat};
+use precast::scene::Scene;
+
+#[derive(Parser)]
+#[command(
+    name = "precast",
+    version,
+    about = "Controlled-precision volume ray casting on Vulkan (Sano et al. 2000)"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    Render(render::Args),
+    Rms(rms::Args),
+    Info(info::Args),
+    Attributes(attributes::Args),
+    Experiment(experiment::Args),
+    Inspect(volume::InspectArgs),
+    Convert(volume::ConvertArgs),
+    View(view::Args),
+    Bench(bench::Args),
+}
+
+/// Runs one parsed command line.
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.cmd {
+        Cmd::Render(a) => render::run(a),
+        Cmd::Rms(a) => rms::run(a),
+        Cmd::Info(a) => info::run(a),
+        Cmd::Attributes(a) => attributes::run(a),
+        Cmd::Experiment(a) => experiment::run(a),
+        Cmd::Inspect(a) => volume::inspect(a),
+        Cmd::Convert(a) => volume::convert(a),
+        Cmd::View(a) => view::run(a),
+        Cmd::Bench(a) => bench::run(a),
+    }
+}
+
+/// Options shared by commands that render: each overrides the field of
+/// the scene's `[render]` table ([`RenderOptions`]) it names.
+#[derive(clap::Args, Clone, Default)]
+pub struct RenderArgs {
+    /// Ray-casting method (default: the scene's [render] method).
+    #[arg(long, value_enum)]
+    pub method: Option<Method>,
+    /// Constant step of R(SC) / (SC)R, in voxels.
+    #[arg(long, allow_negative_numbers = true)]
+    pub step: Option<f64>,
+    /// The adaptive method's E_b (0..255 gray levels): the paper's bound on
+    /// the midpoint-rule error of one voxel segment's integral, counted from
+    /// full transmittance (Eqs. 6 and 9-12). It is not a bound on a pixel.
+    #[arg(long, allow_negative_numbers = true)]
+    pub eb: Option<f64>,
+    /// RRL bits of the adaptive method (1..7).
+    #[arg(long)]
+    pub bits: Option<u32>,
+    /// Image size WxH (or N for NxN).
+    #[arg(long)]
+    pub size: Option<String>,
+    /// Format of the voxel tau/sigma textures.
+    #[arg(long, value_enum)]
+    pub format: Option<TexFormat>,
+    /// RMF tolerance: largest |Haar coefficient| counted as zero.
+    #[arg(long, allow_negative_numbers = true)]
+    pub rmf_tolerance: Option<f64>,
+    /// (SC)R reads the plain R8 tau/sigma textures (2 B/voxel) instead of
+    /// their cell-gathered copy (16 B/voxel more, about 4x faster on
+    /// llvmpipe; the same image up to f32 rounding).
+    #[arg(long)]
+    pub scr_plain: bool,
+    /// Vulkan device by index or name substring (see `precast info`).
+    #[arg(long)]
+    pub device: Option<String>,
+    /// Turn on the Vulkan validation layer (also PRECAST_VALIDATE=1).
+    #[arg(long)]
+    pub validate: bool,
+}
+
+impl RenderArgs {
+    /// The one place flags override a scene's render options; the result
+    /// is validated.
+    pub fn apply(&self, mut o: RenderOptions) -> Result<RenderOptions> {
+        if let Some(m) = self.method {
+            o.method = m;
+        }
+        if let Some(v) = self.step {
+            o.step = v;
+        }
+        if let Some(v) = self.eb {
+            o.eb = v;
+        }
+        if let Some(v) = self.bits {
+            o.bits = v;
+        }
+        if let Some(s) = &self.size {
+            (o.width, o.height) = parse_size(s)?;
+        }
+        if let Some(f) = self.format {
+            o.tau_sigma_format = f;
+        }
+        if let Some(t) = self.rmf_tolerance {
+            o.rmf_tolerance = t;
+        }
+        if self.scr_plain {
+            o.scr_cells = false;
+        }
+        o.validate()
+            .map_err(|m| anyhow::anyhow!("invalid option: {m}"))?;
+        Ok(o)
+    }
+
+    /// `scene`'s render options with these flags applied.
+    pub fn options(&self, scene: &Scene) -> Result<RenderOptions> {
+        self.apply(scene.render.clone())
+    }
+}
+
+/// An image size: `WxH`, or `N` for `NxN`.
+pub fn parse_size(s: &str) -> Result<(u32, u32)> {
+    let whole = |part: &str, what: &str| -> Result<u32> {
+        part.trim()
+            .parse()
+            .with_context(|| format!("--size {what} '{part}' is not a whole number"))
+    };
+    match s.split_once(['x', 'X']) {
+        Some((w, h)) => Ok((whole(w, "width")?, whole(h, "height")?)),
+        None if !s.trim().is_empty() && s.trim().bytes().all(|b| b.is_ascii_digit()) => {
+            let n = whole(s, "edge")?;
+            Ok((n, n))
+        }
+        None => bail!("--size must look like 256x256 (or 256 for a square), got '{s}'"),
+    }
+}
+
+/// A Vulkan context for `device`, with validation if asked for.
+pub fn context(device: Option<String>, validate: bool) -> Result<Arc<Context>> {
+    let mut opts = ContextOptions::from_env(device);
+    opts.validation |= validate;
+    Ok(Context::new(&opts)?)
+}
+
+/// Fails if the validation layer reported errors during the run.
+pub fn check_validation(ctx: &Context) -> Result<()> {
+    if ctx.validation_enabled() && ctx.validation_errors() > 0 {
+        bail!(
+            "{} Vulkan validation error(s):\n{}",
+            ctx.validation_errors(),
+            ctx.validation_messages().join("\n")
+        );
+    }
+    Ok(())
+}
+
+/// Loads a scene; errors from reading its volume also name the scene.
+pub fn load_scene(path: &Path) -> Result<Scene> {
+    Scene::load(path).map_err(|e| match e {
+        precast::error::Error::Scene { .. } => anyhow::Error::new(e),
+        other => anyhow::Error::new(other).context(format!("scene {}", path.display())),
+    })
+}
+
+/// `12.34 ms`, or `n/a` where a device has no timestamps.
+pub fn fmt_ms(v: Option<f64>) -> String {
+    v.map(|v| format!("{v:.2} ms"))
+        .unwrap_or_else(|| "n/a".into())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes() {
+        assert_eq!(parse_size("256x128").ok(), Some((256, 128)));
+        assert_eq!(parse_size("64X64").ok(), Some((64, 64)));
+        assert_eq!(parse_size("96").ok(), Some((96, 96)));
+        assert_eq!(parse_size(" 8 x 9 ").ok(), Some((8, 9)));
+        for bad in ["", "abc", "x", "3x", "-4", "4.5"] {
+            assert!(parse_size(bad).is_err(), "{bad:?}");
+        }
+    }
+}

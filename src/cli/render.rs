@@ -1,0 +1,130 @@
+//! `precast render`: one image of a scene, with its statistics.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Result};
+
+use precast::render::{Backend, Renderer};
+
+use super::{check_validation, context, fmt_ms, load_scene, RenderArgs};
+
+/// Render a scene to an 8-bit gray PNG.
+#[derive(clap::Args)]
+pub struct Args {
+    scene: PathBuf,
+    #[arg(short, long)]
+    out: PathBuf,
+    #[command(flatten)]
+    args: RenderArgs,
+    #[arg(long, value_enum, default_value = "gpu")]
+    backend: Backend,
+    /// Print a one-line JSON summary.
+    #[arg(long)]
+    json: bool,
+    /// After the image, render it N more times, rerunning the pre-pass each
+    /// time, and report the median pass times as `steady` (GPU): the
+    /// first render's times include one-time costs (a driver's compile at a
+    /// pipeline's first dispatch), these do not.
+    #[arg(long, value_name = "N")]
+    steady: Option<u32>,
+}
+
+/// Median pass times of the `--steady` renders.
+#[derive(serde::Serialize)]
+struct Steady {
+    renders: u32,
+    attribute_ms: Option<f64>,
+    raycast_ms: Option<f64>,
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let sc = load_scene(&a.scene)?;
+    let opts = a.args.options(&sc)?;
+    if a.steady.is_some() && a.backend != Backend::Gpu {
+        bail!("--steady times GPU passes; it needs --backend gpu");
+    }
+    if a.steady == Some(0) {
+        bail!("--steady needs at least 1 render");
+    }
+    let ctx = match a.backend {
+        Backend::Gpu => Some(context(a.args.device.clone(), a.args.validate)?),
+        Backend::Cpu => None,
+    };
+    let mut r = Renderer::new(&sc, a.backend, ctx.clone())?;
+    let bar = (a.backend == Backend::Cpu && !a.json).then(|| {
+        let b = indicatif::ProgressBar::new(opts.height as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{msg} [{bar:40}] {pos}/{len} rows, {eta} left",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        b.set_message(format!("rendering {} on the CPU", opts.method.name()));
+        b
+    });
+    let res = r.render_with_progress(&sc.camera, &opts, bar.as_ref())?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let steady = match a.steady {
+        Some(n) => {
+            let (mut attr, mut cast) = (Vec::new(), Vec::new());
+            for _ in 0..n {
+                if let Some(g) = r.gpu() {
+                    g.forget_attributes();
+                }
+                let s = r.render(&sc.camera, &opts)?.stats;
+                attr.extend(s.attribute_ms);
+                cast.extend(s.raycast_ms);
+            }
+            Some(Steady {
+                renders: n,
+                attribute_ms: precast::stats::median(attr),
+                raycast_ms: precast::stats::median(cast),
+            })
+        }
+        None => None,
+    };
+    // A render the validation layer objected to writes no image.
+    if let Some(c) = &ctx {
+        check_validation(c)?;
+    }
+    res.image.save_png(&a.out)?;
+    let s = &res.stats;
+    if a.json {
+        let mut v = serde_json::to_value(s)?;
+        if let (Some(st), Some(map)) = (&steady, v.as_object_mut()) {
+            map.insert("steady".into(), serde_json::to_value(st)?);
+        }
+        println!("{v}");
+        return Ok(());
+    }
+    println!(
+        "{}: {} {}x{} on {} — {} samples ({:.1}/ray, {:.0}% (SC)R), ray casting {}, attributes {}, wall {:.1} ms{}",
+        a.out.display(),
+        s.method,
+        s.width,
+        s.height,
+        s.device,
+        s.samples,
+        s.mean_samples_per_ray,
+        100.0 * s.scr_fraction,
+        fmt_ms(s.raycast_ms),
+        if s.attributes_reused { "reused".into() } else { fmt_ms(s.attribute_ms) },
+        s.wall_ms,
+        if s.pipelines.is_empty() {
+            String::new()
+        } else {
+            format!(" (of which building {} pipelines {:.1} ms)", s.pipelines.len(), s.pipeline_ms)
+        }
+    );
+    if let Some(st) = steady {
+        println!(
+            "steady over {} renders: ray casting {}, attributes {}",
+            st.renders,
+            fmt_ms(st.raycast_ms),
+            fmt_ms(st.attribute_ms)
+        );
+    }
+    Ok(())
+}

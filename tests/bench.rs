@@ -98,4 +98,43 @@ fn quick_benchmark_reports_every_row() {
         "adaptive {} B/voxel",
         texel("adaptive")
     );
+
+    // Time to first image of the README's render, as processes: measured
+    // cold and warm, split into passes, pipelines and the rest, with the
+    // pipelines it built named.
+    let startup = rep["startup"].as_array().expect("startup rows");
+    let jaw = startup
+        .iter()
+        .find(|r| r["scene"] == "jaw")
+        .expect("a jaw startup row");
+    for key in [
+        "cold_process_ms",
+        "warm_process_ms",
+        "warm_passes_ms",
+        "warm_pipeline_ms",
+    ] {
+        let v = num(jaw, key);
+        assert!(v.is_finite() && v > 0.0, "startup {key} = {v}");
+    }
+    let warm = num(jaw, "warm_process_ms");
+    let parts =
+        num(jaw, "warm_passes_ms") + num(jaw, "warm_pipeline_ms") + num(jaw, "warm_other_ms");
+    assert!(
+        (parts - warm).abs() < 1e-6 * warm.max(1.0),
+        "the split adds up to the process time"
+    );
+    let built = jaw["warm_pipelines"].as_array().expect("pipelines built");
+    // The adaptive render builds its attribute pass's three pipelines and
+    // one ray caster, nothing more.
+    assert_eq!(built.len(), 4, "{built:?}");
+
+    // The viewer's frames after a shape change: a preview, then the frame.
+    let shapes = rep["shape_changes"].as_array().expect("shape change rows");
+    assert_eq!(shapes.len(), 2);
+    for r in shapes {
+        for key in ["preview_ms", "frame_ms"] {
+            let v = num(r, key);
+            assert!(v.is_finite() && v > 0.0, "{}: {key} = {v}", r["change"]);
+        }
+    }
 }

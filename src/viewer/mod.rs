@@ -24,18 +24,19 @@
 //! headless render of the same view.
 
 pub mod controls;
+mod input;
 pub mod overlay;
 
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use glam::{DMat3, DVec3};
+use glam::DVec3;
 use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
 use winit::event::{ElementState, MouseButton, MouseScrollDelta, WindowEvent};
 use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
-use winit::keyboard::{Key, ModifiersState, NamedKey};
+use winit::keyboard::ModifiersState;
 use winit::window::{Window, WindowId};
 
 use crate::camera::Camera;
@@ -105,6 +106,8 @@ pub struct ViewerReport {
     pub moving_frame_ms: Option<f64>,
     /// Resolution divisor of the last coarse frame.
     pub moving_divisor: u32,
+    /// Coarse R(SC) previews shown after transfer-function shape changes.
+    pub preview_frames: u32,
     pub present_mode: String,
     pub device: String,
     /// Validation errors over the whole run, shutdown (leaks) included.
@@ -149,6 +152,9 @@ struct App {
     /// from a coarse one.
     full_ms_estimate: Option<f64>,
     refine_pending: bool,
+    /// The next frame is a coarse R(SC) preview (after a shape change of
+    /// the transfer function; see `transfer_changed`).
+    preview_pending: bool,
     screenshots: u32,
     status: String,
 }
@@ -195,6 +201,7 @@ pub fn run(opts: ViewerOptions) -> Result<ViewerReport> {
         moving_ms: Vec::new(),
         full_ms_estimate: None,
         refine_pending: false,
+        preview_pending: false,
         screenshots: 0,
         status: String::new(),
     };
@@ -314,18 +321,24 @@ impl App {
             Some(n) => (self.path_camera(index, n), index + 1 < n),
             None => (self.camera, self.moving()),
         };
-        let d = coarse_divisor(self.full_ms_estimate);
-        let coarse = self.opts.progressive && moving && d > 1;
+        let preview = std::mem::take(&mut self.preview_pending);
+        let d =
+            coarse_divisor(self.full_ms_estimate).max(if preview { PREVIEW_DIVISOR } else { 1 });
+        let coarse = preview || (self.opts.progressive && moving && d > 1);
         let (rw, rh) = if coarse {
             ((w / d).max(1), (h / d).max(1))
         } else {
             (w, h)
         };
-        let opts = RenderOptions {
+        let mut opts = RenderOptions {
             width: rw,
             height: rh,
             ..self.render.clone()
         };
+        if preview {
+            opts.method = Method::Rsc;
+            opts.step = opts.step.max(1.0);
+        }
         let Some(gpu) = self.gpu.as_mut() else {
             return Ok(());
         };
@@ -335,9 +348,11 @@ impl App {
         }
         let scale = if coarse { f64::from(d * d) } else { 1.0 };
         let wall = rendered.stats.raycast_ms.unwrap_or(rendered.stats.wall_ms);
-        self.full_ms_estimate = Some(wall * scale);
+        if !preview {
+            self.full_ms_estimate = Some(wall * scale);
+        }
         let render_ms = started.elapsed().as_secs_f64() * 1e3;
-        let lines = self.overlay_lines(&rendered.stats, coarse, render_ms);
+        let lines = self.overlay_lines(&rendered.stats, coarse, preview, render_ms);
         let Some(gpu) = self.gpu.as_mut() else {
             return Ok(());
         };
@@ -356,6 +371,9 @@ impl App {
         if coarse {
             self.report.coarse_frames += 1;
             self.refine_pending = true;
+            if preview {
+                self.report.preview_frames += 1;
+            }
         } else {
             self.last_full = Some(rendered.image);
             self.refine_pending = false;
@@ -402,6 +420,7 @@ impl App {
         &self,
         s: &crate::render::RenderStats,
         coarse: bool,
+        preview: bool,
         render_ms: f64,
     ) -> Vec<String> {
         let r = &self.render;
@@ -416,7 +435,11 @@ impl App {
                 "{method}  {}x{}{}{}",
                 s.width,
                 s.height,
-                if coarse { " (moving)" } else { "" },
+                match (preview, coarse) {
+                    (true, _) => " (R(SC) preview while the new shape's pipelines build)",
+                    (false, true) => " (moving)",
+                    (false, false) => "",
+                },
                 if self.fly { "  [fly]" } else { "" }
             ),
             format!(
@@ -455,222 +478,6 @@ impl App {
     fn scene_iso(&self) -> Option<&crate::transfer::IsoSurface> {
         self.scene.transfer.surfaces.get(self.selected_iso)
     }
-
-    /// Applies a changed transfer function (reruns the attribute pass on
-    /// the next frame, through the renderer's cache key).
-    fn transfer_changed(&mut self) {
-        if let Some(g) = self.gpu.as_mut() {
-            g.renderer.set_transfer(self.scene.transfer.clone());
-        }
-    }
-
-    fn key(&mut self, el: &ActiveEventLoop, key: &Key) -> Result<()> {
-        let shift = self.modifiers.shift_key();
-        let ctrl = self.modifiers.control_key();
-        let dist = (self.camera.eye - self.camera.target).length().max(1.0);
-        let fly_step = 0.05 * dist;
-        let camera_before = self.camera;
-        let mut handled = true;
-        match key {
-            Key::Named(NamedKey::Escape) => {
-                if self.fly {
-                    self.fly = false;
-                } else {
-                    el.exit();
-                }
-            }
-            Key::Named(NamedKey::ArrowUp | NamedKey::ArrowDown) if ctrl => {
-                let up = matches!(key, Key::Named(NamedKey::ArrowUp));
-                self.turn_light(0.0, if up { 0.1 } else { -0.1 });
-            }
-            Key::Named(NamedKey::ArrowLeft | NamedKey::ArrowRight) if ctrl => {
-                let right = matches!(key, Key::Named(NamedKey::ArrowRight));
-                self.turn_light(if right { 0.1 } else { -0.1 }, 0.0);
-            }
-            Key::Named(NamedKey::ArrowUp | NamedKey::ArrowDown) => {
-                let full = self.scene.volume.max_value();
-                let step = full / 256.0 * if shift { 10.0 } else { 1.0 };
-                let sign = if matches!(key, Key::Named(NamedKey::ArrowUp)) {
-                    1.0
-                } else {
-                    -1.0
-                };
-                let i = self.selected_iso;
-                if let Some(s) = self.scene.transfer.surfaces.get_mut(i) {
-                    s.value = (s.value + sign * step).clamp(0.0, full);
-                }
-                self.transfer_changed();
-            }
-            Key::Named(NamedKey::ArrowLeft | NamedKey::ArrowRight) => {
-                let sign = if matches!(key, Key::Named(NamedKey::ArrowRight)) {
-                    1.0
-                } else {
-                    -1.0
-                };
-                let i = self.selected_iso;
-                if let Some(s) = self.scene.transfer.surfaces.get_mut(i) {
-                    s.opacity = (s.opacity + sign * 0.05).clamp(0.0, 1.0);
-                }
-                self.transfer_changed();
-            }
-            Key::Named(NamedKey::PageUp | NamedKey::PageDown) => {
-                let f = if matches!(key, Key::Named(NamedKey::PageUp)) {
-                    1.25
-                } else {
-                    0.8
-                };
-                let i = self.selected_iso;
-                if let Some(s) = self.scene.transfer.surfaces.get_mut(i) {
-                    s.thickness = (s.thickness * f).clamp(0.05, 50.0);
-                }
-                self.transfer_changed();
-            }
-            Key::Named(NamedKey::Tab) => {
-                let n = self.scene.transfer.surfaces.len().max(1);
-                self.selected_iso = (self.selected_iso + 1) % n;
-            }
-            Key::Character(c) => match c.to_ascii_lowercase().as_str() {
-                "w" if self.fly => self.camera = controls::fly(&self.camera, fly_step, 0.0, 0.0),
-                "s" if self.fly => self.camera = controls::fly(&self.camera, -fly_step, 0.0, 0.0),
-                "a" if self.fly => self.camera = controls::fly(&self.camera, 0.0, -fly_step, 0.0),
-                "d" if self.fly => self.camera = controls::fly(&self.camera, 0.0, fly_step, 0.0),
-                "e" if self.fly => self.camera = controls::fly(&self.camera, 0.0, 0.0, fly_step),
-                "q" if self.fly => self.camera = controls::fly(&self.camera, 0.0, 0.0, -fly_step),
-                "f" => self.fly = !self.fly,
-                "r" => self.camera = self.scene.camera,
-                d @ ("1" | "2" | "3" | "4" | "5" | "6") => {
-                    let k = d.as_bytes()[0] - b'1';
-                    self.camera = controls::axis_view(&self.camera, usize::from(k / 2), k % 2 == 0);
-                }
-                "m" => {
-                    self.render.method = match self.render.method {
-                        Method::Rsc => Method::Scr,
-                        Method::Scr => Method::Adaptive,
-                        Method::Adaptive => Method::Rsc,
-                    }
-                }
-                "," => self.render.step = (self.render.step / 2.0).max(0.01),
-                "." => self.render.step = (self.render.step * 2.0).min(4.0),
-                "[" => {
-                    self.render.eb = if self.render.eb < 0.25 {
-                        0.0
-                    } else {
-                        self.render.eb / 2.0
-                    }
-                }
-                "]" => {
-                    self.render.eb = if self.render.eb == 0.0 {
-                        0.25
-                    } else {
-                        (self.render.eb * 2.0).min(255.0)
-                    }
-                }
-                "b" => self.render.bits = self.render.bits % 7 + 1,
-                "h" => self.help = !self.help,
-                "v" => {
-                    if let (Some(g), Some(win)) = (self.gpu.as_mut(), &self.window) {
-                        let s = win.inner_size();
-                        let vsync = !g.swapchain.vsync();
-                        g.swapchain.recreate([s.width, s.height], vsync)?;
-                        self.status = format!("vsync {}", if vsync { "on" } else { "off" });
-                    }
-                }
-                "p" => self.screenshot()?,
-                "c" => self.save_view()?,
-                _ => handled = false,
-            },
-            _ => handled = false,
-        }
-        if self.camera != camera_before {
-            // A camera move: coarse frames until the view settles.
-            self.touch();
-        } else if handled {
-            // Anything else: one full-resolution frame.
-            if let Some(w) = &self.window {
-                w.request_redraw();
-            }
-        }
-        Ok(())
-    }
-
-    fn turn_light(&mut self, yaw: f64, pitch: f64) {
-        let up = self.world_up;
-        if let Some(l) = self.scene.transfer.shading.lights.first_mut() {
-            let d = DMat3::from_axis_angle(up, yaw) * l.direction;
-            let right = d.cross(up).normalize_or_zero();
-            let d = if right == DVec3::ZERO {
-                d
-            } else {
-                DMat3::from_axis_angle(right, pitch) * d
-            };
-            l.direction = d.normalize();
-        }
-        self.transfer_changed();
-    }
-
-    fn screenshot(&mut self) -> Result<()> {
-        let Some(img) = &self.last_full else {
-            return Ok(());
-        };
-        let stem = self
-            .opts
-            .scene
-            .file_stem()
-            .map_or("precast".into(), |s| s.to_string_lossy().into_owned());
-        let path = PathBuf::from(format!("{stem}-{:03}.png", self.screenshots));
-        img.save_png(&path)?;
-        self.screenshots += 1;
-        self.status = format!("saved {}", path.display());
-        Ok(())
-    }
-
-    /// Writes the current view as `SCENE.view.toml` beside the scene.
-    fn save_view(&mut self) -> Result<()> {
-        let text = crate::scene::with_view(
-            &self.scene_text,
-            &self.opts.scene,
-            &self.camera,
-            &self.scene.transfer,
-            &self.render,
-        )?;
-        let path = view_path(&self.opts.scene);
-        std::fs::write(&path, text).map_err(|e| Error::Io {
-            path: path.clone(),
-            cause: e,
-        })?;
-        self.status = format!("saved view to {}", path.display());
-        Ok(())
-    }
-
-    fn touch(&mut self) {
-        self.last_input = Some(Instant::now());
-        if let Some(w) = &self.window {
-            w.request_redraw();
-        }
-    }
-
-    fn mouse_moved(&mut self, x: f64, y: f64) {
-        let Some((px, py)) = self.cursor.replace((x, y)) else {
-            return;
-        };
-        let Some(button) = self.dragging else {
-            return;
-        };
-        let (dx, dy) = (x - px, y - py);
-        let size = self.window.as_ref().map_or((1.0, 1.0), |w| {
-            let s = w.inner_size();
-            (f64::from(s.width.max(1)), f64::from(s.height.max(1)))
-        });
-        let pan = button != MouseButton::Left || self.modifiers.shift_key();
-        self.camera = if pan {
-            controls::pan(&self.camera, dx / size.1, dy / size.1)
-        } else if self.fly {
-            controls::look(&self.camera, self.world_up, -dx * 0.005, -dy * 0.005)
-        } else {
-            controls::orbit(&self.camera, self.world_up, -dx * 0.01, dy * 0.01)
-        };
-        self.touch();
-    }
 }
 
 /// Where the viewer saves a view of `scene`: `NAME.view.toml` beside it.
@@ -681,6 +488,10 @@ pub fn view_path(scene: &Path) -> PathBuf {
     scene.with_file_name(format!("{stem}.view.toml"))
 }
 
+/// Resolution divisor (at least) of the R(SC) preview after a change of
+/// the transfer function's shape.
+const PREVIEW_DIVISOR: u32 = 4;
+
 /// The controls, as shown by H (and in README.md).
 pub const HELP: &[&str] = &[
     "drag: orbit   shift/right drag: pan   wheel: zoom",
@@ -688,6 +499,7 @@ pub const HELP: &[&str] = &[
     "1-6: views along +x -x +y -y +z -z",
     "M: method   , .: step   [ ]: E_b   B: RRL bits",
     "Tab: next iso   up/down: value   left/right: opacity",
+    "+/Ins: add iso   -/Del: remove iso   L / shift+L: add / remove light",
     "PgUp/PgDn: thickness   ctrl+arrows: light direction",
     "V: vsync   P: screenshot   C: save view   Esc: quit",
 ];

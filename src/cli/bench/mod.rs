@@ -11,6 +11,8 @@
 //!   between rendered steps), rendered and timed in the same run;
 //! - GPU memory per voxel of each method (allocated image sizes).
 
+mod startup;
+
 use std::path::Path;
 
 use anyhow::Result;
@@ -86,6 +88,10 @@ struct Report {
     /// the errors it reported over the whole run (any fails the command).
     validation_layer: bool,
     validation_errors: u32,
+    /// Time to first image of shipped scenes as processes, cold and warm.
+    startup: Vec<startup::StartupRow>,
+    /// The viewer's next frame after a transfer-function shape change.
+    shape_changes: Vec<startup::ShapeChangeRow>,
 }
 
 /// Least-squares slope of log(y) against log(x).
@@ -262,6 +268,8 @@ pub fn run(a: Args) -> Result<()> {
         exponents: vec![],
         validation_layer: ctx.validation_enabled(),
         validation_errors: 0,
+        startup: vec![],
+        shape_changes: vec![],
     };
     for name in ["marschner", "jaw"] {
         let sc = Scene::load(&root.join(format!("{name}.toml")))?;
@@ -415,6 +423,17 @@ pub fn run(a: Args) -> Result<()> {
     }
     let marschner = Scene::load(&root.join("marschner.toml"))?;
     scaling(&ctx, &marschner, quick, &mut rep)?;
+    if !json {
+        eprintln!("[startup] time to first image, cold and warm ...");
+    }
+    let (scenes, warm_runs): (&[&str], usize) = if quick {
+        (&["jaw"], 1)
+    } else {
+        (&["jaw", "marschner", "head_ct"], 3)
+    };
+    rep.startup = startup::startup(&root, scenes, warm_runs)?;
+    let jaw = Scene::load(&root.join("jaw.toml"))?;
+    rep.shape_changes = startup::shape_changes(&ctx, "jaw", &jaw)?;
     rep.validation_errors = ctx.validation_errors();
     if json {
         println!("{}", serde_json::to_string(&rep)?);
@@ -487,5 +506,6 @@ pub fn run(a: Args) -> Result<()> {
         println!("  {s:<10} {m:<9} {b:.3}  {t:.3}");
     }
     print_scaling(&rep);
+    startup::print(&rep.startup, &rep.shape_changes);
     super::check_validation(&ctx)
 }

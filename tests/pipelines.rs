@@ -174,7 +174,7 @@ fn a_damaged_pipeline_cache_is_ignored_and_rewritten() {
         (
             "garbage",
             (0..4096u32)
-                .map(|i| (i * 2_654_435_761 >> 13) as u8)
+                .map(|i| (i.wrapping_mul(2_654_435_761) >> 13) as u8)
                 .collect(),
         ),
         ("bit flip", flipped),

@@ -30,16 +30,16 @@ layout(set = 0, binding = 5) uniform utexture3D u_attr;
 
 void main() {
     uvec2 px = invocation_pixel();
-    if (px.x >= P.image.x || px.y >= P.image.y) {
+    if (px.x >= P.width || px.y >= P.height) {
         return;
     }
     vec3 o, d;
     pixel_ray(px, o, d);
     vec2 acc = vec2(0.0, 1.0);
     uint samples = 0u, scr_samples = 0u, segments = 0u;
-    ivec3 dims = ivec3(P.dims.xyz);
+    ivec3 dims = ivec3(P.dims);
     float t0, t1;
-    if (ray_box(o, d, vec3(P.dims.xyz), t0, t1)) {
+    if (ray_box(o, d, vec3(P.dims), t0, t1)) {
         // Walk from the entry point (as cpu::adaptive::march).
         o += d * t0;
         t1 -= t0;

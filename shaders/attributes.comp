@@ -2,7 +2,7 @@
 // variants: VOLUME_BITS=8,16 TS_FORMAT=r8,r16,r32f ATTR_LIST=0,1
 // Attribute pre-pass (Sano et al. 3-4.1), in two dispatches of this shader:
 // - ATTR_LIST=0, one invocation per voxel: voxel tau/sigma (for (SC)R) and,
-//   when P.counts.z != 0, the attribute byte and D(c) of every region whose
+//   when P.attribute_mode != 0, the attribute byte and D(c) of every region whose
 //   4^3 sub-samples are known to equal its centre's (region_is_constant);
 //   the other regions go on a work list.
 // - ATTR_LIST=1, one invocation per listed region (an indirect dispatch whose
@@ -30,7 +30,7 @@ layout(set = 0, binding = 5, r32f) uniform writeonly image3D u_d_out;
 // The regions that need their sub-samples reconstructed, as voxel indices
 // x + dims.x (y + dims.y (z - slab's first slice)), with the indirect
 // dispatch size of the ATTR_LIST=1 dispatch: u_list_groups counts
-// ATTR_LIST_GROUP-sized groups in rows of at most P.tile.w groups
+// ATTR_LIST_GROUP-sized groups in rows of at most P.list_row groups
 // (layout::ATTR_LIST_ROW unless a test shrinks it). The host zeroes the
 // header (z = 1) before each slab. Layout: gpu::attributes::WORK_LIST_HEADER.
 layout(set = 0, binding = 6, std430) buffer WorkList {
@@ -39,14 +39,14 @@ layout(set = 0, binding = 6, std430) buffer WorkList {
     uint u_list[];
 };
 
-// The work-list entry of voxel v of the slab starting at slice P.tile.z.
+// The work-list entry of voxel v of the slab starting at slice P.slab_first_slice.
 uint list_entry(ivec3 v) {
-    return uint(v.x) + P.dims.x * (uint(v.y) + P.dims.y * (uint(v.z) - P.tile.z));
+    return uint(v.x) + P.dims.x * (uint(v.y) + P.dims.y * (uint(v.z) - P.slab_first_slice));
 }
 
 // The voxel of work-list entry e (inverse of list_entry).
 ivec3 list_voxel(uint e) {
-    return ivec3(e % P.dims.x, (e / P.dims.x) % P.dims.y, e / (P.dims.x * P.dims.y) + P.tile.z);
+    return ivec3(e % P.dims.x, (e / P.dims.x) % P.dims.y, e / (P.dims.x * P.dims.y) + P.slab_first_slice);
 }
 #include "filter.glsl"
 #include "transfer.glsl"
@@ -72,7 +72,7 @@ bool far_from_surfaces(float lo, float hi) {
 void region_voxels(ivec3 v, out float vox[125], out float lo, out float hi) {
     lo = 3.0e38;
     hi = -3.0e38;
-    ivec3 top = ivec3(P.dims.xyz) - 1;
+    ivec3 top = ivec3(P.dims) - 1;
     uint xs[5], ys[5];
     [[unroll]] for (int i = 0; i < 5; i++) {
         xs[i] = uint(clamp(v.x + i - 2, 0, top.x));
@@ -109,7 +109,7 @@ vec2 centre_sample(in float vox[125]) {
     float f;
     vec3 g;
     reconstruct_from(n, vec3(0.0), f, g);
-    return tau_sigma(f, g / P.ratio.xyz);
+    return tau_sigma(f, g / P.ratio);
 }
 
 // True when every sub-sample of the region is known to equal the centre's
@@ -130,7 +130,7 @@ void region_samples(in float vox[125], out vec2 c[64]) {
     vec3 grad[64];
     reconstruct_region(vox, value, grad);
     [[unroll]] for (int n = 0; n < 64; n++) {
-        c[n] = tau_sigma(value[n], grad[n] / P.ratio.xyz);
+        c[n] = tau_sigma(value[n], grad[n] / P.ratio);
     }
 }
 
@@ -138,30 +138,30 @@ void region_samples(in float vox[125], out vec2 c[64]) {
 // estimates and whether all its coefficients vanish.
 void store_attributes(ivec3 v, vec2 centre, Derivatives dt, Derivatives ds, bool scr) {
     float d = error_measure(centre.x, centre.y, dt, ds);
-    imageStore(u_attr_out, v, uvec4(pack_attribute(scr, rrl_from_d(d, P.march.y, P.image.w))));
+    imageStore(u_attr_out, v, uvec4(pack_attribute(scr, rrl_from_d(d, P.eb, P.rrl_bits))));
     imageStore(u_d_out, v, vec4(d));
 }
 
 #if ATTR_LIST == 0
 void main() {
-    // The pass is dispatched in z slabs; P.tile.z is the slab's first slice.
-    ivec3 v = ivec3(gl_GlobalInvocationID) + ivec3(0, 0, int(P.tile.z));
-    if (any(greaterThanEqual(v, ivec3(P.dims.xyz)))) {
+    // The pass is dispatched in z slabs; P.slab_first_slice is the slab's first slice.
+    ivec3 v = ivec3(gl_GlobalInvocationID) + ivec3(0, 0, int(P.slab_first_slice));
+    if (any(greaterThanEqual(v, ivec3(P.dims)))) {
         return;
     }
     float vox[125];
     float lo, hi;
     region_voxels(v, vox, lo, hi);
     vec2 centre = centre_sample(vox);
-    imageStore(u_tau_out, v, vec4(P.march.z > 0.0 ? centre.x / P.march.z : 0.0));
-    imageStore(u_sigma_out, v, vec4(P.march.w > 0.0 ? centre.y / P.march.w : 0.0));
-    if (P.counts.z == 0u) {
+    imageStore(u_tau_out, v, vec4(P.tau_scale > 0.0 ? centre.x / P.tau_scale : 0.0));
+    imageStore(u_sigma_out, v, vec4(P.sigma_scale > 0.0 ? centre.y / P.sigma_scale : 0.0));
+    if (P.attribute_mode == 0u) {
         return;
     }
     if (region_is_constant(lo, hi)) {
         // Every sub-sample equals the centre: all Haar coefficients are 0,
         // so are the derivative estimates, and the region is (SC)R.
-        if (P.counts.z == 1u) {
+        if (P.attribute_mode == 1u) {
             Derivatives zero = Derivatives(vec3(0.0), vec3(0.0), vec3(0.0));
             store_attributes(v, centre, zero, zero, true);
         }
@@ -171,7 +171,7 @@ void main() {
         if (i % ATTR_LIST_GROUP == 0u) {
             // Entry i opens group g: the dispatch needs min(g + 1, row)
             // groups per row and g / row + 1 rows.
-            uint g = i / ATTR_LIST_GROUP, row = P.tile.w;
+            uint g = i / ATTR_LIST_GROUP, row = P.list_row;
             atomicMax(u_list_groups[0], min(g + 1u, row));
             atomicMax(u_list_groups[1], g / row + 1u);
         }
@@ -192,7 +192,7 @@ void main() {
     vec2 centre = centre_sample(vox);
     vec2 c[64];
     region_samples(vox, c);
-    if (P.counts.z == 2u) {
+    if (P.attribute_mode == 2u) {
         // Timing mode (Table 2): stop after the tau/sigma evaluation, keeping
         // its result alive through a store the caller discards.
         float sum = 0.0;
@@ -204,8 +204,8 @@ void main() {
     }
     vec2 h[56];
     haar_coefficients(c, h);
-    vec3 delta = P.ratio.xyz * 0.25;
-    bool scr = is_constant(h, P.attr.x);
+    vec3 delta = P.ratio * 0.25;
+    bool scr = is_constant(h, P.rmf_tolerance);
     Derivatives dt, ds;
     haar_derivatives(h, delta, dt, ds);
     store_attributes(v, centre, dt, ds, scr);

@@ -55,7 +55,7 @@ uint chord_subintervals(float len, float step) {
 
 void main() {
     uvec2 px = invocation_pixel();
-    if (px.x >= P.image.x || px.y >= P.image.y) {
+    if (px.x >= P.width || px.y >= P.height) {
         return;
     }
     vec3 o, d;
@@ -64,11 +64,11 @@ void main() {
     uint n = 0u;
     const bool scr = RAYCAST_METHOD != METHOD_RSC;
     float t0, t1;
-    if (ray_box(o, d, vec3(P.dims.xyz), t0, t1)) {
+    if (ray_box(o, d, vec3(P.dims), t0, t1)) {
         // Measure from the entry point (as cpu::raycast::march).
         o += d * t0;
         float len = t1 - t0;
-        n = chord_subintervals(len, P.march.x);
+        n = chord_subintervals(len, P.step);
         float h = len / float(n);
         // Samples i = 0 .. n - 1 in order. RAYCAST_RUNS = 1 takes them in
         // runs that share one cell's data (sample.glsl), reading a cell once

@@ -41,9 +41,9 @@ void note_rrl(uint rrl) {
 // are per voxel, the same whatever the grouping.
 const int SPAN = int(SUPPORT_RUN) + 2;
 void main() {
-    // The pass is dispatched in z slabs; P.tile.z is the slab's first slice.
-    ivec3 v0 = ivec3(gl_GlobalInvocationID) * ivec3(int(SUPPORT_RUN), 1, 1) + ivec3(0, 0, int(P.tile.z));
-    ivec3 hi = ivec3(P.dims.xyz) - 1;
+    // The pass is dispatched in z slabs; P.slab_first_slice is the slab's first slice.
+    ivec3 v0 = ivec3(gl_GlobalInvocationID) * ivec3(int(SUPPORT_RUN), 1, 1) + ivec3(0, 0, int(P.slab_first_slice));
+    ivec3 hi = ivec3(P.dims) - 1;
     if (any(greaterThan(v0, hi))) {
         return;
     }
@@ -81,7 +81,7 @@ void main() {
                     }
                 }
                 if (!same) {
-                    rrl = rrl_from_d(dmax, P.march.y, P.image.w);
+                    rrl = rrl_from_d(dmax, P.eb, P.rrl_bits);
                     imageStore(u_attr, v, uvec4(pack_attribute(false, rrl)));
                 } else if (t0 != 0.0 || s0 != 0.0) {
                     nonempty += 1u;

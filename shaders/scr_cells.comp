@@ -20,9 +20,9 @@ uint unorm8_byte(float v) {
 }
 
 void main() {
-    // Dispatched in z slabs; P.tile.z is the slab's first slice.
-    ivec3 v = ivec3(gl_GlobalInvocationID) + ivec3(0, 0, int(P.tile.z));
-    ivec3 hi = ivec3(P.dims.xyz) - 1;
+    // Dispatched in z slabs; P.slab_first_slice is the slab's first slice.
+    ivec3 v = ivec3(gl_GlobalInvocationID) + ivec3(0, 0, int(P.slab_first_slice));
+    ivec3 hi = ivec3(P.dims) - 1;
     if (any(greaterThan(v, hi))) {
         return;
     }

@@ -48,7 +48,7 @@ pub const ATTR_GROUP: u32 = 4;
 /// Invocations per workgroup of the attribute pass's work-list dispatch
 /// (shaders/attributes.comp, `ATTR_LIST=1`).
 pub const ATTR_LIST_GROUP: u32 = 64;
-/// Most workgroups per row of that indirect dispatch (`Params::tile.w`):
+/// Most workgroups per row of that indirect dispatch (`Params::list_row`):
 /// 65535, the smallest `maxComputeWorkGroupCount[0]` (and `[1]`) Vulkan
 /// allows; longer lists take several rows.
 pub const ATTR_LIST_ROW: u32 = 65535;

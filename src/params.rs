@@ -174,51 +174,94 @@ impl RenderOptions {
 }
 
 /// The uniform block shared by every shader (std140; see module doc).
+/// Every member is named for what it holds, in groups of 16 bytes (std140
+/// packs a scalar after a 3-vector, and four scalars, into one 16-byte
+/// slot); `_pad` members fill a group and are never read.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct Params {
-    /// Eye in ray-length units (world / unit); w: 0 orthographic, 1 perspective.
-    pub cam_eye: [f32; 4],
-    /// Unit forward; w: half view height (orthographic) or tan(fov/2).
-    pub cam_forward: [f32; 4],
-    /// Unit right; w unused.
-    pub cam_right: [f32; 4],
-    /// Unit image up; w unused.
-    pub cam_up: [f32; 4],
-    /// Volume size (nx, ny, nz); w: volume bits (8 or 16).
-    pub dims: [u32; 4],
-    /// Index step length per axis in ray-length units; w: raw value scale of
-    /// 8-bit volumes 255, 16-bit 65535 (informational; the shaders read raw
-    /// integer values from the volume buffer).
-    pub ratio: [f32; 4],
-    /// Index coordinates of the volume centre; w unused.
-    pub centre: [f32; 4],
-    /// (width, height, method id, RRL bits).
-    pub image: [u32; 4],
-    /// (step, E_b, tau scale, sigma scale): voxel tau = texel * tau scale.
-    pub march: [f32; 4],
-    /// (ambient, diffuse, specular, shininess).
-    pub shading: [f32; 4],
-    /// Fixed unit view vector for the half-vector; w unused.
-    pub view: [f32; 4],
-    /// (iso count, light count, attribute-pass mode, 0). The shaders take the
-    /// counts from their pipelines' specialization constants (ISO_COUNT,
-    /// LIGHT_COUNT, built from the same Transfer); x and y are kept so a GPU
-    /// capture of the block shows the shape it was rendered with.
-    pub counts: [u32; 4],
-    /// (RMF tolerance, 0, 0, 0).
-    pub attr: [f32; 4],
-    /// Ray casting: pixel origin (x, y) of the tile being dispatched, the
-    /// workgroup-to-block stride and the tile's blocks per row
-    /// (`gpu::raycast::block_stride`). Attribute pass: z = first slice of the
-    /// slab, w = workgroups per row of its work-list dispatch.
-    pub tile: [u32; 4],
+    /// Eye in ray-length units (world / unit).
+    pub eye: [f32; 3],
+    /// 0 orthographic, 1 perspective.
+    pub perspective: u32,
+    /// Unit forward.
+    pub forward: [f32; 3],
+    /// Half the view height in ray-length units (orthographic) or
+    /// tan(fov / 2) (perspective).
+    pub view_scale: f32,
+    /// Unit right.
+    pub right: [f32; 3],
+    pub _pad0: u32,
+    /// Unit image up.
+    pub up: [f32; 3],
+    pub _pad1: u32,
+    /// Volume size (nx, ny, nz).
+    pub dims: [u32; 3],
+    /// Volume bits (8 or 16).
+    pub volume_bits: u32,
+    /// Index step length per axis in ray-length units.
+    pub ratio: [f32; 3],
+    pub _pad2: u32,
+    /// Index coordinates of the volume centre.
+    pub centre: [f32; 3],
+    pub _pad3: u32,
+    /// Image size in pixels.
+    pub width: u32,
+    pub height: u32,
+    /// `layout::METHOD_*` of the render.
+    pub method: u32,
+    /// RRL bits n of the adaptive method.
+    pub rrl_bits: u32,
+    /// Constant step of R(SC) / (SC)R, ray-length units.
+    pub step: f32,
+    /// Error bound E_b of the adaptive method (gray levels).
+    pub eb: f32,
+    /// Voxel tau = texel * tau_scale, sigma = texel * sigma_scale (the
+    /// largest tau and sigma the transfer function can give).
+    pub tau_scale: f32,
+    pub sigma_scale: f32,
+    /// Phong constants.
+    pub ambient: f32,
+    pub diffuse: f32,
+    pub specular: f32,
+    pub shininess: f32,
+    /// Fixed unit view vector for the half-vector.
+    pub view: [f32; 3],
+    pub _pad4: u32,
+    /// Iso surfaces and lights of the transfer function. The shaders take
+    /// the counts from their pipelines' specialization constants
+    /// (ISO_COUNT, LIGHT_COUNT, built from the same Transfer); these are
+    /// kept so a GPU capture of the block shows the shape it was rendered
+    /// with.
+    pub iso_count: u32,
+    pub light_count: u32,
+    /// Attribute pass: what it computes (`gpu::attributes::AttributeMode::code`).
+    pub attribute_mode: u32,
+    /// Largest |Haar coefficient| counted as zero for the RMF.
+    pub rmf_tolerance: f32,
+    /// Ray casting: pixel origin of the tile being dispatched.
+    pub tile_origin: [u32; 2],
+    /// Ray casting: the workgroup-to-block stride and the tile's blocks per
+    /// row (`gpu::raycast::block_stride`).
+    pub block_stride: u32,
+    pub tile_blocks_x: u32,
+    /// Slabbed passes (attribute pass, RMF support, cell gather): the first
+    /// slice of the slab being dispatched.
+    pub slab_first_slice: u32,
+    /// Attribute pass: workgroups per row of its work-list dispatch
+    /// (`gpu::attributes::list_row`).
+    pub list_row: u32,
+    pub _pad5: [u32; 2],
     /// Per surface (value, opacity, thickness, 0).
     pub iso: [[f32; 4]; layout::MAX_ISO as usize],
     /// Per light (direction xyz, intensity).
     pub lights: [[f32; 4]; layout::MAX_LIGHTS as usize],
     /// Per light, the half-way vector `transfer::half_vector` (xyz; w unused).
     pub halfway: [[f32; 4]; layout::MAX_LIGHTS as usize],
+}
+
+fn v3(v: DVec3) -> [f32; 3] {
+    [v.x as f32, v.y as f32, v.z as f32]
 }
 
 fn v4(v: DVec3, w: f64) -> [f32; 4] {
@@ -237,8 +280,8 @@ impl Params {
         let unit = grid.unit();
         let b = camera.basis();
         let (kind, wscale) = match camera.projection {
-            Projection::Orthographic { height } => (0.0, 0.5 * height / unit),
-            Projection::Perspective { fov_y } => (1.0, (0.5 * fov_y.to_radians()).tan()),
+            Projection::Orthographic { height } => (0, 0.5 * height / unit),
+            Projection::Perspective { fov_y } => (1, (0.5 * fov_y.to_radians()).tan()),
         };
         let mut iso = [[0.0f32; 4]; layout::MAX_ISO as usize];
         for (dst, s) in iso.iter_mut().zip(&tf.surfaces) {
@@ -252,33 +295,36 @@ impl Params {
         }
         let sh = &tf.shading;
         Params {
-            cam_eye: v4(camera.eye / unit, kind),
-            cam_forward: v4(b.forward, wscale),
-            cam_right: v4(b.right, 0.0),
-            cam_up: v4(b.up, 0.0),
-            dims: [grid.dims[0], grid.dims[1], grid.dims[2], bits as u32],
-            ratio: v4(grid.ratio(), ((1u32 << bits) - 1) as f64),
-            centre: v4(grid.centre(), 0.0),
-            image: [opts.width, opts.height, opts.method.id(), opts.bits],
-            march: [
-                opts.step as f32,
-                opts.eb as f32,
-                tf.tau_max() as f32,
-                tf.sigma_max() as f32,
-            ],
-            shading: [
-                sh.ambient as f32,
-                sh.diffuse as f32,
-                sh.specular as f32,
-                sh.shininess as f32,
-            ],
-            view: v4(sh.view, 0.0),
-            counts: [tf.surfaces.len() as u32, sh.lights.len() as u32, 0, 0],
-            attr: [opts.rmf_tolerance as f32, 0.0, 0.0, 0.0],
-            tile: [0; 4],
+            eye: v3(camera.eye / unit),
+            perspective: kind,
+            forward: v3(b.forward),
+            view_scale: wscale as f32,
+            right: v3(b.right),
+            up: v3(b.up),
+            dims: grid.dims,
+            volume_bits: bits as u32,
+            ratio: v3(grid.ratio()),
+            centre: v3(grid.centre()),
+            width: opts.width,
+            height: opts.height,
+            method: opts.method.id(),
+            rrl_bits: opts.bits,
+            step: opts.step as f32,
+            eb: opts.eb as f32,
+            tau_scale: tf.tau_max() as f32,
+            sigma_scale: tf.sigma_max() as f32,
+            ambient: sh.ambient as f32,
+            diffuse: sh.diffuse as f32,
+            specular: sh.specular as f32,
+            shininess: sh.shininess as f32,
+            view: v3(sh.view),
+            iso_count: tf.surfaces.len() as u32,
+            light_count: sh.lights.len() as u32,
+            rmf_tolerance: opts.rmf_tolerance as f32,
             iso,
             lights,
             halfway,
+            ..Params::default()
         }
     }
 }

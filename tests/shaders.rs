@@ -22,6 +22,8 @@ use precast::params::Params;
 struct Member {
     name: &'static str,
     offset: u32,
+    /// The GLSL type of the member (of an element, for arrays).
+    ty: &'static str,
     /// `(element count, stride)` for array members.
     array: Option<(u32, u32)>,
 }
@@ -33,69 +35,155 @@ struct Block {
     span: u32,
 }
 
+/// The GLSL type a Rust field type is uploaded as.
+trait Glsl {
+    const NAME: &'static str;
+}
+impl Glsl for f32 {
+    const NAME: &'static str = "float";
+}
+impl Glsl for u32 {
+    const NAME: &'static str = "uint";
+}
+impl Glsl for [f32; 3] {
+    const NAME: &'static str = "vec3";
+}
+impl Glsl for [f32; 4] {
+    const NAME: &'static str = "vec4";
+}
+impl Glsl for [u32; 2] {
+    const NAME: &'static str = "uvec2";
+}
+impl Glsl for [u32; 3] {
+    const NAME: &'static str = "uvec3";
+}
+impl<const N: usize> Glsl for [[f32; 4]; N] {
+    const NAME: &'static str = "vec4";
+}
+
+/// The GLSL type of the field `field` projects out of `Params`.
+fn glsl_of<T: Glsl>(_field: fn(&Params) -> &T) -> &'static str {
+    T::NAME
+}
+
 /// The fields of `Params`, in declaration order. This list must follow the
 /// struct in src/params.rs (and hence params.glsl); `rust_layout` takes
-/// `offset_of!` of each name, so a name that does not exist fails to compile,
-/// and the test checks that no field is missing from the total size.
-const PARAMS_FIELDS: [&str; 17] = [
-    "cam_eye",
-    "cam_forward",
-    "cam_right",
-    "cam_up",
+/// `offset_of!` and the type of each name, so a name that does not exist
+/// fails to compile, and the test checks that no field is missing from the
+/// total size.
+const PARAMS_FIELDS: [&str; 41] = [
+    "eye",
+    "perspective",
+    "forward",
+    "view_scale",
+    "right",
+    "_pad0",
+    "up",
+    "_pad1",
     "dims",
+    "volume_bits",
     "ratio",
+    "_pad2",
     "centre",
-    "image",
-    "march",
-    "shading",
+    "_pad3",
+    "width",
+    "height",
+    "method",
+    "rrl_bits",
+    "step",
+    "eb",
+    "tau_scale",
+    "sigma_scale",
+    "ambient",
+    "diffuse",
+    "specular",
+    "shininess",
     "view",
-    "counts",
-    "attr",
-    "tile",
+    "_pad4",
+    "iso_count",
+    "light_count",
+    "attribute_mode",
+    "rmf_tolerance",
+    "tile_origin",
+    "block_stride",
+    "tile_blocks_x",
+    "slab_first_slice",
+    "list_row",
+    "_pad5",
     "iso",
     "lights",
     "halfway",
 ];
 
-/// The layout `Params` has in Rust, from `offset_of!` and `size_of`.
+/// The layout `Params` has in Rust, from `offset_of!`, the field types and
+/// `size_of`.
 fn rust_layout() -> Block {
-    macro_rules! offsets {
+    macro_rules! fields {
         ($($f:ident),* $(,)?) => {
-            [$((stringify!($f), offset_of!(Params, $f) as u32)),*]
+            [$((
+                stringify!($f),
+                offset_of!(Params, $f) as u32,
+                glsl_of(|p: &Params| &p.$f),
+            )),*]
         };
     }
-    let offsets = offsets!(
-        cam_eye,
-        cam_forward,
-        cam_right,
-        cam_up,
+    let fields = fields!(
+        eye,
+        perspective,
+        forward,
+        view_scale,
+        right,
+        _pad0,
+        up,
+        _pad1,
         dims,
+        volume_bits,
         ratio,
+        _pad2,
         centre,
-        image,
-        march,
-        shading,
+        _pad3,
+        width,
+        height,
+        method,
+        rrl_bits,
+        step,
+        eb,
+        tau_scale,
+        sigma_scale,
+        ambient,
+        diffuse,
+        specular,
+        shininess,
         view,
-        counts,
-        attr,
-        tile,
+        _pad4,
+        iso_count,
+        light_count,
+        attribute_mode,
+        rmf_tolerance,
+        tile_origin,
+        block_stride,
+        tile_blocks_x,
+        slab_first_slice,
+        list_row,
+        _pad5,
         iso,
         lights,
         halfway,
     );
     // The macro list and the const list are written separately; make sure
     // they agree so the name comparison below really is against the struct.
-    let names: Vec<&str> = offsets.iter().map(|(n, _)| *n).collect();
+    let names: Vec<&str> = fields.iter().map(|(n, _, _)| *n).collect();
     assert_eq!(
         names, PARAMS_FIELDS,
-        "offsets! list and PARAMS_FIELDS differ"
+        "fields! list and PARAMS_FIELDS differ"
     );
     let vec4 = size_of::<[f32; 4]>() as u32;
-    let members = offsets
+    let members = fields
         .iter()
-        .map(|&(name, offset)| Member {
+        .map(|&(name, offset, ty)| Member {
             name,
             offset,
+            ty,
             array: match name {
                 "iso" => Some((MAX_ISO, vec4)),
                 "lights" | "halfway" => Some((MAX_LIGHTS, vec4)),
@@ -106,6 +194,35 @@ fn rust_layout() -> Block {
     Block {
         members,
         span: size_of::<Params>() as u32,
+    }
+}
+
+/// The GLSL name of a scalar or vector type (`None` for anything else).
+fn glsl_name(inner: &TypeInner) -> Option<&'static str> {
+    use naga::{ScalarKind, VectorSize};
+    let scalar = |s: &naga::Scalar| match (s.kind, s.width) {
+        (ScalarKind::Float, 4) => Some(("float", "vec")),
+        (ScalarKind::Uint, 4) => Some(("uint", "uvec")),
+        (ScalarKind::Sint, 4) => Some(("int", "ivec")),
+        _ => None,
+    };
+    match inner {
+        TypeInner::Scalar(s) => scalar(s).map(|(n, _)| n),
+        TypeInner::Vector { size, scalar: s } => {
+            let (_, v) = scalar(s)?;
+            Some(match (v, size) {
+                ("vec", VectorSize::Bi) => "vec2",
+                ("vec", VectorSize::Tri) => "vec3",
+                ("vec", VectorSize::Quad) => "vec4",
+                ("uvec", VectorSize::Bi) => "uvec2",
+                ("uvec", VectorSize::Tri) => "uvec3",
+                ("uvec", VectorSize::Quad) => "uvec4",
+                ("ivec", VectorSize::Bi) => "ivec2",
+                ("ivec", VectorSize::Tri) => "ivec3",
+                _ => "ivec4",
+            })
+        }
+        _ => None,
     }
 }
 
@@ -164,22 +281,26 @@ fn spirv_layout(module: &Module) -> Result<Block, String> {
             None if stripped => PARAMS_FIELDS[i],
             None => return Err(format!("member {i} of ParamsBlock has no name")),
         };
-        let array = match module.types[m.ty].inner {
+        let inner = &module.types[m.ty].inner;
+        let (array, element) = match *inner {
             TypeInner::Array {
                 size: ArraySize::Constant(n),
                 stride,
-                ..
-            } => Some((n.get(), stride)),
+                base,
+            } => (Some((n.get(), stride)), &module.types[base].inner),
             TypeInner::Array { size, .. } => {
                 return Err(format!(
                     "ParamsBlock.{name} has a non-constant size {size:?}"
                 ))
             }
-            _ => None,
+            _ => (None, inner),
         };
+        let ty = glsl_name(element)
+            .ok_or_else(|| format!("ParamsBlock.{name} has an unexpected type {element:?}"))?;
         out.push(Member {
             name,
             offset: m.offset,
+            ty,
             array,
         });
     }
@@ -207,6 +328,12 @@ fn compare(expected: &Block, actual: &Block) -> Vec<String> {
             diffs.push(format!(
                 "{}: offset {} in SPIR-V, {} in Rust",
                 e.name, a.offset, e.offset
+            ));
+        }
+        if a.ty != e.ty {
+            diffs.push(format!(
+                "{}: type {} in SPIR-V, {} in Rust",
+                e.name, a.ty, e.ty
             ));
         }
         if a.array != e.array {
@@ -333,8 +460,8 @@ fn every_variant_params_layout() {
 }
 
 /// Guards against the layout tests being vacuous: the comparison must report
-/// a shifted offset, a wrong array stride, a swapped member order and a
-/// wrong block size when handed a deliberately wrong expectation.
+/// a shifted offset, a wrong type, a wrong array stride, a swapped member
+/// order and a wrong block size when handed a deliberately wrong expectation.
 #[test]
 fn layout_comparison_detects_mismatches() {
     let module = parse("raycast", spirv("raycast")).unwrap_or_else(|e| panic!("{e}"));
@@ -344,11 +471,31 @@ fn layout_comparison_detects_mismatches() {
     assert!(d.is_empty(), "baseline must agree: {d:?}");
 
     let mut shifted = good.clone();
-    shifted.members[4].offset += 4;
+    let dims = shifted
+        .members
+        .iter_mut()
+        .find(|m| m.name == "dims")
+        .unwrap();
+    dims.offset += 4;
     let d = compare(&shifted, &actual);
     assert!(
         d.len() == 1 && d[0].contains("dims: offset 64 in SPIR-V, 68 in Rust"),
         "shifted offset not reported exactly: {d:?}"
+    );
+
+    // A float where the shader reads a uint (same offset and size: only
+    // the type check sees it).
+    let mut typed = good.clone();
+    let bits = typed
+        .members
+        .iter_mut()
+        .find(|m| m.name == "rrl_bits")
+        .unwrap();
+    bits.ty = "float";
+    let d = compare(&typed, &actual);
+    assert!(
+        d.len() == 1 && d[0].contains("rrl_bits: type uint in SPIR-V, float in Rust"),
+        "wrong type not reported exactly: {d:?}"
     );
 
     let mut stride = good.clone();

@@ -71,7 +71,7 @@ float row_voxel(uvec4 w, uint x0, uint x) {
 // The 4^3 voxels around base voxel `b` (samples b - 1 .. b + 2 per axis,
 // clamped to the edge), x fastest. mirrors: the sample loop of filter::reconstruct
 void load_neighbourhood(ivec3 b, out float v[64]) {
-    ivec3 hi = ivec3(P.dims.xyz) - 1;
+    ivec3 hi = ivec3(P.dims) - 1;
     uvec4 xs = uvec4(clamp(ivec4(b.x - 1) + ivec4(0, 1, 2, 3), ivec4(0), ivec4(hi.x)));
     uvec4 ys = uvec4(clamp(ivec4(b.y - 1) + ivec4(0, 1, 2, 3), ivec4(0), ivec4(hi.y)));
     uvec4 zs = uvec4(clamp(ivec4(b.z - 1) + ivec4(0, 1, 2, 3), ivec4(0), ivec4(hi.z)));

@@ -27,5 +27,5 @@ vec2 sample_rsc(vec3 p, ivec3 c) {
     float f;
     vec3 g;
     reconstruct_from(g_rsc_vox, p - vec3(c), f, g);
-    return tau_sigma(f, g / P.ratio.xyz);
+    return tau_sigma(f, g / P.ratio);
 }

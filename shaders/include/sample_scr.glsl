@@ -46,7 +46,7 @@ ivec3 scr_cell(vec3 p) {
 
 // Loads the 2^3 voxel tau/sigma of cell c (clamped to the edge) for sample_scr.
 void scr_load(ivec3 c) {
-    ivec3 hi = ivec3(P.dims.xyz) - 1;
+    ivec3 hi = ivec3(P.dims) - 1;
     vec4 tau[2], sigma[2];
     [[unroll]] for (int k = 0; k < 2; k++) {
         [[unroll]] for (int n = 0; n < 4; n++) {
@@ -55,8 +55,8 @@ void scr_load(ivec3 c) {
             sigma[k][n] = texelFetch(u_sigma, v, 0).r;
         }
     }
-    trilinear_coefficients(tau[0], tau[1], P.march.z, g_scr_tau);
-    trilinear_coefficients(sigma[0], sigma[1], P.march.w, g_scr_sigma);
+    trilinear_coefficients(tau[0], tau[1], P.tau_scale, g_scr_tau);
+    trilinear_coefficients(sigma[0], sigma[1], P.sigma_scale, g_scr_sigma);
 }
 
 // mirrors: cpu::VoxelTauSigma::sample_scr (filter::trilinear on both
@@ -79,7 +79,7 @@ vec4 g_cell_tau[2], g_cell_sigma[2];
 // both corners of an axis clamp to it), so every cell is a whole texel of
 // u_scr_cells (layout in cpu::scr_cells::gather).
 ivec3 scr_cells_cell(vec3 p) {
-    return ivec3(floor(clamp(p, vec3(0.0), vec3(P.dims.xyz) - 1.0)));
+    return ivec3(floor(clamp(p, vec3(0.0), vec3(P.dims) - 1.0)));
 }
 
 // Loads cell c's texel (one fetch instead of 8 texels of each of two textures).
@@ -87,14 +87,14 @@ void scr_cells_load(ivec3 c) {
     // Words: tau at z, tau at z + 1, sigma at z, sigma at z + 1; byte i + 2 j
     // of a word is corner (i, j).
     uvec4 w = texelFetch(u_scr_cells, c, 0);
-    trilinear_coefficients(unpackUnorm4x8(w.x), unpackUnorm4x8(w.y), P.march.z, g_cell_tau);
-    trilinear_coefficients(unpackUnorm4x8(w.z), unpackUnorm4x8(w.w), P.march.w, g_cell_sigma);
+    trilinear_coefficients(unpackUnorm4x8(w.x), unpackUnorm4x8(w.y), P.tau_scale, g_cell_tau);
+    trilinear_coefficients(unpackUnorm4x8(w.z), unpackUnorm4x8(w.w), P.sigma_scale, g_cell_sigma);
 }
 
 // mirrors: cpu::VoxelTauSigma::sample_scr (p must lie in cell c =
 // scr_cells_cell(p), the cell last given to scr_cells_load)
 vec2 sample_scr_cell(vec3 p, ivec3 c) {
-    vec3 t = clamp(p, vec3(0.0), vec3(P.dims.xyz) - 1.0) - vec3(c);
+    vec3 t = clamp(p, vec3(0.0), vec3(P.dims) - 1.0) - vec3(c);
     return vec2(trilinear_poly(g_cell_tau, t), trilinear_poly(g_cell_sigma, t));
 }
 #endif

@@ -1,12 +1,12 @@
 // Classification and shading.
 
 // How many iso surfaces (1..MAX_ISO) and lights (0..MAX_LIGHTS) the transfer
-// function has: specialization constants, set per pipeline by gpu::renderer
-// from the same Transfer that fills P.iso / P.lights (P.counts holds the same
-// numbers). With constant trip counts the loops below unroll and index the
-// parameter block with constants; as loops with a run-time bound they cost
-// llvmpipe more than the shading itself (measured: the attribute pass on the
-// jaw 748 -> 351 ms, R(SC) at step 0.1 on Marschner-Lobb 479 -> 400 ms).
+// function has: specialization constants, set per pipeline by
+// gpu::pipelines from the same Transfer that fills P.iso / P.lights
+// (P.iso_count and P.light_count hold the same numbers). With constant trip
+// counts the loops below unroll and index the parameter block with
+// constants; as loops with a run-time bound they cost llvmpipe more than the
+// shading itself (docs/performance.md).
 layout(constant_id = 0) const uint ISO_COUNT = 1u;
 layout(constant_id = 1) const uint LIGHT_COUNT = 1u;
 
@@ -31,15 +31,15 @@ float classify(float f, float grad_len) {
 // mirrors: transfer::phong
 float phong(vec3 grad) {
     float len = length(grad);
-    float i = P.shading.x;
+    float i = P.ambient;
     if (len > 0.0) {
         vec3 n = grad / len;
         [[unroll]] for (uint l = 0u; l < LIGHT_COUNT; l++) {
             vec3 dir = P.lights[l].xyz;
             vec3 h = P.halfway[l].xyz; // transfer::half_vector, computed on the host
             float diff = abs(dot(n, dir));
-            float spec = pow(abs(dot(n, h)), P.shading.w);
-            i += P.lights[l].w * (P.shading.y * diff + P.shading.z * spec);
+            float spec = pow(abs(dot(n, h)), P.shininess);
+            i += P.lights[l].w * (P.diffuse * diff + P.specular * spec);
         }
     }
     return 255.0 * i;

@@ -118,13 +118,14 @@ pub fn slabs(dims: [u32; 3], groups: [u32; 3], slab_voxels: u64) -> Vec<(u32, u3
 }
 
 /// The parameter block of the slab starting at workgroup layer `z0`: `base`
-/// with the slab's first slice in `Params::tile.z`, where the slabbed
-/// shaders (`attributes.comp`, `rmf_support.comp`, `scr_cells.comp`) read it;
-/// `tile.w` stays `base`'s (the attribute pass's work-list row, `list_row`).
+/// with the slab's first slice in `Params::slab_first_slice`, where the
+/// slabbed shaders (`attributes.comp`, `rmf_support.comp`, `scr_cells.comp`)
+/// read it.
 pub fn slab_params(base: &Params, z0: u32) -> Params {
-    let mut p = *base;
-    p.tile = [0, 0, z0 * ATTR_GROUP, base.tile[3]];
-    p
+    Params {
+        slab_first_slice: z0 * ATTR_GROUP,
+        ..*base
+    }
 }
 
 /// Workgroups per row of the work-list dispatch for a requested `row`:
@@ -138,7 +139,7 @@ pub fn list_row(ctx: &Context, row: u32) -> u32 {
 
 /// What one run of the pass computes, with the pipelines that needs
 /// beyond the first dispatch's. The mode is also the shader's
-/// `Params::counts.z` (`code`).
+/// `Params::attribute_mode` (`code`).
 #[derive(Clone, Copy)]
 pub enum AttributeMode<'a> {
     /// Voxel tau/sigma only: all that (SC)R reads.
@@ -156,7 +157,7 @@ pub enum AttributeMode<'a> {
 }
 
 impl AttributeMode<'_> {
-    /// The mode as `attributes.comp` reads it from `Params::counts.z`.
+    /// The mode as `attributes.comp` reads it from `Params::attribute_mode`.
     pub fn code(&self) -> u32 {
         match self {
             AttributeMode::TauSigma => 0,
@@ -173,7 +174,7 @@ pub struct AttributeJob<'a> {
     pub mode: AttributeMode<'a>,
     /// The uniform buffer the slabs' parameter blocks are written to.
     pub params: &'a Buffer,
-    /// The render's parameter block; its `tile.w` must hold a `list_row`
+    /// The render's parameter block; its `list_row` must hold a `list_row()`
     /// (`run` sets the mode and each slab's first slice).
     pub base: &'a Params,
     pub volume: &'a Image,
@@ -199,7 +200,7 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
     let full = list_pipeline.is_some();
     let evaluate_only = support.is_none();
     let mut base = *job.base;
-    base.counts[2] = job.mode.code();
+    base.attribute_mode = job.mode.code();
     let base = &base;
     let slab_voxels = job.slab_voxels;
     let usage = vk::ImageUsageFlags::STORAGE

@@ -9,7 +9,7 @@
 //! renders are one dispatch, which matters on llvmpipe, where each dispatch
 //! costs about 1 ms however small (measured: 10 dispatches of one 8 x 8
 //! workgroup, 10.6 ms; of 256^2 pixels, 3.3 ms each). The tile origin
-//! travels in `Params::tile`.
+//! travels in `Params::tile_origin`.
 //! Each tile is a one-dimensional dispatch of pixel blocks taken in a
 //! golden-ratio stride order ([`block_stride`]), so that drivers which give
 //! each thread a contiguous run of workgroups (llvmpipe) share a tile's work
@@ -160,7 +160,9 @@ pub fn run(
             let blocks_x = tile.min(w - x0).div_ceil(RAYCAST_GROUP);
             let blocks = blocks_x * tile.min(h - y0).div_ceil(RAYCAST_GROUP);
             let mut p = *base;
-            p.tile = [x0, y0, block_stride(blocks), blocks_x];
+            p.tile_origin = [x0, y0];
+            p.block_stride = block_stride(blocks);
+            p.tile_blocks_x = blocks_x;
             params.write_bytes(0, bytemuck::bytes_of(&p))?;
             let groups = [blocks, 1, 1];
             ctx.check_workgroups(groups)?;

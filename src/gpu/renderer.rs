@@ -361,11 +361,11 @@ impl GpuRenderer {
         Ok(Prepass::Ran(ms))
     }
 
-    /// The attribute pass's parameter block, with the work-list row in
-    /// `tile.w` (`attributes::run` sets the mode and each slab's `tile.z`).
+    /// The attribute pass's parameter block, with its work-list row
+    /// (`attributes::run` sets the mode and each slab's first slice).
     fn attribute_params(&self, camera: &Camera, tf: &Transfer, opts: &RenderOptions) -> Params {
         let mut params = Params::new(&self.grid, self.bits, camera, tf, opts);
-        params.tile[3] = attributes::list_row(&self.ctx, self.knobs.attribute_list_row);
+        params.list_row = attributes::list_row(&self.ctx, self.knobs.attribute_list_row);
         params
     }
 

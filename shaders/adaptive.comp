@@ -1,7 +1,7 @@
 #version 450
 // variants: VOLUME_BITS=8,16 NONEMPTY_SCR=0,1
 // The proposed method's ray caster (Sano et al. 4.2), one invocation per pixel.
-// CPU mirror: src/cpu/adaptive.rs
+// mirrors: cpu::adaptive
 //
 // NONEMPTY_SCR = 0 is the variant for attributes in which every region with
 // RMF = (SC)R is empty (voxel tau = sigma = 0; the RMF support pass counts
@@ -44,7 +44,8 @@ void main() {
         o += d * t0;
         t1 -= t0;
         t0 = 0.0;
-        // mirrors: grid::walk
+        // mirrors: grid::walk (inlined: GLSL has no closures, so the walk's loop
+        // is the ray caster's, and each visit integrates its segment in place)
         vec3 p0 = o + d * t0;
         ivec3 cell;
         vec3 next;
@@ -92,7 +93,7 @@ void main() {
                 }
                 first = false;
                 tn = min(min(next.x, next.y), min(next.z, t1));
-                // visit: mirrors the closure of cpu::adaptive::march
+                // mirrors: cpu::adaptive::march (its visit closure)
                 uint a8 = texelFetch(u_attr, cell, 0).r;
                 is_scr = (a8 & ATTR_RMF_BIT) != 0u;
                 uint rrl = a8 & ATTR_RRL_MASK;

@@ -13,7 +13,8 @@
 // need no reconstruction off the SIMD lanes of the expensive part (llvmpipe
 // runs both sides of every `if` on a whole vector of lanes).
 // rmf_support.comp, the pass's last dispatch, reads the attributes and D(c).
-// CPU mirror: src/cpu/attributes.rs
+// mirrors: cpu::attributes (the per-region computation; the split into two
+// dispatches is a schedule)
 #extension GL_EXT_samplerless_texture_functions : require
 #extension GL_EXT_control_flow_attributes : require
 #if ATTR_LIST == 1
@@ -53,50 +54,10 @@ ivec3 list_voxel(uint e) {
 #include "sample.glsl"
 #include "attributes.glsl"
 
-// mirrors: attributes::far_from_surfaces
-bool far_from_surfaces(float lo, float hi) {
-    float range = hi - lo;
-    [[unroll]] for (uint n = 0u; n < ISO_COUNT; n++) {
-        vec4 s = P.iso[n];
-        float m = (FAR_VALUE_MARGIN + FAR_GRADIENT_MARGIN * s.z) * range;
-        if (s.x >= lo - m && s.x <= hi + m) {
-            return false;
-        }
-    }
-    return true;
-}
-
-// The 5^3 voxels around voxel v (clamped to the edge per axis), x fastest,
-// and their range, from 4 (6 at 16 bits) tiles per slice (load_slice_tiles).
-// mirrors: filter::region_voxels (and the range of cpu::attributes::attribute_voxel)
-void region_voxels(ivec3 v, out float vox[125], out float lo, out float hi) {
-    lo = 3.0e38;
-    hi = -3.0e38;
-    ivec3 top = ivec3(P.dims) - 1;
-    uint xs[5], ys[5];
-    [[unroll]] for (int i = 0; i < 5; i++) {
-        xs[i] = uint(clamp(v.x + i - 2, 0, top.x));
-        ys[i] = uint(clamp(v.y + i - 2, 0, top.y));
-    }
-    [[unroll]] for (int z = 0; z < 5; z++) {
-        uvec4 t[2u * TILE_SPAN];
-        load_slice_tiles(uint(clamp(v.z + z - 2, 0, top.z)), xs[0], xs[4], ys[0], ys[4], t);
-        [[unroll]] for (int y = 0; y < 5; y++) {
-            uvec4 w = row_words(t, ys[0], ys[y]);
-            [[unroll]] for (int x = 0; x < 5; x++) {
-                float val = row_voxel(w, xs[0], xs[x]);
-                vox[x + 5 * (y + 5 * z)] = val;
-                lo = min(lo, val);
-                hi = max(hi, val);
-            }
-        }
-    }
-}
-
 // R(SC) at the voxel itself from its 5^3 neighbourhood: the 4^3 around it
 // in load_neighbourhood's order, at fraction 0, so the same arithmetic and
 // result as sample_rsc(vec3(v), v) without reading the voxels again.
-// mirrors: cpu::sample_rsc at the voxel (the `tau, sigma` of attribute_voxel)
+// mirrors: cpu::sample_rsc (at the voxel: the `tau, sigma` of attribute_voxel)
 vec2 centre_sample(in float vox[125]) {
     float n[64];
     [[unroll]] for (int k = 0; k < 4; k++) {
@@ -115,7 +76,7 @@ vec2 centre_sample(in float vox[125]) {
 // True when every sub-sample of the region is known to equal the centre's
 // tau/sigma without computing it: its 5^3 voxels are all equal, or no iso
 // surface is reachable from their value range (see far_from_surfaces).
-// mirrors: the `skip` case of cpu::attributes::attribute_voxel
+// mirrors: cpu::attributes::attribute_voxel (its `skip` case)
 bool region_is_constant(float lo, float hi) {
     return hi == lo || far_from_surfaces(lo, hi);
 }
@@ -124,7 +85,7 @@ bool region_is_constant(float lo, float hi) {
 // 5^3 voxels they read (reconstruct_region: the weights of
 // filter::reconstruct at v + (sample_offset(i), sample_offset(j),
 // sample_offset(k)), applied one axis at a time).
-// mirrors: the sub-sample loop of cpu::attributes::attribute_voxel
+// mirrors: cpu::attributes::attribute_voxel (its sub-sample loop)
 void region_samples(in float vox[125], out vec2 c[64]) {
     float value[64];
     vec3 grad[64];

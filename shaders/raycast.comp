@@ -7,7 +7,7 @@
 // loop per ray (for (SC)R, a whole R(SC) sample). METHOD_SCR_CELLS is (SC)R
 // reading the cell-gathered R8 tau/sigma (binding 2; see scr_cells.comp):
 // the same interpolation with one texel fetch per cell instead of 16.
-// CPU mirror: src/cpu/raycast.rs
+// mirrors: cpu::raycast
 #extension GL_EXT_samplerless_texture_functions : require
 #extension GL_EXT_control_flow_attributes : require
 layout(local_size_x = RAYCAST_GROUP * RAYCAST_GROUP) in;

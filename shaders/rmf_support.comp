@@ -6,7 +6,7 @@
 // so (SC)R reproduces the constant exactly there; a region demoted to R(SC)
 // takes its RRL from the largest D(c) of that neighbourhood, since its own
 // samples (all constant) give D = 0 (see cpu::attributes::rmf_support).
-// CPU mirror: cpu::attributes::rmf_support
+// mirrors: cpu::attributes::rmf_support
 #extension GL_EXT_samplerless_texture_functions : require
 #extension GL_EXT_control_flow_attributes : require
 layout(local_size_x = ATTR_GROUP, local_size_y = ATTR_GROUP, local_size_z = ATTR_GROUP) in;
@@ -32,6 +32,7 @@ void note_rrl(uint rrl) {
         atomicMax(u_max_rrl, rrl);
     }
 }
+#include "transfer.glsl"
 #include "attributes.glsl"
 
 // Each invocation takes SUPPORT_RUN voxels along x and reads the 3^3

@@ -5,7 +5,7 @@
 // constant-step (SC)R ray caster reads a cell in one texel fetch instead of
 // 16 (see sample_scr_cell in sample_scr.glsl). Runs after the attribute pass
 // on its R8 tau/sigma textures; a pure re-layout of their bytes.
-// CPU mirror: cpu::scr_cells::gather (layout documented there)
+// mirrors: cpu::scr_cells::gather (the layout, documented there)
 #extension GL_EXT_samplerless_texture_functions : require
 #extension GL_EXT_control_flow_attributes : require
 layout(local_size_x = ATTR_GROUP, local_size_y = ATTR_GROUP, local_size_z = ATTR_GROUP) in;

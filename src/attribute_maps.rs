@@ -2,7 +2,7 @@
 //! histogram, how many regions (SC)R reconstructs and how many of those
 //! hold anything, and 8-bit slice images of RRL, RMF and D(c).
 
-use crate::attributes::unpack;
+use crate::attributes::unpack_attribute;
 
 /// Counts over every voxel region of an attribute volume.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -29,7 +29,7 @@ impl AttributeSummary {
             regions: attr.len() as u64,
         };
         for (&a, &f) in attr.iter().zip(filled) {
-            let (scr, rrl) = unpack(a);
+            let (scr, rrl) = unpack_attribute(a);
             s.rrl_histogram[(rrl as usize).min(levels - 1)] += 1;
             s.scr_regions += scr as u64;
             s.nonempty_scr_regions += (scr && f) as u64;
@@ -57,7 +57,7 @@ pub fn rrl_slice(attr: &[u8], [nx, ny]: [u32; 2], z: u32, bits: u32) -> Vec<u8> 
     let top = ((1u32 << bits) - 1).max(1) as f64;
     slice(attr, nx, ny, z)
         .iter()
-        .map(|&a| (unpack(a).1 as f64 / top * 255.0).round() as u8)
+        .map(|&a| (unpack_attribute(a).1 as f64 / top * 255.0).round() as u8)
         .collect()
 }
 
@@ -65,7 +65,7 @@ pub fn rrl_slice(attr: &[u8], [nx, ny]: [u32; 2], z: u32, bits: u32) -> Vec<u8> 
 pub fn rmf_slice(attr: &[u8], [nx, ny]: [u32; 2], z: u32) -> Vec<u8> {
     slice(attr, nx, ny, z)
         .iter()
-        .map(|&a| if unpack(a).0 { 255 } else { 0 })
+        .map(|&a| if unpack_attribute(a).0 { 255 } else { 0 })
         .collect()
 }
 
@@ -98,11 +98,16 @@ fn slice<T>(v: &[T], nx: u32, ny: u32, z: u32) -> &[T] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::attributes::pack;
+    use crate::attributes::pack_attribute;
 
     #[test]
     fn summary_and_slices() {
-        let attr = [pack(true, 0), pack(false, 2), pack(true, 3), pack(false, 3)];
+        let attr = [
+            pack_attribute(true, 0),
+            pack_attribute(false, 2),
+            pack_attribute(true, 3),
+            pack_attribute(false, 3),
+        ];
         let filled = [true, true, false, false];
         let s = AttributeSummary::of(&attr, &filled, 2);
         assert_eq!(s.rrl_histogram, vec![1, 0, 1, 2]);

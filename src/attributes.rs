@@ -39,7 +39,8 @@
 
 use crate::layout::{ATTR_RMF_BIT, ATTR_RRL_MASK, MAX_SEGMENT_SUBINTERVALS, SUBINTERVAL_SLACK};
 
-/// Index of sub-sample `(i, j, k)`.
+/// Index of sub-sample `(i, j, k)`. CPU only: the shaders index sub-samples
+/// inline as `i + 4 (j + 4 k)`.
 pub fn sample_index(i: usize, j: usize, k: usize) -> usize {
     i + 4 * (j + 4 * k)
 }
@@ -94,7 +95,8 @@ pub fn haar_coefficients(c: &[f64; 64]) -> [[f64; 7]; 8] {
     out
 }
 
-/// Filter tap sign: low-pass `+1, +1`; high-pass `-1, +1`.
+/// Filter tap sign: low-pass `+1, +1`; high-pass `-1, +1`. CPU only: the
+/// tests' direct form of the Haar sums.
 pub fn haar_sign(high: usize, pos: usize) -> f64 {
     if high == 1 && pos == 0 {
         -1.0
@@ -205,12 +207,13 @@ pub fn far_from_surfaces(lo: f64, hi: f64, surfaces: &[crate::transfer::IsoSurfa
 }
 
 /// Packs RMF and RRL into the attribute byte.
-pub fn pack(scr: bool, rrl: u32) -> u8 {
+pub fn pack_attribute(scr: bool, rrl: u32) -> u8 {
     ((rrl & ATTR_RRL_MASK) | if scr { ATTR_RMF_BIT } else { 0 }) as u8
 }
 
-/// Unpacks the attribute byte into (RMF is (SC)R, RRL).
-pub fn unpack(a: u8) -> (bool, u32) {
+/// Unpacks the attribute byte into (RMF is (SC)R, RRL). CPU only: the
+/// shaders test `ATTR_RMF_BIT` and `ATTR_RRL_MASK` inline.
+pub fn unpack_attribute(a: u8) -> (bool, u32) {
     let a = a as u32;
     (a & ATTR_RMF_BIT != 0, a & ATTR_RRL_MASK)
 }
@@ -501,7 +504,7 @@ mod tests {
     fn attribute_byte_round_trips() {
         for rrl in 0..128 {
             for scr in [false, true] {
-                assert_eq!(unpack(pack(scr, rrl)), (scr, rrl));
+                assert_eq!(unpack_attribute(pack_attribute(scr, rrl)), (scr, rrl));
             }
         }
     }

@@ -44,13 +44,15 @@ pub fn c1_2ef(t: f64) -> [f64; 4] {
     ]
 }
 
-/// Linear interpolation weights for samples `i, i + 1`.
+/// Linear interpolation weights for samples `i, i + 1`. CPU only: the
+/// shaders' `trilinear` multiplies them out (shaders/include/sample_scr.glsl).
 pub fn linear(t: f64) -> [f64; 2] {
     [1.0 - t, t]
 }
 
 /// Splits a continuous index-space coordinate into the base sample `i` (the
-/// sample at or below) and the fraction `t` in [0, 1).
+/// sample at or below) and the fraction `t` in [0, 1). CPU only: the shaders
+/// write `floor` and `p - floor(p)`.
 pub fn split(x: f64) -> (i64, f64) {
     let f = x.floor();
     (f as i64, x - f)

@@ -49,7 +49,8 @@ pub fn composite_subinterval(acc: &mut Accum, tau: f64, sigma: f64, h: f64) {
 }
 
 /// Closed form of the integral along a chord of length `len` through
-/// constant `tau`, `sigma`: tau (1 - e^{-sigma len}) / sigma.
+/// constant `tau`, `sigma`: tau (1 - e^{-sigma len}) / sigma. CPU only: a
+/// closed-form reference for the tests.
 pub fn constant_integral(tau: f64, sigma: f64, len: f64) -> f64 {
     if sigma == 0.0 {
         tau * len
@@ -58,7 +59,8 @@ pub fn constant_integral(tau: f64, sigma: f64, len: f64) -> f64 {
     }
 }
 
-/// Pixel value on the 8-bit scale: round(clamp(I, 0, 255)).
+/// Pixel value on the 8-bit scale: round(clamp(I, 0, 255)). CPU only: the
+/// host converts the float image.
 pub fn to_u8(intensity: f64) -> u8 {
     intensity.clamp(0.0, 255.0).round() as u8
 }

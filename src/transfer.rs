@@ -87,17 +87,17 @@ pub fn classify(f: f64, grad_len: f64, surfaces: &[IsoSurface]) -> f64 {
     1.0 - clear
 }
 
-/// Phong intensity on the 0..255 scale for a point with gradient `grad`
-/// (world units). Two-sided: the normal is `grad / |grad|` and the cosines
-/// are taken in absolute value, so a surface is lit the same from either
-/// side. A zero gradient gets ambient light only.
 /// Blinn's half-way vector of `light` and the fixed view vector (zero if
-/// they are opposite). It depends on no sample, so the GPU receives it
-/// precomputed in the parameter block (`Params::halfway`).
+/// they are opposite). CPU only: it depends on no sample, so the GPU
+/// receives it precomputed in the parameter block (`Params::halfway`).
 pub fn half_vector(light: &Light, shading: &Shading) -> DVec3 {
     (light.direction + shading.view).normalize_or_zero()
 }
 
+/// Phong intensity on the 0..255 scale for a point with gradient `grad`
+/// (world units). Two-sided: the normal is `grad / |grad|` and the cosines
+/// are taken in absolute value, so a surface is lit the same from either
+/// side. A zero gradient gets ambient light only.
 pub fn phong(grad: DVec3, shading: &Shading) -> f64 {
     let len = grad.length();
     let mut i = shading.ambient;

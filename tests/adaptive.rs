@@ -197,7 +197,7 @@ fn rmf_on_constant_and_ramp_fields() {
         );
         let nx = scene.volume.dims[0];
         for (i, &a) in cpu.attr.iter().enumerate() {
-            let (scr, _) = precast::attributes::unpack(a);
+            let (scr, _) = precast::attributes::unpack_attribute(a);
             let x = i as u32 % nx;
             if name == "constant" {
                 assert!(scr, "constant field: voxel {i} must be (SC)R");

@@ -117,7 +117,7 @@ fn method_columns(scene: &precast::scene::Scene, m: Method) -> Vec<(f64, f64)> {
             // Stored voxel values equal the exact ones to f32 rounding.
             assert!((stored.0 - exact[x as usize].0).abs() <= 1e-6 * (1.0 + exact[x as usize].0));
             assert!((stored.1 - exact[x as usize].1).abs() <= 1e-6);
-            if m == Method::Scr || precast::attributes::unpack(a.attr[i]).0 {
+            if m == Method::Scr || precast::attributes::unpack_attribute(a.attr[i]).0 {
                 stored
             } else {
                 exact[x as usize]

@@ -380,8 +380,8 @@ fn attribute_images_match_cpu() {
             let mut rmf_diff = 0usize;
             let mut explained = 0usize;
             for i in 0..ca.attr.len() {
-                let (cs, cr) = precast::attributes::unpack(ca.attr[i]);
-                let (gs, gr) = precast::attributes::unpack(ga.attr[i]);
+                let (cs, cr) = precast::attributes::unpack_attribute(ca.attr[i]);
+                let (gs, gr) = precast::attributes::unpack_attribute(ga.attr[i]);
                 rmf_diff += (cs != gs) as usize;
                 if cr != gr {
                     rrl_diff += 1;
@@ -414,7 +414,7 @@ fn attribute_images_match_cpu() {
             let largest = ga
                 .attr
                 .iter()
-                .map(|&a| precast::attributes::unpack(a).1)
+                .map(|&a| precast::attributes::unpack_attribute(a).1)
                 .max();
             assert_eq!(g.max_rrl(), largest, "{name} E_b {eb}: largest RRL");
             assert!(

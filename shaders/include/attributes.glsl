@@ -104,7 +104,20 @@ uint subintervals(float t_s, uint rrl) {
     return min(uint(clamp(n, 1.0, float(MAX_SEGMENT_SUBINTERVALS))), MAX_SEGMENT_SUBINTERVALS);
 }
 
-// mirrors: attributes::pack
+// mirrors: attributes::far_from_surfaces
+bool far_from_surfaces(float lo, float hi) {
+    float range = hi - lo;
+    [[unroll]] for (uint n = 0u; n < ISO_COUNT; n++) {
+        vec4 s = P.iso[n];
+        float m = (FAR_VALUE_MARGIN + FAR_GRADIENT_MARGIN * s.z) * range;
+        if (s.x >= lo - m && s.x <= hi + m) {
+            return false;
+        }
+    }
+    return true;
+}
+
+// mirrors: attributes::pack_attribute
 uint pack_attribute(bool scr, uint rrl) {
     return (rrl & ATTR_RRL_MASK) | (scr ? ATTR_RMF_BIT : 0u);
 }

@@ -16,8 +16,8 @@ vec4 c1_2ef(float t) {
 
 // The volume image `u_volume_tiles` (RGBA32_UINT, one texel per tile) holds
 // the voxels in tiles of 4 x TILE_ROWS voxels of one slice, row-major inside;
-// texel (x / 4, y / TILE_ROWS, z). mirrors: Volume::to_gpu_tiles (layout
-// documented there)
+// texel (x / 4, y / TILE_ROWS, z).
+// mirrors: volume::Volume::to_gpu_tiles (the layout, documented there)
 // VOLUME_BITS (8 or 16) is a compile-time variant of every shader (see
 // build.rs), so the unpacking below has no run-time branch.
 const uint TILE_ROWS = VOLUME_TILE_BYTES / (VOLUME_TILE_X * (VOLUME_BITS / 8u));
@@ -69,7 +69,8 @@ float row_voxel(uvec4 w, uint x0, uint x) {
 }
 
 // The 4^3 voxels around base voxel `b` (samples b - 1 .. b + 2 per axis,
-// clamped to the edge), x fastest. mirrors: the sample loop of filter::reconstruct
+// clamped to the edge), x fastest.
+// mirrors: filter::reconstruct (its sample loop)
 void load_neighbourhood(ivec3 b, out float v[64]) {
     ivec3 hi = ivec3(P.dims) - 1;
     uvec4 xs = uvec4(clamp(ivec4(b.x - 1) + ivec4(0, 1, 2, 3), ivec4(0), ivec4(hi.x)));
@@ -99,12 +100,41 @@ void load_neighbourhood(ivec3 b, out float v[64]) {
     }
 }
 
-// mirrors: filter::region_tap (fraction t of sub-sample i's taps; its first
-// tap is at index i >= 2 ? 1 : 0 of the 5 voxels around the centre)
+// The 5^3 voxels around voxel v (clamped to the edge per axis), x fastest,
+// and their range, from 4 (6 at 16 bits) tiles per slice (load_slice_tiles).
+// mirrors: filter::region_voxels (with the range of cpu::attributes::attribute_voxel)
+void region_voxels(ivec3 v, out float vox[125], out float lo, out float hi) {
+    lo = 3.0e38;
+    hi = -3.0e38;
+    ivec3 top = ivec3(P.dims) - 1;
+    uint xs[5], ys[5];
+    [[unroll]] for (int i = 0; i < 5; i++) {
+        xs[i] = uint(clamp(v.x + i - 2, 0, top.x));
+        ys[i] = uint(clamp(v.y + i - 2, 0, top.y));
+    }
+    [[unroll]] for (int z = 0; z < 5; z++) {
+        uvec4 t[2u * TILE_SPAN];
+        load_slice_tiles(uint(clamp(v.z + z - 2, 0, top.z)), xs[0], xs[4], ys[0], ys[4], t);
+        [[unroll]] for (int y = 0; y < 5; y++) {
+            uvec4 w = row_words(t, ys[0], ys[y]);
+            [[unroll]] for (int x = 0; x < 5; x++) {
+                float val = row_voxel(w, xs[0], xs[x]);
+                vox[x + 5 * (y + 5 * z)] = val;
+                lo = min(lo, val);
+                hi = max(hi, val);
+            }
+        }
+    }
+}
+
+// mirrors: filter::region_tap (the fraction t of sub-sample i's taps; its
+// first tap is at index i >= 2 ? 1 : 0 of the 5 voxels around the centre)
 const float REGION_T[4] = float[4](0.625, 0.875, 0.125, 0.375);
 
-// mirrors: filter::reconstruct_region (the 4^3 sub-samples of a voxel region
-// from its 5^3 voxels, one axis at a time; sample i + 4 (j + 4 k))
+// The 4^3 sub-samples of a voxel region from its 5^3 voxels, one axis at a
+// time (sample i + 4 (j + 4 k)), four samples per vec4 operation: lane i
+// does sample i's arithmetic in the same order.
+// mirrors: filter::reconstruct_region
 void reconstruct_region(in float vox[125], out float value[64], out vec3 grad[64]) {
     // Weights of tap a for the four sub-samples at once (lane i = sample i).
     vec4 w[4], dw[4];
@@ -165,8 +195,8 @@ void reconstruct_region(in float vox[125], out float value[64], out vec3 grad[64
     }
 }
 
-// mirrors: filter::reconstruct (the weighting, given the loaded neighbourhood
-// and the fraction t = p - floor(p))
+// mirrors: filter::reconstruct (the weighting, given the loaded
+// neighbourhood and the fraction t = p - floor(p))
 void reconstruct_from(in float v[64], vec3 t, out float value, out vec3 grad) {
     vec4 wx = catmull_rom(t.x), wy = catmull_rom(t.y), wz = catmull_rom(t.z);
     vec4 dx = c1_2ef(t.x), dy = c1_2ef(t.y), dz = c1_2ef(t.z);

@@ -29,7 +29,7 @@ void trilinear_coefficients(vec4 lo, vec4 hi, float s, out vec4 k[2]) {
 }
 
 // mirrors: filter::trilinear (in the polynomial form above)
-float trilinear_poly(in vec4 k[2], vec3 t) {
+float trilinear(in vec4 k[2], vec3 t) {
     return bilinear_poly(k[0], t.xy) + t.z * bilinear_poly(k[1], t.xy);
 }
 
@@ -66,7 +66,7 @@ void scr_load(ivec3 c) {
 // p must lie in cell c = scr_cell(p), the cell last given to scr_load.
 vec2 sample_scr(vec3 p, ivec3 c) {
     vec3 t = p - vec3(c);
-    return vec2(trilinear_poly(g_scr_tau, t), trilinear_poly(g_scr_sigma, t));
+    return vec2(trilinear(g_scr_tau, t), trilinear(g_scr_sigma, t));
 }
 
 #else
@@ -91,10 +91,11 @@ void scr_cells_load(ivec3 c) {
     trilinear_coefficients(unpackUnorm4x8(w.z), unpackUnorm4x8(w.w), P.sigma_scale, g_cell_sigma);
 }
 
-// mirrors: cpu::VoxelTauSigma::sample_scr (p must lie in cell c =
-// scr_cells_cell(p), the cell last given to scr_cells_load)
+// mirrors: cpu::VoxelTauSigma::sample_scr (from the cell-gathered texel; p
+// must lie in cell c = scr_cells_cell(p), the cell last given to
+// scr_cells_load)
 vec2 sample_scr_cell(vec3 p, ivec3 c) {
     vec3 t = clamp(p, vec3(0.0), vec3(P.dims) - 1.0) - vec3(c);
-    return vec2(trilinear_poly(g_cell_tau, t), trilinear_poly(g_cell_sigma, t));
+    return vec2(trilinear(g_cell_tau, t), trilinear(g_cell_sigma, t));
 }
 #endif

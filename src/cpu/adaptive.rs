@@ -6,7 +6,7 @@
 
 use glam::DVec3;
 
-use crate::attributes::{subintervals, unpack};
+use crate::attributes::{subintervals, unpack_attribute};
 use crate::cpu::RayStats;
 use crate::grid::{ray_box, walk};
 use crate::integral::{composite_subinterval, Accum};
@@ -36,7 +36,7 @@ pub fn march(
         // (differences of ray parameters) accurate far from the eye.
         let o = o + d * t0;
         walk(o, d, dims, 0.0, t1 - t0, |voxel, ta, tb| {
-            let (is_scr, rrl) = unpack(attr(voxel));
+            let (is_scr, rrl) = unpack_attribute(attr(voxel));
             let ts = tb - ta;
             let n = if is_scr && empty(voxel) {
                 0

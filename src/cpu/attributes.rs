@@ -5,8 +5,8 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::attributes::{
-    error_measure, far_from_surfaces, haar_coefficients, haar_derivatives, is_constant, pack,
-    rrl_from_d, unpack,
+    error_measure, far_from_surfaces, haar_coefficients, haar_derivatives, is_constant,
+    pack_attribute, rrl_from_d, unpack_attribute,
 };
 use crate::cpu::{sample_rsc, VoxelTauSigma};
 use crate::filter::{reconstruct_region, region_voxels};
@@ -85,7 +85,7 @@ pub fn attribute_voxel(
     VoxelResult {
         tau,
         sigma,
-        attr: pack(scr, rrl_from_d(d, opts.eb, opts.bits)),
+        attr: pack_attribute(scr, rrl_from_d(d, opts.eb, opts.bits)),
         d,
     }
 }
@@ -157,7 +157,7 @@ pub fn rmf_support(voxels: &VoxelTauSigma, d: &[f32], opts: &RenderOptions, attr
     let demoted: Vec<Option<u8>> = (0..attr.len())
         .into_par_iter()
         .map(|i| {
-            let (scr, _) = unpack(attr[i]);
+            let (scr, _) = unpack_attribute(attr[i]);
             if !scr {
                 return None;
             }
@@ -174,7 +174,7 @@ pub fn rmf_support(voxels: &VoxelTauSigma, d: &[f32], opts: &RenderOptions, attr
                     }
                 }
             }
-            (!same).then(|| pack(false, rrl_from_d(dmax as f64, opts.eb, opts.bits)))
+            (!same).then(|| pack_attribute(false, rrl_from_d(dmax as f64, opts.eb, opts.bits)))
         })
         .collect();
     for (a, n) in attr.iter_mut().zip(demoted) {

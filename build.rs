@@ -110,7 +110,9 @@ fn main() {
 }
 
 /// The cartesian product of a shader's `// variants: NAME=a,b OTHER=c,d` line
-/// (one empty variant if it has none), in a fixed order.
+/// (one empty variant if it has none), in a fixed order, less those that
+/// match every `NAME=value` of one of its `// variants-skip: ...` lines
+/// (combinations no pipeline uses are not built).
 fn variants(body: &str) -> Vec<Vec<(String, String)>> {
     let mut out: Vec<Vec<(String, String)>> = vec![vec![]];
     let Some(line) = body
@@ -133,6 +135,20 @@ fn variants(body: &str) -> Vec<Vec<(String, String)>> {
                 })
             })
             .collect();
+    }
+    for skip in body
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("// variants-skip:"))
+    {
+        let pairs: Vec<(&str, &str)> = skip
+            .split_whitespace()
+            .map(|p| p.split_once('=').expect("variants-skip entries look like NAME=a"))
+            .collect();
+        out.retain(|v| {
+            !pairs
+                .iter()
+                .all(|(n, x)| v.iter().any(|(vn, vx)| vn == n && vx == x))
+        });
     }
     out
 }

@@ -1,5 +1,6 @@
 #version 450
 // variants: VOLUME_BITS=8,16 RAYCAST_METHOD=0,1,3 RAYCAST_RUNS=0,1
+// variants-skip: RAYCAST_METHOD=0 RAYCAST_RUNS=0
 // Constant-step ray casting, one invocation per pixel: R(SC) (RAYCAST_METHOD =
 // METHOD_RSC) or (SC)R (METHOD_SCR). The method is a compile-time variant, not
 // a run-time choice, because SIMD devices that run both sides of a branch
@@ -74,8 +75,8 @@ void main() {
         // runs that share one cell's data (sample.glsl), reading a cell once
         // per run; RAYCAST_RUNS = 0 reads the cell at every sample, which is
         // cheaper when runs are about one sample long (coarse steps; see
-        // gpu::raycast::takes_runs, which uses it for (SC)R only: the
-        // R(SC) variant with RAYCAST_RUNS = 0 is built but not loaded).
+        // gpu::raycast::takes_runs, which uses it for (SC)R only, so the
+        // R(SC) variant with RAYCAST_RUNS = 0 is not built).
         // Either way the samples, their arithmetic and their order are the
         // same, and so is the image.
         uint i = 0u;

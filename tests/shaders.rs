@@ -430,10 +430,11 @@ fn every_shader_is_covered() {
         stems, TESTED,
         "shader set changed: check the renderer loads each one"
     );
-    // 2 volume bit depths x (2 adaptive + 3 raycast methods x 2 sample
-    // schedules (RAYCAST_RUNS) + 3 attribute tau/sigma formats x 2
-    // dispatches (ATTR_LIST)) + 3 RMF-support formats + 1 cell gather.
-    assert_eq!(precast::gpu::spirv::VARIANTS.len(), 32);
+    // 2 volume bit depths x (2 adaptive + R(SC) in runs + 2 (SC)R layouts
+    // x 2 sample schedules (RAYCAST_RUNS) + 3 attribute tau/sigma formats x
+    // 2 dispatches (ATTR_LIST)) + 3 RMF-support formats + 1 cell gather:
+    // each one a pipeline of gpu::pipelines (tested there), none unused.
+    assert_eq!(precast::gpu::spirv::VARIANTS.len(), 30);
 }
 
 /// Guards against SPIR-V that glslang emits but that is invalid or uses

@@ -142,7 +142,10 @@ fn variants(body: &str) -> Vec<Vec<(String, String)>> {
     {
         let pairs: Vec<(&str, &str)> = skip
             .split_whitespace()
-            .map(|p| p.split_once('=').expect("variants-skip entries look like NAME=a"))
+            .map(|p| {
+                p.split_once('=')
+                    .expect("variants-skip entries look like NAME=a")
+            })
             .collect();
         out.retain(|v| {
             !pairs

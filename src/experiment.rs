@@ -294,10 +294,7 @@ pub fn run(
             w.push(t.elapsed().as_secs_f64() * 1e3);
             g.push(out.stats.raycast_ms.unwrap_or(f64::NAN));
         }
-        let median = |mut v: Vec<f64>| {
-            v.sort_by(f64::total_cmp);
-            v[v.len() / 2]
-        };
+        let median = |v: Vec<f64>| crate::stats::median(v).unwrap_or(f64::NAN);
         out.image.save_png(&images.join(&file))?;
         let rms = rms_u8(&ref_u8, &out.image.to_u8()).unwrap_or(f64::NAN);
         rows.push(Row {

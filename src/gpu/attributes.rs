@@ -22,9 +22,10 @@ use gpu_allocator::MemoryLocation;
 use crate::gpu::buffer::Buffer;
 use crate::gpu::context::Context;
 use crate::gpu::error::GpuResult;
-use crate::gpu::image::{record_fresh_for_storage, record_image_barrier, Image};
+use crate::gpu::image::Image;
 use crate::gpu::pipeline::{BindingKind, ComputePipeline};
 use crate::gpu::timer::{add_ms, TimestampQueries};
+use crate::gpu::transfer::{record_fresh_for_storage, record_image_barrier};
 use crate::layout::{ATTR_GROUP, ATTR_LIST_ROW, SUPPORT_RUN};
 use crate::params::{Params, TexFormat};
 

@@ -25,6 +25,7 @@ pub mod scr_cells;
 pub mod submit;
 pub mod swapchain;
 pub mod timer;
+pub mod transfer;
 
 pub use adapter::DeviceInfo;
 pub use context::{Context, ContextOptions, WindowHandles};

@@ -277,12 +277,8 @@ impl App {
             self.report.mean_frame_ms =
                 self.frame_ms.iter().sum::<f64>() / self.frame_ms.len() as f64;
         }
-        let median = |v: &mut Vec<f64>| {
-            v.sort_by(f64::total_cmp);
-            v.get(v.len() / 2).copied()
-        };
-        self.report.rest_frame_ms = median(&mut self.rest_ms);
-        self.report.moving_frame_ms = median(&mut self.moving_ms);
+        self.report.rest_frame_ms = crate::stats::median(self.rest_ms.clone());
+        self.report.moving_frame_ms = crate::stats::median(self.moving_ms.clone());
     }
 
     fn scripted(&self) -> bool {

@@ -22,6 +22,7 @@ use precast::gpu::{Context, ContextOptions, GpuRenderer};
 use precast::params::{Method, RenderOptions};
 use precast::picture::rms_u8;
 use precast::scene::Scene;
+use precast::stats::median;
 
 #[derive(Serialize)]
 struct PassRow {
@@ -233,8 +234,7 @@ fn timed(
         out = r.render(&sc.camera, &sc.transfer, o)?;
         t.push(out.stats.raycast_ms.unwrap_or(out.stats.wall_ms));
     }
-    t.sort_by(f64::total_cmp);
-    Ok((out, t[t.len() / 2]))
+    Ok((out, median(t).unwrap_or(f64::NAN)))
 }
 
 /// Shader benchmarks (GPU times, samples/s, ratios).

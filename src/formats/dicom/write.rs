@@ -1,0 +1,143 @@
+//! Writing a volume as a DICOM CT series.
+
+use super::*;
+
+/// Writes `vol` as a DICOM CT series into folder `dir` (created if
+/// missing): files `slice0000.dcm`, ... in Explicit VR Little Endian, axial
+/// orientation, z positions `k * spacing[2]`, the rescale as Rescale Slope
+/// / Intercept. `f32` samples are refused (DICOM CT pixels are integers).
+pub fn write_series(dir: &Path, vol: &FileVolume) -> Result<(), VolumeError> {
+    let err = |msg: String| format_err(dir, msg);
+    let (bits, signed) = match vol.samples.scalar() {
+        ScalarType::U8 => (8u16, 0u16),
+        ScalarType::I8 => (8, 1),
+        ScalarType::U16 => (16, 0),
+        ScalarType::I16 => (16, 1),
+        ScalarType::F32 => {
+            return Err(err(
+                "DICOM pixel data is integer: f32 samples cannot be written".to_string(),
+            ))
+        }
+    };
+    std::fs::create_dir_all(dir).map_err(crate::formats::io_err(dir))?;
+    let [nx, ny, nz] = vol.dims;
+    let (rows, cols) = (
+        u16::try_from(ny).map_err(|_| err(format!("{ny} rows do not fit DICOM")))?,
+        u16::try_from(nx).map_err(|_| err(format!("{nx} columns do not fit DICOM")))?,
+    );
+    let per = nx as usize * ny as usize;
+    let ds = |v: f64| format!("{v}");
+    let series = "2.25.1000000000000000000000000000000001";
+    for k in 0..nz as usize {
+        let range = k * per..(k + 1) * per;
+        let pixel = match &vol.samples {
+            Samples::U8(v) => {
+                let mut b = v[range].to_vec();
+                if b.len() % 2 == 1 {
+                    b.push(0); // DICOM values have even length
+                }
+                DataElement::new(tags::PIXEL_DATA, VR::OB, PrimitiveValue::from(b))
+            }
+            Samples::I8(v) => {
+                let mut b: Vec<u8> = v[range].iter().map(|&x| x as u8).collect();
+                if b.len() % 2 == 1 {
+                    b.push(0);
+                }
+                DataElement::new(tags::PIXEL_DATA, VR::OB, PrimitiveValue::from(b))
+            }
+            Samples::U16(v) => DataElement::new(
+                tags::PIXEL_DATA,
+                VR::OW,
+                PrimitiveValue::U16(v[range].iter().copied().collect()),
+            ),
+            Samples::I16(v) => DataElement::new(
+                tags::PIXEL_DATA,
+                VR::OW,
+                PrimitiveValue::U16(v[range].iter().map(|&x| x as u16).collect()),
+            ),
+            Samples::F32(_) => unreachable_f32(dir)?,
+        };
+        let instance = format!("{series}.{}", k + 1);
+        let z = k as f64 * vol.spacing[2];
+        let obj = InMemDicomObject::from_element_iter([
+            DataElement::new(tags::SOP_CLASS_UID, VR::UI, uids::CT_IMAGE_STORAGE),
+            DataElement::new(tags::SOP_INSTANCE_UID, VR::UI, instance.as_str()),
+            DataElement::new(tags::MODALITY, VR::CS, "CT"),
+            DataElement::new(tags::STUDY_INSTANCE_UID, VR::UI, "2.25.1"),
+            DataElement::new(tags::SERIES_INSTANCE_UID, VR::UI, series),
+            DataElement::new(
+                tags::INSTANCE_NUMBER,
+                VR::IS,
+                PrimitiveValue::from((k + 1).to_string()),
+            ),
+            DataElement::new(
+                tags::SLICE_THICKNESS,
+                VR::DS,
+                PrimitiveValue::from(ds(vol.spacing[2])),
+            ),
+            DataElement::new(
+                tags::IMAGE_POSITION_PATIENT,
+                VR::DS,
+                PrimitiveValue::Strs([ds(0.0), ds(0.0), ds(z)].into_iter().collect()),
+            ),
+            DataElement::new(
+                tags::IMAGE_ORIENTATION_PATIENT,
+                VR::DS,
+                PrimitiveValue::Strs(
+                    ["1", "0", "0", "0", "1", "0"]
+                        .into_iter()
+                        .map(String::from)
+                        .collect(),
+                ),
+            ),
+            DataElement::new(tags::SAMPLES_PER_PIXEL, VR::US, PrimitiveValue::from(1u16)),
+            DataElement::new(tags::PHOTOMETRIC_INTERPRETATION, VR::CS, "MONOCHROME2"),
+            DataElement::new(tags::ROWS, VR::US, PrimitiveValue::from(rows)),
+            DataElement::new(tags::COLUMNS, VR::US, PrimitiveValue::from(cols)),
+            DataElement::new(
+                tags::PIXEL_SPACING,
+                VR::DS,
+                PrimitiveValue::Strs(
+                    [ds(vol.spacing[1]), ds(vol.spacing[0])]
+                        .into_iter()
+                        .collect(),
+                ),
+            ),
+            DataElement::new(tags::BITS_ALLOCATED, VR::US, PrimitiveValue::from(bits)),
+            DataElement::new(tags::BITS_STORED, VR::US, PrimitiveValue::from(bits)),
+            DataElement::new(tags::HIGH_BIT, VR::US, PrimitiveValue::from(bits - 1)),
+            DataElement::new(
+                tags::PIXEL_REPRESENTATION,
+                VR::US,
+                PrimitiveValue::from(signed),
+            ),
+            DataElement::new(
+                tags::RESCALE_INTERCEPT,
+                VR::DS,
+                PrimitiveValue::from(ds(vol.rescale.1)),
+            ),
+            DataElement::new(
+                tags::RESCALE_SLOPE,
+                VR::DS,
+                PrimitiveValue::from(ds(vol.rescale.0)),
+            ),
+            pixel,
+        ]);
+        let file = obj
+            .with_meta(FileMetaTableBuilder::new().transfer_syntax(uids::EXPLICIT_VR_LITTLE_ENDIAN))
+            .map_err(|e| err(format!("cannot build the file meta group: {e}")))?;
+        let path = dir.join(format!("slice{k:04}.dcm"));
+        file.write_to_file(&path)
+            .map_err(|e| format_err(&path, format!("cannot write DICOM: {e}")))?;
+    }
+    Ok(())
+}
+
+/// The f32 case is refused before the loop; this keeps the match total
+/// without a panic.
+pub(super) fn unreachable_f32<T>(dir: &Path) -> Result<T, VolumeError> {
+    Err(format_err(
+        dir,
+        "f32 samples cannot be written as DICOM".to_string(),
+    ))
+}

@@ -1,0 +1,644 @@
+//! Integration tests for the NRRD and NIfTI-1 readers on bad inputs.
+//!
+//! Round trips use a pattern whose bytes all differ (so byte-order and
+//! offset mistakes show) and anisotropic spacing; hand-written files check
+//! the readers against the specs rather than against our own writers
+//! (NRRD: teem.sourceforge.net/nrrd/format.html; NIfTI-1: nifti1.h). Bad
+//! inputs are written to a fresh folder under `std::env::temp_dir()`, and
+//! every error test checks the variant and that the message names the file
+//! and the problem.
+
+mod common;
+use common::files::{assert_format, assert_io, temp_dir};
+#[path = "common/nrrd_nifti.rs"]
+#[allow(dead_code)]
+mod nrrd_nifti;
+use nrrd_nifti::*;
+
+use std::path::Path;
+
+use precast::formats::{nifti, nrrd, read_path};
+use precast::volume::Volume;
+
+// ------------------------------------------------------------ bad inputs
+
+#[test]
+fn nrrd_bad_inputs() {
+    // Guards: every malformed NRRD gives a clear error naming the file and
+    // the problem, never a panic or a wrong image.
+    let dir = temp_dir("nrrd_bad");
+    let read = |name: &str| nrrd::read(&dir.join(name)).unwrap_err();
+    let d24 = [7u8; 24];
+    let bad = |name: &str, header: &str, needles: &[&str]| {
+        nrrd_file(&dir, name, header, &d24);
+        assert_format(read(name), name, needles);
+    };
+
+    // Baseline sanity: the good header reads.
+    let p = nrrd_file(&dir, "good.nrrd", GOOD, &d24);
+    assert_eq!(nrrd::read(&p).unwrap().data, vec![7; 24]);
+
+    // Magic.
+    bad(
+        "magic.nrrd",
+        &GOOD.replace("NRRD0004", "NRRX0004"),
+        &["bad magic", "NRRX0004"],
+    );
+    bad(
+        "version.nrrd",
+        &GOOD.replace("NRRD0004", "NRRD0009"),
+        &["unsupported NRRD version"],
+    );
+    put(&dir, "empty.nrrd", b"");
+    assert_format(read("empty.nrrd"), "empty.nrrd", &["bad magic"]);
+    put(&dir, "png.nrrd", b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR");
+    assert_format(read("png.nrrd"), "png.nrrd", &["bad magic"]);
+
+    // Dimension and sizes.
+    bad(
+        "dim2.nrrd",
+        &good_with("dimension", "dimension: 2"),
+        &["dimension: 2", "3-D"],
+    );
+    bad(
+        "nodim.nrrd",
+        &good_with("dimension", ""),
+        &["missing 'dimension'"],
+    );
+    bad(
+        "size0.nrrd",
+        &good_with("sizes", "sizes: 4 0 2"),
+        &["sizes", "'0'"],
+    );
+    bad(
+        "sizeneg.nrrd",
+        &good_with("sizes", "sizes: 4 -3 2"),
+        &["sizes", "'-3'"],
+    );
+    bad(
+        "size2.nrrd",
+        &good_with("sizes", "sizes: 4 3"),
+        &["expected 3 values", "found 2"],
+    );
+    bad(
+        "nosizes.nrrd",
+        &good_with("sizes", ""),
+        &["missing 'sizes'"],
+    );
+    let t = std::time::Instant::now();
+    bad(
+        "sizemax.nrrd",
+        &good_with("sizes", "sizes: 4294967295 4294967295 4294967295"),
+        &["exceed"],
+    );
+    bad(
+        "sizebig.nrrd",
+        &good_with("sizes", "sizes: 100000 100000 100000"),
+        &["exceed"],
+    );
+    bad(
+        "size33.nrrd",
+        &good_with("sizes", "sizes: 4294967296 1 1"),
+        &["'4294967296'"],
+    );
+    assert!(t.elapsed().as_secs() < 2);
+
+    // Type.
+    bad(
+        "double.nrrd",
+        &good_with("type", "type: double"),
+        &[
+            "unsupported NRRD type double",
+            "uint8, int8, uint16, int16 and float",
+        ],
+    );
+    bad(
+        "int32.nrrd",
+        &good_with("type", "type: int32"),
+        &["unsupported NRRD type int32"],
+    );
+    bad(
+        "float.nrrd",
+        &good_with("type", "type: float"),
+        &["missing 'endian' field (required for 4-byte data)"],
+    );
+    bad("notype.nrrd", &good_with("type", ""), &["missing 'type'"]);
+
+    // Encoding and endianness.
+    bad(
+        "zstd.nrrd",
+        &good_with("encoding", "encoding: zstd"),
+        &["unknown encoding zstd"],
+    );
+    for e in ["ascii", "hex", "bzip2"] {
+        let name = format!("{e}.nrrd");
+        let msg = format!("unsupported encoding {e}");
+        bad(
+            &name,
+            &good_with("encoding", &format!("encoding: {e}")),
+            &[&msg],
+        );
+    }
+    bad(
+        "noenc.nrrd",
+        &good_with("encoding", ""),
+        &["missing 'encoding'"],
+    );
+    bad(
+        "noendian.nrrd",
+        &good_with("type", "type: uint16"),
+        &["missing 'endian'", "2-byte data"],
+    );
+    bad(
+        "endian.nrrd",
+        &good_with("type", "type: uint16\nendian: middle"),
+        &["endian: middle"],
+    );
+
+    // Spacing.
+    bad(
+        "spneg.nrrd",
+        &good_with("spacings", "spacings: 1 -1 1"),
+        &["spacings", "'-1'"],
+    );
+    bad(
+        "spnan.nrrd",
+        &good_with("spacings", "spacings: 1 nan 1"),
+        &["spacings", "'nan'"],
+    );
+    bad(
+        "spzero.nrrd",
+        &good_with("spacings", "spacings: 0 1 1"),
+        &["spacings", "'0'"],
+    );
+    bad(
+        "spnone.nrrd",
+        &good_with("spacings", "space directions: (1,0,0) none (0,0,1)"),
+        &["space directions", "'none'"],
+    );
+    bad(
+        "spvec0.nrrd",
+        &good_with("spacings", "space directions: (1,0,0) (0,0,0) (0,0,1)"),
+        &["space directions", "length 0"],
+    );
+    bad(
+        "spboth.nrrd",
+        &good_with(
+            "spacings",
+            "spacings: 1 1 1\nspace directions: (1,0,0) (0,1,0) (0,0,1)",
+        ),
+        &["both", "space directions"],
+    );
+
+    // Malformed lines.
+    bad(
+        "dup.nrrd",
+        &good_with("sizes", "sizes: 4 3 2\nSizes: 4 3 2"),
+        &["duplicate field 'sizes'"],
+    );
+    bad(
+        "nocolon.nrrd",
+        &good_with("sizes", "sizes = 4 3 2"),
+        &["line 4", "field: value"],
+    );
+    let mut bytes = b"NRRD0004\ntype: uint8\ncontent: caf".to_vec();
+    bytes.extend_from_slice(&[0xE9, 0xFF, b'\n']);
+    bytes.extend_from_slice(GOOD.split_once("uint8\n").unwrap().1.as_bytes());
+    bytes.push(b'\n');
+    bytes.extend_from_slice(&d24);
+    put(&dir, "latin1.nrrd", &bytes);
+    assert_format(
+        read("latin1.nrrd"),
+        "latin1.nrrd",
+        &["line 3", "not valid UTF-8"],
+    );
+    let mut junk = b"NRRD0004\n".to_vec();
+    junk.extend(std::iter::repeat_n(b'A', 3 << 20));
+    put(&dir, "junk.nrrd", &junk);
+    assert_format(read("junk.nrrd"), "junk.nrrd", &["first 1048576 bytes"]);
+    put(&dir, "noblank.nrrd", GOOD.as_bytes());
+    assert_format(
+        read("noblank.nrrd"),
+        "noblank.nrrd",
+        &["no 'data file'", "blank line"],
+    );
+
+    // Raw data of the wrong length (expected: header, blank line, 24 bytes).
+    let header_len = GOOD.len() + 1;
+    nrrd_file(&dir, "short.nrrd", GOOD, &d24[..23]);
+    let expected = format!("expected {} bytes", header_len + 24);
+    assert_format(read("short.nrrd"), "short.nrrd", &["truncated", &expected]);
+    nrrd_file(&dir, "long.nrrd", GOOD, &[7u8; 25]);
+    assert_format(
+        read("long.nrrd"),
+        "long.nrrd",
+        &["longer than expected", &expected],
+    );
+
+    // Skips.
+    bad(
+        "bs.nrrd",
+        &good_with("encoding", "encoding: raw\nbyte skip: -2"),
+        &["byte skip: -2"],
+    );
+    bad(
+        "ls.nrrd",
+        &good_with("encoding", "encoding: raw\nline skip: x"),
+        &["line skip: x"],
+    );
+    bad(
+        "lsend.nrrd",
+        &good_with("encoding", "encoding: raw\nline skip: 5"),
+        &["line skip: 5", "past the end"],
+    );
+
+    // Gzip: corrupt, truncated, too short, byte skip -1.
+    let gz_header = good_with("encoding", "encoding: gzip");
+    nrrd_file(
+        &dir,
+        "corrupt.nrrd",
+        &gz_header,
+        b"this is not gzip data at all",
+    );
+    assert_format(read("corrupt.nrrd"), "corrupt.nrrd", &["gzip", "corrupt"]);
+    let mut flipped = gzip(&(0..24).collect::<Vec<u8>>());
+    flipped[12] ^= 0xFF;
+    nrrd_file(&dir, "flipped.nrrd", &gz_header, &flipped);
+    assert_format(read("flipped.nrrd"), "flipped.nrrd", &["gzip"]);
+    let whole = gzip(&d24);
+    nrrd_file(&dir, "cut.nrrd", &gz_header, &whole[..whole.len() / 2]);
+    assert_format(read("cut.nrrd"), "cut.nrrd", &["gzip", "truncated"]);
+    nrrd_file(&dir, "gzshort.nrrd", &gz_header, &gzip(&d24[..20]));
+    assert_format(
+        read("gzshort.nrrd"),
+        "gzshort.nrrd",
+        &[
+            "gzip data is truncated",
+            "24 bytes",
+            "decompresses to 20 bytes",
+        ],
+    );
+    nrrd_file(&dir, "gzlong.nrrd", &gz_header, &gzip(&[7u8; 30]));
+    assert_format(
+        read("gzlong.nrrd"),
+        "gzlong.nrrd",
+        &["gzip data is longer than expected"],
+    );
+    let mut trailing = gzip(&d24);
+    trailing.extend_from_slice(b"junk");
+    nrrd_file(&dir, "trailing.nrrd", &gz_header, &trailing);
+    assert_format(read("trailing.nrrd"), "trailing.nrrd", &["gzip"]);
+    bad(
+        "gzend.nrrd",
+        &good_with("encoding", "encoding: gzip\nbyte skip: -1"),
+        &["byte skip: -1", "gzip"],
+    );
+
+    // Detached data: missing, multi-file, wrong length (names the data file).
+    put(
+        &dir,
+        "gone.nhdr",
+        good_with("encoding", "encoding: raw\ndata file: gone.raw").as_bytes(),
+    );
+    assert_io(read("gone.nhdr"), "gone.raw", std::io::ErrorKind::NotFound);
+    put(
+        &dir,
+        "list.nhdr",
+        good_with("encoding", "encoding: raw\ndata file: LIST").as_bytes(),
+    );
+    assert_format(read("list.nhdr"), "list.nhdr", &["LIST", "not supported"]);
+    put(&dir, "d23.raw", &d24[..23]);
+    put(
+        &dir,
+        "d23.nhdr",
+        good_with("encoding", "encoding: raw\ndata file: d23.raw").as_bytes(),
+    );
+    assert_format(
+        read("d23.nhdr"),
+        "d23.raw",
+        &["truncated", "expected 24 bytes", "has 23 bytes"],
+    );
+    put(
+        &dir,
+        "gz23.nhdr",
+        good_with("encoding", "encoding: gzip\ndata file: d23.raw").as_bytes(),
+    );
+    assert_format(read("gz23.nhdr"), "d23.raw", &["gzip"]);
+
+    // Missing header; read_path dispatches .nrrd and .nhdr here.
+    assert_io(
+        read("absent.nrrd"),
+        "absent.nrrd",
+        std::io::ErrorKind::NotFound,
+    );
+    assert_format(
+        read_path(&dir.join("dim2.nrrd")).unwrap_err(),
+        "dim2.nrrd",
+        &["dimension"],
+    );
+    assert_io(
+        read_path(&dir.join("absent.NHDR")).unwrap_err(),
+        "absent.NHDR",
+        std::io::ErrorKind::NotFound,
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn nifti_bad_inputs() {
+    // Guards: every malformed NIfTI gives a clear error naming the file and
+    // the problem, never a panic or a wrong image.
+    let dir = temp_dir("nifti_bad");
+    let read = |name: &str| nifti::read(&dir.join(name)).unwrap_err();
+    let d24: Vec<u8> = (0..24).collect();
+    let bad = |name: &str, h: &Nii, needles: &[&str]| {
+        put(&dir, name, &h.bytes(&d24));
+        assert_format(read(name), name, needles);
+        // The same inside gzip.
+        let gz = format!("{name}.gz");
+        put(&dir, &gz, &gzip(&h.bytes(&d24)));
+        assert_format(read(&gz), &gz, needles);
+    };
+    let with = |f: &dyn Fn(&mut Nii)| {
+        let mut h = Nii::good();
+        f(&mut h);
+        h
+    };
+
+    // Baseline sanity: the good header reads.
+    put(&dir, "good.nii", &Nii::good().bytes(&d24));
+    assert_eq!(nifti::read(&dir.join("good.nii")).unwrap().spacing, SPACING);
+
+    // Not NIfTI-1.
+    bad(
+        "size.nii",
+        &with(&|h| h.sizeof_hdr = 349),
+        &["sizeof_hdr is 349", "not a NIfTI-1"],
+    );
+    bad("nifti2.nii", &with(&|h| h.sizeof_hdr = 540), &["NIfTI-2"]);
+    bad("magic.nii", &with(&|h| h.magic = *b"n+2\0"), &["bad magic"]);
+    bad(
+        "nomagic.nii",
+        &with(&|h| h.magic = [0; 4]),
+        &["bad magic", "ANALYZE"],
+    );
+    bad(
+        "ni1.nii",
+        &with(&|h| h.magic = *b"ni1\0"),
+        &["ni1", "two-file"],
+    );
+
+    // Dimensions.
+    bad("dim2.nii", &with(&|h| h.dim[0] = 2), &["dim[0] = 2", "3-D"]);
+    bad(
+        "dim4.nii",
+        &with(&|h| (h.dim[0], h.dim[4]) = (4, 3)),
+        &["dim[0] = 4 with dim[4] = 3", "3-D"],
+    );
+    bad("dimzero.nii", &with(&|h| h.dim[2] = 0), &["dim[2] = 0"]);
+    bad("dimneg.nii", &with(&|h| h.dim[1] = -5), &["dim[1] = -5"]);
+    bad(
+        "dimhuge.nii",
+        &with(&|h| h.dim[1..4].fill(i16::MAX)),
+        &["exceed"],
+    );
+
+    // Datatype and bitpix.
+    bad(
+        "double.nii",
+        &with(&|h| (h.datatype, h.bitpix) = (64, 64)),
+        &["unsupported NIfTI datatype 64 (float64)"],
+    );
+    bad(
+        "int32.nii",
+        &with(&|h| (h.datatype, h.bitpix) = (8, 32)),
+        &["unsupported NIfTI datatype 8 (int32)"],
+    );
+    // float32 with only 24 bytes of data: the length check names the type size.
+    bad(
+        "float.nii",
+        &with(&|h| (h.datatype, h.bitpix) = (16, 32)),
+        &["truncated", "of 4 bytes"],
+    );
+    bad(
+        "bitpix.nii",
+        &with(&|h| h.datatype = 512),
+        &["bitpix 8", "datatype 512"],
+    );
+
+    // Spacing.
+    bad(
+        "pixneg.nii",
+        &with(&|h| h.pixdim[2] = -1.0),
+        &["pixdim[2] = -1"],
+    );
+    bad(
+        "pixnan.nii",
+        &with(&|h| h.pixdim[3] = f32::NAN),
+        &["pixdim[3] = NaN"],
+    );
+    bad(
+        "pixzero.nii",
+        &with(&|h| h.pixdim[1] = 0.0),
+        &["pixdim[1] = 0"],
+    );
+
+    // vox_offset.
+    bad(
+        "off100.nii",
+        &with(&|h| h.vox_offset = 100.0),
+        &["vox_offset 100", ">= 352"],
+    );
+    bad(
+        "offfrac.nii",
+        &with(&|h| h.vox_offset = 352.5),
+        &["vox_offset 352.5"],
+    );
+    bad(
+        "offnan.nii",
+        &with(&|h| h.vox_offset = f32::NAN),
+        &["vox_offset NaN"],
+    );
+    let far = with(&|h| h.vox_offset = 1.0e6);
+    let mut bytes = far.bytes(&[]);
+    bytes.truncate(352);
+    bytes.extend_from_slice(&d24);
+    put(&dir, "far.nii", &bytes);
+    assert_format(
+        read("far.nii"),
+        "far.nii",
+        &["vox_offset 1000000 is beyond the end of the file (376 bytes)"],
+    );
+    put(&dir, "far.nii.gz", &gzip(&bytes));
+    assert_format(
+        read("far.nii.gz"),
+        "far.nii.gz",
+        &["vox_offset 1000000 is beyond the end of the decompressed data (376 bytes)"],
+    );
+
+    // Scaling.
+    // Scaling is kept as the rescale, so reading without a window refuses
+    // it (the values are no longer the stored bytes) and quotes the range.
+    let scaling = "need an explicit value window";
+    bad(
+        "slope.nii",
+        &with(&|h| h.slope = 2.0),
+        &[scaling, "slope 2 and intercept 0", "0 ..= 46"],
+    );
+    bad(
+        "inter.nii",
+        &with(&|h| (h.slope, h.inter) = (1.0, -1024.0)),
+        &[scaling, "-1024"],
+    );
+
+    // Data of the wrong length.
+    let good = Nii::good();
+    put(&dir, "short.nii", &good.bytes(&d24[..23]));
+    assert_format(
+        read("short.nii"),
+        "short.nii",
+        &["truncated", "expected 376 bytes"],
+    );
+    put(&dir, "long.nii", &good.bytes(&[1u8; 25]));
+    assert_format(read("long.nii"), "long.nii", &["longer than expected"]);
+    put(&dir, "short.nii.gz", &gzip(&good.bytes(&d24[..23])));
+    assert_format(
+        read("short.nii.gz"),
+        "short.nii.gz",
+        &["truncated", "decompresses to 23 bytes"],
+    );
+    put(&dir, "long.nii.gz", &gzip(&good.bytes(&[1u8; 25])));
+    assert_format(
+        read("long.nii.gz"),
+        "long.nii.gz",
+        &["longer than expected"],
+    );
+
+    // Too short for a header; corrupt gzip.
+    put(&dir, "tiny.nii", &good.bytes(&[])[..100]);
+    assert_format(read("tiny.nii"), "tiny.nii", &["100 bytes", "348-byte"]);
+    put(&dir, "empty.nii", b"");
+    assert_format(read("empty.nii"), "empty.nii", &["0 bytes", "348-byte"]);
+    put(&dir, "tiny.nii.gz", &gzip(&good.bytes(&[])[..100]));
+    assert_format(
+        read("tiny.nii.gz"),
+        "tiny.nii.gz",
+        &["100 bytes", "348-byte"],
+    );
+    let whole = gzip(&good.bytes(&d24));
+    put(&dir, "cut.nii.gz", &whole[..whole.len() - 12]);
+    assert_format(read("cut.nii.gz"), "cut.nii.gz", &["gzip"]);
+    let mut junk = vec![0x1f, 0x8b];
+    junk.extend_from_slice(&[0x55; 400]);
+    put(&dir, "junk.nii.gz", &junk);
+    assert_format(read("junk.nii.gz"), "junk.nii.gz", &["gzip", "corrupt"]);
+
+    // Missing file, through read_path too.
+    assert_io(
+        read("absent.nii"),
+        "absent.nii",
+        std::io::ErrorKind::NotFound,
+    );
+    assert_io(
+        read_path(&dir.join("absent.Nii.Gz")).unwrap_err(),
+        "absent.Nii.Gz",
+        std::io::ErrorKind::NotFound,
+    );
+    // Writer limits.
+    let wide = Volume::new([40_000, 1, 1], [1.0; 3], 8, vec![0; 40_000]).unwrap();
+    assert_format(
+        nifti::write(&dir.join("wide.nii"), &wide).unwrap_err(),
+        "wide.nii",
+        &["32767"],
+    );
+    let fine = Volume::new([1, 1, 1], [1e-50, 1.0, 1.0], 8, vec![0]).unwrap();
+    assert_format(
+        nifti::write(&dir.join("fine.nii"), &fine).unwrap_err(),
+        "fine.nii",
+        &["f32"],
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn gzip_bombs_are_capped() {
+    // Guards: a small file that inflates far beyond the declared size is
+    // refused quickly, without inflating (or allocating) all of it.
+    let dir = temp_dir("gzip_bomb");
+    let zeros = vec![0u8; 64 << 20];
+    let bomb = gzip(&zeros);
+    assert!(bomb.len() < 1 << 20);
+    let header = good_with("encoding", "encoding: gzip");
+    nrrd_file(&dir, "bomb.nrrd", &header, &bomb);
+    let mut nii = Nii::good().bytes(&[]);
+    nii.extend_from_slice(&zeros);
+    put(&dir, "bomb.nii.gz", &gzip(&nii));
+    let t = std::time::Instant::now();
+    assert_format(
+        nrrd::read(&dir.join("bomb.nrrd")).unwrap_err(),
+        "bomb.nrrd",
+        &["longer than expected"],
+    );
+    assert_format(
+        nifti::read(&dir.join("bomb.nii.gz")).unwrap_err(),
+        "bomb.nii.gz",
+        &["longer than expected"],
+    );
+    // Inflating the full 64 MiB twice would take far longer than this.
+    assert!(t.elapsed().as_millis() < 500, "{:?}", t.elapsed());
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn read_path_names_the_new_formats() {
+    // Guards: an unknown extension says which ones are supported.
+    let err = read_path(Path::new("volume.vtk")).unwrap_err();
+    assert_format(
+        err,
+        "volume.vtk",
+        &[".nrrd", ".nhdr", ".nii.gz", "raw parameters"],
+    );
+}
+
+/// The head CT renders identically from its MetaImage file and from NRRD and
+/// NIfTI copies (same voxels, same spacing, so the same image on the GPU).
+#[test]
+fn head_ct_renders_the_same_from_every_format() {
+    let dir = std::env::temp_dir().join(format!("precast-formats-render-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let vol =
+        precast::formats::mhd::read(&root.join("scenes/data/headsq_64x64x93_u16le.mhd")).unwrap();
+    precast::formats::nrrd::write(&dir.join("head.nrrd"), &vol, true).unwrap();
+    precast::formats::nifti::write(&dir.join("head.nii.gz"), &vol).unwrap();
+    let scene_text = std::fs::read_to_string(root.join("scenes/head_ct.toml")).unwrap();
+    let render = |path: &str| {
+        let text = scene_text.replace("data/headsq_64x64x93_u16le.mhd", path);
+        let scene = precast::scene::Scene::parse(
+            &text,
+            std::path::Path::new("head"),
+            root.join("scenes").as_path(),
+        )
+        .unwrap();
+        let mut r =
+            precast::render::Renderer::new(&scene, precast::render::Backend::Cpu, None).unwrap();
+        let o = precast::params::RenderOptions {
+            width: 24,
+            height: 24,
+            step: 1.0,
+            ..scene.render.clone()
+        };
+        r.render(&scene.camera, &o).unwrap().image.data
+    };
+    let mhd = render("data/headsq_64x64x93_u16le.mhd");
+    assert!(mhd.iter().any(|&v| v > 10.0), "the head must be visible");
+    for copy in ["head.nrrd", "head.nii.gz"] {
+        let p = dir.join(copy);
+        assert_eq!(
+            render(p.to_str().unwrap()),
+            mhd,
+            "{copy} renders differently"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

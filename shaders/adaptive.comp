@@ -19,6 +19,8 @@ layout(set = 0, binding = 2) uniform texture3D u_tau;
 layout(set = 0, binding = 3) uniform texture3D u_sigma;
 layout(set = 0, binding = 4, rgba32f) uniform writeonly image2D u_out;
 layout(set = 0, binding = 5) uniform utexture3D u_attr;
+// The per-pixel mode's estimated error bound of each pixel (gray levels).
+layout(set = 0, binding = 6, r32f) uniform writeonly image2D u_error;
 #include "filter.glsl"
 #include "transfer.glsl"
 #include "composite.glsl"
@@ -37,6 +39,11 @@ void main() {
     pixel_ray(px, o, d);
     vec2 acc = vec2(0.0, 1.0);
     uint samples = 0u, scr_samples = 0u, segments = 0u;
+    const bool pixel_mode = P.error_model == ERROR_MODEL_PIXEL;
+    // Per-pixel mode: the quadrature budget left, and the estimated error
+    // bound so far (segment_error, (SC)R quantisation, termination).
+    float budget = P.pixel_error - P.ert_residual;
+    float err = 0.0;
     ivec3 dims = ivec3(P.dims);
     float t0, t1;
     if (ray_box(o, d, vec3(P.dims), t0, t1)) {
@@ -71,6 +78,14 @@ void main() {
         uint guard = P.dims.x + P.dims.y + P.dims.z + 3u;
         while (true) {
             while (i >= n) {
+                // Early ray termination: what could still reach the pixel
+                // is at most T times the largest emission (never, for a
+                // residual of 0, while T > 0).
+                if (acc.y * P.shade_max <= P.ert_residual) {
+                    err += acc.y * P.shade_max;
+                    done = true;
+                    break;
+                }
                 if (!first) {
                     // Leave the finished region: mirrors the step of grid::walk.
                     if (tn >= t1 || segments >= guard) {
@@ -94,28 +109,41 @@ void main() {
                 first = false;
                 tn = min(min(next.x, next.y), min(next.z, t1));
                 // mirrors: cpu::adaptive::march (its visit closure)
-                uint a8 = texelFetch(u_attr, cell, 0).r;
-                is_scr = (a8 & ATTR_RMF_BIT) != 0u;
-                uint rrl = a8 & ATTR_RRL_MASK;
-                float ts = tn - t;
-                n = subintervals(ts, rrl);
-                h = ts / float(max(n, 1u));
-                // An (SC)R region whose own voxel tau and sigma are 0 has, by the
-                // RMF support condition, only zeros around it: every sample would
-                // be exactly (0, 0), which composites to nothing. Skip it.
+                uint code = texelFetch(u_attr, cell, 0).r;
+                is_scr = code == ATTR_SCR;
+                // An (SC)R region whose own voxel tau and sigma are 0 has, by
+                // the RMF support condition, only zeros around it: every
+                // sample would be exactly (0, 0), which composites to
+                // nothing. Skip it.
 #if NONEMPTY_SCR
-                if (is_scr && texelFetch(u_tau, cell, 0).r == 0.0 && texelFetch(u_sigma, cell, 0).r == 0.0) {
-                    n = 0u;
-                }
+                bool skip = is_scr && texelFetch(u_tau, cell, 0).r == 0.0 && texelFetch(u_sigma, cell, 0).r == 0.0;
 #else
-                if (is_scr) {
-                    n = 0u;
-                }
+                bool skip = is_scr;
 #endif
+                float ts = tn - t;
+                if (skip) {
+                    n = 0u;
+                } else if (!pixel_mode) {
+                    // The paper's Eq. 12 at the RRL of the render's E_b and bits.
+                    n = subintervals(ts, rrl_of(code));
+                } else if (is_scr) {
+                    // Constant: one subinterval integrates it exactly, up to
+                    // the tau/sigma texture quantisation.
+                    n = ts > 0.0 ? 1u : 0u;
+                    err += acc.y * ts * P.scr_quantum;
+                } else {
+                    // The budget left, per unit of the ray left (never less
+                    // than the budget over the whole ray: see
+                    // attributes::pixel_subintervals).
+                    float e = max(budget, 0.0) / max(t1 - t, 1e-30);
+                    n = pixel_subintervals(ts, acc.y, code, e);
+                    float est = segment_error(ts, n, acc.y, decode_d(code));
+                    budget -= est;
+                    err += est;
+                }
+                h = ts / float(max(n, 1u));
                 i = 0u;
                 segments += 1u;
-                samples += n;
-                scr_samples += is_scr ? n : 0u;
             }
             if (done) {
                 break;
@@ -137,9 +165,16 @@ void main() {
 #endif
                 composite_subinterval(acc, s.x, s.y, h);
                 i += 1u;
+                samples += 1u;
+                scr_samples += is_scr ? 1u : 0u;
                 p = o + d * (t + (float(i) + 0.5) * h);
-            } while (i < n && all(equal(rsc_cell(p), c)));
+            } while (i < n && all(equal(rsc_cell(p), c)) && acc.y * P.shade_max > P.ert_residual);
+            if (!(acc.y * P.shade_max > P.ert_residual)) {
+                // Terminated inside the segment: the check above ends the ray.
+                i = n;
+            }
         }
     }
     imageStore(u_out, ivec2(px), vec4(acc.x, float(samples), float(scr_samples), float(segments)));
+    imageStore(u_error, ivec2(px), vec4(err));
 }

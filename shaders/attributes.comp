@@ -98,8 +98,10 @@ void region_samples(in float vox[125], out vec2 c[64]) {
 // Stores the attribute byte and D(c) of region v from its Haar derivative
 // estimates and whether all its coefficients vanish.
 void store_attributes(ivec3 v, vec2 centre, Derivatives dt, Derivatives ds, bool scr) {
-    float d = error_measure(centre.x, centre.y, dt, ds);
-    imageStore(u_attr_out, v, uvec4(pack_attribute(scr, rrl_from_d(d, P.eb, P.rrl_bits))));
+    float d = P.error_model == ERROR_MODEL_PIXEL
+        ? pixel_error_measure(centre.x, centre.y, dt, ds, P.shade_max)
+        : error_measure(centre.x, centre.y, dt, ds);
+    imageStore(u_attr_out, v, uvec4(pack_attribute(scr, d)));
     imageStore(u_d_out, v, vec4(d));
 }
 

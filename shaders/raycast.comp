@@ -62,7 +62,7 @@ void main() {
     vec3 o, d;
     pixel_ray(px, o, d);
     vec2 acc = vec2(0.0, 1.0);
-    uint n = 0u;
+    uint n = 0u, i_taken = 0u;
     const bool scr = RAYCAST_METHOD != METHOD_RSC;
     float t0, t1;
     if (ray_box(o, d, vec3(P.dims), t0, t1)) {
@@ -79,8 +79,10 @@ void main() {
         // R(SC) variant with RAYCAST_RUNS = 0 is not built).
         // Either way the samples, their arithmetic and their order are the
         // same, and so is the image.
+        // Early ray termination as in adaptive.comp: stop once what could
+        // still reach the pixel is at most the residual (never, for 0).
         uint i = 0u;
-        while (i < n) {
+        while (i < n && acc.y * P.shade_max > P.ert_residual) {
             vec3 p = o + d * ((float(i) + 0.5) * h);
             ivec3 c = CELL_OF(p);
             LOAD_CELL(c);
@@ -90,13 +92,15 @@ void main() {
                 composite_subinterval(acc, ts.x, ts.y, h);
                 i++;
                 p = o + d * ((float(i) + 0.5) * h);
-            } while (i < n && all(equal(CELL_OF(p), c)));
+            } while (i < n && all(equal(CELL_OF(p), c)) && acc.y * P.shade_max > P.ert_residual);
 #else
             vec2 ts = SAMPLE_AT(p, c);
             composite_subinterval(acc, ts.x, ts.y, h);
             i++;
 #endif
         }
+        i_taken = i;
     }
-    imageStore(u_out, ivec2(px), vec4(acc.x, float(n), scr ? float(n) : 0.0, 0.0));
+    // Samples taken (n, unless the ray terminated early).
+    imageStore(u_out, ivec2(px), vec4(acc.x, float(i_taken), scr ? float(i_taken) : 0.0, 0.0));
 }

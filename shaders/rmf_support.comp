@@ -4,7 +4,7 @@
 // A region keeps RMF = (SC)R only if the stored voxel tau/sigma that trilinear
 // interpolation inside it reads (the 3^3 voxels around it) all equal its own,
 // so (SC)R reproduces the constant exactly there; a region demoted to R(SC)
-// takes its RRL from the largest D(c) of that neighbourhood, since its own
+// takes as its D(c) the largest of that neighbourhood, since its own
 // samples (all constant) give D = 0 (see cpu::attributes::rmf_support).
 // mirrors: cpu::attributes::rmf_support
 #extension GL_EXT_samplerless_texture_functions : require
@@ -17,19 +17,20 @@ layout(set = 0, binding = 3, r8ui) uniform uimage3D u_attr;
 layout(set = 0, binding = 4) uniform texture3D u_d;
 // How many regions keep RMF = (SC)R with a non-zero voxel tau or sigma: the
 // renderer picks the adaptive ray caster without an (SC)R sampling path when
-// there are none (see adaptive.comp, NONEMPTY_SCR). And the largest final RRL
-// of any region, which bounds the work of a ray (gpu::raycast::tile_edge).
+// there are none (see adaptive.comp, NONEMPTY_SCR). And the largest final
+// attribute byte of any region (the largest D), which bounds the work of a
+// ray (gpu::raycast::tile_edge).
 layout(set = 0, binding = 5, std430) buffer SupportCounts {
     uint u_nonempty_scr;
-    uint u_max_rrl;
+    uint u_max_code;
 };
 
-// Raises u_max_rrl to `rrl` (the plain read first keeps most invocations
+// Raises u_max_code to `code` (the plain read first keeps most invocations
 // off the atomic once the maximum is reached; a stale read only costs an
 // extra atomic).
-void note_rrl(uint rrl) {
-    if (rrl > u_max_rrl) {
-        atomicMax(u_max_rrl, rrl);
+void note_code(uint code) {
+    if (code > u_max_code) {
+        atomicMax(u_max_code, code);
     }
 }
 #include "transfer.glsl"
@@ -61,13 +62,12 @@ void main() {
             }
         }
     }
-    uint max_rrl = 0u, nonempty = 0u;
+    uint max_code = 0u, nonempty = 0u;
     [[unroll]] for (int j = 0; j < int(SUPPORT_RUN); j++) {
         ivec3 v = v0 + ivec3(j, 0, 0);
         if (v.x <= hi.x) {
-            uint a = imageLoad(u_attr, v).r;
-            uint rrl = a & ATTR_RRL_MASK;
-            if ((a & ATTR_RMF_BIT) != 0u) {
+            uint code = imageLoad(u_attr, v).r;
+            if (code == ATTR_SCR) {
                 int centre = (j + 1) + SPAN * (1 + 3 * 1);
                 float t0 = bt[centre], s0 = bs[centre];
                 bool same = true;
@@ -82,16 +82,16 @@ void main() {
                     }
                 }
                 if (!same) {
-                    rrl = rrl_from_d(dmax, P.eb, P.rrl_bits);
-                    imageStore(u_attr, v, uvec4(pack_attribute(false, rrl)));
+                    code = pack_attribute(false, dmax);
+                    imageStore(u_attr, v, uvec4(code));
                 } else if (t0 != 0.0 || s0 != 0.0) {
                     nonempty += 1u;
                 }
             }
-            max_rrl = max(max_rrl, rrl);
+            max_code = max(max_code, code);
         }
     }
-    note_rrl(max_rrl);
+    note_code(max_code);
     if (nonempty != 0u) {
         atomicAdd(u_nonempty_scr, nonempty);
     }

@@ -1,8 +1,9 @@
 //! Views of an attribute volume for people (`precast attributes`): the RRL
-//! histogram, how many regions (SC)R reconstructs and how many of those
-//! hold anything, and 8-bit slice images of RRL, RMF and D(c).
+//! histogram at an E_b and bit count (the paper's mode), how many regions
+//! (SC)R reconstructs and how many of those hold anything, and 8-bit slice
+//! images of RRL, RMF and D(c).
 
-use crate::attributes::unpack_attribute;
+use crate::attributes::{rrl_table, unpack_attribute};
 
 /// Counts over every voxel region of an attribute volume.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -18,10 +19,12 @@ pub struct AttributeSummary {
 }
 
 impl AttributeSummary {
-    /// Summarises attribute bytes `attr` made with `bits` RRL bits;
-    /// `filled[i]` says whether region i's voxel tau or sigma is non-zero.
-    pub fn of(attr: &[u8], filled: &[bool], bits: u32) -> AttributeSummary {
+    /// Summarises attribute bytes `attr` at the RRLs of error bound `eb`
+    /// and `bits` bits; `filled[i]` says whether region i's voxel tau or
+    /// sigma is non-zero.
+    pub fn of(attr: &[u8], filled: &[bool], eb: f64, bits: u32) -> AttributeSummary {
         let levels = 1usize << bits;
+        let table = rrl_table(eb, bits);
         let mut s = AttributeSummary {
             rrl_histogram: vec![0; levels],
             scr_regions: 0,
@@ -29,8 +32,8 @@ impl AttributeSummary {
             regions: attr.len() as u64,
         };
         for (&a, &f) in attr.iter().zip(filled) {
-            let (scr, rrl) = unpack_attribute(a);
-            s.rrl_histogram[(rrl as usize).min(levels - 1)] += 1;
+            let (scr, _) = unpack_attribute(a);
+            s.rrl_histogram[usize::from(table[a as usize]).min(levels - 1)] += 1;
             s.scr_regions += scr as u64;
             s.nonempty_scr_regions += (scr && f) as u64;
         }
@@ -52,12 +55,14 @@ pub fn holds_something<T: Copy + Default + PartialEq>(tau: &[T], sigma: &[T]) ->
         .collect()
 }
 
-/// Slice `z` (of `nx` x `ny` voxels) of the RRL, scaled so 2^bits - 1 is white.
-pub fn rrl_slice(attr: &[u8], [nx, ny]: [u32; 2], z: u32, bits: u32) -> Vec<u8> {
+/// Slice `z` (of `nx` x `ny` voxels) of the RRL at `eb` and `bits`, scaled
+/// so 2^bits - 1 is white.
+pub fn rrl_slice(attr: &[u8], [nx, ny]: [u32; 2], z: u32, eb: f64, bits: u32) -> Vec<u8> {
     let top = ((1u32 << bits) - 1).max(1) as f64;
+    let table = rrl_table(eb, bits);
     slice(attr, nx, ny, z)
         .iter()
-        .map(|&a| (unpack_attribute(a).1 as f64 / top * 255.0).round() as u8)
+        .map(|&a| (f64::from(table[a as usize]) / top * 255.0).round() as u8)
         .collect()
 }
 
@@ -102,21 +107,23 @@ mod tests {
 
     #[test]
     fn summary_and_slices() {
+        // D = 24 is level 0 at E_b = 1 (24 <= 24 * 2^0); D = 100 is stored
+        // as 104 and is above 24 * 2^2, the top level 3 of 2 bits.
         let attr = [
-            pack_attribute(true, 0),
-            pack_attribute(false, 2),
-            pack_attribute(true, 3),
-            pack_attribute(false, 3),
+            pack_attribute(true, 0.0),
+            pack_attribute(false, 24.0),
+            pack_attribute(true, 3.0),
+            pack_attribute(false, 100.0),
         ];
         let filled = [true, true, false, false];
-        let s = AttributeSummary::of(&attr, &filled, 2);
-        assert_eq!(s.rrl_histogram, vec![1, 0, 1, 2]);
+        let s = AttributeSummary::of(&attr, &filled, 1.0, 2);
+        assert_eq!(s.rrl_histogram, vec![3, 0, 0, 1]);
         assert_eq!(
             (s.scr_regions, s.nonempty_scr_regions, s.regions),
             (2, 1, 4)
         );
         assert_eq!(s.percent(1), 25.0);
-        assert_eq!(rrl_slice(&attr, [2, 1], 1, 2), vec![255, 255]);
+        assert_eq!(rrl_slice(&attr, [2, 1], 1, 1.0, 2), vec![0, 255]);
         assert_eq!(rmf_slice(&attr, [2, 1], 0), vec![255, 0]);
         let d = [0.0f32, 1.0, 1e-3, 1e-5];
         assert_eq!(d_slice(&d, [4, 1], 0), vec![0, 255, 64, 0]);

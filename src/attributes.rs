@@ -6,9 +6,18 @@
 //! Pure functions of numbers: `cpu::attributes` feeds them from the volume and
 //! `shaders/include/attributes.glsl` mirrors each one for the GPU pass.
 //!
-//! Attribute byte (R8_UINT texel), defined once in `src/layout.rs`:
-//! bit 7 (`ATTR_RMF_BIT`) = RMF, set when the region is constant and (SC)R
-//! reconstructs it; bits 0..6 (`ATTR_RRL_MASK`) = RRL, 0..2^n - 1 for n bits.
+//! ## The attribute byte
+//! One R8_UINT texel per region, its values defined in `src/layout.rs`:
+//! `ATTR_SCR` (0) when the RMF is (SC)R (the region is constant); otherwise
+//! the region's error measure D, log-quantised and rounded up
+//! ([`encode_d`]): `ATTR_D_ZERO` for D = 0, then D = (1 + m/8) 2^e for e
+//! from 2^-12 up, 8 codes per octave. The byte depends on the transfer
+//! function and on which error model D is (the paper's Eq. 6 or the
+//! per-pixel model), not on E_b, the RRL bits or a pixel budget: those are
+//! applied at render time (the paper's RRL through [`rrl_table`]), so
+//! changing the precision never reruns the attribute pass. Where the paper
+//! stores the RRL for one E_b, precast stores what any E_b is computed
+//! from.
 //!
 //! ## Sub-sample positions
 //! Sample `s = i + 4 (j + 4 k)`, `i, j, k` in 0..4, lies at offset
@@ -37,7 +46,10 @@
 //! are off by a factor of 2 in 3D with the Eq. (8) normalisation, so the
 //! constants above are the ones derived for 3D (checked by the tests below).
 
-use crate::layout::{ATTR_RMF_BIT, ATTR_RRL_MASK, MAX_SEGMENT_SUBINTERVALS, SUBINTERVAL_SLACK};
+use crate::layout::{
+    ATTR_D_FIRST, ATTR_D_MIN_EXP, ATTR_D_SATURATED, ATTR_D_ZERO, ATTR_SCR,
+    MAX_SEGMENT_SUBINTERVALS, SUBINTERVAL_SLACK,
+};
 
 /// Index of sub-sample `(i, j, k)`. CPU only: the shaders index sub-samples
 /// inline as `i + 4 (j + 4 k)`.
@@ -154,19 +166,51 @@ pub fn is_constant(d: &[[f64; 7]; 8], tolerance: f64) -> bool {
     d.iter().flatten().all(|v| v.abs() <= tolerance)
 }
 
-/// Eq. (6): D(c) from tau and sigma at the centre and their derivatives.
+fn abs_sum(v: [f64; 3]) -> f64 {
+    v[0].abs() + v[1].abs() + v[2].abs()
+}
+
+/// Eq. (6): D(c) from tau and sigma at the centre and their derivatives:
+/// the bound on |f''| (f = tau e^{-int sigma}) that makes `t_s h^2 D / 24`
+/// the error bound of the idealised midpoint rule `h f(m)` on a segment
+/// counted from full transmittance (docs/design.md, "Error model").
 pub fn error_measure(tau: f64, sigma: f64, dt: &Derivatives, ds: &Derivatives) -> f64 {
-    let abs_sum = |v: [f64; 3]| v[0].abs() + v[1].abs() + v[2].abs();
     abs_sum(dt.second)
         + abs_sum(dt.mixed)
         + 2.0 * abs_sum(dt.first) * sigma.abs()
         + tau.abs() * (sigma * sigma + abs_sum(ds.first))
 }
 
+/// The per-pixel error measure: the bound, along any ray direction, on the
+/// leading-order error of precast's compositing (tau and sigma held at
+/// their midpoint values, that piece integrated exactly) on a subinterval
+/// of length h entered with transmittance T:
+/// `T (h^3 / 24) (|tau''| + 2 |sigma| |tau'| + 2 |tau| |sigma'|)` in the
+/// intensity it adds, plus `T (h^3 / 24) |sigma''| S_max` through the
+/// transmittance it leaves, which scales everything behind it (at most
+/// `S_max` = `shade_max`, the largest emission tau / sigma). Directional
+/// derivatives are bounded as Eqs. (3)-(5) do. Derived in docs/design.md
+/// ("Error model") and checked against closed-form integrals in
+/// tests/error_model.rs.
+pub fn pixel_error_measure(
+    tau: f64,
+    sigma: f64,
+    dt: &Derivatives,
+    ds: &Derivatives,
+    shade_max: f64,
+) -> f64 {
+    abs_sum(dt.second)
+        + abs_sum(dt.mixed)
+        + 2.0 * sigma.abs() * abs_sum(dt.first)
+        + 2.0 * tau.abs() * abs_sum(ds.first)
+        + shade_max * (abs_sum(ds.second) + abs_sum(ds.mixed))
+}
+
 /// Eqs. (9)-(10): the RRL of a region with error measure `d` for error
 /// bound `eb` and `bits`-bit levels: the smallest L >= 0 with
 /// `D / (24 * 2^L) <= E_b`, or `2^n - 1` if none below it qualifies. The test
 /// is done as `D <= 24 * E_b * 2^L` (exact scaling by a power of two).
+/// CPU only: the host applies it to every attribute byte ([`rrl_table`]).
 pub fn rrl_from_d(d: f64, eb: f64, bits: u32) -> u32 {
     let top = (1u32 << bits) - 1;
     for level in 0..top {
@@ -206,16 +250,120 @@ pub fn far_from_surfaces(lo: f64, hi: f64, surfaces: &[crate::transfer::IsoSurfa
     })
 }
 
-/// Packs RMF and RRL into the attribute byte.
-pub fn pack_attribute(scr: bool, rrl: u32) -> u8 {
-    ((rrl & ATTR_RRL_MASK) | if scr { ATTR_RMF_BIT } else { 0 }) as u8
+/// The attribute byte of a region: `ATTR_SCR` if its RMF is (SC)R, else
+/// its error measure `d` log-quantised ([`encode_d`]).
+pub fn pack_attribute(scr: bool, d: f64) -> u8 {
+    if scr {
+        ATTR_SCR as u8
+    } else {
+        encode_d(d)
+    }
 }
 
-/// Unpacks the attribute byte into (RMF is (SC)R, RRL). CPU only: the
-/// shaders test `ATTR_RMF_BIT` and `ATTR_RRL_MASK` inline.
-pub fn unpack_attribute(a: u8) -> (bool, u32) {
-    let a = a as u32;
-    (a & ATTR_RMF_BIT != 0, a & ATTR_RRL_MASK)
+/// The attribute byte as (RMF is (SC)R, the D it stands for). CPU only: the
+/// shaders read the byte with `decode_d` and the host-made RRL table.
+pub fn unpack_attribute(a: u8) -> (bool, f64) {
+    (u32::from(a) == ATTR_SCR, decode_d(a))
+}
+
+/// `x = f * 2^e` with `f` in [1, 2) for a positive normal or subnormal `x`
+/// (what GLSL's `frexp` gives, scaled by 2).
+fn split_exponent(x: f64) -> (f64, i32) {
+    let bits = x.to_bits();
+    let raw = ((bits >> 52) & 0x7ff) as i32;
+    if raw == 0 {
+        // Subnormal: scale into the normal range first.
+        let (f, e) = split_exponent(x * 2f64.powi(64));
+        return (f, e - 64);
+    }
+    let f = f64::from_bits((bits & !(0x7ff << 52)) | (1023 << 52));
+    (f, raw - 1023)
+}
+
+/// Log-quantises an error measure into an R(SC) attribute byte, rounding
+/// up: the byte's D ([`decode_d`]) is the smallest code value at or above
+/// `d`, `(1 + m/8) 2^e` (at most 12.5 % above it), `ATTR_D_ZERO` for 0,
+/// the smallest code for positive `d` below `2^ATTR_D_MIN_EXP`, and
+/// `ATTR_D_SATURATED` at or above the largest (and for NaN).
+pub fn encode_d(d: f64) -> u8 {
+    if d <= 0.0 {
+        return ATTR_D_ZERO as u8;
+    }
+    if d.is_nan() || d.is_infinite() {
+        return ATTR_D_SATURATED as u8;
+    }
+    let (f, mut e) = split_exponent(d);
+    // m = ceil(8 (f - 1)), exact: f - 1 and the scaling by 8 are exact.
+    let mut m = (8.0 * (f - 1.0)).ceil() as i32;
+    if m == 8 {
+        m = 0;
+        e += 1;
+    }
+    if e < ATTR_D_MIN_EXP {
+        return ATTR_D_FIRST as u8;
+    }
+    let code = ATTR_D_FIRST as i64 + 8 * i64::from(e - ATTR_D_MIN_EXP) + i64::from(m);
+    code.min(i64::from(ATTR_D_SATURATED)) as u8
+}
+
+/// The D an attribute byte stands for: 0 for `ATTR_SCR` and `ATTR_D_ZERO`,
+/// else `(1 + m/8) 2^e` (exact in f32 and f64).
+pub fn decode_d(code: u8) -> f64 {
+    let c = u32::from(code);
+    if c < ATTR_D_FIRST {
+        return 0.0;
+    }
+    let k = c - ATTR_D_FIRST;
+    let e = (k / 8) as i32 + ATTR_D_MIN_EXP;
+    (1.0 + f64::from(k % 8) / 8.0) * 2f64.powi(e)
+}
+
+/// The paper's mode, at render time: the RRL of every attribute byte for
+/// error bound `eb` and `bits`-bit levels (Eqs. 9-10 on the byte's D; the
+/// saturated byte takes the top level, an (SC)R region level 0), which
+/// the host uploads as a table (`Params::rrl_table`), so E_b and bits
+/// change without rerunning the attribute pass. The shaders' `rrl_of`
+/// reads it.
+pub fn rrl_table(eb: f64, bits: u32) -> [u8; 256] {
+    let top = (1u32 << bits) - 1;
+    let mut t = [0u8; 256];
+    for (c, r) in t.iter_mut().enumerate() {
+        *r = if c as u32 == ATTR_D_SATURATED {
+            top
+        } else {
+            rrl_from_d(decode_d(c as u8), eb, bits)
+        } as u8;
+    }
+    t
+}
+
+/// The per-pixel mode: subintervals of a voxel segment of length `t_s`
+/// entered with transmittance `t` in an R(SC) region of error measure `d`
+/// (from its attribute byte `code`), for `e` of the quadrature budget per
+/// unit length: the fewest `n` with `t t_s h^2 d / 24 <= e t_s`, h = t_s /
+/// n, i.e. `ceil(t_s sqrt(t d / (24 e)))`, within 1 ..= the segment cap
+/// (the cap for a saturated byte or no budget left).
+pub fn pixel_subintervals(t_s: f64, t: f64, code: u8, e: f64) -> u32 {
+    if t_s <= 0.0 {
+        return 0;
+    }
+    let d = decode_d(code);
+    if u32::from(code) == ATTR_D_SATURATED || e.is_nan() || e <= 0.0 {
+        return MAX_SEGMENT_SUBINTERVALS;
+    }
+    let n = (t_s * (t * d / (24.0 * e)).sqrt()).ceil();
+    n.clamp(1.0, MAX_SEGMENT_SUBINTERVALS as f64) as u32
+}
+
+/// The estimated error bound of `n` subintervals on a segment of length
+/// `t_s` entered with transmittance `t`, error measure `d`: `t t_s h^2 d /
+/// 24` with h = t_s / n (the per-pixel model above, summed over them).
+pub fn segment_error(t_s: f64, n: u32, t: f64, d: f64) -> f64 {
+    if n == 0 {
+        return 0.0;
+    }
+    let h = t_s / f64::from(n);
+    t * t_s * h * h * d / 24.0
 }
 
 /// What a set of attributes is computed from. Both renderers cache their
@@ -227,10 +375,12 @@ pub fn unpack_attribute(a: u8) -> (bool, u32) {
 pub struct AttributeKey {
     pub transfer: crate::transfer::Transfer,
     pub format: crate::params::TexFormat,
-    /// What the RMF and RRL depend on (E_b, RRL bits and RMF tolerance, the
-    /// floats as bit patterns) when they were computed; `None`: the voxel
-    /// tau/sigma alone, which is all (SC)R reads.
-    pub adaptive: Option<(u64, u32, u64)>,
+    /// What the attribute bytes depend on besides the transfer function:
+    /// the error model (`layout::ERROR_MODEL_*`) and the RMF tolerance (as
+    /// its bit pattern); `None`: the voxel tau/sigma alone, which is all
+    /// (SC)R reads. Not E_b, the RRL bits or a pixel budget: the ray caster
+    /// applies those to the stored D.
+    pub adaptive: Option<(u32, u64)>,
 }
 
 impl AttributeKey {
@@ -255,7 +405,7 @@ impl AttributeKey {
         AttributeKey {
             transfer: tf.clone(),
             format: opts.tau_sigma_format,
-            adaptive: Some((opts.eb.to_bits(), opts.bits, opts.rmf_tolerance.to_bits())),
+            adaptive: Some((opts.error_model(), opts.rmf_tolerance.to_bits())),
         }
     }
 
@@ -500,12 +650,105 @@ mod tests {
         }
     }
 
+    /// The D code rounds up, by at most one step of 1/8 of an octave
+    /// (12.5 %), is monotonic, and decodes exactly; 0, tiny, huge and NaN
+    /// values get their documented codes.
     #[test]
-    fn attribute_byte_round_trips() {
-        for rrl in 0..128 {
-            for scr in [false, true] {
-                assert_eq!(unpack_attribute(pack_attribute(scr, rrl)), (scr, rrl));
+    fn d_codes_round_up_within_an_eighth_of_an_octave() {
+        let mut prev = 0u8;
+        let mut d = 2f64.powi(ATTR_D_MIN_EXP);
+        while d < 8e5 {
+            let c = encode_d(d);
+            let back = decode_d(c);
+            assert!(
+                back >= d && back <= d * 1.125 * (1.0 + 1e-15),
+                "{d}: {c} -> {back}"
+            );
+            assert!(c >= prev, "not monotonic at {d}");
+            // A code's own value encodes to itself (exact decode).
+            assert_eq!(encode_d(back), c, "{d}");
+            prev = c;
+            d *= 1.013;
+        }
+        assert_eq!(encode_d(0.0), ATTR_D_ZERO as u8);
+        assert_eq!(encode_d(-1.0), ATTR_D_ZERO as u8);
+        assert_eq!(decode_d(ATTR_D_ZERO as u8), 0.0);
+        assert_eq!(decode_d(ATTR_SCR as u8), 0.0);
+        assert_eq!(encode_d(1e-30), ATTR_D_FIRST as u8);
+        assert_eq!(encode_d(f64::MIN_POSITIVE / 4.0), ATTR_D_FIRST as u8);
+        assert_eq!(decode_d(ATTR_D_FIRST as u8), 2f64.powi(ATTR_D_MIN_EXP));
+        assert_eq!(encode_d(1e9), ATTR_D_SATURATED as u8);
+        assert_eq!(encode_d(f64::NAN), ATTR_D_SATURATED as u8);
+        assert_eq!(encode_d(f64::INFINITY), ATTR_D_SATURATED as u8);
+        // Exact powers of two and their eighths sit on the grid.
+        assert_eq!(decode_d(encode_d(1.0)), 1.0);
+        assert_eq!(decode_d(encode_d(1.125)), 1.125);
+        assert_eq!(decode_d(encode_d(1.126)), 1.25);
+        assert_eq!(pack_attribute(true, 123.0), ATTR_SCR as u8);
+        assert_eq!(unpack_attribute(pack_attribute(false, 1.0)), (false, 1.0));
+        assert_eq!(unpack_attribute(pack_attribute(true, 1.0)), (true, 0.0));
+    }
+
+    /// The RRL table is Eqs. (9)-(10) on each byte's D; E_b = 0 puts every
+    /// region with D > 0 at the top level and keeps D = 0 and (SC)R at 0.
+    #[test]
+    fn rrl_table_applies_eqs_9_10_to_the_stored_d() {
+        for (eb, bits) in [(0.0, 3), (1.0, 3), (10.0, 1), (0.5, 7)] {
+            let t = rrl_table(eb, bits);
+            let top = (1u32 << bits) - 1;
+            for c in 0..=255u8 {
+                let expect = if u32::from(c) == ATTR_D_SATURATED {
+                    top
+                } else {
+                    rrl_from_d(decode_d(c), eb, bits)
+                };
+                assert_eq!(
+                    u32::from(t[c as usize]),
+                    expect,
+                    "eb {eb} bits {bits} code {c}"
+                );
             }
         }
+        let zero = rrl_table(0.0, 3);
+        assert_eq!(zero[ATTR_SCR as usize], 0);
+        assert_eq!(zero[ATTR_D_ZERO as usize], 0);
+        assert!(zero[ATTR_D_FIRST as usize..].iter().all(|&l| l == 7));
+    }
+
+    /// The per-pixel subdivision spends at most its allotment: the
+    /// segment's estimated error is at most e t_s (below the cap), and one
+    /// subinterval fewer would exceed it.
+    #[test]
+    fn pixel_subintervals_meet_their_allotment_with_the_fewest() {
+        for code in [ATTR_D_FIRST as u8, 40, 100, 160, 200, 254] {
+            for t_s in [0.01, 0.3, 1.0, 1.7] {
+                for t in [1.0, 0.5, 1e-3] {
+                    for e in [1e-3, 0.01, 1.0] {
+                        let n = pixel_subintervals(t_s, t, code, e);
+                        let d = decode_d(code);
+                        let est = segment_error(t_s, n, t, d);
+                        if n < MAX_SEGMENT_SUBINTERVALS {
+                            assert!(est <= e * t_s * (1.0 + 1e-12), "{code} {t_s} {t} {e}: {n}");
+                            if n > 1 {
+                                assert!(
+                                    segment_error(t_s, n - 1, t, d) > e * t_s,
+                                    "{n} is not the fewest"
+                                );
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        assert_eq!(pixel_subintervals(1.0, 1.0, ATTR_D_ZERO as u8, 0.01), 1);
+        assert_eq!(
+            pixel_subintervals(1.0, 1.0, ATTR_D_SATURATED as u8, 0.01),
+            MAX_SEGMENT_SUBINTERVALS
+        );
+        assert_eq!(
+            pixel_subintervals(1.0, 1.0, 100, 0.0),
+            MAX_SEGMENT_SUBINTERVALS
+        );
+        assert_eq!(pixel_subintervals(0.0, 1.0, 100, 0.01), 0);
     }
 }

@@ -4,7 +4,8 @@
 //! (median of `reps` after a warm-up), wall time, samples and RMS for each;
 //! `results.csv` / `results.json`, every image, the RMS-vs-time plot (Figs.
 //! 5-6), an image grid (Figs. 3-4), Table 1 (bytes per voxel from the actual
-//! allocations) and Table 2 (attribute pass split by timestamps).
+//! allocations) and Table 2 (attribute pass split by timestamps). Every
+//! render is the paper's: no early ray termination, E_b and RRL bits.
 //!
 //! The reference is cached in the output folder under a key hashed from
 //! everything that determines it (volume data, transfer function, camera,
@@ -203,9 +204,13 @@ pub fn run(
     )?;
     let images = cfg.out.join("images");
     std::fs::create_dir_all(&images).map_err(io(&images))?;
+    // The paper's figures as the paper rendered them: its mode of the
+    // adaptive method, and no early ray termination.
     let base = RenderOptions {
         width: cfg.width,
         height: cfg.height,
+        pixel_error: None,
+        ert_residual: 0.0,
         ..scene.render.clone()
     };
     let mut gpu = GpuRenderer::new(&ctx, &scene.volume)?;

@@ -6,12 +6,27 @@
 //! prepended to every shader. Keep one constant per line, with a plain
 //! literal value, so both readers agree.
 
-/// Bit of the attribute byte that holds the RMF: set = (SC)R, clear = R(SC).
-pub const ATTR_RMF_BIT: u32 = 128;
-/// Mask of the attribute byte that holds the RRL (up to 7 bits, n = 1..7).
-pub const ATTR_RRL_MASK: u32 = 127;
-/// Most RRL bits an attribute byte can hold (one bit is the RMF).
+/// Attribute byte of a region with RMF = (SC)R (see `attributes`, "The
+/// attribute byte").
+pub const ATTR_SCR: u32 = 0;
+/// Attribute byte of an R(SC) region whose error measure D is 0.
+pub const ATTR_D_ZERO: u32 = 1;
+/// First attribute byte of the log-quantised D of an R(SC) region: byte
+/// `ATTR_D_FIRST + 8 (e - ATTR_D_MIN_EXP) + m` stands for D = (1 + m/8) 2^e.
+pub const ATTR_D_FIRST: u32 = 2;
+/// Exponent e of the smallest coded D, 2^-12 (smaller D are coded as it).
+pub const ATTR_D_MIN_EXP: i32 = -12;
+/// The largest attribute byte: D at or above its value (1.625 * 2^19), a
+/// saturated code that the per-pixel mode treats as unbounded.
+pub const ATTR_D_SATURATED: u32 = 255;
+/// Most RRL bits of the paper's mode (Eqs. 9-12; levels 0 .. 127).
 pub const MAX_RRL_BITS: u32 = 7;
+/// `Params::error_model`: which D(c) the attribute pass stores.
+pub const ERROR_MODEL_PAPER: u32 = 0;
+pub const ERROR_MODEL_PIXEL: u32 = 1;
+/// Share of a per-pixel error budget reserved for early ray termination
+/// (the rest bounds the quadrature).
+pub const ERT_SHARE: f32 = 0.125;
 /// Most iso surfaces a classification may combine (size of the GPU array).
 pub const MAX_ISO: u32 = 4;
 /// Most directional lights (size of the GPU array).

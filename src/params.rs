@@ -68,6 +68,16 @@ impl TexFormat {
             TexFormat::R32f => 4,
         }
     }
+    /// Quantisation levels of the format over [0, 1] (2^24 for f32, whose
+    /// relative rounding is 2^-24).
+    pub fn levels(self) -> f64 {
+        match self {
+            TexFormat::R8 => 255.0,
+            TexFormat::R16 => 65535.0,
+            TexFormat::R32f => 16_777_216.0,
+        }
+    }
+
     /// Round-trip a value in [0, 1] through the format, as the GPU stores it.
     pub fn quantize(self, v: f64) -> f64 {
         let v = v.clamp(0.0, 1.0);
@@ -91,10 +101,25 @@ pub struct RenderOptions {
     pub method: Method,
     /// Constant step of R(SC) and (SC)R, in ray-length units (voxels).
     pub step: f64,
-    /// Error bound E_b of the adaptive method (0..255 intensity units).
+    /// The paper's error bound E_b of the adaptive method (gray levels):
+    /// the bound Eq. 6 gives on the midpoint-rule error of one voxel
+    /// segment's integral counted from full transmittance (Eqs. 9-12). It
+    /// does not bound a pixel; [`pixel_error`](Self::pixel_error) does.
     pub eb: f64,
-    /// RRL bits n of the adaptive method, 1..7.
+    /// RRL bits n of the adaptive method, 1..7 (the paper's mode).
     pub bits: u32,
+    /// The per-pixel mode of the adaptive method: every pixel's intensity
+    /// within this many gray levels of the exact integral of the same model
+    /// (reconstruction, classification, shading), to the accuracy of the
+    /// error model (docs/design.md, "Error model"). `None`: the paper's
+    /// mode (`eb`, `bits`).
+    pub pixel_error: Option<f64>,
+    /// Early ray termination: a ray stops once what could still reach its
+    /// pixel, its transmittance times the largest emission, is at most this
+    /// many gray levels, which is then the termination's error bound. 0
+    /// turns it off (`--no-ert`). In the per-pixel mode the residual is
+    /// instead `layout::ERT_SHARE` of the pixel budget (off if this is 0).
+    pub ert_residual: f64,
     pub width: u32,
     pub height: u32,
     /// Format of the voxel tau/sigma textures ((SC)R and adaptive).
@@ -117,6 +142,8 @@ impl Default for RenderOptions {
             step: 0.1,
             eb: 1.0,
             bits: 3,
+            pixel_error: None,
+            ert_residual: DEFAULT_ERT_RESIDUAL,
             width: 256,
             height: 256,
             tau_sigma_format: TexFormat::R8,
@@ -126,12 +153,37 @@ impl Default for RenderOptions {
     }
 }
 
+/// Default early-termination residual, gray levels: a tenth of the 8-bit
+/// quantum, so a terminated ray's pixel differs from the untermintated one
+/// by at most 0.1 gray level (it rounds to the same 8-bit value unless it
+/// sits within 0.1 of a rounding boundary).
+pub const DEFAULT_ERT_RESIDUAL: f64 = 0.1;
+
 /// Smallest constant step accepted (the paper's finest is 0.01).
 pub const MIN_STEP: f64 = 1e-3;
 /// Largest image edge accepted.
 pub const MAX_IMAGE_EDGE: u32 = 16384;
 
 impl RenderOptions {
+    /// `layout::ERROR_MODEL_*` of these options: which D(c) the attribute
+    /// pass stores (part of the attribute cache key).
+    pub fn error_model(&self) -> u32 {
+        if self.pixel_error.is_some() {
+            layout::ERROR_MODEL_PIXEL
+        } else {
+            layout::ERROR_MODEL_PAPER
+        }
+    }
+
+    /// The early-termination residual a render uses (gray levels; 0: off).
+    pub fn ert_residual_used(&self) -> f64 {
+        match self.pixel_error {
+            Some(e) if self.ert_residual > 0.0 => e * layout::ERT_SHARE as f64,
+            Some(_) => 0.0,
+            None => self.ert_residual,
+        }
+    }
+
     /// Checks every option; the message names the bad one and its value.
     pub fn validate(&self) -> Result<(), String> {
         if !(self.step.is_finite() && self.step >= MIN_STEP) {
@@ -161,6 +213,26 @@ impl RenderOptions {
             return Err(format!(
                 "image size must be 1..={MAX_IMAGE_EDGE} per side, got {}x{}",
                 self.width, self.height
+            ));
+        }
+        if let Some(e) = self.pixel_error {
+            if !(e.is_finite() && e > 0.0) {
+                return Err(format!(
+                    "the pixel error budget must be a finite number of gray levels > 0, got {e}"
+                ));
+            }
+            if self.method != Method::Adaptive {
+                return Err(format!(
+                    "a pixel error budget needs the adaptive method (got {}): constant-step \
+                     methods have no error control",
+                    self.method.name()
+                ));
+            }
+        }
+        if !(self.ert_residual.is_finite() && self.ert_residual >= 0.0) {
+            return Err(format!(
+                "the early-termination residual must be a finite number of gray levels >= 0, got {}",
+                self.ert_residual
             ));
         }
         if !(self.rmf_tolerance.is_finite() && self.rmf_tolerance >= 0.0) {
@@ -239,6 +311,17 @@ pub struct Params {
     pub attribute_mode: u32,
     /// Largest |Haar coefficient| counted as zero for the RMF.
     pub rmf_tolerance: f32,
+    /// `layout::ERROR_MODEL_*`: which error measure the attribute pass
+    /// stores, and which subdivision rule the adaptive caster applies.
+    pub error_model: u32,
+    /// The largest emission tau / sigma of the transfer function
+    /// (`Transfer::shade_max`): bounds what lies behind a ray's front.
+    pub shade_max: f32,
+    /// Per-pixel error budget in gray levels (per-pixel mode; else 0).
+    pub pixel_error: f32,
+    /// A ray stops once its transmittance times `shade_max` is at most
+    /// this (gray levels; 0: never).
+    pub ert_residual: f32,
     /// Ray casting: pixel origin of the tile being dispatched.
     pub tile_origin: [u32; 2],
     /// Ray casting: the workgroup-to-block stride and the tile's blocks per
@@ -251,13 +334,29 @@ pub struct Params {
     /// Attribute pass: workgroups per row of its work-list dispatch
     /// (`gpu::attributes::list_row`).
     pub list_row: u32,
-    pub _pad5: [u32; 2],
+    /// Error bound per unit length of an (SC)R sample from the tau/sigma
+    /// texture quantisation: (tau scale + shade_max sigma scale) / (2
+    /// levels), for the error map.
+    pub scr_quantum: f32,
+    pub _pad5: u32,
+    /// The paper's mode: the RRL of each attribute byte for the render's
+    /// E_b and bits (`attributes::rrl_table`), four bytes per word.
+    pub rrl_table: [[u32; 4]; 16],
     /// Per surface (value, opacity, thickness, 0).
     pub iso: [[f32; 4]; layout::MAX_ISO as usize],
     /// Per light (direction xyz, intensity).
     pub lights: [[f32; 4]; layout::MAX_LIGHTS as usize],
     /// Per light, the half-way vector `transfer::half_vector` (xyz; w unused).
     pub halfway: [[f32; 4]; layout::MAX_LIGHTS as usize],
+}
+
+/// 256 bytes as 16 std140 `uvec4`s, byte 4 k + j in byte j of word k.
+fn pack_table(t: &[u8; 256]) -> [[u32; 4]; 16] {
+    let mut out = [[0u32; 4]; 16];
+    for (i, &b) in t.iter().enumerate() {
+        out[i / 16][(i / 4) % 4] |= u32::from(b) << (8 * (i % 4));
+    }
+    out
 }
 
 fn v3(v: DVec3) -> [f32; 3] {
@@ -321,6 +420,13 @@ impl Params {
             iso_count: tf.surfaces.len() as u32,
             light_count: sh.lights.len() as u32,
             rmf_tolerance: opts.rmf_tolerance as f32,
+            error_model: opts.error_model(),
+            shade_max: tf.shade_max() as f32,
+            pixel_error: opts.pixel_error.unwrap_or(0.0) as f32,
+            ert_residual: opts.ert_residual_used() as f32,
+            scr_quantum: ((tf.tau_max() + tf.shade_max() * tf.sigma_max())
+                / (2.0 * opts.tau_sigma_format.levels())) as f32,
+            rrl_table: pack_table(&crate::attributes::rrl_table(opts.eb, opts.bits)),
             iso,
             lights,
             halfway,

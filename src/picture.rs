@@ -1,5 +1,6 @@
 //! Rendered images: the linear float image every metric reads, its 8-bit
-//! gray PNG, and the paper's RMS metric (§5.1).
+//! gray PNG and 16-bit gray PNG (`round(256 I)`, so comparisons resolve
+//! 1/256 gray level), and the paper's RMS metric (§5.1).
 
 use std::path::Path;
 
@@ -24,6 +25,114 @@ impl FloatImage {
     pub fn save_png(&self, path: &Path) -> Result<(), Error> {
         save_gray_png(path, self.width, self.height, &self.to_u8())
     }
+
+    /// The 16-bit gray image: round(256 I), clamped to 0 ..= 65535 (so
+    /// 65535 stands for I >= 255.998; a pixel of 255 is 65280).
+    pub fn to_u16(&self) -> Vec<u16> {
+        self.data
+            .iter()
+            .map(|&v| {
+                let x = (f64::from(v) * 256.0).round();
+                if x.is_nan() {
+                    0
+                } else {
+                    x.clamp(0.0, 65535.0) as u16
+                }
+            })
+            .collect()
+    }
+
+    /// Writes the 16-bit gray PNG of [`to_u16`](Self::to_u16).
+    pub fn save_png16(&self, path: &Path) -> Result<(), Error> {
+        let img = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(
+            self.width,
+            self.height,
+            self.to_u16(),
+        )
+        .ok_or_else(|| Error::Image {
+            path: path.to_path_buf(),
+            msg: format!(
+                "{} pixels do not make a {}x{} image",
+                self.data.len(),
+                self.width,
+                self.height
+            ),
+        })?;
+        img.save_with_format(path, image::ImageFormat::Png)
+            .map_err(|e| Error::Image {
+                path: path.to_path_buf(),
+                msg: e.to_string(),
+            })
+    }
+}
+
+/// A gray PNG read back on the 0..255 intensity scale: 8-bit pixels as they
+/// are, 16-bit ones divided by 256 (the scale `FloatImage::save_png16`
+/// writes), colour ones by luma.
+pub struct GrayPicture {
+    pub width: u32,
+    pub height: u32,
+    /// Intensities in gray levels.
+    pub data: Vec<f64>,
+    /// Bits per sample of the file (8 or 16).
+    pub bits: u8,
+}
+
+/// Reads a PNG (8- or 16-bit gray, or colour by luma) as intensities.
+pub fn load_gray(path: &Path) -> Result<GrayPicture, Error> {
+    let img = image::open(path).map_err(|e| Error::Image {
+        path: path.to_path_buf(),
+        msg: e.to_string(),
+    })?;
+    let sixteen = matches!(
+        img.color(),
+        image::ColorType::L16
+            | image::ColorType::La16
+            | image::ColorType::Rgb16
+            | image::ColorType::Rgba16
+    );
+    let (width, height) = (img.width(), img.height());
+    let (data, bits) = if sixteen {
+        let g = img.to_luma16();
+        (
+            g.into_raw()
+                .into_iter()
+                .map(|v| f64::from(v) / 256.0)
+                .collect(),
+            16,
+        )
+    } else {
+        let g = img.to_luma8();
+        (g.into_raw().into_iter().map(f64::from).collect(), 8)
+    };
+    Ok(GrayPicture {
+        width,
+        height,
+        data,
+        bits,
+    })
+}
+
+/// Fraction of pixels whose intensities differ by at most `e` gray levels.
+pub fn fraction_within(a: &[f64], b: &[f64], e: f64) -> Option<f64> {
+    if a.len() != b.len() || a.is_empty() {
+        return None;
+    }
+    let n = a
+        .iter()
+        .zip(b)
+        .filter(|(x, y)| (*x - *y).abs() <= e)
+        .count();
+    Some(n as f64 / a.len() as f64)
+}
+
+/// RMS of intensity differences (the paper's metric, on any scale).
+pub fn rms(a: &[f64], b: &[f64]) -> Option<f64> {
+    if a.len() != b.len() || a.is_empty() {
+        return None;
+    }
+    let s: f64 = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum();
+    Some((s / a.len() as f64).sqrt())
 }
 
 /// Writes 8-bit gray pixels as PNG.
@@ -89,5 +198,33 @@ mod tests {
         assert_eq!(rms_u8(&a, &a), Some(0.0));
         assert_eq!(rms_u8(&a, &b[..3]), None);
         assert_eq!(max_diff_u8(&a, &b), 3);
+    }
+
+    #[test]
+    fn sixteen_bit_png_round_trips_at_a_256th() {
+        let img = FloatImage {
+            width: 3,
+            height: 2,
+            data: vec![0.0, 1.0 / 256.0, 100.3, 255.0, 300.0, -2.0],
+        };
+        assert_eq!(img.to_u16(), vec![0, 1, 25677, 65280, 65535, 0]);
+        let path = std::env::temp_dir().join(format!("precast-png16-{}.png", std::process::id()));
+        img.save_png16(&path).unwrap();
+        let back = load_gray(&path).unwrap();
+        assert_eq!((back.width, back.height, back.bits), (3, 2, 16));
+        for (got, want) in back.data.iter().zip(&img.data) {
+            let want = f64::from(*want).clamp(0.0, 65535.0 / 256.0);
+            assert!((got - want).abs() <= 0.5 / 256.0 + 1e-9, "{got} vs {want}");
+        }
+        img.save_png(&path).unwrap();
+        let eight = load_gray(&path).unwrap();
+        assert_eq!(eight.bits, 8);
+        assert_eq!(eight.data, vec![0.0, 0.0, 100.0, 255.0, 255.0, 0.0]);
+        let _ = std::fs::remove_file(&path);
+        assert_eq!(
+            fraction_within(&[0.0, 1.0, 2.0], &[0.5, 1.0, 3.5], 0.5),
+            Some(2.0 / 3.0)
+        );
+        assert_eq!(rms(&[0.0, 2.0], &[0.0, 0.0]), Some(2f64.sqrt()));
     }
 }

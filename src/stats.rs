@@ -35,8 +35,13 @@ pub struct RenderStats {
     pub width: u32,
     pub height: u32,
     pub step: Option<f64>,
+    /// The paper's mode of the adaptive method: E_b and RRL bits.
     pub eb: Option<f64>,
     pub bits: Option<u32>,
+    /// The per-pixel mode: the budget (gray levels).
+    pub pixel_error: Option<f64>,
+    /// The early-termination residual used (gray levels; 0: none).
+    pub ert_residual: f64,
     /// Midpoint samples (subintervals) taken over the whole image.
     pub samples: u64,
     /// Of which by (SC)R.
@@ -70,6 +75,13 @@ pub struct RenderStats {
     /// The persistent pipeline cache (GPU): `off`, `new`, `loaded (N bytes)`
     /// or `ignored (why)`.
     pub pipeline_cache: Option<String>,
+    /// Per-pixel mode: the largest and mean estimated error bound of a
+    /// pixel, and the fraction of pixels whose bound exceeds the budget
+    /// (where a segment hit its subinterval cap, or (SC)R's texture
+    /// quantisation alone exceeds it).
+    pub error_bound_max: Option<f64>,
+    pub error_bound_mean: Option<f64>,
+    pub error_bound_over: Option<f64>,
 }
 
 /// One pipeline build: which, and its wall time.
@@ -88,13 +100,28 @@ impl RenderStats {
             width: opts.width,
             height: opts.height,
             step: (!adaptive).then_some(opts.step),
-            eb: adaptive.then_some(opts.eb),
-            bits: adaptive.then_some(opts.bits),
+            eb: (adaptive && opts.pixel_error.is_none()).then_some(opts.eb),
+            bits: (adaptive && opts.pixel_error.is_none()).then_some(opts.bits),
+            pixel_error: opts.pixel_error,
+            ert_residual: opts.ert_residual_used(),
             ..Default::default()
         }
     }
-    /// Fills the derived means.
-    pub fn finish(&mut self) {
+    /// Fills the derived means, and the error-bound summary from the
+    /// per-pixel mode's `error_map`.
+    pub fn finish(&mut self, error_map: Option<&FloatImage>) {
+        if let (Some(map), Some(budget)) = (error_map, self.pixel_error) {
+            let n = map.data.len().max(1) as f64;
+            self.error_bound_max = Some(map.data.iter().fold(0.0f64, |m, &v| m.max(f64::from(v))));
+            self.error_bound_mean = Some(map.data.iter().map(|&v| f64::from(v)).sum::<f64>() / n);
+            // The bound is computed in f32 on the GPU: allow its rounding.
+            let over = map
+                .data
+                .iter()
+                .filter(|&&v| f64::from(v) > budget * (1.0 + 1e-5))
+                .count();
+            self.error_bound_over = Some(over as f64 / n);
+        }
         let pixels = (self.width as u64 * self.height as u64).max(1);
         self.mean_samples_per_ray = self.samples as f64 / pixels as f64;
         self.scr_fraction = if self.samples > 0 {
@@ -109,6 +136,8 @@ impl RenderStats {
 #[derive(Clone, Debug)]
 pub struct Rendered {
     pub image: FloatImage,
+    /// Per-pixel mode: each pixel's estimated error bound (gray levels).
+    pub error_map: Option<FloatImage>,
     pub stats: RenderStats,
 }
 

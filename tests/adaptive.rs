@@ -275,23 +275,36 @@ fn attributes_are_reused_across_camera_moves() {
         1,
         "camera moves must not rerun the attribute pass"
     );
-    r.render(
-        &scene.camera,
-        &RenderOptions {
-            eb: 2.0,
-            ..o.clone()
-        },
-    )
-    .unwrap();
-    r.render(
-        &scene.camera,
-        &RenderOptions {
-            bits: 2,
-            eb: 2.0,
-            ..o.clone()
-        },
-    )
-    .unwrap();
+    // The precision is applied at render time: E_b, the RRL bits and a
+    // pixel budget never rerun the pass; the per-pixel mode's other error
+    // model does, once.
+    for (eb, bits, pixel, passes) in [
+        (2.0, 3, None, 1),
+        (2.0, 2, None, 1),
+        (0.0, 7, None, 1),
+        (2.0, 2, Some(1.0), 2),
+        (2.0, 2, Some(0.25), 2),
+        (5.0, 1, None, 3),
+        (5.0, 1, Some(2.0), 4),
+    ] {
+        let out = r
+            .render(
+                &scene.camera,
+                &RenderOptions {
+                    eb,
+                    bits,
+                    pixel_error: pixel,
+                    ..o.clone()
+                },
+            )
+            .unwrap();
+        assert_eq!(
+            r.attribute_passes(),
+            passes,
+            "E_b {eb}, {bits} bits, pixel budget {pixel:?}"
+        );
+        assert!(out.stats.samples > 0);
+    }
     let mut tf = scene.transfer.clone();
     tf.surfaces[0].value += 10.0;
     r.set_transfer(tf);
@@ -304,7 +317,11 @@ fn attributes_are_reused_across_camera_moves() {
         },
     )
     .unwrap();
-    assert_eq!(r.attribute_passes(), 4);
+    assert_eq!(
+        r.attribute_passes(),
+        5,
+        "a transfer-function change reruns the pass"
+    );
     // (SC)R after the adaptive method reuses the same voxel tau/sigma.
     r.render(
         &scene.camera,
@@ -316,7 +333,7 @@ fn attributes_are_reused_across_camera_moves() {
         },
     )
     .unwrap();
-    assert_eq!(r.attribute_passes(), 4);
+    assert_eq!(r.attribute_passes(), 5);
     common::assert_validation_clean(&ctx);
 }
 

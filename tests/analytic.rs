@@ -65,6 +65,9 @@ fn opts(method: Method, step: f64) -> RenderOptions {
         tau_sigma_format: TexFormat::R32f,
         rmf_tolerance: 0.0,
         scr_cells: true,
+        pixel_error: None,
+        // The closed forms integrate the whole ray: no early termination.
+        ert_residual: 0.0,
     }
 }
 
@@ -161,10 +164,12 @@ fn constant_block_cpu_integrator_is_exact() {
         let (t, s) = column_tau_sigma(px, tf);
         let want = constant_integral(t, s, N as f64);
         let (o, d) = precast::cpu::pixel_ray(&scene.camera, &grid, px, 3, N, N);
+        let precision = precast::cpu::adaptive::Precision::new(&opts(Method::Rsc, 1.0), tf);
         for step in [1.0, 0.37, 0.05] {
-            let (got, _) = precast::cpu::raycast::march(o, d, grid.dims_f(), step, false, |p| {
-                precast::cpu::sample_rsc(&scene.volume, &grid, tf, p)
-            });
+            let (got, _) =
+                precast::cpu::raycast::march(o, d, grid.dims_f(), step, false, &precision, |p| {
+                    precast::cpu::sample_rsc(&scene.volume, &grid, tf, p)
+                });
             assert!(
                 ((got - want) / want).abs() < 1e-9,
                 "px {px} step {step}: {got} vs {want}"

@@ -352,43 +352,47 @@ fn transfer_shapes_gpu_match_cpu() {
     common::assert_validation_clean(&ctx);
 }
 
-/// The attribute pass: RMF identical; RRL equal except where D(c) sits
-/// within float rounding of a level boundary (counted, at most 0.5 % of
-/// voxels and never more than one level apart); voxel tau/sigma within one
-/// texel step.
+/// The attribute pass: RMF identical; the D code equal except where D(c)
+/// sits within float rounding of a code boundary (counted, at most 0.5 % of
+/// voxels and never more than one code apart); voxel tau/sigma within one
+/// texel step. Both error models; small slabs and short work-list rows too.
 #[test]
 fn attribute_images_match_cpu() {
     let ctx = common::ctx();
     for name in ["marschner.toml", "jaw.toml"] {
         let s = common::shipped(name);
-        for eb in [0.0, 1.0, 10.0] {
-            let o = opts(&s.render, Method::Adaptive, 0.1, eb);
+        for (model, knob) in [("paper", 0), ("paper", 1), ("pixel", 2)] {
+            let mut o = opts(&s.render, Method::Adaptive, 0.1, 1.0);
+            if model == "pixel" {
+                o.pixel_error = Some(1.0);
+            }
             let mut g = precast::gpu::GpuRenderer::new(&ctx, &s.volume).unwrap();
-            if eb == 1.0 {
+            if knob == 1 {
                 // Small slabs: many submissions whose boundaries the RMF
                 // support check must read across.
                 g.knobs.attribute_slab_voxels = 3 * 4096;
             }
-            if eb == 10.0 {
+            if knob == 2 {
                 // Work-list rows of 3 groups (192 regions): the list takes
                 // many rows, the last one part-filled.
                 g.knobs.attribute_list_row = 3;
             }
             let ga = g.read_attributes(&s.camera, &s.transfer, &o).unwrap();
             let ca = precast::cpu::attributes::compute(&s.volume, &s.transfer, &o, true);
-            let mut rrl_diff = 0usize;
+            let mut code_diff = 0usize;
             let mut rmf_diff = 0usize;
             let mut explained = 0usize;
             for i in 0..ca.attr.len() {
-                let (cs, cr) = precast::attributes::unpack_attribute(ca.attr[i]);
-                let (gs, gr) = precast::attributes::unpack_attribute(ga.attr[i]);
+                let (cs, _) = precast::attributes::unpack_attribute(ca.attr[i]);
+                let (gs, _) = precast::attributes::unpack_attribute(ga.attr[i]);
                 rmf_diff += (cs != gs) as usize;
-                if cr != gr {
-                    rrl_diff += 1;
-                    assert!(cr.abs_diff(gr) == 1, "voxel {i}: RRL {cr} vs {gr}");
-                    // D within 1e-3 relative of the boundary 24 E_b 2^L that separates them.
-                    let l = cr.min(gr);
-                    let boundary = 24.0 * eb * (l as f64).exp2();
+                let (cc, gc) = (ca.attr[i], ga.attr[i]);
+                if cc != gc {
+                    code_diff += 1;
+                    assert!(cc.abs_diff(gc) == 1, "voxel {i}: code {cc} vs {gc}");
+                    // D within 1e-3 relative of the value that separates
+                    // the two codes (the lower code's D: codes round up).
+                    let boundary = precast::attributes::decode_d(cc.min(gc));
                     let d = ca.d[i] as f64;
                     // Demoted regions (own D = 0) take the largest D of
                     // their 3^3 neighbourhood; check that one instead.
@@ -403,23 +407,19 @@ fn attribute_images_match_cpu() {
                 }
             }
             let n = ca.attr.len();
-            eprintln!("{name} E_b {eb}: RMF differs at {rmf_diff}, RRL at {rrl_diff} ({explained} within rounding of a boundary) of {n}");
+            eprintln!("{name} {model}: RMF differs at {rmf_diff}, D code at {code_diff} ({explained} within rounding of a boundary) of {n}");
             assert_eq!(
-                explained, rrl_diff,
-                "{name} E_b {eb}: an RRL differs away from a level boundary"
+                explained, code_diff,
+                "{name} {model}: a D code differs away from a code boundary"
             );
-            assert_eq!(rmf_diff, 0, "{name} E_b {eb}: RMF must be identical");
-            // The support pass's largest RRL (which sizes the ray-casting
+            assert_eq!(rmf_diff, 0, "{name} {model}: RMF must be identical");
+            // The support pass's largest byte (which sizes the ray-casting
             // tiles) is the largest in the image it wrote.
-            let largest = ga
-                .attr
-                .iter()
-                .map(|&a| precast::attributes::unpack_attribute(a).1)
-                .max();
-            assert_eq!(g.max_rrl(), largest, "{name} E_b {eb}: largest RRL");
+            let largest = ga.attr.iter().copied().max();
+            assert_eq!(g.max_code(), largest, "{name} {model}: largest byte");
             assert!(
-                rrl_diff * 200 <= n,
-                "{name} E_b {eb}: {rrl_diff} RRL differences"
+                code_diff * 200 <= n,
+                "{name} {model}: {code_diff} code differences"
             );
             let step = match o.tau_sigma_format {
                 precast::params::TexFormat::R8 => 1.0 / 255.0,

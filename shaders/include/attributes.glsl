@@ -81,15 +81,41 @@ float error_measure(float tau, float sigma, Derivatives dt, Derivatives ds) {
         + abs(tau) * (sigma * sigma + abs_sum(ds.first));
 }
 
-// mirrors: attributes::rrl_from_d  (Eqs. 9-10; ldexp keeps 2^L exact)
-uint rrl_from_d(float d, float eb, uint bits) {
-    uint top = (1u << bits) - 1u;
-    for (uint level = 0u; level < top; level++) {
-        if (d <= 24.0 * eb * ldexp(1.0, int(level))) {
-            return level;
-        }
+// mirrors: attributes::pixel_error_measure
+float pixel_error_measure(float tau, float sigma, Derivatives dt, Derivatives ds, float shade_max) {
+    return abs_sum(dt.second) + abs_sum(dt.mixed) + 2.0 * abs(sigma) * abs_sum(dt.first)
+        + 2.0 * abs(tau) * abs_sum(ds.first) + shade_max * (abs_sum(ds.second) + abs_sum(ds.mixed));
+}
+
+// mirrors: attributes::encode_d  (frexp splits d exactly; the rest is exact)
+uint encode_d(float d) {
+    if (d <= 0.0) {
+        return ATTR_D_ZERO;
     }
-    return top;
+    if (isnan(d) || isinf(d)) {
+        return ATTR_D_SATURATED;
+    }
+    int e;
+    float f = 2.0 * frexp(d, e);
+    e -= 1;
+    int m = int(ceil(8.0 * (f - 1.0)));
+    if (m == 8) {
+        m = 0;
+        e += 1;
+    }
+    if (e < ATTR_D_MIN_EXP) {
+        return ATTR_D_FIRST;
+    }
+    return uint(min(int(ATTR_D_FIRST) + 8 * (e - ATTR_D_MIN_EXP) + m, int(ATTR_D_SATURATED)));
+}
+
+// mirrors: attributes::decode_d
+float decode_d(uint code) {
+    if (code < ATTR_D_FIRST) {
+        return 0.0;
+    }
+    uint k = code - ATTR_D_FIRST;
+    return ldexp(1.0 + float(k % 8u) / 8.0, int(k / 8u) + ATTR_D_MIN_EXP);
 }
 
 // mirrors: attributes::subintervals  (Eq. 12)
@@ -118,6 +144,37 @@ bool far_from_surfaces(float lo, float hi) {
 }
 
 // mirrors: attributes::pack_attribute
-uint pack_attribute(bool scr, uint rrl) {
-    return (rrl & ATTR_RRL_MASK) | (scr ? ATTR_RMF_BIT : 0u);
+uint pack_attribute(bool scr, float d) {
+    return scr ? ATTR_SCR : encode_d(d);
+}
+
+// mirrors: attributes::pixel_subintervals
+uint pixel_subintervals(float t_s, float t, uint code, float e) {
+    if (t_s <= 0.0) {
+        return 0u;
+    }
+    if (code == ATTR_D_SATURATED || !(e > 0.0)) {
+        return MAX_SEGMENT_SUBINTERVALS;
+    }
+    float n = ceil(t_s * sqrt(t * decode_d(code) / (24.0 * e)));
+    // The outer min keeps the cap for NaN, as in subintervals.
+    return min(uint(clamp(n, 1.0, float(MAX_SEGMENT_SUBINTERVALS))), MAX_SEGMENT_SUBINTERVALS);
+}
+
+// mirrors: attributes::segment_error
+float segment_error(float t_s, uint n, float t, float d) {
+    if (n == 0u) {
+        return 0.0;
+    }
+    float h = t_s / float(n);
+    return t * t_s * h * h * d / 24.0;
+}
+
+// The RRL of attribute byte `code` for the render's E_b and bits: the
+// host-made table (attributes::rrl_table), four bytes per word.
+// mirrors: attributes::rrl_table (its lookup)
+uint rrl_of(uint code) {
+    uvec4 w = P.rrl_table[code >> 4u];
+    uint word = w[(code >> 2u) & 3u];
+    return (word >> ((code & 3u) * 8u)) & 255u;
 }

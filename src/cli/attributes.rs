@@ -53,7 +53,7 @@ pub fn run(a: Args) -> Result<()> {
             (r.attr, r.d, Some(t.elapsed().as_secs_f64() * 1e3), filled)
         }
     };
-    let s = AttributeSummary::of(&attr, &filled, opts.bits);
+    let s = AttributeSummary::of(&attr, &filled, opts.eb, opts.bits);
     println!(
         "attributes of {} (E_b = {}, {} bits): pass {}",
         a.scene.display(),
@@ -75,7 +75,7 @@ pub fn run(a: Args) -> Result<()> {
     let slices = [
         (
             "rrl",
-            attribute_maps::rrl_slice(&attr, [nx, ny], z, opts.bits),
+            attribute_maps::rrl_slice(&attr, [nx, ny], z, opts.eb, opts.bits),
         ),
         ("rmf", attribute_maps::rmf_slice(&attr, [nx, ny], z)),
         ("d", attribute_maps::d_slice(&d, [nx, ny], z)),

@@ -88,6 +88,17 @@ pub struct RenderArgs {
     /// Format of the voxel tau/sigma textures.
     #[arg(long, value_enum)]
     pub format: Option<TexFormat>,
+    /// The adaptive method's per-pixel mode: every pixel within E gray
+    /// levels of the exact integral of the same model (reconstruction,
+    /// classification, shading), to the accuracy of the error model
+    /// (docs/design.md). Replaces --eb / --bits.
+    #[arg(long, value_name = "E", allow_negative_numbers = true)]
+    pub pixel_error: Option<f64>,
+    /// No early ray termination (by default a ray stops once what could
+    /// still reach its pixel is at most 0.1 gray level; in the per-pixel
+    /// mode, at most an eighth of the budget).
+    #[arg(long)]
+    pub no_ert: bool,
     /// RMF tolerance: largest |Haar coefficient| counted as zero.
     #[arg(long, allow_negative_numbers = true)]
     pub rmf_tolerance: Option<f64>,
@@ -119,6 +130,12 @@ impl RenderArgs {
         }
         if let Some(v) = self.bits {
             o.bits = v;
+        }
+        if let Some(e) = self.pixel_error {
+            o.pixel_error = Some(e);
+        }
+        if self.no_ert {
+            o.ert_residual = 0.0;
         }
         if let Some(s) = &self.size {
             (o.width, o.height) = parse_size(s)?;

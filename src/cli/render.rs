@@ -21,6 +21,14 @@ pub struct Args {
     /// Print a one-line JSON summary.
     #[arg(long)]
     json: bool,
+    /// Write a 16-bit gray PNG holding round(256 x intensity), clamped, so
+    /// comparisons resolve 1/256 gray level.
+    #[arg(long)]
+    png16: bool,
+    /// Per-pixel mode: write each pixel's estimated error bound as a 16-bit
+    /// gray PNG on the same scale (round(256 x bound)).
+    #[arg(long, value_name = "FILE.png")]
+    error_map: Option<PathBuf>,
     /// After the image, render it N more times, rerunning the pre-pass each
     /// time, and report the median pass times as `steady` (GPU): the
     /// first render's times include one-time costs (a driver's compile at a
@@ -45,6 +53,9 @@ pub fn run(a: Args) -> Result<()> {
     }
     if a.steady == Some(0) {
         bail!("--steady needs at least 1 render");
+    }
+    if a.error_map.is_some() && opts.pixel_error.is_none() {
+        bail!("--error-map needs the per-pixel mode (--pixel-error E): only it bounds pixels");
     }
     let ctx = match a.backend {
         Backend::Gpu => Some(context(a.args.device.clone(), a.args.validate)?),
@@ -89,7 +100,14 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(c) = &ctx {
         check_validation(c)?;
     }
-    res.image.save_png(&a.out)?;
+    if a.png16 {
+        res.image.save_png16(&a.out)?;
+    } else {
+        res.image.save_png(&a.out)?;
+    }
+    if let (Some(path), Some(map)) = (&a.error_map, &res.error_map) {
+        map.save_png16(path)?;
+    }
     let s = &res.stats;
     if a.json {
         let mut v = serde_json::to_value(s)?;
@@ -118,6 +136,17 @@ pub fn run(a: Args) -> Result<()> {
             format!(" (of which building {} pipelines {:.1} ms)", s.pipelines.len(), s.pipeline_ms)
         }
     );
+    if let (Some(budget), Some(max), Some(mean), Some(over)) = (
+        s.pixel_error,
+        s.error_bound_max,
+        s.error_bound_mean,
+        s.error_bound_over,
+    ) {
+        println!(
+            "pixel budget {budget} gray levels: estimated bound max {max:.3}, mean {mean:.3}; {:.3}% of pixels over it",
+            100.0 * over
+        );
+    }
     if let Some(st) = steady {
         println!(
             "steady over {} renders: ray casting {}, attributes {}",

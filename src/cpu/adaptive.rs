@@ -1,15 +1,69 @@
 //! CPU mirror of `shaders/adaptive.comp`: the proposed method's ray caster
 //! (Sano et al. §4.2). The ray is walked voxel region by voxel region
-//! (`grid::walk`); a segment of length t_s in a region with level RRL is cut
-//! into `n_s = ceil(sqrt(t_s^3 2^RRL))` subintervals (Eq. 12), each sampled
-//! at its midpoint by the reconstruction the region's RMF names.
+//! (`grid::walk`); a segment of length t_s is cut into subintervals, each
+//! sampled at its midpoint by the reconstruction the region's RMF names:
+//! in the paper's mode `n_s = ceil(sqrt(t_s^3 2^RRL))` (Eq. 12) at the RRL
+//! of the render's E_b and bits; in the per-pixel mode as many as the
+//! per-pixel error model needs for the budget left
+//! (`attributes::pixel_subintervals`), which also accumulates the pixel's
+//! estimated error bound. Both stop early once what could still reach the
+//! pixel is at most the termination residual.
 
 use glam::DVec3;
 
-use crate::attributes::{subintervals, unpack_attribute};
+use crate::attributes::{
+    decode_d, pixel_subintervals, rrl_table, segment_error, subintervals, unpack_attribute,
+};
 use crate::cpu::RayStats;
 use crate::grid::{ray_box, walk};
 use crate::integral::{composite_subinterval, Accum};
+use crate::params::RenderOptions;
+use crate::transfer::Transfer;
+
+/// The precision and termination of a render, as the caster applies them
+/// (the CPU side of `Params`' `error_model`, `rrl_table`, `pixel_error`,
+/// `ert_residual`, `shade_max` and `scr_quantum`).
+#[derive(Clone, Debug)]
+pub struct Precision {
+    /// Per-pixel mode: the pixel budget (gray levels); `None`: the paper's.
+    pub pixel_error: Option<f64>,
+    /// The paper's mode: the RRL of every attribute byte.
+    pub rrl: [u8; 256],
+    /// Early-termination residual (gray levels; 0: never).
+    pub ert_residual: f64,
+    /// Largest emission tau / sigma.
+    pub shade_max: f64,
+    /// Error bound per unit length of an (SC)R sample from the texture
+    /// quantisation (see `Params::scr_quantum`).
+    pub scr_quantum: f64,
+}
+
+impl Precision {
+    pub fn new(opts: &RenderOptions, tf: &Transfer) -> Precision {
+        Precision {
+            pixel_error: opts.pixel_error,
+            rrl: rrl_table(opts.eb, opts.bits),
+            ert_residual: opts.ert_residual_used(),
+            shade_max: tf.shade_max(),
+            scr_quantum: (tf.tau_max() + tf.shade_max() * tf.sigma_max())
+                / (2.0 * opts.tau_sigma_format.levels()),
+        }
+    }
+
+    /// Whether a ray with transmittance `t` stops here.
+    pub fn terminates(&self, t: f64) -> bool {
+        t * self.shade_max <= self.ert_residual
+    }
+}
+
+/// One ray's result: its intensity, the estimated error bound (per-pixel
+/// mode; 0 otherwise) and its counters.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RayResult {
+    pub intensity: f64,
+    pub error_bound: f64,
+    pub stats: RayStats,
+}
 
 /// Integrates one index-space ray adaptively. `attr(voxel)` is the region's
 /// attribute byte and `empty(voxel)` tells whether its stored voxel tau and
@@ -19,42 +73,81 @@ use crate::integral::{composite_subinterval, Accum};
 /// (`cpu::attributes::rmf_support`) the voxels its interpolation reads are all
 /// zero, so each of its samples would composite (0, 0), which changes
 /// nothing. The skipped subintervals are not counted as samples.
+#[allow(clippy::too_many_arguments)]
 pub fn march(
     o: DVec3,
     d: DVec3,
     dims: [u32; 3],
+    precision: &Precision,
     attr: impl Fn([i32; 3]) -> u8,
     empty: impl Fn([i32; 3]) -> bool,
     rsc: impl Fn(DVec3) -> (f64, f64),
     scr: impl Fn(DVec3) -> (f64, f64),
-) -> (f64, RayStats) {
+) -> RayResult {
     let mut acc = Accum::default();
     let mut st = RayStats::default();
+    let mut err = 0.0;
     let dims_f = DVec3::new(dims[0] as f64, dims[1] as f64, dims[2] as f64);
     if let Some((t0, t1)) = ray_box(o, d, dims_f) {
         // Walk from the entry point: keeps the f32 mirror's segment lengths
         // (differences of ray parameters) accurate far from the eye.
         let o = o + d * t0;
-        walk(o, d, dims, 0.0, t1 - t0, |voxel, ta, tb| {
-            let (is_scr, rrl) = unpack_attribute(attr(voxel));
+        let len = t1 - t0;
+        let mut budget = precision.pixel_error.unwrap_or(0.0) - precision.ert_residual;
+        let mut done = false;
+        walk(o, d, dims, 0.0, len, |voxel, ta, tb| {
+            if done {
+                return;
+            }
+            if precision.terminates(acc.transmittance) {
+                err += acc.transmittance * precision.shade_max;
+                done = true;
+                return;
+            }
+            let code = attr(voxel);
+            let (is_scr, dv) = unpack_attribute(code);
             let ts = tb - ta;
-            let n = if is_scr && empty(voxel) {
-                0
-            } else {
-                subintervals(ts, rrl)
+            let skip = is_scr && empty(voxel);
+            let n = match precision.pixel_error {
+                _ if skip => 0,
+                None => subintervals(ts, u32::from(precision.rrl[code as usize])),
+                Some(_) if is_scr => {
+                    err += acc.transmittance * ts * precision.scr_quantum;
+                    u32::from(ts > 0.0)
+                }
+                Some(_) => {
+                    let e = budget.max(0.0) / (len - ta).max(1e-30);
+                    let n = pixel_subintervals(ts, acc.transmittance, code, e);
+                    let est = segment_error(ts, n, acc.transmittance, decode_d(code));
+                    debug_assert_eq!(dv, decode_d(code));
+                    budget -= est;
+                    err += est;
+                    n
+                }
             };
             let h = ts / n.max(1) as f64;
+            st.segments += 1;
             for i in 0..n {
                 let p = o + d * (ta + (i as f64 + 0.5) * h);
                 let (tau, sigma) = if is_scr { scr(p) } else { rsc(p) };
                 composite_subinterval(&mut acc, tau, sigma, h);
-            }
-            st.segments += 1;
-            st.samples += n as u64;
-            if is_scr {
-                st.scr_samples += n as u64;
+                st.samples += 1;
+                st.scr_samples += u64::from(is_scr);
+                if precision.terminates(acc.transmittance) {
+                    break;
+                }
             }
         });
+        // The shader checks for termination before it looks for the next
+        // region, so a ray whose last segment took it below the residual
+        // counts the residual too.
+        if !done && precision.terminates(acc.transmittance) {
+            err += acc.transmittance * precision.shade_max;
+        }
     }
-    (acc.intensity, st)
+    RayResult {
+        intensity: acc.intensity,
+        error_bound: err,
+        stats: st,
+    }
 }

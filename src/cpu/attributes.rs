@@ -1,16 +1,18 @@
 //! CPU mirror of `shaders/attributes.comp`: voxel tau/sigma (for (SC)R) and,
-//! for the adaptive method, the RMF/RRL attribute of every voxel region.
+//! for the adaptive method, the attribute byte of every voxel region (its
+//! RMF and log-quantised error measure, `attributes`).
 
 use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::attributes::{
     error_measure, far_from_surfaces, haar_coefficients, haar_derivatives, is_constant,
-    pack_attribute, rrl_from_d, unpack_attribute,
+    pack_attribute, pixel_error_measure,
 };
 use crate::cpu::{sample_rsc, VoxelTauSigma};
 use crate::filter::{reconstruct_region, region_voxels};
 use crate::grid::Grid;
+use crate::layout::{ATTR_SCR, ERROR_MODEL_PIXEL};
 use crate::params::{RenderOptions, TexFormat};
 use crate::transfer::{tau_sigma, Transfer};
 use crate::volume::Volume;
@@ -75,17 +77,18 @@ pub fn attribute_voxel(
     }
     let (ht, hs) = (haar_coefficients(&ct), haar_coefficients(&cs));
     let delta = (grid.ratio() * 0.25).to_array();
-    let d = error_measure(
-        tau,
-        sigma,
-        &haar_derivatives(&ht, delta),
-        &haar_derivatives(&hs, delta),
-    );
+    let (dt, ds) = (haar_derivatives(&ht, delta), haar_derivatives(&hs, delta));
+    // The error model the render asks for (attributes::AttributeKey).
+    let d = if opts.error_model() == ERROR_MODEL_PIXEL {
+        pixel_error_measure(tau, sigma, &dt, &ds, tf.shade_max())
+    } else {
+        error_measure(tau, sigma, &dt, &ds)
+    };
     let scr = is_constant(&ht, opts.rmf_tolerance) && is_constant(&hs, opts.rmf_tolerance);
     VoxelResult {
         tau,
         sigma,
-        attr: pack_attribute(scr, rrl_from_d(d, opts.eb, opts.bits)),
+        attr: pack_attribute(scr, d),
         d,
     }
 }
@@ -121,7 +124,7 @@ pub fn compute(vol: &Volume, tf: &Transfer, opts: &RenderOptions, full: bool) ->
     let (attr, d) = if full {
         let mut attr: Vec<u8> = results.iter().map(|r| r.attr).collect();
         let d: Vec<f32> = results.iter().map(|r| r.d as f32).collect();
-        rmf_support(&voxels, &d, opts, &mut attr);
+        rmf_support(&voxels, &d, &mut attr);
         (attr, d)
     } else {
         (Vec::new(), Vec::new())
@@ -132,10 +135,10 @@ pub fn compute(vol: &Volume, tf: &Transfer, opts: &RenderOptions, full: bool) ->
 /// The support condition of the RMF (mirrors `shaders/rmf_support.comp`): a
 /// region keeps (SC)R only if the stored voxel tau/sigma of the 3^3 voxels
 /// that trilinear interpolation inside it reads all equal its own. A region
-/// demoted to R(SC) takes its RRL from the largest D(c) of those 3^3 voxels:
+/// demoted to R(SC) takes as its D(c) the largest of those 3^3 voxels:
 /// its own samples are constant, so its own D is 0 and would give one
 /// subinterval, while the field it now reconstructs comes from the
-/// neighbours (measured at 64x64: jaw E_b = 0 RMS 0.107 with its own D, 0.068 with this).
+/// neighbours (docs/design.md, "RMF support condition").
 ///
 /// Why: Sano et al. set (SC)R where the region's own Haar coefficients vanish,
 /// relying on Sec. 2.2.1's observation that (SC)R is exact where the field is
@@ -148,7 +151,7 @@ pub fn compute(vol: &Volume, tf: &Transfer, opts: &RenderOptions, full: bool) ->
 /// (0.16, 0.06); with this condition (SC)R is used only where it is exact,
 /// which is the premise the paper states, and "any region touching a
 /// non-constant tau or sigma" is R(SC).
-pub fn rmf_support(voxels: &VoxelTauSigma, d: &[f32], opts: &RenderOptions, attr: &mut [u8]) {
+pub fn rmf_support(voxels: &VoxelTauSigma, d: &[f32], attr: &mut [u8]) {
     let [nx, ny, nz] = voxels.dims.map(|d| d as i64);
     let index = |x: i64, y: i64, z: i64| {
         (x.clamp(0, nx - 1) + nx * (y.clamp(0, ny - 1) + ny * z.clamp(0, nz - 1))) as usize
@@ -157,8 +160,7 @@ pub fn rmf_support(voxels: &VoxelTauSigma, d: &[f32], opts: &RenderOptions, attr
     let demoted: Vec<Option<u8>> = (0..attr.len())
         .into_par_iter()
         .map(|i| {
-            let (scr, _) = unpack_attribute(attr[i]);
-            if !scr {
+            if u32::from(attr[i]) != ATTR_SCR {
                 return None;
             }
             let (x, y, z) = (i as i64 % nx, (i as i64 / nx) % ny, i as i64 / (nx * ny));
@@ -174,7 +176,7 @@ pub fn rmf_support(voxels: &VoxelTauSigma, d: &[f32], opts: &RenderOptions, attr
                     }
                 }
             }
-            (!same).then(|| pack_attribute(false, rrl_from_d(dmax as f64, opts.eb, opts.bits)))
+            (!same).then(|| pack_attribute(false, f64::from(dmax)))
         })
         .collect();
     for (a, n) in attr.iter_mut().zip(demoted) {

@@ -83,42 +83,45 @@ pub fn pixel_ray(camera: &Camera, grid: &Grid, px: u32, py: u32, w: u32, h: u32)
     grid.index_ray(o, d)
 }
 
-/// Renders every pixel with `shade(px, py) -> (intensity, stats)` in
-/// parallel rows, reporting each finished row to `progress`.
+/// Renders every pixel with `shade(px, py)` in parallel rows, reporting
+/// each finished row to `progress`: the intensity image, the error-bound
+/// image and the summed counters.
 pub fn render_pixels(
     width: u32,
     height: u32,
     progress: Option<&indicatif::ProgressBar>,
-    shade: impl Fn(u32, u32) -> (f64, RayStats) + Sync,
-) -> (FloatImage, RayStats) {
-    let rows: Vec<(Vec<f32>, RayStats)> = (0..height)
+    shade: impl Fn(u32, u32) -> adaptive::RayResult + Sync,
+) -> (FloatImage, FloatImage, RayStats) {
+    let rows: Vec<(Vec<f32>, Vec<f32>, RayStats)> = (0..height)
         .into_par_iter()
         .map(|py| {
             let mut row = Vec::with_capacity(width as usize);
+            let mut err = Vec::with_capacity(width as usize);
             let mut st = RayStats::default();
             for px in 0..width {
-                let (i, s) = shade(px, py);
-                row.push(i as f32);
-                st += s;
+                let r = shade(px, py);
+                row.push(r.intensity as f32);
+                err.push(r.error_bound as f32);
+                st += r.stats;
             }
             if let Some(p) = progress {
                 p.inc(1);
             }
-            (row, st)
+            (row, err, st)
         })
         .collect();
     let mut data = Vec::with_capacity((width * height) as usize);
+    let mut errors = Vec::with_capacity((width * height) as usize);
     let mut total = RayStats::default();
-    for (row, st) in rows {
+    for (row, err, st) in rows {
         data.extend(row);
+        errors.extend(err);
         total += st;
     }
-    (
-        FloatImage {
-            width,
-            height,
-            data,
-        },
-        total,
-    )
+    let image = |data| FloatImage {
+        width,
+        height,
+        data,
+    };
+    (image(data), image(errors), total)
 }

@@ -3,10 +3,13 @@
 //! A ray's chord `[t0, t1]` through the integration box is cut into
 //! `n = ceil((t1 - t0) / step)` equal subintervals (so the actual step is at
 //! most the requested one and the last subinterval is never partial), each
-//! sampled at its midpoint and composited by `integral::composite_subinterval`.
+//! sampled at its midpoint and composited by `integral::composite_subinterval`,
+//! until what could still reach the pixel is at most the termination
+//! residual (`cpu::adaptive::Precision::terminates`).
 
 use glam::DVec3;
 
+use crate::cpu::adaptive::Precision;
 use crate::cpu::RayStats;
 use crate::grid::ray_box;
 use crate::integral::{composite_subinterval, Accum};
@@ -27,6 +30,7 @@ pub fn march(
     dims: DVec3,
     step: f64,
     scr: bool,
+    precision: &Precision,
     sample: impl Fn(DVec3) -> (f64, f64),
 ) -> (f64, RayStats) {
     let mut acc = Accum::default();
@@ -36,14 +40,16 @@ pub fn march(
         let (o, len) = (o + d * t0, t1 - t0);
         let n = chord_subintervals(len, step);
         let h = len / n as f64;
-        for i in 0..n {
-            let m = (i as f64 + 0.5) * h;
+        let mut taken = 0;
+        while taken < n && !precision.terminates(acc.transmittance) {
+            let m = (taken as f64 + 0.5) * h;
             let (tau, sigma) = sample(o + d * m);
             composite_subinterval(&mut acc, tau, sigma, h);
+            taken += 1;
         }
-        st.samples = n as u64;
+        st.samples = taken as u64;
         if scr {
-            st.scr_samples = n as u64;
+            st.scr_samples = taken as u64;
         }
     }
     (acc.intensity, st)

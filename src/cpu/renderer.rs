@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use crate::attributes::AttributeKey;
 use crate::camera::Camera;
+use crate::cpu::adaptive::{Precision, RayResult};
 use crate::cpu::{self, attributes::AttributeVolume, RayStats};
 use crate::grid::Grid;
 use crate::params::{Method, RenderOptions};
@@ -49,6 +50,8 @@ impl CpuRenderer {
                 ..AttributeKey::full(tf, opts)
             }
         };
+        // (The pass's output depends on the error model, never on E_b, the
+        // RRL bits or a pixel budget, which the caster applies.)
         let mut ms = None;
         if !self.cached.as_ref().is_some_and(|(k, _)| k.serves(&need)) {
             let t = Instant::now();
@@ -82,12 +85,24 @@ impl CpuRenderer {
         let vol = &self.volume;
         let grid = Grid::new(vol.dims, vol.spacing);
         let cached = self.cached.as_ref().map(|c| &c.1);
-        let (image, rs): (FloatImage, RayStats) = match opts.method {
+        let precision = Precision::new(opts, tf);
+        let constant = |(intensity, stats): (f64, RayStats)| RayResult {
+            intensity,
+            error_bound: 0.0,
+            stats,
+        };
+        let (image, errors, rs): (FloatImage, FloatImage, RayStats) = match opts.method {
             Method::Rsc => cpu::render_pixels(w, h, progress, |px, py| {
                 let (o, d) = cpu::pixel_ray(camera, &grid, px, py, w, h);
-                cpu::raycast::march(o, d, grid.dims_f(), opts.step, false, |p| {
-                    cpu::sample_rsc(vol, &grid, tf, p)
-                })
+                constant(cpu::raycast::march(
+                    o,
+                    d,
+                    grid.dims_f(),
+                    opts.step,
+                    false,
+                    &precision,
+                    |p| cpu::sample_rsc(vol, &grid, tf, p),
+                ))
             }),
             Method::Scr => {
                 let Some(a) = cached else {
@@ -96,7 +111,15 @@ impl CpuRenderer {
                 let vox = &a.voxels;
                 cpu::render_pixels(w, h, progress, |px, py| {
                     let (o, d) = cpu::pixel_ray(camera, &grid, px, py, w, h);
-                    cpu::raycast::march(o, d, grid.dims_f(), opts.step, true, |p| vox.sample_scr(p))
+                    constant(cpu::raycast::march(
+                        o,
+                        d,
+                        grid.dims_f(),
+                        opts.step,
+                        true,
+                        &precision,
+                        |p| vox.sample_scr(p),
+                    ))
                 })
             }
             Method::Adaptive => {
@@ -110,6 +133,7 @@ impl CpuRenderer {
                         o,
                         d,
                         vol.dims,
+                        &precision,
                         |c| a.attr[(c[0] as u32 + nx * (c[1] as u32 + ny * c[2] as u32)) as usize],
                         |c| {
                             let i = (c[0] as u32 + nx * (c[1] as u32 + ny * c[2] as u32)) as usize;
@@ -126,7 +150,12 @@ impl CpuRenderer {
         stats.segments = rs.segments;
         stats.wall_ms = start.elapsed().as_secs_f64() * 1e3;
         stats.raycast_ms = Some(stats.wall_ms - stats.attribute_ms.unwrap_or(0.0));
-        stats.finish();
-        Rendered { image, stats }
+        let error_map = opts.pixel_error.map(|_| errors);
+        stats.finish(error_map.as_ref());
+        Rendered {
+            image,
+            error_map,
+            stats,
+        }
     }
 }

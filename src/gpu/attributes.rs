@@ -88,10 +88,10 @@ pub struct AttributeTextures {
     /// When 0, every (SC)R region is empty and the adaptive ray caster's
     /// `NONEMPTY_SCR=0` variant renders the same image.
     pub nonempty_scr_regions: Option<u32>,
-    /// The largest final RRL of any region, found by the same dispatch
+    /// The largest final attribute byte (D) of any region, found by the same dispatch
     /// (`None` when it did not run): bounds the adaptive caster's work per
     /// ray for its tile size (`gpu::raycast::worst_samples_per_ray`).
-    pub max_rrl: Option<u32>,
+    pub max_code: Option<u8>,
 }
 
 impl AttributeTextures {
@@ -422,7 +422,7 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
     let gpu_ms = split_ms.map(|(a, b)| a + b);
     let d = with_d.then_some(d);
     // (non-empty (SC)R regions, largest RRL), as the support dispatch counted them.
-    let (nonempty_scr_regions, max_rrl) = if full && !evaluate_only {
+    let (nonempty_scr_regions, max_code) = if full && !evaluate_only {
         let b = counts.read_bytes()?;
         let word = |k: usize| {
             b.get(4 * k..4 * k + 4)
@@ -444,7 +444,7 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
         gpu_ms,
         split_ms,
         nonempty_scr_regions,
-        max_rrl,
+        max_code: max_code.map(|c| c.min(255) as u8),
     })
 }
 

@@ -118,6 +118,7 @@ impl Pass {
             Pass::AttributeVoxels(_) | Pass::AttributeList(_) => attributes::BINDINGS,
             Pass::RmfSupport(_) => attributes::SUPPORT_BINDINGS,
             Pass::Rsc | Pass::Scr { .. } => &raycast::BINDINGS[..5],
+            // The error-bound image (binding 6) only the adaptive caster writes.
             Pass::Adaptive { .. } => raycast::BINDINGS,
             Pass::CellGather => scr_cells::BINDINGS,
         }

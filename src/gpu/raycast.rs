@@ -19,6 +19,7 @@ use std::sync::Arc;
 
 use ash::vk;
 
+use crate::attributes::{decode_d, rrl_table};
 use crate::gpu::buffer::Buffer;
 use crate::gpu::context::Context;
 use crate::gpu::error::GpuResult;
@@ -27,7 +28,7 @@ use crate::gpu::pipeline::{BindingKind, ComputePipeline};
 use crate::gpu::timer::{add_ms, TimestampQueries};
 use crate::gpu::transfer::{download_image, record_fresh_for_storage};
 use crate::grid::Grid;
-use crate::layout::{MAX_RAY_SAMPLES, MAX_SEGMENT_SUBINTERVALS, RAYCAST_GROUP};
+use crate::layout::{ATTR_D_SATURATED, MAX_RAY_SAMPLES, MAX_SEGMENT_SUBINTERVALS, RAYCAST_GROUP};
 use crate::params::{Method, Params, RenderOptions};
 
 /// Largest tile edge, pixels.
@@ -65,12 +66,19 @@ pub fn takes_runs(opts: &RenderOptions) -> bool {
 /// `grid` (rays are clipped to the volume box, whose diagonal `diag` in
 /// ray-length units is the longest chord):
 /// - constant step h: ceil(diag / h), capped at `MAX_RAY_SAMPLES`;
-/// - adaptive: a ray crosses at most nx + ny + nz regions, and with the
-///   largest level L present (`max_rrl`, from the attribute pass; the top
-///   level 2^n - 1 if unknown) and segments of at most the cell diagonal
-///   t_max, sum ceil(sqrt(t_s^3 2^L)) <= sqrt(2^L t_max) sum t_s + segments
-///   (Eq. 12), each segment capped at `MAX_SEGMENT_SUBINTERVALS`.
-pub fn worst_samples_per_ray(grid: &Grid, opts: &RenderOptions, max_rrl: Option<u32>) -> f64 {
+/// - adaptive, the paper's mode: a ray crosses at most nx + ny + nz
+///   regions, and with the largest level L present (the RRL of the largest
+///   attribute byte, `max_code`, from the attribute pass; the top level
+///   2^n - 1 if unknown) and segments of at most the cell diagonal t_max,
+///   sum ceil(sqrt(t_s^3 2^L)) <= sqrt(2^L t_max) sum t_s + segments
+///   (Eq. 12);
+/// - adaptive, the per-pixel mode: the budget per unit length never falls
+///   below e = E_q / diag (see `attributes::pixel_subintervals`), so with
+///   the largest D present, sum ceil(t_s sqrt(T D / (24 e))) <= diag
+///   sqrt(D / (24 e)) + segments;
+///
+/// each segment capped at `MAX_SEGMENT_SUBINTERVALS`.
+pub fn worst_samples_per_ray(grid: &Grid, opts: &RenderOptions, max_code: Option<u8>) -> f64 {
     let diag = (grid.dims_f() * grid.ratio()).length();
     match opts.method {
         Method::Rsc | Method::Scr => (diag / opts.step)
@@ -78,11 +86,26 @@ pub fn worst_samples_per_ray(grid: &Grid, opts: &RenderOptions, max_rrl: Option<
             .clamp(1.0, f64::from(MAX_RAY_SAMPLES)),
         Method::Adaptive => {
             let segments = grid.dims.iter().map(|&d| f64::from(d)).sum::<f64>() + 1.0;
-            let top_level = (1u32 << opts.bits.min(7)) - 1;
-            let top = 2f64.powi(max_rrl.unwrap_or(top_level).min(top_level) as i32);
-            let t_max = grid.ratio().length();
-            let bound = (top * t_max).sqrt() * diag + segments;
-            bound.min(segments * f64::from(MAX_SEGMENT_SUBINTERVALS))
+            let cap = segments * f64::from(MAX_SEGMENT_SUBINTERVALS);
+            let code = max_code.unwrap_or(ATTR_D_SATURATED as u8);
+            let bound = match opts.pixel_error {
+                None => {
+                    let top_level = (1u32 << opts.bits.min(7)) - 1;
+                    let level = rrl_table(opts.eb, opts.bits)[code as usize];
+                    let top = 2f64.powi(u32::from(level).min(top_level) as i32);
+                    let t_max = grid.ratio().length();
+                    (top * t_max).sqrt() * diag + segments
+                }
+                Some(e) => {
+                    let e_q = e - opts.ert_residual_used();
+                    if u32::from(code) == ATTR_D_SATURATED || e_q.is_nan() || e_q <= 0.0 {
+                        cap
+                    } else {
+                        diag * (decode_d(code) * diag / (24.0 * e_q)).sqrt() + segments
+                    }
+                }
+            };
+            bound.min(cap)
         }
     }
 }
@@ -97,7 +120,7 @@ pub fn tile_edge(per_ray: f64) -> u32 {
 }
 
 /// Binding layout shared by `raycast.comp` and `adaptive.comp` (the
-/// adaptive shader adds binding 5).
+/// adaptive shader adds bindings 5 and 6).
 pub const BINDINGS: &[BindingKind] = &[
     BindingKind::UniformBuffer, // 0 params
     BindingKind::SampledImage,  // 1 volume tiles
@@ -105,6 +128,7 @@ pub const BINDINGS: &[BindingKind] = &[
     BindingKind::SampledImage,  // 3 voxel sigma
     BindingKind::StorageImage,  // 4 output
     BindingKind::SampledImage,  // 5 attributes (adaptive only)
+    BindingKind::StorageImage,  // 6 per-pixel error bound (adaptive only)
 ];
 
 /// The stride by which workgroup g of a tile's one-dimensional dispatch takes
@@ -134,12 +158,15 @@ pub fn block_stride(blocks: u32) -> u32 {
 pub struct RaycastOutput {
     /// RGBA32F texels, row-major.
     pub texels: Vec<[f32; 4]>,
+    /// The error-bound image, row-major, if one was bound.
+    pub errors: Option<Vec<f32>>,
     /// Sum of the tiles' GPU times.
     pub gpu_ms: Option<f64>,
 }
 
 /// Renders all tiles (of edge `tile`, see [`tile_edge`]) into `output`
-/// (RGBA32F, GENERAL layout after the call) and reads it back. `params` is
+/// (RGBA32F) and `error` (R32F, the adaptive caster's error bounds, if
+/// given), GENERAL layout after the call, and reads them back. `params` is
 /// rewritten per tile from `base`.
 pub fn run(
     ctx: &Arc<Context>,
@@ -147,11 +174,15 @@ pub fn run(
     params: &Buffer,
     base: &Params,
     output: &Image,
+    error: Option<&Image>,
     tile: u32,
 ) -> GpuResult<RaycastOutput> {
     let [w, h, _] = output.extent();
     pipeline.bind_buffer(0, params);
     pipeline.bind_storage_image(4, output);
+    if let Some(e) = error {
+        pipeline.bind_storage_image(6, e);
+    }
     let timer = TimestampQueries::new(ctx, "ray casting timestamps", 2)?;
     let mut total_ms = Some(0.0);
     let mut first = true;
@@ -172,6 +203,9 @@ pub fn run(
                 timer.record_reset(cmd);
                 if is_first {
                     record_fresh_for_storage(ctx, cmd, output);
+                    if let Some(e) = error {
+                        record_fresh_for_storage(ctx, cmd, e);
+                    }
                 }
                 timer.record_write(cmd, 0, vk::PipelineStageFlags::TOP_OF_PIPE);
                 pipeline.record_dispatch(cmd, groups);
@@ -184,8 +218,17 @@ pub fn run(
     }
     let bytes = download_image(ctx, output, vk::ImageLayout::GENERAL)?;
     let texels = bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&bytes);
+    let errors = match error {
+        Some(e) => Some(bytemuck::pod_collect_to_vec::<u8, f32>(&download_image(
+            ctx,
+            e,
+            vk::ImageLayout::GENERAL,
+        )?)),
+        None => None,
+    };
     Ok(RaycastOutput {
         texels,
+        errors,
         gpu_ms: total_ms,
     })
 }
@@ -277,16 +320,39 @@ mod tests {
                 "bits {bits}: {} > bound {bound}",
                 exact(level)
             );
-            // Knowing the largest level present tightens the bound, which
-            // still holds for every level up to it.
-            for max in 0..=level {
-                let b = worst_samples_per_ray(&grid, &opts, Some(max));
+            // Knowing the largest attribute byte present tightens the bound,
+            // which still holds at its level.
+            let table = rrl_table(opts.eb, bits);
+            for code in (0..=255u8).step_by(3).chain([255]) {
+                let max = u32::from(table[code as usize]);
+                let b = worst_samples_per_ray(&grid, &opts, Some(code));
                 assert!(b <= bound);
                 assert!(
                     exact(max) <= b,
-                    "bits {bits}, max RRL {max}: {} > {b}",
+                    "bits {bits}, byte {code} (RRL {max}): {} > {b}",
                     exact(max)
                 );
+            }
+        }
+        // The per-pixel mode, at the worst transmittance (1) along the
+        // whole chord with every segment at the largest D present.
+        for e in [0.25, 1.0, 4.0] {
+            let opts = RenderOptions {
+                method: Method::Adaptive,
+                pixel_error: Some(e),
+                ..RenderOptions::default()
+            };
+            for code in [2u8, 60, 120, 180, 230] {
+                let mut budget = e - opts.ert_residual_used();
+                let mut n = 0.0;
+                crate::grid::walk(lo, dir, grid.dims, 0.0, len, |_, t0, t1| {
+                    let rate = budget.max(0.0) / (len - t0).max(1e-30);
+                    let k = crate::attributes::pixel_subintervals(t1 - t0, 1.0, code, rate);
+                    budget -= crate::attributes::segment_error(t1 - t0, k, 1.0, decode_d(code));
+                    n += f64::from(k);
+                });
+                let b = worst_samples_per_ray(&grid, &opts, Some(code));
+                assert!(n <= b, "E {e}, byte {code}: {n} > {b}");
             }
         }
         let step = RenderOptions {

@@ -110,7 +110,8 @@ pub struct GpuRenderer {
     placeholder: Image,
     /// The attribute textures and the key they were made for.
     cached: Option<(AttributeKey, AttributeTextures)>,
-    output: Option<Image>,
+    /// The ray casters' output images (intensity and counters; error bounds).
+    output: Option<(Image, Image)>,
     grid: Grid,
     bits: u8,
     /// Set when a pass of the current render is its pipeline's first dispatch.
@@ -203,10 +204,10 @@ impl GpuRenderer {
             .and_then(|(_, t)| t.nonempty_scr_regions)
     }
 
-    /// The largest RRL of the cached attributes (`None` before an adaptive
+    /// The largest attribute byte (largest D) of the cached attributes (`None` before an adaptive
     /// attribute pass).
-    pub fn max_rrl(&self) -> Option<u32> {
-        self.cached.as_ref().and_then(|(_, t)| t.max_rrl)
+    pub fn max_code(&self) -> Option<u8> {
+        self.cached.as_ref().and_then(|(_, t)| t.max_code)
     }
 
     pub fn context(&self) -> &Arc<Context> {
@@ -423,29 +424,39 @@ impl GpuRenderer {
             };
         }
         let key = self.pipeline(self.raycast_pass(opts), tf)?;
-        let fits =
-            matches!(&self.output, Some(img) if img.extent()[..2] == [opts.width, opts.height]);
+        let fits = matches!(&self.output, Some((img, _)) if img.extent()[..2] == [opts.width, opts.height]);
         if !fits {
             self.output = None;
-            self.output = Some(Image::new_2d(
+            let size = [opts.width, opts.height];
+            let usage = vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_SRC;
+            let color = Image::new_2d(
                 &self.ctx,
                 "ray casting output",
-                [opts.width, opts.height],
+                size,
                 vk::Format::R32G32B32A32_SFLOAT,
-                vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_SRC,
-            )?);
+                usage,
+            )?;
+            let error = Image::new_2d(
+                &self.ctx,
+                "error bounds",
+                size,
+                vk::Format::R32_SFLOAT,
+                usage,
+            )?;
+            self.output = Some((color, error));
         }
-        let Some(out) = self.output.as_ref() else {
-            unreachable!("output image just created")
+        let Some((out, error)) = self.output.as_ref() else {
+            unreachable!("output images just created")
         };
         let pipeline = self.pipelines.get(key)?;
         self.bind_inputs(pipeline, opts, cells);
         let params = Params::new(&self.grid, self.bits, camera, tf, opts);
-        let max_rrl = self.max_rrl().filter(|_| opts.method == Method::Adaptive);
+        let max_code = self.max_code().filter(|_| opts.method == Method::Adaptive);
         let tile = self.knobs.tile.unwrap_or_else(|| {
-            raycast::tile_edge(raycast::worst_samples_per_ray(&self.grid, opts, max_rrl))
+            raycast::tile_edge(raycast::worst_samples_per_ray(&self.grid, opts, max_code))
         });
-        let result = raycast::run(&self.ctx, pipeline, &self.params, &params, out, tile)?;
+        let error = (opts.method == Method::Adaptive).then_some(error);
+        let result = raycast::run(&self.ctx, pipeline, &self.params, &params, out, error, tile)?;
         let mut stats = RenderStats::new(opts, self.ctx.device_name());
         stats.backend = "gpu".into();
         stats.raycast_ms = result.gpu_ms;
@@ -467,14 +478,23 @@ impl GpuRenderer {
         stats.pipeline_ms = stats.pipelines.iter().map(|b| b.ms).sum();
         stats.first_use = self.first_dispatch;
         stats.pipeline_cache = Some(self.ctx.pipeline_cache_status().to_string());
+        let error_map = match (opts.pixel_error, result.errors) {
+            (Some(_), Some(data)) => Some(FloatImage {
+                width: opts.width,
+                height: opts.height,
+                data,
+            }),
+            _ => None,
+        };
         stats.wall_ms = start.elapsed().as_secs_f64() * 1e3;
-        stats.finish();
+        stats.finish(error_map.as_ref());
         Ok(Rendered {
             image: FloatImage {
                 width: opts.width,
                 height: opts.height,
                 data,
             },
+            error_map,
             stats,
         })
     }

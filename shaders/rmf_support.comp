@@ -5,7 +5,8 @@
 // interpolation inside it reads (the 3^3 voxels around it) all equal its own,
 // so (SC)R reproduces the constant exactly there; a region demoted to R(SC)
 // takes as its D(c) the largest of that neighbourhood, since its own
-// samples (all constant) give D = 0 (see cpu::attributes::rmf_support).
+// samples (all constant) give D = 0; in the per-pixel mode every R(SC)
+// region does (see cpu::attributes::rmf_support).
 // mirrors: cpu::attributes::rmf_support
 #extension GL_EXT_samplerless_texture_functions : require
 #extension GL_EXT_control_flow_attributes : require
@@ -67,7 +68,21 @@ void main() {
         ivec3 v = v0 + ivec3(j, 0, 0);
         if (v.x <= hi.x) {
             uint code = imageLoad(u_attr, v).r;
-            if (code == ATTR_SCR) {
+            if (code != ATTR_SCR && P.error_model == ERROR_MODEL_PIXEL) {
+                // Per-pixel mode: an R(SC) region's D is the largest of its
+                // 3^3 neighbourhood's (the Haar estimates are local to each
+                // region; see cpu::attributes::rmf_support).
+                float dmax = 0.0;
+                [[unroll]] for (int z = 0; z < 3; z++) {
+                    [[unroll]] for (int y = 0; y < 3; y++) {
+                        [[unroll]] for (int x = 0; x < 3; x++) {
+                            dmax = max(dmax, bd[(j + x) + SPAN * (y + 3 * z)]);
+                        }
+                    }
+                }
+                code = pack_attribute(false, dmax);
+                imageStore(u_attr, v, uvec4(code));
+            } else if (code == ATTR_SCR) {
                 int centre = (j + 1) + SPAN * (1 + 3 * 1);
                 float t0 = bt[centre], s0 = bs[centre];
                 bool same = true;

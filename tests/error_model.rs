@@ -90,7 +90,14 @@ fn exact(tau: &dyn Field, sigma: &dyn Field, a: f64, b: f64) -> (f64, f64) {
 /// transmittance, and the per-pixel model's bound summed over them (the
 /// transmittance at each subinterval's entry times (h^3/24)(|tau''| + 2
 /// |sigma||tau'| + 2 |tau||sigma'| + s_max |sigma''|) at its midpoint).
-fn composite(tau: &dyn Field, sigma: &dyn Field, a: f64, b: f64, n: usize, s_max: f64) -> (f64, f64, f64) {
+fn composite(
+    tau: &dyn Field,
+    sigma: &dyn Field,
+    a: f64,
+    b: f64,
+    n: usize,
+    s_max: f64,
+) -> (f64, f64, f64) {
     let h = (b - a) / n as f64;
     let mut acc = Accum::default();
     let mut bound = 0.0;
@@ -145,7 +152,12 @@ fn random_pair(rng: &mut Rng) -> (Box<dyn Field>, Box<dyn Field>) {
             rng.range(-50.0, 50.0),
         ]);
         let s0 = rng.range(0.05, 1.0);
-        let sigma = Poly([s0, rng.range(-0.5, 0.5) * s0, rng.range(-0.4, 0.4) * s0, 0.0]);
+        let sigma = Poly([
+            s0,
+            rng.range(-0.5, 0.5) * s0,
+            rng.range(-0.4, 0.4) * s0,
+            0.0,
+        ]);
         (Box::new(tau), Box::new(sigma))
     } else {
         let tau = Exp(rng.range(10.0, 200.0), rng.range(-2.0, 2.0));
@@ -223,7 +235,10 @@ fn local_errors_approach_their_leading_terms() {
         }
     }
     assert!(trans > 280, "{trans} transmittance errors checked");
-    assert!(checked > 550 && noise < 50, "{checked} checked, {noise} at rounding level");
+    assert!(
+        checked > 550 && noise < 50,
+        "{checked} checked, {noise} at rounding level"
+    );
 }
 
 /// Guards the claim the per-pixel mode rests on, with the numbers:
@@ -251,7 +266,10 @@ fn eq6_does_not_bound_the_compositing_and_the_pixel_model_does() {
         (1.6..1.9).contains(&over),
         "the compositing's error is {over} x Eq. 6's bound"
     );
-    assert!(((actual - p_comp) / actual).abs() < 0.05, "{actual} vs {p_comp}");
+    assert!(
+        ((actual - p_comp) / actual).abs() < 0.05,
+        "{actual} vs {p_comp}"
+    );
     assert!((bound1 - p_comp).abs() < 1e-12);
     for n in [4, 8, 16] {
         let (i, _, bound) = composite(&tau, &sigma, -0.5, 0.5, n, 0.0);
@@ -328,7 +346,11 @@ fn the_pixel_bound_holds_along_whole_rays_and_is_tight() {
         q(0.9)
     );
     assert!(ratios.len() > 150);
-    assert!(q(0.0) < 1.5, "the bound is never approached: min ratio {}", q(0.0));
+    assert!(
+        q(0.0) < 1.5,
+        "the bound is never approached: min ratio {}",
+        q(0.0)
+    );
 }
 
 /// The same along one subinterval, with the ray direction's derivatives
@@ -385,19 +407,29 @@ fn the_stored_measure_bounds_every_direction() {
         let (tau, sigma, s_max) = (rng.range(0.0, 200.0), rng.range(0.0, 1.0), 255.0);
         let stored = pixel_error_measure(tau, sigma, &dt, &ds, s_max);
         for _ in 0..50 {
-            let v = [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), rng.range(-1.0, 1.0)];
+            let v = [
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+            ];
             let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
             let u = v.map(|c| c / n);
             let first = |f: &Derivatives| (0..3).map(|a| f.first[a] * u[a]).sum::<f64>();
             let second = |f: &Derivatives| {
                 (0..3).map(|a| f.second[a] * u[a] * u[a]).sum::<f64>()
-                    + 2.0 * (f.mixed[0] * u[0] * u[1] + f.mixed[1] * u[1] * u[2] + f.mixed[2] * u[2] * u[0])
+                    + 2.0
+                        * (f.mixed[0] * u[0] * u[1]
+                            + f.mixed[1] * u[1] * u[2]
+                            + f.mixed[2] * u[2] * u[0])
             };
             let directional = second(&dt).abs()
                 + 2.0 * sigma * first(&dt).abs()
                 + 2.0 * tau * first(&ds).abs()
                 + s_max * second(&ds).abs();
-            assert!(directional <= stored * (1.0 + 1e-12), "{directional} > {stored}");
+            assert!(
+                directional <= stored * (1.0 + 1e-12),
+                "{directional} > {stored}"
+            );
         }
     }
 }

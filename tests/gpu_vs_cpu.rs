@@ -239,6 +239,100 @@ fn adaptive_gpu_matches_cpu() {
     common::assert_validation_clean(&ctx);
 }
 
+/// The per-pixel mode on both backends: images within the f32 bound, the
+/// error maps close (the subdivision takes ceilings of f32 and f64 values
+/// and the budget carried along a ray follows them, so a pixel's bound
+/// moves by a small fraction of the budget: at most 5 % of it at any pixel,
+/// a mean difference under 0.5 %), and every bound within the budget.
+#[test]
+fn pixel_mode_gpu_matches_cpu() {
+    let ctx = common::ctx();
+    for name in ["marschner.toml", "jaw.toml"] {
+        let s = common::shipped(name);
+        for e in [0.5, 2.0] {
+            let mut o = opts(&s.render, Method::Adaptive, 0.1, 1.0);
+            o.pixel_error = Some(e);
+            let mut g = Renderer::new(&s, Backend::Gpu, Some(ctx.clone())).unwrap();
+            let mut c = Renderer::new(&s, Backend::Cpu, None).unwrap();
+            let gi = g.render(&s.camera, &o).unwrap();
+            let ci = c.render(&s.camera, &o).unwrap();
+            let dsamples =
+                (gi.stats.samples as f64 - ci.stats.samples as f64).abs() / ci.stats.samples as f64;
+            assert_within_f32_bound(
+                &format!("{name} pixel budget {e} (samples differ by {dsamples:.2e})"),
+                common::diff_u8(&gi.image, &ci.image),
+            );
+            assert!(dsamples < 5e-3, "sample counts differ by {dsamples}");
+            let (gm, cm) = (gi.error_map.unwrap(), ci.error_map.unwrap());
+            let mut mean = 0.0;
+            for (a, b) in gm.data.iter().zip(&cm.data) {
+                let d = (f64::from(*a) - f64::from(*b)).abs();
+                assert!(d <= 0.05 * e, "{name} E {e}: error bounds {a} vs {b}");
+                mean += d / gm.data.len() as f64;
+            }
+            assert!(
+                mean <= 5e-3 * e,
+                "{name} E {e}: mean bound difference {mean}"
+            );
+            for st in [&gi.stats, &ci.stats] {
+                assert_eq!(st.error_bound_over, Some(0.0), "{name} E {e}: {st:?}");
+                assert!(st.error_bound_max.unwrap() <= e);
+            }
+        }
+    }
+    common::assert_validation_clean(&ctx);
+}
+
+/// Early ray termination on both backends and every method: the images
+/// within the f32 bound of each other, each within its proven residual of
+/// the same render without termination (plus the f32 noise of the GPU),
+/// with fewer samples where rays meet opaque surfaces. A residual of 0 is
+/// no termination: the image is the same bit for bit.
+#[test]
+fn early_termination_is_within_its_residual() {
+    let ctx = common::ctx();
+    let s = common::shipped("jaw.toml");
+    for method in [Method::Rsc, Method::Scr, Method::Adaptive] {
+        let mut o = opts(&s.render, method, 0.25, 1.0);
+        // A residual large enough to end rays early on this scene.
+        o.ert_residual = 2.0;
+        let none = RenderOptions {
+            ert_residual: 0.0,
+            ..o.clone()
+        };
+        let mut g = Renderer::new(&s, Backend::Gpu, Some(ctx.clone())).unwrap();
+        let mut c = Renderer::new(&s, Backend::Cpu, None).unwrap();
+        let (gt, gn) = (
+            g.render(&s.camera, &o).unwrap(),
+            g.render(&s.camera, &none).unwrap(),
+        );
+        let (ct, cn) = (
+            c.render(&s.camera, &o).unwrap(),
+            c.render(&s.camera, &none).unwrap(),
+        );
+        assert_within_f32_bound(
+            &format!("{method:?} with termination"),
+            common::diff_u8(&gt.image, &ct.image),
+        );
+        for (t, n, what) in [(&gt, &gn, "gpu"), (&ct, &cn, "cpu")] {
+            assert!(
+                t.stats.samples < n.stats.samples,
+                "{method:?} {what}: {} samples with termination, {} without",
+                t.stats.samples,
+                n.stats.samples
+            );
+            for (a, b) in t.image.data.iter().zip(&n.image.data) {
+                let d = (f64::from(*a) - f64::from(*b)).abs();
+                assert!(d <= o.ert_residual + 1e-3, "{method:?} {what}: {a} vs {b}");
+            }
+        }
+        // Residual 0 on the GPU: no ray ends early (T > 0 throughout here).
+        let zero = g.render(&s.camera, &none).unwrap();
+        assert_eq!(zero.image.data, gn.image.data);
+    }
+    common::assert_validation_clean(&ctx);
+}
+
 /// Marschner-Lobb at 13^3 with `bits` bits (odd edges: the GPU's 4 x 4
 /// volume tiles, 4 x 2 at 16 bits, are padded in x and y), one iso surface
 /// at the mid value, one light.
@@ -394,9 +488,10 @@ fn attribute_images_match_cpu() {
                     // the two codes (the lower code's D: codes round up).
                     let boundary = precast::attributes::decode_d(cc.min(gc));
                     let d = ca.d[i] as f64;
-                    // Demoted regions (own D = 0) take the largest D of
-                    // their 3^3 neighbourhood; check that one instead.
-                    let d = if d == 0.0 {
+                    // Demoted regions (own D = 0), and in the per-pixel
+                    // mode every R(SC) region, take the largest D of their
+                    // 3^3 neighbourhood; check that one instead.
+                    let d = if d == 0.0 || model == "pixel" {
                         neighbourhood_max(&ca.d, s.volume.dims, i)
                     } else {
                         d

@@ -124,7 +124,12 @@ pub fn compute(vol: &Volume, tf: &Transfer, opts: &RenderOptions, full: bool) ->
     let (attr, d) = if full {
         let mut attr: Vec<u8> = results.iter().map(|r| r.attr).collect();
         let d: Vec<f32> = results.iter().map(|r| r.d as f32).collect();
-        rmf_support(&voxels, &d, &mut attr);
+        rmf_support(
+            &voxels,
+            &d,
+            opts.error_model() == ERROR_MODEL_PIXEL,
+            &mut attr,
+        );
         (attr, d)
     } else {
         (Vec::new(), Vec::new())
@@ -140,6 +145,14 @@ pub fn compute(vol: &Volume, tf: &Transfer, opts: &RenderOptions, full: bool) ->
 /// subinterval, while the field it now reconstructs comes from the
 /// neighbours (docs/design.md, "RMF support condition").
 ///
+/// In the per-pixel mode (`pixel_mode`) every R(SC) region takes the
+/// largest D of its 3^3 neighbourhood: the Haar estimates are local to a
+/// region's 4^3 sub-samples and miss a derivative that grows just beyond
+/// them, which the neighbour's estimate sees. On the shipped scenes this
+/// brought the pixels whose error map covers their actual error from
+/// 99.89 % to over 99.95 %, for about 35 % more samples (docs/design.md,
+/// "Error model").
+///
 /// Why: Sano et al. set (SC)R where the region's own Haar coefficients vanish,
 /// relying on Sec. 2.2.1's observation that (SC)R is exact where the field is
 /// constant. But (SC)R at a point of the region interpolates the voxels
@@ -151,7 +164,7 @@ pub fn compute(vol: &Volume, tf: &Transfer, opts: &RenderOptions, full: bool) ->
 /// (0.16, 0.06); with this condition (SC)R is used only where it is exact,
 /// which is the premise the paper states, and "any region touching a
 /// non-constant tau or sigma" is R(SC).
-pub fn rmf_support(voxels: &VoxelTauSigma, d: &[f32], attr: &mut [u8]) {
+pub fn rmf_support(voxels: &VoxelTauSigma, d: &[f32], pixel_mode: bool, attr: &mut [u8]) {
     let [nx, ny, nz] = voxels.dims.map(|d| d as i64);
     let index = |x: i64, y: i64, z: i64| {
         (x.clamp(0, nx - 1) + nx * (y.clamp(0, ny - 1) + ny * z.clamp(0, nz - 1))) as usize
@@ -160,7 +173,8 @@ pub fn rmf_support(voxels: &VoxelTauSigma, d: &[f32], attr: &mut [u8]) {
     let demoted: Vec<Option<u8>> = (0..attr.len())
         .into_par_iter()
         .map(|i| {
-            if u32::from(attr[i]) != ATTR_SCR {
+            let scr = u32::from(attr[i]) == ATTR_SCR;
+            if !scr && !pixel_mode {
                 return None;
             }
             let (x, y, z) = (i as i64 % nx, (i as i64 / nx) % ny, i as i64 / (nx * ny));
@@ -176,7 +190,7 @@ pub fn rmf_support(voxels: &VoxelTauSigma, d: &[f32], attr: &mut [u8]) {
                     }
                 }
             }
-            (!same).then(|| pack_attribute(false, f64::from(dmax)))
+            (!scr || !same).then(|| pack_attribute(false, f64::from(dmax)))
         })
         .collect();
     for (a, n) in attr.iter_mut().zip(demoted) {

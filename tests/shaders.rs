@@ -60,6 +60,9 @@ impl Glsl for [u32; 3] {
 impl<const N: usize> Glsl for [[f32; 4]; N] {
     const NAME: &'static str = "vec4";
 }
+impl<const N: usize> Glsl for [[u32; 4]; N] {
+    const NAME: &'static str = "uvec4";
+}
 
 /// The GLSL type of the field `field` projects out of `Params`.
 fn glsl_of<T: Glsl>(_field: fn(&Params) -> &T) -> &'static str {
@@ -71,7 +74,7 @@ fn glsl_of<T: Glsl>(_field: fn(&Params) -> &T) -> &'static str {
 /// `offset_of!` and the type of each name, so a name that does not exist
 /// fails to compile, and the test checks that no field is missing from the
 /// total size.
-const PARAMS_FIELDS: [&str; 41] = [
+const PARAMS_FIELDS: [&str; 47] = [
     "eye",
     "perspective",
     "forward",
@@ -104,12 +107,18 @@ const PARAMS_FIELDS: [&str; 41] = [
     "light_count",
     "attribute_mode",
     "rmf_tolerance",
+    "error_model",
+    "shade_max",
+    "pixel_error",
+    "ert_residual",
     "tile_origin",
     "block_stride",
     "tile_blocks_x",
     "slab_first_slice",
     "list_row",
+    "scr_quantum",
     "_pad5",
+    "rrl_table",
     "iso",
     "lights",
     "halfway",
@@ -160,12 +169,18 @@ fn rust_layout() -> Block {
         light_count,
         attribute_mode,
         rmf_tolerance,
+        error_model,
+        shade_max,
+        pixel_error,
+        ert_residual,
         tile_origin,
         block_stride,
         tile_blocks_x,
         slab_first_slice,
         list_row,
+        scr_quantum,
         _pad5,
+        rrl_table,
         iso,
         lights,
         halfway,
@@ -187,6 +202,7 @@ fn rust_layout() -> Block {
             array: match name {
                 "iso" => Some((MAX_ISO, vec4)),
                 "lights" | "halfway" => Some((MAX_LIGHTS, vec4)),
+                "rrl_table" => Some((16, vec4)),
                 _ => None,
             },
         })

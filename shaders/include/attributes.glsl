@@ -87,7 +87,9 @@ float pixel_error_measure(float tau, float sigma, Derivatives dt, Derivatives ds
         + 2.0 * abs(tau) * abs_sum(ds.first) + shade_max * (abs_sum(ds.second) + abs_sum(ds.mixed));
 }
 
-// mirrors: attributes::encode_d  (frexp splits d exactly; the rest is exact)
+// mirrors: attributes::encode_d  (the bits split d = f 2^e exactly, f in
+// [1, 2); values below 2^ATTR_D_MIN_EXP, subnormals among them, take the
+// first code before that)
 uint encode_d(float d) {
     if (d <= 0.0) {
         return ATTR_D_ZERO;
@@ -95,9 +97,12 @@ uint encode_d(float d) {
     if (isnan(d) || isinf(d)) {
         return ATTR_D_SATURATED;
     }
-    int e;
-    float f = 2.0 * frexp(d, e);
-    e -= 1;
+    if (d < ldexp(1.0, ATTR_D_MIN_EXP)) {
+        return ATTR_D_FIRST;
+    }
+    uint bits = floatBitsToUint(d);
+    int e = int((bits >> 23u) & 255u) - 127;
+    float f = uintBitsToFloat((bits & 0x007fffffu) | 0x3f800000u);
     int m = int(ceil(8.0 * (f - 1.0)));
     if (m == 8) {
         m = 0;

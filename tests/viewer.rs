@@ -141,6 +141,36 @@ fn viewer_renders_the_headless_image_and_recreates_on_resize() {
     assert_eq!(r["swapchains"], 2, "{r}");
     assert_eq!(r["final_size"], serde_json::json!([96, 80]));
     assert_eq!(r["validation_errors"], 0, "{}", r["validation_messages"]);
+
+    // The per-pixel mode in the viewer: its frames render, one attribute
+    // pass, and the last frame is the headless per-pixel render.
+    let r = view(
+        &x,
+        &[
+            scene_arg,
+            "--size",
+            "48x48",
+            "--frames",
+            "3",
+            "--pixel-error",
+            "1",
+            "--screenshot",
+            shot.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(r["frames"], 3);
+    assert_eq!(r["attribute_passes"], 1);
+    assert_eq!(r["validation_errors"], 0, "{}", r["validation_messages"]);
+    let o = RenderOptions {
+        width: 48,
+        height: 48,
+        method: precast::params::Method::Adaptive,
+        pixel_error: Some(1.0),
+        ..s.render.clone()
+    };
+    let want = headless.render(&s.camera, &o).unwrap().image.to_u8();
+    let (_, _, got) = precast::picture::load_gray_png(&shot).unwrap();
+    assert!(precast::picture::rms_u8(&want, &got).unwrap() <= 1.0);
     let _ = std::fs::remove_file(&shot);
 }
 

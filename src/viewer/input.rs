@@ -14,6 +14,11 @@ use crate::error::{Error, Result};
 use crate::layout::{MAX_ISO, MAX_LIGHTS};
 use crate::params::Method;
 
+/// Range of the per-pixel budget the viewer's [ and ] step through (gray
+/// levels).
+const MIN_PIXEL_BUDGET: f64 = 1.0 / 64.0;
+const MAX_PIXEL_BUDGET: f64 = 64.0;
+
 impl App {
     /// Applies a changed transfer function (reruns the attribute pass on
     /// the next frame, through the renderer's cache key). A change of its
@@ -180,23 +185,45 @@ impl App {
                         Method::Rsc => Method::Scr,
                         Method::Scr => Method::Adaptive,
                         Method::Adaptive => Method::Rsc,
+                    };
+                    // The per-pixel mode is the adaptive method's only.
+                    if self.render.method != Method::Adaptive {
+                        self.render.pixel_error = None;
                     }
                 }
                 "," => self.render.step = (self.render.step / 2.0).max(0.01),
                 "." => self.render.step = (self.render.step * 2.0).min(4.0),
-                "[" => {
-                    self.render.eb = if self.render.eb < 0.25 {
-                        0.0
-                    } else {
-                        self.render.eb / 2.0
+                // The precision: the per-pixel budget in the per-pixel mode,
+                // else the paper's E_b. Either is applied at render time,
+                // without an attribute pass.
+                "[" => match &mut self.render.pixel_error {
+                    Some(e) => *e = (*e / 2.0).max(MIN_PIXEL_BUDGET),
+                    None => {
+                        self.render.eb = if self.render.eb < 0.25 {
+                            0.0
+                        } else {
+                            self.render.eb / 2.0
+                        }
                     }
-                }
-                "]" => {
-                    self.render.eb = if self.render.eb == 0.0 {
-                        0.25
-                    } else {
-                        (self.render.eb * 2.0).min(255.0)
+                },
+                "]" => match &mut self.render.pixel_error {
+                    Some(e) => *e = (*e * 2.0).min(MAX_PIXEL_BUDGET),
+                    None => {
+                        self.render.eb = if self.render.eb == 0.0 {
+                            0.25
+                        } else {
+                            (self.render.eb * 2.0).min(255.0)
+                        }
                     }
+                },
+                // The per-pixel mode on and off (its error model differs
+                // from the paper's: the attribute pass reruns, once).
+                "e" => {
+                    self.render.method = Method::Adaptive;
+                    self.render.pixel_error = match self.render.pixel_error {
+                        Some(_) => None,
+                        None => Some(1.0),
+                    };
                 }
                 "b" => self.render.bits = self.render.bits % 7 + 1,
                 "+" | "=" => self.add_iso(),

@@ -424,7 +424,10 @@ impl App {
         let method = match r.method {
             Method::Rsc => format!("R(SC) step {}", r.step),
             Method::Scr => format!("(SC)R step {}", r.step),
-            Method::Adaptive => format!("adaptive E_b {} bits {}", r.eb, r.bits),
+            Method::Adaptive => match r.pixel_error {
+                Some(e) => format!("adaptive, every pixel within {e} gray levels"),
+                None => format!("adaptive E_b {} bits {}", r.eb, r.bits),
+            },
         };
         let mut lines = vec![
             format!(
@@ -450,6 +453,11 @@ impl App {
                 100.0 * s.scr_fraction,
             ),
         ];
+        if let (Some(max), Some(mean)) = (s.error_bound_max, s.error_bound_mean) {
+            lines.push(format!(
+                "estimated error bound: max {max:.3}, mean {mean:.3} gray levels"
+            ));
+        }
         if let Some(iso) = self.scene_iso() {
             lines.push(format!(
                 "iso {}/{}: value {} opacity {:.2} thickness {:.2}",
@@ -493,7 +501,8 @@ pub const HELP: &[&str] = &[
     "drag: orbit   shift/right drag: pan   wheel: zoom",
     "F: fly mode (WASD move, E/Q up/down, drag: look)   R: reset",
     "1-6: views along +x -x +y -y +z -z",
-    "M: method   , .: step   [ ]: E_b   B: RRL bits",
+    "M: method   , .: step   [ ]: E_b or pixel budget   B: RRL bits",
+    "E: per-pixel budget on/off (adaptive)",
     "Tab: next iso   up/down: value   left/right: opacity",
     "+/Ins: add iso   -/Del: remove iso   L / shift+L: add / remove light",
     "PgUp/PgDn: thickness   ctrl+arrows: light direction",

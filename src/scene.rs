@@ -53,6 +53,16 @@ struct SceneFile {
 enum VolumeSpec {
     /// Marschner-Lobb test function, `size`^3 samples.
     MarschnerLobb { size: u32, bits: u8 },
+    /// The 3D Shepp-Logan head phantom, `size`^3 samples, with seeded noise
+    /// (`volume::shepp_logan`).
+    SheppLogan {
+        size: u32,
+        bits: u8,
+        #[serde(default)]
+        noise: f64,
+        #[serde(default)]
+        seed: u64,
+    },
     /// A volume file (MetaImage, NRRD, NIfTI-1) or a DICOM series folder,
     /// optionally cropped and requantized through a value window (required
     /// for signed, float and rescaled data; see `FileVolume::to_volume`).
@@ -292,6 +302,12 @@ fn camera_from(c: &CameraSpec) -> std::result::Result<Camera, String> {
 fn load_volume(spec: VolumeSpec, base: &Path) -> Result<Volume> {
     Ok(match spec {
         VolumeSpec::MarschnerLobb { size, bits } => volume::marschner_lobb(size, bits)?,
+        VolumeSpec::SheppLogan {
+            size,
+            bits,
+            noise,
+            seed,
+        } => volume::shepp_logan(size, bits, noise, seed)?,
         VolumeSpec::File {
             path,
             crop,

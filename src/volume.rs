@@ -412,6 +412,80 @@ pub fn marschner_lobb(n: u32, bits: u8) -> Result<Volume, VolumeError> {
     })
 }
 
+/// The 3D Shepp-Logan head phantom: ten ellipsoids (half axes a, b, c,
+/// centre, rotation phi about z, density A added where a point is inside)
+/// as tabulated by Kak & Slaney, *Principles of Computerized Tomographic
+/// Imaging* (1988), p. 102, with the higher-contrast densities of Yu, Ye &
+/// Wang (SPIE 5535, 2004): 1.0 for the skull, 0.2 for the brain, ventricles
+/// and tumours between 0 and 0.4.
+const SHEPP_LOGAN: [([f64; 3], [f64; 3], f64, f64); 10] = [
+    ([0.6900, 0.920, 0.900], [0.000, 0.000, 0.000], 0.0, 1.0),
+    ([0.6624, 0.874, 0.880], [0.000, 0.000, 0.000], 0.0, -0.8),
+    ([0.4100, 0.160, 0.210], [-0.220, 0.000, -0.250], 108.0, -0.2),
+    ([0.3100, 0.110, 0.220], [0.220, 0.000, -0.250], 72.0, -0.2),
+    ([0.2100, 0.250, 0.500], [0.000, 0.350, -0.250], 0.0, 0.2),
+    ([0.0460, 0.046, 0.046], [0.000, 0.100, -0.250], 0.0, 0.2),
+    ([0.0460, 0.023, 0.020], [-0.080, -0.650, -0.250], 0.0, 0.1),
+    ([0.0460, 0.023, 0.020], [0.060, -0.650, -0.250], 90.0, 0.1),
+    ([0.0560, 0.040, 0.100], [0.060, -0.105, 0.625], 90.0, 0.2),
+    ([0.0560, 0.056, 0.100], [0.000, 0.100, 0.625], 0.0, -0.2),
+];
+
+/// The phantom's density at (x, y, z) in [-1, 1]^3 (sum over the
+/// ellipsoids containing the point).
+pub fn shepp_logan_value(p: [f64; 3]) -> f64 {
+    SHEPP_LOGAN
+        .iter()
+        .filter(|(axes, c, phi, _)| {
+            let (s, k) = phi.to_radians().sin_cos();
+            let (dx, dy, dz) = (p[0] - c[0], p[1] - c[1], p[2] - c[2]);
+            // Into the ellipsoid's frame: rotate by -phi about z.
+            let (u, v) = (k * dx + s * dy, -s * dx + k * dy);
+            (u / axes[0]).powi(2) + (v / axes[1]).powi(2) + (dz / axes[2]).powi(2) <= 1.0
+        })
+        .map(|e| e.3)
+        .sum()
+}
+
+/// The Shepp-Logan phantom sampled at `n`^3 points over [-1, 1]^3 (spacing
+/// 1), density [0, 1] mapped onto `bits` bits, with seeded noise of
+/// standard deviation `noise` (in density units: a CT's quantum noise;
+/// SplitMix64 and Box-Muller, so the volume is the same everywhere for a
+/// `seed`), clamped to the range.
+pub fn shepp_logan(n: u32, bits: u8, noise: f64, seed: u64) -> Result<Volume, VolumeError> {
+    if n < 2 {
+        return Err(VolumeError::Invalid(format!(
+            "the Shepp-Logan phantom needs n >= 2 samples per axis, got {n}"
+        )));
+    }
+    if !(noise.is_finite() && noise >= 0.0) {
+        return Err(VolumeError::Invalid(format!(
+            "the phantom's noise must be a finite number >= 0, got {noise}"
+        )));
+    }
+    let max = f64::from(max_raw(bits)?);
+    let coord = |i: u32| (2.0 * f64::from(i) - f64::from(n - 1)) / f64::from(n - 1);
+    let mut state = seed;
+    let mut uniform = move || {
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        (((z ^ (z >> 31)) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    };
+    from_fn([n; 3], [1.0; 3], bits, |x, y, z| {
+        // The phantom's z axis runs from the crown (+1) down.
+        let rho = shepp_logan_value([coord(x), coord(y), coord(z)]);
+        let g = if noise > 0.0 {
+            let (u1, u2) = (uniform(), uniform());
+            (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        } else {
+            0.0
+        };
+        ((rho + noise * g).clamp(0.0, 1.0) * max).round()
+    })
+}
+
 /// A volume of `dims` (spacing 1) where every voxel is `value`. Errors if
 /// `value >= 2^bits` or the dims are invalid.
 pub fn constant(dims: [u32; 3], bits: u8, value: u16) -> Result<Volume, VolumeError> {

@@ -137,4 +137,27 @@ fn quick_benchmark_reports_every_row() {
             assert!(v.is_finite() && v > 0.0, "{}: {key} = {v}", r["change"]);
         }
     }
+
+    // The per-pixel mode against R(SC) at the same pixel criterion: both
+    // meet it (the bisection keeps R(SC)'s step on the side that does),
+    // and both were timed.
+    let pixel = rep["pixel"].as_array().expect("pixel rows");
+    let row = pixel
+        .iter()
+        .find(|r| r["scene"] == "jaw" && num(r, "pixel_error") == 1.0)
+        .expect("a jaw pixel row at E = 1");
+    for key in ["within", "rsc_within"] {
+        assert!(num(row, key) >= 0.999, "{key} = {}", num(row, key));
+    }
+    for key in [
+        "frame_ms",
+        "rsc_ms",
+        "sample_ratio",
+        "speedup",
+        "attribute_ms",
+    ] {
+        let v = num(row, key);
+        assert!(v.is_finite() && v > 0.0, "pixel row {key} = {v}");
+    }
+    assert!(num(row, "error_bound_max") <= 1.0);
 }

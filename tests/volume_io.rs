@@ -452,3 +452,41 @@ fn shipped_data_matches_recorded_checksums() {
     let jaw = mhd::read(&data_dir().join("jaw_64x64x64_u8.mhd")).unwrap();
     assert_eq!(jaw_from_headsq(&full).unwrap(), jaw);
 }
+
+/// The Shepp-Logan phantom has the tabulated densities (Kak & Slaney's
+/// ellipsoids, Yu-Ye-Wang's contrast) and seeded noise that is
+/// reproducible and of the asked size.
+#[test]
+fn shepp_logan_phantom() {
+    use precast::volume::{shepp_logan, shepp_logan_value};
+    let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+    assert!(close(shepp_logan_value([0.0, 0.0, 0.0]), 0.2), "brain");
+    assert!(close(shepp_logan_value([0.0, 0.9, 0.0]), 1.0), "skull");
+    assert!(close(shepp_logan_value([0.0, 0.0, 0.95]), 0.0), "outside");
+    // Inside the tilted left ventricle (centre (-0.22, 0, -0.25)).
+    assert!(
+        close(shepp_logan_value([-0.22, 0.0, -0.25]), 0.0),
+        "ventricle"
+    );
+    assert!(
+        close(shepp_logan_value([0.0, 0.1, -0.25]), 0.6),
+        "small tumour in the large one"
+    );
+    let a = shepp_logan(24, 16, 0.01, 7).unwrap();
+    assert_eq!(a, shepp_logan(24, 16, 0.01, 7).unwrap(), "seeded");
+    assert_ne!(a, shepp_logan(24, 16, 0.01, 8).unwrap(), "the seed matters");
+    let clean = shepp_logan(24, 16, 0.0, 7).unwrap();
+    // Noise of 1 % of full scale: the RMS difference is about 0.01 * 65535
+    // (less where the clamp to [0, 1] cuts it, outside the head).
+    let diff: f64 = (0..24i64 * 24 * 24)
+        .map(|i| {
+            let (x, y, z) = (i % 24, (i / 24) % 24, i / 576);
+            (a.get(x, y, z) - clean.get(x, y, z)).powi(2)
+        })
+        .sum::<f64>()
+        / (24.0 * 24.0 * 24.0);
+    let rms = diff.sqrt() / 65535.0;
+    assert!((0.004..0.012).contains(&rms), "noise RMS {rms}");
+    assert!(shepp_logan(1, 8, 0.0, 0).is_err());
+    assert!(shepp_logan(8, 8, f64::NAN, 0).is_err());
+}

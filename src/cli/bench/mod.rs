@@ -11,6 +11,7 @@
 //!   between rendered steps), rendered and timed in the same run;
 //! - GPU memory per voxel of each method (allocated image sizes).
 
+mod pixel;
 mod startup;
 
 use std::path::Path;
@@ -93,6 +94,8 @@ struct Report {
     startup: Vec<startup::StartupRow>,
     /// The viewer's next frame after a transfer-function shape change.
     shape_changes: Vec<startup::ShapeChangeRow>,
+    /// The per-pixel mode against R(SC) at equal pixel criterion.
+    pixel: Vec<pixel::PixelRow>,
 }
 
 /// Least-squares slope of log(y) against log(x).
@@ -213,7 +216,7 @@ fn print_scaling(rep: &Report) {
 /// warm-up; passes faster than 100 ms get more (up to 15, about 300 ms of
 /// renders), since on a shared machine a short pass is the one a single
 /// hiccup moves most.
-fn timed(
+pub(crate) fn timed(
     r: &mut GpuRenderer,
     sc: &Scene,
     o: &RenderOptions,
@@ -270,6 +273,7 @@ pub fn run(a: Args) -> Result<()> {
         validation_errors: 0,
         startup: vec![],
         shape_changes: vec![],
+        pixel: vec![],
     };
     for name in ["marschner", "jaw"] {
         let sc = Scene::load(&root.join(format!("{name}.toml")))?;
@@ -424,6 +428,30 @@ pub fn run(a: Args) -> Result<()> {
     let marschner = Scene::load(&root.join("marschner.toml"))?;
     scaling(&ctx, &marschner, quick, &mut rep)?;
     if !json {
+        eprintln!("[pixel] the per-pixel mode against R(SC) ...");
+    }
+    let (scenes, budgets, bisections): (&[&str], &[f64], usize) = if quick {
+        (&["jaw"], &[1.0], 4)
+    } else {
+        (
+            &["marschner", "jaw", "head_ct", "shepp_logan"],
+            &[1.0, 0.5],
+            7,
+        )
+    };
+    for name in scenes {
+        let sc = Scene::load(&root.join(format!("{name}.toml")))?;
+        rep.pixel.extend(pixel::rows(
+            &ctx,
+            name,
+            &sc,
+            if quick { 64 } else { 256 },
+            budgets,
+            reps,
+            bisections,
+        )?);
+    }
+    if !json {
         eprintln!("[startup] time to first image, cold and warm ...");
     }
     let (scenes, warm_runs): (&[&str], usize) = if quick {
@@ -506,6 +534,7 @@ pub fn run(a: Args) -> Result<()> {
         println!("  {s:<10} {m:<9} {b:.3}  {t:.3}");
     }
     print_scaling(&rep);
+    pixel::print(&rep.pixel);
     startup::print(&rep.startup, &rep.shape_changes);
     super::check_validation(&ctx)
 }

@@ -96,6 +96,8 @@ pub struct MemoryRow {
 /// Everything an experiment produced.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Report {
+    /// What made these numbers (build, device, date).
+    pub provenance: crate::provenance::Provenance,
     pub scene: String,
     pub device: String,
     pub width: u32,
@@ -376,6 +378,7 @@ pub fn run(
     let table2 = gpu.time_attribute_parts(cam, tf, &o, cfg.reps)?;
 
     let report = Report {
+        provenance: crate::provenance::Provenance::new(ctx.device_name(), ctx.driver_info()),
         scene: scene.path.display().to_string(),
         device: ctx.device_name().into(),
         width: cfg.width,
@@ -396,8 +399,10 @@ fn opt<T: std::fmt::Display>(v: Option<T>) -> String {
 
 /// results.csv, results.json, the plot and the grid.
 fn write_outputs(report: &Report, cfg: &ExperimentConfig, images: &Path) -> Result<()> {
-    let mut csv = String::from(
-        "method,step,eb,bits,gpu_ms,wall_ms,samples,samples_per_ray,scr_fraction,rms,image\n",
+    // The provenance stamp heads the CSV as a comment line.
+    let mut csv = format!(
+        "# {}\nmethod,step,eb,bits,gpu_ms,wall_ms,samples,samples_per_ray,scr_fraction,rms,image\n",
+        report.provenance.line()
     );
     for r in &report.rows {
         let _ = writeln!(

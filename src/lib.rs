@@ -26,6 +26,7 @@ pub mod integral;
 pub mod params;
 pub mod picture;
 pub mod plot;
+pub mod provenance;
 pub mod render;
 pub mod scene;
 pub mod stats;

@@ -41,8 +41,11 @@ fn experiment_runs_end_to_end() {
     // One row per render: 2 methods x 3 steps + 2 error bounds x 1 bit count.
     let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
-    assert_eq!(lines.len(), 1 + 8, "{csv}");
-    for l in &lines[1..] {
+    // A provenance line, the header, one row per render.
+    assert!(lines[0].starts_with("# precast ") && lines[0].contains(&report.device), "{csv}");
+    assert!(lines[1].starts_with("method,"), "{csv}");
+    assert_eq!(lines.len(), 2 + 8, "{csv}");
+    for l in &lines[2..] {
         let f: Vec<&str> = l.split(',').collect();
         let (gpu, wall, rms): (f64, f64, f64) = (
             f[4].parse().unwrap(),

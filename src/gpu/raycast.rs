@@ -7,8 +7,7 @@
 //! `MIN_TILE`, can exceed it, when single rays are that heavy): no single dispatch runs long
 //! enough to trip a desktop driver's watchdog or the fence timeout, and light
 //! renders are one dispatch, which matters on llvmpipe, where each dispatch
-//! costs about 1 ms however small (measured: 10 dispatches of one 8 x 8
-//! workgroup, 10.6 ms; of 256^2 pixels, 3.3 ms each). The tile origin
+//! costs about 1 ms however small (docs/performance.md). The tile origin
 //! travels in `Params::tile_origin`.
 //! Each tile is a one-dimensional dispatch of pixel blocks taken in a
 //! golden-ratio stride order ([`block_stride`]), so that drivers which give
@@ -35,9 +34,7 @@ use crate::params::{Method, Params, RenderOptions};
 pub const MAX_TILE: u32 = 1024;
 
 /// Smallest tile edge, pixels: 16 workgroups, so a dispatch still spreads
-/// over a CPU device's threads (a one-workgroup dispatch runs on one core:
-/// measured on the jaw at 5 RRL bits, E_b = 0, 8 x 8 tiles took 54 s where
-/// 128 x 128 took 26 s).
+/// over a CPU device's threads (a one-workgroup dispatch runs on one core).
 pub const MIN_TILE: u32 = 4 * RAYCAST_GROUP;
 
 /// Most samples one tile's dispatch may take in the worst case: 2^27, about
@@ -51,10 +48,9 @@ pub const TILE_SAMPLES: f64 = 134_217_728.0;
 /// voxel cell (`RAYCAST_RUNS=1`, reading a cell once per run) rather than
 /// reading the cell at every sample. A cell's chord is 2/3 voxel on average,
 /// so a run holds about 2 / (3 step) samples: 1.3 at step 0.5, 0.7 at step 1,
-/// where the run loop's own overhead outweighs the reads it saves (measured
-/// on llvmpipe: (SC)R at step 1, 7.5 ms with reads per sample, 8.9 with runs;
-/// at step 0.1 plain (SC)R 230 -> 100 ms). R(SC), whose cell read is 16
-/// fetches, and the adaptive caster take runs at every step.
+/// where the run loop's own overhead outweighs the reads it saves
+/// (docs/performance.md). R(SC), whose cell read is 16 fetches, and the
+/// adaptive caster take runs at every step.
 pub const RUN_STEP: f64 = 0.5;
 
 /// Whether the constant-step caster takes runs for `opts` (see [`RUN_STEP`]).

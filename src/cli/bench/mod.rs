@@ -75,6 +75,8 @@ struct ScalingRow {
 
 #[derive(Serialize)]
 struct Report {
+    /// What made these numbers (build, device, date).
+    provenance: precast::provenance::Provenance,
     device: String,
     driver: String,
     size: u32,
@@ -260,6 +262,7 @@ pub fn run(a: Args) -> Result<()> {
     let reps = if quick { 1 } else { 3 };
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     let mut rep = Report {
+        provenance: precast::provenance::Provenance::new(ctx.device_name(), ctx.driver_info()),
         device: ctx.device_name().into(),
         driver: ctx.driver_info().into(),
         size,
@@ -467,10 +470,7 @@ pub fn run(a: Args) -> Result<()> {
         println!("{}", serde_json::to_string(&rep)?);
         return super::check_validation(&ctx);
     }
-    println!(
-        "device: {} ({}), images {size}x{size}",
-        rep.device, rep.driver
-    );
+    println!("{}, images {size}x{size}", rep.provenance.line());
     println!(
         "\n{:<10} {:<9} {:>6} {:>10} {:>11} {:>12} {:>8}",
         "scene", "method", "step", "GPU ms", "samples", "samples/s", "RMS"

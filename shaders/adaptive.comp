@@ -30,6 +30,43 @@ layout(set = 0, binding = 6, r32f) uniform writeonly image2D u_error;
 #include "sample_scr.glsl"
 #include "attributes.glsl"
 
+// The per-pixel mode's allocation: the weights
+// (attributes::allocation_weight) of the ray's segments at full
+// transmittance, summed in a walk of its regions ahead of the ray caster's
+// (the same walk, reading only the attribute bytes).
+// mirrors: cpu::adaptive::weight_ahead
+float weight_ahead(vec3 o, vec3 d, float t1) {
+    ivec3 dims = ivec3(P.dims);
+    ivec3 cell;
+    vec3 next;
+    [[unroll]] for (int a = 0; a < 3; a++) {
+        cell[a] = clamp(int(floor(o[a] + 0.5)), 0, dims[a] - 1);
+        next[a] = crossing(o[a], d[a], cell[a]);
+    }
+    float t = 0.0, sum = 0.0;
+    uint guard = P.dims.x + P.dims.y + P.dims.z + 3u;
+    for (uint k = 0u; k < guard && t < t1; k++) {
+        float tn = min(min(next.x, next.y), min(next.z, t1));
+        sum += allocation_weight(tn - t, 1.0, texelFetch(u_attr, cell, 0).r);
+        if (tn >= t1) {
+            break;
+        }
+        bool outside = false;
+        [[unroll]] for (int a = 0; a < 3; a++) {
+            if (next[a] == tn) {
+                cell[a] += d[a] > 0.0 ? 1 : -1;
+                outside = outside || cell[a] < 0 || cell[a] >= dims[a];
+                next[a] = crossing(o[a], d[a], cell[a]);
+            }
+        }
+        t = tn;
+        if (outside) {
+            break;
+        }
+    }
+    return sum;
+}
+
 void main() {
     uvec2 px = invocation_pixel();
     if (px.x >= P.width || px.y >= P.height) {
@@ -40,9 +77,11 @@ void main() {
     vec2 acc = vec2(0.0, 1.0);
     uint samples = 0u, scr_samples = 0u, segments = 0u;
     const bool pixel_mode = P.error_model == ERROR_MODEL_PIXEL;
-    // Per-pixel mode: the quadrature budget left, and the estimated error
-    // bound so far (segment_error, (SC)R quantisation, termination).
+    // Per-pixel mode: the quadrature budget left and the allocation weight
+    // of the segments left, and the estimated error bound so far
+    // (segment_error, (SC)R quantisation, termination).
     float budget = P.pixel_error - P.ert_residual;
+    float weight = 0.0;
     float err = 0.0;
     ivec3 dims = ivec3(P.dims);
     float t0, t1;
@@ -51,6 +90,9 @@ void main() {
         o += d * t0;
         t1 -= t0;
         t0 = 0.0;
+        if (pixel_mode) {
+            weight = weight_ahead(o, d, t1);
+        }
         // mirrors: grid::walk (inlined: GLSL has no closures, so the walk's loop
         // is the ray caster's, and each visit integrates its segment in place)
         vec3 p0 = o + d * t0;
@@ -132,14 +174,20 @@ void main() {
                     n = ts > 0.0 ? 1u : 0u;
                     err += acc.y * ts * P.scr_quantum;
                 } else {
-                    // The budget left, per unit of the ray left (never less
-                    // than the budget over the whole ray: see
-                    // attributes::pixel_subintervals).
-                    float e = max(budget, 0.0) / max(t1 - t, 1e-30);
-                    n = pixel_subintervals(ts, acc.y, code, e);
+                    // This segment's share of the budget left: its weight at
+                    // the actual transmittance over the weight left (at
+                    // full transmittance), at most all of it.
+                    float w = allocation_weight(ts, acc.y, code);
+                    float c = allocation_scale(budget, weight, w);
+                    n = pixel_subintervals(ts, acc.y, code, c);
                     float est = segment_error(ts, n, acc.y, decode_d(code));
                     budget -= est;
                     err += est;
+                }
+                if (pixel_mode) {
+                    // The walk ahead's weight of this segment leaves the
+                    // weight left.
+                    weight -= allocation_weight(ts, 1.0, code);
                 }
                 h = ts / float(max(n, 1u));
                 i = 0u;

@@ -337,21 +337,54 @@ pub fn rrl_table(eb: f64, bits: u32) -> [u8; 256] {
     t
 }
 
+/// The per-pixel mode's allocation weight of a voxel segment of length
+/// `t_s` entered with transmittance `t` in a region with attribute byte
+/// `code`: `t_s (t D)^(1/3)` for R(SC), 0 for (SC)R (integrated exactly).
+/// The fewest samples for a total error `sum_k T_k t_k h_k^2 D_k / 24 =
+/// E_q` take `h_k = c (T_k D_k)^(-1/3)` with `c = sqrt(24 E_q / sum_k t_k
+/// (T_k D_k)^(1/3))` (Lagrange). The transmittances ahead are not known
+/// before the ray gets there, so the caster sums the weights at full
+/// transmittance in a walk ahead of it (an upper bound on what is left) and
+/// gives each segment, at its actual transmittance, the share of the budget
+/// left that its weight is of the weight left ([`allocation_scale`]). A
+/// segment never takes more than the budget left, so the total stays
+/// within the budget; and since the weight left never falls below what is
+/// actually left, the scale never falls below its value at the ray's start
+/// (the sample bound `gpu::raycast::worst_samples_per_ray` rests on that).
+pub fn allocation_weight(t_s: f64, t: f64, code: u8) -> f64 {
+    if u32::from(code) == ATTR_SCR || t_s <= 0.0 {
+        return 0.0;
+    }
+    t_s * (t * decode_d(code)).cbrt()
+}
+
+/// The scale c of the allocation for a budget `budget` left over segments
+/// of weight `weight` left (at least the current segment's, `own`):
+/// `sqrt(24 budget / weight)`, infinite when no weight is left. With it the
+/// segment's error is at most `budget * own / max(weight, own)`.
+pub fn allocation_scale(budget: f64, weight: f64, own: f64) -> f64 {
+    let w = weight.max(own);
+    if w <= 0.0 {
+        return f64::INFINITY;
+    }
+    (24.0 * budget.max(0.0) / w).sqrt()
+}
+
 /// The per-pixel mode: subintervals of a voxel segment of length `t_s`
 /// entered with transmittance `t` in an R(SC) region of error measure `d`
-/// (from its attribute byte `code`), for `e` of the quadrature budget per
-/// unit length: the fewest `n` with `t t_s h^2 d / 24 <= e t_s`, h = t_s /
-/// n, i.e. `ceil(t_s sqrt(t d / (24 e)))`, within 1 ..= the segment cap
-/// (the cap for a saturated byte or no budget left).
-pub fn pixel_subintervals(t_s: f64, t: f64, code: u8, e: f64) -> u32 {
+/// (from its attribute byte `code`), at allocation scale `c`: the fewest
+/// `n` with `h = t_s / n <= c (t d)^(-1/3)`, within 1 ..= the segment cap
+/// (the cap for a saturated byte or no budget left). The segment's error
+/// `t t_s h^2 d / 24` is then at most `c^2 t_s (t d)^(1/3) / 24`, `c^2 /
+/// 24` times its weight.
+pub fn pixel_subintervals(t_s: f64, t: f64, code: u8, c: f64) -> u32 {
     if t_s <= 0.0 {
         return 0;
     }
-    let d = decode_d(code);
-    if u32::from(code) == ATTR_D_SATURATED || e.is_nan() || e <= 0.0 {
+    if u32::from(code) == ATTR_D_SATURATED || c.is_nan() || c <= 0.0 {
         return MAX_SEGMENT_SUBINTERVALS;
     }
-    let n = (t_s * (t * d / (24.0 * e)).sqrt()).ceil();
+    let n = (t_s * (t * decode_d(code)).cbrt() / c).ceil();
     n.clamp(1.0, MAX_SEGMENT_SUBINTERVALS as f64) as u32
 }
 
@@ -716,24 +749,28 @@ mod tests {
     }
 
     /// The per-pixel subdivision spends at most its allotment: the
-    /// segment's estimated error is at most e t_s (below the cap), and one
-    /// subinterval fewer would exceed it.
+    /// segment's estimated error is at most c^2 / 24 times its weight
+    /// (below the cap), and one subinterval fewer would exceed the target
+    /// length.
     #[test]
     fn pixel_subintervals_meet_their_allotment_with_the_fewest() {
         for code in [ATTR_D_FIRST as u8, 40, 100, 160, 200, 254] {
             for t_s in [0.01, 0.3, 1.0, 1.7] {
                 for t in [1.0, 0.5, 1e-3] {
-                    for e in [1e-3, 0.01, 1.0] {
-                        let n = pixel_subintervals(t_s, t, code, e);
+                    for c in [0.05, 0.3, 1.0, 4.0] {
+                        let n = pixel_subintervals(t_s, t, code, c);
                         let d = decode_d(code);
                         let est = segment_error(t_s, n, t, d);
+                        let w = allocation_weight(t_s, t, code);
                         if n < MAX_SEGMENT_SUBINTERVALS {
-                            assert!(est <= e * t_s * (1.0 + 1e-12), "{code} {t_s} {t} {e}: {n}");
+                            assert!(
+                                est <= c * c * w / 24.0 * (1.0 + 1e-12),
+                                "{code} {t_s} {t} {c}: {n}"
+                            );
+                            let target = c / (t * d).cbrt();
+                            assert!(t_s / f64::from(n) <= target * (1.0 + 1e-12));
                             if n > 1 {
-                                assert!(
-                                    segment_error(t_s, n - 1, t, d) > e * t_s,
-                                    "{n} is not the fewest"
-                                );
+                                assert!(t_s / f64::from(n - 1) > target, "{n} is not the fewest");
                             }
                         }
                     }
@@ -750,5 +787,9 @@ mod tests {
             MAX_SEGMENT_SUBINTERVALS
         );
         assert_eq!(pixel_subintervals(0.0, 1.0, 100, 0.01), 0);
+        assert_eq!(allocation_weight(1.0, 1.0, ATTR_SCR as u8), 0.0);
+        assert_eq!(allocation_scale(1.0, 0.0, 0.0), f64::INFINITY);
+        assert_eq!(allocation_scale(-1.0, 2.0, 1.0), 0.0);
+        assert!((allocation_scale(3.0, 2.0, 8.0) - 3.0).abs() < 1e-12);
     }
 }

@@ -42,7 +42,10 @@ fn experiment_runs_end_to_end() {
     let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
     let lines: Vec<&str> = csv.lines().collect();
     // A provenance line, the header, one row per render.
-    assert!(lines[0].starts_with("# precast ") && lines[0].contains(&report.device), "{csv}");
+    assert!(
+        lines[0].starts_with("# precast ") && lines[0].contains(&report.device),
+        "{csv}"
+    );
     assert!(lines[1].starts_with("method,"), "{csv}");
     assert_eq!(lines.len(), 2 + 8, "{csv}");
     for l in &lines[2..] {

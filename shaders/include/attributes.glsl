@@ -153,15 +153,32 @@ uint pack_attribute(bool scr, float d) {
     return scr ? ATTR_SCR : encode_d(d);
 }
 
+// mirrors: attributes::allocation_weight
+float allocation_weight(float t_s, float t, uint code) {
+    if (code == ATTR_SCR || t_s <= 0.0) {
+        return 0.0;
+    }
+    return t_s * pow(t * decode_d(code), 1.0 / 3.0);
+}
+
+// mirrors: attributes::allocation_scale  (3e38, grid.glsl's INF, for no weight left)
+float allocation_scale(float budget, float weight, float own) {
+    float w = max(weight, own);
+    if (w <= 0.0) {
+        return 3.0e38;
+    }
+    return sqrt(24.0 * max(budget, 0.0) / w);
+}
+
 // mirrors: attributes::pixel_subintervals
-uint pixel_subintervals(float t_s, float t, uint code, float e) {
+uint pixel_subintervals(float t_s, float t, uint code, float c) {
     if (t_s <= 0.0) {
         return 0u;
     }
-    if (code == ATTR_D_SATURATED || !(e > 0.0)) {
+    if (code == ATTR_D_SATURATED || !(c > 0.0)) {
         return MAX_SEGMENT_SUBINTERVALS;
     }
-    float n = ceil(t_s * sqrt(t * decode_d(code) / (24.0 * e)));
+    float n = ceil(t_s * pow(t * decode_d(code), 1.0 / 3.0) / c);
     // The outer min keeps the cap for NaN, as in subintervals.
     return min(uint(clamp(n, 1.0, float(MAX_SEGMENT_SUBINTERVALS))), MAX_SEGMENT_SUBINTERVALS);
 }

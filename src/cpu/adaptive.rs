@@ -12,7 +12,8 @@
 use glam::DVec3;
 
 use crate::attributes::{
-    decode_d, pixel_subintervals, rrl_table, segment_error, subintervals, unpack_attribute,
+    allocation_scale, allocation_weight, pixel_subintervals, rrl_table, segment_error,
+    subintervals, unpack_attribute,
 };
 use crate::cpu::RayStats;
 use crate::grid::{ray_box, walk};
@@ -56,6 +57,24 @@ impl Precision {
     }
 }
 
+/// The per-pixel mode's allocation weight of the whole ray: the
+/// weights (`attributes::allocation_weight`) of its segments at full
+/// transmittance, an upper bound on the weight any of its segments can
+/// have, from a walk ahead of the ray caster's.
+pub fn weight_ahead(
+    o: DVec3,
+    d: DVec3,
+    dims: [u32; 3],
+    len: f64,
+    attr: impl Fn([i32; 3]) -> u8,
+) -> f64 {
+    let mut sum = 0.0;
+    walk(o, d, dims, 0.0, len, |c, ta, tb| {
+        sum += allocation_weight(tb - ta, 1.0, attr(c));
+    });
+    sum
+}
+
 /// One ray's result: its intensity, the estimated error bound (per-pixel
 /// mode; 0 otherwise) and its counters.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -65,9 +84,10 @@ pub struct RayResult {
     pub stats: RayStats,
 }
 
-/// Integrates one index-space ray adaptively. `attr(voxel)` is the region's
-/// attribute byte and `empty(voxel)` tells whether its stored voxel tau and
-/// sigma are both 0; `rsc` and `scr` are the two per-sample reconstructions.
+/// Integrates one index-space ray adaptively. `attr(c)` is region c's
+/// attribute byte and `empty(c)` tells whether its stored voxel tau and
+/// sigma are both 0; `rsc` and `scr` are the two per-sample
+/// reconstructions.
 ///
 /// An (SC)R region that is empty is skipped: by the RMF support condition
 /// (`cpu::attributes::rmf_support`) the voxels its interpolation reads are all
@@ -94,8 +114,14 @@ pub fn march(
         let o = o + d * t0;
         let len = t1 - t0;
         let mut budget = precision.pixel_error.unwrap_or(0.0) - precision.ert_residual;
+        let pixel_mode = precision.pixel_error.is_some();
+        let mut weight = if pixel_mode {
+            weight_ahead(o, d, dims, len, &attr)
+        } else {
+            0.0
+        };
         let mut done = false;
-        walk(o, d, dims, 0.0, len, |voxel, ta, tb| {
+        walk(o, d, dims, 0.0, len, |c, ta, tb| {
             if done {
                 return;
             }
@@ -104,10 +130,10 @@ pub fn march(
                 done = true;
                 return;
             }
-            let code = attr(voxel);
+            let code = attr(c);
             let (is_scr, dv) = unpack_attribute(code);
             let ts = tb - ta;
-            let skip = is_scr && empty(voxel);
+            let skip = is_scr && empty(c);
             let n = match precision.pixel_error {
                 _ if skip => 0,
                 None => subintervals(ts, u32::from(precision.rrl[code as usize])),
@@ -116,15 +142,23 @@ pub fn march(
                     u32::from(ts > 0.0)
                 }
                 Some(_) => {
-                    let e = budget.max(0.0) / (len - ta).max(1e-30);
-                    let n = pixel_subintervals(ts, acc.transmittance, code, e);
-                    let est = segment_error(ts, n, acc.transmittance, decode_d(code));
-                    debug_assert_eq!(dv, decode_d(code));
+                    // This segment's share of the budget left: its weight at
+                    // the actual transmittance over the weight left (at full
+                    // transmittance), at most all of it.
+                    let w = allocation_weight(ts, acc.transmittance, code);
+                    let scale = allocation_scale(budget, weight, w);
+                    let n = pixel_subintervals(ts, acc.transmittance, code, scale);
+                    let est = segment_error(ts, n, acc.transmittance, dv);
                     budget -= est;
                     err += est;
                     n
                 }
             };
+            if pixel_mode {
+                // The walk ahead's weight of this segment leaves the
+                // weight left.
+                weight -= allocation_weight(ts, 1.0, code);
+            }
             let h = ts / n.max(1) as f64;
             st.segments += 1;
             for i in 0..n {

@@ -68,10 +68,11 @@ pub fn takes_runs(opts: &RenderOptions) -> bool {
 ///   2^n - 1 if unknown) and segments of at most the cell diagonal t_max,
 ///   sum ceil(sqrt(t_s^3 2^L)) <= sqrt(2^L t_max) sum t_s + segments
 ///   (Eq. 12);
-/// - adaptive, the per-pixel mode: the budget per unit length never falls
-///   below e = E_q / diag (see `attributes::pixel_subintervals`), so with
-///   the largest D present, sum ceil(t_s sqrt(T D / (24 e))) <= diag
-///   sqrt(D / (24 e)) + segments;
+/// - adaptive, the per-pixel mode: the allocation scale never falls below
+///   its value at the ray's start, c = sqrt(24 E_q / W) with W <= diag
+///   D^(1/3) (see `attributes::pixel_subintervals`), so with the largest D
+///   present, sum ceil(t_s (T D)^(1/3) / c) <= diag sqrt(D diag / (24
+///   E_q)) + segments;
 ///
 /// each segment capped at `MAX_SEGMENT_SUBINTERVALS`.
 pub fn worst_samples_per_ray(grid: &Grid, opts: &RenderOptions, max_code: Option<u8>) -> f64 {
@@ -338,13 +339,22 @@ mod tests {
                 pixel_error: Some(e),
                 ..RenderOptions::default()
             };
+            use crate::attributes::{
+                allocation_scale, allocation_weight, pixel_subintervals, segment_error,
+            };
             for code in [2u8, 60, 120, 180, 230] {
                 let mut budget = e - opts.ert_residual_used();
+                let mut weight = 0.0;
+                crate::grid::walk(lo, dir, grid.dims, 0.0, len, |_, t0, t1| {
+                    weight += allocation_weight(t1 - t0, 1.0, code);
+                });
                 let mut n = 0.0;
                 crate::grid::walk(lo, dir, grid.dims, 0.0, len, |_, t0, t1| {
-                    let rate = budget.max(0.0) / (len - t0).max(1e-30);
-                    let k = crate::attributes::pixel_subintervals(t1 - t0, 1.0, code, rate);
-                    budget -= crate::attributes::segment_error(t1 - t0, k, 1.0, decode_d(code));
+                    let w = allocation_weight(t1 - t0, 1.0, code);
+                    let c = allocation_scale(budget, weight, w);
+                    let k = pixel_subintervals(t1 - t0, 1.0, code, c);
+                    budget -= segment_error(t1 - t0, k, 1.0, decode_d(code));
+                    weight -= w;
                     n += f64::from(k);
                 });
                 let b = worst_samples_per_ray(&grid, &opts, Some(code));

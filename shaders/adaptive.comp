@@ -29,9 +29,10 @@ layout(set = 0, binding = 6, r32f) uniform writeonly image2D u_error;
 #include "sample.glsl"
 #include "sample_scr.glsl"
 #include "attributes.glsl"
+#include "subdivision.glsl"
 
 // The per-pixel mode's allocation: the weights
-// (attributes::allocation_weight) of the ray's segments at full
+// (subdivision::allocation_weight) of the ray's segments at full
 // transmittance, summed in a walk of its regions ahead of the ray caster's
 // (the same walk, reading only the attribute bytes).
 // mirrors: cpu::adaptive::weight_ahead

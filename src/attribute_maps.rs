@@ -3,7 +3,8 @@
 //! (SC)R reconstructs and how many of those hold anything, and 8-bit slice
 //! images of RRL, RMF and D(c).
 
-use crate::attributes::{rrl_table, unpack_attribute};
+use crate::attributes::unpack_attribute;
+use crate::subdivision::rrl_table;
 
 /// Counts over every voxel region of an attribute volume.
 #[derive(Clone, Debug, PartialEq, Eq)]

@@ -30,6 +30,7 @@ pub mod provenance;
 pub mod render;
 pub mod scene;
 pub mod stats;
+pub mod subdivision;
 pub mod transfer;
 pub mod viewer;
 pub mod volume;

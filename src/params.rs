@@ -340,7 +340,7 @@ pub struct Params {
     pub scr_quantum: f32,
     pub _pad5: u32,
     /// The paper's mode: the RRL of each attribute byte for the render's
-    /// E_b and bits (`attributes::rrl_table`), four bytes per word.
+    /// E_b and bits (`subdivision::rrl_table`), four bytes per word.
     pub rrl_table: [[u32; 4]; 16],
     /// Per surface (value, opacity, thickness, 0).
     pub iso: [[f32; 4]; layout::MAX_ISO as usize],
@@ -426,7 +426,7 @@ impl Params {
             ert_residual: opts.ert_residual_used() as f32,
             scr_quantum: ((tf.tau_max() + tf.shade_max() * tf.sigma_max())
                 / (2.0 * opts.tau_sigma_format.levels())) as f32,
-            rrl_table: pack_table(&crate::attributes::rrl_table(opts.eb, opts.bits)),
+            rrl_table: pack_table(&crate::subdivision::rrl_table(opts.eb, opts.bits)),
             iso,
             lights,
             halfway,

@@ -256,7 +256,14 @@ fn public_functions(file: &Path) -> Vec<(String, String)> {
 fn every_model_function_has_a_mirror_or_says_cpu_only() {
     let tags = tags();
     let mut missing = Vec::new();
-    for module in ["attributes", "filter", "transfer", "grid", "integral"] {
+    for module in [
+        "attributes",
+        "subdivision",
+        "filter",
+        "transfer",
+        "grid",
+        "integral",
+    ] {
         let file = root().join("src").join(format!("{module}.rs"));
         let fns = public_functions(&file);
         assert!(

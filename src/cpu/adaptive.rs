@@ -5,20 +5,20 @@
 //! in the paper's mode `n_s = ceil(sqrt(t_s^3 2^RRL))` (Eq. 12) at the RRL
 //! of the render's E_b and bits; in the per-pixel mode as many as the
 //! per-pixel error model needs for the budget left
-//! (`attributes::pixel_subintervals`), which also accumulates the pixel's
+//! (`subdivision::pixel_subintervals`), which also accumulates the pixel's
 //! estimated error bound. Both stop early once what could still reach the
 //! pixel is at most the termination residual.
 
 use glam::DVec3;
 
-use crate::attributes::{
-    allocation_scale, allocation_weight, pixel_subintervals, rrl_table, segment_error,
-    subintervals, unpack_attribute,
-};
+use crate::attributes::unpack_attribute;
 use crate::cpu::RayStats;
 use crate::grid::{ray_box, walk};
 use crate::integral::{composite_subinterval, Accum};
 use crate::params::RenderOptions;
+use crate::subdivision::{
+    allocation_scale, allocation_weight, pixel_subintervals, rrl_table, segment_error, subintervals,
+};
 use crate::transfer::Transfer;
 
 /// The precision and termination of a render, as the caster applies them
@@ -58,7 +58,7 @@ impl Precision {
 }
 
 /// The per-pixel mode's allocation weight of the whole ray: the
-/// weights (`attributes::allocation_weight`) of its segments at full
+/// weights (`subdivision::allocation_weight`) of its segments at full
 /// transmittance, an upper bound on the weight any of its segments can
 /// have, from a walk ahead of the ray caster's.
 pub fn weight_ahead(

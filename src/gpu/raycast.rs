@@ -18,7 +18,7 @@ use std::sync::Arc;
 
 use ash::vk;
 
-use crate::attributes::{decode_d, rrl_table};
+use crate::attributes::decode_d;
 use crate::gpu::buffer::Buffer;
 use crate::gpu::context::Context;
 use crate::gpu::error::GpuResult;
@@ -29,6 +29,7 @@ use crate::gpu::transfer::{download_image, record_fresh_for_storage};
 use crate::grid::Grid;
 use crate::layout::{ATTR_D_SATURATED, MAX_RAY_SAMPLES, MAX_SEGMENT_SUBINTERVALS, RAYCAST_GROUP};
 use crate::params::{Method, Params, RenderOptions};
+use crate::subdivision::rrl_table;
 
 /// Largest tile edge, pixels.
 pub const MAX_TILE: u32 = 1024;
@@ -70,7 +71,7 @@ pub fn takes_runs(opts: &RenderOptions) -> bool {
 ///   (Eq. 12);
 /// - adaptive, the per-pixel mode: the allocation scale never falls below
 ///   its value at the ray's start, c = sqrt(24 E_q / W) with W <= diag
-///   D^(1/3) (see `attributes::pixel_subintervals`), so with the largest D
+///   D^(1/3) (see `subdivision::pixel_subintervals`), so with the largest D
 ///   present, sum ceil(t_s (T D)^(1/3) / c) <= diag sqrt(D diag / (24
 ///   E_q)) + segments;
 ///
@@ -339,7 +340,7 @@ mod tests {
                 pixel_error: Some(e),
                 ..RenderOptions::default()
             };
-            use crate::attributes::{
+            use crate::subdivision::{
                 allocation_scale, allocation_weight, pixel_subintervals, segment_error,
             };
             for code in [2u8, 60, 120, 180, 230] {

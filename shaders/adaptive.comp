@@ -26,6 +26,7 @@ layout(set = 0, binding = 6, r32f) uniform writeonly image2D u_error;
 #include "composite.glsl"
 #include "camera.glsl"
 #include "grid.glsl"
+#include "clip.glsl"
 #include "sample.glsl"
 #include "sample_scr.glsl"
 #include "attributes.glsl"
@@ -86,7 +87,7 @@ void main() {
     float err = 0.0;
     ivec3 dims = ivec3(P.dims);
     float t0, t1;
-    if (ray_box(o, d, vec3(P.dims), t0, t1)) {
+    if (clip_chord(o, d, t0, t1)) {
         // Walk from the entry point (as cpu::adaptive::march).
         o += d * t0;
         t1 -= t0;

@@ -30,6 +30,7 @@ layout(set = 0, binding = 4, rgba32f) uniform writeonly image2D u_out;
 #include "composite.glsl"
 #include "camera.glsl"
 #include "grid.glsl"
+#include "clip.glsl"
 #include "sample.glsl"
 #include "sample_scr.glsl"
 
@@ -65,7 +66,7 @@ void main() {
     uint n = 0u, i_taken = 0u;
     const bool scr = RAYCAST_METHOD != METHOD_RSC;
     float t0, t1;
-    if (ray_box(o, d, vec3(P.dims), t0, t1)) {
+    if (clip_chord(o, d, t0, t1)) {
         // Measure from the entry point (as cpu::raycast::march).
         o += d * t0;
         float len = t1 - t0;

@@ -68,9 +68,15 @@ impl Grid {
 
 /// Parameter interval `[t0, t1]` (t0 >= 0) where the index-space ray lies in
 /// the box `[-1/2, n - 1/2]^3`, or `None` if it misses (or only touches).
+/// CPU only: the shaders cut every chord with `clip_chord`, which without a
+/// clip is this.
 pub fn ray_box(o: DVec3, d: DVec3, dims: DVec3) -> Option<(f64, f64)> {
-    let lo = DVec3::splat(-0.5);
-    let hi = dims - 0.5;
+    ray_slab(o, d, DVec3::splat(-0.5), dims - 0.5)
+}
+
+/// Parameter interval `[t0, t1]` (t0 >= 0) where the ray lies in the box
+/// `[lo, hi]`, or `None` if it misses (or only touches); the slab method.
+pub fn ray_slab(o: DVec3, d: DVec3, lo: DVec3, hi: DVec3) -> Option<(f64, f64)> {
     let mut t0 = 0.0f64;
     let mut t1 = f64::INFINITY;
     for a in 0..3 {

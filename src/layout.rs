@@ -31,6 +31,8 @@ pub const ERT_SHARE: f32 = 0.125;
 pub const MAX_ISO: u32 = 4;
 /// Most directional lights (size of the GPU array).
 pub const MAX_LIGHTS: u32 = 4;
+/// Most clip planes (size of the GPU array; `clip`).
+pub const MAX_CLIP_PLANES: u32 = 4;
 /// Cap on the subintervals of one voxel segment (Eq. 12 with RRL 127 would
 /// ask for ~1e19); a segment never takes more than this many samples.
 pub const MAX_SEGMENT_SUBINTERVALS: u32 = 4096;

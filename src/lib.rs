@@ -15,6 +15,7 @@
 pub mod attribute_maps;
 pub mod attributes;
 pub mod camera;
+pub mod clip;
 pub mod cpu;
 pub mod error;
 pub mod experiment;

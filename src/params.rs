@@ -9,6 +9,7 @@
 use glam::DVec3;
 
 use crate::camera::{Camera, Projection};
+use crate::clip::Clip;
 use crate::grid::Grid;
 use crate::transfer::Transfer;
 
@@ -133,6 +134,10 @@ pub struct RenderOptions {
     /// (2 B/voxel). No effect at R16 / R32F or on other methods (see
     /// `cpu::scr_cells`).
     pub scr_cells: bool,
+    /// What of the volume is rendered (the scene's `[clip]` table, not
+    /// `[render]`'s: it is geometry, like the camera).
+    #[serde(skip)]
+    pub clip: Clip,
 }
 
 impl Default for RenderOptions {
@@ -149,6 +154,7 @@ impl Default for RenderOptions {
             tau_sigma_format: TexFormat::R8,
             rmf_tolerance: 0.0,
             scr_cells: true,
+            clip: Clip::default(),
         }
     }
 }
@@ -235,6 +241,7 @@ impl RenderOptions {
                 self.ert_residual
             ));
         }
+        self.clip.validate()?;
         if !(self.rmf_tolerance.is_finite() && self.rmf_tolerance >= 0.0) {
             return Err(format!(
                 "RMF tolerance must be a finite number >= 0, got {}",
@@ -339,6 +346,14 @@ pub struct Params {
     /// levels), for the error map.
     pub scr_quantum: f32,
     pub _pad5: u32,
+    /// Clipping (`clip::Bounds`): the index-space box rays integrate in
+    /// (the volume box cut by the clip box), and `clip_plane_count` kept
+    /// half-spaces `n . p >= c` as (n, c).
+    pub clip_lo: [f32; 3],
+    pub clip_plane_count: u32,
+    pub clip_hi: [f32; 3],
+    pub _pad6: u32,
+    pub clip_planes: [[f32; 4]; layout::MAX_CLIP_PLANES as usize],
     /// The paper's mode: the RRL of each attribute byte for the render's
     /// E_b and bits (`subdivision::rrl_table`), four bytes per word.
     pub rrl_table: [[u32; 4]; 16],
@@ -393,6 +408,11 @@ impl Params {
             *h = v4(crate::transfer::half_vector(l, &tf.shading), 0.0);
         }
         let sh = &tf.shading;
+        let bounds = opts.clip.bounds(grid);
+        let mut clip_planes = [[0.0f32; 4]; layout::MAX_CLIP_PLANES as usize];
+        for (dst, (n, c)) in clip_planes.iter_mut().zip(&bounds.planes) {
+            *dst = v4(*n, *c);
+        }
         Params {
             eye: v3(camera.eye / unit),
             perspective: kind,
@@ -426,6 +446,10 @@ impl Params {
             ert_residual: opts.ert_residual_used() as f32,
             scr_quantum: ((tf.tau_max() + tf.shade_max() * tf.sigma_max())
                 / (2.0 * opts.tau_sigma_format.levels())) as f32,
+            clip_lo: v3(bounds.lo),
+            clip_plane_count: bounds.planes.len() as u32,
+            clip_hi: v3(bounds.hi),
+            clip_planes,
             rrl_table: pack_table(&crate::subdivision::rrl_table(opts.eb, opts.bits)),
             iso,
             lights,

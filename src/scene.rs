@@ -12,6 +12,7 @@ use glam::DVec3;
 use serde::Deserialize;
 
 use crate::camera::{Camera, Projection};
+use crate::clip::Clip;
 use crate::error::{Error, Result};
 use crate::formats::{self, raw::RawSpec, Endian, ScalarType};
 use crate::layout::MAX_LIGHTS;
@@ -46,6 +47,8 @@ struct SceneFile {
     light: Vec<LightSpec>,
     #[serde(default)]
     render: RenderOptions,
+    #[serde(default)]
+    clip: Clip,
 }
 
 #[derive(Deserialize)]
@@ -244,7 +247,11 @@ impl Scene {
         };
 
         transfer.validate().map_err(err)?;
-        let render = file.render;
+        file.clip
+            .validate()
+            .map_err(|m| err(format!("[clip]: {m}")))?;
+        let mut render = file.render;
+        render.clip = file.clip;
         render
             .validate()
             .map_err(|m| err(format!("[render]: {m}")))?;
@@ -360,8 +367,8 @@ fn load_volume(spec: VolumeSpec, base: &Path) -> Result<Volume> {
 /// The text of a scene file that reproduces an interactive view: `original`
 /// (the scene's own text, so the volume, comments-free, stays as written)
 /// with `[camera]`, `[[iso]]`, `[shading]` (the view vector made explicit,
-/// since its default follows the camera), `[[light]]` and the `[render]`
-/// options replaced by `camera`, `transfer` and `render`. Loading the result
+/// since its default follows the camera), `[[light]]`, the `[render]`
+/// options and `[clip]` replaced by `camera`, `transfer` and `render`. Loading the result
 /// renders the same image headless as the viewer showed (tested).
 pub fn with_view(
     original: &str,
@@ -429,6 +436,15 @@ pub fn with_view(
         msg: format!("cannot write the render options: {e}"),
     })?;
     doc.insert("render".into(), r);
+    if render.clip.is_none() {
+        doc.remove("clip");
+    } else {
+        let c = Value::try_from(&render.clip).map_err(|e| Error::Scene {
+            path: label.to_path_buf(),
+            msg: format!("cannot write the clip: {e}"),
+        })?;
+        doc.insert("clip".into(), c);
+    }
     toml::to_string(&doc).map_err(|e| Error::Scene {
         path: label.to_path_buf(),
         msg: format!("cannot write the view: {e}"),

@@ -11,6 +11,7 @@
 mod common;
 
 use glam::DVec3;
+use precast::clip::{Clip, ClipPlane};
 use precast::integral::constant_integral;
 use precast::params::{Method, RenderOptions, TexFormat};
 use precast::render::{Backend, Renderer};
@@ -68,6 +69,7 @@ fn opts(method: Method, step: f64) -> RenderOptions {
         pixel_error: None,
         // The closed forms integrate the whole ray: no early termination.
         ert_residual: 0.0,
+        clip: Clip::default(),
     }
 }
 
@@ -166,10 +168,15 @@ fn constant_block_cpu_integrator_is_exact() {
         let (o, d) = precast::cpu::pixel_ray(&scene.camera, &grid, px, 3, N, N);
         let precision = precast::cpu::adaptive::Precision::new(&opts(Method::Rsc, 1.0), tf);
         for step in [1.0, 0.37, 0.05] {
-            let (got, _) =
-                precast::cpu::raycast::march(o, d, grid.dims_f(), step, false, &precision, |p| {
-                    precast::cpu::sample_rsc(&scene.volume, &grid, tf, p)
-                });
+            let (got, _) = precast::cpu::raycast::march(
+                o,
+                d,
+                &precast::clip::Bounds::volume(grid.dims_f()),
+                step,
+                false,
+                &precision,
+                |p| precast::cpu::sample_rsc(&scene.volume, &grid, tf, p),
+            );
             assert!(
                 ((got - want) / want).abs() < 1e-9,
                 "px {px} step {step}: {got} vs {want}"
@@ -196,6 +203,93 @@ fn constant_block_gpu_matches_closed_form() {
                 assert!(
                     ((got as f64) - w).abs() <= 1e-4 * peak,
                     "{m:?} step {step} pixel {i}: {got} vs {w}"
+                );
+            }
+        }
+    }
+    common::assert_validation_clean(&ctx);
+}
+
+/// Clipping cuts the chord and nothing else. The block's rays run down z
+/// from z = 8 to z = -8 (world); the clip keeps z in [-3, 5] and the side
+/// x + z >= 0 of an oblique plane, so column x (world x = px - 7.5) keeps
+/// the length L = 5 - max(-3, -x) (none where that is <= 0: 3.5 to 6.5 on
+/// the visible columns). With tau and sigma constant along each ray the
+/// integral is tau (1 - e^{-sigma L}) / sigma for every method and step.
+fn clip_case() -> (Clip, Vec<f64>) {
+    let clip = Clip {
+        min: Some([-100.0, -100.0, -3.0]),
+        max: Some([100.0, 100.0, 5.0]),
+        plane: vec![ClipPlane {
+            normal: [1.0, 0.0, 1.0],
+            point: [0.0, 0.0, 0.0],
+        }],
+    };
+    let lengths = (0..N)
+        .map(|px| {
+            let x = px as f64 - 7.5;
+            (5.0 - f64::max(-3.0, -x)).max(0.0)
+        })
+        .collect();
+    (clip, lengths)
+}
+
+fn expected_clipped(cols: &[(f64, f64)], lengths: &[f64]) -> Vec<f64> {
+    let mut out = Vec::new();
+    for _py in 0..N {
+        for px in 0..N as usize {
+            let (t, s) = cols[px];
+            out.push(if lengths[px] > 0.0 {
+                constant_integral(t, s, lengths[px])
+            } else {
+                0.0
+            });
+        }
+    }
+    out
+}
+
+/// CPU f64 and GPU f32, every method, clipped: the closed form over the
+/// clipped length, within the same tolerances (and for the same reasons) as
+/// the unclipped cases above. The clipped image differs from the unclipped
+/// one by far more than that, so the case cannot pass with the clip
+/// ignored.
+#[test]
+fn clipped_block_matches_closed_form() {
+    let ctx = common::ctx();
+    let scene = ramp_scene();
+    let (clip, lengths) = clip_case();
+    let mut cpu = Renderer::new(&scene, Backend::Cpu, None).unwrap();
+    let mut gpu = Renderer::new(&scene, Backend::Gpu, Some(ctx.clone())).unwrap();
+    for m in [Method::Rsc, Method::Scr, Method::Adaptive] {
+        let cols = method_columns(&scene, m);
+        let want = expected_clipped(&cols, &lengths);
+        let whole = expected(&cols);
+        let peak = whole.iter().cloned().fold(0.0, f64::max);
+        let gap = want
+            .iter()
+            .zip(&whole)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            gap > 0.1 * peak,
+            "the clip must change the image ({gap} of {peak})"
+        );
+        for step in [1.0, 0.3, 0.1] {
+            let o = RenderOptions {
+                clip: clip.clone(),
+                ..opts(m, step)
+            };
+            let c = cpu.render(&scene.camera, &o).unwrap().image;
+            let g = gpu.render(&scene.camera, &o).unwrap().image;
+            for (i, ((&cv, &gv), &w)) in c.data.iter().zip(&g.data).zip(&want).enumerate() {
+                assert!(
+                    ((cv as f64) - w).abs() <= 1e-6 * w.max(1.0),
+                    "cpu {m:?} step {step} pixel {i}: {cv} vs {w}"
+                );
+                assert!(
+                    ((gv as f64) - w).abs() <= 1e-4 * peak,
+                    "gpu {m:?} step {step} pixel {i}: {gv} vs {w}"
                 );
             }
         }

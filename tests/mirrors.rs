@@ -262,6 +262,7 @@ fn every_model_function_has_a_mirror_or_says_cpu_only() {
         "filter",
         "transfer",
         "grid",
+        "clip",
         "integral",
     ] {
         let file = root().join("src").join(format!("{module}.rs"));

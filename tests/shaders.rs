@@ -14,7 +14,7 @@ use std::mem::{offset_of, size_of};
 use naga::front::spv;
 use naga::valid::{Capabilities, ValidationFlags, Validator};
 use naga::{AddressSpace, ArraySize, Module, TypeInner};
-use precast::layout::{MAX_ISO, MAX_LIGHTS};
+use precast::layout::{MAX_CLIP_PLANES, MAX_ISO, MAX_LIGHTS};
 use precast::params::Params;
 
 /// Expected layout of one member of the uniform block.
@@ -74,7 +74,7 @@ fn glsl_of<T: Glsl>(_field: fn(&Params) -> &T) -> &'static str {
 /// `offset_of!` and the type of each name, so a name that does not exist
 /// fails to compile, and the test checks that no field is missing from the
 /// total size.
-const PARAMS_FIELDS: [&str; 47] = [
+const PARAMS_FIELDS: [&str; 52] = [
     "eye",
     "perspective",
     "forward",
@@ -118,6 +118,11 @@ const PARAMS_FIELDS: [&str; 47] = [
     "list_row",
     "scr_quantum",
     "_pad5",
+    "clip_lo",
+    "clip_plane_count",
+    "clip_hi",
+    "_pad6",
+    "clip_planes",
     "rrl_table",
     "iso",
     "lights",
@@ -180,6 +185,11 @@ fn rust_layout() -> Block {
         list_row,
         scr_quantum,
         _pad5,
+        clip_lo,
+        clip_plane_count,
+        clip_hi,
+        _pad6,
+        clip_planes,
         rrl_table,
         iso,
         lights,
@@ -203,6 +213,7 @@ fn rust_layout() -> Block {
                 "iso" => Some((MAX_ISO, vec4)),
                 "lights" | "halfway" => Some((MAX_LIGHTS, vec4)),
                 "rrl_table" => Some((16, vec4)),
+                "clip_planes" => Some((MAX_CLIP_PLANES, vec4)),
                 _ => None,
             },
         })

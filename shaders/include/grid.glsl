@@ -4,10 +4,8 @@
 // infinity (naga rejects infinite constants); mirrors f64::INFINITY in grid.rs.
 const float INF = 3.0e38;
 
-// mirrors: grid::ray_box
-bool ray_box(vec3 o, vec3 d, vec3 dims, out float t0, out float t1) {
-    vec3 lo = vec3(-0.5);
-    vec3 hi = dims - 0.5;
+// mirrors: grid::ray_slab
+bool ray_slab(vec3 o, vec3 d, vec3 lo, vec3 hi, out float t0, out float t1) {
     t0 = 0.0;
     t1 = INF;
     [[unroll]] for (int a = 0; a < 3; a++) {

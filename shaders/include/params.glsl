@@ -44,6 +44,11 @@ layout(set = 0, binding = 0, std140) uniform ParamsBlock {
     uint list_row;
     float scr_quantum;
     uint _pad5;
+    vec3 clip_lo;
+    uint clip_plane_count;
+    vec3 clip_hi;
+    uint _pad6;
+    vec4 clip_planes[MAX_CLIP_PLANES];
     uvec4 rrl_table[16];
     vec4 iso[MAX_ISO];
     vec4 lights[MAX_LIGHTS];

@@ -21,6 +21,7 @@ use std::sync::Arc;
 use anyhow::{bail, Context as _, Result};
 use clap::{Parser, Subcommand};
 
+use precast::clip::{Clip, ClipPlane};
 use precast::gpu::{Context, ContextOptions};
 use precast::params::{Method, RenderOptions, TexFormat};
 use precast::scene::Scene;
@@ -107,6 +108,21 @@ pub struct RenderArgs {
     /// llvmpipe; the same image up to f32 rounding).
     #[arg(long)]
     pub scr_plain: bool,
+    /// Clip box lower corner X,Y,Z (world units; replaces the scene's
+    /// [clip] min).
+    #[arg(long, value_name = "X,Y,Z", allow_negative_numbers = true)]
+    pub clip_min: Option<String>,
+    /// Clip box upper corner X,Y,Z (world units).
+    #[arg(long, value_name = "X,Y,Z", allow_negative_numbers = true)]
+    pub clip_max: Option<String>,
+    /// A clip plane NX,NY,NZ,PX,PY,PZ: keeps the side its normal N points
+    /// to, through the point P (world units; repeat for up to 4; replaces
+    /// the scene's planes).
+    #[arg(long, value_name = "N,P", allow_negative_numbers = true)]
+    pub clip_plane: Vec<String>,
+    /// Render the whole volume, ignoring the scene's [clip].
+    #[arg(long)]
+    pub no_clip: bool,
     /// Vulkan device by index or name substring (see `precast info`).
     #[arg(long)]
     pub device: Option<String>,
@@ -149,6 +165,28 @@ impl RenderArgs {
         if self.scr_plain {
             o.scr_cells = false;
         }
+        if self.no_clip {
+            o.clip = Clip::default();
+        }
+        if let Some(s) = &self.clip_min {
+            o.clip.min = Some(parse_numbers::<3>(s, "--clip-min")?);
+        }
+        if let Some(s) = &self.clip_max {
+            o.clip.max = Some(parse_numbers::<3>(s, "--clip-max")?);
+        }
+        if !self.clip_plane.is_empty() {
+            o.clip.plane = self
+                .clip_plane
+                .iter()
+                .map(|s| {
+                    let v = parse_numbers::<6>(s, "--clip-plane")?;
+                    Ok(ClipPlane {
+                        normal: [v[0], v[1], v[2]],
+                        point: [v[3], v[4], v[5]],
+                    })
+                })
+                .collect::<Result<_>>()?;
+        }
         o.validate()
             .map_err(|m| anyhow::anyhow!("invalid option: {m}"))?;
         Ok(o)
@@ -158,6 +196,22 @@ impl RenderArgs {
     pub fn options(&self, scene: &Scene) -> Result<RenderOptions> {
         self.apply(scene.render.clone())
     }
+}
+
+/// `N` comma-separated numbers (the value of flag `flag`).
+pub fn parse_numbers<const N: usize>(s: &str, flag: &str) -> Result<[f64; N]> {
+    let parts: Vec<&str> = s.split(',').collect();
+    if parts.len() != N {
+        bail!("{flag} takes {N} comma-separated numbers, got '{s}'");
+    }
+    let mut out = [0.0; N];
+    for (o, p) in out.iter_mut().zip(&parts) {
+        *o = p
+            .trim()
+            .parse()
+            .with_context(|| format!("{flag}: '{}' is not a number", p.trim()))?;
+    }
+    Ok(out)
 }
 
 /// An image size: `WxH`, or `N` for `NxN`.
@@ -222,6 +276,18 @@ mod tests {
         assert_eq!(parse_size(" 8 x 9 ").ok(), Some((8, 9)));
         for bad in ["", "abc", "x", "3x", "-4", "4.5"] {
             assert!(parse_size(bad).is_err(), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn number_lists() {
+        assert_eq!(
+            parse_numbers::<3>("1,-2.5, 3", "--f").ok(),
+            Some([1.0, -2.5, 3.0])
+        );
+        for bad in ["", "1,2", "1,2,3,4", "1,x,3", "1,,3"] {
+            let e = parse_numbers::<3>(bad, "--f").unwrap_err().to_string();
+            assert!(e.contains("--f"), "{bad:?}: {e}");
         }
     }
 }

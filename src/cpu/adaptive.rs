@@ -12,8 +12,9 @@
 use glam::DVec3;
 
 use crate::attributes::unpack_attribute;
+use crate::clip::{clip_chord, Bounds};
 use crate::cpu::RayStats;
-use crate::grid::{ray_box, walk};
+use crate::grid::walk;
 use crate::integral::{composite_subinterval, Accum};
 use crate::params::RenderOptions;
 use crate::subdivision::{
@@ -84,7 +85,8 @@ pub struct RayResult {
     pub stats: RayStats,
 }
 
-/// Integrates one index-space ray adaptively. `attr(c)` is region c's
+/// Integrates one index-space ray adaptively over its chord in `bounds`
+/// (`clip::clip_chord`). `attr(c)` is region c's
 /// attribute byte and `empty(c)` tells whether its stored voxel tau and
 /// sigma are both 0; `rsc` and `scr` are the two per-sample
 /// reconstructions.
@@ -98,6 +100,7 @@ pub fn march(
     o: DVec3,
     d: DVec3,
     dims: [u32; 3],
+    bounds: &Bounds,
     precision: &Precision,
     attr: impl Fn([i32; 3]) -> u8,
     empty: impl Fn([i32; 3]) -> bool,
@@ -107,8 +110,7 @@ pub fn march(
     let mut acc = Accum::default();
     let mut st = RayStats::default();
     let mut err = 0.0;
-    let dims_f = DVec3::new(dims[0] as f64, dims[1] as f64, dims[2] as f64);
-    if let Some((t0, t1)) = ray_box(o, d, dims_f) {
+    if let Some((t0, t1)) = clip_chord(o, d, bounds) {
         // Walk from the entry point: keeps the f32 mirror's segment lengths
         // (differences of ray parameters) accurate far from the eye.
         let o = o + d * t0;

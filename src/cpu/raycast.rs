@@ -1,6 +1,7 @@
 //! CPU mirror of `shaders/raycast.comp`: constant-step R(SC) and (SC)R.
 //!
-//! A ray's chord `[t0, t1]` through the integration box is cut into
+//! A ray's chord `[t0, t1]` through the integration box (cut by the clip,
+//! `clip::clip_chord`) is cut into
 //! `n = ceil((t1 - t0) / step)` equal subintervals (so the actual step is at
 //! most the requested one and the last subinterval is never partial), each
 //! sampled at its midpoint and composited by `integral::composite_subinterval`,
@@ -9,9 +10,9 @@
 
 use glam::DVec3;
 
+use crate::clip::{clip_chord, Bounds};
 use crate::cpu::adaptive::Precision;
 use crate::cpu::RayStats;
-use crate::grid::ray_box;
 use crate::integral::{composite_subinterval, Accum};
 use crate::layout::MAX_RAY_SAMPLES;
 
@@ -21,13 +22,13 @@ pub fn chord_subintervals(len: f64, step: f64) -> u32 {
     ((len / step).ceil()).clamp(1.0, MAX_RAY_SAMPLES as f64) as u32
 }
 
-/// Integrates one index-space ray at a constant step with the per-sample
-/// function `sample(p) -> (tau, sigma)`; `scr` tells the stats which
-/// reconstruction that is.
+/// Integrates one index-space ray over its chord in `bounds` at a
+/// constant step with the per-sample function `sample(p) -> (tau, sigma)`;
+/// `scr` tells the stats which reconstruction that is.
 pub fn march(
     o: DVec3,
     d: DVec3,
-    dims: DVec3,
+    bounds: &Bounds,
     step: f64,
     scr: bool,
     precision: &Precision,
@@ -35,7 +36,7 @@ pub fn march(
 ) -> (f64, RayStats) {
     let mut acc = Accum::default();
     let mut st = RayStats::default();
-    if let Some((t0, t1)) = ray_box(o, d, dims) {
+    if let Some((t0, t1)) = clip_chord(o, d, bounds) {
         // Measure from the entry point: keeps the f32 mirror's parameters small.
         let (o, len) = (o + d * t0, t1 - t0);
         let n = chord_subintervals(len, step);

@@ -86,6 +86,7 @@ impl CpuRenderer {
         let grid = Grid::new(vol.dims, vol.spacing);
         let cached = self.cached.as_ref().map(|c| &c.1);
         let precision = Precision::new(opts, tf);
+        let bounds = opts.clip.bounds(&grid);
         let constant = |(intensity, stats): (f64, RayStats)| RayResult {
             intensity,
             error_bound: 0.0,
@@ -97,7 +98,7 @@ impl CpuRenderer {
                 constant(cpu::raycast::march(
                     o,
                     d,
-                    grid.dims_f(),
+                    &bounds,
                     opts.step,
                     false,
                     &precision,
@@ -114,7 +115,7 @@ impl CpuRenderer {
                     constant(cpu::raycast::march(
                         o,
                         d,
-                        grid.dims_f(),
+                        &bounds,
                         opts.step,
                         true,
                         &precision,
@@ -133,6 +134,7 @@ impl CpuRenderer {
                         o,
                         d,
                         vol.dims,
+                        &bounds,
                         &precision,
                         |c| a.attr[(c[0] as u32 + nx * (c[1] as u32 + ny * c[2] as u32)) as usize],
                         |c| {

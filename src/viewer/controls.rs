@@ -4,11 +4,39 @@
 //! target together in the image plane), zoom (towards the target; the
 //! orthographic view height scales with it), fly (eye and target together
 //! along the view, which may enter the volume), look (turn the view about
-//! the eye), and the six axis views.
+//! the eye), and the six axis views; and the clip box's faces.
 
 use glam::{DMat3, DVec3};
 
 use crate::camera::{Camera, Projection};
+use crate::clip::Clip;
+
+/// `clip` with the low face (`high`: the high face) of its box moved along
+/// `axis` a sixteenth of the volume's extent `[lo, hi]` (world) inwards; a
+/// step that would leave less than half a sixteenth brings the face back to
+/// the volume's (no cut on that side), so one key walks a face through the
+/// volume and back. Planes are kept.
+pub fn cut_clip_face(clip: &Clip, lo: DVec3, hi: DVec3, axis: usize, high: bool) -> Clip {
+    let step = (hi[axis] - lo[axis]) / 16.0;
+    let mut min = clip.min.map_or(lo, DVec3::from_array);
+    let mut max = clip.max.map_or(hi, DVec3::from_array);
+    if high {
+        max[axis] -= step;
+        if max[axis] < min[axis] + 0.5 * step {
+            max[axis] = hi[axis];
+        }
+    } else {
+        min[axis] += step;
+        if min[axis] > max[axis] - 0.5 * step {
+            min[axis] = lo[axis];
+        }
+    }
+    Clip {
+        min: Some(min.to_array()),
+        max: Some(max.to_array()),
+        plane: clip.plane.clone(),
+    }
+}
 
 /// Rotates the eye about `target`: `yaw` radians about `world_up`, then
 /// `pitch` about the camera's right axis, stopping 1 degree short of the
@@ -131,6 +159,25 @@ pub fn axis_view(c: &Camera, axis: usize, positive: bool) -> Camera {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn clip_faces_walk_through_and_back() {
+        let (lo, hi) = (DVec3::splat(-8.0), DVec3::splat(8.0));
+        let mut c = Clip::default();
+        for k in 1..16 {
+            c = cut_clip_face(&c, lo, hi, 0, false);
+            assert_eq!(c.min.unwrap()[0], -8.0 + k as f64, "press {k}");
+            assert_eq!(c.max.unwrap(), [8.0; 3]);
+        }
+        // The 16th press would leave nothing: the face returns.
+        c = cut_clip_face(&c, lo, hi, 0, false);
+        assert_eq!(c.min.unwrap()[0], -8.0);
+        // The high face moves down, the other axes stay.
+        let c = cut_clip_face(&c, lo, hi, 2, true);
+        assert_eq!(c.max.unwrap(), [8.0, 8.0, 7.0]);
+        assert_eq!(c.min.unwrap(), [-8.0; 3]);
+        assert!(c.validate().is_ok());
+    }
 
     fn cam() -> Camera {
         Camera {

@@ -10,7 +10,9 @@ use winit::event_loop::ActiveEventLoop;
 use winit::keyboard::{Key, NamedKey};
 
 use super::{controls, view_path, App};
+use crate::clip::Clip;
 use crate::error::{Error, Result};
+use crate::grid::Grid;
 use crate::layout::{MAX_ISO, MAX_LIGHTS};
 use crate::params::Method;
 
@@ -98,6 +100,24 @@ impl App {
         }
         self.status = format!("{} lights", lights.len());
         self.transfer_changed();
+    }
+
+    /// Moves a face of the clip box (`controls::cut_clip_face`); ray
+    /// casting only: the attribute textures do not depend on the clip.
+    fn cut_clip(&mut self, axis: usize, high: bool) {
+        let vol = &self.scene.volume;
+        let grid = Grid::new(vol.dims, vol.spacing);
+        let world = |i: DVec3| (i - grid.centre()) * grid.spacing;
+        let (lo, hi) = (world(DVec3::splat(-0.5)), world(grid.dims_f() - 0.5));
+        self.render.clip = controls::cut_clip_face(&self.render.clip, lo, hi, axis, high);
+        let (min, max) = (
+            self.render.clip.min.unwrap_or(lo.to_array()),
+            self.render.clip.max.unwrap_or(hi.to_array()),
+        );
+        self.status = format!(
+            "clip box [{:.1}, {:.1}] x [{:.1}, {:.1}] x [{:.1}, {:.1}]",
+            min[0], max[0], min[1], max[1], min[2], max[2]
+        );
     }
 
     pub(super) fn key(&mut self, el: &ActiveEventLoop, key: &Key) -> Result<()> {
@@ -226,6 +246,11 @@ impl App {
                     };
                 }
                 "b" => self.render.bits = self.render.bits % 7 + 1,
+                a @ ("x" | "y" | "z") => self.cut_clip(usize::from(a.as_bytes()[0] - b'x'), shift),
+                "k" => {
+                    self.render.clip = Clip::default();
+                    self.status = String::from("no clip");
+                }
                 "+" | "=" => self.add_iso(),
                 "-" => self.remove_iso(),
                 "l" => self.change_lights(shift),

@@ -472,7 +472,7 @@ impl App {
             lines.push(self.status.clone());
         }
         if self.help {
-            lines.extend(HELP.iter().map(|l| l.to_string()));
+            lines.extend(overlay::HELP.iter().map(|l| l.to_string()));
         } else {
             lines.push("H: help".to_string());
         }
@@ -495,19 +495,6 @@ pub fn view_path(scene: &Path) -> PathBuf {
 /// Resolution divisor (at least) of the R(SC) preview after a change of
 /// the transfer function's shape.
 const PREVIEW_DIVISOR: u32 = 4;
-
-/// The controls, as shown by H (and in README.md).
-pub const HELP: &[&str] = &[
-    "drag: orbit   shift/right drag: pan   wheel: zoom",
-    "F: fly mode (WASD move, E/Q up/down, drag: look)   R: reset",
-    "1-6: views along +x -x +y -y +z -z",
-    "M: method   , .: step   [ ]: E_b or pixel budget   B: RRL bits",
-    "E: per-pixel budget on/off (adaptive)",
-    "Tab: next iso   up/down: value   left/right: opacity",
-    "+/Ins: add iso   -/Del: remove iso   L / shift+L: add / remove light",
-    "PgUp/PgDn: thickness   ctrl+arrows: light direction",
-    "V: vsync   P: screenshot   C: save view   Esc: quit",
-];
 
 impl ApplicationHandler for App {
     fn resumed(&mut self, el: &ActiveEventLoop) {

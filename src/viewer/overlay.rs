@@ -9,6 +9,20 @@ use image::{Rgb, RgbImage};
 use crate::picture::FloatImage;
 use crate::plot;
 
+/// The controls, as shown by H (and in README.md).
+pub const HELP: &[&str] = &[
+    "drag: orbit   shift/right drag: pan   wheel: zoom",
+    "F: fly mode (WASD move, E/Q up/down, drag: look)   R: reset",
+    "1-6: views along +x -x +y -y +z -z",
+    "M: method   , .: step   [ ]: E_b or pixel budget   B: RRL bits",
+    "E: per-pixel budget on/off (adaptive)",
+    "Tab: next iso   up/down: value   left/right: opacity",
+    "+/Ins: add iso   -/Del: remove iso   L / shift+L: add / remove light",
+    "PgUp/PgDn: thickness   ctrl+arrows: light direction",
+    "X Y Z: clip box low face in (shift: high face)   K: no clip",
+    "V: vsync   P: screenshot   C: save view   Esc: quit",
+];
+
 /// Text height in pixels.
 pub const TEXT_SIZE: f32 = 14.0;
 

@@ -1,0 +1,31 @@
+// Clipping: the part of a ray's chord a caster integrates over (the
+// volume box cut by the clip box, then by the kept half-spaces).
+
+// mirrors: clip::clip_chord
+bool clip_chord(vec3 o, vec3 d, out float t0, out float t1) {
+    // A clip box beside the volume leaves lo > hi on some axis.
+    t0 = 0.0;
+    t1 = 0.0;
+    if (any(greaterThan(P.clip_lo, P.clip_hi)) ||
+        !ray_slab(o, d, P.clip_lo, P.clip_hi, t0, t1)) {
+        return false;
+    }
+    for (uint k = 0u; k < P.clip_plane_count; k++) {
+        vec3 n = P.clip_planes[k].xyz;
+        float nd = dot(n, d);
+        float s = dot(n, o) - P.clip_planes[k].w;
+        if (nd == 0.0) {
+            if (s < 0.0) {
+                return false;
+            }
+        } else {
+            float t = -s / nd;
+            if (nd > 0.0) {
+                t0 = max(t0, t);
+            } else {
+                t1 = min(t1, t);
+            }
+        }
+    }
+    return t1 > t0;
+}

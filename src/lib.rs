@@ -33,6 +33,7 @@ pub mod scene;
 pub mod stats;
 pub mod subdivision;
 pub mod transfer;
+pub mod transfer_table;
 pub mod viewer;
 pub mod volume;
 

@@ -438,7 +438,7 @@ pub fn run(a: Args) -> Result<()> {
     } else {
         (
             &["marschner", "jaw", "head_ct", "shepp_logan"],
-            &[1.0, 0.5],
+            &[2.0, 1.0, 0.5],
             7,
         )
     };

@@ -14,6 +14,7 @@
 
 pub mod attribute_maps;
 pub mod attributes;
+pub mod batch;
 pub mod camera;
 pub mod clip;
 pub mod cpu;

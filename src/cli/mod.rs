@@ -7,6 +7,7 @@
 //! clear message with a non-zero exit; no library logic lives in this tree.
 
 pub mod attributes;
+pub mod batch;
 pub mod bench;
 pub mod experiment;
 pub mod info;
@@ -48,6 +49,7 @@ enum Cmd {
     Convert(volume::ConvertArgs),
     View(view::Args),
     Bench(bench::Args),
+    Batch(batch::Args),
 }
 
 /// Runs one parsed command line.
@@ -62,6 +64,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Cmd::Convert(a) => volume::convert(a),
         Cmd::View(a) => view::run(a),
         Cmd::Bench(a) => bench::run(a),
+        Cmd::Batch(a) => batch::run(a),
     }
 }
 

@@ -1,0 +1,113 @@
+//! `precast batch`: a list of scenes, or an orbit of one, rendered as one
+//! shard of a job array (`precast::batch` plans it).
+
+use std::collections::HashMap;
+use std::path::PathBuf;
+
+use anyhow::{bail, Context as _, Result};
+
+use precast::batch::{self, Shard};
+use precast::render::{Backend, Renderer};
+
+use super::{check_validation, context, load_scene, RenderArgs};
+
+/// Render a list of scenes (one path per line) or an orbit of one scene
+/// (`--frames`), or one shard of it: job j belongs to shard j mod N.
+#[derive(clap::Args)]
+pub struct Args {
+    /// A list file, or a scene (.toml) with --frames.
+    input: PathBuf,
+    /// Output folder (created if missing).
+    #[arg(long)]
+    out: PathBuf,
+    /// Render only shard i of N (0-based: i in 0..N).
+    #[arg(long, value_name = "i/N")]
+    shard: Option<String>,
+    /// With a scene: the number of orbit frames.
+    #[arg(long, value_name = "K")]
+    frames: Option<u32>,
+    /// With --frames: the orbit's whole angle about the camera's up axis.
+    #[arg(
+        long,
+        value_name = "DEG",
+        default_value_t = 360.0,
+        allow_negative_numbers = true
+    )]
+    orbit: f64,
+    #[command(flatten)]
+    args: RenderArgs,
+    #[arg(long, value_enum, default_value = "gpu")]
+    backend: Backend,
+    /// Write 16-bit gray PNGs (as `render --png16`).
+    #[arg(long)]
+    png16: bool,
+}
+
+pub fn run(a: Args) -> Result<()> {
+    let shard = match &a.shard {
+        Some(s) => Shard::parse(s).map_err(|e| anyhow::anyhow!("--shard: {e}"))?,
+        None => Shard::ALL,
+    };
+    let is_scene = a.input.extension().is_some_and(|e| e == "toml");
+    let jobs = match (is_scene, a.frames) {
+        (true, Some(k)) => {
+            let sc = load_scene(&a.input)?;
+            batch::orbit_jobs(&a.input, &sc.camera, k, a.orbit)?
+        }
+        (true, None) => bail!(
+            "{} is a scene: give --frames K for an orbit, or a list file of scenes",
+            a.input.display()
+        ),
+        (false, Some(_)) => bail!("--frames takes a scene (.toml), not a list"),
+        (false, None) => batch::list_jobs(&a.input)?,
+    };
+    let total = jobs.len();
+    let mine = batch::select(jobs, shard);
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("cannot create the output folder {}", a.out.display()))?;
+    let ctx = match a.backend {
+        Backend::Gpu => Some(context(a.args.device.clone(), a.args.validate)?),
+        Backend::Cpu => None,
+    };
+    // One renderer per scene: an orbit's frames reuse its attributes.
+    let mut renderers: HashMap<PathBuf, (precast::scene::Scene, Renderer)> = HashMap::new();
+    for job in &mine {
+        if !renderers.contains_key(&job.scene) {
+            let sc = load_scene(&job.scene)?;
+            let r = Renderer::new(&sc, a.backend, ctx.clone())?;
+            renderers.insert(job.scene.clone(), (sc, r));
+        }
+        let Some((sc, r)) = renderers.get_mut(&job.scene) else {
+            unreachable!("inserted above")
+        };
+        let opts = a
+            .args
+            .options(sc)
+            .with_context(|| format!("job {} ({})", job.number, job.scene.display()))?;
+        let camera = job.camera.unwrap_or(sc.camera);
+        let res = r.render(&camera, &opts)?;
+        if let Some(c) = &ctx {
+            check_validation(c)?;
+        }
+        let path = a.out.join(&job.output);
+        if a.png16 {
+            res.image.save_png16(&path)?;
+        } else {
+            res.image.save_png(&path)?;
+        }
+        println!(
+            "job {}/{total} {} -> {} ({:.1} ms)",
+            job.number,
+            job.scene.display(),
+            path.display(),
+            res.stats.wall_ms
+        );
+    }
+    println!(
+        "shard {}/{}: {} of {total} jobs",
+        shard.index,
+        shard.count,
+        mine.len()
+    );
+    Ok(())
+}

@@ -91,6 +91,8 @@ enum VolumeSpec {
         #[serde(default)]
         header_bytes: u64,
         #[serde(default)]
+        crop: Option<CropSpec>,
+        #[serde(default)]
         window: Option<[f64; 2]>,
         #[serde(default)]
         bits: Option<u8>,
@@ -125,6 +127,15 @@ fn unit_spacing() -> [f64; 3] {
 struct CropSpec {
     start: [u32; 3],
     size: [u32; 3],
+}
+
+impl CropSpec {
+    fn region(&self) -> formats::Region {
+        formats::Region {
+            start: self.start,
+            size: self.size,
+        }
+    }
 }
 
 #[derive(Deserialize)]
@@ -321,12 +332,14 @@ fn load_volume(spec: VolumeSpec, base: &Path) -> Result<Volume> {
             window,
             bits,
         } => {
-            let file = formats::load_path(&base.join(path))?;
-            let mut v = file.to_volume(window, bits)?;
-            if let Some(c) = crop {
-                v = v.crop(c.start, c.size)?;
-            }
-            v
+            // A crop reads only its box where the format allows
+            // (`formats::load_path_region`).
+            let path = base.join(path);
+            let file = match crop {
+                Some(c) => formats::load_path_region(&path, &c.region())?,
+                None => formats::load_path(&path)?,
+            };
+            file.to_volume(window, bits)?
         }
         VolumeSpec::Raw {
             path,
@@ -335,9 +348,10 @@ fn load_volume(spec: VolumeSpec, base: &Path) -> Result<Volume> {
             endian,
             spacing,
             header_bytes,
+            crop,
             window,
             bits,
-        } => formats::raw::load(
+        } => formats::raw::load_region(
             &base.join(path),
             &RawSpec {
                 dims,
@@ -346,6 +360,7 @@ fn load_volume(spec: VolumeSpec, base: &Path) -> Result<Volume> {
                 spacing,
                 header_bytes,
             },
+            crop.map(|c| c.region()).as_ref(),
         )?
         .to_volume(window, bits)?,
         VolumeSpec::Ramp {

@@ -60,7 +60,11 @@ fn check_shards(input: &Path, n: u32, extra: &[&str], want_files: usize) {
     // The jobs render different images (a batch of copies would pass the
     // comparison below whichever shard rendered what).
     let distinct: std::collections::BTreeSet<&Vec<u8>> = whole.values().collect();
-    assert!(distinct.len() >= 2, "all {} outputs are the same image", whole.len());
+    assert!(
+        distinct.len() >= 2,
+        "all {} outputs are the same image",
+        whole.len()
+    );
     let mut union = BTreeMap::new();
     for i in 0..n {
         let d = dir.join(format!("shard{i}"));

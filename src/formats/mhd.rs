@@ -34,8 +34,8 @@ use flate2::Compression;
 use std::path::{Path, PathBuf};
 
 use super::nrrd::{check_decoded_len, read_at_most};
-use super::raw::{read_block, DataOffset};
-use super::{decode, encode, in_file, io_err, Endian, FileVolume, ScalarType};
+use super::raw::{file_voxel_count, read_block_region, DataOffset};
+use super::{decode, encode, in_file, io_err, Endian, FileVolume, Region, ScalarType};
 use crate::volume::{checked_voxel_count, Volume, VolumeError};
 
 /// The largest header we parse. Real headers are a few hundred bytes; the
@@ -92,6 +92,13 @@ pub fn read(path: &Path) -> Result<Volume, VolumeError> {
 
 /// Like [`read`], without converting the values (any [`ScalarType`]).
 pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
+    load_region(path, None)
+}
+
+/// Like [`load`], only the voxels of `region`: read row by row from
+/// uncompressed data (the whole file may then exceed
+/// [`Volume::MAX_VOXELS`]), decompressed whole and cropped otherwise.
+pub fn load_region(path: &Path, region: Option<&Region>) -> Result<FileVolume, VolumeError> {
     let file = File::open(path).map_err(io_err(path))?;
     let header = read_header(path, file)?;
     let fmt = |msg: String| VolumeError::Format {
@@ -125,7 +132,7 @@ pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
             .ok_or_else(|| format!("'{s}' is not a whole number in 1..={}", u32::MAX))
     })
     .map_err(fmt)?;
-    checked_voxel_count(dims).map_err(|e| in_file(path, e))?;
+    file_voxel_count(path, dims, region)?;
 
     let (spacing_key, spacing_text) =
         match (header.get("ElementSpacing"), header.get("ElementSize")) {
@@ -210,14 +217,20 @@ pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
         (dir.join(data_file), skip)
     };
     if !compressed {
-        return read_block(&data_path, dims, scalar, endian, spacing, offset);
+        return read_block_region(&data_path, dims, scalar, endian, spacing, offset, region);
     }
+    // Decompressed whole (then cropped): the whole file must fit.
+    checked_voxel_count(dims).map_err(|e| in_file(path, e))?;
     let DataOffset::At(start) = offset else {
         return Err(fmt(
             "HeaderSize = -1 cannot locate compressed data (the stream length is unknown)".into(),
         ));
     };
-    read_zlib(&data_path, start, dims, scalar, endian, spacing)
+    let v = read_zlib(&data_path, start, dims, scalar, endian, spacing)?;
+    match region {
+        Some(r) => v.crop(r),
+        None => Ok(v),
+    }
 }
 
 /// Reads zlib-compressed voxels (MetaIO's `CompressedData = True`) starting

@@ -444,6 +444,80 @@ pub fn load_path(path: &Path) -> Result<FileVolume, VolumeError> {
     }
 }
 
+/// A box of voxels `[start, start + size)` per axis.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Region {
+    pub start: [u32; 3],
+    pub size: [u32; 3],
+}
+
+impl Region {
+    /// Checks that the box is non-empty and inside `dims`, naming `path`.
+    pub fn check(&self, path: &Path, dims: [u32; 3]) -> Result<(), VolumeError> {
+        for (a, &n) in dims.iter().enumerate() {
+            let end = u64::from(self.start[a]) + u64::from(self.size[a]);
+            if self.size[a] == 0 || end > u64::from(n) {
+                return Err(VolumeError::Format {
+                    path: path.to_path_buf(),
+                    msg: format!(
+                        "crop {}..{end} along axis {a} is empty or outside the file's 0..{n}",
+                        self.start[a]
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The voxels of `region` out of `v` (x fastest) of size `dims`.
+fn crop_vec<T: Copy>(v: &[T], dims: [u32; 3], region: &Region) -> Vec<T> {
+    let (s, n) = (region.start, region.size);
+    let mut out = Vec::with_capacity(n.iter().map(|&d| d as usize).product());
+    for z in s[2]..s[2] + n[2] {
+        for y in s[1]..s[1] + n[1] {
+            let row =
+                (s[0] as usize) + dims[0] as usize * (y as usize + dims[1] as usize * z as usize);
+            out.extend_from_slice(&v[row..row + n[0] as usize]);
+        }
+    }
+    out
+}
+
+impl FileVolume {
+    /// The voxels of `region`, with the same spacing and rescale.
+    pub fn crop(&self, region: &Region) -> Result<FileVolume, VolumeError> {
+        region.check(&self.path, self.dims)?;
+        let d = self.dims;
+        let samples = match &self.samples {
+            Samples::U8(v) => Samples::U8(crop_vec(v, d, region)),
+            Samples::I8(v) => Samples::I8(crop_vec(v, d, region)),
+            Samples::U16(v) => Samples::U16(crop_vec(v, d, region)),
+            Samples::I16(v) => Samples::I16(crop_vec(v, d, region)),
+            Samples::F32(v) => Samples::F32(crop_vec(v, d, region)),
+        };
+        FileVolume::new(&self.path, region.size, self.spacing, samples, self.rescale)
+    }
+}
+
+/// Like [`load_path`], only the voxels of `region`. Uncompressed MetaImage
+/// and raw NRRD data are read box row by box row (the rest of the file is
+/// never read, and the whole file may exceed [`Volume::MAX_VOXELS`]: only
+/// the box must not); compressed data, NIfTI and DICOM are read whole and
+/// cropped.
+pub fn load_path_region(path: &Path, region: &Region) -> Result<FileVolume, VolumeError> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        _ if path.is_dir() => load_path(path)?.crop(region),
+        Some("mhd") | Some("mha") => mhd::load_region(path, Some(region)),
+        Some("nrrd") | Some("nhdr") => nrrd::load_region(path, Some(region)),
+        _ => load_path(path)?.crop(region),
+    }
+}
+
 /// Writes `v` to `out` in the format its name asks for: `.mhd` / `.mha`
 /// (MetaImage, zlib with `compress`), `.nrrd` / `.nhdr` (gzip with
 /// `compress`), `.nii` / `.nii.gz`, or a DICOM series for a folder (a name

@@ -16,7 +16,7 @@ use std::fs::File;
 use std::io::{Read, Seek, SeekFrom};
 use std::path::Path;
 
-use super::{decode, encode, in_file, io_err, Endian, FileVolume, ScalarType};
+use super::{decode, encode, in_file, io_err, Endian, FileVolume, Region, ScalarType};
 use crate::volume::{check_spacing, checked_voxel_count, Volume, VolumeError};
 
 /// How to interpret a headerless raw file.
@@ -58,13 +58,24 @@ pub fn read(path: &Path, spec: &RawSpec) -> Result<Volume, VolumeError> {
 
 /// Like [`read`], without converting the values (any [`ScalarType`]).
 pub fn load(path: &Path, spec: &RawSpec) -> Result<FileVolume, VolumeError> {
-    read_block(
+    load_region(path, spec, None)
+}
+
+/// Like [`load`], only the voxels of `region` (read row by row; the rest of
+/// the file is not read).
+pub fn load_region(
+    path: &Path,
+    spec: &RawSpec,
+    region: Option<&Region>,
+) -> Result<FileVolume, VolumeError> {
+    read_block_region(
         path,
         spec.dims,
         spec.scalar,
         spec.endian,
         spec.spacing,
         DataOffset::At(spec.header_bytes),
+        region,
     )
 }
 
@@ -77,14 +88,56 @@ pub(crate) fn read_block(
     spacing: [f64; 3],
     offset: DataOffset,
 ) -> Result<FileVolume, VolumeError> {
-    let voxels = checked_voxel_count(dims).map_err(|e| in_file(path, e))?;
+    read_block_region(path, dims, scalar, endian, spacing, offset, None)
+}
+
+/// The voxel count of a file's `dims`, which only has to fit in u64 when
+/// a region of it is read (the region is what must fit in memory).
+pub(crate) fn file_voxel_count(
+    path: &Path,
+    dims: [u32; 3],
+    region: Option<&Region>,
+) -> Result<u64, VolumeError> {
+    match region {
+        None => checked_voxel_count(dims).map_err(|e| in_file(path, e)),
+        Some(r) => {
+            if dims.contains(&0) {
+                return Err(in_file(path, checked_voxel_count(dims).unwrap_err()));
+            }
+            r.check(path, dims)?;
+            checked_voxel_count(r.size).map_err(|e| in_file(path, e))?;
+            dims.iter()
+                .try_fold(1u64, |acc, &d| acc.checked_mul(u64::from(d)))
+                .ok_or_else(|| VolumeError::Format {
+                    path: path.to_path_buf(),
+                    msg: format!(
+                        "dims {}x{}x{} overflow a 64-bit voxel count",
+                        dims[0], dims[1], dims[2]
+                    ),
+                })
+        }
+    }
+}
+
+/// [`read_block`] of the voxels of `region` only (all of them for `None`).
+pub(crate) fn read_block_region(
+    path: &Path,
+    dims: [u32; 3],
+    scalar: ScalarType,
+    endian: Endian,
+    spacing: [f64; 3],
+    offset: DataOffset,
+    region: Option<&Region>,
+) -> Result<FileVolume, VolumeError> {
+    let voxels = file_voxel_count(path, dims, region)?;
     check_spacing(spacing).map_err(|e| in_file(path, e))?;
-    // Cannot overflow: voxels <= 2^31 and the element size is small.
-    let data_bytes = voxels * scalar.size_bytes();
     let format = |msg: String| VolumeError::Format {
         path: path.to_path_buf(),
         msg,
     };
+    let data_bytes = voxels
+        .checked_mul(scalar.size_bytes())
+        .ok_or_else(|| format(format!("{voxels} voxels overflow the file size")))?;
 
     let mut file = File::open(path).map_err(io_err(path))?;
     let file_len = file.metadata().map_err(io_err(path))?.len();
@@ -127,6 +180,31 @@ pub(crate) fn read_block(
         })?,
     };
 
+    if let Some(r) = region {
+        // Row by row: a row of the box is contiguous in the file.
+        let es = scalar.size_bytes();
+        let row_bytes = u64::from(r.size[0]) * es;
+        let count = checked_voxel_count(r.size).map_err(|e| in_file(path, e))?;
+        let mut bytes = Vec::with_capacity((count * es) as usize);
+        let mut row = vec![0u8; row_bytes as usize];
+        for z in r.start[2]..r.start[2] + r.size[2] {
+            for y in r.start[1]..r.start[1] + r.size[1] {
+                let voxel = u64::from(r.start[0])
+                    + u64::from(dims[0]) * (u64::from(y) + u64::from(dims[1]) * u64::from(z));
+                file.seek(SeekFrom::Start(start + voxel * es))
+                    .map_err(io_err(path))?;
+                file.read_exact(&mut row).map_err(io_err(path))?;
+                bytes.extend_from_slice(&row);
+            }
+        }
+        return FileVolume::new(
+            path,
+            r.size,
+            spacing,
+            decode(&bytes, scalar, endian),
+            (1.0, 0.0),
+        );
+    }
     // The length check above bounds the allocation by the real file size.
     let len = usize::try_from(data_bytes)
         .map_err(|_| format(format!("{data_bytes} data bytes do not fit in memory")))?;

@@ -39,8 +39,8 @@ use flate2::bufread::MultiGzDecoder;
 use flate2::write::GzEncoder;
 use flate2::Compression;
 
-use super::raw::{read_block, DataOffset};
-use super::{decode, encode, in_file, io_err, Endian, FileVolume, ScalarType};
+use super::raw::{file_voxel_count, read_block_region, DataOffset};
+use super::{decode, encode, in_file, io_err, Endian, FileVolume, Region, ScalarType};
 use crate::volume::{checked_voxel_count, Volume, VolumeError};
 
 mod header;
@@ -108,6 +108,13 @@ pub fn read(path: &Path) -> Result<Volume, VolumeError> {
 
 /// Like [`read`], without converting the values (any [`ScalarType`]).
 pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
+    load_region(path, None)
+}
+
+/// Like [`load`], only the voxels of `region`: read row by row from raw
+/// data (the whole file may then exceed [`Volume::MAX_VOXELS`]),
+/// decompressed whole and cropped from gzip data.
+pub fn load_region(path: &Path, region: Option<&Region>) -> Result<FileVolume, VolumeError> {
     let file = File::open(path).map_err(io_err(path))?;
     let header = read_header(path, file)?;
     let fmt = |msg: String| VolumeError::Format {
@@ -142,7 +149,7 @@ pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
             .ok_or_else(|| format!("'{s}' is not a whole number in 1..={}", u32::MAX))
     })
     .map_err(fmt)?;
-    checked_voxel_count(dims).map_err(|e| in_file(path, e))?;
+    file_voxel_count(path, dims, region)?;
 
     let encoding_name = need("encoding")?;
     let encoding = match encoding_name.to_ascii_lowercase().as_str() {
@@ -268,7 +275,7 @@ pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
                 ),
                 DataOffset::FromEnd => DataOffset::FromEnd,
             };
-            read_block(&data_path, dims, scalar, endian, spacing, offset)
+            read_block_region(&data_path, dims, scalar, endian, spacing, offset, region)
         }
         Encoding::Gzip => {
             let skip = match byte_skip {
@@ -276,7 +283,13 @@ pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
                 // Refused above.
                 DataOffset::FromEnd => 0,
             };
-            read_gzip(&data_path, start, skip, dims, scalar, endian, spacing)
+            // Decompressed whole (then cropped): the whole file must fit.
+            checked_voxel_count(dims).map_err(|e| in_file(path, e))?;
+            let v = read_gzip(&data_path, start, skip, dims, scalar, endian, spacing)?;
+            match region {
+                Some(r) => v.crop(r),
+                None => Ok(v),
+            }
         }
     }
 }

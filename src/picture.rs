@@ -113,6 +113,72 @@ pub fn load_gray(path: &Path) -> Result<GrayPicture, Error> {
     })
 }
 
+/// A PNG read back per channel on the 0..255 scale (16-bit samples / 256):
+/// one channel for gray, R, G, B for colour; alpha apart.
+pub struct Picture {
+    pub width: u32,
+    pub height: u32,
+    /// Gray, or red, green and blue.
+    pub channels: Vec<Vec<f64>>,
+    pub alpha: Option<Vec<f64>>,
+    pub bits: u8,
+}
+
+impl Picture {
+    pub fn is_colour(&self) -> bool {
+        self.channels.len() == 3
+    }
+    /// Channel `c` of a colour reading (a gray picture gives its gray for
+    /// every channel).
+    pub fn channel(&self, c: usize) -> &[f64] {
+        &self.channels[c.min(self.channels.len() - 1)]
+    }
+}
+
+/// Reads a PNG per channel (see [`Picture`]).
+pub fn load_picture(path: &Path) -> Result<Picture, Error> {
+    use image::ColorType as C;
+    let img = image::open(path).map_err(|e| Error::Image {
+        path: path.to_path_buf(),
+        msg: e.to_string(),
+    })?;
+    let colour = matches!(img.color(), C::Rgb8 | C::Rgba8 | C::Rgb16 | C::Rgba16);
+    let has_alpha = img.color().has_alpha();
+    let bits = if img.color().bytes_per_pixel() / img.color().channel_count() == 2 {
+        16
+    } else {
+        8
+    };
+    let (width, height) = (img.width(), img.height());
+    // Every pixel as 16-bit RGBA, then back to the file's scale.
+    let scale = if bits == 16 { 256.0 } else { 257.0 };
+    let px = img.to_rgba16().into_raw();
+    let take = |c: usize| -> Vec<f64> {
+        px.chunks_exact(4)
+            .map(|p| {
+                let v = f64::from(p[c]) / scale;
+                if bits == 8 {
+                    v.round()
+                } else {
+                    v
+                }
+            })
+            .collect()
+    };
+    let channels = if colour {
+        vec![take(0), take(1), take(2)]
+    } else {
+        vec![take(0)]
+    };
+    Ok(Picture {
+        width,
+        height,
+        channels,
+        alpha: has_alpha.then(|| take(3)),
+        bits,
+    })
+}
+
 /// Fraction of pixels whose intensities differ by at most `e` gray levels.
 pub fn fraction_within(a: &[f64], b: &[f64], e: f64) -> Option<f64> {
     if a.len() != b.len() || a.is_empty() {

@@ -1,11 +1,12 @@
 //! `precast rms`: the paper's accuracy metric (Sec. 5.1) between two PNGs,
-//! 8- or 16-bit (`render --png16`).
+//! 8- or 16-bit (`render --png16`): on gray levels for gray images, per
+//! channel (R, G, B, and alpha where both have it) when either is colour.
 
 use std::path::PathBuf;
 
 use anyhow::{bail, Context as _, Result};
 
-use precast::picture::{fraction_within, load_gray, rms};
+use precast::picture::{fraction_within, load_picture, rms, Picture};
 
 /// RMS of pixel differences between two PNGs (Sano et al. 5.1), in gray
 /// levels; 16-bit PNGs are read on the scale `render --png16` writes
@@ -25,8 +26,8 @@ pub fn run(a: Args) -> Result<()> {
             bail!("--within must be a finite number of gray levels >= 0, got {e}");
         }
     }
-    let pa = load_gray(&a.a)?;
-    let pb = load_gray(&a.b)?;
+    let pa = load_picture(&a.a)?;
+    let pb = load_picture(&a.b)?;
     if (pa.width, pa.height) != (pb.width, pb.height) {
         bail!(
             "images differ in size: {} is {}x{}, {} is {}x{}",
@@ -38,21 +39,55 @@ pub fn run(a: Args) -> Result<()> {
             pb.height
         );
     }
-    let r = rms(&pa.data, &pb.data).context("empty images")?;
-    let max = pa
-        .data
-        .iter()
-        .zip(&pb.data)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max);
-    if pa.bits == 8 && pb.bits == 8 {
-        println!("rms {r:.6} max {max} ({} pixels)", pa.data.len());
-    } else {
-        println!("rms {r:.6} max {max:.4} ({} pixels)", pa.data.len());
+    let max_diff = |x: &[f64], y: &[f64]| {
+        x.iter()
+            .zip(y)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f64::max)
+    };
+    let wide = pa.bits == 16 || pb.bits == 16;
+    let n = pa.channels[0].len();
+    if !pa.is_colour() && !pb.is_colour() {
+        let (x, y) = (&pa.channels[0], &pb.channels[0]);
+        let r = rms(x, y).context("empty images")?;
+        let max = max_diff(x, y);
+        if wide {
+            println!("rms {r:.6} max {max:.4} ({n} pixels)");
+        } else {
+            println!("rms {r:.6} max {max} ({n} pixels)");
+        }
+        if let Some(e) = a.within {
+            let f = fraction_within(x, y, e).context("empty images")?;
+            println!("within {e}: {:.4}% of pixels", 100.0 * f);
+        }
+        return Ok(());
     }
+    // Colour: per channel (a gray image stands for equal channels).
+    let mut parts = Vec::new();
+    for (c, name) in ["r", "g", "b"].iter().enumerate() {
+        let (x, y) = (pa.channel(c), pb.channel(c));
+        let r = rms(x, y).context("empty images")?;
+        parts.push(format!("{name} {r:.6} (max {:.4})", max_diff(x, y)));
+    }
+    if let (Some(x), Some(y)) = (&pa.alpha, &pb.alpha) {
+        let r = rms(x, y).context("empty images")?;
+        parts.push(format!("alpha {r:.6} (max {:.4})", max_diff(x, y)));
+    }
+    println!("rms {} ({n} pixels)", parts.join(", "));
     if let Some(e) = a.within {
-        let f = fraction_within(&pa.data, &pb.data, e).context("empty images")?;
-        println!("within {e}: {:.4}% of pixels", 100.0 * f);
+        println!(
+            "within {e} in every channel: {:.4}% of pixels",
+            100.0 * within_all(&pa, &pb, e)
+        );
     }
     Ok(())
+}
+
+/// Share of pixels whose R, G and B all differ by at most `e`.
+fn within_all(a: &Picture, b: &Picture, e: f64) -> f64 {
+    let n = a.channels[0].len();
+    let ok = (0..n)
+        .filter(|&i| (0..3).all(|c| (a.channel(c)[i] - b.channel(c)[i]).abs() <= e))
+        .count();
+    ok as f64 / n.max(1) as f64
 }

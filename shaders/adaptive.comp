@@ -21,6 +21,8 @@ layout(set = 0, binding = 4, rgba32f) uniform writeonly image2D u_out;
 layout(set = 0, binding = 5) uniform utexture3D u_attr;
 // The per-pixel mode's estimated error bound of each pixel (gray levels).
 layout(set = 0, binding = 6, r32f) uniform writeonly image2D u_error;
+// (transmittance, depth): see cpu::adaptive::Crossing.
+layout(set = 0, binding = 7, rg32f) uniform writeonly image2D u_aux;
 #include "filter.glsl"
 #include "transfer.glsl"
 #include "composite.glsl"
@@ -85,10 +87,14 @@ void main() {
     float budget = P.pixel_error - P.ert_residual;
     float weight = 0.0;
     float err = 0.0;
+    // The subinterval where T crossed 1/2: (start, T before, sigma); start
+    // < 0 for none.
+    vec3 half_at = vec3(-1.0, 0.0, 0.0);
     ivec3 dims = ivec3(P.dims);
-    float t0, t1;
+    float t0, t1, entry = 0.0;
     if (clip_chord(o, d, t0, t1)) {
         // Walk from the entry point (as cpu::adaptive::march).
+        entry = t0;
         o += d * t0;
         t1 -= t0;
         t0 = 0.0;
@@ -213,7 +219,11 @@ void main() {
 #else
                 vec2 s = sample_rsc(p, c);
 #endif
+                float before = acc.y;
                 composite_subinterval(acc, s.x, s.y, h);
+                if (crosses_half(before, acc.y)) {
+                    half_at = vec3(entry + t + float(i) * h, before, s.y);
+                }
                 i += 1u;
                 samples += 1u;
                 scr_samples += is_scr ? 1u : 0u;
@@ -227,4 +237,6 @@ void main() {
     }
     imageStore(u_out, ivec2(px), vec4(acc.x, float(samples), float(scr_samples), float(segments)));
     imageStore(u_error, ivec2(px), vec4(err));
+    float depth = half_at.x >= 0.0 ? half_opacity_depth(half_at.x, half_at.y, half_at.z) : INF;
+    imageStore(u_aux, ivec2(px), vec4(acc.y, depth, 0.0, 0.0));
 }

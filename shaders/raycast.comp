@@ -25,6 +25,8 @@ layout(set = 0, binding = 2) uniform texture3D u_tau;
 layout(set = 0, binding = 3) uniform texture3D u_sigma;
 #endif
 layout(set = 0, binding = 4, rgba32f) uniform writeonly image2D u_out;
+// (transmittance, depth): see cpu::adaptive::Crossing.
+layout(set = 0, binding = 7, rg32f) uniform writeonly image2D u_aux;
 #include "filter.glsl"
 #include "transfer.glsl"
 #include "composite.glsl"
@@ -63,6 +65,9 @@ void main() {
     vec3 o, d;
     pixel_ray(px, o, d);
     vec2 acc = vec2(0.0, 1.0);
+    // The subinterval where T crossed 1/2: (start, T before, sigma); start
+    // < 0 for none.
+    vec3 half_at = vec3(-1.0, 0.0, 0.0);
     uint n = 0u, i_taken = 0u;
     const bool scr = RAYCAST_METHOD != METHOD_RSC;
     float t0, t1;
@@ -90,13 +95,21 @@ void main() {
 #if RAYCAST_RUNS
             do {
                 vec2 ts = SAMPLE_AT(p, c);
+                float before = acc.y;
                 composite_subinterval(acc, ts.x, ts.y, h);
+                if (crosses_half(before, acc.y)) {
+                    half_at = vec3(t0 + float(i) * h, before, ts.y);
+                }
                 i++;
                 p = o + d * ((float(i) + 0.5) * h);
             } while (i < n && all(equal(CELL_OF(p), c)) && acc.y * P.shade_max > P.ert_residual);
 #else
             vec2 ts = SAMPLE_AT(p, c);
+            float before = acc.y;
             composite_subinterval(acc, ts.x, ts.y, h);
+            if (crosses_half(before, acc.y)) {
+                half_at = vec3(t0 + float(i) * h, before, ts.y);
+            }
             i++;
 #endif
         }
@@ -104,4 +117,6 @@ void main() {
     }
     // Samples taken (n, unless the ray terminated early).
     imageStore(u_out, ivec2(px), vec4(acc.x, float(i_taken), scr ? float(i_taken) : 0.0, 0.0));
+    float depth = half_at.x >= 0.0 ? half_opacity_depth(half_at.x, half_at.y, half_at.z) : INF;
+    imageStore(u_aux, ivec2(px), vec4(acc.y, depth, 0.0, 0.0));
 }

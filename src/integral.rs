@@ -48,6 +48,22 @@ pub fn composite_subinterval(acc: &mut Accum, tau: f64, sigma: f64, h: f64) {
     acc.transmittance *= (-x).exp();
 }
 
+/// Where the transmittance reaches 1/2 (accumulated opacity first passes
+/// 1/2: the pixel's depth) inside a subinterval starting at `t_a` with
+/// transmittance `t_before` and extinction `sigma`, given that it does
+/// there (`t_before > 1/2 >= ` the transmittance after it; then `sigma > 0`):
+/// `t_before e^{-sigma (t - t_a)} = 1/2`. The compositing holds sigma
+/// constant over the subinterval, so this is exact for it.
+pub fn half_opacity_depth(t_a: f64, t_before: f64, sigma: f64) -> f64 {
+    t_a + (2.0 * t_before).ln() / sigma
+}
+
+/// True when a subinterval took the transmittance from `before` above 1/2
+/// to `after` at or below it.
+pub fn crosses_half(before: f64, after: f64) -> bool {
+    before > 0.5 && after <= 0.5
+}
+
 /// Closed form of the integral along a chord of length `len` through
 /// constant `tau`, `sigma`: tau (1 - e^{-sigma len}) / sigma. CPU only: a
 /// closed-form reference for the tests.

@@ -66,6 +66,47 @@ impl FloatImage {
     }
 }
 
+/// Writes an OpenEXR image for compositing: `R = G = B = intensity / 255`
+/// (linear, premultiplied by alpha, as the emission integral is), `A = 1 -
+/// transmittance`, and `Z` the depth (world units from the eye, infinite
+/// where the accumulated opacity never passes 1/2), all f32.
+pub fn save_exr(
+    path: &Path,
+    image: &FloatImage,
+    transmittance: &FloatImage,
+    depth: &FloatImage,
+) -> Result<(), Error> {
+    use exr::prelude::{Image, SpecificChannels, WritableImage};
+    let (w, h) = (image.width as usize, image.height as usize);
+    if [transmittance, depth]
+        .iter()
+        .any(|p| (p.width, p.height) != (image.width, image.height))
+    {
+        return Err(Error::Image {
+            path: path.to_path_buf(),
+            msg: "the EXR planes differ in size".into(),
+        });
+    }
+    let channels = SpecificChannels::build()
+        .with_channel("R")
+        .with_channel("G")
+        .with_channel("B")
+        .with_channel("A")
+        .with_channel("Z")
+        .with_pixel_fn(|p: exr::math::Vec2<usize>| {
+            let i = p.1 * w + p.0;
+            let v = image.data[i] / 255.0;
+            (v, v, v, 1.0 - transmittance.data[i], depth.data[i])
+        });
+    Image::from_channels((w, h), channels)
+        .write()
+        .to_file(path)
+        .map_err(|e| Error::Image {
+            path: path.to_path_buf(),
+            msg: e.to_string(),
+        })
+}
+
 /// A gray PNG read back on the 0..255 intensity scale: 8-bit pixels as they
 /// are, 16-bit ones divided by 256 (the scale `FloatImage::save_png16`
 /// writes), colour ones by luma.

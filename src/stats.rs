@@ -138,6 +138,12 @@ pub struct Rendered {
     pub image: FloatImage,
     /// Per-pixel mode: each pixel's estimated error bound (gray levels).
     pub error_map: Option<FloatImage>,
+    /// Transmittance T left at the end of each ray (alpha = 1 - T).
+    pub transmittance: FloatImage,
+    /// Where each ray's accumulated opacity first passes 1/2: world units
+    /// from the eye (from the image plane through the eye, orthographic),
+    /// infinite where it never does.
+    pub depth: FloatImage,
     pub stats: RenderStats,
 }
 

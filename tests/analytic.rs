@@ -168,7 +168,7 @@ fn constant_block_cpu_integrator_is_exact() {
         let (o, d) = precast::cpu::pixel_ray(&scene.camera, &grid, px, 3, N, N);
         let precision = precast::cpu::adaptive::Precision::new(&opts(Method::Rsc, 1.0), tf);
         for step in [1.0, 0.37, 0.05] {
-            let (got, _) = precast::cpu::raycast::march(
+            let ray = precast::cpu::raycast::march(
                 o,
                 d,
                 &precast::clip::Bounds::volume(grid.dims_f()),
@@ -177,6 +177,18 @@ fn constant_block_cpu_integrator_is_exact() {
                 &precision,
                 |p| precast::cpu::sample_rsc(&scene.volume, &grid, tf, p),
             );
+            let got = ray.intensity;
+            // And the f64 transmittance and depth to 1e-12 (the ray starts
+            // on the eye's plane, 42 world units before the block).
+            assert!((ray.transmittance - (-s * N as f64).exp()).abs() < 1e-12);
+            if s * N as f64 > std::f64::consts::LN_2 {
+                let depth = 42.0 + std::f64::consts::LN_2 / s;
+                assert!(
+                    (ray.depth - depth).abs() < 1e-12 * depth,
+                    "{} {depth}",
+                    ray.depth
+                );
+            }
             assert!(
                 ((got - want) / want).abs() < 1e-9,
                 "px {px} step {step}: {got} vs {want}"
@@ -293,6 +305,75 @@ fn clipped_block_matches_closed_form() {
                 );
             }
         }
+    }
+    common::assert_validation_clean(&ctx);
+}
+
+/// Transmittance and depth of the block's rays, CPU and GPU, every method,
+/// whole and clipped: T = e^{-sigma L}, and the accumulated opacity passes
+/// 1/2 at ln 2 / sigma past the entry where sigma L > ln 2 (never
+/// elsewhere). The orthographic rays start on the eye's plane z = 50 and
+/// enter at z = 8 (whole) or z = 5 (clipped), so the depth is 42 or 45 +
+/// ln 2 / sigma world units. Tolerances: the images' f32 rounding on the
+/// CPU (1e-6 relative); on the GPU, as the intensity test above, 1e-4 of
+/// the scale (1 for T; the depth, for depths).
+#[test]
+fn block_transmittance_and_depth_match_closed_form() {
+    let ctx = common::ctx();
+    let scene = ramp_scene();
+    let (clip, clipped_len) = clip_case();
+    let mut cpu = Renderer::new(&scene, Backend::Cpu, None).unwrap();
+    let mut gpu = Renderer::new(&scene, Backend::Gpu, Some(ctx.clone())).unwrap();
+    for m in [Method::Rsc, Method::Scr, Method::Adaptive] {
+        let cols = method_columns(&scene, m);
+        let mut seen = (0, 0);
+        for (clip, entry, lens) in [
+            (Clip::default(), 42.0, vec![N as f64; N as usize]),
+            (clip.clone(), 45.0, clipped_len.clone()),
+        ] {
+            let o = RenderOptions {
+                clip,
+                ..opts(m, 0.3)
+            };
+            let c = cpu.render(&scene.camera, &o).unwrap();
+            let g = gpu.render(&scene.camera, &o).unwrap();
+            for i in 0..(N * N) as usize {
+                let (_, s) = cols[i % N as usize];
+                let len = lens[i % N as usize];
+                let t = (-s * len).exp();
+                let depth = if s * len > std::f64::consts::LN_2 {
+                    seen.0 += 1;
+                    entry + std::f64::consts::LN_2 / s
+                } else {
+                    seen.1 += 1;
+                    f64::INFINITY
+                };
+                let (ct, gt) = (
+                    c.transmittance.data[i] as f64,
+                    g.transmittance.data[i] as f64,
+                );
+                assert!((ct - t).abs() <= 1e-6, "cpu {m:?} T {i}: {ct} vs {t}");
+                assert!((gt - t).abs() <= 1e-4, "gpu {m:?} T {i}: {gt} vs {t}");
+                let (cd, gd) = (c.depth.data[i] as f64, g.depth.data[i] as f64);
+                if depth.is_finite() {
+                    assert!(
+                        (cd - depth).abs() <= 1e-6 * depth,
+                        "cpu {m:?} depth {i}: {cd} vs {depth}"
+                    );
+                    assert!(
+                        (gd - depth).abs() <= 1e-4 * depth,
+                        "gpu {m:?} depth {i}: {gd} vs {depth}"
+                    );
+                } else {
+                    assert!(
+                        cd.is_infinite() && gd.is_infinite(),
+                        "{m:?} depth {i}: {cd} {gd}"
+                    );
+                }
+            }
+        }
+        // Both kinds of pixel occur, so neither branch passes vacuously.
+        assert!(seen.0 > 0 && seen.1 > 0, "{m:?}: {seen:?}");
     }
     common::assert_validation_clean(&ctx);
 }

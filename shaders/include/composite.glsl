@@ -14,3 +14,13 @@ void composite_subinterval(inout vec2 acc, float tau, float sigma, float h) {
     acc.x += acc.y * tau * weight;
     acc.y *= e;
 }
+
+// mirrors: integral::crosses_half
+bool crosses_half(float before, float after) {
+    return before > 0.5 && after <= 0.5;
+}
+
+// mirrors: integral::half_opacity_depth
+float half_opacity_depth(float t_a, float t_before, float sigma) {
+    return t_a + log(2.0 * t_before) / sigma;
+}

@@ -8,7 +8,8 @@ use precast::render::{Backend, Renderer};
 
 use super::{check_validation, context, fmt_ms, load_scene, RenderArgs};
 
-/// Render a scene to an 8-bit gray PNG.
+/// Render a scene to an 8-bit gray PNG (16-bit with --png16), or to an
+/// OpenEXR file (name ending in .exr) with intensity, alpha and depth.
 #[derive(clap::Args)]
 pub struct Args {
     scene: PathBuf,
@@ -100,7 +101,13 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(c) = &ctx {
         check_validation(c)?;
     }
-    if a.png16 {
+    let exr = a
+        .out
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+    if exr {
+        precast::picture::save_exr(&a.out, &res.image, &res.transmittance, &res.depth)?;
+    } else if a.png16 {
         res.image.save_png16(&a.out)?;
     } else {
         res.image.save_png(&a.out)?;

@@ -15,7 +15,7 @@ use crate::attributes::unpack_attribute;
 use crate::clip::{clip_chord, Bounds};
 use crate::cpu::RayStats;
 use crate::grid::walk;
-use crate::integral::{composite_subinterval, Accum};
+use crate::integral::{composite_subinterval, crosses_half, half_opacity_depth, Accum};
 use crate::params::RenderOptions;
 use crate::subdivision::{
     allocation_scale, allocation_weight, pixel_subintervals, rrl_table, segment_error, subintervals,
@@ -82,7 +82,32 @@ pub fn weight_ahead(
 pub struct RayResult {
     pub intensity: f64,
     pub error_bound: f64,
+    /// Transmittance left at the end of the ray (alpha = 1 - T).
+    pub transmittance: f64,
+    /// Ray parameter (from the ray's origin) where the accumulated opacity
+    /// first passes 1/2, infinite where it never does.
+    pub depth: f64,
     pub stats: RayStats,
+}
+
+/// The subinterval where a ray's transmittance crossed 1/2: its start,
+/// the transmittance before it and its extinction.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Crossing(pub Option<(f64, f64, f64)>);
+
+impl Crossing {
+    /// Notes a subinterval starting at `t_a` (absolute ray parameter) that
+    /// took the transmittance from `before` to `after` at extinction
+    /// `sigma`.
+    pub fn note(&mut self, t_a: f64, before: f64, after: f64, sigma: f64) {
+        if crosses_half(before, after) {
+            self.0 = Some((t_a, before, sigma));
+        }
+    }
+    pub fn depth(&self) -> f64 {
+        self.0
+            .map_or(f64::INFINITY, |(t, b, s)| half_opacity_depth(t, b, s))
+    }
 }
 
 /// Integrates one index-space ray adaptively over its chord in `bounds`
@@ -110,7 +135,9 @@ pub fn march(
     let mut acc = Accum::default();
     let mut st = RayStats::default();
     let mut err = 0.0;
+    let mut cross = Crossing::default();
     if let Some((t0, t1)) = clip_chord(o, d, bounds) {
+        let entry = t0;
         // Walk from the entry point: keeps the f32 mirror's segment lengths
         // (differences of ray parameters) accurate far from the eye.
         let o = o + d * t0;
@@ -166,7 +193,9 @@ pub fn march(
             for i in 0..n {
                 let p = o + d * (ta + (i as f64 + 0.5) * h);
                 let (tau, sigma) = if is_scr { scr(p) } else { rsc(p) };
+                let before = acc.transmittance;
                 composite_subinterval(&mut acc, tau, sigma, h);
+                cross.note(entry + ta + i as f64 * h, before, acc.transmittance, sigma);
                 st.samples += 1;
                 st.scr_samples += u64::from(is_scr);
                 if precision.terminates(acc.transmittance) {
@@ -184,6 +213,8 @@ pub fn march(
     RayResult {
         intensity: acc.intensity,
         error_bound: err,
+        transmittance: acc.transmittance,
+        depth: cross.depth(),
         stats: st,
     }
 }

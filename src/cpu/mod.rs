@@ -83,45 +83,64 @@ pub fn pixel_ray(camera: &Camera, grid: &Grid, px: u32, py: u32, w: u32, h: u32)
     grid.index_ray(o, d)
 }
 
+/// The per-pixel results of a CPU render.
+pub struct Pixels {
+    pub image: FloatImage,
+    pub errors: FloatImage,
+    pub transmittance: FloatImage,
+    /// Ray parameter of the half-opacity crossing (ray-length units from
+    /// the ray's origin; infinite where there is none).
+    pub depth: FloatImage,
+    pub stats: RayStats,
+}
+
 /// Renders every pixel with `shade(px, py)` in parallel rows, reporting
-/// each finished row to `progress`: the intensity image, the error-bound
-/// image and the summed counters.
+/// each finished row to `progress`.
 pub fn render_pixels(
     width: u32,
     height: u32,
     progress: Option<&indicatif::ProgressBar>,
     shade: impl Fn(u32, u32) -> adaptive::RayResult + Sync,
-) -> (FloatImage, FloatImage, RayStats) {
-    let rows: Vec<(Vec<f32>, Vec<f32>, RayStats)> = (0..height)
+) -> Pixels {
+    let rows: Vec<([Vec<f32>; 4], RayStats)> = (0..height)
         .into_par_iter()
         .map(|py| {
-            let mut row = Vec::with_capacity(width as usize);
-            let mut err = Vec::with_capacity(width as usize);
+            let mut row: [Vec<f32>; 4] = Default::default();
             let mut st = RayStats::default();
             for px in 0..width {
                 let r = shade(px, py);
-                row.push(r.intensity as f32);
-                err.push(r.error_bound as f32);
+                for (v, x) in
+                    row.iter_mut()
+                        .zip([r.intensity, r.error_bound, r.transmittance, r.depth])
+                {
+                    v.push(x as f32);
+                }
                 st += r.stats;
             }
             if let Some(p) = progress {
                 p.inc(1);
             }
-            (row, err, st)
+            (row, st)
         })
         .collect();
-    let mut data = Vec::with_capacity((width * height) as usize);
-    let mut errors = Vec::with_capacity((width * height) as usize);
+    let mut planes: [Vec<f32>; 4] = Default::default();
     let mut total = RayStats::default();
-    for (row, err, st) in rows {
-        data.extend(row);
-        errors.extend(err);
+    for (row, st) in rows {
+        for (p, r) in planes.iter_mut().zip(row) {
+            p.extend(r);
+        }
         total += st;
     }
-    let image = |data| FloatImage {
+    let [image, errors, transmittance, depth] = planes.map(|data| FloatImage {
         width,
         height,
         data,
-    };
-    (image(data), image(errors), total)
+    });
+    Pixels {
+        image,
+        errors,
+        transmittance,
+        depth,
+        stats: total,
+    }
 }

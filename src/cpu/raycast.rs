@@ -11,7 +11,7 @@
 use glam::DVec3;
 
 use crate::clip::{clip_chord, Bounds};
-use crate::cpu::adaptive::Precision;
+use crate::cpu::adaptive::{Crossing, Precision, RayResult};
 use crate::cpu::RayStats;
 use crate::integral::{composite_subinterval, Accum};
 use crate::layout::MAX_RAY_SAMPLES;
@@ -33,9 +33,10 @@ pub fn march(
     scr: bool,
     precision: &Precision,
     sample: impl Fn(DVec3) -> (f64, f64),
-) -> (f64, RayStats) {
+) -> RayResult {
     let mut acc = Accum::default();
     let mut st = RayStats::default();
+    let mut cross = Crossing::default();
     if let Some((t0, t1)) = clip_chord(o, d, bounds) {
         // Measure from the entry point: keeps the f32 mirror's parameters small.
         let (o, len) = (o + d * t0, t1 - t0);
@@ -45,7 +46,9 @@ pub fn march(
         while taken < n && !precision.terminates(acc.transmittance) {
             let m = (taken as f64 + 0.5) * h;
             let (tau, sigma) = sample(o + d * m);
+            let before = acc.transmittance;
             composite_subinterval(&mut acc, tau, sigma, h);
+            cross.note(t0 + taken as f64 * h, before, acc.transmittance, sigma);
             taken += 1;
         }
         st.samples = taken as u64;
@@ -53,5 +56,11 @@ pub fn march(
             st.scr_samples = taken as u64;
         }
     }
-    (acc.intensity, st)
+    RayResult {
+        intensity: acc.intensity,
+        error_bound: 0.0,
+        transmittance: acc.transmittance,
+        depth: cross.depth(),
+        stats: st,
+    }
 }

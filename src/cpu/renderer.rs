@@ -6,11 +6,10 @@ use std::time::Instant;
 
 use crate::attributes::AttributeKey;
 use crate::camera::Camera;
-use crate::cpu::adaptive::{Precision, RayResult};
-use crate::cpu::{self, attributes::AttributeVolume, RayStats};
+use crate::cpu::adaptive::Precision;
+use crate::cpu::{self, attributes::AttributeVolume};
 use crate::grid::Grid;
 use crate::params::{Method, RenderOptions};
-use crate::picture::FloatImage;
 use crate::stats::{RenderStats, Rendered};
 use crate::transfer::Transfer;
 use crate::volume::Volume;
@@ -87,23 +86,12 @@ impl CpuRenderer {
         let cached = self.cached.as_ref().map(|c| &c.1);
         let precision = Precision::new(opts, tf);
         let bounds = opts.clip.bounds(&grid);
-        let constant = |(intensity, stats): (f64, RayStats)| RayResult {
-            intensity,
-            error_bound: 0.0,
-            stats,
-        };
-        let (image, errors, rs): (FloatImage, FloatImage, RayStats) = match opts.method {
+        let px: cpu::Pixels = match opts.method {
             Method::Rsc => cpu::render_pixels(w, h, progress, |px, py| {
                 let (o, d) = cpu::pixel_ray(camera, &grid, px, py, w, h);
-                constant(cpu::raycast::march(
-                    o,
-                    d,
-                    &bounds,
-                    opts.step,
-                    false,
-                    &precision,
-                    |p| cpu::sample_rsc(vol, &grid, tf, p),
-                ))
+                cpu::raycast::march(o, d, &bounds, opts.step, false, &precision, |p| {
+                    cpu::sample_rsc(vol, &grid, tf, p)
+                })
             }),
             Method::Scr => {
                 let Some(a) = cached else {
@@ -112,15 +100,9 @@ impl CpuRenderer {
                 let vox = &a.voxels;
                 cpu::render_pixels(w, h, progress, |px, py| {
                     let (o, d) = cpu::pixel_ray(camera, &grid, px, py, w, h);
-                    constant(cpu::raycast::march(
-                        o,
-                        d,
-                        &bounds,
-                        opts.step,
-                        true,
-                        &precision,
-                        |p| vox.sample_scr(p),
-                    ))
+                    cpu::raycast::march(o, d, &bounds, opts.step, true, &precision, |p| {
+                        vox.sample_scr(p)
+                    })
                 })
             }
             Method::Adaptive => {
@@ -147,16 +129,22 @@ impl CpuRenderer {
                 })
             }
         };
-        stats.samples = rs.samples;
-        stats.scr_samples = rs.scr_samples;
-        stats.segments = rs.segments;
+        stats.samples = px.stats.samples;
+        stats.scr_samples = px.stats.scr_samples;
+        stats.segments = px.stats.segments;
         stats.wall_ms = start.elapsed().as_secs_f64() * 1e3;
         stats.raycast_ms = Some(stats.wall_ms - stats.attribute_ms.unwrap_or(0.0));
-        let error_map = opts.pixel_error.map(|_| errors);
+        let error_map = opts.pixel_error.map(|_| px.errors);
         stats.finish(error_map.as_ref());
+        let mut depth = px.depth;
+        for v in &mut depth.data {
+            *v *= grid.unit() as f32;
+        }
         Rendered {
-            image,
+            image: px.image,
             error_map,
+            transmittance: px.transmittance,
+            depth,
             stats,
         }
     }

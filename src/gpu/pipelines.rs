@@ -117,9 +117,9 @@ impl Pass {
         match self {
             Pass::AttributeVoxels(_) | Pass::AttributeList(_) => attributes::BINDINGS,
             Pass::RmfSupport(_) => attributes::SUPPORT_BINDINGS,
-            Pass::Rsc | Pass::Scr { .. } => &raycast::BINDINGS[..5],
-            // The error-bound image (binding 6) only the adaptive caster writes.
-            Pass::Adaptive { .. } => raycast::BINDINGS,
+            // The constant-step casters leave bindings 5 and 6 (attributes,
+            // error bounds) unused: one layout for both casters.
+            Pass::Rsc | Pass::Scr { .. } | Pass::Adaptive { .. } => raycast::BINDINGS,
             Pass::CellGather => scr_cells::BINDINGS,
         }
     }

@@ -127,6 +127,7 @@ pub const BINDINGS: &[BindingKind] = &[
     BindingKind::StorageImage,  // 4 output
     BindingKind::SampledImage,  // 5 attributes (adaptive only)
     BindingKind::StorageImage,  // 6 per-pixel error bound (adaptive only)
+    BindingKind::StorageImage,  // 7 transmittance and depth (RG32F)
 ];
 
 /// The stride by which workgroup g of a tile's one-dimensional dispatch takes
@@ -158,26 +159,32 @@ pub struct RaycastOutput {
     pub texels: Vec<[f32; 4]>,
     /// The error-bound image, row-major, if one was bound.
     pub errors: Option<Vec<f32>>,
+    /// Per pixel (transmittance, depth in ray-length units; >= 1e38 for
+    /// none), row-major.
+    pub aux: Vec<[f32; 2]>,
     /// Sum of the tiles' GPU times.
     pub gpu_ms: Option<f64>,
 }
 
 /// Renders all tiles (of edge `tile`, see [`tile_edge`]) into `output`
-/// (RGBA32F) and `error` (R32F, the adaptive caster's error bounds, if
-/// given), GENERAL layout after the call, and reads them back. `params` is
-/// rewritten per tile from `base`.
+/// (RGBA32F), `aux` (RG32F: transmittance, depth) and `error` (R32F, the
+/// adaptive caster's error bounds, if given), GENERAL layout after the call,
+/// and reads them back. `params` is rewritten per tile from `base`.
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     ctx: &Arc<Context>,
     pipeline: &ComputePipeline,
     params: &Buffer,
     base: &Params,
     output: &Image,
+    aux: &Image,
     error: Option<&Image>,
     tile: u32,
 ) -> GpuResult<RaycastOutput> {
     let [w, h, _] = output.extent();
     pipeline.bind_buffer(0, params);
     pipeline.bind_storage_image(4, output);
+    pipeline.bind_storage_image(7, aux);
     if let Some(e) = error {
         pipeline.bind_storage_image(6, e);
     }
@@ -201,6 +208,7 @@ pub fn run(
                 timer.record_reset(cmd);
                 if is_first {
                     record_fresh_for_storage(ctx, cmd, output);
+                    record_fresh_for_storage(ctx, cmd, aux);
                     if let Some(e) = error {
                         record_fresh_for_storage(ctx, cmd, e);
                     }
@@ -216,6 +224,11 @@ pub fn run(
     }
     let bytes = download_image(ctx, output, vk::ImageLayout::GENERAL)?;
     let texels = bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&bytes);
+    let aux = bytemuck::pod_collect_to_vec::<u8, [f32; 2]>(&download_image(
+        ctx,
+        aux,
+        vk::ImageLayout::GENERAL,
+    )?);
     let errors = match error {
         Some(e) => Some(bytemuck::pod_collect_to_vec::<u8, f32>(&download_image(
             ctx,
@@ -227,6 +240,7 @@ pub fn run(
     Ok(RaycastOutput {
         texels,
         errors,
+        aux,
         gpu_ms: total_ms,
     })
 }

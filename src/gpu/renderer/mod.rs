@@ -110,8 +110,9 @@ pub struct GpuRenderer {
     placeholder: Image,
     /// The attribute textures and the key they were made for.
     cached: Option<(AttributeKey, AttributeTextures)>,
-    /// The ray casters' output images (intensity and counters; error bounds).
-    output: Option<(Image, Image)>,
+    /// The ray casters' output images (intensity and counters; error
+    /// bounds; transmittance and depth).
+    output: Option<(Image, Image, Image)>,
     grid: Grid,
     bits: u8,
     /// Set when a pass of the current render is its pipeline's first dispatch.
@@ -424,7 +425,7 @@ impl GpuRenderer {
             };
         }
         let key = self.pipeline(self.raycast_pass(opts), tf)?;
-        let fits = matches!(&self.output, Some((img, _)) if img.extent()[..2] == [opts.width, opts.height]);
+        let fits = matches!(&self.output, Some((img, _, _)) if img.extent()[..2] == [opts.width, opts.height]);
         if !fits {
             self.output = None;
             let size = [opts.width, opts.height];
@@ -443,9 +444,16 @@ impl GpuRenderer {
                 vk::Format::R32_SFLOAT,
                 usage,
             )?;
-            self.output = Some((color, error));
+            let aux = Image::new_2d(
+                &self.ctx,
+                "transmittance and depth",
+                size,
+                vk::Format::R32G32_SFLOAT,
+                usage,
+            )?;
+            self.output = Some((color, error, aux));
         }
-        let Some((out, error)) = self.output.as_ref() else {
+        let Some((out, error, aux)) = self.output.as_ref() else {
             unreachable!("output images just created")
         };
         let pipeline = self.pipelines.get(key)?;
@@ -456,7 +464,16 @@ impl GpuRenderer {
             raycast::tile_edge(raycast::worst_samples_per_ray(&self.grid, opts, max_code))
         });
         let error = (opts.method == Method::Adaptive).then_some(error);
-        let result = raycast::run(&self.ctx, pipeline, &self.params, &params, out, error, tile)?;
+        let result = raycast::run(
+            &self.ctx,
+            pipeline,
+            &self.params,
+            &params,
+            out,
+            aux,
+            error,
+            tile,
+        )?;
         let mut stats = RenderStats::new(opts, self.ctx.device_name());
         stats.backend = "gpu".into();
         stats.raycast_ms = result.gpu_ms;
@@ -488,13 +505,29 @@ impl GpuRenderer {
         };
         stats.wall_ms = start.elapsed().as_secs_f64() * 1e3;
         stats.finish(error_map.as_ref());
+        let plane = |data: Vec<f32>| FloatImage {
+            width: opts.width,
+            height: opts.height,
+            data,
+        };
+        let unit = self.grid.unit() as f32;
+        // The shaders' "no crossing" is INF = 3e38 (grid.glsl).
+        let depth = result
+            .aux
+            .iter()
+            .map(|a| {
+                if a[1] >= 1e38 {
+                    f32::INFINITY
+                } else {
+                    a[1] * unit
+                }
+            })
+            .collect();
         Ok(Rendered {
-            image: FloatImage {
-                width: opts.width,
-                height: opts.height,
-                data,
-            },
+            image: plane(data),
             error_map,
+            transmittance: plane(result.aux.iter().map(|a| a[0]).collect()),
+            depth: plane(depth),
             stats,
         })
     }

@@ -21,8 +21,9 @@ layout(set = 0, binding = 4, rgba32f) uniform writeonly image2D u_out;
 layout(set = 0, binding = 5) uniform utexture3D u_attr;
 // The per-pixel mode's estimated error bound of each pixel (gray levels).
 layout(set = 0, binding = 6, r32f) uniform writeonly image2D u_error;
-// (transmittance, depth): see cpu::adaptive::Crossing.
-layout(set = 0, binding = 7, rg32f) uniform writeonly image2D u_aux;
+// (transmittance, depth, brick entry): see cpu::adaptive::Crossing and
+// brick::Brick.
+layout(set = 0, binding = 7, rgba32f) uniform writeonly image2D u_aux;
 #include "filter.glsl"
 #include "transfer.glsl"
 #include "composite.glsl"
@@ -92,6 +93,8 @@ void main() {
     vec3 half_at = vec3(-1.0, 0.0, 0.0);
     ivec3 dims = ivec3(P.dims);
     float t0, t1, entry = 0.0;
+    // Where a brick part's samples begin (0 for a whole render).
+    float part_entry = P.brick_axis < 3u ? INF : 0.0;
     if (clip_chord(o, d, t0, t1)) {
         // Walk from the entry point (as cpu::adaptive::march).
         entry = t0;
@@ -170,6 +173,14 @@ void main() {
 #else
                 bool skip = is_scr;
 #endif
+                if (P.brick_axis < 3u) {
+                    // Another part's region (brick::Brick).
+                    bool mine = brick_contains_cell(cell);
+                    skip = skip || !mine;
+                    if (mine) {
+                        part_entry = min(part_entry, entry + t);
+                    }
+                }
                 float ts = tn - t;
                 if (skip) {
                     n = 0u;
@@ -238,5 +249,5 @@ void main() {
     imageStore(u_out, ivec2(px), vec4(acc.x, float(samples), float(scr_samples), float(segments)));
     imageStore(u_error, ivec2(px), vec4(err));
     float depth = half_at.x >= 0.0 ? half_opacity_depth(half_at.x, half_at.y, half_at.z) : INF;
-    imageStore(u_aux, ivec2(px), vec4(acc.y, depth, 0.0, 0.0));
+    imageStore(u_aux, ivec2(px), vec4(acc.y, depth, part_entry, 0.0));
 }

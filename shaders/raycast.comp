@@ -25,8 +25,9 @@ layout(set = 0, binding = 2) uniform texture3D u_tau;
 layout(set = 0, binding = 3) uniform texture3D u_sigma;
 #endif
 layout(set = 0, binding = 4, rgba32f) uniform writeonly image2D u_out;
-// (transmittance, depth): see cpu::adaptive::Crossing.
-layout(set = 0, binding = 7, rg32f) uniform writeonly image2D u_aux;
+// (transmittance, depth, brick entry): see cpu::adaptive::Crossing and
+// brick::Brick.
+layout(set = 0, binding = 7, rgba32f) uniform writeonly image2D u_aux;
 #include "filter.glsl"
 #include "transfer.glsl"
 #include "composite.glsl"
@@ -68,6 +69,8 @@ void main() {
     // The subinterval where T crossed 1/2: (start, T before, sigma); start
     // < 0 for none.
     vec3 half_at = vec3(-1.0, 0.0, 0.0);
+    // Where a brick part's samples begin (0 for a whole render).
+    float entry = P.brick_axis < 3u ? INF : 0.0;
     uint n = 0u, i_taken = 0u;
     const bool scr = RAYCAST_METHOD != METHOD_RSC;
     float t0, t1;
@@ -87,8 +90,15 @@ void main() {
         // same, and so is the image.
         // Early ray termination as in adaptive.comp: stop once what could
         // still reach the pixel is at most the residual (never, for 0).
-        uint i = 0u;
-        while (i < n && acc.y * P.shade_max > P.ert_residual) {
+        // A brick part takes the whole chord's subintervals whose midpoints
+        // are in its slab (brick::sample_range).
+        uint k0 = 0u, k1 = n;
+        if (P.brick_axis < 3u) {
+            sample_range(o[P.brick_axis], d[P.brick_axis], h, n, P.brick_faces, k0, k1);
+            entry = k1 > k0 ? t0 + (float(k0) + 0.5) * h : INF;
+        }
+        uint i = k0;
+        while (i < k1 && acc.y * P.shade_max > P.ert_residual) {
             vec3 p = o + d * ((float(i) + 0.5) * h);
             ivec3 c = CELL_OF(p);
             LOAD_CELL(c);
@@ -102,7 +112,7 @@ void main() {
                 }
                 i++;
                 p = o + d * ((float(i) + 0.5) * h);
-            } while (i < n && all(equal(CELL_OF(p), c)) && acc.y * P.shade_max > P.ert_residual);
+            } while (i < k1 && all(equal(CELL_OF(p), c)) && acc.y * P.shade_max > P.ert_residual);
 #else
             vec2 ts = SAMPLE_AT(p, c);
             float before = acc.y;
@@ -113,10 +123,10 @@ void main() {
             i++;
 #endif
         }
-        i_taken = i;
+        i_taken = i - k0;
     }
     // Samples taken (n, unless the ray terminated early).
     imageStore(u_out, ivec2(px), vec4(acc.x, float(i_taken), scr ? float(i_taken) : 0.0, 0.0));
     float depth = half_at.x >= 0.0 ? half_opacity_depth(half_at.x, half_at.y, half_at.z) : INF;
-    imageStore(u_aux, ivec2(px), vec4(acc.y, depth, 0.0, 0.0));
+    imageStore(u_aux, ivec2(px), vec4(acc.y, depth, entry, 0.0));
 }

@@ -55,6 +55,9 @@ pub struct Bounds {
     pub lo: DVec3,
     pub hi: DVec3,
     pub planes: Vec<(DVec3, f64)>,
+    /// A brick part integrates only its slab's samples of the chord
+    /// (`brick`); not a cut.
+    pub brick: Option<crate::brick::Brick>,
 }
 
 impl Bounds {
@@ -64,6 +67,7 @@ impl Bounds {
             lo: DVec3::splat(-0.5),
             hi: dims - 0.5,
             planes: Vec::new(),
+            brick: None,
         }
     }
 }

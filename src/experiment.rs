@@ -110,7 +110,7 @@ pub struct Report {
 }
 
 /// A 64-bit FNV-1a hash (stable across builds, unlike `DefaultHasher`).
-fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {
+pub fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {
     for &b in bytes {
         h ^= b as u64;
         h = h.wrapping_mul(0x100000001b3);

@@ -15,6 +15,7 @@
 pub mod attribute_maps;
 pub mod attributes;
 pub mod batch;
+pub mod brick;
 pub mod camera;
 pub mod clip;
 pub mod cpu;
@@ -26,6 +27,7 @@ pub mod gpu;
 pub mod grid;
 pub mod integral;
 pub mod params;
+pub mod parts;
 pub mod picture;
 pub mod plot;
 pub mod provenance;

@@ -8,6 +8,7 @@
 
 use glam::DVec3;
 
+use crate::brick::Brick;
 use crate::camera::{Camera, Projection};
 use crate::clip::Clip;
 use crate::grid::Grid;
@@ -138,6 +139,9 @@ pub struct RenderOptions {
     /// `[render]`'s: it is geometry, like the camera).
     #[serde(skip)]
     pub clip: Clip,
+    /// Render only this slab's samples (`brick`; `render --brick i/N`).
+    #[serde(skip)]
+    pub brick: Option<Brick>,
 }
 
 impl Default for RenderOptions {
@@ -155,6 +159,7 @@ impl Default for RenderOptions {
             rmf_tolerance: 0.0,
             scr_cells: true,
             clip: Clip::default(),
+            brick: None,
         }
     }
 }
@@ -183,6 +188,10 @@ impl RenderOptions {
 
     /// The early-termination residual a render uses (gray levels; 0: off).
     pub fn ert_residual_used(&self) -> f64 {
+        // A part of a bricked render cannot know the opacity in front of it.
+        if self.brick.is_some() {
+            return 0.0;
+        }
         match self.pixel_error {
             Some(e) if self.ert_residual > 0.0 => e * layout::ERT_SHARE as f64,
             Some(_) => 0.0,
@@ -242,6 +251,13 @@ impl RenderOptions {
             ));
         }
         self.clip.validate()?;
+        if self.brick.is_some() && self.pixel_error.is_some() {
+            return Err(
+                "the per-pixel mode cannot render a brick part: its budget follows the \
+                 transmittance in front of each segment, which a part does not know"
+                    .into(),
+            );
+        }
         if !(self.rmf_tolerance.is_finite() && self.rmf_tolerance >= 0.0) {
             return Err(format!(
                 "RMF tolerance must be a finite number >= 0, got {}",
@@ -354,6 +370,14 @@ pub struct Params {
     pub clip_hi: [f32; 3],
     pub _pad6: u32,
     pub clip_planes: [[f32; 4]; layout::MAX_CLIP_PLANES as usize],
+    /// Brick part (`brick::Brick`): its regions `brick_cells` along
+    /// `brick_axis` (3: no brick, the whole render) and its faces in index
+    /// coordinates (+-INF at the volume's own faces).
+    pub brick_cells: [u32; 2],
+    pub brick_axis: u32,
+    pub _pad7: u32,
+    pub brick_faces: [f32; 2],
+    pub _pad8: [u32; 2],
     /// The paper's mode: the RRL of each attribute byte for the render's
     /// E_b and bits (`subdivision::rrl_table`), four bytes per word.
     pub rrl_table: [[u32; 4]; 16],
@@ -450,6 +474,13 @@ impl Params {
             clip_plane_count: bounds.planes.len() as u32,
             clip_hi: v3(bounds.hi),
             clip_planes,
+            brick_cells: opts.brick.map_or([0, 0], |b| b.cells),
+            brick_axis: opts.brick.map_or(3, |b| b.axis as u32),
+            brick_faces: opts.brick.map_or([0.0, 0.0], |b| {
+                let (lo, hi) = b.faces();
+                // The shaders' infinity is INF = 3e38 (grid.glsl).
+                [lo.max(-3.0e38) as f32, hi.min(3.0e38) as f32]
+            }),
             rrl_table: pack_table(&crate::subdivision::rrl_table(opts.eb, opts.bits)),
             iso,
             lights,

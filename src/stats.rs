@@ -144,6 +144,10 @@ pub struct Rendered {
     /// from the eye (from the image plane through the eye, orthographic),
     /// infinite where it never does.
     pub depth: FloatImage,
+    /// A brick part: where its samples begin along each ray (world units
+    /// from the eye, infinite where it has none), its place in the ray's
+    /// front-to-back order; 0 for a whole render.
+    pub entry: FloatImage,
     pub stats: RenderStats,
 }
 

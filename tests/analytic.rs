@@ -70,6 +70,7 @@ fn opts(method: Method, step: f64) -> RenderOptions {
         // The closed forms integrate the whole ray: no early termination.
         ert_residual: 0.0,
         clip: Clip::default(),
+        brick: None,
     }
 }
 

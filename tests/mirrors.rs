@@ -263,6 +263,7 @@ fn every_model_function_has_a_mirror_or_says_cpu_only() {
         "transfer",
         "grid",
         "clip",
+        "brick",
         "integral",
     ] {
         let file = root().join("src").join(format!("{module}.rs"));

@@ -45,6 +45,9 @@ impl Glsl for f32 {
 impl Glsl for u32 {
     const NAME: &'static str = "uint";
 }
+impl Glsl for [f32; 2] {
+    const NAME: &'static str = "vec2";
+}
 impl Glsl for [f32; 3] {
     const NAME: &'static str = "vec3";
 }
@@ -74,7 +77,7 @@ fn glsl_of<T: Glsl>(_field: fn(&Params) -> &T) -> &'static str {
 /// `offset_of!` and the type of each name, so a name that does not exist
 /// fails to compile, and the test checks that no field is missing from the
 /// total size.
-const PARAMS_FIELDS: [&str; 52] = [
+const PARAMS_FIELDS: [&str; 57] = [
     "eye",
     "perspective",
     "forward",
@@ -123,6 +126,11 @@ const PARAMS_FIELDS: [&str; 52] = [
     "clip_hi",
     "_pad6",
     "clip_planes",
+    "brick_cells",
+    "brick_axis",
+    "_pad7",
+    "brick_faces",
+    "_pad8",
     "rrl_table",
     "iso",
     "lights",
@@ -190,6 +198,11 @@ fn rust_layout() -> Block {
         clip_hi,
         _pad6,
         clip_planes,
+        brick_cells,
+        brick_axis,
+        _pad7,
+        brick_faces,
+        _pad8,
         rrl_table,
         iso,
         lights,

@@ -29,3 +29,31 @@ bool clip_chord(vec3 o, vec3 d, out float t0, out float t1) {
     }
     return t1 > t0;
 }
+
+// mirrors: brick::sample_range
+void sample_range(float o, float d, float h, uint n, vec2 faces, out uint k0, out uint k1) {
+    if (d == 0.0) {
+        bool inside = o >= faces.x && o < faces.y;
+        k0 = 0u;
+        k1 = inside ? n : 0u;
+        return;
+    }
+    float a = (faces.x - o) / (d * h) - 0.5;
+    float b = (faces.y - o) / (d * h) - 0.5;
+    float fk0, fk1;
+    if (d > 0.0) {
+        fk0 = ceil(a);
+        fk1 = ceil(b);
+    } else {
+        fk0 = floor(b) + 1.0;
+        fk1 = floor(a) + 1.0;
+    }
+    k0 = uint(clamp(fk0, 0.0, float(n)));
+    k1 = max(uint(clamp(fk1, 0.0, float(n))), k0);
+}
+
+// mirrors: brick::Brick::contains_cell (the parameter block's brick)
+bool brick_contains_cell(ivec3 cell) {
+    int c = cell[P.brick_axis];
+    return c >= int(P.brick_cells.x) && c < int(P.brick_cells.y);
+}

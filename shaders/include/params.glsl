@@ -49,6 +49,11 @@ layout(set = 0, binding = 0, std140) uniform ParamsBlock {
     vec3 clip_hi;
     uint _pad6;
     vec4 clip_planes[MAX_CLIP_PLANES];
+    uvec2 brick_cells;
+    uint brick_axis;
+    uint _pad7;
+    vec2 brick_faces;
+    uvec2 _pad8;
     uvec4 rrl_table[16];
     vec4 iso[MAX_ISO];
     vec4 lights[MAX_LIGHTS];

@@ -9,6 +9,7 @@
 pub mod attributes;
 pub mod batch;
 pub mod bench;
+pub mod composite;
 pub mod experiment;
 pub mod info;
 pub mod render;
@@ -50,6 +51,7 @@ enum Cmd {
     View(view::Args),
     Bench(bench::Args),
     Batch(batch::Args),
+    Composite(composite::Args),
 }
 
 /// Runs one parsed command line.
@@ -65,6 +67,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Cmd::View(a) => view::run(a),
         Cmd::Bench(a) => bench::run(a),
         Cmd::Batch(a) => batch::run(a),
+        Cmd::Composite(a) => composite::run(a),
     }
 }
 

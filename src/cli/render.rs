@@ -4,6 +4,10 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Result};
 
+use glam::DVec3;
+
+use precast::batch::Shard;
+use precast::brick::Brick;
 use precast::render::{Backend, Renderer};
 
 use super::{check_validation, context, fmt_ms, load_scene, RenderArgs};
@@ -36,6 +40,12 @@ pub struct Args {
     /// pipeline's first dispatch), these do not.
     #[arg(long, value_name = "N")]
     steady: Option<u32>,
+    /// Render part i of N (0-based) of a bricked render: a slab of regions
+    /// along the axis most aligned with the view, written as OpenEXR with
+    /// its place along each ray, for `precast composite` (no early ray
+    /// termination; not the per-pixel mode).
+    #[arg(long, value_name = "i/N")]
+    brick: Option<String>,
 }
 
 /// Median pass times of the `--steady` renders.
@@ -48,7 +58,27 @@ struct Steady {
 
 pub fn run(a: Args) -> Result<()> {
     let sc = load_scene(&a.scene)?;
-    let opts = a.args.options(&sc)?;
+    let mut opts = a.args.options(&sc)?;
+    let exr = a
+        .out
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+    let part = match &a.brick {
+        Some(s) => {
+            let shard = Shard::parse(s).map_err(|e| anyhow::anyhow!("--brick: {e}"))?;
+            if !exr {
+                bail!("--brick writes a part for `precast composite`: give -o PART.exr");
+            }
+            let forward = sc.camera.basis().forward / DVec3::from_array(sc.volume.spacing);
+            let b = Brick::of(sc.volume.dims, forward, shard)
+                .map_err(|e| anyhow::anyhow!("--brick: {e}"))?;
+            opts.brick = Some(b);
+            opts.validate()
+                .map_err(|m| anyhow::anyhow!("invalid option: {m}"))?;
+            Some(shard)
+        }
+        None => None,
+    };
     if a.steady.is_some() && a.backend != Backend::Gpu {
         bail!("--steady times GPU passes; it needs --backend gpu");
     }
@@ -101,11 +131,10 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(c) = &ctx {
         check_validation(c)?;
     }
-    let exr = a
-        .out
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
-    if exr {
+    if let Some(shard) = part {
+        let id = precast::parts::render_id(&sc, &sc.camera, &opts);
+        precast::parts::save(&a.out, &res, shard.index, shard.count, &id)?;
+    } else if exr {
         precast::picture::save_exr(&a.out, &res.image, &res.transmittance, &res.depth)?;
     } else if a.png16 {
         res.image.save_png16(&a.out)?;

@@ -87,6 +87,10 @@ pub struct RayResult {
     /// Ray parameter (from the ray's origin) where the accumulated opacity
     /// first passes 1/2, infinite where it never does.
     pub depth: f64,
+    /// Ray parameter where a brick part's samples begin (its place in the
+    /// ray's front-to-back order); infinite if it has none, 0 for a whole
+    /// render.
+    pub entry: f64,
     pub stats: RayStats,
 }
 
@@ -136,6 +140,11 @@ pub fn march(
     let mut st = RayStats::default();
     let mut err = 0.0;
     let mut cross = Crossing::default();
+    let mut first = if bounds.brick.is_some() {
+        f64::INFINITY
+    } else {
+        0.0
+    };
     if let Some((t0, t1)) = clip_chord(o, d, bounds) {
         let entry = t0;
         // Walk from the entry point: keeps the f32 mirror's segment lengths
@@ -158,6 +167,13 @@ pub fn march(
                 err += acc.transmittance * precision.shade_max;
                 done = true;
                 return;
+            }
+            if let Some(b) = &bounds.brick {
+                // Another part's region (brick::Brick).
+                if !b.contains_cell(c) {
+                    return;
+                }
+                first = first.min(entry + ta);
             }
             let code = attr(c);
             let (is_scr, dv) = unpack_attribute(code);
@@ -215,6 +231,7 @@ pub fn march(
         error_bound: err,
         transmittance: acc.transmittance,
         depth: cross.depth(),
+        entry: first,
         stats: st,
     }
 }

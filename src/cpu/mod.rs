@@ -91,6 +91,9 @@ pub struct Pixels {
     /// Ray parameter of the half-opacity crossing (ray-length units from
     /// the ray's origin; infinite where there is none).
     pub depth: FloatImage,
+    /// Where a brick part's samples begin (ray-length units; 0 for a whole
+    /// render, infinite for none).
+    pub entry: FloatImage,
     pub stats: RayStats,
 }
 
@@ -102,17 +105,20 @@ pub fn render_pixels(
     progress: Option<&indicatif::ProgressBar>,
     shade: impl Fn(u32, u32) -> adaptive::RayResult + Sync,
 ) -> Pixels {
-    let rows: Vec<([Vec<f32>; 4], RayStats)> = (0..height)
+    let rows: Vec<([Vec<f32>; 5], RayStats)> = (0..height)
         .into_par_iter()
         .map(|py| {
-            let mut row: [Vec<f32>; 4] = Default::default();
+            let mut row: [Vec<f32>; 5] = Default::default();
             let mut st = RayStats::default();
             for px in 0..width {
                 let r = shade(px, py);
-                for (v, x) in
-                    row.iter_mut()
-                        .zip([r.intensity, r.error_bound, r.transmittance, r.depth])
-                {
+                for (v, x) in row.iter_mut().zip([
+                    r.intensity,
+                    r.error_bound,
+                    r.transmittance,
+                    r.depth,
+                    r.entry,
+                ]) {
                     v.push(x as f32);
                 }
                 st += r.stats;
@@ -123,7 +129,7 @@ pub fn render_pixels(
             (row, st)
         })
         .collect();
-    let mut planes: [Vec<f32>; 4] = Default::default();
+    let mut planes: [Vec<f32>; 5] = Default::default();
     let mut total = RayStats::default();
     for (row, st) in rows {
         for (p, r) in planes.iter_mut().zip(row) {
@@ -131,7 +137,7 @@ pub fn render_pixels(
         }
         total += st;
     }
-    let [image, errors, transmittance, depth] = planes.map(|data| FloatImage {
+    let [image, errors, transmittance, depth, entry] = planes.map(|data| FloatImage {
         width,
         height,
         data,
@@ -141,6 +147,7 @@ pub fn render_pixels(
         errors,
         transmittance,
         depth,
+        entry,
         stats: total,
     }
 }

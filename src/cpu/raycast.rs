@@ -10,6 +10,7 @@
 
 use glam::DVec3;
 
+use crate::brick::sample_range;
 use crate::clip::{clip_chord, Bounds};
 use crate::cpu::adaptive::{Crossing, Precision, RayResult};
 use crate::cpu::RayStats;
@@ -37,13 +38,27 @@ pub fn march(
     let mut acc = Accum::default();
     let mut st = RayStats::default();
     let mut cross = Crossing::default();
+    let mut first = if bounds.brick.is_some() {
+        f64::INFINITY
+    } else {
+        0.0
+    };
     if let Some((t0, t1)) = clip_chord(o, d, bounds) {
         // Measure from the entry point: keeps the f32 mirror's parameters small.
         let (o, len) = (o + d * t0, t1 - t0);
         let n = chord_subintervals(len, step);
         let h = len / n as f64;
-        let mut taken = 0;
-        while taken < n && !precision.terminates(acc.transmittance) {
+        // A brick part takes the whole chord's subintervals whose midpoints
+        // are in its slab.
+        let (k0, k1) = match &bounds.brick {
+            Some(b) => sample_range(o[b.axis], d[b.axis], h, n, b.faces()),
+            None => (0, n),
+        };
+        if k1 > k0 && bounds.brick.is_some() {
+            first = t0 + (k0 as f64 + 0.5) * h;
+        }
+        let mut taken = k0;
+        while taken < k1 && !precision.terminates(acc.transmittance) {
             let m = (taken as f64 + 0.5) * h;
             let (tau, sigma) = sample(o + d * m);
             let before = acc.transmittance;
@@ -51,9 +66,9 @@ pub fn march(
             cross.note(t0 + taken as f64 * h, before, acc.transmittance, sigma);
             taken += 1;
         }
-        st.samples = taken as u64;
+        st.samples = (taken - k0) as u64;
         if scr {
-            st.scr_samples = taken as u64;
+            st.scr_samples = st.samples;
         }
     }
     RayResult {
@@ -61,6 +76,7 @@ pub fn march(
         error_bound: 0.0,
         transmittance: acc.transmittance,
         depth: cross.depth(),
+        entry: first,
         stats: st,
     }
 }

@@ -85,7 +85,8 @@ impl CpuRenderer {
         let grid = Grid::new(vol.dims, vol.spacing);
         let cached = self.cached.as_ref().map(|c| &c.1);
         let precision = Precision::new(opts, tf);
-        let bounds = opts.clip.bounds(&grid);
+        let mut bounds = opts.clip.bounds(&grid);
+        bounds.brick = opts.brick;
         let px: cpu::Pixels = match opts.method {
             Method::Rsc => cpu::render_pixels(w, h, progress, |px, py| {
                 let (o, d) = cpu::pixel_ray(camera, &grid, px, py, w, h);
@@ -136,8 +137,8 @@ impl CpuRenderer {
         stats.raycast_ms = Some(stats.wall_ms - stats.attribute_ms.unwrap_or(0.0));
         let error_map = opts.pixel_error.map(|_| px.errors);
         stats.finish(error_map.as_ref());
-        let mut depth = px.depth;
-        for v in &mut depth.data {
+        let (mut depth, mut entry) = (px.depth, px.entry);
+        for v in depth.data.iter_mut().chain(entry.data.iter_mut()) {
             *v *= grid.unit() as f32;
         }
         Rendered {
@@ -145,6 +146,7 @@ impl CpuRenderer {
             error_map,
             transmittance: px.transmittance,
             depth,
+            entry,
             stats,
         }
     }

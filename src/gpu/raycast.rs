@@ -127,7 +127,7 @@ pub const BINDINGS: &[BindingKind] = &[
     BindingKind::StorageImage,  // 4 output
     BindingKind::SampledImage,  // 5 attributes (adaptive only)
     BindingKind::StorageImage,  // 6 per-pixel error bound (adaptive only)
-    BindingKind::StorageImage,  // 7 transmittance and depth (RG32F)
+    BindingKind::StorageImage,  // 7 transmittance, depth, brick entry (RGBA32F)
 ];
 
 /// The stride by which workgroup g of a tile's one-dimensional dispatch takes
@@ -159,15 +159,15 @@ pub struct RaycastOutput {
     pub texels: Vec<[f32; 4]>,
     /// The error-bound image, row-major, if one was bound.
     pub errors: Option<Vec<f32>>,
-    /// Per pixel (transmittance, depth in ray-length units; >= 1e38 for
-    /// none), row-major.
-    pub aux: Vec<[f32; 2]>,
+    /// Per pixel (transmittance, depth, brick entry; the last two in
+    /// ray-length units, >= 1e38 for none), row-major.
+    pub aux: Vec<[f32; 4]>,
     /// Sum of the tiles' GPU times.
     pub gpu_ms: Option<f64>,
 }
 
 /// Renders all tiles (of edge `tile`, see [`tile_edge`]) into `output`
-/// (RGBA32F), `aux` (RG32F: transmittance, depth) and `error` (R32F, the
+/// (RGBA32F), `aux` (RGBA32F: transmittance, depth, brick entry) and `error` (R32F, the
 /// adaptive caster's error bounds, if given), GENERAL layout after the call,
 /// and reads them back. `params` is rewritten per tile from `base`.
 #[allow(clippy::too_many_arguments)]
@@ -224,7 +224,7 @@ pub fn run(
     }
     let bytes = download_image(ctx, output, vk::ImageLayout::GENERAL)?;
     let texels = bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&bytes);
-    let aux = bytemuck::pod_collect_to_vec::<u8, [f32; 2]>(&download_image(
+    let aux = bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&download_image(
         ctx,
         aux,
         vk::ImageLayout::GENERAL,

@@ -446,9 +446,9 @@ impl GpuRenderer {
             )?;
             let aux = Image::new_2d(
                 &self.ctx,
-                "transmittance and depth",
+                "transmittance, depth and brick entry",
                 size,
-                vk::Format::R32G32_SFLOAT,
+                vk::Format::R32G32B32A32_SFLOAT,
                 usage,
             )?;
             self.output = Some((color, error, aux));
@@ -511,23 +511,16 @@ impl GpuRenderer {
             data,
         };
         let unit = self.grid.unit() as f32;
-        // The shaders' "no crossing" is INF = 3e38 (grid.glsl).
-        let depth = result
-            .aux
-            .iter()
-            .map(|a| {
-                if a[1] >= 1e38 {
-                    f32::INFINITY
-                } else {
-                    a[1] * unit
-                }
-            })
-            .collect();
+        // The shaders' "none" is INF = 3e38 (grid.glsl).
+        let world = |v: f32| if v >= 1e38 { f32::INFINITY } else { v * unit };
+        let depth = result.aux.iter().map(|a| world(a[1])).collect();
+        let entry = result.aux.iter().map(|a| world(a[2])).collect();
         Ok(Rendered {
             image: plane(data),
             error_map,
             transmittance: plane(result.aux.iter().map(|a| a[0]).collect()),
             depth: plane(depth),
+            entry: plane(entry),
             stats,
         })
     }

@@ -1,0 +1,260 @@
+//! Brick part images (`render --brick i/N -o part_i.exr`) and their
+//! compositing (`precast composite`): an OpenEXR file per part with the
+//! channels of `picture::save_exr` (premultiplied intensity as R = G = B,
+//! A = 1 - T, Z) plus `entry`, where along each ray the part's samples
+//! begin, and a `precast.part` text attribute `i/N WxH ID` naming the part
+//! and the render it belongs to (ID: a hash of the scene, camera and
+//! options), so parts of different renders are refused.
+
+use std::path::{Path, PathBuf};
+
+use exr::prelude::{
+    read_first_flat_layer_from_file, AttributeValue, FlatSamples, Image, SpecificChannels, Text,
+    WritableImage,
+};
+
+use crate::brick::{composite, PartPixel};
+use crate::error::Error;
+use crate::picture::FloatImage;
+use crate::stats::Rendered;
+
+const ATTRIBUTE: &str = "precast.part";
+
+/// One part as read back.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Part {
+    pub path: PathBuf,
+    pub index: u32,
+    pub count: u32,
+    pub width: u32,
+    pub height: u32,
+    pub id: String,
+    /// Intensity (0..255), transmittance and entry per pixel.
+    pub intensity: Vec<f32>,
+    pub transmittance: Vec<f32>,
+    pub entry: Vec<f32>,
+}
+
+fn bad(path: &Path, msg: String) -> Error {
+    Error::Image {
+        path: path.to_path_buf(),
+        msg,
+    }
+}
+
+/// The identity of a bricked render: a hash of its volume, camera,
+/// transfer function and options (the part itself excluded).
+pub fn render_id(
+    scene: &crate::scene::Scene,
+    camera: &crate::camera::Camera,
+    opts: &crate::params::RenderOptions,
+) -> String {
+    use crate::experiment::fnv1a;
+    let whole = crate::params::RenderOptions {
+        brick: None,
+        ..opts.clone()
+    };
+    let mut h = fnv1a(&scene.volume.to_le_bytes(), 0xcbf2_9ce4_8422_2325);
+    h = fnv1a(
+        format!("{camera:?} {:?} {whole:?}", scene.transfer).as_bytes(),
+        h,
+    );
+    format!("{h:016x}")
+}
+
+/// Writes part `index` of `count` of the render `id`.
+pub fn save(path: &Path, r: &Rendered, index: u32, count: u32, id: &str) -> Result<(), Error> {
+    let (w, h) = (r.image.width as usize, r.image.height as usize);
+    let channels = SpecificChannels::build()
+        .with_channel("R")
+        .with_channel("G")
+        .with_channel("B")
+        .with_channel("A")
+        .with_channel("Z")
+        .with_channel("entry")
+        .with_pixel_fn(|p: exr::math::Vec2<usize>| {
+            let i = p.1 * w + p.0;
+            let v = r.image.data[i] / 255.0;
+            (
+                v,
+                v,
+                v,
+                1.0 - r.transmittance.data[i],
+                r.depth.data[i],
+                r.entry.data[i],
+            )
+        });
+    let mut image = Image::from_channels((w, h), channels);
+    image.layer_data.attributes.other.insert(
+        Text::from(ATTRIBUTE),
+        AttributeValue::Text(Text::from(format!("{index}/{count} {w}x{h} {id}").as_str())),
+    );
+    image
+        .write()
+        .to_file(path)
+        .map_err(|e| bad(path, e.to_string()))
+}
+
+/// Reads a part written by [`save`].
+pub fn load(path: &Path) -> Result<Part, Error> {
+    let image = read_first_flat_layer_from_file(path).map_err(|e| match e {
+        exr::error::Error::Io(io) => Error::Io {
+            path: path.to_path_buf(),
+            cause: io,
+        },
+        other => bad(path, format!("not a readable OpenEXR file: {other}")),
+    })?;
+    let key = Text::from(ATTRIBUTE);
+    let found = image
+        .layer_data
+        .attributes
+        .other
+        .get(&key)
+        .or_else(|| image.attributes.other.get(&key));
+    let label = match found {
+        Some(AttributeValue::Text(t)) => t.to_string(),
+        _ => {
+            return Err(bad(
+                path,
+                format!("no {ATTRIBUTE} attribute: not a part written by `render --brick`"),
+            ))
+        }
+    };
+    let parsed = (|| {
+        let mut words = label.split_whitespace();
+        let (i, n) = words.next()?.split_once('/')?;
+        let (w, h) = words.next()?.split_once('x')?;
+        let id = words.next()?.to_string();
+        Some((
+            i.parse().ok()?,
+            n.parse().ok()?,
+            w.parse().ok()?,
+            h.parse().ok()?,
+            id,
+        ))
+    })();
+    let Some((index, count, width, height, id)) = parsed else {
+        return Err(bad(
+            path,
+            format!("malformed {ATTRIBUTE} attribute '{label}'"),
+        ));
+    };
+    let size = image.layer_data.size;
+    if (size.0, size.1) != (width as usize, height as usize) {
+        return Err(bad(
+            path,
+            format!(
+                "the image is {}x{} but its part says {width}x{height}",
+                size.0, size.1
+            ),
+        ));
+    }
+    let plane = |name: &str| -> Result<Vec<f32>, Error> {
+        let c = image
+            .layer_data
+            .channel_data
+            .list
+            .iter()
+            .find(|c| c.name.to_string() == name)
+            .ok_or_else(|| bad(path, format!("no '{name}' channel")))?;
+        match &c.sample_data {
+            FlatSamples::F32(v) => Ok(v.clone()),
+            _ => Err(bad(path, format!("channel '{name}' is not 32-bit float"))),
+        }
+    };
+    let intensity = plane("R")?.into_iter().map(|v| v * 255.0).collect();
+    let transmittance = plane("A")?.into_iter().map(|a| 1.0 - a).collect();
+    Ok(Part {
+        path: path.to_path_buf(),
+        index,
+        count,
+        width,
+        height,
+        id,
+        intensity,
+        transmittance,
+        entry: plane("entry")?,
+    })
+}
+
+/// Composites the parts of one render (all of them, each once) front to
+/// back per pixel: the intensity image and the transmittance.
+pub fn composite_parts(parts: &[Part]) -> Result<(FloatImage, FloatImage), Error> {
+    let Some(first) = parts.first() else {
+        return Err(Error::Image {
+            path: PathBuf::new(),
+            msg: "no parts to composite".into(),
+        });
+    };
+    for p in parts {
+        if (p.count, p.width, p.height, &p.id)
+            != (first.count, first.width, first.height, &first.id)
+        {
+            return Err(bad(
+                &p.path,
+                format!(
+                    "part {}/{} {}x{} of render {} does not belong with {} (part {}/{} {}x{} of render {})",
+                    p.index,
+                    p.count,
+                    p.width,
+                    p.height,
+                    p.id,
+                    first.path.display(),
+                    first.index,
+                    first.count,
+                    first.width,
+                    first.height,
+                    first.id
+                ),
+            ));
+        }
+    }
+    if let Some(p) = parts.iter().find(|p| p.index >= p.count) {
+        return Err(bad(
+            &p.path,
+            format!("part {}/{} is out of range", p.index, p.count),
+        ));
+    }
+    for i in 0..first.count {
+        let n = parts.iter().filter(|p| p.index == i).count();
+        if n != 1 {
+            return Err(bad(
+                &first.path,
+                format!(
+                    "part {i} of {} is given {n} times (each part exactly once)",
+                    first.count
+                ),
+            ));
+        }
+    }
+    if parts.len() != first.count as usize {
+        return Err(bad(
+            &first.path,
+            format!(
+                "{} parts given for a render of {}",
+                parts.len(),
+                first.count
+            ),
+        ));
+    }
+    let n = (first.width * first.height) as usize;
+    let (mut image, mut trans) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    let mut px = Vec::with_capacity(parts.len());
+    for i in 0..n {
+        px.clear();
+        px.extend(parts.iter().map(|p| PartPixel {
+            intensity: f64::from(p.intensity[i]),
+            transmittance: f64::from(p.transmittance[i]),
+            entry: f64::from(p.entry[i]),
+        }));
+        let (v, t) = composite(&mut px);
+        image.push(v as f32);
+        trans.push(t as f32);
+    }
+    let plane = |data| FloatImage {
+        width: first.width,
+        height: first.height,
+        data,
+    };
+    Ok((plane(image), plane(trans)))
+}

@@ -66,6 +66,54 @@ impl FloatImage {
     }
 }
 
+/// Writes a gray + alpha PNG with straight (not premultiplied) alpha:
+/// alpha = 1 - transmittance, gray = intensity / alpha (0 where alpha is
+/// 0), clamped. 8-bit: round(gray), round(255 alpha); `sixteen`: the
+/// gray on `save_png16`'s scale, round(256 gray), and round(65535 alpha).
+pub fn save_png_alpha(
+    path: &Path,
+    image: &FloatImage,
+    transmittance: &FloatImage,
+    sixteen: bool,
+) -> Result<(), Error> {
+    let err = |msg: String| Error::Image {
+        path: path.to_path_buf(),
+        msg,
+    };
+    if (transmittance.width, transmittance.height) != (image.width, image.height) {
+        return Err(err(
+            "the intensity and transmittance planes differ in size".into()
+        ));
+    }
+    let straight = image.data.iter().zip(&transmittance.data).map(|(&i, &t)| {
+        let a = (1.0 - f64::from(t)).clamp(0.0, 1.0);
+        let g = if a > 0.0 { f64::from(i) / a } else { 0.0 };
+        (g.clamp(0.0, 255.0), a)
+    });
+    let (w, h) = (image.width, image.height);
+    let saved = if sixteen {
+        let px: Vec<u16> = straight
+            .flat_map(|(g, a)| {
+                [
+                    (g * 256.0).round().min(65535.0) as u16,
+                    (a * 65535.0).round() as u16,
+                ]
+            })
+            .collect();
+        image::ImageBuffer::<image::LumaA<u16>, Vec<u16>>::from_raw(w, h, px)
+            .ok_or_else(|| err("pixel count".into()))?
+            .save_with_format(path, image::ImageFormat::Png)
+    } else {
+        let px: Vec<u8> = straight
+            .flat_map(|(g, a)| [g.round() as u8, (a * 255.0).round() as u8])
+            .collect();
+        image::ImageBuffer::<image::LumaA<u8>, Vec<u8>>::from_raw(w, h, px)
+            .ok_or_else(|| err("pixel count".into()))?
+            .save_with_format(path, image::ImageFormat::Png)
+    };
+    saved.map_err(|e| err(e.to_string()))
+}
+
 /// Writes an OpenEXR image for compositing: `R = G = B = intensity / 255`
 /// (linear, premultiplied by alpha, as the emission integral is), `A = 1 -
 /// transmittance`, and `Z` the depth (world units from the eye, infinite

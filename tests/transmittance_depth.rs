@@ -153,3 +153,70 @@ fn exr_output_holds_intensity_alpha_and_depth() {
     assert!(want.depth.data.iter().any(|d| d.is_infinite()));
     common::assert_validation_clean(&ctx);
 }
+
+/// `render --alpha`: gray + straight alpha, alpha = round(255 (1 - T))
+/// exactly, and gray x alpha within the rounding of both of the intensity
+/// (8-bit: half a level of gray times alpha <= 1, plus gray times half an
+/// alpha step: at most 1 level; 16-bit: 1/256 level plus 255 / 131070).
+#[test]
+fn alpha_png_is_straight_gray_and_coverage() {
+    let dir = cli_common::temp_dir("alpha_png");
+    let scene = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/jaw.toml");
+    let s = common::shipped("jaw.toml");
+    let ctx = common::ctx();
+    let mut g = Renderer::new(&s, Backend::Gpu, Some(ctx.clone())).unwrap();
+    let want = g
+        .render(
+            &s.camera,
+            &RenderOptions {
+                width: 32,
+                height: 24,
+                ..s.render.clone()
+            },
+        )
+        .unwrap();
+    for sixteen in [false, true] {
+        let out = dir.join(format!("a{sixteen}.png"));
+        let mut args = vec![
+            "render".to_string(),
+            cli_common::s(&scene),
+            "-o".into(),
+            cli_common::s(&out),
+            "--size".into(),
+            "32x24".into(),
+            "--alpha".into(),
+        ];
+        if sixteen {
+            args.push("--png16".into());
+        }
+        let o = cli_common::precast(&args, true);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let img = image::open(&out).unwrap();
+        assert_eq!(img.color().channel_count(), 2, "gray + alpha");
+        let px = img.to_luma_alpha16().into_raw();
+        let (mut partial, mut opaque) = (0, 0);
+        for (i, p) in px.chunks_exact(2).enumerate() {
+            let t = f64::from(want.transmittance.data[i]);
+            let intensity = f64::from(want.image.data[i]);
+            let (gray, alpha, tol) = if sixteen {
+                (f64::from(p[0]) / 256.0, f64::from(p[1]) / 65535.0, 0.01)
+            } else {
+                // to_luma_alpha16 widens 8-bit values by 257.
+                (f64::from(p[0] / 257), f64::from(p[1] / 257) / 255.0, 1.0)
+            };
+            let steps = if sixteen { 65535.0 } else { 255.0 };
+            assert_eq!(alpha, ((1.0 - t) * steps).round() / steps, "pixel {i}");
+            assert!(
+                (gray * alpha - intensity).abs() <= tol,
+                "pixel {i}: {gray} x {alpha} vs {intensity}"
+            );
+            partial += usize::from(alpha > 0.05 && alpha < 0.95);
+            opaque += usize::from(alpha >= 0.95);
+        }
+        assert!(
+            partial > 0 && opaque > 0,
+            "both kinds of pixel: {partial} {opaque}"
+        );
+    }
+    common::assert_validation_clean(&ctx);
+}

@@ -30,6 +30,10 @@ pub struct Args {
     /// comparisons resolve 1/256 gray level.
     #[arg(long)]
     png16: bool,
+    /// Write gray + alpha (alpha = 1 - transmittance, straight: gray =
+    /// intensity / alpha), 8-bit or with --png16 16-bit.
+    #[arg(long)]
+    alpha: bool,
     /// Per-pixel mode: write each pixel's estimated error bound as a 16-bit
     /// gray PNG on the same scale (round(256 x bound)).
     #[arg(long, value_name = "FILE.png")]
@@ -136,6 +140,8 @@ pub fn run(a: Args) -> Result<()> {
         precast::parts::save(&a.out, &res, shard.index, shard.count, &id)?;
     } else if exr {
         precast::picture::save_exr(&a.out, &res.image, &res.transmittance, &res.depth)?;
+    } else if a.alpha {
+        precast::picture::save_png_alpha(&a.out, &res.image, &res.transmittance, a.png16)?;
     } else if a.png16 {
         res.image.save_png16(&a.out)?;
     } else {

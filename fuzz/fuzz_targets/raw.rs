@@ -1,8 +1,10 @@
 #![no_main]
 //! Headerless raw: the first 16 bytes choose the spec (dims, type, byte
-//! order, header bytes, spacing), the rest is the file.
+//! order, header bytes, spacing), the rest is the file; the same bytes
+//! also choose a box read with `load_region`, which must be the crop of
+//! the whole where both read.
 use libfuzzer_sys::fuzz_target;
-use precast::formats::{raw, Endian, ScalarType};
+use precast::formats::{raw, Endian, Region, ScalarType};
 
 #[path = "common.rs"]
 mod common;
@@ -12,6 +14,7 @@ fuzz_target!(|data: &[u8]| {
         return;
     }
     let (spec, file) = data.split_at(16);
+    let spec_bytes = spec;
     let d = |i: usize| u32::from(u16::from_le_bytes([spec[i], spec[i + 1]]));
     let spec = raw::RawSpec {
         dims: [d(0), d(2), d(4)],
@@ -26,8 +29,19 @@ fuzz_target!(|data: &[u8]| {
     };
     let p = common::scratch().join("x.raw");
     if std::fs::write(&p, file).is_ok() {
-        if let Ok(v) = raw::load(&p, &spec) {
-            common::convert(&v);
+        let whole = raw::load(&p, &spec);
+        if let Ok(v) = &whole {
+            common::convert(v);
+        }
+        let b = |i: usize| u32::from(spec_bytes[i]);
+        let region = Region {
+            start: [b(0) % 4, b(2) % 4, b(4) % 4],
+            size: [b(1) % 5, b(3) % 5, b(5) % 5],
+        };
+        if let Ok(part) = raw::load_region(&p, &spec, Some(&region)) {
+            if let Ok(v) = &whole {
+                assert_eq!(v.crop(&region).ok(), Some(part), "a box is the crop of the whole");
+            }
         }
     }
 });

@@ -161,3 +161,40 @@ fn quick_benchmark_reports_every_row() {
     }
     assert!(num(row, "error_bound_max") <= 1.0);
 }
+
+/// `bench --scale` on a small sweep: two sizes, every time measured, and
+/// the 4 composited parts equal to the whole render to f32 rounding (the
+/// sweep's own check; 1e-3 gray level is 10x the f32 rounding of a pixel's
+/// ~1e-5 relative error at full scale, and far below one level).
+#[test]
+fn scale_sweep_reports_rows_and_exact_parts() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_precast"))
+        .args(["bench", "--scale", "--scale-max", "32", "--json"])
+        .env("PRECAST_VALIDATE", "1")
+        .env_remove("RUST_BACKTRACE")
+        .output()
+        .expect("cannot run the precast binary");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rep: Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    let rows = rep["rows"].as_array().expect("rows");
+    let ns: Vec<f64> = rows.iter().map(|r| num(r, "n")).collect();
+    assert_eq!(ns, [16.0, 32.0]);
+    for r in rows {
+        for key in [
+            "attribute_ms",
+            "raycast_ms",
+            "parts_raycast_ms",
+            "samples_per_ray",
+        ] {
+            let v = num(r, key);
+            assert!(v.is_finite() && v > 0.0, "{key} = {v}");
+        }
+        assert_eq!(num(r, "parts"), 4.0);
+        assert!(num(r, "parts_max_diff") < 1e-3, "{r}");
+    }
+    assert_eq!(rep["exponents"].as_array().map(Vec::len), Some(3));
+}

@@ -12,6 +12,7 @@
 //! - GPU memory per voxel of each method (allocated image sizes).
 
 mod pixel;
+mod scale;
 mod startup;
 
 use std::path::Path;
@@ -101,7 +102,7 @@ struct Report {
 }
 
 /// Least-squares slope of log(y) against log(x).
-fn loglog_slope(points: &[(f64, f64)]) -> f64 {
+pub(crate) fn loglog_slope(points: &[(f64, f64)]) -> f64 {
     let n = points.len() as f64;
     let (sx, sy) = points
         .iter()
@@ -251,6 +252,14 @@ pub struct Args {
     /// Smaller sizes, for a quick check.
     #[arg(long)]
     quick: bool,
+    /// Only the volume-size sweep of the benchmark volume, 64^3 up to
+    /// --scale-max (attribute pass, ray casting whole and in 4 parts).
+    #[arg(long)]
+    scale: bool,
+    /// Largest edge of the --scale sweep (a power of two times 64 is reached
+    /// by doubling).
+    #[arg(long, default_value_t = 512)]
+    scale_max: u32,
     #[arg(long)]
     device: Option<String>,
 }
@@ -258,6 +267,20 @@ pub struct Args {
 pub fn run(a: Args) -> Result<()> {
     let (json, quick) = (a.json, a.quick);
     let ctx = Context::new(&ContextOptions::from_env(a.device))?;
+    if a.scale {
+        if !(16..=1024).contains(&a.scale_max) {
+            anyhow::bail!("--scale-max must be in 16..=1024, got {}", a.scale_max);
+        }
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+        let rep = scale::run(&ctx, &root, a.scale_max, json)?;
+        crate::cli::check_validation(&ctx)?;
+        if json {
+            println!("{}", serde_json::to_string(&rep)?);
+        } else {
+            scale::print(&rep);
+        }
+        return Ok(());
+    }
     let size = if quick { 128 } else { 256 };
     let reps = if quick { 1 } else { 3 };
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");

@@ -60,6 +60,17 @@ impl Brick {
         })
     }
 
+    /// Part `part` of `volume` for `camera`: [`Brick::of`] along the view
+    /// direction in index space (world direction over the spacing).
+    pub fn for_view(
+        volume: &crate::volume::Volume,
+        camera: &crate::camera::Camera,
+        part: Shard,
+    ) -> Result<Brick, String> {
+        let forward = camera.basis().forward / DVec3::from_array(volume.spacing);
+        Brick::of(volume.dims, forward, part)
+    }
+
     /// The slab's faces in index coordinates along the axis, unbounded at
     /// the volume's own faces (so no sample near them is lost to rounding).
     pub fn faces(&self) -> (f64, f64) {

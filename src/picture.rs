@@ -155,53 +155,6 @@ pub fn save_exr(
         })
 }
 
-/// A gray PNG read back on the 0..255 intensity scale: 8-bit pixels as they
-/// are, 16-bit ones divided by 256 (the scale `FloatImage::save_png16`
-/// writes), colour ones by luma.
-pub struct GrayPicture {
-    pub width: u32,
-    pub height: u32,
-    /// Intensities in gray levels.
-    pub data: Vec<f64>,
-    /// Bits per sample of the file (8 or 16).
-    pub bits: u8,
-}
-
-/// Reads a PNG (8- or 16-bit gray, or colour by luma) as intensities.
-pub fn load_gray(path: &Path) -> Result<GrayPicture, Error> {
-    let img = image::open(path).map_err(|e| Error::Image {
-        path: path.to_path_buf(),
-        msg: e.to_string(),
-    })?;
-    let sixteen = matches!(
-        img.color(),
-        image::ColorType::L16
-            | image::ColorType::La16
-            | image::ColorType::Rgb16
-            | image::ColorType::Rgba16
-    );
-    let (width, height) = (img.width(), img.height());
-    let (data, bits) = if sixteen {
-        let g = img.to_luma16();
-        (
-            g.into_raw()
-                .into_iter()
-                .map(|v| f64::from(v) / 256.0)
-                .collect(),
-            16,
-        )
-    } else {
-        let g = img.to_luma8();
-        (g.into_raw().into_iter().map(f64::from).collect(), 8)
-    };
-    Ok(GrayPicture {
-        width,
-        height,
-        data,
-        bits,
-    })
-}
-
 /// A PNG read back per channel on the 0..255 scale (16-bit samples / 256):
 /// one channel for gray, R, G, B for colour; alpha apart.
 pub struct Picture {
@@ -365,16 +318,17 @@ mod tests {
         assert_eq!(img.to_u16(), vec![0, 1, 25677, 65280, 65535, 0]);
         let path = std::env::temp_dir().join(format!("precast-png16-{}.png", std::process::id()));
         img.save_png16(&path).unwrap();
-        let back = load_gray(&path).unwrap();
+        let back = load_picture(&path).unwrap();
         assert_eq!((back.width, back.height, back.bits), (3, 2, 16));
-        for (got, want) in back.data.iter().zip(&img.data) {
+        assert!(!back.is_colour() && back.alpha.is_none());
+        for (got, want) in back.channels[0].iter().zip(&img.data) {
             let want = f64::from(*want).clamp(0.0, 65535.0 / 256.0);
             assert!((got - want).abs() <= 0.5 / 256.0 + 1e-9, "{got} vs {want}");
         }
         img.save_png(&path).unwrap();
-        let eight = load_gray(&path).unwrap();
+        let eight = load_picture(&path).unwrap();
         assert_eq!(eight.bits, 8);
-        assert_eq!(eight.data, vec![0.0, 0.0, 100.0, 255.0, 255.0, 0.0]);
+        assert_eq!(eight.channels[0], vec![0.0, 0.0, 100.0, 255.0, 255.0, 0.0]);
         let _ = std::fs::remove_file(&path);
         assert_eq!(
             fraction_within(&[0.0, 1.0, 2.0], &[0.5, 1.0, 3.5], 0.5),

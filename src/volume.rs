@@ -182,13 +182,8 @@ impl Volume {
                 )));
             }
         }
-        let mut data = Vec::with_capacity(checked_voxel_count(size)? as usize);
-        for z in start[2]..start[2] + size[2] {
-            for y in start[1]..start[1] + size[1] {
-                let row = self.index(start[0], y, z);
-                data.extend_from_slice(&self.data[row..row + size[0] as usize]);
-            }
-        }
+        checked_voxel_count(size)?;
+        let data = crop_rows(&self.data, self.dims, start, size);
         Volume::new(size, self.spacing, self.bits, data)
     }
 
@@ -311,6 +306,20 @@ pub fn checked_voxel_count(dims: [u32; 3]) -> Result<u64, VolumeError> {
             Volume::MAX_VOXELS
         ))),
     }
+}
+
+/// The box `[start, start + size)` of an x-fastest array of `dims`, row by
+/// row (the caller has checked that the box lies inside).
+pub fn crop_rows<T: Copy>(v: &[T], dims: [u32; 3], start: [u32; 3], size: [u32; 3]) -> Vec<T> {
+    let mut out = Vec::with_capacity(size.iter().map(|&d| d as usize).product());
+    for z in start[2]..start[2] + size[2] {
+        for y in start[1]..start[1] + size[1] {
+            let row =
+                start[0] as usize + dims[0] as usize * (y as usize + dims[1] as usize * z as usize);
+            out.extend_from_slice(&v[row..row + size[0] as usize]);
+        }
+    }
+    out
 }
 
 /// Checks that every spacing is finite and `> 0`.

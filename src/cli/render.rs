@@ -4,8 +4,6 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Result};
 
-use glam::DVec3;
-
 use precast::batch::Shard;
 use precast::brick::Brick;
 use precast::render::{Backend, Renderer};
@@ -73,8 +71,7 @@ pub fn run(a: Args) -> Result<()> {
             if !exr {
                 bail!("--brick writes a part for `precast composite`: give -o PART.exr");
             }
-            let forward = sc.camera.basis().forward / DVec3::from_array(sc.volume.spacing);
-            let b = Brick::of(sc.volume.dims, forward, shard)
+            let b = Brick::for_view(&sc.volume, &sc.camera, shard)
                 .map_err(|e| anyhow::anyhow!("--brick: {e}"))?;
             opts.brick = Some(b);
             opts.validate()

@@ -21,7 +21,7 @@ use std::path::Path;
 
 use std::path::PathBuf;
 
-use crate::volume::{check_spacing, checked_voxel_count, Volume, VolumeError};
+use crate::volume::{check_spacing, checked_voxel_count, crop_rows, Volume, VolumeError};
 
 /// Element type of the voxels in a file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
@@ -470,31 +470,17 @@ impl Region {
     }
 }
 
-/// The voxels of `region` out of `v` (x fastest) of size `dims`.
-fn crop_vec<T: Copy>(v: &[T], dims: [u32; 3], region: &Region) -> Vec<T> {
-    let (s, n) = (region.start, region.size);
-    let mut out = Vec::with_capacity(n.iter().map(|&d| d as usize).product());
-    for z in s[2]..s[2] + n[2] {
-        for y in s[1]..s[1] + n[1] {
-            let row =
-                (s[0] as usize) + dims[0] as usize * (y as usize + dims[1] as usize * z as usize);
-            out.extend_from_slice(&v[row..row + n[0] as usize]);
-        }
-    }
-    out
-}
-
 impl FileVolume {
     /// The voxels of `region`, with the same spacing and rescale.
     pub fn crop(&self, region: &Region) -> Result<FileVolume, VolumeError> {
         region.check(&self.path, self.dims)?;
-        let d = self.dims;
+        let (d, r0, n) = (self.dims, region.start, region.size);
         let samples = match &self.samples {
-            Samples::U8(v) => Samples::U8(crop_vec(v, d, region)),
-            Samples::I8(v) => Samples::I8(crop_vec(v, d, region)),
-            Samples::U16(v) => Samples::U16(crop_vec(v, d, region)),
-            Samples::I16(v) => Samples::I16(crop_vec(v, d, region)),
-            Samples::F32(v) => Samples::F32(crop_vec(v, d, region)),
+            Samples::U8(v) => Samples::U8(crop_rows(v, d, r0, n)),
+            Samples::I8(v) => Samples::I8(crop_rows(v, d, r0, n)),
+            Samples::U16(v) => Samples::U16(crop_rows(v, d, r0, n)),
+            Samples::I16(v) => Samples::I16(crop_rows(v, d, r0, n)),
+            Samples::F32(v) => Samples::F32(crop_rows(v, d, r0, n)),
         };
         FileVolume::new(&self.path, region.size, self.spacing, samples, self.rescale)
     }

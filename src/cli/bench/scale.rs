@@ -81,13 +81,12 @@ pub fn run(
             .total_ms();
         let (whole, ms) = timed(&mut r, &sc, &o, 1)?;
         let parts = 4u32.min(n);
-        let forward = sc.camera.basis().forward / glam::DVec3::from_array(sc.volume.spacing);
         let mut part_ms = 0.0;
         let mut images = Vec::new();
         for index in 0..parts {
-            let b = Brick::of(
-                sc.volume.dims,
-                forward,
+            let b = Brick::for_view(
+                &sc.volume,
+                &sc.camera,
                 Shard {
                     index,
                     count: parts,

@@ -17,13 +17,16 @@ layout(local_size_x = RAYCAST_GROUP * RAYCAST_GROUP) in;
 layout(set = 0, binding = 1) uniform utexture3D u_volume_tiles;
 layout(set = 0, binding = 2) uniform texture3D u_tau;
 layout(set = 0, binding = 3) uniform texture3D u_sigma;
-layout(set = 0, binding = 4, rgba32f) uniform writeonly image2D u_out;
+// (intensity, samples, (SC)R samples, segments); read as well as written:
+// a carried brick (BRICK_CARRY) continues what the bricks in front of it
+// left there, as in raycast.comp.
+layout(set = 0, binding = 4, rgba32f) uniform image2D u_out;
 layout(set = 0, binding = 5) uniform utexture3D u_attr;
 // The per-pixel mode's estimated error bound of each pixel (gray levels).
 layout(set = 0, binding = 6, r32f) uniform writeonly image2D u_error;
 // (transmittance, depth, brick entry): see cpu::adaptive::Crossing and
 // brick::Brick.
-layout(set = 0, binding = 7, rgba32f) uniform writeonly image2D u_aux;
+layout(set = 0, binding = 7, rgba32f) uniform image2D u_aux;
 #include "filter.glsl"
 #include "transfer.glsl"
 #include "composite.glsl"
@@ -52,7 +55,7 @@ float weight_ahead(vec3 o, vec3 d, float t1) {
     uint guard = P.dims.x + P.dims.y + P.dims.z + 3u;
     for (uint k = 0u; k < guard && t < t1; k++) {
         float tn = min(min(next.x, next.y), min(next.z, t1));
-        sum += allocation_weight(tn - t, 1.0, texelFetch(u_attr, cell, 0).r);
+        sum += allocation_weight(tn - t, 1.0, texelFetch(u_attr, voxel_texel(cell), 0).r);
         if (tn >= t1) {
             break;
         }
@@ -81,6 +84,21 @@ void main() {
     pixel_ray(px, o, d);
     vec2 acc = vec2(0.0, 1.0);
     uint samples = 0u, scr_samples = 0u, segments = 0u;
+    // What the bricks in front left: depth (INF: none yet), and where
+    // their samples began.
+    float carried_depth = INF;
+    // Where a brick's samples begin (0 for a whole render).
+    float part_entry = P.brick_mode != BRICK_NONE ? INF : 0.0;
+    if (P.brick_mode == BRICK_CARRY) {
+        vec4 prev = imageLoad(u_out, ivec2(px));
+        vec4 aux = imageLoad(u_aux, ivec2(px));
+        acc = vec2(prev.x, aux.x);
+        samples = uint(prev.y);
+        scr_samples = uint(prev.z);
+        segments = uint(prev.w);
+        carried_depth = aux.y;
+        part_entry = aux.z;
+    }
     const bool pixel_mode = P.error_model == ERROR_MODEL_PIXEL;
     // Per-pixel mode: the quadrature budget left and the allocation weight
     // of the segments left, and the estimated error bound so far
@@ -93,8 +111,6 @@ void main() {
     vec3 half_at = vec3(-1.0, 0.0, 0.0);
     ivec3 dims = ivec3(P.dims);
     float t0, t1, entry = 0.0;
-    // Where a brick part's samples begin (0 for a whole render).
-    float part_entry = P.brick_axis < 3u ? INF : 0.0;
     if (clip_chord(o, d, t0, t1)) {
         // Walk from the entry point (as cpu::adaptive::march).
         entry = t0;
@@ -124,24 +140,70 @@ void main() {
         // (a few samples). The samples and their order along each ray are
         // those of the nested form (cpu::adaptive::march), so the image is
         // the same.
-        float t = t0, tn = t0, h = 0.0;
+        // A brick's walk starts where the ray enters the brick's regions
+        // and ends where it leaves them (it cannot come back: the brick is
+        // convex). The entry is found with the walk's own crossings: the
+        // cell on each axis is the one the whole walk is in just after
+        // t_start (entered at or before it, left after it), so the
+        // segments that follow are the whole walk's, bit for bit.
+        // cpu::adaptive::march instead walks the regions before and after
+        // and skips them: the same segments.
+        float t_start = t0;
+        bool miss = false, entered = false;
+        if (P.brick_mode != BRICK_NONE) {
+            float te = t0, tx = t1;
+            [[unroll]] for (int a = 0; a < 3; a++) {
+                int lo = int(P.brick_lo[a]), hi = int(P.brick_hi[a]);
+                if (d[a] > 0.0) {
+                    miss = miss || cell[a] >= hi;
+                    te = cell[a] < lo ? max(te, crossing(o[a], d[a], lo - 1)) : te;
+                    tx = min(tx, crossing(o[a], d[a], hi - 1));
+                } else if (d[a] < 0.0) {
+                    miss = miss || cell[a] < lo;
+                    te = cell[a] >= hi ? max(te, crossing(o[a], d[a], hi)) : te;
+                    tx = min(tx, crossing(o[a], d[a], lo));
+                } else {
+                    miss = miss || cell[a] < lo || cell[a] >= hi;
+                }
+            }
+            miss = miss || !(te < tx);
+            if (!miss && te > t0) {
+                [[unroll]] for (int a = 0; a < 3; a++) {
+                    if (d[a] != 0.0) {
+                        int s = d[a] > 0.0 ? 1 : -1;
+                        int c = clamp(int(floor(o[a] + d[a] * te + 0.5)), 0, dims[a] - 1);
+                        for (int k = 0; k < 4 && crossing(o[a], d[a], c - s) > te; k++) {
+                            c -= s;
+                        }
+                        for (int k = 0; k < 4 && crossing(o[a], d[a], c) <= te; k++) {
+                            c += s;
+                        }
+                        cell[a] = c;
+                        next[a] = crossing(o[a], d[a], c);
+                    }
+                }
+                t_start = te;
+            }
+        }
+        float t = t_start, tn = t_start, h = 0.0;
         uint n = 0u, i = 0u;
-        bool is_scr = false, first = true, done = false;
+        bool is_scr = false, first = true, done = miss;
         // Guard: a ray crosses at most nx + ny + nz regions (protects against NaN).
         uint guard = P.dims.x + P.dims.y + P.dims.z + 3u;
-        while (true) {
+        uint visits = 0u;
+        while (!done) {
             while (i >= n) {
                 // Early ray termination: what could still reach the pixel
                 // is at most T times the largest emission (never, for a
                 // residual of 0, while T > 0).
-                if (acc.y * P.shade_max <= P.ert_residual) {
+                if (ert_stops(acc.y)) {
                     err += acc.y * P.shade_max;
                     done = true;
                     break;
                 }
                 if (!first) {
                     // Leave the finished region: mirrors the step of grid::walk.
-                    if (tn >= t1 || segments >= guard) {
+                    if (tn >= t1 || visits >= guard) {
                         done = true;
                         break;
                     }
@@ -154,7 +216,8 @@ void main() {
                         }
                     }
                     t = tn;
-                    if (outside || !(t < t1)) {
+                    // A brick's walk ends where it leaves the brick.
+                    if (outside || !(t < t1) || (entered && !brick_contains_cell(cell))) {
                         done = true;
                         break;
                     }
@@ -162,24 +225,25 @@ void main() {
                 first = false;
                 tn = min(min(next.x, next.y), min(next.z, t1));
                 // mirrors: cpu::adaptive::march (its visit closure)
-                uint code = texelFetch(u_attr, cell, 0).r;
+                uint code = texelFetch(u_attr, voxel_texel(cell), 0).r;
                 is_scr = code == ATTR_SCR;
                 // An (SC)R region whose own voxel tau and sigma are 0 has, by
                 // the RMF support condition, only zeros around it: every
                 // sample would be exactly (0, 0), which composites to
                 // nothing. Skip it.
 #if NONEMPTY_SCR
-                bool skip = is_scr && texelFetch(u_tau, cell, 0).r == 0.0 && texelFetch(u_sigma, cell, 0).r == 0.0;
+                bool skip = is_scr && texelFetch(u_tau, voxel_texel(cell), 0).r == 0.0 &&
+                    texelFetch(u_sigma, voxel_texel(cell), 0).r == 0.0;
 #else
                 bool skip = is_scr;
 #endif
-                if (P.brick_axis < 3u) {
-                    // Another part's region (brick::Brick).
-                    bool mine = brick_contains_cell(cell);
-                    skip = skip || !mine;
-                    if (mine) {
-                        part_entry = min(part_entry, entry + t);
-                    }
+                // Another brick's region (brick::Brick) is neither
+                // integrated nor counted.
+                bool mine = P.brick_mode == BRICK_NONE || brick_contains_cell(cell);
+                skip = skip || !mine;
+                if (mine && P.brick_mode != BRICK_NONE) {
+                    part_entry = min(part_entry, entry + t);
+                    entered = true;
                 }
                 float ts = tn - t;
                 if (skip) {
@@ -210,7 +274,8 @@ void main() {
                 }
                 h = ts / float(max(n, 1u));
                 i = 0u;
-                segments += 1u;
+                visits += 1u;
+                segments += mine ? 1u : 0u;
             }
             if (done) {
                 break;
@@ -239,15 +304,15 @@ void main() {
                 samples += 1u;
                 scr_samples += is_scr ? 1u : 0u;
                 p = o + d * (t + (float(i) + 0.5) * h);
-            } while (i < n && all(equal(rsc_cell(p), c)) && acc.y * P.shade_max > P.ert_residual);
-            if (!(acc.y * P.shade_max > P.ert_residual)) {
-                // Terminated inside the segment: the check above ends the ray.
-                i = n;
-            }
+                if (ert_stops(acc.y)) {
+                    // Terminated inside the segment: the check above ends the ray.
+                    i = n;
+                }
+            } while (i < n && all(equal(rsc_cell(p), c)));
         }
     }
     imageStore(u_out, ivec2(px), vec4(acc.x, float(samples), float(scr_samples), float(segments)));
     imageStore(u_error, ivec2(px), vec4(err));
-    float depth = half_at.x >= 0.0 ? half_opacity_depth(half_at.x, half_at.y, half_at.z) : INF;
+    float depth = half_at.x >= 0.0 ? half_opacity_depth(half_at.x, half_at.y, half_at.z) : carried_depth;
     imageStore(u_aux, ivec2(px), vec4(acc.y, depth, part_entry, 0.0));
 }

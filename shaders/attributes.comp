@@ -40,14 +40,17 @@ layout(set = 0, binding = 6, std430) buffer WorkList {
     uint u_list[];
 };
 
-// The work-list entry of voxel v of the slab starting at slice P.slab_first_slice.
+// The work-list entry of texel v (voxel v + P.vox_lo) of the slab starting
+// at slice P.slab_first_slice of the textures.
 uint list_entry(ivec3 v) {
-    return uint(v.x) + P.dims.x * (uint(v.y) + P.dims.y * (uint(v.z) - P.slab_first_slice));
+    uvec3 n = uvec3(local_dims());
+    return uint(v.x) + n.x * (uint(v.y) + n.y * (uint(v.z) - P.slab_first_slice));
 }
 
-// The voxel of work-list entry e (inverse of list_entry).
-ivec3 list_voxel(uint e) {
-    return ivec3(e % P.dims.x, (e / P.dims.x) % P.dims.y, e / (P.dims.x * P.dims.y) + P.slab_first_slice);
+// The texel of work-list entry e (inverse of list_entry).
+ivec3 list_texel(uint e) {
+    uvec3 n = uvec3(local_dims());
+    return ivec3(e % n.x, (e / n.x) % n.y, e / (n.x * n.y) + P.slab_first_slice);
 }
 #include "filter.glsl"
 #include "transfer.glsl"
@@ -107,14 +110,15 @@ void store_attributes(ivec3 v, vec2 centre, Derivatives dt, Derivatives ds, bool
 
 #if ATTR_LIST == 0
 void main() {
-    // The pass is dispatched in z slabs; P.slab_first_slice is the slab's first slice.
+    // The pass is dispatched in z slabs of the textures; P.slab_first_slice
+    // is the slab's first slice. v is a texel, voxel v + P.vox_lo.
     ivec3 v = ivec3(gl_GlobalInvocationID) + ivec3(0, 0, int(P.slab_first_slice));
-    if (any(greaterThanEqual(v, ivec3(P.dims)))) {
+    if (any(greaterThanEqual(v, local_dims()))) {
         return;
     }
     float vox[125];
     float lo, hi;
-    region_voxels(v, vox, lo, hi);
+    region_voxels(v + ivec3(P.vox_lo), vox, lo, hi);
     vec2 centre = centre_sample(vox);
     imageStore(u_tau_out, v, vec4(P.tau_scale > 0.0 ? centre.x / P.tau_scale : 0.0));
     imageStore(u_sigma_out, v, vec4(P.sigma_scale > 0.0 ? centre.y / P.sigma_scale : 0.0));
@@ -147,10 +151,10 @@ void main() {
     if (e >= u_list_count) {
         return;
     }
-    ivec3 v = list_voxel(u_list[e]);
+    ivec3 v = list_texel(u_list[e]);
     float vox[125];
     float lo, hi;
-    region_voxels(v, vox, lo, hi);
+    region_voxels(v + ivec3(P.vox_lo), vox, lo, hi);
     // Again, in f32: the first dispatch stored it quantised to the texture.
     vec2 centre = centre_sample(vox);
     vec2 c[64];

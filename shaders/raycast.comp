@@ -24,10 +24,12 @@ layout(set = 0, binding = 2) uniform utexture3D u_scr_cells;
 layout(set = 0, binding = 2) uniform texture3D u_tau;
 layout(set = 0, binding = 3) uniform texture3D u_sigma;
 #endif
-layout(set = 0, binding = 4, rgba32f) uniform writeonly image2D u_out;
-// (transmittance, depth, brick entry): see cpu::adaptive::Crossing and
-// brick::Brick.
-layout(set = 0, binding = 7, rgba32f) uniform writeonly image2D u_aux;
+// (intensity, samples, (SC)R samples, 0) and (transmittance, depth, brick
+// entry, 0): see cpu::adaptive::Crossing and brick::Brick. Read as well as
+// written: a carried brick (BRICK_CARRY) continues what the bricks in front
+// of it left there.
+layout(set = 0, binding = 4, rgba32f) uniform image2D u_out;
+layout(set = 0, binding = 7, rgba32f) uniform image2D u_aux;
 #include "filter.glsl"
 #include "transfer.glsl"
 #include "composite.glsl"
@@ -69,8 +71,18 @@ void main() {
     // The subinterval where T crossed 1/2: (start, T before, sigma); start
     // < 0 for none.
     vec3 half_at = vec3(-1.0, 0.0, 0.0);
-    // Where a brick part's samples begin (0 for a whole render).
-    float entry = P.brick_axis < 3u ? INF : 0.0;
+    // Where a brick's samples begin (0 for a whole render).
+    float entry = P.brick_mode != BRICK_NONE ? INF : 0.0;
+    // What the bricks in front left: samples, depth (INF: none yet).
+    float carried = 0.0, carried_depth = INF;
+    if (P.brick_mode == BRICK_CARRY) {
+        vec4 prev = imageLoad(u_out, ivec2(px));
+        vec4 aux = imageLoad(u_aux, ivec2(px));
+        acc = vec2(prev.x, aux.x);
+        carried = prev.y;
+        carried_depth = aux.y;
+        entry = aux.z;
+    }
     uint n = 0u, i_taken = 0u;
     const bool scr = RAYCAST_METHOD != METHOD_RSC;
     float t0, t1;
@@ -90,15 +102,18 @@ void main() {
         // same, and so is the image.
         // Early ray termination as in adaptive.comp: stop once what could
         // still reach the pixel is at most the residual (never, for 0).
-        // A brick part takes the whole chord's subintervals whose midpoints
-        // are in its slab (brick::sample_range).
+        // A brick takes the whole chord's subintervals whose midpoints are
+        // in its box (brick::Brick::sample_range): the samples stay where
+        // the whole render has them.
         uint k0 = 0u, k1 = n;
-        if (P.brick_axis < 3u) {
-            sample_range(o[P.brick_axis], d[P.brick_axis], h, n, P.brick_faces, k0, k1);
-            entry = k1 > k0 ? t0 + (float(k0) + 0.5) * h : INF;
+        if (P.brick_mode != BRICK_NONE) {
+            brick_sample_range(o, d, h, n, k0, k1);
+            if (k1 > k0) {
+                entry = min(entry, t0 + (float(k0) + 0.5) * h);
+            }
         }
         uint i = k0;
-        while (i < k1 && acc.y * P.shade_max > P.ert_residual) {
+        while (i < k1 && !ert_stops(acc.y)) {
             vec3 p = o + d * ((float(i) + 0.5) * h);
             ivec3 c = CELL_OF(p);
             LOAD_CELL(c);
@@ -112,7 +127,7 @@ void main() {
                 }
                 i++;
                 p = o + d * ((float(i) + 0.5) * h);
-            } while (i < k1 && all(equal(CELL_OF(p), c)) && acc.y * P.shade_max > P.ert_residual);
+            } while (i < k1 && all(equal(CELL_OF(p), c)) && !ert_stops(acc.y));
 #else
             vec2 ts = SAMPLE_AT(p, c);
             float before = acc.y;
@@ -126,7 +141,8 @@ void main() {
         i_taken = i - k0;
     }
     // Samples taken (n, unless the ray terminated early).
-    imageStore(u_out, ivec2(px), vec4(acc.x, float(i_taken), scr ? float(i_taken) : 0.0, 0.0));
-    float depth = half_at.x >= 0.0 ? half_opacity_depth(half_at.x, half_at.y, half_at.z) : INF;
+    float taken = carried + float(i_taken);
+    imageStore(u_out, ivec2(px), vec4(acc.x, taken, scr ? taken : 0.0, 0.0));
+    float depth = half_at.x >= 0.0 ? half_opacity_depth(half_at.x, half_at.y, half_at.z) : carried_depth;
     imageStore(u_aux, ivec2(px), vec4(acc.y, depth, entry, 0.0));
 }

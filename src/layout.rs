@@ -33,6 +33,19 @@ pub const MAX_ISO: u32 = 4;
 pub const MAX_LIGHTS: u32 = 4;
 /// Most clip planes (size of the GPU array; `clip`).
 pub const MAX_CLIP_PLANES: u32 = 4;
+/// `Params::brick_mode`: a whole render; a brick's samples only, its
+/// accumulation fresh (a part of `render --brick`, or the first brick of a
+/// bricked render); a brick's samples continuing the accumulation the
+/// output images hold (the next bricks of a bricked render, in view order).
+pub const BRICK_NONE: u32 = 0;
+pub const BRICK_PART: u32 = 1;
+pub const BRICK_CARRY: u32 = 2;
+/// Ghost layers of a brick's voxel box (`brick::Brick::voxel_box`): the
+/// attribute pass of a region reads its 5^3 voxels (2 each side), the RMF
+/// support check reads the 3^3 regions around it (1 more), so a brick's
+/// regions see exactly the whole volume's data through 3 layers; the ray
+/// casters read less (R(SC) 2 below and 2 above, (SC)R 1 and 1).
+pub const GHOST: u32 = 3;
 /// Cap on the subintervals of one voxel segment (Eq. 12 with RRL 127 would
 /// ask for ~1e19); a segment never takes more than this many samples.
 pub const MAX_SEGMENT_SUBINTERVALS: u32 = 4096;

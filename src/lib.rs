@@ -16,6 +16,7 @@ pub mod attribute_maps;
 pub mod attributes;
 pub mod batch;
 pub mod brick;
+pub mod bytes;
 pub mod camera;
 pub mod clip;
 pub mod cpu;

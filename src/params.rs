@@ -142,6 +142,14 @@ pub struct RenderOptions {
     /// Render only this slab's samples (`brick`; `render --brick i/N`).
     #[serde(skip)]
     pub brick: Option<Brick>,
+    /// Cap on the device memory the GPU renderer allocates, in bytes
+    /// (`--memory-budget`; default: the largest device-local heap). A
+    /// volume whose render does not fit it (or `maxImageDimension3D`) is
+    /// rendered in bricks (`gpu::renderer::bricked`). It applies to the
+    /// device context the render runs on. Scenes may give a number of
+    /// bytes or a string with a unit ("512 MiB", "2G").
+    #[serde(deserialize_with = "crate::bytes::deserialize_opt")]
+    pub memory_budget: Option<u64>,
 }
 
 impl Default for RenderOptions {
@@ -160,6 +168,7 @@ impl Default for RenderOptions {
             scr_cells: true,
             clip: Clip::default(),
             brick: None,
+            memory_budget: None,
         }
     }
 }
@@ -361,7 +370,9 @@ pub struct Params {
     /// texture quantisation: (tau scale + shade_max sigma scale) / (2
     /// levels), for the error map.
     pub scr_quantum: f32,
-    pub _pad5: u32,
+    /// Early ray termination: a ray stops once its transmittance is at
+    /// most this (`cpu::adaptive::ert_transmittance`).
+    pub ert_transmittance: f32,
     /// Clipping (`clip::Bounds`): the index-space box rays integrate in
     /// (the volume box cut by the clip box), and `clip_plane_count` kept
     /// half-spaces `n . p >= c` as (n, c).
@@ -370,14 +381,24 @@ pub struct Params {
     pub clip_hi: [f32; 3],
     pub _pad6: u32,
     pub clip_planes: [[f32; 4]; layout::MAX_CLIP_PLANES as usize],
-    /// Brick part (`brick::Brick`): its regions `brick_cells` along
-    /// `brick_axis` (3: no brick, the whole render) and its faces in index
-    /// coordinates (+-INF at the volume's own faces).
-    pub brick_cells: [u32; 2],
-    pub brick_axis: u32,
+    /// Brick (`brick::Brick`): `brick_mode` (`layout::BRICK_*`; NONE for
+    /// the whole render), its regions `brick_lo .. brick_hi` and its faces
+    /// in index coordinates (+-INF at the volume's own faces).
+    pub brick_lo: [u32; 3],
+    pub brick_mode: u32,
+    pub brick_hi: [u32; 3],
     pub _pad7: u32,
-    pub brick_faces: [f32; 2],
-    pub _pad8: [u32; 2],
+    pub brick_face_lo: [f32; 3],
+    pub _pad8: u32,
+    pub brick_face_hi: [f32; 3],
+    pub _pad9: u32,
+    /// The voxels `vox_lo ..= vox_hi` the voxel textures hold (texel 0 is
+    /// voxel `vox_lo`): the whole volume, or a brick's voxel box in a
+    /// bricked render.
+    pub vox_lo: [u32; 3],
+    pub _pad10: u32,
+    pub vox_hi: [u32; 3],
+    pub _pad11: u32,
     /// The paper's mode: the RRL of each attribute byte for the render's
     /// E_b and bits (`subdivision::rrl_table`), four bytes per word.
     pub rrl_table: [[u32; 4]; 16],
@@ -437,7 +458,7 @@ impl Params {
         for (dst, (n, c)) in clip_planes.iter_mut().zip(&bounds.planes) {
             *dst = v4(*n, *c);
         }
-        Params {
+        let mut p = Params {
             eye: v3(camera.eye / unit),
             perspective: kind,
             forward: v3(b.forward),
@@ -468,24 +489,47 @@ impl Params {
             shade_max: tf.shade_max() as f32,
             pixel_error: opts.pixel_error.unwrap_or(0.0) as f32,
             ert_residual: opts.ert_residual_used() as f32,
+            ert_transmittance: crate::cpu::adaptive::ert_transmittance(
+                opts.ert_residual_used(),
+                tf.shade_max(),
+            )
+            .min(3.0e38) as f32,
             scr_quantum: ((tf.tau_max() + tf.shade_max() * tf.sigma_max())
                 / (2.0 * opts.tau_sigma_format.levels())) as f32,
             clip_lo: v3(bounds.lo),
             clip_plane_count: bounds.planes.len() as u32,
             clip_hi: v3(bounds.hi),
             clip_planes,
-            brick_cells: opts.brick.map_or([0, 0], |b| b.cells),
-            brick_axis: opts.brick.map_or(3, |b| b.axis as u32),
-            brick_faces: opts.brick.map_or([0.0, 0.0], |b| {
-                let (lo, hi) = b.faces();
-                // The shaders' infinity is INF = 3e38 (grid.glsl).
-                [lo.max(-3.0e38) as f32, hi.min(3.0e38) as f32]
-            }),
+            vox_hi: grid.dims.map(|n| n.saturating_sub(1)),
             rrl_table: pack_table(&crate::subdivision::rrl_table(opts.eb, opts.bits)),
             iso,
             lights,
             halfway,
             ..Params::default()
+        };
+        if let Some(b) = &opts.brick {
+            p.set_brick(b, layout::BRICK_PART);
         }
+        p
+    }
+
+    /// Restricts the casters to brick `b`'s samples, in `mode`
+    /// (`layout::BRICK_PART` or `BRICK_CARRY`).
+    pub fn set_brick(&mut self, b: &Brick, mode: u32) {
+        let (lo, hi) = b.faces();
+        // The shaders' infinity is INF = 3e38 (grid.glsl).
+        let f = |v: f64| v.clamp(-3.0e38, 3.0e38) as f32;
+        self.brick_mode = mode;
+        self.brick_lo = b.lo;
+        self.brick_hi = b.hi;
+        self.brick_face_lo = lo.map(f);
+        self.brick_face_hi = hi.map(f);
+    }
+
+    /// Makes the voxel textures hold voxels `lo .. hi` (exclusive) of the
+    /// volume (`brick::Brick::voxel_box`).
+    pub fn set_voxel_box(&mut self, lo: [u32; 3], hi: [u32; 3]) {
+        self.vox_lo = lo;
+        self.vox_hi = [0, 1, 2].map(|a| hi[a] - 1);
     }
 }

@@ -25,7 +25,9 @@ use crate::volume::{self, Volume};
 pub struct Scene {
     /// The file it came from (or a label for built-in scenes).
     pub path: PathBuf,
-    pub volume: Volume,
+    /// Shared with the renderers made from the scene (a GPU renderer keeps
+    /// it to cut bricks from).
+    pub volume: std::sync::Arc<Volume>,
     pub camera: Camera,
     pub transfer: Transfer,
     /// Defaults for the CLI; flags override them.
@@ -268,7 +270,7 @@ impl Scene {
             .map_err(|m| err(format!("[render]: {m}")))?;
         Ok(Scene {
             path: label.to_path_buf(),
-            volume,
+            volume: volume.into(),
             camera,
             transfer,
             render,

@@ -61,6 +61,12 @@ pub struct RenderStats {
     /// Wall time of the whole call.
     pub wall_ms: f64,
     pub memory: Option<Memory>,
+    /// Bricks of a bricked render (the volume did not fit the device as a
+    /// whole; `memory` is then its largest brick's), `None` otherwise.
+    pub bricks: Option<u32>,
+    /// A bricked render's peak of device memory allocated at once (bytes,
+    /// everything on the context included).
+    pub device_bytes_peak: Option<u64>,
     /// (SC)R on the GPU: "cells" (the cell-gathered R8 tau/sigma) or "plain".
     pub scr_layout: Option<String>,
     /// Pipelines built for this render (each is built once per renderer,

@@ -187,6 +187,33 @@ impl Volume {
         Volume::new(size, self.spacing, self.bits, data)
     }
 
+    /// The volume grown to `extent` voxels per axis (at least its own), the
+    /// new voxels 0: for textures of one size across the bricks of a
+    /// render (`gpu::renderer::bricked`).
+    pub fn padded(&self, extent: [u32; 3]) -> Result<Volume, VolumeError> {
+        if extent == self.dims {
+            return Ok(self.clone());
+        }
+        if (0..3).any(|a| extent[a] < self.dims[a]) {
+            return Err(VolumeError::Invalid(format!(
+                "padding {:?} to {extent:?} would shrink it",
+                self.dims
+            )));
+        }
+        let n = checked_voxel_count(extent)? as usize;
+        let mut data = vec![0u16; n];
+        let (w, h) = (self.dims[0] as usize, self.dims[1] as usize);
+        let (ew, eh) = (extent[0] as usize, extent[1] as usize);
+        for z in 0..self.dims[2] as usize {
+            for y in 0..h {
+                let src = w * (y + h * z);
+                let dst = ew * (y + eh * z);
+                data[dst..dst + w].copy_from_slice(&self.data[src..src + w]);
+            }
+        }
+        Volume::new(extent, self.spacing, self.bits, data)
+    }
+
     /// Maps the raw window `[lo, hi]` linearly onto `0..=2^bits - 1` with
     /// rounding, clamping values outside the window:
     /// `q = round(clamp((v - lo) / (hi - lo), 0, 1) * (2^bits - 1))`.
@@ -218,8 +245,7 @@ impl Volume {
     /// [`layout::VOLUME_TILE_BYTES`]: crate::layout::VOLUME_TILE_BYTES
     /// [`layout::VOLUME_TILE_X`]: crate::layout::VOLUME_TILE_X
     pub fn gpu_tile_rows(&self) -> u32 {
-        use crate::layout::{VOLUME_TILE_BYTES, VOLUME_TILE_X};
-        VOLUME_TILE_BYTES / (VOLUME_TILE_X * u32::from(self.bits / 8))
+        tile_rows(self.bits)
     }
 
     /// Tiles per axis of the GPU volume image (its extent in texels):
@@ -228,11 +254,7 @@ impl Volume {
     ///
     /// [`layout::VOLUME_TILE_X`]: crate::layout::VOLUME_TILE_X
     pub fn gpu_tile_extent(&self) -> [u32; 3] {
-        [
-            self.dims[0].div_ceil(crate::layout::VOLUME_TILE_X),
-            self.dims[1].div_ceil(self.gpu_tile_rows()),
-            self.dims[2],
-        ]
+        tile_extent(self.dims, self.bits)
     }
 
     /// Voxel bytes for the GPU volume image, in tiles: a tile is the
@@ -281,6 +303,22 @@ impl Volume {
             self.data.iter().flat_map(|v| v.to_le_bytes()).collect()
         }
     }
+}
+
+/// [`Volume::gpu_tile_extent`] of a volume (or box) of `dims` voxels at
+/// `bits`.
+pub fn tile_extent(dims: [u32; 3], bits: u8) -> [u32; 3] {
+    [
+        dims[0].div_ceil(crate::layout::VOLUME_TILE_X),
+        dims[1].div_ceil(tile_rows(bits)),
+        dims[2],
+    ]
+}
+
+/// [`Volume::gpu_tile_rows`] at `bits`.
+pub fn tile_rows(bits: u8) -> u32 {
+    use crate::layout::{VOLUME_TILE_BYTES, VOLUME_TILE_X};
+    VOLUME_TILE_BYTES / (VOLUME_TILE_X * u32::from(bits / 8))
 }
 
 /// Voxel count of `dims`, checking that no dimension is zero and that the

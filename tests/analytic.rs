@@ -71,6 +71,7 @@ fn opts(method: Method, step: f64) -> RenderOptions {
         ert_residual: 0.0,
         clip: Clip::default(),
         brick: None,
+        memory_budget: None,
     }
 }
 

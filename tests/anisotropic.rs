@@ -45,7 +45,9 @@ fn ball_with_anisotropic_spacing_renders_round() {
         thickness = 1.0
         "#,
     );
-    scene.volume = sphere([33, 33, 14], [1.0, 1.0, 2.5], 8, 12.0, 1.5).unwrap();
+    scene.volume = sphere([33, 33, 14], [1.0, 1.0, 2.5], 8, 12.0, 1.5)
+        .unwrap()
+        .into();
     let o = RenderOptions {
         width: 64,
         height: 64,

@@ -162,10 +162,11 @@ fn quick_benchmark_reports_every_row() {
     assert!(num(row, "error_bound_max") <= 1.0);
 }
 
-/// `bench --scale` on a small sweep: two sizes, every time measured, and
-/// the 4 composited parts equal to the whole render to f32 rounding (the
-/// sweep's own check; 1e-3 gray level is 10x the f32 rounding of a pixel's
-/// ~1e-5 relative error at full scale, and far below one level).
+/// `bench --scale` on a small sweep: two sizes, every time measured, the 4
+/// composited parts equal to the whole render to f32 rounding (the sweep's
+/// own check; 1e-3 gray level is 10x the f32 rounding of a pixel's ~1e-5
+/// relative error at full scale, and far below one level), and the bricked
+/// render within its budget and equal to the whole.
 #[test]
 fn scale_sweep_reports_rows_and_exact_parts() {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_precast"))
@@ -195,6 +196,20 @@ fn scale_sweep_reports_rows_and_exact_parts() {
         }
         assert_eq!(num(r, "parts"), 4.0);
         assert!(num(r, "parts_max_diff") < 1e-3, "{r}");
+        // The bricked render: cut (a 16^3 volume with 3 ghost layers
+        // each side cannot go far), within its budget, and the whole
+        // render's image (1/256 gray level, the bricking test's bound).
+        assert!(num(r, "bricks") >= 2.0, "{r}");
+        assert!(
+            num(r, "bricked_device_bytes_peak") <= num(r, "budget_bytes"),
+            "{r}"
+        );
+        assert!(num(r, "bricked_max_diff") <= 1.0 / 256.0, "{r}");
+        for key in ["bricked_attribute_ms", "bricked_raycast_ms"] {
+            let v = num(r, key);
+            assert!(v.is_finite() && v > 0.0, "{key} = {v}");
+        }
     }
-    assert_eq!(rep["exponents"].as_array().map(Vec::len), Some(3));
+    assert_eq!(rep["exponents"].as_array().map(Vec::len), Some(5));
+    assert!(num(&rep, "host_peak_bytes") > 0.0);
 }

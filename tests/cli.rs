@@ -274,9 +274,12 @@ fn raw_missing_data_file() {
 
 // --- device limits ----------------------------------------------------------
 
-/// Guards a volume wider than maxImageDimension3D: a clear limit error on the GPU backend, not a Vulkan crash.
+/// A volume wider than maxImageDimension3D renders in bricks on the GPU
+/// (no Vulkan error, no refusal), and its image is the CPU reference's:
+/// within 1 gray level at every 8-bit pixel (the GPU-vs-CPU tolerance of
+/// R(SC): f32 against f64 rounding).
 #[test]
-fn volume_exceeds_device_3d_limit() {
+fn volume_beyond_device_3d_limit_renders_in_bricks() {
     // 5000 exceeds lavapipe's 4096; on a device with a larger limit use one more than it.
     let ctx = precast::gpu::Context::new(&precast::gpu::ContextOptions {
         device: None,
@@ -290,14 +293,93 @@ fn volume_exceeds_device_3d_limit() {
     let n = 5000.max(limit as usize + 1);
 
     let dir = temp_dir("device-limit");
-    let data = write(&dir, "volume.raw", vec![7u8; n]);
+    // 40, but 60 on the middle row (y = 1) of a band 3 world units wide in
+    // x around the middle: the camera looks along y at the iso surfaces
+    // (50.5) in front of and behind that row, with empty space either side.
+    let bytes: Vec<u8> = (0..9 * n)
+        .map(|i| {
+            let (x, y) = (i % n, (i / n) % 3);
+            if y == 1 && x + 150 >= n / 2 && x < n / 2 + 150 {
+                60
+            } else {
+                40
+            }
+        })
+        .collect();
+    let data = write(&dir, "volume.raw", bytes);
     let scene = write(
         &dir,
         "scene.toml",
-        raw_scene(&data, &format!("[{n}, 1, 1]"), "[1.0, 1.0, 1.0]"),
+        raw_scene(&data, &format!("[{n}, 3, 3]"), "[0.01, 1.0, 1.0]"),
     );
-    let png = dir.join("out.png");
-    let args: [&OsStr; 7] = [
+    let mut pngs = Vec::new();
+    for backend in ["gpu", "cpu"] {
+        let png = dir.join(format!("{backend}.png"));
+        let args: [&OsStr; 9] = [
+            "render".as_ref(),
+            scene.as_os_str(),
+            "-o".as_ref(),
+            png.as_os_str(),
+            "--size".as_ref(),
+            "16x16".as_ref(),
+            "--validate".as_ref(),
+            "--backend".as_ref(),
+            backend.as_ref(),
+        ];
+        let out = precast(args, true);
+        assert!(
+            out.status.success(),
+            "{backend}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        if backend == "gpu" {
+            let text = String::from_utf8_lossy(&out.stdout);
+            assert!(text.contains(" bricks"), "not bricked: {text}");
+        }
+        pngs.push(image::open(&png).unwrap().to_luma8().into_raw());
+    }
+    let worst = pngs[0]
+        .iter()
+        .zip(&pngs[1])
+        .map(|(&a, &b)| a.abs_diff(b))
+        .max()
+        .unwrap_or(0);
+    assert!(worst <= 1, "GPU bricked vs CPU: {worst} gray levels");
+    assert!(
+        pngs[1].iter().any(|&v| v > 0),
+        "the reference image is empty"
+    );
+}
+
+/// Guards `--memory-budget` and `[render] memory_budget`: text that is not
+/// a byte count names the flag or the scene field, and a budget too small
+/// for one brick with its ghost layers says so and what would do.
+#[test]
+fn memory_budget_errors() {
+    let out = render_with_flags("budget-unit", &["--memory-budget", "12 parsecs"]);
+    assert_fails(
+        &out,
+        &["--memory-budget", "not a byte count", "unit must be one of"],
+    );
+    let out = render_with_flags("budget-zero", &["--memory-budget", "0"]);
+    assert_fails(&out, &["--memory-budget", "at least 1 byte"]);
+
+    let dir = temp_dir("budget-scene");
+    let bad = good_scene() + "\n[render]\nmemory_budget = \"lots\"\n";
+    let scene = write(&dir, "bad.toml", bad);
+    let out = render_cpu(&dir, &scene, &[]);
+    assert_fails(&out, &["bad.toml", "memory_budget", "not a byte count"]);
+    let fine = good_scene() + "\n[render]\nmemory_budget = \"1 GiB\"\n";
+    let scene = write(&dir, "fine.toml", fine);
+    let out = render_cpu(&dir, &scene, &[]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+
+    let png = dir.join("tiny.png");
+    let args: [&OsStr; 9] = [
         "render".as_ref(),
         scene.as_os_str(),
         "-o".as_ref(),
@@ -305,14 +387,16 @@ fn volume_exceeds_device_3d_limit() {
         "--size".as_ref(),
         "8x8".as_ref(),
         "--validate".as_ref(),
+        "--memory-budget".as_ref(),
+        "1K".as_ref(),
     ];
     let out = precast(args, true);
     assert_fails(
         &out,
         &[
-            &format!("{n}x1x1"),
-            "exceeds device limit",
-            &format!("maxImageDimension3D is {limit}"),
+            "memory budget of 0.00 MiB is too small",
+            "ghost layers",
+            "give --memory-budget at least",
         ],
     );
     assert!(!png.exists(), "no image may be written");

@@ -1,5 +1,6 @@
 //! GPU faults and limits: a volume or texture set beyond the device-memory
-//! budget is refused before allocating, with the numbers; device loss and
+//! budget renders in bricks, and a budget too small for one brick is
+//! refused before allocating, with the numbers; device loss and
 //! out-of-memory are reported naming the pass (injected at submission,
 //! since no driver loses a device on demand); and nothing leaks: the
 //! validation layer's object tracker, which reports every Vulkan object
@@ -11,20 +12,14 @@ mod common;
 use std::sync::Arc;
 
 use ash::vk;
-use precast::gpu::{Context, ContextOptions};
+use precast::gpu::Context;
 use precast::params::{Method, RenderOptions, TexFormat};
 use precast::render::{Backend, Renderer};
 
 /// A context of this test's own (the faults and budgets below must not
 /// reach the shared one), validation on.
 fn own_context() -> Arc<Context> {
-    Context::new(&ContextOptions {
-        device: None,
-        validation: true,
-        window: None,
-        ..Default::default()
-    })
-    .expect("no Vulkan device with validation (is lavapipe installed?)")
+    common::own_ctx()
 }
 
 fn small(o: &RenderOptions, method: Method) -> RenderOptions {
@@ -37,56 +32,59 @@ fn small(o: &RenderOptions, method: Method) -> RenderOptions {
     }
 }
 
+/// A budget the whole render does not fit renders in bricks (never holding
+/// more than the budget at once), with every method and texture format; a
+/// budget too small for one brick is refused before allocating, with the
+/// numbers, and leaves the renderer usable.
 #[test]
-fn memory_budget_refuses_before_allocating() {
+fn memory_budget_bricks_or_refuses_before_allocating() {
     let ctx = own_context();
     let counters = ctx.validation_counters().unwrap();
     let scene = common::shipped("jaw.toml"); // 64^3, 8-bit: 256 KiB of voxels
-    ctx.limit_device_memory(200 * 1024);
-    let e = Renderer::new(&scene, Backend::Gpu, Some(ctx.clone()))
+    let budget = 400 * 1024;
+    ctx.limit_device_memory(budget);
+    let mut r = Renderer::new(&scene, Backend::Gpu, Some(ctx.clone()))
+        .expect("a volume beyond the budget still makes a (bricked) renderer");
+    let adaptive = small(&scene.render, Method::Adaptive);
+    let cases = [
+        small(&scene.render, Method::Rsc),
+        small(&scene.render, Method::Scr),
+        RenderOptions {
+            scr_cells: false,
+            ..small(&scene.render, Method::Scr)
+        },
+        adaptive.clone(),
+        RenderOptions {
+            tau_sigma_format: TexFormat::R32f,
+            ..adaptive.clone()
+        },
+    ];
+    for o in &cases {
+        let out = r
+            .render(&scene.camera, o)
+            .unwrap_or_else(|e| panic!("{:?} {:?}: {e}", o.method, o.tau_sigma_format));
+        let bricks = out.stats.bricks.unwrap_or(1);
+        let peak = out.stats.device_bytes_peak.unwrap_or(u64::MAX);
+        assert!(bricks >= 2, "{:?}: {bricks} bricks", o.method);
+        assert!(peak <= budget, "{:?}: peak {peak} > {budget}", o.method);
+    }
+    // Too small for one brick (7^3 voxels with the 24x24 output images).
+    ctx.limit_device_memory(20 * 1024);
+    let e = r
+        .render(&scene.camera, &adaptive)
         .err()
-        .expect("a 256 KiB volume cannot fit a 200 KiB budget")
+        .unwrap()
         .to_string();
     assert!(
-        e.contains("volume 64x64x64 (8-bit) exceeds device limit")
-            && e.contains("it needs 1.0 MiB of device memory")
-            && e.contains("budget is 0.2 MiB"),
+        e.contains("memory budget of 0.02 MiB is too small")
+            && e.contains("a brick of one region with its 3 ghost layers (7x7x7 voxels)")
+            && e.contains("give --memory-budget at least"),
         "{e}"
     );
-    // Room for the volume and the adaptive method's R8 textures (tau, sigma,
-    // attributes: 1 B/voxel each) with what the pass needs while it runs
-    // (f32 D(c) and the u32 work list, 4 B/voxel each): 2.75 MiB, not for
-    // R32F tau/sigma (17 B/voxel: 4.25 MiB).
-    ctx.limit_device_memory(7 << 19);
-    let mut r = Renderer::new(&scene, Backend::Gpu, Some(ctx.clone())).unwrap();
-    let o = small(&scene.render, Method::Adaptive);
-    r.render(&scene.camera, &o).unwrap();
-    let big = RenderOptions {
-        tau_sigma_format: TexFormat::R32f,
-        ..o.clone()
-    };
-    let e = r.render(&scene.camera, &big).err().unwrap().to_string();
-    assert!(
-        e.contains("attribute textures for 64x64x64 (R32f tau/sigma) exceeds device limit"),
-        "{e}"
-    );
-    // The refusal left the renderer usable.
-    r.render(&scene.camera, &o).unwrap();
-    // (SC)R's cell-gathered copy (16 B/voxel: 4 MiB) does not fit either;
-    // the error says so and names the way out, which works.
-    let scr = small(&scene.render, Method::Scr);
-    let e = r.render(&scene.camera, &scr).err().unwrap().to_string();
-    assert!(
-        e.contains("(SC)R cell-gathered tau/sigma for 64x64x64")
-            && e.contains("--scr-plain")
-            && e.contains("exceeds device limit"),
-        "{e}"
-    );
-    let plain = RenderOptions {
-        scr_cells: false,
-        ..scr
-    };
-    r.render(&scene.camera, &plain).unwrap();
+    // The refusal left the renderer usable; with room, it renders whole.
+    ctx.limit_device_memory(16 << 20);
+    let out = r.render(&scene.camera, &adaptive).unwrap();
+    assert_eq!(out.stats.bricks, None);
     drop(r);
     drop(ctx);
     assert_eq!(counters.errors(), 0, "{:?}", counters.messages());

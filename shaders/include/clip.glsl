@@ -52,8 +52,20 @@ void sample_range(float o, float d, float h, uint n, vec2 faces, out uint k0, ou
     k1 = max(uint(clamp(fk1, 0.0, float(n))), k0);
 }
 
+// mirrors: brick::Brick::sample_range (the parameter block's brick)
+void brick_sample_range(vec3 o, vec3 d, float h, uint n, out uint k0, out uint k1) {
+    k0 = 0u;
+    k1 = n;
+    [[unroll]] for (int a = 0; a < 3; a++) {
+        uint a0, a1;
+        sample_range(o[a], d[a], h, n, vec2(P.brick_face_lo[a], P.brick_face_hi[a]), a0, a1);
+        k0 = max(k0, a0);
+        k1 = min(k1, a1);
+    }
+    k1 = max(k1, k0);
+}
+
 // mirrors: brick::Brick::contains_cell (the parameter block's brick)
 bool brick_contains_cell(ivec3 cell) {
-    int c = cell[P.brick_axis];
-    return c >= int(P.brick_cells.x) && c < int(P.brick_cells.y);
+    return all(greaterThanEqual(cell, ivec3(P.brick_lo))) && all(lessThan(cell, ivec3(P.brick_hi)));
 }

@@ -24,3 +24,9 @@ bool crosses_half(float before, float after) {
 float half_opacity_depth(float t_a, float t_before, float sigma) {
     return t_a + log(2.0 * t_before) / sigma;
 }
+
+// mirrors: cpu::adaptive::Precision::terminates (one comparison with the
+// host's threshold, the same at every place a caster asks)
+bool ert_stops(float t) {
+    return t <= P.ert_transmittance;
+}

@@ -72,10 +72,11 @@ float row_voxel(uvec4 w, uint x0, uint x) {
 // clamped to the edge), x fastest.
 // mirrors: filter::reconstruct (its sample loop)
 void load_neighbourhood(ivec3 b, out float v[64]) {
-    ivec3 hi = ivec3(P.dims) - 1;
-    uvec4 xs = uvec4(clamp(ivec4(b.x - 1) + ivec4(0, 1, 2, 3), ivec4(0), ivec4(hi.x)));
-    uvec4 ys = uvec4(clamp(ivec4(b.y - 1) + ivec4(0, 1, 2, 3), ivec4(0), ivec4(hi.y)));
-    uvec4 zs = uvec4(clamp(ivec4(b.z - 1) + ivec4(0, 1, 2, 3), ivec4(0), ivec4(hi.z)));
+    // Texel coordinates (voxel_texel, one axis at a time).
+    ivec3 lo = ivec3(P.vox_lo), hi = ivec3(P.vox_hi);
+    uvec4 xs = uvec4(clamp(ivec4(b.x - 1) + ivec4(0, 1, 2, 3), ivec4(lo.x), ivec4(hi.x)) - lo.x);
+    uvec4 ys = uvec4(clamp(ivec4(b.y - 1) + ivec4(0, 1, 2, 3), ivec4(lo.y), ivec4(hi.y)) - lo.y);
+    uvec4 zs = uvec4(clamp(ivec4(b.z - 1) + ivec4(0, 1, 2, 3), ivec4(lo.z), ivec4(hi.z)) - lo.z);
     [[unroll]] for (int k = 0; k < 4; k++) {
         uvec4 t[2u * TILE_SPAN];
         load_slice_tiles(zs[k], xs.x, xs.w, ys.x, ys.w, t);
@@ -106,15 +107,16 @@ void load_neighbourhood(ivec3 b, out float v[64]) {
 void region_voxels(ivec3 v, out float vox[125], out float lo, out float hi) {
     lo = 3.0e38;
     hi = -3.0e38;
-    ivec3 top = ivec3(P.dims) - 1;
+    // Texel coordinates (voxel_texel, one axis at a time).
+    ivec3 base = ivec3(P.vox_lo), top = ivec3(P.vox_hi);
     uint xs[5], ys[5];
     [[unroll]] for (int i = 0; i < 5; i++) {
-        xs[i] = uint(clamp(v.x + i - 2, 0, top.x));
-        ys[i] = uint(clamp(v.y + i - 2, 0, top.y));
+        xs[i] = uint(clamp(v.x + i - 2, base.x, top.x) - base.x);
+        ys[i] = uint(clamp(v.y + i - 2, base.y, top.y) - base.y);
     }
     [[unroll]] for (int z = 0; z < 5; z++) {
         uvec4 t[2u * TILE_SPAN];
-        load_slice_tiles(uint(clamp(v.z + z - 2, 0, top.z)), xs[0], xs[4], ys[0], ys[4], t);
+        load_slice_tiles(uint(clamp(v.z + z - 2, base.z, top.z) - base.z), xs[0], xs[4], ys[0], ys[4], t);
         [[unroll]] for (int y = 0; y < 5; y++) {
             uvec4 w = row_words(t, ys[0], ys[y]);
             [[unroll]] for (int x = 0; x < 5; x++) {

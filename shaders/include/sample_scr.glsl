@@ -46,11 +46,10 @@ ivec3 scr_cell(vec3 p) {
 
 // Loads the 2^3 voxel tau/sigma of cell c (clamped to the edge) for sample_scr.
 void scr_load(ivec3 c) {
-    ivec3 hi = ivec3(P.dims) - 1;
     vec4 tau[2], sigma[2];
     [[unroll]] for (int k = 0; k < 2; k++) {
         [[unroll]] for (int n = 0; n < 4; n++) {
-            ivec3 v = clamp(c + ivec3(n & 1, n >> 1, k), ivec3(0), hi);
+            ivec3 v = voxel_texel(c + ivec3(n & 1, n >> 1, k));
             tau[k][n] = texelFetch(u_tau, v, 0).r;
             sigma[k][n] = texelFetch(u_sigma, v, 0).r;
         }
@@ -86,7 +85,7 @@ ivec3 scr_cells_cell(vec3 p) {
 void scr_cells_load(ivec3 c) {
     // Words: tau at z, tau at z + 1, sigma at z, sigma at z + 1; byte i + 2 j
     // of a word is corner (i, j).
-    uvec4 w = texelFetch(u_scr_cells, c, 0);
+    uvec4 w = texelFetch(u_scr_cells, voxel_texel(c), 0);
     trilinear_coefficients(unpackUnorm4x8(w.x), unpackUnorm4x8(w.y), P.tau_scale, g_cell_tau);
     trilinear_coefficients(unpackUnorm4x8(w.z), unpackUnorm4x8(w.w), P.sigma_scale, g_cell_sigma);
 }

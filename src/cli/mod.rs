@@ -129,6 +129,13 @@ pub struct RenderArgs {
     /// Render the whole volume, ignoring the scene's [clip].
     #[arg(long)]
     pub no_clip: bool,
+    /// Cap on the device memory a GPU render allocates: bytes, or with a
+    /// unit (512MiB, 2G; K/M/G/T are powers of 1024, kB/MB/GB powers of
+    /// 1000). Default: the scene's [render] memory_budget, else the largest
+    /// device-local heap. A volume whose render does not fit it, or
+    /// maxImageDimension3D, renders in bricks (the same image).
+    #[arg(long, value_name = "BYTES")]
+    pub memory_budget: Option<String>,
     /// Vulkan device by index or name substring (see `precast info`).
     #[arg(long)]
     pub device: Option<String>,
@@ -173,6 +180,11 @@ impl RenderArgs {
         }
         if self.no_clip {
             o.clip = Clip::default();
+        }
+        if let Some(b) = &self.memory_budget {
+            o.memory_budget = Some(
+                precast::bytes::parse(b).map_err(|e| anyhow::anyhow!("--memory-budget: {e}"))?,
+            );
         }
         if let Some(s) = &self.clip_min {
             o.clip.min = Some(parse_numbers::<3>(s, "--clip-min")?);

@@ -93,6 +93,9 @@ pub fn run(a: Args) -> Result<()> {
         Backend::Gpu => Some(context(a.args.device.clone(), a.args.validate)?),
         Backend::Cpu => None,
     };
+    if let (Some(c), Some(b)) = (&ctx, opts.memory_budget) {
+        c.limit_device_memory(b);
+    }
     let mut r = Renderer::new(&sc, a.backend, ctx.clone())?;
     let bar = (a.backend == Backend::Cpu && !a.json).then(|| {
         let b = indicatif::ProgressBar::new(opts.height as u64);
@@ -157,7 +160,7 @@ pub fn run(a: Args) -> Result<()> {
         return Ok(());
     }
     println!(
-        "{}: {} {}x{} on {} — {} samples ({:.1}/ray, {:.0}% (SC)R), ray casting {}, attributes {}, wall {:.1} ms{}",
+        "{}: {} {}x{} on {} — {} samples ({:.1}/ray, {:.0}% (SC)R), ray casting {}, attributes {}, wall {:.1} ms{}{}",
         a.out.display(),
         s.method,
         s.width,
@@ -169,6 +172,10 @@ pub fn run(a: Args) -> Result<()> {
         fmt_ms(s.raycast_ms),
         if s.attributes_reused { "reused".into() } else { fmt_ms(s.attribute_ms) },
         s.wall_ms,
+        match s.bricks {
+            Some(n) => format!(" in {n} bricks"),
+            None => String::new(),
+        },
         if s.pipelines.is_empty() {
             String::new()
         } else {

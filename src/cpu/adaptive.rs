@@ -52,9 +52,28 @@ impl Precision {
         }
     }
 
-    /// Whether a ray with transmittance `t` stops here.
+    /// Whether a ray with transmittance `t` stops here: once what could
+    /// still reach its pixel, `t` times the largest emission, is at most
+    /// the residual, i.e. `t` is at most [`ert_transmittance`].
     pub fn terminates(&self, t: f64) -> bool {
-        t * self.shade_max <= self.ert_residual
+        t <= ert_transmittance(self.ert_residual, self.shade_max)
+    }
+}
+
+/// The transmittance at or below which a ray stops early, for a residual
+/// (gray levels) and largest emission: `residual / shade_max`; 0 (stop
+/// only when nothing gets through) for no residual, and infinite (stop at
+/// once) when nothing can emit. The casters compare with this one number
+/// rather than each forming `t * shade_max` (two such products in one
+/// shader may round differently once the compiler fuses one into a
+/// multiply-add, and then a ray can skip samples without stopping).
+pub fn ert_transmittance(residual: f64, shade_max: f64) -> f64 {
+    if residual <= 0.0 {
+        0.0
+    } else if shade_max <= 0.0 {
+        f64::INFINITY
+    } else {
+        residual / shade_max
     }
 }
 

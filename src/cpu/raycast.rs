@@ -10,7 +10,6 @@
 
 use glam::DVec3;
 
-use crate::brick::sample_range;
 use crate::clip::{clip_chord, Bounds};
 use crate::cpu::adaptive::{Crossing, Precision, RayResult};
 use crate::cpu::RayStats;
@@ -48,10 +47,10 @@ pub fn march(
         let (o, len) = (o + d * t0, t1 - t0);
         let n = chord_subintervals(len, step);
         let h = len / n as f64;
-        // A brick part takes the whole chord's subintervals whose midpoints
-        // are in its slab.
+        // A brick takes the whole chord's subintervals whose midpoints are
+        // in its box.
         let (k0, k1) = match &bounds.brick {
-            Some(b) => sample_range(o[b.axis], d[b.axis], h, n, b.faces()),
+            Some(b) => b.sample_range(o, d, h, n),
             None => (0, n),
         };
         if k1 > k0 && bounds.brick.is_some() {

@@ -99,6 +99,14 @@ impl AttributeTextures {
     pub fn tau_sigma_bytes(&self) -> u64 {
         self.tau.allocation_size() + self.sigma.allocation_size()
     }
+
+    /// Bytes of GPU memory all of them hold.
+    pub fn allocation_bytes(&self) -> u64 {
+        self.tau_sigma_bytes()
+            + self.attr.allocation_size()
+            + self.d.as_ref().map_or(0, Image::allocation_size)
+            + self.cells.as_ref().map_or(0, Image::allocation_size)
+    }
 }
 
 /// Voxels per submission of the pass.
@@ -185,6 +193,28 @@ pub struct AttributeJob<'a> {
     pub slab_voxels: u64,
 }
 
+/// Device bytes one run of the pass over textures of `dims` allocates
+/// (`full`: the adaptive method's attributes too), and of those the work
+/// list's: tau + sigma, and (adaptive) the R8 attributes, the f32 D(c) and
+/// the work list (the last two only while the pass runs), which holds up to
+/// one entry per voxel of the largest slab.
+pub fn need_bytes(dims: [u32; 3], format: TexFormat, full: bool, slab_voxels: u64) -> (u64, u64) {
+    let voxels: u64 = dims.iter().map(|&d| u64::from(d)).product();
+    let texel = format.bytes() as u64;
+    let groups = dims.map(|n| n.div_ceil(ATTR_GROUP));
+    let slab_plane = u64::from(dims[0]) * u64::from(dims[1]);
+    let list_entries = slabs(dims, groups, slab_voxels)
+        .iter()
+        .map(|&(z0, n)| slab_plane * u64::from((n * ATTR_GROUP).min(dims[2] - z0 * ATTR_GROUP)))
+        .max()
+        .unwrap_or(1);
+    let list_bytes = WORK_LIST_HEADER + 4 * if full { list_entries } else { 1 };
+    (
+        voxels * (2 * texel + if full { 1 + 4 } else { 0 }) + list_bytes,
+        list_bytes,
+    )
+}
+
 /// Runs the pass.
 pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTextures> {
     let (pipeline, params, volume, dims, format) =
@@ -208,26 +238,10 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
         | vk::ImageUsageFlags::SAMPLED
         | vk::ImageUsageFlags::TRANSFER_SRC;
     let fmt = tau_sigma_format(format);
-    let voxels: u64 = dims.iter().map(|&d| u64::from(d)).product();
-    let texel = match format {
-        TexFormat::R8 => 1,
-        TexFormat::R16 => 2,
-        TexFormat::R32f => 4,
-    };
     let groups = dims.map(|n| n.div_ceil(ATTR_GROUP));
     ctx.check_workgroups(groups)?;
     let slabs = slabs(dims, groups, slab_voxels);
-    // The work list holds up to one entry per voxel of the largest slab.
-    let slab_plane = u64::from(dims[0]) * u64::from(dims[1]);
-    let list_entries = slabs
-        .iter()
-        .map(|&(z0, n)| slab_plane * u64::from((n * ATTR_GROUP).min(dims[2] - z0 * ATTR_GROUP)))
-        .max()
-        .unwrap_or(1);
-    let list_bytes = WORK_LIST_HEADER + 4 * if full { list_entries } else { 1 };
-    // tau + sigma, and (adaptive) the R8 attributes, the f32 D(c) and the
-    // work list (the last two only while the pass runs).
-    let need = voxels * (2 * texel + if full { 1 + 4 } else { 0 }) + list_bytes;
+    let (need, list_bytes) = need_bytes(dims, format, full, slab_voxels);
     ctx.check_memory(
         &format!(
             "attribute textures for {}x{}x{} ({format:?} tau/sigma)",

@@ -115,6 +115,9 @@ pub struct Context {
     device_local_bytes: u64,
     /// A smaller device-memory budget set with [`Context::limit_device_memory`].
     budget_override: Mutex<Option<u64>>,
+    /// Bytes allocated now and the most since [`Context::reset_peak`]
+    /// (allocation sizes, as the allocator reports them).
+    live_bytes: Mutex<(u64, u64)>,
     /// The pass during which the device was lost, if it was.
     pub(crate) lost: Mutex<Option<String>>,
     /// A fault to report from the next submission of a matching pass
@@ -252,6 +255,7 @@ impl Context {
             max_allocation_size: cand.max_allocation_size,
             device_local_bytes,
             budget_override: Mutex::new(None),
+            live_bytes: Mutex::new((0, 0)),
             lost: Mutex::new(None),
             injected: Mutex::new(None),
             timestamp_valid_bits: cand.timestamp_valid_bits,
@@ -443,7 +447,7 @@ impl Context {
                 source: AllocationError::Internal(String::from("allocator already shut down")),
             });
         };
-        allocator
+        let a = allocator
             .allocate(&AllocationCreateDesc {
                 name,
                 requirements,
@@ -454,13 +458,30 @@ impl Context {
             .map_err(|source| GpuError::Alloc {
                 name: name.to_string(),
                 source,
-            })
+            })?;
+        let mut live = lock(&self.live_bytes);
+        live.0 += a.size();
+        live.1 = live.1.max(live.0);
+        Ok(a)
+    }
+
+    /// The most bytes allocated at once since the last call (and starts
+    /// the next count from what is allocated now).
+    pub fn reset_peak(&self) -> u64 {
+        let mut live = lock(&self.live_bytes);
+        let peak = live.1;
+        live.1 = live.0;
+        peak
     }
 
     /// Return an allocation to the allocator (the resource using it must be destroyed).
     pub fn free(&self, allocation: Allocation) {
+        let size = allocation.size();
         let mut guard = lock(&self.allocator);
         if let Some(allocator) = guard.as_mut() {
+            let mut live = lock(&self.live_bytes);
+            live.0 = live.0.saturating_sub(size);
+            drop(live);
             if let Err(e) = allocator.free(allocation) {
                 eprintln!("[precast gpu] freeing GPU memory failed: {e}");
             }

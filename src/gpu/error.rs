@@ -32,6 +32,9 @@ pub enum GpuError {
     },
     #[error("{what} exceeds device limit: {detail}")]
     Limit { what: String, detail: String },
+    /// The memory budget cannot hold even the smallest brick of a render.
+    #[error("memory budget of {budget_mib:.2} MiB is too small: {detail}")]
+    Budget { budget_mib: f64, detail: String },
     /// A Vulkan call of a pass (submission, wait) failed, e.g. out of memory.
     #[error("{pass}: {call} failed: {result}")]
     Pass {

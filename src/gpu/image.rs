@@ -63,6 +63,42 @@ impl Image {
         Self::create(ctx, name, extent, vk::ImageType::TYPE_3D, format, usage)
     }
 
+    /// Device bytes a 3D image of `extent` and `format` (optimal tiling,
+    /// sampled and storage use) takes, from the driver's memory
+    /// requirements of a transient image: what planning a budget needs
+    /// (small images are padded well beyond their texels).
+    pub fn memory_bytes_3d(ctx: &Context, extent: [u32; 3], format: vk::Format) -> GpuResult<u64> {
+        let info = vk::ImageCreateInfo::default()
+            .image_type(vk::ImageType::TYPE_3D)
+            .format(format)
+            .extent(vk::Extent3D {
+                width: extent[0].max(1),
+                height: extent[1].max(1),
+                depth: extent[2].max(1),
+            })
+            .mip_levels(1)
+            .array_layers(1)
+            .samples(vk::SampleCountFlags::TYPE_1)
+            .tiling(vk::ImageTiling::OPTIMAL)
+            .usage(
+                vk::ImageUsageFlags::SAMPLED
+                    | vk::ImageUsageFlags::STORAGE
+                    | vk::ImageUsageFlags::TRANSFER_SRC
+                    | vk::ImageUsageFlags::TRANSFER_DST,
+            )
+            .sharing_mode(vk::SharingMode::EXCLUSIVE)
+            .initial_layout(vk::ImageLayout::UNDEFINED);
+        let device = ctx.device();
+        // SAFETY: a valid create info for a format every precast pass uses;
+        // the image is destroyed below and never bound or used.
+        let raw = unsafe { device.create_image(&info, None) }.vk("vkCreateImage")?;
+        // SAFETY: raw is a live image of this device.
+        let req = unsafe { device.get_image_memory_requirements(raw) };
+        // SAFETY: raw is unused and not bound.
+        unsafe { device.destroy_image(raw, None) };
+        Ok(req.size.next_multiple_of(req.alignment.max(1)))
+    }
+
     /// Create a 2D image (e.g. a render target). Checks `maxImageDimension2D`.
     pub fn new_2d(
         ctx: &Arc<Context>,

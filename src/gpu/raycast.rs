@@ -25,7 +25,7 @@ use crate::gpu::error::GpuResult;
 use crate::gpu::image::Image;
 use crate::gpu::pipeline::{BindingKind, ComputePipeline};
 use crate::gpu::timer::{add_ms, TimestampQueries};
-use crate::gpu::transfer::{download_image, record_fresh_for_storage};
+use crate::gpu::transfer::{download_image, record_fresh_for_storage, record_kept_for_storage};
 use crate::grid::Grid;
 use crate::layout::{ATTR_D_SATURATED, MAX_RAY_SAMPLES, MAX_SEGMENT_SUBINTERVALS, RAYCAST_GROUP};
 use crate::params::{Method, Params, RenderOptions};
@@ -166,10 +166,26 @@ pub struct RaycastOutput {
     pub gpu_ms: Option<f64>,
 }
 
+/// How [`run`] covers the image.
+#[derive(Clone, Copy, Debug)]
+pub struct Coverage {
+    /// Tile edge (see [`tile_edge`]).
+    pub tile: u32,
+    /// `output` and `aux` keep what the previous call left there (a
+    /// bricked render's bricks continue it; see `layout::BRICK_CARRY`).
+    pub carry: bool,
+    /// Only the tiles over these pixels `[x0, y0, x1, y1)`, the rest kept
+    /// (with `carry`).
+    pub rect: Option<[u32; 4]>,
+    /// Read the images back (a bricked render's last brick only).
+    pub readback: bool,
+}
+
 /// Renders all tiles (of edge `tile`, see [`tile_edge`]) into `output`
 /// (RGBA32F), `aux` (RGBA32F: transmittance, depth, brick entry) and `error` (R32F, the
 /// adaptive caster's error bounds, if given), GENERAL layout after the call,
 /// and reads them back. `params` is rewritten per tile from `base`.
+/// `coverage` says which tiles, and whether the images continue.
 #[allow(clippy::too_many_arguments)]
 pub fn run(
     ctx: &Arc<Context>,
@@ -179,8 +195,14 @@ pub fn run(
     output: &Image,
     aux: &Image,
     error: Option<&Image>,
-    tile: u32,
+    coverage: Coverage,
 ) -> GpuResult<RaycastOutput> {
+    let Coverage {
+        tile,
+        carry,
+        rect,
+        readback,
+    } = coverage;
     let [w, h, _] = output.extent();
     pipeline.bind_buffer(0, params);
     pipeline.bind_storage_image(4, output);
@@ -192,10 +214,12 @@ pub fn run(
     let mut total_ms = Some(0.0);
     let mut first = true;
     let tile = tile.clamp(MIN_TILE, MAX_TILE);
-    for y0 in (0..h).step_by(tile as usize) {
-        for x0 in (0..w).step_by(tile as usize) {
-            let blocks_x = tile.min(w - x0).div_ceil(RAYCAST_GROUP);
-            let blocks = blocks_x * tile.min(h - y0).div_ceil(RAYCAST_GROUP);
+    let [rx0, ry0, rx1, ry1] = rect.unwrap_or([0, 0, w, h]);
+    let (rx1, ry1) = (rx1.min(w), ry1.min(h));
+    for y0 in (ry0..ry1).step_by(tile as usize) {
+        for x0 in (rx0..rx1).step_by(tile as usize) {
+            let blocks_x = tile.min(rx1 - x0).div_ceil(RAYCAST_GROUP);
+            let blocks = blocks_x * tile.min(ry1 - y0).div_ceil(RAYCAST_GROUP);
             let mut p = *base;
             p.tile_origin = [x0, y0];
             p.block_stride = block_stride(blocks);
@@ -206,7 +230,13 @@ pub fn run(
             let is_first = first;
             ctx.run_commands("ray casting", |cmd| {
                 timer.record_reset(cmd);
-                if is_first {
+                if is_first && carry {
+                    record_kept_for_storage(ctx, cmd, output);
+                    record_kept_for_storage(ctx, cmd, aux);
+                    if let Some(e) = error {
+                        record_fresh_for_storage(ctx, cmd, e);
+                    }
+                } else if is_first {
                     record_fresh_for_storage(ctx, cmd, output);
                     record_fresh_for_storage(ctx, cmd, aux);
                     if let Some(e) = error {
@@ -221,6 +251,20 @@ pub fn run(
             first = false;
             total_ms = add_ms(total_ms, timer.elapsed_ms(0, 1)?);
         }
+    }
+    if first && !carry {
+        // No tile ran (an empty rectangle): the images are still fresh.
+        return Err(crate::gpu::GpuError::Usage(String::from(
+            "a ray-casting run without carry must cover some pixels",
+        )));
+    }
+    if !readback {
+        return Ok(RaycastOutput {
+            texels: Vec::new(),
+            errors: None,
+            aux: Vec::new(),
+            gpu_ms: total_ms,
+        });
     }
     let bytes = download_image(ctx, output, vk::ImageLayout::GENERAL)?;
     let texels = bytemuck::pod_collect_to_vec::<u8, [f32; 4]>(&bytes);

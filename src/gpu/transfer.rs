@@ -36,6 +36,69 @@ pub fn record_fresh_for_storage(ctx: &Context, cmd: vk::CommandBuffer, image: &I
     );
 }
 
+/// Record the barrier before a shader continues an image's contents
+/// (GENERAL, written by an earlier dispatch or a clear, and read back by a
+/// copy).
+pub fn record_kept_for_storage(ctx: &Context, cmd: vk::CommandBuffer, image: &Image) {
+    // earlier shader writes and copy reads -> this shader's reads and writes
+    // (read-after-write and write-after-read on the kept contents)
+    record_image_barrier(
+        ctx,
+        cmd,
+        image,
+        vk::ImageLayout::GENERAL,
+        vk::ImageLayout::GENERAL,
+        (
+            vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
+            vk::AccessFlags::SHADER_WRITE
+                | vk::AccessFlags::TRANSFER_READ
+                | vk::AccessFlags::TRANSFER_WRITE,
+        ),
+        (
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
+        ),
+    );
+}
+
+/// Fills each image with its value (RGBA, float formats) and leaves it
+/// GENERAL; its contents before are discarded.
+pub fn clear_images(ctx: &Context, label: &str, images: &[(&Image, [f32; 4])]) -> GpuResult<()> {
+    ctx.run_commands(label, |cmd| {
+        for (image, value) in images {
+            // discarded contents -> the clear's writes (layout change only)
+            record_image_barrier(
+                ctx,
+                cmd,
+                image,
+                vk::ImageLayout::UNDEFINED,
+                vk::ImageLayout::GENERAL,
+                (
+                    vk::PipelineStageFlags::TOP_OF_PIPE,
+                    vk::AccessFlags::empty(),
+                ),
+                (
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::TRANSFER_WRITE,
+                ),
+            );
+            let colour = vk::ClearColorValue { float32: *value };
+            // SAFETY: the image is live, GENERAL (just transitioned) and was
+            // created with TRANSFER_DST; cmd is recording.
+            unsafe {
+                ctx.device().cmd_clear_color_image(
+                    cmd,
+                    image.raw(),
+                    vk::ImageLayout::GENERAL,
+                    &colour,
+                    &[COLOR_RANGE],
+                );
+            }
+        }
+        Ok(())
+    })
+}
+
 /// Record one image memory barrier over the whole image.
 #[allow(clippy::too_many_arguments)]
 pub fn record_image_barrier(

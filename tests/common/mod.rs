@@ -29,6 +29,19 @@ pub fn ctx() -> Arc<Context> {
     .clone()
 }
 
+/// A context of the calling test's own, validation on: for tests that set
+/// a memory budget (the context's) or inject faults, which must not reach
+/// the shared one.
+pub fn own_ctx() -> Arc<Context> {
+    Context::new(&ContextOptions {
+        device: None,
+        validation: true,
+        window: None,
+        ..Default::default()
+    })
+    .expect("no Vulkan device with validation (is lavapipe installed?)")
+}
+
 /// Fails the test if the validation layer reported anything.
 pub fn assert_validation_clean(ctx: &Context) {
     assert!(

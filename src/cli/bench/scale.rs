@@ -3,8 +3,12 @@
 //! default), adaptive (the paper's mode, E_b = 1) at 256^2: the attribute
 //! pass (its dispatches timed after a first render), ray casting whole, and ray casting as 4 parts (`render
 //! --brick`, rendered one after another on the device and composited),
-//! with the growth exponents in the voxel count. Separate from the default
-//! run: the 512^3 attribute pass alone takes minutes on llvmpipe.
+//! with the growth exponents in the voxel count; and the same render
+//! bricked on the device under a memory budget that forces at least 8
+//! bricks (pre-pass and ray casting of every brick, against the whole
+//! render's), with the peak device memory it allocated and the host's peak
+//! resident memory. Separate from the default run: the 512^3 attribute
+//! pass alone takes minutes on llvmpipe.
 
 use std::path::Path;
 
@@ -31,6 +35,18 @@ pub struct ScaleRow {
     /// without early termination (gray levels; f32 rounding).
     pub parts_max_diff: f64,
     pub samples_per_ray: f64,
+    /// The bricked render: its budget (bytes), bricks, GPU times of its
+    /// attribute passes and ray casting, the most device memory it held at
+    /// once, and its largest difference from the whole render (gray
+    /// levels).
+    pub budget_bytes: u64,
+    pub bricks: u32,
+    pub bricked_attribute_ms: Option<f64>,
+    pub bricked_raycast_ms: Option<f64>,
+    pub bricked_device_bytes_peak: Option<u64>,
+    pub bricked_max_diff: f64,
+    /// The whole render's device memory (volume, tau/sigma, attributes).
+    pub whole_device_bytes: Option<u64>,
 }
 
 #[derive(Serialize)]
@@ -39,6 +55,16 @@ pub struct ScaleReport {
     pub rows: Vec<ScaleRow>,
     /// (what, exponent k of time ~ voxels^k).
     pub exponents: Vec<(String, f64)>,
+    /// Peak resident host memory of the process (bytes, Linux VmHWM).
+    pub host_peak_bytes: Option<u64>,
+}
+
+/// Peak resident memory of this process (Linux `VmHWM`), if known.
+fn host_peak_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
 }
 
 pub fn run(
@@ -56,7 +82,7 @@ pub fn run(
             eprintln!("[scale] {n}^3 ...");
         }
         let mut sc = base.clone();
-        sc.volume = precast::volume::shepp_logan(n, 16, 0.01, 1)?;
+        sc.volume = precast::volume::shepp_logan(n, 16, 0.01, 1)?.into();
         let k = f64::from(n) / f64::from(base.volume.dims[0]);
         sc.camera.eye *= k;
         sc.camera.target *= k;
@@ -114,6 +140,42 @@ pub fn run(
             let (v, _) = composite(&mut px);
             worst = worst.max((v - f64::from(whole.image.data[i])).abs());
         }
+        // Bricked under the largest budget that cuts at least 8 bricks
+        // (`GpuRenderer::budget_for_bricks`).
+        let whole_bytes = whole.stats.memory.as_ref().map(|m| m.total());
+        // (A volume only a few ghost layers deep may not cut into 8: then
+        // into as many as it does.)
+        let budget = [8, 4, 2]
+            .into_iter()
+            .find_map(|m| r.budget_for_bricks(&o, m))
+            .ok_or_else(|| anyhow::anyhow!("{n}^3: no budget cuts the volume into bricks"))?;
+        let bricks = {
+            let saved = ctx.device_memory_budget();
+            ctx.limit_device_memory(budget);
+            let p = r.plan_bricks(&o).map_or(0, |p| p.len());
+            ctx.limit_device_memory(saved);
+            p
+        };
+        let bo = RenderOptions {
+            memory_budget: Some(budget),
+            ..o.clone()
+        };
+        let bricked = r.render(&sc.camera, &sc.transfer, &bo)?;
+        ctx.limit_device_memory(u64::MAX);
+        let bricked_max_diff = whole
+            .image
+            .data
+            .iter()
+            .zip(&bricked.image.data)
+            .map(|(&a, &b)| f64::from((a - b).abs()))
+            .fold(0.0, f64::max);
+        if !json {
+            eprintln!(
+                "[scale] {n}^3 bricked: {} bricks under {:.1} MiB (asked for >= 8, got {bricks} planned)",
+                bricked.stats.bricks.unwrap_or(1),
+                budget as f64 / (1u64 << 20) as f64
+            );
+        }
         rows.push(ScaleRow {
             n,
             voxels: u64::from(n).pow(3),
@@ -123,6 +185,13 @@ pub fn run(
             parts_raycast_ms: part_ms,
             parts_max_diff: worst,
             samples_per_ray: whole.stats.mean_samples_per_ray,
+            budget_bytes: budget,
+            bricks: bricked.stats.bricks.unwrap_or(1),
+            bricked_attribute_ms: bricked.stats.attribute_ms,
+            bricked_raycast_ms: bricked.stats.raycast_ms,
+            bricked_device_bytes_peak: bricked.stats.device_bytes_peak,
+            bricked_max_diff,
+            whole_device_bytes: whole_bytes,
         });
         n *= 2;
     }
@@ -140,11 +209,20 @@ pub fn run(
             "ray casting, 4 parts".to_string(),
             fit(&|r| Some(r.parts_raycast_ms)),
         ),
+        (
+            "bricked attribute pass".to_string(),
+            fit(&|r| r.bricked_attribute_ms),
+        ),
+        (
+            "bricked ray casting".to_string(),
+            fit(&|r| r.bricked_raycast_ms),
+        ),
     ];
     Ok(ScaleReport {
         provenance: precast::provenance::Provenance::new(ctx.device_name(), ctx.driver_info()),
         rows,
         exponents,
+        host_peak_bytes: host_peak_bytes(),
     })
 }
 
@@ -167,6 +245,29 @@ pub fn print(rep: &ScaleReport) {
             r.parts_max_diff,
             r.samples_per_ray
         );
+    }
+    println!("Bricked on the device (attribute pass and ray casting of every brick, GPU ms):");
+    println!(
+        "{:>5} {:>8} {:>12} {:>10} {:>10} {:>12} {:>12} {:>10}",
+        "N", "bricks", "budget MiB", "attr ms", "cast ms", "peak MiB", "whole MiB", "max diff"
+    );
+    let mib = |b: u64| b as f64 / (1u64 << 20) as f64;
+    for r in &rep.rows {
+        let opt = |v: Option<f64>| v.map(|v| format!("{v:.1}")).unwrap_or_default();
+        println!(
+            "{:>5} {:>8} {:>12.1} {:>10} {:>10} {:>12} {:>12} {:>10.2e}",
+            r.n,
+            r.bricks,
+            mib(r.budget_bytes),
+            opt(r.bricked_attribute_ms),
+            opt(r.bricked_raycast_ms),
+            opt(r.bricked_device_bytes_peak.map(mib)),
+            opt(r.whole_device_bytes.map(mib)),
+            r.bricked_max_diff
+        );
+    }
+    if let Some(b) = rep.host_peak_bytes {
+        println!("Host peak resident memory: {:.0} MiB", mib(b));
     }
     println!("Fitted exponents, time ~ voxels^k:");
     for (w, k) in &rep.exponents {

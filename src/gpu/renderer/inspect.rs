@@ -39,8 +39,8 @@ impl GpuRenderer {
     /// GPU memory (bytes actually allocated) of the images `method` reads
     /// (for (SC)R, from the cell-gathered copy if `scr_cells`: 16 B/voxel).
     pub fn memory(&self, method: Method, scr_cells: bool) -> Memory {
-        let voxels = self.grid.dims.iter().map(|&d| d as u64).product::<u64>();
-        let volume = self.volume.allocation_size();
+        let voxels = self.box_dims().iter().map(|&d| d as u64).product::<u64>();
+        let volume = self.volume.as_ref().map_or(0, Image::allocation_size);
         let (ts, attr, ts_texel) = match &self.cached {
             Some((k, t)) => (
                 t.tau_sigma_bytes(),
@@ -83,6 +83,12 @@ impl GpuRenderer {
         opts: &RenderOptions,
         reps: usize,
     ) -> GpuResult<AttributeTiming> {
+        if !self.renders_whole(opts) {
+            return Err(crate::gpu::GpuError::Usage(String::from(
+                "timing the attribute pass in parts needs the whole volume on the device",
+            )));
+        }
+        self.ensure_whole()?;
         let f = opts.tau_sigma_format;
         let voxels = self.pipeline(Pass::AttributeVoxels(f), tf)?;
         let list = self.pipeline(Pass::AttributeList(f), tf)?;
@@ -114,8 +120,8 @@ impl GpuRenderer {
                         mode,
                         params: &self.params,
                         base: &params,
-                        volume: &self.volume,
-                        dims: self.grid.dims,
+                        volume: self.volume_image()?,
+                        dims: self.extent,
                         format: f,
                         slab_voxels: self.knobs.attribute_slab_voxels,
                     },
@@ -170,8 +176,27 @@ impl GpuRenderer {
     }
 
     /// Runs (or reuses) the full attribute pass with D(c) and reads the
-    /// images back.
+    /// images back (a bricked renderer runs it brick by brick and gathers
+    /// each brick's regions).
     pub fn read_attributes(
+        &mut self,
+        camera: &Camera,
+        tf: &Transfer,
+        opts: &RenderOptions,
+    ) -> GpuResult<AttributeReadback> {
+        if let Some(b) = opts.memory_budget {
+            self.ctx.limit_device_memory(b);
+        }
+        if !self.renders_whole(opts) {
+            return self.read_attributes_bricked(camera, tf, opts);
+        }
+        self.ensure_whole()?;
+        self.read_loaded_attributes(camera, tf, opts)
+    }
+
+    /// [`read_attributes`](Self::read_attributes) of the voxel box on the
+    /// device.
+    pub(super) fn read_loaded_attributes(
         &mut self,
         camera: &Camera,
         tf: &Transfer,

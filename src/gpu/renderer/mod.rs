@@ -5,6 +5,10 @@
 //! reused whenever it serves the next render's (the camera and image size
 //! are not in it), so a walk-through of camera moves reuses them, as the
 //! paper intends; `attribute_passes` counts the runs.
+//!
+//! A volume that does not fit the device (its memory budget or
+//! `maxImageDimension3D`) is rendered in bricks (`bricked`): the device
+//! then holds one brick's voxel box at a time.
 
 use std::sync::Arc;
 use std::time::Instant;
@@ -31,6 +35,7 @@ use crate::stats::{Memory, RenderStats, Rendered};
 use crate::transfer::Transfer;
 use crate::volume::Volume;
 
+mod bricked;
 mod inspect;
 
 pub use inspect::{AttributeReadback, AttributeTiming};
@@ -105,7 +110,17 @@ pub struct GpuRenderer {
     // Field order is drop order: resources before the context they hold.
     pipelines: Pipelines,
     params: Buffer,
-    volume: Image,
+    /// The volume tiles on the device: the whole volume's, or in a bricked
+    /// renderer the current brick's voxel box (`None` between bricks).
+    volume: Option<Image>,
+    /// The voxels `volume` holds, `lo .. hi` (exclusive).
+    voxel_box: ([u32; 3], [u32; 3]),
+    /// The extent of the voxel textures (at least the box's: a bricked
+    /// render gives all its bricks' textures one size).
+    extent: [u32; 3],
+    /// The volume on the host: bricks are cut from it, and the whole is
+    /// uploaded again when a render fits after a bricked one.
+    host: Arc<Volume>,
     /// Stand-in for bindings a pass does not read (R(SC)'s voxel tau/sigma).
     placeholder: Image,
     /// The attribute textures and the key they were made for.
@@ -137,37 +152,7 @@ impl GpuRenderer {
     /// llvmpipe a fetch is one gather while a storage-buffer load loops over
     /// the lanes per word. The 3D image limit applies to the voxel
     /// tau/sigma/attribute textures, which have the volume's size.
-    pub fn new(ctx: &Arc<Context>, volume: &Volume) -> GpuResult<GpuRenderer> {
-        let max3d = ctx.limits().max_image_dimension3_d;
-        if volume.dims.iter().any(|&d| d > max3d) {
-            return Err(crate::gpu::GpuError::Limit {
-                what: format!(
-                    "volume {}x{}x{}",
-                    volume.dims[0], volume.dims[1], volume.dims[2]
-                ),
-                detail: format!("maxImageDimension3D is {max3d}"),
-            });
-        }
-        let dims = format!(
-            "volume {}x{}x{} ({}-bit)",
-            volume.dims[0], volume.dims[1], volume.dims[2], volume.bits
-        );
-        let voxels = volume.voxel_count();
-        let tile_extent = volume.gpu_tile_extent();
-        // The tiled volume image, padding to whole tiles included.
-        let volume_bytes = tile_extent.iter().map(|&e| u64::from(e)).product::<u64>()
-            * u64::from(crate::layout::VOLUME_TILE_BYTES);
-        // The smallest set a render needs beside the volume: R8 tau and sigma
-        // and the R8 attribute image (1 B/voxel each); larger tau/sigma
-        // formats are checked again when their textures are made.
-        ctx.check_memory(&dims, volume_bytes + 3 * voxels)?;
-        let tiles = sampled_3d(
-            ctx,
-            "volume tiles",
-            tile_extent,
-            vk::Format::R32G32B32A32_UINT,
-            &volume.to_gpu_tiles(),
-        )?;
+    pub fn new(ctx: &Arc<Context>, volume: &Arc<Volume>) -> GpuResult<GpuRenderer> {
         let placeholder = sampled_3d(
             ctx,
             "placeholder texture",
@@ -175,16 +160,31 @@ impl GpuRenderer {
             vk::Format::R8_UNORM,
             &[0],
         )?;
+        let params = Buffer::new(
+            ctx,
+            "params",
+            std::mem::size_of::<Params>() as u64,
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+            MemoryLocation::CpuToGpu,
+        )?;
+        // Too large for the device as a whole, it is rendered in bricks.
+        let whole = match Self::whole_fits(ctx, volume) {
+            Ok(()) => Some(sampled_3d(
+                ctx,
+                "volume tiles",
+                volume.gpu_tile_extent(),
+                vk::Format::R32G32B32A32_UINT,
+                &volume.to_gpu_tiles(),
+            )?),
+            Err(_) => None,
+        };
         Ok(GpuRenderer {
             pipelines: Pipelines::new(volume.bits),
-            params: Buffer::new(
-                ctx,
-                "params",
-                std::mem::size_of::<Params>() as u64,
-                vk::BufferUsageFlags::UNIFORM_BUFFER,
-                MemoryLocation::CpuToGpu,
-            )?,
-            volume: tiles,
+            params,
+            volume: whole,
+            voxel_box: ([0; 3], volume.dims),
+            extent: volume.dims,
+            host: Arc::clone(volume),
             placeholder,
             cached: None,
             output: None,
@@ -195,6 +195,89 @@ impl GpuRenderer {
             knobs: TestKnobs::default(),
             ctx: ctx.clone(),
         })
+    }
+
+    /// Whether the whole volume fits the device: within
+    /// `maxImageDimension3D`, and its tiles with the smallest set a render
+    /// needs beside them (R8 tau and sigma and the R8 attribute image, 1
+    /// B/voxel each; larger formats are checked again when their textures
+    /// are made) within the memory budget.
+    fn whole_fits(ctx: &Arc<Context>, volume: &Volume) -> GpuResult<()> {
+        let max3d = ctx.limits().max_image_dimension3_d;
+        let dims = format!(
+            "volume {}x{}x{} ({}-bit)",
+            volume.dims[0], volume.dims[1], volume.dims[2], volume.bits
+        );
+        if volume.dims.iter().any(|&d| d > max3d) {
+            return Err(crate::gpu::GpuError::Limit {
+                what: dims,
+                detail: format!("maxImageDimension3D is {max3d}"),
+            });
+        }
+        let volume_bytes = bricked::tile_bytes(volume.dims, volume.bits);
+        ctx.check_memory(&dims, volume_bytes + 3 * volume.voxel_count())
+    }
+
+    /// Whether a render with `opts` runs on the whole volume: within
+    /// `maxImageDimension3D`, and what it allocates (the tiles, their
+    /// upload unless they are on the device, its pre-pass textures and the
+    /// output images) within the memory budget beside everything else in
+    /// use. Otherwise it renders in bricks (`bricked`).
+    pub fn renders_whole(&self, opts: &RenderOptions) -> bool {
+        let dims = self.grid.dims;
+        if dims
+            .iter()
+            .any(|&d| d > self.ctx.limits().max_image_dimension3_d)
+        {
+            return false;
+        }
+        let whole_on_device = self.volume.is_some() && self.voxel_box == ([0; 3], dims);
+        self.in_use_beside_volume()
+            .saturating_add(bricked::outputs_needed(self, opts))
+            .saturating_add(self.box_bytes(dims, opts, !whole_on_device))
+            <= self.ctx.device_memory_budget()
+    }
+
+    /// Device bytes in use besides the voxel box on the device and the
+    /// attribute textures made from it (which a render replaces or keeps
+    /// as it needs: its own estimate counts them).
+    fn in_use_beside_volume(&self) -> u64 {
+        let held = self.volume.as_ref().map_or(0, Image::allocation_size)
+            + self
+                .cached
+                .as_ref()
+                .map_or(0, |(_, t)| t.allocation_bytes());
+        self.ctx.allocated_bytes().saturating_sub(held)
+    }
+
+    /// Puts the whole volume on the device unless it is there.
+    fn ensure_whole(&mut self) -> GpuResult<()> {
+        if self.volume.is_some() && self.voxel_box == ([0; 3], self.grid.dims) {
+            return Ok(());
+        }
+        let dims = self.grid.dims;
+        self.load_box([0; 3], dims, dims)
+    }
+
+    /// The volume tiles on the device.
+    fn volume_image(&self) -> GpuResult<&Image> {
+        self.volume.as_ref().ok_or_else(|| {
+            crate::gpu::GpuError::Usage(String::from("no volume (or brick) is on the device"))
+        })
+    }
+
+    /// The parameter block of a pass for `opts`, reading the voxel box the
+    /// device holds.
+    fn params_for(&self, camera: &Camera, tf: &Transfer, opts: &RenderOptions) -> Params {
+        let mut p = Params::new(&self.grid, self.bits, camera, tf, opts);
+        p.set_voxel_box(self.voxel_box.0, self.voxel_box.1);
+        p
+    }
+
+    /// Voxels per axis of what the device holds.
+    fn box_dims(&self) -> [u32; 3] {
+        let (lo, hi) = self.voxel_box;
+        [0, 1, 2].map(|a| hi[a] - lo[a])
     }
 
     /// Regions of the cached attributes with RMF = (SC)R and a non-zero
@@ -328,8 +411,8 @@ impl GpuRenderer {
                 mode,
                 params: &self.params,
                 base: &params,
-                volume: &self.volume,
-                dims: self.grid.dims,
+                volume: self.volume_image()?,
+                dims: self.extent,
                 format: f,
                 slab_voxels: self.knobs.attribute_slab_voxels,
             },
@@ -343,7 +426,7 @@ impl GpuRenderer {
     /// The attribute pass's parameter block, with its work-list row
     /// (`attributes::run` sets the mode and each slab's first slice).
     fn attribute_params(&self, camera: &Camera, tf: &Transfer, opts: &RenderOptions) -> Params {
-        let mut params = Params::new(&self.grid, self.bits, camera, tf, opts);
+        let mut params = self.params_for(camera, tf, opts);
         params.list_row = attributes::list_row(&self.ctx, self.knobs.attribute_list_row);
         params
     }
@@ -371,8 +454,9 @@ impl GpuRenderer {
             return Ok(Prepass::Reused);
         }
         let gather = self.pipeline(Pass::CellGather, tf)?;
-        let params = Params::new(&self.grid, self.bits, camera, tf, opts);
+        let params = self.params_for(camera, tf, opts);
         let gather = self.pipelines.get(gather)?;
+        let dims = self.extent;
         let Some((_, tex)) = self.cached.as_mut() else {
             return Err(crate::gpu::GpuError::Usage(String::from(
                 "the (SC)R cell gather needs the voxel tau/sigma first",
@@ -385,14 +469,14 @@ impl GpuRenderer {
             &params,
             &tex.tau,
             &tex.sigma,
-            self.grid.dims,
+            dims,
             self.knobs.attribute_slab_voxels,
         )?;
         tex.cells = Some(cells);
         Ok(Prepass::Ran(ms))
     }
 
-    /// Renders one image.
+    /// Renders one image (in bricks if the renderer is bricked).
     pub fn render(
         &mut self,
         camera: &Camera,
@@ -402,6 +486,25 @@ impl GpuRenderer {
         // The parameter block holds a bounded number of surfaces and lights.
         tf.validate().map_err(crate::gpu::GpuError::Usage)?;
         opts.validate().map_err(crate::gpu::GpuError::Usage)?;
+        if let Some(b) = opts.memory_budget {
+            self.ctx.limit_device_memory(b);
+        }
+        if !self.renders_whole(opts) {
+            return self.render_bricked(camera, tf, opts);
+        }
+        self.ensure_whole()?;
+        self.render_pass(camera, tf, opts, None)
+    }
+
+    /// Renders what the device holds: the whole volume, or (`brick`) one
+    /// brick's samples in a mode of `layout::BRICK_*`.
+    fn render_pass(
+        &mut self,
+        camera: &Camera,
+        tf: &Transfer,
+        opts: &RenderOptions,
+        brick: Option<&bricked::BrickPass>,
+    ) -> GpuResult<Rendered> {
         let start = Instant::now();
         self.first_dispatch = false;
         let mut prepass = Prepass::Reused;
@@ -425,40 +528,16 @@ impl GpuRenderer {
             };
         }
         let key = self.pipeline(self.raycast_pass(opts), tf)?;
-        let fits = matches!(&self.output, Some((img, _, _)) if img.extent()[..2] == [opts.width, opts.height]);
-        if !fits {
-            self.output = None;
-            let size = [opts.width, opts.height];
-            let usage = vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_SRC;
-            let color = Image::new_2d(
-                &self.ctx,
-                "ray casting output",
-                size,
-                vk::Format::R32G32B32A32_SFLOAT,
-                usage,
-            )?;
-            let error = Image::new_2d(
-                &self.ctx,
-                "error bounds",
-                size,
-                vk::Format::R32_SFLOAT,
-                usage,
-            )?;
-            let aux = Image::new_2d(
-                &self.ctx,
-                "transmittance, depth and brick entry",
-                size,
-                vk::Format::R32G32B32A32_SFLOAT,
-                usage,
-            )?;
-            self.output = Some((color, error, aux));
-        }
+        self.ensure_output(opts)?;
         let Some((out, error, aux)) = self.output.as_ref() else {
             unreachable!("output images just created")
         };
         let pipeline = self.pipelines.get(key)?;
-        self.bind_inputs(pipeline, opts, cells);
-        let params = Params::new(&self.grid, self.bits, camera, tf, opts);
+        self.bind_inputs(pipeline, opts, cells)?;
+        let mut params = self.params_for(camera, tf, opts);
+        if let Some(b) = brick {
+            params.set_brick(&b.brick, crate::layout::BRICK_CARRY);
+        }
         let max_code = self.max_code().filter(|_| opts.method == Method::Adaptive);
         let tile = self.knobs.tile.unwrap_or_else(|| {
             raycast::tile_edge(raycast::worst_samples_per_ray(&self.grid, opts, max_code))
@@ -472,7 +551,12 @@ impl GpuRenderer {
             out,
             aux,
             error,
-            tile,
+            raycast::Coverage {
+                tile,
+                carry: brick.is_some(),
+                rect: brick.map(|b| b.rect),
+                readback: brick.is_none_or(|b| b.last),
+            },
         )?;
         let mut stats = RenderStats::new(opts, self.ctx.device_name());
         stats.backend = "gpu".into();
@@ -525,11 +609,52 @@ impl GpuRenderer {
         })
     }
 
+    /// Makes the ray casters' output images unless they exist at the
+    /// render's size.
+    fn ensure_output(&mut self, opts: &RenderOptions) -> GpuResult<()> {
+        let fits = matches!(&self.output, Some((img, _, _)) if img.extent()[..2] == [opts.width, opts.height]);
+        if !fits {
+            self.output = None;
+            let size = [opts.width, opts.height];
+            let usage = vk::ImageUsageFlags::STORAGE
+                | vk::ImageUsageFlags::TRANSFER_SRC
+                | vk::ImageUsageFlags::TRANSFER_DST;
+            let color = Image::new_2d(
+                &self.ctx,
+                "ray casting output",
+                size,
+                vk::Format::R32G32B32A32_SFLOAT,
+                usage,
+            )?;
+            let error = Image::new_2d(
+                &self.ctx,
+                "error bounds",
+                size,
+                vk::Format::R32_SFLOAT,
+                usage,
+            )?;
+            let aux = Image::new_2d(
+                &self.ctx,
+                "transmittance, depth and brick entry",
+                size,
+                vk::Format::R32G32B32A32_SFLOAT,
+                usage,
+            )?;
+            self.output = Some((color, error, aux));
+        }
+        Ok(())
+    }
+
     /// Binds the volume and the tau/sigma (or cell) and attribute textures
     /// a ray caster reads; a 1^3 placeholder where it reads none (R(SC)'s
     /// tau/sigma), so every binding is valid.
-    fn bind_inputs(&self, pipeline: &ComputePipeline, opts: &RenderOptions, cells: bool) {
-        pipeline.bind_sampled_image(1, &self.volume);
+    fn bind_inputs(
+        &self,
+        pipeline: &ComputePipeline,
+        opts: &RenderOptions,
+        cells: bool,
+    ) -> GpuResult<()> {
+        pipeline.bind_sampled_image(1, self.volume_image()?);
         match (&self.cached, self.cells()) {
             (_, Some(c)) if cells => {
                 pipeline.bind_sampled_image(2, c);
@@ -547,5 +672,6 @@ impl GpuRenderer {
                 pipeline.bind_sampled_image(3, &self.placeholder);
             }
         }
+        Ok(())
     }
 }

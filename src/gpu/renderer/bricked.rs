@@ -1,0 +1,431 @@
+//! Bricked rendering on one device: a volume larger than the device's
+//! memory budget or `maxImageDimension3D` is cut into a grid of bricks
+//! (`brick::grid`), and each brick's voxel box (the brick with
+//! `layout::GHOST` ghost layers) is uploaded, attribute-passed and
+//! ray-cast in turn, the device holding one at a time.
+//!
+//! Why the image is the whole render's:
+//! - Every pass indexes the volume, not the brick (`Params::vox_lo`
+//!   subtracts on each texel fetch), so a brick's regions see exactly the
+//!   voxels, tau/sigma, D(c) and attribute bytes of the whole-volume pass
+//!   (the ghost layers hold everything they read): the attribute bytes of a
+//!   brick's regions are the whole pass's, bit for bit.
+//! - The casters keep the whole chord: constant-step samples stay anchored
+//!   to the ray's entry into the volume (a brick takes those whose midpoint
+//!   lies in it), and the adaptive walk crosses the same regions with the
+//!   same ray parameters (a brick integrates its own).
+//! - Bricks go in a visibility order valid for every pixel at once
+//!   (`brick::view_order`), and each continues the accumulation the output
+//!   images hold (`layout::BRICK_CARRY`; the images start cleared to
+//!   intensity 0, transmittance 1, no depth): intensity, transmittance,
+//!   counters and depth carry from brick to brick, so every pixel composites
+//!   its samples front to back in the whole render's order and arithmetic,
+//!   and early ray termination stops where it would.
+//! - A brick's pass covers only the tiles over its screen rectangle
+//!   (`brick::screen_rect`); the adaptive walk starts where a ray enters
+//!   the brick and ends where it leaves.
+//!
+//! The per-pixel mode is not bricked: its allocation walks the whole chord
+//! ahead of the caster (`weight_ahead`), reading attribute bytes a brick
+//! does not hold.
+//!
+//! The host holds the whole volume (`GpuRenderer::host`, shared with the
+//! scene, not copied) and crops one brick's box at a time (`Volume::crop`),
+//! so host memory is the volume plus one brick; reading bricks straight
+//! from a file (`formats::load_path_region`) instead is not wired in yet.
+//! A bricked render reruns each brick's attribute pass (the budget that
+//! forced bricks cannot hold all of their attributes).
+
+use super::*;
+use crate::brick::{self, Brick};
+use crate::layout::GHOST;
+
+/// Bytes of the tiled volume image of a box of `dims` voxels at `bits`
+/// (`Volume::gpu_tile_extent`).
+pub(crate) fn tile_bytes(dims: [u32; 3], bits: u8) -> u64 {
+    crate::volume::tile_extent(dims, bits)
+        .iter()
+        .map(|&e| u64::from(e))
+        .product::<u64>()
+        * u64::from(crate::layout::VOLUME_TILE_BYTES)
+}
+
+/// Output images of a render of `width` x `height`: the RGBA32F intensity
+/// and counters, the R32F error bounds and the RGBA32F transmittance,
+/// depth and entry.
+fn output_bytes(width: u32, height: u32) -> u64 {
+    u64::from(width) * u64::from(height) * (16 + 4 + 16)
+}
+
+/// What a render with `opts` allocates for its output: the images unless
+/// they exist at its size, and the readback staging of one of them.
+pub(super) fn outputs_needed(r: &GpuRenderer, opts: &RenderOptions) -> u64 {
+    let images = match &r.output {
+        Some((img, _, _)) if img.extent()[..2] == [opts.width, opts.height] => 0,
+        _ => output_bytes(opts.width, opts.height),
+    };
+    images + u64::from(opts.width) * u64::from(opts.height) * 16
+}
+
+/// The largest voxel box of `bricks` per axis: the one texture extent all
+/// of them use (the plan's memory estimate is of this box already). With
+/// a texture size per brick, the attribute passes of a 64^3 volume in 18
+/// bricks took 2578 ms on llvmpipe; with one size, 240 ms (the whole
+/// volume's: 113 ms). The likely cause is the driver compiling a shader
+/// variant per set of image sizes.
+fn box_extent(bricks: &[Brick]) -> [u32; 3] {
+    let mut e = [1u32; 3];
+    for b in bricks {
+        let (lo, hi) = b.voxel_box();
+        for a in 0..3 {
+            e[a] = e[a].max(hi[a] - lo[a]);
+        }
+    }
+    e
+}
+
+/// One brick's ray-casting pass.
+pub(super) struct BrickPass {
+    pub brick: Brick,
+    /// The pixels whose rays can meet it (`brick::screen_rect`).
+    pub rect: [u32; 4],
+    /// The last brick: the images are read back after it.
+    pub last: bool,
+}
+
+impl GpuRenderer {
+    /// Device bytes a render with `opts` allocates at its peak for a voxel
+    /// box of `dims`, beyond the output images: the tiles and (`upload`)
+    /// their upload staging, which goes before the attribute textures come,
+    /// or the tiles and the pre-pass textures.
+    pub(crate) fn box_bytes(&self, dims: [u32; 3], opts: &RenderOptions, upload: bool) -> u64 {
+        // Padded sizes from the driver (a failed query counts as unbounded,
+        // so the plan cuts finer or reports the budget too small).
+        let image = |extent: [u32; 3], format: vk::Format| {
+            Image::memory_bytes_3d(&self.ctx, extent, format).unwrap_or(u64::MAX / 16)
+        };
+        let tiles = image(
+            crate::volume::tile_extent(dims, self.bits),
+            vk::Format::R32G32B32A32_UINT,
+        );
+        // Its upload staging (a buffer of the tiles' texel bytes).
+        let staging = if upload {
+            tile_bytes(dims, self.bits)
+        } else {
+            0
+        };
+        let slab = self.knobs.attribute_slab_voxels;
+        let f = opts.tau_sigma_format;
+        let ts = 2 * image(dims, attributes::tau_sigma_format(f));
+        let pre = match opts.method {
+            Method::Rsc => 0,
+            Method::Scr => {
+                ts + image([1; 3], vk::Format::R8_UINT)
+                    + image([1; 3], vk::Format::R32_SFLOAT)
+                    + attributes::need_bytes(dims, f, false, slab).1
+                    + if Self::uses_cells(opts) {
+                        image(dims, vk::Format::R32G32B32A32_UINT)
+                    } else {
+                        0
+                    }
+            }
+            Method::Adaptive => {
+                ts + image(dims, vk::Format::R8_UINT)
+                    + image(dims, vk::Format::R32_SFLOAT)
+                    + attributes::need_bytes(dims, f, true, slab).1
+            }
+        };
+        // Small buffers of the passes (counters, timestamps' readback) and
+        // the allocator's rounding of buffers.
+        let slack = 64 << 10;
+        tiles + staging.max(pre) + slack
+    }
+
+    /// The bricks of a render with `opts` on this device: the coarsest grid
+    /// (splitting the axis whose voxel boxes are longest, one cut at a
+    /// time) whose largest voxel box fits `maxImageDimension3D` and, with
+    /// what else is in use and the output images, the memory budget. (It
+    /// does not count the voxel box on the device now: a bricked render
+    /// frees it first.) The order is the grid's, not yet the view's.
+    pub fn plan_bricks(&self, opts: &RenderOptions) -> GpuResult<Vec<Brick>> {
+        let dims = self.grid.dims;
+        let max3d = self.ctx.limits().max_image_dimension3_d;
+        let budget = self.ctx.device_memory_budget();
+        let fixed = self.in_use_beside_volume() + outputs_needed(self, opts);
+        let largest = |counts: [u32; 3]| {
+            [0, 1, 2].map(|a| {
+                if counts[a] == 1 {
+                    dims[a]
+                } else {
+                    (dims[a].div_ceil(counts[a]) + 2 * GHOST).min(dims[a])
+                }
+            })
+        };
+        let mut counts = [1u32; 3];
+        loop {
+            let b = largest(counts);
+            let need = self.box_bytes(b, opts, true);
+            if b.iter().all(|&n| n <= max3d) && fixed.saturating_add(need) <= budget {
+                return Ok(brick::grid(dims, counts));
+            }
+            // Cut the axis with the longest boxes that still can be.
+            let axis = (0..3)
+                .filter(|&a| counts[a] < dims[a])
+                .max_by_key(|&a| (b[a], a));
+            match axis {
+                Some(a) => counts[a] += 1,
+                None => {
+                    let one = [0, 1, 2].map(|a| (1 + 2 * GHOST).min(dims[a]));
+                    let mib = |v: u64| v as f64 / (1u64 << 20) as f64;
+                    return Err(crate::gpu::GpuError::Budget {
+                        budget_mib: mib(budget),
+                        detail: format!(
+                            "a brick of one region with its {GHOST} ghost layers ({}x{}x{} \
+                             voxels) needs {:.2} MiB for {} beside {:.2} MiB in use and for the \
+                             {}x{} output images (give --memory-budget at least {:.2} MiB)",
+                            one[0],
+                            one[1],
+                            one[2],
+                            mib(self.box_bytes(one, opts, true)),
+                            opts.method.name(),
+                            mib(fixed),
+                            opts.width,
+                            opts.height,
+                            mib(fixed + self.box_bytes(one, opts, true))
+                        ),
+                    });
+                }
+            }
+        }
+    }
+
+    /// The largest memory budget (in steps of 5 % down from what the whole
+    /// render needs) under which a render with `opts` plans at least `min`
+    /// bricks, if one does before the budget is too small for any brick:
+    /// for benchmarks and tests that force bricking. The context's budget
+    /// is left as it was.
+    pub fn budget_for_bricks(&self, opts: &RenderOptions, min: usize) -> Option<u64> {
+        let saved = self.ctx.device_memory_budget();
+        let fixed = self.in_use_beside_volume() + outputs_needed(self, opts);
+        let mut b = fixed + self.box_bytes(self.grid.dims, opts, true);
+        let mut found = None;
+        while b > fixed {
+            self.ctx.limit_device_memory(b);
+            match self.plan_bricks(opts) {
+                Ok(p) if p.len() >= min => {
+                    found = Some(b);
+                    break;
+                }
+                Ok(_) => b -= (b - fixed) / 20 + 1,
+                Err(_) => break,
+            }
+        }
+        self.ctx.limit_device_memory(saved);
+        found
+    }
+
+    /// Frees the voxel box on the device and the attributes made from it.
+    pub(super) fn unload(&mut self) {
+        self.cached = None;
+        self.volume = None;
+    }
+
+    /// Puts voxels `lo .. hi` of the host volume on the device, in voxel
+    /// textures of `extent` (at least the box; see [`box_extent`]).
+    pub(super) fn load_box(
+        &mut self,
+        lo: [u32; 3],
+        hi: [u32; 3],
+        extent: [u32; 3],
+    ) -> GpuResult<()> {
+        self.unload();
+        let size = [0, 1, 2].map(|a| hi[a] - lo[a]);
+        let whole = size == self.host.dims;
+        let cropped;
+        let part = if whole {
+            &*self.host
+        } else {
+            cropped = self
+                .host
+                .crop(lo, size)
+                .and_then(|v| v.padded(extent))
+                .map_err(|e| crate::gpu::GpuError::Usage(format!("brick {lo:?}..{hi:?}: {e}")))?;
+            &cropped
+        };
+        self.volume = Some(sampled_3d(
+            &self.ctx,
+            if whole {
+                "volume tiles"
+            } else {
+                "brick volume tiles"
+            },
+            part.gpu_tile_extent(),
+            vk::Format::R32G32B32A32_UINT,
+            &part.to_gpu_tiles(),
+        )?);
+        self.voxel_box = (lo, hi);
+        self.extent = extent;
+        Ok(())
+    }
+
+    /// Renders in bricks (see the module notes).
+    pub(super) fn render_bricked(
+        &mut self,
+        camera: &Camera,
+        tf: &Transfer,
+        opts: &RenderOptions,
+    ) -> GpuResult<Rendered> {
+        let d = self.grid.dims;
+        let why = format!(
+            "the volume {}x{}x{} does not fit this device as a whole (memory budget {:.1} MiB, \
+             maxImageDimension3D {}), so it renders in bricks",
+            d[0],
+            d[1],
+            d[2],
+            self.ctx.device_memory_budget() as f64 / (1u64 << 20) as f64,
+            self.ctx.limits().max_image_dimension3_d
+        );
+        if opts.pixel_error.is_some() {
+            return Err(crate::gpu::GpuError::Usage(format!(
+                "{why}, and the per-pixel mode does not: its allocation walks each ray's whole \
+                 chord ahead of the caster, which one brick does not hold; use --eb/--bits, \
+                 another method, or a larger --memory-budget"
+            )));
+        }
+        if opts.brick.is_some() {
+            return Err(crate::gpu::GpuError::Usage(format!(
+                "{why}; a --brick part of it is not supported: give a larger --memory-budget"
+            )));
+        }
+        let start = Instant::now();
+        self.unload();
+        self.ctx.reset_peak();
+        let mut bricks = self.plan_bricks(opts)?;
+        let (eye, _) = self.grid.index_ray(camera.eye, camera.basis().forward);
+        let forward = camera.basis().forward / self.grid.spacing;
+        let eye = matches!(
+            camera.projection,
+            crate::camera::Projection::Perspective { .. }
+        )
+        .then_some(eye);
+        let extent = box_extent(&bricks);
+        brick::view_order(&mut bricks, eye, forward);
+        self.ensure_output(opts)?;
+        if let Some((out, _, aux)) = &self.output {
+            // What a ray in front of every brick has: no intensity, full
+            // transmittance, no depth or entry yet (the shaders' INF).
+            crate::gpu::transfer::clear_images(
+                &self.ctx,
+                "bricked render start",
+                &[(out, [0.0; 4]), (aux, [1.0, 3.0e38, 3.0e38, 0.0])],
+            )?;
+        }
+        let mut raycast_ms = Some(0.0);
+        let mut attribute_ms = Some(0.0);
+        let mut pipelines = Vec::new();
+        let mut pipeline_ms = 0.0;
+        let mut first_use = false;
+        let mut memory: Option<Memory> = None;
+        let mut result = None;
+        let count = bricks.len();
+        for (k, b) in bricks.iter().enumerate() {
+            let last = k + 1 == count;
+            let rect = brick::screen_rect(camera, &self.grid, b, opts.width, opts.height);
+            // A brick no ray meets is skipped (the last still reads back).
+            let Some(rect) = rect.or(last.then_some([0, 0, 0, 0])) else {
+                continue;
+            };
+            let (lo, hi) = b.voxel_box();
+            self.load_box(lo, hi, extent)?;
+            let pass = BrickPass {
+                brick: *b,
+                rect,
+                last,
+            };
+            let r = self.render_pass(camera, tf, opts, Some(&pass))?;
+            raycast_ms = crate::gpu::timer::add_ms(raycast_ms, r.stats.raycast_ms);
+            attribute_ms = match opts.method {
+                Method::Rsc => None,
+                _ => crate::gpu::timer::add_ms(attribute_ms, r.stats.attribute_ms),
+            };
+            pipeline_ms += r.stats.pipeline_ms;
+            pipelines.extend(r.stats.pipelines.iter().cloned());
+            first_use |= r.stats.first_use;
+            if memory.as_ref().is_none_or(|m| {
+                r.stats
+                    .memory
+                    .as_ref()
+                    .is_some_and(|n| n.total() > m.total())
+            }) {
+                memory = r.stats.memory;
+            }
+            result = Some(r);
+        }
+        self.unload();
+        let Some(mut out) = result else {
+            unreachable!("a grid has at least one brick")
+        };
+        // A whole render's entry (where a part's samples begin) is 0.
+        out.entry.data.iter_mut().for_each(|v| *v = 0.0);
+        let s = &mut out.stats;
+        s.raycast_ms = raycast_ms;
+        s.attribute_ms = attribute_ms;
+        s.attributes_reused = false;
+        s.pipelines = pipelines;
+        s.pipeline_ms = pipeline_ms;
+        s.first_use = first_use;
+        s.memory = memory;
+        s.bricks = Some(bricks.len() as u32);
+        s.device_bytes_peak = Some(self.ctx.reset_peak());
+        s.wall_ms = start.elapsed().as_secs_f64() * 1e3;
+        Ok(out)
+    }
+
+    /// The attribute pass over the bricks of a render with `opts`, each
+    /// brick's regions read back into whole-volume arrays (as
+    /// [`read_attributes`](Self::read_attributes) gives for a whole
+    /// volume): for tests that a bricked pass equals the whole one.
+    pub(super) fn read_attributes_bricked(
+        &mut self,
+        camera: &Camera,
+        tf: &Transfer,
+        opts: &RenderOptions,
+    ) -> GpuResult<AttributeReadback> {
+        let dims = self.grid.dims;
+        let n = dims.iter().map(|&v| v as usize).product::<usize>();
+        let mut all = AttributeReadback {
+            tau: vec![0.0; n],
+            sigma: vec![0.0; n],
+            attr: vec![0; n],
+            d: vec![0.0; n],
+            gpu_ms: Some(0.0),
+        };
+        self.unload();
+        let bricks = self.plan_bricks(opts)?;
+        let extent = box_extent(&bricks);
+        for b in &bricks {
+            let (lo, hi) = b.voxel_box();
+            self.load_box(lo, hi, extent)?;
+            let part = self.read_loaded_attributes(camera, tf, opts)?;
+            all.gpu_ms = crate::gpu::timer::add_ms(all.gpu_ms, part.gpu_ms);
+            let bd = self.extent;
+            for z in b.lo[2]..b.hi[2] {
+                for y in b.lo[1]..b.hi[1] {
+                    for x in b.lo[0]..b.hi[0] {
+                        let g = x as usize
+                            + dims[0] as usize * (y as usize + dims[1] as usize * z as usize);
+                        let (lx, ly, lz) = (x - lo[0], y - lo[1], z - lo[2]);
+                        let l = lx as usize
+                            + bd[0] as usize * (ly as usize + bd[1] as usize * lz as usize);
+                        all.tau[g] = part.tau[l];
+                        all.sigma[g] = part.sigma[l];
+                        all.attr[g] = part.attr[l];
+                        all.d[g] = part.d.get(l).copied().unwrap_or(0.0);
+                    }
+                }
+            }
+        }
+        self.unload();
+        Ok(all)
+    }
+}

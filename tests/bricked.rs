@@ -1,0 +1,222 @@
+//! Bricked rendering on one device (`gpu::renderer::bricked`): a memory
+//! budget that forces at least 8 bricks gives the unbricked render for
+//! every method, orthographic, perspective and from inside the volume, with
+//! early ray termination on; the attribute pass over bricks gives the whole
+//! pass's bytes; a budget too small for one brick, and the per-pixel mode
+//! (which is not bricked), are clear errors.
+//!
+//! Tolerances: the 1/256 gray level at every pixel for intensity
+//! (a 16-bit PNG resolves it); transmittance within 1e-6 and depth within
+//! 1e-4 world units (f32 rounding of values of order 1 and 100). The
+//! bricked passes do the whole render's arithmetic in its order, so the
+//! differences measured are 0; sample counts must be equal exactly (no
+//! sample moves at a brick face).
+
+mod common;
+
+use precast::gpu::{Context, GpuRenderer};
+use precast::params::{Method, RenderOptions};
+use precast::scene::Scene;
+
+/// A budget under which the plan has at least `min` bricks.
+fn budget_for(ctx: &Context, r: &GpuRenderer, opts: &RenderOptions, min: usize) -> u64 {
+    let b = r
+        .budget_for_bricks(opts, min)
+        .unwrap_or_else(|| panic!("no budget gives {min} bricks for {:?}", opts.method));
+    ctx.limit_device_memory(b);
+    assert!(r.plan_bricks(opts).unwrap().len() >= min);
+    b
+}
+
+fn compare(scene: &Scene, opts: &RenderOptions, label: &str) {
+    compare_at(scene, opts, label, 8);
+}
+
+fn compare_at(scene: &Scene, opts: &RenderOptions, label: &str, min_bricks: usize) {
+    let ctx = common::own_ctx();
+    let mut r = GpuRenderer::new(&ctx, &scene.volume).unwrap();
+    let whole = r.render(&scene.camera, &scene.transfer, opts).unwrap();
+    assert_eq!(
+        whole.stats.bricks, None,
+        "{label}: the whole render is not bricked"
+    );
+    let budget = budget_for(&ctx, &r, opts, min_bricks);
+    let bricked_opts = RenderOptions {
+        memory_budget: Some(budget),
+        ..opts.clone()
+    };
+    let bricked = r
+        .render(&scene.camera, &scene.transfer, &bricked_opts)
+        .unwrap_or_else(|e| panic!("{label}: {e}"));
+    let n = bricked.stats.bricks.unwrap_or(0);
+    assert!(n >= min_bricks as u32, "{label}: {n} bricks");
+    let peak = bricked.stats.device_bytes_peak.unwrap_or(u64::MAX);
+    assert!(peak <= budget, "{label}: peak {peak} > budget {budget}");
+    let max = |a: &[f32], b: &[f32]| {
+        a.iter()
+            .zip(b)
+            .map(|(&x, &y)| if x == y { 0.0 } else { (x - y).abs() })
+            .fold(0.0f32, f32::max)
+    };
+    let di = max(&whole.image.data, &bricked.image.data);
+    let dt = max(&whole.transmittance.data, &bricked.transmittance.data);
+    let dd = max(&whole.depth.data, &bricked.depth.data);
+    assert!(di <= 1.0 / 256.0, "{label}: intensity differs by {di}");
+    assert!(dt <= 1e-6, "{label}: transmittance differs by {dt}");
+    assert!(dd <= 1e-4, "{label}: depth differs by {dd}");
+    assert_eq!(
+        (
+            whole.stats.samples,
+            whole.stats.scr_samples,
+            whole.stats.segments
+        ),
+        (
+            bricked.stats.samples,
+            bricked.stats.scr_samples,
+            bricked.stats.segments
+        ),
+        "{label}: sample counts"
+    );
+    assert!(whole.stats.samples > 0, "{label}: nothing rendered");
+    common::assert_validation_clean(&ctx);
+}
+
+fn opts(method: Method, size: (u32, u32)) -> RenderOptions {
+    RenderOptions {
+        method,
+        width: size.0,
+        height: size.1,
+        step: 0.5,
+        ..RenderOptions::default()
+    }
+}
+
+#[test]
+fn bricked_renders_equal_whole_renders_orthographic() {
+    let sc = common::shipped("jaw.toml");
+    for m in [Method::Rsc, Method::Scr, Method::Adaptive] {
+        compare(&sc, &opts(m, (40, 32)), &format!("jaw {m:?}"));
+    }
+    // (SC)R from the plain textures, and the adaptive caster at R16.
+    let plain = RenderOptions {
+        scr_cells: false,
+        ..opts(Method::Scr, (40, 32))
+    };
+    compare(&sc, &plain, "jaw scr plain");
+    let r16 = RenderOptions {
+        tau_sigma_format: precast::params::TexFormat::R16,
+        ..opts(Method::Adaptive, (40, 32))
+    };
+    compare(&sc, &r16, "jaw adaptive r16");
+}
+
+#[test]
+fn bricked_renders_equal_whole_renders_perspective_and_inside() {
+    let sc = common::shipped("head_ct.toml");
+    for m in [Method::Rsc, Method::Adaptive] {
+        compare(&sc, &opts(m, (32, 32)), &format!("head_ct {m:?}"));
+    }
+    // A walk-through: the eye inside the volume, rays leaving it in every
+    // direction, so the bricks' view order matters.
+    let mut inside = common::shipped("head_ct.toml");
+    let c = inside.camera.target;
+    inside.camera.eye = c + (inside.camera.eye - c) * 0.05;
+    inside.camera.projection = precast::camera::Projection::Perspective { fov_y: 100.0 };
+    for m in [Method::Rsc, Method::Scr, Method::Adaptive] {
+        compare(
+            &inside,
+            &opts(m, (32, 32)),
+            &format!("head_ct inside {m:?}"),
+        );
+    }
+    // The view that showed the casters' early termination depending on
+    // the neighbouring pixels of a SIMD group (llvmpipe): a brick's tiles
+    // start at other pixels, so the groups differ; its results must not.
+    let mut small = common::shipped("marschner.toml");
+    let c = small.camera.target;
+    small.camera.eye = c + (small.camera.eye - c) * 0.05;
+    small.camera.projection = precast::camera::Projection::Perspective { fov_y: 100.0 };
+    compare_at(
+        &small,
+        &opts(Method::Adaptive, (32, 32)),
+        "marschner inside adaptive",
+        4,
+    );
+}
+
+#[test]
+fn bricked_attribute_pass_gives_the_whole_pass_bytes() {
+    for (name, pixel) in [("jaw.toml", None), ("marschner.toml", Some(1.0))] {
+        let sc = common::shipped(name);
+        let ctx = common::own_ctx();
+        let o = RenderOptions {
+            pixel_error: pixel,
+            ..opts(Method::Adaptive, (16, 16))
+        };
+        let mut r = GpuRenderer::new(&ctx, &sc.volume).unwrap();
+        let whole = r.read_attributes(&sc.camera, &sc.transfer, &o).unwrap();
+        let budget = budget_for(&ctx, &r, &o, 8);
+        let bricked_opts = RenderOptions {
+            memory_budget: Some(budget),
+            ..o.clone()
+        };
+        let bricked = r
+            .read_attributes(&sc.camera, &sc.transfer, &bricked_opts)
+            .unwrap();
+        assert!(r.plan_bricks(&bricked_opts).unwrap().len() >= 8);
+        assert_eq!(whole.attr, bricked.attr, "{name}: attribute bytes");
+        assert_eq!(whole.tau, bricked.tau, "{name}: voxel tau");
+        assert_eq!(whole.sigma, bricked.sigma, "{name}: voxel sigma");
+        assert_eq!(whole.d, bricked.d, "{name}: D(c)");
+        assert!(
+            whole.attr.iter().any(|&a| a != whole.attr[0]),
+            "{name}: uniform attributes"
+        );
+        common::assert_validation_clean(&ctx);
+    }
+}
+
+#[test]
+fn budgets_too_small_and_the_per_pixel_mode_are_clear_errors() {
+    let sc = common::shipped("jaw.toml");
+    let ctx = common::own_ctx();
+    let mut r = GpuRenderer::new(&ctx, &sc.volume).unwrap();
+    let tiny = RenderOptions {
+        memory_budget: Some(8 << 10),
+        ..opts(Method::Adaptive, (16, 16))
+    };
+    let e = r
+        .render(&sc.camera, &sc.transfer, &tiny)
+        .unwrap_err()
+        .to_string();
+    for want in [
+        "memory budget of 0.01 MiB is too small",
+        "ghost layers",
+        "7x7x7 voxels",
+    ] {
+        assert!(e.contains(want), "{e}");
+    }
+    let o = opts(Method::Adaptive, (16, 16));
+    let b = budget_for(&ctx, &r, &o, 2);
+    let pixel = RenderOptions {
+        memory_budget: Some(b),
+        pixel_error: Some(1.0),
+        ..o
+    };
+    let e = r
+        .render(&sc.camera, &sc.transfer, &pixel)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("renders in bricks, and the per-pixel mode does not"),
+        "{e}"
+    );
+    // The renderer is still usable: a render that fits runs whole again.
+    let fits = RenderOptions {
+        memory_budget: Some(1 << 30),
+        ..opts(Method::Adaptive, (16, 16))
+    };
+    let ok = r.render(&sc.camera, &sc.transfer, &fits).unwrap();
+    assert_eq!(ok.stats.bricks, None);
+    common::assert_validation_clean(&ctx);
+}

@@ -22,11 +22,17 @@ layout(set = 0, binding = 3) uniform texture3D u_sigma;
 // left there, as in raycast.comp.
 layout(set = 0, binding = 4, rgba32f) uniform image2D u_out;
 layout(set = 0, binding = 5) uniform utexture3D u_attr;
-// The per-pixel mode's estimated error bound of each pixel (gray levels).
-layout(set = 0, binding = 6, r32f) uniform writeonly image2D u_error;
+// The per-pixel mode's estimated error bound of each pixel (gray levels);
+// carried from brick to brick as u_out.
+layout(set = 0, binding = 6, r32f) uniform image2D u_error;
 // (transmittance, depth, brick entry): see cpu::adaptive::Crossing and
 // brick::Brick.
 layout(set = 0, binding = 7, rgba32f) uniform image2D u_aux;
+// A bricked render in the per-pixel mode: each pixel's quadrature budget
+// left and allocation weight (BRICK_WEIGHT sums the weight of the ray's
+// segments brick by brick, as weight_ahead does along the whole chord;
+// BRICK_CARRY then spends both as the whole render does).
+layout(set = 0, binding = 8, rg32f) uniform image2D u_budget;
 #include "filter.glsl"
 #include "transfer.glsl"
 #include "composite.glsl"
@@ -106,6 +112,13 @@ void main() {
     float budget = P.pixel_error - P.ert_residual;
     float weight = 0.0;
     float err = 0.0;
+    const bool weighing = P.brick_mode == BRICK_WEIGHT;
+    if (pixel_mode && (P.brick_mode == BRICK_CARRY || weighing)) {
+        vec2 bw = imageLoad(u_budget, ivec2(px)).xy;
+        budget = bw.x;
+        weight = bw.y;
+        err = weighing ? 0.0 : imageLoad(u_error, ivec2(px)).x;
+    }
     // The subinterval where T crossed 1/2: (start, T before, sigma); start
     // < 0 for none.
     vec3 half_at = vec3(-1.0, 0.0, 0.0);
@@ -117,7 +130,7 @@ void main() {
         o += d * t0;
         t1 -= t0;
         t0 = 0.0;
-        if (pixel_mode) {
+        if (pixel_mode && P.brick_mode == BRICK_NONE) {
             weight = weight_ahead(o, d, t1);
         }
         // mirrors: grid::walk (inlined: GLSL has no closures, so the walk's loop
@@ -187,7 +200,10 @@ void main() {
         }
         float t = t_start, tn = t_start, h = 0.0;
         uint n = 0u, i = 0u;
-        bool is_scr = false, first = true, done = miss;
+        // A ray that stopped early in a brick in front has counted its
+        // residual there: nothing is left to do (or to count again).
+        bool stopped = P.brick_mode == BRICK_CARRY && ert_stops(acc.y);
+        bool is_scr = false, first = true, done = miss || stopped;
         // Guard: a ray crosses at most nx + ny + nz regions (protects against NaN).
         uint guard = P.dims.x + P.dims.y + P.dims.z + 3u;
         uint visits = 0u;
@@ -246,7 +262,12 @@ void main() {
                     entered = true;
                 }
                 float ts = tn - t;
-                if (skip) {
+                if (weighing) {
+                    // The first sweep of a bricked per-pixel render: this
+                    // brick's share of weight_ahead, in the ray's order.
+                    weight += mine ? allocation_weight(ts, 1.0, code) : 0.0;
+                    n = 0u;
+                } else if (skip) {
                     n = 0u;
                 } else if (!pixel_mode) {
                     // The paper's Eq. 12 at the RRL of the render's E_b and bits.
@@ -267,7 +288,7 @@ void main() {
                     budget -= est;
                     err += est;
                 }
-                if (pixel_mode) {
+                if (pixel_mode && mine && !weighing) {
                     // The walk ahead's weight of this segment leaves the
                     // weight left.
                     weight -= allocation_weight(ts, 1.0, code);
@@ -310,6 +331,12 @@ void main() {
                 }
             } while (i < n && all(equal(rsc_cell(p), c)));
         }
+    }
+    if (pixel_mode && P.brick_mode != BRICK_NONE) {
+        imageStore(u_budget, ivec2(px), vec4(budget, weight, 0.0, 0.0));
+    }
+    if (weighing) {
+        return;
     }
     imageStore(u_out, ivec2(px), vec4(acc.x, float(samples), float(scr_samples), float(segments)));
     imageStore(u_error, ivec2(px), vec4(err));

@@ -40,6 +40,9 @@ pub const MAX_CLIP_PLANES: u32 = 4;
 pub const BRICK_NONE: u32 = 0;
 pub const BRICK_PART: u32 = 1;
 pub const BRICK_CARRY: u32 = 2;
+/// The first sweep of a bricked per-pixel render: each brick adds its
+/// segments' allocation weight to the pixel's (no samples).
+pub const BRICK_WEIGHT: u32 = 3;
 /// Ghost layers of a brick's voxel box (`brick::Brick::voxel_box`): the
 /// attribute pass of a region reads its 5^3 voxels (2 each side), the RMF
 /// support check reads the 3^3 regions around it (1 more), so a brick's

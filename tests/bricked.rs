@@ -1,9 +1,9 @@
 //! Bricked rendering on one device (`gpu::renderer::bricked`): a memory
 //! budget that forces at least 8 bricks gives the unbricked render for
-//! every method, orthographic, perspective and from inside the volume, with
-//! early ray termination on; the attribute pass over bricks gives the whole
-//! pass's bytes; a budget too small for one brick, and the per-pixel mode
-//! (which is not bricked), are clear errors.
+//! every method and the per-pixel mode (its error map too), orthographic,
+//! perspective and from inside the volume, with early ray termination on;
+//! the attribute pass over bricks gives the whole pass's bytes; a budget
+//! too small for one brick is a clear error.
 //!
 //! Tolerances: the 1/256 gray level at every pixel for intensity
 //! (a 16-bit PNG resolves it); transmittance within 1e-6 and depth within
@@ -78,6 +78,22 @@ fn compare_at(scene: &Scene, opts: &RenderOptions, label: &str, min_bricks: usiz
         "{label}: sample counts"
     );
     assert!(whole.stats.samples > 0, "{label}: nothing rendered");
+    match (&whole.error_map, &bricked.error_map) {
+        (None, None) => {}
+        (Some(w), Some(b)) => {
+            let de = max(&w.data, &b.data);
+            assert!(de <= 1.0 / 256.0, "{label}: error map differs by {de}");
+            assert_eq!(
+                (whole.stats.error_bound_max, whole.stats.error_bound_over),
+                (
+                    bricked.stats.error_bound_max,
+                    bricked.stats.error_bound_over
+                ),
+                "{label}: error bound summary"
+            );
+        }
+        _ => panic!("{label}: an error map on one side only"),
+    }
     common::assert_validation_clean(&ctx);
 }
 
@@ -145,6 +161,18 @@ fn bricked_renders_equal_whole_renders_perspective_and_inside() {
 }
 
 #[test]
+fn bricked_per_pixel_renders_equal_whole_renders() {
+    for (name, e) in [("jaw.toml", 1.0), ("head_ct.toml", 0.5)] {
+        let sc = common::shipped(name);
+        let o = RenderOptions {
+            pixel_error: Some(e),
+            ..opts(Method::Adaptive, (32, 32))
+        };
+        compare(&sc, &o, &format!("{name} per-pixel E = {e}"));
+    }
+}
+
+#[test]
 fn bricked_attribute_pass_gives_the_whole_pass_bytes() {
     for (name, pixel) in [("jaw.toml", None), ("marschner.toml", Some(1.0))] {
         let sc = common::shipped(name);
@@ -177,7 +205,7 @@ fn bricked_attribute_pass_gives_the_whole_pass_bytes() {
 }
 
 #[test]
-fn budgets_too_small_and_the_per_pixel_mode_are_clear_errors() {
+fn budgets_too_small_for_one_brick_are_clear_errors() {
     let sc = common::shipped("jaw.toml");
     let ctx = common::own_ctx();
     let mut r = GpuRenderer::new(&ctx, &sc.volume).unwrap();
@@ -196,21 +224,6 @@ fn budgets_too_small_and_the_per_pixel_mode_are_clear_errors() {
     ] {
         assert!(e.contains(want), "{e}");
     }
-    let o = opts(Method::Adaptive, (16, 16));
-    let b = budget_for(&ctx, &r, &o, 2);
-    let pixel = RenderOptions {
-        memory_budget: Some(b),
-        pixel_error: Some(1.0),
-        ..o
-    };
-    let e = r
-        .render(&sc.camera, &sc.transfer, &pixel)
-        .unwrap_err()
-        .to_string();
-    assert!(
-        e.contains("renders in bricks, and the per-pixel mode does not"),
-        "{e}"
-    );
     // The renderer is still usable: a render that fits runs whole again.
     let fits = RenderOptions {
         memory_budget: Some(1 << 30),

@@ -128,6 +128,7 @@ pub const BINDINGS: &[BindingKind] = &[
     BindingKind::SampledImage,  // 5 attributes (adaptive only)
     BindingKind::StorageImage,  // 6 per-pixel error bound (adaptive only)
     BindingKind::StorageImage,  // 7 transmittance, depth, brick entry (RGBA32F)
+    BindingKind::StorageImage,  // 8 budget and weight of a bricked per-pixel render (adaptive only)
 ];
 
 /// The stride by which workgroup g of a tile's one-dimensional dispatch takes
@@ -194,7 +195,7 @@ pub fn run(
     base: &Params,
     output: &Image,
     aux: &Image,
-    error: Option<&Image>,
+    error: Option<(&Image, &Image)>,
     coverage: Coverage,
 ) -> GpuResult<RaycastOutput> {
     let Coverage {
@@ -207,8 +208,9 @@ pub fn run(
     pipeline.bind_buffer(0, params);
     pipeline.bind_storage_image(4, output);
     pipeline.bind_storage_image(7, aux);
-    if let Some(e) = error {
+    if let Some((e, b)) = error {
         pipeline.bind_storage_image(6, e);
+        pipeline.bind_storage_image(8, b);
     }
     let timer = TimestampQueries::new(ctx, "ray casting timestamps", 2)?;
     let mut total_ms = Some(0.0);
@@ -233,14 +235,16 @@ pub fn run(
                 if is_first && carry {
                     record_kept_for_storage(ctx, cmd, output);
                     record_kept_for_storage(ctx, cmd, aux);
-                    if let Some(e) = error {
-                        record_fresh_for_storage(ctx, cmd, e);
+                    if let Some((e, b)) = error {
+                        record_kept_for_storage(ctx, cmd, e);
+                        record_kept_for_storage(ctx, cmd, b);
                     }
                 } else if is_first {
                     record_fresh_for_storage(ctx, cmd, output);
                     record_fresh_for_storage(ctx, cmd, aux);
-                    if let Some(e) = error {
+                    if let Some((e, b)) = error {
                         record_fresh_for_storage(ctx, cmd, e);
+                        record_fresh_for_storage(ctx, cmd, b);
                     }
                 }
                 timer.record_write(cmd, 0, vk::PipelineStageFlags::TOP_OF_PIPE);
@@ -274,7 +278,7 @@ pub fn run(
         vk::ImageLayout::GENERAL,
     )?);
     let errors = match error {
-        Some(e) => Some(bytemuck::pod_collect_to_vec::<u8, f32>(&download_image(
+        Some((e, _)) => Some(bytemuck::pod_collect_to_vec::<u8, f32>(&download_image(
             ctx,
             e,
             vk::ImageLayout::GENERAL,

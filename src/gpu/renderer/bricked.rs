@@ -25,9 +25,11 @@
 //!   (`brick::screen_rect`); the adaptive walk starts where a ray enters
 //!   the brick and ends where it leaves.
 //!
-//! The per-pixel mode is not bricked: its allocation walks the whole chord
-//! ahead of the caster (`weight_ahead`), reading attribute bytes a brick
-//! does not hold.
+//! The per-pixel mode takes two sweeps: the first sums each ray's
+//! allocation weight brick by brick (`layout::BRICK_WEIGHT`; the whole
+//! render's `weight_ahead`, in the ray's order), the second renders,
+//! carrying the budget and weight left and the error bound with the rest
+//! of the accumulation. Each brick's attribute pass runs in both.
 //!
 //! The host holds the whole volume (`GpuRenderer::host`, shared with the
 //! scene, not copied) and crops one brick's box at a time (`Volume::crop`),
@@ -51,17 +53,17 @@ pub(crate) fn tile_bytes(dims: [u32; 3], bits: u8) -> u64 {
 }
 
 /// Output images of a render of `width` x `height`: the RGBA32F intensity
-/// and counters, the R32F error bounds and the RGBA32F transmittance,
-/// depth and entry.
+/// and counters, the R32F error bounds, the RGBA32F transmittance, depth
+/// and entry, and the RG32F budget and weight.
 fn output_bytes(width: u32, height: u32) -> u64 {
-    u64::from(width) * u64::from(height) * (16 + 4 + 16)
+    u64::from(width) * u64::from(height) * (16 + 4 + 16 + 8)
 }
 
 /// What a render with `opts` allocates for its output: the images unless
 /// they exist at its size, and the readback staging of one of them.
 pub(super) fn outputs_needed(r: &GpuRenderer, opts: &RenderOptions) -> u64 {
     let images = match &r.output {
-        Some((img, _, _)) if img.extent()[..2] == [opts.width, opts.height] => 0,
+        Some((img, ..)) if img.extent()[..2] == [opts.width, opts.height] => 0,
         _ => output_bytes(opts.width, opts.height),
     };
     images + u64::from(opts.width) * u64::from(opts.height) * 16
@@ -91,6 +93,8 @@ pub(super) struct BrickPass {
     pub rect: [u32; 4],
     /// The last brick: the images are read back after it.
     pub last: bool,
+    /// The per-pixel mode's first sweep (`layout::BRICK_WEIGHT`).
+    pub weights: bool,
 }
 
 impl GpuRenderer {
@@ -285,13 +289,6 @@ impl GpuRenderer {
             self.ctx.device_memory_budget() as f64 / (1u64 << 20) as f64,
             self.ctx.limits().max_image_dimension3_d
         );
-        if opts.pixel_error.is_some() {
-            return Err(crate::gpu::GpuError::Usage(format!(
-                "{why}, and the per-pixel mode does not: its allocation walks each ray's whole \
-                 chord ahead of the caster, which one brick does not hold; use --eb/--bits, \
-                 another method, or a larger --memory-budget"
-            )));
-        }
         if opts.brick.is_some() {
             return Err(crate::gpu::GpuError::Usage(format!(
                 "{why}; a --brick part of it is not supported: give a larger --memory-budget"
@@ -311,13 +308,21 @@ impl GpuRenderer {
         let extent = box_extent(&bricks);
         brick::view_order(&mut bricks, eye, forward);
         self.ensure_output(opts)?;
-        if let Some((out, _, aux)) = &self.output {
+        if let Some((out, error, aux, budget)) = &self.output {
             // What a ray in front of every brick has: no intensity, full
-            // transmittance, no depth or entry yet (the shaders' INF).
+            // transmittance, no depth or entry yet (the shaders' INF), no
+            // error; in the per-pixel mode its whole quadrature budget (as
+            // the shader forms it, in f32) and no weight yet.
+            let full = opts.pixel_error.unwrap_or(0.0) as f32 - opts.ert_residual_used() as f32;
             crate::gpu::transfer::clear_images(
                 &self.ctx,
                 "bricked render start",
-                &[(out, [0.0; 4]), (aux, [1.0, 3.0e38, 3.0e38, 0.0])],
+                &[
+                    (out, [0.0; 4]),
+                    (aux, [1.0, 3.0e38, 3.0e38, 0.0]),
+                    (error, [0.0; 4]),
+                    (budget, [full, 0.0, 0.0, 0.0]),
+                ],
             )?;
         }
         let mut raycast_ms = Some(0.0);
@@ -328,7 +333,17 @@ impl GpuRenderer {
         let mut memory: Option<Memory> = None;
         let mut result = None;
         let count = bricks.len();
-        for (k, b) in bricks.iter().enumerate() {
+        // The per-pixel mode first sums each ray's allocation weight over
+        // the bricks (the whole render's walk ahead), then renders.
+        let sweeps: &[bool] = if opts.pixel_error.is_some() {
+            &[true, false]
+        } else {
+            &[false]
+        };
+        let passes = sweeps
+            .iter()
+            .flat_map(|&w| bricks.iter().enumerate().map(move |(k, b)| (w, k, b)));
+        for (weights, k, b) in passes {
             let last = k + 1 == count;
             let rect = brick::screen_rect(camera, &self.grid, b, opts.width, opts.height);
             // A brick no ray meets is skipped (the last still reads back).
@@ -341,6 +356,7 @@ impl GpuRenderer {
                 brick: *b,
                 rect,
                 last,
+                weights,
             };
             let r = self.render_pass(camera, tf, opts, Some(&pass))?;
             raycast_ms = crate::gpu::timer::add_ms(raycast_ms, r.stats.raycast_ms);
@@ -359,7 +375,9 @@ impl GpuRenderer {
             }) {
                 memory = r.stats.memory;
             }
-            result = Some(r);
+            if !weights {
+                result = Some(r);
+            }
         }
         self.unload();
         let Some(mut out) = result else {

@@ -126,8 +126,9 @@ pub struct GpuRenderer {
     /// The attribute textures and the key they were made for.
     cached: Option<(AttributeKey, AttributeTextures)>,
     /// The ray casters' output images (intensity and counters; error
-    /// bounds; transmittance and depth).
-    output: Option<(Image, Image, Image)>,
+    /// bounds; transmittance and depth; a bricked per-pixel render's budget
+    /// and weight).
+    output: Option<(Image, Image, Image, Image)>,
     grid: Grid,
     bits: u8,
     /// Set when a pass of the current render is its pipeline's first dispatch.
@@ -529,20 +530,25 @@ impl GpuRenderer {
         }
         let key = self.pipeline(self.raycast_pass(opts), tf)?;
         self.ensure_output(opts)?;
-        let Some((out, error, aux)) = self.output.as_ref() else {
+        let Some((out, error, aux, budget)) = self.output.as_ref() else {
             unreachable!("output images just created")
         };
         let pipeline = self.pipelines.get(key)?;
         self.bind_inputs(pipeline, opts, cells)?;
         let mut params = self.params_for(camera, tf, opts);
         if let Some(b) = brick {
-            params.set_brick(&b.brick, crate::layout::BRICK_CARRY);
+            let mode = if b.weights {
+                crate::layout::BRICK_WEIGHT
+            } else {
+                crate::layout::BRICK_CARRY
+            };
+            params.set_brick(&b.brick, mode);
         }
         let max_code = self.max_code().filter(|_| opts.method == Method::Adaptive);
         let tile = self.knobs.tile.unwrap_or_else(|| {
             raycast::tile_edge(raycast::worst_samples_per_ray(&self.grid, opts, max_code))
         });
-        let error = (opts.method == Method::Adaptive).then_some(error);
+        let error = (opts.method == Method::Adaptive).then_some((error, budget));
         let result = raycast::run(
             &self.ctx,
             pipeline,
@@ -555,7 +561,7 @@ impl GpuRenderer {
                 tile,
                 carry: brick.is_some(),
                 rect: brick.map(|b| b.rect),
-                readback: brick.is_none_or(|b| b.last),
+                readback: brick.is_none_or(|b| b.last && !b.weights),
             },
         )?;
         let mut stats = RenderStats::new(opts, self.ctx.device_name());
@@ -612,7 +618,7 @@ impl GpuRenderer {
     /// Makes the ray casters' output images unless they exist at the
     /// render's size.
     fn ensure_output(&mut self, opts: &RenderOptions) -> GpuResult<()> {
-        let fits = matches!(&self.output, Some((img, _, _)) if img.extent()[..2] == [opts.width, opts.height]);
+        let fits = matches!(&self.output, Some((img, ..)) if img.extent()[..2] == [opts.width, opts.height]);
         if !fits {
             self.output = None;
             let size = [opts.width, opts.height];
@@ -640,7 +646,14 @@ impl GpuRenderer {
                 vk::Format::R32G32B32A32_SFLOAT,
                 usage,
             )?;
-            self.output = Some((color, error, aux));
+            let budget = Image::new_2d(
+                &self.ctx,
+                "per-pixel budget and weight",
+                size,
+                vk::Format::R32G32_SFLOAT,
+                usage,
+            )?;
+            self.output = Some((color, error, aux, budget));
         }
         Ok(())
     }

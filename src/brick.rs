@@ -152,14 +152,25 @@ impl Brick {
 /// remainder), x fastest. Every count must be in `1 ..= dims`. CPU only:
 /// the host plans the bricks.
 pub fn grid(dims: [u32; 3], counts: [u32; 3]) -> Vec<Brick> {
+    grid_in(&Brick::whole(dims), counts)
+}
+
+/// [`grid`] over the regions of `area` (a part of `render --brick`, or the
+/// whole volume). Every count must be in `1 ..= area.extent()`. CPU only.
+pub fn grid_in(area: &Brick, counts: [u32; 3]) -> Vec<Brick> {
+    let ext = area.extent();
     let mut out = Vec::new();
     for k in 0..counts[2] {
         for j in 0..counts[1] {
             for i in 0..counts[0] {
                 let idx = [i, j, k];
-                let lo = [0, 1, 2].map(|a| cut(dims[a], counts[a], idx[a]));
-                let hi = [0, 1, 2].map(|a| cut(dims[a], counts[a], idx[a] + 1));
-                out.push(Brick { lo, hi, dims });
+                let lo = [0, 1, 2].map(|a| area.lo[a] + cut(ext[a], counts[a], idx[a]));
+                let hi = [0, 1, 2].map(|a| area.lo[a] + cut(ext[a], counts[a], idx[a] + 1));
+                out.push(Brick {
+                    lo,
+                    hi,
+                    dims: area.dims,
+                });
             }
         }
     }

@@ -233,3 +233,60 @@ fn budgets_too_small_for_one_brick_are_clear_errors() {
     assert_eq!(ok.stats.bricks, None);
     common::assert_validation_clean(&ctx);
 }
+
+/// A `--brick` part of a volume that does not fit the device is itself
+/// rendered in bricks, within its slab: the 4 parts, each in at least 2
+/// bricks, composite (front to back by entry) to the single render
+/// without early termination within 1/256 gray level at every pixel.
+#[test]
+fn parts_of_a_bricked_volume_composite_to_the_whole() {
+    use precast::batch::Shard;
+    use precast::brick::{composite, Brick, PartPixel};
+    let sc = common::shipped("head_ct.toml");
+    let ctx = common::own_ctx();
+    let mut r = GpuRenderer::new(&ctx, &sc.volume).unwrap();
+    for m in [Method::Rsc, Method::Adaptive] {
+        let o = RenderOptions {
+            ert_residual: 0.0,
+            ..opts(m, (32, 32))
+        };
+        let whole = r.render(&sc.camera, &sc.transfer, &o).unwrap();
+        let mut parts = Vec::new();
+        for index in 0..4 {
+            let part = Brick::for_view(&sc.volume, &sc.camera, Shard { index, count: 4 }).unwrap();
+            let po = RenderOptions {
+                brick: Some(part),
+                ..o.clone()
+            };
+            let budget = budget_for(&ctx, &r, &po, 2);
+            let p = r
+                .render(
+                    &sc.camera,
+                    &sc.transfer,
+                    &RenderOptions {
+                        memory_budget: Some(budget),
+                        ..po
+                    },
+                )
+                .unwrap();
+            assert!(p.stats.bricks.unwrap_or(0) >= 2, "{m:?} part {index}");
+            ctx.limit_device_memory(u64::MAX);
+            parts.push(p);
+        }
+        let mut worst = 0.0f64;
+        for i in 0..whole.image.data.len() {
+            let mut px: Vec<PartPixel> = parts
+                .iter()
+                .map(|p| PartPixel {
+                    intensity: f64::from(p.image.data[i]),
+                    transmittance: f64::from(p.transmittance.data[i]),
+                    entry: f64::from(p.entry.data[i]),
+                })
+                .collect();
+            let (v, _) = composite(&mut px);
+            worst = worst.max((v - f64::from(whole.image.data[i])).abs());
+        }
+        assert!(worst <= 1.0 / 256.0, "{m:?}: parts differ by {worst}");
+    }
+    common::assert_validation_clean(&ctx);
+}

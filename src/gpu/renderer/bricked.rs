@@ -153,15 +153,18 @@ impl GpuRenderer {
     /// frees it first.) The order is the grid's, not yet the view's.
     pub fn plan_bricks(&self, opts: &RenderOptions) -> GpuResult<Vec<Brick>> {
         let dims = self.grid.dims;
+        // A `--brick` part is cut within its slab.
+        let area = opts.brick.unwrap_or(Brick::whole(dims));
+        let ext = area.extent();
         let max3d = self.ctx.limits().max_image_dimension3_d;
         let budget = self.ctx.device_memory_budget();
         let fixed = self.in_use_beside_volume() + outputs_needed(self, opts);
         let largest = |counts: [u32; 3]| {
             [0, 1, 2].map(|a| {
-                if counts[a] == 1 {
+                if counts[a] == 1 && ext[a] == dims[a] {
                     dims[a]
                 } else {
-                    (dims[a].div_ceil(counts[a]) + 2 * GHOST).min(dims[a])
+                    (ext[a].div_ceil(counts[a]) + 2 * GHOST).min(dims[a])
                 }
             })
         };
@@ -170,11 +173,11 @@ impl GpuRenderer {
             let b = largest(counts);
             let need = self.box_bytes(b, opts, true);
             if b.iter().all(|&n| n <= max3d) && fixed.saturating_add(need) <= budget {
-                return Ok(brick::grid(dims, counts));
+                return Ok(brick::grid_in(&area, counts));
             }
             // Cut the axis with the longest boxes that still can be.
             let axis = (0..3)
-                .filter(|&a| counts[a] < dims[a])
+                .filter(|&a| counts[a] < ext[a])
                 .max_by_key(|&a| (b[a], a));
             match axis {
                 Some(a) => counts[a] += 1,
@@ -279,21 +282,6 @@ impl GpuRenderer {
         tf: &Transfer,
         opts: &RenderOptions,
     ) -> GpuResult<Rendered> {
-        let d = self.grid.dims;
-        let why = format!(
-            "the volume {}x{}x{} does not fit this device as a whole (memory budget {:.1} MiB, \
-             maxImageDimension3D {}), so it renders in bricks",
-            d[0],
-            d[1],
-            d[2],
-            self.ctx.device_memory_budget() as f64 / (1u64 << 20) as f64,
-            self.ctx.limits().max_image_dimension3_d
-        );
-        if opts.brick.is_some() {
-            return Err(crate::gpu::GpuError::Usage(format!(
-                "{why}; a --brick part of it is not supported: give a larger --memory-budget"
-            )));
-        }
         let start = Instant::now();
         self.unload();
         self.ctx.reset_peak();
@@ -383,8 +371,11 @@ impl GpuRenderer {
         let Some(mut out) = result else {
             unreachable!("a grid has at least one brick")
         };
-        // A whole render's entry (where a part's samples begin) is 0.
-        out.entry.data.iter_mut().for_each(|v| *v = 0.0);
+        // A whole render's entry (where a part's samples begin) is 0; a
+        // part keeps where its first sample is (the bricks' least).
+        if opts.brick.is_none() {
+            out.entry.data.iter_mut().for_each(|v| *v = 0.0);
+        }
         let s = &mut out.stats;
         s.raycast_ms = raycast_ms;
         s.attribute_ms = attribute_ms;

@@ -241,7 +241,7 @@ fn budgets_too_small_for_one_brick_are_clear_errors() {
 #[test]
 fn parts_of_a_bricked_volume_composite_to_the_whole() {
     use precast::batch::Shard;
-    use precast::brick::{composite, Brick, PartPixel};
+    use precast::brick::Brick;
     let sc = common::shipped("head_ct.toml");
     let ctx = common::own_ctx();
     let mut r = GpuRenderer::new(&ctx, &sc.volume).unwrap();
@@ -273,19 +273,11 @@ fn parts_of_a_bricked_volume_composite_to_the_whole() {
             ctx.limit_device_memory(u64::MAX);
             parts.push(p);
         }
-        let mut worst = 0.0f64;
-        for i in 0..whole.image.data.len() {
-            let mut px: Vec<PartPixel> = parts
-                .iter()
-                .map(|p| PartPixel {
-                    intensity: f64::from(p.image.data[i]),
-                    transmittance: f64::from(p.transmittance.data[i]),
-                    entry: f64::from(p.entry.data[i]),
-                })
-                .collect();
-            let (v, _) = composite(&mut px);
-            worst = worst.max((v - f64::from(whole.image.data[i])).abs());
-        }
+        let worst = precast::render::Rendered::composite_parts(&parts)
+            .iter()
+            .zip(&whole.image.data)
+            .map(|(&v, &w)| (v - f64::from(w)).abs())
+            .fold(0.0f64, f64::max);
         assert!(worst <= 1.0 / 256.0, "{m:?}: parts differ by {worst}");
     }
     common::assert_validation_clean(&ctx);

@@ -16,7 +16,7 @@ use anyhow::Result;
 use serde::Serialize;
 
 use precast::batch::Shard;
-use precast::brick::{composite, Brick, PartPixel};
+use precast::brick::Brick;
 use precast::gpu::{Context, GpuRenderer};
 use precast::params::{Method, RenderOptions};
 use precast::scene::Scene;
@@ -127,19 +127,11 @@ pub fn run(
             part_ms += pms;
             images.push(p);
         }
-        let mut worst = 0.0f64;
-        for i in 0..whole.image.data.len() {
-            let mut px: Vec<PartPixel> = images
-                .iter()
-                .map(|p| PartPixel {
-                    intensity: f64::from(p.image.data[i]),
-                    transmittance: f64::from(p.transmittance.data[i]),
-                    entry: f64::from(p.entry.data[i]),
-                })
-                .collect();
-            let (v, _) = composite(&mut px);
-            worst = worst.max((v - f64::from(whole.image.data[i])).abs());
-        }
+        let worst = precast::render::Rendered::composite_parts(&images)
+            .iter()
+            .zip(&whole.image.data)
+            .map(|(&v, &w)| (v - f64::from(w)).abs())
+            .fold(0.0f64, f64::max);
         // Bricked under the largest budget that cuts at least 8 bricks
         // (`GpuRenderer::budget_for_bricks`).
         let whole_bytes = whole.stats.memory.as_ref().map(|m| m.total());

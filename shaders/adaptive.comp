@@ -90,9 +90,11 @@ void main() {
     pixel_ray(px, o, d);
     vec2 acc = vec2(0.0, 1.0);
     uint samples = 0u, scr_samples = 0u, segments = 0u;
-    // What the bricks in front left: depth (INF: none yet), and where
-    // their samples began.
+    // What the bricks in front left: depth (INF: none yet), where their
+    // samples began, and whether the ray stopped early there (its residual
+    // is then counted).
     float carried_depth = INF;
+    bool terminated = false;
     // Where a brick's samples begin (0 for a whole render).
     float part_entry = P.brick_mode != BRICK_NONE ? INF : 0.0;
     if (P.brick_mode == BRICK_CARRY) {
@@ -104,6 +106,7 @@ void main() {
         segments = uint(prev.w);
         carried_depth = aux.y;
         part_entry = aux.z;
+        terminated = aux.w != 0.0;
     }
     const bool pixel_mode = P.error_model == ERROR_MODEL_PIXEL;
     // Per-pixel mode: the quadrature budget left and the allocation weight
@@ -130,7 +133,7 @@ void main() {
         o += d * t0;
         t1 -= t0;
         t0 = 0.0;
-        if (pixel_mode && P.brick_mode == BRICK_NONE) {
+        if (pixel_mode && (P.brick_mode == BRICK_NONE || P.brick_mode == BRICK_PART)) {
             weight = weight_ahead(o, d, t1);
         }
         // mirrors: grid::walk (inlined: GLSL has no closures, so the walk's loop
@@ -202,8 +205,7 @@ void main() {
         uint n = 0u, i = 0u;
         // A ray that stopped early in a brick in front has counted its
         // residual there: nothing is left to do (or to count again).
-        bool stopped = P.brick_mode == BRICK_CARRY && ert_stops(acc.y);
-        bool is_scr = false, first = true, done = miss || stopped;
+        bool is_scr = false, first = true, done = miss || terminated;
         // Guard: a ray crosses at most nx + ny + nz regions (protects against NaN).
         uint guard = P.dims.x + P.dims.y + P.dims.z + 3u;
         uint visits = 0u;
@@ -214,6 +216,7 @@ void main() {
                 // residual of 0, while T > 0).
                 if (ert_stops(acc.y)) {
                     err += acc.y * P.shade_max;
+                    terminated = true;
                     done = true;
                     break;
                 }
@@ -341,5 +344,5 @@ void main() {
     imageStore(u_out, ivec2(px), vec4(acc.x, float(samples), float(scr_samples), float(segments)));
     imageStore(u_error, ivec2(px), vec4(err));
     float depth = half_at.x >= 0.0 ? half_opacity_depth(half_at.x, half_at.y, half_at.z) : carried_depth;
-    imageStore(u_aux, ivec2(px), vec4(acc.y, depth, part_entry, 0.0));
+    imageStore(u_aux, ivec2(px), vec4(acc.y, depth, part_entry, terminated ? 1.0 : 0.0));
 }

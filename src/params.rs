@@ -146,8 +146,9 @@ pub struct RenderOptions {
     /// (`--memory-budget`; default: the largest device-local heap). A
     /// volume whose render does not fit it (or `maxImageDimension3D`) is
     /// rendered in bricks (`gpu::renderer::bricked`). It applies to the
-    /// device context the render runs on. Scenes may give a number of
-    /// bytes or a string with a unit ("512 MiB", "2G").
+    /// device context for the render's duration and counts precast's own
+    /// allocations (the allocator's blocks may hold more). Scenes may give
+    /// a number of bytes or a string with a unit ("512 MiB", "2G").
     #[serde(deserialize_with = "crate::bytes::deserialize_opt")]
     pub memory_budget: Option<u64>,
 }

@@ -60,9 +60,6 @@ impl Renderer {
                     Some(c) => c,
                     None => Context::new(&ContextOptions::from_env(None))?,
                 };
-                if let Some(b) = scene.render.memory_budget {
-                    ctx.limit_device_memory(b);
-                }
                 // Pipelines are built by the first render that needs each.
                 Inner::Gpu(Box::new(GpuRenderer::new(&ctx, &scene.volume)?))
             }

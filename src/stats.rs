@@ -86,6 +86,9 @@ pub struct RenderStats {
     /// Bricks of a bricked render (the volume did not fit the device as a
     /// whole; `memory` is then its largest brick's), `None` otherwise.
     pub bricks: Option<u32>,
+    /// Of those, the bricks some ray of the view meets (the others are
+    /// skipped).
+    pub bricks_rendered: Option<u32>,
     /// A bricked render's peak of device memory allocated at once (bytes,
     /// everything on the context included).
     pub device_bytes_peak: Option<u64>,

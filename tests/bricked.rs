@@ -29,12 +29,19 @@ fn budget_for(ctx: &Context, r: &GpuRenderer, opts: &RenderOptions, min: usize) 
 }
 
 fn compare(scene: &Scene, opts: &RenderOptions, label: &str) {
-    compare_at(scene, opts, label, 8);
+    compare_at(scene, opts, label, 8, None);
 }
 
-fn compare_at(scene: &Scene, opts: &RenderOptions, label: &str, min_bricks: usize) {
+fn compare_at(
+    scene: &Scene,
+    opts: &RenderOptions,
+    label: &str,
+    min_bricks: usize,
+    tile: Option<u32>,
+) {
     let ctx = common::own_ctx();
     let mut r = GpuRenderer::new(&ctx, &scene.volume).unwrap();
+    r.knobs.tile = tile;
     let whole = r.render(&scene.camera, &scene.transfer, opts).unwrap();
     assert_eq!(
         whole.stats.bricks, None,
@@ -77,7 +84,12 @@ fn compare_at(scene: &Scene, opts: &RenderOptions, label: &str, min_bricks: usiz
         ),
         "{label}: sample counts"
     );
-    assert!(whole.stats.samples > 0, "{label}: nothing rendered");
+    // Something to compare: samples, or (every ray stopping at once) the
+    // bound of the residual.
+    assert!(
+        whole.stats.samples > 0 || whole.stats.error_bound_max.unwrap_or(0.0) > 0.0,
+        "{label}: nothing rendered"
+    );
     match (&whole.error_map, &bricked.error_map) {
         (None, None) => {}
         (Some(w), Some(b)) => {
@@ -124,6 +136,17 @@ fn bricked_renders_equal_whole_renders_orthographic() {
         ..opts(Method::Adaptive, (40, 32))
     };
     compare(&sc, &r16, "jaw adaptive r16");
+    // Tiles whose edge is no multiple of the workgroup (a test knob): no
+    // pixel of a brick's pass may be composited twice.
+    for m in [Method::Rsc, Method::Adaptive] {
+        compare_at(
+            &sc,
+            &opts(m, (80, 64)),
+            &format!("jaw {m:?} tile 36"),
+            8,
+            Some(36),
+        );
+    }
 }
 
 #[test]
@@ -152,17 +175,23 @@ fn bricked_renders_equal_whole_renders_perspective_and_inside() {
     let c = small.camera.target;
     small.camera.eye = c + (small.camera.eye - c) * 0.05;
     small.camera.projection = precast::camera::Projection::Perspective { fov_y: 100.0 };
-    compare_at(
+    compare(
         &small,
         &opts(Method::Adaptive, (32, 32)),
         "marschner inside adaptive",
-        4,
     );
 }
 
 #[test]
 fn bricked_per_pixel_renders_equal_whole_renders() {
-    for (name, e) in [("jaw.toml", 1.0), ("head_ct.toml", 0.5)] {
+    // (E = 20000: the termination threshold is above 1, so rays stop
+    // before their first sample and the bound is their residual: counted
+    // once, in the brick where the ray begins.)
+    for (name, e) in [
+        ("jaw.toml", 1.0),
+        ("head_ct.toml", 0.5),
+        ("jaw.toml", 20000.0),
+    ] {
         let sc = common::shipped(name);
         let o = RenderOptions {
             pixel_error: Some(e),

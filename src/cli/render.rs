@@ -93,9 +93,6 @@ pub fn run(a: Args) -> Result<()> {
         Backend::Gpu => Some(context(a.args.device.clone(), a.args.validate)?),
         Backend::Cpu => None,
     };
-    if let (Some(c), Some(b)) = (&ctx, opts.memory_budget) {
-        c.limit_device_memory(b);
-    }
     let mut r = Renderer::new(&sc, a.backend, ctx.clone())?;
     let bar = (a.backend == Backend::Cpu && !a.json).then(|| {
         let b = indicatif::ProgressBar::new(opts.height as u64);

@@ -215,7 +215,10 @@ pub fn run(
     let timer = TimestampQueries::new(ctx, "ray casting timestamps", 2)?;
     let mut total_ms = Some(0.0);
     let mut first = true;
-    let tile = tile.clamp(MIN_TILE, MAX_TILE);
+    // Whole workgroups per tile: a tile's last workgroup column must not
+    // reach into the next tile (with `carry`, a pixel done twice would
+    // composite twice).
+    let tile = tile.clamp(MIN_TILE, MAX_TILE) / RAYCAST_GROUP * RAYCAST_GROUP;
     let [rx0, ry0, rx1, ry1] = rect.unwrap_or([0, 0, w, h]);
     let (rx1, ry1) = (rx1.min(w), ry1.min(h));
     for y0 in (ry0..ry1).step_by(tile as usize) {

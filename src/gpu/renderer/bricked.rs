@@ -105,7 +105,12 @@ impl GpuRenderer {
     pub(crate) fn box_bytes(&self, dims: [u32; 3], opts: &RenderOptions, upload: bool) -> u64 {
         // Padded sizes from the driver (a failed query counts as unbounded,
         // so the plan cuts finer or reports the budget too small).
+        let max3d = self.ctx.limits().max_image_dimension3_d;
         let image = |extent: [u32; 3], format: vk::Format| {
+            if extent.iter().any(|&e| e > max3d) {
+                // Not an image this device can make (and not one to probe).
+                return u64::MAX / 16;
+            }
             Image::memory_bytes_3d(&self.ctx, extent, format).unwrap_or(u64::MAX / 16)
         };
         let tiles = image(
@@ -171,8 +176,9 @@ impl GpuRenderer {
         let mut counts = [1u32; 3];
         loop {
             let b = largest(counts);
-            let need = self.box_bytes(b, opts, true);
-            if b.iter().all(|&n| n <= max3d) && fixed.saturating_add(need) <= budget {
+            if b.iter().all(|&n| n <= max3d)
+                && fixed.saturating_add(self.box_bytes(b, opts, true)) <= budget
+            {
                 return Ok(brick::grid_in(&area, counts));
             }
             // Cut the axis with the longest boxes that still can be.
@@ -320,7 +326,19 @@ impl GpuRenderer {
         let mut first_use = false;
         let mut memory: Option<Memory> = None;
         let mut result = None;
-        let count = bricks.len();
+        // Each brick's screen rectangle; a brick no ray meets is skipped,
+        // and the last one rendered reads the images back (if none is, the
+        // last brick runs on no pixels for that).
+        let mut work: Vec<(Brick, [u32; 4])> = bricks
+            .iter()
+            .filter_map(|b| {
+                brick::screen_rect(camera, &self.grid, b, opts.width, opts.height).map(|r| (*b, r))
+            })
+            .collect();
+        if work.is_empty() {
+            work.extend(bricks.last().map(|b| (*b, [0, 0, 0, 0])));
+        }
+        let count = work.len();
         // The per-pixel mode first sums each ray's allocation weight over
         // the bricks (the whole render's walk ahead), then renders.
         let sweeps: &[bool] = if opts.pixel_error.is_some() {
@@ -330,18 +348,13 @@ impl GpuRenderer {
         };
         let passes = sweeps
             .iter()
-            .flat_map(|&w| bricks.iter().enumerate().map(move |(k, b)| (w, k, b)));
-        for (weights, k, b) in passes {
+            .flat_map(|&w| work.iter().enumerate().map(move |(k, b)| (w, k, b)));
+        for (weights, k, &(b, rect)) in passes {
             let last = k + 1 == count;
-            let rect = brick::screen_rect(camera, &self.grid, b, opts.width, opts.height);
-            // A brick no ray meets is skipped (the last still reads back).
-            let Some(rect) = rect.or(last.then_some([0, 0, 0, 0])) else {
-                continue;
-            };
             let (lo, hi) = b.voxel_box();
             self.load_box(lo, hi, extent)?;
             let pass = BrickPass {
-                brick: *b,
+                brick: b,
                 rect,
                 last,
                 weights,
@@ -385,6 +398,7 @@ impl GpuRenderer {
         s.first_use = first_use;
         s.memory = memory;
         s.bricks = Some(bricks.len() as u32);
+        s.bricks_rendered = Some(count as u32);
         s.device_bytes_peak = Some(self.ctx.reset_peak());
         s.wall_ms = start.elapsed().as_secs_f64() * 1e3;
         Ok(out)

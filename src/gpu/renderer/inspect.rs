@@ -89,6 +89,8 @@ impl GpuRenderer {
             )));
         }
         self.ensure_whole()?;
+        // (The context's budget decides; `opts.memory_budget` is not
+        // applied to timing runs.)
         let f = opts.tau_sigma_format;
         let voxels = self.pipeline(Pass::AttributeVoxels(f), tf)?;
         let list = self.pipeline(Pass::AttributeList(f), tf)?;
@@ -166,6 +168,12 @@ impl GpuRenderer {
             tau_sigma_format: TexFormat::R8,
             ..opts.clone()
         };
+        if !self.renders_whole(&o) {
+            return Err(crate::gpu::GpuError::Usage(String::from(
+                "reading the (SC)R cells needs the whole volume on the device",
+            )));
+        }
+        self.ensure_whole()?;
         self.ensure_attributes(camera, tf, &o, AttributeKey::for_render(tf, &o), false)?;
         self.ensure_cells(camera, tf, &o)?;
         let Some(c) = self.cells() else {
@@ -184,14 +192,15 @@ impl GpuRenderer {
         tf: &Transfer,
         opts: &RenderOptions,
     ) -> GpuResult<AttributeReadback> {
-        if let Some(b) = opts.memory_budget {
-            self.ctx.limit_device_memory(b);
-        }
-        if !self.renders_whole(opts) {
-            return self.read_attributes_bricked(camera, tf, opts);
-        }
-        self.ensure_whole()?;
-        self.read_loaded_attributes(camera, tf, opts)
+        let saved = self.apply_budget(opts);
+        let out = if self.renders_whole(opts) {
+            self.ensure_whole()
+                .and_then(|()| self.read_loaded_attributes(camera, tf, opts))
+        } else {
+            self.read_attributes_bricked(camera, tf, opts)
+        };
+        self.restore_budget(saved);
+        out
     }
 
     /// [`read_attributes`](Self::read_attributes) of the voxel box on the

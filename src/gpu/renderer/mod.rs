@@ -168,21 +168,12 @@ impl GpuRenderer {
             vk::BufferUsageFlags::UNIFORM_BUFFER,
             MemoryLocation::CpuToGpu,
         )?;
-        // Too large for the device as a whole, it is rendered in bricks.
-        let whole = match Self::whole_fits(ctx, volume) {
-            Ok(()) => Some(sampled_3d(
-                ctx,
-                "volume tiles",
-                volume.gpu_tile_extent(),
-                vk::Format::R32G32B32A32_UINT,
-                &volume.to_gpu_tiles(),
-            )?),
-            Err(_) => None,
-        };
         Ok(GpuRenderer {
             pipelines: Pipelines::new(volume.bits),
             params,
-            volume: whole,
+            // Uploaded by the first render that runs whole (or cut into
+            // bricks by one that does not fit).
+            volume: None,
             voxel_box: ([0; 3], volume.dims),
             extent: volume.dims,
             host: Arc::clone(volume),
@@ -198,25 +189,20 @@ impl GpuRenderer {
         })
     }
 
-    /// Whether the whole volume fits the device: within
-    /// `maxImageDimension3D`, and its tiles with the smallest set a render
-    /// needs beside them (R8 tau and sigma and the R8 attribute image, 1
-    /// B/voxel each; larger formats are checked again when their textures
-    /// are made) within the memory budget.
-    fn whole_fits(ctx: &Arc<Context>, volume: &Volume) -> GpuResult<()> {
-        let max3d = ctx.limits().max_image_dimension3_d;
-        let dims = format!(
-            "volume {}x{}x{} ({}-bit)",
-            volume.dims[0], volume.dims[1], volume.dims[2], volume.bits
-        );
-        if volume.dims.iter().any(|&d| d > max3d) {
-            return Err(crate::gpu::GpuError::Limit {
-                what: dims,
-                detail: format!("maxImageDimension3D is {max3d}"),
-            });
+    /// Applies a render's memory budget to the context for the render's
+    /// duration; returns the budget to restore.
+    fn apply_budget(&self, opts: &RenderOptions) -> Option<u64> {
+        let saved = self.ctx.device_memory_budget();
+        opts.memory_budget.map(|b| {
+            self.ctx.limit_device_memory(b);
+            saved
+        })
+    }
+
+    fn restore_budget(&self, saved: Option<u64>) {
+        if let Some(b) = saved {
+            self.ctx.limit_device_memory(b);
         }
-        let volume_bytes = bricked::tile_bytes(volume.dims, volume.bits);
-        ctx.check_memory(&dims, volume_bytes + 3 * volume.voxel_count())
     }
 
     /// Whether a render with `opts` runs on the whole volume: within
@@ -487,14 +473,15 @@ impl GpuRenderer {
         // The parameter block holds a bounded number of surfaces and lights.
         tf.validate().map_err(crate::gpu::GpuError::Usage)?;
         opts.validate().map_err(crate::gpu::GpuError::Usage)?;
-        if let Some(b) = opts.memory_budget {
-            self.ctx.limit_device_memory(b);
-        }
-        if !self.renders_whole(opts) {
-            return self.render_bricked(camera, tf, opts);
-        }
-        self.ensure_whole()?;
-        self.render_pass(camera, tf, opts, None)
+        let saved = self.apply_budget(opts);
+        let out = if self.renders_whole(opts) {
+            self.ensure_whole()
+                .and_then(|()| self.render_pass(camera, tf, opts, None))
+        } else {
+            self.render_bricked(camera, tf, opts)
+        };
+        self.restore_budget(saved);
+        out
     }
 
     /// Renders what the device holds: the whole volume, or (`brick`) one

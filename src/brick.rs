@@ -1,23 +1,27 @@
-//! Rendering a volume in parts: brick group i of N is a slab of voxel
-//! regions along the index axis most aligned with the view, and each part
-//! integrates exactly the samples of the whole render that fall in it, so
-//! the parts composite (in each ray's front-to-back order) to the whole
-//! render up to f32 rounding.
+//! Bricks: boxes of voxel regions that a render is cut into. Two uses:
+//! a part of `render --brick i/N` (a slab along the index axis most
+//! aligned with the view, composited by `precast composite`), and a brick
+//! of a bricked render on one device (`grid`, `view_order`, `screen_rect`;
+//! `gpu::renderer::bricked`). Either way a brick integrates exactly the
+//! samples of the whole render that fall in it, so bricks composite (in
+//! each ray's front-to-back order) to the whole render.
 //!
 //! - Constant step: the whole chord's subintervals stay where they are
-//!   (anchored to the ray, not to the slab); a part takes the subintervals
-//!   whose midpoints lie in its slab (`sample_range`), so the parts
-//!   partition the samples.
-//! - Adaptive: slab faces are region faces; a part walks the whole chord
-//!   and integrates only its slab's regions (`contains_cell`), so its
-//!   segments are the whole walk's, bit for bit.
+//!   (anchored to the ray, not to the brick); a brick takes the
+//!   subintervals whose midpoints lie in it (`Brick::sample_range`), so the
+//!   bricks partition the samples.
+//! - Adaptive: brick faces are region faces; a brick integrates only its
+//!   own regions of the whole walk (`contains_cell`), so its segments are
+//!   the whole walk's, bit for bit.
 //!
-//! A part cannot know the opacity in front of it, so parts render without
-//! early ray termination, and the per-pixel mode (whose budget follows the
-//! transmittance in front of each segment) is refused. Compositing front to
-//! back (`composite`): `I = I_front + T_front I_back`, `T = T_front
-//! T_back` (the "over" operator on premultiplied intensity; associative),
-//! in the order of each part's first sample along the ray.
+//! A `--brick` part cannot know the opacity in front of it, so parts render
+//! without early ray termination, and the per-pixel mode (whose budget
+//! follows the transmittance in front of each segment) is refused for
+//! them; a bricked render carries that transmittance from brick to brick
+//! instead. Compositing front to back (`composite`): `I = I_front +
+//! T_front I_back`, `T = T_front T_back` (the "over" operator on
+//! premultiplied intensity; associative), in the order of each part's
+//! first sample along the ray.
 
 use glam::DVec3;
 

@@ -8,6 +8,7 @@
 //! with `PRECAST_VALIDATE=1`.
 
 use std::ffi::OsStr;
+use std::path::Path;
 use std::process::Command;
 
 #[path = "common/cli.rs"]
@@ -400,6 +401,34 @@ fn memory_budget_errors() {
         ],
     );
     assert!(!png.exists(), "no image may be written");
+}
+
+/// `info SCENE` says whether the scene's render runs whole on the device
+/// or in how many bricks under its `[render] memory_budget`.
+#[test]
+fn info_reports_whole_or_bricks() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let jaw = std::fs::read_to_string(root.join("jaw.toml")).unwrap();
+    let run = |scene: &Path| {
+        let out = precast(["info".as_ref(), scene.as_os_str()], true);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let whole = run(&root.join("jaw.toml"));
+    assert!(whole.contains("device     renders whole on"), "{whole}");
+    let dir = temp_dir("info-bricks");
+    let data = root.join("data/jaw_64x64x64_u8.mhd");
+    let small = jaw
+        .replace("data/jaw_64x64x64_u8.mhd", &s(&data))
+        .replace("[render]\n", "[render]\nmemory_budget = \"4 MiB\"\n");
+    let scene = write(&dir, "jaw_small.toml", small);
+    let bricked = run(&scene);
+    assert!(bricked.contains("renders in "), "{bricked}");
+    assert!(bricked.contains("memory budget 4.0 MiB"), "{bricked}");
 }
 
 // --- render options ---------------------------------------------------------

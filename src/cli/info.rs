@@ -1,11 +1,12 @@
 //! `precast info`: a scene's volume, transfer function and render
-//! defaults, and the Vulkan devices with their usability verdicts.
+//! defaults, whether its render fits the default device whole or in how
+//! many bricks, and the Vulkan devices with their usability verdicts.
 
 use std::path::PathBuf;
 
 use anyhow::Result;
 
-use precast::gpu::Context;
+use precast::gpu::{Context, ContextOptions, GpuRenderer};
 use precast::params::Method;
 
 use super::load_scene;
@@ -59,6 +60,7 @@ pub fn run(a: Args) -> Result<()> {
                 ", plain (SC)R textures"
             }
         );
+        println!("  device     {}", device_fit(&sc));
     }
     match Context::list_devices() {
         Ok(devs) => {
@@ -80,4 +82,41 @@ pub fn run(a: Args) -> Result<()> {
         Err(e) => println!("Vulkan: {e}"),
     }
     Ok(())
+}
+
+/// Whether the scene's render (its `[render]` options, memory budget
+/// included) runs whole on the default device or in bricks.
+fn device_fit(sc: &precast::scene::Scene) -> String {
+    let ctx = match Context::new(&ContextOptions::from_env(None)) {
+        Ok(c) => c,
+        Err(e) => return format!("none usable: {e}"),
+    };
+    if let Some(b) = sc.render.memory_budget {
+        ctx.limit_device_memory(b);
+    }
+    let mib = ctx.device_memory_budget() as f64 / (1u64 << 20) as f64;
+    let name = ctx.device_name().to_string();
+    let r = match GpuRenderer::new(&ctx, &sc.volume) {
+        Ok(r) => r,
+        Err(e) => return format!("{name}: {e}"),
+    };
+    if r.renders_whole(&sc.render) {
+        return format!("renders whole on {name} (memory budget {mib:.1} MiB)");
+    }
+    match r.plan_bricks(&sc.render) {
+        Ok(p) => {
+            let largest = p.iter().fold([0u32; 3], |m, b| {
+                let e = b.extent();
+                [0, 1, 2].map(|a| m[a].max(e[a]))
+            });
+            format!(
+                "renders in {} bricks of up to {}x{}x{} regions on {name} (memory budget {mib:.1} MiB)",
+                p.len(),
+                largest[0],
+                largest[1],
+                largest[2]
+            )
+        }
+        Err(e) => format!("{name}: {e}"),
+    }
 }

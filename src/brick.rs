@@ -316,6 +316,27 @@ pub fn composite(parts: &mut [PartPixel]) -> (f64, f64) {
     })
 }
 
+/// Whole images of parts composited pixel by pixel ([`composite`]): each
+/// part as its (intensity, transmittance, entry) planes, all of one
+/// length; the composited intensity and transmittance per pixel. CPU only.
+pub fn composite_planes(parts: &[[&[f32]; 3]]) -> (Vec<f64>, Vec<f64>) {
+    let n = parts.first().map_or(0, |p| p[0].len());
+    let (mut image, mut trans) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    let mut px = Vec::with_capacity(parts.len());
+    for i in 0..n {
+        px.clear();
+        px.extend(parts.iter().map(|p| PartPixel {
+            intensity: f64::from(p[0][i]),
+            transmittance: f64::from(p[1][i]),
+            entry: f64::from(p[2][i]),
+        }));
+        let (v, t) = composite(&mut px);
+        image.push(v);
+        trans.push(t);
+    }
+    (image, trans)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

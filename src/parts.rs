@@ -13,7 +13,7 @@ use exr::prelude::{
     WritableImage,
 };
 
-use crate::brick::{composite, PartPixel};
+use crate::brick::composite_planes;
 use crate::error::Error;
 use crate::picture::FloatImage;
 use crate::stats::Rendered;
@@ -237,24 +237,15 @@ pub fn composite_parts(parts: &[Part]) -> Result<(FloatImage, FloatImage), Error
             ),
         ));
     }
-    let n = (first.width * first.height) as usize;
-    let (mut image, mut trans) = (Vec::with_capacity(n), Vec::with_capacity(n));
-    let mut px = Vec::with_capacity(parts.len());
-    for i in 0..n {
-        px.clear();
-        px.extend(parts.iter().map(|p| PartPixel {
-            intensity: f64::from(p.intensity[i]),
-            transmittance: f64::from(p.transmittance[i]),
-            entry: f64::from(p.entry[i]),
-        }));
-        let (v, t) = composite(&mut px);
-        image.push(v as f32);
-        trans.push(t as f32);
-    }
-    let plane = |data| FloatImage {
+    let planes: Vec<[&[f32]; 3]> = parts
+        .iter()
+        .map(|p| [&p.intensity[..], &p.transmittance[..], &p.entry[..]])
+        .collect();
+    let (image, trans) = composite_planes(&planes);
+    let plane = |data: Vec<f64>| FloatImage {
         width: first.width,
         height: first.height,
-        data,
+        data: data.into_iter().map(|v| v as f32).collect(),
     };
     Ok((plane(image), plane(trans)))
 }

@@ -28,23 +28,20 @@ impl Memory {
 
 impl Rendered {
     /// Composites rendered parts (`RenderOptions::brick`) pixel by pixel,
-    /// front to back by entry (`brick::composite`): the intensity of each
-    /// pixel.
+    /// front to back by entry (`brick::composite_planes`): the intensity
+    /// of each pixel.
     pub fn composite_parts(parts: &[Rendered]) -> Vec<f64> {
-        let n = parts.first().map_or(0, |p| p.image.data.len());
-        (0..n)
-            .map(|i| {
-                let mut px: Vec<crate::brick::PartPixel> = parts
-                    .iter()
-                    .map(|p| crate::brick::PartPixel {
-                        intensity: f64::from(p.image.data[i]),
-                        transmittance: f64::from(p.transmittance.data[i]),
-                        entry: f64::from(p.entry.data[i]),
-                    })
-                    .collect();
-                crate::brick::composite(&mut px).0
+        let planes: Vec<[&[f32]; 3]> = parts
+            .iter()
+            .map(|p| {
+                [
+                    &p.image.data[..],
+                    &p.transmittance.data[..],
+                    &p.entry.data[..],
+                ]
             })
-            .collect()
+            .collect();
+        crate::brick::composite_planes(&planes).0
     }
 }
 

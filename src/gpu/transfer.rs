@@ -19,6 +19,25 @@ use crate::gpu::image::{Image, COLOR_LAYERS, COLOR_RANGE};
 /// shader storage writes.
 pub fn record_fresh_for_storage(ctx: &Context, cmd: vk::CommandBuffer, image: &Image) {
     // fresh image -> shader storage writes (layout change only, nothing to wait for)
+    record_discard_to_general(
+        ctx,
+        cmd,
+        image,
+        (
+            vk::PipelineStageFlags::COMPUTE_SHADER,
+            vk::AccessFlags::SHADER_WRITE,
+        ),
+    );
+}
+
+/// Record the transition of an image whose contents are discarded to
+/// GENERAL, before the writes `dst` (stage, access).
+fn record_discard_to_general(
+    ctx: &Context,
+    cmd: vk::CommandBuffer,
+    image: &Image,
+    dst: (vk::PipelineStageFlags, vk::AccessFlags),
+) {
     record_image_barrier(
         ctx,
         cmd,
@@ -29,10 +48,7 @@ pub fn record_fresh_for_storage(ctx: &Context, cmd: vk::CommandBuffer, image: &I
             vk::PipelineStageFlags::TOP_OF_PIPE,
             vk::AccessFlags::empty(),
         ),
-        (
-            vk::PipelineStageFlags::COMPUTE_SHADER,
-            vk::AccessFlags::SHADER_WRITE,
-        ),
+        dst,
     );
 }
 
@@ -67,16 +83,10 @@ pub fn clear_images(ctx: &Context, label: &str, images: &[(&Image, [f32; 4])]) -
     ctx.run_commands(label, |cmd| {
         for (image, value) in images {
             // discarded contents -> the clear's writes (layout change only)
-            record_image_barrier(
+            record_discard_to_general(
                 ctx,
                 cmd,
                 image,
-                vk::ImageLayout::UNDEFINED,
-                vk::ImageLayout::GENERAL,
-                (
-                    vk::PipelineStageFlags::TOP_OF_PIPE,
-                    vk::AccessFlags::empty(),
-                ),
                 (
                     vk::PipelineStageFlags::TRANSFER,
                     vk::AccessFlags::TRANSFER_WRITE,

@@ -86,12 +86,12 @@ impl Brick {
     /// Part `part` of `volume` for `camera`: [`Brick::of`] along the view
     /// direction in index space (world direction over the spacing).
     pub fn for_view(
-        volume: &crate::volume::Volume,
+        volume: &crate::source::VolumeSource,
         camera: &crate::camera::Camera,
         part: Shard,
     ) -> Result<Brick, String> {
-        let forward = camera.basis().forward / DVec3::from_array(volume.spacing);
-        Brick::of(volume.dims, forward, part)
+        let forward = camera.basis().forward / DVec3::from_array(volume.spacing());
+        Brick::of(volume.dims(), forward, part)
     }
 
     /// Regions per axis.

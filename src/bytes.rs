@@ -38,6 +38,23 @@ pub fn parse(text: &str) -> Result<u64, String> {
     Ok(bytes.round() as u64)
 }
 
+/// A byte count for messages, in the largest binary unit that keeps it at
+/// least 1 (`512 B`, `1.50 KiB`, `2.00 GiB`): text [`parse`] reads back to
+/// within the rounding of its two decimals.
+pub fn show(bytes: u64) -> String {
+    const UNITS: [&str; 4] = ["KiB", "MiB", "GiB", "TiB"];
+    if bytes < 1024 {
+        return format!("{bytes} B");
+    }
+    let mut v = bytes as f64 / 1024.0;
+    let mut unit = 0;
+    while v >= 1024.0 && unit + 1 < UNITS.len() {
+        v /= 1024.0;
+        unit += 1;
+    }
+    format!("{v:.2} {}", UNITS[unit])
+}
+
 /// Serde: an optional byte count given as an integer or a string ([`parse`]).
 pub fn deserialize_opt<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<u64>, D::Error> {
     use serde::Deserialize;
@@ -59,7 +76,7 @@ pub fn deserialize_opt<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<
 
 #[cfg(test)]
 mod tests {
-    use super::parse;
+    use super::{parse, show};
 
     #[test]
     fn units_and_refusals() {
@@ -71,6 +88,32 @@ mod tests {
         assert_eq!(parse("3MB"), Ok(3_000_000));
         for bad in ["", "MiB", "12 parsecs", "0", "-5M", "1e400", "nan", "1..2G"] {
             assert!(parse(bad).is_err(), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn shown_counts_read_back() {
+        assert_eq!(show(512), "512 B");
+        assert_eq!(show(1536), "1.50 KiB");
+        assert_eq!(show(2 << 30), "2.00 GiB");
+        // Two decimals in the unit: within 0.5 % of the count (and exact
+        // below 1 KiB).
+        for n in [
+            1,
+            1023,
+            1024,
+            1025,
+            99_999,
+            123_456_789,
+            5 << 40,
+            u64::MAX / 3,
+        ] {
+            let back = parse(&show(n)).unwrap() as f64;
+            assert!(
+                (back - n as f64).abs() <= n as f64 * 0.005,
+                "{n}: {}",
+                show(n)
+            );
         }
     }
 }

@@ -118,14 +118,16 @@ pub fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {
     h
 }
 
-fn reference_key(scene: &Scene, cfg: &ExperimentConfig) -> String {
-    let mut h = 0xcbf29ce484222325u64;
-    h = fnv1a(&scene.volume.to_le_bytes(), h);
+fn reference_key(
+    scene: &Scene,
+    cfg: &ExperimentConfig,
+) -> std::result::Result<String, crate::volume::VolumeError> {
+    let mut h = scene.volume.content_hash(0xcbf29ce484222325u64, fnv1a)?;
     let meta = format!(
         "{:?} {:?} {} {:?} {:?} {:?} {} {:?}",
-        scene.volume.dims,
-        scene.volume.spacing,
-        scene.volume.bits,
+        scene.volume.dims(),
+        scene.volume.spacing(),
+        scene.volume.bits(),
         scene.transfer,
         scene.camera,
         (cfg.width, cfg.height),
@@ -142,7 +144,7 @@ fn reference_key(scene: &Scene, cfg: &ExperimentConfig) -> String {
         executable_hash()
     );
     h = fnv1a(renderer.as_bytes(), h);
-    format!("{h:016x}")
+    Ok(format!("{h:016x}"))
 }
 
 /// Hash of the running executable (which holds the CPU reference and the
@@ -225,7 +227,7 @@ pub fn run(
     };
 
     // Reference, cached by content.
-    let key = reference_key(scene, cfg);
+    let key = reference_key(scene, cfg)?;
     let ref_path = cfg.out.join(format!("reference-{key}.f32"));
     tick(&format!("reference: R(SC) step {}", cfg.reference_step));
     let ref_opts = RenderOptions {

@@ -34,6 +34,7 @@ pub mod plot;
 pub mod provenance;
 pub mod render;
 pub mod scene;
+pub mod source;
 pub mod stats;
 pub mod subdivision;
 pub mod transfer;

@@ -48,18 +48,18 @@ pub fn render_id(
     scene: &crate::scene::Scene,
     camera: &crate::camera::Camera,
     opts: &crate::params::RenderOptions,
-) -> String {
+) -> Result<String, crate::volume::VolumeError> {
     use crate::experiment::fnv1a;
     let whole = crate::params::RenderOptions {
         brick: None,
         ..opts.clone()
     };
-    let mut h = fnv1a(&scene.volume.to_le_bytes(), 0xcbf2_9ce4_8422_2325);
+    let mut h = scene.volume.content_hash(0xcbf2_9ce4_8422_2325, fnv1a)?;
     h = fnv1a(
         format!("{camera:?} {:?} {whole:?}", scene.transfer).as_bytes(),
         h,
     );
-    format!("{h:016x}")
+    Ok(format!("{h:016x}"))
 }
 
 /// Writes part `index` of `count` of the render `id`.

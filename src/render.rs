@@ -54,7 +54,7 @@ impl Renderer {
     /// (`PRECAST_VALIDATE=1` turns validation on).
     pub fn new(scene: &Scene, backend: Backend, ctx: Option<Arc<Context>>) -> Result<Renderer> {
         let inner = match backend {
-            Backend::Cpu => Inner::Cpu(Box::new(CpuRenderer::new(&scene.volume))),
+            Backend::Cpu => Inner::Cpu(Box::new(CpuRenderer::new(scene.volume.whole()?))),
             Backend::Gpu => {
                 let ctx = match ctx {
                     Some(c) => c,

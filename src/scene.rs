@@ -17,8 +17,18 @@ use crate::error::{Error, Result};
 use crate::formats::{self, raw::RawSpec, Endian, ScalarType};
 use crate::layout::MAX_LIGHTS;
 use crate::params::RenderOptions;
+use crate::source::{self, VolumeSource};
 use crate::transfer::{IsoSurface, Light, Shading, Transfer};
 use crate::volume::{self, Volume};
+
+/// How a scene's volume is loaded.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct LoadOptions {
+    /// Host memory budget for the volume (overrides the scene's
+    /// `[volume] host_memory_budget`; default: [`source::default_host_budget`]).
+    /// A file volume beyond it is streamed brick by brick.
+    pub host_memory_budget: Option<u64>,
+}
 
 /// A loaded scene.
 #[derive(Clone, Debug)]
@@ -26,8 +36,9 @@ pub struct Scene {
     /// The file it came from (or a label for built-in scenes).
     pub path: PathBuf,
     /// Shared with the renderers made from the scene (a GPU renderer keeps
-    /// it to cut bricks from).
-    pub volume: std::sync::Arc<Volume>,
+    /// it to cut bricks from): in host memory, or streamed from its file
+    /// when it is larger than the host memory budget (`source`).
+    pub volume: VolumeSource,
     pub camera: Camera,
     pub transfer: Transfer,
     /// Defaults for the CLI; flags override them.
@@ -79,6 +90,10 @@ enum VolumeSpec {
         window: Option<[f64; 2]>,
         #[serde(default)]
         bits: Option<u8>,
+        /// Host memory the volume may take (bytes, or a string with a unit);
+        /// beyond it the file is streamed box by box (`source`).
+        #[serde(default, deserialize_with = "crate::bytes::deserialize_opt")]
+        host_memory_budget: Option<u64>,
     },
     /// Headerless raw file.
     Raw {
@@ -98,6 +113,8 @@ enum VolumeSpec {
         window: Option<[f64; 2]>,
         #[serde(default)]
         bits: Option<u8>,
+        #[serde(default, deserialize_with = "crate::bytes::deserialize_opt")]
+        host_memory_budget: Option<u64>,
     },
     /// Linear ramp along one axis (tests).
     Ramp {
@@ -190,6 +207,11 @@ fn one() -> f64 {
 impl Scene {
     /// Loads and validates a scene file.
     pub fn load(path: &Path) -> Result<Scene> {
+        Scene::load_with(path, &LoadOptions::default())
+    }
+
+    /// [`Scene::load`] with `opts`.
+    pub fn load_with(path: &Path, opts: &LoadOptions) -> Result<Scene> {
         let text = std::fs::read(path).map_err(|e| Error::Io {
             path: path.to_path_buf(),
             cause: e,
@@ -199,19 +221,24 @@ impl Scene {
             msg: format!("not UTF-8 text (byte {})", e.utf8_error().valid_up_to()),
         })?;
         let base = path.parent().unwrap_or(Path::new("."));
-        Scene::parse(&text, path, base)
+        Scene::parse_with(&text, path, base, opts)
     }
 
     /// Parses scene text; `label` names it in errors and `base` resolves
     /// relative paths.
     pub fn parse(text: &str, label: &Path, base: &Path) -> Result<Scene> {
+        Scene::parse_with(text, label, base, &LoadOptions::default())
+    }
+
+    /// [`Scene::parse`] with `opts`.
+    pub fn parse_with(text: &str, label: &Path, base: &Path, opts: &LoadOptions) -> Result<Scene> {
         let err = |msg: String| Error::Scene {
             path: label.to_path_buf(),
             msg,
         };
         let file: SceneFile =
             toml::from_str(text).map_err(|e| err(e.to_string().trim_end().to_string()))?;
-        let volume = load_volume(file.volume, base)?;
+        let volume = load_volume(file.volume, base, opts)?;
 
         let camera = camera_from(&file.camera).map_err(err)?;
         camera.validate().map_err(err)?;
@@ -270,7 +297,7 @@ impl Scene {
             .map_err(|m| err(format!("[render]: {m}")))?;
         Ok(Scene {
             path: label.to_path_buf(),
-            volume: volume.into(),
+            volume,
             camera,
             transfer,
             render,
@@ -319,29 +346,42 @@ fn camera_from(c: &CameraSpec) -> std::result::Result<Camera, String> {
     })
 }
 
-fn load_volume(spec: VolumeSpec, base: &Path) -> Result<Volume> {
+fn load_volume(spec: VolumeSpec, base: &Path, opts: &LoadOptions) -> Result<VolumeSource> {
+    let budget = |scene: Option<u64>| {
+        opts.host_memory_budget
+            .or(scene)
+            .unwrap_or_else(source::default_host_budget)
+    };
     Ok(match spec {
-        VolumeSpec::MarschnerLobb { size, bits } => volume::marschner_lobb(size, bits)?,
+        VolumeSpec::MarschnerLobb { size, bits } => volume::marschner_lobb(size, bits)?.into(),
         VolumeSpec::SheppLogan {
             size,
             bits,
             noise,
             seed,
-        } => volume::shepp_logan(size, bits, noise, seed)?,
+        } => volume::shepp_logan(size, bits, noise, seed)?.into(),
         VolumeSpec::File {
             path,
             crop,
             window,
             bits,
+            host_memory_budget,
         } => {
+            let path = base.join(path);
+            let region = crop.map(|c| c.region());
+            if let Some(probe) = formats::probe_path(&path)? {
+                let b = budget(host_memory_budget);
+                if let Some(s) = VolumeSource::stream(probe, region, window, bits, b)? {
+                    return Ok(s);
+                }
+            }
             // A crop reads only its box where the format allows
             // (`formats::load_path_region`).
-            let path = base.join(path);
-            let file = match crop {
-                Some(c) => formats::load_path_region(&path, &c.region())?,
+            let file = match region {
+                Some(r) => formats::load_path_region(&path, &r)?,
                 None => formats::load_path(&path)?,
             };
-            file.to_volume(window, bits)?
+            file.to_volume(window, bits)?.into()
         }
         VolumeSpec::Raw {
             path,
@@ -353,18 +393,27 @@ fn load_volume(spec: VolumeSpec, base: &Path) -> Result<Volume> {
             crop,
             window,
             bits,
-        } => formats::raw::load_region(
-            &base.join(path),
-            &RawSpec {
+            host_memory_budget,
+        } => {
+            let path = base.join(path);
+            let spec = RawSpec {
                 dims,
                 scalar,
                 endian,
                 spacing,
                 header_bytes,
-            },
-            crop.map(|c| c.region()).as_ref(),
-        )?
-        .to_volume(window, bits)?,
+            };
+            let region = crop.map(|c| c.region());
+            let probe = formats::raw::probe(&path, &spec);
+            if let Some(s) =
+                VolumeSource::stream(probe, region, window, bits, budget(host_memory_budget))?
+            {
+                return Ok(s);
+            }
+            formats::raw::load_region(&path, &spec, region.as_ref())?
+                .to_volume(window, bits)?
+                .into()
+        }
         VolumeSpec::Ramp {
             dims,
             bits,
@@ -373,11 +422,10 @@ fn load_volume(spec: VolumeSpec, base: &Path) -> Result<Volume> {
             slope,
             spacing,
         } => {
-            let mut v = volume::linear_ramp(dims, bits, axis, offset, slope)?;
-            v = Volume::new(v.dims, spacing, v.bits, v.data)?;
-            v
+            let v = volume::linear_ramp(dims, bits, axis, offset, slope)?;
+            Volume::new(v.dims, spacing, v.bits, v.data)?.into()
         }
-        VolumeSpec::Constant { dims, bits, value } => volume::constant(dims, bits, value)?,
+        VolumeSpec::Constant { dims, bits, value } => volume::constant(dims, bits, value)?.into(),
     })
 }
 

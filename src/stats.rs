@@ -89,6 +89,9 @@ pub struct RenderStats {
     /// A bricked render's peak of device memory allocated at once (bytes,
     /// everything on the context included).
     pub device_bytes_peak: Option<u64>,
+    /// A bricked render of a streamed volume (`source`): the peak of host
+    /// bytes one brick's read, conversion and upload held at once.
+    pub host_bytes_peak: Option<u64>,
     /// (SC)R on the GPU: "cells" (the cell-gathered R8 tau/sigma) or "plain".
     pub scr_layout: Option<String>,
     /// Pipelines built for this render (each is built once per renderer,

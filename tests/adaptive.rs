@@ -170,7 +170,12 @@ fn rmf_on_constant_and_ramp_fields() {
     );
     let o = small(Method::Adaptive, 1.0, 8);
     for (scene, name) in [(&constant, "constant"), (&ramp, "ramp")] {
-        let cpu = precast::cpu::attributes::compute(&scene.volume, &scene.transfer, &o, true);
+        let cpu = precast::cpu::attributes::compute(
+            scene.volume.whole().unwrap(),
+            &scene.transfer,
+            &o,
+            true,
+        );
         let mut g = precast::gpu::GpuRenderer::new(&ctx, &scene.volume).unwrap();
         let gpu = g
             .read_attributes(&scene.camera, &scene.transfer, &o)
@@ -195,7 +200,7 @@ fn rmf_on_constant_and_ramp_fields() {
             diffs.len(),
             diffs[..diffs.len().min(10)].join("\n")
         );
-        let nx = scene.volume.dims[0];
+        let nx = scene.volume.dims()[0];
         for (i, &a) in cpu.attr.iter().enumerate() {
             let (scr, _) = precast::attributes::unpack_attribute(a);
             let x = i as u32 % nx;

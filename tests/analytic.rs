@@ -113,7 +113,12 @@ fn method_columns(scene: &precast::scene::Scene, m: Method) -> Vec<(f64, f64)> {
         return exact;
     }
     let o = opts(m, 0.1);
-    let a = precast::cpu::attributes::compute(&scene.volume, tf, &o, m == Method::Adaptive);
+    let a = precast::cpu::attributes::compute(
+        scene.volume.whole().unwrap(),
+        tf,
+        &o,
+        m == Method::Adaptive,
+    );
     (0..N)
         .map(|x| {
             let i = (x + N * (7 + N * 7)) as usize;
@@ -163,7 +168,7 @@ fn constant_block_cpu_matches_closed_form() {
 fn constant_block_cpu_integrator_is_exact() {
     let scene = ramp_scene();
     let tf = &scene.transfer;
-    let grid = precast::grid::Grid::new(scene.volume.dims, scene.volume.spacing);
+    let grid = precast::grid::Grid::new(scene.volume.dims(), scene.volume.spacing());
     for px in [6u32, 7, 8, 9] {
         let (t, s) = column_tau_sigma(px, tf);
         let want = constant_integral(t, s, N as f64);
@@ -177,7 +182,7 @@ fn constant_block_cpu_integrator_is_exact() {
                 step,
                 false,
                 &precision,
-                |p| precast::cpu::sample_rsc(&scene.volume, &grid, tf, p),
+                |p| precast::cpu::sample_rsc(scene.volume.whole().unwrap(), &grid, tf, p),
             );
             let got = ray.intensity;
             // And the f64 transmittance and depth to 1e-12 (the ray starts
@@ -396,7 +401,8 @@ fn constant_block_gpu_scr_r8_matches_closed_form() {
         scr_cells: cells,
         ..opts(Method::Scr, step)
     };
-    let a = precast::cpu::attributes::compute(&scene.volume, tf, &r8(true, 1.0), false);
+    let a =
+        precast::cpu::attributes::compute(scene.volume.whole().unwrap(), tf, &r8(true, 1.0), false);
     let cols: Vec<(f64, f64)> = (0..N)
         .map(|x| {
             let i = (x + N * (7 + N * 7)) as usize;

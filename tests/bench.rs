@@ -205,6 +205,9 @@ fn scale_sweep_reports_rows_and_exact_parts() {
             "{r}"
         );
         assert!(num(r, "bricked_max_diff") <= 1.0 / 256.0, "{r}");
+        // Streamed from its file within the host budget.
+        let host = num(r, "bricked_host_bytes_peak");
+        assert!(host > 0.0 && host <= num(r, "host_budget_bytes"), "{r}");
         for key in ["bricked_attribute_ms", "bricked_raycast_ms"] {
             let v = num(r, key);
             assert!(v.is_finite() && v > 0.0, "{key} = {v}");

@@ -234,6 +234,8 @@ fn raw_too_long() {
 }
 
 /// Guards dims whose product overflows: rejected before any allocation.
+/// (A raw volume beyond `Volume::MAX_VOXELS` streams from its file, so the
+/// count that must fit is the file's: 64 bits.)
 #[test]
 fn raw_dims_overflow() {
     let (data, out) = render_raw(
@@ -247,7 +249,7 @@ fn raw_dims_overflow() {
         &[
             &s(&data),
             "4294967295x4294967295x4294967295",
-            "exceed the limit",
+            "overflow a 64-bit voxel count",
         ],
     );
 }
@@ -429,6 +431,87 @@ fn info_reports_whole_or_bricks() {
     let bricked = run(&scene);
     assert!(bricked.contains("renders in "), "{bricked}");
     assert!(bricked.contains("memory budget 4.0 MiB"), "{bricked}");
+}
+
+/// A file volume beyond the host memory budget streams: the render is the
+/// in-memory render byte for byte (16-bit PNG), `info` says so, the scene
+/// key does the same as the flag, and the CPU reference, which needs the
+/// whole volume, refuses with the numbers.
+#[test]
+fn host_memory_budget_streams_the_volume() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let jaw = root.join("jaw.toml");
+    let dir = temp_dir("host-budget");
+    let render = |scene: &Path, name: &str, extra: &[&str]| {
+        let png = dir.join(name);
+        let mut args: Vec<&OsStr> = vec![
+            "render".as_ref(),
+            scene.as_os_str(),
+            "-o".as_ref(),
+            png.as_os_str(),
+            "--size".as_ref(),
+            "24x20".as_ref(),
+            "--png16".as_ref(),
+            "--validate".as_ref(),
+        ];
+        args.extend(extra.iter().map(|a| OsStr::new(*a)));
+        let out = precast(args, true);
+        (out, png)
+    };
+    let (out, whole) = render(&jaw, "whole.png", &[]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // The jaw's 64^3 bytes take 768 KiB to read whole.
+    let (out, streamed) = render(&jaw, "streamed.png", &["--host-memory-budget", "96K"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("bricks"));
+    assert_eq!(
+        std::fs::read(&whole).unwrap(),
+        std::fs::read(&streamed).unwrap()
+    );
+
+    let text = std::fs::read_to_string(&jaw).unwrap().replace(
+        "path = \"data/jaw_64x64x64_u8.mhd\"",
+        &format!(
+            "path = {:?}\nhost_memory_budget = \"96 KiB\"",
+            root.join("data/jaw_64x64x64_u8.mhd")
+        ),
+    );
+    let scene = write(&dir, "jaw_streamed.toml", text);
+    let (out, keyed) = render(&scene, "keyed.png", &[]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        std::fs::read(&whole).unwrap(),
+        std::fs::read(&keyed).unwrap()
+    );
+    let info = precast(["info".as_ref(), scene.as_os_str()], true);
+    let info = String::from_utf8_lossy(&info.stdout).into_owned();
+    assert!(
+        info.contains("streamed brick by brick") && info.contains("host memory budget 96.00 KiB"),
+        "{info}"
+    );
+
+    let (out, _) = render(&scene, "cpu.png", &["--backend", "cpu"]);
+    assert_fails(
+        &out,
+        &[
+            "needs the whole 64x64x64 volume",
+            "host memory budget of 96.00 KiB",
+        ],
+    );
+    let (out, _) = render(&jaw, "bad.png", &["--host-memory-budget", "much"]);
+    assert_fails(&out, &["--host-memory-budget", "not a byte count"]);
 }
 
 // --- render options ---------------------------------------------------------

@@ -410,7 +410,7 @@ fn head_ct_renders_the_same_from_dicom() {
         let scene =
             precast::scene::Scene::parse(&text, Path::new("head"), root.join("scenes").as_path())
                 .unwrap();
-        assert_eq!(scene.volume.spacing, vol.spacing);
+        assert_eq!(scene.volume.spacing(), vol.spacing);
         let mut r =
             precast::render::Renderer::new(&scene, precast::render::Backend::Cpu, None).unwrap();
         let o = precast::params::RenderOptions {

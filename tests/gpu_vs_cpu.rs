@@ -205,7 +205,7 @@ fn scr_cells_are_the_documented_gather() {
     let byte = |v: &[f32]| -> Vec<u8> { v.iter().map(|&x| (x * 255.0).round() as u8).collect() };
     let (tau, sigma) = (byte(&ga.tau), byte(&ga.sigma));
     assert!(tau.iter().any(|&b| b > 0) && sigma.iter().any(|&b| b > 0));
-    let want = precast::cpu::scr_cells::gather(&tau, &sigma, s.volume.dims);
+    let want = precast::cpu::scr_cells::gather(&tau, &sigma, s.volume.dims());
     assert_eq!(cells.len(), want.len());
     let bad = cells.iter().zip(&want).filter(|(a, b)| a != b).count();
     assert_eq!(bad, 0, "{bad} of {} cells differ", want.len());
@@ -472,7 +472,8 @@ fn attribute_images_match_cpu() {
                 g.knobs.attribute_list_row = 3;
             }
             let ga = g.read_attributes(&s.camera, &s.transfer, &o).unwrap();
-            let ca = precast::cpu::attributes::compute(&s.volume, &s.transfer, &o, true);
+            let ca =
+                precast::cpu::attributes::compute(s.volume.whole().unwrap(), &s.transfer, &o, true);
             let mut code_diff = 0usize;
             let mut rmf_diff = 0usize;
             let mut explained = 0usize;
@@ -492,7 +493,7 @@ fn attribute_images_match_cpu() {
                     // mode every R(SC) region, take the largest D of their
                     // 3^3 neighbourhood; check that one instead.
                     let d = if d == 0.0 || model == "pixel" {
-                        neighbourhood_max(&ca.d, s.volume.dims, i)
+                        neighbourhood_max(&ca.d, s.volume.dims(), i)
                     } else {
                         d
                     };
@@ -541,7 +542,7 @@ fn attribute_images_match_cpu() {
 #[test]
 fn head_ct_16_bit_perspective_gpu_matches_cpu() {
     let s = common::shipped("head_ct.toml");
-    assert_eq!(s.volume.bits, 16);
+    assert_eq!(s.volume.bits(), 16);
     for (m, step) in [
         (Method::Rsc, 0.5),
         (Method::Scr, 0.5),

@@ -29,11 +29,11 @@ fn transmittance_and_depth_gpu_match_cpu() {
         let mut c = Renderer::new(&s, Backend::Cpu, None).unwrap();
         let unit = s
             .volume
-            .spacing
+            .spacing()
             .iter()
             .cloned()
             .fold(f64::INFINITY, f64::min);
-        let voxel = s.volume.spacing.iter().cloned().fold(0.0, f64::max);
+        let voxel = s.volume.spacing().iter().cloned().fold(0.0, f64::max);
         for m in [Method::Rsc, Method::Scr, Method::Adaptive] {
             let o = RenderOptions {
                 method: m,

@@ -9,7 +9,7 @@ use precast::params::Method;
 use precast::picture::save_gray_png;
 use precast::render::Backend;
 
-use super::{check_validation, context, fmt_ms, load_scene, RenderArgs};
+use super::{check_validation, context, fmt_ms, RenderArgs};
 
 /// Run the attribute pass; print the RRL histogram and RMF fraction and
 /// write PNG slices of RRL, RMF and D(c).
@@ -29,10 +29,10 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    let sc = load_scene(&a.scene)?;
+    let sc = a.args.load_scene(&a.scene)?;
     let mut opts = a.args.options(&sc)?;
     opts.method = Method::Adaptive;
-    let [nx, ny, nz] = sc.volume.dims;
+    let [nx, ny, nz] = sc.volume.dims();
     let z = a.slice.unwrap_or(nz / 2);
     if z >= nz {
         bail!("--slice {z} is outside the volume (0..{nz})");
@@ -48,7 +48,14 @@ pub fn run(a: Args) -> Result<()> {
         }
         Backend::Cpu => {
             let t = std::time::Instant::now();
-            let r = precast::cpu::attributes::compute(&sc.volume, &sc.transfer, &opts, true);
+            let r = precast::cpu::attributes::compute(
+                sc.volume
+                    .whole()
+                    .with_context(|| format!("scene {}", a.scene.display()))?,
+                &sc.transfer,
+                &opts,
+                true,
+            );
             let filled = attribute_maps::holds_something(&r.voxels.tau, &r.voxels.sigma);
             (r.attr, r.d, Some(t.elapsed().as_secs_f64() * 1e3), filled)
         }

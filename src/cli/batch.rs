@@ -9,7 +9,7 @@ use anyhow::{bail, Context as _, Result};
 use precast::batch::{self, Shard};
 use precast::render::{Backend, Renderer};
 
-use super::{check_validation, context, load_scene, RenderArgs};
+use super::{check_validation, context, RenderArgs};
 
 /// Render a list of scenes (one path per line) or an orbit of one scene
 /// (`--frames`), or one shard of it: job j belongs to shard j mod N.
@@ -51,7 +51,7 @@ pub fn run(a: Args) -> Result<()> {
     let is_scene = a.input.extension().is_some_and(|e| e == "toml");
     let jobs = match (is_scene, a.frames) {
         (true, Some(k)) => {
-            let sc = load_scene(&a.input)?;
+            let sc = a.args.load_scene(&a.input)?;
             batch::orbit_jobs(&a.input, &sc.camera, k, a.orbit)?
         }
         (true, None) => bail!(
@@ -73,8 +73,9 @@ pub fn run(a: Args) -> Result<()> {
     let mut renderers: HashMap<PathBuf, (precast::scene::Scene, Renderer)> = HashMap::new();
     for job in &mine {
         if !renderers.contains_key(&job.scene) {
-            let sc = load_scene(&job.scene)?;
-            let r = Renderer::new(&sc, a.backend, ctx.clone())?;
+            let sc = a.args.load_scene(&job.scene)?;
+            let r = Renderer::new(&sc, a.backend, ctx.clone())
+                .with_context(|| format!("scene {}", job.scene.display()))?;
             renderers.insert(job.scene.clone(), (sc, r));
         }
         let Some((sc, r)) = renderers.get_mut(&job.scene) else {

@@ -9,23 +9,42 @@ use anyhow::Result;
 use precast::gpu::{Context, ContextOptions, GpuRenderer};
 use precast::params::Method;
 
-use super::load_scene;
-
 /// Volume statistics of a scene and the Vulkan devices.
 #[derive(clap::Args)]
 pub struct Args {
     scene: Option<PathBuf>,
+    /// As `render --host-memory-budget`.
+    #[arg(long, value_name = "BYTES")]
+    host_memory_budget: Option<String>,
 }
 
 pub fn run(a: Args) -> Result<()> {
     if let Some(path) = a.scene {
-        let sc = load_scene(&path)?;
+        let opts = super::load_options(a.host_memory_budget.as_deref())?;
+        let sc = super::load_scene_with(&path, &opts)?;
         let v = &sc.volume;
-        let (lo, hi) = v.min_max();
+        let (d, s) = (v.dims(), v.spacing());
+        let values = match (v.resident(), v.path()) {
+            (Some(vol), _) => {
+                let (lo, hi) = vol.min_max();
+                format!("values {lo}..{hi}")
+            }
+            (None, path) => format!(
+                "streamed brick by brick from {} (beyond the host memory budget of {})",
+                path.map_or(String::new(), |p| p.display().to_string()),
+                precast::bytes::show(v.host_budget().unwrap_or(0))
+            ),
+        };
         println!("scene {}", path.display());
         println!(
-            "  volume     {} x {} x {} voxels, {}-bit, spacing {} x {} x {}, values {lo}..{hi}",
-            v.dims[0], v.dims[1], v.dims[2], v.bits, v.spacing[0], v.spacing[1], v.spacing[2]
+            "  volume     {} x {} x {} voxels, {}-bit, spacing {} x {} x {}, {values}",
+            d[0],
+            d[1],
+            d[2],
+            v.bits(),
+            s[0],
+            s[1],
+            s[2]
         );
         for (i, s) in sc.transfer.surfaces.iter().enumerate() {
             println!(
@@ -109,8 +128,12 @@ fn device_fit(sc: &precast::scene::Scene) -> String {
                 let e = b.extent();
                 [0, 1, 2].map(|a| m[a].max(e[a]))
             });
+            let host = sc.volume.host_budget().map_or(String::new(), |b| {
+                format!(", host memory budget {}", precast::bytes::show(b))
+            });
             format!(
-                "renders in {} bricks of up to {}x{}x{} regions on {name} (memory budget {mib:.1} MiB)",
+                "renders in {} bricks of up to {}x{}x{} regions on {name} (memory budget \
+                 {mib:.1} MiB{host})",
                 p.len(),
                 largest[0],
                 largest[1],

@@ -26,7 +26,7 @@ use clap::{Parser, Subcommand};
 use precast::clip::{Clip, ClipPlane};
 use precast::gpu::{Context, ContextOptions};
 use precast::params::{Method, RenderOptions, TexFormat};
-use precast::scene::Scene;
+use precast::scene::{LoadOptions, Scene};
 
 #[derive(Parser)]
 #[command(
@@ -136,6 +136,13 @@ pub struct RenderArgs {
     /// maxImageDimension3D, renders in bricks (the same image).
     #[arg(long, value_name = "BYTES")]
     pub memory_budget: Option<String>,
+    /// Cap on the host memory a file volume may take (same units). Default:
+    /// the scene's [volume] host_memory_budget, else half the machine's
+    /// memory. An uncompressed raw, MetaImage or NRRD volume beyond it is
+    /// not read whole: its GPU renders run in bricks read from the file
+    /// (the same image).
+    #[arg(long, value_name = "BYTES")]
+    pub host_memory_budget: Option<String>,
     /// Vulkan device by index or name substring (see `precast info`).
     #[arg(long)]
     pub device: Option<String>,
@@ -210,6 +217,16 @@ impl RenderArgs {
         Ok(o)
     }
 
+    /// How scenes load under these flags.
+    pub fn load_options(&self) -> Result<LoadOptions> {
+        load_options(self.host_memory_budget.as_deref())
+    }
+
+    /// Loads `path` under these flags (see [`load_scene`]).
+    pub fn load_scene(&self, path: &Path) -> Result<Scene> {
+        load_scene_with(path, &self.load_options()?)
+    }
+
     /// `scene`'s render options with these flags applied.
     pub fn options(&self, scene: &Scene) -> Result<RenderOptions> {
         self.apply(scene.render.clone())
@@ -270,7 +287,22 @@ pub fn check_validation(ctx: &Context) -> Result<()> {
 
 /// Loads a scene; errors from reading its volume also name the scene.
 pub fn load_scene(path: &Path) -> Result<Scene> {
-    Scene::load(path).map_err(|e| match e {
+    load_scene_with(path, &LoadOptions::default())
+}
+
+/// How scenes load under `--host-memory-budget` `budget`.
+pub fn load_options(budget: Option<&str>) -> Result<LoadOptions> {
+    Ok(LoadOptions {
+        host_memory_budget: budget
+            .map(precast::bytes::parse)
+            .transpose()
+            .map_err(|e| anyhow::anyhow!("--host-memory-budget: {e}"))?,
+    })
+}
+
+/// [`load_scene`] with `opts`.
+pub fn load_scene_with(path: &Path, opts: &LoadOptions) -> Result<Scene> {
+    Scene::load_with(path, opts).map_err(|e| match e {
         precast::error::Error::Scene { .. } => anyhow::Error::new(e),
         other => anyhow::Error::new(other).context(format!("scene {}", path.display())),
     })

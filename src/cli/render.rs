@@ -2,13 +2,13 @@
 
 use std::path::PathBuf;
 
-use anyhow::{bail, Result};
+use anyhow::{bail, Context as _, Result};
 
 use precast::batch::Shard;
 use precast::brick::Brick;
 use precast::render::{Backend, Renderer};
 
-use super::{check_validation, context, fmt_ms, load_scene, RenderArgs};
+use super::{check_validation, context, fmt_ms, RenderArgs};
 
 /// Render a scene to an 8-bit gray PNG (16-bit with --png16), or to an
 /// OpenEXR file (name ending in .exr) with intensity, alpha and depth.
@@ -59,7 +59,7 @@ struct Steady {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    let sc = load_scene(&a.scene)?;
+    let sc = a.args.load_scene(&a.scene)?;
     let mut opts = a.args.options(&sc)?;
     let exr = a
         .out
@@ -93,7 +93,8 @@ pub fn run(a: Args) -> Result<()> {
         Backend::Gpu => Some(context(a.args.device.clone(), a.args.validate)?),
         Backend::Cpu => None,
     };
-    let mut r = Renderer::new(&sc, a.backend, ctx.clone())?;
+    let mut r = Renderer::new(&sc, a.backend, ctx.clone())
+        .with_context(|| format!("scene {}", a.scene.display()))?;
     let bar = (a.backend == Backend::Cpu && !a.json).then(|| {
         let b = indicatif::ProgressBar::new(opts.height as u64);
         b.set_style(
@@ -133,7 +134,7 @@ pub fn run(a: Args) -> Result<()> {
         check_validation(c)?;
     }
     if let Some(shard) = part {
-        let id = precast::parts::render_id(&sc, &sc.camera, &opts);
+        let id = precast::parts::render_id(&sc, &sc.camera, &opts)?;
         precast::parts::save(&a.out, &res, shard.index, shard.count, &id)?;
     } else if exr {
         precast::picture::save_exr(&a.out, &res.image, &res.transmittance, &res.depth)?;

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context as _, Result};
 
-use super::{load_scene, parse_size, RenderArgs};
+use super::{parse_size, RenderArgs};
 
 /// Walk through a scene in a window (X11 or Wayland). Keys: press H in
 /// the window, or see README.md.
@@ -39,7 +39,7 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<()> {
-    let sc = load_scene(&a.scene)?;
+    let sc = a.args.load_scene(&a.scene)?;
     let opts = a.args.options(&sc)?;
     if !a.orbit.is_finite() {
         bail!(

@@ -99,6 +99,55 @@ pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
 /// uncompressed data (the whole file may then exceed
 /// [`Volume::MAX_VOXELS`]), decompressed whole and cropped otherwise.
 pub fn load_region(path: &Path, region: Option<&Region>) -> Result<FileVolume, VolumeError> {
+    let p = parse(path)?;
+    file_voxel_count(path, p.dims, region)?;
+    let (dims, scalar, endian, spacing) = (p.dims, p.scalar, p.endian, p.spacing);
+    let (data_path, offset) = (p.data_path, p.offset);
+    if !p.compressed {
+        return read_block_region(&data_path, dims, scalar, endian, spacing, offset, region);
+    }
+    // Decompressed whole (then cropped): the whole file must fit.
+    checked_voxel_count(dims).map_err(|e| in_file(path, e))?;
+    let DataOffset::At(start) = offset else {
+        return Err(VolumeError::Format {
+            path: path.to_path_buf(),
+            msg: "HeaderSize = -1 cannot locate compressed data (the stream length is unknown)"
+                .into(),
+        });
+    };
+    let v = read_zlib(&data_path, start, dims, scalar, endian, spacing)?;
+    match region {
+        Some(r) => v.crop(r),
+        None => Ok(v),
+    }
+}
+
+/// What a MetaImage header says: the grid, the element type and where and
+/// how the voxels are stored.
+struct Parsed {
+    dims: [u32; 3],
+    spacing: [f64; 3],
+    scalar: ScalarType,
+    endian: Endian,
+    data_path: PathBuf,
+    offset: DataOffset,
+    compressed: bool,
+}
+
+/// The header of `path`, for [`super::probe_path`]: uncompressed data can
+/// be read box by box.
+pub(crate) fn probe(path: &Path) -> Result<super::Probe, VolumeError> {
+    let p = parse(path)?;
+    let block = (!p.compressed).then_some(super::Block {
+        data_path: p.data_path,
+        endian: p.endian,
+        offset: p.offset,
+    });
+    Ok(super::Probe::of(path, p.dims, p.spacing, p.scalar, block))
+}
+
+/// Parses and checks the header of `path`.
+fn parse(path: &Path) -> Result<Parsed, VolumeError> {
     let file = File::open(path).map_err(io_err(path))?;
     let header = read_header(path, file)?;
     let fmt = |msg: String| VolumeError::Format {
@@ -132,7 +181,6 @@ pub fn load_region(path: &Path, region: Option<&Region>) -> Result<FileVolume, V
             .ok_or_else(|| format!("'{s}' is not a whole number in 1..={}", u32::MAX))
     })
     .map_err(fmt)?;
-    file_voxel_count(path, dims, region)?;
 
     let (spacing_key, spacing_text) =
         match (header.get("ElementSpacing"), header.get("ElementSize")) {
@@ -216,21 +264,15 @@ pub fn load_region(path: &Path, region: Option<&Region>) -> Result<FileVolume, V
         let dir = path.parent().unwrap_or_else(|| Path::new(""));
         (dir.join(data_file), skip)
     };
-    if !compressed {
-        return read_block_region(&data_path, dims, scalar, endian, spacing, offset, region);
-    }
-    // Decompressed whole (then cropped): the whole file must fit.
-    checked_voxel_count(dims).map_err(|e| in_file(path, e))?;
-    let DataOffset::At(start) = offset else {
-        return Err(fmt(
-            "HeaderSize = -1 cannot locate compressed data (the stream length is unknown)".into(),
-        ));
-    };
-    let v = read_zlib(&data_path, start, dims, scalar, endian, spacing)?;
-    match region {
-        Some(r) => v.crop(r),
-        None => Ok(v),
-    }
+    Ok(Parsed {
+        dims,
+        spacing,
+        scalar,
+        endian,
+        data_path,
+        offset,
+        compressed,
+    })
 }
 
 /// Reads zlib-compressed voxels (MetaIO's `CompressedData = True`) starting

@@ -504,6 +504,93 @@ pub fn load_path_region(path: &Path, region: &Region) -> Result<FileVolume, Volu
     }
 }
 
+/// A volume file's header, read without its data: what
+/// [`crate::source::VolumeSource`] needs to stream boxes of a file larger
+/// than host memory. Only uncompressed data can be read box by box
+/// (`block`); compressed MetaImage and NRRD, NIfTI and DICOM are read whole.
+#[derive(Clone, Debug)]
+pub struct Probe {
+    /// The header file (named in errors).
+    pub path: PathBuf,
+    pub dims: [u32; 3],
+    pub spacing: [f64; 3],
+    pub scalar: ScalarType,
+    /// `(slope, intercept)` as [`FileVolume::rescale`].
+    pub rescale: (f64, f64),
+    /// Where the uncompressed voxel block lies, if it is one.
+    pub(crate) block: Option<Block>,
+}
+
+/// An uncompressed voxel block in a file.
+#[derive(Clone, Debug)]
+pub(crate) struct Block {
+    pub data_path: PathBuf,
+    pub endian: Endian,
+    pub offset: raw::DataOffset,
+}
+
+impl Probe {
+    /// The probe of a header `path` whose voxels, with no rescale, are in
+    /// `data_path` from `offset`, uncompressed (`block`) or not.
+    pub(crate) fn of(
+        path: &Path,
+        dims: [u32; 3],
+        spacing: [f64; 3],
+        scalar: ScalarType,
+        block: Option<Block>,
+    ) -> Probe {
+        Probe {
+            path: path.to_path_buf(),
+            dims,
+            spacing,
+            scalar,
+            rescale: (1.0, 0.0),
+            block,
+        }
+    }
+
+    /// Whether [`Probe::load_region`] reads only the box it is asked for.
+    pub fn streams(&self) -> bool {
+        self.block.is_some()
+    }
+
+    /// The voxels of `region` (row by row from the file for uncompressed
+    /// data; [`load_path_region`] otherwise).
+    pub fn load_region(&self, region: &Region) -> Result<FileVolume, VolumeError> {
+        match &self.block {
+            Some(b) => {
+                let mut v = raw::read_block_region(
+                    &b.data_path,
+                    self.dims,
+                    self.scalar,
+                    b.endian,
+                    self.spacing,
+                    b.offset,
+                    Some(region),
+                )?;
+                v.rescale = self.rescale;
+                Ok(v)
+            }
+            None => load_path_region(&self.path, region),
+        }
+    }
+}
+
+/// The header of a MetaImage or NRRD file (`None` for other formats, which
+/// are read whole).
+pub fn probe_path(path: &Path) -> Result<Option<Probe>, VolumeError> {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match ext.as_deref() {
+        _ if path.is_dir() => Ok(None),
+        Some("mhd") | Some("mha") => mhd::probe(path).map(Some),
+        Some("nrrd") | Some("nhdr") => nrrd::probe(path).map(Some),
+        _ => Ok(None),
+    }
+}
+
 /// Writes `v` to `out` in the format its name asks for: `.mhd` / `.mha`
 /// (MetaImage, zlib with `compress`), `.nrrd` / `.nhdr` (gzip with
 /// `compress`), `.nii` / `.nii.gz`, or a DICOM series for a folder (a name

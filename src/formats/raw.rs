@@ -79,6 +79,17 @@ pub fn load_region(
     )
 }
 
+/// The [`super::Probe`] of a raw file described by `spec` (its length is
+/// checked when a box is read).
+pub fn probe(path: &Path, spec: &RawSpec) -> super::Probe {
+    let block = super::Block {
+        data_path: path.to_path_buf(),
+        endian: spec.endian,
+        offset: DataOffset::At(spec.header_bytes),
+    };
+    super::Probe::of(path, spec.dims, spec.spacing, spec.scalar, Some(block))
+}
+
 /// Shared block reader for raw and MetaImage data.
 pub(crate) fn read_block(
     path: &Path,

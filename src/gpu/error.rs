@@ -35,6 +35,10 @@ pub enum GpuError {
     /// The memory budget cannot hold even the smallest brick of a render.
     #[error("memory budget of {budget_mib:.2} MiB is too small: {detail}")]
     Budget { budget_mib: f64, detail: String },
+    /// The host memory budget of a streamed volume (`source`) cannot hold
+    /// even the smallest brick's read and upload.
+    #[error("host memory budget of {budget} is too small: {detail}")]
+    HostBudget { budget: String, detail: String },
     /// A Vulkan call of a pass (submission, wait) failed, e.g. out of memory.
     #[error("{pass}: {call} failed: {result}")]
     Pass {

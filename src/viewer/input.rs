@@ -106,7 +106,7 @@ impl App {
     /// casting only: the attribute textures do not depend on the clip.
     fn cut_clip(&mut self, axis: usize, high: bool) {
         let vol = &self.scene.volume;
-        let grid = Grid::new(vol.dims, vol.spacing);
+        let grid = Grid::new(vol.dims(), vol.spacing());
         let world = |i: DVec3| (i - grid.centre()) * grid.spacing;
         let (lo, hi) = (world(DVec3::splat(-0.5)), world(grid.dims_f() - 0.5));
         self.render.clip = controls::cut_clip_face(&self.render.clip, lo, hi, axis, high);

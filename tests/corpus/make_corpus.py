@@ -171,6 +171,16 @@ case("scene_raw_length.toml", '[volume]\nkind = "raw"\npath = "../support/small_
      "longer than expected")
 case("scene_bad_window.toml", '[volume]\nkind = "file"\npath = "../support/small_i16.nrrd"\nwindow = [5.0, 1.0]\n' + CAM + ISO,
      "hi > lo")
+# Volumes beyond the host memory budget are streamed: the same checks at load,
+# and a clear refusal from the CPU reference, which needs the whole volume.
+case("scene_bad_host_budget.toml", '[volume]\nkind = "file"\npath = "../support/small_i16.nrrd"\nwindow = [0.0, 10.0]\nhost_memory_budget = "lots"\n' + CAM + ISO,
+     "not a byte count")
+case("scene_streamed_no_window.toml", '[volume]\nkind = "file"\npath = "../support/small_i16.nrrd"\nhost_memory_budget = 1\n' + CAM + ISO,
+     "i16 voxels need an explicit value window")
+case("scene_streamed_raw_length.toml", '[volume]\nkind = "raw"\npath = "../support/small_i16.nrrd"\ndims = [4, 3, 5]\ntype = "u16"\nhost_memory_budget = 1\n' + CAM + ISO,
+     "longer than expected")
+case("scene_streamed_cpu.toml", '[volume]\nkind = "file"\npath = "../support/small_i16.nrrd"\nwindow = [0.0, 10.0]\nhost_memory_budget = 1\n' + CAM + ISO,
+     "needs the whole 4x3x5 volume in host memory")
 case("scene_zero_size.toml", ML + CAM + ISO + "[render]\nwidth = 0\n", "image size must be 1..=16384")
 with open(os.path.join(SUPPORT, "nan_f32.nii"), "wb") as f:
     f.write(nii(datatype=16, bitpix=32, data=struct.pack("<24f", *([1.0] * 23 + [float("nan")]))))

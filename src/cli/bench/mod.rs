@@ -165,7 +165,7 @@ fn scaling(
     for &n in volumes {
         let mut sc = base.clone();
         sc.volume = precast::volume::marschner_lobb(n, 8)?.into();
-        let k = n as f64 / base.volume.dims[0] as f64;
+        let k = n as f64 / base.volume.dims()[0] as f64;
         sc.camera.eye *= k;
         sc.camera.target *= k;
         if let precast::camera::Projection::Orthographic { height } = &mut sc.camera.projection {

@@ -6,7 +6,9 @@
 //! with the growth exponents in the voxel count; and the same render
 //! bricked on the device under a memory budget that forces at least 8
 //! bricks (pre-pass and ray casting of every brick, against the whole
-//! render's), with the peak device memory it allocated and the host's peak
+//! render's), streamed from a raw file under a host memory budget of a
+//! quarter of the volume (`source`), with the peak device memory it
+//! allocated, the peak host memory its bricks held, and the process's peak
 //! resident memory. Separate from the default run: the 512^3 attribute
 //! pass alone takes minutes on llvmpipe.
 
@@ -44,6 +46,10 @@ pub struct ScaleRow {
     pub bricked_attribute_ms: Option<f64>,
     pub bricked_raycast_ms: Option<f64>,
     pub bricked_device_bytes_peak: Option<u64>,
+    /// The streamed volume's host memory budget, and the most host memory
+    /// a brick's read, conversion and upload held at once.
+    pub host_budget_bytes: u64,
+    pub bricked_host_bytes_peak: Option<u64>,
     pub bricked_max_diff: f64,
     /// The whole render's device memory (volume, tau/sigma, attributes).
     pub whole_device_bytes: Option<u64>,
@@ -83,7 +89,7 @@ pub fn run(
         }
         let mut sc = base.clone();
         sc.volume = precast::volume::shepp_logan(n, 16, 0.01, 1)?.into();
-        let k = f64::from(n) / f64::from(base.volume.dims[0]);
+        let k = f64::from(n) / f64::from(base.volume.dims()[0]);
         sc.camera.eye *= k;
         sc.camera.target *= k;
         if let precast::camera::Projection::Orthographic { height } = &mut sc.camera.projection {
@@ -133,8 +139,37 @@ pub fn run(
             .map(|(&v, &w)| (v - f64::from(w)).abs())
             .fold(0.0f64, f64::max);
         // Bricked under the largest budget that cuts at least 8 bricks
-        // (`GpuRenderer::budget_for_bricks`).
+        // (`GpuRenderer::budget_for_bricks`), streamed from a raw file
+        // under a host budget of a quarter of what reading it whole takes.
         let whole_bytes = whole.stats.memory.as_ref().map(|m| m.total());
+        drop(r);
+        let vol = sc.volume.whole()?;
+        let raw =
+            std::env::temp_dir().join(format!("precast-scale-{}-{n}.raw", std::process::id()));
+        precast::formats::raw::write(&raw, vol, precast::formats::Endian::Little)?;
+        let spec = precast::formats::raw::RawSpec {
+            dims: vol.dims,
+            scalar: precast::formats::ScalarType::U16,
+            endian: precast::formats::Endian::Little,
+            spacing: vol.spacing,
+            header_bytes: 0,
+        };
+        let host_budget = precast::source::host_bytes(vol.data.len() as u64, 2) / 4;
+        let streamed = precast::source::VolumeSource::stream(
+            precast::formats::raw::probe(&raw, &spec),
+            None,
+            None,
+            None,
+            host_budget,
+        );
+        let streamed = match streamed {
+            Ok(Some(s)) => s,
+            other => {
+                let _ = std::fs::remove_file(&raw);
+                anyhow::bail!("{n}^3: the raw file does not stream: {:?}", other.err());
+            }
+        };
+        let mut r = GpuRenderer::new(ctx, streamed)?;
         // (A volume only a few ghost layers deep may not cut into 8: then
         // into as many as it does.)
         let budget = [8, 4, 2]
@@ -152,7 +187,9 @@ pub fn run(
             memory_budget: Some(budget),
             ..o.clone()
         };
-        let bricked = r.render(&sc.camera, &sc.transfer, &bo)?;
+        let bricked = r.render(&sc.camera, &sc.transfer, &bo);
+        let _ = std::fs::remove_file(&raw);
+        let bricked = bricked?;
         ctx.limit_device_memory(u64::MAX);
         let bricked_max_diff = whole
             .image
@@ -182,6 +219,8 @@ pub fn run(
             bricked_attribute_ms: bricked.stats.attribute_ms,
             bricked_raycast_ms: bricked.stats.raycast_ms,
             bricked_device_bytes_peak: bricked.stats.device_bytes_peak,
+            host_budget_bytes: host_budget,
+            bricked_host_bytes_peak: bricked.stats.host_bytes_peak,
             bricked_max_diff,
             whole_device_bytes: whole_bytes,
         });
@@ -238,16 +277,28 @@ pub fn print(rep: &ScaleReport) {
             r.samples_per_ray
         );
     }
-    println!("Bricked on the device (attribute pass and ray casting of every brick, GPU ms):");
     println!(
-        "{:>5} {:>8} {:>12} {:>10} {:>10} {:>12} {:>12} {:>10}",
-        "N", "bricks", "budget MiB", "attr ms", "cast ms", "peak MiB", "whole MiB", "max diff"
+        "Bricked on the device, streamed from a raw file (attribute pass and ray casting of \
+         every brick, GPU ms):"
+    );
+    println!(
+        "{:>5} {:>8} {:>12} {:>10} {:>10} {:>12} {:>12} {:>10} {:>10} {:>10}",
+        "N",
+        "bricks",
+        "budget MiB",
+        "attr ms",
+        "cast ms",
+        "peak MiB",
+        "whole MiB",
+        "host MiB",
+        "host peak",
+        "max diff"
     );
     let mib = |b: u64| b as f64 / (1u64 << 20) as f64;
     for r in &rep.rows {
         let opt = |v: Option<f64>| v.map(|v| format!("{v:.1}")).unwrap_or_default();
         println!(
-            "{:>5} {:>8} {:>12.1} {:>10} {:>10} {:>12} {:>12} {:>10.2e}",
+            "{:>5} {:>8} {:>12.1} {:>10} {:>10} {:>12} {:>12} {:>10.1} {:>10} {:>10.2e}",
             r.n,
             r.bricks,
             mib(r.budget_bytes),
@@ -255,6 +306,8 @@ pub fn print(rep: &ScaleReport) {
             opt(r.bricked_raycast_ms),
             opt(r.bricked_device_bytes_peak.map(mib)),
             opt(r.whole_device_bytes.map(mib)),
+            mib(r.host_budget_bytes),
+            opt(r.bricked_host_bytes_peak.map(mib)),
             r.bricked_max_diff
         );
     }

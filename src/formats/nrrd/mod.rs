@@ -115,6 +115,60 @@ pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
 /// data (the whole file may then exceed [`Volume::MAX_VOXELS`]),
 /// decompressed whole and cropped from gzip data.
 pub fn load_region(path: &Path, region: Option<&Region>) -> Result<FileVolume, VolumeError> {
+    let p = parse(path)?;
+    file_voxel_count(path, p.dims, region)?;
+    let (dims, scalar, endian, spacing) = (p.dims, p.scalar, p.endian, p.spacing);
+    match p.data {
+        Data::Raw(offset) => {
+            read_block_region(&p.data_path, dims, scalar, endian, spacing, offset, region)
+        }
+        Data::Gzip { start, skip } => {
+            // Decompressed whole (then cropped): the whole file must fit.
+            checked_voxel_count(dims).map_err(|e| in_file(path, e))?;
+            let v = read_gzip(&p.data_path, start, skip, dims, scalar, endian, spacing)?;
+            match region {
+                Some(r) => v.crop(r),
+                None => Ok(v),
+            }
+        }
+    }
+}
+
+/// Where and how a NRRD file's voxels are stored.
+enum Data {
+    /// Raw, at this offset of the data file.
+    Raw(DataOffset),
+    /// Gzip from byte `start`, `skip` decompressed bytes ahead of them.
+    Gzip { start: u64, skip: u64 },
+}
+
+/// What a NRRD header says: the grid, the element type and the data.
+struct Parsed {
+    dims: [u32; 3],
+    spacing: [f64; 3],
+    scalar: ScalarType,
+    endian: Endian,
+    data_path: PathBuf,
+    data: Data,
+}
+
+/// The header of `path`, for [`super::probe_path`]: raw data can be read
+/// box by box.
+pub(crate) fn probe(path: &Path) -> Result<super::Probe, VolumeError> {
+    let p = parse(path)?;
+    let block = match p.data {
+        Data::Raw(offset) => Some(super::Block {
+            data_path: p.data_path,
+            endian: p.endian,
+            offset,
+        }),
+        Data::Gzip { .. } => None,
+    };
+    Ok(super::Probe::of(path, p.dims, p.spacing, p.scalar, block))
+}
+
+/// Parses and checks the header of `path`.
+fn parse(path: &Path) -> Result<Parsed, VolumeError> {
     let file = File::open(path).map_err(io_err(path))?;
     let header = read_header(path, file)?;
     let fmt = |msg: String| VolumeError::Format {
@@ -149,7 +203,6 @@ pub fn load_region(path: &Path, region: Option<&Region>) -> Result<FileVolume, V
             .ok_or_else(|| format!("'{s}' is not a whole number in 1..={}", u32::MAX))
     })
     .map_err(fmt)?;
-    file_voxel_count(path, dims, region)?;
 
     let encoding_name = need("encoding")?;
     let encoding = match encoding_name.to_ascii_lowercase().as_str() {
@@ -265,33 +318,32 @@ pub fn load_region(path: &Path, region: Option<&Region>) -> Result<FileVolume, V
         start
     };
 
-    match encoding {
-        Encoding::Raw => {
-            let offset = match byte_skip {
-                DataOffset::At(n) => DataOffset::At(
-                    start
-                        .checked_add(n)
-                        .ok_or_else(|| fmt(format!("byte skip: {n} overflows the file offset")))?,
-                ),
-                DataOffset::FromEnd => DataOffset::FromEnd,
-            };
-            read_block_region(&data_path, dims, scalar, endian, spacing, offset, region)
-        }
-        Encoding::Gzip => {
-            let skip = match byte_skip {
+    let data = match encoding {
+        Encoding::Raw => Data::Raw(match byte_skip {
+            DataOffset::At(n) => DataOffset::At(
+                start
+                    .checked_add(n)
+                    .ok_or_else(|| fmt(format!("byte skip: {n} overflows the file offset")))?,
+            ),
+            DataOffset::FromEnd => DataOffset::FromEnd,
+        }),
+        Encoding::Gzip => Data::Gzip {
+            start,
+            skip: match byte_skip {
                 DataOffset::At(n) => n,
                 // Refused above.
                 DataOffset::FromEnd => 0,
-            };
-            // Decompressed whole (then cropped): the whole file must fit.
-            checked_voxel_count(dims).map_err(|e| in_file(path, e))?;
-            let v = read_gzip(&data_path, start, skip, dims, scalar, endian, spacing)?;
-            match region {
-                Some(r) => v.crop(r),
-                None => Ok(v),
-            }
-        }
-    }
+            },
+        },
+    };
+    Ok(Parsed {
+        dims,
+        spacing,
+        scalar,
+        endian,
+        data_path,
+        data,
+    })
 }
 
 /// The offset in `path` just after `lines` newlines counted from `start`

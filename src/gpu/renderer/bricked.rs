@@ -33,8 +33,9 @@
 //!
 //! The host holds the whole volume (`GpuRenderer::host`, shared with the
 //! scene, not copied) and crops one brick's box at a time (`Volume::crop`),
-//! so host memory is the volume plus one brick; reading bricks straight
-//! from a file (`formats::load_path_region`) instead is not wired in yet.
+//! so host memory is the volume plus one brick; a streamed volume
+//! (`source`) is read from its file one brick's box at a time, so host
+//! memory is one brick, within the host budget the plan keeps to.
 //! A bricked render reruns each brick's attribute pass (the budget that
 //! forced bricks cannot hold all of their attributes).
 
@@ -150,10 +151,28 @@ impl GpuRenderer {
         tiles + staging.max(pre) + slack
     }
 
+    /// Host bytes a brick of voxel box `dims` holds at its peak when the
+    /// volume is streamed (0 when it is in host memory, which crops from
+    /// it): the file samples and their conversion (`source::host_bytes`),
+    /// the converted values and their copy padded to the render's one
+    /// extent (at most `dims`, the plan's largest box), or the padded values
+    /// and their tiles.
+    pub fn brick_host_bytes(&self, dims: [u32; 3]) -> u64 {
+        if self.host.resident().is_some() {
+            return 0;
+        }
+        let n = dims.iter().map(|&d| u64::from(d)).product::<u64>();
+        self.host
+            .box_host_bytes(dims)
+            .max(4 * n)
+            .max(2 * n + tile_bytes(dims, self.bits))
+    }
+
     /// The bricks of a render with `opts` on this device: the coarsest grid
     /// (splitting the axis whose voxel boxes are longest, one cut at a
     /// time) whose largest voxel box fits `maxImageDimension3D` and, with
-    /// what else is in use and the output images, the memory budget. (It
+    /// what else is in use and the output images, the memory budget, and
+    /// for a streamed volume the host memory budget. (It
     /// does not count the voxel box on the device now: a bricked render
     /// frees it first.) The order is the grid's, not yet the view's.
     pub fn plan_bricks(&self, opts: &RenderOptions) -> GpuResult<Vec<Brick>> {
@@ -163,6 +182,7 @@ impl GpuRenderer {
         let ext = area.extent();
         let max3d = self.ctx.limits().max_image_dimension3_d;
         let budget = self.ctx.device_memory_budget();
+        let host_budget = self.host.host_budget().unwrap_or(u64::MAX);
         let fixed = self.in_use_beside_volume() + outputs_needed(self, opts);
         let largest = |counts: [u32; 3]| {
             [0, 1, 2].map(|a| {
@@ -178,6 +198,7 @@ impl GpuRenderer {
             let b = largest(counts);
             if b.iter().all(|&n| n <= max3d)
                 && fixed.saturating_add(self.box_bytes(b, opts, true)) <= budget
+                && self.brick_host_bytes(b) <= host_budget
             {
                 return Ok(brick::grid_in(&area, counts));
             }
@@ -190,6 +211,25 @@ impl GpuRenderer {
                 None => {
                     let one = [0, 1, 2].map(|a| (1 + 2 * GHOST).min(dims[a]));
                     let mib = |v: u64| v as f64 / (1u64 << 20) as f64;
+                    let host = self.brick_host_bytes(one);
+                    if host > host_budget {
+                        let show = crate::bytes::show;
+                        return Err(crate::gpu::GpuError::HostBudget {
+                            budget: show(host_budget),
+                            detail: format!(
+                                "reading a brick of one region with its {GHOST} ghost layers \
+                                 ({}x{}x{} voxels) from {} takes {} (give \
+                                 --host-memory-budget at least {host})",
+                                one[0],
+                                one[1],
+                                one[2],
+                                self.host
+                                    .path()
+                                    .map_or(String::new(), |p| p.display().to_string()),
+                                show(host),
+                            ),
+                        });
+                    }
                     return Err(crate::gpu::GpuError::Budget {
                         budget_mib: mib(budget),
                         detail: format!(
@@ -253,28 +293,41 @@ impl GpuRenderer {
     ) -> GpuResult<()> {
         self.unload();
         let size = [0, 1, 2].map(|a| hi[a] - lo[a]);
-        let whole = size == self.host.dims;
-        let cropped;
-        let part = if whole {
-            &*self.host
-        } else {
-            cropped = self
-                .host
-                .crop(lo, size)
-                .and_then(|v| v.padded(extent))
-                .map_err(|e| crate::gpu::GpuError::Usage(format!("brick {lo:?}..{hi:?}: {e}")))?;
-            &cropped
+        let brick_err = |e: crate::volume::VolumeError| {
+            crate::gpu::GpuError::Usage(format!("brick {lo:?}..{hi:?}: {e}"))
+        };
+        let tiles = match self.host.resident() {
+            Some(v) if size == v.dims && extent == size => v.to_gpu_tiles(),
+            _ => {
+                // Host bytes at the peak of each step, the buffers alive
+                // together (the read's own peak is the source's).
+                let part = self.host.read_box(lo, size).map_err(brick_err)?;
+                let part = if extent == size {
+                    part
+                } else {
+                    let padded = part.padded(extent).map_err(brick_err)?;
+                    self.host_peak = self
+                        .host_peak
+                        .max(2 * (part.data.len() + padded.data.len()) as u64);
+                    padded
+                };
+                let tiles = part.to_gpu_tiles();
+                self.host_peak = self.host_peak.max(
+                    2 * part.data.len() as u64 + std::mem::size_of_val(tiles.as_slice()) as u64,
+                );
+                tiles
+            }
         };
         self.volume = Some(sampled_3d(
             &self.ctx,
-            if whole {
+            if size == self.grid.dims {
                 "volume tiles"
             } else {
                 "brick volume tiles"
             },
-            part.gpu_tile_extent(),
+            crate::volume::tile_extent(extent, self.bits),
             vk::Format::R32G32B32A32_UINT,
-            &part.to_gpu_tiles(),
+            &tiles,
         )?);
         self.voxel_box = (lo, hi);
         self.extent = extent;
@@ -291,6 +344,8 @@ impl GpuRenderer {
         let start = Instant::now();
         self.unload();
         self.ctx.reset_peak();
+        self.host.reset_peak();
+        self.host_peak = 0;
         let mut bricks = self.plan_bricks(opts)?;
         let (eye, _) = self.grid.index_ray(camera.eye, camera.basis().forward);
         let forward = camera.basis().forward / self.grid.spacing;
@@ -400,6 +455,10 @@ impl GpuRenderer {
         s.bricks = Some(bricks.len() as u32);
         s.bricks_rendered = Some(count as u32);
         s.device_bytes_peak = Some(self.ctx.reset_peak());
+        s.host_bytes_peak = self
+            .host
+            .host_budget()
+            .map(|_| self.host_peak.max(self.host.host_bytes_peak()));
         s.wall_ms = start.elapsed().as_secs_f64() * 1e3;
         Ok(out)
     }

@@ -31,9 +31,9 @@ use crate::gpu::transfer::{download_image, upload_image};
 use crate::grid::Grid;
 use crate::params::{Method, Params, RenderOptions, TexFormat};
 use crate::picture::FloatImage;
+use crate::source::VolumeSource;
 use crate::stats::{Memory, RenderStats, Rendered};
 use crate::transfer::Transfer;
-use crate::volume::Volume;
 
 mod bricked;
 mod inspect;
@@ -118,9 +118,10 @@ pub struct GpuRenderer {
     /// The extent of the voxel textures (at least the box's: a bricked
     /// render gives all its bricks' textures one size).
     extent: [u32; 3],
-    /// The volume on the host: bricks are cut from it, and the whole is
-    /// uploaded again when a render fits after a bricked one.
-    host: Arc<Volume>,
+    /// The volume on the host: bricks are cut from it (or read from its
+    /// file when it is streamed), and the whole is uploaded again when a
+    /// render fits after a bricked one.
+    host: VolumeSource,
     /// Stand-in for bindings a pass does not read (R(SC)'s voxel tau/sigma).
     placeholder: Image,
     /// The attribute textures and the key they were made for.
@@ -135,6 +136,9 @@ pub struct GpuRenderer {
     first_dispatch: bool,
     /// How many times the attribute pass has run.
     pub attribute_passes: u32,
+    /// Host bytes a brick of the current bricked render held at its peak
+    /// (`bricked::load_box`).
+    host_peak: u64,
     #[doc(hidden)]
     pub knobs: TestKnobs,
     ctx: Arc<Context>,
@@ -153,7 +157,13 @@ impl GpuRenderer {
     /// llvmpipe a fetch is one gather while a storage-buffer load loops over
     /// the lanes per word. The 3D image limit applies to the voxel
     /// tau/sigma/attribute textures, which have the volume's size.
-    pub fn new(ctx: &Arc<Context>, volume: &Arc<Volume>) -> GpuResult<GpuRenderer> {
+    ///
+    /// `volume` is a [`Volume`] in host memory (`&Arc<Volume>`) or a
+    /// [`VolumeSource`], which a streamed volume is: its renders run in
+    /// bricks read from the file.
+    pub fn new(ctx: &Arc<Context>, volume: impl Into<VolumeSource>) -> GpuResult<GpuRenderer> {
+        let volume: VolumeSource = volume.into();
+        let (dims, spacing, bits) = (volume.dims(), volume.spacing(), volume.bits());
         let placeholder = sampled_3d(
             ctx,
             "placeholder texture",
@@ -169,21 +179,22 @@ impl GpuRenderer {
             MemoryLocation::CpuToGpu,
         )?;
         Ok(GpuRenderer {
-            pipelines: Pipelines::new(volume.bits),
+            pipelines: Pipelines::new(bits),
             params,
             // Uploaded by the first render that runs whole (or cut into
             // bricks by one that does not fit).
             volume: None,
-            voxel_box: ([0; 3], volume.dims),
-            extent: volume.dims,
-            host: Arc::clone(volume),
+            voxel_box: ([0; 3], dims),
+            extent: dims,
+            host: volume,
             placeholder,
             cached: None,
             output: None,
-            grid: Grid::new(volume.dims, volume.spacing),
-            bits: volume.bits,
+            grid: Grid::new(dims, spacing),
+            bits,
             first_dispatch: false,
             attribute_passes: 0,
+            host_peak: 0,
             knobs: TestKnobs::default(),
             ctx: ctx.clone(),
         })
@@ -209,12 +220,14 @@ impl GpuRenderer {
     /// `maxImageDimension3D`, and what it allocates (the tiles, their
     /// upload unless they are on the device, its pre-pass textures and the
     /// output images) within the memory budget beside everything else in
-    /// use. Otherwise it renders in bricks (`bricked`).
+    /// use, and a volume in host memory (a streamed one always renders in
+    /// bricks). Otherwise it renders in bricks (`bricked`).
     pub fn renders_whole(&self, opts: &RenderOptions) -> bool {
         let dims = self.grid.dims;
-        if dims
-            .iter()
-            .any(|&d| d > self.ctx.limits().max_image_dimension3_d)
+        if self.host.resident().is_none()
+            || dims
+                .iter()
+                .any(|&d| d > self.ctx.limits().max_image_dimension3_d)
         {
             return false;
         }

@@ -142,6 +142,14 @@ pub fn run(
         // (`GpuRenderer::budget_for_bricks`), streamed from a raw file
         // under a host budget of a quarter of what reading it whole takes.
         let whole_bytes = whole.stats.memory.as_ref().map(|m| m.total());
+        // The device budget is found on the volume in memory, so that it
+        // alone forces the bricks (the host budget may cut more).
+        // (A volume only a few ghost layers deep may not cut into 8: then
+        // into as many as it does.)
+        let budget = [8, 4, 2]
+            .into_iter()
+            .find_map(|m| r.budget_for_bricks(&o, m))
+            .ok_or_else(|| anyhow::anyhow!("{n}^3: no budget cuts the volume into bricks"))?;
         drop(r);
         let vol = sc.volume.whole()?;
         let raw =
@@ -170,12 +178,6 @@ pub fn run(
             }
         };
         let mut r = GpuRenderer::new(ctx, streamed)?;
-        // (A volume only a few ghost layers deep may not cut into 8: then
-        // into as many as it does.)
-        let budget = [8, 4, 2]
-            .into_iter()
-            .find_map(|m| r.budget_for_bricks(&o, m))
-            .ok_or_else(|| anyhow::anyhow!("{n}^3: no budget cuts the volume into bricks"))?;
         let bricks = {
             let saved = ctx.device_memory_budget();
             ctx.limit_device_memory(budget);

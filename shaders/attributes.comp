@@ -77,11 +77,11 @@ vec2 centre_sample(in float vox[125]) {
 }
 
 // True when every sub-sample of the region is known to equal the centre's
-// tau/sigma without computing it: its 5^3 voxels are all equal, or no iso
-// surface is reachable from their value range (see far_from_surfaces).
+// tau/sigma without computing it: its 5^3 voxels are all equal, or no
+// opacity is reachable from their value range (see transparent_over).
 // mirrors: cpu::attributes::attribute_voxel (its `skip` case)
 bool region_is_constant(float lo, float hi) {
-    return hi == lo || far_from_surfaces(lo, hi);
+    return hi == lo || transparent_over(lo, hi);
 }
 
 // The 4^3 R(SC) samples of the voxel region centred on voxel v, from the
@@ -93,8 +93,17 @@ void region_samples(in float vox[125], out vec2 c[64]) {
     float value[64];
     vec3 grad[64];
     reconstruct_region(vox, value, grad);
-    [[unroll]] for (int n = 0; n < 64; n++) {
-        c[n] = tau_sigma(value[n], grad[n] / P.ratio);
+    if (table_mode()) {
+        // A table's classification is long code: unrolled 64 times it took
+        // llvmpipe over 20 s to compile (64 iterations here are far below
+        // its 65535-iteration loop limit).
+        [[dont_unroll]] for (int n = 0; n < 64; n++) {
+            c[n] = tau_sigma(value[n], grad[n] / P.ratio);
+        }
+    } else {
+        [[unroll]] for (int n = 0; n < 64; n++) {
+            c[n] = tau_sigma(value[n], grad[n] / P.ratio);
+        }
     }
 }
 

@@ -31,6 +31,15 @@ pub const ERT_SHARE: f32 = 0.125;
 pub const MAX_ISO: u32 = 4;
 /// Most directional lights (size of the GPU array).
 pub const MAX_LIGHTS: u32 = 4;
+/// Most control points of each function of a transfer table (sizes of the
+/// GPU arrays; `transfer::Table`): scalar opacity, gradient opacity, colour.
+pub const MAX_TABLE_POINTS: u32 = 64;
+/// The largest opacity per unit distance a transfer table takes (an
+/// opacity of 1 would be an infinite extinction).
+pub const TABLE_MAX_ALPHA: f32 = 0.999999;
+/// `transfer::Table::channel`: which colour component tau carries; GRAY
+/// ignores the colour (a table without colour points).
+pub const CHANNEL_GRAY: u32 = 3;
 /// Most clip planes (size of the GPU array; `clip`).
 pub const MAX_CLIP_PLANES: u32 = 4;
 /// `Params::brick_mode`: a whole render; a brick's samples only, its

@@ -283,7 +283,7 @@ impl RenderOptions {
 /// packs a scalar after a 3-vector, and four scalars, into one 16-byte
 /// slot); `_pad` members fill a group and are never read.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
 pub struct Params {
     /// Eye in ray-length units (world / unit).
     pub eye: [f32; 3],
@@ -409,6 +409,23 @@ pub struct Params {
     pub lights: [[f32; 4]; layout::MAX_LIGHTS as usize],
     /// Per light, the half-way vector `transfer::half_vector` (xyz; w unused).
     pub halfway: [[f32; 4]; layout::MAX_LIGHTS as usize],
+    /// A transfer table (`transfer::Table`), its point counts being the
+    /// pipelines' specialisation constants: per point (opacity value,
+    /// opacity, gradient magnitude, gradient factor) ...
+    pub table_og: [[f32; 4]; layout::MAX_TABLE_POINTS as usize],
+    /// ... and (value, the colour component tau carries, 0, 0).
+    pub table_colour: [[f32; 4]; layout::MAX_TABLE_POINTS as usize],
+    /// `Table::density`, and whether the emission is shaded (1) or 255.
+    pub table_density: f32,
+    pub table_shade: u32,
+    pub _pad12: [u32; 2],
+}
+
+impl Default for Params {
+    /// All zero (the arrays are longer than `Default` derives for).
+    fn default() -> Self {
+        bytemuck::Zeroable::zeroed()
+    }
 }
 
 /// 256 bytes as 16 std140 `uvec4`s, byte 4 k + j in byte j of word k.
@@ -508,6 +525,23 @@ impl Params {
             halfway,
             ..Params::default()
         };
+        if let Some(t) = &tf.table {
+            for (i, q) in t.opacity.iter().enumerate() {
+                p.table_og[i][0] = q[0] as f32;
+                p.table_og[i][1] = q[1] as f32;
+            }
+            for (i, q) in t.gradient.iter().enumerate() {
+                p.table_og[i][2] = q[0] as f32;
+                p.table_og[i][3] = q[1] as f32;
+            }
+            if t.channel <= 2 {
+                for (i, q) in t.colour.iter().enumerate() {
+                    p.table_colour[i] = [q[0] as f32, q[1 + t.channel as usize] as f32, 0.0, 0.0];
+                }
+            }
+            p.table_density = t.density as f32;
+            p.table_shade = u32::from(t.shade);
+        }
         if let Some(b) = &opts.brick {
             p.set_brick(b, layout::BRICK_PART);
         }

@@ -114,19 +114,86 @@ pub fn save_png_alpha(
     saved.map_err(|e| err(e.to_string()))
 }
 
+/// Writes an RGBA PNG of a colour render with straight alpha, as
+/// [`save_png_alpha`] does per channel: alpha = 1 - transmittance, each
+/// colour = its intensity / alpha (0 where alpha is 0), clamped; 8-bit
+/// round(colour), round(255 alpha), or (`sixteen`) round(256 colour),
+/// round(65535 alpha).
+pub fn save_colour_png(
+    path: &Path,
+    rgb: &[FloatImage; 3],
+    transmittance: &FloatImage,
+    sixteen: bool,
+) -> Result<(), Error> {
+    let err = |msg: String| Error::Image {
+        path: path.to_path_buf(),
+        msg,
+    };
+    let (w, h) = (transmittance.width, transmittance.height);
+    if rgb.iter().any(|c| (c.width, c.height) != (w, h)) {
+        return Err(err(
+            "the colour and transmittance planes differ in size".into()
+        ));
+    }
+    let n = (w as usize) * (h as usize);
+    let pixel = |i: usize| {
+        let a = (1.0 - f64::from(transmittance.data[i])).clamp(0.0, 1.0);
+        let c = rgb.each_ref().map(|p| {
+            let v = if a > 0.0 {
+                f64::from(p.data[i]) / a
+            } else {
+                0.0
+            };
+            v.clamp(0.0, 255.0)
+        });
+        (c, a)
+    };
+    let saved = if sixteen {
+        let px: Vec<u16> = (0..n)
+            .flat_map(|i| {
+                let (c, a) = pixel(i);
+                let q = |v: f64| (v * 256.0).round().min(65535.0) as u16;
+                [q(c[0]), q(c[1]), q(c[2]), (a * 65535.0).round() as u16]
+            })
+            .collect();
+        image::ImageBuffer::<image::Rgba<u16>, Vec<u16>>::from_raw(w, h, px)
+            .ok_or_else(|| err("pixel count".into()))?
+            .save_with_format(path, image::ImageFormat::Png)
+    } else {
+        let px: Vec<u8> = (0..n)
+            .flat_map(|i| {
+                let (c, a) = pixel(i);
+                [
+                    c[0].round() as u8,
+                    c[1].round() as u8,
+                    c[2].round() as u8,
+                    (a * 255.0).round() as u8,
+                ]
+            })
+            .collect();
+        image::ImageBuffer::<image::Rgba<u8>, Vec<u8>>::from_raw(w, h, px)
+            .ok_or_else(|| err("pixel count".into()))?
+            .save_with_format(path, image::ImageFormat::Png)
+    };
+    saved.map_err(|e| err(e.to_string()))
+}
+
 /// Writes an OpenEXR image for compositing: `R = G = B = intensity / 255`
 /// (linear, premultiplied by alpha, as the emission integral is), `A = 1 -
 /// transmittance`, and `Z` the depth (world units from the eye, infinite
-/// where the accumulated opacity never passes 1/2), all f32.
+/// where the accumulated opacity never passes 1/2), all f32; a colour
+/// render (`colour`) gives R, G and B their own intensities / 255.
 pub fn save_exr(
     path: &Path,
     image: &FloatImage,
+    colour: Option<&[FloatImage; 3]>,
     transmittance: &FloatImage,
     depth: &FloatImage,
 ) -> Result<(), Error> {
     use exr::prelude::{Image, SpecificChannels, WritableImage};
     let (w, h) = (image.width as usize, image.height as usize);
-    if [transmittance, depth]
+    let [r, g, b] = colour.map_or([image, image, image], |c| c.each_ref());
+    if [transmittance, depth, r, g, b]
         .iter()
         .any(|p| (p.width, p.height) != (image.width, image.height))
     {
@@ -143,8 +210,13 @@ pub fn save_exr(
         .with_channel("Z")
         .with_pixel_fn(|p: exr::math::Vec2<usize>| {
             let i = p.1 * w + p.0;
-            let v = image.data[i] / 255.0;
-            (v, v, v, 1.0 - transmittance.data[i], depth.data[i])
+            (
+                r.data[i] / 255.0,
+                g.data[i] / 255.0,
+                b.data[i] / 255.0,
+                1.0 - transmittance.data[i],
+                depth.data[i],
+            )
         });
     Image::from_channels((w, h), channels)
         .write()

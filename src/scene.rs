@@ -18,7 +18,8 @@ use crate::formats::{self, raw::RawSpec, Endian, ScalarType};
 use crate::layout::MAX_LIGHTS;
 use crate::params::RenderOptions;
 use crate::source::{self, VolumeSource};
-use crate::transfer::{IsoSurface, Light, Shading, Transfer};
+use crate::transfer::{IsoSurface, Light, Shading, Table, Transfer};
+use crate::transfer_table::{self as tt, TransferTable};
 use crate::volume::{self, Volume};
 
 /// How a scene's volume is loaded.
@@ -43,6 +44,8 @@ pub struct Scene {
     pub transfer: Transfer,
     /// Defaults for the CLI; flags override them.
     pub render: RenderOptions,
+    /// How presets map into this scene (`Scene::preset_table`).
+    pub presets: PresetContext,
 }
 
 #[derive(Deserialize)]
@@ -53,9 +56,12 @@ struct SceneFile {
     description: Option<String>,
     volume: VolumeSpec,
     camera: CameraSpec,
+    #[serde(default)]
     iso: Vec<IsoSurface>,
     #[serde(default)]
-    shading: ShadingSpec,
+    transfer: Option<TransferSpec>,
+    #[serde(default)]
+    shading: Option<ShadingSpec>,
     #[serde(default)]
     light: Vec<LightSpec>,
     #[serde(default)]
@@ -64,7 +70,7 @@ struct SceneFile {
     clip: Clip,
 }
 
-#[derive(Deserialize)]
+#[derive(Clone, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
 enum VolumeSpec {
     /// Marschner-Lobb test function, `size`^3 samples.
@@ -141,7 +147,7 @@ fn unit_spacing() -> [f64; 3] {
     [1.0; 3]
 }
 
-#[derive(Deserialize)]
+#[derive(Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct CropSpec {
     start: [u32; 3],
@@ -155,6 +161,45 @@ impl CropSpec {
             size: self.size,
         }
     }
+}
+
+/// `[transfer]`: a transfer table classifying instead of `[[iso]]`, from
+/// points, a ParaView JSON preset, a 3D Slicer volume property or a
+/// built-in preset; values in the volume's physical units (its `window`'s).
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TransferSpec {
+    /// (value, opacity per unit distance).
+    #[serde(default)]
+    opacity: Option<Vec<[f64; 2]>>,
+    /// (value, r, g, b) in [0, 1].
+    #[serde(default)]
+    colour: Option<Vec<[f64; 4]>>,
+    /// (gradient magnitude per world unit, factor).
+    #[serde(default)]
+    gradient_opacity: Option<Vec<[f64; 2]>>,
+    /// How `colour` interpolates: RGB (default), HSV, Lab, Diverging, Step.
+    #[serde(default)]
+    colour_space: Option<String>,
+    /// World units of thickness the opacities are for (default: the
+    /// smallest voxel spacing).
+    #[serde(default)]
+    unit_distance: Option<f64>,
+    /// A ParaView JSON colormap preset file, and which preset in it.
+    #[serde(default)]
+    preset: Option<PathBuf>,
+    #[serde(default)]
+    name: Option<String>,
+    /// A 3D Slicer volume property (.vp) file.
+    #[serde(default)]
+    slicer: Option<PathBuf>,
+    /// A built-in preset (`transfer_table::builtin`).
+    #[serde(default)]
+    builtin: Option<String>,
+    /// Map the preset's span of values onto `[lo, hi]` (ParaView presets
+    /// are often given over [0, 1]).
+    #[serde(default)]
+    rescale: Option<[f64; 2]>,
 }
 
 #[derive(Deserialize)]
@@ -171,7 +216,7 @@ struct CameraSpec {
     fov: Option<f64>,
 }
 
-#[derive(Deserialize)]
+#[derive(Clone, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 struct ShadingSpec {
     ambient: f64,
@@ -238,54 +283,18 @@ impl Scene {
         };
         let file: SceneFile =
             toml::from_str(text).map_err(|e| err(e.to_string().trim_end().to_string()))?;
-        let volume = load_volume(file.volume, base, opts)?;
+        let (volume, values) = load_volume(file.volume.clone(), base, opts)?;
 
         let camera = camera_from(&file.camera).map_err(err)?;
         camera.validate().map_err(err)?;
 
-        let sh = &file.shading;
-        let view = match sh.view {
-            Some(v) => unit(v, "shading.view").map_err(err)?,
-            None => (camera.eye - camera.target).normalize(),
-        };
-        if file.light.len() > MAX_LIGHTS as usize {
-            return Err(err(format!(
-                "at most {MAX_LIGHTS} [[light]] entries, got {}",
-                file.light.len()
-            )));
-        }
-        let mut lights = Vec::new();
-        for (i, l) in file.light.iter().enumerate() {
-            let direction = unit(l.direction, &format!("light[{i}].direction")).map_err(err)?;
-            if !(l.intensity.is_finite() && l.intensity >= 0.0) {
-                return Err(err(format!(
-                    "light[{i}].intensity must be >= 0, got {}",
-                    l.intensity
-                )));
-            }
-            lights.push(Light {
-                direction,
-                intensity: l.intensity,
-            });
-        }
-        if lights.is_empty() {
-            lights.push(Light {
-                direction: view,
-                intensity: 1.0,
-            });
-        }
-        let transfer = Transfer {
-            surfaces: file.iso.clone(),
-            shading: Shading {
-                ambient: sh.ambient,
-                diffuse: sh.diffuse,
-                specular: sh.specular,
-                shininess: sh.shininess,
-                view,
-                lights,
-            },
-        };
-
+        let unit_length = volume
+            .spacing()
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        let (transfer, presets) =
+            transfer_of(&file, &camera, base, unit_length, values).map_err(err)?;
         transfer.validate().map_err(err)?;
         file.clip
             .validate()
@@ -301,8 +310,297 @@ impl Scene {
             camera,
             transfer,
             render,
+            presets,
         })
     }
+
+    /// `table` (a preset, in its own values) as this scene's renderer
+    /// table: its values through the scene's `rescale` map (the affine that
+    /// took the scene's base preset's span onto `rescale`; none without
+    /// one) and the volume's window, its opacity per the scene's
+    /// `unit_distance` (default: the smallest voxel spacing). The viewer
+    /// cycles the built-in presets so.
+    pub fn preset_table(&self, table: &TransferTable) -> Table {
+        let c = &self.presets;
+        let (offset, scale) = c.preset_to_physical;
+        let mut t = TransferTable {
+            opacity: table.opacity.map_x(|x| offset + scale * x),
+            colour: table.colour.map_x(|x| offset + scale * x),
+            ..table.clone()
+        };
+        t.unit_distance = c.unit_distance.unwrap_or(c.unit_length);
+        Table::from_preset(
+            &t,
+            |v| c.values.raw(v),
+            c.values.scale * c.unit_length,
+            c.unit_length,
+        )
+    }
+
+    /// The files the scene's transfer function comes from: the scene file
+    /// and its preset or Slicer file, if any (the viewer reloads the
+    /// transfer function when one changes).
+    pub fn transfer_files(&self) -> Vec<PathBuf> {
+        let mut v = vec![self.path.clone()];
+        v.extend(self.presets.file.clone());
+        v
+    }
+
+    /// Reads the scene file again for its transfer function and shading
+    /// (the volume, camera and render options stay).
+    pub fn reload_transfer(&mut self) -> Result<()> {
+        let err = |msg: String| Error::Scene {
+            path: self.path.clone(),
+            msg,
+        };
+        let text = std::fs::read_to_string(&self.path).map_err(|e| Error::Io {
+            path: self.path.clone(),
+            cause: e,
+        })?;
+        let file: SceneFile =
+            toml::from_str(&text).map_err(|e| err(e.to_string().trim_end().to_string()))?;
+        let base = self.path.parent().unwrap_or(Path::new(".")).to_path_buf();
+        let camera = camera_from(&file.camera).map_err(err)?;
+        let c = self.presets.clone();
+        let (transfer, presets) =
+            transfer_of(&file, &camera, &base, c.unit_length, c.values).map_err(err)?;
+        transfer.validate().map_err(err)?;
+        self.transfer = transfer;
+        self.presets = presets;
+        Ok(())
+    }
+}
+
+/// How presets become this scene's renderer tables (`Scene::preset_table`).
+#[derive(Clone, Debug)]
+pub struct PresetContext {
+    values: ValueMap,
+    unit_length: f64,
+    unit_distance: Option<f64>,
+    /// preset value -> physical value: `offset + scale v`.
+    preset_to_physical: (f64, f64),
+    /// The preset or Slicer file of the scene's table.
+    file: Option<PathBuf>,
+}
+
+/// The scene's transfer function (surfaces or table, shading, lights) and
+/// how presets map into it.
+fn transfer_of(
+    file: &SceneFile,
+    camera: &Camera,
+    base: &Path,
+    unit_length: f64,
+    values: ValueMap,
+) -> std::result::Result<(Transfer, PresetContext), String> {
+    let err = |m: String| m;
+    // A transfer table, in physical values; its preset's shading stands
+    // in for a missing [shading].
+    let (preset, preset_to_physical) = match &file.transfer {
+        Some(t) => {
+            let (p, map) = transfer_table_from(t, base, unit_length)?;
+            (Some(p), map)
+        }
+        None => (None, (0.0, 1.0)),
+    };
+    let sh = match (&file.shading, preset.as_ref().and_then(|p| p.shading)) {
+        (Some(s), _) => s.clone(),
+        (None, Some(p)) => ShadingSpec {
+            ambient: p.ambient,
+            diffuse: p.diffuse,
+            specular: p.specular,
+            shininess: p.specular_power,
+            view: None,
+        },
+        (None, None) => ShadingSpec::default(),
+    };
+    let sh = &sh;
+    let view = match sh.view {
+        Some(v) => unit(v, "shading.view").map_err(err)?,
+        None => (camera.eye - camera.target).normalize(),
+    };
+    if file.light.len() > MAX_LIGHTS as usize {
+        return Err(format!(
+            "at most {MAX_LIGHTS} [[light]] entries, got {}",
+            file.light.len()
+        ));
+    }
+    let mut lights = Vec::new();
+    for (i, l) in file.light.iter().enumerate() {
+        let direction = unit(l.direction, &format!("light[{i}].direction")).map_err(err)?;
+        if !(l.intensity.is_finite() && l.intensity >= 0.0) {
+            return Err(format!(
+                "light[{i}].intensity must be >= 0, got {}",
+                l.intensity
+            ));
+        }
+        lights.push(Light {
+            direction,
+            intensity: l.intensity,
+        });
+    }
+    if lights.is_empty() {
+        lights.push(Light {
+            direction: view,
+            intensity: 1.0,
+        });
+    }
+    let transfer = Transfer {
+        surfaces: file.iso.clone(),
+        shading: Shading {
+            ambient: sh.ambient,
+            diffuse: sh.diffuse,
+            specular: sh.specular,
+            shininess: sh.shininess,
+            view,
+            lights,
+        },
+        table: preset.map(|p| {
+            Table::from_preset(
+                &p,
+                |v| values.raw(v),
+                values.scale * unit_length,
+                unit_length,
+            )
+        }),
+    };
+
+    let presets = PresetContext {
+        values,
+        unit_length,
+        unit_distance: file.transfer.as_ref().and_then(|t| t.unit_distance),
+        preset_to_physical,
+        file: file.transfer.as_ref().and_then(|t| {
+            t.preset
+                .as_ref()
+                .or(t.slicer.as_ref())
+                .map(|p| base.join(p))
+        }),
+    };
+    Ok((transfer, presets))
+}
+
+/// The `[transfer]` table in physical values, checked; errors name the
+/// field, or the preset file and what in it is wrong. `unit_length` is the
+/// default opacity unit distance (the smallest voxel spacing).
+fn transfer_table_from(
+    t: &TransferSpec,
+    base: &Path,
+    unit_length: f64,
+) -> std::result::Result<(TransferTable, (f64, f64)), String> {
+    let bases = [t.preset.is_some(), t.slicer.is_some(), t.builtin.is_some()];
+    if bases.iter().filter(|&&b| b).count() > 1 {
+        return Err(
+            "[transfer] takes at most one of preset (a ParaView JSON file), slicer \
+                    (a 3D Slicer .vp file) and builtin (a preset name)"
+                .into(),
+        );
+    }
+    if t.name.is_some() && t.preset.is_none() {
+        return Err("[transfer] name picks a preset in a ParaView file: give preset too".into());
+    }
+    let read = |field: &str, p: &PathBuf| {
+        let path = base.join(p);
+        std::fs::read_to_string(&path)
+            .map(|text| (text, path.clone()))
+            .map_err(|e| format!("[transfer] {field} {}: {e}", path.display()))
+    };
+    // The base table: a preset (its span mapped by `rescale`), or points.
+    let mut map = (0.0, 1.0);
+    let mut table = if let Some(p) = &t.preset {
+        let (text, path) = read("preset", p)?;
+        tt::paraview::parse(&text, t.name.as_deref())
+            .map_err(|e| format!("[transfer] preset {}: {e}", path.display()))?
+    } else if let Some(p) = &t.slicer {
+        let (text, path) = read("slicer", p)?;
+        tt::slicer::parse(&text)
+            .map_err(|e| format!("[transfer] slicer {}: {e}", path.display()))?
+    } else if let Some(name) = &t.builtin {
+        tt::builtin::get(name).map_err(|e| format!("[transfer] builtin: {e}"))?
+    } else {
+        if t.opacity.is_none() {
+            return Err(
+                "[transfer] needs opacity points, or a preset, slicer or builtin \
+                        table (which opacity, gradient_opacity and colour points then replace)"
+                    .into(),
+            );
+        }
+        if t.rescale.is_some() {
+            return Err(
+                "[transfer] rescale maps a preset's values: the points are the \
+                        volume's already"
+                    .into(),
+            );
+        }
+        TransferTable {
+            opacity: tt::Piecewise { points: Vec::new() },
+            colour: tt::ColourMap {
+                points: Vec::new(),
+                space: tt::colour::ColourSpace::Rgb,
+            },
+            gradient_opacity: None,
+            unit_distance: unit_length,
+            shading: None,
+        }
+    };
+    if let Some([lo, hi]) = t.rescale {
+        if !(lo.is_finite() && hi.is_finite() && hi > lo) {
+            return Err(format!(
+                "[transfer] rescale [{lo}, {hi}] must be finite with hi > lo"
+            ));
+        }
+        // The affine `rescaled` applies: the span onto [lo, hi].
+        let (a, b) = table.span();
+        if b > a {
+            let scale = (hi - lo) / (b - a);
+            map = (lo - a * scale, scale);
+        }
+        table = table.rescaled(lo, hi);
+    }
+    // Points given replace the base's functions (in the volume's values).
+    if let Some(p) = &t.opacity {
+        table.opacity = tt::Piecewise { points: p.clone() };
+    }
+    if let Some(p) = &t.gradient_opacity {
+        table.gradient_opacity = Some(tt::Piecewise { points: p.clone() });
+    }
+    if let Some(p) = &t.colour {
+        table.colour.points = p.clone();
+        table.colour.space = tt::colour::ColourSpace::Rgb;
+    }
+    if let Some(n) = &t.colour_space {
+        if t.colour.is_none() {
+            return Err(
+                "[transfer] colour_space is for colour points (a preset names its own)".into(),
+            );
+        }
+        table.colour.space = tt::colour::ColourSpace::from_name(n).ok_or_else(|| {
+            format!("[transfer] colour_space: '{n}' is not one of RGB, HSV, Lab, Diverging, Step")
+        })?;
+    }
+    table.unit_distance = t.unit_distance.unwrap_or(unit_length);
+    // Checks naming the function; colour may be absent (a gray table).
+    table
+        .opacity
+        .validate("opacity")
+        .and_then(|_| match &table.gradient_opacity {
+            Some(g) => g.validate("gradient_opacity"),
+            None => Ok(()),
+        })
+        .and_then(|_| {
+            if table.colour.points.is_empty() {
+                Ok(())
+            } else {
+                table.colour.validate("colour")
+            }
+        })
+        .map_err(|e| format!("[transfer] {e}"))?;
+    if !(table.unit_distance.is_finite() && table.unit_distance > 0.0) {
+        return Err(format!(
+            "[transfer] unit_distance must be a finite number > 0, got {}",
+            table.unit_distance
+        ));
+    }
+    Ok((table, map))
 }
 
 fn unit(v: [f64; 3], name: &str) -> std::result::Result<DVec3, String> {
@@ -346,20 +644,61 @@ fn camera_from(c: &CameraSpec) -> std::result::Result<Camera, String> {
     })
 }
 
-fn load_volume(spec: VolumeSpec, base: &Path, opts: &LoadOptions) -> Result<VolumeSource> {
+/// How a physical value of the volume's file (its `window`'s units) maps to
+/// the renderer's raw value: `raw = (v - lo) scale`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct ValueMap {
+    lo: f64,
+    scale: f64,
+}
+
+impl ValueMap {
+    const IDENTITY: ValueMap = ValueMap {
+        lo: 0.0,
+        scale: 1.0,
+    };
+
+    /// The map of `FileVolume::to_volume(window, bits)` for a file of
+    /// `file_bits` stored bits giving a volume of `out_bits`.
+    fn of(window: Option<[f64; 2]>, file_bits: u8, out_bits: u8) -> ValueMap {
+        let max = |b: u8| f64::from((1u32 << b) - 1);
+        match window {
+            Some([lo, hi]) => ValueMap {
+                lo,
+                scale: max(out_bits) / (hi - lo),
+            },
+            None if file_bits != out_bits => ValueMap {
+                lo: 0.0,
+                scale: max(out_bits) / max(file_bits),
+            },
+            None => ValueMap::IDENTITY,
+        }
+    }
+
+    fn raw(&self, v: f64) -> f64 {
+        (v - self.lo) * self.scale
+    }
+}
+
+fn load_volume(
+    spec: VolumeSpec,
+    base: &Path,
+    opts: &LoadOptions,
+) -> Result<(VolumeSource, ValueMap)> {
     let budget = |scene: Option<u64>| {
         opts.host_memory_budget
             .or(scene)
             .unwrap_or_else(source::default_host_budget)
     };
+    let id = |v: Volume| (VolumeSource::from(v), ValueMap::IDENTITY);
     Ok(match spec {
-        VolumeSpec::MarschnerLobb { size, bits } => volume::marschner_lobb(size, bits)?.into(),
+        VolumeSpec::MarschnerLobb { size, bits } => id(volume::marschner_lobb(size, bits)?),
         VolumeSpec::SheppLogan {
             size,
             bits,
             noise,
             seed,
-        } => volume::shepp_logan(size, bits, noise, seed)?.into(),
+        } => id(volume::shepp_logan(size, bits, noise, seed)?),
         VolumeSpec::File {
             path,
             crop,
@@ -371,8 +710,10 @@ fn load_volume(spec: VolumeSpec, base: &Path, opts: &LoadOptions) -> Result<Volu
             let region = crop.map(|c| c.region());
             if let Some(probe) = formats::probe_path(&path)? {
                 let b = budget(host_memory_budget);
+                let file_bits = probe.scalar.bits();
                 if let Some(s) = VolumeSource::stream(probe, region, window, bits, b)? {
-                    return Ok(s);
+                    let map = ValueMap::of(window, file_bits, s.bits());
+                    return Ok((s, map));
                 }
             }
             // A crop reads only its box where the format allows
@@ -381,7 +722,9 @@ fn load_volume(spec: VolumeSpec, base: &Path, opts: &LoadOptions) -> Result<Volu
                 Some(r) => formats::load_path_region(&path, &r)?,
                 None => formats::load_path(&path)?,
             };
-            file.to_volume(window, bits)?.into()
+            let v = file.to_volume(window, bits)?;
+            let map = ValueMap::of(window, file.samples.scalar().bits(), v.bits);
+            (v.into(), map)
         }
         VolumeSpec::Raw {
             path,
@@ -408,11 +751,13 @@ fn load_volume(spec: VolumeSpec, base: &Path, opts: &LoadOptions) -> Result<Volu
             if let Some(s) =
                 VolumeSource::stream(probe, region, window, bits, budget(host_memory_budget))?
             {
-                return Ok(s);
+                let map = ValueMap::of(window, scalar.bits(), s.bits());
+                return Ok((s, map));
             }
-            formats::raw::load_region(&path, &spec, region.as_ref())?
-                .to_volume(window, bits)?
-                .into()
+            let v = formats::raw::load_region(&path, &spec, region.as_ref())?
+                .to_volume(window, bits)?;
+            let map = ValueMap::of(window, scalar.bits(), v.bits);
+            (v.into(), map)
         }
         VolumeSpec::Ramp {
             dims,
@@ -423,9 +768,9 @@ fn load_volume(spec: VolumeSpec, base: &Path, opts: &LoadOptions) -> Result<Volu
             spacing,
         } => {
             let v = volume::linear_ramp(dims, bits, axis, offset, slope)?;
-            Volume::new(v.dims, spacing, v.bits, v.data)?.into()
+            id(Volume::new(v.dims, spacing, v.bits, v.data)?)
         }
-        VolumeSpec::Constant { dims, bits, value } => volume::constant(dims, bits, value)?.into(),
+        VolumeSpec::Constant { dims, bits, value } => id(volume::constant(dims, bits, value)?),
     })
 }
 

@@ -27,6 +27,80 @@ impl Memory {
 }
 
 impl Rendered {
+    /// Writes the PNG `render` writes without `--alpha`: gray (16-bit
+    /// with `sixteen`), or for a colour render RGBA with straight alpha
+    /// (`picture::save_colour_png`).
+    pub fn save_png(
+        &self,
+        path: &std::path::Path,
+        sixteen: bool,
+    ) -> Result<(), crate::error::Error> {
+        match (&self.colour, sixteen) {
+            (Some(rgb), _) => {
+                crate::picture::save_colour_png(path, rgb, &self.transmittance, sixteen)
+            }
+            (None, true) => self.image.save_png16(path),
+            (None, false) => self.image.save_png(path),
+        }
+    }
+
+    /// A colour render from the renders of its red, green and blue
+    /// components (`Transfer::channel`): each channel's intensity, the
+    /// luma as `image`, the largest channel error bound per pixel, the
+    /// green render's transmittance, depth and entry (the components share
+    /// sigma: their transmittances differ only by their own quadrature and
+    /// termination), and the three renders' samples and times summed.
+    pub fn from_channels(parts: [Rendered; 3]) -> Rendered {
+        let [r, g, b] = parts;
+        let luma = FloatImage {
+            width: g.image.width,
+            height: g.image.height,
+            data: (0..g.image.data.len())
+                .map(|i| {
+                    0.2126 * r.image.data[i] + 0.7152 * g.image.data[i] + 0.0722 * b.image.data[i]
+                })
+                .collect(),
+        };
+        let error_map = match (&r.error_map, &g.error_map, &b.error_map) {
+            (Some(x), Some(y), Some(z)) => Some(FloatImage {
+                width: y.width,
+                height: y.height,
+                data: (0..y.data.len())
+                    .map(|i| x.data[i].max(y.data[i]).max(z.data[i]))
+                    .collect(),
+            }),
+            _ => None,
+        };
+        let mut stats = g.stats.clone();
+        let add = |a: Option<f64>, b: Option<f64>| match (a, b) {
+            (Some(a), Some(b)) => Some(a + b),
+            (a, b) => a.or(b),
+        };
+        for o in [&r.stats, &b.stats] {
+            stats.samples += o.samples;
+            stats.scr_samples += o.scr_samples;
+            stats.segments += o.segments;
+            stats.attribute_ms = add(stats.attribute_ms, o.attribute_ms);
+            stats.raycast_ms = add(stats.raycast_ms, o.raycast_ms);
+            stats.wall_ms += o.wall_ms;
+            stats.pipeline_ms += o.pipeline_ms;
+            stats.pipelines.extend(o.pipelines.iter().cloned());
+            stats.attributes_reused &= o.attributes_reused;
+            stats.first_use |= o.first_use;
+        }
+        // Samples per ray of the three components together.
+        stats.finish(error_map.as_ref());
+        Rendered {
+            image: luma,
+            colour: Some(Box::new([r.image, g.image, b.image])),
+            error_map,
+            transmittance: g.transmittance,
+            depth: g.depth,
+            entry: g.entry,
+            stats,
+        }
+    }
+
     /// Composites rendered parts (`RenderOptions::brick`) pixel by pixel,
     /// front to back by entry (`brick::composite_planes`): the intensity
     /// of each pixel.
@@ -166,7 +240,11 @@ impl RenderStats {
 /// An image and how it was made.
 #[derive(Clone, Debug)]
 pub struct Rendered {
+    /// Intensity; for a colour render its luma (Rec. 709: 0.2126 R +
+    /// 0.7152 G + 0.0722 B), which the gray metrics read.
     pub image: FloatImage,
+    /// A colour render's red, green and blue intensities.
+    pub colour: Option<Box<[FloatImage; 3]>>,
     /// Per-pixel mode: each pixel's estimated error bound (gray levels).
     pub error_map: Option<FloatImage>,
     /// Transmittance T left at the end of each ray (alpha = 1 - T).

@@ -18,6 +18,14 @@
 //! renders them, which is what lets the attribute pass's tau/sigma stay valid
 //! while only the view moves (the paper's walk-through argument).
 //!
+//! A scene may classify by a **transfer table** instead (`[transfer]`,
+//! [`Table`]): piecewise-linear scalar opacity, gradient-magnitude opacity
+//! and colour, VTK's meaning of opacity per unit distance
+//! (`transfer_table`). Then `sigma = -ln(1 - alpha) density` and `tau =
+//! shade c sigma`, with `c` one colour component: a colour image is three
+//! renders, one per component, sharing sigma (`Table::channel`), so each
+//! component is a gray render with its own precision control.
+//!
 //! `shaders/include/transfer.glsl` mirrors every function here.
 
 use glam::DVec3;
@@ -59,8 +67,190 @@ pub struct Shading {
 /// The full transfer function: classification plus shading.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Transfer {
+    /// Levoy's iso surfaces (empty when `table` classifies).
     pub surfaces: Vec<IsoSurface>,
     pub shading: Shading,
+    /// A transfer table classifying instead of `surfaces`.
+    pub table: Option<Table>,
+}
+
+/// A transfer table in the renderer's units: values are the volume's raw
+/// values, gradient magnitudes raw units per unit length (the smallest
+/// voxel spacing), and colours linear RGB pieces (`Table::from_preset`
+/// converts a `transfer_table::TransferTable`). Each function has
+/// 1..=`MAX_TABLE_POINTS` control points, sorted by x, evaluated as
+/// [`piecewise`] does (the gradient function may have none: factor 1).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Table {
+    /// (value, opacity per unit distance in [0, 1]).
+    pub opacity: Vec<[f64; 2]>,
+    /// (gradient magnitude, factor in [0, 1]).
+    pub gradient: Vec<[f64; 2]>,
+    /// (value, r, g, b), components in [0, 1].
+    pub colour: Vec<[f64; 4]>,
+    /// Unit length over the opacity unit distance: `sigma = -ln(1 - alpha)
+    /// density`.
+    pub density: f64,
+    /// Phong shading of the emission (else 255 times the colour).
+    pub shade: bool,
+    /// The colour component tau carries: 0, 1, 2, or `CHANNEL_GRAY`.
+    pub channel: u32,
+}
+
+/// A piecewise-linear function of control points `(x, y)` sorted by x at
+/// `x`: the first y before the first point, the last after the last, and
+/// where two points share an x, the later one from that x on (VTK's
+/// clamping; `transfer_table::Piecewise::eval`).
+pub fn piecewise(points: &[[f64; 2]], x: f64) -> f64 {
+    piecewise_by(points.len(), |i| (points[i][0], points[i][1]), x)
+}
+
+/// [`piecewise`] of the points `at(0 .. n)`: the segment found by
+/// bisection, as `transfer.glsl` finds it (the first point after `x`).
+fn piecewise_by(n: usize, at: impl Fn(usize) -> (f64, f64), x: f64) -> f64 {
+    if n == 0 {
+        return 1.0;
+    }
+    let (x0, y0) = at(0);
+    if n == 1 || x <= x0 {
+        return y0;
+    }
+    let (mut lo, mut hi) = (1, n);
+    while lo < hi {
+        let mid = (lo + hi) / 2;
+        if x < at(mid).0 {
+            hi = mid;
+        } else {
+            lo = mid + 1;
+        }
+    }
+    if lo == n {
+        return at(n - 1).1;
+    }
+    let ((xa, ya), (xb, yb)) = (at(lo - 1), at(lo));
+    let w = xb - xa;
+    ya + (yb - ya) * if w > 0.0 { (x - xa) / w } else { 1.0 }
+}
+
+impl Table {
+    /// Opacity per unit distance at value `f`, gradient magnitude `g`,
+    /// below 1 (`transfer_table::MAX_ALPHA`).
+    pub fn alpha(&self, f: f64, g: f64) -> f64 {
+        let a = piecewise(&self.opacity, f) * piecewise(&self.gradient, g);
+        a.clamp(0.0, crate::transfer_table::MAX_ALPHA)
+    }
+
+    /// sigma at value `f`, gradient magnitude `g`.
+    pub fn sigma(&self, f: f64, g: f64) -> f64 {
+        -(-self.alpha(f, g)).ln_1p() * self.density
+    }
+
+    /// The colour component tau carries at value `f` (1 for gray).
+    pub fn colour(&self, f: f64) -> f64 {
+        let c = self.channel as usize;
+        if c > 2 || self.colour.is_empty() {
+            return 1.0;
+        }
+        piecewise_by(
+            self.colour.len(),
+            |i| (self.colour[i][0], self.colour[i][1 + c]),
+            f,
+        )
+    }
+
+    /// Whether no value in `[lo, hi]` has any opacity.
+    pub fn clear_over(&self, lo: f64, hi: f64) -> bool {
+        piecewise(&self.opacity, lo) == 0.0
+            && piecewise(&self.opacity, hi) == 0.0
+            && self
+                .opacity
+                .iter()
+                .all(|p| p[1] == 0.0 || p[0] < lo || p[0] > hi)
+    }
+
+    /// The same table with tau carrying colour component `channel`.
+    pub fn with_channel(&self, channel: u32) -> Table {
+        Table {
+            channel,
+            ..self.clone()
+        }
+    }
+
+    /// Whether the table has colour (renders in three components).
+    pub fn is_colour(&self) -> bool {
+        !self.colour.is_empty()
+    }
+
+    /// `table` in the renderer's units: `raw(v)` maps a physical value to
+    /// the volume's raw value (increasing, affine), `grad_scale` a physical
+    /// gradient magnitude per world unit to raw units per unit length, and
+    /// `unit_length` is the world length of the renderer's unit. Colour
+    /// maps interpolated in another space than RGB become linear RGB
+    /// pieces; a function with more than `MAX_TABLE_POINTS` points is
+    /// resampled to that many, evenly over its span (both stated in the
+    /// docs: the renderer's table is what it renders exactly).
+    pub fn from_preset(
+        table: &crate::transfer_table::TransferTable,
+        raw: impl Fn(f64) -> f64,
+        grad_scale: f64,
+        unit_length: f64,
+    ) -> Table {
+        use crate::layout::MAX_TABLE_POINTS;
+        let cap = MAX_TABLE_POINTS as usize;
+        let fit = |pts: Vec<[f64; 2]>| -> Vec<[f64; 2]> {
+            if pts.len() <= cap {
+                return pts;
+            }
+            let (a, b) = (pts[0][0], pts[pts.len() - 1][0]);
+            (0..cap)
+                .map(|i| {
+                    let x = a + (b - a) * i as f64 / (cap - 1) as f64;
+                    [x, piecewise(&pts, x)]
+                })
+                .collect()
+        };
+        let opacity = fit(table
+            .opacity
+            .points
+            .iter()
+            .map(|p| [raw(p[0]), p[1]])
+            .collect());
+        let gradient = table.gradient_opacity.as_ref().map_or(Vec::new(), |g| {
+            fit(g.points.iter().map(|p| [p[0] * grad_scale, p[1]]).collect())
+        });
+        let colour = linear_colour(&table.colour, cap)
+            .into_iter()
+            .map(|p| [raw(p[0]), p[1], p[2], p[3]])
+            .collect();
+        Table {
+            opacity,
+            gradient,
+            colour,
+            density: unit_length / table.unit_distance,
+            shade: table.shading.is_none_or(|s| s.shade),
+            channel: crate::layout::CHANNEL_GRAY,
+        }
+    }
+}
+
+/// The colour map as at most `cap` linear-RGB control points: the map's
+/// own points when it interpolates in RGB and has no more than `cap`;
+/// otherwise `cap` points evenly over its span, evaluated in its space
+/// (a jump between two points at one x becomes a steep ramp).
+fn linear_colour(map: &crate::transfer_table::ColourMap, cap: usize) -> Vec<[f64; 4]> {
+    use crate::transfer_table::colour::ColourSpace;
+    let pts = &map.points;
+    if pts.len() <= 1 || (map.space == ColourSpace::Rgb && pts.len() <= cap) {
+        return pts.clone();
+    }
+    let (a, b) = (pts[0][0], pts[pts.len() - 1][0]);
+    (0..cap)
+        .map(|i| {
+            let x = a + (b - a) * i as f64 / (cap - 1) as f64;
+            let [r, g, bl] = map.eval(x);
+            [x, r, g, bl]
+        })
+        .collect()
 }
 
 /// Levoy 1988, Eq. (3): opacity of one isovalue contour surface at a point
@@ -113,11 +303,28 @@ pub fn phong(grad: DVec3, shading: &Shading) -> f64 {
     255.0 * i
 }
 
+/// sigma at value `f`, gradient magnitude `grad_len`: the table's, or
+/// Levoy's surfaces'.
+pub fn sigma_of(f: f64, grad_len: f64, tf: &Transfer) -> f64 {
+    match &tf.table {
+        Some(t) => t.sigma(f, grad_len),
+        None => classify(f, grad_len, &tf.surfaces),
+    }
+}
+
 /// (tau, sigma) at a point with value `f` and world-unit gradient `grad`.
 pub fn tau_sigma(f: f64, grad: DVec3, tf: &Transfer) -> (f64, f64) {
-    let sigma = classify(f, grad.length(), &tf.surfaces);
+    let sigma = sigma_of(f, grad.length(), tf);
     if sigma == 0.0 {
         return (0.0, 0.0);
+    }
+    if let Some(t) = &tf.table {
+        let shade = if t.shade {
+            phong(grad, &tf.shading)
+        } else {
+            255.0
+        };
+        return (shade * t.colour(f) * sigma, sigma);
     }
     (phong(grad, &tf.shading) * sigma, sigma)
 }
@@ -126,10 +333,48 @@ impl Transfer {
     /// Checks what the GPU parameter block can hold and what the formulas
     /// need; the message names the bad entry.
     pub fn validate(&self) -> Result<(), String> {
-        use crate::layout::{MAX_ISO, MAX_LIGHTS};
-        if self.surfaces.is_empty() || self.surfaces.len() > MAX_ISO as usize {
+        use crate::layout::{CHANNEL_GRAY, MAX_ISO, MAX_LIGHTS, MAX_TABLE_POINTS};
+        if let Some(t) = &self.table {
+            if !self.surfaces.is_empty() {
+                return Err("give either [[iso]] surfaces or a [transfer] table, not both".into());
+            }
+            let cap = MAX_TABLE_POINTS as usize;
+            for (what, n, least) in [
+                ("scalar opacity", t.opacity.len(), 1),
+                ("gradient opacity", t.gradient.len(), 0),
+                ("colour", t.colour.len(), 0),
+            ] {
+                if n < least || n > cap {
+                    return Err(format!(
+                        "the {what} function needs {least}..={cap} control points, got {n}"
+                    ));
+                }
+            }
+            let sorted = |xs: &mut dyn Iterator<Item = f64>| {
+                let v: Vec<f64> = xs.collect();
+                v.iter().all(|x| x.is_finite()) && v.windows(2).all(|w| w[0] <= w[1])
+            };
+            let unit = |v: f64| v.is_finite() && (0.0..=1.0).contains(&v);
+            if !sorted(&mut t.opacity.iter().map(|p| p[0]))
+                || !sorted(&mut t.gradient.iter().map(|p| p[0]))
+                || !sorted(&mut t.colour.iter().map(|p| p[0]))
+            {
+                return Err("transfer table control points must be finite and sorted".into());
+            }
+            if !t.opacity.iter().chain(&t.gradient).all(|p| unit(p[1]))
+                || !t.colour.iter().all(|p| p[1..].iter().all(|&c| unit(c)))
+            {
+                return Err("transfer table opacities and colours must be in [0, 1]".into());
+            }
+            if !(t.density.is_finite() && t.density > 0.0) || t.channel > CHANNEL_GRAY {
+                return Err(format!(
+                    "transfer table density {} must be > 0 and channel {} at most {CHANNEL_GRAY}",
+                    t.density, t.channel
+                ));
+            }
+        } else if self.surfaces.is_empty() || self.surfaces.len() > MAX_ISO as usize {
             return Err(format!(
-                "need 1..={MAX_ISO} [[iso]] surfaces, got {}",
+                "need 1..={MAX_ISO} [[iso]] surfaces (or a [transfer] table), got {}",
                 self.surfaces.len()
             ));
         }
@@ -186,23 +431,95 @@ impl Transfer {
         Ok(())
     }
 
-    /// Largest sigma the classification can produce: 1 - prod(1 - alpha_v).
+    /// Largest sigma the classification can produce: 1 - prod(1 - alpha_v);
+    /// for a table, that of its largest opacity times its largest gradient
+    /// factor.
     pub fn sigma_max(&self) -> f64 {
+        if let Some(t) = &self.table {
+            let top = |p: &[[f64; 2]]| p.iter().map(|p| p[1]).fold(0.0, f64::max);
+            let g = if t.gradient.is_empty() {
+                1.0
+            } else {
+                top(&t.gradient)
+            };
+            let a = (top(&t.opacity) * g).clamp(0.0, crate::transfer_table::MAX_ALPHA);
+            return -(-a).ln_1p() * t.density;
+        }
         1.0 - self
             .surfaces
             .iter()
             .map(|s| 1.0 - s.opacity)
             .product::<f64>()
     }
-    /// Largest Phong intensity: 255 (ambient + sum_l I_l (diffuse + specular)).
+    /// Largest emission tau / sigma: the largest Phong intensity, 255
+    /// (ambient + sum_l I_l (diffuse + specular)); for a table, its shade
+    /// (that, or 255 unshaded) times the largest colour component tau
+    /// carries.
     pub fn shade_max(&self) -> f64 {
         let s = &self.shading;
-        255.0
+        let phong = 255.0
             * (s.ambient
                 + s.lights
                     .iter()
                     .map(|l| l.intensity * (s.diffuse + s.specular))
-                    .sum::<f64>())
+                    .sum::<f64>());
+        match &self.table {
+            None => phong,
+            Some(t) => {
+                let shade = if t.shade { phong } else { 255.0 };
+                let c = t.channel as usize;
+                let colour = if c > 2 || t.colour.is_empty() {
+                    1.0
+                } else {
+                    t.colour.iter().map(|p| p[1 + c]).fold(0.0, f64::max)
+                };
+                shade * colour
+            }
+        }
+    }
+
+    /// Whether every value in `[lo, hi]`, with any gradient, is transparent
+    /// after Catmull-Rom overshoot (`attributes::far_from_surfaces`): the
+    /// attribute pass may then skip a region's reconstructions.
+    pub fn transparent_over(&self, lo: f64, hi: f64) -> bool {
+        match &self.table {
+            None => crate::attributes::far_from_surfaces(lo, hi, &self.surfaces),
+            Some(t) => {
+                let m = f64::from(crate::layout::FAR_VALUE_MARGIN) * (hi - lo);
+                t.clear_over(lo - m, hi + m)
+            }
+        }
+    }
+
+    /// The shape the shading passes are specialised for (the constants 0
+    /// ..= 4 of `transfer.glsl`): iso surfaces, lights, and a table's
+    /// scalar opacity, gradient opacity and colour points (none for gray).
+    pub fn shape(&self) -> [u32; 5] {
+        let n = |v: usize| v as u32;
+        let (o, g, c) = self.table.as_ref().map_or((0, 0, 0), |t| {
+            let colour = if t.channel <= 2 { t.colour.len() } else { 0 };
+            (n(t.opacity.len()), n(t.gradient.len()), n(colour))
+        });
+        [
+            n(self.surfaces.len()),
+            n(self.shading.lights.len()),
+            o,
+            g,
+            c,
+        ]
+    }
+
+    /// Whether this renders in colour (a table with colour points).
+    pub fn is_colour(&self) -> bool {
+        self.table.as_ref().is_some_and(Table::is_colour)
+    }
+
+    /// The transfer function of colour component `channel` (0, 1, 2).
+    pub fn channel(&self, channel: u32) -> Transfer {
+        Transfer {
+            table: self.table.as_ref().map(|t| t.with_channel(channel)),
+            ..self.clone()
+        }
     }
     /// Largest tau: the normalising scale of the voxel intensity texture.
     pub fn tau_max(&self) -> f64 {
@@ -266,6 +583,7 @@ mod tests {
         let tf = Transfer {
             surfaces: vec![iso(1.0)],
             shading: sh.clone(),
+            table: None,
         };
         let up = phong(DVec3::new(0.0, 0.0, 3.0), &sh);
         let down = phong(DVec3::new(0.0, 0.0, -3.0), &sh);

@@ -14,7 +14,7 @@ use std::mem::{offset_of, size_of};
 use naga::front::spv;
 use naga::valid::{Capabilities, ValidationFlags, Validator};
 use naga::{AddressSpace, ArraySize, Module, TypeInner};
-use precast::layout::{MAX_CLIP_PLANES, MAX_ISO, MAX_LIGHTS};
+use precast::layout::{MAX_CLIP_PLANES, MAX_ISO, MAX_LIGHTS, MAX_TABLE_POINTS};
 use precast::params::Params;
 
 /// Expected layout of one member of the uniform block.
@@ -77,7 +77,7 @@ fn glsl_of<T: Glsl>(_field: fn(&Params) -> &T) -> &'static str {
 /// `offset_of!` and the type of each name, so a name that does not exist
 /// fails to compile, and the test checks that no field is missing from the
 /// total size.
-const PARAMS_FIELDS: [&str; 64] = [
+const PARAMS_FIELDS: [&str; 69] = [
     "eye",
     "perspective",
     "forward",
@@ -142,6 +142,11 @@ const PARAMS_FIELDS: [&str; 64] = [
     "iso",
     "lights",
     "halfway",
+    "table_og",
+    "table_colour",
+    "table_density",
+    "table_shade",
+    "_pad12",
 ];
 
 /// The layout `Params` has in Rust, from `offset_of!`, the field types and
@@ -221,6 +226,11 @@ fn rust_layout() -> Block {
         iso,
         lights,
         halfway,
+        table_og,
+        table_colour,
+        table_density,
+        table_shade,
+        _pad12,
     );
     // The macro list and the const list are written separately; make sure
     // they agree so the name comparison below really is against the struct.
@@ -241,6 +251,7 @@ fn rust_layout() -> Block {
                 "lights" | "halfway" => Some((MAX_LIGHTS, vec4)),
                 "rrl_table" => Some((16, vec4)),
                 "clip_planes" => Some((MAX_CLIP_PLANES, vec4)),
+                "table_og" | "table_colour" => Some((MAX_TABLE_POINTS, vec4)),
                 _ => None,
             },
         })

@@ -309,8 +309,7 @@ fn streamed_volume_errors_are_clear() {
     let gpu_error = |sc: &Scene| {
         let mut g = GpuRenderer::new(&ctx, &sc.volume).unwrap();
         g.render(&sc.camera, &sc.transfer, &opts(Method::Rsc))
-            .err()
-            .expect("the render fails")
+            .expect_err("the render fails")
             .to_string()
     };
     let e = gpu_error(&sc);

@@ -174,6 +174,61 @@ fn viewer_renders_the_headless_image_and_recreates_on_resize() {
     let _ = std::fs::remove_file(&shot);
 }
 
+/// A colour scene in the viewer: one attribute pass per component for
+/// the whole scripted path (only the view changes), and the screenshot is
+/// the headless colour render (RGBA, straight alpha) within 1 level RMS
+/// per channel, as for gray.
+#[test]
+fn viewer_shows_colour_scenes_as_rendered_headless() {
+    let x = Xvfb::start();
+    let shot = std::env::temp_dir().join(format!("precast-view-colour-{}.png", std::process::id()));
+    let want_png = std::env::temp_dir().join(format!(
+        "precast-view-colour-want-{}.png",
+        std::process::id()
+    ));
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/marschner_colour.toml");
+    let r = view(
+        &x,
+        &[
+            scene.to_str().unwrap(),
+            "--size",
+            "48x48",
+            "--frames",
+            "3",
+            "--orbit",
+            "20",
+            "--screenshot",
+            shot.to_str().unwrap(),
+        ],
+    );
+    assert_eq!(r["frames"], 3);
+    assert_eq!(r["attribute_passes"], 3, "{r}");
+    assert_eq!(r["validation_errors"], 0, "{}", r["validation_messages"]);
+    let s = common::shipped("marschner_colour.toml");
+    let mut headless = Renderer::new(&s, Backend::Gpu, Some(common::ctx())).unwrap();
+    let o = RenderOptions {
+        width: 48,
+        height: 48,
+        ..s.render.clone()
+    };
+    headless
+        .render(&s.camera, &o)
+        .unwrap()
+        .save_png(&want_png, false)
+        .unwrap();
+    let (a, b) = (
+        precast::picture::load_picture(&want_png).unwrap(),
+        precast::picture::load_picture(&shot).unwrap(),
+    );
+    assert!(a.is_colour() && b.is_colour());
+    for c in 0..3 {
+        let rms = precast::picture::rms(a.channel(c), b.channel(c)).unwrap();
+        assert!(rms <= 1.0, "channel {c}: RMS {rms}");
+    }
+    let _ = std::fs::remove_file(&shot);
+    let _ = std::fs::remove_file(&want_png);
+}
+
 #[test]
 fn viewer_refuses_bad_arguments_clearly() {
     // No display server reachable: a clear error, not a panic.

@@ -136,6 +136,29 @@ bool far_from_surfaces(float lo, float hi) {
     return true;
 }
 
+// mirrors: transfer::Table::clear_over (table_clear_over)
+bool table_clear_over(float lo, float hi) {
+    if (table_opacity(lo) != 0.0 || table_opacity(hi) != 0.0) {
+        return false;
+    }
+    [[unroll]] for (uint i = 0u; i < OPACITY_POINTS; i++) {
+        vec2 q = P.table_og[i].xy;
+        if (q.y != 0.0 && q.x >= lo && q.x <= hi) {
+            return false;
+        }
+    }
+    return true;
+}
+
+// mirrors: transfer::Transfer::transparent_over
+bool transparent_over(float lo, float hi) {
+    if (table_mode()) {
+        float m = FAR_VALUE_MARGIN * (hi - lo);
+        return table_clear_over(lo - m, hi + m);
+    }
+    return far_from_surfaces(lo, hi);
+}
+
 // mirrors: attributes::pack_attribute
 uint pack_attribute(bool scr, float d) {
     return scr ? ATTR_SCR : encode_d(d);

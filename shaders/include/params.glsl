@@ -65,6 +65,11 @@ layout(set = 0, binding = 0, std140) uniform ParamsBlock {
     vec4 iso[MAX_ISO];
     vec4 lights[MAX_LIGHTS];
     vec4 halfway[MAX_LIGHTS];
+    vec4 table_og[MAX_TABLE_POINTS];
+    vec4 table_colour[MAX_TABLE_POINTS];
+    float table_density;
+    uint table_shade;
+    uvec2 _pad12;
 } P;
 
 // The voxel textures (the volume's tiles, voxel tau/sigma, attributes,

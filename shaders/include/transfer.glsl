@@ -9,6 +9,20 @@
 // shading itself (docs/performance.md).
 layout(constant_id = 0) const uint ISO_COUNT = 1u;
 layout(constant_id = 1) const uint LIGHT_COUNT = 1u;
+// A transfer table classifies instead of iso surfaces when OPACITY_POINTS
+// > 0 (transfer::Table): its point counts, from the same Transfer.
+layout(constant_id = 2) const uint OPACITY_POINTS = 0u;
+layout(constant_id = 3) const uint GRADIENT_POINTS = 0u;
+layout(constant_id = 4) const uint COLOUR_POINTS = 0u;
+
+// Whether a table classifies. (Expressions of specialisation constants
+// alone become OpSpecConstantOp, which naga's reflection does not read:
+// a comparison in a function of a value loaded at run time does not;
+// drivers fold it after specialisation all the same.)
+bool table_mode() {
+    uint n = OPACITY_POINTS;
+    return n > 0u;
+}
 
 // mirrors: transfer::levoy_opacity
 float levoy_opacity(float f, float grad_len, vec4 iso) {
@@ -26,6 +40,92 @@ float classify(float f, float grad_len) {
         clear *= 1.0 - levoy_opacity(f, grad_len, P.iso[n]);
     }
     return 1.0 - clear;
+}
+
+// The table's functions at x: before the first point its value, after the
+// last the last's, where two points share an x the later one from it on.
+// The segment k is the last point at or before x (0 before the second),
+// found by a bisection of fixed steps 32, 16, .., 1 (the points are
+// sorted; MAX_TABLE_POINTS is 64), written out and branch-free: llvmpipe stops every loop of an
+// invocation after 65535 iterations in all (gallivm's loop limiter), so
+// a loop per sample here left long rays short, and a scan unrolled over
+// 64 colour points took the attribute pass 14 s to compile.
+#define TABLE_STEP(N, X_OF, x, k, s) k = (k + s < N && x >= X_OF(k + s < N ? k + s : k)) ? k + s : k;
+#define TABLE_SEGMENT(N, X_OF, x, k)                                    \
+    k = 0u;                                                             \
+    TABLE_STEP(N, X_OF, x, k, 32u)                                      \
+    TABLE_STEP(N, X_OF, x, k, 16u)                                      \
+    TABLE_STEP(N, X_OF, x, k, 8u)                                       \
+    TABLE_STEP(N, X_OF, x, k, 4u)                                       \
+    TABLE_STEP(N, X_OF, x, k, 2u)                                       \
+    TABLE_STEP(N, X_OF, x, k, 1u)
+
+#define OPACITY_X(i) P.table_og[i].x
+#define GRADIENT_X(i) P.table_og[i].z
+#define COLOUR_X(i) P.table_colour[i].x
+
+// Linear between points a and b at x (the later point where they share x).
+float table_lerp(vec2 a, vec2 b, float x) {
+    float w = b.x - a.x;
+    return a.y + (b.y - a.y) * (w > 0.0 ? (x - a.x) / w : 1.0);
+}
+
+// mirrors: transfer::piecewise (the scalar opacity: P.table_og[i].xy)
+float table_opacity(float x) {
+    uint k;
+    TABLE_SEGMENT(OPACITY_POINTS, OPACITY_X, x, k)
+    if (x <= P.table_og[0].x) {
+        return P.table_og[0].y;
+    }
+    if (k + 1u >= OPACITY_POINTS) {
+        return P.table_og[k].y;
+    }
+    return table_lerp(P.table_og[k].xy, P.table_og[k + 1u].xy, x);
+}
+
+// mirrors: transfer::piecewise (the gradient opacity: P.table_og[i].zw; 1 with no points)
+float table_gradient(float x) {
+    uint points = GRADIENT_POINTS;
+    if (points == 0u) {
+        return 1.0;
+    }
+    uint k;
+    TABLE_SEGMENT(GRADIENT_POINTS, GRADIENT_X, x, k)
+    if (x <= P.table_og[0].z) {
+        return P.table_og[0].w;
+    }
+    if (k + 1u >= GRADIENT_POINTS) {
+        return P.table_og[k].w;
+    }
+    return table_lerp(P.table_og[k].zw, P.table_og[k + 1u].zw, x);
+}
+
+// mirrors: transfer::Table::colour (the component the host wrote to P.table_colour[i].y)
+float table_colour(float x) {
+    uint points = COLOUR_POINTS;
+    if (points == 0u) {
+        return 1.0;
+    }
+    uint k;
+    TABLE_SEGMENT(COLOUR_POINTS, COLOUR_X, x, k)
+    if (x <= P.table_colour[0].x) {
+        return P.table_colour[0].y;
+    }
+    if (k + 1u >= COLOUR_POINTS) {
+        return P.table_colour[k].y;
+    }
+    return table_lerp(P.table_colour[k].xy, P.table_colour[k + 1u].xy, x);
+}
+
+// mirrors: transfer::Table::sigma (table_sigma)
+float table_sigma(float f, float grad_len) {
+    float alpha = clamp(table_opacity(f) * table_gradient(grad_len), 0.0, TABLE_MAX_ALPHA);
+    return -log(1.0 - alpha) * P.table_density;
+}
+
+// mirrors: transfer::sigma_of
+float sigma_of(float f, float grad_len) {
+    return table_mode() ? table_sigma(f, grad_len) : classify(f, grad_len);
 }
 
 // mirrors: transfer::phong
@@ -47,9 +147,13 @@ float phong(vec3 grad) {
 
 // mirrors: transfer::tau_sigma  (returns (tau, sigma))
 vec2 tau_sigma(float f, vec3 grad) {
-    float sigma = classify(f, length(grad));
+    float sigma = sigma_of(f, length(grad));
     if (sigma == 0.0) {
         return vec2(0.0);
+    }
+    if (table_mode()) {
+        float shade = P.table_shade != 0u ? phong(grad) : 255.0;
+        return vec2(shade * table_colour(f) * sigma, sigma);
     }
     return vec2(phong(grad) * sigma, sigma);
 }

@@ -137,13 +137,19 @@ pub fn run(a: Args) -> Result<()> {
         let id = precast::parts::render_id(&sc, &sc.camera, &opts)?;
         precast::parts::save(&a.out, &res, shard.index, shard.count, &id)?;
     } else if exr {
-        precast::picture::save_exr(&a.out, &res.image, &res.transmittance, &res.depth)?;
-    } else if a.alpha {
+        precast::picture::save_exr(
+            &a.out,
+            &res.image,
+            res.colour.as_deref(),
+            &res.transmittance,
+            &res.depth,
+        )?;
+    } else if a.alpha && res.colour.is_none() {
         precast::picture::save_png_alpha(&a.out, &res.image, &res.transmittance, a.png16)?;
-    } else if a.png16 {
-        res.image.save_png16(&a.out)?;
     } else {
-        res.image.save_png(&a.out)?;
+        // Colour renders are RGBA (straight alpha = 1 - T) with or without
+        // --alpha.
+        res.save_png(&a.out, a.png16)?;
     }
     if let (Some(path), Some(map)) = (&a.error_map, &res.error_map) {
         map.save_png16(path)?;

@@ -6,8 +6,8 @@ use glam::DVec3;
 use rayon::prelude::*;
 
 use crate::attributes::{
-    error_measure, far_from_surfaces, haar_coefficients, haar_derivatives, is_constant,
-    pack_attribute, pixel_error_measure,
+    error_measure, haar_coefficients, haar_derivatives, is_constant, pack_attribute,
+    pixel_error_measure,
 };
 use crate::cpu::{sample_rsc, VoxelTauSigma};
 use crate::filter::{reconstruct_region, region_voxels};
@@ -66,7 +66,7 @@ pub fn attribute_voxel(
     let vox = region_voxels(vol, v.map(i64::from));
     let lo = vox.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = vox.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let skip = hi == lo || far_from_surfaces(lo, hi, &tf.surfaces);
+    let skip = hi == lo || tf.transparent_over(lo, hi);
     if !skip {
         // The 4^3 reconstructions at c + (sample_offset(i), .., ..), shared
         // along each axis (filter::reconstruct_region).

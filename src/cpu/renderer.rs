@@ -142,6 +142,7 @@ impl CpuRenderer {
             *v *= grid.unit() as f32;
         }
         Rendered {
+            colour: None,
             image: px.image,
             error_map,
             transmittance: px.transmittance,

@@ -125,22 +125,20 @@ impl Pass {
     }
 }
 
-/// A pass and, for passes that shade, the (iso surfaces, lights) shape of
-/// the transfer function it is specialised for ((0, 0) otherwise).
+/// A pass and, for passes that shade, the shape of the transfer function
+/// it is specialised for (zeros otherwise): iso surfaces, lights, and a
+/// table's scalar opacity, gradient opacity and colour points (the
+/// specialisation constants 0 ..= 4 of `transfer.glsl`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct PipelineKey {
     pub pass: Pass,
-    pub shape: (u32, u32),
+    pub shape: [u32; 5],
 }
 
 impl PipelineKey {
     /// The pipeline of `pass` for rendering with `tf`.
     pub fn new(pass: Pass, tf: &Transfer) -> PipelineKey {
-        let shape = if pass.shades() {
-            (tf.surfaces.len() as u32, tf.shading.lights.len() as u32)
-        } else {
-            (0, 0)
-        };
+        let shape = if pass.shades() { tf.shape() } else { [0; 5] };
         PipelineKey { pass, shape }
     }
 }
@@ -170,11 +168,8 @@ impl Pipelines {
         let (stem, defines) = key.pass.variant(self.bits);
         let code = spirv::get(stem, &defines)
             .ok_or_else(|| GpuError::Spirv(format!("{stem} [{defines}] was not built")))?;
-        let spec: &[(u32, u32)] = if key.pass.shades() {
-            &[(0, key.shape.0), (1, key.shape.1)]
-        } else {
-            &[]
-        };
+        let shape: Vec<(u32, u32)> = (0..5).map(|i| (i, key.shape[i as usize])).collect();
+        let spec: &[(u32, u32)] = if key.pass.shades() { &shape } else { &[] };
         let pipeline =
             ComputePipeline::new(ctx, &key.pass.name(), code, key.pass.bindings(), spec)?;
         self.log.push(PipelineBuild {

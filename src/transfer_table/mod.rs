@@ -28,7 +28,7 @@ use colour::ColourSpace;
 /// The largest opacity per unit distance used: extinction is capped at
 /// `-ln(1 - MAX_ALPHA) / unit_distance` (about 13.8 per unit distance), so
 /// that a preset's opacity 1 stays finite.
-pub const MAX_ALPHA: f64 = 1.0 - 1e-6;
+pub const MAX_ALPHA: f64 = crate::layout::TABLE_MAX_ALPHA as f64;
 
 /// A piecewise-linear function given by `(x, y)` control points with
 /// non-decreasing x.
@@ -203,19 +203,26 @@ impl TransferTable {
         -(1.0 - self.alpha(v, g)).ln() / self.unit_distance
     }
 
+    /// The least and largest x of the opacity and colour points (infinite
+    /// and negative infinite with none): the span [`rescaled`] maps.
+    ///
+    /// [`rescaled`]: TransferTable::rescaled
+    pub fn span(&self) -> (f64, f64) {
+        self.opacity
+            .points
+            .iter()
+            .map(|p| p[0])
+            .chain(self.colour.points.iter().map(|p| p[0]))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                (a.min(x), b.max(x))
+            })
+    }
+
     /// The same transfer function with its values mapped linearly so that
     /// the span of its control points (opacity and colour together) becomes
     /// `[lo, hi]` (ParaView rescales a preset to the data range so).
     pub fn rescaled(&self, lo: f64, hi: f64) -> TransferTable {
-        let xs = self
-            .opacity
-            .points
-            .iter()
-            .map(|p| p[0])
-            .chain(self.colour.points.iter().map(|p| p[0]));
-        let (a, b) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-            (a.min(x), b.max(x))
-        });
+        let (a, b) = self.span();
         let f = |x: f64| {
             if b > a {
                 lo + (x - a) / (b - a) * (hi - lo)

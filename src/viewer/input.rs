@@ -31,15 +31,60 @@ impl App {
     /// and the full frame follows.
     pub(super) fn transfer_changed(&mut self) {
         let tf = &self.scene.transfer;
-        let shape = (tf.surfaces.len(), tf.shading.lights.len());
+        // (The red component's shape: a colour render's are all alike.)
+        let shape = tf.channel(0).shape();
         if let Some(g) = self.gpu.as_mut() {
             let old = &g.renderer.transfer;
-            if (old.surfaces.len(), old.shading.lights.len()) != shape
-                && self.render.method != Method::Rsc
-            {
+            if old.channel(0).shape() != shape && self.render.method != Method::Rsc {
                 self.preview_pending = true;
             }
             g.renderer.set_transfer(tf.clone());
+        }
+    }
+
+    /// Cycles the transfer function: the scene's own, then each built-in
+    /// preset through the scene's preset map (`Scene::preset_table`).
+    fn next_preset(&mut self) {
+        use crate::transfer_table::builtin;
+        let names = builtin::names();
+        self.preset = (self.preset + 1) % (names.len() + 1);
+        let mut tf = self.own_transfer.clone();
+        if self.preset == 0 {
+            self.status = String::from("the scene's transfer function");
+        } else {
+            let name = names[self.preset - 1];
+            match builtin::get(name) {
+                Ok(t) => {
+                    tf.surfaces.clear();
+                    tf.table = Some(self.scene.preset_table(&t));
+                    self.status = format!("preset {name}");
+                }
+                Err(e) => {
+                    self.status = e;
+                    return;
+                }
+            }
+        }
+        self.scene.transfer = tf;
+        self.transfer_changed();
+    }
+
+    /// Reads the scene's transfer function again (its file or its preset
+    /// file changed on disk); a scene that no longer parses keeps the old
+    /// one and says why.
+    pub(super) fn reload_transfer(&mut self) {
+        match self.scene.reload_transfer() {
+            Ok(()) => {
+                if let Ok(text) = std::fs::read_to_string(&self.opts.scene) {
+                    self.scene_text = text;
+                }
+                self.own_transfer = self.scene.transfer.clone();
+                self.preset = 0;
+                self.selected_iso = 0;
+                self.status = String::from("transfer function reloaded");
+                self.transfer_changed();
+            }
+            Err(e) => self.status = format!("not reloaded: {e}"),
         }
     }
 
@@ -255,6 +300,7 @@ impl App {
                 "-" => self.remove_iso(),
                 "l" => self.change_lights(shift),
                 "h" => self.help = !self.help,
+                "t" => self.next_preset(),
                 "v" => {
                     if let (Some(g), Some(win)) = (self.gpu.as_mut(), &self.window) {
                         let s = win.inner_size();
@@ -306,7 +352,7 @@ impl App {
             .file_stem()
             .map_or("precast".into(), |s| s.to_string_lossy().into_owned());
         let path = PathBuf::from(format!("{stem}-{:03}.png", self.screenshots));
-        img.save_png(&path)?;
+        img.save_png(&path, false)?;
         self.screenshots += 1;
         self.status = format!("saved {}", path.display());
         Ok(())
@@ -314,11 +360,18 @@ impl App {
 
     /// Writes the current view as `SCENE.view.toml` beside the scene.
     fn save_view(&mut self) -> Result<()> {
+        // The scene's own classification (its [[iso]] or [transfer] text),
+        // not a built-in preset cycled to (`next_preset`).
+        let mut tf = self.scene.transfer.clone();
+        if self.preset != 0 {
+            tf.surfaces = self.own_transfer.surfaces.clone();
+            tf.table = self.own_transfer.table.clone();
+        }
         let text = crate::scene::with_view(
             &self.scene_text,
             &self.opts.scene,
             &self.camera,
-            &self.scene.transfer,
+            &tf,
             &self.render,
         )?;
         let path = view_path(&self.opts.scene);

@@ -44,9 +44,9 @@ use crate::error::{Error, Result};
 use crate::gpu::swapchain::{Presented, Swapchain};
 use crate::gpu::{Context, ContextOptions, WindowHandles};
 use crate::params::{Method, RenderOptions};
-use crate::picture::FloatImage;
 use crate::render::{Backend, Renderer};
 use crate::scene::Scene;
+use crate::stats::Rendered;
 
 /// How long after the last input the view counts as at rest.
 pub const SETTLE: Duration = Duration::from_millis(200);
@@ -142,7 +142,7 @@ struct App {
     selected_iso: usize,
     help: bool,
     /// The last full-resolution frame (for screenshots).
-    last_full: Option<FloatImage>,
+    last_full: Option<Rendered>,
     last_stats: Option<crate::render::RenderStats>,
     last_attribute_ms: Option<f64>,
     frame_ms: Vec<f64>,
@@ -157,6 +157,21 @@ struct App {
     preview_pending: bool,
     screenshots: u32,
     status: String,
+    /// The transfer function shown: 0 the scene's own (`own_transfer`),
+    /// then the built-in presets (`next_preset`).
+    preset: usize,
+    own_transfer: crate::transfer::Transfer,
+    /// The scene's transfer-function files and their modification times,
+    /// checked every `WATCH` for a reload.
+    watched: Vec<(PathBuf, Option<std::time::SystemTime>)>,
+    last_watch: Instant,
+}
+
+/// How often the viewer looks for a changed scene or preset file.
+const WATCH: Duration = Duration::from_millis(500);
+
+fn modified(p: &Path) -> Option<std::time::SystemTime> {
+    std::fs::metadata(p).and_then(|m| m.modified()).ok()
 }
 
 /// Runs the viewer until the window closes (or the scripted frames are done).
@@ -174,7 +189,19 @@ pub fn run(opts: ViewerOptions) -> Result<ViewerReport> {
     event_loop.set_control_flow(ControlFlow::Wait);
     let mut render = opts.render.clone();
     [render.width, render.height] = opts.size;
+    let watched = scene
+        .transfer_files()
+        .into_iter()
+        .map(|p| {
+            let t = modified(&p);
+            (p, t)
+        })
+        .collect();
     let mut app = App {
+        preset: 0,
+        own_transfer: scene.transfer.clone(),
+        watched,
+        last_watch: Instant::now(),
         camera: scene.camera,
         world_up: scene.camera.up.normalize(),
         render,
@@ -352,7 +379,7 @@ impl App {
         let Some(gpu) = self.gpu.as_mut() else {
             return Ok(());
         };
-        let rgba = overlay::compose(&rendered.image, w, h, &lines);
+        let rgba = overlay::compose(&rendered.image, rendered.colour.as_deref(), w, h, &lines);
         match gpu.swapchain.present(&rgba)? {
             Presented::Ok | Presented::Minimised => {}
             Presented::Recreate => {
@@ -371,7 +398,7 @@ impl App {
                 self.report.preview_frames += 1;
             }
         } else {
-            self.last_full = Some(rendered.image);
+            self.last_full = Some(rendered.clone());
             self.refine_pending = false;
         }
         let reused = rendered.stats.attributes_reused;
@@ -396,7 +423,7 @@ impl App {
             }
             if self.report.frames >= n {
                 if let (Some(path), Some(img)) = (self.opts.screenshot.clone(), &self.last_full) {
-                    img.save_png(&path)?;
+                    img.save_png(&path, false)?;
                 }
                 el.exit();
                 return Ok(());
@@ -562,20 +589,40 @@ impl ApplicationHandler for App {
     }
 
     fn about_to_wait(&mut self, el: &ActiveEventLoop) {
-        // While moving, wake up when the view settles to refine it.
+        // Reload the transfer function when its files change on disk.
+        if !self.scripted() && self.last_watch.elapsed() >= WATCH {
+            self.last_watch = Instant::now();
+            let mut changed = false;
+            for (p, t) in &mut self.watched {
+                let now = modified(p);
+                if now != *t {
+                    *t = now;
+                    changed = true;
+                }
+            }
+            if changed {
+                self.reload_transfer();
+                if let Some(w) = &self.window {
+                    w.request_redraw();
+                }
+            }
+        }
+        // While moving, wake up when the view settles to refine it; and in
+        // time for the next look at the watched files.
+        let mut wake = (!self.scripted()).then_some(self.last_watch + WATCH);
         if !self.scripted() && self.refine_pending {
             match self.last_input {
                 Some(t) if t.elapsed() < SETTLE => {
-                    el.set_control_flow(ControlFlow::WaitUntil(t + SETTLE));
+                    wake = wake.map(|w| w.min(t + SETTLE)).or(Some(t + SETTLE));
                 }
                 _ => {
-                    el.set_control_flow(ControlFlow::Wait);
                     if let Some(w) = &self.window {
                         w.request_redraw();
                     }
                 }
             }
         }
+        el.set_control_flow(wake.map_or(ControlFlow::Wait, ControlFlow::WaitUntil));
     }
 
     fn exiting(&mut self, _el: &ActiveEventLoop) {

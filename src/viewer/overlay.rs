@@ -20,26 +20,36 @@ pub const HELP: &[&str] = &[
     "+/Ins: add iso   -/Del: remove iso   L / shift+L: add / remove light",
     "PgUp/PgDn: thickness   ctrl+arrows: light direction",
     "X Y Z: clip box low face in (shift: high face)   K: no clip",
+    "T: next transfer function (the scene's, then the built-in presets)",
     "V: vsync   P: screenshot   C: save view   Esc: quit",
 ];
 
 /// Text height in pixels.
 pub const TEXT_SIZE: f32 = 14.0;
 
-/// RGBA8 bytes of a `width x height` frame showing `image` and `lines`.
-pub fn compose(image: &FloatImage, width: u32, height: u32, lines: &[String]) -> Vec<u8> {
-    let gray = image.to_u8();
+/// RGBA8 bytes of a `width x height` frame showing `image` (or a colour
+/// render's `colour` intensities, on black as the gray image is) and
+/// `lines`.
+pub fn compose(
+    image: &FloatImage,
+    colour: Option<&[FloatImage; 3]>,
+    width: u32,
+    height: u32,
+    lines: &[String],
+) -> Vec<u8> {
+    let planes: Vec<Vec<u8>> = match colour {
+        Some(c) => c.iter().map(FloatImage::to_u8).collect(),
+        None => vec![image.to_u8()],
+    };
     let (iw, ih) = (image.width.max(1), image.height.max(1));
     let mut rgb = RgbImage::new(width, height);
     for y in 0..height {
         let sy = (u64::from(y) * u64::from(ih) / u64::from(height.max(1))) as u32;
         for x in 0..width {
             let sx = (u64::from(x) * u64::from(iw) / u64::from(width.max(1))) as u32;
-            let v = gray
-                .get((sy.min(ih - 1) * iw + sx.min(iw - 1)) as usize)
-                .copied()
-                .unwrap_or(0);
-            rgb.put_pixel(x, y, Rgb([v, v, v]));
+            let i = (sy.min(ih - 1) * iw + sx.min(iw - 1)) as usize;
+            let v = |c: usize| planes[c.min(planes.len() - 1)].get(i).copied().unwrap_or(0);
+            rgb.put_pixel(x, y, Rgb([v(0), v(1), v(2)]));
         }
     }
     if !lines.is_empty() {
@@ -82,10 +92,10 @@ mod tests {
             height: 1,
             data: vec![10.4, 200.6],
         };
-        let f = compose(&img, 2, 1, &[]);
+        let f = compose(&img, None, 2, 1, &[]);
         assert_eq!(f, vec![10, 10, 10, 255, 201, 201, 201, 255]);
         // Upscaled 2x: each source pixel covers a 2x2 block.
-        let f = compose(&img, 4, 2, &[]);
+        let f = compose(&img, None, 4, 2, &[]);
         let px = |x: usize, y: usize| f[(y * 4 + x) * 4];
         assert_eq!([px(0, 0), px(1, 1), px(2, 0), px(3, 1)], [10, 10, 201, 201]);
     }
@@ -97,7 +107,7 @@ mod tests {
             height: 32,
             data: vec![128.0; 64 * 32],
         };
-        let f = compose(&img, 64, 32, &["E_b 1".to_string()]);
+        let f = compose(&img, None, 64, 32, &["E_b 1".to_string()]);
         let r: Vec<u8> = f.chunks(4).map(|p| p[0]).collect();
         assert!(r.iter().any(|&v| v < 128), "panel darkened");
         assert!(r.iter().any(|&v| v > 200), "glyphs drawn");

@@ -181,6 +181,29 @@ case("scene_streamed_raw_length.toml", '[volume]\nkind = "raw"\npath = "../suppo
      "longer than expected")
 case("scene_streamed_cpu.toml", '[volume]\nkind = "file"\npath = "../support/small_i16.nrrd"\nwindow = [0.0, 10.0]\nhost_memory_budget = 1\n' + CAM + ISO,
      "needs the whole 4x3x5 volume in host memory")
+# Transfer tables: bad points and presets name the field or the file.
+with open(os.path.join(SUPPORT, "two_presets.json"), "w") as f:
+    f.write('[{"Name": "A", "RGBPoints": [0, 0, 0, 0, 1, 1, 1, 1]}, {"Name": "B", "RGBPoints": [0, 1, 0, 0, 1, 0, 0, 1]}]\n')
+with open(os.path.join(SUPPORT, "broken_preset.json"), "w") as f:
+    f.write('[{"Name": "A", "RGBPoints": [0, 0, 0\n')
+with open(os.path.join(SUPPORT, "broken.vp"), "w") as f:
+    f.write("1\n1\n0.9\n0.1\n0.2\n10\n8 -3024 0 -16 zero 641 0.7 3071 0.7\n")
+TF = ML + CAM + "[transfer]\n"
+case("scene_transfer_unsorted.toml", TF + "opacity = [[10.0, 0.5], [5.0, 0.2]]\n", "increasing order")
+case("scene_transfer_opacity_range.toml", TF + "opacity = [[0.0, 1.5]]\n", "outside [0, 1]")
+case("scene_transfer_colour_range.toml", TF + "opacity = [[0.0, 0.5]]\ncolour = [[0.0, 0.5, 2.0, 0.0]]\n",
+     "colour: colour [0.5, 2.0, 0.0] at 0 has a component outside [0, 1]")
+case("scene_transfer_missing_name.toml", TF + 'preset = "../support/two_presets.json"\n', "name one")
+case("scene_transfer_wrong_name.toml", TF + 'preset = "../support/two_presets.json"\nname = "C"\n',
+     "no preset named 'C'")
+case("scene_transfer_broken_preset.toml", TF + 'preset = "../support/broken_preset.json"\n', "broken_preset.json")
+case("scene_transfer_broken_slicer.toml", TF + 'slicer = "../support/broken.vp"\n', "broken.vp")
+case("scene_transfer_missing_preset.toml", TF + 'preset = "../support/gone.json"\n', "gone.json")
+case("scene_transfer_unknown_builtin.toml", TF + 'builtin = "ct-lung"\n', "no built-in preset 'ct-lung'")
+case("scene_transfer_and_iso.toml", TF + "opacity = [[0.0, 0.5]]\n" + ISO, "not both")
+case("scene_no_classification.toml", ML + CAM, "or a [transfer] table")
+case("scene_transfer_bad_space.toml", TF + 'opacity = [[0.0, 0.5]]\ncolour = [[0.0, 1.0, 1.0, 1.0]]\ncolour_space = "CMYK"\n',
+     "colour_space: 'CMYK'")
 case("scene_zero_size.toml", ML + CAM + ISO + "[render]\nwidth = 0\n", "image size must be 1..=16384")
 with open(os.path.join(SUPPORT, "nan_f32.nii"), "wb") as f:
     f.write(nii(datatype=16, bitpix=32, data=struct.pack("<24f", *([1.0] * 23 + [float("nan")]))))

@@ -280,6 +280,7 @@ impl GpuRenderer {
     /// Frees the voxel box on the device and the attributes made from it.
     pub(super) fn unload(&mut self) {
         self.cached = None;
+        self.spare.clear();
         self.volume = None;
     }
 

@@ -126,6 +126,10 @@ pub struct GpuRenderer {
     placeholder: Image,
     /// The attribute textures and the key they were made for.
     cached: Option<(AttributeKey, AttributeTextures)>,
+    /// A colour render's other components' attributes (`Transfer::channel`),
+    /// kept while the memory budget holds them, so that a colour frame
+    /// whose view alone changed reruns no attribute pass.
+    spare: Vec<(AttributeKey, AttributeTextures)>,
     /// The ray casters' output images (intensity and counters; error
     /// bounds; transmittance and depth; a bricked per-pixel render's budget
     /// and weight).
@@ -142,6 +146,19 @@ pub struct GpuRenderer {
     #[doc(hidden)]
     pub knobs: TestKnobs,
     ctx: Arc<Context>,
+}
+
+/// Whether two attribute keys are of two colour components of one
+/// transfer function (everything but `Table::channel` equal).
+fn components_of_one(a: &AttributeKey, b: &AttributeKey) -> bool {
+    let one = |k: &AttributeKey| {
+        let mut k = k.clone();
+        if let Some(t) = k.transfer.table.as_mut() {
+            t.channel = 0;
+        }
+        k
+    };
+    a.transfer.table.is_some() && one(a) == one(b)
 }
 
 impl GpuRenderer {
@@ -189,6 +206,7 @@ impl GpuRenderer {
             host: volume,
             placeholder,
             cached: None,
+            spare: Vec::new(),
             output: None,
             grid: Grid::new(dims, spacing),
             bits,
@@ -307,6 +325,7 @@ impl GpuRenderer {
     /// pass (for timing the pass as a render runs it).
     pub fn forget_attributes(&mut self) {
         self.cached = None;
+        self.spare.clear();
     }
 
     /// The pre-pass pipelines a render with `opts` dispatches (in order).
@@ -382,6 +401,35 @@ impl GpuRenderer {
             if k.serves(&need) && (!keep_d || t.with_d) {
                 return Ok(Prepass::Reused);
             }
+        }
+        // Another colour component's, kept: it becomes the active set.
+        let kept = self
+            .spare
+            .iter()
+            .position(|(k, t)| k.serves(&need) && (!keep_d || t.with_d));
+        if let Some(i) = kept {
+            let found = self.spare.swap_remove(i);
+            if let Some(old) = self.cached.replace(found) {
+                self.spare.push(old);
+            }
+            return Ok(Prepass::Reused);
+        }
+        // Keep the active set for later if it is another component of the
+        // same transfer function and the budget holds it beside the new one;
+        // forget every other.
+        match self.cached.take() {
+            Some((k, t))
+                if components_of_one(&k, &need)
+                    && self
+                        .ctx
+                        .allocated_bytes()
+                        .saturating_add(t.allocation_bytes())
+                        <= self.ctx.device_memory_budget() =>
+            {
+                self.spare.retain(|(s, _)| components_of_one(s, &need));
+                self.spare.push((k, t));
+            }
+            _ => self.spare.clear(),
         }
         let f = opts.tau_sigma_format;
         let full = need.adaptive.is_some();
@@ -606,6 +654,7 @@ impl GpuRenderer {
         let depth = result.aux.iter().map(|a| world(a[1])).collect();
         let entry = result.aux.iter().map(|a| world(a[2])).collect();
         Ok(Rendered {
+            colour: None,
             image: plane(data),
             error_map,
             transmittance: plane(result.aux.iter().map(|a| a[0]).collect()),

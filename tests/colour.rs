@@ -1,0 +1,330 @@
+//! Colour transfer tables (`[transfer]`, `transfer::Table`): a colour
+//! render is three renders, one per component, sharing sigma. Checked here:
+//! a constant-colour block against its closed form (CPU and GPU, every
+//! method), the GPU against the CPU reference per channel on the shipped
+//! colour scenes (every caster), and the adaptive method's precision
+//! control per channel (RMS falls with E_b; the per-pixel budget holds).
+
+mod common;
+
+use glam::DVec3;
+use precast::integral::constant_integral;
+use precast::params::{Method, RenderOptions, TexFormat};
+use precast::render::{Backend, Renderer};
+
+const N: u32 = 16;
+
+/// The ramp block of `tests/analytic.rs` (f = 20 + 12 x, gradient (12, 0,
+/// 0), 16 voxels deep along the rays) classified by a table whose values
+/// at each column are written out in `column` below.
+fn block() -> precast::scene::Scene {
+    common::parse(
+        r#"
+[volume]
+kind = "ramp"
+dims = [16, 16, 16]
+bits = 8
+axis = 0
+offset = 20.0
+slope = 12.0
+
+[camera]
+projection = "orthographic"
+eye = [0.0, 0.0, 50.0]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 1.0, 0.0]
+height = 16.0
+
+[transfer]
+opacity = [[20.0, 0.0], [200.0, 0.9]]
+gradient_opacity = [[0.0, 0.5], [24.0, 1.0]]
+colour = [[20.0, 1.0, 0.0, 0.2], [200.0, 0.0, 1.0, 0.8]]
+unit_distance = 2.0
+
+[shading]
+ambient = 0.1
+diffuse = 0.6
+specular = 0.3
+shininess = 8.0
+view = [0.0, 0.0, 1.0]
+
+[[light]]
+direction = [0.6, 0.0, 0.8]
+"#,
+    )
+}
+
+/// Column x's (tau_r, tau_g, tau_b, sigma), from the table's definition
+/// written out: alpha = 0.9 (12 x / 180) times the gradient factor 0.75 at
+/// |g| = 12; sigma = -ln(1 - alpha) / 2 (unit distance 2, spacing 1); the
+/// colour at t = 12 x / 180 between its two points; Phong as in
+/// `tests/analytic.rs` (normal +-x, light (0.6, 0, 0.8), view z).
+fn column(x: u32) -> ([f64; 3], f64) {
+    let t = 12.0 * f64::from(x) / 180.0;
+    let alpha = 0.9 * t * 0.75;
+    let sigma = -(1.0 - alpha).ln() / 2.0;
+    let colour = [1.0 - t, t, 0.2 + 0.6 * t];
+    let h = (DVec3::new(0.6, 0.0, 0.8) + DVec3::Z).normalize();
+    let shade = 255.0 * (0.1 + 0.6 * 0.6 + 0.3 * h.x.abs().powf(8.0));
+    (colour.map(|c| shade * c * sigma), sigma)
+}
+
+fn opts(method: Method, step: f64) -> RenderOptions {
+    RenderOptions {
+        method,
+        step,
+        eb: 0.5,
+        bits: 3,
+        width: N,
+        height: N,
+        tau_sigma_format: TexFormat::R32f,
+        pixel_error: None,
+        // The closed form integrates the whole ray.
+        ert_residual: 0.0,
+        ..RenderOptions::default()
+    }
+}
+
+/// Every method, CPU and GPU, each channel and alpha against
+/// tau_c (1 - e^{-sigma L}) / sigma and 1 - e^{-sigma L} (L = 16), on the
+/// columns 2 ..= 13 (the derivative filter reads two voxels each side, so
+/// at the outer two the clamp-to-edge gradient is not the ramp's). CPU:
+/// within 1e-5 of the peak (the image is f32, and (SC)R reads R32F voxel
+/// tau/sigma: 6e-8 relative each, ~1e-6 over a ray; 10x margin). GPU:
+/// within 1e-4 of the peak (`tests/analytic.rs`' f32 bound).
+#[test]
+fn constant_colour_block_matches_closed_form() {
+    let scene = block();
+    assert!(scene.transfer.is_colour());
+    let ctx = common::ctx();
+    let mut cpu = Renderer::new(&scene, Backend::Cpu, None).unwrap();
+    let mut gpu = Renderer::new(&scene, Backend::Gpu, Some(ctx.clone())).unwrap();
+    let cols: Vec<_> = (0..N).map(column).collect();
+    let peak = cols
+        .iter()
+        .flat_map(|(t, s)| t.map(|t| constant_integral(t, *s, f64::from(N))))
+        .fold(0.0, f64::max);
+    assert!(peak > 50.0, "the block must be visible (peak {peak})");
+    for m in [Method::Rsc, Method::Scr, Method::Adaptive] {
+        for (backend, r, tol) in [("cpu", &mut cpu, 1e-5), ("gpu", &mut gpu, 1e-4)] {
+            for step in [1.0, 0.3] {
+                let out = r.render(&scene.camera, &opts(m, step)).unwrap();
+                let rgb = out.colour.as_ref().expect("a colour render");
+                for i in 0..(N * N) as usize {
+                    if !(2..=13).contains(&(i % N as usize)) {
+                        continue;
+                    }
+                    let (tau, sigma) = cols[i % N as usize];
+                    for c in 0..3 {
+                        let want = constant_integral(tau[c], sigma, f64::from(N));
+                        let got = f64::from(rgb[c].data[i]);
+                        assert!(
+                            (got - want).abs() <= tol * peak,
+                            "{backend} {m:?} step {step} pixel {i} channel {c}: {got} vs {want}"
+                        );
+                    }
+                    let alpha = 1.0 - f64::from(out.transmittance.data[i]);
+                    let want = 1.0 - (-sigma * f64::from(N)).exp();
+                    assert!((alpha - want).abs() <= 1e-5, "{backend} {m:?} alpha {i}");
+                }
+            }
+        }
+    }
+    common::assert_validation_clean(&ctx);
+}
+
+/// The GPU against the f64 reference, per channel, on the shipped colour
+/// scenes at 64x64 for every caster: the gray bound of
+/// `tests/gpu_vs_cpu.rs` (RMS below 0.1 and at most 1 level in 8 bits),
+/// for the same reason: each channel is a gray render of the same
+/// arithmetic in f32.
+#[test]
+fn colour_gpu_matches_cpu_per_channel() {
+    let ctx = common::ctx();
+    for name in ["head_ct_colour.toml", "marschner_colour.toml"] {
+        let scene = common::shipped(name);
+        let mut g = Renderer::new(&scene, Backend::Gpu, Some(ctx.clone())).unwrap();
+        let mut c = Renderer::new(&scene, Backend::Cpu, None).unwrap();
+        for (m, step) in [
+            (Method::Rsc, 0.5),
+            (Method::Scr, 0.5),
+            (Method::Adaptive, 0.5),
+        ] {
+            let o = RenderOptions {
+                method: m,
+                step,
+                width: 64,
+                height: 64,
+                ..scene.render.clone()
+            };
+            let (a, b) = (
+                g.render(&scene.camera, &o).unwrap(),
+                c.render(&scene.camera, &o).unwrap(),
+            );
+            let (ga, cb) = (a.colour.unwrap(), b.colour.unwrap());
+            for ch in 0..3 {
+                let (rms, max) = common::diff_u8(&ga[ch], &cb[ch]);
+                eprintln!("{name} {m:?} channel {ch}: rms {rms:.4} max {max}");
+                assert!(
+                    rms < 0.1 && max <= 1,
+                    "{name} {m:?} channel {ch}: rms {rms} max {max}"
+                );
+            }
+        }
+    }
+    common::assert_validation_clean(&ctx);
+}
+
+/// Precision control per channel on the shipped colour scenes at 48x48
+/// against R(SC) at step 0.01 (the paper's reference): in the
+/// paper's mode each channel's RMS falls as E_b falls (4 -> 1 -> 0.25: the
+/// RRL rises, so every segment takes at least as many subintervals), and
+/// in the per-pixel mode at E = 1 at least 99.9 % of each channel's pixels
+/// are within 1 gray level (the issue's criterion, as `tests/pixel_budget.rs`
+/// checks it for gray).
+#[test]
+fn adaptive_precision_holds_per_channel() {
+    let ctx = common::ctx();
+    for name in ["head_ct_colour.toml", "marschner_colour.toml"] {
+        eprintln!("{name}");
+        let scene = common::shipped(name);
+        let mut g = Renderer::new(&scene, Backend::Gpu, Some(ctx.clone())).unwrap();
+        let base = RenderOptions {
+            width: 48,
+            height: 48,
+            ert_residual: 0.0,
+            ..scene.render.clone()
+        };
+        let reference = g
+            .render(
+                &scene.camera,
+                &RenderOptions {
+                    method: Method::Rsc,
+                    step: 0.01,
+                    ..base.clone()
+                },
+            )
+            .unwrap()
+            .colour
+            .unwrap();
+        let mut last = [f64::INFINITY; 3];
+        for eb in [4.0, 1.0, 0.25] {
+            let out = g
+                .render(
+                    &scene.camera,
+                    &RenderOptions {
+                        method: Method::Adaptive,
+                        eb,
+                        bits: 7,
+                        pixel_error: None,
+                        ..base.clone()
+                    },
+                )
+                .unwrap()
+                .colour
+                .unwrap();
+            for c in 0..3 {
+                let rms = common::rms_f(&out[c], &reference[c]);
+                eprintln!("E_b {eb} channel {c}: rms {rms:.4}");
+                assert!(
+                    rms <= last[c],
+                    "E_b {eb} channel {c}: rms {rms} after {}",
+                    last[c]
+                );
+                last[c] = rms;
+            }
+        }
+        let out = g
+            .render(
+                &scene.camera,
+                &RenderOptions {
+                    method: Method::Adaptive,
+                    pixel_error: Some(1.0),
+                    ..base.clone()
+                },
+            )
+            .unwrap();
+        let rgb = out.colour.unwrap();
+        for c in 0..3 {
+            let within = rgb[c]
+                .data
+                .iter()
+                .zip(&reference[c].data)
+                .filter(|(&a, &b)| (a - b).abs() <= 1.0)
+                .count() as f64
+                / rgb[c].data.len() as f64;
+            eprintln!("E = 1 channel {c}: {:.4} within", within);
+
+            assert!(
+                within >= 0.999,
+                "{name} channel {c}: {within} within 1 gray level"
+            );
+        }
+    }
+    common::assert_validation_clean(&ctx);
+}
+
+/// A built-in preset through `Scene::preset_table` (the viewer's preset
+/// cycling) is the table the scene makes of it with the same `rescale`;
+/// and `Scene::reload_transfer` picks up an edited scene file.
+#[test]
+fn presets_map_through_the_scene_and_reload() {
+    let dir = common::files::temp_dir("colour_presets");
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes/data/headsq_64x64x93_u16le.mhd");
+    let text = |tf: &str| {
+        format!(
+            "[volume]\nkind = \"file\"\npath = {data:?}\n\n[camera]\nprojection = \"orthographic\"\n\
+             eye = [0.0, -400.0, 0.0]\nup = [0.0, 0.0, 1.0]\nheight = 300.0\n\n[transfer]\n{tf}"
+        )
+    };
+    let path = dir.join("s.toml");
+    std::fs::write(
+        &path,
+        text("builtin = \"ct-bone\"\nrescale = [-1619.2, 3256.8]\n"),
+    )
+    .unwrap();
+    let mut sc = precast::scene::Scene::load(&path).unwrap();
+    let own = sc.transfer.table.clone().unwrap();
+    let again = sc.preset_table(&precast::transfer_table::builtin::get("ct-bone").unwrap());
+    assert_eq!(own.opacity.len(), again.opacity.len());
+    for (a, b) in own
+        .opacity
+        .iter()
+        .chain(&own.colour.iter().map(|c| [c[0], c[1]]).collect::<Vec<_>>())
+        .zip(
+            again.opacity.iter().chain(
+                &again
+                    .colour
+                    .iter()
+                    .map(|c| [c[0], c[1]])
+                    .collect::<Vec<_>>(),
+            ),
+        )
+    {
+        assert!(
+            (a[0] - b[0]).abs() <= 1e-9 * a[0].abs().max(1.0),
+            "{a:?} {b:?}"
+        );
+        assert_eq!(a[1], b[1]);
+    }
+    assert_eq!((own.density, own.shade), (again.density, again.shade));
+
+    std::fs::write(
+        &path,
+        text("opacity = [[0.0, 0.0], [1000.0, 0.5]]\ncolour = [[0.0, 1.0, 0.0, 0.0]]\n"),
+    )
+    .unwrap();
+    sc.reload_transfer().unwrap();
+    let t = sc.transfer.table.as_ref().unwrap();
+    assert_eq!(t.opacity.len(), 2);
+    assert_eq!(t.colour.len(), 1);
+    // A scene that no longer parses keeps what it had and says why.
+    std::fs::write(&path, text("opacity = [[5.0, 0.0], [1.0, 0.5]]\n")).unwrap();
+    let e = sc.reload_transfer().unwrap_err().to_string();
+    assert!(
+        e.contains("increasing order") && e.contains("s.toml"),
+        "{e}"
+    );
+    assert_eq!(sc.transfer.table.as_ref().unwrap().opacity.len(), 2);
+}

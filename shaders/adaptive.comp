@@ -95,6 +95,10 @@ void main() {
     // is then counted).
     float carried_depth = INF;
     bool terminated = false;
+    // The driver ended the walk's loops before the walk did (llvmpipe stops
+    // every loop of an invocation after 65535 iterations in all): the host
+    // refuses such an image rather than return it short.
+    bool cut = false;
     // Where a brick's samples begin (0 for a whole render).
     float part_entry = P.brick_mode != BRICK_NONE ? INF : 0.0;
     if (P.brick_mode == BRICK_CARRY) {
@@ -106,7 +110,9 @@ void main() {
         segments = uint(prev.w);
         carried_depth = aux.y;
         part_entry = aux.z;
-        terminated = aux.w != 0.0;
+        // aux.w: 1 terminated, + 2 cut short (a brick in front).
+        terminated = aux.w == 1.0 || aux.w == 3.0;
+        cut = aux.w >= 2.0;
     }
     const bool pixel_mode = P.error_model == ERROR_MODEL_PIXEL;
     // Per-pixel mode: the quadrature budget left and the allocation weight
@@ -334,6 +340,8 @@ void main() {
                 }
             } while (i < n && all(equal(rsc_cell(p), c)));
         }
+        // Every way out of the walk sets done.
+        cut = cut || !done;
     }
     if (pixel_mode && P.brick_mode != BRICK_NONE) {
         imageStore(u_budget, ivec2(px), vec4(budget, weight, 0.0, 0.0));
@@ -344,5 +352,5 @@ void main() {
     imageStore(u_out, ivec2(px), vec4(acc.x, float(samples), float(scr_samples), float(segments)));
     imageStore(u_error, ivec2(px), vec4(err));
     float depth = half_at.x >= 0.0 ? half_opacity_depth(half_at.x, half_at.y, half_at.z) : carried_depth;
-    imageStore(u_aux, ivec2(px), vec4(acc.y, depth, part_entry, terminated ? 1.0 : 0.0));
+    imageStore(u_aux, ivec2(px), vec4(acc.y, depth, part_entry, (terminated ? 1.0 : 0.0) + (cut ? 2.0 : 0.0)));
 }

@@ -75,6 +75,10 @@ void main() {
     float entry = P.brick_mode != BRICK_NONE ? INF : 0.0;
     // What the bricks in front left: samples, depth (INF: none yet).
     float carried = 0.0, carried_depth = INF;
+    // The driver ended the sample loop before the ray did (llvmpipe stops
+    // every loop of an invocation after 65535 iterations in all): the host
+    // refuses such an image rather than return it short. aux.w carries it.
+    bool cut = false;
     if (P.brick_mode == BRICK_CARRY) {
         vec4 prev = imageLoad(u_out, ivec2(px));
         vec4 aux = imageLoad(u_aux, ivec2(px));
@@ -82,6 +86,7 @@ void main() {
         carried = prev.y;
         carried_depth = aux.y;
         entry = aux.z;
+        cut = aux.w != 0.0;
     }
     uint n = 0u, i_taken = 0u;
     const bool scr = RAYCAST_METHOD != METHOD_RSC;
@@ -139,10 +144,12 @@ void main() {
 #endif
         }
         i_taken = i - k0;
+        // The loop ends at k1 or once the ray terminates; else it was cut.
+        cut = cut || (i < k1 && !ert_stops(acc.y));
     }
     // Samples taken (n, unless the ray terminated early).
     float taken = carried + float(i_taken);
     imageStore(u_out, ivec2(px), vec4(acc.x, taken, scr ? taken : 0.0, 0.0));
     float depth = half_at.x >= 0.0 ? half_opacity_depth(half_at.x, half_at.y, half_at.z) : carried_depth;
-    imageStore(u_aux, ivec2(px), vec4(acc.y, depth, entry, 0.0));
+    imageStore(u_aux, ivec2(px), vec4(acc.y, depth, entry, cut ? 1.0 : 0.0));
 }

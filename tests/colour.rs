@@ -328,3 +328,33 @@ fn presets_map_through_the_scene_and_reload() {
     );
     assert_eq!(sc.transfer.table.as_ref().unwrap().opacity.len(), 2);
 }
+
+/// llvmpipe ends every loop of an invocation after 65535 iterations in
+/// all; a render whose rays it cut short where more than 1/256 gray level
+/// was left is an error naming the rays, not a short image (R(SC) of the
+/// head CT at 16x16: step 0.0025 takes ~20000 samples a ray, step 0.01
+/// ~5000). A driver without the limit renders both.
+#[test]
+fn rays_the_driver_cuts_short_are_an_error() {
+    let ctx = common::ctx();
+    let scene = common::shipped("head_ct.toml");
+    let mut g = Renderer::new(&scene, Backend::Gpu, Some(ctx.clone())).unwrap();
+    let o = |step: f64| RenderOptions {
+        method: Method::Rsc,
+        step,
+        width: 16,
+        height: 16,
+        ert_residual: 0.0,
+        pixel_error: None,
+        ..scene.render.clone()
+    };
+    assert!(g.render(&scene.camera, &o(0.01)).is_ok());
+    let fine = g.render(&scene.camera, &o(0.0025));
+    if ctx.device_name().contains("llvmpipe") {
+        let e = fine.expect_err("cut short on llvmpipe").to_string();
+        assert!(e.contains("65535") && e.contains("of 256 rays"), "{e}");
+    } else {
+        assert!(fine.is_ok());
+    }
+    common::assert_validation_clean(&ctx);
+}

@@ -619,6 +619,34 @@ impl GpuRenderer {
             Prepass::Ran(ms) => (ms, false),
             Prepass::Reused => (None, opts.method != Method::Rsc),
         };
+        // Rays the driver's loop limit cut short (the casters flag them in
+        // the auxiliary image's w: raycast 1, adaptive + 2) where what they
+        // left out could show: at most T times the largest emission (the
+        // bound early termination uses), over 1/256 gray level (the 16-bit
+        // PNG's resolution).
+        let flag = if opts.method == Method::Adaptive {
+            2.0
+        } else {
+            1.0
+        };
+        let shade_max = tf.shade_max();
+        let cut = result
+            .aux
+            .iter()
+            .filter(|a| a[3] >= flag && f64::from(a[0]) * shade_max > 1.0 / 256.0)
+            .count();
+        if cut > 0 {
+            return Err(crate::gpu::GpuError::Limit {
+                what: String::from("the driver's loop iterations per invocation"),
+                detail: format!(
+                    "it ended {cut} of {} rays before their last sample while more than 1/256 \
+                     gray level could still reach their pixels (llvmpipe stops every loop of a \
+                     shader invocation after 65535 iterations in all); a coarser step, a larger \
+                     budget, or a device without such a limit renders them whole",
+                    result.aux.len()
+                ),
+            });
+        }
         let mut data = Vec::with_capacity(result.texels.len());
         for t in &result.texels {
             data.push(t[0]);

@@ -100,13 +100,15 @@ pub struct Table {
 /// A piecewise-linear function of control points `(x, y)` sorted by x at
 /// `x`: the first y before the first point, the last after the last, and
 /// where two points share an x, the later one from that x on (VTK's
-/// clamping; `transfer_table::Piecewise::eval`).
+/// clamping; `transfer_table::Piecewise::eval`); 1 with no points (the
+/// gradient function's neutral factor).
 pub fn piecewise(points: &[[f64; 2]], x: f64) -> f64 {
     piecewise_by(points.len(), |i| (points[i][0], points[i][1]), x)
 }
 
 /// [`piecewise`] of the points `at(0 .. n)`: the segment found by
-/// bisection, as `transfer.glsl` finds it (the first point after `x`).
+/// bisection for the first point after `x` (`transfer.glsl` bisects in
+/// fixed steps for the last point at or before it: the same segment).
 fn piecewise_by(n: usize, at: impl Fn(usize) -> (f64, f64), x: f64) -> f64 {
     if n == 0 {
         return 1.0;

@@ -392,7 +392,6 @@ fn transfer_of(
     unit_length: f64,
     values: ValueMap,
 ) -> std::result::Result<(Transfer, PresetContext), String> {
-    let err = |m: String| m;
     // A transfer table, in physical values; its preset's shading stands
     // in for a missing [shading].
     let (preset, preset_to_physical) = match &file.transfer {
@@ -415,7 +414,7 @@ fn transfer_of(
     };
     let sh = &sh;
     let view = match sh.view {
-        Some(v) => unit(v, "shading.view").map_err(err)?,
+        Some(v) => unit(v, "shading.view")?,
         None => (camera.eye - camera.target).normalize(),
     };
     if file.light.len() > MAX_LIGHTS as usize {
@@ -426,7 +425,7 @@ fn transfer_of(
     }
     let mut lights = Vec::new();
     for (i, l) in file.light.iter().enumerate() {
-        let direction = unit(l.direction, &format!("light[{i}].direction")).map_err(err)?;
+        let direction = unit(l.direction, &format!("light[{i}].direction"))?;
         if !(l.intensity.is_finite() && l.intensity >= 0.0) {
             return Err(format!(
                 "light[{i}].intensity must be >= 0, got {}",

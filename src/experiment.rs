@@ -192,6 +192,14 @@ pub fn run(
 ) -> Result<Report> {
     let check = |ok: bool, msg: String| if ok { Ok(()) } else { Err(Error::Options(msg)) };
     check(
+        !scene.transfer.is_colour(),
+        format!(
+            "the experiment is the paper's gray evaluation; {} renders in colour (compare \
+             its channels with `render` and `rms` instead)",
+            scene.path.display()
+        ),
+    )?;
+    check(
         (8..=4096).contains(&cfg.width) && (8..=4096).contains(&cfg.height),
         format!(
             "experiment size must be 8..=4096 per side, got {}x{}",

@@ -358,3 +358,69 @@ fn rays_the_driver_cuts_short_are_an_error() {
     }
     common::assert_validation_clean(&ctx);
 }
+
+/// `batch` writes a colour scene's frames as RGBA; what does not take
+/// colour says so: `--brick` parts (one intensity each) and the paper's
+/// gray experiment.
+#[test]
+fn colour_batches_and_refusals() {
+    let dir = common::files::temp_dir("colour_batch");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_precast"))
+        .args([
+            "batch",
+            "scenes/marschner_colour.toml",
+            "--frames",
+            "1",
+            "--size",
+            "16x16",
+            "--out",
+        ])
+        .arg(&dir)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let frames: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(frames.len(), 1, "{frames:?}");
+    let p = precast::picture::load_picture(&frames[0]).unwrap();
+    assert!(p.is_colour() && p.alpha.is_some());
+
+    let scene = common::shipped("marschner_colour.toml");
+    let ctx = common::ctx();
+    let cfg = precast::experiment::ExperimentConfig {
+        out: common::files::temp_dir("colour_experiment"),
+        ..precast::experiment::ExperimentConfig::default()
+    };
+    let Err(e) = precast::experiment::run(&scene, &cfg, ctx, None) else {
+        panic!("the experiment took a colour scene");
+    };
+    let e = e.to_string();
+    assert!(
+        e.contains("gray evaluation") && e.contains("marschner_colour"),
+        "{e}"
+    );
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_precast"))
+        .args([
+            "render",
+            "scenes/marschner_colour.toml",
+            "--brick",
+            "0/2",
+            "-o",
+        ])
+        .arg(std::env::temp_dir().join("precast-colour-part.exr"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("renders in colour"),
+        "{err}"
+    );
+}

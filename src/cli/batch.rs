@@ -91,11 +91,8 @@ pub fn run(a: Args) -> Result<()> {
             check_validation(c)?;
         }
         let path = a.out.join(&job.output);
-        if a.png16 {
-            res.image.save_png16(&path)?;
-        } else {
-            res.image.save_png(&path)?;
-        }
+        // Gray, or RGBA for a colour scene (as `render`).
+        res.save_png(&path, a.png16)?;
         println!(
             "job {}/{total} {} -> {} ({:.1} ms)",
             job.number,

@@ -359,7 +359,8 @@ fn rays_the_driver_cuts_short_are_an_error() {
     common::assert_validation_clean(&ctx);
 }
 
-/// `batch` writes a colour scene's frames as RGBA; what does not take
+/// `batch` writes a colour scene's frames as RGBA and `info` describes
+/// its table (64 colour points: the diverging map resampled); what does not take
 /// colour says so: `--brick` parts (one intensity each) and the paper's
 /// gray experiment.
 #[test]
@@ -391,6 +392,16 @@ fn colour_batches_and_refusals() {
     assert_eq!(frames.len(), 1, "{frames:?}");
     let p = precast::picture::load_picture(&frames[0]).unwrap();
     assert!(p.is_colour() && p.alpha.is_some());
+    let info = std::process::Command::new(env!("CARGO_BIN_EXE_precast"))
+        .args(["info", "scenes/marschner_colour.toml"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    let info = String::from_utf8_lossy(&info.stdout);
+    assert!(
+        info.contains("table of 6 opacity, 0 gradient and 64 colour points (colour"),
+        "{info}"
+    );
 
     let scene = common::shipped("marschner_colour.toml");
     let ctx = common::ctx();

@@ -52,6 +52,22 @@ pub fn run(a: Args) -> Result<()> {
                 s.value, s.opacity, s.thickness
             );
         }
+        if let Some(t) = &sc.transfer.table {
+            println!(
+                "  transfer   table of {} opacity, {} gradient and {} colour points ({}), \
+                 {}shaded, sigma = -ln(1 - alpha) x {}",
+                t.opacity.len(),
+                t.gradient.len(),
+                t.colour.len(),
+                if t.is_colour() {
+                    "colour: three renders"
+                } else {
+                    "gray"
+                },
+                if t.shade { "" } else { "un" },
+                t.density
+            );
+        }
         let sh = &sc.transfer.shading;
         println!(
             "  shading    ambient {}, diffuse {}, specular {}, shininess {}, {} light(s)",

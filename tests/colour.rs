@@ -435,3 +435,42 @@ fn colour_batches_and_refusals() {
         "{err}"
     );
 }
+
+/// A colour scene bricked on one device (a memory budget of 300 KiB cuts
+/// the Marschner-Lobb volume) writes the same 16-bit RGBA PNG byte for
+/// byte as the whole render: each component's bricked render is the whole
+/// one (`tests/bricked.rs`).
+#[test]
+fn colour_renders_in_bricks_as_whole() {
+    let dir = common::files::temp_dir("colour_bricks");
+    let render = |name: &str, extra: &[&str]| {
+        let png = dir.join(name);
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_precast"))
+            .args([
+                "render",
+                "scenes/marschner_colour.toml",
+                "--size",
+                "24x24",
+                "--png16",
+                "-o",
+            ])
+            .arg(&png)
+            .args(extra)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        (
+            std::fs::read(&png).unwrap(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+        )
+    };
+    let (whole, _) = render("whole.png", &[]);
+    let (bricked, said) = render("bricked.png", &["--memory-budget", "300K"]);
+    assert!(said.contains("bricks"), "{said}");
+    assert!(whole == bricked, "the bricked colour render differs");
+}

@@ -474,3 +474,33 @@ fn colour_renders_in_bricks_as_whole() {
     assert!(said.contains("bricks"), "{said}");
     assert!(whole == bricked, "the bricked colour render differs");
 }
+
+/// The RGBA PNG of a colour render holds straight colour (intensity /
+/// alpha) and alpha = 1 - T, on the gray PNGs' scales: I = (100, 50, 0) at
+/// T = 0.5 is (200, 100, 0, 128) in 8 bits (255 x 0.5 = 127.5 rounds up)
+/// and (51200, 25600, 0, 32768) in 16 (65535 x 0.5 = 32767.5 rounds up).
+#[test]
+fn colour_png_is_straight_rgba() {
+    use precast::picture::{save_colour_png, FloatImage};
+    let dir = common::files::temp_dir("colour_png");
+    let one = |v: f32| FloatImage {
+        width: 1,
+        height: 1,
+        data: vec![v],
+    };
+    let rgb = [one(100.0), one(50.0), one(0.0)];
+    let p8 = dir.join("c8.png");
+    save_colour_png(&p8, &rgb, &one(0.5), false).unwrap();
+    let img = image::open(&p8).unwrap().into_rgba8();
+    assert_eq!(img.get_pixel(0, 0).0, [200, 100, 0, 128]);
+    let p16 = dir.join("c16.png");
+    save_colour_png(&p16, &rgb, &one(0.5), true).unwrap();
+    let img = image::open(&p16).unwrap().into_rgba16();
+    assert_eq!(img.get_pixel(0, 0).0, [51200, 25600, 0, 32768]);
+    // No opacity: no colour either (0 where alpha is 0).
+    save_colour_png(&p8, &rgb, &one(1.0), false).unwrap();
+    assert_eq!(
+        image::open(&p8).unwrap().into_rgba8().get_pixel(0, 0).0,
+        [0, 0, 0, 0]
+    );
+}

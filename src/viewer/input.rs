@@ -42,14 +42,17 @@ impl App {
         }
     }
 
-    /// Cycles the transfer function: the scene's own, then each built-in
-    /// preset through the scene's preset map (`Scene::preset_table`).
+    /// Cycles the classification: the scene's own, then each built-in
+    /// preset through the scene's preset map (`Scene::preset_table`). The
+    /// shading and lights stay as they are (edits to them included).
     fn next_preset(&mut self) {
         use crate::transfer_table::builtin;
         let names = builtin::names();
         self.preset = (self.preset + 1) % (names.len() + 1);
-        let mut tf = self.own_transfer.clone();
+        let mut tf = self.scene.transfer.clone();
         if self.preset == 0 {
+            tf.surfaces = self.own_transfer.surfaces.clone();
+            tf.table = self.own_transfer.table.clone();
             self.status = String::from("the scene's transfer function");
         } else {
             let name = names[self.preset - 1];

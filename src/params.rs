@@ -534,9 +534,9 @@ impl Params {
                 p.table_og[i][2] = q[0] as f32;
                 p.table_og[i][3] = q[1] as f32;
             }
-            if t.channel <= 2 {
+            if let Some(c) = t.component() {
                 for (i, q) in t.colour.iter().enumerate() {
-                    p.table_colour[i] = [q[0] as f32, q[1 + t.channel as usize] as f32, 0.0, 0.0];
+                    p.table_colour[i] = [q[0] as f32, q[1 + c] as f32, 0.0, 0.0];
                 }
             }
             p.table_density = t.density as f32;

@@ -147,12 +147,20 @@ impl Table {
         -(-self.alpha(f, g)).ln_1p() * self.density
     }
 
+    /// The colour component tau reads: `channel` where that is 0, 1 or 2
+    /// and the table has colour; `None` (a colour factor of 1) otherwise.
+    /// CPU only: the host writes that component's points into the
+    /// parameter block (`Params::table_colour`).
+    pub fn component(&self) -> Option<usize> {
+        let c = self.channel as usize;
+        (c <= 2 && !self.colour.is_empty()).then_some(c)
+    }
+
     /// The colour component tau carries at value `f` (1 for gray).
     pub fn colour(&self, f: f64) -> f64 {
-        let c = self.channel as usize;
-        if c > 2 || self.colour.is_empty() {
+        let Some(c) = self.component() else {
             return 1.0;
-        }
+        };
         piecewise_by(
             self.colour.len(),
             |i| (self.colour[i][0], self.colour[i][1 + c]),
@@ -469,12 +477,9 @@ impl Transfer {
             None => phong,
             Some(t) => {
                 let shade = if t.shade { phong } else { 255.0 };
-                let c = t.channel as usize;
-                let colour = if c > 2 || t.colour.is_empty() {
-                    1.0
-                } else {
+                let colour = t.component().map_or(1.0, |c| {
                     t.colour.iter().map(|p| p[1 + c]).fold(0.0, f64::max)
-                };
+                });
                 shade * colour
             }
         }
@@ -499,7 +504,7 @@ impl Transfer {
     pub fn shape(&self) -> [u32; 5] {
         let n = |v: usize| v as u32;
         let (o, g, c) = self.table.as_ref().map_or((0, 0, 0), |t| {
-            let colour = if t.channel <= 2 { t.colour.len() } else { 0 };
+            let colour = t.component().map_or(0, |_| t.colour.len());
             (n(t.opacity.len()), n(t.gradient.len()), n(colour))
         });
         [

@@ -14,6 +14,15 @@ use precast::render::{Backend, Renderer};
 
 const N: u32 = 16;
 
+/// Runs the precast binary with `args` in the crate root.
+fn precast(args: &[&std::ffi::OsStr]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_precast"))
+        .args(args)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("cannot run the precast binary")
+}
+
 /// The ramp block of `tests/analytic.rs` (f = 20 + 12 x, gradient (12, 0,
 /// 0), 16 voxels deep along the rays) classified by a table whose values
 /// at each column are written out in `column` below.
@@ -366,20 +375,16 @@ fn rays_the_driver_cuts_short_are_an_error() {
 #[test]
 fn colour_batches_and_refusals() {
     let dir = common::files::temp_dir("colour_batch");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_precast"))
-        .args([
-            "batch",
-            "scenes/marschner_colour.toml",
-            "--frames",
-            "1",
-            "--size",
-            "16x16",
-            "--out",
-        ])
-        .arg(&dir)
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
+    let out = precast(&[
+        "batch".as_ref(),
+        "scenes/marschner_colour.toml".as_ref(),
+        "--frames".as_ref(),
+        "1".as_ref(),
+        "--size".as_ref(),
+        "16x16".as_ref(),
+        "--out".as_ref(),
+        dir.as_os_str(),
+    ]);
     assert!(
         out.status.success(),
         "{}",
@@ -392,11 +397,7 @@ fn colour_batches_and_refusals() {
     assert_eq!(frames.len(), 1, "{frames:?}");
     let p = precast::picture::load_picture(&frames[0]).unwrap();
     assert!(p.is_colour() && p.alpha.is_some());
-    let info = std::process::Command::new(env!("CARGO_BIN_EXE_precast"))
-        .args(["info", "scenes/marschner_colour.toml"])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
+    let info = precast(&["info".as_ref(), "scenes/marschner_colour.toml".as_ref()]);
     let info = String::from_utf8_lossy(&info.stdout);
     assert!(
         info.contains("table of 6 opacity, 0 gradient and 64 colour points (colour"),
@@ -417,18 +418,15 @@ fn colour_batches_and_refusals() {
         e.contains("gray evaluation") && e.contains("marschner_colour"),
         "{e}"
     );
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_precast"))
-        .args([
-            "render",
-            "scenes/marschner_colour.toml",
-            "--brick",
-            "0/2",
-            "-o",
-        ])
-        .arg(std::env::temp_dir().join("precast-colour-part.exr"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .output()
-        .unwrap();
+    let part = std::env::temp_dir().join("precast-colour-part.exr");
+    let out = precast(&[
+        "render".as_ref(),
+        "scenes/marschner_colour.toml".as_ref(),
+        "--brick".as_ref(),
+        "0/2".as_ref(),
+        "-o".as_ref(),
+        part.as_os_str(),
+    ]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         !out.status.success() && err.contains("renders in colour"),
@@ -445,20 +443,17 @@ fn colour_renders_in_bricks_as_whole() {
     let dir = common::files::temp_dir("colour_bricks");
     let render = |name: &str, extra: &[&str]| {
         let png = dir.join(name);
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_precast"))
-            .args([
-                "render",
-                "scenes/marschner_colour.toml",
-                "--size",
-                "24x24",
-                "--png16",
-                "-o",
-            ])
-            .arg(&png)
-            .args(extra)
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .output()
-            .unwrap();
+        let mut args: Vec<&std::ffi::OsStr> = vec![
+            "render".as_ref(),
+            "scenes/marschner_colour.toml".as_ref(),
+            "--size".as_ref(),
+            "24x24".as_ref(),
+            "--png16".as_ref(),
+            "-o".as_ref(),
+            png.as_os_str(),
+        ];
+        args.extend(extra.iter().map(std::ffi::OsStr::new));
+        let out = precast(&args);
         assert!(
             out.status.success(),
             "{}",

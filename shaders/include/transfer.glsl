@@ -50,19 +50,28 @@ float classify(float f, float grad_len) {
 // invocation after 65535 iterations in all (gallivm's loop limiter), so
 // a loop per sample here left long rays short, and a scan unrolled over
 // 64 colour points took the attribute pass 14 s to compile.
-#define TABLE_STEP(N, X_OF, x, k, s) k = (k + s < N && x >= X_OF(k + s < N ? k + s : k)) ? k + s : k;
-#define TABLE_SEGMENT(N, X_OF, x, k)                                    \
-    k = 0u;                                                             \
-    TABLE_STEP(N, X_OF, x, k, 32u)                                      \
-    TABLE_STEP(N, X_OF, x, k, 16u)                                      \
-    TABLE_STEP(N, X_OF, x, k, 8u)                                       \
-    TABLE_STEP(N, X_OF, x, k, 4u)                                       \
-    TABLE_STEP(N, X_OF, x, k, 2u)                                       \
-    TABLE_STEP(N, X_OF, x, k, 1u)
+#define TABLE_STEP(N, POINT, x, k, s) k = (k + s < N && x >= POINT(k + s < N ? k + s : k).x) ? k + s : k;
+// The body of a table function of N points POINT(i) = (x, y): the segment,
+// then the value (transfer::piecewise).
+#define TABLE_PIECEWISE(N, POINT, x)                                    \
+    uint k = 0u;                                                        \
+    TABLE_STEP(N, POINT, x, k, 32u)                                     \
+    TABLE_STEP(N, POINT, x, k, 16u)                                     \
+    TABLE_STEP(N, POINT, x, k, 8u)                                      \
+    TABLE_STEP(N, POINT, x, k, 4u)                                      \
+    TABLE_STEP(N, POINT, x, k, 2u)                                      \
+    TABLE_STEP(N, POINT, x, k, 1u)                                      \
+    if (x <= POINT(0u).x) {                                             \
+        return POINT(0u).y;                                             \
+    }                                                                   \
+    if (k + 1u >= N) {                                                  \
+        return POINT(k).y;                                              \
+    }                                                                   \
+    return table_lerp(POINT(k), POINT(k + 1u), x);
 
-#define OPACITY_X(i) P.table_og[i].x
-#define GRADIENT_X(i) P.table_og[i].z
-#define COLOUR_X(i) P.table_colour[i].x
+#define OPACITY_POINT(i) P.table_og[i].xy
+#define GRADIENT_POINT(i) P.table_og[i].zw
+#define COLOUR_POINT(i) P.table_colour[i].xy
 
 // Linear between points a and b at x (the later point where they share x).
 float table_lerp(vec2 a, vec2 b, float x) {
@@ -72,15 +81,7 @@ float table_lerp(vec2 a, vec2 b, float x) {
 
 // mirrors: transfer::piecewise (the scalar opacity: P.table_og[i].xy)
 float table_opacity(float x) {
-    uint k;
-    TABLE_SEGMENT(OPACITY_POINTS, OPACITY_X, x, k)
-    if (x <= P.table_og[0].x) {
-        return P.table_og[0].y;
-    }
-    if (k + 1u >= OPACITY_POINTS) {
-        return P.table_og[k].y;
-    }
-    return table_lerp(P.table_og[k].xy, P.table_og[k + 1u].xy, x);
+    TABLE_PIECEWISE(OPACITY_POINTS, OPACITY_POINT, x)
 }
 
 // mirrors: transfer::piecewise (the gradient opacity: P.table_og[i].zw; 1 with no points)
@@ -89,15 +90,7 @@ float table_gradient(float x) {
     if (points == 0u) {
         return 1.0;
     }
-    uint k;
-    TABLE_SEGMENT(GRADIENT_POINTS, GRADIENT_X, x, k)
-    if (x <= P.table_og[0].z) {
-        return P.table_og[0].w;
-    }
-    if (k + 1u >= GRADIENT_POINTS) {
-        return P.table_og[k].w;
-    }
-    return table_lerp(P.table_og[k].zw, P.table_og[k + 1u].zw, x);
+    TABLE_PIECEWISE(GRADIENT_POINTS, GRADIENT_POINT, x)
 }
 
 // mirrors: transfer::Table::colour (the component the host wrote to P.table_colour[i].y)
@@ -106,15 +99,7 @@ float table_colour(float x) {
     if (points == 0u) {
         return 1.0;
     }
-    uint k;
-    TABLE_SEGMENT(COLOUR_POINTS, COLOUR_X, x, k)
-    if (x <= P.table_colour[0].x) {
-        return P.table_colour[0].y;
-    }
-    if (k + 1u >= COLOUR_POINTS) {
-        return P.table_colour[k].y;
-    }
-    return table_lerp(P.table_colour[k].xy, P.table_colour[k + 1u].xy, x);
+    TABLE_PIECEWISE(COLOUR_POINTS, COLOUR_POINT, x)
 }
 
 // mirrors: transfer::Table::sigma (table_sigma)

@@ -1,7 +1,10 @@
 #version 450
-// variants: VOLUME_BITS=8,16 NONEMPTY_SCR=0,1
+// variants: VOLUME_BITS=8,16 NONEMPTY_SCR=0,1 CAST_COLOUR=0,1
 // The proposed method's ray caster (Sano et al. 4.2), one invocation per pixel.
-// mirrors: cpu::adaptive
+// CAST_COLOUR = 1 casts a colour table's three components in one walk, as
+// raycast.comp does (one attribute byte serves all three: its D(c) is the
+// largest component's, so the walk is each component's own).
+// mirrors: cpu::adaptive (once per component)
 //
 // NONEMPTY_SCR = 0 is the variant for attributes in which every region with
 // RMF = (SC)R is empty (voxel tau = sigma = 0; the RMF support pass counts
@@ -33,6 +36,10 @@ layout(set = 0, binding = 7, rgba32f) uniform image2D u_aux;
 // segments brick by brick, as weight_ahead does along the whole chord;
 // BRICK_CARRY then spends both as the whole render does).
 layout(set = 0, binding = 8, rg32f) uniform image2D u_budget;
+#if CAST_COLOUR == 1
+// (green intensity, blue intensity), as in raycast.comp.
+layout(set = 0, binding = 9, rg32f) uniform image2D u_colour;
+#endif
 #include "filter.glsl"
 #include "transfer.glsl"
 #include "composite.glsl"
@@ -43,6 +50,18 @@ layout(set = 0, binding = 8, rg32f) uniform image2D u_budget;
 #include "sample_scr.glsl"
 #include "attributes.glsl"
 #include "subdivision.glsl"
+
+// The samples of the variant: one component's (tau, sigma), or a colour
+// table's (tau red, green, blue, sigma).
+#if CAST_COLOUR == 1
+#define RSC_SAMPLE sample_rsc_rgb
+#define SCR_LOAD scr_load_rgb
+#define SCR_SAMPLE sample_scr_rgb
+#else
+#define RSC_SAMPLE sample_rsc
+#define SCR_LOAD scr_load
+#define SCR_SAMPLE sample_scr
+#endif
 
 // The per-pixel mode's allocation: the weights
 // (subdivision::allocation_weight) of the ray's segments at full
@@ -89,6 +108,8 @@ void main() {
     vec3 o, d;
     pixel_ray(px, o, d);
     vec2 acc = vec2(0.0, 1.0);
+    // Green and blue intensity (CAST_COLOUR = 1).
+    vec2 acc_gb = vec2(0.0);
     uint samples = 0u, scr_samples = 0u, segments = 0u;
     // What the bricks in front left: depth (INF: none yet), where their
     // samples began, and whether the ray stopped early there (its residual
@@ -105,6 +126,9 @@ void main() {
         vec4 prev = imageLoad(u_out, ivec2(px));
         vec4 aux = imageLoad(u_aux, ivec2(px));
         acc = vec2(prev.x, aux.x);
+#if CAST_COLOUR == 1
+        acc_gb = imageLoad(u_colour, ivec2(px)).xy;
+#endif
         samples = uint(prev.y);
         scr_samples = uint(prev.z);
         segments = uint(prev.w);
@@ -256,7 +280,9 @@ void main() {
                 // the RMF support condition, only zeros around it: every
                 // sample would be exactly (0, 0), which composites to
                 // nothing. Skip it.
-#if NONEMPTY_SCR
+#if NONEMPTY_SCR && CAST_COLOUR == 1
+                bool skip = is_scr && texelFetch(u_tau, voxel_texel(cell), 0) == vec4(0.0);
+#elif NONEMPTY_SCR
                 bool skip = is_scr && texelFetch(u_tau, voxel_texel(cell), 0).r == 0.0 &&
                     texelFetch(u_sigma, voxel_texel(cell), 0).r == 0.0;
 #else
@@ -317,18 +343,18 @@ void main() {
             ivec3 c = rsc_cell(p);
             rsc_load(c);
 #if NONEMPTY_SCR
-            scr_load(c);
+            SCR_LOAD(c);
 #endif
             do {
 #if NONEMPTY_SCR
-                vec2 s = is_scr ? sample_scr(p, c) : sample_rsc(p, c);
+                CAST_TS s = is_scr ? SCR_SAMPLE(p, c) : RSC_SAMPLE(p, c);
 #else
-                vec2 s = sample_rsc(p, c);
+                CAST_TS s = RSC_SAMPLE(p, c);
 #endif
                 float before = acc.y;
-                composite_subinterval(acc, s.x, s.y, h);
+                COMPOSITE(s, h);
                 if (crosses_half(before, acc.y)) {
-                    half_at = vec3(entry + t + float(i) * h, before, s.y);
+                    half_at = vec3(entry + t + float(i) * h, before, TS_SIGMA(s));
                 }
                 i += 1u;
                 samples += 1u;
@@ -350,6 +376,9 @@ void main() {
         return;
     }
     imageStore(u_out, ivec2(px), vec4(acc.x, float(samples), float(scr_samples), float(segments)));
+#if CAST_COLOUR == 1
+    imageStore(u_colour, ivec2(px), vec4(acc_gb, 0.0, 0.0));
+#endif
     imageStore(u_error, ivec2(px), vec4(err));
     float depth = half_at.x >= 0.0 ? half_opacity_depth(half_at.x, half_at.y, half_at.z) : carried_depth;
     imageStore(u_aux, ivec2(px), vec4(acc.y, depth, part_entry, (terminated ? 1.0 : 0.0) + (cut ? 2.0 : 0.0)));

@@ -1,5 +1,11 @@
 #version 450
-// variants: VOLUME_BITS=8,16 TS_FORMAT=r8,r16,r32f ATTR_LIST=0,1
+// variants: VOLUME_BITS=8,16 TS_FORMAT=r8,r16,r32f,rgba8,rgba16,rgba32f ATTR_LIST=0,1 ATTR_COLOUR=0,1
+// variants-skip: TS_FORMAT=r8 ATTR_COLOUR=1
+// variants-skip: TS_FORMAT=r16 ATTR_COLOUR=1
+// variants-skip: TS_FORMAT=r32f ATTR_COLOUR=1
+// variants-skip: TS_FORMAT=rgba8 ATTR_COLOUR=0
+// variants-skip: TS_FORMAT=rgba16 ATTR_COLOUR=0
+// variants-skip: TS_FORMAT=rgba32f ATTR_COLOUR=0
 // Attribute pre-pass (Sano et al. 3-4.1), in two dispatches of this shader:
 // - ATTR_LIST=0, one invocation per voxel: voxel tau/sigma (for (SC)R) and,
 //   when P.attribute_mode != 0, the attribute byte and D(c) of every region whose
@@ -13,6 +19,11 @@
 // need no reconstruction off the SIMD lanes of the expensive part (llvmpipe
 // runs both sides of every `if` on a whole vector of lanes).
 // rmf_support.comp, the pass's last dispatch, reads the attributes and D(c).
+// ATTR_COLOUR=1 is the pass for a colour table: its three components in
+// one pass, tau red, green, blue and sigma in one RGBA texture (binding 2;
+// binding 3 is unused), and one attribute byte whose D(c) is the largest of
+// the components' (an RMF of (SC)R only where all are constant), which
+// serves the caster of every component (cpu::attributes::attribute_voxel).
 // mirrors: cpu::attributes (the per-region computation; the split into two
 // dispatches is a schedule)
 #extension GL_EXT_samplerless_texture_functions : require
@@ -25,7 +36,9 @@ layout(local_size_x = ATTR_GROUP, local_size_y = ATTR_GROUP, local_size_z = ATTR
 #include "params.glsl"
 layout(set = 0, binding = 1) uniform utexture3D u_volume_tiles;
 layout(set = 0, binding = 2, TS_FORMAT) uniform writeonly image3D u_tau_out;
+#if ATTR_COLOUR == 0
 layout(set = 0, binding = 3, TS_FORMAT) uniform writeonly image3D u_sigma_out;
+#endif
 layout(set = 0, binding = 4, r8ui) uniform writeonly uimage3D u_attr_out;
 layout(set = 0, binding = 5, r32f) uniform writeonly image3D u_d_out;
 // The regions that need their sub-samples reconstructed, as voxel indices
@@ -55,13 +68,24 @@ ivec3 list_texel(uint e) {
 #include "filter.glsl"
 #include "transfer.glsl"
 #include "sample.glsl"
+// A sub-sample (attributes.glsl): (tau, sigma), or a colour table's
+// (tau red, green, blue, sigma).
+#if ATTR_COLOUR == 1
+#define TS vec4
+#define TAU_COMPONENTS 3
+#define TAU_SIGMA tau_sigma_rgb
+#else
+#define TS vec2
+#define TAU_COMPONENTS 1
+#define TAU_SIGMA tau_sigma
+#endif
 #include "attributes.glsl"
 
 // R(SC) at the voxel itself from its 5^3 neighbourhood: the 4^3 around it
 // in load_neighbourhood's order, at fraction 0, so the same arithmetic and
 // result as sample_rsc(vec3(v), v) without reading the voxels again.
 // mirrors: cpu::sample_rsc (at the voxel: the `tau, sigma` of attribute_voxel)
-vec2 centre_sample(in float vox[125]) {
+TS centre_sample(in float vox[125]) {
     float n[64];
     [[unroll]] for (int k = 0; k < 4; k++) {
         [[unroll]] for (int j = 0; j < 4; j++) {
@@ -73,7 +97,7 @@ vec2 centre_sample(in float vox[125]) {
     float f;
     vec3 g;
     reconstruct_from(n, vec3(0.0), f, g);
-    return tau_sigma(f, g / P.ratio);
+    return TAU_SIGMA(f, g / P.ratio);
 }
 
 // True when every sub-sample of the region is known to equal the centre's
@@ -89,7 +113,7 @@ bool region_is_constant(float lo, float hi) {
 // filter::reconstruct at v + (sample_offset(i), sample_offset(j),
 // sample_offset(k)), applied one axis at a time).
 // mirrors: cpu::attributes::attribute_voxel (its sub-sample loop)
-void region_samples(in float vox[125], out vec2 c[64]) {
+void region_samples(in float vox[125], out TS c[64]) {
     float value[64];
     vec3 grad[64];
     reconstruct_region(vox, value, grad);
@@ -98,21 +122,32 @@ void region_samples(in float vox[125], out vec2 c[64]) {
         // llvmpipe over 20 s to compile (64 iterations here are far below
         // its 65535-iteration loop limit).
         [[dont_unroll]] for (int n = 0; n < 64; n++) {
-            c[n] = tau_sigma(value[n], grad[n] / P.ratio);
+            c[n] = TAU_SIGMA(value[n], grad[n] / P.ratio);
         }
     } else {
         [[unroll]] for (int n = 0; n < 64; n++) {
-            c[n] = tau_sigma(value[n], grad[n] / P.ratio);
+            c[n] = TAU_SIGMA(value[n], grad[n] / P.ratio);
         }
     }
 }
 
+// The error measure of tau component c of region centre `centre`.
+float component_measure(TS centre, Derivatives dt, Derivatives ds) {
+    return P.error_model == ERROR_MODEL_PIXEL
+        ? pixel_error_measure(centre.x, centre[TAU_COMPONENTS], dt, ds, P.shade_max)
+        : error_measure(centre.x, centre[TAU_COMPONENTS], dt, ds);
+}
+
 // Stores the attribute byte and D(c) of region v from its Haar derivative
-// estimates and whether all its coefficients vanish.
-void store_attributes(ivec3 v, vec2 centre, Derivatives dt, Derivatives ds, bool scr) {
-    float d = P.error_model == ERROR_MODEL_PIXEL
-        ? pixel_error_measure(centre.x, centre.y, dt, ds, P.shade_max)
-        : error_measure(centre.x, centre.y, dt, ds);
+// estimates and whether all its coefficients vanish: D is the largest of
+// its tau components' (P.shade_max is the largest emission of any).
+void store_attributes(ivec3 v, TS centre, Derivatives dt[TAU_COMPONENTS], Derivatives ds, bool scr) {
+    float d = component_measure(centre, dt[0], ds);
+    [[unroll]] for (int c = 1; c < TAU_COMPONENTS; c++) {
+        TS one = centre;
+        one.x = centre[c];
+        d = max(d, component_measure(one, dt[c], ds));
+    }
     imageStore(u_attr_out, v, uvec4(pack_attribute(scr, d)));
     imageStore(u_d_out, v, vec4(d));
 }
@@ -128,9 +163,14 @@ void main() {
     float vox[125];
     float lo, hi;
     region_voxels(v + ivec3(P.vox_lo), vox, lo, hi);
-    vec2 centre = centre_sample(vox);
+    TS centre = centre_sample(vox);
+#if ATTR_COLOUR == 1
+    imageStore(u_tau_out, v, vec4(P.tau_scale > 0.0 ? centre.rgb / P.tau_scale : vec3(0.0),
+                                  P.sigma_scale > 0.0 ? centre.a / P.sigma_scale : 0.0));
+#else
     imageStore(u_tau_out, v, vec4(P.tau_scale > 0.0 ? centre.x / P.tau_scale : 0.0));
     imageStore(u_sigma_out, v, vec4(P.sigma_scale > 0.0 ? centre.y / P.sigma_scale : 0.0));
+#endif
     if (P.attribute_mode == 0u) {
         return;
     }
@@ -139,7 +179,11 @@ void main() {
         // so are the derivative estimates, and the region is (SC)R.
         if (P.attribute_mode == 1u) {
             Derivatives zero = Derivatives(vec3(0.0), vec3(0.0), vec3(0.0));
-            store_attributes(v, centre, zero, zero, true);
+            Derivatives zeros[TAU_COMPONENTS];
+            [[unroll]] for (int c = 0; c < TAU_COMPONENTS; c++) {
+                zeros[c] = zero;
+            }
+            store_attributes(v, centre, zeros, zero, true);
         }
     } else {
         uint i = atomicAdd(u_list_count, 1u);
@@ -165,24 +209,24 @@ void main() {
     float lo, hi;
     region_voxels(v + ivec3(P.vox_lo), vox, lo, hi);
     // Again, in f32: the first dispatch stored it quantised to the texture.
-    vec2 centre = centre_sample(vox);
-    vec2 c[64];
+    TS centre = centre_sample(vox);
+    TS c[64];
     region_samples(vox, c);
     if (P.attribute_mode == 2u) {
         // Timing mode (Table 2): stop after the tau/sigma evaluation, keeping
         // its result alive through a store the caller discards.
         float sum = 0.0;
         for (int i = 0; i < 64; i++) {
-            sum += c[i].x + c[i].y;
+            sum += dot(c[i], TS(1.0));
         }
         imageStore(u_d_out, v, vec4(sum));
         return;
     }
-    vec2 h[56];
+    TS h[56];
     haar_coefficients(c, h);
     vec3 delta = P.ratio * 0.25;
     bool scr = is_constant(h, P.rmf_tolerance);
-    Derivatives dt, ds;
+    Derivatives dt[TAU_COMPONENTS], ds;
     haar_derivatives(h, delta, dt, ds);
     store_attributes(v, centre, dt, ds, scr);
 }

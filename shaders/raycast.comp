@@ -1,6 +1,7 @@
 #version 450
-// variants: VOLUME_BITS=8,16 RAYCAST_METHOD=0,1,3 RAYCAST_RUNS=0,1
+// variants: VOLUME_BITS=8,16 RAYCAST_METHOD=0,1,3 RAYCAST_RUNS=0,1 CAST_COLOUR=0,1
 // variants-skip: RAYCAST_METHOD=0 RAYCAST_RUNS=0
+// variants-skip: RAYCAST_METHOD=3 CAST_COLOUR=1
 // Constant-step ray casting, one invocation per pixel: R(SC) (RAYCAST_METHOD =
 // METHOD_RSC) or (SC)R (METHOD_SCR). The method is a compile-time variant, not
 // a run-time choice, because SIMD devices that run both sides of a branch
@@ -8,7 +9,11 @@
 // loop per ray (for (SC)R, a whole R(SC) sample). METHOD_SCR_CELLS is (SC)R
 // reading the cell-gathered R8 tau/sigma (binding 2; see scr_cells.comp):
 // the same interpolation with one texel fetch per cell instead of 16.
-// mirrors: cpu::raycast
+// CAST_COLOUR = 1 casts a colour table's three components in one walk
+// (their samples are at the same places: they share sigma), u_tau then
+// being its RGBA voxel tau red, green, blue and sigma, and writes green
+// and blue to u_colour.
+// mirrors: cpu::raycast (once per component)
 #extension GL_EXT_samplerless_texture_functions : require
 #extension GL_EXT_control_flow_attributes : require
 layout(local_size_x = RAYCAST_GROUP * RAYCAST_GROUP) in;
@@ -30,6 +35,10 @@ layout(set = 0, binding = 3) uniform texture3D u_sigma;
 // of it left there.
 layout(set = 0, binding = 4, rgba32f) uniform image2D u_out;
 layout(set = 0, binding = 7, rgba32f) uniform image2D u_aux;
+#if CAST_COLOUR == 1
+// (green intensity, blue intensity): a colour table's (red is u_out.x).
+layout(set = 0, binding = 9, rg32f) uniform image2D u_colour;
+#endif
 #include "filter.glsl"
 #include "transfer.glsl"
 #include "composite.glsl"
@@ -45,10 +54,18 @@ layout(set = 0, binding = 7, rgba32f) uniform image2D u_aux;
 #define CELL_OF scr_cells_cell
 #define LOAD_CELL scr_cells_load
 #define SAMPLE_AT sample_scr_cell
+#elif RAYCAST_METHOD == 1 && CAST_COLOUR == 1
+#define CELL_OF scr_cell
+#define LOAD_CELL scr_load_rgb
+#define SAMPLE_AT sample_scr_rgb
 #elif RAYCAST_METHOD == 1
 #define CELL_OF scr_cell
 #define LOAD_CELL scr_load
 #define SAMPLE_AT sample_scr
+#elif CAST_COLOUR == 1
+#define CELL_OF rsc_cell
+#define LOAD_CELL rsc_load
+#define SAMPLE_AT sample_rsc_rgb
 #else
 #define CELL_OF rsc_cell
 #define LOAD_CELL rsc_load
@@ -68,6 +85,8 @@ void main() {
     vec3 o, d;
     pixel_ray(px, o, d);
     vec2 acc = vec2(0.0, 1.0);
+    // Green and blue intensity (CAST_COLOUR = 1).
+    vec2 acc_gb = vec2(0.0);
     // The subinterval where T crossed 1/2: (start, T before, sigma); start
     // < 0 for none.
     vec3 half_at = vec3(-1.0, 0.0, 0.0);
@@ -83,6 +102,9 @@ void main() {
         vec4 prev = imageLoad(u_out, ivec2(px));
         vec4 aux = imageLoad(u_aux, ivec2(px));
         acc = vec2(prev.x, aux.x);
+#if CAST_COLOUR == 1
+        acc_gb = imageLoad(u_colour, ivec2(px)).xy;
+#endif
         carried = prev.y;
         carried_depth = aux.y;
         entry = aux.z;
@@ -124,21 +146,21 @@ void main() {
             LOAD_CELL(c);
 #if RAYCAST_RUNS
             do {
-                vec2 ts = SAMPLE_AT(p, c);
+                CAST_TS ts = SAMPLE_AT(p, c);
                 float before = acc.y;
-                composite_subinterval(acc, ts.x, ts.y, h);
+                COMPOSITE(ts, h);
                 if (crosses_half(before, acc.y)) {
-                    half_at = vec3(t0 + float(i) * h, before, ts.y);
+                    half_at = vec3(t0 + float(i) * h, before, TS_SIGMA(ts));
                 }
                 i++;
                 p = o + d * ((float(i) + 0.5) * h);
             } while (i < k1 && all(equal(CELL_OF(p), c)) && !ert_stops(acc.y));
 #else
-            vec2 ts = SAMPLE_AT(p, c);
+            CAST_TS ts = SAMPLE_AT(p, c);
             float before = acc.y;
-            composite_subinterval(acc, ts.x, ts.y, h);
+            COMPOSITE(ts, h);
             if (crosses_half(before, acc.y)) {
-                half_at = vec3(t0 + float(i) * h, before, ts.y);
+                half_at = vec3(t0 + float(i) * h, before, TS_SIGMA(ts));
             }
             i++;
 #endif
@@ -150,6 +172,9 @@ void main() {
     // Samples taken (n, unless the ray terminated early).
     float taken = carried + float(i_taken);
     imageStore(u_out, ivec2(px), vec4(acc.x, taken, scr ? taken : 0.0, 0.0));
+#if CAST_COLOUR == 1
+    imageStore(u_colour, ivec2(px), vec4(acc_gb, 0.0, 0.0));
+#endif
     float depth = half_at.x >= 0.0 ? half_opacity_depth(half_at.x, half_at.y, half_at.z) : carried_depth;
     imageStore(u_aux, ivec2(px), vec4(acc.y, depth, entry, cut ? 1.0 : 0.0));
 }

@@ -6,7 +6,10 @@
 // so (SC)R reproduces the constant exactly there; a region demoted to R(SC)
 // takes as its D(c) the largest of that neighbourhood, since its own
 // samples (all constant) give D = 0; in the per-pixel mode every R(SC)
-// region does (see cpu::attributes::rmf_support).
+// region does (see cpu::attributes::rmf_support). tau is compared in all its
+// components: a colour table's RGBA tau/sigma texture is bound as u_tau
+// (its red, green and blue) and, through a view reading its alpha, as
+// u_sigma; a gray R texture reads (tau, 0, 0).
 // mirrors: cpu::attributes::rmf_support
 #extension GL_EXT_samplerless_texture_functions : require
 #extension GL_EXT_control_flow_attributes : require
@@ -52,13 +55,14 @@ void main() {
         return;
     }
     // Block (x, y, z) = voxel v0 + (x - 1, y - 1, z - 1), clamped per axis.
-    float bt[SPAN * 9], bs[SPAN * 9], bd[SPAN * 9];
+    vec3 bt[SPAN * 9];
+    float bs[SPAN * 9], bd[SPAN * 9];
     [[unroll]] for (int z = 0; z < 3; z++) {
         [[unroll]] for (int y = 0; y < 3; y++) {
             [[unroll]] for (int x = 0; x < SPAN; x++) {
                 ivec3 c = voxel_texel(v0 + ivec3(P.vox_lo) + ivec3(x - 1, y - 1, z - 1));
                 int i = x + SPAN * (y + 3 * z);
-                bt[i] = texelFetch(u_tau, c, 0).r;
+                bt[i] = texelFetch(u_tau, c, 0).rgb;
                 bs[i] = texelFetch(u_sigma, c, 0).r;
                 bd[i] = texelFetch(u_d, c, 0).r;
             }
@@ -85,7 +89,8 @@ void main() {
                 imageStore(u_attr, v, uvec4(code));
             } else if (code == ATTR_SCR) {
                 int centre = (j + 1) + SPAN * (1 + 3 * 1);
-                float t0 = bt[centre], s0 = bs[centre];
+                vec3 t0 = bt[centre];
+                float s0 = bs[centre];
                 bool same = true;
                 float dmax = 0.0;
                 [[unroll]] for (int z = 0; z < 3; z++) {
@@ -100,7 +105,7 @@ void main() {
                 if (!same) {
                     code = pack_attribute(false, dmax);
                     imageStore(u_attr, v, uvec4(code));
-                } else if (t0 != 0.0 || s0 != 0.0) {
+                } else if (t0 != vec3(0.0) || s0 != 0.0) {
                     nonempty += 1u;
                 }
             }

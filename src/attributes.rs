@@ -324,8 +324,14 @@ impl AttributeKey {
         tf: &crate::transfer::Transfer,
         opts: &crate::params::RenderOptions,
     ) -> AttributeKey {
+        // One set serves every component of a colour table: its pass
+        // computes all three (`cpu::attributes::attribute_voxel`).
+        let mut transfer = tf.clone();
+        if let Some(t) = transfer.table.as_mut().filter(|t| t.is_colour()) {
+            t.channel = 0;
+        }
         AttributeKey {
-            transfer: tf.clone(),
+            transfer,
             format: opts.tau_sigma_format,
             adaptive: Some((opts.error_model(), opts.rmf_tolerance.to_bits())),
         }

@@ -413,12 +413,15 @@ pub struct Params {
     /// pipelines' specialisation constants: per point (opacity value,
     /// opacity, gradient magnitude, gradient factor) ...
     pub table_og: [[f32; 4]; layout::MAX_TABLE_POINTS as usize],
-    /// ... and (value, the colour component tau carries, 0, 0).
+    /// ... and (value, red, green, blue).
     pub table_colour: [[f32; 4]; layout::MAX_TABLE_POINTS as usize],
     /// `Table::density`, and whether the emission is shaded (1) or 255.
     pub table_density: f32,
     pub table_shade: u32,
-    pub _pad12: [u32; 2],
+    /// The colour component (0, 1, 2) tau carries in the casters
+    /// (`Table::component`; 0 for a table without colour).
+    pub table_component: u32,
+    pub _pad12: u32,
 }
 
 impl Default for Params {
@@ -534,11 +537,10 @@ impl Params {
                 p.table_og[i][2] = q[0] as f32;
                 p.table_og[i][3] = q[1] as f32;
             }
-            if let Some(c) = t.component() {
-                for (i, q) in t.colour.iter().enumerate() {
-                    p.table_colour[i] = [q[0] as f32, q[1 + c] as f32, 0.0, 0.0];
-                }
+            for (i, q) in t.colour.iter().enumerate() {
+                p.table_colour[i] = q.map(|v| v as f32);
             }
+            p.table_component = t.component().unwrap_or(0) as u32;
             p.table_density = t.density as f32;
             p.table_shade = u32::from(t.shade);
         }

@@ -1,10 +1,13 @@
 //! Brick part images (`render --brick i/N -o part_i.exr`) and their
 //! compositing (`precast composite`): an OpenEXR file per part with the
 //! channels of `picture::save_exr` (premultiplied intensity as R = G = B,
-//! A = 1 - T, Z) plus `entry`, where along each ray the part's samples
-//! begin, and a `precast.part` text attribute `i/N WxH ID` naming the part
-//! and the render it belongs to (ID: a hash of the scene, camera and
-//! options), so parts of different renders are refused.
+//! or a colour render's own R, G, B; A = 1 - T, Z) plus `entry`, where
+//! along each ray the part's samples begin, and a `precast.part` text
+//! attribute `i/N WxH ID` (`i/N WxH ID colour` for a colour render) naming
+//! the part and the render it belongs to (ID: a hash of the scene, camera
+//! and options), so parts of different renders are refused. Colour parts
+//! composite channel by channel: the components share sigma, so one
+//! transmittance and entry serve all three.
 
 use std::path::{Path, PathBuf};
 
@@ -29,8 +32,9 @@ pub struct Part {
     pub width: u32,
     pub height: u32,
     pub id: String,
-    /// Intensity (0..255), transmittance and entry per pixel.
-    pub intensity: Vec<f32>,
+    /// Intensity (0..255) per pixel: one plane, or a colour render's red,
+    /// green and blue; then transmittance and entry per pixel.
+    pub intensity: Vec<Vec<f32>>,
     pub transmittance: Vec<f32>,
     pub entry: Vec<f32>,
 }
@@ -74,11 +78,14 @@ pub fn save(path: &Path, r: &Rendered, index: u32, count: u32, id: &str) -> Resu
         .with_channel("entry")
         .with_pixel_fn(|p: exr::math::Vec2<usize>| {
             let i = p.1 * w + p.0;
-            let v = r.image.data[i] / 255.0;
+            let [red, green, blue] = match r.colour.as_deref() {
+                Some(rgb) => rgb.each_ref().map(|c| c.data[i] / 255.0),
+                None => [r.image.data[i] / 255.0; 3],
+            };
             (
-                v,
-                v,
-                v,
+                red,
+                green,
+                blue,
                 1.0 - r.transmittance.data[i],
                 r.depth.data[i],
                 r.entry.data[i],
@@ -87,7 +94,13 @@ pub fn save(path: &Path, r: &Rendered, index: u32, count: u32, id: &str) -> Resu
     let mut image = Image::from_channels((w, h), channels);
     image.layer_data.attributes.other.insert(
         Text::from(ATTRIBUTE),
-        AttributeValue::Text(Text::from(format!("{index}/{count} {w}x{h} {id}").as_str())),
+        AttributeValue::Text(Text::from(
+            format!(
+                "{index}/{count} {w}x{h} {id}{}",
+                if r.colour.is_some() { " colour" } else { "" }
+            )
+            .as_str(),
+        )),
     );
     image
         .write()
@@ -125,15 +138,21 @@ pub fn load(path: &Path) -> Result<Part, Error> {
         let (i, n) = words.next()?.split_once('/')?;
         let (w, h) = words.next()?.split_once('x')?;
         let id = words.next()?.to_string();
+        let colour = match (words.next(), words.next()) {
+            (None, _) => false,
+            (Some("colour"), None) => true,
+            _ => return None,
+        };
         Some((
             i.parse().ok()?,
             n.parse().ok()?,
             w.parse().ok()?,
             h.parse().ok()?,
             id,
+            colour,
         ))
     })();
-    let Some((index, count, width, height, id)) = parsed else {
+    let Some((index, count, width, height, id, colour)) = parsed else {
         return Err(bad(
             path,
             format!("malformed {ATTRIBUTE} attribute '{label}'"),
@@ -162,7 +181,11 @@ pub fn load(path: &Path) -> Result<Part, Error> {
             _ => Err(bad(path, format!("channel '{name}' is not 32-bit float"))),
         }
     };
-    let intensity = plane("R")?.into_iter().map(|v| v * 255.0).collect();
+    let names: &[&str] = if colour { &["R", "G", "B"] } else { &["R"] };
+    let intensity = names
+        .iter()
+        .map(|n| Ok(plane(n)?.into_iter().map(|v| v * 255.0).collect()))
+        .collect::<Result<Vec<Vec<f32>>, Error>>()?;
     let transmittance = plane("A")?.into_iter().map(|a| 1.0 - a).collect();
     Ok(Part {
         path: path.to_path_buf(),
@@ -178,8 +201,9 @@ pub fn load(path: &Path) -> Result<Part, Error> {
 }
 
 /// Composites the parts of one render (all of them, each once) front to
-/// back per pixel: the intensity image and the transmittance.
-pub fn composite_parts(parts: &[Part]) -> Result<(FloatImage, FloatImage), Error> {
+/// back per pixel: the intensity image (a colour render's red, green and
+/// blue) and the transmittance.
+pub fn composite_parts(parts: &[Part]) -> Result<(Vec<FloatImage>, FloatImage), Error> {
     let Some(first) = parts.first() else {
         return Err(Error::Image {
             path: PathBuf::new(),
@@ -187,8 +211,14 @@ pub fn composite_parts(parts: &[Part]) -> Result<(FloatImage, FloatImage), Error
         });
     };
     for p in parts {
-        if (p.count, p.width, p.height, &p.id)
-            != (first.count, first.width, first.height, &first.id)
+        if (p.count, p.width, p.height, &p.id, p.intensity.len())
+            != (
+                first.count,
+                first.width,
+                first.height,
+                &first.id,
+                first.intensity.len(),
+            )
         {
             return Err(bad(
                 &p.path,
@@ -237,15 +267,21 @@ pub fn composite_parts(parts: &[Part]) -> Result<(FloatImage, FloatImage), Error
             ),
         ));
     }
-    let planes: Vec<[&[f32]; 3]> = parts
-        .iter()
-        .map(|p| [&p.intensity[..], &p.transmittance[..], &p.entry[..]])
-        .collect();
-    let (image, trans) = composite_planes(&planes);
     let plane = |data: Vec<f64>| FloatImage {
         width: first.width,
         height: first.height,
         data: data.into_iter().map(|v| v as f32).collect(),
     };
-    Ok((plane(image), plane(trans)))
+    let mut images = Vec::new();
+    let mut trans = Vec::new();
+    for c in 0..first.intensity.len() {
+        let planes: Vec<[&[f32]; 3]> = parts
+            .iter()
+            .map(|p| [&p.intensity[c][..], &p.transmittance[..], &p.entry[..]])
+            .collect();
+        let (image, t) = composite_planes(&planes);
+        images.push(plane(image));
+        trans = t;
+    }
+    Ok((images, plane(trans)))
 }

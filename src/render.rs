@@ -104,17 +104,20 @@ impl Renderer {
         opts.validate().map_err(Error::Options)?;
         camera.validate().map_err(Error::Options)?;
         self.transfer.validate().map_err(Error::Options)?;
+        let on_gpu = matches!(self.inner, Inner::Gpu(_));
         let mut one = |tf: &Transfer| -> Result<Rendered> {
             match &mut self.inner {
                 Inner::Cpu(r) => Ok(r.render(camera, tf, opts, progress)),
                 Inner::Gpu(r) => Ok(r.render(camera, tf, opts)?),
             }
         };
-        if !self.transfer.is_colour() {
-            return one(&self.transfer);
+        // A colour transfer table on the CPU: one render per component,
+        // each a gray render of its own tau with the shared sigma
+        // (`transfer`); the GPU casts the three in one walk.
+        if !self.transfer.is_colour() || on_gpu {
+            let tf = self.transfer.clone();
+            return one(&tf);
         }
-        // A colour transfer table: one render per component, each a gray
-        // render of its own tau with the shared sigma (`transfer`).
         let tf = self.transfer.clone();
         let [r, g, b] = [0, 1, 2].map(|c| tf.channel(c));
         Ok(Rendered::from_channels([one(&r)?, one(&g)?, one(&b)?]))

@@ -26,6 +26,19 @@ impl Memory {
     }
 }
 
+/// The luma (Rec. 709 weights) of a colour render's red, green and blue
+/// intensity: the gray image of a colour render.
+pub fn luma(rgb: &[FloatImage; 3]) -> FloatImage {
+    let [r, g, b] = rgb;
+    FloatImage {
+        width: g.width,
+        height: g.height,
+        data: (0..g.data.len())
+            .map(|i| 0.2126 * r.data[i] + 0.7152 * g.data[i] + 0.0722 * b.data[i])
+            .collect(),
+    }
+}
+
 impl Rendered {
     /// Writes the PNG `render` writes without `--alpha`: gray (16-bit
     /// with `sixteen`), or for a colour render RGBA with straight alpha
@@ -45,22 +58,16 @@ impl Rendered {
     }
 
     /// A colour render from the renders of its red, green and blue
-    /// components (`Transfer::channel`): each channel's intensity, the
-    /// luma as `image`, the largest channel error bound per pixel, the
-    /// green render's transmittance, depth and entry (the components share
-    /// sigma: their transmittances differ only by their own quadrature and
-    /// termination), and the three renders' samples and times summed.
+    /// components (`Transfer::channel`; the CPU reference renders them one
+    /// by one, the GPU in one walk): each channel's intensity, the luma as
+    /// `image`, the largest channel error bound per pixel, and the green
+    /// render's transmittance, depth and entry, samples and counts (the
+    /// components share sigma and one attribute set, so their walks take
+    /// the same samples: a colour render counts them once, as the GPU's
+    /// one walk does), with the three renders' times summed.
     pub fn from_channels(parts: [Rendered; 3]) -> Rendered {
         let [r, g, b] = parts;
-        let luma = FloatImage {
-            width: g.image.width,
-            height: g.image.height,
-            data: (0..g.image.data.len())
-                .map(|i| {
-                    0.2126 * r.image.data[i] + 0.7152 * g.image.data[i] + 0.0722 * b.image.data[i]
-                })
-                .collect(),
-        };
+        let rgb = [r.image, g.image, b.image];
         let error_map = match (&r.error_map, &g.error_map, &b.error_map) {
             (Some(x), Some(y), Some(z)) => Some(FloatImage {
                 width: y.width,
@@ -77,9 +84,6 @@ impl Rendered {
             (a, b) => a.or(b),
         };
         for o in [&r.stats, &b.stats] {
-            stats.samples += o.samples;
-            stats.scr_samples += o.scr_samples;
-            stats.segments += o.segments;
             stats.attribute_ms = add(stats.attribute_ms, o.attribute_ms);
             stats.raycast_ms = add(stats.raycast_ms, o.raycast_ms);
             stats.wall_ms += o.wall_ms;
@@ -88,11 +92,10 @@ impl Rendered {
             stats.attributes_reused &= o.attributes_reused;
             stats.first_use |= o.first_use;
         }
-        // Samples per ray of the three components together.
         stats.finish(error_map.as_ref());
         Rendered {
-            image: luma,
-            colour: Some(Box::new([r.image, g.image, b.image])),
+            image: luma(&rgb),
+            colour: Some(Box::new(rgb)),
             error_map,
             transmittance: g.transmittance,
             depth: g.depth,

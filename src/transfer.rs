@@ -23,8 +23,10 @@
 //! and colour, VTK's meaning of opacity per unit distance
 //! (`transfer_table`). Then `sigma = -ln(1 - alpha) density` and `tau =
 //! shade c sigma`, with `c` one colour component: a colour image is three
-//! renders, one per component, sharing sigma (`Table::channel`), so each
-//! component is a gray render with its own precision control.
+//! components sharing sigma (`Table::channel`), each a gray render of its
+//! own tau, all three from one attribute pass whose D(c) is the largest
+//! component's, so each keeps the precision control of a gray render
+//! (the GPU casts the three in one walk, `CAST_COLOUR`).
 //!
 //! `shaders/include/transfer.glsl` mirrors every function here.
 
@@ -463,8 +465,8 @@ impl Transfer {
     }
     /// Largest emission tau / sigma: the largest Phong intensity, 255
     /// (ambient + sum_l I_l (diffuse + specular)); for a table, its shade
-    /// (that, or 255 unshaded) times the largest colour component tau
-    /// carries.
+    /// (that, or 255 unshaded) times the largest colour component (for a
+    /// colour component's render, the largest of all three).
     pub fn shade_max(&self) -> f64 {
         let s = &self.shading;
         let phong = 255.0
@@ -477,9 +479,17 @@ impl Transfer {
             None => phong,
             Some(t) => {
                 let shade = if t.shade { phong } else { 255.0 };
-                let colour = t.component().map_or(1.0, |c| {
-                    t.colour.iter().map(|p| p[1 + c]).fold(0.0, f64::max)
-                });
+                // Of a colour table, the largest of all three components,
+                // whichever one a render carries: one bound for the three,
+                // which share one attribute pass and tau scale (`tau_max`).
+                let colour = if t.is_colour() {
+                    t.colour
+                        .iter()
+                        .flat_map(|p| p[1..].iter().copied())
+                        .fold(0.0, f64::max)
+                } else {
+                    1.0
+                };
                 shade * colour
             }
         }
@@ -504,8 +514,7 @@ impl Transfer {
     pub fn shape(&self) -> [u32; 5] {
         let n = |v: usize| v as u32;
         let (o, g, c) = self.table.as_ref().map_or((0, 0, 0), |t| {
-            let colour = t.component().map_or(0, |_| t.colour.len());
-            (n(t.opacity.len()), n(t.gradient.len()), n(colour))
+            (n(t.opacity.len()), n(t.gradient.len()), n(t.colour.len()))
         });
         [
             n(self.surfaces.len()),

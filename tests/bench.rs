@@ -85,19 +85,22 @@ fn quick_benchmark_reports_every_row() {
     // Memory per voxel (texel formats, the paper's Table 1) on the jaw:
     // R(SC) 1 byte, plain (SC)R 2, adaptive at most 4 for 8-bit data.
     let mem = rep["bytes_per_voxel"].as_array().expect("bytes_per_voxel");
-    let texel = |method: &str| {
+    let texel = |scene: &str, method: &str| {
         mem.iter()
-            .find(|m| m[0] == "jaw" && m[1] == method)
+            .find(|m| m[0] == scene && m[1] == method)
             .and_then(|m| m[3].as_f64())
-            .unwrap_or_else(|| panic!("no jaw {method} memory row"))
+            .unwrap_or_else(|| panic!("no {scene} {method} memory row"))
     };
-    assert_eq!(texel("rsc"), 1.0);
-    assert_eq!(texel("scr-plain"), 2.0);
-    assert!(
-        texel("adaptive") <= 4.0,
-        "adaptive {} B/voxel",
-        texel("adaptive")
-    );
+    assert_eq!(texel("jaw", "rsc"), 1.0);
+    assert_eq!(texel("jaw", "scr-plain"), 2.0);
+    let adaptive = texel("jaw", "adaptive");
+    assert!(adaptive <= 4.0, "adaptive {adaptive} B/voxel");
+    // A colour table's: the volume, tau red, green, blue and sigma, and one
+    // attribute byte, at most 6 B for 8-bit data (issue 16).
+    assert_eq!(texel("marschner_colour", "rsc"), 1.0);
+    assert_eq!(texel("marschner_colour", "scr-plain"), 4.0);
+    let colour = texel("marschner_colour", "adaptive");
+    assert!(colour <= 6.0, "colour adaptive {colour} B/voxel");
 
     // Time to first image of the README's render, as processes: measured
     // cold and warm, split into passes, pipelines and the rest, with the

@@ -1,5 +1,6 @@
 //! Colour transfer tables (`[transfer]`, `transfer::Table`): a colour
-//! render is three renders, one per component, sharing sigma. Checked here:
+//! render is three components sharing sigma and one attribute pass, cast
+//! in one walk on the GPU and one by one by the CPU reference. Checked here:
 //! a constant-colour block against its closed form (CPU and GPU, every
 //! method), the GPU against the CPU reference per channel on the shipped
 //! colour scenes (every caster), and the adaptive method's precision
@@ -142,8 +143,9 @@ fn constant_colour_block_matches_closed_form() {
     common::assert_validation_clean(&ctx);
 }
 
-/// The GPU against the f64 reference, per channel, on the shipped colour
-/// scenes at 64x64 for every caster: the gray bound of
+/// The GPU (one walk for the three components) against the f64 reference
+/// (a walk per component), per channel, on the shipped colour scenes at
+/// 64x64 for every caster: the gray bound of
 /// `tests/gpu_vs_cpu.rs` (RMS below 0.1 and at most 1 level in 8 bits),
 /// for the same reason: each channel is a gray render of the same
 /// arithmetic in f32.
@@ -169,6 +171,17 @@ fn colour_gpu_matches_cpu_per_channel() {
             let (a, b) = (
                 g.render(&scene.camera, &o).unwrap(),
                 c.render(&scene.camera, &o).unwrap(),
+            );
+            // The GPU casts the three components in one walk, the CPU one
+            // by one; their walks are the same (shared sigma and
+            // attributes), so the counts agree: within 0.1 %, the few rays
+            // whose early termination f32 and f64 transmittance decide
+            // differently (measured: equal, or 3 of 103832 samples apart).
+            let (gs, cs) = (a.stats.samples as f64, b.stats.samples as f64);
+            eprintln!("{name} {m:?}: samples gpu {gs} cpu {cs}");
+            assert!(
+                (gs - cs).abs() <= 1e-3 * cs,
+                "{name} {m:?}: samples {gs} vs {cs}"
             );
             let (ga, cb) = (a.colour.unwrap(), b.colour.unwrap());
             for ch in 0..3 {
@@ -369,9 +382,8 @@ fn rays_the_driver_cuts_short_are_an_error() {
 }
 
 /// `batch` writes a colour scene's frames as RGBA and `info` describes
-/// its table (64 colour points: the diverging map resampled); what does not take
-/// colour says so: `--brick` parts (one intensity each) and the paper's
-/// gray experiment.
+/// its table (64 colour points: the diverging map resampled); the paper's
+/// gray experiment refuses colour, saying so.
 #[test]
 fn colour_batches_and_refusals() {
     let dir = common::files::temp_dir("colour_batch");
@@ -418,20 +430,88 @@ fn colour_batches_and_refusals() {
         e.contains("gray evaluation") && e.contains("marschner_colour"),
         "{e}"
     );
-    let part = std::env::temp_dir().join("precast-colour-part.exr");
-    let out = precast(&[
-        "render".as_ref(),
-        "scenes/marschner_colour.toml".as_ref(),
-        "--brick".as_ref(),
-        "0/2".as_ref(),
-        "-o".as_ref(),
-        part.as_os_str(),
-    ]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && err.contains("renders in colour"),
-        "{err}"
-    );
+}
+
+/// `render --brick i/N` parts of a colour render carry its red, green and
+/// blue, and composite channel by channel (one transmittance and entry:
+/// the components share sigma) to the whole render within 1/256 gray level
+/// at every pixel and channel, the criterion of `tests/bricks.rs` for gray
+/// parts (the whole render without early termination, which a part cannot
+/// do); `precast composite` writes them as RGBA.
+#[test]
+fn colour_parts_composite_to_the_whole_render() {
+    let dir = common::files::temp_dir("colour_parts");
+    let scene = common::shipped("marschner_colour.toml");
+    for method in ["scr", "adaptive"] {
+        let parts: Vec<std::path::PathBuf> = (0..3)
+            .map(|i| {
+                let p = dir.join(format!("{method}{i}.exr"));
+                let out = precast(&[
+                    "render".as_ref(),
+                    "scenes/marschner_colour.toml".as_ref(),
+                    "--brick".as_ref(),
+                    format!("{i}/3").as_ref(),
+                    "--size".as_ref(),
+                    "24".as_ref(),
+                    "--method".as_ref(),
+                    method.as_ref(),
+                    "--step".as_ref(),
+                    "0.5".as_ref(),
+                    "-o".as_ref(),
+                    p.as_os_str(),
+                ]);
+                assert!(
+                    out.status.success(),
+                    "{}",
+                    String::from_utf8_lossy(&out.stderr)
+                );
+                p
+            })
+            .collect();
+        let loaded: Vec<_> = parts
+            .iter()
+            .map(|p| precast::parts::load(p).unwrap())
+            .collect();
+        assert!(loaded.iter().all(|p| p.intensity.len() == 3));
+        let (rgb, trans) = precast::parts::composite_parts(&loaded).unwrap();
+        let mut r = Renderer::new(&scene, Backend::Gpu, Some(common::ctx())).unwrap();
+        let o = RenderOptions {
+            method: if method == "scr" {
+                Method::Scr
+            } else {
+                Method::Adaptive
+            },
+            step: 0.5,
+            width: 24,
+            height: 24,
+            ert_residual: 0.0,
+            ..scene.render.clone()
+        };
+        let whole = r.render(&scene.camera, &o).unwrap();
+        let want = whole.colour.unwrap();
+        for c in 0..3 {
+            let worst = (0..rgb[c].data.len())
+                .map(|i| (rgb[c].data[i] - want[c].data[i]).abs())
+                .fold(0.0f32, f32::max);
+            assert!(worst <= 1.0 / 256.0, "{method} channel {c}: {worst}");
+        }
+        let worst_t = (0..trans.data.len())
+            .map(|i| (trans.data[i] - whole.transmittance.data[i]).abs())
+            .fold(0.0f32, f32::max);
+        assert!(worst_t <= 1e-5, "{method} transmittance: {worst_t}");
+        let png = dir.join(format!("{method}.png"));
+        let mut args: Vec<&std::ffi::OsStr> = vec!["composite".as_ref()];
+        args.extend(parts.iter().map(|p| p.as_os_str()));
+        args.extend(["-o".as_ref(), png.as_os_str(), "--png16".as_ref()]);
+        let out = precast(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let img = image::open(&png).unwrap();
+        assert_eq!(img.color(), image::ColorType::Rgba16);
+    }
 }
 
 /// A colour scene bricked on one device (a memory budget of 300 KiB cuts
@@ -498,4 +578,121 @@ fn colour_png_is_straight_rgba() {
         image::open(&p8).unwrap().into_rgba8().get_pixel(0, 0).0,
         [0, 0, 0, 0]
     );
+}
+
+/// A colour table's attribute pass computes its three components at once:
+/// one RGBA texture of tau red, green, blue and sigma, and one attribute
+/// byte per region whose D(c) is the largest component's and whose RMF is
+/// (SC)R only where every component is constant. Checked: that byte is
+/// exactly the combination of the components' own (CPU, on a sample of
+/// regions); the GPU's textures and bytes equal the CPU's per component
+/// (as `tests/gpu_vs_cpu.rs` checks gray ones: RMF identical, a D code off
+/// by one only at a code boundary, tau and sigma within one texel step);
+/// one pass serves every component's render and a changed view; and the
+/// adaptive method reads 6 B per voxel at 8 bits (1 volume, 4 tau/sigma,
+/// 1 attribute), which the issue asks for and `Memory` reports.
+#[test]
+fn one_colour_attribute_pass_serves_every_component() {
+    let ctx = common::ctx();
+    let scene = common::shipped("marschner_colour.toml");
+    let tf = &scene.transfer;
+    let vol = scene.volume.whole().unwrap();
+    let o = RenderOptions {
+        method: Method::Adaptive,
+        width: 32,
+        height: 32,
+        tau_sigma_format: TexFormat::R8,
+        ..scene.render.clone()
+    };
+    let cpu = precast::cpu::attributes::compute(vol, &tf.channel(1), &o, true);
+    // The combination, against each component's own pass, region by region.
+    let grid = precast::grid::Grid::new(vol.dims, vol.spacing);
+    let all = precast::cpu::attributes::components(tf);
+    let [nx, ny, nz] = vol.dims;
+    let (mut checked, mut differ) = (0, 0);
+    for i in (0..nx * ny * nz).step_by(7) {
+        let v = [i % nx, (i / nx) % ny, i / (nx * ny)];
+        let both = precast::cpu::attributes::attribute_voxel(vol, &grid, &all, &o, true, v);
+        let one: Vec<_> = (0..3)
+            .map(|c| {
+                precast::cpu::attributes::attribute_voxel(
+                    vol,
+                    &grid,
+                    std::slice::from_ref(&all[c]),
+                    &o,
+                    true,
+                    v,
+                )
+            })
+            .collect();
+        let d = one.iter().map(|r| r.d).fold(0.0, f64::max);
+        assert_eq!(both.d, d, "region {v:?}");
+        let scr = one
+            .iter()
+            .all(|r| u32::from(r.attr) == precast::layout::ATTR_SCR);
+        assert_eq!(both.attr, precast::attributes::pack_attribute(scr, d));
+        for (c, own) in one.iter().enumerate() {
+            assert_eq!(both.tau[c], own.tau[0]);
+        }
+        differ += (one[0].attr != one[2].attr) as usize;
+        checked += 1;
+    }
+    // The components' own bytes differ (else the test shows nothing).
+    assert!(differ * 20 > checked, "{differ} of {checked}");
+
+    let mut g = precast::gpu::GpuRenderer::new(&ctx, &scene.volume).unwrap();
+    let step = 1.0 / 255.0;
+    let mut bytes = None;
+    for c in 0..3 {
+        let ga = g
+            .read_attributes(&scene.camera, &tf.channel(c), &o)
+            .unwrap();
+        let n = ga.attr.len();
+        let mut code_diff = 0;
+        for i in 0..n {
+            let (cc, gc) = (cpu.attr[i], ga.attr[i]);
+            let rmf = |b: u8| precast::attributes::unpack_attribute(b).0;
+            assert_eq!(rmf(cc), rmf(gc), "RMF at {i}");
+            if cc != gc {
+                code_diff += 1;
+                assert_eq!(cc.abs_diff(gc), 1, "voxel {i}: code {cc} vs {gc}");
+            }
+            let t = cpu.tau_of(c as usize)[i];
+            assert!(
+                (f64::from(ga.tau[i]) - t).abs() <= step * 1.01,
+                "tau {c} at {i}"
+            );
+            let s = cpu.voxels.sigma[i];
+            assert!(
+                (f64::from(ga.sigma[i]) - s).abs() <= step * 1.01,
+                "sigma at {i}"
+            );
+        }
+        eprintln!("component {c}: D code differs at {code_diff} of {n}");
+        assert!(code_diff * 200 <= n, "{code_diff} code differences");
+        // The same bytes for every component: one set.
+        assert!(bytes.as_ref().is_none_or(|b| *b == ga.attr));
+        bytes = Some(ga.attr);
+    }
+    assert_eq!(g.attribute_passes, 1);
+
+    for backend in [Backend::Gpu, Backend::Cpu] {
+        let mut r = Renderer::new(&scene, backend, Some(ctx.clone())).unwrap();
+        let out = r.render(&scene.camera, &o).unwrap();
+        let mut moved = scene.camera;
+        moved.eye += DVec3::new(0.5, 0.0, 0.0);
+        r.render(&moved, &o).unwrap();
+        assert_eq!(r.attribute_passes(), 1, "{backend:?}");
+        if backend == Backend::Gpu {
+            let m = out.stats.memory.unwrap();
+            eprintln!(
+                "memory: {} B/voxel allocated, {} B/voxel of texels",
+                m.bytes_per_voxel(),
+                m.texel_bytes_per_voxel
+            );
+            assert_eq!(m.texel_bytes_per_voxel, 6.0);
+            assert_eq!(m.tau_sigma_bytes, 4 * m.voxels);
+        }
+    }
+    common::assert_validation_clean(&ctx);
 }

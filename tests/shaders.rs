@@ -77,7 +77,7 @@ fn glsl_of<T: Glsl>(_field: fn(&Params) -> &T) -> &'static str {
 /// `offset_of!` and the type of each name, so a name that does not exist
 /// fails to compile, and the test checks that no field is missing from the
 /// total size.
-const PARAMS_FIELDS: [&str; 69] = [
+const PARAMS_FIELDS: [&str; 70] = [
     "eye",
     "perspective",
     "forward",
@@ -146,6 +146,7 @@ const PARAMS_FIELDS: [&str; 69] = [
     "table_colour",
     "table_density",
     "table_shade",
+    "table_component",
     "_pad12",
 ];
 
@@ -230,6 +231,7 @@ fn rust_layout() -> Block {
         table_colour,
         table_density,
         table_shade,
+        table_component,
         _pad12,
     );
     // The macro list and the const list are written separately; make sure
@@ -495,11 +497,13 @@ fn every_shader_is_covered() {
         stems, TESTED,
         "shader set changed: check the renderer loads each one"
     );
-    // 2 volume bit depths x (2 adaptive + R(SC) in runs + 2 (SC)R layouts
-    // x 2 sample schedules (RAYCAST_RUNS) + 3 attribute tau/sigma formats x
-    // 2 dispatches (ATTR_LIST)) + 3 RMF-support formats + 1 cell gather:
-    // each one a pipeline of gpu::pipelines (tested there), none unused.
-    assert_eq!(precast::gpu::spirv::VARIANTS.len(), 30);
+    // 2 volume bit depths x (2 x 2 adaptive (NONEMPTY_SCR, CAST_COLOUR) +
+    // 2 R(SC) in runs (gray, colour) + 3 (SC)R layouts (cells gray only) x
+    // 2 sample schedules (RAYCAST_RUNS) + 3 attribute tau/sigma formats x
+    // 2 (gray, colour: ATTR_COLOUR) x 2 dispatches (ATTR_LIST)) + 3
+    // RMF-support formats + 1 cell gather: each one a pipeline of
+    // gpu::pipelines (tested there), none unused.
+    assert_eq!(precast::gpu::spirv::VARIANTS.len(), 52);
 }
 
 /// Guards against SPIR-V that glslang emits but that is invalid or uses

@@ -174,8 +174,8 @@ fn viewer_renders_the_headless_image_and_recreates_on_resize() {
     let _ = std::fs::remove_file(&shot);
 }
 
-/// A colour scene in the viewer: one attribute pass per component for
-/// the whole scripted path (only the view changes), and the screenshot is
+/// A colour scene in the viewer: one attribute pass (all three components
+/// at once) for the whole scripted path (only the view changes), and the screenshot is
 /// the headless colour render (RGBA, straight alpha) within 1 level RMS
 /// per channel, as for gray.
 #[test]
@@ -202,7 +202,8 @@ fn viewer_shows_colour_scenes_as_rendered_headless() {
         ],
     );
     assert_eq!(r["frames"], 3);
-    assert_eq!(r["attribute_passes"], 3, "{r}");
+    // One colour attribute pass serves the three components of every frame.
+    assert_eq!(r["attribute_passes"], 1, "{r}");
     assert_eq!(r["validation_errors"], 0, "{}", r["validation_messages"]);
     let s = common::shipped("marschner_colour.toml");
     let mut headless = Renderer::new(&s, Backend::Gpu, Some(common::ctx())).unwrap();

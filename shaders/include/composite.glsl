@@ -1,19 +1,54 @@
 // The one compositing formula. acc = (intensity, transmittance).
 
-// mirrors: integral::composite_subinterval
-void composite_subinterval(inout vec2 acc, float tau, float sigma, float h) {
+// The weight (1 - e^(-sigma h)) / sigma of a subinterval's emission, and
+// its transmittance e^(-sigma h) in `e`.
+// mirrors: integral::composite_subinterval (its weight)
+float subinterval_weight(float sigma, float h, out float e) {
     float x = sigma * h;
-    float e = exp(-x);
-    float weight;
+    e = exp(-x);
     if (x < SERIES_THRESHOLD) {
         // (1 - e^-x) / x = 1 - x/2 + x^2/6 - x^3/24 + x^4/120 - ...  (f32 has no expm1)
-        weight = h * (1.0 - x * (1.0 / 2.0 - x * (1.0 / 6.0 - x * (1.0 / 24.0 - x * (1.0 / 120.0)))));
-    } else {
-        weight = (1.0 - e) / sigma;
+        return h * (1.0 - x * (1.0 / 2.0 - x * (1.0 / 6.0 - x * (1.0 / 24.0 - x * (1.0 / 120.0)))));
     }
+    return (1.0 - e) / sigma;
+}
+
+// mirrors: integral::composite_subinterval
+void composite_subinterval(inout vec2 acc, float tau, float sigma, float h) {
+    float e;
+    float weight = subinterval_weight(sigma, h, e);
     acc.x += acc.y * tau * weight;
     acc.y *= e;
 }
+
+// composite_subinterval of a colour table's three components at once
+// (acc: red intensity and transmittance; gb: green and blue intensity):
+// per component the same arithmetic, so each is the gray render of that
+// component (Transfer::channel) bit for bit.
+// mirrors: integral::composite_subinterval (per component)
+void composite_subinterval_rgb(inout vec2 acc, inout vec2 gb, vec3 tau, float sigma, float h) {
+    float e;
+    float weight = subinterval_weight(sigma, h, e);
+    acc.x += acc.y * tau.x * weight;
+    gb += acc.y * tau.yz * weight;
+    acc.y *= e;
+}
+
+// The casters' sample type and compositing: (tau, sigma), or with
+// CAST_COLOUR = 1 a colour table's (tau red, green, blue, sigma) composited
+// into acc and acc_gb.
+#ifndef CAST_COLOUR
+#define CAST_COLOUR 0
+#endif
+#if CAST_COLOUR == 1
+#define CAST_TS vec4
+#define TS_SIGMA(s) (s).w
+#define COMPOSITE(s, h) composite_subinterval_rgb(acc, acc_gb, (s).xyz, (s).w, h)
+#else
+#define CAST_TS vec2
+#define TS_SIGMA(s) (s).y
+#define COMPOSITE(s, h) composite_subinterval(acc, (s).x, (s).y, h)
+#endif
 
 // mirrors: integral::crosses_half
 bool crosses_half(float before, float after) {

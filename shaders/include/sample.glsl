@@ -29,3 +29,13 @@ vec2 sample_rsc(vec3 p, ivec3 c) {
     reconstruct_from(g_rsc_vox, p - vec3(c), f, g);
     return tau_sigma(f, g / P.ratio);
 }
+
+// sample_rsc of a colour table's three components: (tau red, green, blue,
+// sigma), each as sample_rsc gives it for that component.
+// mirrors: cpu::sample_rsc (per component)
+vec4 sample_rsc_rgb(vec3 p, ivec3 c) {
+    float f;
+    vec3 g;
+    reconstruct_from(g_rsc_vox, p - vec3(c), f, g);
+    return tau_sigma_rgb(f, g / P.ratio);
+}

@@ -68,6 +68,37 @@ vec2 sample_scr(vec3 p, ivec3 c) {
     return vec2(trilinear(g_scr_tau, t), trilinear(g_scr_sigma, t));
 }
 
+// A colour table's RGBA voxel tau/sigma (u_tau bound whole): the green
+// and blue tau of the run's cell, beside red in g_scr_tau and sigma in
+// g_scr_sigma.
+vec4 g_scr_green[2], g_scr_blue[2];
+
+// scr_load of all four components of u_tau (red, green, blue tau; sigma).
+void scr_load_rgb(ivec3 c) {
+    vec4 tau[2], green[2], blue[2], sigma[2];
+    [[unroll]] for (int k = 0; k < 2; k++) {
+        [[unroll]] for (int n = 0; n < 4; n++) {
+            vec4 v = texelFetch(u_tau, voxel_texel(c + ivec3(n & 1, n >> 1, k)), 0);
+            tau[k][n] = v.r;
+            green[k][n] = v.g;
+            blue[k][n] = v.b;
+            sigma[k][n] = v.a;
+        }
+    }
+    trilinear_coefficients(tau[0], tau[1], P.tau_scale, g_scr_tau);
+    trilinear_coefficients(green[0], green[1], P.tau_scale, g_scr_green);
+    trilinear_coefficients(blue[0], blue[1], P.tau_scale, g_scr_blue);
+    trilinear_coefficients(sigma[0], sigma[1], P.sigma_scale, g_scr_sigma);
+}
+
+// sample_scr of the three components: (tau red, green, blue, sigma).
+// mirrors: cpu::attributes::AttributeVolume::sample_scr (per component)
+vec4 sample_scr_rgb(vec3 p, ivec3 c) {
+    vec3 t = p - vec3(c);
+    return vec4(trilinear(g_scr_tau, t), trilinear(g_scr_green, t), trilinear(g_scr_blue, t),
+                trilinear(g_scr_sigma, t));
+}
+
 #else
 // The run's cell in polynomial form (trilinear_coefficients): tau, sigma.
 // Loaded per run of samples in one cell, as rsc_load (sample.glsl).

@@ -51,16 +51,20 @@ float classify(float f, float grad_len) {
 // a loop per sample here left long rays short, and a scan unrolled over
 // 64 colour points took the attribute pass 14 s to compile.
 #define TABLE_STEP(N, POINT, x, k, s) k = (k + s < N && x >= POINT(k + s < N ? k + s : k).x) ? k + s : k;
-// The body of a table function of N points POINT(i) = (x, y): the segment,
-// then the value (transfer::piecewise).
-#define TABLE_PIECEWISE(N, POINT, x)                                    \
+// The segment k of a table function of N points POINT(i) = (x, ...) at
+// x: the last point at or before x (0 before the second).
+#define TABLE_SEGMENT(N, POINT, x, k)                                   \
     uint k = 0u;                                                        \
     TABLE_STEP(N, POINT, x, k, 32u)                                     \
     TABLE_STEP(N, POINT, x, k, 16u)                                     \
     TABLE_STEP(N, POINT, x, k, 8u)                                      \
     TABLE_STEP(N, POINT, x, k, 4u)                                      \
     TABLE_STEP(N, POINT, x, k, 2u)                                      \
-    TABLE_STEP(N, POINT, x, k, 1u)                                      \
+    TABLE_STEP(N, POINT, x, k, 1u)
+// The body of a table function of N points POINT(i) = (x, y): the segment,
+// then the value (transfer::piecewise).
+#define TABLE_PIECEWISE(N, POINT, x)                                    \
+    TABLE_SEGMENT(N, POINT, x, k)                                       \
     if (x <= POINT(0u).x) {                                             \
         return POINT(0u).y;                                             \
     }                                                                   \
@@ -71,7 +75,10 @@ float classify(float f, float grad_len) {
 
 #define OPACITY_POINT(i) P.table_og[i].xy
 #define GRADIENT_POINT(i) P.table_og[i].zw
-#define COLOUR_POINT(i) P.table_colour[i].xy
+// P.table_colour[i] is (value, red, green, blue); a gray render of one
+// colour component reads component P.table_component of the three.
+#define COLOUR_POINT(i) vec2(P.table_colour[i].x, P.table_colour[i][1u + P.table_component])
+#define COLOUR_RGB_POINT(i) P.table_colour[i]
 
 // Linear between points a and b at x (the later point where they share x).
 float table_lerp(vec2 a, vec2 b, float x) {
@@ -93,13 +100,33 @@ float table_gradient(float x) {
     TABLE_PIECEWISE(GRADIENT_POINTS, GRADIENT_POINT, x)
 }
 
-// mirrors: transfer::Table::colour (the component the host wrote to P.table_colour[i].y)
+// mirrors: transfer::Table::colour (component P.table_component)
 float table_colour(float x) {
     uint points = COLOUR_POINTS;
     if (points == 0u) {
         return 1.0;
     }
     TABLE_PIECEWISE(COLOUR_POINTS, COLOUR_POINT, x)
+}
+
+// The three components of table_colour at once: the same segment and, per
+// component, the same arithmetic (table_lerp).
+// mirrors: transfer::Table::colour (components 0, 1, 2)
+vec3 table_rgb(float x) {
+    uint points = COLOUR_POINTS;
+    if (points == 0u) {
+        return vec3(1.0);
+    }
+    TABLE_SEGMENT(COLOUR_POINTS, COLOUR_RGB_POINT, x, k)
+    if (x <= P.table_colour[0].x) {
+        return P.table_colour[0].yzw;
+    }
+    if (k + 1u >= COLOUR_POINTS) {
+        return P.table_colour[k].yzw;
+    }
+    vec4 a = P.table_colour[k], b = P.table_colour[k + 1u];
+    float w = b.x - a.x;
+    return a.yzw + (b.yzw - a.yzw) * (w > 0.0 ? (x - a.x) / w : 1.0);
 }
 
 // mirrors: transfer::Table::sigma (table_sigma)
@@ -141,4 +168,16 @@ vec2 tau_sigma(float f, vec3 grad) {
         return vec2(shade * table_colour(f) * sigma, sigma);
     }
     return vec2(phong(grad) * sigma, sigma);
+}
+
+// tau_sigma of a colour table's three components: (tau red, green, blue,
+// sigma), each tau what tau_sigma gives with P.table_component set to it.
+// mirrors: transfer::tau_sigma (components 0, 1, 2)
+vec4 tau_sigma_rgb(float f, vec3 grad) {
+    float sigma = sigma_of(f, length(grad));
+    if (sigma == 0.0) {
+        return vec4(0.0);
+    }
+    float shade = P.table_shade != 0u ? phong(grad) : 255.0;
+    return vec4(shade * table_rgb(f) * sigma, sigma);
 }

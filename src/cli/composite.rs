@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 
-/// Composite the parts of a bricked render into one PNG.
+/// Composite the parts of a bricked render into one PNG (RGBA for a colour render).
 #[derive(clap::Args)]
 pub struct Args {
     /// The parts (`render --brick i/N -o PART.exr`), all of them, any order.
@@ -13,7 +13,7 @@ pub struct Args {
     parts: Vec<PathBuf>,
     #[arg(short, long)]
     out: PathBuf,
-    /// Write a 16-bit gray PNG (as `render --png16`).
+    /// Write a 16-bit PNG (as `render --png16`: gray, or RGBA for colour parts).
     #[arg(long)]
     png16: bool,
 }
@@ -24,18 +24,22 @@ pub fn run(a: Args) -> Result<()> {
         .iter()
         .map(|p| precast::parts::load(p))
         .collect::<Result<Vec<_>, _>>()?;
-    let (image, _transmittance) = precast::parts::composite_parts(&parts)?;
-    if a.png16 {
-        image.save_png16(&a.out)?;
-    } else {
-        image.save_png(&a.out)?;
+    let (images, transmittance) = precast::parts::composite_parts(&parts)?;
+    match <[_; 3]>::try_from(images) {
+        // A colour render's: RGBA with straight alpha, as `render` writes it.
+        Ok(rgb) => precast::picture::save_colour_png(&a.out, &rgb, &transmittance, a.png16)?,
+        Err(gray) => match gray.first() {
+            Some(image) if a.png16 => image.save_png16(&a.out)?,
+            Some(image) => image.save_png(&a.out)?,
+            None => anyhow::bail!("the parts hold no intensity"),
+        },
     }
     println!(
         "{}: {} parts composited, {}x{}",
         a.out.display(),
         parts.len(),
-        image.width,
-        image.height
+        transmittance.width,
+        transmittance.height
     );
     Ok(())
 }

@@ -60,7 +60,7 @@ pub fn run(a: Args) -> Result<()> {
                 t.gradient.len(),
                 t.colour.len(),
                 if t.is_colour() {
-                    "colour: three renders"
+                    "colour: three components, one attribute pass"
                 } else {
                     "gray"
                 },
@@ -131,10 +131,11 @@ fn device_fit(sc: &precast::scene::Scene) -> String {
     }
     let mib = ctx.device_memory_budget() as f64 / (1u64 << 20) as f64;
     let name = ctx.device_name().to_string();
-    let r = match GpuRenderer::new(&ctx, &sc.volume) {
+    let mut r = match GpuRenderer::new(&ctx, &sc.volume) {
         Ok(r) => r,
         Err(e) => return format!("{name}: {e}"),
     };
+    r.use_transfer(&sc.transfer);
     if r.renders_whole(&sc.render) {
         return format!("renders whole on {name} (memory budget {mib:.1} MiB)");
     }

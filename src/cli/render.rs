@@ -71,14 +71,6 @@ pub fn run(a: Args) -> Result<()> {
             if !exr {
                 bail!("--brick writes a part for `precast composite`: give -o PART.exr");
             }
-            if sc.transfer.is_colour() {
-                bail!(
-                    "--brick parts hold one intensity: {} renders in colour, which parts do \
-                     not carry (render it whole, or in bricks on one device under \
-                     --memory-budget)",
-                    a.scene.display()
-                );
-            }
             let b = Brick::for_view(&sc.volume, &sc.camera, shard)
                 .map_err(|e| anyhow::anyhow!("--brick: {e}"))?;
             opts.brick = Some(b);

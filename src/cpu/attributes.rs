@@ -20,33 +20,72 @@ use crate::volume::Volume;
 /// Everything the attribute pass produces.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AttributeVolume {
+    /// Voxel tau/sigma; for a colour table tau is its red component ...
     pub voxels: VoxelTauSigma,
+    /// ... and these its green and blue (empty for a gray transfer
+    /// function), on the same scale (`Transfer::tau_max`).
+    pub more_tau: Vec<Vec<f64>>,
     /// Attribute byte per voxel (layout in `attributes`); empty if only the
-    /// voxel tau/sigma were asked for.
+    /// voxel tau/sigma were asked for. For a colour table one byte serves
+    /// every component: D(c) the largest component's, (SC)R only where all
+    /// are constant.
     pub attr: Vec<u8>,
     /// D(c) per voxel (same condition).
     pub d: Vec<f32>,
 }
 
+impl AttributeVolume {
+    /// Voxel tau of colour component `c` (the only tau of a gray transfer
+    /// function for `c = 0`).
+    pub fn tau_of(&self, c: usize) -> &[f64] {
+        match c {
+            0 => &self.voxels.tau,
+            _ => &self.more_tau[c - 1],
+        }
+    }
+
+    /// (SC)R of colour component `c` at index-space `p`
+    /// (`VoxelTauSigma::sample_scr` with that component's tau).
+    pub fn sample_scr(&self, c: usize, p: DVec3) -> (f64, f64) {
+        self.voxels.sample_scr_with(self.tau_of(c), p)
+    }
+}
+
 /// Output of one voxel of the pass. Mirrors `main` of `attributes.comp`.
 pub struct VoxelResult {
-    pub tau: f64,
+    /// tau of each component (one for a gray transfer function, red,
+    /// green and blue for a colour table).
+    pub tau: Vec<f64>,
     pub sigma: f64,
     pub attr: u8,
     pub d: f64,
 }
 
-/// The pass for one voxel `(x, y, z)`.
+/// The transfer functions of the tau components the pass computes: `tf`,
+/// or a colour table's three components (`Transfer::channel`), whatever
+/// component `tf` renders.
+pub fn components(tf: &Transfer) -> Vec<Transfer> {
+    if tf.is_colour() {
+        (0..3).map(|c| tf.channel(c)).collect()
+    } else {
+        vec![tf.clone()]
+    }
+}
+
+/// The pass for one voxel `(x, y, z)` and the tau components `tfs`
+/// (`components`, which share sigma).
 pub fn attribute_voxel(
     vol: &Volume,
     grid: &Grid,
-    tf: &Transfer,
+    tfs: &[Transfer],
     opts: &RenderOptions,
     full: bool,
     v: [u32; 3],
 ) -> VoxelResult {
     let c = DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
-    let (tau, sigma) = sample_rsc(vol, grid, tf, c);
+    let centre: Vec<(f64, f64)> = tfs.iter().map(|tf| sample_rsc(vol, grid, tf, c)).collect();
+    let sigma = centre[0].1;
+    let tau: Vec<f64> = centre.iter().map(|c| c.0).collect();
     if !full {
         return VoxelResult {
             tau,
@@ -55,7 +94,7 @@ pub fn attribute_voxel(
             d: 0.0,
         };
     }
-    let mut ct = [tau; 64];
+    let mut ct: Vec<[f64; 64]> = tau.iter().map(|&t| [t; 64]).collect();
     let mut cs = [sigma; 64];
     // The 4^3 sub-samples read the 5^3 voxels v - 2 ..= v + 2. If those are
     // all equal, every sub-sample has that value and a zero gradient, i.e.
@@ -66,25 +105,36 @@ pub fn attribute_voxel(
     let vox = region_voxels(vol, v.map(i64::from));
     let lo = vox.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = vox.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let skip = hi == lo || tf.transparent_over(lo, hi);
+    let skip = hi == lo || tfs[0].transparent_over(lo, hi);
     if !skip {
         // The 4^3 reconstructions at c + (sample_offset(i), .., ..), shared
         // along each axis (filter::reconstruct_region).
         let (value, grad) = reconstruct_region(&vox);
         for s in 0..64 {
-            (ct[s], cs[s]) = tau_sigma(value[s], grad[s] / grid.ratio(), tf);
+            for (k, tf) in tfs.iter().enumerate() {
+                (ct[k][s], cs[s]) = tau_sigma(value[s], grad[s] / grid.ratio(), tf);
+            }
         }
     }
-    let (ht, hs) = (haar_coefficients(&ct), haar_coefficients(&cs));
+    let hs = haar_coefficients(&cs);
     let delta = (grid.ratio() * 0.25).to_array();
-    let (dt, ds) = (haar_derivatives(&ht, delta), haar_derivatives(&hs, delta));
-    // The error model the render asks for (attributes::AttributeKey).
-    let d = if opts.error_model() == ERROR_MODEL_PIXEL {
-        pixel_error_measure(tau, sigma, &dt, &ds, tf.shade_max())
-    } else {
-        error_measure(tau, sigma, &dt, &ds)
-    };
-    let scr = is_constant(&ht, opts.rmf_tolerance) && is_constant(&hs, opts.rmf_tolerance);
+    let ds = haar_derivatives(&hs, delta);
+    let mut scr = is_constant(&hs, opts.rmf_tolerance);
+    let mut d = f64::NEG_INFINITY;
+    for (k, ct) in ct.iter().enumerate() {
+        let ht = haar_coefficients(ct);
+        let dt = haar_derivatives(&ht, delta);
+        // The error model the render asks for (attributes::AttributeKey);
+        // the emission bound is the largest of all components'
+        // (`Transfer::shade_max`).
+        let dk = if opts.error_model() == ERROR_MODEL_PIXEL {
+            pixel_error_measure(tau[k], sigma, &dt, &ds, tfs[k].shade_max())
+        } else {
+            error_measure(tau[k], sigma, &dt, &ds)
+        };
+        d = if k == 0 { dk } else { d.max(dk) };
+        scr &= is_constant(&ht, opts.rmf_tolerance);
+    }
     VoxelResult {
         tau,
         sigma,
@@ -94,7 +144,8 @@ pub fn attribute_voxel(
 }
 
 /// Runs the pass over the whole volume. `full = false` computes only the
-/// voxel tau/sigma that (SC)R needs.
+/// voxel tau/sigma that (SC)R needs. For a colour table it computes all
+/// three components whichever `tf` renders (`components`).
 pub fn compute(vol: &Volume, tf: &Transfer, opts: &RenderOptions, full: bool) -> AttributeVolume {
     let grid = Grid::new(vol.dims, vol.spacing);
     let [nx, ny, nz] = vol.dims;
@@ -107,25 +158,30 @@ pub fn compute(vol: &Volume, tf: &Transfer, opts: &RenderOptions, full: bool) ->
             0.0
         }
     };
+    let tfs = components(tf);
     let results: Vec<VoxelResult> = (0..nx * ny * nz)
         .into_par_iter()
         .map(|i| {
             let v = [i % nx, (i / nx) % ny, i / (nx * ny)];
-            attribute_voxel(vol, &grid, tf, opts, full, v)
+            attribute_voxel(vol, &grid, &tfs, opts, full, v)
         })
         .collect();
+    let tau_of =
+        |k: usize| -> Vec<f64> { results.iter().map(|r| norm(r.tau[k], tau_scale)).collect() };
     let voxels = VoxelTauSigma {
         dims: vol.dims,
-        tau: results.iter().map(|r| norm(r.tau, tau_scale)).collect(),
+        tau: tau_of(0),
         sigma: results.iter().map(|r| norm(r.sigma, sigma_scale)).collect(),
         tau_scale,
         sigma_scale,
     };
+    let more_tau: Vec<Vec<f64>> = (1..tfs.len()).map(tau_of).collect();
     let (attr, d) = if full {
         let mut attr: Vec<u8> = results.iter().map(|r| r.attr).collect();
         let d: Vec<f32> = results.iter().map(|r| r.d as f32).collect();
         rmf_support(
             &voxels,
+            &more_tau,
             &d,
             opts.error_model() == ERROR_MODEL_PIXEL,
             &mut attr,
@@ -134,12 +190,18 @@ pub fn compute(vol: &Volume, tf: &Transfer, opts: &RenderOptions, full: bool) ->
     } else {
         (Vec::new(), Vec::new())
     };
-    AttributeVolume { voxels, attr, d }
+    AttributeVolume {
+        voxels,
+        more_tau,
+        attr,
+        d,
+    }
 }
 
 /// The support condition of the RMF (mirrors `shaders/rmf_support.comp`): a
 /// region keeps (SC)R only if the stored voxel tau/sigma of the 3^3 voxels
-/// that trilinear interpolation inside it reads all equal its own. A region
+/// that trilinear interpolation inside it reads all equal its own (every
+/// tau component: `voxels.tau` and `more_tau`). A region
 /// demoted to R(SC) takes as its D(c) the largest of those 3^3 voxels:
 /// its own samples are constant, so its own D is 0 and would give one
 /// subinterval, while the field it now reconstructs comes from the
@@ -164,7 +226,13 @@ pub fn compute(vol: &Volume, tf: &Transfer, opts: &RenderOptions, full: bool) ->
 /// (0.16, 0.06); with this condition (SC)R is used only where it is exact,
 /// which is the premise the paper states, and "any region touching a
 /// non-constant tau or sigma" is R(SC).
-pub fn rmf_support(voxels: &VoxelTauSigma, d: &[f32], pixel_mode: bool, attr: &mut [u8]) {
+pub fn rmf_support(
+    voxels: &VoxelTauSigma,
+    more_tau: &[Vec<f64>],
+    d: &[f32],
+    pixel_mode: bool,
+    attr: &mut [u8],
+) {
     let [nx, ny, nz] = voxels.dims.map(|d| d as i64);
     let index = |x: i64, y: i64, z: i64| {
         (x.clamp(0, nx - 1) + nx * (y.clamp(0, ny - 1) + ny * z.clamp(0, nz - 1))) as usize
@@ -185,7 +253,9 @@ pub fn rmf_support(voxels: &VoxelTauSigma, d: &[f32], pixel_mode: bool, attr: &m
                 for dy in -1..=1 {
                     for dx in -1..=1 {
                         let j = index(x + dx, y + dy, z + dz);
-                        same &= voxels.tau[j] == t0 && voxels.sigma[j] == s0;
+                        same &= voxels.tau[j] == t0
+                            && voxels.sigma[j] == s0
+                            && more_tau.iter().all(|t| t[j] == t[i]);
                         dmax = dmax.max(d[j]);
                     }
                 }

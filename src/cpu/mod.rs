@@ -71,7 +71,13 @@ impl VoxelTauSigma {
     /// textures (clamp to edge). Mirrors `sample_scr` and `sample_scr_cell`
     /// in `sample_scr.glsl`.
     pub fn sample_scr(&self, p: DVec3) -> (f64, f64) {
-        let tau = filter::trilinear(|x, y, z| self.at(&self.tau, x, y, z), p);
+        self.sample_scr_with(&self.tau, p)
+    }
+
+    /// `sample_scr` with the voxel tau `tau` (of another colour component,
+    /// on the same scale and grid).
+    pub fn sample_scr_with(&self, tau: &[f64], p: DVec3) -> (f64, f64) {
+        let tau = filter::trilinear(|x, y, z| self.at(tau, x, y, z), p);
         let sigma = filter::trilinear(|x, y, z| self.at(&self.sigma, x, y, z), p);
         (tau * self.tau_scale, sigma * self.sigma_scale)
     }

@@ -85,6 +85,9 @@ impl CpuRenderer {
         let grid = Grid::new(vol.dims, vol.spacing);
         let cached = self.cached.as_ref().map(|c| &c.1);
         let precision = Precision::new(opts, tf);
+        // The colour component tau carries (a colour table's attributes
+        // hold all three).
+        let comp = tf.table.as_ref().and_then(|t| t.component()).unwrap_or(0);
         let mut bounds = opts.clip.bounds(&grid);
         bounds.brick = opts.brick;
         let px: cpu::Pixels = match opts.method {
@@ -98,11 +101,10 @@ impl CpuRenderer {
                 let Some(a) = cached else {
                     unreachable!("attributes computed above")
                 };
-                let vox = &a.voxels;
                 cpu::render_pixels(w, h, progress, |px, py| {
                     let (o, d) = cpu::pixel_ray(camera, &grid, px, py, w, h);
                     cpu::raycast::march(o, d, &bounds, opts.step, true, &precision, |p| {
-                        vox.sample_scr(p)
+                        a.sample_scr(comp, p)
                     })
                 })
             }
@@ -111,6 +113,7 @@ impl CpuRenderer {
                     unreachable!("attributes computed above")
                 };
                 let [nx, ny, _] = vol.dims;
+                let tau = a.tau_of(comp);
                 cpu::render_pixels(w, h, progress, |px, py| {
                     let (o, d) = cpu::pixel_ray(camera, &grid, px, py, w, h);
                     cpu::adaptive::march(
@@ -122,10 +125,10 @@ impl CpuRenderer {
                         |c| a.attr[(c[0] as u32 + nx * (c[1] as u32 + ny * c[2] as u32)) as usize],
                         |c| {
                             let i = (c[0] as u32 + nx * (c[1] as u32 + ny * c[2] as u32)) as usize;
-                            a.voxels.tau[i] == 0.0 && a.voxels.sigma[i] == 0.0
+                            tau[i] == 0.0 && a.voxels.sigma[i] == 0.0
                         },
                         |p| cpu::sample_rsc(vol, &grid, tf, p),
-                        |p| a.voxels.sample_scr(p),
+                        |p| a.sample_scr(comp, p),
                     )
                 })
             }

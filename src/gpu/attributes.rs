@@ -47,12 +47,27 @@ pub const WORK_LIST_HEADER: u64 = 16;
 /// The header the host writes before each slab: no groups (z = 1), no entries.
 const EMPTY_WORK_LIST: [u32; 4] = [0, 0, 1, 0];
 
-/// Vulkan format of the voxel tau/sigma textures.
-pub fn tau_sigma_format(f: TexFormat) -> vk::Format {
-    match f {
-        TexFormat::R8 => vk::Format::R8_UNORM,
-        TexFormat::R16 => vk::Format::R16_UNORM,
-        TexFormat::R32f => vk::Format::R32_SFLOAT,
+/// Vulkan format of the voxel tau/sigma textures: one component each, or
+/// for a colour table (`colour`) one texture of tau red, green, blue and
+/// sigma.
+pub fn tau_sigma_format(f: TexFormat, colour: bool) -> vk::Format {
+    match (f, colour) {
+        (TexFormat::R8, false) => vk::Format::R8_UNORM,
+        (TexFormat::R16, false) => vk::Format::R16_UNORM,
+        (TexFormat::R32f, false) => vk::Format::R32_SFLOAT,
+        (TexFormat::R8, true) => vk::Format::R8G8B8A8_UNORM,
+        (TexFormat::R16, true) => vk::Format::R16G16B16A16_UNORM,
+        (TexFormat::R32f, true) => vk::Format::R32G32B32A32_SFLOAT,
+    }
+}
+
+/// Components per voxel of the tau/sigma textures: tau and sigma, or a
+/// colour table's three tau components and sigma.
+pub fn tau_sigma_components(colour: bool) -> u64 {
+    if colour {
+        4
+    } else {
+        2
     }
 }
 
@@ -68,8 +83,12 @@ pub const SUPPORT_BINDINGS: &[BindingKind] = &[
 
 /// Textures produced by one run of the pass.
 pub struct AttributeTextures {
+    /// Voxel tau; for a colour table (`colour`) tau red, green, blue and
+    /// sigma, with a view per component (`Image::component_view`).
     pub tau: Image,
-    pub sigma: Image,
+    /// Voxel sigma (`None` for a colour table: `tau`'s alpha).
+    pub sigma: Option<Image>,
+    pub colour: bool,
     /// Attribute bytes (a 1^3 placeholder when only tau/sigma were asked for).
     pub attr: Image,
     /// D(c), if asked for.
@@ -97,7 +116,23 @@ pub struct AttributeTextures {
 impl AttributeTextures {
     /// Bytes of GPU memory the ray casters read from these textures.
     pub fn tau_sigma_bytes(&self) -> u64 {
-        self.tau.allocation_size() + self.sigma.allocation_size()
+        self.tau.allocation_size() + self.sigma.as_ref().map_or(0, Image::allocation_size)
+    }
+
+    /// Binds voxel tau and sigma as sampled images in `layout`: for a
+    /// colour table the whole RGBA texture (tau red, green, blue, sigma)
+    /// as tau and its alpha as sigma.
+    pub fn bind_tau_sigma(
+        &self,
+        p: &ComputePipeline,
+        (tau_binding, sigma_binding): (u32, u32),
+        layout: vk::ImageLayout,
+    ) {
+        p.bind_sampled_image_in_layout(tau_binding, &self.tau, layout);
+        match &self.sigma {
+            Some(sigma) => p.bind_sampled_image_in_layout(sigma_binding, sigma, layout),
+            None => p.bind_sampled_component(sigma_binding, &self.tau, 3, layout),
+        }
     }
 
     /// Bytes of GPU memory all of them hold.
@@ -189,16 +224,25 @@ pub struct AttributeJob<'a> {
     pub volume: &'a Image,
     pub dims: [u32; 3],
     pub format: TexFormat,
+    /// A colour table's pass (`attributes.comp` with `ATTR_COLOUR=1`).
+    pub colour: bool,
     /// Voxels per submission (`SLAB_VOXELS`; tests shrink it).
     pub slab_voxels: u64,
 }
 
 /// Device bytes one run of the pass over textures of `dims` allocates
 /// (`full`: the adaptive method's attributes too), and of those the work
-/// list's: tau + sigma, and (adaptive) the R8 attributes, the f32 D(c) and
-/// the work list (the last two only while the pass runs), which holds up to
-/// one entry per voxel of the largest slab.
-pub fn need_bytes(dims: [u32; 3], format: TexFormat, full: bool, slab_voxels: u64) -> (u64, u64) {
+/// list's: tau + sigma (`colour`: tau's three components and sigma), and
+/// (adaptive) the R8 attributes, the f32 D(c) and the work list (the last
+/// two only while the pass runs), which holds up to one entry per voxel of
+/// the largest slab.
+pub fn need_bytes(
+    dims: [u32; 3],
+    format: TexFormat,
+    colour: bool,
+    full: bool,
+    slab_voxels: u64,
+) -> (u64, u64) {
     let voxels: u64 = dims.iter().map(|&d| u64::from(d)).product();
     let texel = format.bytes() as u64;
     let groups = dims.map(|n| n.div_ceil(ATTR_GROUP));
@@ -210,7 +254,7 @@ pub fn need_bytes(dims: [u32; 3], format: TexFormat, full: bool, slab_voxels: u6
         .unwrap_or(1);
     let list_bytes = WORK_LIST_HEADER + 4 * if full { list_entries } else { 1 };
     (
-        voxels * (2 * texel + if full { 1 + 4 } else { 0 }) + list_bytes,
+        voxels * (tau_sigma_components(colour) * texel + if full { 1 + 4 } else { 0 }) + list_bytes,
         list_bytes,
     )
 }
@@ -237,20 +281,36 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
     let usage = vk::ImageUsageFlags::STORAGE
         | vk::ImageUsageFlags::SAMPLED
         | vk::ImageUsageFlags::TRANSFER_SRC;
-    let fmt = tau_sigma_format(format);
+    let colour = job.colour;
+    let fmt = tau_sigma_format(format, colour);
     let groups = dims.map(|n| n.div_ceil(ATTR_GROUP));
     ctx.check_workgroups(groups)?;
     let slabs = slabs(dims, groups, slab_voxels);
-    let (need, list_bytes) = need_bytes(dims, format, full, slab_voxels);
+    let (need, list_bytes) = need_bytes(dims, format, colour, full, slab_voxels);
     ctx.check_memory(
         &format!(
-            "attribute textures for {}x{}x{} ({format:?} tau/sigma)",
-            dims[0], dims[1], dims[2]
+            "attribute textures for {}x{}x{} ({format:?} {})",
+            dims[0],
+            dims[1],
+            dims[2],
+            if colour {
+                "RGB tau, sigma"
+            } else {
+                "tau/sigma"
+            }
         ),
         need,
     )?;
-    let tau = Image::new_3d(ctx, "voxel tau", dims, fmt, usage)?;
-    let sigma = Image::new_3d(ctx, "voxel sigma", dims, fmt, usage)?;
+    let (tau, sigma) = if colour {
+        let mut tau = Image::new_3d(ctx, "voxel tau RGB and sigma", dims, fmt, usage)?;
+        tau.add_component_views()?;
+        (tau, None)
+    } else {
+        (
+            Image::new_3d(ctx, "voxel tau", dims, fmt, usage)?,
+            Some(Image::new_3d(ctx, "voxel sigma", dims, fmt, usage)?),
+        )
+    };
     let attr_dims = if full { dims } else { [1, 1, 1] };
     let attr = Image::new_3d(
         ctx,
@@ -285,7 +345,8 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
         p.bind_buffer(0, params);
         p.bind_sampled_image(1, volume);
         p.bind_storage_image(2, &tau);
-        p.bind_storage_image(3, &sigma);
+        // (The colour pass does not read binding 3.)
+        p.bind_storage_image(3, sigma.as_ref().unwrap_or(&tau));
         p.bind_storage_image(4, &attr);
         p.bind_storage_image(5, &d);
         p.bind_buffer(6, &list);
@@ -294,8 +355,12 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
     let support_groups_x = dims[0].div_ceil(ATTR_GROUP * SUPPORT_RUN);
     if let Some(support) = support {
         support.bind_buffer(0, params);
+        // All of tau (red, green, blue) and sigma (rmf_support.comp).
         support.bind_sampled_image_in_layout(1, &tau, vk::ImageLayout::GENERAL);
-        support.bind_sampled_image_in_layout(2, &sigma, vk::ImageLayout::GENERAL);
+        match &sigma {
+            Some(s) => support.bind_sampled_image_in_layout(2, s, vk::ImageLayout::GENERAL),
+            None => support.bind_sampled_component(2, &tau, 3, vk::ImageLayout::GENERAL),
+        }
         support.bind_storage_image(3, &attr);
         support.bind_sampled_image_in_layout(4, &d, vk::ImageLayout::GENERAL);
         support.bind_buffer(5, &counts);
@@ -306,7 +371,10 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
         steps.extend(slabs.iter().map(|&(z, n)| (true, z, n)));
     }
     let timer = TimestampQueries::new(ctx, "attribute pass timestamps", 2)?;
-    let outputs = [&tau, &sigma, &attr, &d];
+    let outputs: Vec<&Image> = [Some(&tau), sigma.as_ref(), Some(&attr), Some(&d)]
+        .into_iter()
+        .flatten()
+        .collect();
     let (mut first_ms, mut support_ms) = (Some(0.0), Some(0.0));
     let last = steps.len() - 1;
     for (k, &(is_support, z0, n)) in steps.iter().enumerate() {
@@ -314,7 +382,7 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
         ctx.run_commands("attribute pass", |cmd| {
             timer.record_reset(cmd);
             if k == 0 {
-                for img in outputs {
+                for &img in &outputs {
                     record_fresh_for_storage(ctx, cmd, img);
                 }
             } else {
@@ -389,7 +457,7 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
             }
             timer.record_write(cmd, 1, vk::PipelineStageFlags::BOTTOM_OF_PIPE);
             if k == last {
-                for img in outputs {
+                for &img in &outputs {
                     // attribute-pass writes -> ray-caster sampled reads (RAW) and read-only layout
                     record_image_barrier(
                         ctx,
@@ -450,6 +518,7 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
     Ok(AttributeTextures {
         tau,
         sigma,
+        colour,
         attr,
         d,
         cells: None,

@@ -311,6 +311,27 @@ impl ComputePipeline {
         self.write_image(binding, image, layout, vk::DescriptorType::SAMPLED_IMAGE);
     }
 
+    /// Bind component `c` of `image` as a sampled image reading it as red
+    /// (`Image::component_view`), in `layout`; panics if the image has no
+    /// such view (a programming error in pass code, as a kind mismatch is).
+    pub fn bind_sampled_component(
+        &self,
+        binding: u32,
+        image: &Image,
+        c: usize,
+        layout: vk::ImageLayout,
+    ) {
+        self.expect_kind(binding, &[BindingKind::SampledImage]);
+        let Some(view) = image.component_view(c) else {
+            panic!(
+                "pipeline '{}': image '{}' has no component view {c}",
+                self.name,
+                image.name()
+            )
+        };
+        self.write_view(binding, view, layout, vk::DescriptorType::SAMPLED_IMAGE);
+    }
+
     /// Bind `image` as a storage image in GENERAL layout.
     pub fn bind_storage_image(&self, binding: u32, image: &Image) {
         self.expect_kind(binding, &[BindingKind::StorageImage]);
@@ -329,9 +350,19 @@ impl ComputePipeline {
         layout: vk::ImageLayout,
         ty: vk::DescriptorType,
     ) {
+        self.write_view(binding, image.view(), layout, ty);
+    }
+
+    fn write_view(
+        &self,
+        binding: u32,
+        view: vk::ImageView,
+        layout: vk::ImageLayout,
+        ty: vk::DescriptorType,
+    ) {
         let info = [vk::DescriptorImageInfo {
             sampler: vk::Sampler::null(),
-            image_view: image.view(),
+            image_view: view,
             image_layout: layout,
         }];
         self.write(

@@ -27,30 +27,50 @@ use crate::transfer::Transfer;
 /// The passes, with what selects their shader variant.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Pass {
-    /// `attributes.comp`, `ATTR_LIST=0`: voxel tau/sigma and the work list.
-    AttributeVoxels(TexFormat),
+    /// `attributes.comp`, `ATTR_LIST=0`: voxel tau/sigma and the work list
+    /// (`true`: of a colour table, `ATTR_COLOUR=1`).
+    AttributeVoxels(TexFormat, bool),
     /// `attributes.comp`, `ATTR_LIST=1`: the listed regions' sub-samples.
-    AttributeList(TexFormat),
+    AttributeList(TexFormat, bool),
     /// `rmf_support.comp`, the attribute pass's last dispatch.
     RmfSupport(TexFormat),
-    /// `raycast.comp`, constant-step R(SC) (always in runs).
-    Rsc,
+    /// `raycast.comp`, constant-step R(SC) (always in runs); `colour`: a
+    /// colour table's three components in one walk (`CAST_COLOUR=1`, as
+    /// for the other casters).
+    Rsc { colour: bool },
     /// `raycast.comp`, constant-step (SC)R: from the cell-gathered R8
     /// tau/sigma or the plain textures, in runs or not.
-    Scr { cells: bool, runs: bool },
+    Scr {
+        cells: bool,
+        runs: bool,
+        colour: bool,
+    },
     /// `adaptive.comp`; `scr_path: false` is the variant without the (SC)R
     /// sampling path, for attributes whose (SC)R regions are all empty.
-    Adaptive { scr_path: bool },
+    Adaptive { scr_path: bool, colour: bool },
     /// `scr_cells.comp`, the (SC)R cell gather.
     CellGather,
 }
 
-/// The `TS_FORMAT` variant key of a tau/sigma texture format.
-fn ts_key(f: TexFormat) -> &'static str {
-    match f {
-        TexFormat::R8 => "r8",
-        TexFormat::R16 => "r16",
-        TexFormat::R32f => "r32f",
+/// The `TS_FORMAT` variant key of a tau/sigma texture format (`colour`:
+/// the RGBA one of a colour table).
+fn ts_key(f: TexFormat, colour: bool) -> &'static str {
+    match (f, colour) {
+        (TexFormat::R8, false) => "r8",
+        (TexFormat::R16, false) => "r16",
+        (TexFormat::R32f, false) => "r32f",
+        (TexFormat::R8, true) => "rgba8",
+        (TexFormat::R16, true) => "rgba16",
+        (TexFormat::R32f, true) => "rgba32f",
+    }
+}
+
+/// The suffix of a colour caster's pipeline name.
+fn colour_name(colour: bool) -> &'static str {
+    if colour {
+        ", colour"
+    } else {
+        ""
     }
 }
 
@@ -60,7 +80,10 @@ impl Pass {
     pub fn shades(self) -> bool {
         matches!(
             self,
-            Pass::AttributeVoxels(_) | Pass::AttributeList(_) | Pass::Rsc | Pass::Adaptive { .. }
+            Pass::AttributeVoxels(..)
+                | Pass::AttributeList(..)
+                | Pass::Rsc { .. }
+                | Pass::Adaptive { .. }
         )
     }
 
@@ -68,29 +91,51 @@ impl Pass {
     fn variant(self, bits: u8) -> (&'static str, String) {
         let b = format!("VOLUME_BITS={bits}");
         match self {
-            Pass::AttributeVoxels(f) => (
+            Pass::AttributeVoxels(f, c) => (
                 "attributes",
-                format!("{b},TS_FORMAT={},ATTR_LIST=0", ts_key(f)),
+                format!(
+                    "{b},TS_FORMAT={},ATTR_LIST=0,ATTR_COLOUR={}",
+                    ts_key(f, c),
+                    c as u32
+                ),
             ),
-            Pass::AttributeList(f) => (
+            Pass::AttributeList(f, c) => (
                 "attributes",
-                format!("{b},TS_FORMAT={},ATTR_LIST=1", ts_key(f)),
+                format!(
+                    "{b},TS_FORMAT={},ATTR_LIST=1,ATTR_COLOUR={}",
+                    ts_key(f, c),
+                    c as u32
+                ),
             ),
-            Pass::RmfSupport(f) => ("rmf_support", format!("TS_FORMAT={}", ts_key(f))),
-            Pass::Rsc => (
+            Pass::RmfSupport(f) => ("rmf_support", format!("TS_FORMAT={}", ts_key(f, false))),
+            Pass::Rsc { colour } => (
                 "raycast",
-                format!("{b},RAYCAST_METHOD={METHOD_RSC},RAYCAST_RUNS=1"),
+                format!(
+                    "{b},RAYCAST_METHOD={METHOD_RSC},RAYCAST_RUNS=1,CAST_COLOUR={}",
+                    colour as u32
+                ),
             ),
-            Pass::Scr { cells, runs } => {
+            Pass::Scr {
+                cells,
+                runs,
+                colour,
+            } => {
                 let method = if cells { METHOD_SCR_CELLS } else { METHOD_SCR };
                 (
                     "raycast",
-                    format!("{b},RAYCAST_METHOD={method},RAYCAST_RUNS={}", runs as u32),
+                    format!(
+                        "{b},RAYCAST_METHOD={method},RAYCAST_RUNS={},CAST_COLOUR={}",
+                        runs as u32, colour as u32
+                    ),
                 )
             }
-            Pass::Adaptive { scr_path } => {
-                ("adaptive", format!("{b},NONEMPTY_SCR={}", scr_path as u32))
-            }
+            Pass::Adaptive { scr_path, colour } => (
+                "adaptive",
+                format!(
+                    "{b},NONEMPTY_SCR={},CAST_COLOUR={}",
+                    scr_path as u32, colour as u32
+                ),
+            ),
             Pass::CellGather => ("scr_cells", String::new()),
         }
     }
@@ -98,28 +143,47 @@ impl Pass {
     /// A name for the pipeline (debug names, statistics).
     pub fn name(self) -> String {
         match self {
-            Pass::AttributeVoxels(f) => format!("attributes ({f:?})"),
-            Pass::AttributeList(f) => format!("attributes, work list ({f:?})"),
+            Pass::AttributeVoxels(f, c) => {
+                format!("attributes ({f:?}{})", if c { ", colour" } else { "" })
+            }
+            Pass::AttributeList(f, c) => {
+                format!(
+                    "attributes, work list ({f:?}{})",
+                    if c { ", colour" } else { "" }
+                )
+            }
             Pass::RmfSupport(f) => format!("rmf support ({f:?})"),
-            Pass::Rsc => String::from("raycast R(SC)"),
-            Pass::Scr { cells, runs } => format!(
-                "raycast (SC)R{}{}",
+            Pass::Rsc { colour } => format!("raycast R(SC){}", colour_name(colour)),
+            Pass::Scr {
+                cells,
+                runs,
+                colour,
+            } => format!(
+                "raycast (SC)R{}{}{}",
                 if cells { " cells" } else { "" },
-                if runs { ", runs" } else { "" }
+                if runs { ", runs" } else { "" },
+                colour_name(colour)
             ),
-            Pass::Adaptive { scr_path: true } => String::from("adaptive"),
-            Pass::Adaptive { scr_path: false } => String::from("adaptive (empty (SC)R regions)"),
+            Pass::Adaptive { scr_path, colour } => format!(
+                "adaptive{}{}",
+                if scr_path {
+                    ""
+                } else {
+                    " (empty (SC)R regions)"
+                },
+                colour_name(colour)
+            ),
             Pass::CellGather => String::from("(SC)R cell gather"),
         }
     }
 
     fn bindings(self) -> &'static [BindingKind] {
         match self {
-            Pass::AttributeVoxels(_) | Pass::AttributeList(_) => attributes::BINDINGS,
+            Pass::AttributeVoxels(..) | Pass::AttributeList(..) => attributes::BINDINGS,
             Pass::RmfSupport(_) => attributes::SUPPORT_BINDINGS,
             // The constant-step casters leave bindings 5 and 6 (attributes,
             // error bounds) unused: one layout for both casters.
-            Pass::Rsc | Pass::Scr { .. } | Pass::Adaptive { .. } => raycast::BINDINGS,
+            Pass::Rsc { .. } | Pass::Scr { .. } | Pass::Adaptive { .. } => raycast::BINDINGS,
             Pass::CellGather => scr_cells::BINDINGS,
         }
     }
@@ -219,19 +283,31 @@ mod tests {
     #[test]
     fn every_variant_was_built() {
         let formats = [TexFormat::R8, TexFormat::R16, TexFormat::R32f];
-        let mut passes = vec![Pass::Rsc, Pass::CellGather];
+        let mut passes = vec![Pass::CellGather];
         for f in formats {
-            passes.extend([
-                Pass::AttributeVoxels(f),
-                Pass::AttributeList(f),
-                Pass::RmfSupport(f),
-            ]);
-        }
-        for cells in [false, true] {
-            for runs in [false, true] {
-                passes.push(Pass::Scr { cells, runs });
+            passes.push(Pass::RmfSupport(f));
+            for c in [false, true] {
+                passes.extend([Pass::AttributeVoxels(f, c), Pass::AttributeList(f, c)]);
             }
-            passes.push(Pass::Adaptive { scr_path: cells });
+        }
+        for colour in [false, true] {
+            passes.push(Pass::Rsc { colour });
+            for cells in [false, true] {
+                // (A colour table's (SC)R reads the RGBA texture, not cells.)
+                if !(cells && colour) {
+                    for runs in [false, true] {
+                        passes.push(Pass::Scr {
+                            cells,
+                            runs,
+                            colour,
+                        });
+                    }
+                }
+                passes.push(Pass::Adaptive {
+                    scr_path: cells,
+                    colour,
+                });
+            }
         }
         for bits in [8, 16] {
             for p in &passes {

@@ -129,6 +129,7 @@ pub const BINDINGS: &[BindingKind] = &[
     BindingKind::StorageImage,  // 6 per-pixel error bound (adaptive only)
     BindingKind::StorageImage,  // 7 transmittance, depth, brick entry (RGBA32F)
     BindingKind::StorageImage,  // 8 budget and weight of a bricked per-pixel render (adaptive only)
+    BindingKind::StorageImage,  // 9 green and blue intensity (RG32F; a colour table's casters only)
 ];
 
 /// The stride by which workgroup g of a tile's one-dimensional dispatch takes
@@ -160,6 +161,9 @@ pub struct RaycastOutput {
     pub texels: Vec<[f32; 4]>,
     /// The error-bound image, row-major, if one was bound.
     pub errors: Option<Vec<f32>>,
+    /// A colour table's green and blue intensity, row-major, if bound (red
+    /// is the texels' intensity).
+    pub green_blue: Option<Vec<[f32; 2]>>,
     /// Per pixel (transmittance, depth, brick entry; the last two in
     /// ray-length units, >= 1e38 for none), row-major.
     pub aux: Vec<[f32; 4]>,
@@ -183,9 +187,10 @@ pub struct Coverage {
 }
 
 /// Renders all tiles (of edge `tile`, see [`tile_edge`]) into `output`
-/// (RGBA32F), `aux` (RGBA32F: transmittance, depth, brick entry) and `error` (R32F, the
-/// adaptive caster's error bounds, if given), GENERAL layout after the call,
-/// and reads them back. `params` is rewritten per tile from `base`.
+/// (RGBA32F), `aux` (RGBA32F: transmittance, depth, brick entry), `error` (R32F, the
+/// adaptive caster's error bounds, if given) and `green_blue` (RG32F, a
+/// colour table's casters'), GENERAL layout after the call, and reads them
+/// back. `params` is rewritten per tile from `base`.
 /// `coverage` says which tiles, and whether the images continue.
 #[allow(clippy::too_many_arguments)]
 pub fn run(
@@ -196,6 +201,7 @@ pub fn run(
     output: &Image,
     aux: &Image,
     error: Option<(&Image, &Image)>,
+    green_blue: Option<&Image>,
     coverage: Coverage,
 ) -> GpuResult<RaycastOutput> {
     let Coverage {
@@ -211,6 +217,9 @@ pub fn run(
     if let Some((e, b)) = error {
         pipeline.bind_storage_image(6, e);
         pipeline.bind_storage_image(8, b);
+    }
+    if let Some(c) = green_blue {
+        pipeline.bind_storage_image(9, c);
     }
     let timer = TimestampQueries::new(ctx, "ray casting timestamps", 2)?;
     let mut total_ms = Some(0.0);
@@ -242,12 +251,18 @@ pub fn run(
                         record_kept_for_storage(ctx, cmd, e);
                         record_kept_for_storage(ctx, cmd, b);
                     }
+                    if let Some(c) = green_blue {
+                        record_kept_for_storage(ctx, cmd, c);
+                    }
                 } else if is_first {
                     record_fresh_for_storage(ctx, cmd, output);
                     record_fresh_for_storage(ctx, cmd, aux);
                     if let Some((e, b)) = error {
                         record_fresh_for_storage(ctx, cmd, e);
                         record_fresh_for_storage(ctx, cmd, b);
+                    }
+                    if let Some(c) = green_blue {
+                        record_fresh_for_storage(ctx, cmd, c);
                     }
                 }
                 timer.record_write(cmd, 0, vk::PipelineStageFlags::TOP_OF_PIPE);
@@ -269,6 +284,7 @@ pub fn run(
         return Ok(RaycastOutput {
             texels: Vec::new(),
             errors: None,
+            green_blue: None,
             aux: Vec::new(),
             gpu_ms: total_ms,
         });
@@ -288,9 +304,16 @@ pub fn run(
         )?)),
         None => None,
     };
+    let green_blue = match green_blue {
+        Some(c) => Some(bytemuck::pod_collect_to_vec::<u8, [f32; 2]>(
+            &download_image(ctx, c, vk::ImageLayout::GENERAL)?,
+        )),
+        None => None,
+    };
     Ok(RaycastOutput {
         texels,
         errors,
+        green_blue,
         aux,
         gpu_ms: total_ms,
     })

@@ -31,11 +31,10 @@ impl App {
     /// and the full frame follows.
     pub(super) fn transfer_changed(&mut self) {
         let tf = &self.scene.transfer;
-        // (The red component's shape: a colour render's are all alike.)
-        let shape = tf.channel(0).shape();
+        let shape = tf.shape();
         if let Some(g) = self.gpu.as_mut() {
             let old = &g.renderer.transfer;
-            if old.channel(0).shape() != shape && self.render.method != Method::Rsc {
+            if old.shape() != shape && self.render.method != Method::Rsc {
                 self.preview_pending = true;
             }
             g.renderer.set_transfer(tf.clone());

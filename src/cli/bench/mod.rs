@@ -448,6 +448,38 @@ pub fn run(a: Args) -> Result<()> {
             }
         }
     }
+    // Table 1 for colour tables: one attribute pass holds the three
+    // components' tau and sigma in one RGBA texture beside one attribute
+    // byte (an 8x8 render of each method allocates what it reads).
+    let colour: &[&str] = if quick {
+        &["marschner_colour"]
+    } else {
+        &["marschner_colour", "head_ct_colour"]
+    };
+    for name in colour {
+        let sc = Scene::load(&root.join(format!("{name}.toml")))?;
+        let mut r = GpuRenderer::new(&ctx, &sc.volume)?;
+        for (label, m) in [
+            ("rsc", Method::Rsc),
+            ("scr-plain", Method::Scr),
+            ("adaptive", Method::Adaptive),
+        ] {
+            let o = RenderOptions {
+                method: m,
+                width: 8,
+                height: 8,
+                ..sc.render.clone()
+            };
+            r.render(&sc.camera, &sc.transfer, &o)?;
+            let mem = r.memory(m, false);
+            rep.bytes_per_voxel.push((
+                (*name).into(),
+                label.into(),
+                mem.bytes_per_voxel(),
+                mem.texel_bytes_per_voxel,
+            ));
+        }
+    }
     if !json {
         eprintln!("[scaling] image and volume sweeps ...");
     }
@@ -554,7 +586,7 @@ pub fn run(a: Args) -> Result<()> {
         "\nGPU memory per voxel of what each method reads (allocated bytes; texel-format bytes):"
     );
     for (s, m, b, t) in &rep.bytes_per_voxel {
-        println!("  {s:<10} {m:<9} {b:.3}  {t:.3}");
+        println!("  {s:<16} {m:<9} {b:.3}  {t:.3}");
     }
     print_scaling(&rep);
     pixel::print(&rep.pixel);

@@ -63,10 +63,18 @@ fn output_bytes(width: u32, height: u32) -> u64 {
 /// What a render with `opts` allocates for its output: the images unless
 /// they exist at its size, and the readback staging of one of them.
 pub(super) fn outputs_needed(r: &GpuRenderer, opts: &RenderOptions) -> u64 {
-    let images = match &r.output {
-        Some((img, ..)) if img.extent()[..2] == [opts.width, opts.height] => 0,
-        _ => output_bytes(opts.width, opts.height),
+    let pixels = u64::from(opts.width) * u64::from(opts.height);
+    let fits =
+        matches!(&r.output, Some((img, ..)) if img.extent()[..2] == [opts.width, opts.height]);
+    let mut images = if fits {
+        0
+    } else {
+        output_bytes(opts.width, opts.height)
     };
+    if r.colour && !(fits && r.green_blue.is_some()) {
+        // A colour table's green and blue intensity (RG32F).
+        images += 8 * pixels;
+    }
     images + u64::from(opts.width) * u64::from(opts.height) * 16
 }
 
@@ -126,14 +134,15 @@ impl GpuRenderer {
         };
         let slab = self.knobs.attribute_slab_voxels;
         let f = opts.tau_sigma_format;
-        let ts = 2 * image(dims, attributes::tau_sigma_format(f));
+        let c = self.colour;
+        let ts = if c { 1 } else { 2 } * image(dims, attributes::tau_sigma_format(f, c));
         let pre = match opts.method {
             Method::Rsc => 0,
             Method::Scr => {
                 ts + image([1; 3], vk::Format::R8_UINT)
                     + image([1; 3], vk::Format::R32_SFLOAT)
-                    + attributes::need_bytes(dims, f, false, slab).1
-                    + if Self::uses_cells(opts) {
+                    + attributes::need_bytes(dims, f, c, false, slab).1
+                    + if self.uses_cells(opts) {
                         image(dims, vk::Format::R32G32B32A32_UINT)
                     } else {
                         0
@@ -142,7 +151,7 @@ impl GpuRenderer {
             Method::Adaptive => {
                 ts + image(dims, vk::Format::R8_UINT)
                     + image(dims, vk::Format::R32_SFLOAT)
-                    + attributes::need_bytes(dims, f, true, slab).1
+                    + attributes::need_bytes(dims, f, c, true, slab).1
             }
         };
         // Small buffers of the passes (counters, timestamps' readback) and
@@ -280,7 +289,6 @@ impl GpuRenderer {
     /// Frees the voxel box on the device and the attributes made from it.
     pub(super) fn unload(&mut self) {
         self.cached = None;
-        self.spare.clear();
         self.volume = None;
     }
 
@@ -373,6 +381,14 @@ impl GpuRenderer {
                     (error, [0.0; 4]),
                     (budget, [full, 0.0, 0.0, 0.0]),
                 ],
+            )?;
+        }
+        if let Some(gb) = self.green_blue.as_ref().filter(|_| self.colour) {
+            // A colour table's green and blue: no intensity yet either.
+            crate::gpu::transfer::clear_images(
+                &self.ctx,
+                "bricked render start",
+                &[(gb, [0.0; 4])],
             )?;
         }
         let mut raycast_ms = Some(0.0);

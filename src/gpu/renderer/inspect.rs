@@ -45,7 +45,7 @@ impl GpuRenderer {
             Some((k, t)) => (
                 t.tau_sigma_bytes(),
                 if t.full { t.attr.allocation_size() } else { 0 },
-                2.0 * k.format.bytes() as f64,
+                (attributes::tau_sigma_components(t.colour) * k.format.bytes() as u64) as f64,
             ),
             None => (0, 0, 0.0),
         };
@@ -91,9 +91,10 @@ impl GpuRenderer {
         self.ensure_whole()?;
         // (The context's budget decides; `opts.memory_budget` is not
         // applied to timing runs.)
-        let f = opts.tau_sigma_format;
-        let voxels = self.pipeline(Pass::AttributeVoxels(f), tf)?;
-        let list = self.pipeline(Pass::AttributeList(f), tf)?;
+        self.use_transfer(tf);
+        let (f, c) = (opts.tau_sigma_format, self.colour);
+        let voxels = self.pipeline(Pass::AttributeVoxels(f, c), tf)?;
+        let list = self.pipeline(Pass::AttributeList(f, c), tf)?;
         let support = self.pipeline(Pass::RmfSupport(f), tf)?;
         let params = self.attribute_params(camera, tf, opts);
         let (voxels, list, support) = (
@@ -125,6 +126,7 @@ impl GpuRenderer {
                         volume: self.volume_image()?,
                         dims: self.extent,
                         format: f,
+                        colour: c,
                         slab_voxels: self.knobs.attribute_slab_voxels,
                     },
                 )?;
@@ -192,6 +194,7 @@ impl GpuRenderer {
         tf: &Transfer,
         opts: &RenderOptions,
     ) -> GpuResult<AttributeReadback> {
+        self.use_transfer(tf);
         let saved = self.apply_budget(opts);
         let out = if self.renders_whole(opts) {
             self.ensure_whole()
@@ -222,17 +225,32 @@ impl GpuRenderer {
         let to_f32 = |img: &Image| -> GpuResult<Vec<f32>> {
             let bytes = download_image(&self.ctx, img, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)?;
             Ok(match img.format() {
-                vk::Format::R8_UNORM => bytes.iter().map(|&b| b as f32 / 255.0).collect(),
-                vk::Format::R16_UNORM => bytemuck::pod_collect_to_vec::<u8, u16>(&bytes)
-                    .iter()
-                    .map(|&v| v as f32 / 65535.0)
-                    .collect(),
+                vk::Format::R8_UNORM | vk::Format::R8G8B8A8_UNORM => {
+                    bytes.iter().map(|&b| b as f32 / 255.0).collect()
+                }
+                vk::Format::R16_UNORM | vk::Format::R16G16B16A16_UNORM => {
+                    bytemuck::pod_collect_to_vec::<u8, u16>(&bytes)
+                        .iter()
+                        .map(|&v| v as f32 / 65535.0)
+                        .collect()
+                }
                 _ => bytemuck::pod_collect_to_vec::<u8, f32>(&bytes),
             })
         };
+        // A colour table's texture holds tau red, green, blue and sigma:
+        // tau is the component `tf` renders.
+        let (tau, sigma) = match &tex.sigma {
+            Some(sigma) => (to_f32(&tex.tau)?, to_f32(sigma)?),
+            None => {
+                let all = to_f32(&tex.tau)?;
+                let c = tf.table.as_ref().and_then(|t| t.component()).unwrap_or(0);
+                let nth = |k: usize| all.iter().skip(k).step_by(4).copied().collect();
+                (nth(c), nth(3))
+            }
+        };
         Ok(AttributeReadback {
-            tau: to_f32(&tex.tau)?,
-            sigma: to_f32(&tex.sigma)?,
+            tau,
+            sigma,
             attr: download_image(
                 &self.ctx,
                 &tex.attr,

@@ -124,16 +124,22 @@ pub struct GpuRenderer {
     host: VolumeSource,
     /// Stand-in for bindings a pass does not read (R(SC)'s voxel tau/sigma).
     placeholder: Image,
-    /// The attribute textures and the key they were made for.
+    /// The attribute textures and the key they were made for. For a colour
+    /// table: one RGBA tau/sigma texture and attribute bytes whose D(c) is
+    /// the largest component's, which the one walk of the three components
+    /// reads (`AttributeKey` leaves the component out).
     cached: Option<(AttributeKey, AttributeTextures)>,
-    /// A colour render's other components' attributes (`Transfer::channel`),
-    /// kept while the memory budget holds them, so that a colour frame
-    /// whose view alone changed reruns no attribute pass.
-    spare: Vec<(AttributeKey, AttributeTextures)>,
+    /// Whether the transfer function rendered with is a colour table's
+    /// (`use_transfer`): its pre-pass is the colour one, whose textures the
+    /// memory plan counts.
+    colour: bool,
     /// The ray casters' output images (intensity and counters; error
     /// bounds; transmittance and depth; a bricked per-pixel render's budget
     /// and weight).
     output: Option<(Image, Image, Image, Image)>,
+    /// A colour table's casters' green and blue intensity (made by the
+    /// first colour render at its size).
+    green_blue: Option<Image>,
     grid: Grid,
     bits: u8,
     /// Set when a pass of the current render is its pipeline's first dispatch.
@@ -146,19 +152,6 @@ pub struct GpuRenderer {
     #[doc(hidden)]
     pub knobs: TestKnobs,
     ctx: Arc<Context>,
-}
-
-/// Whether two attribute keys are of two colour components of one
-/// transfer function (everything but `Table::channel` equal).
-fn components_of_one(a: &AttributeKey, b: &AttributeKey) -> bool {
-    let one = |k: &AttributeKey| {
-        let mut k = k.clone();
-        if let Some(t) = k.transfer.table.as_mut() {
-            t.channel = 0;
-        }
-        k
-    };
-    a.transfer.table.is_some() && one(a) == one(b)
 }
 
 impl GpuRenderer {
@@ -206,8 +199,9 @@ impl GpuRenderer {
             host: volume,
             placeholder,
             cached: None,
-            spare: Vec::new(),
+            colour: false,
             output: None,
+            green_blue: None,
             grid: Grid::new(dims, spacing),
             bits,
             first_dispatch: false,
@@ -325,21 +319,27 @@ impl GpuRenderer {
     /// pass (for timing the pass as a render runs it).
     pub fn forget_attributes(&mut self) {
         self.cached = None;
-        self.spare.clear();
+    }
+
+    /// Sets what the memory plan and the pre-pass assume of the transfer
+    /// function (whether it is a colour table's); every render and
+    /// `prepare` call it with theirs.
+    pub fn use_transfer(&mut self, tf: &Transfer) {
+        self.colour = tf.is_colour();
     }
 
     /// The pre-pass pipelines a render with `opts` dispatches (in order).
-    fn prepass_passes(opts: &RenderOptions) -> Vec<Pass> {
-        let f = opts.tau_sigma_format;
+    fn prepass_passes(&self, opts: &RenderOptions) -> Vec<Pass> {
+        let (f, c) = (opts.tau_sigma_format, self.colour);
         match opts.method {
             Method::Rsc => vec![],
-            Method::Scr if Self::uses_cells(opts) => {
-                vec![Pass::AttributeVoxels(f), Pass::CellGather]
+            Method::Scr if self.uses_cells(opts) => {
+                vec![Pass::AttributeVoxels(f, c), Pass::CellGather]
             }
-            Method::Scr => vec![Pass::AttributeVoxels(f)],
+            Method::Scr => vec![Pass::AttributeVoxels(f, c)],
             Method::Adaptive => vec![
-                Pass::AttributeVoxels(f),
-                Pass::AttributeList(f),
+                Pass::AttributeVoxels(f, c),
+                Pass::AttributeList(f, c),
                 Pass::RmfSupport(f),
             ],
         }
@@ -349,15 +349,19 @@ impl GpuRenderer {
     /// attributes (the adaptive variant depends on them).
     fn raycast_pass(&self, opts: &RenderOptions) -> Pass {
         match opts.method {
-            Method::Rsc => Pass::Rsc,
+            Method::Rsc => Pass::Rsc {
+                colour: self.colour,
+            },
             Method::Scr => Pass::Scr {
-                cells: Self::uses_cells(opts),
+                cells: self.uses_cells(opts),
                 runs: self.knobs.runs.unwrap_or_else(|| raycast::takes_runs(opts)),
+                colour: self.colour,
             },
             // Without (SC)R regions that hold anything, the variant with no
             // (SC)R sampling path gives the same image, faster.
             Method::Adaptive => Pass::Adaptive {
                 scr_path: self.knobs.general_adaptive || self.nonempty_scr_regions() != Some(0),
+                colour: self.colour,
             },
         }
     }
@@ -369,7 +373,8 @@ impl GpuRenderer {
     pub fn prepare(&mut self, tf: &Transfer, opts: &RenderOptions) -> GpuResult<()> {
         tf.validate().map_err(crate::gpu::GpuError::Usage)?;
         opts.validate().map_err(crate::gpu::GpuError::Usage)?;
-        let mut passes = Self::prepass_passes(opts);
+        self.use_transfer(tf);
+        let mut passes = self.prepass_passes(opts);
         passes.push(self.raycast_pass(opts));
         for pass in passes {
             self.pipelines
@@ -397,46 +402,18 @@ impl GpuRenderer {
         need: AttributeKey,
         keep_d: bool,
     ) -> GpuResult<Prepass> {
+        self.use_transfer(tf);
         if let Some((k, t)) = &self.cached {
             if k.serves(&need) && (!keep_d || t.with_d) {
                 return Ok(Prepass::Reused);
             }
         }
-        // Another colour component's, kept: it becomes the active set.
-        let kept = self
-            .spare
-            .iter()
-            .position(|(k, t)| k.serves(&need) && (!keep_d || t.with_d));
-        if let Some(i) = kept {
-            let found = self.spare.swap_remove(i);
-            if let Some(old) = self.cached.replace(found) {
-                self.spare.push(old);
-            }
-            return Ok(Prepass::Reused);
-        }
-        // Keep the active set for later if it is another component of the
-        // same transfer function and the budget holds it beside the new one;
-        // forget every other.
-        match self.cached.take() {
-            Some((k, t))
-                if components_of_one(&k, &need)
-                    && self
-                        .ctx
-                        .allocated_bytes()
-                        .saturating_add(t.allocation_bytes())
-                        <= self.ctx.device_memory_budget() =>
-            {
-                self.spare.retain(|(s, _)| components_of_one(s, &need));
-                self.spare.push((k, t));
-            }
-            _ => self.spare.clear(),
-        }
-        let f = opts.tau_sigma_format;
+        let (f, colour) = (opts.tau_sigma_format, self.colour);
         let full = need.adaptive.is_some();
-        let voxels = self.pipeline(Pass::AttributeVoxels(f), tf)?;
+        let voxels = self.pipeline(Pass::AttributeVoxels(f, colour), tf)?;
         let rest = if full {
             Some((
-                self.pipeline(Pass::AttributeList(f), tf)?,
+                self.pipeline(Pass::AttributeList(f, colour), tf)?,
                 self.pipeline(Pass::RmfSupport(f), tf)?,
             ))
         } else {
@@ -462,6 +439,7 @@ impl GpuRenderer {
                 volume: self.volume_image()?,
                 dims: self.extent,
                 format: f,
+                colour,
                 slab_voxels: self.knobs.attribute_slab_voxels,
             },
         )?;
@@ -485,9 +463,14 @@ impl GpuRenderer {
     }
 
     /// Whether a render with `opts` reads the cell-gathered tau/sigma:
-    /// constant-step (SC)R at R8 unless turned off (see `cpu::scr_cells`).
-    fn uses_cells(opts: &RenderOptions) -> bool {
-        opts.method == Method::Scr && opts.scr_cells && opts.tau_sigma_format == TexFormat::R8
+    /// constant-step (SC)R at R8 of a gray transfer function unless turned
+    /// off (see `cpu::scr_cells`; a colour table's components read the
+    /// RGBA texture).
+    fn uses_cells(&self, opts: &RenderOptions) -> bool {
+        opts.method == Method::Scr
+            && opts.scr_cells
+            && opts.tau_sigma_format == TexFormat::R8
+            && !self.colour
     }
 
     /// Makes the cell-gathered copy of the cached R8 tau/sigma unless it
@@ -510,13 +493,18 @@ impl GpuRenderer {
                 "the (SC)R cell gather needs the voxel tau/sigma first",
             )));
         };
+        let Some(sigma) = tex.sigma.as_ref() else {
+            return Err(crate::gpu::GpuError::Usage(String::from(
+                "the (SC)R cell gather reads gray tau/sigma textures",
+            )));
+        };
         let (cells, ms) = scr_cells::run(
             &self.ctx,
             gather,
             &self.params,
             &params,
             &tex.tau,
-            &tex.sigma,
+            sigma,
             dims,
             self.knobs.attribute_slab_voxels,
         )?;
@@ -534,6 +522,7 @@ impl GpuRenderer {
         // The parameter block holds a bounded number of surfaces and lights.
         tf.validate().map_err(crate::gpu::GpuError::Usage)?;
         opts.validate().map_err(crate::gpu::GpuError::Usage)?;
+        self.use_transfer(tf);
         let saved = self.apply_budget(opts);
         let out = if self.renders_whole(opts) {
             self.ensure_whole()
@@ -566,7 +555,7 @@ impl GpuRenderer {
                 false,
             )?;
         }
-        let cells = Self::uses_cells(opts);
+        let cells = self.uses_cells(opts);
         if cells {
             // The gather is part of (SC)R's pre-pass: its time adds to the
             // attribute pass's, or is the pre-pass time if those were reused.
@@ -597,6 +586,7 @@ impl GpuRenderer {
             raycast::tile_edge(raycast::worst_samples_per_ray(&self.grid, opts, max_code))
         });
         let error = (opts.method == Method::Adaptive).then_some((error, budget));
+        let green_blue = self.green_blue.as_ref().filter(|_| self.colour);
         let result = raycast::run(
             &self.ctx,
             pipeline,
@@ -605,6 +595,7 @@ impl GpuRenderer {
             out,
             aux,
             error,
+            green_blue,
             raycast::Coverage {
                 tile,
                 carry: brick.is_some(),
@@ -681,9 +672,21 @@ impl GpuRenderer {
         let world = |v: f32| if v >= 1e38 { f32::INFINITY } else { v * unit };
         let depth = result.aux.iter().map(|a| world(a[1])).collect();
         let entry = result.aux.iter().map(|a| world(a[2])).collect();
+        // A colour table's walk: red in the texels, green and blue beside.
+        let (image, colour) = match result.green_blue {
+            Some(gb) if self.colour => {
+                let rgb = [
+                    plane(data),
+                    plane(gb.iter().map(|c| c[0]).collect()),
+                    plane(gb.iter().map(|c| c[1]).collect()),
+                ];
+                (crate::stats::luma(&rgb), Some(Box::new(rgb)))
+            }
+            _ => (plane(data), None),
+        };
         Ok(Rendered {
-            colour: None,
-            image: plane(data),
+            colour,
+            image,
             error_map,
             transmittance: plane(result.aux.iter().map(|a| a[0]).collect()),
             depth: plane(depth),
@@ -731,6 +734,18 @@ impl GpuRenderer {
                 usage,
             )?;
             self.output = Some((color, error, aux, budget));
+            self.green_blue = None;
+        }
+        if self.colour && self.green_blue.is_none() {
+            self.green_blue = Some(Image::new_2d(
+                &self.ctx,
+                "green and blue intensity",
+                [opts.width, opts.height],
+                vk::Format::R32G32_SFLOAT,
+                vk::ImageUsageFlags::STORAGE
+                    | vk::ImageUsageFlags::TRANSFER_SRC
+                    | vk::ImageUsageFlags::TRANSFER_DST,
+            )?);
         }
         Ok(())
     }
@@ -751,8 +766,7 @@ impl GpuRenderer {
                 pipeline.bind_sampled_image(3, &self.placeholder);
             }
             (Some((_, tex)), _) if opts.method != Method::Rsc => {
-                pipeline.bind_sampled_image(2, &tex.tau);
-                pipeline.bind_sampled_image(3, &tex.sigma);
+                tex.bind_tau_sigma(pipeline, (2, 3), vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL);
                 if opts.method == Method::Adaptive {
                     pipeline.bind_sampled_image(5, &tex.attr);
                 }

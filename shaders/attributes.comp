@@ -68,8 +68,8 @@ ivec3 list_texel(uint e) {
 #include "filter.glsl"
 #include "transfer.glsl"
 #include "sample.glsl"
-// A sub-sample (attributes.glsl): (tau, sigma), or a colour table's
-// (tau red, green, blue, sigma).
+// A sub-sample: (tau, sigma), or a colour table's (tau red, green, blue,
+// sigma); TAU_COMPONENTS of tau, sigma last.
 #if ATTR_COLOUR == 1
 #define TS vec4
 #define TAU_COMPONENTS 3
@@ -113,41 +113,56 @@ bool region_is_constant(float lo, float hi) {
 // filter::reconstruct at v + (sample_offset(i), sample_offset(j),
 // sample_offset(k)), applied one axis at a time).
 // mirrors: cpu::attributes::attribute_voxel (its sub-sample loop)
-void region_samples(in float vox[125], out TS c[64]) {
+#if ATTR_COLOUR == 1
+// A colour table's: (tau, sigma) of each component k in c[k] (sigma the
+// same in all three), computed once per sub-sample, for the gray analysis
+// of each component below; `sum` adds them all up for the timing mode.
+// (A loop over c for that sum, as the gray pass has, added 6 s to the
+// pass's first-dispatch compile on llvmpipe.)
+void region_samples(in float vox[125], out vec2 c[TAU_COMPONENTS][64], out float sum) {
+    float value[64];
+    vec3 grad[64];
+    reconstruct_region(vox, value, grad);
+    // A table's classification is long code: unrolled 64 times it took
+    // llvmpipe over 20 s to compile (64 iterations here are far below its
+    // 65535-iteration loop limit).
+    sum = 0.0;
+    [[dont_unroll]] for (int n = 0; n < 64; n++) {
+        vec4 s = tau_sigma_rgb(value[n], grad[n] / P.ratio);
+        [[unroll]] for (int k = 0; k < TAU_COMPONENTS; k++) {
+            c[k][n] = vec2(s[k], s.w);
+        }
+        sum += dot(s, vec4(1.0));
+    }
+}
+#else
+void region_samples(in float vox[125], out vec2 c[64]) {
     float value[64];
     vec3 grad[64];
     reconstruct_region(vox, value, grad);
     if (table_mode()) {
-        // A table's classification is long code: unrolled 64 times it took
-        // llvmpipe over 20 s to compile (64 iterations here are far below
-        // its 65535-iteration loop limit).
+        // As above.
         [[dont_unroll]] for (int n = 0; n < 64; n++) {
-            c[n] = TAU_SIGMA(value[n], grad[n] / P.ratio);
+            c[n] = tau_sigma(value[n], grad[n] / P.ratio);
         }
     } else {
         [[unroll]] for (int n = 0; n < 64; n++) {
-            c[n] = TAU_SIGMA(value[n], grad[n] / P.ratio);
+            c[n] = tau_sigma(value[n], grad[n] / P.ratio);
         }
     }
 }
+#endif
 
-// The error measure of tau component c of region centre `centre`.
-float component_measure(TS centre, Derivatives dt, Derivatives ds) {
+// The error measure of a region of centre (tau, sigma) with the Haar
+// derivative estimates dt (tau's) and ds (sigma's).
+float region_measure(vec2 centre, Derivatives dt, Derivatives ds) {
     return P.error_model == ERROR_MODEL_PIXEL
-        ? pixel_error_measure(centre.x, centre[TAU_COMPONENTS], dt, ds, P.shade_max)
-        : error_measure(centre.x, centre[TAU_COMPONENTS], dt, ds);
+        ? pixel_error_measure(centre.x, centre.y, dt, ds, P.shade_max)
+        : error_measure(centre.x, centre.y, dt, ds);
 }
 
-// Stores the attribute byte and D(c) of region v from its Haar derivative
-// estimates and whether all its coefficients vanish: D is the largest of
-// its tau components' (P.shade_max is the largest emission of any).
-void store_attributes(ivec3 v, TS centre, Derivatives dt[TAU_COMPONENTS], Derivatives ds, bool scr) {
-    float d = component_measure(centre, dt[0], ds);
-    [[unroll]] for (int c = 1; c < TAU_COMPONENTS; c++) {
-        TS one = centre;
-        one.x = centre[c];
-        d = max(d, component_measure(one, dt[c], ds));
-    }
+// Stores the attribute byte and D(c) of region v.
+void store_attributes(ivec3 v, float d, bool scr) {
     imageStore(u_attr_out, v, uvec4(pack_attribute(scr, d)));
     imageStore(u_d_out, v, vec4(d));
 }
@@ -178,12 +193,14 @@ void main() {
         // Every sub-sample equals the centre: all Haar coefficients are 0,
         // so are the derivative estimates, and the region is (SC)R.
         if (P.attribute_mode == 1u) {
+            // (D is the measure of zero derivatives, the largest of the
+            // components'.)
             Derivatives zero = Derivatives(vec3(0.0), vec3(0.0), vec3(0.0));
-            Derivatives zeros[TAU_COMPONENTS];
-            [[unroll]] for (int c = 0; c < TAU_COMPONENTS; c++) {
-                zeros[c] = zero;
+            float d = region_measure(centre.xy, zero, zero);
+            [[unroll]] for (int c = 1; c < TAU_COMPONENTS; c++) {
+                d = max(d, region_measure(vec2(centre[c], centre[TAU_COMPONENTS]), zero, zero));
             }
-            store_attributes(v, centre, zeros, zero, true);
+            store_attributes(v, d, true);
         }
     } else {
         uint i = atomicAdd(u_list_count, 1u);
@@ -210,24 +227,53 @@ void main() {
     region_voxels(v + ivec3(P.vox_lo), vox, lo, hi);
     // Again, in f32: the first dispatch stored it quantised to the texture.
     TS centre = centre_sample(vox);
-    TS c[64];
+#if ATTR_COLOUR == 1
+    vec2 c[TAU_COMPONENTS][64];
+    float sum;
+    region_samples(vox, c, sum);
+#else
+    vec2 c[64];
     region_samples(vox, c);
+#endif
     if (P.attribute_mode == 2u) {
         // Timing mode (Table 2): stop after the tau/sigma evaluation, keeping
         // its result alive through a store the caller discards.
+#if ATTR_COLOUR == 0
         float sum = 0.0;
         for (int i = 0; i < 64; i++) {
-            sum += dot(c[i], TS(1.0));
+            sum += c[i].x + c[i].y;
         }
+#endif
         imageStore(u_d_out, v, vec4(sum));
         return;
     }
-    TS h[56];
-    haar_coefficients(c, h);
     vec3 delta = P.ratio * 0.25;
+#if ATTR_COLOUR == 1
+    // Each tau component with sigma through the gray analysis (the Haar
+    // stages work per component), the largest D, and an RMF of (SC)R only
+    // where all are constant. Measured on llvmpipe (cold first dispatch of
+    // marschner_colour's pass, 2026-12-18): this form compiles in about
+    // 5.9 s; one analysis of vec4 sub-samples took 11 s, and the same loop
+    // not unrolled 10 s.
+    float d = 0.0;
+    bool scr = true;
+    [[unroll]] for (int k = 0; k < TAU_COMPONENTS; k++) {
+        vec2 h[56];
+        haar_coefficients(c[k], h);
+        scr = scr && is_constant(h, P.rmf_tolerance);
+        Derivatives dt, ds;
+        haar_derivatives(h, delta, dt, ds);
+        float dk = region_measure(vec2(centre[k], centre.w), dt, ds);
+        d = k == 0 ? dk : max(d, dk);
+    }
+    store_attributes(v, d, scr);
+#else
+    vec2 h[56];
+    haar_coefficients(c, h);
     bool scr = is_constant(h, P.rmf_tolerance);
-    Derivatives dt[TAU_COMPONENTS], ds;
+    Derivatives dt, ds;
     haar_derivatives(h, delta, dt, ds);
-    store_attributes(v, centre, dt, ds, scr);
+    store_attributes(v, region_measure(centre, dt, ds), scr);
+#endif
 }
 #endif

@@ -418,10 +418,7 @@ pub struct Params {
     /// `Table::density`, and whether the emission is shaded (1) or 255.
     pub table_density: f32,
     pub table_shade: u32,
-    /// The colour component (0, 1, 2) tau carries in the casters
-    /// (`Table::component`; 0 for a table without colour).
-    pub table_component: u32,
-    pub _pad12: u32,
+    pub _pad12: [u32; 2],
 }
 
 impl Default for Params {
@@ -540,7 +537,6 @@ impl Params {
             for (i, q) in t.colour.iter().enumerate() {
                 p.table_colour[i] = q.map(|v| v as f32);
             }
-            p.table_component = t.component().unwrap_or(0) as u32;
             p.table_density = t.density as f32;
             p.table_shade = u32::from(t.shade);
         }

@@ -247,6 +247,25 @@ impl Picture {
     pub fn channel(&self, c: usize) -> &[f64] {
         &self.channels[c.min(self.channels.len() - 1)]
     }
+
+    /// The picture with its channels multiplied by its alpha (as a
+    /// fraction; a picture without alpha is opaque): the intensity a render
+    /// carries, which `--pixel-error` bounds, where a straight-alpha PNG
+    /// stores intensity / alpha.
+    pub fn premultiplied(mut self) -> Picture {
+        if let Some(alpha) = &self.alpha {
+            // Alpha is on the channels' scale: 0..=255 (8-bit exactly,
+            // 16-bit as value / 256), i.e. the file's value / 65535 as
+            // `load_picture` read it.
+            let scale = if self.bits == 16 { 256.0 } else { 257.0 };
+            for c in &mut self.channels {
+                for (v, a) in c.iter_mut().zip(alpha) {
+                    *v *= a * scale / 65535.0;
+                }
+            }
+        }
+        self
+    }
 }
 
 /// Reads a PNG per channel (see [`Picture`]).

@@ -151,8 +151,9 @@ impl Table {
 
     /// The colour component tau reads: `channel` where that is 0, 1 or 2
     /// and the table has colour; `None` (a colour factor of 1) otherwise.
-    /// CPU only: the host writes that component's points into the
-    /// parameter block (`Params::table_colour`).
+    /// The CPU reference renders a colour table one component at a time;
+    /// the GPU casts all three in one walk (`tau_sigma_rgb` in
+    /// `transfer.glsl`, reading `Params::table_colour` whole).
     pub fn component(&self) -> Option<usize> {
         let c = self.channel as usize;
         (c <= 2 && !self.colour.is_empty()).then_some(c)

@@ -67,4 +67,21 @@ fn colour_images_compare_per_channel() {
     let out = rms_of(&pc, &pd, &[]);
     assert!(out.contains("r 0.250000"), "{out}");
     assert!(out.contains("alpha 2.000000"), "{out}");
+
+    // Straight against premultiplied at low alpha: e stores red 200 at
+    // alpha 10 (intensity 200 x 10 / 255 = 7.843), f red 180 at alpha 10
+    // (7.059): 20 levels apart as stored, 0.784 as intensity.
+    let e = image::RgbaImage::from_raw(1, 1, vec![200, 0, 0, 10]).unwrap();
+    let f = image::RgbaImage::from_raw(1, 1, vec![180, 0, 0, 10]).unwrap();
+    let (pe, pf) = (dir.join("e.png"), dir.join("f.png"));
+    e.save(&pe).unwrap();
+    f.save(&pf).unwrap();
+    assert!(rms_of(&pe, &pf, &[]).contains("r 20.000000"));
+    let out = rms_of(&pe, &pf, &["--premultiplied", "--within", "1"]);
+    let want = 20.0 * 10.0 / 255.0;
+    assert!(out.contains(&format!("r {want:.6}")), "{out}");
+    assert!(
+        out.contains("within 1 in every channel: 100.0000%"),
+        "{out}"
+    );
 }

@@ -77,7 +77,7 @@ fn glsl_of<T: Glsl>(_field: fn(&Params) -> &T) -> &'static str {
 /// `offset_of!` and the type of each name, so a name that does not exist
 /// fails to compile, and the test checks that no field is missing from the
 /// total size.
-const PARAMS_FIELDS: [&str; 70] = [
+const PARAMS_FIELDS: [&str; 69] = [
     "eye",
     "perspective",
     "forward",
@@ -146,7 +146,6 @@ const PARAMS_FIELDS: [&str; 70] = [
     "table_colour",
     "table_density",
     "table_shade",
-    "table_component",
     "_pad12",
 ];
 
@@ -231,7 +230,6 @@ fn rust_layout() -> Block {
         table_colour,
         table_density,
         table_shade,
-        table_component,
         _pad12,
     );
     // The macro list and the const list are written separately; make sure

@@ -1,13 +1,4 @@
 // Voxel-attribute math of the proposed method.
-//
-// A sub-sample is a TS: (tau, sigma) for a gray transfer function, or
-// (tau red, green, blue, sigma) for a colour table (attributes.comp with
-// ATTR_COLOUR=1), tau's TAU_COMPONENTS components first and sigma last; the
-// Haar analysis is the same for every component.
-#ifndef TS
-#define TS vec2
-#define TAU_COMPONENTS 1
-#endif
 
 // mirrors: attributes::sample_offset
 float sample_offset(int i) {
@@ -16,17 +7,17 @@ float sample_offset(int i) {
 
 // mirrors: attributes::haar_coefficients  (d[block * 7 + code - 1]; the same
 // stages: (sum, difference) of each pair along x, then y, then z)
-void haar_coefficients(in TS c[64], out TS d[56]) {
+void haar_coefficients(in vec2 c[64], out vec2 d[56]) {
     [[unroll]] for (int block = 0; block < 8; block++) {
         int bx = block & 1, by = (block >> 1) & 1, bz = block >> 2;
-        TS s[8];
+        vec2 s[8];
         [[unroll]] for (int k = 0; k < 8; k++) {
             s[k] = c[(2 * bx + (k & 1)) + 4 * ((2 * by + ((k >> 1) & 1)) + 4 * (2 * bz + (k >> 2)))];
         }
         [[unroll]] for (int q = 0; q < 12; q++) {
             int axis = q >> 2, p = q & 3, step = 1 << axis;
             int k = ((p >> axis) << (axis + 1)) | (p & (step - 1));
-            TS lo = s[k], hi = s[k + step];
+            vec2 lo = s[k], hi = s[k + step];
             s[k] = lo + hi;
             s[k + step] = hi - lo;
         }
@@ -43,47 +34,39 @@ struct Derivatives {
     vec3 mixed;
 };
 
-// mirrors: attributes::haar_derivatives  (of every component at once:
-// tau's into dt, sigma's into ds)
-void haar_derivatives(in TS d[56], vec3 delta, out Derivatives dt[TAU_COMPONENTS], out Derivatives ds) {
+// mirrors: attributes::haar_derivatives
+void haar_derivatives(in vec2 d[56], vec3 delta, out Derivatives dt, out Derivatives ds) {
     [[unroll]] for (int a = 0; a < 3; a++) {
         int code = 1 << a;
-        TS sum = TS(0.0), diff = TS(0.0);
+        vec2 sum = vec2(0.0), diff = vec2(0.0);
         [[unroll]] for (int block = 0; block < 8; block++) {
-            TS v = d[block * 7 + code - 1];
+            vec2 v = d[block * 7 + code - 1];
             sum += v;
             diff += ((block >> a) & 1) == 1 ? v : -v;
         }
-        TS first = sum / (4.0 * delta[a]);
-        TS second = diff / (4.0 * delta[a] * delta[a]);
-        [[unroll]] for (int c = 0; c < TAU_COMPONENTS; c++) {
-            dt[c].first[a] = first[c];
-            dt[c].second[a] = second[c];
-        }
-        ds.first[a] = first[TAU_COMPONENTS];
-        ds.second[a] = second[TAU_COMPONENTS];
+        vec2 first = sum / (4.0 * delta[a]);
+        vec2 second = diff / (4.0 * delta[a] * delta[a]);
+        dt.first[a] = first.x; ds.first[a] = first.y;
+        dt.second[a] = second.x; ds.second[a] = second.y;
     }
     ivec2 pairs[3] = ivec2[3](ivec2(0, 1), ivec2(1, 2), ivec2(2, 0));
     [[unroll]] for (int m = 0; m < 3; m++) {
         int a = pairs[m].x, b = pairs[m].y;
         int code = (1 << a) | (1 << b);
-        TS sum = TS(0.0);
+        vec2 sum = vec2(0.0);
         [[unroll]] for (int block = 0; block < 8; block++) {
             sum += d[block * 7 + code - 1];
         }
-        TS mixed = sum / (2.0 * delta[a] * delta[b]);
-        [[unroll]] for (int c = 0; c < TAU_COMPONENTS; c++) {
-            dt[c].mixed[m] = mixed[c];
-        }
-        ds.mixed[m] = mixed[TAU_COMPONENTS];
+        vec2 mixed = sum / (2.0 * delta[a] * delta[b]);
+        dt.mixed[m] = mixed.x; ds.mixed[m] = mixed.y;
     }
 }
 
 // mirrors: attributes::is_constant
-bool is_constant(in TS d[56], float tolerance) {
+bool is_constant(in vec2 d[56], float tolerance) {
     uint big = 0u;
     [[unroll]] for (int i = 0; i < 56; i++) {
-        big += any(greaterThan(abs(d[i]), TS(tolerance))) ? 1u : 0u;
+        big += any(greaterThan(abs(d[i]), vec2(tolerance))) ? 1u : 0u;
     }
     return big == 0u;
 }

@@ -69,8 +69,7 @@ layout(set = 0, binding = 0, std140) uniform ParamsBlock {
     vec4 table_colour[MAX_TABLE_POINTS];
     float table_density;
     uint table_shade;
-    uint table_component;
-    uint _pad12;
+    uvec2 _pad12;
 } P;
 
 // The voxel textures (the volume's tiles, voxel tau/sigma, attributes,

@@ -75,9 +75,7 @@ float classify(float f, float grad_len) {
 
 #define OPACITY_POINT(i) P.table_og[i].xy
 #define GRADIENT_POINT(i) P.table_og[i].zw
-// P.table_colour[i] is (value, red, green, blue); a gray render of one
-// colour component reads component P.table_component of the three.
-#define COLOUR_POINT(i) vec2(P.table_colour[i].x, P.table_colour[i][1u + P.table_component])
+// P.table_colour[i] is (value, red, green, blue).
 #define COLOUR_RGB_POINT(i) P.table_colour[i]
 
 // Linear between points a and b at x (the later point where they share x).
@@ -100,17 +98,8 @@ float table_gradient(float x) {
     TABLE_PIECEWISE(GRADIENT_POINTS, GRADIENT_POINT, x)
 }
 
-// mirrors: transfer::Table::colour (component P.table_component)
-float table_colour(float x) {
-    uint points = COLOUR_POINTS;
-    if (points == 0u) {
-        return 1.0;
-    }
-    TABLE_PIECEWISE(COLOUR_POINTS, COLOUR_POINT, x)
-}
-
-// The three components of table_colour at once: the same segment and, per
-// component, the same arithmetic (table_lerp).
+// A colour table's colour at x, its three components found on one segment,
+// each with table_lerp's arithmetic (1 without colour points).
 // mirrors: transfer::Table::colour (components 0, 1, 2)
 vec3 table_rgb(float x) {
     uint points = COLOUR_POINTS;
@@ -164,8 +153,10 @@ vec2 tau_sigma(float f, vec3 grad) {
         return vec2(0.0);
     }
     if (table_mode()) {
+        // A gray table's (Table::colour is 1 without colour points; a
+        // colour table's casters take tau_sigma_rgb).
         float shade = P.table_shade != 0u ? phong(grad) : 255.0;
-        return vec2(shade * table_colour(f) * sigma, sigma);
+        return vec2(shade * sigma, sigma);
     }
     return vec2(phong(grad) * sigma, sigma);
 }

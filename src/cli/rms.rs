@@ -1,6 +1,7 @@
 //! `precast rms`: the paper's accuracy metric (Sec. 5.1) between two PNGs,
 //! 8- or 16-bit (`render --png16`): on gray levels for gray images, per
-//! channel (R, G, B, and alpha where both have it) when either is colour.
+//! channel (R, G, B, and alpha where both have it) when either is colour;
+//! with `--premultiplied`, on the channels times alpha.
 
 use std::path::PathBuf;
 
@@ -18,6 +19,11 @@ pub struct Args {
     /// Also print the fraction of pixels within E gray levels of each other.
     #[arg(long, value_name = "E", allow_negative_numbers = true)]
     within: Option<f64>,
+    /// Compare each channel times its image's alpha (the intensity a render
+    /// carries, which `--pixel-error` bounds) rather than the straight
+    /// values a PNG with alpha stores, which divide by alpha.
+    #[arg(long)]
+    premultiplied: bool,
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -26,8 +32,10 @@ pub fn run(a: Args) -> Result<()> {
             bail!("--within must be a finite number of gray levels >= 0, got {e}");
         }
     }
-    let pa = load_picture(&a.a)?;
-    let pb = load_picture(&a.b)?;
+    let (mut pa, mut pb) = (load_picture(&a.a)?, load_picture(&a.b)?);
+    if a.premultiplied {
+        (pa, pb) = (pa.premultiplied(), pb.premultiplied());
+    }
     if (pa.width, pa.height) != (pb.width, pb.height) {
         bail!(
             "images differ in size: {} is {}x{}, {} is {}x{}",

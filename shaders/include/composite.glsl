@@ -23,8 +23,8 @@ void composite_subinterval(inout vec2 acc, float tau, float sigma, float h) {
 
 // composite_subinterval of a colour table's three components at once
 // (acc: red intensity and transmittance; gb: green and blue intensity):
-// per component the same arithmetic, so each is the gray render of that
-// component (Transfer::channel) bit for bit.
+// per component composite_subinterval's arithmetic, with one weight and
+// transmittance for the three (they share sigma).
 // mirrors: integral::composite_subinterval (per component)
 void composite_subinterval_rgb(inout vec2 acc, inout vec2 gb, vec3 tau, float sigma, float h) {
     float e;

@@ -162,7 +162,8 @@ vec2 tau_sigma(float f, vec3 grad) {
 }
 
 // tau_sigma of a colour table's three components: (tau red, green, blue,
-// sigma), each tau what tau_sigma gives with P.table_component set to it.
+// sigma), each tau what the CPU reference's tau_sigma gives for that
+// component (Transfer::channel).
 // mirrors: transfer::tau_sigma (components 0, 1, 2)
 vec4 tau_sigma_rgb(float f, vec3 grad) {
     float sigma = sigma_of(f, length(grad));

@@ -53,9 +53,9 @@ impl AttributeVolume {
 
 /// Output of one voxel of the pass. Mirrors `main` of `attributes.comp`.
 pub struct VoxelResult {
-    /// tau of each component (one for a gray transfer function, red,
-    /// green and blue for a colour table).
-    pub tau: Vec<f64>,
+    /// tau of each component: `tau[0]` for a gray transfer function, red,
+    /// green and blue for a colour table (the rest 0).
+    pub tau: [f64; 3],
     pub sigma: f64,
     pub attr: u8,
     pub d: f64,
@@ -73,7 +73,7 @@ pub fn components(tf: &Transfer) -> Vec<Transfer> {
 }
 
 /// The pass for one voxel `(x, y, z)` and the tau components `tfs`
-/// (`components`, which share sigma).
+/// (`components`, which share sigma: one to three).
 pub fn attribute_voxel(
     vol: &Volume,
     grid: &Grid,
@@ -83,9 +83,11 @@ pub fn attribute_voxel(
     v: [u32; 3],
 ) -> VoxelResult {
     let c = DVec3::new(v[0] as f64, v[1] as f64, v[2] as f64);
-    let centre: Vec<(f64, f64)> = tfs.iter().map(|tf| sample_rsc(vol, grid, tf, c)).collect();
-    let sigma = centre[0].1;
-    let tau: Vec<f64> = centre.iter().map(|c| c.0).collect();
+    let tfs = &tfs[..tfs.len().min(3)];
+    let (mut tau, mut sigma) = ([0.0; 3], 0.0);
+    for (k, tf) in tfs.iter().enumerate() {
+        (tau[k], sigma) = sample_rsc(vol, grid, tf, c);
+    }
     if !full {
         return VoxelResult {
             tau,
@@ -94,7 +96,7 @@ pub fn attribute_voxel(
             d: 0.0,
         };
     }
-    let mut ct: Vec<[f64; 64]> = tau.iter().map(|&t| [t; 64]).collect();
+    let mut ct = tau.map(|t| [t; 64]);
     let mut cs = [sigma; 64];
     // The 4^3 sub-samples read the 5^3 voxels v - 2 ..= v + 2. If those are
     // all equal, every sub-sample has that value and a zero gradient, i.e.
@@ -121,7 +123,7 @@ pub fn attribute_voxel(
     let ds = haar_derivatives(&hs, delta);
     let mut scr = is_constant(&hs, opts.rmf_tolerance);
     let mut d = f64::NEG_INFINITY;
-    for (k, ct) in ct.iter().enumerate() {
+    for (k, ct) in ct.iter().enumerate().take(tfs.len()) {
         let ht = haar_coefficients(ct);
         let dt = haar_derivatives(&ht, delta);
         // The error model the render asks for (attributes::AttributeKey);

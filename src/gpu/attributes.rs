@@ -84,7 +84,7 @@ pub const SUPPORT_BINDINGS: &[BindingKind] = &[
 /// Textures produced by one run of the pass.
 pub struct AttributeTextures {
     /// Voxel tau; for a colour table (`colour`) tau red, green, blue and
-    /// sigma, with a view per component (`Image::component_view`).
+    /// sigma, with a view of its alpha (`Image::alpha_view`).
     pub tau: Image,
     /// Voxel sigma (`None` for a colour table: `tau`'s alpha).
     pub sigma: Option<Image>,
@@ -131,7 +131,7 @@ impl AttributeTextures {
         p.bind_sampled_image_in_layout(tau_binding, &self.tau, layout);
         match &self.sigma {
             Some(sigma) => p.bind_sampled_image_in_layout(sigma_binding, sigma, layout),
-            None => p.bind_sampled_component(sigma_binding, &self.tau, 3, layout),
+            None => p.bind_sampled_alpha(sigma_binding, &self.tau, layout),
         }
     }
 
@@ -303,7 +303,7 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
     )?;
     let (tau, sigma) = if colour {
         let mut tau = Image::new_3d(ctx, "voxel tau RGB and sigma", dims, fmt, usage)?;
-        tau.add_component_views()?;
+        tau.add_alpha_view()?;
         (tau, None)
     } else {
         (
@@ -359,7 +359,7 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
         support.bind_sampled_image_in_layout(1, &tau, vk::ImageLayout::GENERAL);
         match &sigma {
             Some(s) => support.bind_sampled_image_in_layout(2, s, vk::ImageLayout::GENERAL),
-            None => support.bind_sampled_component(2, &tau, 3, vk::ImageLayout::GENERAL),
+            None => support.bind_sampled_alpha(2, &tau, vk::ImageLayout::GENERAL),
         }
         support.bind_storage_image(3, &attr);
         support.bind_sampled_image_in_layout(4, &d, vk::ImageLayout::GENERAL);

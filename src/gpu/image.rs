@@ -4,9 +4,9 @@
 //!
 //! Volumes and render targets in precast are single-mip, single-layer,
 //! optimal-tiling color images, so an `Image` always carries one view
-//! covering it, and on request (`add_component_views`) one sampled view per
-//! component that reads it as red (a colour table's RGBA tau/sigma, read by
-//! the gray casters one component at a time). `TRANSFER_SRC | TRANSFER_DST` are always added to the usage so
+//! covering it, and on request (`add_alpha_view`) a sampled view that reads
+//! its alpha as red (a colour table's RGBA tau/sigma, whose alpha is sigma,
+//! read where a gray sigma texture would be). `TRANSFER_SRC | TRANSFER_DST` are always added to the usage so
 //! any image can be uploaded and downloaded (tests read every target back).
 //! Layouts are not tracked by the wrapper: helpers take the current layout as an
 //! argument, which keeps the passes explicit about their synchronisation.
@@ -24,8 +24,8 @@ use crate::gpu::error::{GpuError, GpuResult, VkResultExt};
 pub struct Image {
     raw: vk::Image,
     view: vk::ImageView,
-    /// Views reading component 0, 1, 2, 3 as red (empty unless added).
-    component_views: Vec<vk::ImageView>,
+    /// A view reading alpha as red (null unless added).
+    alpha_view: vk::ImageView,
     format: vk::Format,
     extent: vk::Extent3D,
     image_type: vk::ImageType,
@@ -215,7 +215,7 @@ impl Image {
         let mut image = Image {
             raw,
             view: vk::ImageView::null(),
-            component_views: Vec::new(),
+            alpha_view: vk::ImageView::null(),
             format,
             extent: vk_extent,
             image_type,
@@ -252,45 +252,42 @@ impl Image {
         Ok(image)
     }
 
-    /// Adds the sampled views reading component 0, 1, 2 and 3 as red
-    /// (`component_view`), for images of four components.
-    pub fn add_component_views(&mut self) -> GpuResult<()> {
+    /// Adds the sampled view reading alpha as red (`alpha_view`), for
+    /// images of four components.
+    pub fn add_alpha_view(&mut self) -> GpuResult<()> {
         use vk::ComponentSwizzle as S;
-        let device = self.ctx.device();
-        for (c, swizzle) in [S::R, S::G, S::B, S::A].into_iter().enumerate() {
-            // Sampled only: a storage descriptor needs the identity swizzle.
-            let mut usage =
-                vk::ImageViewUsageCreateInfo::default().usage(vk::ImageUsageFlags::SAMPLED);
-            let info = vk::ImageViewCreateInfo::default()
-                .image(self.raw)
-                .view_type(if self.image_type == vk::ImageType::TYPE_3D {
-                    vk::ImageViewType::TYPE_3D
-                } else {
-                    vk::ImageViewType::TYPE_2D
-                })
-                .format(self.format)
-                .components(vk::ComponentMapping {
-                    r: swizzle,
-                    g: S::ZERO,
-                    b: S::ZERO,
-                    a: S::ONE,
-                })
-                .subresource_range(COLOR_RANGE)
-                .push_next(&mut usage);
-            // SAFETY: the image is live and bound to memory, was created with
-            // SAMPLED usage by every caller, and the view matches its type and
-            // format.
-            let view = unsafe { device.create_image_view(&info, None) }.vk("vkCreateImageView")?;
-            self.component_views.push(view);
-            self.ctx
-                .set_name(view, &format!("{} component {c} view", self.name));
-        }
+        // Sampled only: a storage descriptor needs the identity swizzle.
+        let mut usage = vk::ImageViewUsageCreateInfo::default().usage(vk::ImageUsageFlags::SAMPLED);
+        let info = vk::ImageViewCreateInfo::default()
+            .image(self.raw)
+            .view_type(if self.image_type == vk::ImageType::TYPE_3D {
+                vk::ImageViewType::TYPE_3D
+            } else {
+                vk::ImageViewType::TYPE_2D
+            })
+            .format(self.format)
+            .components(vk::ComponentMapping {
+                r: S::A,
+                g: S::ZERO,
+                b: S::ZERO,
+                a: S::ONE,
+            })
+            .subresource_range(COLOR_RANGE)
+            .push_next(&mut usage);
+        // SAFETY: the image is live and bound to memory, was created with
+        // SAMPLED usage by every caller, and the view matches its type and
+        // format.
+        let view =
+            unsafe { self.ctx.device().create_image_view(&info, None) }.vk("vkCreateImageView")?;
+        self.alpha_view = view;
+        self.ctx
+            .set_name(view, &format!("{} alpha view", self.name));
         Ok(())
     }
 
-    /// The view reading component `c` as red (`add_component_views`).
-    pub fn component_view(&self, c: usize) -> Option<vk::ImageView> {
-        self.component_views.get(c).copied()
+    /// The view reading alpha as red (`add_alpha_view`).
+    pub fn alpha_view(&self) -> Option<vk::ImageView> {
+        (self.alpha_view != vk::ImageView::null()).then_some(self.alpha_view)
     }
 
     pub fn raw(&self) -> vk::Image {
@@ -361,9 +358,7 @@ impl Drop for Image {
         // SAFETY: both handles belong to this device (null ones are ignored) and
         // the GPU is done with them: run_commands waits for every submission.
         unsafe {
-            for &v in &self.component_views {
-                device.destroy_image_view(v, None);
-            }
+            device.destroy_image_view(self.alpha_view, None);
             device.destroy_image_view(self.view, None);
             device.destroy_image(self.raw, None);
         }

@@ -311,20 +311,14 @@ impl ComputePipeline {
         self.write_image(binding, image, layout, vk::DescriptorType::SAMPLED_IMAGE);
     }
 
-    /// Bind component `c` of `image` as a sampled image reading it as red
-    /// (`Image::component_view`), in `layout`; panics if the image has no
-    /// such view (a programming error in pass code, as a kind mismatch is).
-    pub fn bind_sampled_component(
-        &self,
-        binding: u32,
-        image: &Image,
-        c: usize,
-        layout: vk::ImageLayout,
-    ) {
+    /// Bind the alpha of `image` as a sampled image reading it as red
+    /// (`Image::alpha_view`), in `layout`; panics if the image has no such
+    /// view (a programming error in pass code, as a kind mismatch is).
+    pub fn bind_sampled_alpha(&self, binding: u32, image: &Image, layout: vk::ImageLayout) {
         self.expect_kind(binding, &[BindingKind::SampledImage]);
-        let Some(view) = image.component_view(c) else {
+        let Some(view) = image.alpha_view() else {
             panic!(
-                "pipeline '{}': image '{}' has no component view {c}",
+                "pipeline '{}': image '{}' has no alpha view",
                 self.name,
                 image.name()
             )

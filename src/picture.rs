@@ -76,42 +76,7 @@ pub fn save_png_alpha(
     transmittance: &FloatImage,
     sixteen: bool,
 ) -> Result<(), Error> {
-    let err = |msg: String| Error::Image {
-        path: path.to_path_buf(),
-        msg,
-    };
-    if (transmittance.width, transmittance.height) != (image.width, image.height) {
-        return Err(err(
-            "the intensity and transmittance planes differ in size".into()
-        ));
-    }
-    let straight = image.data.iter().zip(&transmittance.data).map(|(&i, &t)| {
-        let a = (1.0 - f64::from(t)).clamp(0.0, 1.0);
-        let g = if a > 0.0 { f64::from(i) / a } else { 0.0 };
-        (g.clamp(0.0, 255.0), a)
-    });
-    let (w, h) = (image.width, image.height);
-    let saved = if sixteen {
-        let px: Vec<u16> = straight
-            .flat_map(|(g, a)| {
-                [
-                    (g * 256.0).round().min(65535.0) as u16,
-                    (a * 65535.0).round() as u16,
-                ]
-            })
-            .collect();
-        image::ImageBuffer::<image::LumaA<u16>, Vec<u16>>::from_raw(w, h, px)
-            .ok_or_else(|| err("pixel count".into()))?
-            .save_with_format(path, image::ImageFormat::Png)
-    } else {
-        let px: Vec<u8> = straight
-            .flat_map(|(g, a)| [g.round() as u8, (a * 255.0).round() as u8])
-            .collect();
-        image::ImageBuffer::<image::LumaA<u8>, Vec<u8>>::from_raw(w, h, px)
-            .ok_or_else(|| err("pixel count".into()))?
-            .save_with_format(path, image::ImageFormat::Png)
-    };
-    saved.map_err(|e| err(e.to_string()))
+    save_straight(path, &[image], transmittance, sixteen)
 }
 
 /// Writes an RGBA PNG of a colour render with straight alpha, as
@@ -125,57 +90,84 @@ pub fn save_colour_png(
     transmittance: &FloatImage,
     sixteen: bool,
 ) -> Result<(), Error> {
+    let [r, g, b] = rgb.each_ref();
+    save_straight(path, &[r, g, b], transmittance, sixteen)
+}
+
+/// [`save_png_alpha`] (one plane: gray + alpha) and [`save_colour_png`]
+/// (three: RGBA).
+fn save_straight(
+    path: &Path,
+    planes: &[&FloatImage],
+    transmittance: &FloatImage,
+    sixteen: bool,
+) -> Result<(), Error> {
     let err = |msg: String| Error::Image {
         path: path.to_path_buf(),
         msg,
     };
     let (w, h) = (transmittance.width, transmittance.height);
-    if rgb.iter().any(|c| (c.width, c.height) != (w, h)) {
+    if planes.iter().any(|c| (c.width, c.height) != (w, h)) {
         return Err(err(
-            "the colour and transmittance planes differ in size".into()
+            "the intensity and transmittance planes differ in size".into()
         ));
     }
+    // Per pixel: each plane straight, clamped, then alpha.
     let n = (w as usize) * (h as usize);
-    let pixel = |i: usize| {
+    let values = (0..n).flat_map(|i| {
         let a = (1.0 - f64::from(transmittance.data[i])).clamp(0.0, 1.0);
-        let c = rgb.each_ref().map(|p| {
+        let colour = planes.iter().map(move |p| {
             let v = if a > 0.0 {
                 f64::from(p.data[i]) / a
             } else {
                 0.0
             };
-            v.clamp(0.0, 255.0)
+            (v.clamp(0.0, 255.0), false)
         });
-        (c, a)
-    };
+        colour.chain(std::iter::once((a, true)))
+    });
     let saved = if sixteen {
-        let px: Vec<u16> = (0..n)
-            .flat_map(|i| {
-                let (c, a) = pixel(i);
-                let q = |v: f64| (v * 256.0).round().min(65535.0) as u16;
-                [q(c[0]), q(c[1]), q(c[2]), (a * 65535.0).round() as u16]
+        let px: Vec<u16> = values
+            .map(|(v, alpha)| {
+                if alpha {
+                    (v * 65535.0).round() as u16
+                } else {
+                    (v * 256.0).round().min(65535.0) as u16
+                }
             })
             .collect();
-        image::ImageBuffer::<image::Rgba<u16>, Vec<u16>>::from_raw(w, h, px)
-            .ok_or_else(|| err("pixel count".into()))?
-            .save_with_format(path, image::ImageFormat::Png)
+        match planes.len() {
+            1 => write_png::<image::LumaA<u16>>(path, w, h, px),
+            _ => write_png::<image::Rgba<u16>>(path, w, h, px),
+        }
     } else {
-        let px: Vec<u8> = (0..n)
-            .flat_map(|i| {
-                let (c, a) = pixel(i);
-                [
-                    c[0].round() as u8,
-                    c[1].round() as u8,
-                    c[2].round() as u8,
-                    (a * 255.0).round() as u8,
-                ]
+        let px: Vec<u8> = values
+            .map(|(v, alpha)| {
+                if alpha {
+                    (v * 255.0).round() as u8
+                } else {
+                    v.round() as u8
+                }
             })
             .collect();
-        image::ImageBuffer::<image::Rgba<u8>, Vec<u8>>::from_raw(w, h, px)
-            .ok_or_else(|| err("pixel count".into()))?
-            .save_with_format(path, image::ImageFormat::Png)
+        match planes.len() {
+            1 => write_png::<image::LumaA<u8>>(path, w, h, px),
+            _ => write_png::<image::Rgba<u8>>(path, w, h, px),
+        }
     };
-    saved.map_err(|e| err(e.to_string()))
+    saved.map_err(err)
+}
+
+/// Writes `px` as a PNG of pixel type `P`.
+fn write_png<P>(path: &Path, w: u32, h: u32, px: Vec<P::Subpixel>) -> Result<(), String>
+where
+    P: image::Pixel + image::PixelWithColorType,
+    [P::Subpixel]: image::EncodableLayout,
+{
+    image::ImageBuffer::<P, Vec<P::Subpixel>>::from_raw(w, h, px)
+        .ok_or_else(|| "pixel count".to_string())?
+        .save_with_format(path, image::ImageFormat::Png)
+        .map_err(|e| e.to_string())
 }
 
 /// Writes an OpenEXR image for compositing: `R = G = B = intensity / 255`

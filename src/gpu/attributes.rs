@@ -83,12 +83,11 @@ pub const SUPPORT_BINDINGS: &[BindingKind] = &[
 
 /// Textures produced by one run of the pass.
 pub struct AttributeTextures {
-    /// Voxel tau; for a colour table (`colour`) tau red, green, blue and
+    /// Voxel tau; for a colour table (`colour()`) tau red, green, blue and
     /// sigma, with a view of its alpha (`Image::alpha_view`).
     pub tau: Image,
     /// Voxel sigma (`None` for a colour table: `tau`'s alpha).
     pub sigma: Option<Image>,
-    pub colour: bool,
     /// Attribute bytes (a 1^3 placeholder when only tau/sigma were asked for).
     pub attr: Image,
     /// D(c), if asked for.
@@ -114,6 +113,11 @@ pub struct AttributeTextures {
 }
 
 impl AttributeTextures {
+    /// Whether these are a colour table's (one RGBA tau/sigma texture).
+    pub fn colour(&self) -> bool {
+        self.sigma.is_none()
+    }
+
     /// Bytes of GPU memory the ray casters read from these textures.
     pub fn tau_sigma_bytes(&self) -> u64 {
         self.tau.allocation_size() + self.sigma.as_ref().map_or(0, Image::allocation_size)
@@ -518,7 +522,6 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
     Ok(AttributeTextures {
         tau,
         sigma,
-        colour,
         attr,
         d,
         cells: None,

@@ -45,7 +45,7 @@ impl GpuRenderer {
             Some((k, t)) => (
                 t.tau_sigma_bytes(),
                 if t.full { t.attr.allocation_size() } else { 0 },
-                (attributes::tau_sigma_components(t.colour) * k.format.bytes() as u64) as f64,
+                (attributes::tau_sigma_components(t.colour()) * k.format.bytes() as u64) as f64,
             ),
             None => (0, 0, 0.0),
         };

@@ -179,17 +179,43 @@ pub fn error_measure(tau: f64, sigma: f64, dt: &Derivatives, ds: &Derivatives) -
         + tau.abs() * (sigma * sigma + abs_sum(ds.first))
 }
 
+/// The largest |u . g| over unit directions u: the Euclidean norm of the
+/// gradient (Cauchy-Schwarz), at most sqrt(3) times tighter than Eqs.
+/// (3)-(5)'s sum of |partials|.
+pub fn gradient_norm(g: [f64; 3]) -> f64 {
+    (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt()
+}
+
+/// A bound on the largest |u^T H u| over unit directions u, the spectral
+/// norm of the symmetric Hessian H with diagonal `second` and off-diagonal
+/// `mixed` (xy, yz, zx): the smaller of its largest absolute row sum (an
+/// induced norm, so at least the spectral radius; exact on H = I) and its
+/// Frobenius norm (exact on rank 1, the Hessian of a planar surface
+/// profile). Never above Eqs. (3)-(5)'s `sum |f_aa| + sum |f_ab|`, which
+/// is at least every row sum.
+pub fn hessian_norm(second: [f64; 3], mixed: [f64; 3]) -> f64 {
+    let [xx, yy, zz] = second.map(f64::abs);
+    let [xy, yz, zx] = mixed.map(f64::abs);
+    let rows = (xx + xy + zx).max(yy + xy + yz).max(zz + yz + zx);
+    let frobenius = (xx * xx + yy * yy + zz * zz + 2.0 * (xy * xy + yz * yz + zx * zx)).sqrt();
+    rows.min(frobenius)
+}
+
 /// The per-pixel error measure: the bound, along any ray direction, on the
 /// leading-order error of precast's compositing (tau and sigma held at
 /// their midpoint values, that piece integrated exactly) on a subinterval
 /// of length h entered with transmittance T:
-/// `T (h^3 / 24) (|tau''| + 2 |sigma| |tau'| + 2 |tau| |sigma'|)` in the
-/// intensity it adds, plus `T (h^3 / 24) |sigma''| S_max` through the
-/// transmittance it leaves, which scales everything behind it (at most
-/// `S_max` = `shade_max`, the largest emission tau / sigma). Directional
-/// derivatives are bounded as Eqs. (3)-(5) do. Derived in docs/design.md
-/// ("Error model") and checked against closed-form integrals in
-/// tests/error_model.rs.
+/// `T (h^3 / 24) (|tau''| + 2 |tau sigma' - sigma tau'|)` in the intensity
+/// it adds (`tau'' - 2 sigma tau' + 2 tau sigma'`, its first-derivative
+/// terms taken together: along a direction u they are `2 u . (tau grad
+/// sigma - sigma grad tau)`, which is `-2 sigma^2 u . grad S` for the shade
+/// `S = tau / sigma`, small where the shade varies slowly), plus
+/// `T (h^3 / 24) |sigma''| S_max` through the transmittance it leaves,
+/// which scales everything behind it (at most `S_max` = `shade_max`, the
+/// largest emission tau / sigma). Directional derivatives are bounded over
+/// all unit directions by [`gradient_norm`] and [`hessian_norm`]. Derived
+/// in docs/design.md ("Error model") and checked against closed-form
+/// integrals in tests/error_model.rs.
 pub fn pixel_error_measure(
     tau: f64,
     sigma: f64,
@@ -197,11 +223,10 @@ pub fn pixel_error_measure(
     ds: &Derivatives,
     shade_max: f64,
 ) -> f64 {
-    abs_sum(dt.second)
-        + abs_sum(dt.mixed)
-        + 2.0 * sigma.abs() * abs_sum(dt.first)
-        + 2.0 * tau.abs() * abs_sum(ds.first)
-        + shade_max * (abs_sum(ds.second) + abs_sum(ds.mixed))
+    let cross = [0, 1, 2].map(|a| tau * ds.first[a] - sigma * dt.first[a]);
+    hessian_norm(dt.second, dt.mixed)
+        + 2.0 * gradient_norm(cross)
+        + shade_max * hessian_norm(ds.second, ds.mixed)
 }
 
 /// True when no iso surface can give opacity anywhere reconstructed from

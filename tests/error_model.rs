@@ -89,7 +89,7 @@ fn exact(tau: &dyn Field, sigma: &dyn Field, a: f64, b: f64) -> (f64, f64) {
 /// precast's compositing of [a, b] with `n` equal subintervals: intensity,
 /// transmittance, and the per-pixel model's bound summed over them (the
 /// transmittance at each subinterval's entry times (h^3/24)(|tau''| + 2
-/// |sigma||tau'| + 2 |tau||sigma'| + s_max |sigma''|) at its midpoint).
+/// |tau sigma' - sigma tau'| + s_max |sigma''|) at its midpoint).
 fn composite(
     tau: &dyn Field,
     sigma: &dyn Field,
@@ -105,7 +105,7 @@ fn composite(
         let m = a + (k as f64 + 0.5) * h;
         let ([t, t1, t2], [s, s1, s2]) = (tau.at(m), sigma.at(m));
         bound += acc.transmittance * h.powi(3) / 24.0
-            * (t2.abs() + 2.0 * s.abs() * t1.abs() + 2.0 * t.abs() * s1.abs() + s_max * s2.abs());
+            * (t2.abs() + 2.0 * (t * s1 - s * t1).abs() + s_max * s2.abs());
         composite_subinterval(&mut acc, t, s, h);
     }
     (acc.intensity, acc.transmittance, bound)
@@ -288,7 +288,7 @@ fn eq6_does_not_bound_the_compositing_and_the_pixel_model_does() {
 /// entry transmittance times its local bound, the transmittance term
 /// counted with S_max) once the subintervals are short (n >= 32 on rays of
 /// length 4: h sigma <= 0.15). Along a whole ray the bound is looser than
-/// on one subinterval (measured: median 9.6x, 90 % 43x; printed): it adds
+/// on one subinterval (measured: median 4.8x, 90 % 19x; printed): it adds
 /// the absolute values of errors whose signs differ between subintervals,
 /// where the actual errors cancel, and counts the transmittance error
 /// against S_max where the radiance behind is smaller. It is checked to
@@ -354,11 +354,11 @@ fn the_pixel_bound_holds_along_whole_rays_and_is_tight() {
 }
 
 /// The same along one subinterval, with the ray direction's derivatives
-/// (no slack from Eqs. 3-5): the bound (h^3/24)(|tau''| + 2|sigma||tau'| +
-/// 2|tau||sigma'|) is at least the compositing's error on every member of
+/// (no slack from Eqs. 3-5): the bound (h^3/24)(|tau''| + 2|tau sigma' -
+/// sigma tau'|) is at least the compositing's error on every member of
 /// the random family at h = 1/16, and at most 4x it for most: the median
-/// ratio is under 2 and three quarters are under 4 (measured 1.56 and about
-/// 3.5; the rest have terms of opposite signs that cancel in the actual
+/// ratio is under 2 and three quarters are under 4 (measured: median 1.05,
+/// 80 % under 2.9; the rest have terms of opposite signs that cancel in the actual
 /// error, and the bound cannot know their signs, since a ray may cross the
 /// region in either direction).
 #[test]
@@ -391,8 +391,9 @@ fn the_local_bound_holds_and_is_tight_on_one_subinterval() {
 }
 
 /// The per-pixel measure the attribute pass stores is this bound with the
-/// directional derivatives replaced by Eqs. (3)-(5)'s sums of partial
-/// derivatives: for every direction it is at least the directional form.
+/// directional derivatives replaced by their largest magnitudes over unit
+/// directions (`gradient_norm`, `hessian_norm`): for every direction it is
+/// at least the directional form.
 #[test]
 fn the_stored_measure_bounds_every_direction() {
     use precast::attributes::{pixel_error_measure, Derivatives};
@@ -423,14 +424,85 @@ fn the_stored_measure_bounds_every_direction() {
                             + f.mixed[2] * u[2] * u[0])
             };
             let directional = second(&dt).abs()
-                + 2.0 * sigma * first(&dt).abs()
-                + 2.0 * tau * first(&ds).abs()
+                + 2.0 * (tau * first(&ds) - sigma * first(&dt)).abs()
                 + s_max * second(&ds).abs();
             assert!(
                 directional <= stored * (1.0 + 1e-12),
                 "{directional} > {stored}"
             );
         }
+    }
+}
+
+/// The spectral norm of a symmetric 3x3 matrix (largest |eigenvalue|), by
+/// power iteration in f64: the exact largest |u^T H u| over unit u.
+fn spectral_norm(h: [[f64; 3]; 3]) -> f64 {
+    let mul = |v: [f64; 3]| [0, 1, 2].map(|i| (0..3).map(|j| h[i][j] * v[j]).sum::<f64>());
+    let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    // H^2 is positive semi-definite with top eigenvalue ||H||^2; a start
+    // vector not orthogonal to its eigenvector converges (three tried).
+    let mut best = 0.0f64;
+    for start in [[1.0, 0.3, 0.1], [0.2, 1.0, -0.4], [-0.3, 0.5, 1.0]] {
+        let mut v = start;
+        for _ in 0..500 {
+            let w = mul(mul(v));
+            let n = norm(w);
+            if n == 0.0 {
+                break;
+            }
+            v = w.map(|c| c / n);
+        }
+        best = best.max(norm(mul(v)));
+    }
+    best
+}
+
+/// `hessian_norm` bounds every directional second derivative (it is at
+/// least the spectral norm), is never above Eqs. (3)-(5)'s sums, which the
+/// paper's Eq. (6) keeps, is within sqrt(3) of the spectral norm (the
+/// Frobenius norm is, for any symmetric 3x3 matrix), and is exact on the
+/// Hessian of a planar profile `f(n . x)` (rank 1: `f'' n n^T`), the shape
+/// of an iso surface's opacity. `gradient_norm` is the exact largest
+/// `|u . g|`.
+#[test]
+fn derivative_norms_are_sound_and_tight() {
+    use precast::attributes::{gradient_norm, hessian_norm};
+    let mut rng = Rng(11);
+    let hessian =
+        |s: [f64; 3], m: [f64; 3]| [[s[0], m[0], m[2]], [m[0], s[1], m[1]], [m[2], m[1], s[2]]];
+    for k in 0..2000 {
+        let (s, m) = if k % 2 == 0 {
+            (
+                [0; 3].map(|_| rng.range(-80.0, 80.0)),
+                [0; 3].map(|_| rng.range(-80.0, 80.0)),
+            )
+        } else {
+            // f'' n n^T for a random unit n.
+            let v = [0; 3].map(|_| rng.range(-1.0, 1.0));
+            let l = gradient_norm(v).max(1e-9);
+            let n = v.map(|c| c / l);
+            let f2 = rng.range(-100.0, 100.0);
+            (
+                [0, 1, 2].map(|a| f2 * n[a] * n[a]),
+                [(0, 1), (1, 2), (2, 0)].map(|(a, b)| f2 * n[a] * n[b]),
+            )
+        };
+        let spectral = spectral_norm(hessian(s, m));
+        let bound = hessian_norm(s, m);
+        let paper: f64 = s.iter().chain(&m).map(|v| v.abs()).sum();
+        assert!(bound >= spectral * (1.0 - 1e-9), "{bound} < {spectral}");
+        assert!(bound <= paper * (1.0 + 1e-12), "{bound} > {paper}");
+        assert!(bound <= 3f64.sqrt() * spectral * (1.0 + 1e-9) + 1e-12);
+        if k % 2 == 1 {
+            assert!(
+                (bound - spectral).abs() <= 1e-9 * spectral.max(1.0),
+                "{bound} vs {spectral}"
+            );
+        }
+        let g = [0; 3].map(|_| rng.range(-50.0, 50.0));
+        let u = g.map(|c| c / gradient_norm(g));
+        let along: f64 = (0..3).map(|a| g[a] * u[a]).sum();
+        assert!((gradient_norm(g) - along).abs() <= 1e-12 * along);
     }
 }
 

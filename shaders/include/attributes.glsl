@@ -81,10 +81,24 @@ float error_measure(float tau, float sigma, Derivatives dt, Derivatives ds) {
         + abs(tau) * (sigma * sigma + abs_sum(ds.first));
 }
 
+// mirrors: attributes::gradient_norm
+float gradient_norm(vec3 g) {
+    return length(g);
+}
+
+// mirrors: attributes::hessian_norm
+float hessian_norm(vec3 second, vec3 mixed) {
+    vec3 a = abs(second), m = abs(mixed);
+    float rows = max(max(a.x + m.x + m.z, a.y + m.x + m.y), a.z + m.y + m.z);
+    float frobenius = sqrt(dot(a, a) + 2.0 * dot(m, m));
+    return min(rows, frobenius);
+}
+
 // mirrors: attributes::pixel_error_measure
 float pixel_error_measure(float tau, float sigma, Derivatives dt, Derivatives ds, float shade_max) {
-    return abs_sum(dt.second) + abs_sum(dt.mixed) + 2.0 * abs(sigma) * abs_sum(dt.first)
-        + 2.0 * abs(tau) * abs_sum(ds.first) + shade_max * (abs_sum(ds.second) + abs_sum(ds.mixed));
+    vec3 cross_terms = tau * ds.first - sigma * dt.first;
+    return hessian_norm(dt.second, dt.mixed) + 2.0 * gradient_norm(cross_terms)
+        + shade_max * hessian_norm(ds.second, ds.mixed);
 }
 
 // mirrors: attributes::encode_d  (the bits split d = f 2^e exactly, f in

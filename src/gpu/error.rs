@@ -32,6 +32,22 @@ pub enum GpuError {
     },
     #[error("{what} exceeds device limit: {detail}")]
     Limit { what: String, detail: String },
+    /// The driver's loop limit cut `cut` of `rays` rays short where more
+    /// than 1/256 gray level could still reach their pixels, in a render
+    /// whose voxel boxes were at most `edge` voxels long (`None`: whole).
+    #[error(
+        "the driver's loop iterations per invocation exceeds device limit: it ended {cut} of \
+         {rays} rays before their last sample while more than 1/256 gray level could still \
+         reach their pixels (llvmpipe stops every loop of a shader invocation after 65535 \
+         iterations in all){}; a coarser step, a larger budget, or a device without such a \
+         limit renders them whole",
+        .edge.map_or(String::new(), |e| format!(", in bricks of at most {e} voxels a side"))
+    )]
+    LoopLimit {
+        cut: usize,
+        rays: usize,
+        edge: Option<u32>,
+    },
     /// The memory budget cannot hold even the smallest brick of a render.
     #[error("memory budget of {budget_mib:.2} MiB is too small: {detail}")]
     Budget { budget_mib: f64, detail: String },

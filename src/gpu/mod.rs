@@ -31,7 +31,7 @@ pub use adapter::DeviceInfo;
 pub use context::{Context, ContextOptions, WindowHandles};
 pub use error::GpuError;
 pub use instance::ValidationCounters;
-pub use renderer::GpuRenderer;
+pub use renderer::{GpuRenderer, MIN_LOOP_BRICK_EDGE};
 
 /// SPIR-V of every shader variant, compiled by build.rs.
 pub mod spirv {

@@ -243,6 +243,43 @@ pub(crate) fn timed(
     Ok((out, median(t).unwrap_or(f64::NAN)))
 }
 
+/// The per-pixel rows of the shipped scenes (`--quick`: the jaw at 64^2,
+/// E = 1, fewer bisection steps).
+fn pixel_rows(
+    ctx: &std::sync::Arc<Context>,
+    root: &Path,
+    quick: bool,
+    reps: usize,
+    json: bool,
+) -> Result<Vec<pixel::PixelRow>> {
+    if !json {
+        eprintln!("[pixel] the per-pixel mode against R(SC) ...");
+    }
+    let (scenes, budgets, bisections): (&[&str], &[f64], usize) = if quick {
+        (&["jaw"], &[1.0], 4)
+    } else {
+        (
+            &["marschner", "jaw", "head_ct", "shepp_logan"],
+            &[2.0, 1.0, 0.5],
+            7,
+        )
+    };
+    let mut out = Vec::new();
+    for name in scenes {
+        let sc = Scene::load(&root.join(format!("{name}.toml")))?;
+        out.extend(pixel::rows(
+            ctx,
+            name,
+            &sc,
+            if quick { 64 } else { 256 },
+            budgets,
+            reps,
+            bisections,
+        )?);
+    }
+    Ok(out)
+}
+
 /// Shader benchmarks (GPU times, samples/s, ratios).
 #[derive(clap::Args)]
 pub struct Args {
@@ -260,6 +297,10 @@ pub struct Args {
     /// by doubling).
     #[arg(long, default_value_t = 512)]
     scale_max: u32,
+    /// Only the per-pixel rows: the per-pixel mode against R(SC) at its
+    /// bisected step (with --quick: the jaw at 64^2, E = 1).
+    #[arg(long, conflicts_with = "scale")]
+    pixel: bool,
     #[arg(long)]
     device: Option<String>,
 }
@@ -284,6 +325,20 @@ pub fn run(a: Args) -> Result<()> {
     let size = if quick { 128 } else { 256 };
     let reps = if quick { 1 } else { 3 };
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    if a.pixel {
+        let rows = pixel_rows(&ctx, &root, quick, reps, json)?;
+        crate::cli::check_validation(&ctx)?;
+        if json {
+            println!("{}", serde_json::to_string(&rows)?);
+        } else {
+            println!(
+                "{}",
+                precast::provenance::Provenance::new(ctx.device_name(), ctx.driver_info()).line()
+            );
+            pixel::print(&rows);
+        }
+        return Ok(());
+    }
     let mut rep = Report {
         provenance: precast::provenance::Provenance::new(ctx.device_name(), ctx.driver_info()),
         device: ctx.device_name().into(),
@@ -485,30 +540,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     let marschner = Scene::load(&root.join("marschner.toml"))?;
     scaling(&ctx, &marschner, quick, &mut rep)?;
-    if !json {
-        eprintln!("[pixel] the per-pixel mode against R(SC) ...");
-    }
-    let (scenes, budgets, bisections): (&[&str], &[f64], usize) = if quick {
-        (&["jaw"], &[1.0], 4)
-    } else {
-        (
-            &["marschner", "jaw", "head_ct", "shepp_logan"],
-            &[2.0, 1.0, 0.5],
-            7,
-        )
-    };
-    for name in scenes {
-        let sc = Scene::load(&root.join(format!("{name}.toml")))?;
-        rep.pixel.extend(pixel::rows(
-            &ctx,
-            name,
-            &sc,
-            if quick { 64 } else { 256 },
-            budgets,
-            reps,
-            bisections,
-        )?);
-    }
+    rep.pixel = pixel_rows(&ctx, &root, quick, reps, json)?;
     if !json {
         eprintln!("[startup] time to first image, cold and warm ...");
     }

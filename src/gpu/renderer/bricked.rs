@@ -179,7 +179,8 @@ impl GpuRenderer {
 
     /// The bricks of a render with `opts` on this device: the coarsest grid
     /// (splitting the axis whose voxel boxes are longest, one cut at a
-    /// time) whose largest voxel box fits `maxImageDimension3D` and, with
+    /// time) whose largest voxel box fits `maxImageDimension3D` (and the
+    /// edge a render retried for the driver's loop limit asks for) and, with
     /// what else is in use and the output images, the memory budget, and
     /// for a streamed volume the host memory budget. (It
     /// does not count the voxel box on the device now: a bricked render
@@ -189,7 +190,13 @@ impl GpuRenderer {
         // A `--brick` part is cut within its slab.
         let area = opts.brick.unwrap_or(Brick::whole(dims));
         let ext = area.extent();
-        let max3d = self.ctx.limits().max_image_dimension3_d;
+        // maxImageDimension3D, and the edge a retry for the driver's loop
+        // limit asks for.
+        let max3d = self
+            .ctx
+            .limits()
+            .max_image_dimension3_d
+            .min(self.max_brick_edge.unwrap_or(u32::MAX));
         let budget = self.ctx.device_memory_budget();
         let host_budget = self.host.host_budget().unwrap_or(u64::MAX);
         let fixed = self.in_use_beside_volume() + outputs_needed(self, opts);

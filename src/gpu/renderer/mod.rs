@@ -68,6 +68,10 @@ pub struct TestKnobs {
     /// Whether constant-step (SC)R takes runs, instead of
     /// `raycast::takes_runs`'s choice.
     pub runs: Option<bool>,
+    /// The smallest brick edge a render retried for the driver's loop
+    /// limit is cut to (default [`MIN_LOOP_BRICK_EDGE`]; at least the
+    /// volume's longest axis plus its ghost layers: no retry).
+    pub min_loop_brick_edge: u32,
 }
 
 impl Default for TestKnobs {
@@ -78,6 +82,7 @@ impl Default for TestKnobs {
             attribute_list_row: crate::layout::ATTR_LIST_ROW,
             tile: None,
             runs: None,
+            min_loop_brick_edge: MIN_LOOP_BRICK_EDGE,
         }
     }
 }
@@ -151,8 +156,16 @@ pub struct GpuRenderer {
     host_peak: u64,
     #[doc(hidden)]
     pub knobs: TestKnobs,
+    /// While a render retries in bricks because the driver's loop limit
+    /// cut rays short: the longest voxel box a brick may have.
+    max_brick_edge: Option<u32>,
     ctx: Arc<Context>,
 }
+
+/// The smallest brick edge (voxels, ghost layers included) a render
+/// retried for the driver's loop limit is cut to; a render still cut
+/// short there is an error.
+pub const MIN_LOOP_BRICK_EDGE: u32 = 32;
 
 impl GpuRenderer {
     /// Uploads `volume`; pipelines are built by the first render that needs
@@ -208,6 +221,7 @@ impl GpuRenderer {
             attribute_passes: 0,
             host_peak: 0,
             knobs: TestKnobs::default(),
+            max_brick_edge: None,
             ctx: ctx.clone(),
         })
     }
@@ -524,12 +538,32 @@ impl GpuRenderer {
         opts.validate().map_err(crate::gpu::GpuError::Usage)?;
         self.use_transfer(tf);
         let saved = self.apply_budget(opts);
-        let out = if self.renders_whole(opts) {
+        let start = Instant::now();
+        let mut out = if self.renders_whole(opts) {
             self.ensure_whole()
                 .and_then(|()| self.render_pass(camera, tf, opts, None))
         } else {
             self.render_bricked(camera, tf, opts)
         };
+        // Rays the driver's loop limit cut short: render again in bricks
+        // of half the edge (ghost layers aside), whose dispatches each take
+        // only the samples inside one box (the same image: bricks composite
+        // exactly), down to MIN_LOOP_BRICK_EDGE voxels a side (a brick
+        // that long has a chord of at most 55 voxels: 55400 samples of
+        // R(SC) at its finest step, 0.001 voxel).
+        let ghosts = 2 * crate::layout::GHOST;
+        let mut edge = self.grid.dims.into_iter().max().unwrap_or(1) + ghosts;
+        let min_edge = self.knobs.min_loop_brick_edge;
+        while matches!(out, Err(crate::gpu::GpuError::LoopLimit { .. })) && edge > min_edge {
+            edge = ((edge - ghosts).div_ceil(2) + ghosts).max(min_edge);
+            self.max_brick_edge = Some(edge);
+            out = self.render_bricked(camera, tf, opts).map(|mut r| {
+                // The wall time includes the renders the limit cut short.
+                r.stats.wall_ms = start.elapsed().as_secs_f64() * 1e3;
+                r
+            });
+        }
+        self.max_brick_edge = None;
         self.restore_budget(saved);
         out
     }
@@ -627,15 +661,10 @@ impl GpuRenderer {
             .filter(|a| a[3] >= flag && f64::from(a[0]) * shade_max > 1.0 / 256.0)
             .count();
         if cut > 0 {
-            return Err(crate::gpu::GpuError::Limit {
-                what: String::from("the driver's loop iterations per invocation"),
-                detail: format!(
-                    "it ended {cut} of {} rays before their last sample while more than 1/256 \
-                     gray level could still reach their pixels (llvmpipe stops every loop of a \
-                     shader invocation after 65535 iterations in all); a coarser step, a larger \
-                     budget, or a device without such a limit renders them whole",
-                    result.aux.len()
-                ),
+            return Err(crate::gpu::GpuError::LoopLimit {
+                cut,
+                rays: result.aux.len(),
+                edge: self.max_brick_edge,
             });
         }
         let mut data = Vec::with_capacity(result.texels.len());

@@ -367,7 +367,7 @@ void main() {
             } while (i < n && all(equal(rsc_cell(p), c)));
         }
         // Every way out of the walk sets done.
-        cut = cut || !done;
+        cut = cut || (!done && cut_shows(acc.y));
     }
     if (pixel_mode && P.brick_mode != BRICK_NONE) {
         imageStore(u_budget, ivec2(px), vec4(budget, weight, 0.0, 0.0));

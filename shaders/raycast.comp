@@ -95,8 +95,9 @@ void main() {
     // What the bricks in front left: samples, depth (INF: none yet).
     float carried = 0.0, carried_depth = INF;
     // The driver ended the sample loop before the ray did (llvmpipe stops
-    // every loop of an invocation after 65535 iterations in all): the host
-    // refuses such an image rather than return it short. aux.w carries it.
+    // every loop of an invocation after 65535 iterations in all) while what
+    // it left could show (cut_shows): the host refuses such an image rather
+    // than return it short. aux.w carries it from brick to brick.
     bool cut = false;
     if (P.brick_mode == BRICK_CARRY) {
         vec4 prev = imageLoad(u_out, ivec2(px));
@@ -167,7 +168,7 @@ void main() {
         }
         i_taken = i - k0;
         // The loop ends at k1 or once the ray terminates; else it was cut.
-        cut = cut || (i < k1 && !ert_stops(acc.y));
+        cut = cut || (i < k1 && !ert_stops(acc.y) && cut_shows(acc.y));
     }
     // Samples taken (n, unless the ray terminated early).
     float taken = carried + float(i_taken);

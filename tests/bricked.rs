@@ -3,7 +3,9 @@
 //! every method and the per-pixel mode (its error map too), orthographic,
 //! perspective and from inside the volume, with early ray termination on;
 //! the attribute pass over bricks gives the whole pass's bytes; a budget
-//! too small for one brick is a clear error.
+//! too small for one brick is a clear error; rays the driver's loop limit
+//! cuts short render again in bricks, and a cut no brick can mend is an
+//! error, never a short image.
 //!
 //! Tolerances: the 1/256 gray level at every pixel for intensity
 //! (a 16-bit PNG resolves it); transmittance within 1e-6 and depth within
@@ -309,5 +311,97 @@ fn parts_of_a_bricked_volume_composite_to_the_whole() {
             .fold(0.0f64, f64::max);
         assert!(worst <= 1.0 / 256.0, "{m:?}: parts differ by {worst}");
     }
+    common::assert_validation_clean(&ctx);
+}
+
+/// llvmpipe ends every loop of an invocation after 65535 iterations in
+/// all. A render whose rays it cut short where more than 1/256 gray level
+/// was left renders again in bricks of half the edge, each dispatch taking
+/// only the samples inside one box, so a fine step still gives the whole
+/// image: R(SC) of the head CT at 16x16 and step 0.0025 (~20000 samples a
+/// ray; step 0.01, ~5000, renders whole) equals the f64 CPU render within
+/// the GPU-vs-CPU bound (tests/gpu_vs_cpu.rs: f32 against f64, at most one
+/// 8-bit level, RMS below 0.1). With the retries turned off (the test
+/// knob) it is an error naming the rays, and so is every plan of 2 to 8
+/// bricks that still cuts a ray where what it left could show, judged
+/// where it was cut (the bricks behind lower the transmittance a ray ends
+/// with): each such render is refused or equals the CPU's, never short. A
+/// driver without the limit renders all of them whole.
+#[test]
+fn rays_the_driver_cuts_short_render_in_bricks() {
+    use precast::render::{Backend, Renderer};
+    let ctx = common::own_ctx();
+    let llvmpipe = ctx.device_name().contains("llvmpipe");
+    let scene = common::shipped("head_ct.toml");
+    let mut g = GpuRenderer::new(&ctx, &scene.volume).unwrap();
+    let mut c = Renderer::new(&scene, Backend::Cpu, None).unwrap();
+    let o = |step: f64| RenderOptions {
+        method: Method::Rsc,
+        step,
+        width: 16,
+        height: 16,
+        ert_residual: 0.0,
+        pixel_error: None,
+        ..scene.render.clone()
+    };
+    let coarse = g.render(&scene.camera, &scene.transfer, &o(0.01)).unwrap();
+    assert_eq!(coarse.stats.bricks, None, "step 0.01 renders whole");
+    let cpu = c.render(&scene.camera, &o(0.0025)).unwrap();
+    let matches_cpu = |r: &precast::render::Rendered, label: &str| {
+        let (rms, max) = common::diff_u8(&r.image, &cpu.image);
+        assert!(
+            rms < 0.1 && max <= 1,
+            "{label} against CPU: rms {rms} max {max}"
+        );
+        // ceil(L / step) per ray, L in f32 against f64: at most one apart.
+        let (gs, cs) = (r.stats.samples as f64, cpu.stats.samples as f64);
+        assert!((gs - cs).abs() <= 256.0, "{label}: {gs} vs {cs} samples");
+    };
+    let fine = g
+        .render(&scene.camera, &scene.transfer, &o(0.0025))
+        .unwrap();
+    if llvmpipe {
+        assert!(
+            fine.stats.bricks.is_some_and(|n| n > 1),
+            "{:?}",
+            fine.stats.bricks
+        );
+    }
+    matches_cpu(&fine, "retried in bricks");
+    // The renderer renders whole again afterwards.
+    let again = g.render(&scene.camera, &scene.transfer, &o(0.01)).unwrap();
+    assert_eq!(again.stats.bricks, None);
+    assert_eq!(again.image.data, coarse.image.data);
+
+    g.knobs.min_loop_brick_edge = u32::MAX;
+    let refused = g.render(&scene.camera, &scene.transfer, &o(0.0025));
+    if llvmpipe {
+        let e = refused.expect_err("cut short on llvmpipe").to_string();
+        assert!(e.contains("65535") && e.contains("of 256 rays"), "{e}");
+    } else {
+        assert!(refused.is_ok());
+    }
+    let mut outcomes = Vec::new();
+    for min in [2, 4, 8] {
+        let budget = g
+            .budget_for_bricks(&o(0.0025), min)
+            .expect("a budget for the bricks");
+        let bricked = RenderOptions {
+            memory_budget: Some(budget),
+            ..o(0.0025)
+        };
+        match g.render(&scene.camera, &scene.transfer, &bricked) {
+            Ok(r) => {
+                matches_cpu(&r, &format!("{min} bricks"));
+                outcomes.push(format!("{min}: rendered"));
+            }
+            Err(e) => {
+                let e = e.to_string();
+                assert!(e.contains("65535"), "{min} bricks: {e}");
+                outcomes.push(format!("{min}: refused"));
+            }
+        }
+    }
+    eprintln!("forced bricks without retries: {outcomes:?}");
     common::assert_validation_clean(&ctx);
 }

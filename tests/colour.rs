@@ -351,69 +351,6 @@ fn presets_map_through_the_scene_and_reload() {
     assert_eq!(sc.transfer.table.as_ref().unwrap().opacity.len(), 2);
 }
 
-/// llvmpipe ends every loop of an invocation after 65535 iterations in
-/// all. A render whose rays it cut short where more than 1/256 gray level
-/// was left renders again in bricks of half the edge, each dispatch taking
-/// only the samples inside one box, so a fine step still gives the whole
-/// image: R(SC) of the head CT at 16x16 and step 0.0025 (~20000 samples a
-/// ray; step 0.01, ~5000, renders whole) equals the f64 CPU render within
-/// the GPU-vs-CPU bound (tests/gpu_vs_cpu.rs: f32 against f64, at most one
-/// 8-bit level, RMS below 0.1). Where bricks cannot be cut small enough
-/// (here: retries turned off by the test knob) it is an error naming the
-/// rays, not a short image. A driver without the limit renders all whole.
-#[test]
-fn rays_the_driver_cuts_short_render_in_bricks() {
-    let ctx = common::ctx();
-    let llvmpipe = ctx.device_name().contains("llvmpipe");
-    let scene = common::shipped("head_ct.toml");
-    let mut g = precast::gpu::GpuRenderer::new(&ctx, &scene.volume).unwrap();
-    let mut c = Renderer::new(&scene, Backend::Cpu, None).unwrap();
-    let o = |step: f64| RenderOptions {
-        method: Method::Rsc,
-        step,
-        width: 16,
-        height: 16,
-        ert_residual: 0.0,
-        pixel_error: None,
-        ..scene.render.clone()
-    };
-    let coarse = g.render(&scene.camera, &scene.transfer, &o(0.01)).unwrap();
-    assert_eq!(coarse.stats.bricks, None, "step 0.01 renders whole");
-    let fine = g
-        .render(&scene.camera, &scene.transfer, &o(0.0025))
-        .unwrap();
-    if llvmpipe {
-        assert!(
-            fine.stats.bricks.is_some_and(|n| n > 1),
-            "{:?}",
-            fine.stats.bricks
-        );
-    }
-    let cpu = c.render(&scene.camera, &o(0.0025)).unwrap();
-    let (rms, max) = common::diff_u8(&fine.image, &cpu.image);
-    assert!(
-        rms < 0.1 && max <= 1,
-        "bricked against CPU: rms {rms} max {max}"
-    );
-    // ceil(L / step) per ray, L in f32 against f64: at most one apart.
-    let (gs, cs) = (fine.stats.samples as f64, cpu.stats.samples as f64);
-    assert!((gs - cs).abs() <= 256.0, "{gs} vs {cs} samples");
-    // The renderer renders whole again afterwards.
-    let again = g.render(&scene.camera, &scene.transfer, &o(0.01)).unwrap();
-    assert_eq!(again.stats.bricks, None);
-    assert_eq!(again.image.data, coarse.image.data);
-
-    g.knobs.min_loop_brick_edge = u32::MAX;
-    let refused = g.render(&scene.camera, &scene.transfer, &o(0.0025));
-    if llvmpipe {
-        let e = refused.expect_err("cut short on llvmpipe").to_string();
-        assert!(e.contains("65535") && e.contains("of 256 rays"), "{e}");
-    } else {
-        assert!(refused.is_ok());
-    }
-    common::assert_validation_clean(&ctx);
-}
-
 /// `batch` writes a colour scene's frames as RGBA and `info` describes
 /// its table (64 colour points: the diverging map resampled); the paper's
 /// gray experiment refuses colour, saying so.

@@ -65,3 +65,11 @@ float half_opacity_depth(float t_a, float t_before, float sigma) {
 bool ert_stops(float t) {
     return t <= P.ert_transmittance;
 }
+
+// A ray the driver's loop limit ended at transmittance t had at most
+// t * shade_max left to gain; over 1/256 gray level (the 16-bit PNG's
+// resolution) the host refuses the image. Judged where the ray was cut, not
+// at its end: in bricks, the bricks behind still lower t.
+bool cut_shows(float t) {
+    return t * P.shade_max > 1.0 / 256.0;
+}

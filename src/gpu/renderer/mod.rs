@@ -644,22 +644,17 @@ impl GpuRenderer {
             Prepass::Ran(ms) => (ms, false),
             Prepass::Reused => (None, opts.method != Method::Rsc),
         };
-        // Rays the driver's loop limit cut short (the casters flag them in
-        // the auxiliary image's w: raycast 1, adaptive + 2) where what they
-        // left out could show: at most T times the largest emission (the
-        // bound early termination uses), over 1/256 gray level (the 16-bit
-        // PNG's resolution).
+        // Rays the driver's loop limit cut short where what they left out
+        // could show (the casters flag them in the auxiliary image's w:
+        // raycast 1, adaptive + 2, judged at the cut: at most T times the
+        // largest emission, the bound early termination uses, over 1/256
+        // gray level, the 16-bit PNG's resolution).
         let flag = if opts.method == Method::Adaptive {
             2.0
         } else {
             1.0
         };
-        let shade_max = tf.shade_max();
-        let cut = result
-            .aux
-            .iter()
-            .filter(|a| a[3] >= flag && f64::from(a[0]) * shade_max > 1.0 / 256.0)
-            .count();
+        let cut = result.aux.iter().filter(|a| a[3] >= flag).count();
         if cut > 0 {
             return Err(crate::gpu::GpuError::LoopLimit {
                 cut,

@@ -66,9 +66,20 @@ layout(set = 0, binding = 9, rg32f) uniform image2D u_colour;
 // The per-pixel mode's allocation: the weights
 // (subdivision::allocation_weight) of the ray's segments at full
 // transmittance, summed in a walk of its regions ahead of the ray caster's
-// (the same walk, reading only the attribute bytes).
-// mirrors: cpu::adaptive::weight_ahead
-float weight_ahead(vec3 o, vec3 d, float t1) {
+// (the same walk, reading only the attribute bytes). It also returns the
+// span of the ray's regions that are not (SC)R: the walk's state (cell,
+// crossings, t) at the first, f_t < 0 for none, and the end t_end of the
+// last. Where every (SC)R region is empty (no NONEMPTY_SCR), the caster
+// walks only that span: the regions before and after it are skipped
+// anyway, and its walk from the state found here steps through the same
+// cells at the same crossings, so segments and samples are bit for bit
+// those of the whole walk (cpu::adaptive::march walks and skips them), for
+// a cheap walk in place of the caster's heavier one. On llvmpipe (256^2,
+// E = 1, medians of --steady 3) ray casting fell by 22-40 % on the
+// Shepp-Logan phantom, 11-18 % on the jaw, 7-15 % on the head CT, and
+// stayed within the runs' spread on Marschner-Lobb.
+// mirrors: cpu::adaptive::weight_ahead  (the span is GPU only)
+float weight_ahead(vec3 o, vec3 d, float t1, out ivec3 f_cell, out vec3 f_next, out float f_t, out float t_end) {
     ivec3 dims = ivec3(P.dims);
     ivec3 cell;
     vec3 next;
@@ -77,10 +88,18 @@ float weight_ahead(vec3 o, vec3 d, float t1) {
         next[a] = crossing(o[a], d[a], cell[a]);
     }
     float t = 0.0, sum = 0.0;
+    f_cell = cell; f_next = next; f_t = -1.0; t_end = 0.0;
     uint guard = P.dims.x + P.dims.y + P.dims.z + 3u;
     for (uint k = 0u; k < guard && t < t1; k++) {
         float tn = min(min(next.x, next.y), min(next.z, t1));
-        sum += allocation_weight(tn - t, 1.0, texelFetch(u_attr, voxel_texel(cell), 0).r);
+        uint code = texelFetch(u_attr, voxel_texel(cell), 0).r;
+        sum += allocation_weight(tn - t, 1.0, code);
+        if (code != ATTR_SCR) {
+            if (f_t < 0.0) {
+                f_cell = cell; f_next = next; f_t = t;
+            }
+            t_end = tn;
+        }
         if (tn >= t1) {
             break;
         }
@@ -163,8 +182,11 @@ void main() {
         o += d * t0;
         t1 -= t0;
         t0 = 0.0;
+        // The span of regions the walk takes (weight_ahead; the whole chord
+        // unless the per-pixel mode renders whole).
+        ivec3 f_cell; vec3 f_next; float f_t = 0.0, t_end = t1;
         if (pixel_mode && (P.brick_mode == BRICK_NONE || P.brick_mode == BRICK_PART)) {
-            weight = weight_ahead(o, d, t1);
+            weight = weight_ahead(o, d, t1, f_cell, f_next, f_t, t_end);
         }
         // mirrors: grid::walk (inlined: GLSL has no closures, so the walk's loop
         // is the ray caster's, and each visit integrates its segment in place)
@@ -231,6 +253,23 @@ void main() {
                 t_start = te;
             }
         }
+#if !NONEMPTY_SCR
+        // Start at the span's first region (none: nothing to sample) and
+        // end with its last.
+        if (pixel_mode && P.brick_mode == BRICK_NONE) {
+            if (f_t < 0.0) {
+                // As the whole walk: a ray whose termination test holds at
+                // entry stops there and counts its residual.
+                if (ert_stops(acc.y)) {
+                    err += acc.y * P.shade_max;
+                    terminated = true;
+                }
+                miss = true;
+            } else {
+                cell = f_cell; next = f_next; t_start = f_t; t1 = t_end;
+            }
+        }
+#endif
         float t = t_start, tn = t_start, h = 0.0;
         uint n = 0u, i = 0u;
         // A ray that stopped early in a brick in front has counted its
@@ -331,7 +370,8 @@ void main() {
                 h = ts / float(max(n, 1u));
                 i = 0u;
                 visits += 1u;
-                segments += mine ? 1u : 0u;
+                // Segments sampled (skipped ones, outside the brick or empty, are not).
+                segments += skip ? 0u : 1u;
             }
             if (done) {
                 break;

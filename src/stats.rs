@@ -142,7 +142,8 @@ pub struct RenderStats {
     pub samples: u64,
     /// Of which by (SC)R.
     pub scr_samples: u64,
-    /// Voxel segments walked (adaptive).
+    /// Voxel segments sampled (adaptive; the segments of empty (SC)R
+    /// regions, which the walk skips or leaps, are not counted).
     pub segments: u64,
     /// Mean subintervals per pixel.
     pub mean_samples_per_ray: f64,

@@ -224,7 +224,8 @@ pub fn march(
                 weight -= allocation_weight(ts, 1.0, code);
             }
             let h = ts / n.max(1) as f64;
-            st.segments += 1;
+            // Segments sampled (an empty (SC)R region's is skipped).
+            st.segments += u64::from(!skip);
             for i in 0..n {
                 let p = o + d * (ta + (i as f64 + 0.5) * h);
                 let (tau, sigma) = if is_scr { scr(p) } else { rsc(p) };

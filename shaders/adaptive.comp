@@ -75,7 +75,8 @@ layout(set = 0, binding = 9, rg32f) uniform image2D u_colour;
 // cells at the same crossings, so segments and samples are bit for bit
 // those of the whole walk (cpu::adaptive::march walks and skips them), for
 // a cheap walk in place of the caster's heavier one. On llvmpipe (256^2,
-// E = 1, medians of --steady 3) ray casting fell by 22-40 % on the
+// E = 1, medians of --steady 3, a640d03 against a384da5, 2026-12-23) ray
+// casting fell by 22-40 % on the
 // Shepp-Logan phantom, 11-18 % on the jaw, 7-15 % on the head CT, and
 // stayed within the runs' spread on Marschner-Lobb.
 // mirrors: cpu::adaptive::weight_ahead  (the span is GPU only)
@@ -314,6 +315,43 @@ void main() {
                 tn = min(min(next.x, next.y), min(next.z, t1));
                 // mirrors: cpu::adaptive::march (its visit closure)
                 uint code = texelFetch(u_attr, voxel_texel(cell), 0).r;
+#if !NONEMPTY_SCR
+                // A run of (SC)R regions, all empty here (no NONEMPTY_SCR),
+                // is stepped through in this loop with the walk's own
+                // arithmetic only: visited one by one below, each would pay
+                // the allocation and subdivision arithmetic, which llvmpipe
+                // executes, masked, at every visit. Their segments would be
+                // skipped (no samples, no error, no weight), and T cannot
+                // change between them, so the termination test above holds
+                // for all of them: the walk is the same.
+                if (P.brick_mode == BRICK_NONE) {
+                    while (code == ATTR_SCR) {
+                        visits += 1u;
+                        if (tn >= t1 || visits >= guard) {
+                            done = true;
+                            break;
+                        }
+                        bool out_skip = false;
+                        [[unroll]] for (int a = 0; a < 3; a++) {
+                            if (next[a] == tn) {
+                                cell[a] += d[a] > 0.0 ? 1 : -1;
+                                out_skip = out_skip || cell[a] < 0 || cell[a] >= dims[a];
+                                next[a] = crossing(o[a], d[a], cell[a]);
+                            }
+                        }
+                        t = tn;
+                        if (out_skip || !(t < t1)) {
+                            done = true;
+                            break;
+                        }
+                        tn = min(min(next.x, next.y), min(next.z, t1));
+                        code = texelFetch(u_attr, voxel_texel(cell), 0).r;
+                    }
+                    if (done) {
+                        break;
+                    }
+                }
+#endif
                 is_scr = code == ATTR_SCR;
                 // An (SC)R region whose own voxel tau and sigma are 0 has, by
                 // the RMF support condition, only zeros around it: every

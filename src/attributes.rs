@@ -180,8 +180,8 @@ pub fn error_measure(tau: f64, sigma: f64, dt: &Derivatives, ds: &Derivatives) -
 }
 
 /// The largest |u . g| over unit directions u: the Euclidean norm of the
-/// gradient (Cauchy-Schwarz), at most sqrt(3) times tighter than Eqs.
-/// (3)-(5)'s sum of |partials|.
+/// gradient (Cauchy-Schwarz). Eqs. (3)-(5)'s sum of |partials| is up to
+/// sqrt(3) times larger.
 pub fn gradient_norm(g: [f64; 3]) -> f64 {
     (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt()
 }

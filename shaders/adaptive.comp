@@ -104,14 +104,7 @@ float weight_ahead(vec3 o, vec3 d, float t1, out ivec3 f_cell, out vec3 f_next, 
         if (tn >= t1) {
             break;
         }
-        bool outside = false;
-        [[unroll]] for (int a = 0; a < 3; a++) {
-            if (next[a] == tn) {
-                cell[a] += d[a] > 0.0 ? 1 : -1;
-                outside = outside || cell[a] < 0 || cell[a] >= dims[a];
-                next[a] = crossing(o[a], d[a], cell[a]);
-            }
-        }
+        bool outside = step_region(o, d, tn, dims, cell, next);
         t = tn;
         if (outside) {
             break;
@@ -296,14 +289,7 @@ void main() {
                         done = true;
                         break;
                     }
-                    bool outside = false;
-                    [[unroll]] for (int a = 0; a < 3; a++) {
-                        if (next[a] == tn) {
-                            cell[a] += d[a] > 0.0 ? 1 : -1;
-                            outside = outside || cell[a] < 0 || cell[a] >= dims[a];
-                            next[a] = crossing(o[a], d[a], cell[a]);
-                        }
-                    }
+                    bool outside = step_region(o, d, tn, dims, cell, next);
                     t = tn;
                     // A brick's walk ends where it leaves the brick.
                     if (outside || !(t < t1) || (entered && !brick_contains_cell(cell))) {
@@ -331,14 +317,7 @@ void main() {
                             done = true;
                             break;
                         }
-                        bool out_skip = false;
-                        [[unroll]] for (int a = 0; a < 3; a++) {
-                            if (next[a] == tn) {
-                                cell[a] += d[a] > 0.0 ? 1 : -1;
-                                out_skip = out_skip || cell[a] < 0 || cell[a] >= dims[a];
-                                next[a] = crossing(o[a], d[a], cell[a]);
-                            }
-                        }
+                        bool out_skip = step_region(o, d, tn, dims, cell, next);
                         t = tn;
                         if (out_skip || !(t < t1)) {
                             done = true;

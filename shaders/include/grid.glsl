@@ -32,3 +32,17 @@ float crossing(float o, float d, int c) {
     }
     return INF;
 }
+
+// One step of the region walk (grid::walk's step): leave every axis whose
+// crossing is the segment's end tn. True when the walk left the volume.
+bool step_region(vec3 o, vec3 d, float tn, ivec3 dims, inout ivec3 cell, inout vec3 next) {
+    bool outside = false;
+    [[unroll]] for (int a = 0; a < 3; a++) {
+        if (next[a] == tn) {
+            cell[a] += d[a] > 0.0 ? 1 : -1;
+            outside = outside || cell[a] < 0 || cell[a] >= dims[a];
+            next[a] = crossing(o[a], d[a], cell[a]);
+        }
+    }
+    return outside;
+}

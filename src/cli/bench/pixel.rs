@@ -5,6 +5,14 @@
 //! bisection on log(step) with real renders; both are timed the same way
 //! (ray casting, median of several renders). The attribute pass of the
 //! per-pixel mode is reported beside, not in, its frame time.
+//!
+//! Beside each row, the per-pixel mode is also calibrated the way R(SC) is:
+//! the largest factor k such that a render asked for k E still has 99.9 %
+//! of its pixels within E, bisected on log(k) in [1, 64] with real renders.
+//! k measures how far the bound is above the actual error at the criterion
+//! (its conservatism), and the time ratio at k E is what the allocation and
+//! the walk would give with a bound that tight. It is a measurement, not a
+//! mode: k is known only after comparing with the reference.
 
 use anyhow::Result;
 use serde::Serialize;
@@ -41,6 +49,36 @@ pub struct PixelRow {
     pub rsc_samples_per_ray: f64,
     pub sample_ratio: f64,
     pub speedup: f64,
+    /// The per-pixel mode calibrated after the fact: the largest budget
+    /// factor k meeting the criterion at E, and at k E its samples per ray,
+    /// ray-casting ms and time ratio against the tuned R(SC).
+    pub calibrated_factor: f64,
+    pub calibrated_samples_per_ray: f64,
+    pub calibrated_ms: f64,
+    pub calibrated_speedup: f64,
+}
+
+/// Largest `x` in [`lo`, `hi`] (bisected on log x) for which `pass(x)`
+/// holds, taking `pass(lo)` as given.
+fn largest_passing(
+    lo: f64,
+    hi: f64,
+    bisections: usize,
+    mut pass: impl FnMut(f64) -> Result<bool>,
+) -> Result<f64> {
+    if pass(hi)? {
+        return Ok(hi);
+    }
+    let (mut good, mut bad) = (lo, hi);
+    for _ in 0..bisections {
+        let mid = (good.ln() * 0.5 + bad.ln() * 0.5).exp();
+        if pass(mid)? {
+            good = mid;
+        } else {
+            bad = mid;
+        }
+    }
+    Ok(good)
 }
 
 fn within(reference: &FloatImage, image: &FloatImage, e: f64) -> f64 {
@@ -116,27 +154,24 @@ pub fn rows(
                 / n
         });
         // Largest R(SC) step meeting the criterion: bracket, then bisect.
-        let (mut good, mut bad) = (0.01f64, 1.0f64);
-        let ok = |g: &mut GpuRenderer, step: f64| -> Result<(bool, f64)> {
+        let good = largest_passing(0.01, 1.0, bisections, |step| {
             let r = g.render(&sc.camera, &sc.transfer, &rsc(step))?;
-            let w = within(&reference, &r.image, e);
-            Ok((w >= WITHIN, w))
-        };
-        if ok(&mut g, bad)?.0 {
-            good = bad;
-        } else {
-            for _ in 0..bisections {
-                let mid = (good.ln() * 0.5 + bad.ln() * 0.5).exp();
-                if ok(&mut g, mid)?.0 {
-                    good = mid;
-                } else {
-                    bad = mid;
-                }
-            }
-        }
-        let (_, rsc_within) = ok(&mut g, good)?;
+            Ok(within(&reference, &r.image, e) >= WITHIN)
+        })?;
         let (r, rsc_ms) = timed(&mut g, sc, &rsc(good), reps)?;
+        let rsc_within = within(&reference, &r.image, e);
         let rsc_spr = r.stats.mean_samples_per_ray;
+        // The same criterion for the per-pixel mode asked for k E (the
+        // attribute textures are reused: only the budget changes).
+        let at = |k: f64| RenderOptions {
+            pixel_error: Some(k * e),
+            ..o.clone()
+        };
+        let k = largest_passing(1.0, 64.0, bisections, |k| {
+            let r = fresh.render(&sc.camera, &sc.transfer, &at(k))?;
+            Ok(within(&reference, &r.image, e) >= WITHIN)
+        })?;
+        let (c, calibrated_ms) = timed(&mut fresh, sc, &at(k), reps)?;
         out.push(PixelRow {
             scene: name.into(),
             size,
@@ -153,6 +188,10 @@ pub fn rows(
             rsc_samples_per_ray: rsc_spr,
             sample_ratio: rsc_spr / a.stats.mean_samples_per_ray,
             speedup: rsc_ms / frame_ms,
+            calibrated_factor: k,
+            calibrated_samples_per_ray: c.stats.mean_samples_per_ray,
+            calibrated_ms,
+            calibrated_speedup: rsc_ms / calibrated_ms,
         });
     }
     Ok(out)
@@ -197,6 +236,27 @@ pub fn print(rows: &[PixelRow]) {
             r.rsc_samples_per_ray,
             r.sample_ratio,
             r.speedup
+        );
+    }
+    println!(
+        "\nThe per-pixel mode calibrated like R(SC): asked for k E at the largest k with {:.1} % of pixels within E (k: the bound's conservatism; not a mode, k is found against the reference):",
+        100.0 * WITHIN
+    );
+    println!(
+        "{:<10} {:>5} {:>5} {:>7} {:>8} {:>9} {:>9} {:>8}",
+        "scene", "size", "E", "k", "smp/ray", "frame ms", "smp ratio", "speedup"
+    );
+    for r in rows {
+        println!(
+            "{:<10} {:>5} {:>5} {:>7.2} {:>8.1} {:>9.1} {:>8.2}x {:>7.2}x",
+            r.scene,
+            r.size,
+            r.pixel_error,
+            r.calibrated_factor,
+            r.calibrated_samples_per_ray,
+            r.calibrated_ms,
+            r.rsc_samples_per_ray / r.calibrated_samples_per_ray,
+            r.calibrated_speedup
         );
     }
 }

@@ -155,7 +155,7 @@ void main() {
     // Per-pixel mode: the quadrature budget left and the allocation weight
     // of the segments left, and the estimated error bound so far
     // (segment_error, (SC)R quantisation, termination).
-    float budget = P.pixel_error - P.ert_residual;
+    float budget = P.pixel_error;
     float weight = 0.0;
     float err = 0.0;
     const bool weighing = P.brick_mode == BRICK_WEIGHT;
@@ -165,6 +165,12 @@ void main() {
         weight = bw.y;
         err = weighing ? 0.0 : imageLoad(u_error, ivec2(px)).x;
     }
+    // The transmittance at or below which the ray stops: the host's fixed
+    // threshold, or in the per-pixel mode (P.ert_residual 1) the budget
+    // left over the largest emission, formed again whenever the budget
+    // changes (one number for every test, as ert_stops).
+    const bool on_budget = pixel_mode && P.ert_residual > 0.0;
+    float stop_t = on_budget ? ert_transmittance(budget) : P.ert_transmittance;
     // The subinterval where T crossed 1/2: (start, T before, sigma); start
     // < 0 for none.
     vec3 half_at = vec3(-1.0, 0.0, 0.0);
@@ -254,7 +260,7 @@ void main() {
             if (f_t < 0.0) {
                 // As the whole walk: a ray whose termination test holds at
                 // entry stops there and counts its residual.
-                if (ert_stops(acc.y)) {
+                if (acc.y <= stop_t) {
                     err += acc.y * P.shade_max;
                     terminated = true;
                 }
@@ -277,7 +283,7 @@ void main() {
                 // Early ray termination: what could still reach the pixel
                 // is at most T times the largest emission (never, for a
                 // residual of 0, while T > 0).
-                if (ert_stops(acc.y)) {
+                if (acc.y <= stop_t) {
                     err += acc.y * P.shade_max;
                     terminated = true;
                     done = true;
@@ -377,6 +383,7 @@ void main() {
                     n = pixel_subintervals(ts, acc.y, code, c);
                     float est = segment_error(ts, n, acc.y, decode_d(code));
                     budget -= est;
+                    stop_t = on_budget ? ert_transmittance(budget) : stop_t;
                     err += est;
                 }
                 if (pixel_mode && mine && !weighing) {
@@ -417,7 +424,7 @@ void main() {
                 samples += 1u;
                 scr_samples += is_scr ? 1u : 0u;
                 p = o + d * (t + (float(i) + 0.5) * h);
-                if (ert_stops(acc.y)) {
+                if (acc.y <= stop_t) {
                     // Terminated inside the segment: the check above ends the ray.
                     i = n;
                 }

@@ -24,9 +24,6 @@ pub const MAX_RRL_BITS: u32 = 7;
 /// `Params::error_model`: which D(c) the attribute pass stores.
 pub const ERROR_MODEL_PAPER: u32 = 0;
 pub const ERROR_MODEL_PIXEL: u32 = 1;
-/// Share of a per-pixel error budget reserved for early ray termination
-/// (the rest bounds the quadrature).
-pub const ERT_SHARE: f32 = 0.125;
 /// Most iso surfaces a classification may combine (size of the GPU array).
 pub const MAX_ISO: u32 = 4;
 /// Most directional lights (size of the GPU array).

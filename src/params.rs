@@ -120,7 +120,7 @@ pub struct RenderOptions {
     /// pixel, its transmittance times the largest emission, is at most this
     /// many gray levels, which is then the termination's error bound. 0
     /// turns it off (`--no-ert`). In the per-pixel mode the residual is
-    /// instead `layout::ERT_SHARE` of the pixel budget (off if this is 0).
+    /// instead the budget the ray has left (off if this is 0).
     pub ert_residual: f64,
     pub width: u32,
     pub height: u32,
@@ -196,17 +196,23 @@ impl RenderOptions {
         }
     }
 
-    /// The early-termination residual a render uses (gray levels; 0: off).
+    /// The fixed early-termination residual a render uses (gray levels; 0:
+    /// none). The per-pixel mode has none: it stops on the budget a ray has
+    /// left (`ert_on_budget`).
     pub fn ert_residual_used(&self) -> f64 {
         // A part of a bricked render cannot know the opacity in front of it.
-        if self.brick.is_some() {
+        if self.brick.is_some() || self.pixel_error.is_some() {
             return 0.0;
         }
-        match self.pixel_error {
-            Some(e) if self.ert_residual > 0.0 => e * layout::ERT_SHARE as f64,
-            Some(_) => 0.0,
-            None => self.ert_residual,
-        }
+        self.ert_residual
+    }
+
+    /// Whether the per-pixel mode stops a ray early: once what could still
+    /// reach its pixel, T times the largest emission, is at most the budget
+    /// it has left, which that residual then spends. Off with `--no-ert`
+    /// and in the parts of a bricked render.
+    pub fn ert_on_budget(&self) -> bool {
+        self.pixel_error.is_some() && self.brick.is_none() && self.ert_residual > 0.0
     }
 
     /// Checks every option; the message names the bad one and its value.
@@ -353,7 +359,8 @@ pub struct Params {
     /// Per-pixel error budget in gray levels (per-pixel mode; else 0).
     pub pixel_error: f32,
     /// A ray stops once its transmittance times `shade_max` is at most
-    /// this (gray levels; 0: never).
+    /// this (gray levels; 0: never). In the per-pixel mode it is 1 for a
+    /// ray that stops on the budget it has left (`ert_on_budget`), else 0.
     pub ert_residual: f32,
     /// Ray casting: pixel origin of the tile being dispatched.
     pub tile_origin: [u32; 2],
@@ -506,7 +513,11 @@ impl Params {
             error_model: opts.error_model(),
             shade_max: tf.shade_max() as f32,
             pixel_error: opts.pixel_error.unwrap_or(0.0) as f32,
-            ert_residual: opts.ert_residual_used() as f32,
+            ert_residual: if opts.pixel_error.is_some() {
+                f32::from(u8::from(opts.ert_on_budget()))
+            } else {
+                opts.ert_residual_used() as f32
+            },
             ert_transmittance: crate::cpu::adaptive::ert_transmittance(
                 opts.ert_residual_used(),
                 tf.shade_max(),

@@ -136,8 +136,11 @@ pub struct RenderStats {
     pub bits: Option<u32>,
     /// The per-pixel mode: the budget (gray levels).
     pub pixel_error: Option<f64>,
-    /// The early-termination residual used (gray levels; 0: none).
+    /// The fixed early-termination residual used (gray levels; 0: none).
     pub ert_residual: f64,
+    /// The per-pixel mode stops a ray once what could still reach its
+    /// pixel is at most the budget it has left.
+    pub ert_on_budget: bool,
     /// Midpoint samples (subintervals) taken over the whole image.
     pub samples: u64,
     /// Of which by (SC)R.
@@ -213,6 +216,7 @@ impl RenderStats {
             bits: (adaptive && opts.pixel_error.is_none()).then_some(opts.bits),
             pixel_error: opts.pixel_error,
             ert_residual: opts.ert_residual_used(),
+            ert_on_budget: opts.ert_on_budget(),
             ..Default::default()
         }
     }

@@ -239,6 +239,51 @@ fn adaptive_gpu_matches_cpu() {
     common::assert_validation_clean(&ctx);
 }
 
+/// The per-pixel mode's early termination spends the budget a ray has
+/// left: with and without it the allocation is the same up to where the
+/// ray stops (both start from the whole budget E), so on both backends the
+/// two images differ at each pixel by at most what the terminated ray's
+/// error map counts (its residual is part of it; 1e-3 for f32 rounding),
+/// the terminated render's bounds stay within E, and it takes fewer
+/// samples on the jaw, whose rays meet opaque surfaces.
+#[test]
+fn pixel_mode_stops_on_the_budget_left() {
+    let ctx = common::ctx();
+    let s = common::shipped("jaw.toml");
+    for e in [0.5, 2.0] {
+        let mut o = opts(&s.render, Method::Adaptive, 0.1, 1.0);
+        o.pixel_error = Some(e);
+        let none = RenderOptions {
+            ert_residual: 0.0,
+            ..o.clone()
+        };
+        let mut g = Renderer::new(&s, Backend::Gpu, Some(ctx.clone())).unwrap();
+        let mut c = Renderer::new(&s, Backend::Cpu, None).unwrap();
+        for (r, what) in [(&mut g, "gpu"), (&mut c, "cpu")] {
+            let t = r.render(&s.camera, &o).unwrap();
+            let n = r.render(&s.camera, &none).unwrap();
+            assert!(t.stats.ert_on_budget && !n.stats.ert_on_budget);
+            assert!(
+                t.stats.samples < n.stats.samples,
+                "E {e} {what}: {} samples with termination, {} without",
+                t.stats.samples,
+                n.stats.samples
+            );
+            let map = t.error_map.as_ref().unwrap();
+            for ((a, b), m) in t.image.data.iter().zip(&n.image.data).zip(&map.data) {
+                let d = (f64::from(*a) - f64::from(*b)).abs();
+                assert!(
+                    d <= f64::from(*m) + 1e-3,
+                    "E {e} {what}: {a} with termination, {b} without, bound {m}"
+                );
+            }
+            assert_eq!(t.stats.error_bound_over, Some(0.0), "E {e} {what}");
+            assert!(t.stats.error_bound_max.unwrap() <= e, "E {e} {what}");
+        }
+    }
+    common::assert_validation_clean(&ctx);
+}
+
 /// The per-pixel mode on both backends: images within the f32 bound, the
 /// error maps close (the subdivision takes ceilings of f32 and f64 values
 /// and the budget carried along a ray follows them, so a pixel's bound

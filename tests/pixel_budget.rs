@@ -108,7 +108,7 @@ fn pixels_stay_within_the_budget_of_the_reference() {
 /// A larger budget takes fewer samples, and the bound follows the budget:
 /// the samples fall monotonically from E = 0.25 to 4 on the jaw, and the
 /// largest bound of a pixel is between a quarter of the budget and the
-/// budget (the quadrature's 7/8 share is what the subdivision spends).
+/// budget (the subdivision spends nearly all of it on the rays that use most).
 #[test]
 fn the_budget_buys_samples() {
     let ctx = ctx();

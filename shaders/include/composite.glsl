@@ -60,6 +60,12 @@ float half_opacity_depth(float t_a, float t_before, float sigma) {
     return t_a + log(2.0 * t_before) / sigma;
 }
 
+// mirrors: cpu::adaptive::ert_transmittance (for a residual in gray levels;
+// 3e38 is the shaders' infinity)
+float ert_transmittance(float residual) {
+    return residual <= 0.0 ? 0.0 : (P.shade_max <= 0.0 ? 3.0e38 : residual / P.shade_max);
+}
+
 // mirrors: cpu::adaptive::Precision::terminates (one comparison with the
 // host's threshold, the same at every place a caster asks)
 bool ert_stops(float t) {

@@ -103,7 +103,7 @@ pub struct RenderArgs {
     pub pixel_error: Option<f64>,
     /// No early ray termination (by default a ray stops once what could
     /// still reach its pixel is at most 0.1 gray level; in the per-pixel
-    /// mode, at most an eighth of the budget).
+    /// mode, at most the part of the budget the ray has left).
     #[arg(long)]
     pub no_ert: bool,
     /// RMF tolerance: largest |Haar coefficient| counted as zero.

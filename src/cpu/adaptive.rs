@@ -7,7 +7,8 @@
 //! per-pixel error model needs for the budget left
 //! (`subdivision::pixel_subintervals`), which also accumulates the pixel's
 //! estimated error bound. Both stop early once what could still reach the
-//! pixel is at most the termination residual.
+//! pixel is at most the termination residual: a fixed one in the paper's
+//! mode, the budget the ray has left in the per-pixel mode.
 
 use glam::DVec3;
 
@@ -33,6 +34,9 @@ pub struct Precision {
     pub rrl: [u8; 256],
     /// Early-termination residual (gray levels; 0: never).
     pub ert_residual: f64,
+    /// Per-pixel mode: a ray stops once what could still reach its pixel
+    /// is at most the budget it has left (`ert_residual` is then 0).
+    pub ert_on_budget: bool,
     /// Largest emission tau / sigma.
     pub shade_max: f64,
     /// Error bound per unit length of an (SC)R sample from the texture
@@ -46,6 +50,7 @@ impl Precision {
             pixel_error: opts.pixel_error,
             rrl: rrl_table(opts.eb, opts.bits),
             ert_residual: opts.ert_residual_used(),
+            ert_on_budget: opts.ert_on_budget(),
             shade_max: tf.shade_max(),
             scr_quantum: (tf.tau_max() + tf.shade_max() * tf.sigma_max())
                 / (2.0 * opts.tau_sigma_format.levels()),
@@ -57,6 +62,17 @@ impl Precision {
     /// the residual, i.e. `t` is at most [`ert_transmittance`].
     pub fn terminates(&self, t: f64) -> bool {
         t <= ert_transmittance(self.ert_residual, self.shade_max)
+    }
+
+    /// The transmittance at or below which a ray with `budget` gray levels
+    /// left stops: the budget is the residual in the per-pixel mode, the
+    /// fixed residual otherwise.
+    pub fn stop_transmittance(&self, budget: f64) -> f64 {
+        if self.ert_on_budget {
+            ert_transmittance(budget, self.shade_max)
+        } else {
+            ert_transmittance(self.ert_residual, self.shade_max)
+        }
     }
 }
 
@@ -170,7 +186,11 @@ pub fn march(
         // (differences of ray parameters) accurate far from the eye.
         let o = o + d * t0;
         let len = t1 - t0;
-        let mut budget = precision.pixel_error.unwrap_or(0.0) - precision.ert_residual;
+        // The per-pixel mode's budget left: the quadrature takes from it,
+        // and the termination's residual is whatever is left when the ray
+        // stops.
+        let mut budget = precision.pixel_error.unwrap_or(0.0);
+        let mut stop_t = precision.stop_transmittance(budget);
         let pixel_mode = precision.pixel_error.is_some();
         let mut weight = if pixel_mode {
             weight_ahead(o, d, dims, len, &attr)
@@ -182,7 +202,7 @@ pub fn march(
             if done {
                 return;
             }
-            if precision.terminates(acc.transmittance) {
+            if acc.transmittance <= stop_t {
                 err += acc.transmittance * precision.shade_max;
                 done = true;
                 return;
@@ -214,6 +234,7 @@ pub fn march(
                     let n = pixel_subintervals(ts, acc.transmittance, code, scale);
                     let est = segment_error(ts, n, acc.transmittance, dv);
                     budget -= est;
+                    stop_t = precision.stop_transmittance(budget);
                     err += est;
                     n
                 }
@@ -234,7 +255,7 @@ pub fn march(
                 cross.note(entry + ta + i as f64 * h, before, acc.transmittance, sigma);
                 st.samples += 1;
                 st.scr_samples += u64::from(is_scr);
-                if precision.terminates(acc.transmittance) {
+                if acc.transmittance <= stop_t {
                     break;
                 }
             }
@@ -242,7 +263,7 @@ pub fn march(
         // The shader checks for termination before it looks for the next
         // region, so a ray whose last segment took it below the residual
         // counts the residual too.
-        if !done && precision.terminates(acc.transmittance) {
+        if !done && acc.transmittance <= stop_t {
             err += acc.transmittance * precision.shade_max;
         }
     }

@@ -94,8 +94,7 @@ pub fn worst_samples_per_ray(grid: &Grid, opts: &RenderOptions, max_code: Option
                     let t_max = grid.ratio().length();
                     (top * t_max).sqrt() * diag + segments
                 }
-                Some(e) => {
-                    let e_q = e - opts.ert_residual_used();
+                Some(e_q) => {
                     if u32::from(code) == ATTR_D_SATURATED || e_q.is_nan() || e_q <= 0.0 {
                         cap
                     } else {
@@ -432,7 +431,7 @@ mod tests {
                 allocation_scale, allocation_weight, pixel_subintervals, segment_error,
             };
             for code in [2u8, 60, 120, 180, 230] {
-                let mut budget = e - opts.ert_residual_used();
+                let mut budget = e;
                 let mut weight = 0.0;
                 crate::grid::walk(lo, dir, grid.dims, 0.0, len, |_, t0, t1| {
                     weight += allocation_weight(t1 - t0, 1.0, code);

@@ -378,7 +378,7 @@ impl GpuRenderer {
             // transmittance, no depth or entry yet (the shaders' INF), no
             // error; in the per-pixel mode its whole quadrature budget (as
             // the shader forms it, in f32) and no weight yet.
-            let full = opts.pixel_error.unwrap_or(0.0) as f32 - opts.ert_residual_used() as f32;
+            let full = opts.pixel_error.unwrap_or(0.0) as f32;
             crate::gpu::transfer::clear_images(
                 &self.ctx,
                 "bricked render start",

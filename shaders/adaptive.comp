@@ -166,11 +166,12 @@ void main() {
         err = weighing ? 0.0 : imageLoad(u_error, ivec2(px)).x;
     }
     // The transmittance at or below which the ray stops: the host's fixed
-    // threshold, or in the per-pixel mode (P.ert_residual 1) the budget
-    // left over the largest emission, formed again whenever the budget
-    // changes (one number for every test, as ert_stops).
+    // threshold, or in the per-pixel mode the budget left (at most the cap
+    // P.ert_residual; 0: never) over the largest emission, formed again
+    // whenever the budget changes (one number for every test, as
+    // ert_stops). mirrors: cpu::adaptive::Precision::stop_transmittance
     const bool on_budget = pixel_mode && P.ert_residual > 0.0;
-    float stop_t = on_budget ? ert_transmittance(budget) : P.ert_transmittance;
+    float stop_t = on_budget ? ert_transmittance(min(budget, P.ert_residual)) : P.ert_transmittance;
     // The subinterval where T crossed 1/2: (start, T before, sigma); start
     // < 0 for none.
     vec3 half_at = vec3(-1.0, 0.0, 0.0);
@@ -383,7 +384,7 @@ void main() {
                     n = pixel_subintervals(ts, acc.y, code, c);
                     float est = segment_error(ts, n, acc.y, decode_d(code));
                     budget -= est;
-                    stop_t = on_budget ? ert_transmittance(budget) : stop_t;
+                    stop_t = on_budget ? ert_transmittance(min(budget, P.ert_residual)) : stop_t;
                     err += est;
                 }
                 if (pixel_mode && mine && !weighing) {

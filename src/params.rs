@@ -122,6 +122,13 @@ pub struct RenderOptions {
     /// turns it off (`--no-ert`). In the per-pixel mode the residual is
     /// instead the budget the ray has left (off if this is 0).
     pub ert_residual: f64,
+    /// Per-pixel mode: the most its early termination may leave (gray
+    /// levels) where that is less than the budget a ray has left; `None`:
+    /// the budget left. Not a scene key: `precast bench` holds it at E
+    /// while it asks for k E, so that its calibration scales the
+    /// quadrature's bound alone.
+    #[serde(skip)]
+    pub pixel_ert_cap: Option<f64>,
     pub width: u32,
     pub height: u32,
     /// Format of the voxel tau/sigma textures ((SC)R and adaptive).
@@ -162,6 +169,7 @@ impl Default for RenderOptions {
             bits: 3,
             pixel_error: None,
             ert_residual: DEFAULT_ERT_RESIDUAL,
+            pixel_ert_cap: None,
             width: 256,
             height: 256,
             tau_sigma_format: TexFormat::R8,
@@ -215,6 +223,16 @@ impl RenderOptions {
         self.pixel_error.is_some() && self.brick.is_none() && self.ert_residual > 0.0
     }
 
+    /// The per-pixel mode's cap on its termination's residual (gray
+    /// levels): `pixel_ert_cap`, else the budget (which a ray's budget left
+    /// never exceeds); 0 where it does not stop early.
+    pub fn pixel_ert_cap_used(&self) -> f64 {
+        match self.pixel_error {
+            Some(e) if self.ert_on_budget() => self.pixel_ert_cap.unwrap_or(e).min(e),
+            _ => 0.0,
+        }
+    }
+
     /// Checks every option; the message names the bad one and its value.
     pub fn validate(&self) -> Result<(), String> {
         if !(self.step.is_finite() && self.step >= MIN_STEP) {
@@ -257,6 +275,13 @@ impl RenderOptions {
                     "a pixel error budget needs the adaptive method (got {}): constant-step \
                      methods have no error control",
                     self.method.name()
+                ));
+            }
+        }
+        if let Some(c) = self.pixel_ert_cap {
+            if !(c.is_finite() && c > 0.0) {
+                return Err(format!(
+                    "the per-pixel termination cap must be a finite number > 0, got {c}"
                 ));
             }
         }
@@ -359,8 +384,8 @@ pub struct Params {
     /// Per-pixel error budget in gray levels (per-pixel mode; else 0).
     pub pixel_error: f32,
     /// A ray stops once its transmittance times `shade_max` is at most
-    /// this (gray levels; 0: never). In the per-pixel mode it is 1 for a
-    /// ray that stops on the budget it has left (`ert_on_budget`), else 0.
+    /// this (gray levels; 0: never). In the per-pixel mode a ray stops on
+    /// the budget it has left, at most this (`pixel_ert_cap_used`; 0: never).
     pub ert_residual: f32,
     /// Ray casting: pixel origin of the tile being dispatched.
     pub tile_origin: [u32; 2],
@@ -514,7 +539,7 @@ impl Params {
             shade_max: tf.shade_max() as f32,
             pixel_error: opts.pixel_error.unwrap_or(0.0) as f32,
             ert_residual: if opts.pixel_error.is_some() {
-                f32::from(u8::from(opts.ert_on_budget()))
+                opts.pixel_ert_cap_used() as f32
             } else {
                 opts.ert_residual_used() as f32
             },

@@ -3,7 +3,8 @@
 //! whose own quadrature error is far below these budgets), at least 99.9 %
 //! of the pixels are within the budget E, and the error map is at least the
 //! actual error at 99.9 % of the pixels, for E = 0.5, 1 and 2 gray levels
-//! (float images, GPU, small sizes; `precast bench` reports full size).
+//! (float images, GPU, small images; Marschner-Lobb, the jaw, the head CT
+//! and the Shepp-Logan benchmark volume; `precast bench` reports 256^2).
 //!
 //! Why 99.9 % and not every pixel: the error model is the leading term of
 //! the quadrature error with derivatives estimated from Haar coefficients
@@ -44,10 +45,13 @@ fn coverage(reference: &[f32], image: &[f32], map: &[f32], e: f64) -> (f64, f64)
 #[test]
 fn pixels_stay_within_the_budget_of_the_reference() {
     let ctx = ctx();
+    // The benchmark volume too, whole (256^3: its attribute pass and the
+    // step-0.01 reference are the costly part, hence the smaller image).
     for (name, size) in [
         ("marschner.toml", 80),
         ("jaw.toml", 80),
         ("head_ct.toml", 64),
+        ("shepp_logan.toml", 48),
     ] {
         let s = shipped(name);
         let mut g = GpuRenderer::new(&ctx, &s.volume).unwrap();

@@ -35,8 +35,9 @@ pub struct Precision {
     /// Early-termination residual (gray levels; 0: never).
     pub ert_residual: f64,
     /// Per-pixel mode: a ray stops once what could still reach its pixel
-    /// is at most the budget it has left (`ert_residual` is then 0).
-    pub ert_on_budget: bool,
+    /// is at most the budget it has left, and at most this (gray levels;
+    /// 0: never; `ert_residual` is then 0).
+    pub ert_cap: f64,
     /// Largest emission tau / sigma.
     pub shade_max: f64,
     /// Error bound per unit length of an (SC)R sample from the texture
@@ -50,7 +51,7 @@ impl Precision {
             pixel_error: opts.pixel_error,
             rrl: rrl_table(opts.eb, opts.bits),
             ert_residual: opts.ert_residual_used(),
-            ert_on_budget: opts.ert_on_budget(),
+            ert_cap: opts.pixel_ert_cap_used(),
             shade_max: tf.shade_max(),
             scr_quantum: (tf.tau_max() + tf.shade_max() * tf.sigma_max())
                 / (2.0 * opts.tau_sigma_format.levels()),
@@ -65,11 +66,11 @@ impl Precision {
     }
 
     /// The transmittance at or below which a ray with `budget` gray levels
-    /// left stops: the budget is the residual in the per-pixel mode, the
-    /// fixed residual otherwise.
+    /// left stops: the budget (at most the cap) is the residual in the
+    /// per-pixel mode, the fixed residual otherwise.
     pub fn stop_transmittance(&self, budget: f64) -> f64 {
-        if self.ert_on_budget {
-            ert_transmittance(budget, self.shade_max)
+        if self.ert_cap > 0.0 {
+            ert_transmittance(budget.min(self.ert_cap), self.shade_max)
         } else {
             ert_transmittance(self.ert_residual, self.shade_max)
         }

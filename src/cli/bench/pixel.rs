@@ -7,11 +7,12 @@
 //! per-pixel mode is reported beside, not in, its frame time.
 //!
 //! Beside each row, the per-pixel mode is also calibrated the way R(SC) is:
-//! the largest factor k such that a render asked for k E still has 99.9 %
-//! of its pixels within E, bisected on log(k) in [1, 64] with real renders.
-//! k measures how far the bound is above the actual error at the criterion
-//! (its conservatism), and the time ratio at k E is what the allocation and
-//! the walk would give with a bound that tight. It is a measurement, not a
+//! the largest factor k such that a render whose quadrature is asked for k
+//! E (its early termination still leaving at most E) has 99.9 % of its
+//! pixels within E, bisected on log(k) in [1, 64] with real renders. k
+//! measures how far the quadrature's bound is above the actual error at
+//! the criterion (its conservatism), and the time ratio at k E is what the
+//! allocation and the walk would give with a bound that tight. It is a measurement, not a
 //! mode: k is known only after comparing with the reference.
 
 use anyhow::Result;
@@ -163,8 +164,11 @@ pub fn rows(
         let rsc_spr = r.stats.mean_samples_per_ray;
         // The same criterion for the per-pixel mode asked for k E (the
         // attribute textures are reused: only the budget changes).
+        // Its termination stays within E (as at E), so that k scales the
+        // quadrature's bound alone.
         let at = |k: f64| RenderOptions {
             pixel_error: Some(k * e),
+            pixel_ert_cap: Some(e),
             ..o.clone()
         };
         let k = largest_passing(1.0, 64.0, bisections, |k| {

@@ -163,6 +163,14 @@ fn quick_benchmark_reports_every_row() {
         assert!(v.is_finite() && v > 0.0, "pixel row {key} = {v}");
     }
     assert!(num(row, "error_bound_max") <= 1.0);
+    // Its calibration: a factor k >= 1 whose render meets the criterion
+    // (the bisection keeps the passing side), with no more samples than at
+    // E (a larger quadrature budget never buys more).
+    assert!(num(row, "calibrated_factor") >= 1.0);
+    assert!(num(row, "calibrated_within") >= 0.999);
+    assert!(num(row, "calibrated_samples_per_ray") <= num(row, "samples_per_ray"));
+    let v = num(row, "calibrated_ms");
+    assert!(v.is_finite() && v > 0.0, "calibrated_ms = {v}");
 }
 
 /// `bench --scale` on a small sweep: two sizes, every time measured, the 4

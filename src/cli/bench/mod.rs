@@ -329,7 +329,16 @@ pub fn run(a: Args) -> Result<()> {
         let rows = pixel_rows(&ctx, &root, quick, reps, json)?;
         crate::cli::check_validation(&ctx)?;
         if json {
-            println!("{}", serde_json::to_string(&rows)?);
+            // The same keys as the full report's, for its pixel rows.
+            let rep = serde_json::json!({
+                "provenance": precast::provenance::Provenance::new(ctx.device_name(), ctx.driver_info()),
+                "device": ctx.device_name(),
+                "driver": ctx.driver_info(),
+                "validation_layer": ctx.validation_enabled(),
+                "validation_errors": ctx.validation_errors(),
+                "pixel": rows,
+            });
+            println!("{}", serde_json::to_string(&rep)?);
         } else {
             println!(
                 "{}",

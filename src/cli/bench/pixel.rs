@@ -51,9 +51,11 @@ pub struct PixelRow {
     pub sample_ratio: f64,
     pub speedup: f64,
     /// The per-pixel mode calibrated after the fact: the largest budget
-    /// factor k meeting the criterion at E, and at k E its samples per ray,
-    /// ray-casting ms and time ratio against the tuned R(SC).
+    /// factor k meeting the criterion at E, and at k E its share within E,
+    /// samples per ray, ray-casting ms and time ratio against the tuned
+    /// R(SC).
     pub calibrated_factor: f64,
+    pub calibrated_within: f64,
     pub calibrated_samples_per_ray: f64,
     pub calibrated_ms: f64,
     pub calibrated_speedup: f64,
@@ -193,6 +195,7 @@ pub fn rows(
             sample_ratio: rsc_spr / a.stats.mean_samples_per_ray,
             speedup: rsc_ms / frame_ms,
             calibrated_factor: k,
+            calibrated_within: within(&reference, &c.image, e),
             calibrated_samples_per_ray: c.stats.mean_samples_per_ray,
             calibrated_ms,
             calibrated_speedup: rsc_ms / calibrated_ms,

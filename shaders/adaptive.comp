@@ -152,9 +152,10 @@ void main() {
         cut = aux.w >= 2.0;
     }
     const bool pixel_mode = P.error_model == ERROR_MODEL_PIXEL;
-    // Per-pixel mode: the quadrature budget left and the allocation weight
-    // of the segments left, and the estimated error bound so far
-    // (segment_error, (SC)R quantisation, termination).
+    // Per-pixel mode: the budget left (the segments' estimates come out of
+    // it, and early termination leaves at most what remains), the
+    // allocation weight of the segments left, and the estimated error bound
+    // so far (segment_error, (SC)R quantisation, termination).
     float budget = P.pixel_error;
     float weight = 0.0;
     float err = 0.0;
@@ -169,7 +170,7 @@ void main() {
     // threshold, or in the per-pixel mode the budget left (at most the cap
     // P.ert_residual; 0: never) over the largest emission, formed again
     // whenever the budget changes (one number for every test, as
-    // ert_stops). mirrors: cpu::adaptive::Precision::stop_transmittance
+    // ert_stops), as cpu::adaptive::Precision::stop_transmittance forms it.
     const bool on_budget = pixel_mode && P.ert_residual > 0.0;
     float stop_t = on_budget ? ert_transmittance(min(budget, P.ert_residual)) : P.ert_transmittance;
     // The subinterval where T crossed 1/2: (start, T before, sigma); start

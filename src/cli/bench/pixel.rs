@@ -246,7 +246,7 @@ pub fn print(rows: &[PixelRow]) {
         );
     }
     println!(
-        "\nThe per-pixel mode calibrated like R(SC): asked for k E at the largest k with {:.1} % of pixels within E (k: the bound's conservatism; not a mode, k is found against the reference):",
+        "\nThe per-pixel mode calibrated like R(SC): asked for k E (its termination held within E) at the largest k with {:.1} % of pixels within E (k: the quadrature bound's conservatism; not a mode, k is found against the reference):",
         100.0 * WITHIN
     );
     println!(

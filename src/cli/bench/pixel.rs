@@ -12,8 +12,9 @@
 //! pixels within E, bisected on log(k) in [1, 64] with real renders. k
 //! measures how far the quadrature's bound is above the actual error at
 //! the criterion (its conservatism), and the time ratio at k E is what the
-//! allocation and the walk would give with a bound that tight. It is a measurement, not a
-//! mode: k is known only after comparing with the reference.
+//! allocation and the walk would give with a bound that tight. It is a
+//! measurement, not a mode: k is known only after comparing with the
+//! reference.
 
 use anyhow::Result;
 use serde::Serialize;
@@ -164,10 +165,10 @@ pub fn rows(
         let (r, rsc_ms) = timed(&mut g, sc, &rsc(good), reps)?;
         let rsc_within = within(&reference, &r.image, e);
         let rsc_spr = r.stats.mean_samples_per_ray;
-        // The same criterion for the per-pixel mode asked for k E (the
-        // attribute textures are reused: only the budget changes).
-        // Its termination stays within E (as at E), so that k scales the
-        // quadrature's bound alone.
+        // The same criterion for the per-pixel mode asked for k E, its
+        // termination held within E as at E, so that k scales the
+        // quadrature's bound alone (the attribute textures are reused: only
+        // the budget changes).
         let at = |k: f64| RenderOptions {
             pixel_error: Some(k * e),
             pixel_ert_cap: Some(e),

@@ -227,3 +227,56 @@ fn scale_sweep_reports_rows_and_exact_parts() {
     assert_eq!(rep["exponents"].as_array().map(Vec::len), Some(5));
     assert!(num(&rep, "host_peak_bytes") > 0.0);
 }
+
+/// `bench --pixel --scene` on a scene file of the user's own (here the
+/// Marschner-Lobb scene under another name, in another folder): its rows
+/// are named by the file's stem and hold the same properties as the
+/// shipped scenes' (both methods meet the criterion; the calibration keeps
+/// the passing side), and no shipped scene is benchmarked instead. A
+/// scene file that does not exist is an error naming it.
+#[test]
+fn pixel_benchmark_takes_scenes_of_ones_own() {
+    let dir = std::env::temp_dir().join(format!("precast-bench-own-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let scene = dir.join("own_volume.toml");
+    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/marschner.toml");
+    std::fs::copy(shipped, &scene).unwrap();
+    let run = |scene: &std::path::Path| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_precast"))
+            .args(["bench", "--pixel", "--quick", "--json", "--scene"])
+            .arg(scene)
+            .env("PRECAST_VALIDATE", "1")
+            .env_remove("RUST_BACKTRACE")
+            .output()
+            .expect("cannot run the precast binary")
+    };
+    let out = run(&scene);
+    assert!(
+        out.status.success(),
+        "bench --pixel --scene failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let rep: Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    assert_eq!(rep["validation_layer"], true);
+    assert_eq!(rep["validation_errors"], 0);
+    let rows = rep["pixel"].as_array().expect("pixel rows");
+    assert_eq!(rows.len(), 1, "one budget (E = 1) of one scene: {rows:?}");
+    let row = &rows[0];
+    assert_eq!(row["scene"], "own_volume");
+    assert_eq!(num(row, "pixel_error"), 1.0);
+    for key in ["within", "rsc_within", "calibrated_within"] {
+        assert!(num(row, key) >= 0.999, "{key} = {}", num(row, key));
+    }
+    assert!(num(row, "calibrated_factor") >= 1.0);
+
+    let missing = dir.join("no_such_scene.toml");
+    let out = run(&missing);
+    assert!(!out.status.success(), "a missing scene file must fail");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("no_such_scene.toml") && !err.contains("panicked"),
+        "the error names the file: {err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

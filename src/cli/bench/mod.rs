@@ -15,7 +15,7 @@ mod pixel;
 mod scale;
 mod startup;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use serde::Serialize;
@@ -244,10 +244,12 @@ pub(crate) fn timed(
 }
 
 /// The per-pixel rows of the shipped scenes (`--quick`: the jaw at 64^2,
-/// E = 1, fewer bisection steps).
+/// E = 1, fewer bisection steps), or of the scene files `own` (each row
+/// named by its file's stem), at the same sizes and budgets.
 fn pixel_rows(
     ctx: &std::sync::Arc<Context>,
     root: &Path,
+    own: &[PathBuf],
     quick: bool,
     reps: usize,
     json: bool,
@@ -255,18 +257,35 @@ fn pixel_rows(
     if !json {
         eprintln!("[pixel] the per-pixel mode against R(SC) ...");
     }
-    let (scenes, budgets, bisections): (&[&str], &[f64], usize) = if quick {
-        (&["jaw"], &[1.0], 4)
+    let shipped: &[&str] = if quick {
+        &["jaw"]
     } else {
-        (
-            &["marschner", "jaw", "head_ct", "shepp_logan"],
-            &[2.0, 1.0, 0.5],
-            7,
-        )
+        &["marschner", "jaw", "head_ct", "shepp_logan"]
+    };
+    let (budgets, bisections): (&[f64], usize) = if quick {
+        (&[1.0], 4)
+    } else {
+        (&[2.0, 1.0, 0.5], 7)
+    };
+    let scenes: Vec<(String, PathBuf)> = if own.is_empty() {
+        shipped
+            .iter()
+            .map(|n| (n.to_string(), root.join(format!("{n}.toml"))))
+            .collect()
+    } else {
+        own.iter()
+            .map(|p| {
+                let name = p.file_stem().map_or_else(
+                    || p.display().to_string(),
+                    |s| s.to_string_lossy().into_owned(),
+                );
+                (name, p.clone())
+            })
+            .collect()
     };
     let mut out = Vec::new();
-    for name in scenes {
-        let sc = Scene::load(&root.join(format!("{name}.toml")))?;
+    for (name, path) in &scenes {
+        let sc = Scene::load(path)?;
         out.extend(pixel::rows(
             ctx,
             name,
@@ -301,6 +320,10 @@ pub struct Args {
     /// bisected step (with --quick: the jaw at 64^2, E = 1).
     #[arg(long, conflicts_with = "scale")]
     pixel: bool,
+    /// With --pixel: the per-pixel rows of these scene files instead of
+    /// the shipped scenes (repeatable), e.g. CT data of your own.
+    #[arg(long, value_name = "SCENE.toml", requires = "pixel")]
+    scene: Vec<PathBuf>,
     #[arg(long)]
     device: Option<String>,
 }
@@ -326,7 +349,7 @@ pub fn run(a: Args) -> Result<()> {
     let reps = if quick { 1 } else { 3 };
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     if a.pixel {
-        let rows = pixel_rows(&ctx, &root, quick, reps, json)?;
+        let rows = pixel_rows(&ctx, &root, &a.scene, quick, reps, json)?;
         crate::cli::check_validation(&ctx)?;
         if json {
             // The same keys as the full report's, for its pixel rows.
@@ -549,7 +572,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     let marschner = Scene::load(&root.join("marschner.toml"))?;
     scaling(&ctx, &marschner, quick, &mut rep)?;
-    rep.pixel = pixel_rows(&ctx, &root, quick, reps, json)?;
+    rep.pixel = pixel_rows(&ctx, &root, &[], quick, reps, json)?;
     if !json {
         eprintln!("[startup] time to first image, cold and warm ...");
     }

@@ -368,6 +368,20 @@ fn rays_the_driver_cuts_short_render_in_bricks() {
         );
     }
     matches_cpu(&fine, "retried in bricks");
+    // Each retry's bricks are shorter than the attempt's before (never the
+    // same plan again), the first cut attempt being the whole volume.
+    let ghosts = 2 * precast::layout::GHOST;
+    let whole = scene.volume.dims().into_iter().max().unwrap() + ghosts;
+    let strictly_shorter = |cuts: &[u32], label: &str| {
+        assert!(
+            cuts.windows(2).all(|w| w[1] < w[0]),
+            "{label}: every retry halves the brick just cut: {cuts:?}"
+        );
+    };
+    if llvmpipe {
+        assert_eq!(fine.stats.loop_limit_cuts.first(), Some(&whole));
+        strictly_shorter(&fine.stats.loop_limit_cuts, "whole");
+    }
     // The renderer renders whole again afterwards.
     let again = g.render(&scene.camera, &scene.transfer, &o(0.01)).unwrap();
     assert_eq!(again.stats.bricks, None);
@@ -403,5 +417,28 @@ fn rays_the_driver_cuts_short_render_in_bricks() {
         }
     }
     eprintln!("forced bricks without retries: {outcomes:?}");
+    // With retries, a render already in bricks renders too, and each retry
+    // halves the bricks just cut, not the whole volume's edge (which plans
+    // the same bricks again where they are already shorter than half of
+    // it: the 8 bricks here).
+    g.knobs.min_loop_brick_edge = precast::gpu::MIN_LOOP_BRICK_EDGE;
+    for min in [2, 4, 8] {
+        let bricked = RenderOptions {
+            memory_budget: g.budget_for_bricks(&o(0.0025), min),
+            ..o(0.0025)
+        };
+        let r = g.render(&scene.camera, &scene.transfer, &bricked).unwrap();
+        matches_cpu(&r, &format!("{min} bricks, retried"));
+        let cuts = &r.stats.loop_limit_cuts;
+        if llvmpipe {
+            // Refused above without retries: cut first in its own bricks.
+            assert!(
+                cuts.first().is_some_and(|&c| c < whole),
+                "{min} bricks: cut at {cuts:?}"
+            );
+        }
+        strictly_shorter(cuts, &format!("{min} bricks"));
+        eprintln!("{min} bricks: cut at {cuts:?}");
+    }
     common::assert_validation_clean(&ctx);
 }

@@ -371,6 +371,7 @@ impl GpuRenderer {
         )
         .then_some(eye);
         let extent = box_extent(&bricks);
+        self.last_box_edge = extent.into_iter().max();
         brick::view_order(&mut bricks, eye, forward);
         self.ensure_output(opts)?;
         if let Some((out, error, aux, budget)) = &self.output {

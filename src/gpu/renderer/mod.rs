@@ -159,6 +159,9 @@ pub struct GpuRenderer {
     /// While a render retries in bricks because the driver's loop limit
     /// cut rays short: the longest voxel box a brick may have.
     max_brick_edge: Option<u32>,
+    /// The longest voxel box of the last bricked render's plan (ghost
+    /// layers included): where a retry for the loop limit halves from.
+    last_box_edge: Option<u32>,
     ctx: Arc<Context>,
 }
 
@@ -222,6 +225,7 @@ impl GpuRenderer {
             host_peak: 0,
             knobs: TestKnobs::default(),
             max_brick_edge: None,
+            last_box_edge: None,
             ctx: ctx.clone(),
         })
     }
@@ -539,6 +543,7 @@ impl GpuRenderer {
         self.use_transfer(tf);
         let saved = self.apply_budget(opts);
         let start = Instant::now();
+        self.last_box_edge = None;
         let mut out = if self.renders_whole(opts) {
             self.ensure_whole()
                 .and_then(|()| self.render_pass(camera, tf, opts, None))
@@ -546,16 +551,24 @@ impl GpuRenderer {
             self.render_bricked(camera, tf, opts)
         };
         // Rays the driver's loop limit cut short: render again in bricks
-        // of half the edge (ghost layers aside), whose dispatches each take
-        // only the samples inside one box (the same image: bricks composite
-        // exactly), down to MIN_LOOP_BRICK_EDGE voxels a side (a brick
-        // that long has a chord of at most 55 voxels: 55400 samples of
-        // R(SC) at its finest step, 0.001 voxel).
+        // of half the edge of the attempt that was cut (ghost layers
+        // aside: the whole volume's, or a bricked render's longest box, so
+        // that no retry replans the bricks just cut), whose dispatches each
+        // take only the samples inside one box (the same image: bricks
+        // composite exactly), down to MIN_LOOP_BRICK_EDGE voxels a side (a
+        // brick that long has a chord of at most 55 voxels: 55400 samples
+        // of R(SC) at its finest step, 0.001 voxel).
         let ghosts = 2 * crate::layout::GHOST;
-        let mut edge = self.grid.dims.into_iter().max().unwrap_or(1) + ghosts;
+        let whole = self.grid.dims.into_iter().max().unwrap_or(1) + ghosts;
         let min_edge = self.knobs.min_loop_brick_edge;
-        while matches!(out, Err(crate::gpu::GpuError::LoopLimit { .. })) && edge > min_edge {
-            edge = ((edge - ghosts).div_ceil(2) + ghosts).max(min_edge);
+        let mut cuts = Vec::new();
+        while matches!(out, Err(crate::gpu::GpuError::LoopLimit { .. })) {
+            let tried = self.last_box_edge.take().unwrap_or(whole);
+            cuts.push(tried);
+            if tried <= min_edge {
+                break;
+            }
+            let edge = ((tried.max(ghosts + 1) - ghosts).div_ceil(2) + ghosts).max(min_edge);
             self.max_brick_edge = Some(edge);
             out = self.render_bricked(camera, tf, opts).map(|mut r| {
                 // The wall time includes the renders the limit cut short.
@@ -563,6 +576,10 @@ impl GpuRenderer {
                 r
             });
         }
+        if let Ok(r) = &mut out {
+            r.stats.loop_limit_cuts = cuts;
+        }
+        self.last_box_edge = None;
         self.max_brick_edge = None;
         self.restore_budget(saved);
         out

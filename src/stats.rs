@@ -167,10 +167,11 @@ pub struct RenderStats {
     /// Of those, the bricks some ray of the view meets (the others are
     /// skipped).
     pub bricks_rendered: Option<u32>,
-    /// The renders the driver's loop limit cut short before this one was
-    /// not (GPU, llvmpipe): the longest voxel box of each (ghost layers
-    /// included; the whole volume's first for a render planned whole), in
-    /// order, each retry's bricks about half as long. Empty when none.
+    /// The attempts at this render that the driver's loop limit cut short
+    /// (GPU; llvmpipe has one), in order: the longest voxel box of each,
+    /// ghost layers included (for a render planned whole, first the
+    /// volume's longest axis plus its ghost layers), each retry's bricks
+    /// about half as long as the last. Empty when none was cut.
     pub loop_limit_cuts: Vec<u32>,
     /// A bricked render's peak of device memory allocated at once (bytes,
     /// everything on the context included).

@@ -228,30 +228,41 @@ fn scale_sweep_reports_rows_and_exact_parts() {
     assert!(num(&rep, "host_peak_bytes") > 0.0);
 }
 
-/// `bench --pixel --scene` on a scene file of the user's own (here the
-/// Marschner-Lobb scene under another name, in another folder): its rows
-/// are named by the file's stem and hold the same properties as the
+/// `bench --pixel --scene` on scene files of the user's own (here the
+/// Marschner-Lobb scene under other names, in other folders), at the
+/// `--size` asked for: each row is named by its file's stem, or by its
+/// path where two files share a stem, and holds the same properties as the
 /// shipped scenes' (both methods meet the criterion; the calibration keeps
-/// the passing side), and no shipped scene is benchmarked instead. A
-/// scene file that does not exist is an error naming it.
+/// the passing side); no shipped scene is benchmarked instead. A scene file
+/// that does not exist, and a size below 8, are errors naming them.
 #[test]
 fn pixel_benchmark_takes_scenes_of_ones_own() {
     let dir = std::env::temp_dir().join(format!("precast-bench-own-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let scene = dir.join("own_volume.toml");
+    std::fs::create_dir_all(dir.join("other")).unwrap();
     let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/marschner.toml");
-    std::fs::copy(shipped, &scene).unwrap();
-    let run = |scene: &std::path::Path| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_precast"))
-            .args(["bench", "--pixel", "--quick", "--json", "--scene"])
-            .arg(scene)
-            .env("PRECAST_VALIDATE", "1")
+    let scenes = [
+        dir.join("own_volume.toml"),
+        dir.join("twin.toml"),
+        dir.join("other").join("twin.toml"),
+    ];
+    for s in &scenes {
+        std::fs::copy(shipped, s).unwrap();
+    }
+    let run = |scenes: &[std::path::PathBuf], size: &str| {
+        let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_precast"));
+        cmd.args(["bench", "--pixel", "--quick", "--json", "--size", size]);
+        for s in scenes {
+            cmd.arg("--scene").arg(s);
+        }
+        cmd.env("PRECAST_VALIDATE", "1")
             .env_remove("RUST_BACKTRACE")
             .output()
             .expect("cannot run the precast binary")
     };
-    let out = run(&scene);
+    // 32^2 keeps three scenes' bisections cheap; the criterion (99.9 % of
+    // 1024 pixels) then allows one pixel beyond E.
+    let out = run(&scenes, "32");
     assert!(
         out.status.success(),
         "bench --pixel --scene failed:\n{}",
@@ -261,22 +272,40 @@ fn pixel_benchmark_takes_scenes_of_ones_own() {
     assert_eq!(rep["validation_layer"], true);
     assert_eq!(rep["validation_errors"], 0);
     let rows = rep["pixel"].as_array().expect("pixel rows");
-    assert_eq!(rows.len(), 1, "one budget (E = 1) of one scene: {rows:?}");
-    let row = &rows[0];
-    assert_eq!(row["scene"], "own_volume");
-    assert_eq!(num(row, "pixel_error"), 1.0);
-    for key in ["within", "rsc_within", "calibrated_within"] {
-        assert!(num(row, key) >= 0.999, "{key} = {}", num(row, key));
+    assert_eq!(rows.len(), 3, "one budget (E = 1) of each scene: {rows:?}");
+    let names: Vec<&str> = rows.iter().map(|r| r["scene"].as_str().unwrap()).collect();
+    let path = |s: &std::path::PathBuf| s.display().to_string();
+    assert_eq!(
+        names,
+        [
+            "own_volume",
+            path(&scenes[1]).as_str(),
+            path(&scenes[2]).as_str()
+        ]
+    );
+    for row in rows {
+        assert_eq!(num(row, "size"), 32.0);
+        assert_eq!(num(row, "pixel_error"), 1.0);
+        for key in ["within", "rsc_within", "calibrated_within"] {
+            assert!(num(row, key) >= 0.999, "{key} = {}", num(row, key));
+        }
+        assert!(num(row, "calibrated_factor") >= 1.0);
     }
-    assert!(num(row, "calibrated_factor") >= 1.0);
 
     let missing = dir.join("no_such_scene.toml");
-    let out = run(&missing);
+    let out = run(&[missing], "32");
     assert!(!out.status.success(), "a missing scene file must fail");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         err.contains("no_such_scene.toml") && !err.contains("panicked"),
         "the error names the file: {err}"
+    );
+    let out = run(&scenes[..1], "4");
+    assert!(!out.status.success(), "a size below 8 must fail");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("--size") && err.contains('4') && !err.contains("panicked"),
+        "the error names the flag: {err}"
     );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -245,12 +245,15 @@ pub(crate) fn timed(
 
 /// The per-pixel rows of the shipped scenes (`--quick`: the jaw at 64^2,
 /// E = 1, fewer bisection steps), or of the scene files `own` (each row
-/// named by its file's stem), at the same sizes and budgets.
+/// named by its file's stem, or by the path as given where two files share
+/// a stem), at the same budgets, at `size`^2 (`None`: 256^2, 64^2 with
+/// `--quick`).
 fn pixel_rows(
     ctx: &std::sync::Arc<Context>,
     root: &Path,
     own: &[PathBuf],
     quick: bool,
+    size: Option<u32>,
     reps: usize,
     json: bool,
 ) -> Result<Vec<pixel::PixelRow>> {
@@ -273,27 +276,24 @@ fn pixel_rows(
             .map(|n| (n.to_string(), root.join(format!("{n}.toml"))))
             .collect()
     } else {
+        let stem = |p: &PathBuf| p.file_stem().map(|s| s.to_string_lossy().into_owned());
         own.iter()
             .map(|p| {
-                let name = p.file_stem().map_or_else(
-                    || p.display().to_string(),
-                    |s| s.to_string_lossy().into_owned(),
-                );
+                let shared = own.iter().filter(|q| stem(q) == stem(p)).count() > 1;
+                let name = match stem(p) {
+                    Some(s) if !shared => s,
+                    _ => p.display().to_string(),
+                };
                 (name, p.clone())
             })
             .collect()
     };
+    let size = size.unwrap_or(if quick { 64 } else { 256 });
     let mut out = Vec::new();
     for (name, path) in &scenes {
         let sc = Scene::load(path)?;
         out.extend(pixel::rows(
-            ctx,
-            name,
-            &sc,
-            if quick { 64 } else { 256 },
-            budgets,
-            reps,
-            bisections,
+            ctx, name, &sc, size, budgets, reps, bisections,
         )?);
     }
     Ok(out)
@@ -324,12 +324,19 @@ pub struct Args {
     /// the shipped scenes (repeatable), e.g. CT data of your own.
     #[arg(long, value_name = "SCENE.toml", requires = "pixel")]
     scene: Vec<PathBuf>,
+    /// With --pixel: the edge of the rows' square images, at least 8
+    /// (default 256, as in the full report; 64 with --quick).
+    #[arg(long, value_name = "N", requires = "pixel")]
+    size: Option<u32>,
     #[arg(long)]
     device: Option<String>,
 }
 
 pub fn run(a: Args) -> Result<()> {
     let (json, quick) = (a.json, a.quick);
+    if let Some(n) = a.size.filter(|&n| n < 8) {
+        anyhow::bail!("--size must be at least 8 (the edge of the square images), got {n}");
+    }
     let ctx = Context::new(&ContextOptions::from_env(a.device))?;
     if a.scale {
         if !(16..=1024).contains(&a.scale_max) {
@@ -349,7 +356,7 @@ pub fn run(a: Args) -> Result<()> {
     let reps = if quick { 1 } else { 3 };
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     if a.pixel {
-        let rows = pixel_rows(&ctx, &root, &a.scene, quick, reps, json)?;
+        let rows = pixel_rows(&ctx, &root, &a.scene, quick, a.size, reps, json)?;
         crate::cli::check_validation(&ctx)?;
         if json {
             // The same keys as the full report's, for its pixel rows.
@@ -572,7 +579,7 @@ pub fn run(a: Args) -> Result<()> {
     }
     let marschner = Scene::load(&root.join("marschner.toml"))?;
     scaling(&ctx, &marschner, quick, &mut rep)?;
-    rep.pixel = pixel_rows(&ctx, &root, &[], quick, reps, json)?;
+    rep.pixel = pixel_rows(&ctx, &root, &[], quick, None, reps, json)?;
     if !json {
         eprintln!("[startup] time to first image, cold and warm ...");
     }

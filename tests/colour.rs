@@ -388,8 +388,9 @@ fn colour_batches_and_refusals() {
 
     let scene = common::shipped("marschner_colour.toml");
     let ctx = common::ctx();
+    let out = common::files::temp_dir("colour_experiment");
     let cfg = precast::experiment::ExperimentConfig {
-        out: common::files::temp_dir("colour_experiment"),
+        out: out.to_path_buf(),
         ..precast::experiment::ExperimentConfig::default()
     };
     let Err(e) = precast::experiment::run(&scene, &cfg, ctx, None) else {

@@ -40,7 +40,7 @@ fn split(data: &[u8]) -> (&[u8], &[u8]) {
 
 /// A fresh folder holding a valid one-slice 3x2 16-bit series written by
 /// precast (`slice0000.dcm`).
-fn one_slice_series(name: &str) -> std::path::PathBuf {
+fn one_slice_series(name: &str) -> common::files::TempDir {
     let dir = common::files::temp_dir(name);
     let v = precast::formats::FileVolume::new(
         &dir,

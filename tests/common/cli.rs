@@ -6,12 +6,13 @@ use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// A fresh, empty folder for one test.
-pub fn temp_dir(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("precast-cli-{}-{test}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+#[path = "temp.rs"]
+mod temp;
+pub use temp::TempDir;
+
+/// A fresh, empty folder for one test, removed when the test passes.
+pub fn temp_dir(test: &str) -> TempDir {
+    TempDir::new(&format!("precast-cli-{}-{test}", std::process::id()))
 }
 
 /// Writes `contents` to `dir/name` and returns the path.

@@ -5,17 +5,19 @@ use std::path::{Path, PathBuf};
 
 use precast::volume::{checked_voxel_count, Volume, VolumeError};
 
-/// A fresh, empty folder for one test (unique per test binary and process).
-pub fn temp_dir(test: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!(
+#[path = "temp.rs"]
+mod temp;
+pub use temp::TempDir;
+
+/// A fresh, empty folder for one test (unique per test binary and
+/// process), removed when the test passes.
+pub fn temp_dir(test: &str) -> TempDir {
+    TempDir::new(&format!(
         "precast-{}-{}-{}",
         env!("CARGO_CRATE_NAME"),
         std::process::id(),
         test
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    ))
 }
 
 /// The shipped data folder.

@@ -6,6 +6,8 @@ use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+// Also loaded by files.rs: a test binary may include either helper or both.
+#[allow(clippy::duplicate_mod)]
 #[path = "temp.rs"]
 mod temp;
 pub use temp::TempDir;

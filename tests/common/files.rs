@@ -5,6 +5,8 @@ use std::path::{Path, PathBuf};
 
 use precast::volume::{checked_voxel_count, Volume, VolumeError};
 
+// Also loaded by cli.rs: a test binary may include either helper or both.
+#[allow(clippy::duplicate_mod)]
 #[path = "temp.rs"]
 mod temp;
 pub use temp::TempDir;

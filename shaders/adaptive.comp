@@ -317,8 +317,12 @@ void main() {
                 // executes, masked, at every visit. Their segments would be
                 // skipped (no samples, no error, no weight), and T cannot
                 // change between them, so the termination test above holds
-                // for all of them: the walk is the same.
-                if (P.brick_mode == BRICK_NONE) {
+                // for all of them: the walk is the same. A brick's walk
+                // skips such runs once it has entered the brick (its first
+                // region is visited below, which sets part_entry as
+                // cpu::adaptive::march does) and ends a run where it
+                // leaves the brick.
+                if (P.brick_mode == BRICK_NONE || entered) {
                     while (code == ATTR_SCR) {
                         visits += 1u;
                         if (tn >= t1 || visits >= guard) {
@@ -327,7 +331,7 @@ void main() {
                         }
                         bool out_skip = step_region(o, d, tn, dims, cell, next);
                         t = tn;
-                        if (out_skip || !(t < t1)) {
+                        if (out_skip || !(t < t1) || (entered && !brick_contains_cell(cell))) {
                             done = true;
                             break;
                         }

@@ -356,6 +356,13 @@ impl Context {
         version_string(self.properties.api_version)
     }
 
+    /// Whether the device is a CPU implementation (llvmpipe): it has no
+    /// display watchdog, and it pays for each dispatch (`gpu::raycast`'s
+    /// tiles and `gpu::submit`'s fence timeout take both into account).
+    pub fn is_cpu(&self) -> bool {
+        self.properties.device_type == vk::PhysicalDeviceType::CPU
+    }
+
     pub fn limits(&self) -> &vk::PhysicalDeviceLimits {
         &self.properties.limits
     }

@@ -6,8 +6,10 @@
 //! samples (a bound on the work, not a guess; only a smallest tile,
 //! `MIN_TILE`, can exceed it, when single rays are that heavy): no single dispatch runs long
 //! enough to trip a desktop driver's watchdog or the fence timeout, and light
-//! renders are one dispatch, which matters on llvmpipe, where each dispatch
-//! costs about 1 ms however small (docs/performance.md). The tile origin
+//! renders are one dispatch. A CPU device (llvmpipe) has no watchdog and
+//! pays for every dispatch (a fixed several ms, and a tail in which its
+//! threads wait for the slowest workgroups), so its budget is
+//! [`TILE_SAMPLES_CPU`] (docs/performance.md, item 7). The tile origin
 //! travels in `Params::tile_origin`.
 //! Each tile is a one-dimensional dispatch of pixel blocks taken in a
 //! golden-ratio stride order ([`block_stride`]), so that drivers which give
@@ -38,12 +40,20 @@ pub const MAX_TILE: u32 = 1024;
 /// over a CPU device's threads (a one-workgroup dispatch runs on one core).
 pub const MIN_TILE: u32 = 4 * RAYCAST_GROUP;
 
-/// Most samples one tile's dispatch may take in the worst case: 2^27, about
-/// 5 s of R(SC) on llvmpipe with 2 cores (2.5e7 samples/s), about 0.1 s on a
-/// desktop GPU (1e9 samples/s and up); inside the 60 s fence timeout and a
-/// 2 s display watchdog. (The bound is a worst case: typical rays are much
-/// shorter than the volume's diagonal.)
+/// Most samples one tile's dispatch may take in the worst case on a GPU:
+/// 2^27, about 0.1 s on a desktop GPU (1e9 samples/s and up); inside the
+/// 60 s fence timeout and a 2 s display watchdog. (The bound is a worst
+/// case: typical rays are much shorter than the volume's diagonal.)
 pub const TILE_SAMPLES: f64 = 134_217_728.0;
+
+/// Most samples one tile's dispatch may take in the worst case on a CPU
+/// device: 2^32, about 3 minutes of R(SC) on llvmpipe with 2 cores (2.5e7
+/// samples/s), inside the CPU devices' 600 s fence timeout
+/// (`gpu::submit`). A CPU implementation has no display watchdog, and each
+/// dispatch costs llvmpipe a fixed several milliseconds and a tail in which
+/// its threads wait for the dispatch's slowest workgroups, so it is given
+/// the largest tiles the timeout allows (docs/performance.md, item 7).
+pub const TILE_SAMPLES_CPU: f64 = 4_294_967_296.0;
 
 /// Steps below which constant-step (SC)R takes its samples in runs per
 /// voxel cell (`RAYCAST_RUNS=1`, reading a cell once per run) rather than
@@ -109,9 +119,11 @@ pub fn worst_samples_per_ray(grid: &Grid, opts: &RenderOptions, max_code: Option
 
 /// The edge of the square tiles for rays of at most `per_ray` samples: the
 /// largest multiple of `RAYCAST_GROUP` whose square takes at most
-/// `TILE_SAMPLES`, within `MIN_TILE ..= MAX_TILE`.
-pub fn tile_edge(per_ray: f64) -> u32 {
-    let edge = (TILE_SAMPLES / per_ray.max(1.0)).sqrt();
+/// `TILE_SAMPLES` (`TILE_SAMPLES_CPU` on a `cpu` device), within
+/// `MIN_TILE ..= MAX_TILE`.
+pub fn tile_edge(per_ray: f64, cpu: bool) -> u32 {
+    let budget = if cpu { TILE_SAMPLES_CPU } else { TILE_SAMPLES };
+    let edge = (budget / per_ray.max(1.0)).sqrt();
     let blocks = (edge / f64::from(RAYCAST_GROUP)).floor() as u32;
     (blocks * RAYCAST_GROUP).clamp(MIN_TILE, MAX_TILE)
 }
@@ -364,17 +376,23 @@ mod tests {
     /// the regions an exact walk gives).
     #[test]
     fn tiles_bound_the_work_per_dispatch() {
-        for per_ray in [1.0, 55.0, 554.0, 5540.0, 1e5, 1e7] {
-            let e = tile_edge(per_ray);
-            assert_eq!(e % RAYCAST_GROUP, 0);
-            assert!(
-                e == MIN_TILE || f64::from(e * e) * per_ray <= TILE_SAMPLES,
-                "edge {e} for {per_ray}"
-            );
-            assert!(
-                e == MAX_TILE || f64::from((e + RAYCAST_GROUP).pow(2)) * per_ray > TILE_SAMPLES,
-                "edge {e} for {per_ray} is not the largest"
-            );
+        for (cpu, budget) in [(false, TILE_SAMPLES), (true, TILE_SAMPLES_CPU)] {
+            for per_ray in [1.0, 55.0, 554.0, 5540.0, 1e5, 1e7, 1e9] {
+                let e = tile_edge(per_ray, cpu);
+                assert_eq!(e % RAYCAST_GROUP, 0);
+                assert!(
+                    e == MIN_TILE || f64::from(e * e) * per_ray <= budget,
+                    "edge {e} for {per_ray} (cpu {cpu})"
+                );
+                assert!(
+                    e == MAX_TILE || f64::from((e + RAYCAST_GROUP).pow(2)) * per_ray > budget,
+                    "edge {e} for {per_ray} (cpu {cpu}) is not the largest"
+                );
+            }
+        }
+        // A CPU device's tiles are never smaller than a GPU's.
+        for per_ray in [1.0, 3e4, 1e6] {
+            assert!(tile_edge(per_ray, true) >= tile_edge(per_ray, false));
         }
         let grid = Grid::new([13, 7, 5], [1.0, 1.0, 2.0]);
         // Corner-to-corner ray through the integration box [-1/2, n - 1/2].

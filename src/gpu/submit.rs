@@ -1,5 +1,7 @@
 //! Submission: every pass records into a fresh transient command pool and
-//! waits on its own fence (60 s timeout), so recording needs no lock and
+//! waits on its own fence (60 s timeout; 600 s on a CPU device, whose
+//! ray-casting dispatches are sized to take up to a few minutes in the worst
+//! case, `gpu::raycast::TILE_SAMPLES_CPU`), so recording needs no lock and
 //! nested use is fine; only the queue is behind a mutex. A timeout or device
 //! loss is reported with the pass's name, the loss is remembered (no later
 //! work is submitted), and a pool the GPU may still use is orphaned and
@@ -14,6 +16,13 @@ use crate::gpu::error::{vk_error, GpuError, GpuResult, VkResultExt};
 
 /// How long `run_commands` waits for its fence.
 const FENCE_TIMEOUT_NS: u64 = 60_000_000_000;
+
+/// How long `run_commands` waits for its fence on a CPU device: a CPU
+/// implementation cannot hang the way a GPU can (precast's loops are
+/// bounded, and llvmpipe ends any loop after 65535 iterations), so the
+/// timeout only has to outlast the longest dispatch the ray-casting tiles
+/// allow there.
+const FENCE_TIMEOUT_CPU_NS: u64 = 600_000_000_000;
 
 /// Command pool + fence that could not be destroyed because the GPU may still
 /// use them (timeout / device loss); destroyed after `vkDeviceWaitIdle` in Drop.
@@ -77,7 +86,8 @@ impl Context {
     }
 
     /// Record into a fresh primary command buffer, submit to the queue, wait on a
-    /// fence (timeout 60 s -> [`GpuError::Timeout`]), free the command buffer.
+    /// fence (timeout 60 s, 600 s on a CPU device -> [`GpuError::Timeout`]),
+    /// free the command buffer.
     pub fn run_commands(
         &self,
         label: &str,
@@ -148,7 +158,12 @@ impl Context {
         }
         sub.pending = true;
         // SAFETY: the fence is valid and was passed to the submit above.
-        match unsafe { d.wait_for_fences(&[sub.fence], true, FENCE_TIMEOUT_NS) } {
+        let timeout = if self.is_cpu() {
+            FENCE_TIMEOUT_CPU_NS
+        } else {
+            FENCE_TIMEOUT_NS
+        };
+        match unsafe { d.wait_for_fences(&[sub.fence], true, timeout) } {
             Ok(()) => {
                 sub.pending = false;
                 Ok(())

@@ -6,7 +6,8 @@
 // so (SC)R reproduces the constant exactly there; a region demoted to R(SC)
 // takes as its D(c) the largest of that neighbourhood, since its own
 // samples (all constant) give D = 0; in the per-pixel mode every R(SC)
-// region does (see cpu::attributes::rmf_support). tau is compared in all its
+// region takes the largest of its own and its six face neighbours' (see
+// cpu::attributes::rmf_support). tau is compared in all its
 // components: a colour table's RGBA tau/sigma texture is bound as u_tau
 // (its red, green and blue) and, through a view reading its alpha, as
 // u_sigma; a gray R texture reads (tau, 0, 0).
@@ -75,13 +76,15 @@ void main() {
             uint code = imageLoad(u_attr, v).r;
             if (code != ATTR_SCR && P.error_model == ERROR_MODEL_PIXEL) {
                 // Per-pixel mode: an R(SC) region's D is the largest of its
-                // 3^3 neighbourhood's (the Haar estimates are local to each
-                // region; see cpu::attributes::rmf_support).
+                // own and its six face neighbours' (the Haar estimates are
+                // local to each region; see cpu::attributes::rmf_support).
                 float dmax = 0.0;
                 [[unroll]] for (int z = 0; z < 3; z++) {
                     [[unroll]] for (int y = 0; y < 3; y++) {
                         [[unroll]] for (int x = 0; x < 3; x++) {
-                            dmax = max(dmax, bd[(j + x) + SPAN * (y + 3 * z)]);
+                            if (abs(x - 1) + abs(y - 1) + abs(z - 1) <= 1) {
+                                dmax = max(dmax, bd[(j + x) + SPAN * (y + 3 * z)]);
+                            }
                         }
                     }
                 }

@@ -534,15 +534,22 @@ fn attribute_images_match_cpu() {
                     // the two codes (the lower code's D: codes round up).
                     let boundary = precast::attributes::decode_d(cc.min(gc));
                     let d = ca.d[i] as f64;
-                    // Demoted regions (own D = 0), and in the per-pixel
-                    // mode every R(SC) region, take the largest D of their
-                    // 3^3 neighbourhood; check that one instead.
-                    let d = if d == 0.0 || model == "pixel" {
-                        neighbourhood_max(&ca.d, s.volume.dims(), i)
+                    // Demoted regions (own D = 0) take the largest D of
+                    // their 3^3 neighbourhood, and in the per-pixel mode
+                    // every R(SC) region that of itself and its face
+                    // neighbours; check those instead (which of the two a
+                    // region took the final bytes do not say).
+                    let dims = s.volume.dims();
+                    let near = |d: f64| (d - boundary).abs() <= 1e-3 * boundary.max(1e-30);
+                    let is_near = if model == "pixel" {
+                        near(neighbourhood_max(&ca.d, dims, i, false))
+                            || near(neighbourhood_max(&ca.d, dims, i, true))
+                    } else if d == 0.0 {
+                        near(neighbourhood_max(&ca.d, dims, i, false))
                     } else {
-                        d
+                        near(d)
                     };
-                    if (d - boundary).abs() <= 1e-3 * boundary.max(1e-30) {
+                    if is_near {
                         explained += 1;
                     }
                 }
@@ -622,14 +629,18 @@ fn renders_are_deterministic() {
     common::assert_validation_clean(&ctx);
 }
 
-/// Largest value of `d` over the 3^3 voxels around voxel `i` (clamped).
-fn neighbourhood_max(d: &[f32], dims: [u32; 3], i: usize) -> f64 {
+/// Largest value of `d` over the 3^3 voxels around voxel `i` (clamped), or
+/// with `faces` over voxel `i` and its six face neighbours.
+fn neighbourhood_max(d: &[f32], dims: [u32; 3], i: usize, faces: bool) -> f64 {
     let [nx, ny, nz] = dims.map(|v| v as i64);
     let (x, y, z) = (i as i64 % nx, (i as i64 / nx) % ny, i as i64 / (nx * ny));
     let mut m = 0.0f64;
-    for dz in -1..=1 {
-        for dy in -1..=1 {
-            for dx in -1..=1 {
+    for dz in -1i64..=1 {
+        for dy in -1i64..=1 {
+            for dx in -1i64..=1 {
+                if faces && dx.abs() + dy.abs() + dz.abs() > 1 {
+                    continue;
+                }
                 let j = (x + dx).clamp(0, nx - 1)
                     + nx * ((y + dy).clamp(0, ny - 1) + ny * (z + dz).clamp(0, nz - 1));
                 m = m.max(d[j as usize] as f64);

@@ -210,12 +210,11 @@ pub fn compute(vol: &Volume, tf: &Transfer, opts: &RenderOptions, full: bool) ->
 /// neighbours (docs/design.md, "RMF support condition").
 ///
 /// In the per-pixel mode (`pixel_mode`) every R(SC) region takes the
-/// largest D of its 3^3 neighbourhood: the Haar estimates are local to a
-/// region's 4^3 sub-samples and miss a derivative that grows just beyond
-/// them, which the neighbour's estimate sees. On the shipped scenes this
-/// brought the pixels whose error map covers their actual error from
-/// 99.89 % to over 99.95 %, for about 35 % more samples (docs/design.md,
-/// "Error model").
+/// largest D of its own and its six face neighbours': the Haar estimates
+/// are local to a region's 4^3 sub-samples and miss a derivative that
+/// grows just beyond them, which the neighbour's estimate sees. The whole
+/// 3^3 neighbourhood covered the actual error at the same pixels (within 2
+/// of 65,536) for 3-17 % more samples (docs/design.md, "Error model").
 ///
 /// Why: Sano et al. set (SC)R where the region's own Haar coefficients vanish,
 /// relying on Sec. 2.2.1's observation that (SC)R is exact where the field is
@@ -250,19 +249,28 @@ pub fn rmf_support(
             let (x, y, z) = (i as i64 % nx, (i as i64 / nx) % ny, i as i64 / (nx * ny));
             let (t0, s0) = (voxels.tau[i], voxels.sigma[i]);
             let mut same = true;
-            let mut dmax = 0.0f32;
-            for dz in -1..=1 {
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
+            // The largest D of the 3^3 neighbourhood (a demoted region's),
+            // and of the region and its face neighbours (an R(SC) one's).
+            let (mut dmax, mut dface) = (0.0f32, 0.0f32);
+            for dz in -1i64..=1 {
+                for dy in -1i64..=1 {
+                    for dx in -1i64..=1 {
                         let j = index(x + dx, y + dy, z + dz);
                         same &= voxels.tau[j] == t0
                             && voxels.sigma[j] == s0
                             && more_tau.iter().all(|t| t[j] == t[i]);
                         dmax = dmax.max(d[j]);
+                        if dx.abs() + dy.abs() + dz.abs() <= 1 {
+                            dface = dface.max(d[j]);
+                        }
                     }
                 }
             }
-            (!scr || !same).then(|| pack_attribute(false, f64::from(dmax)))
+            if !scr {
+                Some(pack_attribute(false, f64::from(dface)))
+            } else {
+                (!same).then(|| pack_attribute(false, f64::from(dmax)))
+            }
         })
         .collect();
     for (a, n) in attr.iter_mut().zip(demoted) {

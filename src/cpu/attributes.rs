@@ -279,3 +279,64 @@ pub fn rmf_support(
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::attributes::{decode_d, encode_d};
+
+    /// A 5^3 volume whose D is 0 except at three neighbours of the centre
+    /// voxel (2, 2, 2): a face neighbour (1), an edge neighbour (8) and a
+    /// corner neighbour (64); sigma is 0 except at the corner neighbour.
+    fn neighbours() -> (VoxelTauSigma, Vec<f32>, usize) {
+        let n = 5usize;
+        let at = |x: usize, y: usize, z: usize| x + n * (y + n * z);
+        let mut d = vec![0.0f32; n * n * n];
+        d[at(3, 2, 2)] = 1.0;
+        d[at(3, 3, 2)] = 8.0;
+        d[at(3, 3, 3)] = 64.0;
+        let mut sigma = vec![0.0; n * n * n];
+        sigma[at(3, 3, 3)] = 0.5;
+        let voxels = VoxelTauSigma {
+            dims: [n as u32; 3],
+            tau: vec![0.0; n * n * n],
+            sigma,
+            tau_scale: 1.0,
+            sigma_scale: 1.0,
+        };
+        (voxels, d, at(2, 2, 2))
+    }
+
+    /// In the per-pixel mode an R(SC) region takes the largest D of itself
+    /// and its six face neighbours, not of its edge or corner neighbours;
+    /// in the paper's mode it keeps its own.
+    #[test]
+    fn per_pixel_regions_take_their_face_neighbours_d() {
+        let (voxels, d, c) = neighbours();
+        for (pixel_mode, want) in [(true, 1.0), (false, 0.5)] {
+            let mut attr = vec![ATTR_SCR as u8; d.len()];
+            attr[c] = pack_attribute(false, 0.5);
+            rmf_support(&voxels, &[], &d, pixel_mode, &mut attr);
+            assert_eq!(
+                decode_d(attr[c]),
+                decode_d(encode_d(want)),
+                "pixel mode {pixel_mode}"
+            );
+        }
+    }
+
+    /// A (SC)R region whose trilinear support is not constant (the corner
+    /// neighbour's sigma) is demoted to R(SC) with the largest D of its
+    /// whole 3^3 neighbourhood, in either mode.
+    #[test]
+    fn demoted_regions_take_their_3x3x3_neighbourhoods_d() {
+        let (voxels, d, c) = neighbours();
+        for pixel_mode in [true, false] {
+            let mut attr = vec![ATTR_SCR as u8; d.len()];
+            rmf_support(&voxels, &[], &d, pixel_mode, &mut attr);
+            let (scr, dc) = crate::attributes::unpack_attribute(attr[c]);
+            assert!(!scr, "pixel mode {pixel_mode}: demoted");
+            assert_eq!(dc, decode_d(encode_d(64.0)), "pixel mode {pixel_mode}");
+        }
+    }
+}

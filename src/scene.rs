@@ -294,7 +294,7 @@ impl Scene {
             .copied()
             .fold(f64::INFINITY, f64::min);
         let (transfer, presets) =
-            transfer_of(&file, &camera, base, unit_length, values).map_err(err)?;
+            transfer_of(&file, &camera, base, unit_length, values, volume.bits()).map_err(err)?;
         transfer.validate().map_err(err)?;
         file.clip
             .validate()
@@ -312,6 +312,21 @@ impl Scene {
             render,
             presets,
         })
+    }
+
+    /// The scene's (physical) value of the renderer's raw value `raw`:
+    /// what `[[iso]]` values are written in (`transfer.surfaces` holds raw
+    /// values).
+    pub fn physical_value(&self, raw: f64) -> f64 {
+        self.presets.values.physical(raw)
+    }
+
+    /// [`Scene::physical_value`] for people: at most 6 decimals, trailing
+    /// zeros dropped (the inverse of the window's map shows as `90.50000000000001`).
+    pub fn physical_value_text(&self, raw: f64) -> String {
+        let s = format!("{:.6}", self.physical_value(raw));
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        if s == "-0" { "0".into() } else { s.into() }
     }
 
     /// `table` (a preset, in its own values) as this scene's renderer
@@ -362,8 +377,15 @@ impl Scene {
         let base = self.path.parent().unwrap_or(Path::new(".")).to_path_buf();
         let camera = camera_from(&file.camera).map_err(err)?;
         let c = self.presets.clone();
-        let (transfer, presets) =
-            transfer_of(&file, &camera, &base, c.unit_length, c.values).map_err(err)?;
+        let (transfer, presets) = transfer_of(
+            &file,
+            &camera,
+            &base,
+            c.unit_length,
+            c.values,
+            self.volume.bits(),
+        )
+        .map_err(err)?;
         transfer.validate().map_err(err)?;
         self.transfer = transfer;
         self.presets = presets;
@@ -384,14 +406,34 @@ pub struct PresetContext {
 }
 
 /// The scene's transfer function (surfaces or table, shading, lights) and
-/// how presets map into it.
+/// how presets map into it. Iso values are given in the volume's physical
+/// values, like a table's, and become the renderer's raw values here; a
+/// finite one outside what the volume's `bits` can hold is an error (its
+/// surface could not appear: most likely a value in other units).
 fn transfer_of(
     file: &SceneFile,
     camera: &Camera,
     base: &Path,
     unit_length: f64,
     values: ValueMap,
+    bits: u8,
 ) -> std::result::Result<(Transfer, PresetContext), String> {
+    let max_raw = f64::from((1u32 << bits) - 1);
+    let mut surfaces = Vec::with_capacity(file.iso.len());
+    for (i, s) in file.iso.iter().enumerate() {
+        let raw = values.raw(s.value);
+        if s.value.is_finite() && !(0.0..=max_raw).contains(&raw) {
+            return Err(format!(
+                "iso[{i}].value {} lies outside the volume's values {}..={} (iso values, \
+                 like a [transfer] table's, are in the units of the volume's window, or \
+                 its stored values without one)",
+                s.value,
+                values.physical(0.0),
+                values.physical(max_raw),
+            ));
+        }
+        surfaces.push(IsoSurface { value: raw, ..*s });
+    }
     // A transfer table, in physical values; its preset's shading stands
     // in for a missing [shading].
     let (preset, preset_to_physical) = match &file.transfer {
@@ -444,7 +486,7 @@ fn transfer_of(
         });
     }
     let transfer = Transfer {
-        surfaces: file.iso.clone(),
+        surfaces,
         shading: Shading {
             ambient: sh.ambient,
             diffuse: sh.diffuse,
@@ -677,6 +719,45 @@ impl ValueMap {
     fn raw(&self, v: f64) -> f64 {
         (v - self.lo) * self.scale
     }
+
+    /// The physical value whose `raw` is closest to `r`, among the affine
+    /// inverse and its neighbours within 8 ulps: a raw value that came from
+    /// a physical one (a scene's iso value) gives one that maps back to it
+    /// bit for bit, so a saved view loads back to the same surfaces. (Not
+    /// every raw value has a physical one: `v - lo` rounds at the scale of
+    /// `lo`.)
+    fn physical(&self, r: f64) -> f64 {
+        let p = r / self.scale + self.lo;
+        if !p.is_finite() {
+            return p;
+        }
+        let miss = |q: f64| (self.raw(q) - r).abs();
+        let (mut best, mut up, mut down) = (p, p, p);
+        for _ in 0..8 {
+            if miss(best) == 0.0 {
+                break;
+            }
+            up = next_float(up, true);
+            down = next_float(down, false);
+            for q in [up, down] {
+                if miss(q) < miss(best) {
+                    best = q;
+                }
+            }
+        }
+        best
+    }
+}
+
+/// The next f64 after a finite `x` towards +inf (`up`) or -inf
+/// (`f64::next_up` / `next_down`, stable only since Rust 1.86).
+fn next_float(x: f64, up: bool) -> f64 {
+    if x == 0.0 {
+        let tiny = f64::from_bits(1);
+        return if up { tiny } else { -tiny };
+    }
+    let b = x.to_bits();
+    f64::from_bits(if (x > 0.0) == up { b + 1 } else { b - 1 })
 }
 
 fn load_volume(
@@ -777,15 +858,17 @@ fn load_volume(
 /// (the scene's own text, so the volume, comments-free, stays as written)
 /// with `[camera]`, `[[iso]]`, `[shading]` (the view vector made explicit,
 /// since its default follows the camera), `[[light]]`, the `[render]`
-/// options and `[clip]` replaced by `camera`, `transfer` and `render`. Loading the result
+/// options and `[clip]` replaced by `camera`, `transfer` and `render`, iso
+/// values written in `scene`'s physical values. Loading the result
 /// renders the same image headless as the viewer showed (tested).
 pub fn with_view(
     original: &str,
-    label: &Path,
+    scene: &Scene,
     camera: &Camera,
     transfer: &Transfer,
     render: &RenderOptions,
 ) -> Result<String> {
+    let label = scene.path.as_path();
     use toml::{Table, Value};
     let mut doc: Table = original
         .parse()
@@ -814,7 +897,7 @@ pub fn with_view(
         .iter()
         .map(|s| {
             let mut t = Table::new();
-            t.insert("value".into(), s.value.into());
+            t.insert("value".into(), scene.physical_value(s.value).into());
             t.insert("opacity".into(), s.opacity.into());
             t.insert("thickness".into(), s.thickness.into());
             Value::Table(t)

@@ -430,3 +430,107 @@ fn head_ct_renders_the_same_from_dicom() {
     assert_eq!(from_dicom, want);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `[[iso]]` values are the volume's physical values, as a `[transfer]`
+/// table's are: through a window a scene renders exactly as the same scene
+/// of the windowed volume written out (no window) with the iso value
+/// mapped by hand; an iso value outside what the window holds is an
+/// error naming it (its surface could not appear); and a saved view writes
+/// the values back in physical units that load to the same raw values.
+#[test]
+fn iso_values_are_in_the_windows_units() {
+    let d = temp_dir("iso_units");
+    let p = d.join("ct.mhd");
+    // HU-like values -1000..1950 in steps of 50, one per voxel.
+    let stored: Vec<i16> = (0..60).map(|k| (k * 50 - 1000) as i16).collect();
+    let fv = FileVolume::new(&p, DIMS, SPACING, Samples::I16(stored), (1.0, 0.0)).unwrap();
+    mhd::write_samples(&p, &fv, false).unwrap();
+    let window = [-1000.0, 1000.0];
+    mhd::write(&d.join("u8.mhd"), &fv.to_volume(Some(window), Some(8)).unwrap()).unwrap();
+    let text = |volume: &str, iso: f64| {
+        format!(
+            "[volume]\nkind = \"file\"\n{volume}\n[camera]\nprojection = \"orthographic\"\n\
+             eye = [0.0, -20.0, 0.0]\ntarget = [0.0, 0.0, 0.0]\nup = [0.0, 0.0, 1.0]\n\
+             height = 6.0\n[[iso]]\nvalue = {iso:?}\nopacity = 0.9\nthickness = 2.0\n"
+        )
+    };
+    let parse = |t: &str| precast::scene::Scene::parse(t, Path::new("ct.toml"), &d);
+    let windowed = "path = \"ct.mhd\"\nwindow = [-1000.0, 1000.0]\nbits = 8";
+    // 300 HU through [-1000, 1000] onto 0..255: (300 + 1000) / 2000 * 255.
+    let s = parse(&text(windowed, 300.0)).unwrap();
+    let raw = s.transfer.surfaces[0].value;
+    assert!((raw - 165.75).abs() < 1e-12, "raw iso value {raw}");
+    let by_hand = parse(&text("path = \"u8.mhd\"", raw)).unwrap();
+    assert_eq!(by_hand.transfer.surfaces, s.transfer.surfaces);
+    let render = |sc: &precast::scene::Scene| {
+        let mut r = precast::render::Renderer::new(sc, precast::render::Backend::Cpu, None).unwrap();
+        let o = precast::params::RenderOptions {
+            width: 16,
+            height: 16,
+            method: precast::params::Method::Rsc,
+            step: 0.25,
+            ..sc.render.clone()
+        };
+        r.render(&sc.camera, &o).unwrap().image.data
+    };
+    let img = render(&s);
+    assert!(img.iter().any(|&v| v > 10.0), "the 300 HU surface must be visible");
+    assert_eq!(img, render(&by_hand));
+
+    // Outside the window: refused, naming the value and the window's range.
+    for bad in [1000.5, -1000.5, 3000.0] {
+        let e = parse(&text(windowed, bad)).err().unwrap().to_string();
+        for part in [
+            "ct.toml",
+            &format!("iso[0].value {bad}"),
+            "-1000..=1000",
+            "window",
+        ] {
+            assert!(e.contains(part), "{e:?} lacks {part:?}");
+        }
+    }
+    // The ends of the window are values it holds.
+    for ok in [-1000.0, 1000.0] {
+        parse(&text(windowed, ok)).unwrap();
+    }
+    // Without a window, the stored values: 255.5 is beyond 8 bits.
+    let e = parse(&text("path = \"u8.mhd\"", 255.5)).err().unwrap().to_string();
+    assert!(e.contains("iso[0].value 255.5") && e.contains("0..=255"), "{e}");
+
+    // A saved view writes physical values. Iso values a scene gave load
+    // back bit for bit, also those whose affine inverse alone would not
+    // round-trip (found by search, through a window where some do not);
+    // values edited in raw units (the viewer's arrow keys) to within 1e-12
+    // gray level (`v - lo` rounds at the scale of `lo`).
+    let fine = "path = \"ct.mhd\"\nwindow = [-120.0, 250.0]\nbits = 16";
+    let scale = 65535.0 / 370.0;
+    let lossy: Vec<f64> = (0..20_000)
+        .map(|k| -119.9 + k as f64 * 0.0185)
+        .filter(|&v| {
+            let r = (v + 120.0) * scale;
+            (r / scale - 120.0 + 120.0) * scale != r
+        })
+        .take(20)
+        .collect();
+    assert!(!lossy.is_empty(), "no value whose plain inverse misses");
+    let save = |t: &str, s: &precast::scene::Scene| {
+        let saved =
+            precast::scene::with_view(t, s, &s.camera, &s.transfer, &s.render).unwrap();
+        parse(&saved).unwrap().transfer.surfaces[0]
+    };
+    for &given in lossy.iter().chain(&[-7.25, 0.1, 249.99]) {
+        let t = text(fine, given);
+        let s = parse(&t).unwrap();
+        let back = save(&t, &s);
+        assert_eq!(back, s.transfer.surfaces[0], "given {given}");
+    }
+    let mut s = s;
+    for k in 0..100 {
+        let raw = 0.37 + k as f64 * 2.5;
+        s.transfer.surfaces[0].value = raw;
+        let back = save(&text(windowed, 300.0), &s);
+        assert!((back.value - raw).abs() <= 1e-12, "raw {raw}: {}", back.value);
+        assert_eq!((back.opacity, back.thickness), (0.9, 2.0));
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}

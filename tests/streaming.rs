@@ -203,7 +203,7 @@ up = [0.0, 0.0, 1.0]
 height = 12.0
 
 [[iso]]
-value = 100.0
+value = 60.0
 opacity = 0.5
 thickness = 1.0
 "#;

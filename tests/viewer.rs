@@ -289,8 +289,7 @@ fn saved_view_loads_back_and_renders_identically() {
         ..s.render.clone()
     };
     let saved =
-        precast::scene::with_view(&text, Path::new("jaw.toml"), &camera, &s.transfer, &opts)
-            .unwrap();
+        precast::scene::with_view(&text, &s, &camera, &s.transfer, &opts).unwrap();
     let back = precast::scene::Scene::parse(&saved, Path::new("jaw.view.toml"), &root).unwrap();
     assert_eq!(back.camera, camera);
     assert_eq!(back.transfer, s.transfer);

@@ -47,9 +47,15 @@ pub fn run(a: Args) -> Result<()> {
             s[2]
         );
         for (i, s) in sc.transfer.surfaces.iter().enumerate() {
+            let value = sc.physical_value_text(s.value);
+            let raw = if sc.physical_value(s.value) == s.value {
+                String::new()
+            } else {
+                format!(" (raw {:.6})", s.value)
+            };
             println!(
-                "  iso {i}      value {}, opacity {}, thickness {} voxels",
-                s.value, s.opacity, s.thickness
+                "  iso {i}      value {value}{raw}, opacity {}, thickness {} voxels",
+                s.opacity, s.thickness
             );
         }
         if let Some(t) = &sc.transfer.table {

@@ -371,7 +371,7 @@ impl App {
         }
         let text = crate::scene::with_view(
             &self.scene_text,
-            &self.opts.scene,
+            &self.scene,
             &self.camera,
             &tf,
             &self.render,

@@ -490,7 +490,7 @@ impl App {
                 "iso {}/{}: value {} opacity {:.2} thickness {:.2}",
                 self.selected_iso + 1,
                 self.scene.transfer.surfaces.len(),
-                iso.value,
+                self.scene.physical_value_text(iso.value),
                 iso.opacity,
                 iso.thickness
             ));

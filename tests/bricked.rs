@@ -7,7 +7,7 @@
 //! cuts short render again in bricks, and a cut no brick can mend is an
 //! error, never a short image.
 //!
-//! Tolerances: the 1/256 gray level at every pixel for intensity
+//! Tolerances: 1/256 gray level at every pixel for intensity
 //! (a 16-bit PNG resolves it); transmittance within 1e-6 and depth within
 //! 1e-4 world units (f32 rounding of values of order 1 and 100). The
 //! bricked passes do the whole render's arithmetic in its order, so the

@@ -202,7 +202,7 @@ fn colour_gpu_matches_cpu_per_channel() {
 /// paper's mode each channel's RMS falls as E_b falls (4 -> 1 -> 0.25: the
 /// RRL rises, so every segment takes at least as many subintervals), and
 /// in the per-pixel mode at E = 1 at least 99.9 % of each channel's pixels
-/// are within 1 gray level (the issue's criterion, as `tests/pixel_budget.rs`
+/// are within 1 gray level (the per-pixel criterion, as `tests/pixel_budget.rs`
 /// checks it for gray).
 #[test]
 fn adaptive_precision_holds_per_channel() {
@@ -561,7 +561,7 @@ fn colour_png_is_straight_rgba() {
 /// by one only at a code boundary, tau and sigma within one texel step);
 /// one pass serves every component's render and a changed view; and the
 /// adaptive method reads 6 B per voxel at 8 bits (1 volume, 4 tau/sigma,
-/// 1 attribute), which the issue asks for and `Memory` reports.
+/// 1 attribute), as `Memory` reports.
 #[test]
 fn one_colour_attribute_pass_serves_every_component() {
     let ctx = common::ctx();

@@ -241,8 +241,8 @@ fn local_errors_approach_their_leading_terms() {
     );
 }
 
-/// Guards the claim the per-pixel mode rests on, with the numbers:
-/// on tau = 100, sigma = 0.05 + 0.1 t over one unit segment, Eq. (6)'s
+/// Guards the claim the per-pixel mode rests on, in a closed-form case:
+/// with tau = 100, sigma = 0.05 + 0.1 t over one unit segment, Eq. (6)'s
 /// bound (the idealised rule's) is 0.46 gray levels where the compositing
 /// precast does errs by 0.80 (1.74x), so Eq. (6) is no bound for it; the
 /// compositing's own leading term is within 5 % of the error there (at

@@ -179,8 +179,12 @@ case("scene_streamed_no_window.toml", '[volume]\nkind = "file"\npath = "../suppo
      "i16 voxels need an explicit value window")
 case("scene_streamed_raw_length.toml", '[volume]\nkind = "raw"\npath = "../support/small_i16.nrrd"\ndims = [4, 3, 5]\ntype = "u16"\nhost_memory_budget = 1\n' + CAM + ISO,
      "longer than expected")
-case("scene_streamed_cpu.toml", '[volume]\nkind = "file"\npath = "../support/small_i16.nrrd"\nwindow = [0.0, 10.0]\nhost_memory_budget = 1\n' + CAM + ISO,
+case("scene_streamed_cpu.toml", '[volume]\nkind = "file"\npath = "../support/small_i16.nrrd"\nwindow = [0.0, 10.0]\nhost_memory_budget = 1\n' + CAM + ISO.replace("100.0", "5.0"),
      "needs the whole 4x3x5 volume in host memory")
+# Iso values are in the window's units: one beyond it is refused, not an
+# invisible surface.
+case("scene_iso_outside_window.toml", '[volume]\nkind = "file"\npath = "../support/small_i16.nrrd"\nwindow = [0.0, 10.0]\n' + CAM + ISO,
+     "iso[0].value 100 lies outside the volume's values 0..=10")
 # Transfer tables: bad points and presets name the field or the file.
 with open(os.path.join(SUPPORT, "two_presets.json"), "w") as f:
     f.write('[{"Name": "A", "RGBPoints": [0, 0, 0, 0, 1, 1, 1, 1]}, {"Name": "B", "RGBPoints": [0, 1, 0, 0, 1, 0, 0, 1]}]\n')

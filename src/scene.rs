@@ -41,6 +41,9 @@ pub struct Scene {
     /// when it is larger than the host memory budget (`source`).
     pub volume: VolumeSource,
     pub camera: Camera,
+    /// The renderer's transfer function: its iso values are raw values (the
+    /// scene file's physical ones through the volume's window;
+    /// [`Scene::physical_value`] maps them back).
     pub transfer: Transfer,
     /// Defaults for the CLI; flags override them.
     pub render: RenderOptions,

@@ -324,12 +324,10 @@ impl Scene {
         self.presets.values.physical(raw)
     }
 
-    /// [`Scene::physical_value`] for people: at most 6 decimals, trailing
-    /// zeros dropped (the inverse of the window's map shows as `90.50000000000001`).
+    /// [`Scene::physical_value`] for people ([`value_text`]: the inverse of
+    /// the window's map would show as `90.50000000000001`).
     pub fn physical_value_text(&self, raw: f64) -> String {
-        let s = format!("{:.6}", self.physical_value(raw));
-        let s = s.trim_end_matches('0').trim_end_matches('.');
-        if s == "-0" { "0".into() } else { s.into() }
+        value_text(self.physical_value(raw))
     }
 
     /// `table` (a preset, in its own values) as this scene's renderer
@@ -749,6 +747,17 @@ impl ValueMap {
             }
         }
         best
+    }
+}
+
+/// A value for people: at most 6 decimals, trailing zeros dropped.
+pub fn value_text(v: f64) -> String {
+    let s = format!("{v:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.into()
     }
 }
 

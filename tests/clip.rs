@@ -173,15 +173,13 @@ fn scene_table_flags_and_saved_view_carry_the_clip() {
     let text = jaw_text() + CLIP_TABLE;
     let s = precast::scene::Scene::parse(&text, "clip.toml".as_ref(), &root).unwrap();
     assert_eq!(s.render.clip, jaw_clip());
-    let view =
-        precast::scene::with_view(&text, &s, &s.camera, &s.transfer, &s.render).unwrap();
+    let view = precast::scene::with_view(&text, &s, &s.camera, &s.transfer, &s.render).unwrap();
     let back = precast::scene::Scene::parse(&view, "v.toml".as_ref(), &root).unwrap();
     assert_eq!(back.render.clip, jaw_clip());
     // Saving a view without a clip drops the table.
     let mut none = s.render.clone();
     none.clip = Clip::default();
-    let view =
-        precast::scene::with_view(&text, &s, &s.camera, &s.transfer, &none).unwrap();
+    let view = precast::scene::with_view(&text, &s, &s.camera, &s.transfer, &none).unwrap();
     let back = precast::scene::Scene::parse(&view, "v.toml".as_ref(), &root).unwrap();
     assert!(back.render.clip.is_none());
 

@@ -446,7 +446,11 @@ fn iso_values_are_in_the_windows_units() {
     let fv = FileVolume::new(&p, DIMS, SPACING, Samples::I16(stored), (1.0, 0.0)).unwrap();
     mhd::write_samples(&p, &fv, false).unwrap();
     let window = [-1000.0, 1000.0];
-    mhd::write(&d.join("u8.mhd"), &fv.to_volume(Some(window), Some(8)).unwrap()).unwrap();
+    mhd::write(
+        &d.join("u8.mhd"),
+        &fv.to_volume(Some(window), Some(8)).unwrap(),
+    )
+    .unwrap();
     let text = |volume: &str, iso: f64| {
         format!(
             "[volume]\nkind = \"file\"\n{volume}\n[camera]\nprojection = \"orthographic\"\n\
@@ -463,7 +467,8 @@ fn iso_values_are_in_the_windows_units() {
     let by_hand = parse(&text("path = \"u8.mhd\"", raw)).unwrap();
     assert_eq!(by_hand.transfer.surfaces, s.transfer.surfaces);
     let render = |sc: &precast::scene::Scene| {
-        let mut r = precast::render::Renderer::new(sc, precast::render::Backend::Cpu, None).unwrap();
+        let mut r =
+            precast::render::Renderer::new(sc, precast::render::Backend::Cpu, None).unwrap();
         let o = precast::params::RenderOptions {
             width: 16,
             height: 16,
@@ -474,8 +479,24 @@ fn iso_values_are_in_the_windows_units() {
         r.render(&sc.camera, &o).unwrap().image.data
     };
     let img = render(&s);
-    assert!(img.iter().any(|&v| v > 10.0), "the 300 HU surface must be visible");
+    assert!(
+        img.iter().any(|&v| v > 10.0),
+        "the 300 HU surface must be visible"
+    );
     assert_eq!(img, render(&by_hand));
+
+    // `info` shows the scene's values, with the raw ones beside them.
+    std::fs::write(d.join("ct.toml"), text(windowed, 300.0)).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_precast"))
+        .arg("info")
+        .arg(d.join("ct.toml"))
+        .output()
+        .unwrap();
+    let info = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{info}");
+    for part in ["values -1000..1000 (raw 0..255)", "value 300 (raw 165.75)"] {
+        assert!(info.contains(part), "{info:?} lacks {part:?}");
+    }
 
     // Outside the window: refused, naming the value and the window's range.
     for bad in [1000.5, -1000.5, 3000.0] {
@@ -494,8 +515,14 @@ fn iso_values_are_in_the_windows_units() {
         parse(&text(windowed, ok)).unwrap();
     }
     // Without a window, the stored values: 255.5 is beyond 8 bits.
-    let e = parse(&text("path = \"u8.mhd\"", 255.5)).err().unwrap().to_string();
-    assert!(e.contains("iso[0].value 255.5") && e.contains("0..=255"), "{e}");
+    let e = parse(&text("path = \"u8.mhd\"", 255.5))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("iso[0].value 255.5") && e.contains("0..=255"),
+        "{e}"
+    );
 
     // A saved view writes physical values. Iso values a scene gave load
     // back bit for bit, also those whose affine inverse alone would not
@@ -514,8 +541,7 @@ fn iso_values_are_in_the_windows_units() {
         .collect();
     assert!(!lossy.is_empty(), "no value whose plain inverse misses");
     let save = |t: &str, s: &precast::scene::Scene| {
-        let saved =
-            precast::scene::with_view(t, s, &s.camera, &s.transfer, &s.render).unwrap();
+        let saved = precast::scene::with_view(t, s, &s.camera, &s.transfer, &s.render).unwrap();
         parse(&saved).unwrap().transfer.surfaces[0]
     };
     for &given in lossy.iter().chain(&[-7.25, 0.1, 249.99]) {
@@ -529,7 +555,11 @@ fn iso_values_are_in_the_windows_units() {
         let raw = 0.37 + k as f64 * 2.5;
         s.transfer.surfaces[0].value = raw;
         let back = save(&text(windowed, 300.0), &s);
-        assert!((back.value - raw).abs() <= 1e-12, "raw {raw}: {}", back.value);
+        assert!(
+            (back.value - raw).abs() <= 1e-12,
+            "raw {raw}: {}",
+            back.value
+        );
         assert_eq!((back.opacity, back.thickness), (0.9, 2.0));
     }
     let _ = std::fs::remove_dir_all(&d);

@@ -288,8 +288,7 @@ fn saved_view_loads_back_and_renders_identically() {
         height: 32,
         ..s.render.clone()
     };
-    let saved =
-        precast::scene::with_view(&text, &s, &camera, &s.transfer, &opts).unwrap();
+    let saved = precast::scene::with_view(&text, &s, &camera, &s.transfer, &opts).unwrap();
     let back = precast::scene::Scene::parse(&saved, Path::new("jaw.view.toml"), &root).unwrap();
     assert_eq!(back.camera, camera);
     assert_eq!(back.transfer, s.transfer);

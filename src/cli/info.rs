@@ -27,7 +27,16 @@ pub fn run(a: Args) -> Result<()> {
         let values = match (v.resident(), v.path()) {
             (Some(vol), _) => {
                 let (lo, hi) = vol.min_max();
-                format!("values {lo}..{hi}")
+                let (plo, phi) = (
+                    sc.physical_value_text(lo as f64),
+                    sc.physical_value_text(hi as f64),
+                );
+                if plo == lo.to_string() && phi == hi.to_string() {
+                    format!("values {lo}..{hi}")
+                } else {
+                    // Iso values are written in the physical ones.
+                    format!("values {plo}..{phi} (raw {lo}..{hi})")
+                }
             }
             (None, path) => format!(
                 "streamed brick by brick from {} (beyond the host memory budget of {})",
@@ -51,7 +60,7 @@ pub fn run(a: Args) -> Result<()> {
             let raw = if sc.physical_value(s.value) == s.value {
                 String::new()
             } else {
-                format!(" (raw {:.6})", s.value)
+                format!(" (raw {})", precast::scene::value_text(s.value))
             };
             println!(
                 "  iso {i}      value {value}{raw}, opacity {}, thickness {} voxels",

@@ -501,28 +501,18 @@ fn iso_values_are_in_the_windows_units() {
     // Outside the window: refused, naming the value and the window's range.
     for bad in [1000.5, -1000.5, 3000.0] {
         let e = parse(&text(windowed, bad)).err().unwrap().to_string();
-        for part in [
-            "ct.toml",
-            &format!("iso[0].value {bad}"),
-            "-1000..=1000",
-            "window",
-        ] {
-            assert!(e.contains(part), "{e:?} lacks {part:?}");
-        }
+        let value = format!("iso[0].value {bad}");
+        assert_format_parts(&e, &["ct.toml", &value, "-1000..=1000", "window"]);
     }
     // The ends of the window are values it holds.
     for ok in [-1000.0, 1000.0] {
         parse(&text(windowed, ok)).unwrap();
     }
     // Without a window, the stored values: 255.5 is beyond 8 bits.
-    let e = parse(&text("path = \"u8.mhd\"", 255.5))
-        .err()
-        .unwrap()
-        .to_string();
-    assert!(
-        e.contains("iso[0].value 255.5") && e.contains("0..=255"),
-        "{e}"
-    );
+    match parse(&text("path = \"u8.mhd\"", 255.5)) {
+        Err(e) => assert_format_parts(&e.to_string(), &["iso[0].value 255.5", "0..=255"]),
+        Ok(_) => panic!("iso value 255.5 accepted on 8-bit stored values"),
+    }
 
     // A saved view writes physical values. Iso values a scene gave load
     // back bit for bit, also those whose affine inverse alone would not
@@ -563,4 +553,11 @@ fn iso_values_are_in_the_windows_units() {
         assert_eq!((back.opacity, back.thickness), (0.9, 2.0));
     }
     let _ = std::fs::remove_dir_all(&d);
+}
+
+/// `e` holds every one of `parts`.
+fn assert_format_parts(e: &str, parts: &[&str]) {
+    for part in parts {
+        assert!(e.contains(part), "{e:?} lacks {part:?}");
+    }
 }

@@ -117,12 +117,21 @@ pub fn worst_samples_per_ray(grid: &Grid, opts: &RenderOptions, max_code: Option
     }
 }
 
+/// The worst-case samples one ray-casting dispatch may take on a device:
+/// `TILE_SAMPLES_CPU` on a CPU device (no display watchdog), else
+/// `TILE_SAMPLES`.
+pub fn tile_budget(cpu_device: bool) -> f64 {
+    if cpu_device {
+        TILE_SAMPLES_CPU
+    } else {
+        TILE_SAMPLES
+    }
+}
+
 /// The edge of the square tiles for rays of at most `per_ray` samples: the
-/// largest multiple of `RAYCAST_GROUP` whose square takes at most
-/// `TILE_SAMPLES` (`TILE_SAMPLES_CPU` on a `cpu` device), within
-/// `MIN_TILE ..= MAX_TILE`.
-pub fn tile_edge(per_ray: f64, cpu: bool) -> u32 {
-    let budget = if cpu { TILE_SAMPLES_CPU } else { TILE_SAMPLES };
+/// largest multiple of `RAYCAST_GROUP` whose square takes at most `budget`
+/// samples ([`tile_budget`]), within `MIN_TILE ..= MAX_TILE`.
+pub fn tile_edge(per_ray: f64, budget: f64) -> u32 {
     let edge = (budget / per_ray.max(1.0)).sqrt();
     let blocks = (edge / f64::from(RAYCAST_GROUP)).floor() as u32;
     (blocks * RAYCAST_GROUP).clamp(MIN_TILE, MAX_TILE)
@@ -376,9 +385,11 @@ mod tests {
     /// the regions an exact walk gives).
     #[test]
     fn tiles_bound_the_work_per_dispatch() {
+        assert_eq!(tile_budget(false), TILE_SAMPLES);
+        assert_eq!(tile_budget(true), TILE_SAMPLES_CPU);
         for (cpu, budget) in [(false, TILE_SAMPLES), (true, TILE_SAMPLES_CPU)] {
             for per_ray in [1.0, 55.0, 554.0, 5540.0, 1e5, 1e7, 1e9] {
-                let e = tile_edge(per_ray, cpu);
+                let e = tile_edge(per_ray, budget);
                 assert_eq!(e % RAYCAST_GROUP, 0);
                 assert!(
                     e == MIN_TILE || f64::from(e * e) * per_ray <= budget,
@@ -392,7 +403,9 @@ mod tests {
         }
         // A CPU device's tiles are never smaller than a GPU's.
         for per_ray in [1.0, 3e4, 1e6] {
-            assert!(tile_edge(per_ray, true) >= tile_edge(per_ray, false));
+            assert!(
+                tile_edge(per_ray, tile_budget(true)) >= tile_edge(per_ray, tile_budget(false))
+            );
         }
         let grid = Grid::new([13, 7, 5], [1.0, 1.0, 2.0]);
         // Corner-to-corner ray through the integration box [-1/2, n - 1/2].

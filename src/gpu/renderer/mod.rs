@@ -635,7 +635,7 @@ impl GpuRenderer {
         let max_code = self.max_code().filter(|_| opts.method == Method::Adaptive);
         let tile = self.knobs.tile.unwrap_or_else(|| {
             let per_ray = raycast::worst_samples_per_ray(&self.grid, opts, max_code);
-            raycast::tile_edge(per_ray, self.ctx.is_cpu())
+            raycast::tile_edge(per_ray, raycast::tile_budget(self.ctx.is_cpu()))
         });
         let error = (opts.method == Method::Adaptive).then_some((error, budget));
         let green_blue = self.green_blue.as_ref().filter(|_| self.colour);

@@ -348,7 +348,7 @@ impl Scene {
         Table::from_preset(
             &t,
             |v| c.values.raw(v),
-            c.values.scale * c.unit_length,
+            c.values.scale() * c.unit_length,
             c.unit_length,
         )
     }
@@ -423,14 +423,15 @@ fn transfer_of(
     let mut surfaces = Vec::with_capacity(file.iso.len());
     for (i, s) in file.iso.iter().enumerate() {
         let raw = values.raw(s.value);
-        if s.value.is_finite() && !(0.0..=max_raw).contains(&raw) {
+        // With a [transfer] table too, `Transfer::validate` says "not both".
+        if file.transfer.is_none() && s.value.is_finite() && !(0.0..=max_raw).contains(&raw) {
             return Err(format!(
                 "iso[{i}].value {} lies outside the volume's values {}..={} (iso values, \
                  like a [transfer] table's, are in the units of the volume's window, or \
                  its stored values without one)",
                 s.value,
-                values.physical(0.0),
-                values.physical(max_raw),
+                value_text(values.physical(0.0)),
+                value_text(values.physical(max_raw)),
             ));
         }
         surfaces.push(IsoSurface { value: raw, ..*s });
@@ -500,7 +501,7 @@ fn transfer_of(
             Table::from_preset(
                 &p,
                 |v| values.raw(v),
-                values.scale * unit_length,
+                values.scale() * unit_length,
                 unit_length,
             )
         }),
@@ -687,17 +688,21 @@ fn camera_from(c: &CameraSpec) -> std::result::Result<Camera, String> {
 }
 
 /// How a physical value of the volume's file (its `window`'s units) maps to
-/// the renderer's raw value: `raw = (v - lo) scale`.
+/// the renderer's raw value: `raw = (v - lo) / width * max`, the formula of
+/// `FileVolume::to_volume` before its clamp and rounding (so the window's
+/// ends map exactly to 0 and `max`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct ValueMap {
     lo: f64,
-    scale: f64,
+    width: f64,
+    max: f64,
 }
 
 impl ValueMap {
     const IDENTITY: ValueMap = ValueMap {
         lo: 0.0,
-        scale: 1.0,
+        width: 1.0,
+        max: 1.0,
     };
 
     /// The map of `FileVolume::to_volume(window, bits)` for a file of
@@ -707,37 +712,47 @@ impl ValueMap {
         match window {
             Some([lo, hi]) => ValueMap {
                 lo,
-                scale: max(out_bits) / (hi - lo),
+                width: hi - lo,
+                max: max(out_bits),
             },
             None if file_bits != out_bits => ValueMap {
                 lo: 0.0,
-                scale: max(out_bits) / max(file_bits),
+                width: max(file_bits),
+                max: max(out_bits),
             },
             None => ValueMap::IDENTITY,
         }
     }
 
-    fn raw(&self, v: f64) -> f64 {
-        (v - self.lo) * self.scale
+    /// Raw units per physical unit.
+    fn scale(&self) -> f64 {
+        self.max / self.width
     }
 
-    /// The physical value whose `raw` is closest to `r`, among the affine
-    /// inverse and its neighbours within 8 ulps: a raw value that came from
-    /// a physical one (a scene's iso value) gives one that maps back to it
-    /// bit for bit, so a saved view loads back to the same surfaces. (Not
-    /// every raw value has a physical one: `v - lo` rounds at the scale of
-    /// `lo`.)
+    fn raw(&self, v: f64) -> f64 {
+        (v - self.lo) / self.width * self.max
+    }
+
+    /// The physical value for raw value `r`: the one of fewest significant
+    /// digits that maps back to `r` exactly, found by rounding the affine
+    /// inverse (so an iso value a scene gave comes back as written, bit for
+    /// bit); where none does (not every raw value has a physical one, since
+    /// `v - lo` rounds at the scale of `lo`: a viewer's edit in raw steps),
+    /// the closest of the inverse and its neighbours within 8 ulps.
     fn physical(&self, r: f64) -> f64 {
-        let p = r / self.scale + self.lo;
+        let p = r / self.max * self.width + self.lo;
         if !p.is_finite() {
             return p;
+        }
+        for digits in 1..=17 {
+            let q = format!("{:.*e}", digits - 1, p).parse::<f64>().unwrap_or(p);
+            if self.raw(q) == r {
+                return q;
+            }
         }
         let miss = |q: f64| (self.raw(q) - r).abs();
         let (mut best, mut up, mut down) = (p, p, p);
         for _ in 0..8 {
-            if miss(best) == 0.0 {
-                break;
-            }
             up = next_float(up, true);
             down = next_float(down, false);
             for q in [up, down] {

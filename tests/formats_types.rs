@@ -504,9 +504,56 @@ fn iso_values_are_in_the_windows_units() {
         let value = format!("iso[0].value {bad}");
         assert_format_parts(&e, &["ct.toml", &value, "-1000..=1000", "window"]);
     }
-    // The ends of the window are values it holds.
-    for ok in [-1000.0, 1000.0] {
-        parse(&text(windowed, ok)).unwrap();
+    // The ends of the window are values it holds, exactly 0 and the
+    // largest raw value, also for windows where `(v - lo) * (max / width)`
+    // would round past it.
+    for (window, bits, lo, hi) in [
+        (windowed, 255.0, -1000.0, 1000.0),
+        (
+            "path = \"ct.mhd\"\nwindow = [0.0, 11.0]\nbits = 8",
+            255.0,
+            0.0,
+            11.0,
+        ),
+        (
+            "path = \"ct.mhd\"\nwindow = [-1000.0, 500.0]\nbits = 8",
+            255.0,
+            -1000.0,
+            500.0,
+        ),
+        (
+            "path = \"ct.mhd\"\nwindow = [554.0, 2031.0]\nbits = 16",
+            65535.0,
+            554.0,
+            2031.0,
+        ),
+    ] {
+        for (v, want) in [(lo, 0.0), (hi, bits)] {
+            let got = parse(&text(window, v)).unwrap().transfer.surfaces[0].value;
+            assert_eq!(got, want, "{window}: {v}");
+        }
+    }
+    // A file requantized without a window (16 stored bits onto 8): stored
+    // values, scaled as the voxels are.
+    let u16 = FileVolume::new(
+        &p,
+        DIMS,
+        SPACING,
+        Samples::U16((0..60).map(|k| k * 1000).collect()),
+        (1.0, 0.0),
+    )
+    .unwrap();
+    mhd::write_samples(&d.join("u16.mhd"), &u16, false).unwrap();
+    let requantized = "path = \"u16.mhd\"\nbits = 8";
+    let raw = parse(&text(requantized, 30000.0))
+        .unwrap()
+        .transfer
+        .surfaces[0]
+        .value;
+    assert!((raw - 30000.0 / 65535.0 * 255.0).abs() < 1e-12, "raw {raw}");
+    match parse(&text(requantized, 65535.5)) {
+        Err(e) => assert_format_parts(&e.to_string(), &["iso[0].value 65535.5", "0..=65535"]),
+        Ok(_) => panic!("iso value 65535.5 accepted on 16-bit stored values"),
     }
     // Without a window, the stored values: 255.5 is beyond 8 bits.
     match parse(&text("path = \"u8.mhd\"", 255.5)) {
@@ -534,11 +581,19 @@ fn iso_values_are_in_the_windows_units() {
         let saved = precast::scene::with_view(t, s, &s.camera, &s.transfer, &s.render).unwrap();
         parse(&saved).unwrap().transfer.surfaces[0]
     };
-    for &given in lossy.iter().chain(&[-7.25, 0.1, 249.99]) {
+    for &given in lossy.iter().chain(&[-7.25, 0.1, 249.99, -63.808]) {
         let t = text(fine, given);
         let s = parse(&t).unwrap();
         let back = save(&t, &s);
         assert_eq!(back, s.transfer.surfaces[0], "given {given}");
+        // The value written, where it is the shortest that maps back.
+        let saved = precast::scene::with_view(&t, &s, &s.camera, &s.transfer, &s.render).unwrap();
+        if [-7.25, 0.1, 249.99, -63.808].contains(&given) {
+            assert!(
+                saved.contains(&format!("value = {given:?}")),
+                "{given}: {saved}"
+            );
+        }
     }
     let mut s = s;
     for k in 0..100 {

@@ -487,6 +487,15 @@ fn iso_values_are_in_the_windows_units() {
 
     // `info` shows the scene's values, with the raw ones beside them.
     std::fs::write(d.join("ct.toml"), text(windowed, 300.0)).unwrap();
+    // The viewer's reload of an edited scene file maps them the same way.
+    let mut loaded = precast::scene::Scene::load(&d.join("ct.toml")).unwrap();
+    std::fs::write(d.join("ct.toml"), text(windowed, -200.0)).unwrap();
+    loaded.reload_transfer().unwrap();
+    assert_eq!(
+        loaded.transfer.surfaces[0].value, 102.0,
+        "(-200 + 1000) / 2000 * 255"
+    );
+    std::fs::write(d.join("ct.toml"), text(windowed, 300.0)).unwrap();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_precast"))
         .arg("info")
         .arg(d.join("ct.toml"))

@@ -895,8 +895,8 @@ pub fn with_view(
     transfer: &Transfer,
     render: &RenderOptions,
 ) -> Result<String> {
-    let label = scene.path.as_path();
     use toml::{Table, Value};
+    let label = scene.path.as_path();
     let mut doc: Table = original
         .parse()
         .map_err(|e: toml::de::Error| Error::Scene {

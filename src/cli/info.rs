@@ -27,15 +27,15 @@ pub fn run(a: Args) -> Result<()> {
         let values = match (v.resident(), v.path()) {
             (Some(vol), _) => {
                 let (lo, hi) = vol.min_max();
-                let (plo, phi) = (
-                    sc.physical_value_text(lo as f64),
-                    sc.physical_value_text(hi as f64),
-                );
-                if plo == lo.to_string() && phi == hi.to_string() {
-                    format!("values {lo}..{hi}")
-                } else {
-                    // Iso values are written in the physical ones.
-                    format!("values {plo}..{phi} (raw {lo}..{hi})")
+                let (lo, hi) = (f64::from(lo), f64::from(hi));
+                // Iso values are written in the physical ones.
+                match (raw_beside(&sc, lo), raw_beside(&sc, hi)) {
+                    (None, None) => format!("values {lo}..{hi}"),
+                    _ => format!(
+                        "values {}..{} (raw {lo}..{hi})",
+                        sc.physical_value_text(lo),
+                        sc.physical_value_text(hi)
+                    ),
                 }
             }
             (None, path) => format!(
@@ -57,11 +57,7 @@ pub fn run(a: Args) -> Result<()> {
         );
         for (i, s) in sc.transfer.surfaces.iter().enumerate() {
             let value = sc.physical_value_text(s.value);
-            let raw = if sc.physical_value(s.value) == s.value {
-                String::new()
-            } else {
-                format!(" (raw {})", precast::scene::value_text(s.value))
-            };
+            let raw = raw_beside(&sc, s.value).map_or(String::new(), |r| format!(" (raw {r})"));
             println!(
                 "  iso {i}      value {value}{raw}, opacity {}, thickness {} voxels",
                 s.opacity, s.thickness
@@ -174,4 +170,11 @@ fn device_fit(sc: &precast::scene::Scene) -> String {
         }
         Err(e) => format!("{name}: {e}"),
     }
+}
+
+/// The raw value `raw` as text where it reads differently from the scene's
+/// (physical) value for it; `None` where the two read the same.
+fn raw_beside(sc: &precast::scene::Scene, raw: f64) -> Option<String> {
+    let r = precast::scene::value_text(raw);
+    (sc.physical_value_text(raw) != r).then_some(r)
 }

@@ -247,30 +247,41 @@ pub fn rmf_support(
                 return None;
             }
             let (x, y, z) = (i as i64 % nx, (i as i64 / nx) % ny, i as i64 / (nx * ny));
+            if !scr {
+                // Per-pixel mode: an R(SC) region takes the largest D of
+                // itself and its six face neighbours.
+                let faces = [
+                    (0, 0, 0),
+                    (-1, 0, 0),
+                    (1, 0, 0),
+                    (0, -1, 0),
+                    (0, 1, 0),
+                    (0, 0, -1),
+                    (0, 0, 1),
+                ];
+                let dface = faces
+                    .iter()
+                    .map(|&(dx, dy, dz)| d[index(x + dx, y + dy, z + dz)])
+                    .fold(0.0f32, f32::max);
+                return Some(pack_attribute(false, f64::from(dface)));
+            }
+            // An (SC)R region: demoted, with its 3^3 neighbourhood's largest
+            // D, unless the voxels its trilinear support reads are its own.
             let (t0, s0) = (voxels.tau[i], voxels.sigma[i]);
             let mut same = true;
-            // The largest D of the 3^3 neighbourhood (a demoted region's),
-            // and of the region and its face neighbours (an R(SC) one's).
-            let (mut dmax, mut dface) = (0.0f32, 0.0f32);
-            for dz in -1i64..=1 {
-                for dy in -1i64..=1 {
-                    for dx in -1i64..=1 {
+            let mut dmax = 0.0f32;
+            for dz in -1..=1 {
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
                         let j = index(x + dx, y + dy, z + dz);
                         same &= voxels.tau[j] == t0
                             && voxels.sigma[j] == s0
                             && more_tau.iter().all(|t| t[j] == t[i]);
                         dmax = dmax.max(d[j]);
-                        if dx.abs() + dy.abs() + dz.abs() <= 1 {
-                            dface = dface.max(d[j]);
-                        }
                     }
                 }
             }
-            if !scr {
-                Some(pack_attribute(false, f64::from(dface)))
-            } else {
-                (!same).then(|| pack_attribute(false, f64::from(dmax)))
-            }
+            (!same).then(|| pack_attribute(false, f64::from(dmax)))
         })
         .collect();
     for (a, n) in attr.iter_mut().zip(demoted) {

@@ -1,5 +1,12 @@
 //! The `precast` command line: render, compare, inspect, benchmark. Each
-//! command lives in `cli/`; this is the process edge.
+//! command lives in `cli/`; this is the process edge, and the one place
+//! that decides the exit status: 0 on success (and for `--help`,
+//! `--version`); 2 for a command line clap refuses (an unknown flag or
+//! command, a missing argument, a value of the wrong type, a flag without
+//! the one it needs), printed by clap with the usage; 1 for everything a
+//! command refuses or fails at (a missing or malformed file, an option
+//! value out of range, a device or render error, a failed check such as
+//! `rms --min-share`), printed as one `error: ...` line.
 
 mod cli;
 
@@ -15,7 +22,9 @@ fn main() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
-    if let Err(e) = cli::run(cli::Cli::parse()) {
+    // On a usage error `parse` prints clap's message and exits 2.
+    let args = cli::Cli::parse();
+    if let Err(e) = cli::run(args) {
         eprintln!("error: {e:#}");
         std::process::exit(1);
     }

@@ -15,15 +15,17 @@ use super::{check_validation, context, fmt_ms, RenderArgs};
 /// write PNG slices of RRL, RMF and D(c).
 #[derive(clap::Args)]
 pub struct Args {
+    /// The scene file (.toml).
     scene: PathBuf,
     #[command(flatten)]
     args: RenderArgs,
-    /// Folder for the slice PNGs.
-    #[arg(long, default_value = "attributes")]
+    /// Folder for the slice PNGs (created if missing).
+    #[arg(short, long, value_name = "DIR", default_value = "attributes")]
     out: PathBuf,
     /// Slice (z index) to write; default the middle.
-    #[arg(long)]
+    #[arg(long, value_name = "Z")]
     slice: Option<u32>,
+    /// Where to run the pass: the Vulkan device, or the f64 CPU reference.
     #[arg(long, value_enum, default_value = "gpu")]
     backend: Backend,
 }

@@ -9,6 +9,7 @@ use anyhow::{bail, Context as _, Result};
 use precast::batch::{self, Shard};
 use precast::render::{Backend, Renderer};
 
+use super::progress::Bar;
 use super::{check_validation, context, RenderArgs};
 
 /// Render a list of scenes (one path per line) or an orbit of one scene
@@ -18,7 +19,7 @@ pub struct Args {
     /// A list file, or a scene (.toml) with --frames.
     input: PathBuf,
     /// Output folder (created if missing).
-    #[arg(long)]
+    #[arg(short, long, value_name = "DIR")]
     out: PathBuf,
     /// Render only shard i of N (0-based: i in 0..N).
     #[arg(long, value_name = "i/N")]
@@ -26,16 +27,19 @@ pub struct Args {
     /// With a scene: the number of orbit frames.
     #[arg(long, value_name = "K")]
     frames: Option<u32>,
-    /// With --frames: the orbit's whole angle about the camera's up axis.
+    /// With --frames: the orbit's whole angle about the camera's up axis,
+    /// in degrees over the frames (default a full turn; as `view --orbit`).
+    /// Frame 0 is the scene's camera, frame k turned k x DEG / K.
     #[arg(
         long,
         value_name = "DEG",
-        default_value_t = 360.0,
+        default_value_t = super::ORBIT_DEGREES,
         allow_negative_numbers = true
     )]
     orbit: f64,
     #[command(flatten)]
     args: RenderArgs,
+    /// Where to render: the Vulkan device, or the f64 CPU reference.
     #[arg(long, value_enum, default_value = "gpu")]
     backend: Backend,
     /// Write 16-bit gray PNGs (as `render --png16`).
@@ -69,9 +73,11 @@ pub fn run(a: Args) -> Result<()> {
         Backend::Gpu => Some(context(a.args.device.clone(), a.args.validate)?),
         Backend::Cpu => None,
     };
+    let bar = Bar::new(mine.len() as u64, "jobs");
     // One renderer per scene: an orbit's frames reuse its attributes.
     let mut renderers: HashMap<PathBuf, (precast::scene::Scene, Renderer)> = HashMap::new();
     for job in &mine {
+        bar.set_message(job.scene.display().to_string());
         if !renderers.contains_key(&job.scene) {
             let sc = a.args.load_scene(&job.scene)?;
             let r = Renderer::new(&sc, a.backend, ctx.clone())
@@ -93,14 +99,16 @@ pub fn run(a: Args) -> Result<()> {
         let path = a.out.join(&job.output);
         // Gray, or RGBA for a colour scene (as `render`).
         res.save_png(&path, a.png16)?;
-        println!(
+        bar.println(format_args!(
             "job {}/{total} {} -> {} ({:.1} ms)",
             job.number,
             job.scene.display(),
             path.display(),
             res.stats.wall_ms
-        );
+        ));
+        bar.inc();
     }
+    drop(bar);
     println!(
         "shard {}/{}: {} of {total} jobs",
         shard.index,

@@ -11,7 +11,8 @@ pub struct Args {
     /// The parts (`render --brick i/N -o PART.exr`), all of them, any order.
     #[arg(required = true)]
     parts: Vec<PathBuf>,
-    #[arg(short, long)]
+    /// The PNG to write.
+    #[arg(short, long, value_name = "FILE")]
     out: PathBuf,
     /// Write a 16-bit PNG (as `render --png16`: gray, or RGBA for colour parts).
     #[arg(long)]

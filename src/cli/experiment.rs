@@ -7,17 +7,19 @@ use anyhow::Result;
 
 use precast::render::Backend;
 
+use super::progress::Bar;
 use super::{check_validation, context, fmt_ms, load_scene, parse_size};
 
 /// Reproduce the paper's evaluation for one scene (Figs. 3-6, Tables 1-2).
 #[derive(clap::Args)]
 pub struct Args {
+    /// The scene file (.toml).
     scene: PathBuf,
     /// Output folder (results.csv/json, images/, rms_vs_time.png, grid.png).
-    #[arg(long, default_value = "experiment")]
+    #[arg(short, long, value_name = "DIR", default_value = "experiment")]
     out: PathBuf,
     /// Image size WxH, or N for NxN (the paper: 256).
-    #[arg(long, default_value = "256")]
+    #[arg(long, value_name = "WxH", default_value = "256")]
     size: String,
     /// Steps of R(SC) and (SC)R.
     #[arg(long, value_delimiter = ',', default_values_t = vec![1.0, 0.5, 0.25, 0.1])]
@@ -34,8 +36,10 @@ pub struct Args {
     /// Backend of the step-0.01 reference.
     #[arg(long, value_enum, default_value = "gpu")]
     reference_backend: Backend,
+    /// Vulkan device by index or name substring (see `precast info`).
     #[arg(long)]
     device: Option<String>,
+    /// Turn on the Vulkan validation layer (also PRECAST_VALIDATE=1).
     #[arg(long)]
     validate: bool,
 }
@@ -56,15 +60,9 @@ pub fn run(a: Args) -> Result<()> {
     let sc = load_scene(&a.scene)?;
     let ctx = context(a.device, a.validate)?;
     let total = 1 + 2 * cfg.steps.len() + cfg.ebs.len() * cfg.bits.len();
-    let bar = indicatif::ProgressBar::new(total as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "[{bar:30}] {pos}/{len} {msg} ({elapsed} elapsed, ~{eta} left)",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    let report = precast::experiment::run(&sc, &cfg, ctx.clone(), Some(&bar))?;
-    bar.finish_and_clear();
+    let bar = Bar::new(total as u64, "renders");
+    let report = precast::experiment::run(&sc, &cfg, ctx.clone(), Some(bar.inner()))?;
+    drop(bar);
     check_validation(&ctx)?;
     let reference = if report.reference_reused {
         "reused from cache".to_string()

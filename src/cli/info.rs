@@ -12,6 +12,7 @@ use precast::params::Method;
 /// Volume statistics of a scene and the Vulkan devices.
 #[derive(clap::Args)]
 pub struct Args {
+    /// A scene file (.toml) to describe; without one, only the devices.
     scene: Option<PathBuf>,
     /// As `render --host-memory-budget`.
     #[arg(long, value_name = "BYTES")]

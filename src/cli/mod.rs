@@ -3,8 +3,15 @@
 //! share (the render flags and the one function that applies them to a
 //! scene's options, context creation, the validation check).
 //!
+//! Conventions every command keeps: files are written under `-o/--out`, an
+//! image size is `--size WxH` (or N for NxN, [`parse_size`]), `--orbit`
+//! defaults to a full turn ([`ORBIT_DEGREES`]), long work shows one style
+//! of progress bar on stderr ([`progress`], off with `--quiet`), and every
+//! argument has help text (a test walks the tree).
+//!
 //! Library errors are wrapped with `anyhow` context here and printed as one
-//! clear message with a non-zero exit; no library logic lives in this tree.
+//! clear message with exit status 1 (`main.rs`); no library logic lives in
+//! this tree.
 
 pub mod attributes;
 pub mod batch;
@@ -12,6 +19,7 @@ pub mod bench;
 pub mod composite;
 pub mod experiment;
 pub mod info;
+pub mod progress;
 pub mod render;
 pub mod rms;
 pub mod view;
@@ -35,10 +43,15 @@ use precast::scene::{LoadOptions, Scene};
     about = "Controlled-precision volume ray casting on Vulkan (Sano et al. 2000)"
 )]
 pub struct Cli {
+    /// No progress bars or progress notes on stderr (errors still print;
+    /// bars are also hidden whenever stderr is not a terminal).
+    #[arg(short, long, global = true)]
+    quiet: bool,
     #[command(subcommand)]
     cmd: Cmd,
 }
 
+// Each command's help is its `Args` struct's doc comment.
 #[derive(Subcommand)]
 enum Cmd {
     Render(render::Args),
@@ -54,8 +67,13 @@ enum Cmd {
     Composite(composite::Args),
 }
 
+/// The default `--orbit` of `view` and `batch`: with `--frames`, a full
+/// turn about the camera's up axis over the frames (a turntable).
+pub const ORBIT_DEGREES: f64 = 360.0;
+
 /// Runs one parsed command line.
 pub fn run(cli: Cli) -> Result<()> {
+    progress::set_quiet(cli.quiet);
     match cli.cmd {
         Cmd::Render(a) => render::run(a),
         Cmd::Rms(a) => rms::run(a),
@@ -326,6 +344,71 @@ mod tests {
         assert_eq!(parse_size(" 8 x 9 ").ok(), Some((8, 9)));
         for bad in ["", "abc", "x", "3x", "-4", "4.5"] {
             assert!(parse_size(bad).is_err(), "{bad:?}");
+        }
+    }
+
+    /// Every subcommand and every argument of the command tree says what
+    /// it is for in `--help` (positional ones included), so a new flag
+    /// without a doc comment fails here rather than printing a bare name.
+    #[test]
+    fn every_command_and_argument_has_help() {
+        use clap::CommandFactory;
+        fn walk(cmd: &clap::Command, path: &str, missing: &mut Vec<String>) {
+            for arg in cmd.get_arguments() {
+                if arg.get_help().is_none() {
+                    missing.push(format!("{path} {}", arg.get_id()));
+                }
+            }
+            for sub in cmd.get_subcommands() {
+                let path = format!("{path} {}", sub.get_name());
+                if sub.get_about().is_none() {
+                    missing.push(path.clone());
+                }
+                walk(sub, &path, missing);
+            }
+        }
+        let mut cmd = Cli::command();
+        cmd.build();
+        let mut missing = Vec::new();
+        walk(&cmd, "precast", &mut missing);
+        assert!(missing.is_empty(), "no help text: {missing:?}");
+        // The walk saw the whole tree: every command, their flattened
+        // render flags, and the global flag in each.
+        let render = cmd.find_subcommand("render").expect("render");
+        for id in ["scene", "out", "backend", "size", "quiet"] {
+            assert!(render.get_arguments().any(|a| a.get_id() == id), "{id}");
+        }
+        assert_eq!(cmd.get_subcommands().count(), 12, "11 commands and help");
+    }
+
+    /// The commands that write files all take `-o` and `--out` for it.
+    #[test]
+    fn file_writers_take_dash_o_and_out() {
+        use clap::CommandFactory;
+        let cmd = Cli::command();
+        for name in ["render", "composite", "batch", "attributes", "experiment"] {
+            let sub = cmd.find_subcommand(name).expect(name);
+            let out = sub
+                .get_arguments()
+                .find(|a| a.get_id() == "out")
+                .unwrap_or_else(|| panic!("{name} has no --out"));
+            assert_eq!(out.get_short(), Some('o'), "{name}");
+            assert_eq!(out.get_long(), Some("out"), "{name}");
+        }
+    }
+
+    /// `view` and `batch` orbit the same default angle (a full turn).
+    #[test]
+    fn orbit_defaults_agree() {
+        use clap::CommandFactory;
+        let cmd = Cli::command();
+        for name in ["view", "batch"] {
+            let orbit = cmd
+                .find_subcommand(name)
+                .and_then(|s| s.get_arguments().find(|a| a.get_id() == "orbit"))
+                .unwrap_or_else(|| panic!("{name} has no --orbit"));
+            let default: Vec<_> = orbit.get_default_values().to_vec();
+            assert_eq!(default, ["360"], "{name}");
         }
     }
 

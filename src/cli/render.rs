@@ -8,17 +8,21 @@ use precast::batch::Shard;
 use precast::brick::Brick;
 use precast::render::{Backend, Renderer};
 
+use super::progress::Bar;
 use super::{check_validation, context, fmt_ms, RenderArgs};
 
 /// Render a scene to an 8-bit gray PNG (16-bit with --png16), or to an
 /// OpenEXR file (name ending in .exr) with intensity, alpha and depth.
 #[derive(clap::Args)]
 pub struct Args {
+    /// The scene file (.toml).
     scene: PathBuf,
-    #[arg(short, long)]
+    /// The image to write: .png, or .exr for OpenEXR.
+    #[arg(short, long, value_name = "FILE")]
     out: PathBuf,
     #[command(flatten)]
     args: RenderArgs,
+    /// Where to render: the Vulkan device, or the f64 CPU reference.
     #[arg(long, value_enum, default_value = "gpu")]
     backend: Backend,
     /// Print a one-line JSON summary.
@@ -95,21 +99,16 @@ pub fn run(a: Args) -> Result<()> {
     };
     let mut r = Renderer::new(&sc, a.backend, ctx.clone())
         .with_context(|| format!("scene {}", a.scene.display()))?;
+    // The CPU renders a row at a time (a colour table: each component's
+    // rows in turn); the GPU's passes report nothing on the way.
     let bar = (a.backend == Backend::Cpu && !a.json).then(|| {
-        let b = indicatif::ProgressBar::new(opts.height as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template(
-                "{msg} [{bar:40}] {pos}/{len} rows, {eta} left",
-            )
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-        );
+        let components = if sc.transfer.is_colour() { 3 } else { 1 };
+        let b = Bar::new(u64::from(opts.height) * components, "rows");
         b.set_message(format!("rendering {} on the CPU", opts.method.name()));
         b
     });
-    let res = r.render_with_progress(&sc.camera, &opts, bar.as_ref())?;
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
+    let res = r.render_with_progress(&sc.camera, &opts, bar.as_ref().map(Bar::inner))?;
+    drop(bar);
     let steady = match a.steady {
         Some(n) => {
             let (mut attr, mut cast) = (Vec::new(), Vec::new());

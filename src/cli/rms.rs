@@ -14,11 +14,25 @@ use precast::picture::{fraction_within, load_picture, rms, Picture};
 /// (value / 256).
 #[derive(clap::Args)]
 pub struct Args {
+    /// The first PNG (8- or 16-bit, gray or colour).
     a: PathBuf,
+    /// The second PNG, of the same size.
     b: PathBuf,
-    /// Also print the fraction of pixels within E gray levels of each other.
+    /// Also print the share of pixels within E gray levels of each other
+    /// (in every channel, for colour).
     #[arg(long, value_name = "E", allow_negative_numbers = true)]
     within: Option<f64>,
+    /// With --within: fail (exit 1, after printing) unless at least P
+    /// percent of pixels are within E. P is a percentage in 0..=100, as
+    /// printed (99.9 means 99.9 %, not 0.999), with or without a
+    /// trailing '%'.
+    #[arg(
+        long,
+        value_name = "P",
+        requires = "within",
+        allow_negative_numbers = true
+    )]
+    min_share: Option<String>,
     /// Compare each channel times its image's alpha (the intensity a render
     /// carries, which `--pixel-error` bounds) rather than the straight
     /// values a PNG with alpha stores, which divide by alpha.
@@ -32,6 +46,7 @@ pub fn run(a: Args) -> Result<()> {
             bail!("--within must be a finite number of gray levels >= 0, got {e}");
         }
     }
+    let min_share = a.min_share.as_deref().map(parse_percent).transpose()?;
     let (mut pa, mut pb) = (load_picture(&a.a)?, load_picture(&a.b)?);
     if a.premultiplied {
         (pa, pb) = (pa.premultiplied(), pb.premultiplied());
@@ -67,6 +82,7 @@ pub fn run(a: Args) -> Result<()> {
         if let Some(e) = a.within {
             let f = fraction_within(x, y, e).context("empty images")?;
             println!("within {e}: {:.4}% of pixels", 100.0 * f);
+            return check_share(f, e, min_share);
         }
         return Ok(());
     }
@@ -83,12 +99,35 @@ pub fn run(a: Args) -> Result<()> {
     }
     println!("rms {} ({n} pixels)", parts.join(", "));
     if let Some(e) = a.within {
-        println!(
-            "within {e} in every channel: {:.4}% of pixels",
-            100.0 * within_all(&pa, &pb, e)
-        );
+        let f = within_all(&pa, &pb, e);
+        println!("within {e} in every channel: {:.4}% of pixels", 100.0 * f);
+        return check_share(f, e, min_share);
     }
     Ok(())
+}
+
+/// `--min-share`'s value: a percentage in 0..=100, optionally ending in '%'.
+fn parse_percent(s: &str) -> Result<f64> {
+    let t = s.trim();
+    let t = t.strip_suffix('%').unwrap_or(t).trim_end();
+    match t.parse::<f64>() {
+        Ok(p) if (0.0..=100.0).contains(&p) => Ok(p),
+        _ => bail!("--min-share takes a percentage from 0 to 100 (99.9 for 99.9 %), got '{s}'"),
+    }
+}
+
+/// Fails when the share `f` (0..1) of pixels within `e` is below `min`
+/// percent. The share is a count over the pixel count, so a slack far
+/// below one pixel's share keeps a percentage written in decimal (99.9 of
+/// 1000 pixels) from failing on its own rounding.
+fn check_share(f: f64, e: f64, min: Option<f64>) -> Result<()> {
+    match min {
+        Some(p) if 100.0 * f + 1e-9 < p => bail!(
+            "{:.4}% of pixels are within {e}, below --min-share {p}%",
+            100.0 * f
+        ),
+        _ => Ok(()),
+    }
 }
 
 /// Share of pixels whose R, G and B all differ by at most `e`.

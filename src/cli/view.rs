@@ -11,21 +11,29 @@ use super::{parse_size, RenderArgs};
 /// the window, or see README.md.
 #[derive(clap::Args)]
 pub struct Args {
+    /// The scene file (.toml).
     scene: PathBuf,
     #[command(flatten)]
     args: RenderArgs,
     /// Scripted: render this many frames of the scene's camera path, then exit.
-    #[arg(long)]
+    #[arg(long, value_name = "K")]
     frames: Option<u32>,
     /// Scripted: save the last frame (without the overlay) as PNG.
-    #[arg(long)]
+    #[arg(long, value_name = "FILE")]
     screenshot: Option<PathBuf>,
-    /// Scripted: orbit this many degrees over the frames, ending at the
-    /// scene's camera.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    /// Scripted: orbit this many degrees about the camera's up axis over
+    /// the frames (default a full turn, as `batch --orbit`; 0 for a still
+    /// camera), ending at the scene's camera.
+    #[arg(
+        long,
+        value_name = "DEG",
+        default_value_t = super::ORBIT_DEGREES,
+        allow_negative_numbers = true
+    )]
     orbit: f64,
-    /// Scripted: after frame K, resize the window to WxH (K:WxH).
-    #[arg(long)]
+    /// Scripted: after frame K, resize the window to WxH (K:WxH, or K:N
+    /// for NxN).
+    #[arg(long, value_name = "K:WxH")]
     resize: Option<String>,
     /// Present without waiting for vertical blank (MAILBOX/IMMEDIATE).
     #[arg(long)]

@@ -8,6 +8,7 @@ use anyhow::{bail, Context as _, Result};
 /// spacing, rescale and value range: what a scene's `window` needs.
 #[derive(clap::Args)]
 pub struct InspectArgs {
+    /// The volume file, or a DICOM series folder.
     volume: PathBuf,
 }
 
@@ -17,7 +18,10 @@ pub struct InspectArgs {
 /// unsigned 8/16-bit values.
 #[derive(clap::Args)]
 pub struct ConvertArgs {
+    /// The volume file to read, or a DICOM series folder.
     input: PathBuf,
+    /// The file to write, its format by its extension (a folder ending in
+    /// '/' for a DICOM series).
     output: PathBuf,
     /// Value window LO,HI (physical units), as a scene's `window`.
     #[arg(long, allow_hyphen_values = true, value_name = "LO,HI")]

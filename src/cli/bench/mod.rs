@@ -26,6 +26,9 @@ use precast::picture::rms_u8;
 use precast::scene::Scene;
 use precast::stats::median;
 
+use super::parse_size;
+use super::progress::Bar;
+
 #[derive(Serialize)]
 struct PassRow {
     scene: String,
@@ -246,19 +249,21 @@ pub(crate) fn timed(
 /// The per-pixel rows of the shipped scenes (`--quick`: the jaw at 64^2,
 /// E = 1, fewer bisection steps), or of the scene files `own` (each row
 /// named by its file's stem, or by the path as given where two files share
-/// a stem), at the same budgets, at `size`^2 (`None`: 256^2, 64^2 with
-/// `--quick`).
+/// a stem), at the same budgets, at `size` (width, height; `None`: 256^2,
+/// 64^2 with `--quick`). `bar` advances once per scene.
+#[allow(clippy::too_many_arguments)]
 fn pixel_rows(
     ctx: &std::sync::Arc<Context>,
     root: &Path,
     own: &[PathBuf],
     quick: bool,
-    size: Option<u32>,
+    size: Option<(u32, u32)>,
     reps: usize,
     json: bool,
+    bar: &Bar,
 ) -> Result<Vec<pixel::PixelRow>> {
     if !json {
-        eprintln!("[pixel] the per-pixel mode against R(SC) ...");
+        bar.note("[pixel] the per-pixel mode against R(SC) ...");
     }
     let shipped: &[&str] = if quick {
         &["jaw"]
@@ -288,15 +293,27 @@ fn pixel_rows(
             })
             .collect()
     };
-    let size = size.unwrap_or(if quick { 64 } else { 256 });
+    let edge = if quick { 64 } else { 256 };
+    let size = size.unwrap_or((edge, edge));
     let mut out = Vec::new();
     for (name, path) in &scenes {
+        bar.set_message(format!("[pixel] {name}"));
         let sc = Scene::load(path)?;
         out.extend(pixel::rows(
             ctx, name, &sc, size, budgets, reps, bisections,
         )?);
+        bar.inc();
     }
     Ok(out)
+}
+
+/// How many scenes [`pixel_rows`] benchmarks.
+fn pixel_scene_count(own: &[PathBuf], quick: bool) -> usize {
+    match (own.len(), quick) {
+        (0, true) => 1,
+        (0, false) => 4,
+        (n, _) => n,
+    }
 }
 
 /// Shader benchmarks (GPU times, samples/s, ratios).
@@ -324,18 +341,22 @@ pub struct Args {
     /// the shipped scenes (repeatable), e.g. CT data of your own.
     #[arg(long, value_name = "SCENE.toml", requires = "pixel")]
     scene: Vec<PathBuf>,
-    /// With --pixel: the edge of the rows' square images, at least 8
-    /// (default 256, as in the full report; 64 with --quick).
-    #[arg(long, value_name = "N", requires = "pixel")]
-    size: Option<u32>,
+    /// With --pixel: the rows' image size WxH (or N for NxN), each side at
+    /// least 8 (default 256x256, as in the full report; 64x64 with --quick).
+    #[arg(long, value_name = "WxH", requires = "pixel")]
+    size: Option<String>,
+    /// Vulkan device by index or name substring (see `precast info`).
     #[arg(long)]
     device: Option<String>,
 }
 
 pub fn run(a: Args) -> Result<()> {
     let (json, quick) = (a.json, a.quick);
-    if let Some(n) = a.size.filter(|&n| n < 8) {
-        anyhow::bail!("--size must be at least 8 (the edge of the square images), got {n}");
+    let pixel_size = a.size.as_deref().map(parse_size).transpose()?;
+    if let (Some(s), Some((w, h))) = (&a.size, pixel_size) {
+        if w.min(h) < 8 {
+            anyhow::bail!("--size must be at least 8 on each side, got {s}");
+        }
     }
     let ctx = Context::new(&ContextOptions::from_env(a.device))?;
     if a.scale {
@@ -356,7 +377,9 @@ pub fn run(a: Args) -> Result<()> {
     let reps = if quick { 1 } else { 3 };
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     if a.pixel {
-        let rows = pixel_rows(&ctx, &root, &a.scene, quick, a.size, reps, json)?;
+        let bar = Bar::new(pixel_scene_count(&a.scene, quick) as u64, "scenes");
+        let rows = pixel_rows(&ctx, &root, &a.scene, quick, pixel_size, reps, json, &bar)?;
+        drop(bar);
         crate::cli::check_validation(&ctx)?;
         if json {
             // The same keys as the full report's, for its pixel rows.
@@ -395,7 +418,22 @@ pub fn run(a: Args) -> Result<()> {
         shape_changes: vec![],
         pixel: vec![],
     };
+    let colour: &[&str] = if quick {
+        &["marschner_colour"]
+    } else {
+        &["marschner_colour", "head_ct_colour"]
+    };
+    let (scenes, warm_runs): (&[&str], usize) = if quick {
+        (&["jaw"], 1)
+    } else {
+        (&["jaw", "marschner", "head_ct"], 3)
+    };
+    // Stages: the two pass scenes, the colour scenes, the scaling sweeps,
+    // the per-pixel scenes, start-up and the shape changes.
+    let stages = 2 + colour.len() + 1 + pixel_scene_count(&[], quick) + 2;
+    let bar = Bar::new(stages as u64, "stages");
     for name in ["marschner", "jaw"] {
+        bar.set_message(format!("[{name}]"));
         let sc = Scene::load(&root.join(format!("{name}.toml")))?;
         let mut r = GpuRenderer::new(&ctx, &sc.volume)?;
         let base = RenderOptions {
@@ -414,7 +452,7 @@ pub fn run(a: Args) -> Result<()> {
             ..o
         };
         if !json {
-            eprintln!("[{name}] reference: R(SC) step 0.01 ...");
+            bar.note(format_args!("[{name}] reference: R(SC) step 0.01 ..."));
         }
         let reference = r
             .render(&sc.camera, &sc.transfer, &opt(Method::Rsc, 0.01, 0.0))?
@@ -541,16 +579,13 @@ pub fn run(a: Args) -> Result<()> {
                 }
             }
         }
+        bar.inc();
     }
     // Table 1 for colour tables: one attribute pass holds the three
     // components' tau and sigma in one RGBA texture beside one attribute
     // byte (an 8x8 render of each method allocates what it reads).
-    let colour: &[&str] = if quick {
-        &["marschner_colour"]
-    } else {
-        &["marschner_colour", "head_ct_colour"]
-    };
     for name in colour {
+        bar.set_message(format!("[{name}]"));
         let sc = Scene::load(&root.join(format!("{name}.toml")))?;
         let mut r = GpuRenderer::new(&ctx, &sc.volume)?;
         for (label, m) in [
@@ -573,24 +608,27 @@ pub fn run(a: Args) -> Result<()> {
                 mem.texel_bytes_per_voxel,
             ));
         }
+        bar.inc();
     }
+    bar.set_message("[scaling]");
     if !json {
-        eprintln!("[scaling] image and volume sweeps ...");
+        bar.note("[scaling] image and volume sweeps ...");
     }
     let marschner = Scene::load(&root.join("marschner.toml"))?;
     scaling(&ctx, &marschner, quick, &mut rep)?;
-    rep.pixel = pixel_rows(&ctx, &root, &[], quick, None, reps, json)?;
+    bar.inc();
+    rep.pixel = pixel_rows(&ctx, &root, &[], quick, None, reps, json, &bar)?;
+    bar.set_message("[startup]");
     if !json {
-        eprintln!("[startup] time to first image, cold and warm ...");
+        bar.note("[startup] time to first image, cold and warm ...");
     }
-    let (scenes, warm_runs): (&[&str], usize) = if quick {
-        (&["jaw"], 1)
-    } else {
-        (&["jaw", "marschner", "head_ct"], 3)
-    };
     rep.startup = startup::startup(&root, scenes, warm_runs)?;
+    bar.inc();
+    bar.set_message("[shape changes]");
     let jaw = Scene::load(&root.join("jaw.toml"))?;
     rep.shape_changes = startup::shape_changes(&ctx, "jaw", &jaw)?;
+    bar.inc();
+    drop(bar);
     rep.validation_errors = ctx.validation_errors();
     if json {
         println!("{}", serde_json::to_string(&rep)?);

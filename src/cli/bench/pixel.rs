@@ -32,7 +32,11 @@ const WITHIN: f64 = 0.999;
 #[derive(Serialize)]
 pub struct PixelRow {
     pub scene: String,
+    /// The image's width, its edge for a square image (all default rows).
     pub size: u32,
+    /// The image's height where it differs from the width.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub height: Option<u32>,
     pub pixel_error: f64,
     /// Per-pixel mode: frame (ray casting) and attribute pass, ms.
     pub frame_ms: f64,
@@ -60,6 +64,16 @@ pub struct PixelRow {
     pub calibrated_samples_per_ray: f64,
     pub calibrated_ms: f64,
     pub calibrated_speedup: f64,
+}
+
+impl PixelRow {
+    /// The size column: the edge of a square image, else WxH.
+    fn size_text(&self) -> String {
+        match self.height {
+            Some(h) => format!("{}x{h}", self.size),
+            None => self.size.to_string(),
+        }
+    }
 }
 
 /// Largest `x` in [`lo`, `hi`] (bisected on log x) for which `pass(x)`
@@ -96,19 +110,20 @@ fn within(reference: &FloatImage, image: &FloatImage, e: f64) -> f64 {
         / n
 }
 
-/// Rows for `scene` at `size`^2 and each budget.
+/// Rows for `scene` at `size` (width, height) pixels and each budget.
 pub fn rows(
     ctx: &std::sync::Arc<precast::gpu::Context>,
     name: &str,
     sc: &Scene,
-    size: u32,
+    size: (u32, u32),
     budgets: &[f64],
     reps: usize,
     bisections: usize,
 ) -> Result<Vec<PixelRow>> {
+    let (width, height) = size;
     let base = RenderOptions {
-        width: size,
-        height: size,
+        width,
+        height,
         ..sc.render.clone()
     };
     let mut g = GpuRenderer::new(ctx, &sc.volume)?;
@@ -181,7 +196,8 @@ pub fn rows(
         let (c, calibrated_ms) = timed(&mut fresh, sc, &at(k), reps)?;
         out.push(PixelRow {
             scene: name.into(),
-            size,
+            size: width,
+            height: (height != width).then_some(height),
             pixel_error: e,
             frame_ms,
             attribute_ms,
@@ -231,7 +247,7 @@ pub fn print(rows: &[PixelRow]) {
         println!(
             "{:<10} {:>5} {:>5} {:>9.1} {:>9.1} {:>8.1} {:>7.3}% {:>7.3}% | {:>8.4} {:>7.3}% {:>9.1} {:>8.1} {:>8.2}x {:>7.2}x",
             r.scene,
-            r.size,
+            r.size_text(),
             r.pixel_error,
             r.frame_ms,
             r.attribute_ms,
@@ -258,7 +274,7 @@ pub fn print(rows: &[PixelRow]) {
         println!(
             "{:<10} {:>5} {:>5} {:>7.2} {:>8.1} {:>9.1} {:>8.2}x {:>7.2}x",
             r.scene,
-            r.size,
+            r.size_text(),
             r.pixel_error,
             r.calibrated_factor,
             r.calibrated_samples_per_ray,

@@ -24,6 +24,7 @@ use precast::params::{Method, RenderOptions};
 use precast::scene::Scene;
 
 use super::{loglog_slope, timed};
+use crate::cli::progress::Bar;
 
 #[derive(Serialize)]
 pub struct ScaleRow {
@@ -82,10 +83,13 @@ pub fn run(
     let base = Scene::load(&root.join("shepp_logan.toml"))?;
     let mut rows = Vec::new();
     // From 64^3 (or max / 2, so a small sweep still has two sizes).
-    let mut n = 64u32.min(max / 2).max(8);
-    while n <= max {
+    let first = 64u32.min(max / 2).max(8);
+    let sizes = std::iter::successors(Some(first), |n| n.checked_mul(2)).take_while(|&n| n <= max);
+    let bar = Bar::new(sizes.clone().count() as u64, "volumes");
+    for n in sizes {
+        bar.set_message(format!("[scale] {n}^3"));
         if !json {
-            eprintln!("[scale] {n}^3 ...");
+            bar.note(format_args!("[scale] {n}^3 ..."));
         }
         let mut sc = base.clone();
         sc.volume = precast::volume::shepp_logan(n, 16, 0.01, 1)?.into();
@@ -201,11 +205,11 @@ pub fn run(
             .map(|(&a, &b)| f64::from((a - b).abs()))
             .fold(0.0, f64::max);
         if !json {
-            eprintln!(
+            bar.note(format_args!(
                 "[scale] {n}^3 bricked: {} bricks under {:.1} MiB (asked for >= 8, got {bricks} planned)",
                 bricked.stats.bricks.unwrap_or(1),
                 budget as f64 / (1u64 << 20) as f64
-            );
+            ));
         }
         rows.push(ScaleRow {
             n,
@@ -226,7 +230,7 @@ pub fn run(
             bricked_max_diff,
             whole_device_bytes: whole_bytes,
         });
-        n *= 2;
+        bar.inc();
     }
     let fit = |f: &dyn Fn(&ScaleRow) -> Option<f64>| {
         let pts: Vec<(f64, f64)> = rows

@@ -14,6 +14,9 @@
 mod pixel;
 mod scale;
 mod startup;
+mod sweep;
+
+use sweep::ScalingRow;
 
 use std::path::{Path, PathBuf};
 
@@ -64,19 +67,6 @@ struct AdaptiveRow {
     speedup: f64,
 }
 
-/// How one pass scales with image size or volume size.
-#[derive(Serialize)]
-struct ScalingRow {
-    /// "image" (Marschner 32^3, N x N pixels) or "volume" (Marschner N^3, 256^2 pixels).
-    axis: String,
-    n: u32,
-    method: String,
-    gpu_ms: f64,
-    samples_per_s: f64,
-    samples_per_ray: f64,
-    attribute_ms: Option<f64>,
-}
-
 #[derive(Serialize)]
 struct Report {
     /// What made these numbers (build, device, date).
@@ -118,106 +108,6 @@ pub(crate) fn loglog_slope(points: &[(f64, f64)]) -> f64 {
     num / den
 }
 
-/// Image-size and volume-size sweeps of R(SC) (step 0.5) and the adaptive
-/// method (E_b = 1) on Marschner-Lobb volumes.
-fn scaling(
-    ctx: &std::sync::Arc<Context>,
-    base: &Scene,
-    quick: bool,
-    rep: &mut Report,
-) -> Result<()> {
-    let images: &[u32] = if quick {
-        &[128, 256]
-    } else {
-        &[128, 256, 512, 1024]
-    };
-    let volumes: &[u32] = if quick {
-        &[32, 64]
-    } else {
-        &[32, 64, 128, 256]
-    };
-    let methods = [(Method::Rsc, 0.5, 0.0), (Method::Adaptive, 0.1, 1.0)];
-    let run_one = |axis: &str, n: u32, sc: &Scene, size: u32, rep: &mut Report| -> Result<()> {
-        let mut r = GpuRenderer::new(ctx, &sc.volume)?;
-        for (m, step, eb) in methods {
-            let o = RenderOptions {
-                method: m,
-                step,
-                eb,
-                width: size,
-                height: size,
-                ..sc.render.clone()
-            };
-            let first = r.render(&sc.camera, &sc.transfer, &o)?;
-            let (out, ms) = timed(&mut r, sc, &o, 1)?;
-            rep.scaling.push(ScalingRow {
-                axis: axis.into(),
-                n,
-                method: m.name().into(),
-                gpu_ms: ms,
-                samples_per_s: out.stats.samples as f64 / (ms * 1e-3),
-                samples_per_ray: out.stats.mean_samples_per_ray,
-                attribute_ms: first.stats.attribute_ms,
-            });
-        }
-        Ok(())
-    };
-    for &n in images {
-        run_one("image", n, base, n, rep)?;
-    }
-    for &n in volumes {
-        let mut sc = base.clone();
-        sc.volume = precast::volume::marschner_lobb(n, 8)?.into();
-        let k = n as f64 / base.volume.dims()[0] as f64;
-        sc.camera.eye *= k;
-        sc.camera.target *= k;
-        if let precast::camera::Projection::Orthographic { height } = &mut sc.camera.projection {
-            *height *= k;
-        }
-        run_one("volume", n, &sc, 256, rep)?;
-    }
-    for axis in ["image", "volume"] {
-        for (m, _, _) in methods {
-            let pts: Vec<(f64, f64)> = rep
-                .scaling
-                .iter()
-                .filter(|s| s.axis == axis && s.method == m.name())
-                .map(|s| (s.n as f64, s.gpu_ms))
-                .collect();
-            rep.exponents
-                .push((axis.into(), m.name().into(), loglog_slope(&pts)));
-        }
-    }
-    Ok(())
-}
-
-/// The scaling table of the text report.
-fn print_scaling(rep: &Report) {
-    println!("\nScaling (Marschner-Lobb; image axis: 32^3 volume at N^2 pixels; volume axis: N^3 at 256^2):");
-    println!(
-        "{:<7} {:>5} {:<9} {:>10} {:>12} {:>9} {:>9}",
-        "axis", "N", "method", "GPU ms", "samples/s", "smp/ray", "attr ms"
-    );
-    for s in &rep.scaling {
-        println!(
-            "{:<7} {:>5} {:<9} {:>10.1} {:>12.3e} {:>9.1} {:>9}",
-            s.axis,
-            s.n,
-            s.method,
-            s.gpu_ms,
-            s.samples_per_s,
-            s.samples_per_ray,
-            s.attribute_ms
-                .map(|v| format!("{v:.1}"))
-                .unwrap_or_default()
-        );
-    }
-    println!("Fitted exponents, time ~ N^k:");
-    for (a, m, k) in &rep.exponents {
-        println!("  {a:<7} {m:<9} k = {k:.2}");
-    }
-}
-
 /// Median GPU ray-casting time of at least `reps` renders after one
 /// warm-up; passes faster than 100 ms get more (up to 15, about 300 ms of
 /// renders), since on a shared machine a short pass is the one a single
@@ -244,76 +134,6 @@ pub(crate) fn timed(
         t.push(out.stats.raycast_ms.unwrap_or(out.stats.wall_ms));
     }
     Ok((out, median(t).unwrap_or(f64::NAN)))
-}
-
-/// The per-pixel rows of the shipped scenes (`--quick`: the jaw at 64^2,
-/// E = 1, fewer bisection steps), or of the scene files `own` (each row
-/// named by its file's stem, or by the path as given where two files share
-/// a stem), at the same budgets, at `size` (width, height; `None`: 256^2,
-/// 64^2 with `--quick`). `bar` advances once per scene.
-#[allow(clippy::too_many_arguments)]
-fn pixel_rows(
-    ctx: &std::sync::Arc<Context>,
-    root: &Path,
-    own: &[PathBuf],
-    quick: bool,
-    size: Option<(u32, u32)>,
-    reps: usize,
-    json: bool,
-    bar: &Bar,
-) -> Result<Vec<pixel::PixelRow>> {
-    if !json {
-        bar.note("[pixel] the per-pixel mode against R(SC) ...");
-    }
-    let shipped: &[&str] = if quick {
-        &["jaw"]
-    } else {
-        &["marschner", "jaw", "head_ct", "shepp_logan"]
-    };
-    let (budgets, bisections): (&[f64], usize) = if quick {
-        (&[1.0], 4)
-    } else {
-        (&[2.0, 1.0, 0.5], 7)
-    };
-    let scenes: Vec<(String, PathBuf)> = if own.is_empty() {
-        shipped
-            .iter()
-            .map(|n| (n.to_string(), root.join(format!("{n}.toml"))))
-            .collect()
-    } else {
-        let stem = |p: &PathBuf| p.file_stem().map(|s| s.to_string_lossy().into_owned());
-        own.iter()
-            .map(|p| {
-                let shared = own.iter().filter(|q| stem(q) == stem(p)).count() > 1;
-                let name = match stem(p) {
-                    Some(s) if !shared => s,
-                    _ => p.display().to_string(),
-                };
-                (name, p.clone())
-            })
-            .collect()
-    };
-    let edge = if quick { 64 } else { 256 };
-    let size = size.unwrap_or((edge, edge));
-    let mut out = Vec::new();
-    for (name, path) in &scenes {
-        bar.set_message(format!("[pixel] {name}"));
-        let sc = Scene::load(path)?;
-        out.extend(pixel::rows(
-            ctx, name, &sc, size, budgets, reps, bisections,
-        )?);
-        bar.inc();
-    }
-    Ok(out)
-}
-
-/// How many scenes [`pixel_rows`] benchmarks.
-fn pixel_scene_count(own: &[PathBuf], quick: bool) -> usize {
-    match (own.len(), quick) {
-        (0, true) => 1,
-        (0, false) => 4,
-        (n, _) => n,
-    }
 }
 
 /// Shader benchmarks (GPU times, samples/s, ratios).
@@ -377,8 +197,9 @@ pub fn run(a: Args) -> Result<()> {
     let reps = if quick { 1 } else { 3 };
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     if a.pixel {
-        let bar = Bar::new(pixel_scene_count(&a.scene, quick) as u64, "scenes");
-        let rows = pixel_rows(&ctx, &root, &a.scene, quick, pixel_size, reps, json, &bar)?;
+        let bar = Bar::new(pixel::scene_count(&a.scene, quick) as u64, "scenes");
+        let rows =
+            pixel::shipped_or_own(&ctx, &root, &a.scene, quick, pixel_size, reps, json, &bar)?;
         drop(bar);
         crate::cli::check_validation(&ctx)?;
         if json {
@@ -430,7 +251,7 @@ pub fn run(a: Args) -> Result<()> {
     };
     // Stages: the two pass scenes, the colour scenes, the scaling sweeps,
     // the per-pixel scenes, start-up and the shape changes.
-    let stages = 2 + colour.len() + 1 + pixel_scene_count(&[], quick) + 2;
+    let stages = 2 + colour.len() + 1 + pixel::scene_count(&[], quick) + 2;
     let bar = Bar::new(stages as u64, "stages");
     for name in ["marschner", "jaw"] {
         bar.set_message(format!("[{name}]"));
@@ -615,9 +436,9 @@ pub fn run(a: Args) -> Result<()> {
         bar.note("[scaling] image and volume sweeps ...");
     }
     let marschner = Scene::load(&root.join("marschner.toml"))?;
-    scaling(&ctx, &marschner, quick, &mut rep)?;
+    sweep::run(&ctx, &marschner, quick, &mut rep)?;
     bar.inc();
-    rep.pixel = pixel_rows(&ctx, &root, &[], quick, None, reps, json, &bar)?;
+    rep.pixel = pixel::shipped_or_own(&ctx, &root, &[], quick, None, reps, json, &bar)?;
     bar.set_message("[startup]");
     if !json {
         bar.note("[startup] time to first image, cold and warm ...");
@@ -697,7 +518,7 @@ pub fn run(a: Args) -> Result<()> {
     for (s, m, b, t) in &rep.bytes_per_voxel {
         println!("  {s:<16} {m:<9} {b:.3}  {t:.3}");
     }
-    print_scaling(&rep);
+    sweep::print(&rep);
     pixel::print(&rep.pixel);
     startup::print(&rep.startup, &rep.shape_changes);
     super::check_validation(&ctx)

@@ -24,7 +24,12 @@ use precast::params::{Method, RenderOptions};
 use precast::picture::FloatImage;
 use precast::scene::Scene;
 
+use std::path::{Path, PathBuf};
+
+use precast::gpu::Context;
+
 use super::timed;
+use crate::cli::progress::Bar;
 
 /// The criterion: the share of pixels that must be within E.
 const WITHIN: f64 = 0.999;
@@ -219,6 +224,74 @@ pub fn rows(
         });
     }
     Ok(out)
+}
+
+/// The per-pixel rows of the shipped scenes (`--quick`: the jaw at 64^2,
+/// E = 1, fewer bisection steps), or of the scene files `own` (each row
+/// named by its file's stem, or by the path as given where two files share
+/// a stem), at the same budgets, at `size` (width, height; `None`: 256^2,
+/// 64^2 with `--quick`). `bar` advances once per scene.
+#[allow(clippy::too_many_arguments)]
+pub fn shipped_or_own(
+    ctx: &std::sync::Arc<Context>,
+    root: &Path,
+    own: &[PathBuf],
+    quick: bool,
+    size: Option<(u32, u32)>,
+    reps: usize,
+    json: bool,
+    bar: &Bar,
+) -> Result<Vec<PixelRow>> {
+    if !json {
+        bar.note("[pixel] the per-pixel mode against R(SC) ...");
+    }
+    let shipped: &[&str] = if quick {
+        &["jaw"]
+    } else {
+        &["marschner", "jaw", "head_ct", "shepp_logan"]
+    };
+    let (budgets, bisections): (&[f64], usize) = if quick {
+        (&[1.0], 4)
+    } else {
+        (&[2.0, 1.0, 0.5], 7)
+    };
+    let scenes: Vec<(String, PathBuf)> = if own.is_empty() {
+        shipped
+            .iter()
+            .map(|n| (n.to_string(), root.join(format!("{n}.toml"))))
+            .collect()
+    } else {
+        let stem = |p: &PathBuf| p.file_stem().map(|s| s.to_string_lossy().into_owned());
+        own.iter()
+            .map(|p| {
+                let shared = own.iter().filter(|q| stem(q) == stem(p)).count() > 1;
+                let name = match stem(p) {
+                    Some(s) if !shared => s,
+                    _ => p.display().to_string(),
+                };
+                (name, p.clone())
+            })
+            .collect()
+    };
+    let edge = if quick { 64 } else { 256 };
+    let size = size.unwrap_or((edge, edge));
+    let mut out = Vec::new();
+    for (name, path) in &scenes {
+        bar.set_message(format!("[pixel] {name}"));
+        let sc = Scene::load(path)?;
+        out.extend(rows(ctx, name, &sc, size, budgets, reps, bisections)?);
+        bar.inc();
+    }
+    Ok(out)
+}
+
+/// How many scenes [`shipped_or_own`] benchmarks.
+pub fn scene_count(own: &[PathBuf], quick: bool) -> usize {
+    match (own.len(), quick) {
+        (0, true) => 1,
+        (0, false) => 4,
+        (n, _) => n,
+    }
 }
 
 pub fn print(rows: &[PixelRow]) {

@@ -7,6 +7,9 @@
 
 use std::path::{Path, PathBuf};
 
+/// The include that is generated rather than read (`params_glsl`).
+const GENERATED_INCLUDE: &str = "params_block.glsl";
+
 fn expand(path: &Path, include_dir: &Path, depth: u32, out: &mut String) {
     assert!(depth < 16, "include nesting too deep at {}", path.display());
     let text = std::fs::read_to_string(path)
@@ -16,6 +19,10 @@ fn expand(path: &Path, include_dir: &Path, depth: u32, out: &mut String) {
         let t = line.trim();
         if let Some(rest) = t.strip_prefix("#include") {
             let name = rest.trim().trim_matches('"');
+            if name == GENERATED_INCLUDE {
+                out.push_str(&params_glsl::declaration());
+                continue;
+            }
             expand(&include_dir.join(name), include_dir, depth + 1, out);
         } else {
             out.push_str(line);
@@ -24,12 +31,12 @@ fn expand(path: &Path, include_dir: &Path, depth: u32, out: &mut String) {
     }
 }
 
-/// Turns `pub const NAME: TYPE = VALUE;` lines of src/layout.rs into `#define`s.
+/// Turns `pub const NAME: TYPE = VALUE;` lines of src/params/layout.rs into `#define`s.
 fn layout_defines(root: &Path) -> String {
-    let path = root.join("src/layout.rs");
+    let path = root.join("src/params/layout.rs");
     println!("cargo:rerun-if-changed={}", path.display());
-    let text = std::fs::read_to_string(&path).expect("src/layout.rs");
-    let mut out = String::from("// generated from src/layout.rs by build.rs\n");
+    let text = std::fs::read_to_string(&path).expect("src/params/layout.rs");
+    let mut out = String::from("// generated from src/params/layout.rs by build.rs\n");
     for line in text.lines() {
         let Some(rest) = line.trim().strip_prefix("pub const ") else {
             continue;
@@ -47,6 +54,84 @@ fn layout_defines(root: &Path) -> String {
     out
 }
 
+/// The GLSL declaration of the parameter block, from the member list in
+/// src/params/block.rs (the same list `params/mod.rs` expands into the Rust
+/// structs): one struct per group, then the block `P` holding them.
+mod params_glsl {
+    /// One group: its name, struct type, doc lines and members (name, GLSL
+    /// type, array length text, doc lines).
+    pub struct Group {
+        pub name: &'static str,
+        pub ty: &'static str,
+        pub doc: Vec<&'static str>,
+        pub members: Vec<(
+            &'static str,
+            &'static str,
+            Option<&'static str>,
+            Vec<&'static str>,
+        )>,
+    }
+
+    macro_rules! params_block {
+        ($(
+            $(#[doc = $gdoc:literal])*
+            $group:ident : $Group:ident {
+                $(
+                    $(#[doc = $doc:literal])*
+                    $field:ident : $glsl:ident $([$len:tt])?
+                ),* $(,)?
+            }
+        )*) => {
+            pub fn groups() -> Vec<Group> {
+                vec![$(Group {
+                    name: stringify!($group),
+                    ty: stringify!($Group),
+                    doc: vec![$($gdoc),*],
+                    members: vec![$((
+                        stringify!($field),
+                        stringify!($glsl),
+                        None$(.or(Some(stringify!($len))))?,
+                        vec![$($doc),*],
+                    )),*],
+                }),*]
+            }
+        };
+    }
+
+    include!("src/params/block.rs");
+
+    fn comment(out: &mut String, indent: &str, doc: &[&str]) {
+        for line in doc {
+            out.push_str(&format!("{indent}//{line}\n"));
+        }
+    }
+
+    pub fn declaration() -> String {
+        let mut out = String::from(
+            "// generated from src/params/block.rs by build.rs: the parameter block\n",
+        );
+        let groups = groups();
+        for g in &groups {
+            comment(&mut out, "", &g.doc);
+            out.push_str(&format!("struct {} {{\n", g.ty));
+            for (name, ty, len, doc) in &g.members {
+                comment(&mut out, "    ", doc);
+                match len {
+                    Some(n) => out.push_str(&format!("    {ty} {name}[{n}];\n")),
+                    None => out.push_str(&format!("    {ty} {name};\n")),
+                }
+            }
+            out.push_str("};\n");
+        }
+        out.push_str("layout(set = 0, binding = 0, std140) uniform ParamsBlock {\n");
+        for g in &groups {
+            out.push_str(&format!("    {} {};\n", g.ty, g.name));
+        }
+        out.push_str("} P;\n");
+        out
+    }
+}
+
 fn main() {
     use glslang::*;
     let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());
@@ -57,6 +142,10 @@ fn main() {
     println!("cargo:rerun-if-changed={}", include_dir.display());
 
     let defines = layout_defines(&root);
+    println!(
+        "cargo:rerun-if-changed={}",
+        root.join("src/params/block.rs").display()
+    );
     let compiler = Compiler::acquire().expect("glslang compiler");
     let options = CompilerOptions {
         source_language: SourceLanguage::GLSL,

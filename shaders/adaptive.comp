@@ -81,7 +81,7 @@ layout(set = 0, binding = 9, rg32f) uniform image2D u_colour;
 // against a384da5, 2026-12-23).
 // mirrors: cpu::adaptive::weight_ahead  (the span is GPU only)
 float weight_ahead(vec3 o, vec3 d, float t1, out ivec3 f_cell, out vec3 f_next, out float f_t, out float t_end) {
-    ivec3 dims = ivec3(P.dims);
+    ivec3 dims = ivec3(P.volume.dims);
     ivec3 cell;
     vec3 next;
     [[unroll]] for (int a = 0; a < 3; a++) {
@@ -90,7 +90,7 @@ float weight_ahead(vec3 o, vec3 d, float t1, out ivec3 f_cell, out vec3 f_next, 
     }
     float t = 0.0, sum = 0.0;
     f_cell = cell; f_next = next; f_t = -1.0; t_end = 0.0;
-    uint guard = P.dims.x + P.dims.y + P.dims.z + 3u;
+    uint guard = P.volume.dims.x + P.volume.dims.y + P.volume.dims.z + 3u;
     for (uint k = 0u; k < guard && t < t1; k++) {
         float tn = min(min(next.x, next.y), min(next.z, t1));
         uint code = texelFetch(u_attr, voxel_texel(cell), 0).r;
@@ -115,7 +115,7 @@ float weight_ahead(vec3 o, vec3 d, float t1, out ivec3 f_cell, out vec3 f_next, 
 
 void main() {
     uvec2 px = invocation_pixel();
-    if (px.x >= P.width || px.y >= P.height) {
+    if (px.x >= P.dispatch.width || px.y >= P.dispatch.height) {
         return;
     }
     vec3 o, d;
@@ -134,8 +134,8 @@ void main() {
     // refuses such an image rather than return it short.
     bool cut = false;
     // Where a brick's samples begin (0 for a whole render).
-    float part_entry = P.brick_mode != BRICK_NONE ? INF : 0.0;
-    if (P.brick_mode == BRICK_CARRY) {
+    float part_entry = P.brick.mode != BRICK_NONE ? INF : 0.0;
+    if (P.brick.mode == BRICK_CARRY) {
         vec4 prev = imageLoad(u_out, ivec2(px));
         vec4 aux = imageLoad(u_aux, ivec2(px));
         acc = vec2(prev.x, aux.x);
@@ -151,16 +151,16 @@ void main() {
         terminated = aux.w == 1.0 || aux.w == 3.0;
         cut = aux.w >= 2.0;
     }
-    const bool pixel_mode = P.error_model == ERROR_MODEL_PIXEL;
+    const bool pixel_mode = P.render.error_model == ERROR_MODEL_PIXEL;
     // Per-pixel mode: the budget left (the segments' estimates come out of
     // it, and early termination leaves at most what remains), the
     // allocation weight of the segments left, and the estimated error bound
     // so far (segment_error, (SC)R quantisation, termination).
-    float budget = P.pixel_error;
+    float budget = P.render.pixel_error;
     float weight = 0.0;
     float err = 0.0;
-    const bool weighing = P.brick_mode == BRICK_WEIGHT;
-    if (pixel_mode && (P.brick_mode == BRICK_CARRY || weighing)) {
+    const bool weighing = P.brick.mode == BRICK_WEIGHT;
+    if (pixel_mode && (P.brick.mode == BRICK_CARRY || weighing)) {
         vec2 bw = imageLoad(u_budget, ivec2(px)).xy;
         budget = bw.x;
         weight = bw.y;
@@ -168,15 +168,15 @@ void main() {
     }
     // The transmittance at or below which the ray stops: the host's fixed
     // threshold, or in the per-pixel mode the budget left (at most the cap
-    // P.ert_residual; 0: never) over the largest emission, formed again
+    // P.render.pixel_ert_cap; 0: never) over the largest emission, formed again
     // whenever the budget changes (one number for every test, as
     // ert_stops), as cpu::adaptive::Precision::stop_transmittance forms it.
-    const bool on_budget = pixel_mode && P.ert_residual > 0.0;
-    float stop_t = on_budget ? ert_transmittance(min(budget, P.ert_residual)) : P.ert_transmittance;
+    const bool on_budget = pixel_mode && P.render.pixel_ert_cap > 0.0;
+    float stop_t = on_budget ? ert_transmittance(min(budget, P.render.pixel_ert_cap)) : P.render.ert_transmittance;
     // The subinterval where T crossed 1/2: (start, T before, sigma); start
     // < 0 for none.
     vec3 half_at = vec3(-1.0, 0.0, 0.0);
-    ivec3 dims = ivec3(P.dims);
+    ivec3 dims = ivec3(P.volume.dims);
     float t0, t1, entry = 0.0;
     if (clip_chord(o, d, t0, t1)) {
         // Walk from the entry point (as cpu::adaptive::march).
@@ -187,7 +187,7 @@ void main() {
         // The span of regions the walk takes (weight_ahead; the whole chord
         // unless the per-pixel mode renders whole).
         ivec3 f_cell; vec3 f_next; float f_t = 0.0, t_end = t1;
-        if (pixel_mode && (P.brick_mode == BRICK_NONE || P.brick_mode == BRICK_PART)) {
+        if (pixel_mode && (P.brick.mode == BRICK_NONE || P.brick.mode == BRICK_PART)) {
             weight = weight_ahead(o, d, t1, f_cell, f_next, f_t, t_end);
         }
         // mirrors: grid::walk (inlined: GLSL has no closures, so the walk's loop
@@ -220,10 +220,10 @@ void main() {
         // and skips them: the same segments.
         float t_start = t0;
         bool miss = false, entered = false;
-        if (P.brick_mode != BRICK_NONE) {
+        if (P.brick.mode != BRICK_NONE) {
             float te = t0, tx = t1;
             [[unroll]] for (int a = 0; a < 3; a++) {
-                int lo = int(P.brick_lo[a]), hi = int(P.brick_hi[a]);
+                int lo = int(P.brick.lo[a]), hi = int(P.brick.hi[a]);
                 if (d[a] > 0.0) {
                     miss = miss || cell[a] >= hi;
                     te = cell[a] < lo ? max(te, crossing(o[a], d[a], lo - 1)) : te;
@@ -258,12 +258,12 @@ void main() {
 #if !NONEMPTY_SCR
         // Start at the span's first region (none: nothing to sample) and
         // end with its last.
-        if (pixel_mode && P.brick_mode == BRICK_NONE) {
+        if (pixel_mode && P.brick.mode == BRICK_NONE) {
             if (f_t < 0.0) {
                 // As the whole walk: a ray whose termination test holds at
                 // entry stops there and counts its residual.
                 if (acc.y <= stop_t) {
-                    err += acc.y * P.shade_max;
+                    err += acc.y * P.transfer.shade_max;
                     terminated = true;
                 }
                 miss = true;
@@ -278,7 +278,7 @@ void main() {
         // residual there: nothing is left to do (or to count again).
         bool is_scr = false, first = true, done = miss || terminated;
         // Guard: a ray crosses at most nx + ny + nz regions (protects against NaN).
-        uint guard = P.dims.x + P.dims.y + P.dims.z + 3u;
+        uint guard = P.volume.dims.x + P.volume.dims.y + P.volume.dims.z + 3u;
         uint visits = 0u;
         while (!done) {
             while (i >= n) {
@@ -286,7 +286,7 @@ void main() {
                 // is at most T times the largest emission (never, for a
                 // residual of 0, while T > 0).
                 if (acc.y <= stop_t) {
-                    err += acc.y * P.shade_max;
+                    err += acc.y * P.transfer.shade_max;
                     terminated = true;
                     done = true;
                     break;
@@ -322,7 +322,7 @@ void main() {
                 // region is visited below, which sets part_entry as
                 // cpu::adaptive::march does) and ends a run where it
                 // leaves the brick.
-                if (P.brick_mode == BRICK_NONE || entered) {
+                if (P.brick.mode == BRICK_NONE || entered) {
                     while (code == ATTR_SCR) {
                         visits += 1u;
                         if (tn >= t1 || visits >= guard) {
@@ -358,9 +358,9 @@ void main() {
 #endif
                 // Another brick's region (brick::Brick) is neither
                 // integrated nor counted.
-                bool mine = P.brick_mode == BRICK_NONE || brick_contains_cell(cell);
+                bool mine = P.brick.mode == BRICK_NONE || brick_contains_cell(cell);
                 skip = skip || !mine;
-                if (mine && P.brick_mode != BRICK_NONE) {
+                if (mine && P.brick.mode != BRICK_NONE) {
                     part_entry = min(part_entry, entry + t);
                     entered = true;
                 }
@@ -379,7 +379,7 @@ void main() {
                     // Constant: one subinterval integrates it exactly, up to
                     // the tau/sigma texture quantisation.
                     n = ts > 0.0 ? 1u : 0u;
-                    err += acc.y * ts * P.scr_quantum;
+                    err += acc.y * ts * P.render.scr_quantum;
                 } else {
                     // This segment's share of the budget left: its weight at
                     // the actual transmittance over the weight left (at
@@ -389,7 +389,7 @@ void main() {
                     n = pixel_subintervals(ts, acc.y, code, c);
                     float est = segment_error(ts, n, acc.y, decode_d(code));
                     budget -= est;
-                    stop_t = on_budget ? ert_transmittance(min(budget, P.ert_residual)) : stop_t;
+                    stop_t = on_budget ? ert_transmittance(min(budget, P.render.pixel_ert_cap)) : stop_t;
                     err += est;
                 }
                 if (pixel_mode && mine && !weighing) {
@@ -439,7 +439,7 @@ void main() {
         // Every way out of the walk sets done.
         cut = cut || (!done && cut_shows(acc.y));
     }
-    if (pixel_mode && P.brick_mode != BRICK_NONE) {
+    if (pixel_mode && P.brick.mode != BRICK_NONE) {
         imageStore(u_budget, ivec2(px), vec4(budget, weight, 0.0, 0.0));
     }
     if (weighing) {

@@ -8,7 +8,7 @@
 // variants-skip: TS_FORMAT=rgba32f ATTR_COLOUR=0
 // Attribute pre-pass (Sano et al. 3-4.1), in two dispatches of this shader:
 // - ATTR_LIST=0, one invocation per voxel: voxel tau/sigma (for (SC)R) and,
-//   when P.attribute_mode != 0, the attribute byte and D(c) of every region whose
+//   when P.dispatch.attribute_mode != 0, the attribute byte and D(c) of every region whose
 //   4^3 sub-samples are known to equal its centre's (region_is_constant);
 //   the other regions go on a work list.
 // - ATTR_LIST=1, one invocation per listed region (an indirect dispatch whose
@@ -44,7 +44,7 @@ layout(set = 0, binding = 5, r32f) uniform writeonly image3D u_d_out;
 // The regions that need their sub-samples reconstructed, as voxel indices
 // x + dims.x (y + dims.y (z - slab's first slice)), with the indirect
 // dispatch size of the ATTR_LIST=1 dispatch: u_list_groups counts
-// ATTR_LIST_GROUP-sized groups in rows of at most P.list_row groups
+// ATTR_LIST_GROUP-sized groups in rows of at most P.dispatch.list_row groups
 // (layout::ATTR_LIST_ROW unless a test shrinks it). The host zeroes the
 // header (z = 1) before each slab. Layout: gpu::attributes::WORK_LIST_HEADER.
 layout(set = 0, binding = 6, std430) buffer WorkList {
@@ -53,17 +53,17 @@ layout(set = 0, binding = 6, std430) buffer WorkList {
     uint u_list[];
 };
 
-// The work-list entry of texel v (voxel v + P.vox_lo) of the slab starting
-// at slice P.slab_first_slice of the textures.
+// The work-list entry of texel v (voxel v + P.volume.vox_lo) of the slab starting
+// at slice P.dispatch.slab_first_slice of the textures.
 uint list_entry(ivec3 v) {
     uvec3 n = uvec3(local_dims());
-    return uint(v.x) + n.x * (uint(v.y) + n.y * (uint(v.z) - P.slab_first_slice));
+    return uint(v.x) + n.x * (uint(v.y) + n.y * (uint(v.z) - P.dispatch.slab_first_slice));
 }
 
 // The texel of work-list entry e (inverse of list_entry).
 ivec3 list_texel(uint e) {
     uvec3 n = uvec3(local_dims());
-    return ivec3(e % n.x, (e / n.x) % n.y, e / (n.x * n.y) + P.slab_first_slice);
+    return ivec3(e % n.x, (e / n.x) % n.y, e / (n.x * n.y) + P.dispatch.slab_first_slice);
 }
 #include "filter.glsl"
 #include "transfer.glsl"
@@ -97,7 +97,7 @@ TS centre_sample(in float vox[125]) {
     float f;
     vec3 g;
     reconstruct_from(n, vec3(0.0), f, g);
-    return TAU_SIGMA(f, g / P.ratio);
+    return TAU_SIGMA(f, g / P.volume.ratio);
 }
 
 // True when every sub-sample of the region is known to equal the centre's
@@ -128,7 +128,7 @@ void region_samples(in float vox[125], out vec2 c[TAU_COMPONENTS][64], out float
     // 65535-iteration loop limit).
     sum = 0.0;
     [[dont_unroll]] for (int n = 0; n < 64; n++) {
-        vec4 s = tau_sigma_rgb(value[n], grad[n] / P.ratio);
+        vec4 s = tau_sigma_rgb(value[n], grad[n] / P.volume.ratio);
         [[unroll]] for (int k = 0; k < TAU_COMPONENTS; k++) {
             c[k][n] = vec2(s[k], s.w);
         }
@@ -143,11 +143,11 @@ void region_samples(in float vox[125], out vec2 c[64]) {
     if (table_mode()) {
         // As above.
         [[dont_unroll]] for (int n = 0; n < 64; n++) {
-            c[n] = tau_sigma(value[n], grad[n] / P.ratio);
+            c[n] = tau_sigma(value[n], grad[n] / P.volume.ratio);
         }
     } else {
         [[unroll]] for (int n = 0; n < 64; n++) {
-            c[n] = tau_sigma(value[n], grad[n] / P.ratio);
+            c[n] = tau_sigma(value[n], grad[n] / P.volume.ratio);
         }
     }
 }
@@ -156,8 +156,8 @@ void region_samples(in float vox[125], out vec2 c[64]) {
 // The error measure of a region of centre (tau, sigma) with the Haar
 // derivative estimates dt (tau's) and ds (sigma's).
 float region_measure(vec2 centre, Derivatives dt, Derivatives ds) {
-    return P.error_model == ERROR_MODEL_PIXEL
-        ? pixel_error_measure(centre.x, centre.y, dt, ds, P.shade_max)
+    return P.render.error_model == ERROR_MODEL_PIXEL
+        ? pixel_error_measure(centre.x, centre.y, dt, ds, P.transfer.shade_max)
         : error_measure(centre.x, centre.y, dt, ds);
 }
 
@@ -169,30 +169,30 @@ void store_attributes(ivec3 v, float d, bool scr) {
 
 #if ATTR_LIST == 0
 void main() {
-    // The pass is dispatched in z slabs of the textures; P.slab_first_slice
-    // is the slab's first slice. v is a texel, voxel v + P.vox_lo.
-    ivec3 v = ivec3(gl_GlobalInvocationID) + ivec3(0, 0, int(P.slab_first_slice));
+    // The pass is dispatched in z slabs of the textures; P.dispatch.slab_first_slice
+    // is the slab's first slice. v is a texel, voxel v + P.volume.vox_lo.
+    ivec3 v = ivec3(gl_GlobalInvocationID) + ivec3(0, 0, int(P.dispatch.slab_first_slice));
     if (any(greaterThanEqual(v, local_dims()))) {
         return;
     }
     float vox[125];
     float lo, hi;
-    region_voxels(v + ivec3(P.vox_lo), vox, lo, hi);
+    region_voxels(v + ivec3(P.volume.vox_lo), vox, lo, hi);
     TS centre = centre_sample(vox);
 #if ATTR_COLOUR == 1
-    imageStore(u_tau_out, v, vec4(P.tau_scale > 0.0 ? centre.rgb / P.tau_scale : vec3(0.0),
-                                  P.sigma_scale > 0.0 ? centre.a / P.sigma_scale : 0.0));
+    imageStore(u_tau_out, v, vec4(P.transfer.tau_scale > 0.0 ? centre.rgb / P.transfer.tau_scale : vec3(0.0),
+                                  P.transfer.sigma_scale > 0.0 ? centre.a / P.transfer.sigma_scale : 0.0));
 #else
-    imageStore(u_tau_out, v, vec4(P.tau_scale > 0.0 ? centre.x / P.tau_scale : 0.0));
-    imageStore(u_sigma_out, v, vec4(P.sigma_scale > 0.0 ? centre.y / P.sigma_scale : 0.0));
+    imageStore(u_tau_out, v, vec4(P.transfer.tau_scale > 0.0 ? centre.x / P.transfer.tau_scale : 0.0));
+    imageStore(u_sigma_out, v, vec4(P.transfer.sigma_scale > 0.0 ? centre.y / P.transfer.sigma_scale : 0.0));
 #endif
-    if (P.attribute_mode == 0u) {
+    if (P.dispatch.attribute_mode == 0u) {
         return;
     }
     if (region_is_constant(lo, hi)) {
         // Every sub-sample equals the centre: all Haar coefficients are 0,
         // so are the derivative estimates, and the region is (SC)R.
-        if (P.attribute_mode == 1u) {
+        if (P.dispatch.attribute_mode == 1u) {
             // (D is the measure of zero derivatives, the largest of the
             // components'.)
             Derivatives zero = Derivatives(vec3(0.0), vec3(0.0), vec3(0.0));
@@ -208,7 +208,7 @@ void main() {
         if (i % ATTR_LIST_GROUP == 0u) {
             // Entry i opens group g: the dispatch needs min(g + 1, row)
             // groups per row and g / row + 1 rows.
-            uint g = i / ATTR_LIST_GROUP, row = P.list_row;
+            uint g = i / ATTR_LIST_GROUP, row = P.dispatch.list_row;
             atomicMax(u_list_groups[0], min(g + 1u, row));
             atomicMax(u_list_groups[1], g / row + 1u);
         }
@@ -224,7 +224,7 @@ void main() {
     ivec3 v = list_texel(u_list[e]);
     float vox[125];
     float lo, hi;
-    region_voxels(v + ivec3(P.vox_lo), vox, lo, hi);
+    region_voxels(v + ivec3(P.volume.vox_lo), vox, lo, hi);
     // Again, in f32: the first dispatch stored it quantised to the texture.
     TS centre = centre_sample(vox);
 #if ATTR_COLOUR == 1
@@ -235,7 +235,7 @@ void main() {
     vec2 c[64];
     region_samples(vox, c);
 #endif
-    if (P.attribute_mode == 2u) {
+    if (P.dispatch.attribute_mode == 2u) {
         // Timing mode (Table 2): stop after the tau/sigma evaluation, keeping
         // its result alive through a store the caller discards.
 #if ATTR_COLOUR == 0
@@ -247,7 +247,7 @@ void main() {
         imageStore(u_d_out, v, vec4(sum));
         return;
     }
-    vec3 delta = P.ratio * 0.25;
+    vec3 delta = P.volume.ratio * 0.25;
 #if ATTR_COLOUR == 1
     // Each tau component with sigma through the gray analysis (the Haar
     // stages work per component), the largest D, and an RMF of (SC)R only
@@ -260,7 +260,7 @@ void main() {
     [[unroll]] for (int k = 0; k < TAU_COMPONENTS; k++) {
         vec2 h[56];
         haar_coefficients(c[k], h);
-        scr = scr && is_constant(h, P.rmf_tolerance);
+        scr = scr && is_constant(h, P.render.rmf_tolerance);
         Derivatives dt, ds;
         haar_derivatives(h, delta, dt, ds);
         float dk = region_measure(vec2(centre[k], centre.w), dt, ds);
@@ -270,7 +270,7 @@ void main() {
 #else
     vec2 h[56];
     haar_coefficients(c, h);
-    bool scr = is_constant(h, P.rmf_tolerance);
+    bool scr = is_constant(h, P.render.rmf_tolerance);
     Derivatives dt, ds;
     haar_derivatives(h, delta, dt, ds);
     store_attributes(v, region_measure(centre, dt, ds), scr);

@@ -79,7 +79,7 @@ uint chord_subintervals(float len, float step) {
 
 void main() {
     uvec2 px = invocation_pixel();
-    if (px.x >= P.width || px.y >= P.height) {
+    if (px.x >= P.dispatch.width || px.y >= P.dispatch.height) {
         return;
     }
     vec3 o, d;
@@ -91,7 +91,7 @@ void main() {
     // < 0 for none.
     vec3 half_at = vec3(-1.0, 0.0, 0.0);
     // Where a brick's samples begin (0 for a whole render).
-    float entry = P.brick_mode != BRICK_NONE ? INF : 0.0;
+    float entry = P.brick.mode != BRICK_NONE ? INF : 0.0;
     // What the bricks in front left: samples, depth (INF: none yet).
     float carried = 0.0, carried_depth = INF;
     // The driver ended the sample loop before the ray did (llvmpipe stops
@@ -99,7 +99,7 @@ void main() {
     // it left could show (cut_shows): the host refuses such an image rather
     // than return it short. aux.w carries it from brick to brick.
     bool cut = false;
-    if (P.brick_mode == BRICK_CARRY) {
+    if (P.brick.mode == BRICK_CARRY) {
         vec4 prev = imageLoad(u_out, ivec2(px));
         vec4 aux = imageLoad(u_aux, ivec2(px));
         acc = vec2(prev.x, aux.x);
@@ -118,7 +118,7 @@ void main() {
         // Measure from the entry point (as cpu::raycast::march).
         o += d * t0;
         float len = t1 - t0;
-        n = chord_subintervals(len, P.step);
+        n = chord_subintervals(len, P.render.step);
         float h = len / float(n);
         // Samples i = 0 .. n - 1 in order. RAYCAST_RUNS = 1 takes them in
         // runs that share one cell's data (sample.glsl), reading a cell once
@@ -134,7 +134,7 @@ void main() {
         // in its box (brick::Brick::sample_range): the samples stay where
         // the whole render has them.
         uint k0 = 0u, k1 = n;
-        if (P.brick_mode != BRICK_NONE) {
+        if (P.brick.mode != BRICK_NONE) {
             brick_sample_range(o, d, h, n, k0, k1);
             if (k1 > k0) {
                 entry = min(entry, t0 + (float(k0) + 0.5) * h);

@@ -48,9 +48,9 @@ void note_code(uint code) {
 // are per voxel, the same whatever the grouping.
 const int SPAN = int(SUPPORT_RUN) + 2;
 void main() {
-    // The pass is dispatched in z slabs of the textures; P.slab_first_slice
-    // is the slab's first slice. v0 is a texel, voxel v0 + P.vox_lo.
-    ivec3 v0 = ivec3(gl_GlobalInvocationID) * ivec3(int(SUPPORT_RUN), 1, 1) + ivec3(0, 0, int(P.slab_first_slice));
+    // The pass is dispatched in z slabs of the textures; P.dispatch.slab_first_slice
+    // is the slab's first slice. v0 is a texel, voxel v0 + P.volume.vox_lo.
+    ivec3 v0 = ivec3(gl_GlobalInvocationID) * ivec3(int(SUPPORT_RUN), 1, 1) + ivec3(0, 0, int(P.dispatch.slab_first_slice));
     ivec3 hi = local_dims() - 1;
     if (any(greaterThan(v0, hi))) {
         return;
@@ -61,7 +61,7 @@ void main() {
     [[unroll]] for (int z = 0; z < 3; z++) {
         [[unroll]] for (int y = 0; y < 3; y++) {
             [[unroll]] for (int x = 0; x < SPAN; x++) {
-                ivec3 c = voxel_texel(v0 + ivec3(P.vox_lo) + ivec3(x - 1, y - 1, z - 1));
+                ivec3 c = voxel_texel(v0 + ivec3(P.volume.vox_lo) + ivec3(x - 1, y - 1, z - 1));
                 int i = x + SPAN * (y + 3 * z);
                 bt[i] = texelFetch(u_tau, c, 0).rgb;
                 bs[i] = texelFetch(u_sigma, c, 0).r;
@@ -74,7 +74,7 @@ void main() {
         ivec3 v = v0 + ivec3(j, 0, 0);
         if (v.x <= hi.x) {
             uint code = imageLoad(u_attr, v).r;
-            if (code != ATTR_SCR && P.error_model == ERROR_MODEL_PIXEL) {
+            if (code != ATTR_SCR && P.render.error_model == ERROR_MODEL_PIXEL) {
                 // Per-pixel mode: an R(SC) region's D is the largest of its
                 // own and its six face neighbours' (the Haar estimates are
                 // local to each region; see cpu::attributes::rmf_support).

@@ -20,9 +20,9 @@ uint unorm8_byte(float v) {
 }
 
 void main() {
-    // Dispatched in z slabs of the textures; P.slab_first_slice is the
-    // slab's first slice. v is a texel, voxel v + P.vox_lo.
-    ivec3 v = ivec3(gl_GlobalInvocationID) + ivec3(0, 0, int(P.slab_first_slice));
+    // Dispatched in z slabs of the textures; P.dispatch.slab_first_slice is the
+    // slab's first slice. v is a texel, voxel v + P.volume.vox_lo.
+    ivec3 v = ivec3(gl_GlobalInvocationID) + ivec3(0, 0, int(P.dispatch.slab_first_slice));
     ivec3 hi = local_dims() - 1;
     if (any(greaterThan(v, hi))) {
         return;

@@ -27,6 +27,7 @@ pub mod formats;
 pub mod gpu;
 pub mod grid;
 pub mod integral;
+pub mod options;
 pub mod params;
 pub mod parts;
 pub mod picture;

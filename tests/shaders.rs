@@ -4,23 +4,26 @@
 //! independent of glslang and of the Vulkan driver, so a shader that only
 //! happens to work on one driver is caught here. The uniform block
 //! `ParamsBlock` (set 0, binding 0) of every module is then compared member
-//! by member with `precast::params::Params`: the Rust struct is uploaded
-//! byte for byte, so any drift between `shaders/include/params.glsl` and
-//! `src/params.rs` (order, type, array length) would silently feed shaders
-//! the wrong numbers.
+//! by member with `precast::params::MEMBERS`: the Rust struct is uploaded
+//! byte for byte. Both sides are expanded from one member list
+//! (`src/params/block.rs`), but the offsets are not: Rust takes them from
+//! `#[repr(C)]`, glslang from std140, so a member that breaks the
+//! 16-byte-slot rule (a vec3 after a scalar, an array after a lone uint)
+//! would silently feed shaders the wrong numbers, and is caught here.
 
-use std::mem::{offset_of, size_of};
+use std::mem::size_of;
 
 use naga::front::spv;
 use naga::valid::{Capabilities, ValidationFlags, Validator};
 use naga::{AddressSpace, ArraySize, Module, TypeInner};
-use precast::layout::{MAX_CLIP_PLANES, MAX_ISO, MAX_LIGHTS, MAX_TABLE_POINTS};
-use precast::params::Params;
+use precast::layout::{MAX_ISO, MAX_LIGHTS};
+use precast::params::{Params, MEMBERS};
 
-/// Expected layout of one member of the uniform block.
+/// Expected layout of one member of the uniform block, by its path
+/// `group.member`.
 #[derive(Clone, Debug, PartialEq)]
 struct Member {
-    name: &'static str,
+    name: String,
     offset: u32,
     /// The GLSL type of the member (of an element, for arrays).
     ty: &'static str,
@@ -28,236 +31,36 @@ struct Member {
     array: Option<(u32, u32)>,
 }
 
-/// Expected layout of the whole block.
+/// Expected layout of the whole block: its members, the type name of each
+/// group, and its size.
 #[derive(Clone, Debug, PartialEq)]
 struct Block {
     members: Vec<Member>,
+    groups: Vec<(String, String)>,
     span: u32,
 }
 
-/// The GLSL type a Rust field type is uploaded as.
-trait Glsl {
-    const NAME: &'static str;
-}
-impl Glsl for f32 {
-    const NAME: &'static str = "float";
-}
-impl Glsl for u32 {
-    const NAME: &'static str = "uint";
-}
-impl Glsl for [f32; 2] {
-    const NAME: &'static str = "vec2";
-}
-impl Glsl for [f32; 3] {
-    const NAME: &'static str = "vec3";
-}
-impl Glsl for [f32; 4] {
-    const NAME: &'static str = "vec4";
-}
-impl Glsl for [u32; 2] {
-    const NAME: &'static str = "uvec2";
-}
-impl Glsl for [u32; 3] {
-    const NAME: &'static str = "uvec3";
-}
-impl<const N: usize> Glsl for [[f32; 4]; N] {
-    const NAME: &'static str = "vec4";
-}
-impl<const N: usize> Glsl for [[u32; 4]; N] {
-    const NAME: &'static str = "uvec4";
-}
-
-/// The GLSL type of the field `field` projects out of `Params`.
-fn glsl_of<T: Glsl>(_field: fn(&Params) -> &T) -> &'static str {
-    T::NAME
-}
-
-/// The fields of `Params`, in declaration order. This list must follow the
-/// struct in src/params.rs (and hence params.glsl); `rust_layout` takes
-/// `offset_of!` and the type of each name, so a name that does not exist
-/// fails to compile, and the test checks that no field is missing from the
-/// total size.
-const PARAMS_FIELDS: [&str; 69] = [
-    "eye",
-    "perspective",
-    "forward",
-    "view_scale",
-    "right",
-    "_pad0",
-    "up",
-    "_pad1",
-    "dims",
-    "volume_bits",
-    "ratio",
-    "_pad2",
-    "centre",
-    "_pad3",
-    "width",
-    "height",
-    "method",
-    "rrl_bits",
-    "step",
-    "eb",
-    "tau_scale",
-    "sigma_scale",
-    "ambient",
-    "diffuse",
-    "specular",
-    "shininess",
-    "view",
-    "_pad4",
-    "iso_count",
-    "light_count",
-    "attribute_mode",
-    "rmf_tolerance",
-    "error_model",
-    "shade_max",
-    "pixel_error",
-    "ert_residual",
-    "tile_origin",
-    "block_stride",
-    "tile_blocks_x",
-    "slab_first_slice",
-    "list_row",
-    "scr_quantum",
-    "ert_transmittance",
-    "clip_lo",
-    "clip_plane_count",
-    "clip_hi",
-    "_pad6",
-    "clip_planes",
-    "brick_lo",
-    "brick_mode",
-    "brick_hi",
-    "_pad7",
-    "brick_face_lo",
-    "_pad8",
-    "brick_face_hi",
-    "_pad9",
-    "vox_lo",
-    "_pad10",
-    "vox_hi",
-    "_pad11",
-    "rrl_table",
-    "iso",
-    "lights",
-    "halfway",
-    "table_og",
-    "table_colour",
-    "table_density",
-    "table_shade",
-    "_pad12",
-];
-
-/// The layout `Params` has in Rust, from `offset_of!`, the field types and
-/// `size_of`.
+/// The layout `Params` has in Rust: `params::MEMBERS` (offsets from
+/// `offset_of!`) and `size_of`. Every array element is a 16-byte vec4 or
+/// uvec4, so its std140 stride is 16.
 fn rust_layout() -> Block {
-    macro_rules! fields {
-        ($($f:ident),* $(,)?) => {
-            [$((
-                stringify!($f),
-                offset_of!(Params, $f) as u32,
-                glsl_of(|p: &Params| &p.$f),
-            )),*]
-        };
+    let mut groups: Vec<(String, String)> = Vec::new();
+    for m in MEMBERS {
+        if groups.last().map(|g| g.0.as_str()) != Some(m.group) {
+            groups.push((m.group.to_string(), m.group_type.to_string()));
+        }
     }
-    let fields = fields!(
-        eye,
-        perspective,
-        forward,
-        view_scale,
-        right,
-        _pad0,
-        up,
-        _pad1,
-        dims,
-        volume_bits,
-        ratio,
-        _pad2,
-        centre,
-        _pad3,
-        width,
-        height,
-        method,
-        rrl_bits,
-        step,
-        eb,
-        tau_scale,
-        sigma_scale,
-        ambient,
-        diffuse,
-        specular,
-        shininess,
-        view,
-        _pad4,
-        iso_count,
-        light_count,
-        attribute_mode,
-        rmf_tolerance,
-        error_model,
-        shade_max,
-        pixel_error,
-        ert_residual,
-        tile_origin,
-        block_stride,
-        tile_blocks_x,
-        slab_first_slice,
-        list_row,
-        scr_quantum,
-        ert_transmittance,
-        clip_lo,
-        clip_plane_count,
-        clip_hi,
-        _pad6,
-        clip_planes,
-        brick_lo,
-        brick_mode,
-        brick_hi,
-        _pad7,
-        brick_face_lo,
-        _pad8,
-        brick_face_hi,
-        _pad9,
-        vox_lo,
-        _pad10,
-        vox_hi,
-        _pad11,
-        rrl_table,
-        iso,
-        lights,
-        halfway,
-        table_og,
-        table_colour,
-        table_density,
-        table_shade,
-        _pad12,
-    );
-    // The macro list and the const list are written separately; make sure
-    // they agree so the name comparison below really is against the struct.
-    let names: Vec<&str> = fields.iter().map(|(n, _, _)| *n).collect();
-    assert_eq!(
-        names, PARAMS_FIELDS,
-        "fields! list and PARAMS_FIELDS differ"
-    );
-    let vec4 = size_of::<[f32; 4]>() as u32;
-    let members = fields
-        .iter()
-        .map(|&(name, offset, ty)| Member {
-            name,
-            offset,
-            ty,
-            array: match name {
-                "iso" => Some((MAX_ISO, vec4)),
-                "lights" | "halfway" => Some((MAX_LIGHTS, vec4)),
-                "rrl_table" => Some((16, vec4)),
-                "clip_planes" => Some((MAX_CLIP_PLANES, vec4)),
-                "table_og" | "table_colour" => Some((MAX_TABLE_POINTS, vec4)),
-                _ => None,
-            },
-        })
-        .collect();
     Block {
-        members,
+        members: MEMBERS
+            .iter()
+            .map(|m| Member {
+                name: format!("{}.{}", m.group, m.name),
+                offset: m.offset,
+                ty: m.glsl,
+                array: (m.array > 0).then_some((m.array, 16)),
+            })
+            .collect(),
+        groups,
         span: size_of::<Params>() as u32,
     }
 }
@@ -292,7 +95,8 @@ fn glsl_name(inner: &TypeInner) -> Option<&'static str> {
 }
 
 /// The layout of the uniform block at set 0, binding 0 of `module`, as naga
-/// reads it from the SPIR-V decorations (Offset, ArrayStride, OpMemberName).
+/// reads it from the SPIR-V decorations (Offset, ArrayStride, OpMemberName,
+/// OpName), flattened to `group.member` paths.
 fn spirv_layout(module: &Module) -> Result<Block, String> {
     let globals: Vec<_> = module
         .global_variables
@@ -323,54 +127,55 @@ fn spirv_layout(module: &Module) -> Result<Block, String> {
             ty.name
         ));
     }
-    // glslang emits OpMemberName, so members are matched by name. Should a
-    // build ever strip all names, fall back to declaration order (the i-th
-    // member is taken to be the i-th field of `Params`): offsets, arrays and
-    // size are still compared, only the name check becomes vacuous.
-    let stripped = members.iter().all(|m| m.name.is_none());
-    if stripped && members.len() != PARAMS_FIELDS.len() {
-        return Err(format!(
-            "ParamsBlock has {} unnamed members, Params has {} fields",
-            members.len(),
-            PARAMS_FIELDS.len()
-        ));
-    }
+    // glslang emits OpName and OpMemberName, so members are matched by
+    // name; a build that stripped them would leave nothing to compare.
     let mut out = Vec::new();
-    for (i, m) in members.iter().enumerate() {
-        let name = match m.name.as_deref() {
-            Some(name) => PARAMS_FIELDS
-                .iter()
-                .copied()
-                .find(|f| *f == name)
-                .ok_or_else(|| format!("ParamsBlock member {name:?} is not a field of Params"))?,
-            None if stripped => PARAMS_FIELDS[i],
-            None => return Err(format!("member {i} of ParamsBlock has no name")),
+    let mut groups = Vec::new();
+    for (i, g) in members.iter().enumerate() {
+        let group = g
+            .name
+            .clone()
+            .ok_or_else(|| format!("member {i} of ParamsBlock has no name"))?;
+        let gty = &module.types[g.ty];
+        let TypeInner::Struct { members: inner, .. } = &gty.inner else {
+            return Err(format!(
+                "ParamsBlock.{group} is not a struct: {:?}",
+                gty.inner
+            ));
         };
-        let inner = &module.types[m.ty].inner;
-        let (array, element) = match *inner {
-            TypeInner::Array {
-                size: ArraySize::Constant(n),
-                stride,
-                base,
-            } => (Some((n.get(), stride)), &module.types[base].inner),
-            TypeInner::Array { size, .. } => {
-                return Err(format!(
-                    "ParamsBlock.{name} has a non-constant size {size:?}"
-                ))
-            }
-            _ => (None, inner),
-        };
-        let ty = glsl_name(element)
-            .ok_or_else(|| format!("ParamsBlock.{name} has an unexpected type {element:?}"))?;
-        out.push(Member {
-            name,
-            offset: m.offset,
-            ty,
-            array,
-        });
+        groups.push((group.clone(), gty.name.clone().unwrap_or_default()));
+        for (j, m) in inner.iter().enumerate() {
+            let name = m
+                .name
+                .as_deref()
+                .ok_or_else(|| format!("member {j} of ParamsBlock.{group} has no name"))?;
+            let name = format!("{group}.{name}");
+            let (array, element) = match module.types[m.ty].inner {
+                TypeInner::Array {
+                    size: ArraySize::Constant(n),
+                    stride,
+                    base,
+                } => (Some((n.get(), stride)), &module.types[base].inner),
+                TypeInner::Array { size, .. } => {
+                    return Err(format!(
+                        "ParamsBlock.{name} has a non-constant size {size:?}"
+                    ))
+                }
+                ref inner => (None, inner),
+            };
+            let ty = glsl_name(element)
+                .ok_or_else(|| format!("ParamsBlock.{name} has an unexpected type {element:?}"))?;
+            out.push(Member {
+                name,
+                offset: g.offset + m.offset,
+                ty,
+                array,
+            });
+        }
     }
     Ok(Block {
         members: out,
+        groups,
         span: *span,
     })
 }
@@ -379,10 +184,16 @@ fn spirv_layout(module: &Module) -> Result<Block, String> {
 /// when they agree.
 fn compare(expected: &Block, actual: &Block) -> Vec<String> {
     let mut diffs = Vec::new();
-    let en: Vec<_> = expected.members.iter().map(|m| m.name).collect();
-    let an: Vec<_> = actual.members.iter().map(|m| m.name).collect();
+    let en: Vec<_> = expected.members.iter().map(|m| &m.name).collect();
+    let an: Vec<_> = actual.members.iter().map(|m| &m.name).collect();
     if en != an {
         diffs.push(format!("member names differ: Rust {en:?}, SPIR-V {an:?}"));
+    }
+    if expected.groups != actual.groups {
+        diffs.push(format!(
+            "groups differ: Rust {:?}, SPIR-V {:?}",
+            expected.groups, actual.groups
+        ));
     }
     for e in &expected.members {
         let Some(a) = actual.members.iter().find(|a| a.name == e.name) else {
@@ -529,7 +340,7 @@ fn every_variant_params_layout() {
 
 /// Guards against the layout tests being vacuous: the comparison must report
 /// a shifted offset, a wrong type, a wrong array stride, a swapped member
-/// order and a wrong block size when handed a deliberately wrong expectation.
+/// order, a wrong group type and a wrong block size when handed a deliberately wrong expectation.
 #[test]
 fn layout_comparison_detects_mismatches() {
     let module = parse("raycast", spirv("raycast")).unwrap_or_else(|e| panic!("{e}"));
@@ -542,12 +353,12 @@ fn layout_comparison_detects_mismatches() {
     let dims = shifted
         .members
         .iter_mut()
-        .find(|m| m.name == "dims")
+        .find(|m| m.name == "volume.dims")
         .unwrap();
     dims.offset += 4;
     let d = compare(&shifted, &actual);
     assert!(
-        d.len() == 1 && d[0].contains("dims: offset 64 in SPIR-V, 68 in Rust"),
+        d.len() == 1 && d[0].contains("volume.dims: offset 64 in SPIR-V, 68 in Rust"),
         "shifted offset not reported exactly: {d:?}"
     );
 
@@ -557,21 +368,25 @@ fn layout_comparison_detects_mismatches() {
     let bits = typed
         .members
         .iter_mut()
-        .find(|m| m.name == "rrl_bits")
+        .find(|m| m.name == "render.rrl_bits")
         .unwrap();
     bits.ty = "float";
     let d = compare(&typed, &actual);
     assert!(
-        d.len() == 1 && d[0].contains("rrl_bits: type uint in SPIR-V, float in Rust"),
+        d.len() == 1 && d[0].contains("render.rrl_bits: type uint in SPIR-V, float in Rust"),
         "wrong type not reported exactly: {d:?}"
     );
 
     let mut stride = good.clone();
-    let iso = stride.members.iter_mut().find(|m| m.name == "iso").unwrap();
+    let iso = stride
+        .members
+        .iter_mut()
+        .find(|m| m.name == "transfer.iso")
+        .unwrap();
     iso.array = Some((MAX_ISO, 32));
     let d = compare(&stride, &actual);
     assert!(
-        d.len() == 1 && d[0].contains("iso: (array length, stride)"),
+        d.len() == 1 && d[0].contains("transfer.iso: (array length, stride)"),
         "wrong stride not reported exactly: {d:?}"
     );
 
@@ -579,12 +394,12 @@ fn layout_comparison_detects_mismatches() {
     let lights = length
         .members
         .iter_mut()
-        .find(|m| m.name == "lights")
+        .find(|m| m.name == "shading.lights")
         .unwrap();
     lights.array = Some((MAX_LIGHTS + 1, 16));
     let d = compare(&length, &actual);
     assert!(
-        d.len() == 1 && d[0].contains("lights: (array length, stride)"),
+        d.len() == 1 && d[0].contains("shading.lights: (array length, stride)"),
         "wrong array length not reported exactly: {d:?}"
     );
 
@@ -602,6 +417,14 @@ fn layout_comparison_detects_mismatches() {
     assert!(
         d.iter().any(|s| s.contains("member names differ")),
         "extra SPIR-V member not reported: {d:?}"
+    );
+
+    let mut renamed = good.clone();
+    renamed.groups[1].1 = "GridParams".into();
+    let d = compare(&renamed, &actual);
+    assert!(
+        d.len() == 1 && d[0].contains("groups differ"),
+        "wrong group type not reported exactly: {d:?}"
     );
 
     let mut span = good.clone();

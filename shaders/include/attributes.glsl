@@ -141,7 +141,7 @@ float decode_d(uint code) {
 bool far_from_surfaces(float lo, float hi) {
     float range = hi - lo;
     [[unroll]] for (uint n = 0u; n < ISO_COUNT; n++) {
-        vec4 s = P.iso[n];
+        vec4 s = P.transfer.iso[n];
         float m = (FAR_VALUE_MARGIN + FAR_GRADIENT_MARGIN * s.z) * range;
         if (s.x >= lo - m && s.x <= hi + m) {
             return false;
@@ -156,7 +156,7 @@ bool table_clear_over(float lo, float hi) {
         return false;
     }
     [[unroll]] for (uint i = 0u; i < OPACITY_POINTS; i++) {
-        vec2 q = P.table_og[i].xy;
+        vec2 q = P.transfer.table_og[i].xy;
         if (q.y != 0.0 && q.x >= lo && q.x <= hi) {
             return false;
         }

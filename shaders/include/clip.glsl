@@ -6,14 +6,14 @@ bool clip_chord(vec3 o, vec3 d, out float t0, out float t1) {
     // A clip box beside the volume leaves lo > hi on some axis.
     t0 = 0.0;
     t1 = 0.0;
-    if (any(greaterThan(P.clip_lo, P.clip_hi)) ||
-        !ray_slab(o, d, P.clip_lo, P.clip_hi, t0, t1)) {
+    if (any(greaterThan(P.clip.lo, P.clip.hi)) ||
+        !ray_slab(o, d, P.clip.lo, P.clip.hi, t0, t1)) {
         return false;
     }
-    for (uint k = 0u; k < P.clip_plane_count; k++) {
-        vec3 n = P.clip_planes[k].xyz;
+    for (uint k = 0u; k < P.clip.plane_count; k++) {
+        vec3 n = P.clip.planes[k].xyz;
         float nd = dot(n, d);
-        float s = dot(n, o) - P.clip_planes[k].w;
+        float s = dot(n, o) - P.clip.planes[k].w;
         if (nd == 0.0) {
             if (s < 0.0) {
                 return false;
@@ -58,7 +58,7 @@ void brick_sample_range(vec3 o, vec3 d, float h, uint n, out uint k0, out uint k
     k1 = n;
     [[unroll]] for (int a = 0; a < 3; a++) {
         uint a0, a1;
-        sample_range(o[a], d[a], h, n, vec2(P.brick_face_lo[a], P.brick_face_hi[a]), a0, a1);
+        sample_range(o[a], d[a], h, n, vec2(P.brick.face_lo[a], P.brick.face_hi[a]), a0, a1);
         k0 = max(k0, a0);
         k1 = min(k1, a1);
     }
@@ -67,5 +67,5 @@ void brick_sample_range(vec3 o, vec3 d, float h, uint n, out uint k0, out uint k
 
 // mirrors: brick::Brick::contains_cell (the parameter block's brick)
 bool brick_contains_cell(ivec3 cell) {
-    return all(greaterThanEqual(cell, ivec3(P.brick_lo))) && all(lessThan(cell, ivec3(P.brick_hi)));
+    return all(greaterThanEqual(cell, ivec3(P.brick.lo))) && all(lessThan(cell, ivec3(P.brick.hi)));
 }

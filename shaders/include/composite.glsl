@@ -63,13 +63,13 @@ float half_opacity_depth(float t_a, float t_before, float sigma) {
 // mirrors: cpu::adaptive::ert_transmittance (for a residual in gray levels;
 // 3e38 is the shaders' infinity)
 float ert_transmittance(float residual) {
-    return residual <= 0.0 ? 0.0 : (P.shade_max <= 0.0 ? 3.0e38 : residual / P.shade_max);
+    return residual <= 0.0 ? 0.0 : (P.transfer.shade_max <= 0.0 ? 3.0e38 : residual / P.transfer.shade_max);
 }
 
 // mirrors: cpu::adaptive::Precision::terminates (one comparison with the
 // host's threshold, the same at every place a caster asks)
 bool ert_stops(float t) {
-    return t <= P.ert_transmittance;
+    return t <= P.render.ert_transmittance;
 }
 
 // A ray the driver's loop limit ended at transmittance t had at most
@@ -77,5 +77,5 @@ bool ert_stops(float t) {
 // resolution) the host refuses the image. Judged where the ray was cut, not
 // at its end: in bricks, the bricks behind still lower t.
 bool cut_shows(float t) {
-    return t * P.shade_max > 1.0 / 256.0;
+    return t * P.transfer.shade_max > 1.0 / 256.0;
 }

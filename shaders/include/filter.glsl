@@ -73,7 +73,7 @@ float row_voxel(uvec4 w, uint x0, uint x) {
 // mirrors: filter::reconstruct (its sample loop)
 void load_neighbourhood(ivec3 b, out float v[64]) {
     // Texel coordinates (voxel_texel, one axis at a time).
-    ivec3 lo = ivec3(P.vox_lo), hi = ivec3(P.vox_hi);
+    ivec3 lo = ivec3(P.volume.vox_lo), hi = ivec3(P.volume.vox_hi);
     uvec4 xs = uvec4(clamp(ivec4(b.x - 1) + ivec4(0, 1, 2, 3), ivec4(lo.x), ivec4(hi.x)) - lo.x);
     uvec4 ys = uvec4(clamp(ivec4(b.y - 1) + ivec4(0, 1, 2, 3), ivec4(lo.y), ivec4(hi.y)) - lo.y);
     uvec4 zs = uvec4(clamp(ivec4(b.z - 1) + ivec4(0, 1, 2, 3), ivec4(lo.z), ivec4(hi.z)) - lo.z);
@@ -108,7 +108,7 @@ void region_voxels(ivec3 v, out float vox[125], out float lo, out float hi) {
     lo = 3.0e38;
     hi = -3.0e38;
     // Texel coordinates (voxel_texel, one axis at a time).
-    ivec3 base = ivec3(P.vox_lo), top = ivec3(P.vox_hi);
+    ivec3 base = ivec3(P.volume.vox_lo), top = ivec3(P.volume.vox_hi);
     uint xs[5], ys[5];
     [[unroll]] for (int i = 0; i < 5; i++) {
         xs[i] = uint(clamp(v.x + i - 2, base.x, top.x) - base.x);

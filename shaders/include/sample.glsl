@@ -27,7 +27,7 @@ vec2 sample_rsc(vec3 p, ivec3 c) {
     float f;
     vec3 g;
     reconstruct_from(g_rsc_vox, p - vec3(c), f, g);
-    return tau_sigma(f, g / P.ratio);
+    return tau_sigma(f, g / P.volume.ratio);
 }
 
 // sample_rsc of a colour table's three components: (tau red, green, blue,
@@ -37,5 +37,5 @@ vec4 sample_rsc_rgb(vec3 p, ivec3 c) {
     float f;
     vec3 g;
     reconstruct_from(g_rsc_vox, p - vec3(c), f, g);
-    return tau_sigma_rgb(f, g / P.ratio);
+    return tau_sigma_rgb(f, g / P.volume.ratio);
 }

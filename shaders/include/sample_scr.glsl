@@ -54,8 +54,8 @@ void scr_load(ivec3 c) {
             sigma[k][n] = texelFetch(u_sigma, v, 0).r;
         }
     }
-    trilinear_coefficients(tau[0], tau[1], P.tau_scale, g_scr_tau);
-    trilinear_coefficients(sigma[0], sigma[1], P.sigma_scale, g_scr_sigma);
+    trilinear_coefficients(tau[0], tau[1], P.transfer.tau_scale, g_scr_tau);
+    trilinear_coefficients(sigma[0], sigma[1], P.transfer.sigma_scale, g_scr_sigma);
 }
 
 // mirrors: cpu::VoxelTauSigma::sample_scr (filter::trilinear on both
@@ -85,10 +85,10 @@ void scr_load_rgb(ivec3 c) {
             sigma[k][n] = v.a;
         }
     }
-    trilinear_coefficients(tau[0], tau[1], P.tau_scale, g_scr_tau);
-    trilinear_coefficients(green[0], green[1], P.tau_scale, g_scr_green);
-    trilinear_coefficients(blue[0], blue[1], P.tau_scale, g_scr_blue);
-    trilinear_coefficients(sigma[0], sigma[1], P.sigma_scale, g_scr_sigma);
+    trilinear_coefficients(tau[0], tau[1], P.transfer.tau_scale, g_scr_tau);
+    trilinear_coefficients(green[0], green[1], P.transfer.tau_scale, g_scr_green);
+    trilinear_coefficients(blue[0], blue[1], P.transfer.tau_scale, g_scr_blue);
+    trilinear_coefficients(sigma[0], sigma[1], P.transfer.sigma_scale, g_scr_sigma);
 }
 
 // sample_scr of the three components: (tau red, green, blue, sigma).
@@ -109,7 +109,7 @@ vec4 g_cell_tau[2], g_cell_sigma[2];
 // both corners of an axis clamp to it), so every cell is a whole texel of
 // u_scr_cells (layout in cpu::scr_cells::gather).
 ivec3 scr_cells_cell(vec3 p) {
-    return ivec3(floor(clamp(p, vec3(0.0), vec3(P.dims) - 1.0)));
+    return ivec3(floor(clamp(p, vec3(0.0), vec3(P.volume.dims) - 1.0)));
 }
 
 // Loads cell c's texel (one fetch instead of 8 texels of each of two textures).
@@ -117,15 +117,15 @@ void scr_cells_load(ivec3 c) {
     // Words: tau at z, tau at z + 1, sigma at z, sigma at z + 1; byte i + 2 j
     // of a word is corner (i, j).
     uvec4 w = texelFetch(u_scr_cells, voxel_texel(c), 0);
-    trilinear_coefficients(unpackUnorm4x8(w.x), unpackUnorm4x8(w.y), P.tau_scale, g_cell_tau);
-    trilinear_coefficients(unpackUnorm4x8(w.z), unpackUnorm4x8(w.w), P.sigma_scale, g_cell_sigma);
+    trilinear_coefficients(unpackUnorm4x8(w.x), unpackUnorm4x8(w.y), P.transfer.tau_scale, g_cell_tau);
+    trilinear_coefficients(unpackUnorm4x8(w.z), unpackUnorm4x8(w.w), P.transfer.sigma_scale, g_cell_sigma);
 }
 
 // mirrors: cpu::VoxelTauSigma::sample_scr (from the cell-gathered texel; p
 // must lie in cell c = scr_cells_cell(p), the cell last given to
 // scr_cells_load)
 vec2 sample_scr_cell(vec3 p, ivec3 c) {
-    vec3 t = clamp(p, vec3(0.0), vec3(P.dims) - 1.0) - vec3(c);
+    vec3 t = clamp(p, vec3(0.0), vec3(P.volume.dims) - 1.0) - vec3(c);
     return vec2(trilinear(g_cell_tau, t), trilinear(g_cell_sigma, t));
 }
 #endif

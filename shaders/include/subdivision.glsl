@@ -57,7 +57,7 @@ float segment_error(float t_s, uint n, float t, float d) {
 // host-made table (subdivision::rrl_table), four bytes per word.
 // mirrors: subdivision::rrl_table (its lookup)
 uint rrl_of(uint code) {
-    uvec4 w = P.rrl_table[code >> 4u];
+    uvec4 w = P.render.rrl_table[code >> 4u];
     uint word = w[(code >> 2u) & 3u];
     return (word >> ((code & 3u) * 8u)) & 255u;
 }

@@ -2,8 +2,8 @@
 
 // How many iso surfaces (1..MAX_ISO) and lights (0..MAX_LIGHTS) the transfer
 // function has: specialization constants, set per pipeline by
-// gpu::pipelines from the same Transfer that fills P.iso / P.lights
-// (P.iso_count and P.light_count hold the same numbers). With constant trip
+// gpu::pipelines from the same Transfer that fills P.transfer.iso / P.shading.lights
+// (P.transfer.iso_count and P.shading.light_count hold the same numbers). With constant trip
 // counts the loops below unroll and index the parameter block with
 // constants; as loops with a run-time bound they cost llvmpipe more than the
 // shading itself (docs/performance.md).
@@ -37,7 +37,7 @@ float levoy_opacity(float f, float grad_len, vec4 iso) {
 float classify(float f, float grad_len) {
     float clear = 1.0;
     [[unroll]] for (uint n = 0u; n < ISO_COUNT; n++) {
-        clear *= 1.0 - levoy_opacity(f, grad_len, P.iso[n]);
+        clear *= 1.0 - levoy_opacity(f, grad_len, P.transfer.iso[n]);
     }
     return 1.0 - clear;
 }
@@ -73,10 +73,10 @@ float classify(float f, float grad_len) {
     }                                                                   \
     return table_lerp(POINT(k), POINT(k + 1u), x);
 
-#define OPACITY_POINT(i) P.table_og[i].xy
-#define GRADIENT_POINT(i) P.table_og[i].zw
-// P.table_colour[i] is (value, red, green, blue).
-#define COLOUR_RGB_POINT(i) P.table_colour[i]
+#define OPACITY_POINT(i) P.transfer.table_og[i].xy
+#define GRADIENT_POINT(i) P.transfer.table_og[i].zw
+// P.transfer.table_colour[i] is (value, red, green, blue).
+#define COLOUR_RGB_POINT(i) P.transfer.table_colour[i]
 
 // Linear between points a and b at x (the later point where they share x).
 float table_lerp(vec2 a, vec2 b, float x) {
@@ -84,12 +84,12 @@ float table_lerp(vec2 a, vec2 b, float x) {
     return a.y + (b.y - a.y) * (w > 0.0 ? (x - a.x) / w : 1.0);
 }
 
-// mirrors: transfer::piecewise (the scalar opacity: P.table_og[i].xy)
+// mirrors: transfer::piecewise (the scalar opacity: P.transfer.table_og[i].xy)
 float table_opacity(float x) {
     TABLE_PIECEWISE(OPACITY_POINTS, OPACITY_POINT, x)
 }
 
-// mirrors: transfer::piecewise (the gradient opacity: P.table_og[i].zw; 1 with no points)
+// mirrors: transfer::piecewise (the gradient opacity: P.transfer.table_og[i].zw; 1 with no points)
 float table_gradient(float x) {
     uint points = GRADIENT_POINTS;
     if (points == 0u) {
@@ -107,13 +107,13 @@ vec3 table_rgb(float x) {
         return vec3(1.0);
     }
     TABLE_SEGMENT(COLOUR_POINTS, COLOUR_RGB_POINT, x, k)
-    if (x <= P.table_colour[0].x) {
-        return P.table_colour[0].yzw;
+    if (x <= P.transfer.table_colour[0].x) {
+        return P.transfer.table_colour[0].yzw;
     }
     if (k + 1u >= COLOUR_POINTS) {
-        return P.table_colour[k].yzw;
+        return P.transfer.table_colour[k].yzw;
     }
-    vec4 a = P.table_colour[k], b = P.table_colour[k + 1u];
+    vec4 a = P.transfer.table_colour[k], b = P.transfer.table_colour[k + 1u];
     float w = b.x - a.x;
     return a.yzw + (b.yzw - a.yzw) * (w > 0.0 ? (x - a.x) / w : 1.0);
 }
@@ -121,7 +121,7 @@ vec3 table_rgb(float x) {
 // mirrors: transfer::Table::sigma (table_sigma)
 float table_sigma(float f, float grad_len) {
     float alpha = clamp(table_opacity(f) * table_gradient(grad_len), 0.0, TABLE_MAX_ALPHA);
-    return -log(1.0 - alpha) * P.table_density;
+    return -log(1.0 - alpha) * P.transfer.table_density;
 }
 
 // mirrors: transfer::sigma_of
@@ -132,15 +132,15 @@ float sigma_of(float f, float grad_len) {
 // mirrors: transfer::phong
 float phong(vec3 grad) {
     float len = length(grad);
-    float i = P.ambient;
+    float i = P.shading.ambient;
     if (len > 0.0) {
         vec3 n = grad / len;
         [[unroll]] for (uint l = 0u; l < LIGHT_COUNT; l++) {
-            vec3 dir = P.lights[l].xyz;
-            vec3 h = P.halfway[l].xyz; // transfer::half_vector, computed on the host
+            vec3 dir = P.shading.lights[l].xyz;
+            vec3 h = P.shading.halfway[l].xyz; // transfer::half_vector, computed on the host
             float diff = abs(dot(n, dir));
-            float spec = pow(abs(dot(n, h)), P.shininess);
-            i += P.lights[l].w * (P.diffuse * diff + P.specular * spec);
+            float spec = pow(abs(dot(n, h)), P.shading.shininess);
+            i += P.shading.lights[l].w * (P.shading.diffuse * diff + P.shading.specular * spec);
         }
     }
     return 255.0 * i;
@@ -155,7 +155,7 @@ vec2 tau_sigma(float f, vec3 grad) {
     if (table_mode()) {
         // A gray table's (Table::colour is 1 without colour points; a
         // colour table's casters take tau_sigma_rgb).
-        float shade = P.table_shade != 0u ? phong(grad) : 255.0;
+        float shade = P.transfer.table_shade != 0u ? phong(grad) : 255.0;
         return vec2(shade * sigma, sigma);
     }
     return vec2(phong(grad) * sigma, sigma);
@@ -170,6 +170,6 @@ vec4 tau_sigma_rgb(float f, vec3 grad) {
     if (sigma == 0.0) {
         return vec4(0.0);
     }
-    float shade = P.table_shade != 0u ? phong(grad) : 255.0;
+    float shade = P.transfer.table_shade != 0u ? phong(grad) : 255.0;
     return vec4(shade * table_rgb(f) * sigma, sigma);
 }

@@ -170,10 +170,9 @@ pub fn slabs(dims: [u32; 3], groups: [u32; 3], slab_voxels: u64) -> Vec<(u32, u3
 /// slabbed shaders (`attributes.comp`, `rmf_support.comp`, `scr_cells.comp`)
 /// read it.
 pub fn slab_params(base: &Params, z0: u32) -> Params {
-    Params {
-        slab_first_slice: z0 * ATTR_GROUP,
-        ..*base
-    }
+    let mut p = *base;
+    p.dispatch.slab_first_slice = z0 * ATTR_GROUP;
+    p
 }
 
 /// Workgroups per row of the work-list dispatch for a requested `row`:
@@ -279,7 +278,7 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
     let full = list_pipeline.is_some();
     let evaluate_only = support.is_none();
     let mut base = *job.base;
-    base.attribute_mode = job.mode.code();
+    base.dispatch.attribute_mode = job.mode.code();
     let base = &base;
     let slab_voxels = job.slab_voxels;
     let usage = vk::ImageUsageFlags::STORAGE

@@ -255,9 +255,9 @@ pub fn run(
             let blocks_x = tile.min(rx1 - x0).div_ceil(RAYCAST_GROUP);
             let blocks = blocks_x * tile.min(ry1 - y0).div_ceil(RAYCAST_GROUP);
             let mut p = *base;
-            p.tile_origin = [x0, y0];
-            p.block_stride = block_stride(blocks);
-            p.tile_blocks_x = blocks_x;
+            p.dispatch.tile_origin = [x0, y0];
+            p.dispatch.block_stride = block_stride(blocks);
+            p.dispatch.tile_blocks_x = blocks_x;
             params.write_bytes(0, bytemuck::bytes_of(&p))?;
             let groups = [blocks, 1, 1];
             ctx.check_workgroups(groups)?;

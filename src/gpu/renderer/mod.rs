@@ -471,7 +471,7 @@ impl GpuRenderer {
     /// (`attributes::run` sets the mode and each slab's first slice).
     fn attribute_params(&self, camera: &Camera, tf: &Transfer, opts: &RenderOptions) -> Params {
         let mut params = self.params_for(camera, tf, opts);
-        params.list_row = attributes::list_row(&self.ctx, self.knobs.attribute_list_row);
+        params.dispatch.list_row = attributes::list_row(&self.ctx, self.knobs.attribute_list_row);
         params
     }
 

@@ -1,0 +1,340 @@
+//! Render options: everything about one render other than the scene
+//! content, and the values both backends derive from them.
+//!
+//! A scene's `[render]` table deserialises into [`RenderOptions`], the CLI
+//! overrides it flag by flag, the viewer saves it; [`RenderOptions::validate`]
+//! checks it before any render. The GPU parameter block (`params`) is built
+//! from these options and knows nothing the CPU side does not.
+
+use crate::brick::Brick;
+use crate::clip::Clip;
+use crate::params::layout;
+use crate::transfer::Transfer;
+
+/// The ray-casting method.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// R(SC): reconstruct value and gradient, then classify and shade, per sample.
+    Rsc,
+    /// (SC)R: trilinear interpolation of voxel tau and sigma computed in advance.
+    Scr,
+    /// The pre-attributed adaptive method (attribute pass + Eq. 12 sampling).
+    Adaptive,
+}
+
+impl Method {
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Rsc => "rsc",
+            Method::Scr => "scr",
+            Method::Adaptive => "adaptive",
+        }
+    }
+    pub fn id(self) -> u32 {
+        match self {
+            Method::Rsc => layout::METHOD_RSC,
+            Method::Scr => layout::METHOD_SCR,
+            Method::Adaptive => layout::METHOD_ADAPTIVE,
+        }
+    }
+}
+
+/// Storage format of the voxel intensity and opacity textures.
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum TexFormat {
+    /// 8-bit unsigned normalised (the paper's Table 1: 1 byte each).
+    R8,
+    /// 16-bit unsigned normalised.
+    R16,
+    /// 32-bit float.
+    R32f,
+}
+
+impl TexFormat {
+    pub fn bytes(self) -> u32 {
+        match self {
+            TexFormat::R8 => 1,
+            TexFormat::R16 => 2,
+            TexFormat::R32f => 4,
+        }
+    }
+    /// Quantisation levels of the format over [0, 1] (2^24 for f32, whose
+    /// relative rounding is 2^-24).
+    pub fn levels(self) -> f64 {
+        match self {
+            TexFormat::R8 => 255.0,
+            TexFormat::R16 => 65535.0,
+            TexFormat::R32f => 16_777_216.0,
+        }
+    }
+
+    /// Round-trip a value in [0, 1] through the format, as the GPU stores it.
+    pub fn quantize(self, v: f64) -> f64 {
+        let v = v.clamp(0.0, 1.0);
+        match self {
+            TexFormat::R8 => (v * 255.0).round() / 255.0,
+            TexFormat::R16 => (v * 65535.0).round() / 65535.0,
+            TexFormat::R32f => v as f32 as f64,
+        }
+    }
+}
+
+/// Everything about one render other than the scene content. This is the
+/// one definition of every render option: a scene's `[render]` table
+/// deserialises into it (missing keys take [`Default`], unknown keys are
+/// refused), the viewer's saved views serialise it, the CLI overrides it
+/// field by field (`cli::RenderArgs::apply`), and [`RenderOptions::validate`]
+/// checks it before any render.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RenderOptions {
+    pub method: Method,
+    /// Constant step of R(SC) and (SC)R, in ray-length units (voxels).
+    pub step: f64,
+    /// The paper's error bound E_b of the adaptive method (gray levels):
+    /// the bound Eq. 6 gives on the midpoint-rule error of one voxel
+    /// segment's integral counted from full transmittance (Eqs. 9-12). It
+    /// does not bound a pixel; [`pixel_error`](Self::pixel_error) does.
+    pub eb: f64,
+    /// RRL bits n of the adaptive method, 1..7 (the paper's mode).
+    pub bits: u32,
+    /// The per-pixel mode of the adaptive method: every pixel's intensity
+    /// within this many gray levels of the exact integral of the same model
+    /// (reconstruction, classification, shading), to the accuracy of the
+    /// error model (docs/design.md, "Error model"). `None`: the paper's
+    /// mode (`eb`, `bits`).
+    pub pixel_error: Option<f64>,
+    /// Early ray termination: a ray stops once what could still reach its
+    /// pixel, its transmittance times the largest emission, is at most this
+    /// many gray levels, which is then the termination's error bound. 0
+    /// turns it off (`--no-ert`). In the per-pixel mode the residual is
+    /// instead the budget the ray has left (off if this is 0).
+    pub ert_residual: f64,
+    /// Per-pixel mode: the most its early termination may leave (gray
+    /// levels) where that is less than the budget a ray has left; `None`:
+    /// the budget left. Not a scene key: `precast bench` holds it at E
+    /// while it asks for k E, so that its calibration scales the
+    /// quadrature's bound alone.
+    #[serde(skip)]
+    pub pixel_ert_cap: Option<f64>,
+    pub width: u32,
+    pub height: u32,
+    /// Format of the voxel tau/sigma textures ((SC)R and adaptive).
+    pub tau_sigma_format: TexFormat,
+    /// Largest |Haar coefficient| still counted as zero for the RMF (default 0).
+    pub rmf_tolerance: f64,
+    /// Constant-step (SC)R at R8 tau/sigma reads a cell-gathered copy (one
+    /// 16-byte texel per cell instead of 16 fetches; 16 B/voxel more GPU
+    /// memory, kept with the cached attributes until they are replaced; the
+    /// same image up to f32 rounding). `false` reads the plain textures
+    /// (2 B/voxel). No effect at R16 / R32F or on other methods (see
+    /// `cpu::scr_cells`).
+    pub scr_cells: bool,
+    /// What of the volume is rendered (the scene's `[clip]` table, not
+    /// `[render]`'s: it is geometry, like the camera).
+    #[serde(skip)]
+    pub clip: Clip,
+    /// Render only this slab's samples (`brick`; `render --brick i/N`).
+    #[serde(skip)]
+    pub brick: Option<Brick>,
+    /// Cap on the device memory the GPU renderer allocates, in bytes
+    /// (`--memory-budget`; default: the largest device-local heap). A
+    /// volume whose render does not fit it (or `maxImageDimension3D`) is
+    /// rendered in bricks (`gpu::renderer::bricked`). It applies to the
+    /// device context for the render's duration and counts precast's own
+    /// allocations (the allocator's blocks may hold more). Scenes may give
+    /// a number of bytes or a string with a unit ("512 MiB", "2G").
+    #[serde(deserialize_with = "crate::bytes::deserialize_opt")]
+    pub memory_budget: Option<u64>,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            method: Method::Rsc,
+            step: 0.1,
+            eb: 1.0,
+            bits: 3,
+            pixel_error: None,
+            ert_residual: DEFAULT_ERT_RESIDUAL,
+            pixel_ert_cap: None,
+            width: 256,
+            height: 256,
+            tau_sigma_format: TexFormat::R8,
+            rmf_tolerance: 0.0,
+            scr_cells: true,
+            clip: Clip::default(),
+            brick: None,
+            memory_budget: None,
+        }
+    }
+}
+
+/// Default early-termination residual, gray levels: a tenth of the 8-bit
+/// quantum, so a terminated ray's pixel differs from the untermintated one
+/// by at most 0.1 gray level (it rounds to the same 8-bit value unless it
+/// sits within 0.1 of a rounding boundary).
+pub const DEFAULT_ERT_RESIDUAL: f64 = 0.1;
+
+/// Smallest constant step accepted (the paper's finest is 0.01).
+pub const MIN_STEP: f64 = 1e-3;
+/// Largest image edge accepted.
+pub const MAX_IMAGE_EDGE: u32 = 16384;
+
+impl RenderOptions {
+    /// `layout::ERROR_MODEL_*` of these options: which D(c) the attribute
+    /// pass stores (part of the attribute cache key).
+    pub fn error_model(&self) -> u32 {
+        if self.pixel_error.is_some() {
+            layout::ERROR_MODEL_PIXEL
+        } else {
+            layout::ERROR_MODEL_PAPER
+        }
+    }
+
+    /// The fixed early-termination residual a render uses (gray levels; 0:
+    /// none). The per-pixel mode has none: it stops on the budget a ray has
+    /// left (`ert_on_budget`).
+    pub fn ert_residual_used(&self) -> f64 {
+        // A part of a bricked render cannot know the opacity in front of it.
+        if self.brick.is_some() || self.pixel_error.is_some() {
+            return 0.0;
+        }
+        self.ert_residual
+    }
+
+    /// Whether the per-pixel mode stops a ray early: once what could still
+    /// reach its pixel, T times the largest emission, is at most the budget
+    /// it has left, which that residual then spends. Off with `--no-ert`
+    /// and in the parts of a bricked render.
+    pub fn ert_on_budget(&self) -> bool {
+        self.pixel_error.is_some() && self.brick.is_none() && self.ert_residual > 0.0
+    }
+
+    /// The per-pixel mode's cap on its termination's residual (gray
+    /// levels): `pixel_ert_cap`, else the budget (which a ray's budget left
+    /// never exceeds); 0 where it does not stop early.
+    pub fn pixel_ert_cap_used(&self) -> f64 {
+        match self.pixel_error {
+            Some(e) if self.ert_on_budget() => self.pixel_ert_cap.unwrap_or(e).min(e),
+            _ => 0.0,
+        }
+    }
+
+    /// The values both backends derive from these options and the
+    /// transfer function, computed here once (the GPU block carries them,
+    /// the CPU casters read them).
+    pub fn derived(&self, tf: &Transfer) -> Derived {
+        let ert_residual = self.ert_residual_used();
+        Derived {
+            ert_residual,
+            pixel_ert_cap: self.pixel_ert_cap_used(),
+            ert_transmittance: crate::cpu::adaptive::ert_transmittance(
+                ert_residual,
+                tf.shade_max(),
+            ),
+            scr_quantum: (tf.tau_max() + tf.shade_max() * tf.sigma_max())
+                / (2.0 * self.tau_sigma_format.levels()),
+        }
+    }
+
+    /// Checks every option; the message names the bad one and its value.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.step.is_finite() && self.step >= MIN_STEP) {
+            return Err(format!(
+                "step must be a number >= {MIN_STEP} voxel, got {}",
+                self.step
+            ));
+        }
+        if !(self.eb.is_finite() && self.eb >= 0.0) {
+            return Err(format!(
+                "error bound E_b must be a finite number >= 0, got {}",
+                self.eb
+            ));
+        }
+        if !(1..=layout::MAX_RRL_BITS).contains(&self.bits) {
+            return Err(format!(
+                "RRL bits must be in 1..={}, got {}",
+                layout::MAX_RRL_BITS,
+                self.bits
+            ));
+        }
+        if self.width == 0
+            || self.height == 0
+            || self.width > MAX_IMAGE_EDGE
+            || self.height > MAX_IMAGE_EDGE
+        {
+            return Err(format!(
+                "image size must be 1..={MAX_IMAGE_EDGE} per side, got {}x{}",
+                self.width, self.height
+            ));
+        }
+        if let Some(e) = self.pixel_error {
+            if !(e.is_finite() && e > 0.0) {
+                return Err(format!(
+                    "the pixel error budget must be a finite number of gray levels > 0, got {e}"
+                ));
+            }
+            if self.method != Method::Adaptive {
+                return Err(format!(
+                    "a pixel error budget needs the adaptive method (got {}): constant-step \
+                     methods have no error control",
+                    self.method.name()
+                ));
+            }
+        }
+        if let Some(c) = self.pixel_ert_cap {
+            if !(c.is_finite() && c > 0.0) {
+                return Err(format!(
+                    "the per-pixel termination cap must be a finite number > 0, got {c}"
+                ));
+            }
+        }
+        if !(self.ert_residual.is_finite() && self.ert_residual >= 0.0) {
+            return Err(format!(
+                "the early-termination residual must be a finite number of gray levels >= 0, got {}",
+                self.ert_residual
+            ));
+        }
+        self.clip.validate()?;
+        if self.brick.is_some() && self.pixel_error.is_some() {
+            return Err(
+                "the per-pixel mode cannot render a brick part: its budget follows the \
+                 transmittance in front of each segment, which a part does not know"
+                    .into(),
+            );
+        }
+        if !(self.rmf_tolerance.is_finite() && self.rmf_tolerance >= 0.0) {
+            return Err(format!(
+                "RMF tolerance must be a finite number >= 0, got {}",
+                self.rmf_tolerance
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// What a render derives from its options and transfer function
+/// ([`RenderOptions::derived`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Derived {
+    /// The fixed early-termination residual (gray levels; 0: none; 0 in the
+    /// per-pixel mode, which stops on the budget a ray has left).
+    pub ert_residual: f64,
+    /// Per-pixel mode: the most its termination may leave (gray levels; 0:
+    /// it does not stop early).
+    pub pixel_ert_cap: f64,
+    /// The transmittance at or below which a ray stops for the fixed
+    /// residual (`ert_transmittance`).
+    pub ert_transmittance: f64,
+    /// Error bound per unit length of an (SC)R sample from the tau/sigma
+    /// texture quantisation: (largest tau + largest emission x largest
+    /// sigma) / (2 levels of the texture format).
+    pub scr_quantum: f64,
+}

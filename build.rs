@@ -100,6 +100,21 @@ mod params_glsl {
 
     include!("src/params/block.rs");
 
+    /// The `options` group: the fields of src/options/fields.rs marked with
+    /// a GLSL type (name, type), as `options/mod.rs` expands them.
+    macro_rules! render_options {
+        ($(
+            $(#[$meta:meta])*
+            pub $field:ident : $ty:ty = $default:expr $(=> $glsl:ident)?
+        ),* $(,)?) => {
+            pub fn option_members() -> Vec<(&'static str, &'static str)> {
+                vec![$($((stringify!($field), stringify!($glsl)),)?)*]
+            }
+        };
+    }
+
+    include!("src/options/fields.rs");
+
     fn comment(out: &mut String, indent: &str, doc: &[&str]) {
         for line in doc {
             out.push_str(&format!("{indent}//{line}\n"));
@@ -110,6 +125,18 @@ mod params_glsl {
         let mut out = String::from(
             "// generated from src/params/block.rs by build.rs: the parameter block\n",
         );
+        // The options group, padded to whole 16-byte slots as
+        // `options::OptionParams` is (its members are 4-byte scalars).
+        out.push_str("// The render options the shaders read (src/options/fields.rs).\n");
+        out.push_str("struct OptionParams {\n");
+        let options = option_members();
+        for (name, ty) in &options {
+            out.push_str(&format!("    {ty} {name};\n"));
+        }
+        for i in 0..(4 - options.len() % 4) % 4 {
+            out.push_str(&format!("    uint _pad{i};\n"));
+        }
+        out.push_str("};\n");
         let groups = groups();
         for g in &groups {
             comment(&mut out, "", &g.doc);
@@ -124,6 +151,7 @@ mod params_glsl {
             out.push_str("};\n");
         }
         out.push_str("layout(set = 0, binding = 0, std140) uniform ParamsBlock {\n");
+        out.push_str("    OptionParams options;\n");
         for g in &groups {
             out.push_str(&format!("    {} {};\n", g.ty, g.name));
         }
@@ -142,10 +170,9 @@ fn main() {
     println!("cargo:rerun-if-changed={}", include_dir.display());
 
     let defines = layout_defines(&root);
-    println!(
-        "cargo:rerun-if-changed={}",
-        root.join("src/params/block.rs").display()
-    );
+    for list in ["src/params/block.rs", "src/options/fields.rs"] {
+        println!("cargo:rerun-if-changed={}", root.join(list).display());
+    }
     let compiler = Compiler::acquire().expect("glslang compiler");
     let options = CompilerOptions {
         source_language: SourceLanguage::GLSL,

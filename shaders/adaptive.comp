@@ -115,7 +115,7 @@ float weight_ahead(vec3 o, vec3 d, float t1, out ivec3 f_cell, out vec3 f_next, 
 
 void main() {
     uvec2 px = invocation_pixel();
-    if (px.x >= P.dispatch.width || px.y >= P.dispatch.height) {
+    if (px.x >= P.options.width || px.y >= P.options.height) {
         return;
     }
     vec3 o, d;
@@ -156,7 +156,7 @@ void main() {
     // it, and early termination leaves at most what remains), the
     // allocation weight of the segments left, and the estimated error bound
     // so far (segment_error, (SC)R quantisation, termination).
-    float budget = P.render.pixel_error;
+    float budget = P.options.pixel_error;
     float weight = 0.0;
     float err = 0.0;
     const bool weighing = P.brick.mode == BRICK_WEIGHT;

@@ -260,7 +260,7 @@ void main() {
     [[unroll]] for (int k = 0; k < TAU_COMPONENTS; k++) {
         vec2 h[56];
         haar_coefficients(c[k], h);
-        scr = scr && is_constant(h, P.render.rmf_tolerance);
+        scr = scr && is_constant(h, P.options.rmf_tolerance);
         Derivatives dt, ds;
         haar_derivatives(h, delta, dt, ds);
         float dk = region_measure(vec2(centre[k], centre.w), dt, ds);
@@ -270,7 +270,7 @@ void main() {
 #else
     vec2 h[56];
     haar_coefficients(c, h);
-    bool scr = is_constant(h, P.render.rmf_tolerance);
+    bool scr = is_constant(h, P.options.rmf_tolerance);
     Derivatives dt, ds;
     haar_derivatives(h, delta, dt, ds);
     store_attributes(v, region_measure(centre, dt, ds), scr);

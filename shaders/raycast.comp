@@ -79,7 +79,7 @@ uint chord_subintervals(float len, float step) {
 
 void main() {
     uvec2 px = invocation_pixel();
-    if (px.x >= P.dispatch.width || px.y >= P.dispatch.height) {
+    if (px.x >= P.options.width || px.y >= P.options.height) {
         return;
     }
     vec3 o, d;
@@ -118,7 +118,7 @@ void main() {
         // Measure from the entry point (as cpu::raycast::march).
         o += d * t0;
         float len = t1 - t0;
-        n = chord_subintervals(len, P.render.step);
+        n = chord_subintervals(len, P.options.step);
         float h = len / float(n);
         // Samples i = 0 .. n - 1 in order. RAYCAST_RUNS = 1 takes them in
         // runs that share one cell's data (sample.glsl), reading a cell once

@@ -4,7 +4,7 @@
 //! independent of glslang and of the Vulkan driver, so a shader that only
 //! happens to work on one driver is caught here. The uniform block
 //! `ParamsBlock` (set 0, binding 0) of every module is then compared member
-//! by member with `precast::params::MEMBERS`: the Rust struct is uploaded
+//! by member with `precast::params::members()`: the Rust struct is uploaded
 //! byte for byte. Both sides are expanded from one member list
 //! (`src/params/block.rs`), but the offsets are not: Rust takes them from
 //! `#[repr(C)]`, glslang from std140, so a member that breaks the
@@ -17,7 +17,7 @@ use naga::front::spv;
 use naga::valid::{Capabilities, ValidationFlags, Validator};
 use naga::{AddressSpace, ArraySize, Module, TypeInner};
 use precast::layout::{MAX_ISO, MAX_LIGHTS};
-use precast::params::{Params, MEMBERS};
+use precast::params::{members, Params};
 
 /// Expected layout of one member of the uniform block, by its path
 /// `group.member`.
@@ -40,18 +40,19 @@ struct Block {
     span: u32,
 }
 
-/// The layout `Params` has in Rust: `params::MEMBERS` (offsets from
+/// The layout `Params` has in Rust: `params::members()` (offsets from
 /// `offset_of!`) and `size_of`. Every array element is a 16-byte vec4 or
 /// uvec4, so its std140 stride is 16.
 fn rust_layout() -> Block {
+    let all = members();
     let mut groups: Vec<(String, String)> = Vec::new();
-    for m in MEMBERS {
+    for m in &all {
         if groups.last().map(|g| g.0.as_str()) != Some(m.group) {
             groups.push((m.group.to_string(), m.group_type.to_string()));
         }
     }
     Block {
-        members: MEMBERS
+        members: all
             .iter()
             .map(|m| Member {
                 name: format!("{}.{}", m.group, m.name),
@@ -149,6 +150,11 @@ fn spirv_layout(module: &Module) -> Result<Block, String> {
                 .name
                 .as_deref()
                 .ok_or_else(|| format!("member {j} of ParamsBlock.{group} has no name"))?;
+            // The options group is padded by its generator, not by named
+            // members; the group offsets and the block size still cover it.
+            if group == "options" && name.starts_with("_pad") {
+                continue;
+            }
             let name = format!("{group}.{name}");
             let (array, element) = match module.types[m.ty].inner {
                 TypeInner::Array {
@@ -358,7 +364,7 @@ fn layout_comparison_detects_mismatches() {
     dims.offset += 4;
     let d = compare(&shifted, &actual);
     assert!(
-        d.len() == 1 && d[0].contains("volume.dims: offset 64 in SPIR-V, 68 in Rust"),
+        d.len() == 1 && d[0].contains("volume.dims: offset 96 in SPIR-V, 100 in Rust"),
         "shifted offset not reported exactly: {d:?}"
     );
 
@@ -368,12 +374,12 @@ fn layout_comparison_detects_mismatches() {
     let bits = typed
         .members
         .iter_mut()
-        .find(|m| m.name == "render.rrl_bits")
+        .find(|m| m.name == "options.bits")
         .unwrap();
     bits.ty = "float";
     let d = compare(&typed, &actual);
     assert!(
-        d.len() == 1 && d[0].contains("render.rrl_bits: type uint in SPIR-V, float in Rust"),
+        d.len() == 1 && d[0].contains("options.bits: type uint in SPIR-V, float in Rust"),
         "wrong type not reported exactly: {d:?}"
     );
 

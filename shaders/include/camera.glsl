@@ -29,7 +29,7 @@ uvec2 invocation_pixel() {
 
 // mirrors: camera::screen
 vec2 screen(uvec2 px) {
-    float w = float(P.dispatch.width), h = float(P.dispatch.height);
+    float w = float(P.options.width), h = float(P.options.height);
     return vec2(((float(px.x) + 0.5) / w * 2.0 - 1.0) * (w / h), 1.0 - (float(px.y) + 0.5) / h * 2.0);
 }
 

@@ -2,7 +2,9 @@
 // this list into the `#[repr(C)]` structs of `Params`, and `build.rs` into
 // the GLSL declaration every shader includes (`params_block.glsl`), so the
 // two cannot disagree on a member; tests/shaders.rs checks the std140
-// offsets glslang gives against the Rust ones.
+// offsets glslang gives against the Rust ones. The block's first group,
+// `options`, is not listed here: it is the render options a shader reads,
+// declared with the options themselves (src/options/fields.rs).
 //
 // Each group is a struct of whole 16-byte slots (std140 packs a scalar
 // after a 3-vector, and four scalars, into one slot; `_pad` members fill a
@@ -46,11 +48,8 @@ params_block! {
         vox_hi: uvec3,
         _pad3: uint,
     }
-    /// The image, and what one dispatch of a pass covers.
+    /// What one dispatch of a pass covers.
     dispatch: DispatchParams {
-        /// Image size in pixels.
-        width: uint,
-        height: uint,
         /// Ray casting: pixel origin of the tile being dispatched.
         tile_origin: uvec2,
         /// Ray casting: the workgroup-to-block stride and the tile's blocks
@@ -66,27 +65,13 @@ params_block! {
         /// Attribute pass: what it computes (`AttributeMode::code`).
         attribute_mode: uint,
         _pad0: uint,
-        _pad1: uint,
-        _pad2: uint,
     }
-    /// The method, its precision and its early termination
-    /// (`options::RenderOptions`).
+    /// What a render derives from its options (`options::Derived`): its
+    /// error model and early termination.
     render: RenderParams {
-        /// `layout::METHOD_*`.
-        method: uint,
-        /// RRL bits n of the paper's mode.
-        rrl_bits: uint,
-        /// Constant step of R(SC) / (SC)R, ray-length units.
-        step: float,
-        /// The paper's error bound E_b (gray levels).
-        eb: float,
         /// `layout::ERROR_MODEL_*`: which error measure the attribute pass
         /// stores, and which subdivision rule the adaptive caster applies.
         error_model: uint,
-        /// Largest |Haar coefficient| counted as zero for the RMF.
-        rmf_tolerance: float,
-        /// Per-pixel mode: the budget in gray levels (else 0).
-        pixel_error: float,
         /// Per-pixel mode: a ray stops once what could still reach its
         /// pixel is at most the budget it has left, and at most this (gray
         /// levels; 0: never).
@@ -97,8 +82,6 @@ params_block! {
         /// Error bound per unit length of an (SC)R sample from the tau/sigma
         /// texture quantisation, for the error map.
         scr_quantum: float,
-        _pad0: uint,
-        _pad1: uint,
         /// The paper's mode: the RRL of each attribute byte for the
         /// render's E_b and bits (`subdivision::rrl_table`), four bytes per
         /// word.

@@ -7,7 +7,7 @@
 //! `build.rs` expands the same file into the GLSL structs and block every
 //! shader includes. Every group is whole 16-byte slots, so std140 lays it
 //! out as `#[repr(C)]` does; `tests/shaders.rs` reads every member's offset
-//! out of the compiled SPIR-V with naga and compares it with [`MEMBERS`].
+//! out of the compiled SPIR-V with naga and compares it with [`members`].
 //! The render options themselves live in `options`; this module only
 //! turns them (with the grid, camera and transfer function) into bytes.
 
@@ -17,6 +17,7 @@ use glam::DVec3;
 use crate::brick::Brick;
 use crate::camera::{Camera, Projection};
 use crate::grid::Grid;
+use crate::options::OptionParams;
 use crate::transfer::Transfer;
 
 pub mod layout;
@@ -82,7 +83,7 @@ macro_rules! member_array {
     };
 }
 
-/// Expands `block.rs` into the group structs, `Params` and [`MEMBERS`].
+/// Expands `block.rs` into the group structs, `Params` and [`members`].
 macro_rules! params_block {
     ($(
         $(#[doc = $gdoc:literal])*
@@ -110,16 +111,30 @@ macro_rules! params_block {
         #[repr(C)]
         #[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
         pub struct Params {
+            /// The render options the shaders read (`options/fields.rs`).
+            pub options: OptionParams,
             $(
                 $(#[doc = $gdoc])*
                 pub $group: $Group,
             )*
         }
 
-        /// Every member of [`Params`], in declaration order.
-        pub const MEMBERS: &[Member] = &[
+        /// Every member of [`Params`] in declaration order, less the
+        /// `options` group's padding.
+        pub fn members() -> Vec<Member> {
+            let mut out: Vec<Member> = OptionParams::members()
+                .into_iter()
+                .map(|(name, glsl, offset)| Member {
+                    group: "options",
+                    group_type: "OptionParams",
+                    name,
+                    glsl,
+                    array: 0,
+                    offset: std::mem::offset_of!(Params, options) as u32 + offset,
+                })
+                .collect();
             $($(
-                Member {
+                out.push(Member {
                     group: stringify!($group),
                     group_type: stringify!($Group),
                     name: stringify!($field),
@@ -127,9 +142,10 @@ macro_rules! params_block {
                     array: member_array!($($len)?),
                     offset: (std::mem::offset_of!(Params, $group)
                         + std::mem::offset_of!($Group, $field)) as u32,
-                },
+                });
             )*)*
-        ];
+            out
+        }
     };
 }
 
@@ -192,22 +208,14 @@ impl Params {
             vox_hi: grid.dims.map(|n| n.saturating_sub(1)),
             ..VolumeParams::zeroed()
         };
-        p.dispatch.width = opts.width;
-        p.dispatch.height = opts.height;
+        p.options = opts.gpu();
         let derived = opts.derived(tf);
         p.render = RenderParams {
-            method: opts.method.id(),
-            rrl_bits: opts.bits,
-            step: opts.step as f32,
-            eb: opts.eb as f32,
             error_model: opts.error_model(),
-            rmf_tolerance: opts.rmf_tolerance as f32,
-            pixel_error: opts.pixel_error.unwrap_or(0.0) as f32,
             pixel_ert_cap: derived.pixel_ert_cap as f32,
             ert_transmittance: derived.ert_transmittance.min(3.0e38) as f32,
             scr_quantum: derived.scr_quantum as f32,
             rrl_table: pack_table(&crate::subdivision::rrl_table(opts.eb, opts.bits)),
-            ..RenderParams::zeroed()
         };
         let t = &mut p.transfer;
         t.tau_scale = tf.tau_max() as f32;

@@ -85,96 +85,129 @@ impl TexFormat {
     }
 }
 
-/// Everything about one render other than the scene content. This is the
-/// one definition of every render option: a scene's `[render]` table
-/// deserialises into it (missing keys take [`Default`], unknown keys are
-/// refused), the viewer's saved views serialise it, the CLI overrides it
-/// field by field (`cli::RenderArgs::apply`), and [`RenderOptions::validate`]
-/// checks it before any render.
-#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct RenderOptions {
-    pub method: Method,
-    /// Constant step of R(SC) and (SC)R, in ray-length units (voxels).
-    pub step: f64,
-    /// The paper's error bound E_b of the adaptive method (gray levels):
-    /// the bound Eq. 6 gives on the midpoint-rule error of one voxel
-    /// segment's integral counted from full transmittance (Eqs. 9-12). It
-    /// does not bound a pixel; [`pixel_error`](Self::pixel_error) does.
-    pub eb: f64,
-    /// RRL bits n of the adaptive method, 1..7 (the paper's mode).
-    pub bits: u32,
-    /// The per-pixel mode of the adaptive method: every pixel's intensity
-    /// within this many gray levels of the exact integral of the same model
-    /// (reconstruction, classification, shading), to the accuracy of the
-    /// error model (docs/design.md, "Error model"). `None`: the paper's
-    /// mode (`eb`, `bits`).
-    pub pixel_error: Option<f64>,
-    /// Early ray termination: a ray stops once what could still reach its
-    /// pixel, its transmittance times the largest emission, is at most this
-    /// many gray levels, which is then the termination's error bound. 0
-    /// turns it off (`--no-ert`). In the per-pixel mode the residual is
-    /// instead the budget the ray has left (off if this is 0).
-    pub ert_residual: f64,
-    /// Per-pixel mode: the most its early termination may leave (gray
-    /// levels) where that is less than the budget a ray has left; `None`:
-    /// the budget left. Not a scene key: `precast bench` holds it at E
-    /// while it asks for k E, so that its calibration scales the
-    /// quadrature's bound alone.
-    #[serde(skip)]
-    pub pixel_ert_cap: Option<f64>,
-    pub width: u32,
-    pub height: u32,
-    /// Format of the voxel tau/sigma textures ((SC)R and adaptive).
-    pub tau_sigma_format: TexFormat,
-    /// Largest |Haar coefficient| still counted as zero for the RMF (default 0).
-    pub rmf_tolerance: f64,
-    /// Constant-step (SC)R at R8 tau/sigma reads a cell-gathered copy (one
-    /// 16-byte texel per cell instead of 16 fetches; 16 B/voxel more GPU
-    /// memory, kept with the cached attributes until they are replaced; the
-    /// same image up to f32 rounding). `false` reads the plain textures
-    /// (2 B/voxel). No effect at R16 / R32F or on other methods (see
-    /// `cpu::scr_cells`).
-    pub scr_cells: bool,
-    /// What of the volume is rendered (the scene's `[clip]` table, not
-    /// `[render]`'s: it is geometry, like the camera).
-    #[serde(skip)]
-    pub clip: Clip,
-    /// Render only this slab's samples (`brick`; `render --brick i/N`).
-    #[serde(skip)]
-    pub brick: Option<Brick>,
-    /// Cap on the device memory the GPU renderer allocates, in bytes
-    /// (`--memory-budget`; default: the largest device-local heap). A
-    /// volume whose render does not fit it (or `maxImageDimension3D`) is
-    /// rendered in bricks (`gpu::renderer::bricked`). It applies to the
-    /// device context for the render's duration and counts precast's own
-    /// allocations (the allocator's blocks may hold more). Scenes may give
-    /// a number of bytes or a string with a unit ("512 MiB", "2G").
-    #[serde(deserialize_with = "crate::bytes::deserialize_opt")]
-    pub memory_budget: Option<u64>,
+/// Expands `fields.rs` into [`RenderOptions`], its `Default`, and the GPU
+/// block's `options` group ([`OptionParams`], [`RenderOptions::gpu`]).
+macro_rules! render_options {
+    ($(
+        $(#[$meta:meta])*
+        pub $field:ident : $ty:ty = $default:expr $(=> $glsl:ident)?
+    ),* $(,)?) => {
+        /// Everything about one render other than the scene content. This
+        /// is the one definition of every render option (`fields.rs`): a
+        /// scene's `[render]` table deserialises into it (missing keys take
+        /// [`Default`], unknown keys are refused), the viewer's saved views
+        /// serialise it, the CLI overrides it field by field
+        /// (`cli::RenderArgs::apply`), and [`RenderOptions::validate`]
+        /// checks it before any render.
+        #[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+        #[serde(default, deny_unknown_fields)]
+        pub struct RenderOptions {
+            $(
+                $(#[$meta])*
+                pub $field: $ty,
+            )*
+        }
+
+        impl Default for RenderOptions {
+            fn default() -> Self {
+                RenderOptions {
+                    $($field: $default,)*
+                }
+            }
+        }
+
+        /// The options the shaders read, by the same names: the `options`
+        /// group of the GPU block (`params::Params`), padded to whole
+        /// 16-byte slots.
+        #[repr(C)]
+        #[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+        pub struct OptionParams {
+            $($(
+                pub $field: option_type!($glsl),
+            )?)*
+            pub _pad: [u32; OPTION_PADS],
+        }
+
+        /// Scalars padding [`OptionParams`] to a multiple of four.
+        const OPTION_PADS: usize =
+            (4 - <[&str]>::len(&[$($(stringify!($glsl),)?)*]) % 4) % 4;
+
+        impl OptionParams {
+            /// Every member but the padding, for `params::members`:
+            /// (name, GLSL type, offset).
+            pub fn members() -> Vec<(&'static str, &'static str, u32)> {
+                vec![$($(
+                    (
+                        stringify!($field),
+                        stringify!($glsl),
+                        std::mem::offset_of!(OptionParams, $field) as u32,
+                    ),
+                )?)*]
+            }
+        }
+
+        impl RenderOptions {
+            /// The options the shaders read, as they read them.
+            pub fn gpu(&self) -> OptionParams {
+                OptionParams {
+                    $($(
+                        $field: ToGpu::<option_type!($glsl)>::to_gpu(&self.$field),
+                    )?)*
+                    _pad: [0; OPTION_PADS],
+                }
+            }
+        }
+    };
 }
 
-impl Default for RenderOptions {
-    fn default() -> Self {
-        RenderOptions {
-            method: Method::Rsc,
-            step: 0.1,
-            eb: 1.0,
-            bits: 3,
-            pixel_error: None,
-            ert_residual: DEFAULT_ERT_RESIDUAL,
-            pixel_ert_cap: None,
-            width: 256,
-            height: 256,
-            tau_sigma_format: TexFormat::R8,
-            rmf_tolerance: 0.0,
-            scr_cells: true,
-            clip: Clip::default(),
-            brick: None,
-            memory_budget: None,
-        }
+/// The Rust type of an option's GPU member: a 4-byte scalar (the group's
+/// padding counts scalars, so vectors are not accepted here).
+macro_rules! option_type {
+    (float) => {
+        f32
+    };
+    (uint) => {
+        u32
+    };
+}
+
+/// How an option's value reaches the GPU.
+pub trait ToGpu<T> {
+    fn to_gpu(&self) -> T;
+}
+
+impl ToGpu<f32> for f64 {
+    fn to_gpu(&self) -> f32 {
+        *self as f32
     }
 }
+
+impl ToGpu<u32> for u32 {
+    fn to_gpu(&self) -> u32 {
+        *self
+    }
+}
+
+impl ToGpu<u32> for bool {
+    fn to_gpu(&self) -> u32 {
+        u32::from(*self)
+    }
+}
+
+/// `None` is 0 (a budget of 0 means "not this mode" to the shaders).
+impl ToGpu<f32> for Option<f64> {
+    fn to_gpu(&self) -> f32 {
+        self.unwrap_or(0.0) as f32
+    }
+}
+
+impl ToGpu<u32> for Method {
+    fn to_gpu(&self) -> u32 {
+        self.id()
+    }
+}
+
+include!("fields.rs");
 
 /// Default early-termination residual, gray levels: a tenth of the 8-bit
 /// quantum, so a terminated ray's pixel differs from the untermintated one

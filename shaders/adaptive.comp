@@ -74,11 +74,8 @@ layout(set = 0, binding = 9, rg32f) uniform image2D u_colour;
 // anyway, and its walk from the state found here steps through the same
 // cells at the same crossings, so segments and samples are bit for bit
 // those of the whole walk (cpu::adaptive::march walks and skips them), for
-// a cheap walk in place of the caster's heavier one. Against walking the
-// whole chord, ray casting is 22-40 % faster on the Shepp-Logan phantom,
-// 11-18 % on the jaw, 7-15 % on the head CT, and within the runs' spread on
-// Marschner-Lobb (llvmpipe, 256^2, E = 1, medians of --steady 3, a640d03
-// against a384da5, 2026-12-23).
+// a cheap walk in place of the caster's heavier one (what it saves against
+// walking the whole chord: docs/performance.md, "The adaptive caster").
 // mirrors: cpu::adaptive::weight_ahead  (the span is GPU only)
 float weight_ahead(vec3 o, vec3 d, float t1, out ivec3 f_cell, out vec3 f_next, out float f_t, out float t_end) {
     ivec3 dims = ivec3(P.dims);

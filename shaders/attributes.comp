@@ -251,10 +251,10 @@ void main() {
 #if ATTR_COLOUR == 1
     // Each tau component with sigma through the gray analysis (the Haar
     // stages work per component), the largest D, and an RMF of (SC)R only
-    // where all are constant. Measured on llvmpipe (cold first dispatch of
-    // marschner_colour's pass, 2026-12-18): this form compiles in about
-    // 5.9 s; one analysis of vec4 sub-samples took 11 s, and the same loop
-    // not unrolled 10 s.
+    // where all are constant. Of the forms tried, this one compiles fastest
+    // on llvmpipe (at its first dispatch): about half the time of one
+    // analysis of vec4 sub-samples, or of this loop not unrolled (timings in
+    // docs/design.md, "Colour and transfer tables").
     float d = 0.0;
     bool scr = true;
     [[unroll]] for (int k = 0; k < TAU_COMPONENTS; k++) {

@@ -351,8 +351,8 @@ fn attributes_are_reused_across_camera_moves() {
 /// RRL is 7 and Eq. 12 gives h = t_s / ceil(sqrt(t_s^3 2^7)), i.e. 0.083 for a
 /// one-voxel segment but 0.125 for a half-voxel one, so on real rays (mean
 /// segment ~0.6 voxel) E_b = 0 lands between R(SC) at 0.1 and at 1/8 (see
-/// the README's benchmark table). Step 1/8 is what Eq. 12 guarantees for
-/// every segment of at least half a voxel.
+/// the tables of docs/results/README.md). Step 1/8 is what Eq. 12
+/// guarantees for every segment of at least half a voxel.
 #[test]
 fn precision_follows_the_error_bound() {
     let ctx = common::ctx();

@@ -1,9 +1,9 @@
 //! `precast bench --quick --json` end to end, with the validation layer on:
 //! the benchmark is a shipped command, so it must run and report every row
-//! the README's tables are made of. Nothing here is a timing: times are only
-//! checked to be measured (finite and positive); what is asserted are the
-//! properties the benchmark is there to show and that do not depend on the
-//! machine's speed.
+//! the tables of docs/results/README.md are made of. Nothing here is a
+//! timing: times are only checked to be measured (finite and positive);
+//! what is asserted are the properties the benchmark is there to show and
+//! that do not depend on the machine's speed.
 
 use serde_json::Value;
 
@@ -96,7 +96,7 @@ fn quick_benchmark_reports_every_row() {
     let adaptive = texel("jaw", "adaptive");
     assert!(adaptive <= 4.0, "adaptive {adaptive} B/voxel");
     // A colour table's: the volume, tau red, green, blue and sigma, and one
-    // attribute byte, at most 6 B for 8-bit data (issue 16).
+    // attribute byte, at most 6 B for 8-bit data.
     assert_eq!(texel("marschner_colour", "rsc"), 1.0);
     assert_eq!(texel("marschner_colour", "scr-plain"), 4.0);
     let colour = texel("marschner_colour", "adaptive");

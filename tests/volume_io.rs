@@ -394,8 +394,8 @@ fn shipped_jaw_matches_regeneration() {
 }
 
 /// The sha256 the source CT's provenance records for the joined VTK
-/// `headsq/quarter` slices (pyvista/vtk-data at 126ee906; see
-/// scenes/data/README.md). Written here, not read from the data folder, so a
+/// `headsq/quarter` slices (pyvista/vtk-data at the commit
+/// scenes/data/README.md names). Written here, not read from the data folder, so a
 /// swapped data file cannot vouch for itself.
 const SOURCE_CT_SHA256: &str = "74011a3339b1a56ca85c8c6920a46c0f80bddcc660bd9f78512888e06c496ce3";
 

@@ -69,10 +69,9 @@ fn opts(method: Method, step: f64) -> RenderOptions {
         pixel_error: None,
         // The closed forms integrate the whole ray: no early termination.
         ert_residual: 0.0,
-        pixel_ert_cap: None,
         clip: Clip::default(),
         brick: None,
-        memory_budget: None,
+        ..RenderOptions::default()
     }
 }
 

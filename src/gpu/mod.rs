@@ -9,23 +9,16 @@
 //! attribute textures across camera moves. `swapchain` presents frames to
 //! a window for the viewer (the only module that needs a surface).
 
-pub mod adapter;
-pub mod attributes;
-pub mod buffer;
-pub mod context;
-pub mod error;
-pub mod image;
-pub mod instance;
-pub mod pipeline;
-pub mod pipeline_cache;
-pub mod pipelines;
-pub mod raycast;
+pub mod passes;
 pub mod renderer;
-pub mod scr_cells;
-pub mod submit;
-pub mod swapchain;
-pub mod timer;
-pub mod transfer;
+pub mod vulkan;
+
+pub use passes::{attributes, pipelines, raycast, scr_cells};
+pub use vulkan::upload as transfer;
+pub use vulkan::{
+    adapter, buffer, context, error, image, instance, pipeline, pipeline_cache, submit, swapchain,
+    timer,
+};
 
 pub use adapter::DeviceInfo;
 pub use context::{Context, ContextOptions, WindowHandles};

@@ -1,0 +1,12 @@
+pub mod adapter;
+pub mod buffer;
+pub mod context;
+pub mod error;
+pub mod image;
+pub mod instance;
+pub mod pipeline;
+pub mod pipeline_cache;
+pub mod submit;
+pub mod swapchain;
+pub mod timer;
+pub mod upload;

@@ -245,7 +245,7 @@ fn empty_scr_variant_is_exact_and_chosen_by_the_count() {
         let mut g = precast::gpu::GpuRenderer::new(&ctx, &scene.volume).unwrap();
         let fast = g.render(&scene.camera, &scene.transfer, &o).unwrap();
         assert_eq!(g.nonempty_scr_regions(), Some(0), "{name}");
-        g.knobs.general_adaptive = true;
+        g.knobs_mut().general_adaptive = true;
         let general = g.render(&scene.camera, &scene.transfer, &o).unwrap();
         assert!(general.stats.attributes_reused, "{name}: same attributes");
         assert_eq!(fast.stats.samples, general.stats.samples, "{name}");

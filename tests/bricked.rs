@@ -43,7 +43,7 @@ fn compare_at(
 ) {
     let ctx = common::own_ctx();
     let mut r = GpuRenderer::new(&ctx, &scene.volume).unwrap();
-    r.knobs.tile = tile;
+    r.knobs_mut().tile = tile;
     let whole = r.render(&scene.camera, &scene.transfer, opts).unwrap();
     assert_eq!(
         whole.stats.bricks, None,
@@ -387,7 +387,7 @@ fn rays_the_driver_cuts_short_render_in_bricks() {
     assert_eq!(again.stats.bricks, None);
     assert_eq!(again.image.data, coarse.image.data);
 
-    g.knobs.min_loop_brick_edge = u32::MAX;
+    g.knobs_mut().min_loop_brick_edge = u32::MAX;
     let refused = g.render(&scene.camera, &scene.transfer, &o(0.0025));
     if llvmpipe {
         let e = refused.expect_err("cut short on llvmpipe").to_string();
@@ -421,7 +421,7 @@ fn rays_the_driver_cuts_short_render_in_bricks() {
     // halves the bricks just cut, not the whole volume's edge (which plans
     // the same bricks again where they are already shorter than half of
     // it: the 8 bricks here).
-    g.knobs.min_loop_brick_edge = precast::gpu::MIN_LOOP_BRICK_EDGE;
+    g.knobs_mut().min_loop_brick_edge = precast::gpu::MIN_LOOP_BRICK_EDGE;
     for min in [2, 4, 8] {
         let bricked = RenderOptions {
             memory_budget: g.budget_for_bricks(&o(0.0025), min),

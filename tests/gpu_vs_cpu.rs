@@ -131,7 +131,7 @@ fn scr_runs_equal_single_samples() {
             };
             let mut images = Vec::new();
             for runs in [true, false] {
-                g.knobs.runs = Some(runs);
+                g.knobs_mut().runs = Some(runs);
                 images.push(g.render(&s.camera, &s.transfer, &o).unwrap().image);
             }
             let what = format!("(SC)R step {step}, cells {cells}");
@@ -160,7 +160,7 @@ fn tiled_renders_equal_one_dispatch() {
     // tile writes cannot keep an earlier render's value.
     let render = |o: &RenderOptions, edge: u32| {
         let mut g = precast::gpu::GpuRenderer::new(&ctx, &s.volume).unwrap();
-        g.knobs.tile = Some(edge);
+        g.knobs_mut().tile = Some(edge);
         g.render(&s.camera, &s.transfer, o).unwrap()
     };
     for (m, step) in [
@@ -199,7 +199,7 @@ fn scr_cells_are_the_documented_gather() {
     let mut g = precast::gpu::GpuRenderer::new(&ctx, &s.volume).unwrap();
     // Slabs of one workgroup layer (4 slices): several submissions, each
     // offset in z, the last one alone making the image readable.
-    g.knobs.attribute_slab_voxels = 13 * 13 * 4;
+    g.knobs_mut().attribute_slab_voxels = 13 * 13 * 4;
     let cells = g.read_scr_cells(&s.camera, &s.transfer, &o).unwrap();
     let ga = g.read_attributes(&s.camera, &s.transfer, &o).unwrap();
     let byte = |v: &[f32]| -> Vec<u8> { v.iter().map(|&x| (x * 255.0).round() as u8).collect() };
@@ -509,12 +509,12 @@ fn attribute_images_match_cpu() {
             if knob == 1 {
                 // Small slabs: many submissions whose boundaries the RMF
                 // support check must read across.
-                g.knobs.attribute_slab_voxels = 3 * 4096;
+                g.knobs_mut().attribute_slab_voxels = 3 * 4096;
             }
             if knob == 2 {
                 // Work-list rows of 3 groups (192 regions): the list takes
                 // many rows, the last one part-filled.
-                g.knobs.attribute_list_row = 3;
+                g.knobs_mut().attribute_list_row = 3;
             }
             let ga = g.read_attributes(&s.camera, &s.transfer, &o).unwrap();
             let ca =

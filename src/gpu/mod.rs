@@ -1,30 +1,31 @@
-//! The Vulkan layer, split as wgpu-hal splits it: the instance and its
-//! validation messenger (`instance`), device selection (`adapter`), the
-//! device, queue and allocator (`context`), submission (`submit`); RAII resources
-//! (`buffer`, `image`), compute pipelines (`pipeline`), timestamp queries
-//! (`timer`), and one module per pass: `attributes` (the pre-pass),
-//! `scr_cells` (the cell gather of constant-step (SC)R) and `raycast` (the
-//! constant-step and adaptive ray casters). `renderer` ties
-//! them into `GpuRenderer`, which owns the uploaded volume and caches the
-//! attribute textures across camera moves. `swapchain` presents frames to
-//! a window for the viewer (the only module that needs a surface).
+//! The GPU backend, in three layers:
+//!
+//! - `vulkan`: the device layer, split as wgpu-hal splits its Vulkan
+//!   backend (instance, adapter, device, commands) plus RAII resources,
+//!   compute pipelines, barriers and uploads, timestamps and the
+//!   swapchain. It knows nothing of volumes or shaders' meanings.
+//! - `passes`: one module per compute pass (`attributes`, its RMF support
+//!   check included; `scr_cells`; `raycast`), each recording its
+//!   dispatches and barriers on the `vulkan` layer, and `pipelines`, the
+//!   pipelines they use built on first use.
+//! - `renderer`: `GpuRenderer`, which owns the uploaded volume, runs the
+//!   passes for a render and caches their textures across camera moves.
+//!
+//! The names other modules use are re-exported here; so are the module
+//! paths `gpu::pipeline_cache` and `gpu::raycast`, which tests and
+//! benchmarks name.
 
 pub mod passes;
 pub mod renderer;
 pub mod vulkan;
 
-pub use passes::{attributes, pipelines, raycast, scr_cells};
-pub use vulkan::upload as transfer;
-pub use vulkan::{
-    adapter, buffer, context, error, image, instance, pipeline, pipeline_cache, submit, swapchain,
-    timer,
-};
-
-pub use adapter::DeviceInfo;
-pub use context::{Context, ContextOptions, WindowHandles};
-pub use error::GpuError;
-pub use instance::ValidationCounters;
+pub use passes::raycast;
 pub use renderer::{GpuRenderer, MIN_LOOP_BRICK_EDGE};
+pub use vulkan::adapter::DeviceInfo;
+pub use vulkan::context::{Context, ContextOptions, WindowHandles};
+pub use vulkan::error::GpuError;
+pub use vulkan::instance::ValidationCounters;
+pub use vulkan::pipeline_cache;
 
 /// SPIR-V of every shader variant, compiled by build.rs.
 pub mod spirv {

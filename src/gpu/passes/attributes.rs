@@ -19,13 +19,13 @@ use std::sync::Arc;
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
-use crate::gpu::buffer::Buffer;
-use crate::gpu::context::Context;
-use crate::gpu::error::GpuResult;
-use crate::gpu::image::Image;
-use crate::gpu::pipeline::{BindingKind, ComputePipeline};
-use crate::gpu::timer::{add_ms, TimestampQueries};
-use crate::gpu::transfer::{record_fresh_for_storage, record_image_barrier};
+use crate::gpu::vulkan::barrier::{record_fresh_for_storage, record_image_barrier};
+use crate::gpu::vulkan::buffer::Buffer;
+use crate::gpu::vulkan::context::Context;
+use crate::gpu::vulkan::error::GpuResult;
+use crate::gpu::vulkan::image::Image;
+use crate::gpu::vulkan::pipeline::{BindingKind, ComputePipeline};
+use crate::gpu::vulkan::timer::{add_ms, TimestampQueries};
 use crate::layout::{ATTR_GROUP, ATTR_LIST_ROW, SUPPORT_RUN};
 use crate::params::{Params, TexFormat};
 
@@ -93,7 +93,7 @@ pub struct AttributeTextures {
     /// D(c), if asked for.
     pub d: Option<Image>,
     /// The (SC)R cell-gathered copy of R8 tau/sigma, made on first use
-    /// (`gpu::scr_cells`).
+    /// (`gpu::passes::scr_cells`).
     pub cells: Option<Image>,
     pub full: bool,
     pub with_d: bool,
@@ -108,7 +108,7 @@ pub struct AttributeTextures {
     pub nonempty_scr_regions: Option<u32>,
     /// The largest final attribute byte (D) of any region, found by the same dispatch
     /// (`None` when it did not run): bounds the adaptive caster's work per
-    /// ray for its tile size (`gpu::raycast::worst_samples_per_ray`).
+    /// ray for its tile size (`gpu::passes::raycast::worst_samples_per_ray`).
     pub max_code: Option<u8>,
 }
 
@@ -391,13 +391,13 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
                 }
             } else {
                 // earlier slabs' tau/sigma/attribute/D writes -> this dispatch's reads (RAW)
-                crate::gpu::pipeline::record_compute_barrier(ctx, cmd);
+                crate::gpu::vulkan::barrier::record_compute_barrier(ctx, cmd);
             }
             let listing = full && !is_support;
             if listing {
                 if k > 0 {
                     // the previous slab's list reads -> this slab's header reset (WAR)
-                    crate::gpu::pipeline::record_memory_barrier(
+                    crate::gpu::vulkan::barrier::record_memory_barrier(
                         ctx,
                         cmd,
                         (
@@ -422,7 +422,7 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
                     );
                 }
                 // header reset -> the first dispatch's atomics on it (RAW/WAW)
-                crate::gpu::pipeline::record_memory_barrier(
+                crate::gpu::vulkan::barrier::record_memory_barrier(
                     ctx,
                     cmd,
                     (
@@ -444,7 +444,7 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
             if let (true, Some(list_pipeline)) = (listing, list_pipeline) {
                 // work list and its dispatch size -> the list dispatch's indirect
                 // and shader reads (RAW)
-                crate::gpu::pipeline::record_memory_barrier(
+                crate::gpu::vulkan::barrier::record_memory_barrier(
                     ctx,
                     cmd,
                     (
@@ -481,7 +481,7 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
                     );
                 }
                 // support-pass atomic count -> host read after the fence (RAW)
-                crate::gpu::pipeline::record_memory_barrier(
+                crate::gpu::vulkan::barrier::record_memory_barrier(
                     ctx,
                     cmd,
                     (

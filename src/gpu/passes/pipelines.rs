@@ -15,10 +15,11 @@
 
 use std::sync::Arc;
 
-use crate::gpu::context::Context;
-use crate::gpu::error::{GpuError, GpuResult};
-use crate::gpu::pipeline::{BindingKind, ComputePipeline};
-use crate::gpu::{attributes, raycast, scr_cells, spirv};
+use crate::gpu::passes::{attributes, raycast, scr_cells};
+use crate::gpu::spirv;
+use crate::gpu::vulkan::context::Context;
+use crate::gpu::vulkan::error::{GpuError, GpuResult};
+use crate::gpu::vulkan::pipeline::{BindingKind, ComputePipeline};
 use crate::layout::{METHOD_RSC, METHOD_SCR, METHOD_SCR_CELLS};
 use crate::params::TexFormat;
 use crate::stats::PipelineBuild;

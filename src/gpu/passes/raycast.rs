@@ -21,13 +21,14 @@ use std::sync::Arc;
 use ash::vk;
 
 use crate::attributes::decode_d;
-use crate::gpu::buffer::Buffer;
-use crate::gpu::context::Context;
-use crate::gpu::error::GpuResult;
-use crate::gpu::image::Image;
-use crate::gpu::pipeline::{BindingKind, ComputePipeline};
-use crate::gpu::timer::{add_ms, TimestampQueries};
-use crate::gpu::transfer::{download_image, record_fresh_for_storage, record_kept_for_storage};
+use crate::gpu::vulkan::barrier::{record_fresh_for_storage, record_kept_for_storage};
+use crate::gpu::vulkan::buffer::Buffer;
+use crate::gpu::vulkan::context::Context;
+use crate::gpu::vulkan::error::GpuResult;
+use crate::gpu::vulkan::image::Image;
+use crate::gpu::vulkan::pipeline::{BindingKind, ComputePipeline};
+use crate::gpu::vulkan::timer::{add_ms, TimestampQueries};
+use crate::gpu::vulkan::upload::download_image;
 use crate::grid::Grid;
 use crate::layout::{ATTR_D_SATURATED, MAX_RAY_SAMPLES, MAX_SEGMENT_SUBINTERVALS, RAYCAST_GROUP};
 use crate::params::{Method, Params, RenderOptions};
@@ -49,7 +50,7 @@ pub const TILE_SAMPLES: f64 = 134_217_728.0;
 /// Most samples one tile's dispatch may take in the worst case on a CPU
 /// device: 2^32, about 3 minutes of R(SC) on llvmpipe with 2 cores (2.5e7
 /// samples/s), inside the CPU devices' 600 s fence timeout
-/// (`gpu::submit`). A CPU implementation has no display watchdog, and each
+/// (`gpu::vulkan::submit`). A CPU implementation has no display watchdog, and each
 /// dispatch costs llvmpipe a fixed several milliseconds and a tail in which
 /// its threads wait for the dispatch's slowest workgroups, so it is given
 /// the largest tiles the timeout allows (docs/performance.md, item 7).

@@ -8,13 +8,13 @@ use std::sync::Arc;
 
 use ash::vk;
 
-use crate::gpu::buffer::Buffer;
-use crate::gpu::context::Context;
-use crate::gpu::error::GpuResult;
-use crate::gpu::image::Image;
-use crate::gpu::pipeline::{BindingKind, ComputePipeline};
-use crate::gpu::timer::{add_ms, TimestampQueries};
-use crate::gpu::transfer::{record_fresh_for_storage, record_image_barrier};
+use crate::gpu::vulkan::barrier::{record_fresh_for_storage, record_image_barrier};
+use crate::gpu::vulkan::buffer::Buffer;
+use crate::gpu::vulkan::context::Context;
+use crate::gpu::vulkan::error::GpuResult;
+use crate::gpu::vulkan::image::Image;
+use crate::gpu::vulkan::pipeline::{BindingKind, ComputePipeline};
+use crate::gpu::vulkan::timer::{add_ms, TimestampQueries};
 use crate::layout::ATTR_GROUP;
 use crate::params::Params;
 
@@ -69,11 +69,11 @@ pub fn run(
     let groups = dims.map(|n| n.div_ceil(ATTR_GROUP));
     ctx.check_workgroups(groups)?;
     // One submission per slab, as the attribute pass.
-    let slabs = crate::gpu::attributes::slabs(dims, groups, slab_voxels);
+    let slabs = crate::gpu::passes::attributes::slabs(dims, groups, slab_voxels);
     let timer = TimestampQueries::new(ctx, "(SC)R cell gather timestamps", 2)?;
     let mut total = Some(0.0);
     for (k, &(z0, n)) in slabs.iter().enumerate() {
-        let p = crate::gpu::attributes::slab_params(base, z0);
+        let p = crate::gpu::passes::attributes::slab_params(base, z0);
         params.write_bytes(0, bytemuck::bytes_of(&p))?;
         ctx.run_commands("(SC)R cell gather", |cmd| {
             timer.record_reset(cmd);

@@ -41,6 +41,8 @@
 
 use super::*;
 use crate::brick::{self, Brick};
+use crate::gpu::vulkan::timer::add_ms;
+use crate::gpu::vulkan::upload::clear_images;
 use crate::layout::GHOST;
 
 /// Bytes of the tiled volume image of a box of `dims` voxels at `bits`
@@ -64,14 +66,13 @@ fn output_bytes(width: u32, height: u32) -> u64 {
 /// they exist at its size, and the readback staging of one of them.
 pub(super) fn outputs_needed(r: &GpuRenderer, opts: &RenderOptions) -> u64 {
     let pixels = u64::from(opts.width) * u64::from(opts.height);
-    let fits =
-        matches!(&r.output, Some((img, ..)) if img.extent()[..2] == [opts.width, opts.height]);
-    let mut images = if fits {
+    let held = Output::at_size(&r.output, opts.width, opts.height);
+    let mut images = if held.is_some() {
         0
     } else {
         output_bytes(opts.width, opts.height)
     };
-    if r.colour && !(fits && r.green_blue.is_some()) {
+    if r.colour && !held.is_some_and(|o| o.green_blue.is_some()) {
         // A colour table's green and blue intensity (RG32F).
         images += 8 * pixels;
     }
@@ -230,7 +231,7 @@ impl GpuRenderer {
                     let host = self.brick_host_bytes(one);
                     if host > host_budget {
                         let show = crate::bytes::show;
-                        return Err(crate::gpu::GpuError::HostBudget {
+                        return Err(GpuError::HostBudget {
                             budget: show(host_budget),
                             detail: format!(
                                 "reading a brick of one region with its {GHOST} ghost layers \
@@ -246,7 +247,7 @@ impl GpuRenderer {
                             ),
                         });
                     }
-                    return Err(crate::gpu::GpuError::Budget {
+                    return Err(GpuError::Budget {
                         budget_mib: mib(budget),
                         detail: format!(
                             "a brick of one region with its {GHOST} ghost layers ({}x{}x{} \
@@ -309,9 +310,8 @@ impl GpuRenderer {
     ) -> GpuResult<()> {
         self.unload();
         let size = [0, 1, 2].map(|a| hi[a] - lo[a]);
-        let brick_err = |e: crate::volume::VolumeError| {
-            crate::gpu::GpuError::Usage(format!("brick {lo:?}..{hi:?}: {e}"))
-        };
+        let brick_err =
+            |e: crate::volume::VolumeError| GpuError::Usage(format!("brick {lo:?}..{hi:?}: {e}"));
         let tiles = match self.host.resident() {
             Some(v) if size == v.dims && extent == size => v.to_gpu_tiles(),
             _ => {
@@ -373,31 +373,25 @@ impl GpuRenderer {
         let extent = box_extent(&bricks);
         self.last_box_edge = extent.into_iter().max();
         brick::view_order(&mut bricks, eye, forward);
-        self.ensure_output(opts)?;
-        if let Some((out, error, aux, budget)) = &self.output {
-            // What a ray in front of every brick has: no intensity, full
-            // transmittance, no depth or entry yet (the shaders' INF), no
-            // error; in the per-pixel mode its whole quadrature budget (as
-            // the shader forms it, in f32) and no weight yet.
-            let full = opts.pixel_error.unwrap_or(0.0) as f32;
-            crate::gpu::transfer::clear_images(
-                &self.ctx,
-                "bricked render start",
-                &[
-                    (out, [0.0; 4]),
-                    (aux, [1.0, 3.0e38, 3.0e38, 0.0]),
-                    (error, [0.0; 4]),
-                    (budget, [full, 0.0, 0.0, 0.0]),
-                ],
-            )?;
-        }
-        if let Some(gb) = self.green_blue.as_ref().filter(|_| self.colour) {
+        let output = Output::ensure(&mut self.output, &self.ctx, opts, self.colour)?;
+        // What a ray in front of every brick has: no intensity, full
+        // transmittance, no depth or entry yet (the shaders' INF), no
+        // error; in the per-pixel mode its whole quadrature budget (as the
+        // shader forms it, in f32) and no weight yet.
+        let full = opts.pixel_error.unwrap_or(0.0) as f32;
+        clear_images(
+            &self.ctx,
+            "bricked render start",
+            &[
+                (&output.intensity, [0.0; 4]),
+                (&output.aux, [1.0, 3.0e38, 3.0e38, 0.0]),
+                (&output.error, [0.0; 4]),
+                (&output.budget, [full, 0.0, 0.0, 0.0]),
+            ],
+        )?;
+        if let Some(gb) = output.green_blue.as_ref().filter(|_| self.colour) {
             // A colour table's green and blue: no intensity yet either.
-            crate::gpu::transfer::clear_images(
-                &self.ctx,
-                "bricked render start",
-                &[(gb, [0.0; 4])],
-            )?;
+            clear_images(&self.ctx, "bricked render start", &[(gb, [0.0; 4])])?;
         }
         let mut raycast_ms = Some(0.0);
         let mut attribute_ms = Some(0.0);
@@ -440,10 +434,10 @@ impl GpuRenderer {
                 weights,
             };
             let r = self.render_pass(camera, tf, opts, Some(&pass))?;
-            raycast_ms = crate::gpu::timer::add_ms(raycast_ms, r.stats.raycast_ms);
+            raycast_ms = add_ms(raycast_ms, r.stats.raycast_ms);
             attribute_ms = match opts.method {
                 Method::Rsc => None,
-                _ => crate::gpu::timer::add_ms(attribute_ms, r.stats.attribute_ms),
+                _ => add_ms(attribute_ms, r.stats.attribute_ms),
             };
             pipeline_ms += r.stats.pipeline_ms;
             pipelines.extend(r.stats.pipelines.iter().cloned());
@@ -514,7 +508,7 @@ impl GpuRenderer {
             let (lo, hi) = b.voxel_box();
             self.load_box(lo, hi, extent)?;
             let part = self.read_loaded_attributes(camera, tf, opts)?;
-            all.gpu_ms = crate::gpu::timer::add_ms(all.gpu_ms, part.gpu_ms);
+            all.gpu_ms = add_ms(all.gpu_ms, part.gpu_ms);
             let bd = self.extent;
             for z in b.lo[2]..b.hi[2] {
                 for y in b.lo[1]..b.hi[1] {

@@ -5,7 +5,6 @@
 use ash::vk;
 
 use super::*;
-use crate::gpu::scr_cells;
 
 /// The attribute pass timed in parts (Table 2 of the paper); `None` where
 /// the device has no timestamps.
@@ -84,7 +83,7 @@ impl GpuRenderer {
         reps: usize,
     ) -> GpuResult<AttributeTiming> {
         if !self.renders_whole(opts) {
-            return Err(crate::gpu::GpuError::Usage(String::from(
+            return Err(GpuError::Usage(String::from(
                 "timing the attribute pass in parts needs the whole volume on the device",
             )));
         }
@@ -171,17 +170,15 @@ impl GpuRenderer {
             ..opts.clone()
         };
         if !self.renders_whole(&o) {
-            return Err(crate::gpu::GpuError::Usage(String::from(
+            return Err(GpuError::Usage(String::from(
                 "reading the (SC)R cells needs the whole volume on the device",
             )));
         }
         self.ensure_whole()?;
         self.ensure_attributes(camera, tf, &o, AttributeKey::for_render(tf, &o), false)?;
-        self.ensure_cells(camera, tf, &o)?;
-        let Some(c) = self.cells() else {
-            unreachable!("cells just ensured")
-        };
-        let bytes = download_image(&self.ctx, c, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)?;
+        let ctx = Arc::clone(&self.ctx);
+        let (_, cells) = self.ensure_cells(camera, tf, &o)?;
+        let bytes = download_image(&ctx, cells, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)?;
         Ok(bytemuck::pod_collect_to_vec::<u8, [u32; 4]>(&bytes))
     }
 
@@ -214,16 +211,15 @@ impl GpuRenderer {
         tf: &Transfer,
         opts: &RenderOptions,
     ) -> GpuResult<AttributeReadback> {
-        let ms =
-            match self.ensure_attributes(camera, tf, opts, AttributeKey::full(tf, opts), true)? {
-                Prepass::Ran(ms) => ms,
-                Prepass::Reused => None,
-            };
-        let Some((_, tex)) = self.cached.as_ref() else {
-            unreachable!("attributes just ensured")
+        let ctx = Arc::clone(&self.ctx);
+        let (prepass, tex) =
+            self.ensure_attributes(camera, tf, opts, AttributeKey::full(tf, opts), true)?;
+        let ms = match prepass {
+            Prepass::Ran(ms) => ms,
+            Prepass::Reused => None,
         };
         let to_f32 = |img: &Image| -> GpuResult<Vec<f32>> {
-            let bytes = download_image(&self.ctx, img, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)?;
+            let bytes = download_image(&ctx, img, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)?;
             Ok(match img.format() {
                 vk::Format::R8_UNORM | vk::Format::R8G8B8A8_UNORM => {
                     bytes.iter().map(|&b| b as f32 / 255.0).collect()
@@ -251,11 +247,7 @@ impl GpuRenderer {
         Ok(AttributeReadback {
             tau,
             sigma,
-            attr: download_image(
-                &self.ctx,
-                &tex.attr,
-                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            )?,
+            attr: download_image(&ctx, &tex.attr, vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL)?,
             d: match &tex.d {
                 Some(d) => to_f32(d)?,
                 None => Vec::new(),

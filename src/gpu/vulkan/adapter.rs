@@ -6,8 +6,8 @@
 
 use ash::vk;
 
-use crate::gpu::error::{GpuError, GpuResult, VkResultExt};
-use crate::gpu::instance::{has_extension, version_string, InstanceOwner};
+use crate::gpu::vulkan::error::{GpuError, GpuResult, VkResultExt};
+use crate::gpu::vulkan::instance::{has_extension, version_string, InstanceOwner};
 
 /// One enumerated physical device and whether precast can use it.
 #[derive(Clone, Debug)]

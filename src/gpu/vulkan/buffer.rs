@@ -14,8 +14,8 @@ use ash::vk;
 use gpu_allocator::vulkan::Allocation;
 use gpu_allocator::MemoryLocation;
 
-use crate::gpu::context::{lock, Context};
-use crate::gpu::error::{GpuError, GpuResult, VkResultExt};
+use crate::gpu::vulkan::context::{lock, Context};
+use crate::gpu::vulkan::error::{GpuError, GpuResult, VkResultExt};
 
 /// A Vulkan buffer with its own memory allocation.
 pub struct Buffer {
@@ -173,63 +173,4 @@ impl Drop for Buffer {
             self.ctx.free(allocation);
         }
     }
-}
-
-/// Creates a device-local buffer holding `data` (padded with zeros to a
-/// multiple of 4 bytes), filled through a host-visible staging buffer.
-pub fn upload_buffer(
-    ctx: &Arc<Context>,
-    name: &str,
-    data: &[u8],
-    usage: vk::BufferUsageFlags,
-) -> GpuResult<Buffer> {
-    let size = (data.len() as u64).div_ceil(4).max(1) * 4;
-    let mut padded = data.to_vec();
-    padded.resize(size as usize, 0);
-    let staging = Buffer::new(
-        ctx,
-        &format!("{name} staging"),
-        size,
-        vk::BufferUsageFlags::TRANSFER_SRC,
-        MemoryLocation::CpuToGpu,
-    )?;
-    staging.write_bytes(0, &padded)?;
-    let buffer = Buffer::new(
-        ctx,
-        name,
-        size,
-        usage | vk::BufferUsageFlags::TRANSFER_DST,
-        MemoryLocation::GpuOnly,
-    )?;
-    ctx.run_commands(&format!("upload {name}"), |cmd| {
-        let region = vk::BufferCopy::default().size(size);
-        // SAFETY: cmd is recording; both buffers are live, `size` bytes long.
-        unsafe {
-            ctx.device()
-                .cmd_copy_buffer(cmd, staging.raw(), buffer.raw(), &[region])
-        };
-        let barrier = vk::BufferMemoryBarrier::default()
-            .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-            .dst_access_mask(vk::AccessFlags::SHADER_READ)
-            .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-            .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-            .buffer(buffer.raw())
-            .offset(0)
-            .size(vk::WHOLE_SIZE);
-        // copy into the buffer -> compute shader reads of it (RAW)
-        // SAFETY: cmd is recording and the buffer belongs to this device.
-        unsafe {
-            ctx.device().cmd_pipeline_barrier(
-                cmd,
-                vk::PipelineStageFlags::TRANSFER,
-                vk::PipelineStageFlags::COMPUTE_SHADER,
-                vk::DependencyFlags::empty(),
-                &[],
-                &[barrier],
-                &[],
-            )
-        };
-        Ok(())
-    })?;
-    Ok(buffer)
 }

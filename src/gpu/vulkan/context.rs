@@ -1,7 +1,7 @@
 //! The Vulkan device: the shared [`Context`] (logical device, one compute
 //! queue, the memory allocator and the device-memory budget), built from an
-//! instance (`gpu::instance`) and a selected physical device
-//! (`gpu::adapter`); submission lives in `gpu::submit`.
+//! instance (`gpu::vulkan::instance`) and a selected physical device
+//! (`gpu::vulkan::adapter`); submission lives in `gpu::vulkan::submit`.
 //!
 //! Shape and reasons:
 //! * `Context` is always handed out as `Arc<Context>`; every RAII wrapper holds a
@@ -20,13 +20,13 @@ use gpu_allocator::vulkan::{
 };
 use gpu_allocator::{AllocationError, AllocationSizes, AllocatorDebugSettings, MemoryLocation};
 
-use crate::gpu::adapter::{device_lines, evaluate_all, select, DeviceInfo};
-use crate::gpu::error::{GpuError, GpuResult, VkResultExt};
-use crate::gpu::instance::{
+use crate::gpu::vulkan::adapter::{device_lines, evaluate_all, select, DeviceInfo};
+use crate::gpu::vulkan::error::{GpuError, GpuResult, VkResultExt};
+use crate::gpu::vulkan::instance::{
     create_instance, has_extension, version_string, InstanceOwner, ValidationCounters,
 };
-use crate::gpu::pipeline_cache::{CacheKey, CacheSetting, CacheStatus, PipelineCache};
-use crate::gpu::submit::Orphan;
+use crate::gpu::vulkan::pipeline_cache::{CacheKey, CacheSetting, CacheStatus, PipelineCache};
+use crate::gpu::vulkan::submit::Orphan;
 
 const MIB: u64 = 1024 * 1024;
 
@@ -357,8 +357,8 @@ impl Context {
     }
 
     /// Whether the device is a CPU implementation (llvmpipe): it has no
-    /// display watchdog, and it pays for each dispatch (`gpu::raycast`'s
-    /// tiles and `gpu::submit`'s fence timeout take both into account).
+    /// display watchdog, and it pays for each dispatch (`gpu::passes::raycast`'s
+    /// tiles and `gpu::vulkan::submit`'s fence timeout take both into account).
     pub fn is_cpu(&self) -> bool {
         self.properties.device_type == vk::PhysicalDeviceType::CPU
     }

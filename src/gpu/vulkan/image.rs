@@ -1,6 +1,6 @@
 //! RAII 2D/3D images (with one full view each) and samplers; the barriers
 //! and transfers that move texels between host and image are in
-//! `gpu::transfer`.
+//! `gpu::vulkan::upload`.
 //!
 //! Volumes and render targets in precast are single-mip, single-layer,
 //! optimal-tiling color images, so an `Image` always carries one view
@@ -17,8 +17,8 @@ use ash::vk;
 use gpu_allocator::vulkan::Allocation;
 use gpu_allocator::MemoryLocation;
 
-use crate::gpu::context::Context;
-use crate::gpu::error::{GpuError, GpuResult, VkResultExt};
+use crate::gpu::vulkan::context::Context;
+use crate::gpu::vulkan::error::{GpuError, GpuResult, VkResultExt};
 
 /// A color image (2D or 3D), its memory and a view of the whole image.
 pub struct Image {
@@ -174,7 +174,7 @@ impl Image {
                 )))
             }
             Err(e) => {
-                return Err(crate::gpu::error::vk_error(
+                return Err(crate::gpu::vulkan::error::vk_error(
                     "vkGetPhysicalDeviceImageFormatProperties",
                     e,
                 ))

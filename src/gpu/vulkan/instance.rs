@@ -12,8 +12,8 @@ use std::sync::{Arc, Mutex};
 
 use ash::vk;
 
-use crate::gpu::context::{lock, WindowHandles};
-use crate::gpu::error::{vk_error, GpuError, GpuResult, VkResultExt};
+use crate::gpu::vulkan::context::{lock, WindowHandles};
+use crate::gpu::vulkan::error::{vk_error, GpuError, GpuResult, VkResultExt};
 
 const VALIDATION_LAYER: &CStr = c"VK_LAYER_KHRONOS_validation";
 /// Message id the Vulkan loader uses for its own diagnostics (not validation findings).

@@ -13,10 +13,10 @@ use std::time::Instant;
 
 use ash::vk;
 
-use crate::gpu::buffer::Buffer;
-use crate::gpu::context::{lock, Context};
-use crate::gpu::error::{vk_error, GpuError, GpuResult, VkResultExt};
-use crate::gpu::image::{Image, Sampler};
+use crate::gpu::vulkan::buffer::Buffer;
+use crate::gpu::vulkan::context::{lock, Context};
+use crate::gpu::vulkan::error::{vk_error, GpuError, GpuResult, VkResultExt};
+use crate::gpu::vulkan::image::{Image, Sampler};
 
 const SPIRV_MAGIC: u32 = 0x0723_0203;
 
@@ -458,48 +458,6 @@ impl Drop for ShaderModule<'_> {
         // SAFETY: modules may be destroyed once pipeline creation returned.
         unsafe { self.ctx.device().destroy_shader_module(self.raw, None) };
     }
-}
-
-/// Record a global memory barrier from `src` to `dst` (stages, accesses);
-/// callers say beside the call which hazard it prevents.
-pub fn record_memory_barrier(
-    ctx: &Context,
-    cmd: vk::CommandBuffer,
-    src: (vk::PipelineStageFlags, vk::AccessFlags),
-    dst: (vk::PipelineStageFlags, vk::AccessFlags),
-) {
-    let barrier = vk::MemoryBarrier::default()
-        .src_access_mask(src.1)
-        .dst_access_mask(dst.1);
-    // SAFETY: cmd is recording (caller contract); a memory barrier has no handles.
-    unsafe {
-        ctx.device().cmd_pipeline_barrier(
-            cmd,
-            src.0,
-            dst.0,
-            vk::DependencyFlags::empty(),
-            &[barrier],
-            &[],
-            &[],
-        )
-    };
-}
-
-/// Record a global barrier between two dispatches in one command buffer.
-pub fn record_compute_barrier(ctx: &Context, cmd: vk::CommandBuffer) {
-    // compute write -> next dispatch's read/write of the same buffers/images (RAW/WAW)
-    record_memory_barrier(
-        ctx,
-        cmd,
-        (
-            vk::PipelineStageFlags::COMPUTE_SHADER,
-            vk::AccessFlags::SHADER_WRITE,
-        ),
-        (
-            vk::PipelineStageFlags::COMPUTE_SHADER,
-            vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
-        ),
-    );
 }
 
 #[cfg(test)]

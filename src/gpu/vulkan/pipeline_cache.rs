@@ -20,7 +20,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use ash::vk;
 
-use crate::gpu::error::{GpuResult, VkResultExt};
+use crate::gpu::vulkan::error::{GpuResult, VkResultExt};
 
 /// First bytes of a precast pipeline-cache file (format version 1).
 const MAGIC: &[u8; 8] = b"precpc\x00\x01";
@@ -290,7 +290,12 @@ impl PipelineCache {
                     CacheStatus::Ignored(format!("the driver refused it ({e})")),
                 )
             }
-            Err(e) => return Err(crate::gpu::error::vk_error("vkCreatePipelineCache", e)),
+            Err(e) => {
+                return Err(crate::gpu::vulkan::error::vk_error(
+                    "vkCreatePipelineCache",
+                    e,
+                ))
+            }
         };
         Ok(PipelineCache {
             raw,

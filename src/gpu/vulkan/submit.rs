@@ -1,7 +1,7 @@
 //! Submission: every pass records into a fresh transient command pool and
 //! waits on its own fence (60 s timeout; 600 s on a CPU device, whose
 //! ray-casting dispatches are sized to take up to a few minutes in the worst
-//! case, `gpu::raycast::TILE_SAMPLES_CPU`), so recording needs no lock and
+//! case, `gpu::passes::raycast::TILE_SAMPLES_CPU`), so recording needs no lock and
 //! nested use is fine; only the queue is behind a mutex. A timeout or device
 //! loss is reported with the pass's name, the loss is remembered (no later
 //! work is submitted), and a pool the GPU may still use is orphaned and
@@ -11,8 +11,8 @@
 
 use ash::vk;
 
-use crate::gpu::context::{lock, Context};
-use crate::gpu::error::{vk_error, GpuError, GpuResult, VkResultExt};
+use crate::gpu::vulkan::context::{lock, Context};
+use crate::gpu::vulkan::error::{vk_error, GpuError, GpuResult, VkResultExt};
 
 /// How long `run_commands` waits for its fence.
 const FENCE_TIMEOUT_NS: u64 = 60_000_000_000;

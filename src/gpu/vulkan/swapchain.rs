@@ -22,9 +22,9 @@ use std::sync::Arc;
 use ash::vk;
 use gpu_allocator::MemoryLocation;
 
-use crate::gpu::buffer::Buffer;
-use crate::gpu::context::{lock, Context};
-use crate::gpu::error::{GpuError, GpuResult, VkResultExt};
+use crate::gpu::vulkan::buffer::Buffer;
+use crate::gpu::vulkan::context::{lock, Context};
+use crate::gpu::vulkan::error::{GpuError, GpuResult, VkResultExt};
 
 /// How long to wait for an image or the frame's fence.
 const TIMEOUT_NS: u64 = 10_000_000_000;

@@ -10,8 +10,8 @@ use std::sync::Arc;
 
 use ash::vk;
 
-use crate::gpu::context::Context;
-use crate::gpu::error::{GpuError, GpuResult, VkResultExt};
+use crate::gpu::vulkan::context::Context;
+use crate::gpu::vulkan::error::{GpuError, GpuResult, VkResultExt};
 
 /// A pool of `count` timestamp queries.
 pub struct TimestampQueries {
@@ -102,7 +102,12 @@ impl TimestampQueries {
         };
         match r {
             Ok(()) | Err(vk::Result::NOT_READY) => {}
-            Err(e) => return Err(crate::gpu::error::vk_error("vkGetQueryPoolResults", e)),
+            Err(e) => {
+                return Err(crate::gpu::vulkan::error::vk_error(
+                    "vkGetQueryPoolResults",
+                    e,
+                ))
+            }
         }
         if data[0][1] == 0 {
             return Err(GpuError::Usage(format!(

@@ -1,7 +1,9 @@
-//! Image barriers and the transfers that move texels between host and
-//! image (uploads, downloads, layout transitions of new images). Layouts are
-//! not tracked by `Image`: these take the current layout as an argument,
-//! which keeps the passes explicit about their synchronisation.
+//! Moving bytes between host and device: uploads of images through
+//! host-visible staging buffers, readbacks of images, clears, and
+//! the layout transition of a new image. Each runs its own submission and
+//! waits for it (`Context::run_commands`), so a staging buffer is free
+//! again when the call returns; `record_copy_to_buffer` is the one piece
+//! a pass records into its own command buffer (the ray casters' readback).
 
 use std::sync::Arc;
 
@@ -9,178 +11,16 @@ use ash::vk;
 
 use gpu_allocator::MemoryLocation;
 
-use crate::gpu::buffer::Buffer;
-use crate::gpu::context::Context;
-use crate::gpu::error::{GpuError, GpuResult};
-
-use crate::gpu::image::{Image, COLOR_LAYERS, COLOR_RANGE};
-
-/// Record the transition of a freshly created image to GENERAL for compute
-/// shader storage writes.
-pub fn record_fresh_for_storage(ctx: &Context, cmd: vk::CommandBuffer, image: &Image) {
-    // fresh image -> shader storage writes (layout change only, nothing to wait for)
-    record_discard_to_general(
-        ctx,
-        cmd,
-        image,
-        (
-            vk::PipelineStageFlags::COMPUTE_SHADER,
-            vk::AccessFlags::SHADER_WRITE,
-        ),
-    );
-}
-
-/// Record the transition of an image whose contents are discarded to
-/// GENERAL, before the writes `dst` (stage, access).
-fn record_discard_to_general(
-    ctx: &Context,
-    cmd: vk::CommandBuffer,
-    image: &Image,
-    dst: (vk::PipelineStageFlags, vk::AccessFlags),
-) {
-    record_image_barrier(
-        ctx,
-        cmd,
-        image,
-        vk::ImageLayout::UNDEFINED,
-        vk::ImageLayout::GENERAL,
-        (
-            vk::PipelineStageFlags::TOP_OF_PIPE,
-            vk::AccessFlags::empty(),
-        ),
-        dst,
-    );
-}
-
-/// Record the barrier before a shader continues an image's contents
-/// (GENERAL, written by an earlier dispatch or a clear, and read back by a
-/// copy).
-pub fn record_kept_for_storage(ctx: &Context, cmd: vk::CommandBuffer, image: &Image) {
-    // earlier shader writes and copy reads -> this shader's reads and writes
-    // (read-after-write and write-after-read on the kept contents)
-    record_image_barrier(
-        ctx,
-        cmd,
-        image,
-        vk::ImageLayout::GENERAL,
-        vk::ImageLayout::GENERAL,
-        (
-            vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
-            vk::AccessFlags::SHADER_WRITE
-                | vk::AccessFlags::TRANSFER_READ
-                | vk::AccessFlags::TRANSFER_WRITE,
-        ),
-        (
-            vk::PipelineStageFlags::COMPUTE_SHADER,
-            vk::AccessFlags::SHADER_READ | vk::AccessFlags::SHADER_WRITE,
-        ),
-    );
-}
-
-/// Fills each image with its value (RGBA, float formats) and leaves it
-/// GENERAL; its contents before are discarded.
-pub fn clear_images(ctx: &Context, label: &str, images: &[(&Image, [f32; 4])]) -> GpuResult<()> {
-    ctx.run_commands(label, |cmd| {
-        for (image, value) in images {
-            // discarded contents -> the clear's writes (layout change only)
-            record_discard_to_general(
-                ctx,
-                cmd,
-                image,
-                (
-                    vk::PipelineStageFlags::TRANSFER,
-                    vk::AccessFlags::TRANSFER_WRITE,
-                ),
-            );
-            let colour = vk::ClearColorValue { float32: *value };
-            // SAFETY: the image is live, GENERAL (just transitioned) and was
-            // created with TRANSFER_DST; cmd is recording.
-            unsafe {
-                ctx.device().cmd_clear_color_image(
-                    cmd,
-                    image.raw(),
-                    vk::ImageLayout::GENERAL,
-                    &colour,
-                    &[COLOR_RANGE],
-                );
-            }
-        }
-        Ok(())
-    })
-}
-
-/// Record one image memory barrier over the whole image.
-#[allow(clippy::too_many_arguments)]
-pub fn record_image_barrier(
-    ctx: &Context,
-    cmd: vk::CommandBuffer,
-    image: &Image,
-    old_layout: vk::ImageLayout,
-    new_layout: vk::ImageLayout,
-    src: (vk::PipelineStageFlags, vk::AccessFlags),
-    dst: (vk::PipelineStageFlags, vk::AccessFlags),
-) {
-    let barrier = vk::ImageMemoryBarrier::default()
-        .src_access_mask(src.1)
-        .dst_access_mask(dst.1)
-        .old_layout(old_layout)
-        .new_layout(new_layout)
-        .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-        .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-        .image(image.raw())
-        .subresource_range(COLOR_RANGE);
-    // SAFETY: cmd is in the recording state (caller contract) and the image is
-    // a live image of this device; the barrier covers its only subresource.
-    unsafe {
-        ctx.device().cmd_pipeline_barrier(
-            cmd,
-            src.0,
-            dst.0,
-            vk::DependencyFlags::empty(),
-            &[],
-            &[],
-            &[barrier],
-        )
-    };
-}
-
-/// Stage/access of the shader work that will use an image left in `layout`.
-fn consumer_of(layout: vk::ImageLayout) -> (vk::PipelineStageFlags, vk::AccessFlags) {
-    match layout {
-        vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL => (
-            vk::PipelineStageFlags::COMPUTE_SHADER,
-            vk::AccessFlags::SHADER_READ,
-        ),
-        vk::ImageLayout::TRANSFER_SRC_OPTIMAL => (
-            vk::PipelineStageFlags::TRANSFER,
-            vk::AccessFlags::TRANSFER_READ,
-        ),
-        vk::ImageLayout::TRANSFER_DST_OPTIMAL => (
-            vk::PipelineStageFlags::TRANSFER,
-            vk::AccessFlags::TRANSFER_WRITE,
-        ),
-        _ => (
-            vk::PipelineStageFlags::COMPUTE_SHADER | vk::PipelineStageFlags::TRANSFER,
-            vk::AccessFlags::SHADER_READ
-                | vk::AccessFlags::SHADER_WRITE
-                | vk::AccessFlags::TRANSFER_READ
-                | vk::AccessFlags::TRANSFER_WRITE,
-        ),
-    }
-}
+use crate::gpu::vulkan::barrier::{
+    consumer_of, record_buffer_barrier, record_discard_to_general, record_image_barrier, PRIOR_WORK,
+};
+use crate::gpu::vulkan::buffer::Buffer;
+use crate::gpu::vulkan::context::Context;
+use crate::gpu::vulkan::error::{GpuError, GpuResult};
+use crate::gpu::vulkan::image::{Image, COLOR_LAYERS, COLOR_RANGE};
 
 /// Largest staging buffer `upload_image` uses (whole z-slices per chunk).
 const UPLOAD_CHUNK_BYTES: u64 = 64 * 1024 * 1024;
-
-/// Earlier compute/transfer work that may have touched an image.
-const PRIOR_WORK: (vk::PipelineStageFlags, vk::AccessFlags) = (
-    vk::PipelineStageFlags::from_raw(
-        vk::PipelineStageFlags::COMPUTE_SHADER.as_raw() | vk::PipelineStageFlags::TRANSFER.as_raw(),
-    ),
-    vk::AccessFlags::from_raw(
-        vk::AccessFlags::SHADER_WRITE.as_raw() | vk::AccessFlags::TRANSFER_WRITE.as_raw(),
-    ),
-);
 
 /// Upload tightly packed texels (x fastest) through a staging buffer; leaves the
 /// image in `final_layout` (e.g. SHADER_READ_ONLY_OPTIMAL or GENERAL).
@@ -240,21 +80,14 @@ pub fn upload_image(
                     ),
                 );
             }
-            let region = vk::BufferImageCopy::default()
-                .buffer_offset(0)
-                .buffer_row_length(0)
-                .buffer_image_height(0)
-                .image_subresource(COLOR_LAYERS)
-                .image_offset(vk::Offset3D {
-                    x: 0,
-                    y: 0,
-                    z: z0 as i32,
-                })
-                .image_extent(vk::Extent3D {
+            let region = slices_region(
+                z0,
+                vk::Extent3D {
                     width: w,
                     height: h,
                     depth: n,
-                });
+                },
+            );
             // SAFETY: cmd is recording; the staging buffer holds exactly the n
             // slices copied, the region lies inside the image, and the image is
             // in TRANSFER_DST_OPTIMAL (first barrier, or the previous chunk).
@@ -362,13 +195,7 @@ pub fn record_copy_to_buffer(
             vk::AccessFlags::TRANSFER_READ,
         ),
     );
-    let region = vk::BufferImageCopy::default()
-        .buffer_offset(0)
-        .buffer_row_length(0)
-        .buffer_image_height(0)
-        .image_subresource(COLOR_LAYERS)
-        .image_offset(vk::Offset3D::default())
-        .image_extent(image.extent_3d());
+    let region = slices_region(0, image.extent_3d());
     // SAFETY: cmd is recording; the image is in TRANSFER_SRC_OPTIMAL after the
     // barrier above and the buffer is large enough (asserted).
     unsafe {
@@ -380,27 +207,17 @@ pub fn record_copy_to_buffer(
             &[region],
         )
     };
-    let host_barrier = vk::BufferMemoryBarrier::default()
-        .src_access_mask(vk::AccessFlags::TRANSFER_WRITE)
-        .dst_access_mask(vk::AccessFlags::HOST_READ)
-        .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-        .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-        .buffer(buffer.raw())
-        .offset(0)
-        .size(vk::WHOLE_SIZE);
     // transfer write of the buffer -> host read after the fence (RAW, device-to-host visibility)
-    // SAFETY: cmd is recording and the buffer is a live buffer of this device.
-    unsafe {
-        ctx.device().cmd_pipeline_barrier(
-            cmd,
+    record_buffer_barrier(
+        ctx,
+        cmd,
+        buffer,
+        (
             vk::PipelineStageFlags::TRANSFER,
-            vk::PipelineStageFlags::HOST,
-            vk::DependencyFlags::empty(),
-            &[],
-            &[host_barrier],
-            &[],
-        )
-    };
+            vk::AccessFlags::TRANSFER_WRITE,
+        ),
+        (vk::PipelineStageFlags::HOST, vk::AccessFlags::HOST_READ),
+    );
     if current_layout != vk::ImageLayout::TRANSFER_SRC_OPTIMAL {
         // transfer read by the copy -> later shader/transfer writes of the image (WAR), layout back
         record_image_barrier(
@@ -434,4 +251,52 @@ pub fn download_image(
         Ok(())
     })?;
     readback.read_bytes()
+}
+
+/// The copy of whole z-slices `z0 ..` of `extent` (tightly packed in the
+/// buffer from its start) to or from an image.
+fn slices_region(z0: u32, extent: vk::Extent3D) -> vk::BufferImageCopy {
+    vk::BufferImageCopy::default()
+        .buffer_offset(0)
+        .buffer_row_length(0)
+        .buffer_image_height(0)
+        .image_subresource(COLOR_LAYERS)
+        .image_offset(vk::Offset3D {
+            x: 0,
+            y: 0,
+            z: z0 as i32,
+        })
+        .image_extent(extent)
+}
+
+/// Fills each image with its value (RGBA, float formats) and leaves it
+/// GENERAL; its contents before are discarded.
+pub fn clear_images(ctx: &Context, label: &str, images: &[(&Image, [f32; 4])]) -> GpuResult<()> {
+    ctx.run_commands(label, |cmd| {
+        for (image, value) in images {
+            // discarded contents -> the clear's writes (layout change only)
+            record_discard_to_general(
+                ctx,
+                cmd,
+                image,
+                (
+                    vk::PipelineStageFlags::TRANSFER,
+                    vk::AccessFlags::TRANSFER_WRITE,
+                ),
+            );
+            let colour = vk::ClearColorValue { float32: *value };
+            // SAFETY: the image is live, GENERAL (just transitioned) and was
+            // created with TRANSFER_DST; cmd is recording.
+            unsafe {
+                ctx.device().cmd_clear_color_image(
+                    cmd,
+                    image.raw(),
+                    vk::ImageLayout::GENERAL,
+                    &colour,
+                    &[COLOR_RANGE],
+                );
+            }
+        }
+        Ok(())
+    })
 }

@@ -1,0 +1,266 @@
+//! One render, in named steps. `render` runs what the device holds whole
+//! or in bricks (and again in smaller bricks, `retry`, when the driver's
+//! loop limit cut rays short); `render_pass` is one pass over what the
+//! device holds: `prepass` (the attribute pass and, for constant-step
+//! (SC)R, the cell gather, each reused while cached), `cast` (the ray
+//! caster's pipeline, inputs, parameters, tile size and outputs),
+//! `check_loop_limit`, then `stats` and `images` from what the caster
+//! read back.
+
+use super::bricked::BrickPass;
+use super::*;
+use crate::gpu::passes::raycast::RaycastOutput;
+
+impl GpuRenderer {
+    /// Renders one image (in bricks if the renderer is bricked).
+    pub fn render(
+        &mut self,
+        camera: &Camera,
+        tf: &Transfer,
+        opts: &RenderOptions,
+    ) -> GpuResult<Rendered> {
+        // The parameter block holds a bounded number of surfaces and lights.
+        tf.validate().map_err(GpuError::Usage)?;
+        opts.validate().map_err(GpuError::Usage)?;
+        self.use_transfer(tf);
+        let saved = self.apply_budget(opts);
+        let start = Instant::now();
+        self.last_box_edge = None;
+        let first = if self.renders_whole(opts) {
+            self.ensure_whole()
+                .and_then(|()| self.render_pass(camera, tf, opts, None))
+        } else {
+            self.render_bricked(camera, tf, opts)
+        };
+        let out = self.retry_loop_limit(first, camera, tf, opts, start);
+        self.restore_budget(saved);
+        out
+    }
+
+    /// Renders what the device holds: the whole volume, or (`brick`) one
+    /// brick's samples in a mode of `layout::BRICK_*`.
+    pub(super) fn render_pass(
+        &mut self,
+        camera: &Camera,
+        tf: &Transfer,
+        opts: &RenderOptions,
+        brick: Option<&BrickPass>,
+    ) -> GpuResult<Rendered> {
+        let start = Instant::now();
+        self.first_dispatch = false;
+        let (prepass, cells) = self.prepass(camera, tf, opts)?;
+        let mut result = self.cast(camera, tf, opts, brick, cells)?;
+        self.check_loop_limit(opts, &result)?;
+        let mut stats = self.stats(opts, prepass, cells, &result);
+        let error_map = match (opts.pixel_error, result.errors.take()) {
+            (Some(_), Some(data)) => Some(FloatImage {
+                width: opts.width,
+                height: opts.height,
+                data,
+            }),
+            _ => None,
+        };
+        stats.wall_ms = start.elapsed().as_secs_f64() * 1e3;
+        stats.finish(error_map.as_ref());
+        Ok(self.images(opts, result, error_map, stats))
+    }
+
+    /// The pre-pass a render with `opts` reads, made unless cached: the
+    /// attribute pass (none for R(SC)) and, where constant-step (SC)R
+    /// reads them, the gathered cells. Returns what it did and whether
+    /// the caster reads the cells.
+    fn prepass(
+        &mut self,
+        camera: &Camera,
+        tf: &Transfer,
+        opts: &RenderOptions,
+    ) -> GpuResult<(Prepass, bool)> {
+        let mut prepass = Prepass::Reused;
+        if opts.method != Method::Rsc {
+            let need = AttributeKey::for_render(tf, opts);
+            prepass = self.ensure_attributes(camera, tf, opts, need, false)?.0;
+        }
+        let cells = self.uses_cells(opts);
+        if cells {
+            // The gather is part of (SC)R's pre-pass: its time adds to the
+            // attribute pass's, or is the pre-pass time if those were reused.
+            prepass = prepass.then(self.ensure_cells(camera, tf, opts)?.0);
+        }
+        Ok((prepass, cells))
+    }
+
+    /// Runs the ray caster a render with `opts` dispatches over the image
+    /// (over a brick's screen rectangle for `brick`) and reads back what
+    /// it wrote.
+    fn cast(
+        &mut self,
+        camera: &Camera,
+        tf: &Transfer,
+        opts: &RenderOptions,
+        brick: Option<&BrickPass>,
+        cells: bool,
+    ) -> GpuResult<RaycastOutput> {
+        let key = self.pipeline(self.raycast_pass(opts), tf)?;
+        let pipeline = self.pipelines.get(key)?;
+        self.bind_inputs(pipeline, opts, cells)?;
+        let mut params = self.params_for(camera, tf, opts);
+        if let Some(b) = brick {
+            let mode = if b.weights {
+                crate::layout::BRICK_WEIGHT
+            } else {
+                crate::layout::BRICK_CARRY
+            };
+            params.set_brick(&b.brick, mode);
+        }
+        let max_code = self.max_code().filter(|_| opts.method == Method::Adaptive);
+        let tile = self.knobs.tile.unwrap_or_else(|| {
+            let per_ray = raycast::worst_samples_per_ray(&self.grid, opts, max_code);
+            raycast::tile_edge(per_ray, raycast::tile_budget(self.ctx.is_cpu()))
+        });
+        let output = Output::ensure(&mut self.output, &self.ctx, opts, self.colour)?;
+        let error = (opts.method == Method::Adaptive).then_some((&output.error, &output.budget));
+        let green_blue = output.green_blue.as_ref().filter(|_| self.colour);
+        raycast::run(
+            &self.ctx,
+            pipeline,
+            &self.params,
+            &params,
+            &output.intensity,
+            &output.aux,
+            error,
+            green_blue,
+            raycast::Coverage {
+                tile,
+                carry: brick.is_some(),
+                rect: brick.map(|b| b.rect),
+                readback: brick.is_none_or(|b| b.last && !b.weights),
+            },
+        )
+    }
+
+    /// Binds the volume and the tau/sigma (or cell) and attribute textures
+    /// a ray caster reads; a 1^3 placeholder where it reads none (R(SC)'s
+    /// tau/sigma), so every binding is valid.
+    fn bind_inputs(
+        &self,
+        pipeline: &ComputePipeline,
+        opts: &RenderOptions,
+        cells: bool,
+    ) -> GpuResult<()> {
+        pipeline.bind_sampled_image(1, self.volume_image()?);
+        match (&self.cached, self.cells()) {
+            (_, Some(c)) if cells => {
+                pipeline.bind_sampled_image(2, c);
+                pipeline.bind_sampled_image(3, &self.placeholder);
+            }
+            (Some((_, tex)), _) if opts.method != Method::Rsc => {
+                tex.bind_tau_sigma(pipeline, (2, 3), vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL);
+                if opts.method == Method::Adaptive {
+                    pipeline.bind_sampled_image(5, &tex.attr);
+                }
+            }
+            _ => {
+                pipeline.bind_sampled_image(2, &self.placeholder);
+                pipeline.bind_sampled_image(3, &self.placeholder);
+            }
+        }
+        Ok(())
+    }
+
+    /// An error if the driver's loop limit cut rays short where what they
+    /// left out could show (the casters flag them in the auxiliary
+    /// image's w: raycast 1, adaptive + 2, judged at the cut: at most T
+    /// times the largest emission, the bound early termination uses, over
+    /// 1/256 gray level, the 16-bit PNG's resolution).
+    fn check_loop_limit(&self, opts: &RenderOptions, result: &RaycastOutput) -> GpuResult<()> {
+        let flag = if opts.method == Method::Adaptive {
+            2.0
+        } else {
+            1.0
+        };
+        let cut = result.aux.iter().filter(|a| a[3] >= flag).count();
+        if cut > 0 {
+            return Err(GpuError::LoopLimit {
+                cut,
+                rays: result.aux.len(),
+                edge: self.max_brick_edge,
+            });
+        }
+        Ok(())
+    }
+
+    /// The statistics of a pass (all but its wall time and what
+    /// `RenderStats::finish` derives); takes the pipeline build log.
+    fn stats(
+        &mut self,
+        opts: &RenderOptions,
+        prepass: Prepass,
+        cells: bool,
+        result: &RaycastOutput,
+    ) -> RenderStats {
+        let mut stats = RenderStats::new(opts, self.ctx.device_name());
+        stats.backend = "gpu".into();
+        stats.raycast_ms = result.gpu_ms;
+        (stats.attribute_ms, stats.attributes_reused) = match prepass {
+            Prepass::Ran(ms) => (ms, false),
+            Prepass::Reused => (None, opts.method != Method::Rsc),
+        };
+        for t in &result.texels {
+            stats.samples += t[1] as u64;
+            stats.scr_samples += t[2] as u64;
+            stats.segments += t[3] as u64;
+        }
+        stats.memory = Some(self.memory(opts.method, cells));
+        stats.scr_layout =
+            (opts.method == Method::Scr).then(|| if cells { "cells" } else { "plain" }.to_string());
+        stats.pipelines = self.pipelines.take_log();
+        stats.pipeline_ms = stats.pipelines.iter().map(|b| b.ms).sum();
+        stats.first_use = self.first_dispatch;
+        stats.pipeline_cache = Some(self.ctx.pipeline_cache_status().to_string());
+        stats
+    }
+
+    /// The rendered images from what the caster read back: intensity (a
+    /// colour table's luma, its components beside), transmittance, and
+    /// depth and entry in world units.
+    fn images(
+        &self,
+        opts: &RenderOptions,
+        result: RaycastOutput,
+        error_map: Option<FloatImage>,
+        stats: RenderStats,
+    ) -> Rendered {
+        let plane = |data: Vec<f32>| FloatImage {
+            width: opts.width,
+            height: opts.height,
+            data,
+        };
+        let data = result.texels.iter().map(|t| t[0]).collect();
+        let unit = self.grid.unit() as f32;
+        // The shaders' "none" is INF = 3e38 (grid.glsl).
+        let world = |v: f32| if v >= 1e38 { f32::INFINITY } else { v * unit };
+        let depth = result.aux.iter().map(|a| world(a[1])).collect();
+        let entry = result.aux.iter().map(|a| world(a[2])).collect();
+        // A colour table's walk: red in the texels, green and blue beside.
+        let (image, colour) = match result.green_blue {
+            Some(gb) if self.colour => {
+                let rgb = [
+                    plane(data),
+                    plane(gb.iter().map(|c| c[0]).collect()),
+                    plane(gb.iter().map(|c| c[1]).collect()),
+                ];
+                (crate::stats::luma(&rgb), Some(Box::new(rgb)))
+            }
+            _ => (plane(data), None),
+        };
+        Rendered {
+            colour,
+            image,
+            error_map,
+            transmittance: plane(result.aux.iter().map(|a| a[0]).collect()),
+            depth: plane(depth),
+            entry: plane(entry),
+            stats,
+        }
+    }
+}

@@ -167,22 +167,32 @@ impl GpuRenderer {
             },
             None => AttributeMode::TauSigma,
         };
-        let tex = attributes::run(
-            &self.ctx,
-            &AttributeJob {
-                voxels: self.pipelines.get(voxels)?,
-                mode,
-                params: &self.params,
-                base: &params,
-                volume: self.volume_image()?,
-                dims: self.extent,
-                format: f,
-                colour,
-                slab_voxels: self.knobs.attribute_slab_voxels,
-            },
-        )?;
+        let job = self.attribute_job(self.pipelines.get(voxels)?, mode, &params, f)?;
+        let tex = attributes::run(&self.ctx, &job)?;
         self.attribute_passes += 1;
         Ok(tex)
+    }
+
+    /// A run of the attribute pass over the voxel box on the device, at
+    /// tau/sigma `format`, for the transfer function rendered with.
+    pub(super) fn attribute_job<'a>(
+        &'a self,
+        voxels: &'a ComputePipeline,
+        mode: AttributeMode<'a>,
+        base: &'a Params,
+        format: TexFormat,
+    ) -> GpuResult<AttributeJob<'a>> {
+        Ok(AttributeJob {
+            voxels,
+            mode,
+            params: &self.params,
+            base,
+            volume: self.volume_image()?,
+            dims: self.extent,
+            format,
+            colour: self.colour,
+            slab_voxels: self.knobs.attribute_slab_voxels,
+        })
     }
 
     /// The cell-gathered (SC)R copy of the cached attributes, if made.

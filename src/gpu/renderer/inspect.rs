@@ -115,20 +115,7 @@ impl GpuRenderer {
                         keep_d: false,
                     }
                 };
-                let t = attributes::run(
-                    &self.ctx,
-                    &AttributeJob {
-                        voxels,
-                        mode,
-                        params: &self.params,
-                        base: &params,
-                        volume: self.volume_image()?,
-                        dims: self.extent,
-                        format: f,
-                        colour: c,
-                        slab_voxels: self.knobs.attribute_slab_voxels,
-                    },
-                )?;
+                let t = attributes::run(&self.ctx, &self.attribute_job(voxels, mode, &params, f)?)?;
                 if let Some((a, b)) = t.split_ms {
                     if evaluate_only {
                         eval.push(a);

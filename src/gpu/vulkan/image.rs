@@ -1,6 +1,6 @@
-//! RAII 2D/3D images (with one full view each) and samplers; the barriers
-//! and transfers that move texels between host and image are in
-//! `gpu::vulkan::upload`.
+//! RAII 2D/3D images (with one full view each) and samplers; their
+//! barriers are in `gpu::vulkan::barrier`, the transfers that move texels
+//! between host and image in `gpu::vulkan::upload`.
 //!
 //! Volumes and render targets in precast are single-mip, single-layer,
 //! optimal-tiling color images, so an `Image` always carries one view

@@ -72,7 +72,7 @@ pub(super) fn outputs_needed(r: &GpuRenderer, opts: &RenderOptions) -> u64 {
     } else {
         output_bytes(opts.width, opts.height)
     };
-    if r.colour && !held.is_some_and(|o| o.green_blue.is_some()) {
+    if r.colour && held.is_none_or(|o| o.green_blue.is_none()) {
         // A colour table's green and blue intensity (RG32F).
         images += 8 * pixels;
     }

@@ -46,7 +46,7 @@ layout(set = 0, binding = 5, r32f) uniform writeonly image3D u_d_out;
 // dispatch size of the ATTR_LIST=1 dispatch: u_list_groups counts
 // ATTR_LIST_GROUP-sized groups in rows of at most P.dispatch.list_row groups
 // (layout::ATTR_LIST_ROW unless a test shrinks it). The host zeroes the
-// header (z = 1) before each slab. Layout: gpu::attributes::WORK_LIST_HEADER.
+// header (z = 1) before each slab. Layout: gpu::passes::attributes::WORK_LIST_HEADER.
 layout(set = 0, binding = 6, std430) buffer WorkList {
     uint u_list_groups[3];
     uint u_list_count;

@@ -124,7 +124,7 @@ void main() {
         // runs that share one cell's data (sample.glsl), reading a cell once
         // per run; RAYCAST_RUNS = 0 reads the cell at every sample, which is
         // cheaper when runs are about one sample long (coarse steps; see
-        // gpu::raycast::takes_runs, which uses it for (SC)R only, so the
+        // gpu::passes::raycast::takes_runs, which uses it for (SC)R only, so the
         // R(SC) variant with RAYCAST_RUNS = 0 is not built).
         // Either way the samples, their arithmetic and their order are the
         // same, and so is the image.

@@ -24,7 +24,7 @@ layout(set = 0, binding = 4) uniform texture3D u_d;
 // renderer picks the adaptive ray caster without an (SC)R sampling path when
 // there are none (see adaptive.comp, NONEMPTY_SCR). And the largest final
 // attribute byte of any region (the largest D), which bounds the work of a
-// ray (gpu::raycast::tile_edge).
+// ray (gpu::passes::raycast::tile_edge).
 layout(set = 0, binding = 5, std430) buffer SupportCounts {
     uint u_nonempty_scr;
     uint u_max_code;

@@ -140,7 +140,7 @@ fn reference_key(
     let renderer = format!(
         "{} {:016x} {:016x}",
         env!("CARGO_PKG_VERSION"),
-        crate::gpu::pipeline_cache::shader_hash(),
+        crate::gpu::vulkan::pipeline_cache::shader_hash(),
         executable_hash()
     );
     h = fnv1a(renderer.as_bytes(), h);

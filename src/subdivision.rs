@@ -73,7 +73,7 @@ pub fn rrl_table(eb: f64, bits: u32) -> [u8; 256] {
 /// segment never takes more than the budget left, so the total stays
 /// within the budget; and since the weight left never falls below what is
 /// actually left, the scale never falls below its value at the ray's start
-/// (the sample bound `gpu::raycast::worst_samples_per_ray` rests on that).
+/// (the sample bound `gpu::passes::raycast::worst_samples_per_ray` rests on that).
 pub fn allocation_weight(t_s: f64, t: f64, code: u8) -> f64 {
     if u32::from(code) == ATTR_SCR || t_s <= 0.0 {
         return 0.0;

@@ -173,7 +173,7 @@ fn tiled_renders_equal_one_dispatch() {
             height: 72,
             ..opts(&s.render, m, step, 1.0)
         };
-        let whole = render(&o, precast::gpu::raycast::MAX_TILE);
+        let whole = render(&o, precast::gpu::passes::raycast::MAX_TILE);
         for edge in [32, 40] {
             let tiled = render(&o, edge);
             assert_eq!(

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 
 use common::{assert_validation_clean, ctx, shipped};
-use precast::gpu::pipeline_cache::{CacheSetting, CacheStatus};
+use precast::gpu::vulkan::pipeline_cache::{CacheSetting, CacheStatus};
 use precast::gpu::{Context, ContextOptions, GpuRenderer};
 use precast::params::{Method, RenderOptions, TexFormat};
 use precast::scene::Scene;

@@ -317,7 +317,7 @@ fn every_shader_is_covered() {
     // 2 sample schedules (RAYCAST_RUNS) + 3 attribute tau/sigma formats x
     // 2 (gray, colour: ATTR_COLOUR) x 2 dispatches (ATTR_LIST)) + 3
     // RMF-support formats + 1 cell gather: each one a pipeline of
-    // gpu::pipelines (tested there), none unused.
+    // gpu::passes::pipelines (tested there), none unused.
     assert_eq!(precast::gpu::spirv::VARIANTS.len(), 52);
 }
 

@@ -8,11 +8,11 @@
 // hand each of their T threads one contiguous run of N / T workgroups
 // (llvmpipe's compute thread pool does), and a tile's work is rarely spread
 // evenly between its top and bottom halves; the stride (near N times the
-// golden ratio, see gpu::raycast::block_stride) spreads every contiguous run
+// golden ratio, see gpu::passes::raycast::block_stride) spreads every contiguous run
 // over the whole tile. On GPUs, which schedule workgroups dynamically, the
 // order is immaterial.
 uvec2 invocation_pixel() {
-    // N <= (MAX_TILE / RAYCAST_GROUP)^2 = 16384 (gpu::raycast) keeps
+    // N <= (MAX_TILE / RAYCAST_GROUP)^2 = 16384 (gpu::passes::raycast) keeps
     // g * stride below 2^28, far from overflowing 32 bits.
     uint block = (gl_WorkGroupID.x * P.dispatch.block_stride) % gl_NumWorkGroups.x;
     uvec2 b = uvec2(block % P.dispatch.tile_blocks_x, block / P.dispatch.tile_blocks_x);

@@ -2,7 +2,7 @@
 
 // How many iso surfaces (1..MAX_ISO) and lights (0..MAX_LIGHTS) the transfer
 // function has: specialization constants, set per pipeline by
-// gpu::pipelines from the same Transfer that fills P.transfer.iso / P.shading.lights
+// gpu::passes::pipelines from the same Transfer that fills P.transfer.iso / P.shading.lights
 // (P.transfer.iso_count and P.shading.light_count hold the same numbers). With constant trip
 // counts the loops below unroll and index the parameter block with
 // constants; as loops with a run-time bound they cost llvmpipe more than the

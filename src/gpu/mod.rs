@@ -11,21 +11,17 @@
 //! - `renderer`: `GpuRenderer`, which owns the uploaded volume, runs the
 //!   passes for a render and caches their textures across camera moves.
 //!
-//! The names other modules use are re-exported here; so are the module
-//! paths `gpu::pipeline_cache` and `gpu::raycast`, which tests and
-//! benchmarks name.
+//! The names other modules use are re-exported here.
 
 pub mod passes;
 pub mod renderer;
 pub mod vulkan;
 
-pub use passes::raycast;
 pub use renderer::{GpuRenderer, MIN_LOOP_BRICK_EDGE};
 pub use vulkan::adapter::DeviceInfo;
 pub use vulkan::context::{Context, ContextOptions, WindowHandles};
 pub use vulkan::error::GpuError;
 pub use vulkan::instance::ValidationCounters;
-pub use vulkan::pipeline_cache;
 
 /// SPIR-V of every shader variant, compiled by build.rs.
 pub mod spirv {

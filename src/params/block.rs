@@ -53,14 +53,14 @@ params_block! {
         /// Ray casting: pixel origin of the tile being dispatched.
         tile_origin: uvec2,
         /// Ray casting: the workgroup-to-block stride and the tile's blocks
-        /// per row (`gpu::raycast::block_stride`).
+        /// per row (`gpu::passes::raycast::block_stride`).
         block_stride: uint,
         tile_blocks_x: uint,
         /// Slabbed passes (attribute pass, RMF support, cell gather): the
         /// first slice of the slab being dispatched.
         slab_first_slice: uint,
         /// Attribute pass: workgroups per row of its work-list dispatch
-        /// (`gpu::attributes::list_row`).
+        /// (`gpu::passes::attributes::list_row`).
         list_row: uint,
         /// Attribute pass: what it computes (`AttributeMode::code`).
         attribute_mode: uint,

@@ -26,17 +26,17 @@
 //! hostile header cannot make us allocate more than the data file holds.
 
 use std::fs::File;
-use std::io::{BufRead, BufReader, ErrorKind, Read, Seek, SeekFrom, Write};
+use std::io::{BufReader, Seek, SeekFrom, Write};
 
 use flate2::read::ZlibDecoder;
 use flate2::write::ZlibEncoder;
 use flate2::Compression;
 use std::path::{Path, PathBuf};
 
-use super::nrrd::{check_decoded_len, read_at_most};
-use super::raw::{file_voxel_count, read_block_region, DataOffset};
-use super::{decode, encode, in_file, io_err, Endian, FileVolume, Region, ScalarType};
-use crate::volume::{checked_voxel_count, Volume, VolumeError};
+use super::body::{Data, Layout};
+use super::raw::DataOffset;
+use super::{encode, io_err, shorten, Endian, FileVolume, HeaderLines, Region, ScalarType};
+use crate::volume::{Volume, VolumeError};
 
 /// The largest header we parse. Real headers are a few hundred bytes; the
 /// cap bounds memory use when a `.mha` has no `ElementDataFile` line or a
@@ -99,57 +99,26 @@ pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
 /// uncompressed data (the whole file may then exceed
 /// [`Volume::MAX_VOXELS`]), decompressed whole and cropped otherwise.
 pub fn load_region(path: &Path, region: Option<&Region>) -> Result<FileVolume, VolumeError> {
-    let p = parse(path)?;
-    file_voxel_count(path, p.dims, region)?;
-    let (dims, scalar, endian, spacing) = (p.dims, p.scalar, p.endian, p.spacing);
-    let (data_path, offset) = (p.data_path, p.offset);
-    if !p.compressed {
-        return read_block_region(&data_path, dims, scalar, endian, spacing, offset, region);
-    }
-    // Decompressed whole (then cropped): the whole file must fit.
-    checked_voxel_count(dims).map_err(|e| in_file(path, e))?;
-    let DataOffset::At(start) = offset else {
-        return Err(VolumeError::Format {
-            path: path.to_path_buf(),
-            msg: "HeaderSize = -1 cannot locate compressed data (the stream length is unknown)"
-                .into(),
-        });
-    };
-    let v = read_zlib(&data_path, start, dims, scalar, endian, spacing)?;
-    match region {
-        Some(r) => v.crop(r),
-        None => Ok(v),
-    }
+    parse(path)?.load_region(path, region, |l, offset| {
+        let DataOffset::At(start) = *offset else {
+            return Err(VolumeError::Format {
+                path: path.to_path_buf(),
+                msg: "HeaderSize = -1 cannot locate compressed data (the stream length is unknown)"
+                    .into(),
+            });
+        };
+        read_zlib(l, start)
+    })
 }
 
-/// What a MetaImage header says: the grid, the element type and where and
-/// how the voxels are stored.
-struct Parsed {
-    dims: [u32; 3],
-    spacing: [f64; 3],
-    scalar: ScalarType,
-    endian: Endian,
-    data_path: PathBuf,
-    offset: DataOffset,
-    compressed: bool,
-}
+/// What a MetaImage header says: the grid, the element type and where the
+/// voxels are; compressed (zlib) ones at the offset `HeaderSize` gives.
+type Parsed = Layout<DataOffset>;
 
-/// The header of `path`, for [`super::probe_path`]: uncompressed data can
-/// be read box by box.
-pub(crate) fn probe(path: &Path) -> Result<super::Probe, VolumeError> {
-    let p = parse(path)?;
-    let block = (!p.compressed).then_some(super::Block {
-        data_path: p.data_path,
-        endian: p.endian,
-        offset: p.offset,
-    });
-    Ok(super::Probe::of(path, p.dims, p.spacing, p.scalar, block))
-}
-
-/// Parses and checks the header of `path`.
-fn parse(path: &Path) -> Result<Parsed, VolumeError> {
-    let file = File::open(path).map_err(io_err(path))?;
-    let header = read_header(path, file)?;
+/// Parses and checks the header of `path` (its [`Layout::probe`] is
+/// [`super::probe_path`]'s).
+pub(super) fn parse(path: &Path) -> Result<Parsed, VolumeError> {
+    let header = read_header(path)?;
     let fmt = |msg: String| VolumeError::Format {
         path: path.to_path_buf(),
         msg,
@@ -270,25 +239,20 @@ fn parse(path: &Path) -> Result<Parsed, VolumeError> {
         scalar,
         endian,
         data_path,
-        offset,
-        compressed,
+        data: if compressed {
+            Data::Compressed(offset)
+        } else {
+            Data::Raw(offset)
+        },
     })
 }
 
 /// Reads zlib-compressed voxels (MetaIO's `CompressedData = True`) starting
-/// at byte `start` of `path`; the stream must decode to exactly the voxel
-/// bytes. Memory is bounded by the voxel bytes, whatever the stream claims.
-fn read_zlib(
-    path: &Path,
-    start: u64,
-    dims: [u32; 3],
-    scalar: ScalarType,
-    endian: Endian,
-    spacing: [f64; 3],
-) -> Result<FileVolume, VolumeError> {
-    let voxels = checked_voxel_count(dims).map_err(|e| in_file(path, e))?;
-    // Cannot overflow: voxels <= 2^31 and the element size is small.
-    let data_bytes = voxels * scalar.size_bytes();
+/// at byte `start` of the data file; the stream must decode to exactly the
+/// voxel bytes. Memory is bounded by the voxel bytes, whatever the stream
+/// claims.
+fn read_zlib(l: &Parsed, start: u64) -> Result<FileVolume, VolumeError> {
+    let path = l.data_path.as_path();
     let mut file = File::open(path).map_err(io_err(path))?;
     let len = file.metadata().map_err(io_err(path))?.len();
     if start >= len {
@@ -300,36 +264,11 @@ fn read_zlib(
         });
     }
     file.seek(SeekFrom::Start(start)).map_err(io_err(path))?;
-    let decoder = ZlibDecoder::new(BufReader::new(file));
-    let bytes = read_at_most(decoder, data_bytes + 1).map_err(zlib_err(path))?;
-    check_decoded_len(path, bytes.len(), dims, scalar, "zlib data")?;
-    FileVolume::new(
-        path,
-        dims,
-        spacing,
-        decode(&bytes, scalar, endian),
-        (1.0, 0.0),
-    )
-}
-
-/// A corrupt zlib stream is a format error, anything else stays I/O.
-fn zlib_err(path: &Path) -> impl FnOnce(std::io::Error) -> VolumeError + '_ {
-    move |cause| match cause.kind() {
-        ErrorKind::InvalidInput | ErrorKind::InvalidData | ErrorKind::UnexpectedEof => {
-            VolumeError::Format {
-                path: path.to_path_buf(),
-                msg: format!("zlib stream is corrupt or truncated ({cause})"),
-            }
-        }
-        _ => VolumeError::Io {
-            path: path.to_path_buf(),
-            cause,
-        },
-    }
+    l.read_stream(ZlibDecoder::new(BufReader::new(file)), "zlib")
 }
 
 /// Reads header lines up to and including `ElementDataFile`.
-fn read_header(path: &Path, file: File) -> Result<RawHeader, VolumeError> {
+fn read_header(path: &Path) -> Result<RawHeader, VolumeError> {
     let fmt = |msg: String| VolumeError::Format {
         path: path.to_path_buf(),
         msg,
@@ -340,34 +279,23 @@ fn read_header(path: &Path, file: File) -> Result<RawHeader, VolumeError> {
              (header too long, or not a MetaImage file)"
         )
     };
-    let mut reader = BufReader::new(file.take(MAX_HEADER_BYTES));
+    let mut lines = HeaderLines::open(path, MAX_HEADER_BYTES)?;
     let mut values: [Option<String>; KEYS.len()] = Default::default();
-    let mut header_len = 0u64;
-    let mut line = Vec::new();
-    let mut number = 0u64;
     loop {
-        number += 1;
-        line.clear();
-        let n = reader.read_until(b'\n', &mut line).map_err(io_err(path))?;
-        if n == 0 {
-            let msg = if header_len >= MAX_HEADER_BYTES {
+        if !lines.advance(path)? {
+            let msg = if lines.at_cap() {
                 too_long()
             } else {
                 "missing ElementDataFile (it must be the last header field)".to_string()
             };
             return Err(fmt(msg));
         }
-        header_len += n as u64;
-        if !line.ends_with(b"\n") && header_len >= MAX_HEADER_BYTES {
+        if lines.cut_short() {
             // The cap cut this line short: the header is too long.
             return Err(fmt(too_long()));
         }
-        let text = std::str::from_utf8(&line).map_err(|e| {
-            fmt(format!(
-                "header line {number} is not valid UTF-8 (bad byte at column {})",
-                e.valid_up_to() + 1
-            ))
-        })?;
+        let (number, header_len) = (lines.number, lines.len);
+        let text = lines.text(lines.line()).map_err(fmt)?;
         let text = text.trim_start_matches('\u{feff}').trim();
         if text.is_empty() {
             continue;
@@ -457,14 +385,6 @@ fn met_name(scalar: ScalarType) -> &'static str {
         ScalarType::U16 => "MET_USHORT",
         ScalarType::I16 => "MET_SHORT",
         ScalarType::F32 => "MET_FLOAT",
-    }
-}
-
-/// First 60 characters of `s`, for error messages.
-fn shorten(s: &str) -> String {
-    match s.char_indices().nth(60) {
-        Some((i, _)) => format!("{}...", &s[..i]),
-        None => s.to_string(),
     }
 }
 

@@ -10,6 +10,12 @@
 //! given [`ScalarType`] and [`Endian`] into `u16` voxels; new element types
 //! (i8, i16, f32...) are meant to be added by extending [`ScalarType`] and
 //! [`decode`], not by touching the readers. Every error names the file.
+//!
+//! `samples` holds the element types and the decoding, `body` the one
+//! reading of a header format's voxels (MetaImage and NRRD share it, and
+//! [`Probe`] streams it); this file the [`FileVolume`] the readers return,
+//! its conversion to the renderer's [`Volume`], and the choice of reader by
+//! file name.
 
 pub mod dicom;
 pub mod mhd;
@@ -17,197 +23,16 @@ pub mod nifti;
 pub mod nrrd;
 pub mod raw;
 
-use std::path::Path;
+mod body;
+mod samples;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use crate::volume::{check_spacing, checked_voxel_count, crop_rows, Volume, VolumeError};
+use crate::volume::{check_spacing, checked_voxel_count, crop_rows, Volume, VolumeError, Window};
 
-/// Element type of the voxels in a file.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum ScalarType {
-    /// Unsigned 8-bit integer (MetaImage `MET_UCHAR`).
-    U8,
-    /// Signed 8-bit integer (MetaImage `MET_CHAR`).
-    I8,
-    /// Unsigned 16-bit integer (MetaImage `MET_USHORT`).
-    U16,
-    /// Signed 16-bit integer (MetaImage `MET_SHORT`), e.g. CT in HU.
-    I16,
-    /// IEEE 754 single precision (MetaImage `MET_FLOAT`).
-    F32,
-}
-
-impl ScalarType {
-    /// Every type, for tests and messages.
-    pub const ALL: [ScalarType; 5] = [
-        ScalarType::U8,
-        ScalarType::I8,
-        ScalarType::U16,
-        ScalarType::I16,
-        ScalarType::F32,
-    ];
-
-    /// Bytes per voxel in the file.
-    pub fn size_bytes(self) -> u64 {
-        match self {
-            ScalarType::U8 | ScalarType::I8 => 1,
-            ScalarType::U16 | ScalarType::I16 => 2,
-            ScalarType::F32 => 4,
-        }
-    }
-
-    /// Precision of the renderer's volume when this type is converted
-    /// through a window with no `bits` given: 8 for the 8-bit types, 16
-    /// otherwise (see [`FileVolume::to_volume`]).
-    pub fn bits(self) -> u8 {
-        match self {
-            ScalarType::U8 | ScalarType::I8 => 8,
-            _ => 16,
-        }
-    }
-
-    /// The unsigned type that stores a volume of `bits` precision without loss.
-    pub fn for_bits(bits: u8) -> Option<ScalarType> {
-        match bits {
-            8 => Some(ScalarType::U8),
-            16 => Some(ScalarType::U16),
-            _ => None,
-        }
-    }
-
-    /// Lower-case name as scene files spell it (`u8`, `i16`, `f32`...).
-    pub fn name(self) -> &'static str {
-        match self {
-            ScalarType::U8 => "u8",
-            ScalarType::I8 => "i8",
-            ScalarType::U16 => "u16",
-            ScalarType::I16 => "i16",
-            ScalarType::F32 => "f32",
-        }
-    }
-}
-
-/// Byte order of multi-byte voxels in a file.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Endian {
-    /// Least significant byte first.
-    Little,
-    /// Most significant byte first.
-    Big,
-}
-
-/// Voxel values exactly as a file stores them, one vector per element type.
-#[derive(Clone, Debug, PartialEq)]
-pub enum Samples {
-    U8(Vec<u8>),
-    I8(Vec<i8>),
-    U16(Vec<u16>),
-    I16(Vec<i16>),
-    F32(Vec<f32>),
-}
-
-impl Samples {
-    /// The element type.
-    pub fn scalar(&self) -> ScalarType {
-        match self {
-            Samples::U8(_) => ScalarType::U8,
-            Samples::I8(_) => ScalarType::I8,
-            Samples::U16(_) => ScalarType::U16,
-            Samples::I16(_) => ScalarType::I16,
-            Samples::F32(_) => ScalarType::F32,
-        }
-    }
-
-    /// Number of values.
-    pub fn len(&self) -> usize {
-        match self {
-            Samples::U8(v) => v.len(),
-            Samples::I8(v) => v.len(),
-            Samples::U16(v) => v.len(),
-            Samples::I16(v) => v.len(),
-            Samples::F32(v) => v.len(),
-        }
-    }
-
-    /// True when there are no values.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
-    /// Value `i` as `f64` (exact for every type).
-    pub fn get(&self, i: usize) -> f64 {
-        match self {
-            Samples::U8(v) => f64::from(v[i]),
-            Samples::I8(v) => f64::from(v[i]),
-            Samples::U16(v) => f64::from(v[i]),
-            Samples::I16(v) => f64::from(v[i]),
-            Samples::F32(v) => f64::from(v[i]),
-        }
-    }
-}
-
-/// Decodes `bytes` (whose length must be a multiple of the element size)
-/// into values of type `scalar`.
-pub fn decode(bytes: &[u8], scalar: ScalarType, endian: Endian) -> Samples {
-    fn words<const N: usize, T>(
-        bytes: &[u8],
-        endian: Endian,
-        le: fn([u8; N]) -> T,
-        be: fn([u8; N]) -> T,
-    ) -> Vec<T> {
-        bytes
-            .chunks_exact(N)
-            .map(|c| {
-                let mut a = [0u8; N];
-                a.copy_from_slice(c);
-                match endian {
-                    Endian::Little => le(a),
-                    Endian::Big => be(a),
-                }
-            })
-            .collect()
-    }
-    match scalar {
-        ScalarType::U8 => Samples::U8(bytes.to_vec()),
-        ScalarType::I8 => Samples::I8(bytes.iter().map(|&b| b as i8).collect()),
-        ScalarType::U16 => {
-            Samples::U16(words(bytes, endian, u16::from_le_bytes, u16::from_be_bytes))
-        }
-        ScalarType::I16 => {
-            Samples::I16(words(bytes, endian, i16::from_le_bytes, i16::from_be_bytes))
-        }
-        ScalarType::F32 => {
-            Samples::F32(words(bytes, endian, f32::from_le_bytes, f32::from_be_bytes))
-        }
-    }
-}
-
-/// Encodes `samples` with the given byte order (the inverse of [`decode`]).
-pub fn encode(samples: &Samples, endian: Endian) -> Vec<u8> {
-    fn put<const N: usize, T: Copy>(
-        v: &[T],
-        endian: Endian,
-        le: fn(T) -> [u8; N],
-        be: fn(T) -> [u8; N],
-    ) -> Vec<u8> {
-        v.iter()
-            .flat_map(|&x| match endian {
-                Endian::Little => le(x),
-                Endian::Big => be(x),
-            })
-            .collect()
-    }
-    match samples {
-        Samples::U8(v) => v.clone(),
-        Samples::I8(v) => v.iter().map(|&x| x as u8).collect(),
-        Samples::U16(v) => put(v, endian, u16::to_le_bytes, u16::to_be_bytes),
-        Samples::I16(v) => put(v, endian, i16::to_le_bytes, i16::to_be_bytes),
-        Samples::F32(v) => put(v, endian, f32::to_le_bytes, f32::to_be_bytes),
-    }
-}
+pub(crate) use body::Block;
+pub use body::Probe;
+pub use samples::{decode, encode, Endian, Samples, ScalarType};
 
 /// A volume as read from a file, before conversion to the renderer's form:
 /// the stored values, their grid, and the file's linear rescale to physical
@@ -374,15 +199,15 @@ impl FileVolume {
                 .map_err(|e| in_file(&self.path, e));
         }
         let bits = bits.unwrap_or(self.samples.scalar().bits());
-        let max = f64::from((1u32 << bits) - 1);
+        // The window of Volume::requantize, on the rescaled values.
+        let window = Window::new(lo, hi, f64::from((1u32 << bits) - 1));
         let mut data = Vec::with_capacity(self.samples.len());
         for i in 0..self.samples.len() {
             let v = self.value(i);
             if v.is_nan() {
                 return Err(fmt(format!("voxel {i} is NaN")));
             }
-            // Same literal order as Volume::requantize.
-            data.push((((v - lo) / (hi - lo)).clamp(0.0, 1.0) * max).round() as u16);
+            data.push(window.quantize(v));
         }
         Volume::new(self.dims, self.spacing, bits, data).map_err(|e| in_file(&self.path, e))
     }
@@ -426,11 +251,7 @@ pub fn load_path(path: &Path) -> Result<FileVolume, VolumeError> {
     if name.ends_with(".nii.gz") {
         return nifti::load(path);
     }
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
-    match ext.as_deref() {
+    match lower_extension(path).as_deref() {
         Some("mhd") | Some("mha") => mhd::load(path),
         Some("nrrd") | Some("nhdr") => nrrd::load(path),
         Some("nii") => nifti::load(path),
@@ -442,6 +263,14 @@ pub fn load_path(path: &Path) -> Result<FileVolume, VolumeError> {
                 .to_string(),
         }),
     }
+}
+
+/// The extension of `path`'s name in lower case (formats are chosen by
+/// name in any case).
+fn lower_extension(path: &Path) -> Option<String> {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
 }
 
 /// A box of voxels `[start, start + size)` per axis.
@@ -492,11 +321,7 @@ impl FileVolume {
 /// the box must not); compressed data, NIfTI and DICOM are read whole and
 /// cropped.
 pub fn load_path_region(path: &Path, region: &Region) -> Result<FileVolume, VolumeError> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
-    match ext.as_deref() {
+    match lower_extension(path).as_deref() {
         _ if path.is_dir() => load_path(path)?.crop(region),
         Some("mhd") | Some("mha") => mhd::load_region(path, Some(region)),
         Some("nrrd") | Some("nhdr") => nrrd::load_region(path, Some(region)),
@@ -504,89 +329,13 @@ pub fn load_path_region(path: &Path, region: &Region) -> Result<FileVolume, Volu
     }
 }
 
-/// A volume file's header, read without its data: what
-/// [`crate::source::VolumeSource`] needs to stream boxes of a file larger
-/// than host memory. Only uncompressed data can be read box by box
-/// (`block`); compressed MetaImage and NRRD, NIfTI and DICOM are read whole.
-#[derive(Clone, Debug)]
-pub struct Probe {
-    /// The header file (named in errors).
-    pub path: PathBuf,
-    pub dims: [u32; 3],
-    pub spacing: [f64; 3],
-    pub scalar: ScalarType,
-    /// `(slope, intercept)` as [`FileVolume::rescale`].
-    pub rescale: (f64, f64),
-    /// Where the uncompressed voxel block lies, if it is one.
-    pub(crate) block: Option<Block>,
-}
-
-/// An uncompressed voxel block in a file.
-#[derive(Clone, Debug)]
-pub(crate) struct Block {
-    pub data_path: PathBuf,
-    pub endian: Endian,
-    pub offset: raw::DataOffset,
-}
-
-impl Probe {
-    /// The probe of a header `path` whose voxels, with no rescale, are in
-    /// `data_path` from `offset`, uncompressed (`block`) or not.
-    pub(crate) fn of(
-        path: &Path,
-        dims: [u32; 3],
-        spacing: [f64; 3],
-        scalar: ScalarType,
-        block: Option<Block>,
-    ) -> Probe {
-        Probe {
-            path: path.to_path_buf(),
-            dims,
-            spacing,
-            scalar,
-            rescale: (1.0, 0.0),
-            block,
-        }
-    }
-
-    /// Whether [`Probe::load_region`] reads only the box it is asked for.
-    pub fn streams(&self) -> bool {
-        self.block.is_some()
-    }
-
-    /// The voxels of `region` (row by row from the file for uncompressed
-    /// data; [`load_path_region`] otherwise).
-    pub fn load_region(&self, region: &Region) -> Result<FileVolume, VolumeError> {
-        match &self.block {
-            Some(b) => {
-                let mut v = raw::read_block_region(
-                    &b.data_path,
-                    self.dims,
-                    self.scalar,
-                    b.endian,
-                    self.spacing,
-                    b.offset,
-                    Some(region),
-                )?;
-                v.rescale = self.rescale;
-                Ok(v)
-            }
-            None => load_path_region(&self.path, region),
-        }
-    }
-}
-
 /// The header of a MetaImage or NRRD file (`None` for other formats, which
 /// are read whole).
 pub fn probe_path(path: &Path) -> Result<Option<Probe>, VolumeError> {
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(str::to_ascii_lowercase);
-    match ext.as_deref() {
+    match lower_extension(path).as_deref() {
         _ if path.is_dir() => Ok(None),
-        Some("mhd") | Some("mha") => mhd::probe(path).map(Some),
-        Some("nrrd") | Some("nhdr") => nrrd::probe(path).map(Some),
+        Some("mhd") | Some("mha") => Ok(Some(mhd::parse(path)?.probe(path))),
+        Some("nrrd") | Some("nhdr") => Ok(Some(nrrd::parse(path)?.probe(path))),
         _ => Ok(None),
     }
 }
@@ -634,5 +383,84 @@ pub(crate) fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> VolumeError 
     move |cause| VolumeError::Io {
         path: path.to_path_buf(),
         cause,
+    }
+}
+
+/// First 60 characters of `s`, for error messages that quote header text.
+pub(crate) fn shorten(s: &str) -> String {
+    match s.char_indices().nth(60) {
+        Some((i, _)) => format!("{}...", &s[..i]),
+        None => s.to_string(),
+    }
+}
+
+/// The lines of a text header (MetaImage, NRRD), read through a cap of
+/// `cap` bytes so that a file that is not a header at all costs no more;
+/// the reader keeps the line number and the bytes read (where attached
+/// data starts) for the format's own checks and messages.
+pub(crate) struct HeaderLines {
+    reader: std::io::BufReader<std::io::Take<std::fs::File>>,
+    line: Vec<u8>,
+    cap: u64,
+    /// The number of the line last read, from 1.
+    pub number: u64,
+    /// Bytes read so far, the last line included.
+    pub len: u64,
+}
+
+impl HeaderLines {
+    /// Opens `path` for reading its header lines.
+    pub fn open(path: &Path, cap: u64) -> Result<HeaderLines, VolumeError> {
+        use std::io::Read;
+        let file = std::fs::File::open(path).map_err(io_err(path))?;
+        Ok(HeaderLines {
+            reader: std::io::BufReader::new(file.take(cap)),
+            line: Vec::new(),
+            cap,
+            number: 0,
+            len: 0,
+        })
+    }
+
+    /// Reads the next line, newline included ([`HeaderLines::line`]);
+    /// false at the end of the file or of the cap.
+    pub fn advance(&mut self, path: &Path) -> Result<bool, VolumeError> {
+        use std::io::BufRead;
+        self.number += 1;
+        self.line.clear();
+        let n = self
+            .reader
+            .read_until(b'\n', &mut self.line)
+            .map_err(io_err(path))?;
+        self.len += n as u64;
+        Ok(n > 0)
+    }
+
+    /// The line last read.
+    pub fn line(&self) -> &[u8] {
+        &self.line
+    }
+
+    /// Whether all of the cap has been read (the header is too long, or
+    /// not a header).
+    pub fn at_cap(&self) -> bool {
+        self.len >= self.cap
+    }
+
+    /// Whether the cap cut the last line short.
+    pub fn cut_short(&self) -> bool {
+        !self.line.ends_with(b"\n") && self.at_cap()
+    }
+
+    /// `bytes` of the last line as text, or the message for a line that
+    /// is not UTF-8.
+    pub fn text<'a>(&self, bytes: &'a [u8]) -> Result<&'a str, String> {
+        std::str::from_utf8(bytes).map_err(|e| {
+            format!(
+                "header line {} is not valid UTF-8 (bad byte at column {})",
+                self.number,
+                e.valid_up_to() + 1
+            )
+        })
     }
 }

@@ -36,8 +36,8 @@ use flate2::bufread::MultiGzDecoder;
 use flate2::write::GzEncoder;
 use flate2::Compression;
 
-use super::nrrd::{check_decoded_len, gzip_err, read_at_most};
-use super::raw::{read_block, DataOffset};
+use super::body::{check_decoded_len, read_at_most, stream_err};
+use super::raw::{read_block_region, DataOffset};
 use super::{decode, encode, in_file, io_err, Endian, FileVolume, ScalarType};
 use crate::volume::{checked_voxel_count, Volume, VolumeError};
 
@@ -121,20 +121,21 @@ pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
             )));
         }
         drop(file);
-        let mut v = read_block(
+        let mut v = read_block_region(
             path,
             h.dims,
             h.scalar,
             h.endian,
             h.spacing,
             DataOffset::At(h.vox_offset),
+            None,
         )?;
         v.rescale = h.rescale;
         return Ok(v);
     }
 
     let mut decoder = MultiGzDecoder::new(BufReader::new(file));
-    let raw = read_at_most(&mut decoder, HEADER_BYTES as u64).map_err(gzip_err(path))?;
+    let raw = read_at_most(&mut decoder, HEADER_BYTES as u64).map_err(stream_err(path, "gzip"))?;
     if raw.len() < HEADER_BYTES {
         return Err(fmt(format!(
             "gzip data decompresses to {} bytes, shorter than the {HEADER_BYTES}-byte \
@@ -144,8 +145,8 @@ pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
     }
     let h = parse_header(path, &raw)?;
     let skip = h.vox_offset - HEADER_BYTES as u64;
-    let skipped =
-        io::copy(&mut (&mut decoder).take(skip), &mut io::sink()).map_err(gzip_err(path))?;
+    let skipped = io::copy(&mut (&mut decoder).take(skip), &mut io::sink())
+        .map_err(stream_err(path, "gzip"))?;
     if skipped < skip {
         return Err(fmt(format!(
             "vox_offset {} is beyond the end of the decompressed data ({} bytes)",
@@ -156,7 +157,7 @@ pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
     // Cannot overflow: the voxel count was checked against MAX_VOXELS.
     let data_bytes =
         checked_voxel_count(h.dims).map_err(|e| in_file(path, e))? * h.scalar.size_bytes();
-    let bytes = read_at_most(&mut decoder, data_bytes + 1).map_err(gzip_err(path))?;
+    let bytes = read_at_most(&mut decoder, data_bytes + 1).map_err(stream_err(path, "gzip"))?;
     check_decoded_len(
         path,
         bytes.len(),

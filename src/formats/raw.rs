@@ -10,13 +10,14 @@
 //! Sizes are validated (overflow-checked, against [`Volume::MAX_VOXELS`] and
 //! against the file length) before any buffer is allocated, so a bogus spec
 //! such as 100000^3 fails at once. The block reader here is shared with the
-//! MetaImage reader.
+//! MetaImage, NRRD and NIfTI readers.
 
 use std::fs::File;
 use std::io::{Read, Seek, SeekFrom};
 use std::path::Path;
 
-use super::{decode, encode, in_file, io_err, Endian, FileVolume, Region, ScalarType};
+use super::body::decoded;
+use super::{encode, in_file, io_err, Endian, FileVolume, Region, ScalarType};
 use crate::volume::{check_spacing, checked_voxel_count, Volume, VolumeError};
 
 /// How to interpret a headerless raw file.
@@ -90,18 +91,6 @@ pub fn probe(path: &Path, spec: &RawSpec) -> super::Probe {
     super::Probe::of(path, spec.dims, spec.spacing, spec.scalar, Some(block))
 }
 
-/// Shared block reader for raw and MetaImage data.
-pub(crate) fn read_block(
-    path: &Path,
-    dims: [u32; 3],
-    scalar: ScalarType,
-    endian: Endian,
-    spacing: [f64; 3],
-    offset: DataOffset,
-) -> Result<FileVolume, VolumeError> {
-    read_block_region(path, dims, scalar, endian, spacing, offset, None)
-}
-
 /// The voxel count of a file's `dims`, which only has to fit in u64 when
 /// a region of it is read (the region is what must fit in memory).
 pub(crate) fn file_voxel_count(
@@ -130,7 +119,9 @@ pub(crate) fn file_voxel_count(
     }
 }
 
-/// [`read_block`] of the voxels of `region` only (all of them for `None`).
+/// The block reader shared by raw, MetaImage, NRRD and NIfTI data: the
+/// voxels of `region` only (all of them for `None`) of the block of `dims`
+/// at `offset` of `path`, whose length must be exactly the block's.
 pub(crate) fn read_block_region(
     path: &Path,
     dims: [u32; 3],
@@ -208,13 +199,7 @@ pub(crate) fn read_block_region(
                 bytes.extend_from_slice(&row);
             }
         }
-        return FileVolume::new(
-            path,
-            r.size,
-            spacing,
-            decode(&bytes, scalar, endian),
-            (1.0, 0.0),
-        );
+        return decoded(path, r.size, spacing, scalar, endian, &bytes);
     }
     // The length check above bounds the allocation by the real file size.
     let len = usize::try_from(data_bytes)
@@ -222,13 +207,7 @@ pub(crate) fn read_block_region(
     let mut bytes = vec![0u8; len];
     file.seek(SeekFrom::Start(start)).map_err(io_err(path))?;
     file.read_exact(&mut bytes).map_err(io_err(path))?;
-    FileVolume::new(
-        path,
-        dims,
-        spacing,
-        decode(&bytes, scalar, endian),
-        (1.0, 0.0),
-    )
+    decoded(path, dims, spacing, scalar, endian, &bytes)
 }
 
 /// Writes the voxels of `vol` (no header) as 8-bit if `vol.bits == 8`,

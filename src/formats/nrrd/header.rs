@@ -5,7 +5,7 @@ use super::*;
 
 /// Reads the magic and the header lines up to the blank line (or the end of
 /// a detached header).
-pub(super) fn read_header(path: &Path, file: File) -> Result<RawHeader, VolumeError> {
+pub(super) fn read_header(path: &Path) -> Result<RawHeader, VolumeError> {
     let fmt = |msg: String| VolumeError::Format {
         path: path.to_path_buf(),
         msg,
@@ -16,39 +16,34 @@ pub(super) fn read_header(path: &Path, file: File) -> Result<RawHeader, VolumeEr
              (header too long)"
         )
     };
-    let mut reader = BufReader::new(file.take(MAX_HEADER_BYTES));
+    let mut lines = HeaderLines::open(path, MAX_HEADER_BYTES)?;
     let mut values: [Option<String>; FIELDS.len()] = Default::default();
-    let mut header_len = 0u64;
-    let mut line = Vec::new();
-    let mut number = 0u64;
     loop {
-        number += 1;
-        line.clear();
-        let n = reader.read_until(b'\n', &mut line).map_err(io_err(path))?;
-        if n == 0 {
-            if number == 1 {
+        if !lines.advance(path)? {
+            if lines.number == 1 {
                 return Err(fmt(
                     "empty file: bad magic (expected NRRD0001 to NRRD0005)".to_string()
                 ));
             }
-            if header_len >= MAX_HEADER_BYTES {
+            if lines.at_cap() {
                 return Err(fmt(too_long()));
             }
             // End of a header with no blank line: fine for a detached
             // header, checked by the caller for attached data.
             return Ok(RawHeader {
                 values,
-                header_len,
+                header_len: lines.len,
                 blank_line: false,
             });
         }
-        header_len += n as u64;
-        let body = line.strip_suffix(b"\n").unwrap_or(&line);
+        let (number, header_len) = (lines.number, lines.len);
+        let line = lines.line();
+        let body = line.strip_suffix(b"\n").unwrap_or(line);
         let body = body.strip_suffix(b"\r").unwrap_or(body);
         if number == 1 {
             check_magic(body).map_err(fmt)?;
         }
-        if !line.ends_with(b"\n") && header_len >= MAX_HEADER_BYTES {
+        if lines.cut_short() {
             // The cap cut this line short: the header is too long.
             return Err(fmt(too_long()));
         }
@@ -62,12 +57,7 @@ pub(super) fn read_header(path: &Path, file: File) -> Result<RawHeader, VolumeEr
                 blank_line: true,
             });
         }
-        let text = std::str::from_utf8(body).map_err(|e| {
-            fmt(format!(
-                "header line {number} is not valid UTF-8 (bad byte at column {})",
-                e.valid_up_to() + 1
-            ))
-        })?;
+        let text = lines.text(body).map_err(fmt)?;
         let text = text.trim();
         if text.is_empty() || text.starts_with('#') {
             continue;

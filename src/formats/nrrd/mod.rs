@@ -29,7 +29,7 @@
 //! data must have exactly the expected length, and gzip data is read
 //! through [`Read::take`] capped at one byte more than expected, so neither
 //! a hostile header nor a gzip bomb can make us allocate more than the
-//! volume needs. The gzip helpers here are shared with the NIfTI reader.
+//! volume needs (`formats::body`, shared with the MetaImage reader).
 
 use std::fs::File;
 use std::io::{self, BufRead, BufReader, BufWriter, Read, Seek, SeekFrom, Write};
@@ -39,9 +39,10 @@ use flate2::bufread::MultiGzDecoder;
 use flate2::write::GzEncoder;
 use flate2::Compression;
 
-use super::raw::{file_voxel_count, read_block_region, DataOffset};
-use super::{decode, encode, in_file, io_err, Endian, FileVolume, Region, ScalarType};
-use crate::volume::{checked_voxel_count, Volume, VolumeError};
+use super::body::{stream_err, Data, Layout};
+use super::raw::DataOffset;
+use super::{encode, io_err, shorten, Endian, FileVolume, HeaderLines, Region, ScalarType};
+use crate::volume::{Volume, VolumeError};
 
 mod header;
 mod write;
@@ -115,62 +116,23 @@ pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
 /// data (the whole file may then exceed [`Volume::MAX_VOXELS`]),
 /// decompressed whole and cropped from gzip data.
 pub fn load_region(path: &Path, region: Option<&Region>) -> Result<FileVolume, VolumeError> {
-    let p = parse(path)?;
-    file_voxel_count(path, p.dims, region)?;
-    let (dims, scalar, endian, spacing) = (p.dims, p.scalar, p.endian, p.spacing);
-    match p.data {
-        Data::Raw(offset) => {
-            read_block_region(&p.data_path, dims, scalar, endian, spacing, offset, region)
-        }
-        Data::Gzip { start, skip } => {
-            // Decompressed whole (then cropped): the whole file must fit.
-            checked_voxel_count(dims).map_err(|e| in_file(path, e))?;
-            let v = read_gzip(&p.data_path, start, skip, dims, scalar, endian, spacing)?;
-            match region {
-                Some(r) => v.crop(r),
-                None => Ok(v),
-            }
-        }
-    }
+    parse(path)?.load_region(path, region, read_gzip)
 }
 
-/// Where and how a NRRD file's voxels are stored.
-enum Data {
-    /// Raw, at this offset of the data file.
-    Raw(DataOffset),
-    /// Gzip from byte `start`, `skip` decompressed bytes ahead of them.
-    Gzip { start: u64, skip: u64 },
+/// Where gzip data lies: the stream from byte `start` of the data file,
+/// `skip` decompressed bytes ahead of the voxels.
+pub(super) struct Gzip {
+    start: u64,
+    skip: u64,
 }
 
 /// What a NRRD header says: the grid, the element type and the data.
-struct Parsed {
-    dims: [u32; 3],
-    spacing: [f64; 3],
-    scalar: ScalarType,
-    endian: Endian,
-    data_path: PathBuf,
-    data: Data,
-}
+type Parsed = Layout<Gzip>;
 
-/// The header of `path`, for [`super::probe_path`]: raw data can be read
-/// box by box.
-pub(crate) fn probe(path: &Path) -> Result<super::Probe, VolumeError> {
-    let p = parse(path)?;
-    let block = match p.data {
-        Data::Raw(offset) => Some(super::Block {
-            data_path: p.data_path,
-            endian: p.endian,
-            offset,
-        }),
-        Data::Gzip { .. } => None,
-    };
-    Ok(super::Probe::of(path, p.dims, p.spacing, p.scalar, block))
-}
-
-/// Parses and checks the header of `path`.
-fn parse(path: &Path) -> Result<Parsed, VolumeError> {
-    let file = File::open(path).map_err(io_err(path))?;
-    let header = read_header(path, file)?;
+/// Parses and checks the header of `path` (its [`Layout::probe`] is
+/// [`super::probe_path`]'s).
+pub(super) fn parse(path: &Path) -> Result<Parsed, VolumeError> {
+    let header = read_header(path)?;
     let fmt = |msg: String| VolumeError::Format {
         path: path.to_path_buf(),
         msg,
@@ -327,14 +289,14 @@ fn parse(path: &Path) -> Result<Parsed, VolumeError> {
             ),
             DataOffset::FromEnd => DataOffset::FromEnd,
         }),
-        Encoding::Gzip => Data::Gzip {
+        Encoding::Gzip => Data::Compressed(Gzip {
             start,
             skip: match byte_skip {
                 DataOffset::At(n) => n,
                 // Refused above.
                 DataOffset::FromEnd => 0,
             },
-        },
+        }),
     };
     Ok(Parsed {
         dims,
@@ -379,138 +341,26 @@ fn skip_lines(path: &Path, start: u64, lines: u64) -> Result<u64, VolumeError> {
     Ok(pos)
 }
 
-/// Reads gzip-compressed voxels from `path`: the stream starts at byte
-/// `start`; `skip` decompressed bytes are dropped before the voxels, which
-/// must then be exactly as many as `dims` and `scalar` say.
-fn read_gzip(
-    path: &Path,
-    start: u64,
-    skip: u64,
-    dims: [u32; 3],
-    scalar: ScalarType,
-    endian: Endian,
-    spacing: [f64; 3],
-) -> Result<FileVolume, VolumeError> {
-    let fmt = |msg: String| VolumeError::Format {
-        path: path.to_path_buf(),
-        msg,
-    };
-    let voxels = checked_voxel_count(dims).map_err(|e| in_file(path, e))?;
-    // Cannot overflow: voxels <= 2^31 and the element size is small.
-    let data_bytes = voxels * scalar.size_bytes();
+/// Reads gzip-compressed voxels: the stream starts at byte `g.start` of
+/// the data file; `g.skip` decompressed bytes are dropped before the
+/// voxels, which must then be exactly as many as the grid and type say.
+fn read_gzip(l: &Parsed, g: &Gzip) -> Result<FileVolume, VolumeError> {
+    let path = l.data_path.as_path();
     let mut file = File::open(path).map_err(io_err(path))?;
-    file.seek(SeekFrom::Start(start)).map_err(io_err(path))?;
+    file.seek(SeekFrom::Start(g.start)).map_err(io_err(path))?;
     let mut decoder = MultiGzDecoder::new(BufReader::new(file));
-    let skipped =
-        io::copy(&mut (&mut decoder).take(skip), &mut io::sink()).map_err(gzip_err(path))?;
+    let skip = g.skip;
+    let skipped = io::copy(&mut (&mut decoder).take(skip), &mut io::sink())
+        .map_err(stream_err(path, "gzip"))?;
     if skipped < skip {
-        return Err(fmt(format!(
-            "gzip data ends after {skipped} bytes, before the byte skip of {skip} bytes"
-        )));
-    }
-    let bytes = read_at_most(&mut decoder, data_bytes + 1).map_err(gzip_err(path))?;
-    check_decoded_len(path, bytes.len(), dims, scalar, "gzip data")?;
-    FileVolume::new(
-        path,
-        dims,
-        spacing,
-        decode(&bytes, scalar, endian),
-        (1.0, 0.0),
-    )
-}
-
-/// Reads at most `limit` bytes from `reader` (through [`Read::take`]);
-/// callers pass one byte more than they expect, so that a stream longer
-/// than expected is detected without reading it all. The buffer grows with
-/// what actually arrives, never beyond `limit`, so a short or bogus stream
-/// allocates little and a gzip bomb no more than the cap.
-pub(crate) fn read_at_most(reader: impl Read, limit: u64) -> io::Result<Vec<u8>> {
-    let mut reader = reader.take(limit);
-    let mut out: Vec<u8> = Vec::new();
-    let mut filled = 0usize;
-    loop {
-        if filled == out.len() {
-            let room = limit - filled as u64;
-            if room == 0 {
-                break;
-            }
-            let grow = usize::try_from(room)
-                .unwrap_or(usize::MAX)
-                .min(out.len().max(1 << 16));
-            out.reserve_exact(grow);
-            out.resize(filled + grow, 0);
-        }
-        match reader.read(&mut out[filled..]) {
-            Ok(0) => break,
-            Ok(n) => filled += n,
-            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(e),
-        }
-    }
-    out.truncate(filled);
-    Ok(out)
-}
-
-/// Checks that `got` decoded bytes (read with [`read_at_most`]) are exactly
-/// the voxel bytes of `dims` x `scalar`; `what` names the stream.
-pub(crate) fn check_decoded_len(
-    path: &Path,
-    got: usize,
-    dims: [u32; 3],
-    scalar: ScalarType,
-    what: &str,
-) -> Result<(), VolumeError> {
-    let voxels: u64 = dims.iter().map(|&d| u64::from(d)).product();
-    let expected = voxels.saturating_mul(scalar.size_bytes());
-    let got = got as u64;
-    if got == expected {
-        return Ok(());
-    }
-    let describe = format!(
-        "{voxels} voxels ({}x{}x{}) of {} bytes = {expected} bytes",
-        dims[0],
-        dims[1],
-        dims[2],
-        scalar.size_bytes()
-    );
-    let msg = if got < expected {
-        format!("{what} is truncated: expected {describe}, but it decompresses to {got} bytes")
-    } else {
-        format!(
-            "{what} is longer than expected: expected {describe}, \
-             but it decompresses to more than {expected} bytes"
-        )
-    };
-    Err(VolumeError::Format {
-        path: path.to_path_buf(),
-        msg,
-    })
-}
-
-/// Maps an error from a gzip decoder reading `path`: a corrupt or truncated
-/// stream becomes a [`VolumeError::Format`] saying so, anything else (a
-/// failing disk...) stays a [`VolumeError::Io`].
-pub(crate) fn gzip_err(path: &Path) -> impl FnOnce(io::Error) -> VolumeError + '_ {
-    move |cause| match cause.kind() {
-        io::ErrorKind::InvalidInput | io::ErrorKind::InvalidData | io::ErrorKind::UnexpectedEof => {
-            VolumeError::Format {
-                path: path.to_path_buf(),
-                msg: format!("gzip stream is corrupt or truncated ({cause})"),
-            }
-        }
-        _ => VolumeError::Io {
+        return Err(VolumeError::Format {
             path: path.to_path_buf(),
-            cause,
-        },
+            msg: format!(
+                "gzip data ends after {skipped} bytes, before the byte skip of {skip} bytes"
+            ),
+        });
     }
-}
-
-/// First 60 characters of `s`, for error messages.
-fn shorten(s: &str) -> String {
-    match s.char_indices().nth(60) {
-        Some((i, _)) => format!("{}...", &s[..i]),
-        None => s.to_string(),
-    }
+    l.read_stream(decoder, "gzip")
 }
 
 #[cfg(test)]
@@ -597,6 +447,7 @@ mod tests {
     #[test]
     fn capped_reads() {
         let data = vec![5u8; 200_000];
+        use crate::formats::body::read_at_most;
         let v = read_at_most(&data[..], 200_001).unwrap();
         assert_eq!(v.len(), 200_000);
         assert!(v.capacity() <= 200_001);

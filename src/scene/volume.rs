@@ -1,0 +1,301 @@
+//! The scene's volume from its `[volume]` table (synthetic, a volume file
+//! or a raw file, cropped, windowed, streamed beyond the host memory budget)
+//! and the [`ValueMap`] between the scene's physical values and the
+//! renderer's raw ones, which is the volume's own [`Window`].
+
+use std::path::Path;
+
+use super::schema::VolumeSpec;
+use super::LoadOptions;
+use crate::error::Result;
+use crate::formats::{self, raw::RawSpec};
+use crate::source::{self, VolumeSource};
+use crate::volume::{self, Volume, Window};
+
+/// How a physical value of the volume's file (its `window`'s units) maps to
+/// the renderer's raw value: the [`Window`] that `FileVolume::to_volume`
+/// quantizes the voxels through, before its clamp and rounding (so the
+/// window's ends map exactly to 0 and `max`, and an iso value to the voxels
+/// it was written for).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct ValueMap {
+    window: Window,
+}
+
+impl ValueMap {
+    /// Stored values as they are (`(v - 0) / (1 - 0) * 1` is `v` exactly).
+    const IDENTITY: ValueMap = ValueMap {
+        window: Window::new(0.0, 1.0, 1.0),
+    };
+
+    /// The map of `FileVolume::to_volume(window, bits)` for a file of
+    /// `file_bits` stored bits giving a volume of `out_bits`.
+    pub(super) fn of(window: Option<[f64; 2]>, file_bits: u8, out_bits: u8) -> ValueMap {
+        let max = |b: u8| f64::from((1u32 << b) - 1);
+        let window = match window {
+            Some([lo, hi]) => Window::new(lo, hi, max(out_bits)),
+            // `to_volume` requantizes the stored range `[0, 2^b - 1]`.
+            None if file_bits != out_bits => Window::new(0.0, max(file_bits), max(out_bits)),
+            None => return ValueMap::IDENTITY,
+        };
+        ValueMap { window }
+    }
+
+    /// Raw units per physical unit.
+    pub(super) fn scale(&self) -> f64 {
+        self.window.scale()
+    }
+
+    /// The renderer's raw value of the physical value `v` (unrounded).
+    pub(super) fn raw(&self, v: f64) -> f64 {
+        self.window.to_raw(v)
+    }
+
+    /// The physical value for raw value `r`: the one of fewest significant
+    /// digits that maps back to `r` exactly, found by rounding the affine
+    /// inverse (so an iso value a scene gave comes back as written, bit for
+    /// bit); where none does (not every raw value has a physical one, since
+    /// `v - lo` rounds at the scale of `lo`: a viewer's edit in raw steps),
+    /// the closest of the inverse and its neighbours within 8 ulps.
+    pub(super) fn physical(&self, r: f64) -> f64 {
+        let p = self.window.to_physical(r);
+        if !p.is_finite() {
+            return p;
+        }
+        for digits in 1..=17 {
+            let q = format!("{:.*e}", digits - 1, p).parse::<f64>().unwrap_or(p);
+            if self.raw(q) == r {
+                return q;
+            }
+        }
+        let miss = |q: f64| (self.raw(q) - r).abs();
+        let (mut best, mut up, mut down) = (p, p, p);
+        for _ in 0..8 {
+            up = next_float(up, true);
+            down = next_float(down, false);
+            for q in [up, down] {
+                if miss(q) < miss(best) {
+                    best = q;
+                }
+            }
+        }
+        best
+    }
+}
+
+/// The next f64 after a finite `x` towards +inf (`up`) or -inf
+/// (`f64::next_up` / `next_down`, stable only since Rust 1.86).
+fn next_float(x: f64, up: bool) -> f64 {
+    if x == 0.0 {
+        let tiny = f64::from_bits(1);
+        return if up { tiny } else { -tiny };
+    }
+    let b = x.to_bits();
+    f64::from_bits(if (x > 0.0) == up { b + 1 } else { b - 1 })
+}
+
+/// The volume `spec` describes (paths relative to `base`) and the map of
+/// its values.
+pub(super) fn load_volume(
+    spec: VolumeSpec,
+    base: &Path,
+    opts: &LoadOptions,
+) -> Result<(VolumeSource, ValueMap)> {
+    let budget = |scene: Option<u64>| {
+        opts.host_memory_budget
+            .or(scene)
+            .unwrap_or_else(source::default_host_budget)
+    };
+    let id = |v: Volume| (VolumeSource::from(v), ValueMap::IDENTITY);
+    Ok(match spec {
+        VolumeSpec::MarschnerLobb { size, bits } => id(volume::marschner_lobb(size, bits)?),
+        VolumeSpec::SheppLogan {
+            size,
+            bits,
+            noise,
+            seed,
+        } => id(volume::shepp_logan(size, bits, noise, seed)?),
+        VolumeSpec::File {
+            path,
+            crop,
+            window,
+            bits,
+            host_memory_budget,
+        } => {
+            let path = base.join(path);
+            let region = crop.map(|c| c.region());
+            if let Some(probe) = formats::probe_path(&path)? {
+                let b = budget(host_memory_budget);
+                let file_bits = probe.scalar.bits();
+                if let Some(s) = VolumeSource::stream(probe, region, window, bits, b)? {
+                    let map = ValueMap::of(window, file_bits, s.bits());
+                    return Ok((s, map));
+                }
+            }
+            // A crop reads only its box where the format allows
+            // (`formats::load_path_region`).
+            let file = match region {
+                Some(r) => formats::load_path_region(&path, &r)?,
+                None => formats::load_path(&path)?,
+            };
+            let v = file.to_volume(window, bits)?;
+            let map = ValueMap::of(window, file.samples.scalar().bits(), v.bits);
+            (v.into(), map)
+        }
+        VolumeSpec::Raw {
+            path,
+            dims,
+            scalar,
+            endian,
+            spacing,
+            header_bytes,
+            crop,
+            window,
+            bits,
+            host_memory_budget,
+        } => {
+            let path = base.join(path);
+            let spec = RawSpec {
+                dims,
+                scalar,
+                endian,
+                spacing,
+                header_bytes,
+            };
+            let region = crop.map(|c| c.region());
+            let probe = formats::raw::probe(&path, &spec);
+            if let Some(s) =
+                VolumeSource::stream(probe, region, window, bits, budget(host_memory_budget))?
+            {
+                let map = ValueMap::of(window, scalar.bits(), s.bits());
+                return Ok((s, map));
+            }
+            let v = formats::raw::load_region(&path, &spec, region.as_ref())?
+                .to_volume(window, bits)?;
+            let map = ValueMap::of(window, scalar.bits(), v.bits);
+            (v.into(), map)
+        }
+        VolumeSpec::Ramp {
+            dims,
+            bits,
+            axis,
+            offset,
+            slope,
+            spacing,
+        } => {
+            let v = volume::linear_ramp(dims, bits, axis, offset, slope)?;
+            id(Volume::new(v.dims, spacing, v.bits, v.data)?)
+        }
+        VolumeSpec::Constant { dims, bits, value } => id(volume::constant(dims, bits, value)?),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::formats::{FileVolume, Samples};
+
+    /// Windows a scene gives, at both output precisions, with a short
+    /// value inside each: a CT's HU range, the Jaw's raw window, a float
+    /// window whose width is inexact in binary (0.7 - -0.1 is not 0.8),
+    /// and a negative-only one.
+    const WINDOWS: [[f64; 3]; 4] = [
+        [-1000.0, 2000.0, 500.0],
+        [0.0, 3926.0, 1963.0],
+        [-0.1, 0.7, 0.3],
+        [-2048.5, -12.25, -1030.375],
+    ];
+
+    /// The window's ends are exact both ways at 8 and 16 bits: `lo` maps
+    /// to raw 0 and `hi` to the top (the formula divides the width by
+    /// itself), and the top and 0 map back to the values as written (the
+    /// inverse's shortest decimal that maps back, not the affine inverse,
+    /// which can be off by an ulp), so an iso value at an end survives a
+    /// saved view.
+    #[test]
+    fn window_ends_round_trip() {
+        for bits in [8u8, 16] {
+            let max = f64::from((1u32 << bits) - 1);
+            for [lo, hi, mid] in WINDOWS {
+                let m = ValueMap::of(Some([lo, hi]), 16, bits);
+                assert_eq!(m.raw(lo), 0.0, "[{lo}, {hi}] at {bits}");
+                assert_eq!(m.raw(hi), max, "[{lo}, {hi}] at {bits}");
+                assert_eq!(m.physical(0.0), lo, "[{lo}, {hi}] at {bits}");
+                assert_eq!(m.physical(max), hi, "[{lo}, {hi}] at {bits}");
+                assert_eq!(m.scale(), max / (hi - lo));
+                // A value inside maps back as written too.
+                assert_eq!(m.physical(m.raw(mid)), mid, "[{lo}, {hi}] at {bits}");
+            }
+        }
+    }
+
+    /// Without a window: a file at the volume's precision is the identity
+    /// (the raw values are the stored ones, bit for bit), and one of 16
+    /// stored bits given `bits = 8` maps its full range 0..=65535 onto
+    /// 0..=255, the requantization `to_volume` does.
+    #[test]
+    fn maps_without_a_window() {
+        let id = ValueMap::of(None, 8, 8);
+        assert_eq!(id, ValueMap::IDENTITY);
+        for v in [0.0, 0.5, 91.5, 255.0, -0.0, 1e-300] {
+            assert_eq!(id.raw(v).to_bits(), v.to_bits());
+            assert_eq!(id.physical(v), v);
+        }
+        let down = ValueMap::of(None, 16, 8);
+        assert_eq!(down.raw(0.0), 0.0);
+        assert_eq!(down.raw(65535.0), 255.0);
+        assert_eq!(down.physical(255.0), 65535.0);
+        assert_eq!(down.physical(0.0), 0.0);
+        let up = ValueMap::of(None, 8, 16);
+        assert_eq!(up.raw(255.0), 65535.0);
+        assert_eq!(up.physical(65535.0), 255.0);
+    }
+
+    /// The map is the one the voxels went through: every voxel that
+    /// `FileVolume::to_volume` stores is the map's raw value of the file's
+    /// value, clamped and rounded, so an iso value between two voxel values
+    /// stays between them in raw units.
+    #[test]
+    fn agrees_with_the_voxels() {
+        let values: Vec<i16> = (-1100..=2100).step_by(7).collect();
+        let n = values.len() as u32;
+        let f = FileVolume::new(
+            Path::new("t.raw"),
+            [n, 1, 1],
+            [1.0; 3],
+            Samples::I16(values.clone()),
+            (1.0, 0.0),
+        )
+        .unwrap();
+        for bits in [8u8, 16] {
+            let max = f64::from((1u32 << bits) - 1);
+            let v = f.to_volume(Some([-1000.0, 2000.0]), Some(bits)).unwrap();
+            let m = ValueMap::of(Some([-1000.0, 2000.0]), 16, bits);
+            for (i, &x) in values.iter().enumerate() {
+                let expect = m.raw(f64::from(x)).clamp(0.0, max).round();
+                assert_eq!(f64::from(v.data[i]), expect, "{x} at {bits} bits");
+            }
+        }
+    }
+
+    /// A raw value with no physical value mapping exactly onto it (a
+    /// viewer's edit in raw steps) gets the nearest one, within an ulp or
+    /// so of the raw value.
+    #[test]
+    fn physical_of_an_unreachable_raw_value() {
+        let m = ValueMap::of(Some([-1000.0, 2000.0]), 16, 16);
+        for r in [0.1, 1234.567, 65534.9] {
+            let p = m.physical(r);
+            assert!((m.raw(p) - r).abs() <= 1e-9 * r.max(1.0), "{r} -> {p}");
+        }
+    }
+
+    #[test]
+    fn next_float_steps_one_ulp() {
+        assert_eq!(next_float(1.0, true), 1.0 + f64::EPSILON);
+        assert_eq!(next_float(1.0, false), 1.0 - f64::EPSILON / 2.0);
+        assert_eq!(next_float(-1.0, true), -1.0 + f64::EPSILON / 2.0);
+        assert_eq!(next_float(0.0, true), f64::from_bits(1));
+        assert_eq!(next_float(0.0, false), -f64::from_bits(1));
+    }
+}

@@ -170,7 +170,7 @@ void main() {
     // threshold, or in the per-pixel mode the budget left (at most the cap
     // P.ert_residual; 0: never) over the largest emission, formed again
     // whenever the budget changes (one number for every test, as
-    // ert_stops), as cpu::adaptive::Precision::stop_transmittance forms it.
+    // terminates), as cpu::adaptive::Precision::stop_transmittance forms it.
     const bool on_budget = pixel_mode && P.ert_residual > 0.0;
     float stop_t = on_budget ? ert_transmittance(min(budget, P.ert_residual)) : P.ert_transmittance;
     // The subinterval where T crossed 1/2: (start, T before, sigma); start

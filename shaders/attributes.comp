@@ -84,7 +84,7 @@ ivec3 list_texel(uint e) {
 // R(SC) at the voxel itself from its 5^3 neighbourhood: the 4^3 around it
 // in load_neighbourhood's order, at fraction 0, so the same arithmetic and
 // result as sample_rsc(vec3(v), v) without reading the voxels again.
-// mirrors: cpu::sample_rsc (at the voxel: the `tau, sigma` of attribute_voxel)
+// mirrors: cpu::sample::sample_rsc (at the voxel: the `tau, sigma` of attribute_voxel)
 TS centre_sample(in float vox[125]) {
     float n[64];
     [[unroll]] for (int k = 0; k < 4; k++) {

@@ -141,7 +141,7 @@ void main() {
             }
         }
         uint i = k0;
-        while (i < k1 && !ert_stops(acc.y)) {
+        while (i < k1 && !terminates(acc.y)) {
             vec3 p = o + d * ((float(i) + 0.5) * h);
             ivec3 c = CELL_OF(p);
             LOAD_CELL(c);
@@ -155,7 +155,7 @@ void main() {
                 }
                 i++;
                 p = o + d * ((float(i) + 0.5) * h);
-            } while (i < k1 && all(equal(CELL_OF(p), c)) && !ert_stops(acc.y));
+            } while (i < k1 && all(equal(CELL_OF(p), c)) && !terminates(acc.y));
 #else
             CAST_TS ts = SAMPLE_AT(p, c);
             float before = acc.y;
@@ -168,7 +168,7 @@ void main() {
         }
         i_taken = i - k0;
         // The loop ends at k1 or once the ray terminates; else it was cut.
-        cut = cut || (i < k1 && !ert_stops(acc.y) && cut_shows(acc.y));
+        cut = cut || (i < k1 && !terminates(acc.y) && cut_shows(acc.y));
     }
     // Samples taken (n, unless the ray terminated early).
     float taken = carried + float(i_taken);

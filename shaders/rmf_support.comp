@@ -11,7 +11,7 @@
 // components: a colour table's RGBA tau/sigma texture is bound as u_tau
 // (its red, green and blue) and, through a view reading its alpha, as
 // u_sigma; a gray R texture reads (tau, 0, 0).
-// mirrors: cpu::attributes::rmf_support
+// mirrors: cpu::rmf_support::rmf_support
 #extension GL_EXT_samplerless_texture_functions : require
 #extension GL_EXT_control_flow_attributes : require
 layout(local_size_x = ATTR_GROUP, local_size_y = ATTR_GROUP, local_size_z = ATTR_GROUP) in;

@@ -5,7 +5,8 @@
 //! of Eqs. (9)-(10), Eq. (12), the per-pixel allocation) is `subdivision`.
 //!
 //! Pure functions of numbers: `cpu::attributes` feeds them from the volume and
-//! `shaders/include/attributes.glsl` mirrors each one for the GPU pass.
+//! `shaders/include/attributes.glsl` mirrors each one the GPU pass needs
+//! (the rest says "CPU only").
 //!
 //! ## The attribute byte
 //! One R8_UINT texel per region, its values defined in `src/layout.rs`:

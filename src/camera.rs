@@ -9,6 +9,8 @@
 
 use glam::DVec3;
 
+use crate::grid::Grid;
+
 /// How the image plane maps to rays.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Projection {
@@ -103,4 +105,10 @@ pub fn screen(px: u32, py: u32, width: u32, height: u32) -> (f64, f64) {
     let sx = ((px as f64 + 0.5) / width as f64 * 2.0 - 1.0) * aspect;
     let sy = 1.0 - (py as f64 + 0.5) / height as f64 * 2.0;
     (sx, sy)
+}
+
+/// Index-space ray of pixel `(px, py)`. Mirrors `pixel_ray` in `camera.glsl`.
+pub fn pixel_ray(camera: &Camera, grid: &Grid, px: u32, py: u32, w: u32, h: u32) -> (DVec3, DVec3) {
+    let (o, d) = camera.ray(px, py, w, h);
+    grid.index_ray(o, d)
 }

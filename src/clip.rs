@@ -14,7 +14,7 @@
 //!
 //! The cut is done in index space, where the box stays axis-aligned (index
 //! and world axes differ only by a scale and a shift) and a plane stays a
-//! plane. `shaders/include/grid.glsl` mirrors [`clip_chord`].
+//! plane. `shaders/include/clip.glsl` mirrors [`clip_chord`].
 
 use glam::DVec3;
 use serde::{Deserialize, Serialize};

@@ -1,25 +1,19 @@
-//! The volume rendering integral and the one compositing formula every
-//! method uses.
+//! The one compositing formula every caster uses, front to back ("over"),
+//! and the early ray termination threshold it is tested against. Mirrored by
+//! `shaders/include/composite.glsl`.
 //!
-//! I(t_a, t_b) = int tau(t) exp(-int_{t_a}^t sigma(s) ds) dt   (Sano et al., §2.1)
-//!
-//! is approximated by the open composite midpoint rule: the interval is cut
-//! into subintervals, and on a subinterval of length `h` tau and sigma are
-//! held at their midpoint values. The subinterval is then integrated exactly
-//! for those constants and composited front to back ("over"):
+//! A subinterval of length `h` whose midpoint has `tau` and `sigma` is
+//! integrated exactly for those constants (the midpoint rule of
+//! [`crate::integral`]) and composited:
 //!
 //! ```text
 //! I += T * tau * (1 - exp(-sigma h)) / sigma      (= T * tau * h when sigma = 0)
 //! T *= exp(-sigma h)
 //! ```
 //!
-//! Holding tau and sigma at the midpoint makes the quadrature second order
-//! (the paper's Eq. (1)); integrating the constant piece exactly makes a block
-//! of constant tau and sigma come out exact for any step. The pixel value is I
-//! on the 0..255 scale (black background). `shaders/include/composite.glsl`
-//! mirrors `composite_subinterval`; in f32 it evaluates
-//! (1 - e^-x)/x by a Taylor series below `SERIES_THRESHOLD` because GLSL has no
-//! expm1; here f64 `exp_m1` is exact to rounding.
+//! In f32 the shaders evaluate (1 - e^-x)/x by a Taylor series below
+//! `SERIES_THRESHOLD` because GLSL has no expm1; here f64 `exp_m1` is exact
+//! to rounding.
 
 /// Running front-to-back state of one ray.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -64,26 +58,27 @@ pub fn crosses_half(before: f64, after: f64) -> bool {
     before > 0.5 && after <= 0.5
 }
 
-/// Closed form of the integral along a chord of length `len` through
-/// constant `tau`, `sigma`: tau (1 - e^{-sigma len}) / sigma. CPU only: a
-/// closed-form reference for the tests.
-pub fn constant_integral(tau: f64, sigma: f64, len: f64) -> f64 {
-    if sigma == 0.0 {
-        tau * len
+/// The transmittance at or below which a ray stops early, for a residual
+/// (gray levels) and largest emission: `residual / shade_max`; 0 (stop
+/// only when nothing gets through) for no residual, and infinite (stop at
+/// once) when nothing can emit. The casters compare with this one number
+/// rather than each forming `t * shade_max` (two such products in one
+/// shader may round differently once the compiler fuses one into a
+/// multiply-add, and then a ray can skip samples without stopping).
+pub fn ert_transmittance(residual: f64, shade_max: f64) -> f64 {
+    if residual <= 0.0 {
+        0.0
+    } else if shade_max <= 0.0 {
+        f64::INFINITY
     } else {
-        -tau * (-sigma * len).exp_m1() / sigma
+        residual / shade_max
     }
-}
-
-/// Pixel value on the 8-bit scale: round(clamp(I, 0, 255)). CPU only: the
-/// host converts the float image.
-pub fn to_u8(intensity: f64) -> u8 {
-    intensity.clamp(0.0, 255.0).round() as u8
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::integral::constant_integral;
 
     #[test]
     fn constant_block_is_exact_for_any_subdivision() {

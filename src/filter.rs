@@ -5,8 +5,10 @@
 //! samples around a point, as a function of the fractional position `t` in
 //! [0, 1) between sample `i` and `i + 1`: the weights multiply samples
 //! `i - 1, i, i + 1, i + 2`. That is the form both the CPU reference and the
-//! shaders evaluate (`shaders/include/filter.glsl` mirrors every function here),
-//! and it makes the 3D reconstruction a separable 4x4x4 tensor product.
+//! shaders evaluate (`shaders/include/filter.glsl` mirrors the value and
+//! derivative filters and the region reconstruction, `sample_scr.glsl` the
+//! trilinear one; the rest says "CPU only"), and it makes the 3D
+//! reconstruction a separable 4x4x4 tensor product.
 //!
 //! Borders: samples outside the grid are clamped to the edge voxel
 //! (`Volume::get` on the CPU, integer clamping before `texelFetch` on the GPU).
@@ -100,7 +102,8 @@ pub fn region_tap(i: usize) -> (f64, usize) {
 
 /// The 5^3 voxels around voxel `c` (c - 2 ..= c + 2 per axis, clamped to the
 /// edge as `Volume::get`), `x + 5 (y + 5 z)`: what the 4^3 sub-samples of its
-/// region read. GLSL mirror: `region_voxels` in attributes.comp.
+/// region read. GLSL mirror: `region_voxels` in filter.glsl (which also
+/// gives their range; attributes.comp calls it).
 pub fn region_voxels(vol: &Volume, c: [i64; 3]) -> [f64; 125] {
     let mut vox = [0.0; 125];
     for z in 0..5 {

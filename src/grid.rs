@@ -13,7 +13,9 @@
 //! cells: every boundary crossing is computed from the ray origin (not
 //! accumulated), all axes whose crossing ties advance together, and each
 //! segment starts where the previous one ended, so the segment lengths
-//! telescope to the chord. `shaders/include/grid.glsl` mirrors it.
+//! telescope to the chord. `shaders/include/grid.glsl` mirrors its
+//! crossings and its step (`crossing`, `step_region`); adaptive.comp runs
+//! the loop itself (GLSL has no closures).
 
 use glam::DVec3;
 

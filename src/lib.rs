@@ -19,6 +19,7 @@ pub mod brick;
 pub mod bytes;
 pub mod camera;
 pub mod clip;
+pub mod composite;
 pub mod cpu;
 pub mod error;
 pub mod experiment;

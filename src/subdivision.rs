@@ -8,7 +8,8 @@
 //!
 //! Pure functions of numbers, apart from the attribute pass: it runs once
 //! per transfer function, these at every render. `cpu::adaptive` calls them
-//! per segment and `shaders/include/subdivision.glsl` mirrors each one.
+//! per segment and `shaders/include/subdivision.glsl` mirrors each one it
+//! calls (the RRL table is the host's).
 
 use crate::attributes::decode_d;
 use crate::layout::{ATTR_D_SATURATED, ATTR_SCR, MAX_SEGMENT_SUBINTERVALS, SUBINTERVAL_SLACK};
@@ -45,8 +46,9 @@ pub fn subintervals(t_s: f64, rrl: u32) -> u32 {
 /// error bound `eb` and `bits`-bit levels (Eqs. 9-10 on the byte's D; the
 /// saturated byte takes the top level, an (SC)R region level 0), which
 /// the host uploads as a table (`Params::rrl_table`), so E_b and bits
-/// change without rerunning the attribute pass. The shaders' `rrl_of`
-/// reads it.
+/// change without rerunning the attribute pass. CPU only: the host makes
+/// the table; the shaders' `rrl_of` (`cpu::adaptive::Precision::rrl_of` on
+/// the CPU) reads it.
 pub fn rrl_table(eb: f64, bits: u32) -> [u8; 256] {
     let top = (1u32 << bits) - 1;
     let mut t = [0u8; 256];

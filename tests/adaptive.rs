@@ -502,7 +502,8 @@ fn far_from_surfaces_bound_is_safe() {
                 for i in 0..4 {
                     let o = |q| precast::attributes::sample_offset(q);
                     let p = DVec3::new(3.0 + o(i), 3.0 + o(j), 3.0 + o(k));
-                    let (_, sigma) = precast::cpu::sample_rsc(&vol, &grid, &scene.transfer, p);
+                    let (_, sigma) =
+                        precast::cpu::sample::sample_rsc(&vol, &grid, &scene.transfer, p);
                     assert_eq!(sigma, 0.0, "trial {trial}: opacity at {p:?}");
                 }
             }

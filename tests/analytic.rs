@@ -173,7 +173,7 @@ fn constant_block_cpu_integrator_is_exact() {
     for px in [6u32, 7, 8, 9] {
         let (t, s) = column_tau_sigma(px, tf);
         let want = constant_integral(t, s, N as f64);
-        let (o, d) = precast::cpu::pixel_ray(&scene.camera, &grid, px, 3, N, N);
+        let (o, d) = precast::camera::pixel_ray(&scene.camera, &grid, px, 3, N, N);
         let precision = precast::cpu::adaptive::Precision::new(&opts(Method::Rsc, 1.0), tf);
         for step in [1.0, 0.37, 0.05] {
             let ray = precast::cpu::raycast::march(
@@ -183,7 +183,7 @@ fn constant_block_cpu_integrator_is_exact() {
                 step,
                 false,
                 &precision,
-                |p| precast::cpu::sample_rsc(scene.volume.whole().unwrap(), &grid, tf, p),
+                |p| precast::cpu::sample::sample_rsc(scene.volume.whole().unwrap(), &grid, tf, p),
             );
             let got = ray.intensity;
             // And the f64 transmittance and depth to 1e-12 (the ray starts

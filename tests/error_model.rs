@@ -4,7 +4,7 @@
 //! machine precision (nested composite Gauss-Legendre), and the errors of
 //! the quadratures are compared with what the models predict.
 //!
-//! - precast's compositing (`integral::composite_subinterval`: tau and
+//! - precast's compositing (`composite::composite_subinterval`: tau and
 //!   sigma held at the midpoint, that piece integrated exactly) has local
 //!   error `(h^3/24)(tau'' - 2 sigma tau' + 2 tau sigma')` in intensity and
 //!   `-(h^3/24) sigma''` in relative transmittance (derivation in
@@ -17,7 +17,7 @@
 //!   per-pixel bound (`attributes::pixel_error_measure` times the
 //!   transmittance, summed along the ray) is, in the asymptotic regime.
 
-use precast::integral::{composite_subinterval, Accum};
+use precast::composite::{composite_subinterval, Accum};
 
 /// A field along the ray: value and first two derivatives at x.
 trait Field {

@@ -33,7 +33,7 @@ vec2 screen(uvec2 px) {
     return vec2(((float(px.x) + 0.5) / w * 2.0 - 1.0) * (w / h), 1.0 - (float(px.y) + 0.5) / h * 2.0);
 }
 
-// mirrors: cpu::pixel_ray (camera::Camera::ray then grid::Grid::index_ray)
+// mirrors: camera::pixel_ray (camera::Camera::ray then grid::Grid::index_ray)
 void pixel_ray(uvec2 px, out vec3 o, out vec3 d) {
     vec2 s = screen(px);
     vec3 offset = P.right * s.x + P.up * s.y;

@@ -2,7 +2,7 @@
 
 // The weight (1 - e^(-sigma h)) / sigma of a subinterval's emission, and
 // its transmittance e^(-sigma h) in `e`.
-// mirrors: integral::composite_subinterval (its weight)
+// mirrors: composite::composite_subinterval (its weight)
 float subinterval_weight(float sigma, float h, out float e) {
     float x = sigma * h;
     e = exp(-x);
@@ -13,7 +13,7 @@ float subinterval_weight(float sigma, float h, out float e) {
     return (1.0 - e) / sigma;
 }
 
-// mirrors: integral::composite_subinterval
+// mirrors: composite::composite_subinterval
 void composite_subinterval(inout vec2 acc, float tau, float sigma, float h) {
     float e;
     float weight = subinterval_weight(sigma, h, e);
@@ -25,7 +25,7 @@ void composite_subinterval(inout vec2 acc, float tau, float sigma, float h) {
 // (acc: red intensity and transmittance; gb: green and blue intensity):
 // per component composite_subinterval's arithmetic, with one weight and
 // transmittance for the three (they share sigma).
-// mirrors: integral::composite_subinterval (per component)
+// mirrors: composite::composite_subinterval (per component)
 void composite_subinterval_rgb(inout vec2 acc, inout vec2 gb, vec3 tau, float sigma, float h) {
     float e;
     float weight = subinterval_weight(sigma, h, e);
@@ -50,17 +50,17 @@ void composite_subinterval_rgb(inout vec2 acc, inout vec2 gb, vec3 tau, float si
 #define COMPOSITE(s, h) composite_subinterval(acc, (s).x, (s).y, h)
 #endif
 
-// mirrors: integral::crosses_half
+// mirrors: composite::crosses_half
 bool crosses_half(float before, float after) {
     return before > 0.5 && after <= 0.5;
 }
 
-// mirrors: integral::half_opacity_depth
+// mirrors: composite::half_opacity_depth
 float half_opacity_depth(float t_a, float t_before, float sigma) {
     return t_a + log(2.0 * t_before) / sigma;
 }
 
-// mirrors: cpu::adaptive::ert_transmittance (for a residual in gray levels;
+// mirrors: composite::ert_transmittance (for a residual in gray levels;
 // 3e38 is the shaders' infinity)
 float ert_transmittance(float residual) {
     return residual <= 0.0 ? 0.0 : (P.shade_max <= 0.0 ? 3.0e38 : residual / P.shade_max);
@@ -68,7 +68,7 @@ float ert_transmittance(float residual) {
 
 // mirrors: cpu::adaptive::Precision::terminates (one comparison with the
 // host's threshold, the same at every place a caster asks)
-bool ert_stops(float t) {
+bool terminates(float t) {
     return t <= P.ert_transmittance;
 }
 

@@ -21,7 +21,7 @@ void rsc_load(ivec3 c) {
     load_neighbourhood(c, g_rsc_vox);
 }
 
-// mirrors: cpu::sample_rsc (p must lie in cell c = rsc_cell(p), the cell
+// mirrors: cpu::sample::sample_rsc (p must lie in cell c = rsc_cell(p), the cell
 // last given to rsc_load)
 vec2 sample_rsc(vec3 p, ivec3 c) {
     float f;
@@ -32,7 +32,7 @@ vec2 sample_rsc(vec3 p, ivec3 c) {
 
 // sample_rsc of a colour table's three components: (tau red, green, blue,
 // sigma), each as sample_rsc gives it for that component.
-// mirrors: cpu::sample_rsc (per component)
+// mirrors: cpu::sample::sample_rsc (per component)
 vec4 sample_rsc_rgb(vec3 p, ivec3 c) {
     float f;
     vec3 g;

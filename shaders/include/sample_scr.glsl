@@ -58,7 +58,7 @@ void scr_load(ivec3 c) {
     trilinear_coefficients(sigma[0], sigma[1], P.sigma_scale, g_scr_sigma);
 }
 
-// mirrors: cpu::VoxelTauSigma::sample_scr (filter::trilinear on both
+// mirrors: cpu::sample_scr::VoxelTauSigma::sample_scr (filter::trilinear on both
 // textures, clamp to edge). Done with texelFetch and f32 arithmetic rather
 // than the sampler's filtering, whose weight precision varies by device
 // (llvmpipe uses 8-bit fixed point), so every device matches the reference.
@@ -121,7 +121,7 @@ void scr_cells_load(ivec3 c) {
     trilinear_coefficients(unpackUnorm4x8(w.z), unpackUnorm4x8(w.w), P.sigma_scale, g_cell_sigma);
 }
 
-// mirrors: cpu::VoxelTauSigma::sample_scr (from the cell-gathered texel; p
+// mirrors: cpu::sample_scr::VoxelTauSigma::sample_scr (from the cell-gathered texel; p
 // must lie in cell c = scr_cells_cell(p), the cell last given to
 // scr_cells_load)
 vec2 sample_scr_cell(vec3 p, ivec3 c) {

@@ -55,7 +55,7 @@ float segment_error(float t_s, uint n, float t, float d) {
 
 // The RRL of attribute byte `code` for the render's E_b and bits: the
 // host-made table (subdivision::rrl_table), four bytes per word.
-// mirrors: subdivision::rrl_table (its lookup)
+// mirrors: cpu::adaptive::Precision::rrl_of
 uint rrl_of(uint code) {
     uvec4 w = P.rrl_table[code >> 4u];
     uint word = w[(code >> 2u) & 3u];

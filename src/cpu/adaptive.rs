@@ -13,10 +13,13 @@
 use glam::DVec3;
 
 use crate::attributes::unpack_attribute;
-use crate::clip::{clip_chord, Bounds};
-use crate::cpu::RayStats;
+use crate::clip::Bounds;
+use crate::composite::{composite_subinterval, crosses_half, half_opacity_depth, Accum};
+// Public here too: the host's parameter block forms its threshold through
+// this path.
+pub use crate::composite::ert_transmittance;
+use crate::cpu::{no_entry, Chord, RayStats};
 use crate::grid::walk;
-use crate::integral::{composite_subinterval, crosses_half, half_opacity_depth, Accum};
 use crate::params::RenderOptions;
 use crate::subdivision::{
     allocation_scale, allocation_weight, pixel_subintervals, rrl_table, segment_error, subintervals,
@@ -30,8 +33,9 @@ use crate::transfer::Transfer;
 pub struct Precision {
     /// Per-pixel mode: the pixel budget (gray levels); `None`: the paper's.
     pub pixel_error: Option<f64>,
-    /// The paper's mode: the RRL of every attribute byte.
-    pub rrl: [u8; 256],
+    /// The paper's mode: the RRL of every attribute byte
+    /// (`subdivision::rrl_table`).
+    pub rrl_table: [u8; 256],
     /// Early-termination residual (gray levels; 0: never).
     pub ert_residual: f64,
     /// Per-pixel mode: a ray stops once what could still reach its pixel
@@ -49,7 +53,7 @@ impl Precision {
     pub fn new(opts: &RenderOptions, tf: &Transfer) -> Precision {
         Precision {
             pixel_error: opts.pixel_error,
-            rrl: rrl_table(opts.eb, opts.bits),
+            rrl_table: rrl_table(opts.eb, opts.bits),
             ert_residual: opts.ert_residual_used(),
             ert_cap: opts.pixel_ert_cap_used(),
             shade_max: tf.shade_max(),
@@ -65,6 +69,12 @@ impl Precision {
         t <= ert_transmittance(self.ert_residual, self.shade_max)
     }
 
+    /// The paper's mode: the RRL of attribute byte `code`, looked up in
+    /// the table made for the render's E_b and bits.
+    pub fn rrl_of(&self, code: u8) -> u32 {
+        u32::from(self.rrl_table[code as usize])
+    }
+
     /// The transmittance at or below which a ray with `budget` gray levels
     /// left stops: the budget (at most the cap) is the residual in the
     /// per-pixel mode, the fixed residual otherwise.
@@ -74,23 +84,6 @@ impl Precision {
         } else {
             ert_transmittance(self.ert_residual, self.shade_max)
         }
-    }
-}
-
-/// The transmittance at or below which a ray stops early, for a residual
-/// (gray levels) and largest emission: `residual / shade_max`; 0 (stop
-/// only when nothing gets through) for no residual, and infinite (stop at
-/// once) when nothing can emit. The casters compare with this one number
-/// rather than each forming `t * shade_max` (two such products in one
-/// shader may round differently once the compiler fuses one into a
-/// multiply-add, and then a ray can skip samples without stopping).
-pub fn ert_transmittance(residual: f64, shade_max: f64) -> f64 {
-    if residual <= 0.0 {
-        0.0
-    } else if shade_max <= 0.0 {
-        f64::INFINITY
-    } else {
-        residual / shade_max
     }
 }
 
@@ -157,7 +150,7 @@ impl Crossing {
 /// reconstructions.
 ///
 /// An (SC)R region that is empty is skipped: by the RMF support condition
-/// (`cpu::attributes::rmf_support`) the voxels its interpolation reads are all
+/// (`cpu::rmf_support::rmf_support`) the voxels its interpolation reads are all
 /// zero, so each of its samples would composite (0, 0), which changes
 /// nothing. The skipped subintervals are not counted as samples.
 #[allow(clippy::too_many_arguments)]
@@ -176,17 +169,8 @@ pub fn march(
     let mut st = RayStats::default();
     let mut err = 0.0;
     let mut cross = Crossing::default();
-    let mut first = if bounds.brick.is_some() {
-        f64::INFINITY
-    } else {
-        0.0
-    };
-    if let Some((t0, t1)) = clip_chord(o, d, bounds) {
-        let entry = t0;
-        // Walk from the entry point: keeps the f32 mirror's segment lengths
-        // (differences of ray parameters) accurate far from the eye.
-        let o = o + d * t0;
-        let len = t1 - t0;
+    let mut first = no_entry(bounds);
+    if let Some(Chord { t0: entry, o, len }) = Chord::of(o, d, bounds) {
         // The per-pixel mode's budget left: the quadrature takes from it,
         // and the termination's residual is whatever is left when the ray
         // stops.
@@ -221,7 +205,7 @@ pub fn march(
             let skip = is_scr && empty(c);
             let n = match precision.pixel_error {
                 _ if skip => 0,
-                None => subintervals(ts, u32::from(precision.rrl[code as usize])),
+                None => subintervals(ts, precision.rrl_of(code)),
                 Some(_) if is_scr => {
                     err += acc.transmittance * ts * precision.scr_quantum;
                     u32::from(ts > 0.0)

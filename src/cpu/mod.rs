@@ -1,25 +1,26 @@
-//! The f64 CPU reference renderer: one module per shader it mirrors
-//! (`attributes` <-> `shaders/attributes.comp`, `raycast` <-> `shaders/raycast.comp`,
-//! `adaptive` <-> `shaders/adaptive.comp`, `scr_cells` <-> `shaders/scr_cells.comp`),
-//! plus the per-sample functions of `shaders/include/sample.glsl` here. Rows are rendered in parallel with
-//! rayon; every pixel is a pure function of its ray, so the result does not
-//! depend on the thread count.
+//! The f64 CPU reference renderer: one module per shader it mirrors, of
+//! the same name (`raycast` <-> `shaders/raycast.comp`, `sample` <->
+//! `shaders/include/sample.glsl`; the rule and its check are in
+//! tests/mirrors.rs), the renderer that drives them (`renderer`), and here
+//! what the casters share: a ray's chord, its counters and the parallel
+//! loop over pixels. Rows are rendered in parallel with rayon; every pixel
+//! is a pure function of its ray, so the result does not depend on the
+//! thread count.
 
 pub mod adaptive;
 pub mod attributes;
 pub mod raycast;
 pub mod renderer;
+pub mod rmf_support;
+pub mod sample;
+pub mod sample_scr;
 pub mod scr_cells;
 
 use glam::DVec3;
 use rayon::prelude::*;
 
-use crate::camera::Camera;
-use crate::filter;
-use crate::grid::Grid;
+use crate::clip::{clip_chord, Bounds};
 use crate::picture::FloatImage;
-use crate::transfer::{tau_sigma, Transfer};
-use crate::volume::Volume;
 
 /// Per-pixel counters, summed into `RenderStats`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -40,53 +41,39 @@ impl std::ops::AddAssign for RayStats {
     }
 }
 
-/// R(SC) at index-space point `p`: reconstruct value and gradient
-/// (`filter::reconstruct`), convert the gradient to ray-length units, then
-/// classify and shade. Mirrors `sample_rsc` in `sample.glsl`.
-pub fn sample_rsc(vol: &Volume, grid: &Grid, tf: &Transfer, p: DVec3) -> (f64, f64) {
-    let (f, g_index) = filter::reconstruct(vol, p);
-    tau_sigma(f, g_index / grid.ratio(), tf)
+/// A ray's chord through what the render integrates (`clip::clip_chord`),
+/// measured from its entry point: both casters work from there, as their
+/// shaders do, which keeps the f32 mirrors' ray parameters (differences of
+/// parameters) small and accurate far from the eye.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Chord {
+    /// Ray parameter of the entry point, from the ray's origin.
+    pub t0: f64,
+    /// The entry point, `o + d t0`: the origin the caster measures from.
+    pub o: DVec3,
+    /// The chord's length in ray parameter, `t1 - t0`.
+    pub len: f64,
 }
 
-/// Voxel tau and sigma as stored in the GPU textures: normalised by
-/// `scale` and rounded to the texture format.
-#[derive(Clone, Debug, PartialEq)]
-pub struct VoxelTauSigma {
-    pub dims: [u32; 3],
-    /// Normalised tau (texel values, in [0, 1]).
-    pub tau: Vec<f64>,
-    /// Normalised sigma (texel values, in [0, 1]).
-    pub sigma: Vec<f64>,
-    pub tau_scale: f64,
-    pub sigma_scale: f64,
-}
-
-impl VoxelTauSigma {
-    fn at(&self, data: &[f64], x: i64, y: i64, z: i64) -> f64 {
-        let [nx, ny, nz] = self.dims.map(|d| d as i64);
-        let (x, y, z) = (x.clamp(0, nx - 1), y.clamp(0, ny - 1), z.clamp(0, nz - 1));
-        data[(x + nx * (y + ny * z)) as usize]
-    }
-    /// (SC)R at index-space `p`: trilinear interpolation of the voxel
-    /// textures (clamp to edge). Mirrors `sample_scr` and `sample_scr_cell`
-    /// in `sample_scr.glsl`.
-    pub fn sample_scr(&self, p: DVec3) -> (f64, f64) {
-        self.sample_scr_with(&self.tau, p)
-    }
-
-    /// `sample_scr` with the voxel tau `tau` (of another colour component,
-    /// on the same scale and grid).
-    pub fn sample_scr_with(&self, tau: &[f64], p: DVec3) -> (f64, f64) {
-        let tau = filter::trilinear(|x, y, z| self.at(tau, x, y, z), p);
-        let sigma = filter::trilinear(|x, y, z| self.at(&self.sigma, x, y, z), p);
-        (tau * self.tau_scale, sigma * self.sigma_scale)
+impl Chord {
+    /// The chord of index-space ray `o + t d` in `bounds`, if it has one.
+    pub fn of(o: DVec3, d: DVec3, bounds: &Bounds) -> Option<Chord> {
+        clip_chord(o, d, bounds).map(|(t0, t1)| Chord {
+            t0,
+            o: o + d * t0,
+            len: t1 - t0,
+        })
     }
 }
 
-/// Index-space ray of pixel `(px, py)`. Mirrors `pixel_ray` in `camera.glsl`.
-pub fn pixel_ray(camera: &Camera, grid: &Grid, px: u32, py: u32, w: u32, h: u32) -> (DVec3, DVec3) {
-    let (o, d) = camera.ray(px, py, w, h);
-    grid.index_ray(o, d)
+/// A ray's `RayResult::entry` before any sample: 0 for a whole render,
+/// infinite (none yet) in a brick part.
+pub fn no_entry(bounds: &Bounds) -> f64 {
+    if bounds.brick.is_some() {
+        f64::INFINITY
+    } else {
+        0.0
+    }
 }
 
 /// The per-pixel results of a CPU render.

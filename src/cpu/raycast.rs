@@ -4,16 +4,16 @@
 //! `clip::clip_chord`) is cut into
 //! `n = ceil((t1 - t0) / step)` equal subintervals (so the actual step is at
 //! most the requested one and the last subinterval is never partial), each
-//! sampled at its midpoint and composited by `integral::composite_subinterval`,
+//! sampled at its midpoint and composited by `composite::composite_subinterval`,
 //! until what could still reach the pixel is at most the termination
 //! residual (`cpu::adaptive::Precision::terminates`).
 
 use glam::DVec3;
 
-use crate::clip::{clip_chord, Bounds};
+use crate::clip::Bounds;
+use crate::composite::{composite_subinterval, Accum};
 use crate::cpu::adaptive::{Crossing, Precision, RayResult};
-use crate::cpu::RayStats;
-use crate::integral::{composite_subinterval, Accum};
+use crate::cpu::{no_entry, Chord, RayStats};
 use crate::layout::MAX_RAY_SAMPLES;
 
 /// Number of subintervals of a chord of length `len` at `step`.
@@ -37,14 +37,8 @@ pub fn march(
     let mut acc = Accum::default();
     let mut st = RayStats::default();
     let mut cross = Crossing::default();
-    let mut first = if bounds.brick.is_some() {
-        f64::INFINITY
-    } else {
-        0.0
-    };
-    if let Some((t0, t1)) = clip_chord(o, d, bounds) {
-        // Measure from the entry point: keeps the f32 mirror's parameters small.
-        let (o, len) = (o + d * t0, t1 - t0);
+    let mut first = no_entry(bounds);
+    if let Some(Chord { t0, o, len }) = Chord::of(o, d, bounds) {
         let n = chord_subintervals(len, step);
         let h = len / n as f64;
         // A brick takes the whole chord's subintervals whose midpoints are

@@ -5,8 +5,9 @@
 use std::time::Instant;
 
 use crate::attributes::AttributeKey;
-use crate::camera::Camera;
+use crate::camera::{pixel_ray, Camera};
 use crate::cpu::adaptive::Precision;
+use crate::cpu::sample::sample_rsc;
 use crate::cpu::{self, attributes::AttributeVolume};
 use crate::grid::Grid;
 use crate::params::{Method, RenderOptions};
@@ -92,9 +93,9 @@ impl CpuRenderer {
         bounds.brick = opts.brick;
         let px: cpu::Pixels = match opts.method {
             Method::Rsc => cpu::render_pixels(w, h, progress, |px, py| {
-                let (o, d) = cpu::pixel_ray(camera, &grid, px, py, w, h);
+                let (o, d) = pixel_ray(camera, &grid, px, py, w, h);
                 cpu::raycast::march(o, d, &bounds, opts.step, false, &precision, |p| {
-                    cpu::sample_rsc(vol, &grid, tf, p)
+                    sample_rsc(vol, &grid, tf, p)
                 })
             }),
             Method::Scr => {
@@ -102,7 +103,7 @@ impl CpuRenderer {
                     unreachable!("attributes computed above")
                 };
                 cpu::render_pixels(w, h, progress, |px, py| {
-                    let (o, d) = cpu::pixel_ray(camera, &grid, px, py, w, h);
+                    let (o, d) = pixel_ray(camera, &grid, px, py, w, h);
                     cpu::raycast::march(o, d, &bounds, opts.step, true, &precision, |p| {
                         a.sample_scr(comp, p)
                     })
@@ -115,7 +116,7 @@ impl CpuRenderer {
                 let [nx, ny, _] = vol.dims;
                 let tau = a.tau_of(comp);
                 cpu::render_pixels(w, h, progress, |px, py| {
-                    let (o, d) = cpu::pixel_ray(camera, &grid, px, py, w, h);
+                    let (o, d) = pixel_ray(camera, &grid, px, py, w, h);
                     cpu::adaptive::march(
                         o,
                         d,
@@ -127,7 +128,7 @@ impl CpuRenderer {
                             let i = (c[0] as u32 + nx * (c[1] as u32 + ny * c[2] as u32)) as usize;
                             tau[i] == 0.0 && a.voxels.sigma[i] == 0.0
                         },
-                        |p| cpu::sample_rsc(vol, &grid, tf, p),
+                        |p| sample_rsc(vol, &grid, tf, p),
                         |p| a.sample_scr(comp, p),
                     )
                 })

@@ -570,10 +570,7 @@ fn named_in(note: &str) -> Vec<(usize, String, Vec<String>)> {
             .or_else(|| before.strip_suffix(" of "))
         {
             let mut rest = list;
-            loop {
-                let Some(r) = rest.strip_suffix('`') else {
-                    break;
-                };
+            while let Some(r) = rest.strip_suffix('`') {
                 let Some(open) = r.rfind('`') else { break };
                 let name = &r[open + 1..];
                 if name.is_empty() || !name.chars().all(is_ident) {
@@ -581,11 +578,9 @@ fn named_in(note: &str) -> Vec<(usize, String, Vec<String>)> {
                 }
                 names.push(name.to_string());
                 rest = &r[..open];
-                let Some(r) = rest
-                    .strip_suffix(" and ")
-                    .or_else(|| rest.strip_suffix(" or "))
-                    .or_else(|| rest.strip_suffix(", "))
-                    .or_else(|| rest.strip_suffix(", and "))
+                let Some(r) = [", and ", ", or ", " and ", " or ", ", "]
+                    .into_iter()
+                    .find_map(|sep| rest.strip_suffix(sep))
                 else {
                     break;
                 };
@@ -704,6 +699,10 @@ fn the_note_check_sees_wrong_notes() {
     );
     assert_eq!(errors_of("filter.glsl (`load_slices`)").len(), 1);
     assert_eq!(errors_of("`a_x` and `catmull_rom` in filter.glsl").len(), 1);
+    assert_eq!(
+        errors_of("`a_x`, `b_x`, and `catmull_rom` in filter.glsl").len(),
+        2
+    );
     assert_eq!(errors_of("see nowhere.comp").len(), 1);
     assert_eq!(errors_of("see shaders/grid.glsl").len(), 1);
     assert_eq!(errors_of("the shaders' `rrl_table_of`").len(), 1);

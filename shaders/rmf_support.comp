@@ -7,7 +7,7 @@
 // takes as its D(c) the largest of that neighbourhood, since its own
 // samples (all constant) give D = 0; in the per-pixel mode every R(SC)
 // region takes the largest of its own and its six face neighbours' (see
-// cpu::attributes::rmf_support). tau is compared in all its
+// cpu::rmf_support::rmf_support). tau is compared in all its
 // components: a colour table's RGBA tau/sigma texture is bound as u_tau
 // (its red, green and blue) and, through a view reading its alpha, as
 // u_sigma; a gray R texture reads (tau, 0, 0).
@@ -77,7 +77,7 @@ void main() {
             if (code != ATTR_SCR && P.render.error_model == ERROR_MODEL_PIXEL) {
                 // Per-pixel mode: an R(SC) region's D is the largest of its
                 // own and its six face neighbours' (the Haar estimates are
-                // local to each region; see cpu::attributes::rmf_support).
+                // local to each region; see cpu::rmf_support::rmf_support).
                 float dmax = 0.0;
                 [[unroll]] for (int z = 0; z < 3; z++) {
                     [[unroll]] for (int y = 0; y < 3; y++) {

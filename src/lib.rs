@@ -5,11 +5,14 @@
 //! Ray-Casting* (IPSJ 2000), on Vulkan compute with an f64 CPU reference.
 //!
 //! Layout:
-//! - model code shared by both backends: [`params`] (options and the GPU
-//!   parameter block), [`filter`], [`transfer`], [`integral`], [`attributes`],
-//!   [`grid`], [`camera`], [`volume`], [`formats`], [`scene`], [`picture`];
+//! - model code shared by both backends: [`options`] (the render options),
+//!   [`params`] (the GPU parameter block), [`filter`], [`transfer`],
+//!   [`integral`], [`composite`], [`attributes`], [`subdivision`], [`grid`],
+//!   [`camera`], [`clip`], [`brick`], [`volume`], [`formats`], [`scene`],
+//!   [`picture`];
 //! - [`cpu`]: the reference renderer, one module per shader it mirrors;
-//! - [`gpu`]: the Vulkan layer and one module per pass;
+//! - [`gpu`]: the Vulkan layer (`vulkan`), one module per pass (`passes`)
+//!   and the renderer that runs them;
 //! - [`render`]: the front door (`Renderer`).
 
 pub mod attribute_maps;

@@ -45,7 +45,7 @@ pub fn subintervals(t_s: f64, rrl: u32) -> u32 {
 /// The paper's mode, at render time: the RRL of every attribute byte for
 /// error bound `eb` and `bits`-bit levels (Eqs. 9-10 on the byte's D; the
 /// saturated byte takes the top level, an (SC)R region level 0), which
-/// the host uploads as a table (`Params::rrl_table`), so E_b and bits
+/// the host uploads as a table (`Params::render.rrl_table`), so E_b and bits
 /// change without rerunning the attribute pass. CPU only: the host makes
 /// the table; the shaders' `rrl_of` (`cpu::adaptive::Precision::rrl_of` on
 /// the CPU) reads it.

@@ -153,7 +153,7 @@ impl Table {
     /// and the table has colour; `None` (a colour factor of 1) otherwise.
     /// The CPU reference renders a colour table one component at a time;
     /// the GPU casts all three in one walk (`tau_sigma_rgb` in
-    /// `transfer.glsl`, reading `Params::table_colour` whole).
+    /// `transfer.glsl`, reading `Params::transfer.table_colour` whole).
     pub fn component(&self) -> Option<usize> {
         let c = self.channel as usize;
         (c <= 2 && !self.colour.is_empty()).then_some(c)
@@ -292,7 +292,7 @@ pub fn classify(f: f64, grad_len: f64, surfaces: &[IsoSurface]) -> f64 {
 
 /// Blinn's half-way vector of `light` and the fixed view vector (zero if
 /// they are opposite). CPU only: it depends on no sample, so the GPU
-/// receives it precomputed in the parameter block (`Params::halfway`).
+/// receives it precomputed in the parameter block (`Params::shading.halfway`).
 pub fn half_vector(light: &Light, shading: &Shading) -> DVec3 {
     (light.direction + shading.view).normalize_or_zero()
 }

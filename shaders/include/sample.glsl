@@ -4,7 +4,7 @@
 // that fall in one voxel cell (one base voxel floor(p)) share the cell's 4^3
 // neighbourhood, loaded once by rsc_load at the start of the run, and each
 // is then reconstructed by sample_rsc from the loaded voxels. The arithmetic of a
-// sample is exactly that of filter::reconstruct (cpu::sample_rsc); only the
+// sample is exactly that of filter::reconstruct (cpu::sample::sample_rsc); only the
 // number of voxel reads changes. Why runs rather than a per-sample "refetch
 // if the cell changed": SIMD devices that execute both sides of a branch
 // with lanes masked off (llvmpipe) pay such a refetch at every sample, while

@@ -17,7 +17,7 @@ use crate::clip::Bounds;
 use crate::composite::{composite_subinterval, crosses_half, half_opacity_depth, Accum};
 // Public here too: the host's parameter block forms its threshold through
 // this path.
-pub use crate::composite::ert_transmittance;
+use crate::composite::ert_transmittance;
 use crate::cpu::{no_entry, Chord, RayStats};
 use crate::grid::walk;
 use crate::params::RenderOptions;
@@ -27,8 +27,9 @@ use crate::subdivision::{
 use crate::transfer::Transfer;
 
 /// The precision and termination of a render, as the caster applies them
-/// (the CPU side of `Params`' `error_model`, `rrl_table`, `pixel_error`,
-/// `ert_residual`, `shade_max` and `scr_quantum`).
+/// (the CPU side of the GPU block's `options.pixel_error` and
+/// `render.{rrl_table, pixel_ert_cap, ert_transmittance, scr_quantum}`,
+/// with the same names where they hold the same thing).
 #[derive(Clone, Debug)]
 pub struct Precision {
     /// Per-pixel mode: the pixel budget (gray levels); `None`: the paper's.
@@ -41,24 +42,26 @@ pub struct Precision {
     /// Per-pixel mode: a ray stops once what could still reach its pixel
     /// is at most the budget it has left, and at most this (gray levels;
     /// 0: never; `ert_residual` is then 0).
-    pub ert_cap: f64,
+    pub pixel_ert_cap: f64,
     /// Largest emission tau / sigma.
     pub shade_max: f64,
     /// Error bound per unit length of an (SC)R sample from the texture
-    /// quantisation (see `Params::scr_quantum`).
+    /// quantisation (`options::Derived::scr_quantum`).
     pub scr_quantum: f64,
 }
 
 impl Precision {
+    /// The caster's view of `opts` and `tf`: the values derived from them
+    /// are `RenderOptions::derived`'s, the ones the GPU block carries.
     pub fn new(opts: &RenderOptions, tf: &Transfer) -> Precision {
+        let d = opts.derived(tf);
         Precision {
             pixel_error: opts.pixel_error,
             rrl_table: rrl_table(opts.eb, opts.bits),
-            ert_residual: opts.ert_residual_used(),
-            ert_cap: opts.pixel_ert_cap_used(),
+            ert_residual: d.ert_residual,
+            pixel_ert_cap: d.pixel_ert_cap,
             shade_max: tf.shade_max(),
-            scr_quantum: (tf.tau_max() + tf.shade_max() * tf.sigma_max())
-                / (2.0 * opts.tau_sigma_format.levels()),
+            scr_quantum: d.scr_quantum,
         }
     }
 
@@ -79,8 +82,8 @@ impl Precision {
     /// left stops: the budget (at most the cap) is the residual in the
     /// per-pixel mode, the fixed residual otherwise.
     pub fn stop_transmittance(&self, budget: f64) -> f64 {
-        if self.ert_cap > 0.0 {
-            ert_transmittance(budget.min(self.ert_cap), self.shade_max)
+        if self.pixel_ert_cap > 0.0 {
+            ert_transmittance(budget.min(self.pixel_ert_cap), self.shade_max)
         } else {
             ert_transmittance(self.ert_residual, self.shade_max)
         }

@@ -268,10 +268,7 @@ impl RenderOptions {
         Derived {
             ert_residual,
             pixel_ert_cap: self.pixel_ert_cap_used(),
-            ert_transmittance: crate::cpu::adaptive::ert_transmittance(
-                ert_residual,
-                tf.shade_max(),
-            ),
+            ert_transmittance: crate::composite::ert_transmittance(ert_residual, tf.shade_max()),
             scr_quantum: (tf.tau_max() + tf.shade_max() * tf.sigma_max())
                 / (2.0 * self.tau_sigma_format.levels()),
         }

@@ -21,7 +21,7 @@ pub const ATTR_D_MIN_EXP: i32 = -12;
 pub const ATTR_D_SATURATED: u32 = 255;
 /// Most RRL bits of the paper's mode (Eqs. 9-12; levels 0 .. 127).
 pub const MAX_RRL_BITS: u32 = 7;
-/// `Params::error_model`: which D(c) the attribute pass stores.
+/// `Params::render.error_model`: which D(c) the attribute pass stores.
 pub const ERROR_MODEL_PAPER: u32 = 0;
 pub const ERROR_MODEL_PIXEL: u32 = 1;
 /// Most iso surfaces a classification may combine (size of the GPU array).
@@ -39,7 +39,7 @@ pub const TABLE_MAX_ALPHA: f32 = 0.999999;
 pub const CHANNEL_GRAY: u32 = 3;
 /// Most clip planes (size of the GPU array; `clip`).
 pub const MAX_CLIP_PLANES: u32 = 4;
-/// `Params::brick_mode`: a whole render; a brick's samples only, its
+/// `Params::brick.mode`: a whole render; a brick's samples only, its
 /// accumulation fresh (a part of `render --brick`, or the first brick of a
 /// bricked render); a brick's samples continuing the accumulation the
 /// output images hold (the next bricks of a bricked render, in view order).
@@ -87,17 +87,17 @@ pub const ATTR_GROUP: u32 = 4;
 /// Invocations per workgroup of the attribute pass's work-list dispatch
 /// (shaders/attributes.comp, `ATTR_LIST=1`).
 pub const ATTR_LIST_GROUP: u32 = 64;
-/// Most workgroups per row of that indirect dispatch (`Params::list_row`):
+/// Most workgroups per row of that indirect dispatch (`Params::dispatch.list_row`):
 /// 65535, the smallest `maxComputeWorkGroupCount[0]` (and `[1]`) Vulkan
 /// allows; longer lists take several rows.
 pub const ATTR_LIST_ROW: u32 = 65535;
 /// Voxels along x that one invocation of the RMF support dispatch handles
 /// (see shaders/rmf_support.comp).
 pub const SUPPORT_RUN: u32 = 4;
-/// Method ids in `Params::method`.
+/// Method ids in `Params::options.method`.
 pub const METHOD_RSC: u32 = 0;
 pub const METHOD_SCR: u32 = 1;
 pub const METHOD_ADAPTIVE: u32 = 2;
 /// `RAYCAST_METHOD` of the raycast.comp variant doing (SC)R from the
-/// cell-gathered R8 tau/sigma (never in `Params::method`, which says (SC)R).
+/// cell-gathered R8 tau/sigma (never in `Params::options.method`, which says (SC)R).
 pub const METHOD_SCR_CELLS: u32 = 3;

@@ -4,7 +4,7 @@
 //! regions known to be constant, listing the others; an indirect dispatch
 //! of the same shader (`ATTR_LIST=1`) over that work list for their 4^3
 //! reconstructions; then `shaders/rmf_support.comp`, a dispatch applying the
-//! RMF support condition (see `cpu::attributes::rmf_support`).
+//! RMF support condition (see `cpu::rmf_support::rmf_support`).
 //!
 //! The work list is there for SIMD devices without real branches
 //! (llvmpipe runs both sides of an `if` on every vector of lanes): in one
@@ -166,7 +166,7 @@ pub fn slabs(dims: [u32; 3], groups: [u32; 3], slab_voxels: u64) -> Vec<(u32, u3
 }
 
 /// The parameter block of the slab starting at workgroup layer `z0`: `base`
-/// with the slab's first slice in `Params::slab_first_slice`, where the
+/// with the slab's first slice in `Params::dispatch.slab_first_slice`, where the
 /// slabbed shaders (`attributes.comp`, `rmf_support.comp`, `scr_cells.comp`)
 /// read it.
 pub fn slab_params(base: &Params, z0: u32) -> Params {
@@ -186,7 +186,7 @@ pub fn list_row(ctx: &Context, row: u32) -> u32 {
 
 /// What one run of the pass computes, with the pipelines that needs
 /// beyond the first dispatch's. The mode is also the shader's
-/// `Params::attribute_mode` (`code`).
+/// `Params::dispatch.attribute_mode` (`code`).
 #[derive(Clone, Copy)]
 pub enum AttributeMode<'a> {
     /// Voxel tau/sigma only: all that (SC)R reads.
@@ -204,7 +204,7 @@ pub enum AttributeMode<'a> {
 }
 
 impl AttributeMode<'_> {
-    /// The mode as `attributes.comp` reads it from `Params::attribute_mode`.
+    /// The mode as `attributes.comp` reads it from `Params::dispatch.attribute_mode`.
     pub fn code(&self) -> u32 {
         match self {
             AttributeMode::TauSigma => 0,

@@ -10,7 +10,7 @@
 //! pays for every dispatch (a fixed several ms, and a tail in which its
 //! threads wait for the slowest workgroups), so its budget is
 //! [`TILE_SAMPLES_CPU`] (docs/performance.md, item 7). The tile origin
-//! travels in `Params::tile_origin`.
+//! travels in `Params::dispatch.tile_origin`.
 //! Each tile is a one-dimensional dispatch of pixel blocks taken in a
 //! golden-ratio stride order ([`block_stride`]), so that drivers which give
 //! each thread a contiguous run of workgroups (llvmpipe) share a tile's work

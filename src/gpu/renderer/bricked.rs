@@ -5,7 +5,7 @@
 //! ray-cast in turn, the device holding one at a time.
 //!
 //! Why the image is the whole render's:
-//! - Every pass indexes the volume, not the brick (`Params::vox_lo`
+//! - Every pass indexes the volume, not the brick (`Params::volume.vox_lo`
 //!   subtracts on each texel fetch), so a brick's regions see exactly the
 //!   voxels, tau/sigma, D(c) and attribute bytes of the whole-volume pass
 //!   (the ghost layers hold everything they read): the attribute bytes of a

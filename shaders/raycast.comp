@@ -79,7 +79,7 @@ uint chord_subintervals(float len, float step) {
 
 void main() {
     uvec2 px = invocation_pixel();
-    if (px.x >= P.width || px.y >= P.height) {
+    if (px.x >= P.options.width || px.y >= P.options.height) {
         return;
     }
     vec3 o, d;
@@ -91,7 +91,7 @@ void main() {
     // < 0 for none.
     vec3 half_at = vec3(-1.0, 0.0, 0.0);
     // Where a brick's samples begin (0 for a whole render).
-    float entry = P.brick_mode != BRICK_NONE ? INF : 0.0;
+    float entry = P.brick.mode != BRICK_NONE ? INF : 0.0;
     // What the bricks in front left: samples, depth (INF: none yet).
     float carried = 0.0, carried_depth = INF;
     // The driver ended the sample loop before the ray did (llvmpipe stops
@@ -99,7 +99,7 @@ void main() {
     // it left could show (cut_shows): the host refuses such an image rather
     // than return it short. aux.w carries it from brick to brick.
     bool cut = false;
-    if (P.brick_mode == BRICK_CARRY) {
+    if (P.brick.mode == BRICK_CARRY) {
         vec4 prev = imageLoad(u_out, ivec2(px));
         vec4 aux = imageLoad(u_aux, ivec2(px));
         acc = vec2(prev.x, aux.x);
@@ -118,13 +118,13 @@ void main() {
         // Measure from the entry point (as cpu::raycast::march).
         o += d * t0;
         float len = t1 - t0;
-        n = chord_subintervals(len, P.step);
+        n = chord_subintervals(len, P.options.step);
         float h = len / float(n);
         // Samples i = 0 .. n - 1 in order. RAYCAST_RUNS = 1 takes them in
         // runs that share one cell's data (sample.glsl), reading a cell once
         // per run; RAYCAST_RUNS = 0 reads the cell at every sample, which is
         // cheaper when runs are about one sample long (coarse steps; see
-        // gpu::raycast::takes_runs, which uses it for (SC)R only, so the
+        // gpu::passes::raycast::takes_runs, which uses it for (SC)R only, so the
         // R(SC) variant with RAYCAST_RUNS = 0 is not built).
         // Either way the samples, their arithmetic and their order are the
         // same, and so is the image.
@@ -134,14 +134,14 @@ void main() {
         // in its box (brick::Brick::sample_range): the samples stay where
         // the whole render has them.
         uint k0 = 0u, k1 = n;
-        if (P.brick_mode != BRICK_NONE) {
+        if (P.brick.mode != BRICK_NONE) {
             brick_sample_range(o, d, h, n, k0, k1);
             if (k1 > k0) {
                 entry = min(entry, t0 + (float(k0) + 0.5) * h);
             }
         }
         uint i = k0;
-        while (i < k1 && !ert_stops(acc.y)) {
+        while (i < k1 && !terminates(acc.y)) {
             vec3 p = o + d * ((float(i) + 0.5) * h);
             ivec3 c = CELL_OF(p);
             LOAD_CELL(c);
@@ -155,7 +155,7 @@ void main() {
                 }
                 i++;
                 p = o + d * ((float(i) + 0.5) * h);
-            } while (i < k1 && all(equal(CELL_OF(p), c)) && !ert_stops(acc.y));
+            } while (i < k1 && all(equal(CELL_OF(p), c)) && !terminates(acc.y));
 #else
             CAST_TS ts = SAMPLE_AT(p, c);
             float before = acc.y;
@@ -168,7 +168,7 @@ void main() {
         }
         i_taken = i - k0;
         // The loop ends at k1 or once the ray terminates; else it was cut.
-        cut = cut || (i < k1 && !ert_stops(acc.y) && cut_shows(acc.y));
+        cut = cut || (i < k1 && !terminates(acc.y) && cut_shows(acc.y));
     }
     // Samples taken (n, unless the ray terminated early).
     float taken = carried + float(i_taken);

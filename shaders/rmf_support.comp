@@ -7,11 +7,11 @@
 // takes as its D(c) the largest of that neighbourhood, since its own
 // samples (all constant) give D = 0; in the per-pixel mode every R(SC)
 // region takes the largest of its own and its six face neighbours' (see
-// cpu::attributes::rmf_support). tau is compared in all its
+// cpu::rmf_support::rmf_support). tau is compared in all its
 // components: a colour table's RGBA tau/sigma texture is bound as u_tau
 // (its red, green and blue) and, through a view reading its alpha, as
 // u_sigma; a gray R texture reads (tau, 0, 0).
-// mirrors: cpu::attributes::rmf_support
+// mirrors: cpu::rmf_support::rmf_support
 #extension GL_EXT_samplerless_texture_functions : require
 #extension GL_EXT_control_flow_attributes : require
 layout(local_size_x = ATTR_GROUP, local_size_y = ATTR_GROUP, local_size_z = ATTR_GROUP) in;
@@ -24,7 +24,7 @@ layout(set = 0, binding = 4) uniform texture3D u_d;
 // renderer picks the adaptive ray caster without an (SC)R sampling path when
 // there are none (see adaptive.comp, NONEMPTY_SCR). And the largest final
 // attribute byte of any region (the largest D), which bounds the work of a
-// ray (gpu::raycast::tile_edge).
+// ray (gpu::passes::raycast::tile_edge).
 layout(set = 0, binding = 5, std430) buffer SupportCounts {
     uint u_nonempty_scr;
     uint u_max_code;
@@ -48,9 +48,9 @@ void note_code(uint code) {
 // are per voxel, the same whatever the grouping.
 const int SPAN = int(SUPPORT_RUN) + 2;
 void main() {
-    // The pass is dispatched in z slabs of the textures; P.slab_first_slice
-    // is the slab's first slice. v0 is a texel, voxel v0 + P.vox_lo.
-    ivec3 v0 = ivec3(gl_GlobalInvocationID) * ivec3(int(SUPPORT_RUN), 1, 1) + ivec3(0, 0, int(P.slab_first_slice));
+    // The pass is dispatched in z slabs of the textures; P.dispatch.slab_first_slice
+    // is the slab's first slice. v0 is a texel, voxel v0 + P.volume.vox_lo.
+    ivec3 v0 = ivec3(gl_GlobalInvocationID) * ivec3(int(SUPPORT_RUN), 1, 1) + ivec3(0, 0, int(P.dispatch.slab_first_slice));
     ivec3 hi = local_dims() - 1;
     if (any(greaterThan(v0, hi))) {
         return;
@@ -61,7 +61,7 @@ void main() {
     [[unroll]] for (int z = 0; z < 3; z++) {
         [[unroll]] for (int y = 0; y < 3; y++) {
             [[unroll]] for (int x = 0; x < SPAN; x++) {
-                ivec3 c = voxel_texel(v0 + ivec3(P.vox_lo) + ivec3(x - 1, y - 1, z - 1));
+                ivec3 c = voxel_texel(v0 + ivec3(P.volume.vox_lo) + ivec3(x - 1, y - 1, z - 1));
                 int i = x + SPAN * (y + 3 * z);
                 bt[i] = texelFetch(u_tau, c, 0).rgb;
                 bs[i] = texelFetch(u_sigma, c, 0).r;
@@ -74,10 +74,10 @@ void main() {
         ivec3 v = v0 + ivec3(j, 0, 0);
         if (v.x <= hi.x) {
             uint code = imageLoad(u_attr, v).r;
-            if (code != ATTR_SCR && P.error_model == ERROR_MODEL_PIXEL) {
+            if (code != ATTR_SCR && P.render.error_model == ERROR_MODEL_PIXEL) {
                 // Per-pixel mode: an R(SC) region's D is the largest of its
                 // own and its six face neighbours' (the Haar estimates are
-                // local to each region; see cpu::attributes::rmf_support).
+                // local to each region; see cpu::rmf_support::rmf_support).
                 float dmax = 0.0;
                 [[unroll]] for (int z = 0; z < 3; z++) {
                     [[unroll]] for (int y = 0; y < 3; y++) {

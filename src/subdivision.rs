@@ -8,7 +8,8 @@
 //!
 //! Pure functions of numbers, apart from the attribute pass: it runs once
 //! per transfer function, these at every render. `cpu::adaptive` calls them
-//! per segment and `shaders/include/subdivision.glsl` mirrors each one.
+//! per segment and `shaders/include/subdivision.glsl` mirrors each one it
+//! calls (the RRL table is the host's).
 
 use crate::attributes::decode_d;
 use crate::layout::{ATTR_D_SATURATED, ATTR_SCR, MAX_SEGMENT_SUBINTERVALS, SUBINTERVAL_SLACK};
@@ -44,9 +45,10 @@ pub fn subintervals(t_s: f64, rrl: u32) -> u32 {
 /// The paper's mode, at render time: the RRL of every attribute byte for
 /// error bound `eb` and `bits`-bit levels (Eqs. 9-10 on the byte's D; the
 /// saturated byte takes the top level, an (SC)R region level 0), which
-/// the host uploads as a table (`Params::rrl_table`), so E_b and bits
-/// change without rerunning the attribute pass. The shaders' `rrl_of`
-/// reads it.
+/// the host uploads as a table (`Params::render.rrl_table`), so E_b and bits
+/// change without rerunning the attribute pass. CPU only: the host makes
+/// the table; the shaders' `rrl_of` (`cpu::adaptive::Precision::rrl_of` on
+/// the CPU) reads it.
 pub fn rrl_table(eb: f64, bits: u32) -> [u8; 256] {
     let top = (1u32 << bits) - 1;
     let mut t = [0u8; 256];
@@ -73,7 +75,7 @@ pub fn rrl_table(eb: f64, bits: u32) -> [u8; 256] {
 /// segment never takes more than the budget left, so the total stays
 /// within the budget; and since the weight left never falls below what is
 /// actually left, the scale never falls below its value at the ray's start
-/// (the sample bound `gpu::raycast::worst_samples_per_ray` rests on that).
+/// (the sample bound `gpu::passes::raycast::worst_samples_per_ray` rests on that).
 pub fn allocation_weight(t_s: f64, t: f64, code: u8) -> f64 {
     if u32::from(code) == ATTR_SCR || t_s <= 0.0 {
         return 0.0;

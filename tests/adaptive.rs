@@ -245,7 +245,7 @@ fn empty_scr_variant_is_exact_and_chosen_by_the_count() {
         let mut g = precast::gpu::GpuRenderer::new(&ctx, &scene.volume).unwrap();
         let fast = g.render(&scene.camera, &scene.transfer, &o).unwrap();
         assert_eq!(g.nonempty_scr_regions(), Some(0), "{name}");
-        g.knobs.general_adaptive = true;
+        g.knobs_mut().general_adaptive = true;
         let general = g.render(&scene.camera, &scene.transfer, &o).unwrap();
         assert!(general.stats.attributes_reused, "{name}: same attributes");
         assert_eq!(fast.stats.samples, general.stats.samples, "{name}");
@@ -351,8 +351,8 @@ fn attributes_are_reused_across_camera_moves() {
 /// RRL is 7 and Eq. 12 gives h = t_s / ceil(sqrt(t_s^3 2^7)), i.e. 0.083 for a
 /// one-voxel segment but 0.125 for a half-voxel one, so on real rays (mean
 /// segment ~0.6 voxel) E_b = 0 lands between R(SC) at 0.1 and at 1/8 (see
-/// the README's benchmark table). Step 1/8 is what Eq. 12 guarantees for
-/// every segment of at least half a voxel.
+/// the tables of docs/results/README.md). Step 1/8 is what Eq. 12
+/// guarantees for every segment of at least half a voxel.
 #[test]
 fn precision_follows_the_error_bound() {
     let ctx = common::ctx();
@@ -502,7 +502,8 @@ fn far_from_surfaces_bound_is_safe() {
                 for i in 0..4 {
                     let o = |q| precast::attributes::sample_offset(q);
                     let p = DVec3::new(3.0 + o(i), 3.0 + o(j), 3.0 + o(k));
-                    let (_, sigma) = precast::cpu::sample_rsc(&vol, &grid, &scene.transfer, p);
+                    let (_, sigma) =
+                        precast::cpu::sample::sample_rsc(&vol, &grid, &scene.transfer, p);
                     assert_eq!(sigma, 0.0, "trial {trial}: opacity at {p:?}");
                 }
             }

@@ -13,10 +13,13 @@
 use glam::DVec3;
 
 use crate::attributes::unpack_attribute;
-use crate::clip::{clip_chord, Bounds};
-use crate::cpu::RayStats;
+use crate::clip::Bounds;
+use crate::composite::{composite_subinterval, crosses_half, half_opacity_depth, Accum};
+// Public here too: the host's parameter block forms its threshold through
+// this path.
+use crate::composite::ert_transmittance;
+use crate::cpu::{no_entry, Chord, RayStats};
 use crate::grid::walk;
-use crate::integral::{composite_subinterval, crosses_half, half_opacity_depth, Accum};
 use crate::params::RenderOptions;
 use crate::subdivision::{
     allocation_scale, allocation_weight, pixel_subintervals, rrl_table, segment_error, subintervals,
@@ -24,37 +27,41 @@ use crate::subdivision::{
 use crate::transfer::Transfer;
 
 /// The precision and termination of a render, as the caster applies them
-/// (the CPU side of `Params`' `error_model`, `rrl_table`, `pixel_error`,
-/// `ert_residual`, `shade_max` and `scr_quantum`).
+/// (the CPU side of the GPU block's `options.pixel_error` and
+/// `render.{rrl_table, pixel_ert_cap, ert_transmittance, scr_quantum}`,
+/// with the same names where they hold the same thing).
 #[derive(Clone, Debug)]
 pub struct Precision {
     /// Per-pixel mode: the pixel budget (gray levels); `None`: the paper's.
     pub pixel_error: Option<f64>,
-    /// The paper's mode: the RRL of every attribute byte.
-    pub rrl: [u8; 256],
+    /// The paper's mode: the RRL of every attribute byte
+    /// (`subdivision::rrl_table`).
+    pub rrl_table: [u8; 256],
     /// Early-termination residual (gray levels; 0: never).
     pub ert_residual: f64,
     /// Per-pixel mode: a ray stops once what could still reach its pixel
     /// is at most the budget it has left, and at most this (gray levels;
     /// 0: never; `ert_residual` is then 0).
-    pub ert_cap: f64,
+    pub pixel_ert_cap: f64,
     /// Largest emission tau / sigma.
     pub shade_max: f64,
     /// Error bound per unit length of an (SC)R sample from the texture
-    /// quantisation (see `Params::scr_quantum`).
+    /// quantisation (`options::Derived::scr_quantum`).
     pub scr_quantum: f64,
 }
 
 impl Precision {
+    /// The caster's view of `opts` and `tf`: the values derived from them
+    /// are `RenderOptions::derived`'s, the ones the GPU block carries.
     pub fn new(opts: &RenderOptions, tf: &Transfer) -> Precision {
+        let d = opts.derived(tf);
         Precision {
             pixel_error: opts.pixel_error,
-            rrl: rrl_table(opts.eb, opts.bits),
-            ert_residual: opts.ert_residual_used(),
-            ert_cap: opts.pixel_ert_cap_used(),
+            rrl_table: rrl_table(opts.eb, opts.bits),
+            ert_residual: d.ert_residual,
+            pixel_ert_cap: d.pixel_ert_cap,
             shade_max: tf.shade_max(),
-            scr_quantum: (tf.tau_max() + tf.shade_max() * tf.sigma_max())
-                / (2.0 * opts.tau_sigma_format.levels()),
+            scr_quantum: d.scr_quantum,
         }
     }
 
@@ -65,32 +72,21 @@ impl Precision {
         t <= ert_transmittance(self.ert_residual, self.shade_max)
     }
 
+    /// The paper's mode: the RRL of attribute byte `code`, looked up in
+    /// the table made for the render's E_b and bits.
+    pub fn rrl_of(&self, code: u8) -> u32 {
+        u32::from(self.rrl_table[code as usize])
+    }
+
     /// The transmittance at or below which a ray with `budget` gray levels
     /// left stops: the budget (at most the cap) is the residual in the
     /// per-pixel mode, the fixed residual otherwise.
     pub fn stop_transmittance(&self, budget: f64) -> f64 {
-        if self.ert_cap > 0.0 {
-            ert_transmittance(budget.min(self.ert_cap), self.shade_max)
+        if self.pixel_ert_cap > 0.0 {
+            ert_transmittance(budget.min(self.pixel_ert_cap), self.shade_max)
         } else {
             ert_transmittance(self.ert_residual, self.shade_max)
         }
-    }
-}
-
-/// The transmittance at or below which a ray stops early, for a residual
-/// (gray levels) and largest emission: `residual / shade_max`; 0 (stop
-/// only when nothing gets through) for no residual, and infinite (stop at
-/// once) when nothing can emit. The casters compare with this one number
-/// rather than each forming `t * shade_max` (two such products in one
-/// shader may round differently once the compiler fuses one into a
-/// multiply-add, and then a ray can skip samples without stopping).
-pub fn ert_transmittance(residual: f64, shade_max: f64) -> f64 {
-    if residual <= 0.0 {
-        0.0
-    } else if shade_max <= 0.0 {
-        f64::INFINITY
-    } else {
-        residual / shade_max
     }
 }
 
@@ -157,7 +153,7 @@ impl Crossing {
 /// reconstructions.
 ///
 /// An (SC)R region that is empty is skipped: by the RMF support condition
-/// (`cpu::attributes::rmf_support`) the voxels its interpolation reads are all
+/// (`cpu::rmf_support::rmf_support`) the voxels its interpolation reads are all
 /// zero, so each of its samples would composite (0, 0), which changes
 /// nothing. The skipped subintervals are not counted as samples.
 #[allow(clippy::too_many_arguments)]
@@ -176,17 +172,8 @@ pub fn march(
     let mut st = RayStats::default();
     let mut err = 0.0;
     let mut cross = Crossing::default();
-    let mut first = if bounds.brick.is_some() {
-        f64::INFINITY
-    } else {
-        0.0
-    };
-    if let Some((t0, t1)) = clip_chord(o, d, bounds) {
-        let entry = t0;
-        // Walk from the entry point: keeps the f32 mirror's segment lengths
-        // (differences of ray parameters) accurate far from the eye.
-        let o = o + d * t0;
-        let len = t1 - t0;
+    let mut first = no_entry(bounds);
+    if let Some(Chord { t0: entry, o, len }) = Chord::of(o, d, bounds) {
         // The per-pixel mode's budget left: the quadrature takes from it,
         // and the termination's residual is whatever is left when the ray
         // stops.
@@ -221,7 +208,7 @@ pub fn march(
             let skip = is_scr && empty(c);
             let n = match precision.pixel_error {
                 _ if skip => 0,
-                None => subintervals(ts, u32::from(precision.rrl[code as usize])),
+                None => subintervals(ts, precision.rrl_of(code)),
                 Some(_) if is_scr => {
                     err += acc.transmittance * ts * precision.scr_quantum;
                     u32::from(ts > 0.0)

@@ -1,37 +1,27 @@
-//! The Vulkan layer, split as wgpu-hal splits it: the instance and its
-//! validation messenger (`instance`), device selection (`adapter`), the
-//! device, queue and allocator (`context`), submission (`submit`); RAII resources
-//! (`buffer`, `image`), compute pipelines (`pipeline`), timestamp queries
-//! (`timer`), and one module per pass: `attributes` (the pre-pass),
-//! `scr_cells` (the cell gather of constant-step (SC)R) and `raycast` (the
-//! constant-step and adaptive ray casters). `renderer` ties
-//! them into `GpuRenderer`, which owns the uploaded volume and caches the
-//! attribute textures across camera moves. `swapchain` presents frames to
-//! a window for the viewer (the only module that needs a surface).
+//! The GPU backend, in three layers:
+//!
+//! - `vulkan`: the device layer, split as wgpu-hal splits its Vulkan
+//!   backend (instance, adapter, device, commands) plus RAII resources,
+//!   compute pipelines, barriers and uploads, timestamps and the
+//!   swapchain. It knows nothing of volumes or shaders' meanings.
+//! - `passes`: one module per compute pass (`attributes`, its RMF support
+//!   check included; `scr_cells`; `raycast`), each recording its
+//!   dispatches and barriers on the `vulkan` layer, and `pipelines`, the
+//!   pipelines they use built on first use.
+//! - `renderer`: `GpuRenderer`, which owns the uploaded volume, runs the
+//!   passes for a render and caches their textures across camera moves.
+//!
+//! The names other modules use are re-exported here.
 
-pub mod adapter;
-pub mod attributes;
-pub mod buffer;
-pub mod context;
-pub mod error;
-pub mod image;
-pub mod instance;
-pub mod pipeline;
-pub mod pipeline_cache;
-pub mod pipelines;
-pub mod raycast;
+pub mod passes;
 pub mod renderer;
-pub mod scr_cells;
-pub mod submit;
-pub mod swapchain;
-pub mod timer;
-pub mod transfer;
+pub mod vulkan;
 
-pub use adapter::DeviceInfo;
-pub use context::{Context, ContextOptions, WindowHandles};
-pub use error::GpuError;
-pub use instance::ValidationCounters;
 pub use renderer::{GpuRenderer, MIN_LOOP_BRICK_EDGE};
+pub use vulkan::adapter::DeviceInfo;
+pub use vulkan::context::{Context, ContextOptions, WindowHandles};
+pub use vulkan::error::GpuError;
+pub use vulkan::instance::ValidationCounters;
 
 /// SPIR-V of every shader variant, compiled by build.rs.
 pub mod spirv {

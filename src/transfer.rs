@@ -231,7 +231,9 @@ impl Table {
         let gradient = table.gradient_opacity.as_ref().map_or(Vec::new(), |g| {
             fit(g.points.iter().map(|p| [p[0] * grad_scale, p[1]]).collect())
         });
-        let colour = linear_colour(&table.colour, cap)
+        let colour = table
+            .colour
+            .linear_points(cap)
             .into_iter()
             .map(|p| [raw(p[0]), p[1], p[2], p[3]])
             .collect();
@@ -244,26 +246,6 @@ impl Table {
             channel: crate::layout::CHANNEL_GRAY,
         }
     }
-}
-
-/// The colour map as at most `cap` linear-RGB control points: the map's
-/// own points when it interpolates in RGB and has no more than `cap`;
-/// otherwise `cap` points evenly over its span, evaluated in its space
-/// (a jump between two points at one x becomes a steep ramp).
-fn linear_colour(map: &crate::transfer_table::ColourMap, cap: usize) -> Vec<[f64; 4]> {
-    use crate::transfer_table::colour::ColourSpace;
-    let pts = &map.points;
-    if pts.len() <= 1 || (map.space == ColourSpace::Rgb && pts.len() <= cap) {
-        return pts.clone();
-    }
-    let (a, b) = (pts[0][0], pts[pts.len() - 1][0]);
-    (0..cap)
-        .map(|i| {
-            let x = a + (b - a) * i as f64 / (cap - 1) as f64;
-            let [r, g, bl] = map.eval(x);
-            [x, r, g, bl]
-        })
-        .collect()
 }
 
 /// Levoy 1988, Eq. (3): opacity of one isovalue contour surface at a point

@@ -134,6 +134,25 @@ impl Piecewise {
 }
 
 impl ColourMap {
+    /// The map as at most `cap` linear-RGB control points: its own points
+    /// when it interpolates in RGB and has no more than `cap`; otherwise
+    /// `cap` points evenly over its span, evaluated in its space (a jump
+    /// between two points at one x becomes a steep ramp).
+    pub fn linear_points(&self, cap: usize) -> Vec<[f64; 4]> {
+        let pts = &self.points;
+        if pts.len() <= 1 || (self.space == colour::ColourSpace::Rgb && pts.len() <= cap) {
+            return pts.clone();
+        }
+        let (a, b) = (pts[0][0], pts[pts.len() - 1][0]);
+        (0..cap)
+            .map(|i| {
+                let x = a + (b - a) * i as f64 / (cap - 1) as f64;
+                let [r, g, bl] = self.eval(x);
+                [x, r, g, bl]
+            })
+            .collect()
+    }
+
     pub fn eval(&self, x: f64) -> [f64; 3] {
         let (i, t) = locate(self.points.iter().map(|p| p[0]), self.points.len(), x);
         let rgb = |p: &[f64; 4]| [p[1], p[2], p[3]];

@@ -361,10 +361,12 @@ fn layout_comparison_detects_mismatches() {
         .iter_mut()
         .find(|m| m.name == "volume.dims")
         .unwrap();
+    let at = dims.offset;
     dims.offset += 4;
     let d = compare(&shifted, &actual);
+    let want = format!("volume.dims: offset {at} in SPIR-V, {} in Rust", at + 4);
     assert!(
-        d.len() == 1 && d[0].contains("volume.dims: offset 96 in SPIR-V, 100 in Rust"),
+        d.len() == 1 && d[0].contains(&want),
         "shifted offset not reported exactly: {d:?}"
     );
 

@@ -1,6 +1,6 @@
 // The members of the GPU parameter block, once: `params/mod.rs` expands
 // this list into the `#[repr(C)]` structs of `Params`, and `build.rs` into
-// the GLSL declaration every shader includes (`params_block.glsl`), so the
+// the GLSL declaration that shaders/include/params.glsl includes, so the
 // two cannot disagree on a member; tests/shaders.rs checks the std140
 // offsets glslang gives against the Rust ones. The block's first group,
 // `options`, is not listed here: it is the render options a shader reads,

@@ -108,7 +108,12 @@ impl Renderer {
         let mut one = |tf: &Transfer| -> Result<Rendered> {
             match &mut self.inner {
                 Inner::Cpu(r) => Ok(r.render(camera, tf, opts, progress)),
-                Inner::Gpu(r) => Ok(r.render(camera, tf, opts)?),
+                Inner::Gpu(r) => {
+                    r.set_progress(progress.cloned());
+                    let out = r.render(camera, tf, opts);
+                    r.set_progress(None);
+                    Ok(out?)
+                }
             }
         };
         // A colour transfer table on the CPU: one render per component,

@@ -442,3 +442,34 @@ fn rays_the_driver_cuts_short_render_in_bricks() {
     }
     common::assert_validation_clean(&ctx);
 }
+
+/// A bar given to the renderer steps once per brick pass of a bricked
+/// render (what `precast render` shows on a terminal) and is left alone by
+/// a whole render: its length is the passes, and it ends full.
+#[test]
+fn bricked_render_steps_its_progress_bar_per_brick_pass() {
+    let sc = common::shipped("jaw.toml");
+    let ctx = common::own_ctx();
+    let mut r = GpuRenderer::new(&ctx, &sc.volume).unwrap();
+    let o = opts(Method::Adaptive, (24, 24));
+    let bar = indicatif::ProgressBar::hidden();
+    r.set_progress(Some(bar.clone()));
+    r.render(&sc.camera, &sc.transfer, &o).unwrap();
+    assert_eq!((bar.length(), bar.position()), (None, 0), "whole render");
+    let budget = budget_for(&ctx, &r, &o, 8);
+    let bricked = RenderOptions {
+        memory_budget: Some(budget),
+        ..o
+    };
+    let out = r.render(&sc.camera, &sc.transfer, &bricked).unwrap();
+    let bricks = u64::from(out.stats.bricks.unwrap_or(0));
+    // Bricks no ray meets are skipped, so 1 ..= bricks passes (one sweep
+    // outside the per-pixel mode).
+    let passes = bar.length().unwrap_or(0);
+    assert!(
+        (1..=bricks).contains(&passes),
+        "{passes} passes, {bricks} bricks"
+    );
+    assert_eq!(bar.position(), passes, "the bar ends full");
+    common::assert_validation_clean(&ctx);
+}

@@ -321,10 +321,13 @@ fn mirror_file(shader: &Path) -> Result<PathBuf, String> {
     let src = root().join("src");
     let cpu = src.join("cpu").join(format!("{stem}.rs"));
     // The model's module X is src/X.rs or src/X/mod.rs, one module either way.
-    let model = [src.join(format!("{stem}.rs")), src.join(stem).join("mod.rs")]
-        .into_iter()
-        .find(|p| p.is_file())
-        .unwrap_or_else(|| src.join(format!("{stem}.rs")));
+    let model = [
+        src.join(format!("{stem}.rs")),
+        src.join(stem).join("mod.rs"),
+    ]
+    .into_iter()
+    .find(|p| p.is_file())
+    .unwrap_or_else(|| src.join(format!("{stem}.rs")));
     let is_comp = shader.extension().is_some_and(|e| e == "comp");
     if is_comp {
         return if cpu.is_file() {

@@ -1,6 +1,7 @@
 //! `precast batch`: a list of scenes, or an orbit of one, rendered as one
 //! shard of a job array (`precast::batch` plans it).
 
+use std::collections::hash_map::Entry;
 use std::collections::HashMap;
 use std::path::PathBuf;
 
@@ -78,14 +79,14 @@ pub fn run(a: Args) -> Result<()> {
     let mut renderers: HashMap<PathBuf, (precast::scene::Scene, Renderer)> = HashMap::new();
     for job in &mine {
         bar.set_message(job.scene.display().to_string());
-        if !renderers.contains_key(&job.scene) {
-            let sc = a.args.load_scene(&job.scene)?;
-            let r = Renderer::new(&sc, a.backend, ctx.clone())
-                .with_context(|| format!("scene {}", job.scene.display()))?;
-            renderers.insert(job.scene.clone(), (sc, r));
-        }
-        let Some((sc, r)) = renderers.get_mut(&job.scene) else {
-            unreachable!("inserted above")
+        let (sc, r) = match renderers.entry(job.scene.clone()) {
+            Entry::Occupied(e) => e.into_mut(),
+            Entry::Vacant(e) => {
+                let sc = a.args.load_scene(&job.scene)?;
+                let r = Renderer::new(&sc, a.backend, ctx.clone())
+                    .with_context(|| format!("scene {}", job.scene.display()))?;
+                e.insert((sc, r))
+            }
         };
         let opts = a
             .args

@@ -100,12 +100,16 @@ pub fn run(a: Args) -> Result<()> {
     let mut r = Renderer::new(&sc, a.backend, ctx.clone())
         .with_context(|| format!("scene {}", a.scene.display()))?;
     // The CPU renders a row at a time (a colour table: each component's
-    // rows in turn); the GPU's passes report nothing on the way.
-    let bar = (a.backend == Backend::Cpu && !a.json).then(|| {
-        let components = if sc.transfer.is_colour() { 3 } else { 1 };
-        let b = Bar::new(u64::from(opts.height) * components, "rows");
-        b.set_message(format!("rendering {} on the CPU", opts.method.name()));
-        b
+    // rows in turn); a bricked GPU render steps once per brick pass (the
+    // bar draws only then: a whole GPU render leaves it untouched).
+    let bar = (!a.json).then(|| match a.backend {
+        Backend::Cpu => {
+            let components = if sc.transfer.is_colour() { 3 } else { 1 };
+            let b = Bar::new(u64::from(opts.height) * components, "rows");
+            b.set_message(format!("rendering {} on the CPU", opts.method.name()));
+            b
+        }
+        Backend::Gpu => Bar::new(0, "brick passes"),
     });
     let res = r.render_with_progress(&sc.camera, &opts, bar.as_ref().map(Bar::inner))?;
     drop(bar);

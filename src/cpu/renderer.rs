@@ -42,28 +42,14 @@ impl CpuRenderer {
         opts: &RenderOptions,
         full: bool,
     ) -> (&AttributeVolume, Option<f64>) {
-        let need = if full {
-            AttributeKey::full(tf, opts)
-        } else {
-            AttributeKey {
-                adaptive: None,
-                ..AttributeKey::full(tf, opts)
-            }
-        };
-        // (The pass's output depends on the error model, never on E_b, the
-        // RRL bits or a pixel budget, which the caster applies.)
-        let mut ms = None;
-        if !self.cached.as_ref().is_some_and(|(k, _)| k.serves(&need)) {
-            let t = Instant::now();
-            let a = cpu::attributes::compute(&self.volume, tf, opts, full);
-            ms = Some(t.elapsed().as_secs_f64() * 1e3);
-            self.attribute_passes += 1;
-            self.cached = Some((need, a));
-        }
-        let Some((_, a)) = self.cached.as_ref() else {
-            unreachable!("computed above")
-        };
-        (a, ms)
+        ensure_attributes(
+            &mut self.cached,
+            &mut self.attribute_passes,
+            &self.volume,
+            tf,
+            opts,
+            full,
+        )
     }
 
     pub fn render(
@@ -77,42 +63,51 @@ impl CpuRenderer {
         let (w, h) = (opts.width, opts.height);
         let mut stats = RenderStats::new(opts, "cpu (f64 reference)");
         stats.backend = "cpu".into();
-        if opts.method != Method::Rsc {
-            let (_, ms) = self.attributes(tf, opts, opts.method == Method::Adaptive);
-            stats.attribute_ms = ms;
-            stats.attributes_reused = ms.is_none();
-        }
+        // What each method reads: the attributes, filled or reused here,
+        // for (SC)R and adaptive.
+        let source = match opts.method {
+            Method::Rsc => Source::Rsc,
+            method => {
+                let full = method == Method::Adaptive;
+                let (a, ms) = ensure_attributes(
+                    &mut self.cached,
+                    &mut self.attribute_passes,
+                    &self.volume,
+                    tf,
+                    opts,
+                    full,
+                );
+                stats.attribute_ms = ms;
+                stats.attributes_reused = ms.is_none();
+                if full {
+                    Source::Adaptive(a)
+                } else {
+                    Source::Scr(a)
+                }
+            }
+        };
         let vol = &self.volume;
         let grid = Grid::new(vol.dims, vol.spacing);
-        let cached = self.cached.as_ref().map(|c| &c.1);
         let precision = Precision::new(opts, tf);
         // The colour component tau carries (a colour table's attributes
         // hold all three).
         let comp = tf.table.as_ref().and_then(|t| t.component()).unwrap_or(0);
         let mut bounds = opts.clip.bounds(&grid);
         bounds.brick = opts.brick;
-        let px: cpu::Pixels = match opts.method {
-            Method::Rsc => cpu::render_pixels(w, h, progress, |px, py| {
+        let px: cpu::Pixels = match source {
+            Source::Rsc => cpu::render_pixels(w, h, progress, |px, py| {
                 let (o, d) = pixel_ray(camera, &grid, px, py, w, h);
                 cpu::raycast::march(o, d, &bounds, opts.step, false, &precision, |p| {
                     sample_rsc(vol, &grid, tf, p)
                 })
             }),
-            Method::Scr => {
-                let Some(a) = cached else {
-                    unreachable!("attributes computed above")
-                };
-                cpu::render_pixels(w, h, progress, |px, py| {
-                    let (o, d) = pixel_ray(camera, &grid, px, py, w, h);
-                    cpu::raycast::march(o, d, &bounds, opts.step, true, &precision, |p| {
-                        a.sample_scr(comp, p)
-                    })
+            Source::Scr(a) => cpu::render_pixels(w, h, progress, |px, py| {
+                let (o, d) = pixel_ray(camera, &grid, px, py, w, h);
+                cpu::raycast::march(o, d, &bounds, opts.step, true, &precision, |p| {
+                    a.sample_scr(comp, p)
                 })
-            }
-            Method::Adaptive => {
-                let Some(a) = cached else {
-                    unreachable!("attributes computed above")
-                };
+            }),
+            Source::Adaptive(a) => {
                 let [nx, ny, _] = vol.dims;
                 let tau = a.tau_of(comp);
                 cpu::render_pixels(w, h, progress, |px, py| {
@@ -155,4 +150,48 @@ impl CpuRenderer {
             stats,
         }
     }
+}
+
+/// What a render's caster reads besides the volume.
+enum Source<'a> {
+    /// R(SC): the volume alone.
+    Rsc,
+    /// (SC)R: the voxel tau/sigma of the attribute pass.
+    Scr(&'a AttributeVolume),
+    /// The adaptive method: the whole attribute set.
+    Adaptive(&'a AttributeVolume),
+}
+
+/// The cache fill behind [`CpuRenderer::attributes`], over the fields it
+/// touches, so that a render holds the attributes beside the volume.
+fn ensure_attributes<'a>(
+    cached: &'a mut Option<(AttributeKey, AttributeVolume)>,
+    passes: &mut u32,
+    volume: &Volume,
+    tf: &Transfer,
+    opts: &RenderOptions,
+    full: bool,
+) -> (&'a AttributeVolume, Option<f64>) {
+    let need = if full {
+        AttributeKey::full(tf, opts)
+    } else {
+        AttributeKey {
+            adaptive: None,
+            ..AttributeKey::full(tf, opts)
+        }
+    };
+    // (The pass's output depends on the error model, never on E_b, the
+    // RRL bits or a pixel budget, which the caster applies.)
+    if !cached.as_ref().is_some_and(|(key, _)| key.serves(&need)) {
+        *cached = None;
+    }
+    let mut ms = None;
+    let (_, a) = cached.get_or_insert_with(|| {
+        let t = Instant::now();
+        let a = cpu::attributes::compute(volume, tf, opts, full);
+        ms = Some(t.elapsed().as_secs_f64() * 1e3);
+        *passes += 1;
+        (need, a)
+    });
+    (a, ms)
 }

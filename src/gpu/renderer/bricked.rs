@@ -423,7 +423,14 @@ impl GpuRenderer {
         let passes = sweeps
             .iter()
             .flat_map(|&w| work.iter().enumerate().map(move |(k, b)| (w, k, b)));
+        if let Some(bar) = &self.progress {
+            bar.set_length((sweeps.len() * count) as u64);
+            bar.set_position(0);
+        }
         for (weights, k, &(b, rect)) in passes {
+            if let Some(bar) = &self.progress {
+                bar.set_message(format!("brick {} of {count}", k + 1));
+            }
             let last = k + 1 == count;
             let (lo, hi) = b.voxel_box();
             self.load_box(lo, hi, extent)?;
@@ -434,6 +441,9 @@ impl GpuRenderer {
                 weights,
             };
             let r = self.render_pass(camera, tf, opts, Some(&pass))?;
+            if let Some(bar) = &self.progress {
+                bar.inc(1);
+            }
             raycast_ms = add_ms(raycast_ms, r.stats.raycast_ms);
             attribute_ms = match opts.method {
                 Method::Rsc => None,

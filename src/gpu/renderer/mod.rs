@@ -120,6 +120,9 @@ pub struct GpuRenderer {
     host_peak: u64,
     /// What tests change (`knobs`); the defaults otherwise.
     knobs: TestKnobs,
+    /// Advanced once per brick pass of a bricked render
+    /// ([`GpuRenderer::set_progress`]).
+    progress: Option<indicatif::ProgressBar>,
     /// While a render retries in bricks because the driver's loop limit
     /// cut rays short: the longest voxel box a brick may have.
     max_brick_edge: Option<u32>,
@@ -182,6 +185,7 @@ impl GpuRenderer {
             attribute_passes: 0,
             host_peak: 0,
             knobs: TestKnobs::default(),
+            progress: None,
             max_brick_edge: None,
             last_box_edge: None,
             ctx: ctx.clone(),
@@ -209,6 +213,13 @@ impl GpuRenderer {
     /// upload unless they are on the device, its pre-pass textures and the
     /// output images) within the memory budget beside everything else in
     /// use, and a volume in host memory (a streamed one always renders in
+    /// A bar the next renders advance: a bricked render sets its length to
+    /// its brick passes and steps it once per pass (a whole render leaves
+    /// it alone). `None` removes it.
+    pub fn set_progress(&mut self, bar: Option<indicatif::ProgressBar>) {
+        self.progress = bar;
+    }
+
     /// bricks). Otherwise it renders in bricks (`bricked`).
     pub fn renders_whole(&self, opts: &RenderOptions) -> bool {
         let dims = self.grid.dims;

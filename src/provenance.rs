@@ -31,7 +31,7 @@ impl Provenance {
         }
     }
 
-    /// One line: `precast 0.1.0 (abc123), device (driver), 2026-12-17`.
+    /// One line: `precast VERSION (COMMIT), DEVICE (DRIVER), DATE`, the date as YYYY-MM-DD.
     pub fn line(&self) -> String {
         format!(
             "precast {} ({}), {} ({}), {}",

@@ -4,7 +4,7 @@
 //! that name the file, the key and the problem. Paths inside a scene are
 //! relative to the scene file's folder.
 //!
-//! See README.md ("Scene format") for the schema with examples.
+//! See docs/scene-format.md for the schema with examples.
 //!
 //! The module is split by concern: `schema` (the serde structs of the
 //! text), `camera`, `volume` (loading the volume and the map between the

@@ -9,8 +9,8 @@
 //! renders are one dispatch. A CPU device (llvmpipe) has no watchdog and
 //! pays for every dispatch (a fixed several ms, and a tail in which its
 //! threads wait for the slowest workgroups), so its budget is
-//! [`TILE_SAMPLES_CPU`] (docs/performance.md, item 7). The tile origin
-//! travels in `Params::dispatch.tile_origin`.
+//! [`TILE_SAMPLES_CPU`] (docs/performance.md, on sizing tiles by their
+//! work). The tile origin travels in `Params::dispatch.tile_origin`.
 //! Each tile is a one-dimensional dispatch of pixel blocks taken in a
 //! golden-ratio stride order ([`block_stride`]), so that drivers which give
 //! each thread a contiguous run of workgroups (llvmpipe) share a tile's work
@@ -53,7 +53,8 @@ pub const TILE_SAMPLES: f64 = 134_217_728.0;
 /// (`gpu::vulkan::submit`). A CPU implementation has no display watchdog, and each
 /// dispatch costs llvmpipe a fixed several milliseconds and a tail in which
 /// its threads wait for the dispatch's slowest workgroups, so it is given
-/// the largest tiles the timeout allows (docs/performance.md, item 7).
+/// the largest tiles the timeout allows (docs/performance.md, on sizing
+/// tiles by their work).
 pub const TILE_SAMPLES_CPU: f64 = 4_294_967_296.0;
 
 /// Steps below which constant-step (SC)R takes its samples in runs per

@@ -368,3 +368,78 @@ pub struct Derived {
     /// sigma) / (2 levels of the texture format).
     pub scr_quantum: f64,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::transfer::{IsoSurface, Light, Shading};
+    use glam::DVec3;
+
+    /// One surface of opacity 0.5 under Phong constants summing to 1 with
+    /// one light of intensity 1: sigma_max = 0.5, the largest emission
+    /// 255 (ambient + I (diffuse + specular)) = 255, tau_max = 127.5.
+    fn transfer() -> Transfer {
+        Transfer {
+            surfaces: vec![IsoSurface {
+                value: 100.5,
+                opacity: 0.5,
+                thickness: 1.0,
+            }],
+            shading: Shading {
+                ambient: 0.2,
+                diffuse: 0.5,
+                specular: 0.3,
+                shininess: 20.0,
+                view: DVec3::Z,
+                lights: vec![Light {
+                    direction: DVec3::Z,
+                    intensity: 1.0,
+                }],
+            },
+            table: None,
+        }
+    }
+
+    /// The derived values by hand, for the transfer above: the (SC)R
+    /// quantum is (127.5 + 255 x 0.5) / (2 levels) = 255 / (2 levels); the
+    /// stop transmittance is the residual over the largest emission; the
+    /// per-pixel mode has no fixed residual and stops on its budget, capped.
+    #[test]
+    fn derived_values_by_hand() {
+        let tf = transfer();
+        let d = RenderOptions::default().derived(&tf);
+        assert_eq!(d.ert_residual, 0.1);
+        assert_eq!(d.pixel_ert_cap, 0.0);
+        assert!((d.ert_transmittance - 0.1 / 255.0).abs() < 1e-18);
+        assert!((d.scr_quantum - 0.5).abs() < 1e-15);
+        let r16 = RenderOptions {
+            tau_sigma_format: TexFormat::R16,
+            ..RenderOptions::default()
+        };
+        assert!((r16.derived(&tf).scr_quantum - 255.0 / 131070.0).abs() < 1e-15);
+        let pixel = RenderOptions {
+            method: Method::Adaptive,
+            pixel_error: Some(2.0),
+            ..RenderOptions::default()
+        };
+        let d = pixel.derived(&tf);
+        assert_eq!(
+            (d.ert_residual, d.pixel_ert_cap, d.ert_transmittance),
+            (0.0, 2.0, 0.0)
+        );
+        let capped = RenderOptions {
+            pixel_ert_cap: Some(0.5),
+            ..pixel.clone()
+        };
+        assert_eq!(capped.derived(&tf).pixel_ert_cap, 0.5);
+        let no_ert = RenderOptions {
+            ert_residual: 0.0,
+            ..pixel
+        };
+        assert_eq!(
+            no_ert.derived(&tf).pixel_ert_cap,
+            0.0,
+            "--no-ert: never stops early"
+        );
+    }
+}

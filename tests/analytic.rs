@@ -20,39 +20,7 @@ use precast::transfer::tau_sigma;
 const N: u32 = 16;
 
 fn ramp_scene() -> precast::scene::Scene {
-    common::parse(
-        r#"
-[volume]
-kind = "ramp"
-dims = [16, 16, 16]
-bits = 8
-axis = 0
-offset = 20.0
-slope = 12.0
-
-[camera]
-projection = "orthographic"
-eye = [0.0, 0.0, 50.0]
-target = [0.0, 0.0, 0.0]
-up = [0.0, 1.0, 0.0]
-height = 16.0
-
-[[iso]]
-value = 110.5
-opacity = 0.6
-thickness = 2.0
-
-[shading]
-ambient = 0.1
-diffuse = 0.6
-specular = 0.3
-shininess = 8.0
-view = [0.0, 0.0, 1.0]
-
-[[light]]
-direction = [0.6, 0.0, 0.8]
-"#,
-    )
+    common::ramp_block(0.0)
 }
 
 fn opts(method: Method, step: f64) -> RenderOptions {

@@ -92,3 +92,43 @@ pub fn rms_f(a: &FloatImage, b: &FloatImage) -> f64 {
         .sum();
     (s / a.data.len() as f64).sqrt()
 }
+
+/// The analytic block of tests/analytic.rs and tests/precision_formulas.rs:
+/// a ramp f = 20 + 12 x (8-bit, 16^3, spacing 1) with one Levoy surface at
+/// 110.5 (opacity 0.6, thickness 2) and fixed Phong shading, seen along -z
+/// by an orthographic camera 16 voxels high centred on world x = `x`.
+pub fn ramp_block(x: f64) -> Scene {
+    parse(&format!(
+        r#"
+[volume]
+kind = "ramp"
+dims = [16, 16, 16]
+bits = 8
+axis = 0
+offset = 20.0
+slope = 12.0
+
+[camera]
+projection = "orthographic"
+eye = [{x:?}, 0.0, 50.0]
+target = [{x:?}, 0.0, 0.0]
+up = [0.0, 1.0, 0.0]
+height = 16.0
+
+[[iso]]
+value = 110.5
+opacity = 0.6
+thickness = 2.0
+
+[shading]
+ambient = 0.1
+diffuse = 0.6
+specular = 0.3
+shininess = 8.0
+view = [0.0, 0.0, 1.0]
+
+[[light]]
+direction = [0.6, 0.0, 0.8]
+"#
+    ))
+}

@@ -25,9 +25,9 @@ layout(set = 0, binding = 3) uniform texture3D u_sigma;
 // left there, as in raycast.comp.
 layout(set = 0, binding = 4, rgba32f) uniform image2D u_out;
 layout(set = 0, binding = 5) uniform utexture3D u_attr;
-// The per-pixel mode's estimated error bound of each pixel (gray levels);
-// carried from brick to brick as u_out.
-layout(set = 0, binding = 6, r32f) uniform image2D u_error;
+// The per-pixel mode's error of each pixel (gray levels): (a priori bound,
+// a posteriori estimate); the bound is carried from brick to brick as u_out.
+layout(set = 0, binding = 6, rg32f) uniform image2D u_error;
 // (transmittance, depth, brick entry): see cpu::adaptive::Crossing and
 // brick::Brick.
 layout(set = 0, binding = 7, rgba32f) uniform image2D u_aux;
@@ -43,6 +43,7 @@ layout(set = 0, binding = 9, rg32f) uniform image2D u_colour;
 #include "filter.glsl"
 #include "transfer.glsl"
 #include "composite.glsl"
+#include "estimate.glsl"
 #include "camera.glsl"
 #include "grid.glsl"
 #include "clip.glsl"
@@ -57,11 +58,23 @@ layout(set = 0, binding = 9, rg32f) uniform image2D u_colour;
 #define RSC_SAMPLE sample_rsc_rgb
 #define SCR_LOAD scr_load_rgb
 #define SCR_SAMPLE sample_scr_rgb
+#define TS_TAU(s) (s).xyz
+#define ACC_I vec3(acc.x, acc_gb)
 #else
 #define RSC_SAMPLE sample_rsc
 #define SCR_LOAD scr_load
 #define SCR_SAMPLE sample_scr
+#define TS_TAU(s) (s).x
+#define ACC_I acc.x
 #endif
+
+// A refinement round's pixels, when P.dispatch.pixel_list_len > 0
+// (gpu::passes::raycast::Coverage::list): (row-major index, the bits of
+// the f32 quadrature budget it is rendered with).
+// mirrors: estimate::Refine  (as uvec2)
+layout(set = 0, binding = 10) readonly buffer PixelList {
+    uvec2 u_list[];
+};
 
 // The per-pixel mode's allocation: the weights
 // (subdivision::allocation_weight) of the ray's segments at full
@@ -111,7 +124,21 @@ float weight_ahead(vec3 o, vec3 d, float t1, out ivec3 f_cell, out vec3 f_next, 
 }
 
 void main() {
-    uvec2 px = invocation_pixel();
+    uvec2 px;
+    // The quadrature budget (per-pixel mode): the render's, or a
+    // refinement round's for this pixel.
+    float pixel_budget = P.options.pixel_error;
+    if (P.dispatch.pixel_list_len > 0u) {
+        uint li = P.dispatch.pixel_list_start + gl_GlobalInvocationID.x;
+        if (li >= P.dispatch.pixel_list_len) {
+            return;
+        }
+        uvec2 entry = u_list[li];
+        px = uvec2(entry.x % P.options.width, entry.x / P.options.width);
+        pixel_budget = uintBitsToFloat(entry.y);
+    } else {
+        px = invocation_pixel();
+    }
     if (px.x >= P.options.width || px.y >= P.options.height) {
         return;
     }
@@ -153,9 +180,18 @@ void main() {
     // it, and early termination leaves at most what remains), the
     // allocation weight of the segments left, and the estimated error bound
     // so far (segment_error, (SC)R quantisation, termination).
-    float budget = P.options.pixel_error;
+    float budget = pixel_budget;
     float weight = 0.0;
     float err = 0.0;
+    // What the bound and the estimate both count as it is: the
+    // termination's residual and the (SC)R quantisation.
+    float fixed_err = 0.0;
+    // The a posteriori estimate (estimate.glsl), for whole renders.
+    const bool estimating = pixel_mode && P.brick.mode == BRICK_NONE && P.render.estimate != 0u;
+    Estimate est = estimate_new();
+    // A subinterval's a priori bound per unit T h^3 (D / 24), kept in case
+    // its run is too short for the estimate.
+    float prior_h3 = 0.0;
     const bool weighing = P.brick.mode == BRICK_WEIGHT;
     if (pixel_mode && (P.brick.mode == BRICK_CARRY || weighing)) {
         vec2 bw = imageLoad(u_budget, ivec2(px)).xy;
@@ -260,7 +296,7 @@ void main() {
                 // As the whole walk: a ray whose termination test holds at
                 // entry stops there and counts its residual.
                 if (acc.y <= stop_t) {
-                    err += acc.y * P.transfer.shade_max;
+                    fixed_err += acc.y * P.transfer.shade_max;
                     terminated = true;
                 }
                 miss = true;
@@ -283,7 +319,7 @@ void main() {
                 // is at most T times the largest emission (never, for a
                 // residual of 0, while T > 0).
                 if (acc.y <= stop_t) {
-                    err += acc.y * P.transfer.shade_max;
+                    fixed_err += acc.y * P.transfer.shade_max;
                     terminated = true;
                     done = true;
                     break;
@@ -320,6 +356,10 @@ void main() {
                 // cpu::adaptive::march does) and ends a run where it
                 // leaves the brick.
                 if (P.brick.mode == BRICK_NONE || entered) {
+                    if (code == ATTR_SCR) {
+                        // The estimate's quadratics do not reach across a gap.
+                        estimate_end_run(est);
+                    }
                     while (code == ATTR_SCR) {
                         visits += 1u;
                         if (tn >= t1 || visits >= guard) {
@@ -376,7 +416,7 @@ void main() {
                     // Constant: one subinterval integrates it exactly, up to
                     // the tau/sigma texture quantisation.
                     n = ts > 0.0 ? 1u : 0u;
-                    err += acc.y * ts * P.render.scr_quantum;
+                    fixed_err += acc.y * ts * P.render.scr_quantum;
                 } else {
                     // This segment's share of the budget left: its weight at
                     // the actual transmittance over the weight left (at
@@ -395,6 +435,11 @@ void main() {
                     weight -= allocation_weight(ts, 1.0, code);
                 }
                 h = ts / float(max(n, 1u));
+                prior_h3 = is_scr ? 0.0 : h * h * h * decode_d(code) / 24.0;
+                if (skip) {
+                    // The estimate's quadratics do not reach across a gap.
+                    estimate_end_run(est);
+                }
                 i = 0u;
                 visits += 1u;
                 // Segments sampled (skipped ones, outside the brick or empty, are not).
@@ -420,6 +465,10 @@ void main() {
 #endif
                 float before = acc.y;
                 COMPOSITE(s, h);
+                if (estimating) {
+                    estimate_push(est, Taken(t + (float(i) + 0.5) * h, h, TS_TAU(s), TS_SIGMA(s), before, ACC_I,
+                                             before * prior_h3));
+                }
                 if (crosses_half(before, acc.y)) {
                     half_at = vec3(entry + t + float(i) * h, before, TS_SIGMA(s));
                 }
@@ -446,7 +495,10 @@ void main() {
 #if CAST_COLOUR == 1
     imageStore(u_colour, ivec2(px), vec4(acc_gb, 0.0, 0.0));
 #endif
-    imageStore(u_error, ivec2(px), vec4(err));
+    // The estimate, or the bound where that is lower (cpu::adaptive::march).
+    estimate_end_run(est);
+    float estimate = min(estimate_signed(est, ACC_I) + est.unseen + fixed_err, err + fixed_err);
+    imageStore(u_error, ivec2(px), vec4(err + fixed_err, estimating ? estimate : 0.0, 0.0, 0.0));
     float depth = half_at.x >= 0.0 ? half_opacity_depth(half_at.x, half_at.y, half_at.z) : carried_depth;
     imageStore(u_aux, ivec2(px), vec4(acc.y, depth, part_entry, (terminated ? 1.0 : 0.0) + (cut ? 2.0 : 0.0)));
 }

@@ -7,9 +7,9 @@
 //! Layout:
 //! - model code shared by both backends: [`options`] (the render options),
 //!   [`params`] (the GPU parameter block), [`filter`], [`transfer`],
-//!   [`integral`], [`composite`], [`attributes`], [`subdivision`], [`grid`],
-//!   [`camera`], [`clip`], [`brick`], [`volume`], [`formats`], [`scene`],
-//!   [`picture`];
+//!   [`integral`], [`composite`], [`estimate`], [`attributes`],
+//!   [`subdivision`], [`grid`], [`camera`], [`clip`], [`brick`], [`volume`],
+//!   [`formats`], [`scene`], [`picture`];
 //! - [`cpu`]: the reference renderer, one module per shader it mirrors;
 //! - [`gpu`]: the Vulkan layer (`vulkan`), one module per pass (`passes`)
 //!   and the renderer that runs them;
@@ -25,6 +25,7 @@ pub mod clip;
 pub mod composite;
 pub mod cpu;
 pub mod error;
+pub mod estimate;
 pub mod experiment;
 pub mod filter;
 pub mod formats;

@@ -68,16 +68,20 @@ impl Rendered {
     pub fn from_channels(parts: [Rendered; 3]) -> Rendered {
         let [r, g, b] = parts;
         let rgb = [r.image, g.image, b.image];
-        let error_map = match (&r.error_map, &g.error_map, &b.error_map) {
-            (Some(x), Some(y), Some(z)) => Some(FloatImage {
-                width: y.width,
-                height: y.height,
-                data: (0..y.data.len())
-                    .map(|i| x.data[i].max(y.data[i]).max(z.data[i]))
-                    .collect(),
-            }),
-            _ => None,
+        let largest = |x: &Option<FloatImage>, y: &Option<FloatImage>, z: &Option<FloatImage>| {
+            match (x, y, z) {
+                (Some(x), Some(y), Some(z)) => Some(FloatImage {
+                    width: y.width,
+                    height: y.height,
+                    data: (0..y.data.len())
+                        .map(|i| x.data[i].max(y.data[i]).max(z.data[i]))
+                        .collect(),
+                }),
+                _ => None,
+            }
         };
+        let error_map = largest(&r.error_map, &g.error_map, &b.error_map);
+        let error_estimate = largest(&r.error_estimate, &g.error_estimate, &b.error_estimate);
         let mut stats = g.stats.clone();
         let add = |a: Option<f64>, b: Option<f64>| match (a, b) {
             (Some(a), Some(b)) => Some(a + b),
@@ -92,11 +96,12 @@ impl Rendered {
             stats.attributes_reused &= o.attributes_reused;
             stats.first_use |= o.first_use;
         }
-        stats.finish(error_map.as_ref());
+        stats.finish(error_map.as_ref(), error_estimate.as_ref());
         Rendered {
             image: luma(&rgb),
             colour: Some(Box::new(rgb)),
             error_map,
+            error_estimate,
             transmittance: g.transmittance,
             depth: g.depth,
             entry: g.entry,
@@ -200,6 +205,17 @@ pub struct RenderStats {
     pub error_bound_max: Option<f64>,
     pub error_bound_mean: Option<f64>,
     pub error_bound_over: Option<f64>,
+    /// Per-pixel mode: the largest and mean a posteriori error estimate
+    /// of a pixel (`estimate::Estimate`), where the render made one.
+    pub error_estimate_max: Option<f64>,
+    pub error_estimate_mean: Option<f64>,
+    /// Per-pixel mode with refinement: the first pass's factor, the
+    /// passes made (1 to `estimate::MAX_ROUNDS`), and the pixels the
+    /// second rendered again (count and share).
+    pub refine_factor: Option<f64>,
+    pub rounds: Option<u32>,
+    pub refined_pixels: Option<u64>,
+    pub refined_share: Option<f64>,
 }
 
 /// One pipeline build: which, and its wall time.
@@ -210,6 +226,16 @@ pub struct PipelineBuild {
 }
 
 impl RenderStats {
+    /// Records a refined render: `refined` pixels of the image rendered
+    /// again after the first pass, in `rounds` passes in all.
+    pub fn note_refinement(&mut self, opts: &RenderOptions, refined: usize, rounds: u32) {
+        let n = (u64::from(opts.width) * u64::from(opts.height)).max(1);
+        self.refine_factor = Some(opts.refine);
+        self.rounds = Some(rounds);
+        self.refined_pixels = Some(refined as u64);
+        self.refined_share = Some(refined as f64 / n as f64);
+    }
+
     pub fn new(opts: &RenderOptions, device: &str) -> RenderStats {
         let adaptive = opts.method == Method::Adaptive;
         RenderStats {
@@ -226,9 +252,16 @@ impl RenderStats {
             ..Default::default()
         }
     }
-    /// Fills the derived means, and the error-bound summary from the
-    /// per-pixel mode's `error_map`.
-    pub fn finish(&mut self, error_map: Option<&FloatImage>) {
+    /// Fills the derived means, and the error summaries from the
+    /// per-pixel mode's `error_map` (the bound) and `estimate`.
+    pub fn finish(&mut self, error_map: Option<&FloatImage>, estimate: Option<&FloatImage>) {
+        if let (Some(map), Some(_)) = (estimate, self.pixel_error) {
+            let n = map.data.len().max(1) as f64;
+            self.error_estimate_max =
+                Some(map.data.iter().fold(0.0f64, |m, &v| m.max(f64::from(v))));
+            self.error_estimate_mean =
+                Some(map.data.iter().map(|&v| f64::from(v)).sum::<f64>() / n);
+        }
         if let (Some(map), Some(budget)) = (error_map, self.pixel_error) {
             let n = map.data.len().max(1) as f64;
             self.error_bound_max = Some(map.data.iter().fold(0.0f64, |m, &v| m.max(f64::from(v))));
@@ -259,8 +292,11 @@ pub struct Rendered {
     pub image: FloatImage,
     /// A colour render's red, green and blue intensities.
     pub colour: Option<Box<[FloatImage; 3]>>,
-    /// Per-pixel mode: each pixel's estimated error bound (gray levels).
+    /// Per-pixel mode: each pixel's a priori error bound (gray levels).
     pub error_map: Option<FloatImage>,
+    /// Per-pixel mode: each pixel's a posteriori error estimate (gray
+    /// levels; `estimate::Estimate`), where the render made one.
+    pub error_estimate: Option<FloatImage>,
     /// Transmittance T left at the end of each ray (alpha = 1 - T).
     pub transmittance: FloatImage,
     /// Where each ray's accumulated opacity first passes 1/2: world units

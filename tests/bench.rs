@@ -162,7 +162,19 @@ fn quick_benchmark_reports_every_row() {
         let v = num(row, key);
         assert!(v.is_finite() && v > 0.0, "pixel row {key} = {v}");
     }
-    assert!(num(row, "error_bound_max") <= 1.0);
+    // One pass: every bound within E, every estimate within its bound.
+    assert!(num(row, "error_bound_max") <= 1.0 + 1e-5);
+    assert!(num(row, "error_estimate_max") <= num(row, "error_bound_max"));
+    for key in ["map_covers", "bound_covers", "refined_share"] {
+        let v = num(row, key);
+        assert!((0.0..=1.0).contains(&v), "{key} = {v}");
+    }
+    // Refined: every estimate within E, the criterion met, fewer samples.
+    assert!(num(row, "refined_estimate_max") <= 1.0 + 1e-5);
+    assert!(num(row, "refined_within") >= 0.999);
+    assert!(num(row, "refined_samples_per_ray") < num(row, "samples_per_ray"));
+    let v = num(row, "refined_ms");
+    assert!(v.is_finite() && v > 0.0, "refined_ms = {v}");
     // Its calibration: a factor k >= 1 whose render meets the criterion
     // (the bisection keeps the passing side), with no more samples than at
     // E (a larger quadrature budget never buys more).

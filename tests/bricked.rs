@@ -195,8 +195,12 @@ fn bricked_per_pixel_renders_equal_whole_renders() {
         ("jaw.toml", 20000.0),
     ] {
         let sc = common::shipped(name);
+        // One pass (refine = 1): a bricked render makes one pass at E (the
+        // estimate behind refinement does not travel from brick to brick),
+        // so this is the whole render it equals.
         let o = RenderOptions {
             pixel_error: Some(e),
+            refine: 1.0,
             ..opts(Method::Adaptive, (32, 32))
         };
         compare(&sc, &o, &format!("{name} per-pixel E = {e}"));

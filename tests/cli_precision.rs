@@ -124,6 +124,79 @@ fn per_pixel_mode_writes_its_image_and_error_map() {
     );
 }
 
+/// Refinement through the binary: `--refine 4` with `--error-map` (the
+/// estimate by default) reports its rounds and both maps in `--json`,
+/// every estimate within E; `--error-map-kind bound` writes the bound
+/// instead (a different map); a factor out of 1..=64 is refused by name.
+#[test]
+fn refinement_and_map_kinds_through_the_binary() {
+    let dir = temp_dir("refine");
+    let scene = write(&dir, "scene.toml", good_scene());
+    let (img, est, bound) = (
+        dir.join("img.png"),
+        dir.join("est.png"),
+        dir.join("bound.png"),
+    );
+    let run = |extra: &[&OsStr]| {
+        let mut args: Vec<&OsStr> = vec![
+            "render".as_ref(),
+            scene.as_os_str(),
+            "-o".as_ref(),
+            img.as_os_str(),
+            "--backend".as_ref(),
+            "cpu".as_ref(),
+            "--size".as_ref(),
+            "8x8".as_ref(),
+            "--method".as_ref(),
+            "adaptive".as_ref(),
+            "--pixel-error".as_ref(),
+            "0.5".as_ref(),
+            "--json".as_ref(),
+        ];
+        args.extend_from_slice(extra);
+        precast(args, false)
+    };
+    let out = run(&[
+        "--refine".as_ref(),
+        "4".as_ref(),
+        "--error-map".as_ref(),
+        est.as_os_str(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["refine_factor"], 4.0);
+    let rounds = v["rounds"].as_u64().unwrap();
+    assert!((1..=2).contains(&rounds), "rounds {rounds}");
+    assert!(v["error_estimate_max"].as_f64().unwrap() <= 0.5 * (1.0 + 1e-5));
+    assert!(v["error_bound_max"].as_f64().unwrap() <= 2.0 * (1.0 + 1e-5));
+    let out = run(&[
+        "--error-map".as_ref(),
+        bound.as_os_str(),
+        "--error-map-kind".as_ref(),
+        "bound".as_ref(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        v["error_estimate_max"],
+        serde_json::Value::Null,
+        "one pass, no estimate asked"
+    );
+    assert!(bound.exists());
+    for bad in ["0", "0.5", "65", "nan"] {
+        let out = run(&["--refine".as_ref(), bad.as_ref()]);
+        assert_fails(&out, &["invalid option", "refinement factor", "1..=64"]);
+    }
+}
+
 /// `rms` compares an 8-bit and a 16-bit PNG on one scale: an 8-bit image
 /// of value v and a 16-bit image of 256 v + 64 differ by a quarter level.
 #[test]

@@ -58,8 +58,10 @@ fn clipped_gpu_matches_cpu_for_every_caster() {
     let s = common::shipped("jaw.toml");
     let mut g = Renderer::new(&s, Backend::Gpu, Some(ctx.clone())).unwrap();
     let mut c = Renderer::new(&s, Backend::Cpu, None).unwrap();
+    // Refined: the second pass's pixel list under the clip too.
     let pixel = RenderOptions {
         pixel_error: Some(1.0),
+        refine: 4.0,
         ..opts(&s.render, Method::Adaptive, Clip::default())
     };
     let cases = [
@@ -92,8 +94,17 @@ fn clipped_gpu_matches_cpu_for_every_caster() {
             "{what}: a clipped ray takes fewer samples"
         );
         if let Some(e) = clipped.pixel_error {
+            // Every estimate (if made) within E, every bound within the
+            // first pass's budget (E itself unless refined).
+            if let Some(est) = gi.stats.error_estimate_max {
+                assert!(
+                    est <= e * (1.0 + 1e-5),
+                    "{what}: estimate {est} over budget {e}"
+                );
+            }
             let max_bound = gi.stats.error_bound_max.unwrap_or(f64::INFINITY);
-            assert!(max_bound <= e, "{what}: bound {max_bound} over budget {e}");
+            let first = clipped.refine * e * (1.0 + 1e-5);
+            assert!(max_bound <= first, "{what}: bound {max_bound} over {first}");
         }
     }
     common::assert_validation_clean(&ctx);

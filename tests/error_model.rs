@@ -515,3 +515,221 @@ fn quadrature_is_exact() {
     let got = integrate(&|x| x.exp(), 0.0, 2.0, 4);
     assert!((got - (2f64.exp() - 1.0)).abs() < 1e-13, "{got}");
 }
+
+/// Composites [a, b] with `n` equal subintervals and feeds the samples to
+/// the a posteriori estimate (`estimate::Estimate`, one run): the
+/// intensity and the signed estimate of its error.
+fn estimated(tau: &dyn Field, sigma: &dyn Field, a: f64, b: f64, n: usize) -> (f64, f64) {
+    use precast::estimate::{Estimate, Taken};
+    let h = (b - a) / n as f64;
+    let mut acc = Accum::default();
+    let mut est = Estimate::default();
+    for k in 0..n {
+        let m = a + (k as f64 + 0.5) * h;
+        let (t, s) = (tau.at(m)[0], sigma.at(m)[0]);
+        let before = acc.transmittance;
+        composite_subinterval(&mut acc, t, s, h);
+        est.push(Taken {
+            m,
+            h,
+            tau: t,
+            sigma: s,
+            t_in: before,
+            i_out: acc.intensity,
+            prior: 0.0,
+        });
+    }
+    est.end_run();
+    (acc.intensity, est.signed(acc.intensity))
+}
+
+/// A shell: sigma = a (1 - ((x - c) / w)^2)^2 inside |x - c| < w, 0
+/// outside (C1), its emission tau = (s0 + s1 (x - c)) sigma: sigma'' and
+/// tau'' change sign twice across it, so the local errors do too.
+#[derive(Clone, Copy, Debug)]
+struct Shell {
+    a: f64,
+    c: f64,
+    w: f64,
+    s0: f64,
+    s1: f64,
+}
+
+impl Shell {
+    fn density(&self, x: f64) -> [f64; 3] {
+        let u = (x - self.c) / self.w;
+        if u.abs() >= 1.0 {
+            return [0.0; 3];
+        }
+        let q = 1.0 - u * u;
+        let w = self.w;
+        [
+            self.a * q * q,
+            self.a * 2.0 * q * (-2.0 * u / w),
+            self.a * (8.0 * u * u - 4.0 * q) / (w * w),
+        ]
+    }
+
+    /// The exact intensity of a ray through the whole shell entered with
+    /// transmittance 1: the optical depth in closed form, `a w (F(u) -
+    /// F(-1))` with `F(u) = u - 2u^3/3 + u^5/5`, and the smooth integrand
+    /// inside the shell by Gauss-Legendre on 64 panels (exact to rounding,
+    /// as `integrate` is checked to be).
+    fn exact(&self) -> f64 {
+        let f = |u: f64| u - 2.0 * u.powi(3) / 3.0 + u.powi(5) / 5.0;
+        let depth = |x: f64| {
+            let u = ((x - self.c) / self.w).clamp(-1.0, 1.0);
+            self.a * self.w * (f(u) - f(-1.0))
+        };
+        let tau = ShellTau(*self);
+        integrate(
+            &|x| tau.at(x)[0] * (-depth(x)).exp(),
+            self.c - self.w,
+            self.c + self.w,
+            64,
+        )
+    }
+}
+
+struct ShellSigma(Shell);
+struct ShellTau(Shell);
+
+impl Field for ShellSigma {
+    fn at(&self, x: f64) -> [f64; 3] {
+        self.0.density(x)
+    }
+}
+
+impl Field for ShellTau {
+    fn at(&self, x: f64) -> [f64; 3] {
+        let s = self.0;
+        let g = s.density(x);
+        let (v, d) = (s.s0 + s.s1 * (x - s.c), s.s1);
+        [v * g[0], d * g[0] + v * g[1], 2.0 * d * g[1] + v * g[2]]
+    }
+}
+
+/// Guards the a posteriori estimate in the asymptotic regime: on every
+/// member of the random family along a ray of length 2, cut into 32 or 64
+/// subintervals (h = 1/16, 1/32), the signed estimate from the samples has
+/// the actual error's sign and is within a factor 2 of it (errors at
+/// rounding level are not judged); halving h brings it closer (median
+/// |estimate / error - 1| falls). Why a factor 2: the estimate is the
+/// leading term of an expansion whose next term is smaller by O(h) (here
+/// h |tau'/tau|, h sigma <= 0.15), and its derivatives are quadratic
+/// fits, exact to O(h^2).
+#[test]
+fn the_estimate_is_within_a_factor_2_on_the_family() {
+    let mut rng = Rng(17);
+    let mut off = [Vec::new(), Vec::new()];
+    for _ in 0..300 {
+        let (tau, sigma) = random_pair(&mut rng);
+        let (tau, sigma) = (tau.as_ref(), sigma.as_ref());
+        let (i_exact, _) = exact(tau, sigma, -1.0, 1.0);
+        for (j, n) in [32usize, 64].into_iter().enumerate() {
+            let (i, est) = estimated(tau, sigma, -1.0, 1.0, n);
+            let actual = i_exact - i;
+            if actual.abs() < 1e-9 * i_exact.abs().max(1.0) {
+                continue;
+            }
+            let r = est / actual;
+            assert!(
+                (0.5..=2.0).contains(&r),
+                "n {n}: estimate {est:e} vs error {actual:e} ({r})"
+            );
+            off[j].push((r - 1.0).abs());
+        }
+    }
+    let med = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (m32, m64) = (med(&mut off[0]), med(&mut off[1]));
+    eprintln!("median |estimate / error - 1|: h = 1/16 {m32:.4}, h = 1/32 {m64:.4}");
+    assert!(off[1].len() > 250 && m64 < m32, "{m32} then {m64}");
+}
+
+/// Errors that change sign across a shell (the profile of an iso surface
+/// along a ray): where the shade varies across it, the signed estimate is
+/// within a factor 2 of the actual error once h is at most a quarter of
+/// the shell's half-width w, and within 10 % at w / 16; the absolute sum of
+/// the same local terms (what a bound must add) is several times larger,
+/// which is the cancellation the estimate keeps.
+///
+/// Where it under-estimates: a shell of constant shade (tau = S sigma, S
+/// constant) has no leading-order error at all. The compositing is then
+/// exact but for the transmittance, `S (1 - T)`, and the midpoint rule's
+/// leading error in the optical depth, `(h^2/24) (sigma'(b) - sigma'(a))`,
+/// vanishes for a shell inside the ray; the estimate, a sum of those
+/// leading terms, is then about 0, while the actual error is of the next
+/// order, O(h^4) here: 0.011 gray levels of a shell of shade 200 at h = w
+/// / 4, 16x less at each halving (under 0.02 checked below), far below any
+/// budget.
+#[test]
+fn the_estimate_follows_sign_changes_across_a_shell() {
+    for (a, w, s1) in [
+        (0.5, 1.0, 40.0),
+        (2.0, 1.0, -40.0),
+        (1.0, 0.5, 60.0),
+        (0.3, 2.0, 20.0),
+    ] {
+        let shell = Shell {
+            a,
+            c: 0.0,
+            w,
+            s0: 120.0,
+            s1,
+        };
+        let (tau, sigma) = (ShellTau(shell), ShellSigma(shell));
+        let (lo, hi) = (-2.0 * w, 2.0 * w);
+        let i_exact = shell.exact();
+        let mut last = f64::INFINITY;
+        for per_w in [4usize, 8, 16] {
+            let n = 4 * per_w;
+            let (i, est) = estimated(&tau, &sigma, lo, hi, n);
+            let actual = i_exact - i;
+            let r = est / actual;
+            assert!(
+                (0.5..=2.0).contains(&r),
+                "{shell:?}, h = w/{per_w}: estimate {est:e} vs error {actual:e}"
+            );
+            let off = (r - 1.0).abs();
+            assert!(off < last, "{shell:?}: no closer at h = w/{per_w}");
+            last = off;
+            if per_w == 16 {
+                assert!(off < 0.1, "{shell:?}: {r} at h = w/16");
+            }
+        }
+        // The bound's absolute sum against the signed estimate, at w / 8.
+        let (_, _, bound) = composite(&tau, &sigma, lo, hi, 32, 0.0);
+        let (_, est) = estimated(&tau, &sigma, lo, hi, 32);
+        eprintln!(
+            "{shell:?}: bound / |estimate| at h = w/8: {:.1}",
+            bound / est.abs()
+        );
+    }
+    // Constant shade: the estimate is about 0, the error O(h^4) and small.
+    let shell = Shell {
+        a: 2.0,
+        c: 0.0,
+        w: 1.0,
+        s0: 200.0,
+        s1: 0.0,
+    };
+    let (tau, sigma) = (ShellTau(shell), ShellSigma(shell));
+    let i_exact = shell.exact();
+    for n in [16usize, 32, 64] {
+        let (i, est) = estimated(&tau, &sigma, -2.0, 2.0, n);
+        let actual = i_exact - i;
+        eprintln!(
+            "constant shade, h = {}: error {actual:e}, estimate {est:e}",
+            4.0 / n as f64
+        );
+        assert!(
+            actual.abs() < 0.02,
+            "h = {}: error {actual}",
+            4.0 / n as f64
+        );
+        assert!(est.abs() < 0.1 * actual.abs().max(1e-9), "estimate {est}");
+    }
+}

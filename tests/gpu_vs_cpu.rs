@@ -253,6 +253,8 @@ fn pixel_mode_stops_on_the_budget_left() {
     for e in [0.5, 2.0] {
         let mut o = opts(&s.render, Method::Adaptive, 0.1, 1.0);
         o.pixel_error = Some(e);
+        // One pass: the termination on the a priori budget left.
+        o.refine = 1.0;
         let none = RenderOptions {
             ert_residual: 0.0,
             ..o.clone()
@@ -297,6 +299,9 @@ fn pixel_mode_gpu_matches_cpu() {
         for e in [0.5, 2.0] {
             let mut o = opts(&s.render, Method::Adaptive, 0.1, 1.0);
             o.pixel_error = Some(e);
+            // One pass: the a priori allocation on both (refined renders:
+            // tests/refinement.rs).
+            o.refine = 1.0;
             let mut g = Renderer::new(&s, Backend::Gpu, Some(ctx.clone())).unwrap();
             let mut c = Renderer::new(&s, Backend::Cpu, None).unwrap();
             let gi = g.render(&s.camera, &o).unwrap();

@@ -5,6 +5,10 @@
 //! actual error at 99.9 % of the pixels, for E = 0.5, 1 and 2 gray levels
 //! (float images, GPU, small images; Marschner-Lobb, the jaw, the head CT
 //! and the Shepp-Logan benchmark volume; `precast bench` reports 256^2).
+//! This holds for the default render, one pass at E, whose every bound is
+//! within E, and for a refined one (`refine` = 4: a first pass at 4 E
+//! whose estimate picks the pixels rendered again at E), whose every
+//! pixel has its estimate within E and its a priori bound within 4 E.
 //!
 //! Why 99.9 % and not every pixel: the error model is the leading term of
 //! the quadrature error with derivatives estimated from Haar coefficients
@@ -72,10 +76,11 @@ fn pixels_stay_within_the_budget_of_the_reference() {
                 },
             )
             .unwrap();
-        for e in [0.5, 1.0, 2.0] {
+        for (e, refine) in [(0.5, 1.0), (1.0, 1.0), (2.0, 1.0), (1.0, 4.0)] {
             let o = RenderOptions {
                 method: Method::Adaptive,
                 pixel_error: Some(e),
+                refine,
                 ..base.clone()
             };
             let r = g.render(&s.camera, &s.transfer, &o).unwrap();
@@ -85,7 +90,7 @@ fn pixels_stay_within_the_budget_of_the_reference() {
                 .expect("the per-pixel mode returns its error map");
             let (within, covered) = coverage(&reference.image.data, &r.image.data, &map.data, e);
             eprintln!(
-                "{name} E {e}: {:.3} % within, map covers {:.3} %, {:.1} samples/ray",
+                "{name} E {e} refine {refine}: {:.3} % within, map covers {:.3} %, {:.1} samples/ray",
                 100.0 * within,
                 100.0 * covered,
                 r.stats.mean_samples_per_ray
@@ -100,10 +105,21 @@ fn pixels_stay_within_the_budget_of_the_reference() {
                 "{name} E {e}: the map covers only {:.3} %",
                 100.0 * covered
             );
-            // Each pixel's bound stays within its budget (no segment hit
-            // the cap on these scenes).
-            assert_eq!(r.stats.error_bound_over, Some(0.0));
-            // A larger budget takes fewer samples.
+            if refine == 1.0 {
+                // Each pixel's bound stays within its budget (no segment
+                // hit the cap on these scenes).
+                assert_eq!(r.stats.error_bound_over, Some(0.0));
+            } else {
+                // Every pixel's estimate within E (f32), every bound within
+                // the first pass's budget.
+                let est = r.stats.error_estimate_max.unwrap();
+                assert!(est <= e * (1.0 + 1e-5), "{name} E {e}: estimate {est}");
+                let bound = r.stats.error_bound_max.unwrap();
+                assert!(
+                    bound <= refine * e * (1.0 + 1e-5),
+                    "{name} E {e}: bound {bound}"
+                );
+            }
         }
     }
     assert_validation_clean(&ctx);
@@ -112,7 +128,8 @@ fn pixels_stay_within_the_budget_of_the_reference() {
 /// A larger budget takes fewer samples, and the bound follows the budget:
 /// the samples fall monotonically from E = 0.25 to 4 on the jaw, and the
 /// largest bound of a pixel is between a quarter of the budget and the
-/// budget (the subdivision spends nearly all of it on the rays that use most).
+/// budget (the subdivision spends nearly all of it on the rays that use
+/// most). One pass (`refine` = 1): the a priori allocation alone.
 #[test]
 fn the_budget_buys_samples() {
     let ctx = ctx();
@@ -123,6 +140,7 @@ fn the_budget_buys_samples() {
         let o = RenderOptions {
             method: Method::Adaptive,
             pixel_error: Some(e),
+            refine: 1.0,
             width: 48,
             height: 48,
             ..s.render.clone()

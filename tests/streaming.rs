@@ -89,8 +89,11 @@ fn streamed_renders_equal_in_memory_renders() {
         let mut whole = GpuRenderer::new(&ctx, &resident.volume).unwrap();
         let mut bricked = GpuRenderer::new(&ctx, &streamed.volume).unwrap();
         assert!(!bricked.renders_whole(&opts(Method::Rsc)));
+        // One pass: a streamed render is bricked, and a bricked render
+        // makes one pass at E.
         let per_pixel = RenderOptions {
             pixel_error: Some(1.0),
+            refine: 1.0,
             ..opts(Method::Adaptive)
         };
         for o in [

@@ -119,6 +119,12 @@ pub struct RenderArgs {
     /// (docs/design.md). Replaces --eb / --bits.
     #[arg(long, value_name = "E", allow_negative_numbers = true)]
     pub pixel_error: Option<f64>,
+    /// Per-pixel mode: render first at C times E's a priori budget, then
+    /// again at E only the pixels whose a posteriori estimate exceeds E
+    /// (1..=64; default 1: one pass, every pixel's a priori bound within
+    /// E).
+    #[arg(long, value_name = "C", allow_negative_numbers = true)]
+    pub refine: Option<f64>,
     /// No early ray termination (by default a ray stops once what could
     /// still reach its pixel is at most 0.1 gray level; in the per-pixel
     /// mode, at most the part of the budget the ray has left).
@@ -187,6 +193,9 @@ impl RenderArgs {
         }
         if let Some(e) = self.pixel_error {
             o.pixel_error = Some(e);
+        }
+        if let Some(c) = self.refine {
+            o.refine = c;
         }
         if self.no_ert {
             o.ert_residual = 0.0;

@@ -36,10 +36,14 @@ pub struct Args {
     /// intensity / alpha), 8-bit or with --png16 16-bit.
     #[arg(long)]
     alpha: bool,
-    /// Per-pixel mode: write each pixel's estimated error bound as a 16-bit
-    /// gray PNG on the same scale (round(256 x bound)).
+    /// Per-pixel mode: write each pixel's error as a 16-bit gray PNG on the
+    /// same scale (round(256 x error)): its a posteriori estimate, or with
+    /// --error-map-kind bound its a priori bound.
     #[arg(long, value_name = "FILE.png")]
     error_map: Option<PathBuf>,
+    /// What --error-map writes.
+    #[arg(long, value_enum, default_value = "estimate")]
+    error_map_kind: MapKind,
     /// After the image, render it N more times, rerunning the pre-pass each
     /// time, and report the median pass times as `steady` (GPU): the
     /// first render's times include one-time costs (a driver's compile at a
@@ -92,6 +96,9 @@ pub fn run(a: Args) -> Result<()> {
     }
     if a.error_map.is_some() && opts.pixel_error.is_none() {
         bail!("--error-map needs the per-pixel mode (--pixel-error E): only it bounds pixels");
+    }
+    if a.error_map.is_some() && a.error_map_kind == MapKind::Estimate {
+        opts.estimate = true;
     }
     let ctx = match a.backend {
         Backend::Gpu => Some(context(a.args.device.clone(), a.args.validate)?),
@@ -154,8 +161,19 @@ pub fn run(a: Args) -> Result<()> {
         // --alpha.
         res.save_png(&a.out, a.png16)?;
     }
-    if let (Some(path), Some(map)) = (&a.error_map, &res.error_map) {
-        map.save_png16(path)?;
+    if let Some(path) = &a.error_map {
+        let map = match a.error_map_kind {
+            MapKind::Estimate => res.error_estimate.as_ref(),
+            MapKind::Bound => res.error_map.as_ref(),
+        };
+        match map {
+            Some(m) => m.save_png16(path)?,
+            None => bail!(
+                "--error-map: this render made no {} (a bricked render, one over the memory \
+                 budget, makes no estimate; --error-map-kind bound writes its bound)",
+                a.error_map_kind.name()
+            ),
+        }
     }
     let s = &res.stats;
     if a.json {
@@ -196,9 +214,20 @@ pub fn run(a: Args) -> Result<()> {
         s.error_bound_over,
     ) {
         println!(
-            "pixel budget {budget} gray levels: estimated bound max {max:.3}, mean {mean:.3}; {:.3}% of pixels over it",
+            "pixel budget {budget} gray levels: a priori bound max {max:.3}, mean {mean:.3}; {:.3}% of pixels over it",
             100.0 * over
         );
+        if let (Some(emax), Some(emean)) = (s.error_estimate_max, s.error_estimate_mean) {
+            println!("  a posteriori estimate max {emax:.3}, mean {emean:.3}");
+        }
+        if let (Some(c), Some(n), Some(share)) =
+            (s.refine_factor, s.refined_pixels, s.refined_share)
+        {
+            println!(
+                "  refinement: first pass at {c} x the budget, {n} pixels ({:.3}%) rendered again",
+                100.0 * share
+            );
+        }
     }
     if let Some(st) = steady {
         println!(
@@ -209,4 +238,22 @@ pub fn run(a: Args) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// What `--error-map` writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum MapKind {
+    /// The a posteriori estimate (precast::estimate).
+    Estimate,
+    /// The a priori bound from the attribute pass.
+    Bound,
+}
+
+impl MapKind {
+    fn name(self) -> &'static str {
+        match self {
+            MapKind::Estimate => "estimate",
+            MapKind::Bound => "bound",
+        }
+    }
 }

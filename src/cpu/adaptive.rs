@@ -19,6 +19,7 @@ use crate::composite::{composite_subinterval, crosses_half, half_opacity_depth, 
 // this path.
 use crate::composite::ert_transmittance;
 use crate::cpu::{no_entry, Chord, RayStats};
+use crate::estimate::{Estimate, Taken};
 use crate::grid::walk;
 use crate::params::RenderOptions;
 use crate::subdivision::{
@@ -108,12 +109,24 @@ pub fn weight_ahead(
     sum
 }
 
-/// One ray's result: its intensity, the estimated error bound (per-pixel
-/// mode; 0 otherwise) and its counters.
+/// One ray's result: its intensity, the error bound and estimate
+/// (per-pixel mode; 0 otherwise) and its counters.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RayResult {
     pub intensity: f64,
+    /// The a priori bound: the segments' estimates from their attribute
+    /// bytes, plus `fixed`.
     pub error_bound: f64,
+    /// The a posteriori estimate (`estimate::Estimate`): the magnitude of
+    /// the signed estimate, plus its doubt, plus the a priori bounds of
+    /// subintervals it could not judge, plus `fixed`; the bound where that
+    /// is lower.
+    pub error_estimate: f64,
+    /// The signed estimate alone (exact minus composited).
+    pub signed_error: f64,
+    /// What no sample sees, in both: the termination's residual and the
+    /// (SC)R quantisation.
+    pub fixed_error: f64,
     /// Transmittance left at the end of the ray (alpha = 1 - T).
     pub transmittance: f64,
     /// Ray parameter (from the ray's origin) where the accumulated opacity
@@ -170,7 +183,11 @@ pub fn march(
 ) -> RayResult {
     let mut acc = Accum::default();
     let mut st = RayStats::default();
+    // The a priori bound of the quadrature (the segments' estimates), and
+    // what both the bound and the estimate count as they are.
     let mut err = 0.0;
+    let mut fixed = 0.0;
+    let mut post = Estimate::default();
     let mut cross = Crossing::default();
     let mut first = no_entry(bounds);
     if let Some(Chord { t0: entry, o, len }) = Chord::of(o, d, bounds) {
@@ -191,13 +208,14 @@ pub fn march(
                 return;
             }
             if acc.transmittance <= stop_t {
-                err += acc.transmittance * precision.shade_max;
+                fixed += acc.transmittance * precision.shade_max;
                 done = true;
                 return;
             }
             if let Some(b) = &bounds.brick {
                 // Another part's region (brick::Brick).
                 if !b.contains_cell(c) {
+                    post.end_run();
                     return;
                 }
                 first = first.min(entry + ta);
@@ -210,7 +228,7 @@ pub fn march(
                 _ if skip => 0,
                 None => subintervals(ts, precision.rrl_of(code)),
                 Some(_) if is_scr => {
-                    err += acc.transmittance * ts * precision.scr_quantum;
+                    fixed += acc.transmittance * ts * precision.scr_quantum;
                     u32::from(ts > 0.0)
                 }
                 Some(_) => {
@@ -235,11 +253,28 @@ pub fn march(
             let h = ts / n.max(1) as f64;
             // Segments sampled (an empty (SC)R region's is skipped).
             st.segments += u64::from(!skip);
+            if skip {
+                // The estimate's quadratics do not reach across a gap.
+                post.end_run();
+            }
+            // A subinterval's own a priori bound, T h^3 D / 24, kept in
+            // case its run is too short for the estimate.
+            let prior_h3 = if is_scr { 0.0 } else { h * h * h * dv / 24.0 };
             for i in 0..n {
-                let p = o + d * (ta + (i as f64 + 0.5) * h);
+                let m = ta + (i as f64 + 0.5) * h;
+                let p = o + d * m;
                 let (tau, sigma) = if is_scr { scr(p) } else { rsc(p) };
                 let before = acc.transmittance;
                 composite_subinterval(&mut acc, tau, sigma, h);
+                post.push(Taken {
+                    m,
+                    h,
+                    tau,
+                    sigma,
+                    t_in: before,
+                    i_out: acc.intensity,
+                    prior: before * prior_h3,
+                });
                 cross.note(entry + ta + i as f64 * h, before, acc.transmittance, sigma);
                 st.samples += 1;
                 st.scr_samples += u64::from(is_scr);
@@ -252,12 +287,19 @@ pub fn march(
         // region, so a ray whose last segment took it below the residual
         // counts the residual too.
         if !done && acc.transmittance <= stop_t {
-            err += acc.transmittance * precision.shade_max;
+            fixed += acc.transmittance * precision.shade_max;
         }
     }
+    post.end_run();
+    let signed = post.signed(acc.intensity);
     RayResult {
         intensity: acc.intensity,
-        error_bound: err,
+        error_bound: err + fixed,
+        // The bound, where it is lower, is the better statement.
+        error_estimate: (signed.abs() + post.doubt(acc.intensity) + post.unseen + fixed)
+            .min(err + fixed),
+        signed_error: signed,
+        fixed_error: fixed,
         transmittance: acc.transmittance,
         depth: cross.depth(),
         entry: first,

@@ -79,7 +79,10 @@ pub fn no_entry(bounds: &Bounds) -> f64 {
 /// The per-pixel results of a CPU render.
 pub struct Pixels {
     pub image: FloatImage,
+    /// The a priori error bound of each pixel (per-pixel mode).
     pub errors: FloatImage,
+    /// The a posteriori error estimate of each pixel (per-pixel mode).
+    pub estimates: FloatImage,
     pub transmittance: FloatImage,
     /// Ray parameter of the half-opacity crossing (ray-length units from
     /// the ray's origin; infinite where there is none).
@@ -98,16 +101,17 @@ pub fn render_pixels(
     progress: Option<&indicatif::ProgressBar>,
     shade: impl Fn(u32, u32) -> adaptive::RayResult + Sync,
 ) -> Pixels {
-    let rows: Vec<([Vec<f32>; 5], RayStats)> = (0..height)
+    let rows: Vec<([Vec<f32>; 6], RayStats)> = (0..height)
         .into_par_iter()
         .map(|py| {
-            let mut row: [Vec<f32>; 5] = Default::default();
+            let mut row: [Vec<f32>; 6] = Default::default();
             let mut st = RayStats::default();
             for px in 0..width {
                 let r = shade(px, py);
                 for (v, x) in row.iter_mut().zip([
                     r.intensity,
                     r.error_bound,
+                    r.error_estimate,
                     r.transmittance,
                     r.depth,
                     r.entry,
@@ -122,7 +126,7 @@ pub fn render_pixels(
             (row, st)
         })
         .collect();
-    let mut planes: [Vec<f32>; 5] = Default::default();
+    let mut planes: [Vec<f32>; 6] = Default::default();
     let mut total = RayStats::default();
     for (row, st) in rows {
         for (p, r) in planes.iter_mut().zip(row) {
@@ -130,7 +134,7 @@ pub fn render_pixels(
         }
         total += st;
     }
-    let [image, errors, transmittance, depth, entry] = planes.map(|data| FloatImage {
+    let [image, errors, estimates, transmittance, depth, entry] = planes.map(|data| FloatImage {
         width,
         height,
         data,
@@ -138,9 +142,34 @@ pub fn render_pixels(
     Pixels {
         image,
         errors,
+        estimates,
         transmittance,
         depth,
         entry,
         stats: total,
+    }
+}
+
+/// Renders the pixels of `list` again with `shade(index, budget)`, in
+/// parallel, replacing what `px` holds there; their samples add to
+/// `px.stats` (a refinement round: `estimate::next_round`).
+pub fn rerender(
+    px: &mut Pixels,
+    list: &[crate::estimate::Refine],
+    shade: impl Fn(u32, f64) -> adaptive::RayResult + Sync,
+) {
+    let results: Vec<adaptive::RayResult> = list
+        .par_iter()
+        .map(|r| shade(r.pixel, f64::from(r.budget)))
+        .collect();
+    for (e, r) in list.iter().zip(&results) {
+        let i = e.pixel as usize;
+        px.image.data[i] = r.intensity as f32;
+        px.errors.data[i] = r.error_bound as f32;
+        px.estimates.data[i] = r.error_estimate as f32;
+        px.transmittance.data[i] = r.transmittance as f32;
+        px.depth.data[i] = r.depth as f32;
+        px.entry.data[i] = r.entry as f32;
+        px.stats += r.stats;
     }
 }

@@ -66,10 +66,10 @@ pub fn march(
     }
     RayResult {
         intensity: acc.intensity,
-        error_bound: 0.0,
         transmittance: acc.transmittance,
         depth: cross.depth(),
         entry: first,
         stats: st,
+        ..RayResult::default()
     }
 }

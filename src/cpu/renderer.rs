@@ -9,6 +9,7 @@ use crate::camera::{pixel_ray, Camera};
 use crate::cpu::adaptive::Precision;
 use crate::cpu::sample::sample_rsc;
 use crate::cpu::{self, attributes::AttributeVolume};
+use crate::estimate::{first_round, next_round, MAX_ROUNDS};
 use crate::grid::Grid;
 use crate::params::{Method, RenderOptions};
 use crate::stats::{RenderStats, Rendered};
@@ -110,14 +111,14 @@ impl CpuRenderer {
             Source::Adaptive(a) => {
                 let [nx, ny, _] = vol.dims;
                 let tau = a.tau_of(comp);
-                cpu::render_pixels(w, h, progress, |px, py| {
+                let shade = |precision: &Precision, px: u32, py: u32| {
                     let (o, d) = pixel_ray(camera, &grid, px, py, w, h);
                     cpu::adaptive::march(
                         o,
                         d,
                         vol.dims,
                         &bounds,
-                        &precision,
+                        precision,
                         |c| a.attr[(c[0] as u32 + nx * (c[1] as u32 + ny * c[2] as u32)) as usize],
                         |c| {
                             let i = (c[0] as u32 + nx * (c[1] as u32 + ny * c[2] as u32)) as usize;
@@ -126,7 +127,34 @@ impl CpuRenderer {
                         |p| sample_rsc(vol, &grid, tf, p),
                         |p| a.sample_scr(comp, p),
                     )
-                })
+                };
+                match opts.pixel_error.filter(|_| opts.refines()) {
+                    Some(e) => {
+                        // Refinement: a first pass at the looser budget,
+                        // then rounds over the pixels whose estimate is
+                        // still over the budget (estimate::next_round).
+                        let loose = Precision::new(&opts.at_budget(e * opts.refine), tf);
+                        let mut px = cpu::render_pixels(w, h, progress, |x, y| shade(&loose, x, y));
+                        let mut list = first_round(w * h, e * opts.refine);
+                        let (mut rounds, mut refined) = (1, 0);
+                        while rounds < MAX_ROUNDS {
+                            list =
+                                next_round(&list, &px.estimates.data, e, rounds + 1 == MAX_ROUNDS);
+                            if list.is_empty() {
+                                break;
+                            }
+                            refined = refined.max(list.len());
+                            rounds += 1;
+                            cpu::rerender(&mut px, &list, |i, b| {
+                                let p = Precision::new(&opts.at_budget(b), tf);
+                                shade(&p, i % w, i / w)
+                            });
+                        }
+                        stats.note_refinement(opts, refined, rounds);
+                        px
+                    }
+                    None => cpu::render_pixels(w, h, progress, |x, y| shade(&precision, x, y)),
+                }
             }
         };
         stats.samples = px.stats.samples;
@@ -135,7 +163,8 @@ impl CpuRenderer {
         stats.wall_ms = start.elapsed().as_secs_f64() * 1e3;
         stats.raycast_ms = Some(stats.wall_ms - stats.attribute_ms.unwrap_or(0.0));
         let error_map = opts.pixel_error.map(|_| px.errors);
-        stats.finish(error_map.as_ref());
+        let error_estimate = Some(px.estimates).filter(|_| opts.estimates());
+        stats.finish(error_map.as_ref(), error_estimate.as_ref());
         let (mut depth, mut entry) = (px.depth, px.entry);
         for v in depth.data.iter_mut().chain(entry.data.iter_mut()) {
             *v *= grid.unit() as f32;
@@ -144,6 +173,7 @@ impl CpuRenderer {
             colour: None,
             image: px.image,
             error_map,
+            error_estimate,
             transmittance: px.transmittance,
             depth,
             entry,

@@ -36,6 +36,18 @@ render_options! {
     /// quadrature's bound alone.
     #[serde(skip)]
     pub pixel_ert_cap: Option<f64> = None,
+    /// Per-pixel mode: render first with the quadrature's a priori budget
+    /// this many times `pixel_error` (early termination leaving at most
+    /// `pixel_error`), then render again, at `pixel_error`, only the
+    /// pixels whose a posteriori estimate (`estimate::Estimate`) exceeds
+    /// it (docs/design.md, "Refinement"). 1: one pass at `pixel_error`,
+    /// every pixel's a priori bound within it. 1..=64.
+    pub refine: f64 = DEFAULT_REFINE,
+    /// Per-pixel mode: make the a posteriori estimate of every pixel
+    /// (`Rendered::error_estimate`) in a render of one pass as well (a
+    /// refined render always does; it costs the caster some arithmetic
+    /// per sample).
+    pub estimate: bool = false,
     /// Image width in pixels.
     pub width: u32 = 256 => uint,
     /// Image height in pixels.

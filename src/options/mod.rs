@@ -215,6 +215,14 @@ include!("fields.rs");
 /// sits within 0.1 of a rounding boundary).
 pub const DEFAULT_ERT_RESIDUAL: f64 = 0.1;
 
+/// The per-pixel mode's first-pass factor (`RenderOptions::refine`) by
+/// default: one pass. Refinement at 4 E (`--refine 4`) takes fewer
+/// samples on every measured scene but pays on llvmpipe only where it
+/// halves them (docs/design.md, "Refinement").
+pub const DEFAULT_REFINE: f64 = 1.0;
+/// Largest first-pass factor accepted.
+pub const MAX_REFINE: f64 = 64.0;
+
 /// Smallest constant step accepted (the paper's finest is 0.01).
 pub const MIN_STEP: f64 = 1e-3;
 /// Largest image edge accepted.
@@ -260,6 +268,34 @@ impl RenderOptions {
         }
     }
 
+    /// Whether a render is refined: the per-pixel mode with `refine` > 1,
+    /// not a brick part.
+    pub fn refines(&self) -> bool {
+        self.pixel_error.is_some()
+            && self.refine > 1.0
+            && self.brick.is_none()
+            && self.method == Method::Adaptive
+    }
+
+    /// Whether the caster makes the a posteriori estimate: asked for, or
+    /// for refinement, in a whole per-pixel render.
+    pub fn estimates(&self) -> bool {
+        self.pixel_error.is_some() && (self.estimate || self.refines())
+    }
+
+    /// A refinement round's options for a pixel rendered with quadrature
+    /// budget `budget`: its early termination still leaves at most the
+    /// render's budget (or the cap asked for, if lower), so at `budget` =
+    /// the render's budget these derive what the render's own options do.
+    pub fn at_budget(&self, budget: f64) -> RenderOptions {
+        let e = self.pixel_error.unwrap_or(budget);
+        RenderOptions {
+            pixel_error: Some(budget),
+            pixel_ert_cap: Some(self.pixel_ert_cap.unwrap_or(e).min(e)),
+            ..self.clone()
+        }
+    }
+
     /// The values both backends derive from these options and the
     /// transfer function, computed here once (the GPU block carries them,
     /// the CPU casters read them).
@@ -267,6 +303,7 @@ impl RenderOptions {
         let ert_residual = self.ert_residual_used();
         Derived {
             ert_residual,
+            estimate: self.estimates(),
             pixel_ert_cap: self.pixel_ert_cap_used(),
             ert_transmittance: crate::composite::ert_transmittance(ert_residual, tf.shade_max()),
             scr_quantum: (tf.tau_max() + tf.shade_max() * tf.sigma_max())
@@ -319,6 +356,12 @@ impl RenderOptions {
                 ));
             }
         }
+        if !(self.refine.is_finite() && (1.0..=MAX_REFINE).contains(&self.refine)) {
+            return Err(format!(
+                "the refinement factor must be a number in 1..={MAX_REFINE}, got {}",
+                self.refine
+            ));
+        }
         if let Some(c) = self.pixel_ert_cap {
             if !(c.is_finite() && c > 0.0) {
                 return Err(format!(
@@ -360,6 +403,9 @@ pub struct Derived {
     /// Per-pixel mode: the most its termination may leave (gray levels; 0:
     /// it does not stop early).
     pub pixel_ert_cap: f64,
+    /// Whether the caster makes the a posteriori estimate
+    /// (`RenderOptions::estimates`).
+    pub estimate: bool,
     /// The transmittance at or below which a ray stops for the fixed
     /// residual (`ert_transmittance`).
     pub ert_transmittance: f64,

@@ -64,7 +64,14 @@ params_block! {
         list_row: uint,
         /// Attribute pass: what it computes (`AttributeMode::code`).
         attribute_mode: uint,
+        /// Adaptive ray casting of a pixel list (a refinement round): the
+        /// list index of the dispatch's first invocation, and the list's
+        /// length (0: the dispatch covers a tile instead).
+        pixel_list_start: uint,
+        pixel_list_len: uint,
         _pad0: uint,
+        _pad1: uint,
+        _pad2: uint,
     }
     /// What a render derives from its options (`options::Derived`): its
     /// error model and early termination.
@@ -82,6 +89,12 @@ params_block! {
         /// Error bound per unit length of an (SC)R sample from the tau/sigma
         /// texture quantisation, for the error map.
         scr_quantum: float,
+        /// 1: the adaptive caster makes the a posteriori estimate
+        /// (`options::Derived::estimate`).
+        estimate: uint,
+        _pad0: uint,
+        _pad1: uint,
+        _pad2: uint,
         /// The paper's mode: the RRL of each attribute byte for the
         /// render's E_b and bits (`subdivision::rrl_table`), four bytes per
         /// word.

@@ -215,7 +215,9 @@ impl Params {
             pixel_ert_cap: derived.pixel_ert_cap as f32,
             ert_transmittance: derived.ert_transmittance.min(3.0e38) as f32,
             scr_quantum: derived.scr_quantum as f32,
+            estimate: u32::from(derived.estimate),
             rrl_table: pack_table(&crate::subdivision::rrl_table(opts.eb, opts.bits)),
+            ..RenderParams::zeroed()
         };
         let t = &mut p.transfer;
         t.tau_scale = tf.tau_max() as f32;

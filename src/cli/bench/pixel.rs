@@ -51,7 +51,25 @@ pub struct PixelRow {
     /// error map is at least the actual error.
     pub within: f64,
     pub map_covers: f64,
+    /// The a posteriori estimate's largest value, the share where the a
+    /// priori bound is at least the actual error, and, over pixels whose
+    /// actual error is at least 0.1 gray level, the median of estimate /
+    /// actual and of bound / actual (how tight each map is).
+    pub error_estimate_max: f64,
+    pub bound_covers: f64,
+    pub map_ratio_median: f64,
+    pub bound_ratio_median: f64,
     pub error_bound_max: f64,
+    /// The refined render (`refine` = 4): the share of pixels it rendered
+    /// again, its largest estimate, share within E, samples per ray,
+    /// ray-casting ms (both passes) and time ratio against the tuned
+    /// R(SC).
+    pub refined_share: f64,
+    pub refined_estimate_max: f64,
+    pub refined_within: f64,
+    pub refined_samples_per_ray: f64,
+    pub refined_ms: f64,
+    pub refined_speedup: f64,
     /// R(SC) (with early termination) at the largest step meeting the
     /// criterion: the step, its share within E, frame ms, samples per ray.
     pub rsc_step: f64,
@@ -163,20 +181,54 @@ pub fn rows(
             .total_ms()
             .unwrap_or(f64::NAN);
         let (a, frame_ms) = timed(&mut fresh, sc, &o, reps)?;
-        let map = a.error_map.as_ref();
-        let map_covers = map.map_or(f64::NAN, |m| {
-            let n = m.data.len().max(1) as f64;
-            reference
-                .data
-                .iter()
-                .zip(&a.image.data)
-                .zip(&m.data)
-                .filter(|((r, x), b)| {
-                    (f64::from(**r) - f64::from(**x)).abs() <= f64::from(**b) + 1e-4
-                })
-                .count() as f64
-                / n
-        });
+        // The same render with its a posteriori estimate, for the maps
+        // (timed without: the estimate is made only when asked for).
+        let with_estimate = fresh.render(
+            &sc.camera,
+            &sc.transfer,
+            &RenderOptions {
+                estimate: true,
+                ..o.clone()
+            },
+        )?;
+        let actual: Vec<f64> = reference
+            .data
+            .iter()
+            .zip(&a.image.data)
+            .map(|(r, x)| (f64::from(*r) - f64::from(*x)).abs())
+            .collect();
+        // Share of pixels a map covers (at least the actual error, 1e-4 for
+        // the f32 rounding of both images), and its median ratio to the
+        // actual error where that is at least 0.1 gray level.
+        let covers = |m: Option<&FloatImage>| {
+            m.map_or(f64::NAN, |m| {
+                let n = m.data.len().max(1) as f64;
+                actual
+                    .iter()
+                    .zip(&m.data)
+                    .filter(|(x, b)| **x <= f64::from(**b) + 1e-4)
+                    .count() as f64
+                    / n
+            })
+        };
+        let ratio = |m: Option<&FloatImage>| {
+            m.and_then(|m| {
+                precast::stats::median(
+                    actual
+                        .iter()
+                        .zip(&m.data)
+                        .filter(|(x, _)| **x >= 0.1)
+                        .map(|(x, b)| f64::from(*b) / x)
+                        .collect(),
+                )
+            })
+            .unwrap_or(f64::NAN)
+        };
+        let refined_opts = RenderOptions {
+            refine: 4.0,
+            ..o.clone()
+        };
+        let (f, refined_ms) = timed(&mut fresh, sc, &refined_opts, reps)?;
         // Largest R(SC) step meeting the criterion: bracket, then bisect.
         let good = largest_passing(0.01, 1.0, bisections, |step| {
             let r = g.render(&sc.camera, &sc.transfer, &rsc(step))?;
@@ -192,6 +244,7 @@ pub fn rows(
         let at = |k: f64| RenderOptions {
             pixel_error: Some(k * e),
             pixel_ert_cap: Some(e),
+            refine: 1.0,
             ..o.clone()
         };
         let k = largest_passing(1.0, 64.0, bisections, |k| {
@@ -208,8 +261,18 @@ pub fn rows(
             attribute_ms,
             samples_per_ray: a.stats.mean_samples_per_ray,
             within: within(&reference, &a.image, e),
-            map_covers,
+            map_covers: covers(with_estimate.error_estimate.as_ref()),
+            error_estimate_max: with_estimate.stats.error_estimate_max.unwrap_or(f64::NAN),
+            bound_covers: covers(a.error_map.as_ref()),
+            map_ratio_median: ratio(with_estimate.error_estimate.as_ref()),
+            bound_ratio_median: ratio(a.error_map.as_ref()),
             error_bound_max: a.stats.error_bound_max.unwrap_or(f64::NAN),
+            refined_share: f.stats.refined_share.unwrap_or(0.0),
+            refined_estimate_max: f.stats.error_estimate_max.unwrap_or(f64::NAN),
+            refined_within: within(&reference, &f.image, e),
+            refined_samples_per_ray: f.stats.mean_samples_per_ray,
+            refined_ms,
+            refined_speedup: rsc_ms / refined_ms,
             rsc_step: good,
             rsc_within,
             rsc_ms,
@@ -333,6 +396,43 @@ pub fn print(rows: &[PixelRow]) {
             r.rsc_samples_per_ray,
             r.sample_ratio,
             r.speedup
+        );
+    }
+    println!(
+        "\nIts maps, the a posteriori estimate (the default --error-map) and the a priori bound: the share of pixels each covers, the median map / actual error where that is at least 0.1 gray level; and the refined render (--refine 4):"
+    );
+    println!(
+        "{:<10} {:>5} {:>5} {:>8} {:>9} {:>8} {:>9} {:>8} | {:>8} {:>8} {:>8} {:>9} {:>8}",
+        "scene",
+        "size",
+        "E",
+        "est ok",
+        "est/act",
+        "bound ok",
+        "bnd/act",
+        "refined",
+        "within",
+        "smp/ray",
+        "its ms",
+        "smp ratio",
+        "speedup"
+    );
+    for r in rows {
+        println!(
+            "{:<10} {:>5} {:>5} {:>7.3}% {:>9.2} {:>7.3}% {:>9.2} {:>7.3}% | {:>7.3}% {:>8.1} {:>8.1} {:>8.2}x {:>7.2}x",
+            r.scene,
+            r.size_text(),
+            r.pixel_error,
+            100.0 * r.map_covers,
+            r.map_ratio_median,
+            100.0 * r.bound_covers,
+            r.bound_ratio_median,
+            100.0 * r.refined_share,
+            100.0 * r.refined_within,
+            r.refined_samples_per_ray,
+            r.refined_ms,
+            r.rsc_samples_per_ray / r.refined_samples_per_ray,
+            r.refined_speedup
         );
     }
     println!(

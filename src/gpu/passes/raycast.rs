@@ -15,6 +15,9 @@
 //! golden-ratio stride order ([`block_stride`]), so that drivers which give
 //! each thread a contiguous run of workgroups (llvmpipe) share a tile's work
 //! evenly. Output texels are (intensity, samples, (SC)R samples, segments).
+//! A refinement round (`estimate::next_round`) instead dispatches its
+//! pixel list (binding 10, `Coverage::list`) in runs of at most a tile's
+//! pixels, writing those pixels of the same images and keeping the rest.
 
 use std::sync::Arc;
 
@@ -152,6 +155,7 @@ pub const BINDINGS: &[BindingKind] = &[
     BindingKind::StorageImage,  // 7 transmittance, depth, brick entry (RGBA32F)
     BindingKind::StorageImage,  // 8 budget and weight of a bricked per-pixel render (adaptive only)
     BindingKind::StorageImage,  // 9 green and blue intensity (RG32F; a colour table's casters only)
+    BindingKind::StorageBuffer, // 10 a refinement round's pixel list (adaptive only)
 ];
 
 /// The stride by which workgroup g of a tile's one-dimensional dispatch takes
@@ -181,8 +185,9 @@ pub fn block_stride(blocks: u32) -> u32 {
 pub struct RaycastOutput {
     /// RGBA32F texels, row-major.
     pub texels: Vec<[f32; 4]>,
-    /// The error-bound image, row-major, if one was bound.
-    pub errors: Option<Vec<f32>>,
+    /// The error image, row-major, if one was bound: (a priori bound, a
+    /// posteriori estimate).
+    pub errors: Option<Vec<[f32; 2]>>,
     /// A colour table's green and blue intensity, row-major, if bound (red
     /// is the texels' intensity).
     pub green_blue: Option<Vec<[f32; 2]>>,
@@ -206,6 +211,10 @@ pub struct Coverage {
     pub rect: Option<[u32; 4]>,
     /// Read the images back (a bricked render's last brick only).
     pub readback: bool,
+    /// Instead of tiles, the first this many pixels of the pixel list
+    /// bound at binding 10 (a refinement round; the images keep the
+    /// other pixels, as with `carry`).
+    pub list: Option<u32>,
 }
 
 /// Renders all tiles (of edge `tile`, see [`tile_edge`]) into `output`
@@ -231,7 +240,9 @@ pub fn run(
         carry,
         rect,
         readback,
+        list,
     } = coverage;
+    let carry = carry || list.is_some();
     let [w, h, _] = output.extent();
     pipeline.bind_buffer(0, params);
     pipeline.bind_storage_image(4, output);
@@ -252,49 +263,69 @@ pub fn run(
     let tile = tile.clamp(MIN_TILE, MAX_TILE) / RAYCAST_GROUP * RAYCAST_GROUP;
     let [rx0, ry0, rx1, ry1] = rect.unwrap_or([0, 0, w, h]);
     let (rx1, ry1) = (rx1.min(w), ry1.min(h));
-    for y0 in (ry0..ry1).step_by(tile as usize) {
-        for x0 in (rx0..rx1).step_by(tile as usize) {
-            let blocks_x = tile.min(rx1 - x0).div_ceil(RAYCAST_GROUP);
-            let blocks = blocks_x * tile.min(ry1 - y0).div_ceil(RAYCAST_GROUP);
-            let mut p = *base;
-            p.dispatch.tile_origin = [x0, y0];
-            p.dispatch.block_stride = block_stride(blocks);
-            p.dispatch.tile_blocks_x = blocks_x;
-            params.write_bytes(0, bytemuck::bytes_of(&p))?;
-            let groups = [blocks, 1, 1];
-            ctx.check_workgroups(groups)?;
-            let is_first = first;
-            ctx.run_commands("ray casting", |cmd| {
-                timer.record_reset(cmd);
-                if is_first && carry {
-                    record_kept_for_storage(ctx, cmd, output);
-                    record_kept_for_storage(ctx, cmd, aux);
-                    if let Some((e, b)) = error {
-                        record_kept_for_storage(ctx, cmd, e);
-                        record_kept_for_storage(ctx, cmd, b);
-                    }
-                    if let Some(c) = green_blue {
-                        record_kept_for_storage(ctx, cmd, c);
-                    }
-                } else if is_first {
-                    record_fresh_for_storage(ctx, cmd, output);
-                    record_fresh_for_storage(ctx, cmd, aux);
-                    if let Some((e, b)) = error {
-                        record_fresh_for_storage(ctx, cmd, e);
-                        record_fresh_for_storage(ctx, cmd, b);
-                    }
-                    if let Some(c) = green_blue {
-                        record_fresh_for_storage(ctx, cmd, c);
-                    }
-                }
-                timer.record_write(cmd, 0, vk::PipelineStageFlags::TOP_OF_PIPE);
-                pipeline.record_dispatch(cmd, groups);
-                timer.record_write(cmd, 1, vk::PipelineStageFlags::BOTTOM_OF_PIPE);
-                Ok(())
-            })?;
-            first = false;
-            total_ms = add_ms(total_ms, timer.elapsed_ms(0, 1)?);
+    // The dispatches: the tiles over the rectangle, or runs of the pixel
+    // list of at most a tile's pixels each.
+    let mut dispatches = Vec::new();
+    match list {
+        Some(len) => {
+            let per = tile * tile;
+            for start in (0..len).step_by(per as usize) {
+                let mut p = *base;
+                p.dispatch.pixel_list_start = start;
+                p.dispatch.pixel_list_len = len;
+                let groups = per.min(len - start).div_ceil(RAYCAST_GROUP * RAYCAST_GROUP);
+                dispatches.push((p, groups));
+            }
         }
+        None => {
+            for y0 in (ry0..ry1).step_by(tile as usize) {
+                for x0 in (rx0..rx1).step_by(tile as usize) {
+                    let blocks_x = tile.min(rx1 - x0).div_ceil(RAYCAST_GROUP);
+                    let blocks = blocks_x * tile.min(ry1 - y0).div_ceil(RAYCAST_GROUP);
+                    let mut p = *base;
+                    p.dispatch.tile_origin = [x0, y0];
+                    p.dispatch.block_stride = block_stride(blocks);
+                    p.dispatch.tile_blocks_x = blocks_x;
+                    dispatches.push((p, blocks));
+                }
+            }
+        }
+    }
+    for (p, blocks) in dispatches {
+        params.write_bytes(0, bytemuck::bytes_of(&p))?;
+        let groups = [blocks, 1, 1];
+        ctx.check_workgroups(groups)?;
+        let is_first = first;
+        ctx.run_commands("ray casting", |cmd| {
+            timer.record_reset(cmd);
+            if is_first && carry {
+                record_kept_for_storage(ctx, cmd, output);
+                record_kept_for_storage(ctx, cmd, aux);
+                if let Some((e, b)) = error {
+                    record_kept_for_storage(ctx, cmd, e);
+                    record_kept_for_storage(ctx, cmd, b);
+                }
+                if let Some(c) = green_blue {
+                    record_kept_for_storage(ctx, cmd, c);
+                }
+            } else if is_first {
+                record_fresh_for_storage(ctx, cmd, output);
+                record_fresh_for_storage(ctx, cmd, aux);
+                if let Some((e, b)) = error {
+                    record_fresh_for_storage(ctx, cmd, e);
+                    record_fresh_for_storage(ctx, cmd, b);
+                }
+                if let Some(c) = green_blue {
+                    record_fresh_for_storage(ctx, cmd, c);
+                }
+            }
+            timer.record_write(cmd, 0, vk::PipelineStageFlags::TOP_OF_PIPE);
+            pipeline.record_dispatch(cmd, groups);
+            timer.record_write(cmd, 1, vk::PipelineStageFlags::BOTTOM_OF_PIPE);
+            Ok(())
+        })?;
+        first = false;
+        total_ms = add_ms(total_ms, timer.elapsed_ms(0, 1)?);
     }
     if first && !carry {
         // No tile ran (an empty rectangle): the images are still fresh.
@@ -319,11 +350,9 @@ pub fn run(
         vk::ImageLayout::GENERAL,
     )?);
     let errors = match error {
-        Some((e, _)) => Some(bytemuck::pod_collect_to_vec::<u8, f32>(&download_image(
-            ctx,
-            e,
-            vk::ImageLayout::GENERAL,
-        )?)),
+        Some((e, _)) => Some(bytemuck::pod_collect_to_vec::<u8, [f32; 2]>(
+            &download_image(ctx, e, vk::ImageLayout::GENERAL)?,
+        )),
         None => None,
     };
     let green_blue = match green_blue {

@@ -11,6 +11,7 @@
 //! them.
 
 use super::*;
+use crate::estimate::Refine;
 
 /// Why the cell gather cannot run without attribute textures.
 const GATHER_NEEDS_TEXTURES: &str = "the (SC)R cell gather needs the voxel tau/sigma first";
@@ -42,7 +43,7 @@ impl Prepass {
 pub(super) struct Output {
     /// Intensity and counters (RGBA32F).
     pub intensity: Image,
-    /// Error bounds (R32F).
+    /// Error bound and estimate (RG32F).
     pub error: Image,
     /// Transmittance, depth and brick entry (RGBA32F).
     pub aux: Image,
@@ -51,6 +52,10 @@ pub(super) struct Output {
     /// A colour table's casters' green and blue intensity (RG32F), made
     /// by the first colour render at this size.
     pub green_blue: Option<Image>,
+    /// A refinement round's pixel list (`estimate::Refine`: index and
+    /// budget, host-written), grown to the longest list yet; one entry
+    /// until a render refines.
+    pub list: Buffer,
 }
 
 /// Usage of every output image: written by the casters, cleared by a
@@ -76,7 +81,7 @@ impl Output {
         ctx: &Arc<Context>,
         opts: &RenderOptions,
         colour: bool,
-    ) -> GpuResult<&'a Output> {
+    ) -> GpuResult<&'a mut Output> {
         let size = [opts.width, opts.height];
         let output = match slot.take() {
             Some(o) if o.intensity.extent()[..2] == size => slot.insert(o),
@@ -88,13 +93,14 @@ impl Output {
                 };
                 slot.insert(Output {
                     intensity: image("ray casting output", vk::Format::R32G32B32A32_SFLOAT)?,
-                    error: image("error bounds", vk::Format::R32_SFLOAT)?,
+                    error: image("error bound and estimate", vk::Format::R32G32_SFLOAT)?,
                     aux: image(
                         "transmittance, depth and brick entry",
                         vk::Format::R32G32B32A32_SFLOAT,
                     )?,
                     budget: image("per-pixel budget and weight", vk::Format::R32G32_SFLOAT)?,
                     green_blue: None,
+                    list: pixel_list(ctx, 1)?,
                 })
             }
         };
@@ -108,6 +114,30 @@ impl Output {
             )?);
         }
         Ok(output)
+    }
+}
+
+/// A host-written storage buffer for a pixel list of `len` entries.
+fn pixel_list(ctx: &Arc<Context>, len: usize) -> GpuResult<Buffer> {
+    Buffer::new(
+        ctx,
+        "refinement pixel list",
+        (std::mem::size_of::<Refine>() * len.max(1)) as u64,
+        vk::BufferUsageFlags::STORAGE_BUFFER,
+        MemoryLocation::CpuToGpu,
+    )
+}
+
+impl Output {
+    /// Writes `list` into the pixel list buffer, growing it if needed
+    /// (nothing reads the buffer between renders: every submission has
+    /// completed when a render returns).
+    pub(super) fn write_list(&mut self, ctx: &Arc<Context>, list: &[Refine]) -> GpuResult<()> {
+        let bytes = std::mem::size_of_val(list) as u64;
+        if bytes > self.list.size() {
+            self.list = pixel_list(ctx, list.len())?;
+        }
+        self.list.write_bytes(0, bytemuck::cast_slice(list))
     }
 }
 

@@ -9,6 +9,7 @@
 
 use super::bricked::BrickPass;
 use super::*;
+use crate::estimate::{first_round, next_round, Refine, MAX_ROUNDS};
 use crate::gpu::passes::raycast::RaycastOutput;
 
 impl GpuRenderer {
@@ -49,20 +50,81 @@ impl GpuRenderer {
         let start = Instant::now();
         self.first_dispatch = false;
         let (prepass, cells) = self.prepass(camera, tf, opts)?;
-        let mut result = self.cast(camera, tf, opts, brick, cells)?;
+        // Refinement (a whole render in the per-pixel mode): a first pass
+        // at the looser budget, then the pixels its estimate puts over
+        // the budget again, as a list, at the budget itself.
+        let refine = opts
+            .pixel_error
+            .filter(|_| opts.refines() && brick.is_none());
+        let first = refine.map(|e| opts.at_budget(e * opts.refine));
+        let mut result = self.cast(
+            camera,
+            tf,
+            first.as_ref().unwrap_or(opts),
+            brick,
+            cells,
+            None,
+        )?;
         self.check_loop_limit(opts, &result)?;
+        // The counters of the pixels a later round renders again, which it
+        // overwrites.
+        let mut earlier = [0u64; 3];
+        let mut refined = None;
+        if let Some(e) = refine {
+            let mut list = first_round(opts.width * opts.height, e * opts.refine);
+            let (mut rounds, mut most) = (1, 0);
+            while rounds < MAX_ROUNDS {
+                let estimates: Vec<f32> = result
+                    .errors
+                    .as_ref()
+                    .map(|m| m.iter().map(|v| v[1]).collect())
+                    .unwrap_or_default();
+                list = next_round(&list, &estimates, e, rounds + 1 == MAX_ROUNDS);
+                if list.is_empty() {
+                    break;
+                }
+                for r in &list {
+                    let t = result.texels[r.pixel as usize];
+                    for (c, v) in earlier.iter_mut().zip(&t[1..]) {
+                        *c += *v as u64;
+                    }
+                }
+                let ms = result.gpu_ms;
+                result = self.cast(camera, tf, opts, None, cells, Some(&list))?;
+                self.check_loop_limit(opts, &result)?;
+                result.gpu_ms = match (ms, result.gpu_ms) {
+                    (Some(a), Some(b)) => Some(a + b),
+                    _ => None,
+                };
+                most = most.max(list.len());
+                rounds += 1;
+            }
+            refined = Some((most, rounds));
+        }
         let mut stats = self.stats(opts, prepass, cells, &result);
-        let error_map = match (opts.pixel_error, result.errors.take()) {
-            (Some(_), Some(data)) => Some(FloatImage {
-                width: opts.width,
-                height: opts.height,
-                data,
-            }),
-            _ => None,
+        stats.samples += earlier[0];
+        stats.scr_samples += earlier[1];
+        stats.segments += earlier[2];
+        if let Some((n, rounds)) = refined {
+            stats.note_refinement(opts, n, rounds);
+        }
+        let plane = |v: &Option<Vec<[f32; 2]>>, k: usize| {
+            v.as_ref()
+                .filter(|_| opts.pixel_error.is_some())
+                .map(|e| FloatImage {
+                    width: opts.width,
+                    height: opts.height,
+                    data: e.iter().map(|x| x[k]).collect(),
+                })
         };
+        let error_map = plane(&result.errors, 0);
+        // Bricked renders make no estimate (its state would have to
+        // travel from brick to brick).
+        let error_estimate =
+            plane(&result.errors, 1).filter(|_| self.renders_whole(opts) && opts.estimates());
         stats.wall_ms = start.elapsed().as_secs_f64() * 1e3;
-        stats.finish(error_map.as_ref());
-        Ok(self.images(opts, result, error_map, stats))
+        stats.finish(error_map.as_ref(), error_estimate.as_ref());
+        Ok(self.images(opts, result, error_map, error_estimate, stats))
     }
 
     /// The pre-pass a render with `opts` reads, made unless cached: the
@@ -99,6 +161,7 @@ impl GpuRenderer {
         opts: &RenderOptions,
         brick: Option<&BrickPass>,
         cells: bool,
+        list: Option<&[Refine]>,
     ) -> GpuResult<RaycastOutput> {
         let key = self.pipeline(self.raycast_pass(opts), tf)?;
         let pipeline = self.pipelines.get(key)?;
@@ -118,6 +181,13 @@ impl GpuRenderer {
             raycast::tile_edge(per_ray, raycast::tile_budget(self.ctx.is_cpu()))
         });
         let output = Output::ensure(&mut self.output, &self.ctx, opts, self.colour)?;
+        if let Some(l) = list {
+            output.write_list(&self.ctx, l)?;
+        }
+        let output: &Output = output;
+        if opts.method == Method::Adaptive {
+            pipeline.bind_buffer(10, &output.list);
+        }
         let error = (opts.method == Method::Adaptive).then_some((&output.error, &output.budget));
         let green_blue = output.green_blue.as_ref().filter(|_| self.colour);
         raycast::run(
@@ -134,6 +204,7 @@ impl GpuRenderer {
                 carry: brick.is_some(),
                 rect: brick.map(|b| b.rect),
                 readback: brick.is_none_or(|b| b.last && !b.weights),
+                list: list.map(|l| l.len() as u32),
             },
         )
     }
@@ -228,6 +299,7 @@ impl GpuRenderer {
         opts: &RenderOptions,
         result: RaycastOutput,
         error_map: Option<FloatImage>,
+        error_estimate: Option<FloatImage>,
         stats: RenderStats,
     ) -> Rendered {
         let plane = |data: Vec<f32>| FloatImage {
@@ -257,6 +329,7 @@ impl GpuRenderer {
             colour,
             image,
             error_map,
+            error_estimate,
             transmittance: plane(result.aux.iter().map(|a| a[0]).collect()),
             depth: plane(depth),
             entry: plane(entry),

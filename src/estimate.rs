@@ -1,0 +1,270 @@
+//! The a posteriori error estimate of one ray, from the samples the ray
+//! already takes. Mirrored by `shaders/include/estimate.glsl`.
+//!
+//! The a priori bound (`attributes::pixel_error_measure`, one byte per
+//! region) sums per-subinterval bounds in absolute value with
+//! direction-free derivative norms. A ray knows more: its own samples,
+//! along its own direction, with their signs. Through every three
+//! consecutive samples of a run (a chain of samples with no skipped region
+//! between them) passes one quadratic per quantity; its derivatives at a
+//! sample's midpoint go into the leading-order local errors of the
+//! compositing (docs/design.md, "Error model"):
+//!
+//! ```text
+//! e_k = T_k (h_k^3/24) (tau'' - 2 sigma tau' + 2 tau sigma')   intensity added
+//! d_k = -(h_k^3/24) sigma''                                      relative error of T after it
+//! ```
+//!
+//! A relative transmittance error `d_k` scales everything composited
+//! behind subinterval k, `I_N - I_k` (the final intensity less what was
+//! accumulated up to and including k), so to leading order the ray's
+//! error (exact minus composited) is
+//!
+//! ```text
+//! E = sum_k e_k + sum_k d_k (I_N - I_k) = sum_k e_k + I_N sum_k d_k - sum_k d_k I_k,
+//! ```
+//!
+//! three running sums, signed, so errors of opposite sign across a shell's
+//! profile cancel as they do in the image. A run of one or two samples
+//! gives no quadratic; its subintervals keep their a priori bounds
+//! (`unseen`), as does what a sample cannot see at all (the termination's
+//! residual and the (SC)R quantisation, which the caster adds itself).
+
+/// One subinterval as the estimate keeps it: its midpoint's ray parameter
+/// `m`, its length `h`, its midpoint values, the transmittance it was
+/// entered with, the intensity after it, and its a priori bound (used if
+/// its run turns out too short for a quadratic).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Taken {
+    pub m: f64,
+    pub h: f64,
+    pub tau: f64,
+    pub sigma: f64,
+    pub t_in: f64,
+    pub i_out: f64,
+    pub prior: f64,
+}
+
+/// The running estimate of one ray (one colour component).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Estimate {
+    /// The two samples before the newest, oldest first.
+    pub s0: Taken,
+    pub s1: Taken,
+    /// Samples in the current run (counted up to 3).
+    pub run: u32,
+    /// `sum_k e_k` over the subintervals judged so far.
+    pub local: f64,
+    /// `sum_k d_k`.
+    pub rel: f64,
+    /// `sum_k d_k I_k`.
+    pub rel_i: f64,
+    /// The newest sample's terms (e, d, d I) from the last quadratic,
+    /// added when its run ends.
+    pub pending: [f64; 3],
+    /// A priori bounds of the subintervals no quadratic judged.
+    pub unseen: f64,
+    /// The estimate's doubt: where two quadratics judge a subinterval,
+    /// the magnitude of their difference, in the same three sums.
+    pub doubt: f64,
+    pub doubt_rel: f64,
+    pub doubt_rel_i: f64,
+}
+
+/// The three terms (e_k, d_k, d_k I_k) of subinterval `s` from the first
+/// and second derivatives `(tau', tau'', sigma', sigma'')` at its midpoint.
+pub fn local_terms(s: &Taken, d: [f64; 4]) -> [f64; 3] {
+    let [t1, t2, s1, s2] = d;
+    let k = s.h * s.h * s.h / 24.0;
+    // The subinterval's emission weight (1 - e^{-sigma h}) / sigma.
+    let x = s.sigma * s.h;
+    let w = if x > 0.0 {
+        -(-x).exp_m1() / s.sigma
+    } else {
+        s.h
+    };
+    let e = s.t_in * k * (t2 - 2.0 * s.sigma * t1 + 2.0 * s.tau * s1 - s.tau * s2 * w);
+    let rel = -k * s2;
+    [e, rel, rel * s.i_out]
+}
+
+/// The first derivative at `x` and the (constant) second derivative of the
+/// quadratic through `(x0, f0), (x1, f1), (x2, f2)` (Newton's divided
+/// differences; exact for quadratics, any spacing).
+pub fn quadratic_derivatives(x: [f64; 3], f: [f64; 3], at: f64) -> (f64, f64) {
+    let f01 = (f[1] - f[0]) / (x[1] - x[0]);
+    let f12 = (f[2] - f[1]) / (x[2] - x[1]);
+    let f012 = (f12 - f01) / (x[2] - x[0]);
+    (f01 + f012 * (2.0 * at - x[0] - x[1]), 2.0 * f012)
+}
+
+impl Estimate {
+    /// Adds the next subinterval of the ray, in order.
+    pub fn push(&mut self, s: Taken) {
+        if self.run >= 2 {
+            let x = [self.s0.m, self.s1.m, s.m];
+            let tau = [self.s0.tau, self.s1.tau, s.tau];
+            let sigma = [self.s0.sigma, self.s1.sigma, s.sigma];
+            let at = |p: &Taken| {
+                let (t1, t2) = quadratic_derivatives(x, tau, p.m);
+                let (s1, s2) = quadratic_derivatives(x, sigma, p.m);
+                local_terms(p, [t1, t2, s1, s2])
+            };
+            if self.run == 2 {
+                // The run's first subinterval: this quadratic is the only
+                // one through it.
+                self.add(at(&self.s0));
+            }
+            let now = at(&self.s1);
+            if self.run >= 3 {
+                // The previous quadratic's terms for the same subinterval:
+                // where the samples resolve the field the two agree to
+                // O(h); where they do not, their difference is of the
+                // terms' own size, and counts as the estimate's doubt.
+                let before = self.pending;
+                self.doubt += (now[0] - before[0]).abs();
+                self.doubt_rel += (now[1] - before[1]).abs();
+                self.doubt_rel_i += (now[1] - before[1]).abs() * self.s1.i_out;
+            }
+            self.add(now);
+            self.pending = at(&s);
+        }
+        self.s0 = self.s1;
+        self.s1 = s;
+        self.run = (self.run + 1).min(3);
+    }
+
+    fn add(&mut self, t: [f64; 3]) {
+        self.local += t[0];
+        self.rel += t[1];
+        self.rel_i += t[2];
+    }
+
+    /// Ends the current run (a skipped region follows, or the ray ends):
+    /// its last subinterval takes the last quadratic's terms; a run too
+    /// short for one keeps its subintervals' a priori bounds.
+    pub fn end_run(&mut self) {
+        match self.run {
+            0 => {}
+            1 => self.unseen += self.s1.prior,
+            2 => self.unseen += self.s0.prior + self.s1.prior,
+            _ => self.add(self.pending),
+        }
+        self.run = 0;
+    }
+
+    /// The ray's signed estimate (exact minus composited, gray levels) for
+    /// its final intensity `i_final`, once its last run has ended.
+    pub fn signed(&self, i_final: f64) -> f64 {
+        self.local + i_final * self.rel - self.rel_i
+    }
+
+    /// The doubt for the final intensity `i_final`: `sum |de| + sum |dd|
+    /// (I_N - I_k)`, at least 0.
+    pub fn doubt(&self, i_final: f64) -> f64 {
+        (self.doubt + i_final * self.doubt_rel - self.doubt_rel_i).max(0.0)
+    }
+}
+
+/// Most passes a refined render makes; the last renders what is left at
+/// the budget itself.
+pub const MAX_ROUNDS: u32 = 2;
+
+/// The part of the proportional budget a pixel's next round is given: a
+/// quadrature's error scales about as its budget, so a pixel estimated at
+/// `est` over budget `b` would meet the target `E` at `b E / est`; 0.7 of
+/// that leaves room for the scaling's inexactness.
+pub const NEXT_ROUND_MARGIN: f64 = 0.7;
+
+/// One pixel of a refinement round (the GPU's pixel list entry): its
+/// row-major index and the quadrature budget it is rendered with.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
+pub struct Refine {
+    pub pixel: u32,
+    pub budget: f32,
+}
+
+/// The budget of a pixel's next round, rendered last with `budget` and
+/// estimated at `estimate`, for the target `target`: none if its estimate
+/// is within the target or it was rendered at the target already;
+/// `target` itself in the last round (`last`); else `budget target /
+/// estimate` times [`NEXT_ROUND_MARGIN`], at least the target. CPU only:
+/// both backends read a round's estimates back and call this.
+pub fn next_budget(budget: f64, estimate: f64, target: f64, last: bool) -> Option<f64> {
+    if estimate <= target || budget <= target {
+        return None;
+    }
+    if last {
+        return Some(target);
+    }
+    Some((budget * target / estimate * NEXT_ROUND_MARGIN).max(target))
+}
+
+/// The next round's pixels: of `prev` (the last round's pixels and their
+/// budgets), those [`next_budget`] renders again, with `estimates` the
+/// whole image's row-major estimates after the last round.
+pub fn next_round(prev: &[Refine], estimates: &[f32], target: f64, last: bool) -> Vec<Refine> {
+    prev.iter()
+        .filter_map(|r| {
+            let est = f64::from(estimates[r.pixel as usize]);
+            next_budget(f64::from(r.budget), est, target, last).map(|b| Refine {
+                pixel: r.pixel,
+                budget: b as f32,
+            })
+        })
+        .collect()
+}
+
+/// A refined render's first round: every pixel, at `budget`.
+pub fn first_round(pixels: u32, budget: f64) -> Vec<Refine> {
+    (0..pixels)
+        .map(|pixel| Refine {
+            pixel,
+            budget: budget as f32,
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quadratic_derivatives_are_exact_on_quadratics() {
+        let f = |x: f64| 3.0 - 2.0 * x + 0.75 * x * x;
+        let x = [0.1, 0.35, 1.2];
+        for at in [0.1, 0.35, 1.2, 0.6] {
+            let (d1, d2) = quadratic_derivatives(x, x.map(f), at);
+            assert!((d1 - (-2.0 + 1.5 * at)).abs() < 1e-12, "{at}: {d1}");
+            assert!((d2 - 1.5).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn short_runs_keep_their_priors_and_constants_estimate_zero() {
+        let mut e = Estimate::default();
+        let s = |m: f64| Taken {
+            m,
+            h: 0.5,
+            tau: 4.0,
+            sigma: 0.2,
+            t_in: 1.0,
+            i_out: m,
+            prior: 0.01,
+        };
+        e.push(s(0.25));
+        e.push(s(0.75));
+        e.end_run();
+        assert_eq!(e.unseen, 0.02);
+        e.push(s(5.25));
+        e.end_run();
+        assert_eq!(e.unseen, 0.03);
+        for k in 0..5 {
+            e.push(s(8.25 + 0.5 * k as f64));
+        }
+        e.end_run();
+        assert_eq!(e.unseen, 0.03);
+        assert_eq!(e.signed(10.0), 0.0);
+    }
+}

@@ -34,6 +34,9 @@ use crate::cli::progress::Bar;
 /// The criterion: the share of pixels that must be within E.
 const WITHIN: f64 = 0.999;
 
+/// The refined rows' first-pass factor (`--refine`).
+const REFINED: f64 = 3.0;
+
 #[derive(Serialize)]
 pub struct PixelRow {
     pub scene: String,
@@ -60,7 +63,7 @@ pub struct PixelRow {
     pub map_ratio_median: f64,
     pub bound_ratio_median: f64,
     pub error_bound_max: f64,
-    /// The refined render (`refine` = 4): the share of pixels it rendered
+    /// The refined render (`refine` = `REFINED`): the share of pixels it rendered
     /// again, its largest estimate, share within E, samples per ray,
     /// ray-casting ms (both passes) and time ratio against the tuned
     /// R(SC).
@@ -225,7 +228,7 @@ pub fn rows(
             .unwrap_or(f64::NAN)
         };
         let refined_opts = RenderOptions {
-            refine: 4.0,
+            refine: REFINED,
             ..o.clone()
         };
         let (f, refined_ms) = timed(&mut fresh, sc, &refined_opts, reps)?;
@@ -399,7 +402,7 @@ pub fn print(rows: &[PixelRow]) {
         );
     }
     println!(
-        "\nIts maps, the a posteriori estimate (the default --error-map) and the a priori bound: the share of pixels each covers, the median map / actual error where that is at least 0.1 gray level; and the refined render (--refine 4):"
+        "\nIts maps, the a posteriori estimate (the default --error-map) and the a priori bound: the share of pixels each covers, the median map / actual error where that is at least 0.1 gray level; and the refined render (--refine {REFINED}):"
     );
     println!(
         "{:<10} {:>5} {:>5} {:>8} {:>9} {:>8} {:>9} {:>8} | {:>8} {:>8} {:>8} {:>9} {:>8}",

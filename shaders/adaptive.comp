@@ -68,12 +68,11 @@ layout(set = 0, binding = 9, rg32f) uniform image2D u_colour;
 #define ACC_I acc.x
 #endif
 
-// A refinement round's pixels, when P.dispatch.pixel_list_len > 0
-// (gpu::passes::raycast::Coverage::list): (row-major index, the bits of
-// the f32 quadrature budget it is rendered with).
-// mirrors: estimate::Refine  (as uvec2)
+// A refined render's second-pass pixels (row-major indices), when
+// P.dispatch.pixel_list_len > 0 (gpu::passes::raycast::Coverage::list;
+// estimate::refine_list makes them).
 layout(set = 0, binding = 10) readonly buffer PixelList {
-    uvec2 u_list[];
+    uint u_list[];
 };
 
 // The per-pixel mode's allocation: the weights
@@ -125,17 +124,12 @@ float weight_ahead(vec3 o, vec3 d, float t1, out ivec3 f_cell, out vec3 f_next, 
 
 void main() {
     uvec2 px;
-    // The quadrature budget (per-pixel mode): the render's, or a
-    // refinement round's for this pixel.
-    float pixel_budget = P.options.pixel_error;
     if (P.dispatch.pixel_list_len > 0u) {
         uint li = P.dispatch.pixel_list_start + gl_GlobalInvocationID.x;
         if (li >= P.dispatch.pixel_list_len) {
             return;
         }
-        uvec2 entry = u_list[li];
-        px = uvec2(entry.x % P.options.width, entry.x / P.options.width);
-        pixel_budget = uintBitsToFloat(entry.y);
+        px = uvec2(u_list[li] % P.options.width, u_list[li] / P.options.width);
     } else {
         px = invocation_pixel();
     }
@@ -180,7 +174,7 @@ void main() {
     // it, and early termination leaves at most what remains), the
     // allocation weight of the segments left, and the estimated error bound
     // so far (segment_error, (SC)R quantisation, termination).
-    float budget = pixel_budget;
+    float budget = P.options.pixel_error;
     float weight = 0.0;
     float err = 0.0;
     // What the bound and the estimate both count as it is: the

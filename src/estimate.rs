@@ -166,63 +166,15 @@ impl Estimate {
     }
 }
 
-/// Most passes a refined render makes; the last renders what is left at
-/// the budget itself.
-pub const MAX_ROUNDS: u32 = 2;
-
-/// The part of the proportional budget a pixel's next round is given: a
-/// quadrature's error scales about as its budget, so a pixel estimated at
-/// `est` over budget `b` would meet the target `E` at `b E / est`; 0.7 of
-/// that leaves room for the scaling's inexactness.
-pub const NEXT_ROUND_MARGIN: f64 = 0.7;
-
-/// One pixel of a refinement round (the GPU's pixel list entry): its
-/// row-major index and the quadrature budget it is rendered with.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct Refine {
-    pub pixel: u32,
-    pub budget: f32,
-}
-
-/// The budget of a pixel's next round, rendered last with `budget` and
-/// estimated at `estimate`, for the target `target`: none if its estimate
-/// is within the target or it was rendered at the target already;
-/// `target` itself in the last round (`last`); else `budget target /
-/// estimate` times [`NEXT_ROUND_MARGIN`], at least the target. CPU only:
-/// both backends read a round's estimates back and call this.
-pub fn next_budget(budget: f64, estimate: f64, target: f64, last: bool) -> Option<f64> {
-    if estimate <= target || budget <= target {
-        return None;
-    }
-    if last {
-        return Some(target);
-    }
-    Some((budget * target / estimate * NEXT_ROUND_MARGIN).max(target))
-}
-
-/// The next round's pixels: of `prev` (the last round's pixels and their
-/// budgets), those [`next_budget`] renders again, with `estimates` the
-/// whole image's row-major estimates after the last round.
-pub fn next_round(prev: &[Refine], estimates: &[f32], target: f64, last: bool) -> Vec<Refine> {
-    prev.iter()
-        .filter_map(|r| {
-            let est = f64::from(estimates[r.pixel as usize]);
-            next_budget(f64::from(r.budget), est, target, last).map(|b| Refine {
-                pixel: r.pixel,
-                budget: b as f32,
-            })
-        })
-        .collect()
-}
-
-/// A refined render's first round: every pixel, at `budget`.
-pub fn first_round(pixels: u32, budget: f64) -> Vec<Refine> {
-    (0..pixels)
-        .map(|pixel| Refine {
-            pixel,
-            budget: budget as f32,
-        })
+/// The pixels (row-major indices) a refined render's second pass renders
+/// again at the budget: those whose estimate from the first pass exceeds
+/// it. CPU only: both backends read their first pass's estimates back and
+/// call this.
+pub fn refine_list(estimates: &[f32], budget: f64) -> Vec<u32> {
+    (0u32..)
+        .zip(estimates)
+        .filter(|(_, &v)| f64::from(v) > budget)
+        .map(|(i, _)| i)
         .collect()
 }
 

@@ -210,8 +210,8 @@ pub struct RenderStats {
     pub error_estimate_max: Option<f64>,
     pub error_estimate_mean: Option<f64>,
     /// Per-pixel mode with refinement: the first pass's factor, the
-    /// passes made (1 to `estimate::MAX_ROUNDS`), and the pixels the
-    /// second rendered again (count and share).
+    /// passes made (1, or 2 where any pixel was refined), and the pixels
+    /// the second rendered again (count and share).
     pub refine_factor: Option<f64>,
     pub rounds: Option<u32>,
     pub refined_pixels: Option<u64>,
@@ -227,11 +227,11 @@ pub struct PipelineBuild {
 
 impl RenderStats {
     /// Records a refined render: `refined` pixels of the image rendered
-    /// again after the first pass, in `rounds` passes in all.
-    pub fn note_refinement(&mut self, opts: &RenderOptions, refined: usize, rounds: u32) {
+    /// again after the first pass.
+    pub fn note_refinement(&mut self, opts: &RenderOptions, refined: usize) {
         let n = (u64::from(opts.width) * u64::from(opts.height)).max(1);
         self.refine_factor = Some(opts.refine);
-        self.rounds = Some(rounds);
+        self.rounds = Some(if refined > 0 { 2 } else { 1 });
         self.refined_pixels = Some(refined as u64);
         self.refined_share = Some(refined as f64 / n as f64);
     }
@@ -255,17 +255,20 @@ impl RenderStats {
     /// Fills the derived means, and the error summaries from the
     /// per-pixel mode's `error_map` (the bound) and `estimate`.
     pub fn finish(&mut self, error_map: Option<&FloatImage>, estimate: Option<&FloatImage>) {
-        if let (Some(map), Some(_)) = (estimate, self.pixel_error) {
+        // A map's largest and mean value.
+        let summary = |map: &FloatImage| {
             let n = map.data.len().max(1) as f64;
-            self.error_estimate_max =
-                Some(map.data.iter().fold(0.0f64, |m, &v| m.max(f64::from(v))));
-            self.error_estimate_mean =
-                Some(map.data.iter().map(|&v| f64::from(v)).sum::<f64>() / n);
+            let max = map.data.iter().fold(0.0f64, |m, &v| m.max(f64::from(v)));
+            (max, map.data.iter().map(|&v| f64::from(v)).sum::<f64>() / n)
+        };
+        if let (Some(map), Some(_)) = (estimate, self.pixel_error) {
+            let (max, mean) = summary(map);
+            (self.error_estimate_max, self.error_estimate_mean) = (Some(max), Some(mean));
         }
         if let (Some(map), Some(budget)) = (error_map, self.pixel_error) {
             let n = map.data.len().max(1) as f64;
-            self.error_bound_max = Some(map.data.iter().fold(0.0f64, |m, &v| m.max(f64::from(v))));
-            self.error_bound_mean = Some(map.data.iter().map(|&v| f64::from(v)).sum::<f64>() / n);
+            let (max, mean) = summary(map);
+            (self.error_bound_max, self.error_bound_mean) = (Some(max), Some(mean));
             // The bound is computed in f32 on the GPU: allow its rounding.
             let over = map
                 .data

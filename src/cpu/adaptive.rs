@@ -115,18 +115,14 @@ pub fn weight_ahead(
 pub struct RayResult {
     pub intensity: f64,
     /// The a priori bound: the segments' estimates from their attribute
-    /// bytes, plus `fixed`.
+    /// bytes, plus what no sample sees (the termination's residual and
+    /// the (SC)R quantisation).
     pub error_bound: f64,
     /// The a posteriori estimate (`estimate::Estimate`): the magnitude of
     /// the signed estimate, plus its doubt, plus the a priori bounds of
-    /// subintervals it could not judge, plus `fixed`; the bound where that
-    /// is lower.
+    /// subintervals it could not judge, plus what no sample sees, as the
+    /// bound counts it; the bound where that is lower.
     pub error_estimate: f64,
-    /// The signed estimate alone (exact minus composited).
-    pub signed_error: f64,
-    /// What no sample sees, in both: the termination's residual and the
-    /// (SC)R quantisation.
-    pub fixed_error: f64,
     /// Transmittance left at the end of the ray (alpha = 1 - T).
     pub transmittance: f64,
     /// Ray parameter (from the ray's origin) where the accumulated opacity
@@ -291,15 +287,15 @@ pub fn march(
         }
     }
     post.end_run();
-    let signed = post.signed(acc.intensity);
     RayResult {
         intensity: acc.intensity,
         error_bound: err + fixed,
         // The bound, where it is lower, is the better statement.
-        error_estimate: (signed.abs() + post.doubt(acc.intensity) + post.unseen + fixed)
+        error_estimate: (post.signed(acc.intensity).abs()
+            + post.doubt(acc.intensity)
+            + post.unseen
+            + fixed)
             .min(err + fixed),
-        signed_error: signed,
-        fixed_error: fixed,
         transmittance: acc.transmittance,
         depth: cross.depth(),
         entry: first,

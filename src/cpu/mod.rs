@@ -150,20 +150,18 @@ pub fn render_pixels(
     }
 }
 
-/// Renders the pixels of `list` again with `shade(index, budget)`, in
-/// parallel, replacing what `px` holds there; their samples add to
-/// `px.stats` (a refinement round: `estimate::next_round`).
+/// Renders the pixels of `list` (row-major indices) again with `shade`,
+/// in parallel, replacing what `px` holds there; their samples add to
+/// `px.stats` (a refined render's second pass: `estimate::refine_list`).
 pub fn rerender(
     px: &mut Pixels,
-    list: &[crate::estimate::Refine],
-    shade: impl Fn(u32, f64) -> adaptive::RayResult + Sync,
+    list: &[u32],
+    shade: impl Fn(u32, u32) -> adaptive::RayResult + Sync,
 ) {
-    let results: Vec<adaptive::RayResult> = list
-        .par_iter()
-        .map(|r| shade(r.pixel, f64::from(r.budget)))
-        .collect();
-    for (e, r) in list.iter().zip(&results) {
-        let i = e.pixel as usize;
+    let w = px.image.width;
+    let results: Vec<adaptive::RayResult> = list.par_iter().map(|&i| shade(i % w, i / w)).collect();
+    for (&i, r) in list.iter().zip(&results) {
+        let i = i as usize;
         px.image.data[i] = r.intensity as f32;
         px.errors.data[i] = r.error_bound as f32;
         px.estimates.data[i] = r.error_estimate as f32;

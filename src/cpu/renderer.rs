@@ -9,7 +9,7 @@ use crate::camera::{pixel_ray, Camera};
 use crate::cpu::adaptive::Precision;
 use crate::cpu::sample::sample_rsc;
 use crate::cpu::{self, attributes::AttributeVolume};
-use crate::estimate::{first_round, next_round, MAX_ROUNDS};
+use crate::estimate::refine_list;
 use crate::grid::Grid;
 use crate::params::{Method, RenderOptions};
 use crate::stats::{RenderStats, Rendered};
@@ -131,26 +131,13 @@ impl CpuRenderer {
                 match opts.pixel_error.filter(|_| opts.refines()) {
                     Some(e) => {
                         // Refinement: a first pass at the looser budget,
-                        // then rounds over the pixels whose estimate is
-                        // still over the budget (estimate::next_round).
+                        // then the pixels whose estimate is over the
+                        // budget again at the budget itself.
                         let loose = Precision::new(&opts.at_budget(e * opts.refine), tf);
                         let mut px = cpu::render_pixels(w, h, progress, |x, y| shade(&loose, x, y));
-                        let mut list = first_round(w * h, e * opts.refine);
-                        let (mut rounds, mut refined) = (1, 0);
-                        while rounds < MAX_ROUNDS {
-                            list =
-                                next_round(&list, &px.estimates.data, e, rounds + 1 == MAX_ROUNDS);
-                            if list.is_empty() {
-                                break;
-                            }
-                            refined = refined.max(list.len());
-                            rounds += 1;
-                            cpu::rerender(&mut px, &list, |i, b| {
-                                let p = Precision::new(&opts.at_budget(b), tf);
-                                shade(&p, i % w, i / w)
-                            });
-                        }
-                        stats.note_refinement(opts, refined, rounds);
+                        let list = refine_list(&px.estimates.data, e);
+                        cpu::rerender(&mut px, &list, |x, y| shade(&precision, x, y));
+                        stats.note_refinement(opts, list.len());
                         px
                     }
                     None => cpu::render_pixels(w, h, progress, |x, y| shade(&precision, x, y)),

@@ -15,9 +15,10 @@
 //! golden-ratio stride order ([`block_stride`]), so that drivers which give
 //! each thread a contiguous run of workgroups (llvmpipe) share a tile's work
 //! evenly. Output texels are (intensity, samples, (SC)R samples, segments).
-//! A refinement round (`estimate::next_round`) instead dispatches its
-//! pixel list (binding 10, `Coverage::list`) in runs of at most a tile's
-//! pixels, writing those pixels of the same images and keeping the rest.
+//! A refined render's second pass (`estimate::refine_list`) instead
+//! dispatches its pixel list (binding 10, `Coverage::list`) in runs of at
+//! most a tile's pixels, writing those pixels of the same images and
+//! keeping the rest.
 
 use std::sync::Arc;
 

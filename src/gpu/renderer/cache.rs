@@ -11,7 +11,6 @@
 //! them.
 
 use super::*;
-use crate::estimate::Refine;
 
 /// Why the cell gather cannot run without attribute textures.
 const GATHER_NEEDS_TEXTURES: &str = "the (SC)R cell gather needs the voxel tau/sigma first";
@@ -52,9 +51,9 @@ pub(super) struct Output {
     /// A colour table's casters' green and blue intensity (RG32F), made
     /// by the first colour render at this size.
     pub green_blue: Option<Image>,
-    /// A refinement round's pixel list (`estimate::Refine`: index and
-    /// budget, host-written), grown to the longest list yet; one entry
-    /// until a render refines.
+    /// A refined render's second-pass pixel list (row-major u32 indices,
+    /// host-written), grown to the longest list yet; one entry until a
+    /// render refines.
     pub list: Buffer,
 }
 
@@ -122,7 +121,7 @@ fn pixel_list(ctx: &Arc<Context>, len: usize) -> GpuResult<Buffer> {
     Buffer::new(
         ctx,
         "refinement pixel list",
-        (std::mem::size_of::<Refine>() * len.max(1)) as u64,
+        4 * len.max(1) as u64,
         vk::BufferUsageFlags::STORAGE_BUFFER,
         MemoryLocation::CpuToGpu,
     )
@@ -132,7 +131,7 @@ impl Output {
     /// Writes `list` into the pixel list buffer, growing it if needed
     /// (nothing reads the buffer between renders: every submission has
     /// completed when a render returns).
-    pub(super) fn write_list(&mut self, ctx: &Arc<Context>, list: &[Refine]) -> GpuResult<()> {
+    pub(super) fn write_list(&mut self, ctx: &Arc<Context>, list: &[u32]) -> GpuResult<()> {
         let bytes = std::mem::size_of_val(list) as u64;
         if bytes > self.list.size() {
             self.list = pixel_list(ctx, list.len())?;

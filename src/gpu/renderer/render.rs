@@ -9,7 +9,7 @@
 
 use super::bricked::BrickPass;
 use super::*;
-use crate::estimate::{first_round, next_round, Refine, MAX_ROUNDS};
+use crate::estimate::refine_list;
 use crate::gpu::passes::raycast::RaycastOutput;
 
 impl GpuRenderer {
@@ -66,25 +66,20 @@ impl GpuRenderer {
             None,
         )?;
         self.check_loop_limit(opts, &result)?;
-        // The counters of the pixels a later round renders again, which it
-        // overwrites.
+        // The first pass's counters at the pixels the second renders
+        // again, which it overwrites.
         let mut earlier = [0u64; 3];
         let mut refined = None;
         if let Some(e) = refine {
-            let mut list = first_round(opts.width * opts.height, e * opts.refine);
-            let (mut rounds, mut most) = (1, 0);
-            while rounds < MAX_ROUNDS {
-                let estimates: Vec<f32> = result
-                    .errors
-                    .as_ref()
-                    .map(|m| m.iter().map(|v| v[1]).collect())
-                    .unwrap_or_default();
-                list = next_round(&list, &estimates, e, rounds + 1 == MAX_ROUNDS);
-                if list.is_empty() {
-                    break;
-                }
-                for r in &list {
-                    let t = result.texels[r.pixel as usize];
+            let estimates: Vec<f32> = result
+                .errors
+                .as_ref()
+                .map(|m| m.iter().map(|v| v[1]).collect())
+                .unwrap_or_default();
+            let list = refine_list(&estimates, e);
+            if !list.is_empty() {
+                for &i in &list {
+                    let t = result.texels[i as usize];
                     for (c, v) in earlier.iter_mut().zip(&t[1..]) {
                         *c += *v as u64;
                     }
@@ -96,17 +91,15 @@ impl GpuRenderer {
                     (Some(a), Some(b)) => Some(a + b),
                     _ => None,
                 };
-                most = most.max(list.len());
-                rounds += 1;
             }
-            refined = Some((most, rounds));
+            refined = Some(list.len());
         }
         let mut stats = self.stats(opts, prepass, cells, &result);
         stats.samples += earlier[0];
         stats.scr_samples += earlier[1];
         stats.segments += earlier[2];
-        if let Some((n, rounds)) = refined {
-            stats.note_refinement(opts, n, rounds);
+        if let Some(n) = refined {
+            stats.note_refinement(opts, n);
         }
         let plane = |v: &Option<Vec<[f32; 2]>>, k: usize| {
             v.as_ref()
@@ -161,7 +154,7 @@ impl GpuRenderer {
         opts: &RenderOptions,
         brick: Option<&BrickPass>,
         cells: bool,
-        list: Option<&[Refine]>,
+        list: Option<&[u32]>,
     ) -> GpuResult<RaycastOutput> {
         let key = self.pipeline(self.raycast_pass(opts), tf)?;
         let pipeline = self.pipelines.get(key)?;

@@ -68,6 +68,17 @@ layout(set = 0, binding = 9, rg32f) uniform image2D u_colour;
 #define ACC_I acc.x
 #endif
 
+// What the caster is specialised for (gpu::passes::pipelines::CastMode,
+// specialisation constants 5-7): the per-pixel mode (else the paper's
+// E_b), the a posteriori estimate, and bricks or parts (else the whole
+// volume, P.brick.mode being BRICK_NONE). A device that runs both sides of
+// a uniform branch with lanes masked off (llvmpipe) would otherwise pay,
+// at every sample and region, for the bookkeeping of modes the render is
+// not in; specialised, the driver drops that code.
+layout(constant_id = 5) const bool CAST_PIXEL = false;
+layout(constant_id = 6) const bool CAST_ESTIMATE = false;
+layout(constant_id = 7) const bool CAST_BRICKS = false;
+
 // A refined render's second-pass pixels (row-major indices), when
 // P.dispatch.pixel_list_len > 0 (gpu::passes::raycast::Coverage::list;
 // estimate::refine_list makes them).
@@ -138,6 +149,8 @@ void main() {
     }
     vec3 o, d;
     pixel_ray(px, o, d);
+    // BRICK_NONE unless the pipeline is specialised for bricks.
+    const uint brick_mode = CAST_BRICKS ? P.brick.mode : BRICK_NONE;
     vec2 acc = vec2(0.0, 1.0);
     // Green and blue intensity (CAST_COLOUR = 1).
     vec2 acc_gb = vec2(0.0);
@@ -152,8 +165,8 @@ void main() {
     // refuses such an image rather than return it short.
     bool cut = false;
     // Where a brick's samples begin (0 for a whole render).
-    float part_entry = P.brick.mode != BRICK_NONE ? INF : 0.0;
-    if (P.brick.mode == BRICK_CARRY) {
+    float part_entry = brick_mode != BRICK_NONE ? INF : 0.0;
+    if (brick_mode == BRICK_CARRY) {
         vec4 prev = imageLoad(u_out, ivec2(px));
         vec4 aux = imageLoad(u_aux, ivec2(px));
         acc = vec2(prev.x, aux.x);
@@ -169,7 +182,7 @@ void main() {
         terminated = aux.w == 1.0 || aux.w == 3.0;
         cut = aux.w >= 2.0;
     }
-    const bool pixel_mode = P.render.error_model == ERROR_MODEL_PIXEL;
+    const bool pixel_mode = CAST_PIXEL;
     // Per-pixel mode: the budget left (the segments' estimates come out of
     // it, and early termination leaves at most what remains), the
     // allocation weight of the segments left, and the estimated error bound
@@ -181,13 +194,18 @@ void main() {
     // termination's residual and the (SC)R quantisation.
     float fixed_err = 0.0;
     // The a posteriori estimate (estimate.glsl), for whole renders.
-    const bool estimating = pixel_mode && P.brick.mode == BRICK_NONE && P.render.estimate != 0u;
+    // (CastMode sets CAST_ESTIMATE only with CAST_PIXEL and without
+    // CAST_BRICKS. An expression of specialisation constants alone, as
+    // `CAST_PIXEL && !CAST_BRICKS` or `!pixel_mode`, would be an
+    // OpSpecConstantOp, which naga, which checks every variant, does not
+    // read: each constant is used directly or beside run-time values.)
+    const bool estimating = CAST_ESTIMATE;
     Estimate est = estimate_new();
     // A subinterval's a priori bound per unit T h^3 (D / 24), kept in case
     // its run is too short for the estimate.
     float prior_h3 = 0.0;
-    const bool weighing = P.brick.mode == BRICK_WEIGHT;
-    if (pixel_mode && (P.brick.mode == BRICK_CARRY || weighing)) {
+    const bool weighing = brick_mode == BRICK_WEIGHT;
+    if (pixel_mode && (brick_mode == BRICK_CARRY || weighing)) {
         vec2 bw = imageLoad(u_budget, ivec2(px)).xy;
         budget = bw.x;
         weight = bw.y;
@@ -214,7 +232,7 @@ void main() {
         // The span of regions the walk takes (weight_ahead; the whole chord
         // unless the per-pixel mode renders whole).
         ivec3 f_cell; vec3 f_next; float f_t = 0.0, t_end = t1;
-        if (pixel_mode && (P.brick.mode == BRICK_NONE || P.brick.mode == BRICK_PART)) {
+        if (pixel_mode && (brick_mode == BRICK_NONE || brick_mode == BRICK_PART)) {
             weight = weight_ahead(o, d, t1, f_cell, f_next, f_t, t_end);
         }
         // mirrors: grid::walk (inlined: GLSL has no closures, so the walk's loop
@@ -247,7 +265,7 @@ void main() {
         // and skips them: the same segments.
         float t_start = t0;
         bool miss = false, entered = false;
-        if (P.brick.mode != BRICK_NONE) {
+        if (brick_mode != BRICK_NONE) {
             float te = t0, tx = t1;
             [[unroll]] for (int a = 0; a < 3; a++) {
                 int lo = int(P.brick.lo[a]), hi = int(P.brick.hi[a]);
@@ -285,7 +303,7 @@ void main() {
 #if !NONEMPTY_SCR
         // Start at the span's first region (none: nothing to sample) and
         // end with its last.
-        if (pixel_mode && P.brick.mode == BRICK_NONE) {
+        if (pixel_mode && brick_mode == BRICK_NONE) {
             if (f_t < 0.0) {
                 // As the whole walk: a ray whose termination test holds at
                 // entry stops there and counts its residual.
@@ -349,7 +367,7 @@ void main() {
                 // region is visited below, which sets part_entry as
                 // cpu::adaptive::march does) and ends a run where it
                 // leaves the brick.
-                if (P.brick.mode == BRICK_NONE || entered) {
+                if (brick_mode == BRICK_NONE || entered) {
                     if (code == ATTR_SCR) {
                         // The estimate's quadratics do not reach across a gap.
                         estimate_end_run(est);
@@ -389,9 +407,9 @@ void main() {
 #endif
                 // Another brick's region (brick::Brick) is neither
                 // integrated nor counted.
-                bool mine = P.brick.mode == BRICK_NONE || brick_contains_cell(cell);
+                bool mine = brick_mode == BRICK_NONE || brick_contains_cell(cell);
                 skip = skip || !mine;
-                if (mine && P.brick.mode != BRICK_NONE) {
+                if (mine && brick_mode != BRICK_NONE) {
                     part_entry = min(part_entry, entry + t);
                     entered = true;
                 }
@@ -403,15 +421,12 @@ void main() {
                     n = 0u;
                 } else if (skip) {
                     n = 0u;
-                } else if (!pixel_mode) {
-                    // The paper's Eq. 12 at the RRL of the render's E_b and bits.
-                    n = subintervals(ts, rrl_of(code));
-                } else if (is_scr) {
+                } else if (pixel_mode && is_scr) {
                     // Constant: one subinterval integrates it exactly, up to
                     // the tau/sigma texture quantisation.
                     n = ts > 0.0 ? 1u : 0u;
                     fixed_err += acc.y * ts * P.render.scr_quantum;
-                } else {
+                } else if (pixel_mode) {
                     // This segment's share of the budget left: its weight at
                     // the actual transmittance over the weight left (at
                     // full transmittance), at most all of it.
@@ -422,6 +437,9 @@ void main() {
                     budget -= est;
                     stop_t = on_budget ? ert_transmittance(min(budget, P.render.pixel_ert_cap)) : stop_t;
                     err += est;
+                } else {
+                    // The paper's Eq. 12 at the RRL of the render's E_b and bits.
+                    n = subintervals(ts, rrl_of(code));
                 }
                 if (pixel_mode && mine && !weighing) {
                     // The walk ahead's weight of this segment leaves the
@@ -458,9 +476,9 @@ void main() {
                 CAST_TS s = RSC_SAMPLE(p, c);
 #endif
                 float before = acc.y;
-                COMPOSITE(s, h);
+                float w = COMPOSITE(s, h);
                 if (estimating) {
-                    estimate_push(est, Taken(t + (float(i) + 0.5) * h, h, TS_TAU(s), TS_SIGMA(s), before, ACC_I,
+                    estimate_push(est, Taken(t + (float(i) + 0.5) * h, h, TS_TAU(s), TS_SIGMA(s), w, before, ACC_I,
                                              before * prior_h3));
                 }
                 if (crosses_half(before, acc.y)) {
@@ -479,7 +497,7 @@ void main() {
         // Every way out of the walk sets done.
         cut = cut || (!done && cut_shows(acc.y));
     }
-    if (pixel_mode && P.brick.mode != BRICK_NONE) {
+    if (pixel_mode && brick_mode != BRICK_NONE) {
         imageStore(u_budget, ivec2(px), vec4(budget, weight, 0.0, 0.0));
     }
     if (weighing) {

@@ -33,13 +33,16 @@ impl Default for Accum {
     }
 }
 
-/// Composite one subinterval of length `h` whose midpoint has `tau`, `sigma`.
-pub fn composite_subinterval(acc: &mut Accum, tau: f64, sigma: f64, h: f64) {
+/// Composite one subinterval of length `h` whose midpoint has `tau`,
+/// `sigma`; returns its emission weight `(1 - e^{-sigma h}) / sigma`
+/// (the a posteriori estimate's `Taken::w` reuses it).
+pub fn composite_subinterval(acc: &mut Accum, tau: f64, sigma: f64, h: f64) -> f64 {
     let x = sigma * h;
     // (1 - e^-x) / sigma, written through expm1 so small x keeps its digits.
     let weight = if x > 0.0 { -(-x).exp_m1() / sigma } else { h };
     acc.intensity += acc.transmittance * tau * weight;
     acc.transmittance *= (-x).exp();
+    weight
 }
 
 /// Where the transmittance reaches 1/2 (accumulated opacity first passes

@@ -31,15 +31,17 @@
 //! residual and the (SC)R quantisation, which the caster adds itself).
 
 /// One subinterval as the estimate keeps it: its midpoint's ray parameter
-/// `m`, its length `h`, its midpoint values, the transmittance it was
-/// entered with, the intensity after it, and its a priori bound (used if
-/// its run turns out too short for a quadratic).
+/// `m`, its length `h`, its midpoint values, its emission weight `w` (as
+/// `composite_subinterval` returned it: the caster computes it once), the
+/// transmittance it was entered with, the intensity after it, and its a
+/// priori bound (used if its run turns out too short for a quadratic).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Taken {
     pub m: f64,
     pub h: f64,
     pub tau: f64,
     pub sigma: f64,
+    pub w: f64,
     pub t_in: f64,
     pub i_out: f64,
     pub prior: f64,
@@ -76,14 +78,7 @@ pub struct Estimate {
 pub fn local_terms(s: &Taken, d: [f64; 4]) -> [f64; 3] {
     let [t1, t2, s1, s2] = d;
     let k = s.h * s.h * s.h / 24.0;
-    // The subinterval's emission weight (1 - e^{-sigma h}) / sigma.
-    let x = s.sigma * s.h;
-    let w = if x > 0.0 {
-        -(-x).exp_m1() / s.sigma
-    } else {
-        s.h
-    };
-    let e = s.t_in * k * (t2 - 2.0 * s.sigma * t1 + 2.0 * s.tau * s1 - s.tau * s2 * w);
+    let e = s.t_in * k * (t2 - 2.0 * s.sigma * t1 + 2.0 * s.tau * s1 - s.tau * s2 * s.w);
     let rel = -k * s2;
     [e, rel, rel * s.i_out]
 }
@@ -201,6 +196,7 @@ mod tests {
             h: 0.5,
             tau: 4.0,
             sigma: 0.2,
+            w: crate::composite::composite_subinterval(&mut Default::default(), 4.0, 0.2, 0.5),
             t_in: 1.0,
             i_out: m,
             prior: 0.01,

@@ -528,12 +528,13 @@ fn estimated(tau: &dyn Field, sigma: &dyn Field, a: f64, b: f64, n: usize) -> (f
         let m = a + (k as f64 + 0.5) * h;
         let (t, s) = (tau.at(m)[0], sigma.at(m)[0]);
         let before = acc.transmittance;
-        composite_subinterval(&mut acc, t, s, h);
+        let w = composite_subinterval(&mut acc, t, s, h);
         est.push(Taken {
             m,
             h,
             tau: t,
             sigma: s,
+            w,
             t_in: before,
             i_out: acc.intensity,
             prior: 0.0,

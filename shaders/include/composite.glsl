@@ -13,12 +13,14 @@ float subinterval_weight(float sigma, float h, out float e) {
     return (1.0 - e) / sigma;
 }
 
+// Returns the weight (the estimate's Taken.w reuses it).
 // mirrors: composite::composite_subinterval
-void composite_subinterval(inout vec2 acc, float tau, float sigma, float h) {
+float composite_subinterval(inout vec2 acc, float tau, float sigma, float h) {
     float e;
     float weight = subinterval_weight(sigma, h, e);
     acc.x += acc.y * tau * weight;
     acc.y *= e;
+    return weight;
 }
 
 // composite_subinterval of a colour table's three components at once
@@ -26,12 +28,13 @@ void composite_subinterval(inout vec2 acc, float tau, float sigma, float h) {
 // per component composite_subinterval's arithmetic, with one weight and
 // transmittance for the three (they share sigma).
 // mirrors: composite::composite_subinterval (per component)
-void composite_subinterval_rgb(inout vec2 acc, inout vec2 gb, vec3 tau, float sigma, float h) {
+float composite_subinterval_rgb(inout vec2 acc, inout vec2 gb, vec3 tau, float sigma, float h) {
     float e;
     float weight = subinterval_weight(sigma, h, e);
     acc.x += acc.y * tau.x * weight;
     gb += acc.y * tau.yz * weight;
     acc.y *= e;
+    return weight;
 }
 
 // The casters' sample type and compositing: (tau, sigma), or with

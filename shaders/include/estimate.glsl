@@ -17,6 +17,7 @@ struct Taken {
     float h;
     EST_TAU tau;
     float sigma;
+    float w;
     float t_in;
     EST_TAU i_out;
     float prior;
@@ -40,7 +41,7 @@ struct Estimate {
 };
 
 Estimate estimate_new() {
-    Taken z = Taken(0.0, 0.0, EST_TAU(0.0), 0.0, 0.0, EST_TAU(0.0), 0.0);
+    Taken z = Taken(0.0, 0.0, EST_TAU(0.0), 0.0, 0.0, 0.0, EST_TAU(0.0), 0.0);
     return Estimate(z, z, 0u, EST_TAU(0.0), 0.0, EST_TAU(0.0), EST_TAU(0.0), 0.0, EST_TAU(0.0), 0.0, EST_TAU(0.0), 0.0,
                     EST_TAU(0.0));
 }
@@ -68,10 +69,7 @@ void local_terms(Taken p, vec3 x, EST_TAU t01, EST_TAU t012, float s01, float s0
     EST_TAU t1 = t01 + t012 * lever;
     float s1 = s01 + s012 * lever;
     float k = p.h * p.h * p.h / 24.0;
-    // The subinterval's emission weight (1 - e^{-sigma h}) / sigma.
-    float ex;
-    float w = subinterval_weight(p.sigma, p.h, ex);
-    e = p.t_in * k * (2.0 * t012 - 2.0 * p.sigma * t1 + 2.0 * p.tau * s1 - p.tau * (2.0 * s012) * w);
+    e = p.t_in * k * (2.0 * t012 - 2.0 * p.sigma * t1 + 2.0 * p.tau * s1 - p.tau * (2.0 * s012) * p.w);
     rel = -k * 2.0 * s012;
     rel_i = rel * p.i_out;
 }

@@ -261,12 +261,13 @@ pub fn march(
                 let p = o + d * m;
                 let (tau, sigma) = if is_scr { scr(p) } else { rsc(p) };
                 let before = acc.transmittance;
-                composite_subinterval(&mut acc, tau, sigma, h);
+                let w = composite_subinterval(&mut acc, tau, sigma, h);
                 post.push(Taken {
                     m,
                     h,
                     tau,
                     sigma,
+                    w,
                     t_in: before,
                     i_out: acc.intensity,
                     prior: before * prior_h3,

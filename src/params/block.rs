@@ -90,7 +90,9 @@ params_block! {
         /// texture quantisation, for the error map.
         scr_quantum: float,
         /// 1: the adaptive caster makes the a posteriori estimate
-        /// (`options::Derived::estimate`).
+        /// (`options::Derived::estimate`; the shader takes it from the
+        /// CAST_ESTIMATE specialisation constant, `CastMode`; kept so a
+        /// capture shows it).
         estimate: uint,
         _pad0: uint,
         _pad1: uint,

@@ -20,7 +20,8 @@ use crate::gpu::spirv;
 use crate::gpu::vulkan::context::Context;
 use crate::gpu::vulkan::error::{GpuError, GpuResult};
 use crate::gpu::vulkan::pipeline::{BindingKind, ComputePipeline};
-use crate::layout::{METHOD_RSC, METHOD_SCR, METHOD_SCR_CELLS};
+use crate::layout::{ERROR_MODEL_PIXEL, METHOD_RSC, METHOD_SCR, METHOD_SCR_CELLS};
+use crate::options::RenderOptions;
 use crate::params::TexFormat;
 use crate::stats::PipelineBuild;
 use crate::transfer::Transfer;
@@ -47,10 +48,53 @@ pub enum Pass {
         colour: bool,
     },
     /// `adaptive.comp`; `scr_path: false` is the variant without the (SC)R
-    /// sampling path, for attributes whose (SC)R regions are all empty.
-    Adaptive { scr_path: bool, colour: bool },
+    /// sampling path, for attributes whose (SC)R regions are all empty;
+    /// `mode`: what the pipeline is specialised for.
+    Adaptive {
+        scr_path: bool,
+        colour: bool,
+        mode: CastMode,
+    },
     /// `scr_cells.comp`, the (SC)R cell gather.
     CellGather,
+}
+
+/// What an adaptive caster pipeline is specialised for: the constants
+/// `CAST_PIXEL`, `CAST_ESTIMATE` and `CAST_BRICKS` (5-7) of adaptive.comp.
+/// One SPIR-V serves them all; each specialisation drops the other modes'
+/// code, which lock-step devices would otherwise run masked (a render
+/// builds only the one it dispatches).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct CastMode {
+    /// The per-pixel mode (`RenderOptions::pixel_error`); else the paper's.
+    pub pixel: bool,
+    /// The a posteriori estimate (`RenderOptions::estimates`, whole
+    /// renders only).
+    pub estimate: bool,
+    /// A brick or part of a bricked render (`Params::brick` in use).
+    pub bricks: bool,
+}
+
+impl CastMode {
+    /// The specialisation of a render with `opts`; `bricked`: one of a
+    /// bricked render's sweeps (`opts.brick`, a part, counts as well).
+    pub fn of(opts: &RenderOptions, bricked: bool) -> CastMode {
+        let bricks = bricked || opts.brick.is_some();
+        CastMode {
+            pixel: opts.error_model() == ERROR_MODEL_PIXEL,
+            estimate: opts.estimates() && !bricks,
+            bricks,
+        }
+    }
+
+    /// The constants' (id, value) pairs.
+    fn constants(self) -> [(u32, u32); 3] {
+        [
+            (5, self.pixel as u32),
+            (6, self.estimate as u32),
+            (7, self.bricks as u32),
+        ]
+    }
 }
 
 /// The `TS_FORMAT` variant key of a tau/sigma texture format (`colour`:
@@ -130,7 +174,9 @@ impl Pass {
                     ),
                 )
             }
-            Pass::Adaptive { scr_path, colour } => (
+            Pass::Adaptive {
+                scr_path, colour, ..
+            } => (
                 "adaptive",
                 format!(
                     "{b},NONEMPTY_SCR={},CAST_COLOUR={}",
@@ -165,8 +211,15 @@ impl Pass {
                 if runs { ", runs" } else { "" },
                 colour_name(colour)
             ),
-            Pass::Adaptive { scr_path, colour } => format!(
-                "adaptive{}{}",
+            Pass::Adaptive {
+                scr_path,
+                colour,
+                mode,
+            } => format!(
+                "adaptive{}{}{}{}{}",
+                if mode.pixel { ", per pixel" } else { "" },
+                if mode.estimate { ", estimate" } else { "" },
+                if mode.bricks { ", bricks" } else { "" },
                 if scr_path {
                     ""
                 } else {
@@ -233,10 +286,15 @@ impl Pipelines {
         let (stem, defines) = key.pass.variant(self.bits);
         let code = spirv::get(stem, &defines)
             .ok_or_else(|| GpuError::Spirv(format!("{stem} [{defines}] was not built")))?;
-        let shape: Vec<(u32, u32)> = (0..5).map(|i| (i, key.shape[i as usize])).collect();
-        let spec: &[(u32, u32)] = if key.pass.shades() { &shape } else { &[] };
+        let mut spec: Vec<(u32, u32)> = Vec::new();
+        if key.pass.shades() {
+            spec.extend((0..5).map(|i| (i, key.shape[i as usize])));
+        }
+        if let Pass::Adaptive { mode, .. } = key.pass {
+            spec.extend(mode.constants());
+        }
         let pipeline =
-            ComputePipeline::new(ctx, &key.pass.name(), code, key.pass.bindings(), spec)?;
+            ComputePipeline::new(ctx, &key.pass.name(), code, key.pass.bindings(), &spec)?;
         self.log.push(PipelineBuild {
             name: pipeline.name().to_string(),
             ms: pipeline.build_ms(),
@@ -278,6 +336,65 @@ impl Pipelines {
 mod tests {
     use super::*;
 
+    /// The specialisation follows the options the way the shader's old
+    /// uniform tests did: the per-pixel mode from `pixel_error`, the
+    /// estimate only in whole per-pixel renders that ask for it or refine,
+    /// bricks for a part (`opts.brick`) or a bricked sweep. A pipeline
+    /// specialised wrongly would drop code the render needs, so each case
+    /// is pinned.
+    #[test]
+    fn cast_mode_follows_the_options() {
+        let paper = RenderOptions {
+            method: crate::params::Method::Adaptive,
+            ..RenderOptions::default()
+        };
+        let m = CastMode::of(&paper, false);
+        assert_eq!(m, CastMode::default());
+        // E_b and an estimate asked for do not make the paper's mode per pixel.
+        let asked = RenderOptions {
+            estimate: true,
+            ..paper.clone()
+        };
+        assert_eq!(CastMode::of(&asked, false), CastMode::default());
+        let pixel = RenderOptions {
+            pixel_error: Some(1.0),
+            ..paper.clone()
+        };
+        let of = |o: &RenderOptions, b| CastMode::of(o, b);
+        let mode = |pixel, estimate, bricks| CastMode {
+            pixel,
+            estimate,
+            bricks,
+        };
+        assert_eq!(of(&pixel, false), mode(true, false, false));
+        assert_eq!(of(&pixel, true), mode(true, false, true));
+        let estimating = RenderOptions {
+            estimate: true,
+            ..pixel.clone()
+        };
+        assert_eq!(of(&estimating, false), mode(true, true, false));
+        // A bricked sweep makes no estimate (bricks keep the bound only).
+        assert_eq!(of(&estimating, true), mode(true, false, true));
+        let refined = RenderOptions {
+            refine: 3.0,
+            ..pixel.clone()
+        };
+        assert_eq!(of(&refined, false), mode(true, true, false));
+        let part = RenderOptions {
+            brick: Some(crate::brick::Brick::whole([8, 8, 8])),
+            ..estimating.clone()
+        };
+        assert_eq!(of(&part, false), mode(true, false, true));
+        // The constants' ids are those of adaptive.comp.
+        let src = include_str!("../../../shaders/adaptive.comp");
+        for (id, name) in [(5, "CAST_PIXEL"), (6, "CAST_ESTIMATE"), (7, "CAST_BRICKS")] {
+            let decl = format!("layout(constant_id = {id}) const bool {name}");
+            assert!(src.contains(&decl), "adaptive.comp lacks `{decl}`");
+        }
+        let ids: Vec<u32> = mode(true, true, true).constants().iter().map(|c| c.0).collect();
+        assert_eq!(ids, [5, 6, 7]);
+    }
+
     /// Every pass's variant exists for both bit depths and every format:
     /// a renamed define cannot leave a pipeline that fails only when a
     /// render first needs it.
@@ -307,6 +424,7 @@ mod tests {
                 passes.push(Pass::Adaptive {
                     scr_path: cells,
                     colour,
+                    mode: CastMode::default(),
                 });
             }
         }

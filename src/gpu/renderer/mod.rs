@@ -27,7 +27,7 @@ use gpu_allocator::MemoryLocation;
 use crate::attributes::AttributeKey;
 use crate::camera::Camera;
 use crate::gpu::passes::attributes::{self, AttributeJob, AttributeMode, AttributeTextures};
-use crate::gpu::passes::pipelines::{Pass, PipelineKey, Pipelines};
+use crate::gpu::passes::pipelines::{CastMode, Pass, PipelineKey, Pipelines};
 use crate::gpu::passes::raycast;
 use crate::gpu::passes::scr_cells;
 use crate::gpu::vulkan::buffer::Buffer;
@@ -332,9 +332,10 @@ impl GpuRenderer {
         }
     }
 
-    /// The ray caster a render with `opts` dispatches, given the cached
-    /// attributes (the adaptive variant depends on them).
-    fn raycast_pass(&self, opts: &RenderOptions) -> Pass {
+    /// The ray caster a render with `opts` dispatches (`bricked`: a sweep
+    /// of a bricked render), given the cached attributes (the adaptive
+    /// variant depends on them).
+    fn raycast_pass(&self, opts: &RenderOptions, bricked: bool) -> Pass {
         match opts.method {
             Method::Rsc => Pass::Rsc {
                 colour: self.colour,
@@ -349,6 +350,7 @@ impl GpuRenderer {
             Method::Adaptive => Pass::Adaptive {
                 scr_path: self.knobs.general_adaptive || self.nonempty_scr_regions() != Some(0),
                 colour: self.colour,
+                mode: CastMode::of(opts, bricked),
             },
         }
     }
@@ -362,7 +364,7 @@ impl GpuRenderer {
         opts.validate().map_err(GpuError::Usage)?;
         self.use_transfer(tf);
         let mut passes = self.prepass_passes(opts);
-        passes.push(self.raycast_pass(opts));
+        passes.push(self.raycast_pass(opts, false));
         for pass in passes {
             self.pipelines
                 .ensure(&self.ctx, PipelineKey::new(pass, tf))?;

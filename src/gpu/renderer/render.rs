@@ -156,7 +156,7 @@ impl GpuRenderer {
         cells: bool,
         list: Option<&[u32]>,
     ) -> GpuResult<RaycastOutput> {
-        let key = self.pipeline(self.raycast_pass(opts), tf)?;
+        let key = self.pipeline(self.raycast_pass(opts, brick.is_some()), tf)?;
         let pipeline = self.pipelines.get(key)?;
         self.bind_inputs(pipeline, opts, cells)?;
         let mut params = self.params_for(camera, tf, opts);

@@ -15,6 +15,7 @@ mod pixel;
 mod scale;
 mod startup;
 mod sweep;
+mod table;
 
 use sweep::ScalingRow;
 
@@ -134,6 +135,46 @@ pub(crate) fn timed(
         t.push(out.stats.raycast_ms.unwrap_or(out.stats.wall_ms));
     }
     Ok((out, median(t).unwrap_or(f64::NAN)))
+}
+
+/// `N` renders (`render(j)` for j in 0..N) timed in turns: every round
+/// renders each once, for an odd count of rounds (at least 3 where `reps`
+/// > 1, covering about 0.6 s of each render's ray casting, at most 15);
+/// each render's ray casting time is the median of its rounds, so that a
+/// slow spell of the machine weighs on all of them alike (on a 2-core VM
+/// timings drift by 15-50 % between runs). Returns each render's last
+/// result and its time.
+pub(crate) fn timed_in_turns<const N: usize>(
+    reps: usize,
+    mut render: impl FnMut(usize) -> Result<precast::render::Rendered>,
+) -> Result<[(precast::render::Rendered, f64); N]> {
+    let ms = |r: &precast::render::Rendered| r.stats.raycast_ms.unwrap_or(r.stats.wall_ms);
+    let mut last = Vec::with_capacity(N);
+    let mut times: Vec<Vec<f64>> = vec![Vec::new(); N];
+    for j in 0..N {
+        // A first render of each (its first dispatch may compile).
+        last.push(render(j)?);
+    }
+    let slowest = last.iter().map(ms).fold(1e-3, f64::max);
+    let rounds = if reps > 1 {
+        ((600.0 / slowest).ceil() as usize).clamp(reps.max(3), 15) | 1
+    } else {
+        reps
+    };
+    for _ in 0..rounds {
+        for (j, t) in times.iter_mut().enumerate() {
+            let r = render(j)?;
+            t.push(ms(&r));
+            last[j] = r;
+        }
+    }
+    let out: Vec<(precast::render::Rendered, f64)> = last
+        .into_iter()
+        .zip(times)
+        .map(|(r, t)| (r, median(t).unwrap_or(f64::NAN)))
+        .collect();
+    out.try_into()
+        .map_err(|_| anyhow::anyhow!("timed_in_turns: {N} renders expected"))
 }
 
 /// Shader benchmarks (GPU times, samples/s, ratios).
@@ -456,61 +497,66 @@ pub fn run(a: Args) -> Result<()> {
         return super::check_validation(&ctx);
     }
     println!("{}, images {size}x{size}", rep.provenance.line());
-    println!(
-        "\n{:<10} {:<9} {:>6} {:>10} {:>11} {:>12} {:>8}",
-        "scene", "method", "step", "GPU ms", "samples", "samples/s", "RMS"
-    );
+    use table::{f, label, num, pct, times, Table};
+    println!();
+    let t = Table::new(&[
+        label("scene", 10),
+        label("method", 9),
+        num("step", 6),
+        num("GPU ms", 10),
+        num("samples", 11),
+        num("samples/s", 12),
+        num("RMS", 8),
+    ]);
     for p in &rep.passes {
-        println!(
-            "{:<10} {:<9} {:>6} {:>10.1} {:>11} {:>12.3e} {:>8.3}",
-            p.scene,
-            p.method,
+        t.row(&[
+            p.scene.clone(),
+            p.method.clone(),
             p.step.map(|s| s.to_string()).unwrap_or_default(),
-            p.gpu_ms,
-            p.samples,
-            p.samples_per_s,
-            p.rms.unwrap_or(f64::NAN)
-        );
+            f(p.gpu_ms, 1),
+            p.samples.to_string(),
+            format!("{:.3e}", p.samples_per_s),
+            f(p.rms.unwrap_or(f64::NAN), 3),
+        ]);
     }
     println!("\n(SC)R / R(SC) cost per sample (Marschner; cell-gathered, plain textures):");
     for (s, q, p) in &rep.scr_over_rsc_cost_per_sample {
         println!("  step {s:<5} {q:.3}  {p:.3}");
     }
-    println!(
-        "\n{:<10} {:>5} {:>4} {:>9} {:>9} {:>7} {:>6} {:>8} {:>9} {:>8} {:>9} {:>8} {:>9} {:>8}",
-        "scene",
-        "E_b",
-        "bits",
-        "attr ms",
-        "frame ms",
-        "RMS",
-        "(SC)R",
-        "smp/ray",
-        "R(SC) st",
-        "its RMS",
-        "its ms",
-        "its smp",
-        "smp ratio",
-        "speedup"
-    );
+    println!();
+    let t = Table::new(&[
+        label("scene", 10),
+        num("E_b", 5),
+        num("bits", 4),
+        num("attr ms", 9),
+        num("frame ms", 9),
+        num("RMS", 7),
+        num("(SC)R", 6),
+        num("smp/ray", 8),
+        num("R(SC) st", 9),
+        num("its RMS", 8),
+        num("its ms", 9),
+        num("its smp", 8),
+        num("smp ratio", 9),
+        num("speedup", 8),
+    ]);
     for a in &rep.adaptive {
-        println!(
-            "{:<10} {:>5} {:>4} {:>9.1} {:>9.1} {:>7.3} {:>5.0}% {:>8.1} {:>9.4} {:>8.3} {:>9.1} {:>8.1} {:>8.2}x {:>7.2}x",
-            a.scene,
-            a.eb,
-            a.bits,
-            a.attribute_ms,
-            a.frame_ms,
-            a.rms,
-            100.0 * a.scr_fraction,
-            a.mean_samples_per_ray,
-            a.rsc_matching_step,
-            a.rsc_matching_rms,
-            a.rsc_matching_ms,
-            a.rsc_matching_samples_per_ray,
-            a.sample_ratio,
-            a.speedup
-        );
+        t.row(&[
+            a.scene.clone(),
+            a.eb.to_string(),
+            a.bits.to_string(),
+            f(a.attribute_ms, 1),
+            f(a.frame_ms, 1),
+            f(a.rms, 3),
+            pct(a.scr_fraction, 0),
+            f(a.mean_samples_per_ray, 1),
+            f(a.rsc_matching_step, 4),
+            f(a.rsc_matching_rms, 3),
+            f(a.rsc_matching_ms, 1),
+            f(a.rsc_matching_samples_per_ray, 1),
+            times(a.sample_ratio),
+            times(a.speedup),
+        ]);
     }
     println!(
         "\nGPU memory per voxel of what each method reads (allocated bytes; texel-format bytes):"

@@ -3,7 +3,8 @@
 //! reference (float images). R(SC) runs with its default early
 //! termination, at the largest step that meets the criterion, found by
 //! bisection on log(step) with real renders; both are timed the same way
-//! (ray casting, median of several renders). The attribute pass of the
+//! and in turns (ray casting; rounds that render each row's configurations
+//! once each, medians over the rounds). The attribute pass of the
 //! per-pixel mode is reported beside, not in, its frame time.
 //!
 //! Beside each row, the per-pixel mode is also calibrated the way R(SC) is:
@@ -28,7 +29,7 @@ use std::path::{Path, PathBuf};
 
 use precast::gpu::Context;
 
-use super::timed;
+use super::timed_in_turns;
 use crate::cli::progress::Bar;
 
 /// The criterion: the share of pixels that must be within E.
@@ -183,7 +184,7 @@ pub fn rows(
             .time_attribute_parts(&sc.camera, &sc.transfer, &o, reps)?
             .total_ms()
             .unwrap_or(f64::NAN);
-        let (a, frame_ms) = timed(&mut fresh, sc, &o, reps)?;
+        let a = fresh.render(&sc.camera, &sc.transfer, &o)?;
         // The same render with its a posteriori estimate, for the maps
         // (timed without: the estimate is made only when asked for).
         let with_estimate = fresh.render(
@@ -231,13 +232,12 @@ pub fn rows(
             refine: REFINED,
             ..o.clone()
         };
-        let (f, refined_ms) = timed(&mut fresh, sc, &refined_opts, reps)?;
         // Largest R(SC) step meeting the criterion: bracket, then bisect.
         let good = largest_passing(0.01, 1.0, bisections, |step| {
             let r = g.render(&sc.camera, &sc.transfer, &rsc(step))?;
             Ok(within(&reference, &r.image, e) >= WITHIN)
         })?;
-        let (r, rsc_ms) = timed(&mut g, sc, &rsc(good), reps)?;
+        let r = g.render(&sc.camera, &sc.transfer, &rsc(good))?;
         let rsc_within = within(&reference, &r.image, e);
         let rsc_spr = r.stats.mean_samples_per_ray;
         // The same criterion for the per-pixel mode asked for k E, its
@@ -254,7 +254,14 @@ pub fn rows(
             let r = fresh.render(&sc.camera, &sc.transfer, &at(k))?;
             Ok(within(&reference, &r.image, e) >= WITHIN)
         })?;
-        let (c, calibrated_ms) = timed(&mut fresh, sc, &at(k), reps)?;
+        // The four renders timed in turns: one of each per round, so that
+        // a slow spell of the machine weighs on all of them alike.
+        let jobs = [o.clone(), refined_opts, rsc(good), at(k)];
+        let times = timed_in_turns::<4>(reps, |j| {
+            let r = if j == 2 { &mut g } else { &mut fresh };
+            Ok(r.render(&sc.camera, &sc.transfer, &jobs[j])?)
+        })?;
+        let [(_, frame_ms), (f, refined_ms), (_, rsc_ms), (c, calibrated_ms)] = times;
         out.push(PixelRow {
             scene: name.into(),
             size: width,
@@ -361,102 +368,106 @@ pub fn scene_count(own: &[PathBuf], quick: bool) -> usize {
 }
 
 pub fn print(rows: &[PixelRow]) {
+    use super::table::{f, label, num, pct, times, Table, SEP};
     println!(
         "\nPer-pixel mode against R(SC) (with early termination) at the largest step with {:.1} % of pixels within E of the step-0.01 reference:",
         100.0 * WITHIN
     );
-    println!(
-        "{:<10} {:>5} {:>5} {:>9} {:>9} {:>8} {:>8} {:>8} | {:>8} {:>8} {:>9} {:>8} {:>9} {:>8}",
-        "scene",
-        "size",
-        "E",
-        "frame ms",
-        "attr ms",
-        "smp/ray",
-        "within",
-        "map ok",
-        "R(SC) st",
-        "within",
-        "its ms",
-        "its smp",
-        "smp ratio",
-        "speedup"
-    );
+    let t = Table::new(&[
+        label("scene", 10),
+        num("size", 5),
+        num("E", 5),
+        num("frame ms", 9),
+        num("attr ms", 9),
+        num("smp/ray", 8),
+        num("within", 8),
+        num("map ok", 8),
+        SEP,
+        num("R(SC) st", 8),
+        num("within", 8),
+        num("its ms", 9),
+        num("its smp", 8),
+        num("smp ratio", 9),
+        num("speedup", 8),
+    ]);
     for r in rows {
-        println!(
-            "{:<10} {:>5} {:>5} {:>9.1} {:>9.1} {:>8.1} {:>7.3}% {:>7.3}% | {:>8.4} {:>7.3}% {:>9.1} {:>8.1} {:>8.2}x {:>7.2}x",
-            r.scene,
+        t.row(&[
+            r.scene.clone(),
             r.size_text(),
-            r.pixel_error,
-            r.frame_ms,
-            r.attribute_ms,
-            r.samples_per_ray,
-            100.0 * r.within,
-            100.0 * r.map_covers,
-            r.rsc_step,
-            100.0 * r.rsc_within,
-            r.rsc_ms,
-            r.rsc_samples_per_ray,
-            r.sample_ratio,
-            r.speedup
-        );
+            r.pixel_error.to_string(),
+            f(r.frame_ms, 1),
+            f(r.attribute_ms, 1),
+            f(r.samples_per_ray, 1),
+            pct(r.within, 3),
+            pct(r.map_covers, 3),
+            f(r.rsc_step, 4),
+            pct(r.rsc_within, 3),
+            f(r.rsc_ms, 1),
+            f(r.rsc_samples_per_ray, 1),
+            times(r.sample_ratio),
+            times(r.speedup),
+        ]);
     }
     println!(
         "\nIts maps, the a posteriori estimate (the default --error-map) and the a priori bound: the share of pixels each covers, the median map / actual error where that is at least 0.1 gray level; and the refined render (--refine {REFINED}):"
     );
-    println!(
-        "{:<10} {:>5} {:>5} {:>8} {:>9} {:>8} {:>9} {:>8} | {:>8} {:>8} {:>8} {:>9} {:>8}",
-        "scene",
-        "size",
-        "E",
-        "est ok",
-        "est/act",
-        "bound ok",
-        "bnd/act",
-        "refined",
-        "within",
-        "smp/ray",
-        "its ms",
-        "smp ratio",
-        "speedup"
-    );
+    let t = Table::new(&[
+        label("scene", 10),
+        num("size", 5),
+        num("E", 5),
+        num("est ok", 8),
+        num("est/act", 9),
+        num("bound ok", 8),
+        num("bnd/act", 9),
+        num("refined", 8),
+        SEP,
+        num("within", 8),
+        num("smp/ray", 8),
+        num("its ms", 8),
+        num("smp ratio", 9),
+        num("speedup", 8),
+    ]);
     for r in rows {
-        println!(
-            "{:<10} {:>5} {:>5} {:>7.3}% {:>9.2} {:>7.3}% {:>9.2} {:>7.3}% | {:>7.3}% {:>8.1} {:>8.1} {:>8.2}x {:>7.2}x",
-            r.scene,
+        t.row(&[
+            r.scene.clone(),
             r.size_text(),
-            r.pixel_error,
-            100.0 * r.map_covers,
-            r.map_ratio_median,
-            100.0 * r.bound_covers,
-            r.bound_ratio_median,
-            100.0 * r.refined_share,
-            100.0 * r.refined_within,
-            r.refined_samples_per_ray,
-            r.refined_ms,
-            r.rsc_samples_per_ray / r.refined_samples_per_ray,
-            r.refined_speedup
-        );
+            r.pixel_error.to_string(),
+            pct(r.map_covers, 3),
+            f(r.map_ratio_median, 2),
+            pct(r.bound_covers, 3),
+            f(r.bound_ratio_median, 2),
+            pct(r.refined_share, 3),
+            pct(r.refined_within, 3),
+            f(r.refined_samples_per_ray, 1),
+            f(r.refined_ms, 1),
+            times(r.rsc_samples_per_ray / r.refined_samples_per_ray),
+            times(r.refined_speedup),
+        ]);
     }
     println!(
         "\nThe per-pixel mode calibrated like R(SC): asked for k E (its termination held within E) at the largest k with {:.1} % of pixels within E (k: the quadrature bound's conservatism; not a mode, k is found against the reference):",
         100.0 * WITHIN
     );
-    println!(
-        "{:<10} {:>5} {:>5} {:>7} {:>8} {:>9} {:>9} {:>8}",
-        "scene", "size", "E", "k", "smp/ray", "frame ms", "smp ratio", "speedup"
-    );
+    let t = Table::new(&[
+        label("scene", 10),
+        num("size", 5),
+        num("E", 5),
+        num("k", 7),
+        num("smp/ray", 8),
+        num("frame ms", 9),
+        num("smp ratio", 9),
+        num("speedup", 8),
+    ]);
     for r in rows {
-        println!(
-            "{:<10} {:>5} {:>5} {:>7.2} {:>8.1} {:>9.1} {:>8.2}x {:>7.2}x",
-            r.scene,
+        t.row(&[
+            r.scene.clone(),
             r.size_text(),
-            r.pixel_error,
-            r.calibrated_factor,
-            r.calibrated_samples_per_ray,
-            r.calibrated_ms,
-            r.rsc_samples_per_ray / r.calibrated_samples_per_ray,
-            r.calibrated_speedup
-        );
+            r.pixel_error.to_string(),
+            f(r.calibrated_factor, 2),
+            f(r.calibrated_samples_per_ray, 1),
+            f(r.calibrated_ms, 1),
+            times(r.rsc_samples_per_ray / r.calibrated_samples_per_ray),
+            times(r.calibrated_speedup),
+        ]);
     }
 }

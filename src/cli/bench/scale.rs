@@ -264,58 +264,58 @@ pub fn run(
 }
 
 pub fn print(rep: &ScaleReport) {
+    use super::table::{f, num, opt, Table};
     println!("Scale (Shepp-Logan 16-bit, adaptive E_b = 1, no early termination, 256^2):");
-    println!(
-        "{:>5} {:>12} {:>10} {:>10} {:>14} {:>12} {:>8}",
-        "N", "voxels", "attr ms", "cast ms", "4 parts ms", "max diff", "smp/ray"
-    );
+    let t = Table::new(&[
+        num("N", 5),
+        num("voxels", 12),
+        num("attr ms", 10),
+        num("cast ms", 10),
+        num("4 parts ms", 14),
+        num("max diff", 12),
+        num("smp/ray", 8),
+    ]);
     for r in &rep.rows {
-        println!(
-            "{:>5} {:>12} {:>10} {:>10.1} {:>14.1} {:>12.2e} {:>8.1}",
-            r.n,
-            r.voxels,
-            r.attribute_ms
-                .map(|v| format!("{v:.1}"))
-                .unwrap_or_default(),
-            r.raycast_ms,
-            r.parts_raycast_ms,
-            r.parts_max_diff,
-            r.samples_per_ray
-        );
+        t.row(&[
+            r.n.to_string(),
+            r.voxels.to_string(),
+            opt(r.attribute_ms, 1),
+            f(r.raycast_ms, 1),
+            f(r.parts_raycast_ms, 1),
+            format!("{:.2e}", r.parts_max_diff),
+            f(r.samples_per_ray, 1),
+        ]);
     }
     println!(
         "Bricked on the device, streamed from a raw file (attribute pass and ray casting of \
          every brick, GPU ms):"
     );
-    println!(
-        "{:>5} {:>8} {:>12} {:>10} {:>10} {:>12} {:>12} {:>10} {:>10} {:>10}",
-        "N",
-        "bricks",
-        "budget MiB",
-        "attr ms",
-        "cast ms",
-        "peak MiB",
-        "whole MiB",
-        "host MiB",
-        "host peak",
-        "max diff"
-    );
+    let t = Table::new(&[
+        num("N", 5),
+        num("bricks", 8),
+        num("budget MiB", 12),
+        num("attr ms", 10),
+        num("cast ms", 10),
+        num("peak MiB", 12),
+        num("whole MiB", 12),
+        num("host MiB", 10),
+        num("host peak", 10),
+        num("max diff", 10),
+    ]);
     let mib = |b: u64| b as f64 / (1u64 << 20) as f64;
     for r in &rep.rows {
-        let opt = |v: Option<f64>| v.map(|v| format!("{v:.1}")).unwrap_or_default();
-        println!(
-            "{:>5} {:>8} {:>12.1} {:>10} {:>10} {:>12} {:>12} {:>10.1} {:>10} {:>10.2e}",
-            r.n,
-            r.bricks,
-            mib(r.budget_bytes),
-            opt(r.bricked_attribute_ms),
-            opt(r.bricked_raycast_ms),
-            opt(r.bricked_device_bytes_peak.map(mib)),
-            opt(r.whole_device_bytes.map(mib)),
-            mib(r.host_budget_bytes),
-            opt(r.bricked_host_bytes_peak.map(mib)),
-            r.bricked_max_diff
-        );
+        t.row(&[
+            r.n.to_string(),
+            r.bricks.to_string(),
+            f(mib(r.budget_bytes), 1),
+            opt(r.bricked_attribute_ms, 1),
+            opt(r.bricked_raycast_ms, 1),
+            opt(r.bricked_device_bytes_peak.map(mib), 1),
+            opt(r.whole_device_bytes.map(mib), 1),
+            f(mib(r.host_budget_bytes), 1),
+            opt(r.bricked_host_bytes_peak.map(mib), 1),
+            format!("{:.2e}", r.bricked_max_diff),
+        ]);
     }
     if let Some(b) = rep.host_peak_bytes {
         println!("Host peak resident memory: {:.0} MiB", mib(b));

@@ -23,11 +23,22 @@ pub struct StartupRow {
     pub cold_process_ms: f64,
     pub cold_passes_ms: f64,
     pub cold_pipeline_ms: f64,
+    /// The ray casting part of the passes (GPU timestamps): with an empty
+    /// driver cache it holds llvmpipe's compile of the caster, which a
+    /// device does at a pipeline's first dispatch.
+    pub cold_raycast_ms: f64,
     /// The same command again (caches filled), median of the runs.
     pub warm_process_ms: f64,
     /// Attribute pass + ray casting as the render reports them (GPU).
     pub warm_passes_ms: f64,
     pub warm_pipeline_ms: f64,
+    /// The ray casting part of the warm passes, median.
+    pub warm_raycast_ms: f64,
+    /// Ray casting in a process that renders again (`--steady 3`: the
+    /// median of three renders after the first): what a frame of the
+    /// viewer or a batch costs. Beside `warm_raycast_ms` it shows what a
+    /// process's first render pays on top.
+    pub steady_raycast_ms: f64,
     /// Everything else: process start, Vulkan instance and device, scene
     /// and volume loading, upload, read-back, PNG.
     pub warm_other_ms: f64,
@@ -55,6 +66,9 @@ pub struct ShapeChangeRow {
 struct Child {
     process_ms: f64,
     passes_ms: f64,
+    raycast_ms: f64,
+    /// `steady.raycast_ms` of a render with `--steady` (NaN without).
+    steady_raycast_ms: f64,
     pipeline_ms: f64,
     pipelines: Vec<PipelineBuild>,
 }
@@ -64,6 +78,7 @@ fn child_render(
     out: &Path,
     mesa_cache: &Path,
     pipeline_cache: &Path,
+    extra: &[&str],
 ) -> Result<Child> {
     let exe = std::env::current_exe().context("cannot find the precast executable")?;
     let start = Instant::now();
@@ -75,6 +90,7 @@ fn child_render(
             out.as_os_str(),
         ])
         .arg("--json")
+        .args(extra)
         .env("MESA_SHADER_CACHE_DIR", mesa_cache)
         .env("PRECAST_PIPELINE_CACHE", pipeline_cache)
         .env_remove("PRECAST_VALIDATE")
@@ -105,6 +121,8 @@ fn child_render(
     Ok(Child {
         process_ms,
         passes_ms: ms("attribute_ms") + ms("raycast_ms"),
+        raycast_ms: ms("raycast_ms"),
+        steady_raycast_ms: v["steady"]["raycast_ms"].as_f64().unwrap_or(f64::NAN),
         pipeline_ms: ms("pipeline_ms"),
         pipelines,
     })
@@ -123,24 +141,29 @@ pub fn startup(root: &Path, scenes: &[&str], warm_runs: usize) -> Result<Vec<Sta
             .with_context(|| format!("cannot create {}", mesa.display()))?;
         let scene = root.join(format!("{name}.toml"));
         let out = dir.join("image.png");
-        let cold = child_render(&scene, &out, &mesa, &pipes)?;
+        let cold = child_render(&scene, &out, &mesa, &pipes, &[])?;
         let warm: Vec<Child> = (0..warm_runs.max(1))
-            .map(|_| child_render(&scene, &out, &mesa, &pipes))
+            .map(|_| child_render(&scene, &out, &mesa, &pipes, &[]))
             .collect::<Result<_>>()?;
+        let steady = child_render(&scene, &out, &mesa, &pipes, &["--steady", "3"])?;
         let m = |f: fn(&Child) -> f64| median(warm.iter().map(f).collect()).unwrap_or(f64::NAN);
-        let (process, passes, pipeline) = (
+        let (process, passes, pipeline, raycast) = (
             m(|c| c.process_ms),
             m(|c| c.passes_ms),
             m(|c| c.pipeline_ms),
+            m(|c| c.raycast_ms),
         );
         rows.push(StartupRow {
             scene: name.to_string(),
             cold_process_ms: cold.process_ms,
             cold_passes_ms: cold.passes_ms,
             cold_pipeline_ms: cold.pipeline_ms,
+            cold_raycast_ms: cold.raycast_ms,
             warm_process_ms: process,
             warm_passes_ms: passes,
             warm_pipeline_ms: pipeline,
+            warm_raycast_ms: raycast,
+            steady_raycast_ms: steady.steady_raycast_ms,
             warm_other_ms: process - passes - pipeline,
             warm_pipelines: warm.last().map(|c| c.pipelines.clone()).unwrap_or_default(),
         });
@@ -245,6 +268,10 @@ pub fn print(startup: &[StartupRow], shapes: &[ShapeChangeRow]) {
             .map(|p| format!("{} {:.0}", p.name, p.ms))
             .collect();
         println!("{:<10} pipelines built (warm, ms): {}", "", list.join(", "));
+        println!(
+            "{:<10} ray casting (ms): cold {:.1}, warm {:.1}, steady {:.1} (median of 3 renders after a process's first)",
+            "", r.cold_raycast_ms, r.warm_raycast_ms, r.steady_raycast_ms
+        );
     }
     println!("\nViewer: frames after a transfer-function shape change (adaptive; wall ms; a shape never compiled before pays llvmpipe's compile in the attribute pass):");
     for r in shapes {

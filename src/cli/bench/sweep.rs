@@ -100,24 +100,27 @@ pub fn run(
 
 /// The scaling table of the text report.
 pub fn print(rep: &Report) {
+    use super::table::{f, label, num, opt, Table};
     println!("\nScaling (Marschner-Lobb; image axis: 32^3 volume at N^2 pixels; volume axis: N^3 at 256^2):");
-    println!(
-        "{:<7} {:>5} {:<9} {:>10} {:>12} {:>9} {:>9}",
-        "axis", "N", "method", "GPU ms", "samples/s", "smp/ray", "attr ms"
-    );
+    let t = Table::new(&[
+        label("axis", 7),
+        num("N", 5),
+        label("method", 9),
+        num("GPU ms", 10),
+        num("samples/s", 12),
+        num("smp/ray", 9),
+        num("attr ms", 9),
+    ]);
     for s in &rep.scaling {
-        println!(
-            "{:<7} {:>5} {:<9} {:>10.1} {:>12.3e} {:>9.1} {:>9}",
-            s.axis,
-            s.n,
-            s.method,
-            s.gpu_ms,
-            s.samples_per_s,
-            s.samples_per_ray,
-            s.attribute_ms
-                .map(|v| format!("{v:.1}"))
-                .unwrap_or_default()
-        );
+        t.row(&[
+            s.axis.to_string(),
+            s.n.to_string(),
+            s.method.to_string(),
+            f(s.gpu_ms, 1),
+            format!("{:.3e}", s.samples_per_s),
+            f(s.samples_per_ray, 1),
+            opt(s.attribute_ms, 1),
+        ]);
     }
     println!("Fitted exponents, time ~ N^k:");
     for (a, m, k) in &rep.exponents {

@@ -69,6 +69,16 @@ pub fn render_id(
 /// Writes part `index` of `count` of the render `id`.
 pub fn save(path: &Path, r: &Rendered, index: u32, count: u32, id: &str) -> Result<(), Error> {
     let (w, h) = (r.image.width as usize, r.image.height as usize);
+    let planes = crate::picture::ExrPlanes::new(
+        path,
+        &r.image,
+        r.colour.as_deref(),
+        &r.transmittance,
+        &r.depth,
+    )?;
+    if (r.entry.width, r.entry.height) != (r.image.width, r.image.height) {
+        return Err(bad(path, "the EXR planes differ in size".into()));
+    }
     let channels = SpecificChannels::build()
         .with_channel("R")
         .with_channel("G")
@@ -78,18 +88,8 @@ pub fn save(path: &Path, r: &Rendered, index: u32, count: u32, id: &str) -> Resu
         .with_channel("entry")
         .with_pixel_fn(|p: exr::math::Vec2<usize>| {
             let i = p.1 * w + p.0;
-            let [red, green, blue] = match r.colour.as_deref() {
-                Some(rgb) => rgb.each_ref().map(|c| c.data[i] / 255.0),
-                None => [r.image.data[i] / 255.0; 3],
-            };
-            (
-                red,
-                green,
-                blue,
-                1.0 - r.transmittance.data[i],
-                r.depth.data[i],
-                r.entry.data[i],
-            )
+            let (red, green, blue, alpha, z) = planes.pixel(i);
+            (red, green, blue, alpha, z, r.entry.data[i])
         });
     let mut image = Image::from_channels((w, h), channels);
     image.layer_data.attributes.other.insert(

@@ -183,33 +183,15 @@ pub fn save_exr(
     depth: &FloatImage,
 ) -> Result<(), Error> {
     use exr::prelude::{Image, SpecificChannels, WritableImage};
+    let planes = ExrPlanes::new(path, image, colour, transmittance, depth)?;
     let (w, h) = (image.width as usize, image.height as usize);
-    let [r, g, b] = colour.map_or([image, image, image], |c| c.each_ref());
-    if [transmittance, depth, r, g, b]
-        .iter()
-        .any(|p| (p.width, p.height) != (image.width, image.height))
-    {
-        return Err(Error::Image {
-            path: path.to_path_buf(),
-            msg: "the EXR planes differ in size".into(),
-        });
-    }
     let channels = SpecificChannels::build()
         .with_channel("R")
         .with_channel("G")
         .with_channel("B")
         .with_channel("A")
         .with_channel("Z")
-        .with_pixel_fn(|p: exr::math::Vec2<usize>| {
-            let i = p.1 * w + p.0;
-            (
-                r.data[i] / 255.0,
-                g.data[i] / 255.0,
-                b.data[i] / 255.0,
-                1.0 - transmittance.data[i],
-                depth.data[i],
-            )
-        });
+        .with_pixel_fn(|p: exr::math::Vec2<usize>| planes.pixel(p.1 * w + p.0));
     Image::from_channels((w, h), channels)
         .write()
         .to_file(path)
@@ -217,6 +199,51 @@ pub fn save_exr(
             path: path.to_path_buf(),
             msg: e.to_string(),
         })
+}
+
+/// The planes of precast's EXR pixels, for [`save_exr`] and the brick
+/// parts (`parts::save`, which adds a channel): R, G, B the premultiplied
+/// intensity on 0..1 (a gray image's in all three), A = 1 - T, and the
+/// depth Z.
+pub(crate) struct ExrPlanes<'a> {
+    rgb: [&'a FloatImage; 3],
+    transmittance: &'a FloatImage,
+    depth: &'a FloatImage,
+}
+
+impl<'a> ExrPlanes<'a> {
+    /// The planes of `image` (or `colour`'s three), checked to be of one
+    /// size (`path` names the file in the error).
+    pub(crate) fn new(
+        path: &Path,
+        image: &'a FloatImage,
+        colour: Option<&'a [FloatImage; 3]>,
+        transmittance: &'a FloatImage,
+        depth: &'a FloatImage,
+    ) -> Result<ExrPlanes<'a>, Error> {
+        let rgb = colour.map_or([image, image, image], |c| c.each_ref());
+        if rgb
+            .iter()
+            .chain([&transmittance, &depth])
+            .any(|p| (p.width, p.height) != (image.width, image.height))
+        {
+            return Err(Error::Image {
+                path: path.to_path_buf(),
+                msg: "the EXR planes differ in size".into(),
+            });
+        }
+        Ok(ExrPlanes {
+            rgb,
+            transmittance,
+            depth,
+        })
+    }
+
+    /// Pixel `i` (row-major): (R, G, B, A, Z).
+    pub(crate) fn pixel(&self, i: usize) -> (f32, f32, f32, f32, f32) {
+        let [r, g, b] = self.rgb.map(|c| c.data[i] / 255.0);
+        (r, g, b, 1.0 - self.transmittance.data[i], self.depth.data[i])
+    }
 }
 
 /// A PNG read back per channel on the 0..255 scale (16-bit samples / 256):

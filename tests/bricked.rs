@@ -477,3 +477,29 @@ fn bricked_render_steps_its_progress_bar_per_brick_pass() {
     assert_eq!(bar.position(), passes, "the bar ends full");
     common::assert_validation_clean(&ctx);
 }
+
+/// A whole render's attribute pass of many slabs (`attributes::PROGRESS_SLABS`
+/// or more; slabs made small here, as a 256^3 volume's are at the default
+/// size) steps the bar once per submission: the voxel dispatch and the
+/// RMF support check of every slab. The image is the one of default slabs.
+#[test]
+fn large_attribute_pass_steps_its_progress_bar_per_slab() {
+    let sc = common::shipped("jaw.toml");
+    let ctx = common::own_ctx();
+    let o = opts(Method::Adaptive, (24, 24));
+    let mut plain = GpuRenderer::new(&ctx, &sc.volume).unwrap();
+    let expected = plain.render(&sc.camera, &sc.transfer, &o).unwrap();
+    let mut r = GpuRenderer::new(&ctx, &sc.volume).unwrap();
+    let d = sc.volume.dims();
+    // One slab per 4-slice workgroup layer.
+    r.knobs_mut().attribute_slab_voxels = u64::from(d[0]) * u64::from(d[1]) * 4;
+    let slabs = u64::from(d[2].div_ceil(4));
+    assert!(slabs >= precast::gpu::passes::attributes::PROGRESS_SLABS as u64);
+    let bar = indicatif::ProgressBar::hidden();
+    r.set_progress(Some(bar.clone()));
+    let out = r.render(&sc.camera, &sc.transfer, &o).unwrap();
+    assert_eq!(bar.length(), Some(2 * slabs), "voxel and support submissions");
+    assert_eq!(bar.position(), 2 * slabs, "the bar ends full");
+    assert_eq!(out.image.data, expected.image.data);
+    common::assert_validation_clean(&ctx);
+}

@@ -107,8 +107,9 @@ pub fn run(a: Args) -> Result<()> {
     let mut r = Renderer::new(&sc, a.backend, ctx.clone())
         .with_context(|| format!("scene {}", a.scene.display()))?;
     // The CPU renders a row at a time (a colour table: each component's
-    // rows in turn); a bricked GPU render steps once per brick pass (the
-    // bar draws only then: a whole GPU render leaves it untouched).
+    // rows in turn); a bricked GPU render steps once per brick pass, a
+    // large attribute pass once per slab (the bar draws only then: other
+    // GPU renders leave it untouched).
     let bar = (!a.json).then(|| match a.backend {
         Backend::Cpu => {
             let components = if sc.transfer.is_colour() { 3 } else { 1 };
@@ -116,7 +117,7 @@ pub fn run(a: Args) -> Result<()> {
             b.set_message(format!("rendering {} on the CPU", opts.method.name()));
             b
         }
-        Backend::Gpu => Bar::new(0, "brick passes"),
+        Backend::Gpu => Bar::new(0, "steps"),
     });
     let res = r.render_with_progress(&sc.camera, &opts, bar.as_ref().map(Bar::inner))?;
     drop(bar);

@@ -8,9 +8,9 @@ use std::path::Path;
 use super::schema::VolumeSpec;
 use super::LoadOptions;
 use crate::error::Result;
-use crate::formats::{self, raw::RawSpec};
+use crate::formats::{self, raw::RawSpec, FileVolume};
 use crate::source::{self, VolumeSource};
-use crate::volume::{self, Volume, Window};
+use crate::volume::{self, Volume, VolumeError, Window};
 
 /// How a physical value of the volume's file (its `window`'s units) maps to
 /// the renderer's raw value: the [`Window`] that `FileVolume::to_volume`
@@ -94,6 +94,31 @@ fn next_float(x: f64, up: bool) -> f64 {
     f64::from_bits(if (x > 0.0) == up { b + 1 } else { b - 1 })
 }
 
+/// A file's volume and the map of its values: streamed box by box from
+/// `probe` where the volume is over the host `budget` (`VolumeSource::stream`),
+/// else read (`load`, of the crop `region` if any) and requantized through
+/// `window` to `bits`. The scene's `file` and `raw` volumes share it.
+fn file_volume(
+    probe: Option<formats::Probe>,
+    region: Option<formats::Region>,
+    window: Option<[f64; 2]>,
+    bits: Option<u8>,
+    budget: u64,
+    load: impl FnOnce(Option<&formats::Region>) -> std::result::Result<FileVolume, VolumeError>,
+) -> Result<(VolumeSource, ValueMap)> {
+    if let Some(probe) = probe {
+        let file_bits = probe.scalar.bits();
+        if let Some(s) = VolumeSource::stream(probe, region, window, bits, budget)? {
+            let map = ValueMap::of(window, file_bits, s.bits());
+            return Ok((s, map));
+        }
+    }
+    let file = load(region.as_ref())?;
+    let v = file.to_volume(window, bits)?;
+    let map = ValueMap::of(window, file.samples.scalar().bits(), v.bits);
+    Ok((v.into(), map))
+}
+
 /// The volume `spec` describes (paths relative to `base`) and the map of
 /// its values.
 pub(super) fn load_volume(
@@ -124,23 +149,14 @@ pub(super) fn load_volume(
         } => {
             let path = base.join(path);
             let region = crop.map(|c| c.region());
-            if let Some(probe) = formats::probe_path(&path)? {
-                let b = budget(host_memory_budget);
-                let file_bits = probe.scalar.bits();
-                if let Some(s) = VolumeSource::stream(probe, region, window, bits, b)? {
-                    let map = ValueMap::of(window, file_bits, s.bits());
-                    return Ok((s, map));
-                }
-            }
+            let probe = formats::probe_path(&path)?;
+            let b = budget(host_memory_budget);
             // A crop reads only its box where the format allows
             // (`formats::load_path_region`).
-            let file = match region {
-                Some(r) => formats::load_path_region(&path, &r)?,
-                None => formats::load_path(&path)?,
-            };
-            let v = file.to_volume(window, bits)?;
-            let map = ValueMap::of(window, file.samples.scalar().bits(), v.bits);
-            (v.into(), map)
+            file_volume(probe, region, window, bits, b, |region| match region {
+                Some(r) => formats::load_path_region(&path, r),
+                None => formats::load_path(&path),
+            })?
         }
         VolumeSpec::Raw {
             path,
@@ -163,17 +179,11 @@ pub(super) fn load_volume(
                 header_bytes,
             };
             let region = crop.map(|c| c.region());
-            let probe = formats::raw::probe(&path, &spec);
-            if let Some(s) =
-                VolumeSource::stream(probe, region, window, bits, budget(host_memory_budget))?
-            {
-                let map = ValueMap::of(window, scalar.bits(), s.bits());
-                return Ok((s, map));
-            }
-            let v = formats::raw::load_region(&path, &spec, region.as_ref())?
-                .to_volume(window, bits)?;
-            let map = ValueMap::of(window, scalar.bits(), v.bits);
-            (v.into(), map)
+            let probe = Some(formats::raw::probe(&path, &spec));
+            let b = budget(host_memory_budget);
+            file_volume(probe, region, window, bits, b, |region| {
+                formats::raw::load_region(&path, &spec, region)
+            })?
         }
         VolumeSpec::Ramp {
             dims,

@@ -231,7 +231,14 @@ pub struct AttributeJob<'a> {
     pub colour: bool,
     /// Voxels per submission (`SLAB_VOXELS`; tests shrink it).
     pub slab_voxels: u64,
+    /// A bar a large pass (`PROGRESS_SLABS` slabs or more) advances once
+    /// per submission.
+    pub progress: Option<&'a indicatif::ProgressBar>,
 }
+
+/// Slabs from which a pass shows its progress (16 of `SLAB_VOXELS`: a
+/// 256^3 volume, seconds on a CPU device; the shipped scenes have fewer).
+pub const PROGRESS_SLABS: usize = 16;
 
 /// Device bytes one run of the pass over textures of `dims` allocates
 /// (`full`: the adaptive method's attributes too), and of those the work
@@ -380,6 +387,12 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
         .collect();
     let (mut first_ms, mut support_ms) = (Some(0.0), Some(0.0));
     let last = steps.len() - 1;
+    let bar = job.progress.filter(|_| slabs.len() >= PROGRESS_SLABS);
+    if let Some(b) = bar {
+        b.set_length(steps.len() as u64);
+        b.set_position(0);
+        b.set_message("attribute pass");
+    }
     for (k, &(is_support, z0, n)) in steps.iter().enumerate() {
         params.write_bytes(0, bytemuck::bytes_of(&slab_params(base, z0)))?;
         ctx.run_commands("attribute pass", |cmd| {
@@ -499,6 +512,9 @@ pub fn run(ctx: &Arc<Context>, job: &AttributeJob<'_>) -> GpuResult<AttributeTex
             &mut first_ms
         };
         *acc = add_ms(*acc, dt);
+        if let Some(b) = bar {
+            b.inc(1);
+        }
     }
     let split_ms = match (first_ms, support_ms) {
         (Some(a), Some(b)) => Some((a, b)),

@@ -120,7 +120,8 @@ pub struct GpuRenderer {
     host_peak: u64,
     /// What tests change (`knobs`); the defaults otherwise.
     knobs: TestKnobs,
-    /// Advanced once per brick pass of a bricked render
+    /// Advanced once per brick pass of a bricked render, and once per
+    /// submission of a large whole-volume attribute pass
     /// ([`GpuRenderer::set_progress`]).
     progress: Option<indicatif::ProgressBar>,
     /// While a render retries in bricks because the driver's loop limit

@@ -37,6 +37,12 @@ const WITHIN: f64 = 0.999;
 
 /// The refined rows' first-pass factor (`--refine`).
 const REFINED: f64 = 3.0;
+/// What the step-0.01 reference cannot resolve (gray levels): its f32
+/// rounding, measured against the f64 CPU reference at the same step, is
+/// below this on every benchmarked volume (docs/performance.md). A map
+/// that misses the actual error by less is not counted a miss in
+/// `map_covers_resolved`.
+const REFERENCE_ACCURACY: f64 = 0.02;
 
 #[derive(Serialize)]
 pub struct PixelRow {
@@ -55,6 +61,9 @@ pub struct PixelRow {
     /// error map is at least the actual error.
     pub within: f64,
     pub map_covers: f64,
+    /// The share where the estimate map is at least the actual error less
+    /// `REFERENCE_ACCURACY` (misses the reference can resolve).
+    pub map_covers_resolved: f64,
     /// The a posteriori estimate's largest value, the share where the a
     /// priori bound is at least the actual error, and, over pixels whose
     /// actual error is at least 0.1 gray level, the median of estimate /
@@ -201,16 +210,17 @@ pub fn rows(
             .zip(&a.image.data)
             .map(|(r, x)| (f64::from(*r) - f64::from(*x)).abs())
             .collect();
-        // Share of pixels a map covers (at least the actual error, 1e-4 for
-        // the f32 rounding of both images), and its median ratio to the
+        // Share of pixels a map covers (at least the actual error, less
+        // `slack`: 1e-4 for the f32 rounding of both images, or what the
+        // reference resolves), and its median ratio to the
         // actual error where that is at least 0.1 gray level.
-        let covers = |m: Option<&FloatImage>| {
+        let covers = |m: Option<&FloatImage>, slack: f64| {
             m.map_or(f64::NAN, |m| {
                 let n = m.data.len().max(1) as f64;
                 actual
                     .iter()
                     .zip(&m.data)
-                    .filter(|(x, b)| **x <= f64::from(**b) + 1e-4)
+                    .filter(|(x, b)| **x <= f64::from(**b) + slack)
                     .count() as f64
                     / n
             })
@@ -271,9 +281,13 @@ pub fn rows(
             attribute_ms,
             samples_per_ray: a.stats.mean_samples_per_ray,
             within: within(&reference, &a.image, e),
-            map_covers: covers(with_estimate.error_estimate.as_ref()),
+            map_covers: covers(with_estimate.error_estimate.as_ref(), 1e-4),
+            map_covers_resolved: covers(
+                with_estimate.error_estimate.as_ref(),
+                REFERENCE_ACCURACY,
+            ),
             error_estimate_max: with_estimate.stats.error_estimate_max.unwrap_or(f64::NAN),
-            bound_covers: covers(a.error_map.as_ref()),
+            bound_covers: covers(a.error_map.as_ref(), 1e-4),
             map_ratio_median: ratio(with_estimate.error_estimate.as_ref()),
             bound_ratio_median: ratio(a.error_map.as_ref()),
             error_bound_max: a.stats.error_bound_max.unwrap_or(f64::NAN),
@@ -409,13 +423,14 @@ pub fn print(rows: &[PixelRow]) {
         ]);
     }
     println!(
-        "\nIts maps, the a posteriori estimate (the default --error-map) and the a priori bound: the share of pixels each covers, the median map / actual error where that is at least 0.1 gray level; and the refined render (--refine {REFINED}):"
+        "\nIts maps, the a posteriori estimate (the default --error-map) and the a priori bound: the share of pixels each covers (the estimate's also resolved: a miss counted only beyond {REFERENCE_ACCURACY} gray level, the accuracy of the reference), the median map / actual error where that is at least 0.1 gray level; and the refined render (--refine {REFINED}):"
     );
     let t = Table::new(&[
         label("scene", 10),
         num("size", 5),
         num("E", 5),
         num("est ok", 8),
+        num("resolved", 8),
         num("est/act", 9),
         num("bound ok", 8),
         num("bnd/act", 9),
@@ -433,6 +448,7 @@ pub fn print(rows: &[PixelRow]) {
             r.size_text(),
             r.pixel_error.to_string(),
             pct(r.map_covers, 3),
+            pct(r.map_covers_resolved, 3),
             f(r.map_ratio_median, 2),
             pct(r.bound_covers, 3),
             f(r.bound_ratio_median, 2),

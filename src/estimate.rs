@@ -177,6 +177,47 @@ pub fn refine_list(estimates: &[f32], budget: f64) -> Vec<u32> {
 mod tests {
     use super::*;
 
+    /// A closed form for the signed estimate and its doubt: tau = m^3 with
+    /// sigma = 0, n equal subintervals of length h from a. The midpoint
+    /// rule's error on a cubic is exactly k tau''(m) = 6 m h^3 / 24 per
+    /// subinterval. Each interior subinterval is judged by the quadratic
+    /// through it and its neighbours (tau'' = 2 f[m-h, m, m+h] = 6 m,
+    /// exact) and, before, by the one ending at it (6 m - 6 h): their
+    /// difference is 6 h k = h^4 / 4, once for each of the n - 3 samples
+    /// after the third. The run's first and last subintervals take the
+    /// first and last quadratic's terms, off by +6 h k and -6 h k, which
+    /// cancel: the signed estimate is the exact error, and the doubt
+    /// (n - 3) h^4 / 4, by hand.
+    #[test]
+    fn cubic_estimate_is_exact_and_its_doubt_is_h4_over_4_per_sample() {
+        let (a, h, n) = (1.0f64, 0.25f64, 9usize);
+        let mut e = Estimate::default();
+        let mut acc = crate::composite::Accum::default();
+        for j in 0..n {
+            let m = a + (j as f64 + 0.5) * h;
+            let before = acc.transmittance;
+            let w = crate::composite::composite_subinterval(&mut acc, m * m * m, 0.0, h);
+            e.push(Taken {
+                m,
+                h,
+                tau: m * m * m,
+                sigma: 0.0,
+                w,
+                t_in: before,
+                i_out: acc.intensity,
+                prior: 0.0,
+            });
+        }
+        e.end_run();
+        let b = a + n as f64 * h;
+        let exact = (b.powi(4) - a.powi(4)) / 4.0;
+        let error = exact - acc.intensity;
+        assert!((e.signed(acc.intensity) - error).abs() < 1e-12);
+        let doubt = (n - 3) as f64 * h.powi(4) / 4.0;
+        assert!((e.doubt(acc.intensity) - doubt).abs() < 1e-12, "{}", e.doubt(acc.intensity));
+        assert_eq!(e.unseen, 0.0);
+    }
+
     #[test]
     fn quadratic_derivatives_are_exact_on_quadratics() {
         let f = |x: f64| 3.0 - 2.0 * x + 0.75 * x * x;

@@ -214,7 +214,11 @@ mod tests {
         let error = exact - acc.intensity;
         assert!((e.signed(acc.intensity) - error).abs() < 1e-12);
         let doubt = (n - 3) as f64 * h.powi(4) / 4.0;
-        assert!((e.doubt(acc.intensity) - doubt).abs() < 1e-12, "{}", e.doubt(acc.intensity));
+        assert!(
+            (e.doubt(acc.intensity) - doubt).abs() < 1e-12,
+            "{}",
+            e.doubt(acc.intensity)
+        );
         assert_eq!(e.unseen, 0.0);
     }
 

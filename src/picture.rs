@@ -242,7 +242,13 @@ impl<'a> ExrPlanes<'a> {
     /// Pixel `i` (row-major): (R, G, B, A, Z).
     pub(crate) fn pixel(&self, i: usize) -> (f32, f32, f32, f32, f32) {
         let [r, g, b] = self.rgb.map(|c| c.data[i] / 255.0);
-        (r, g, b, 1.0 - self.transmittance.data[i], self.depth.data[i])
+        (
+            r,
+            g,
+            b,
+            1.0 - self.transmittance.data[i],
+            self.depth.data[i],
+        )
     }
 }
 

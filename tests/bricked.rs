@@ -498,7 +498,11 @@ fn large_attribute_pass_steps_its_progress_bar_per_slab() {
     let bar = indicatif::ProgressBar::hidden();
     r.set_progress(Some(bar.clone()));
     let out = r.render(&sc.camera, &sc.transfer, &o).unwrap();
-    assert_eq!(bar.length(), Some(2 * slabs), "voxel and support submissions");
+    assert_eq!(
+        bar.length(),
+        Some(2 * slabs),
+        "voxel and support submissions"
+    );
     assert_eq!(bar.position(), 2 * slabs, "the bar ends full");
     assert_eq!(out.image.data, expected.image.data);
     common::assert_validation_clean(&ctx);

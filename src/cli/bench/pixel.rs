@@ -282,10 +282,7 @@ pub fn rows(
             samples_per_ray: a.stats.mean_samples_per_ray,
             within: within(&reference, &a.image, e),
             map_covers: covers(with_estimate.error_estimate.as_ref(), 1e-4),
-            map_covers_resolved: covers(
-                with_estimate.error_estimate.as_ref(),
-                REFERENCE_ACCURACY,
-            ),
+            map_covers_resolved: covers(with_estimate.error_estimate.as_ref(), REFERENCE_ACCURACY),
             error_estimate_max: with_estimate.stats.error_estimate_max.unwrap_or(f64::NAN),
             bound_covers: covers(a.error_map.as_ref(), 1e-4),
             map_ratio_median: ratio(with_estimate.error_estimate.as_ref()),

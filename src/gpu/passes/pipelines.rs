@@ -391,7 +391,11 @@ mod tests {
             let decl = format!("layout(constant_id = {id}) const bool {name}");
             assert!(src.contains(&decl), "adaptive.comp lacks `{decl}`");
         }
-        let ids: Vec<u32> = mode(true, true, true).constants().iter().map(|c| c.0).collect();
+        let ids: Vec<u32> = mode(true, true, true)
+            .constants()
+            .iter()
+            .map(|c| c.0)
+            .collect();
         assert_eq!(ids, [5, 6, 7]);
     }
 

@@ -222,7 +222,10 @@ impl GpuRenderer {
             colour: self.colour,
             slab_voxels: self.knobs.attribute_slab_voxels,
             // A whole volume's pass (a bricked render's bar counts bricks).
-            progress: self.progress.as_ref().filter(|_| self.extent == self.grid.dims),
+            progress: self
+                .progress
+                .as_ref()
+                .filter(|_| self.extent == self.grid.dims),
         })
     }
 

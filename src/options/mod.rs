@@ -216,9 +216,9 @@ include!("fields.rs");
 pub const DEFAULT_ERT_RESIDUAL: f64 = 0.1;
 
 /// The per-pixel mode's first-pass factor (`RenderOptions::refine`) by
-/// default: one pass. Refinement at 4 E (`--refine 4`) takes fewer
-/// samples on every measured scene but pays on llvmpipe only where it
-/// halves them (docs/design.md, "Refinement").
+/// default: one pass. Refinement (`--refine 3` takes the fewest samples
+/// on most measured scenes) pays on llvmpipe only where it takes far
+/// fewer samples than one pass (docs/design.md, "Refinement").
 pub const DEFAULT_REFINE: f64 = 1.0;
 /// Largest first-pass factor accepted.
 pub const MAX_REFINE: f64 = 64.0;

@@ -109,37 +109,23 @@ pub(crate) fn loglog_slope(points: &[(f64, f64)]) -> f64 {
     num / den
 }
 
-/// Median GPU ray-casting time of at least `reps` renders after one
-/// warm-up; passes faster than 100 ms get more (up to 15, about 300 ms of
-/// renders), since on a shared machine a short pass is the one a single
-/// hiccup moves most.
+/// Median GPU ray-casting time of one render's repeats after a warm-up
+/// (`timed_in_turns` with one render: its round count).
 pub(crate) fn timed(
     r: &mut GpuRenderer,
     sc: &Scene,
     o: &RenderOptions,
     reps: usize,
 ) -> Result<(precast::render::Rendered, f64)> {
-    let mut out = r.render(&sc.camera, &sc.transfer, o)?;
-    let warm = out.stats.raycast_ms.unwrap_or(out.stats.wall_ms).max(1e-3);
-    // An odd count of at least 3 (so the median is one render, not the
-    // larger of two: this VM's hiccups only ever slow a render down),
-    // covering about 0.6 s, at most 15.
-    let reps = if reps > 1 {
-        ((600.0 / warm).ceil() as usize).clamp(reps.max(3), 15) | 1
-    } else {
-        reps
-    };
-    let mut t = Vec::new();
-    for _ in 0..reps {
-        out = r.render(&sc.camera, &sc.transfer, o)?;
-        t.push(out.stats.raycast_ms.unwrap_or(out.stats.wall_ms));
-    }
-    Ok((out, median(t).unwrap_or(f64::NAN)))
+    let [one] = timed_in_turns::<1>(reps, |_| Ok(r.render(&sc.camera, &sc.transfer, o)?))?;
+    Ok(one)
 }
 
 /// `N` renders (`render(j)` for j in 0..N) timed in turns: every round
 /// renders each once, for an odd count of rounds (at least 3 where `reps`
-/// > 1, covering about 0.6 s of each render's ray casting, at most 15);
+/// > 1, so that the median is one render, not the larger of two: this
+/// VM's hiccups only ever slow a render down; covering about 0.6 s of the
+/// slowest render's ray casting, at most 15; `reps` rounds otherwise);
 /// each render's ray casting time is the median of its rounds, so that a
 /// slow spell of the machine weighs on all of them alike (on a 2-core VM
 /// timings drift by 15-50 % between runs). Returns each render's last

@@ -379,108 +379,129 @@ pub fn scene_count(own: &[PathBuf], quick: bool) -> usize {
 }
 
 pub fn print(rows: &[PixelRow]) {
-    use super::table::{f, label, num, pct, times, Table, SEP};
+    use super::table::{f, label, num, pct, times, Col, Table, SEP};
+    // The columns that name a row, first in every table, and their cells.
+    const KEY: [Col; 3] = [label("scene", 10), num("size", 5), num("E", 5)];
+    let key = |r: &PixelRow| [r.scene.clone(), r.size_text(), r.pixel_error.to_string()];
     println!(
         "\nPer-pixel mode against R(SC) (with early termination) at the largest step with {:.1} % of pixels within E of the step-0.01 reference:",
         100.0 * WITHIN
     );
-    let t = Table::new(&[
-        label("scene", 10),
-        num("size", 5),
-        num("E", 5),
-        num("frame ms", 9),
-        num("attr ms", 9),
-        num("smp/ray", 8),
-        num("within", 8),
-        num("map ok", 8),
-        SEP,
-        num("R(SC) st", 8),
-        num("within", 8),
-        num("its ms", 9),
-        num("its smp", 8),
-        num("smp ratio", 9),
-        num("speedup", 8),
-    ]);
+    let t = Table::new(
+        &[
+            &KEY[..],
+            &[
+                num("frame ms", 9),
+                num("attr ms", 9),
+                num("smp/ray", 8),
+                num("within", 8),
+                num("map ok", 8),
+                SEP,
+                num("R(SC) st", 8),
+                num("within", 8),
+                num("its ms", 9),
+                num("its smp", 8),
+                num("smp ratio", 9),
+                num("speedup", 8),
+            ],
+        ]
+        .concat(),
+    );
     for r in rows {
-        t.row(&[
-            r.scene.clone(),
-            r.size_text(),
-            r.pixel_error.to_string(),
-            f(r.frame_ms, 1),
-            f(r.attribute_ms, 1),
-            f(r.samples_per_ray, 1),
-            pct(r.within, 3),
-            pct(r.map_covers, 3),
-            f(r.rsc_step, 4),
-            pct(r.rsc_within, 3),
-            f(r.rsc_ms, 1),
-            f(r.rsc_samples_per_ray, 1),
-            times(r.sample_ratio),
-            times(r.speedup),
-        ]);
+        t.row(
+            &[
+                &key(r)[..],
+                &[
+                    f(r.frame_ms, 1),
+                    f(r.attribute_ms, 1),
+                    f(r.samples_per_ray, 1),
+                    pct(r.within, 3),
+                    pct(r.map_covers, 3),
+                    f(r.rsc_step, 4),
+                    pct(r.rsc_within, 3),
+                    f(r.rsc_ms, 1),
+                    f(r.rsc_samples_per_ray, 1),
+                    times(r.sample_ratio),
+                    times(r.speedup),
+                ],
+            ]
+            .concat(),
+        );
     }
     println!(
         "\nIts maps, the a posteriori estimate (the default --error-map) and the a priori bound: the share of pixels each covers (the estimate's also resolved: a miss counted only beyond {REFERENCE_ACCURACY} gray level, the accuracy of the reference), the median map / actual error where that is at least 0.1 gray level; and the refined render (--refine {REFINED}):"
     );
-    let t = Table::new(&[
-        label("scene", 10),
-        num("size", 5),
-        num("E", 5),
-        num("est ok", 8),
-        num("resolved", 8),
-        num("est/act", 9),
-        num("bound ok", 8),
-        num("bnd/act", 9),
-        num("refined", 8),
-        SEP,
-        num("within", 8),
-        num("smp/ray", 8),
-        num("its ms", 8),
-        num("smp ratio", 9),
-        num("speedup", 8),
-    ]);
+    let t = Table::new(
+        &[
+            &KEY[..],
+            &[
+                num("est ok", 8),
+                num("resolved", 8),
+                num("est/act", 9),
+                num("bound ok", 8),
+                num("bnd/act", 9),
+                num("refined", 8),
+                SEP,
+                num("within", 8),
+                num("smp/ray", 8),
+                num("its ms", 8),
+                num("smp ratio", 9),
+                num("speedup", 8),
+            ],
+        ]
+        .concat(),
+    );
     for r in rows {
-        t.row(&[
-            r.scene.clone(),
-            r.size_text(),
-            r.pixel_error.to_string(),
-            pct(r.map_covers, 3),
-            pct(r.map_covers_resolved, 3),
-            f(r.map_ratio_median, 2),
-            pct(r.bound_covers, 3),
-            f(r.bound_ratio_median, 2),
-            pct(r.refined_share, 3),
-            pct(r.refined_within, 3),
-            f(r.refined_samples_per_ray, 1),
-            f(r.refined_ms, 1),
-            times(r.rsc_samples_per_ray / r.refined_samples_per_ray),
-            times(r.refined_speedup),
-        ]);
+        t.row(
+            &[
+                &key(r)[..],
+                &[
+                    pct(r.map_covers, 3),
+                    pct(r.map_covers_resolved, 3),
+                    f(r.map_ratio_median, 2),
+                    pct(r.bound_covers, 3),
+                    f(r.bound_ratio_median, 2),
+                    pct(r.refined_share, 3),
+                    pct(r.refined_within, 3),
+                    f(r.refined_samples_per_ray, 1),
+                    f(r.refined_ms, 1),
+                    times(r.rsc_samples_per_ray / r.refined_samples_per_ray),
+                    times(r.refined_speedup),
+                ],
+            ]
+            .concat(),
+        );
     }
     println!(
         "\nThe per-pixel mode calibrated like R(SC): asked for k E (its termination held within E) at the largest k with {:.1} % of pixels within E (k: the quadrature bound's conservatism; not a mode, k is found against the reference):",
         100.0 * WITHIN
     );
-    let t = Table::new(&[
-        label("scene", 10),
-        num("size", 5),
-        num("E", 5),
-        num("k", 7),
-        num("smp/ray", 8),
-        num("frame ms", 9),
-        num("smp ratio", 9),
-        num("speedup", 8),
-    ]);
+    let t = Table::new(
+        &[
+            &KEY[..],
+            &[
+                num("k", 7),
+                num("smp/ray", 8),
+                num("frame ms", 9),
+                num("smp ratio", 9),
+                num("speedup", 8),
+            ],
+        ]
+        .concat(),
+    );
     for r in rows {
-        t.row(&[
-            r.scene.clone(),
-            r.size_text(),
-            r.pixel_error.to_string(),
-            f(r.calibrated_factor, 2),
-            f(r.calibrated_samples_per_ray, 1),
-            f(r.calibrated_ms, 1),
-            times(r.rsc_samples_per_ray / r.calibrated_samples_per_ray),
-            times(r.calibrated_speedup),
-        ]);
+        t.row(
+            &[
+                &key(r)[..],
+                &[
+                    f(r.calibrated_factor, 2),
+                    f(r.calibrated_samples_per_ray, 1),
+                    f(r.calibrated_ms, 1),
+                    times(r.rsc_samples_per_ray / r.calibrated_samples_per_ray),
+                    times(r.calibrated_speedup),
+                ],
+            ]
+            .concat(),
+        );
     }
 }

@@ -177,6 +177,7 @@ mod tests {
             target: DVec3::new(1.0, 0.0, 0.0),
             up: DVec3::Z,
             projection: Projection::Orthographic { height: 5.0 },
+            mirrored: false,
         };
         let jobs = orbit_jobs(Path::new("a/b.toml"), &c, 4, 360.0).unwrap();
         assert_eq!(jobs.len(), 4);

@@ -493,18 +493,21 @@ mod tests {
                 target: DVec3::ZERO,
                 up: DVec3::Z,
                 projection: Projection::Perspective { fov_y: 35.0 },
+                mirrored: false,
             },
             Camera {
                 eye: DVec3::new(2.0, 1.0, 0.5),
                 target: DVec3::new(10.0, 3.0, -2.0),
                 up: DVec3::Z,
                 projection: Projection::Perspective { fov_y: 90.0 },
+                mirrored: false,
             },
             Camera {
                 eye: DVec3::new(-30.0, 5.0, 10.0),
                 target: DVec3::ZERO,
                 up: DVec3::Z,
                 projection: Projection::Orthographic { height: 40.0 },
+                mirrored: false,
             },
         ];
         let (w, h) = (48u32, 36u32);

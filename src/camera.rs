@@ -27,6 +27,12 @@ pub struct Camera {
     pub target: DVec3,
     pub up: DVec3,
     pub projection: Projection,
+    /// The image's right is `up x forward` instead of `forward x up`: the
+    /// mirror image. A camera given in patient space, mapped into the
+    /// world of a volume whose index axes are left-handed in patient space
+    /// (`orientation::Placement::camera`), is mirrored so that the picture
+    /// is the patient-space one; scene cameras are not.
+    pub mirrored: bool,
 }
 
 /// The orthonormal frame of a camera.
@@ -70,10 +76,17 @@ impl Camera {
         }
     }
 
-    /// Right-handed frame: right = forward x up, image up = right x forward.
+    /// Right-handed frame: right = forward x up, image up = right x forward
+    /// (for a [`Camera::mirrored`] one, right = up x forward, image up =
+    /// forward x right: the same up, the other right).
     pub fn basis(&self) -> Basis {
         let forward = (self.target - self.eye).normalize();
         let right = forward.cross(self.up).normalize();
+        if self.mirrored {
+            let right = -right;
+            let up = forward.cross(right);
+            return Basis { forward, right, up };
+        }
         let up = right.cross(forward);
         Basis { forward, right, up }
     }

@@ -20,6 +20,7 @@ use glam::DVec3;
 use serde::{Deserialize, Serialize};
 
 use crate::grid::{ray_slab, Grid};
+use crate::orientation::Placement;
 use crate::params::layout::MAX_CLIP_PLANES;
 
 /// A clip plane: the half-space on the side its normal points to is kept,
@@ -77,6 +78,74 @@ fn finite(v: &[f64; 3]) -> bool {
 }
 
 impl Clip {
+    /// The same clip in the space `p` maps to (a scene's patient-space
+    /// clip in the world, or back). Planes map as planes. A box maps to a
+    /// box only when the map is a signed permutation of the axes (an
+    /// axis-aligned orientation: flips and permutations); for an oblique
+    /// one it is refused, since the box is no longer axis-aligned (clip
+    /// planes serve there). A side left out stays unbounded, carried as
+    /// `±f64::MAX` where the other sides of its corner are given.
+    pub fn placed(&self, p: &Placement) -> Result<Clip, String> {
+        let plane = self
+            .plane
+            .iter()
+            .map(|q| ClipPlane {
+                normal: p.vector(DVec3::from_array(q.normal)).to_array(),
+                point: p.point(DVec3::from_array(q.point)).to_array(),
+            })
+            .collect();
+        if self.min.is_none() && self.max.is_none() {
+            return Ok(Clip {
+                min: None,
+                max: None,
+                plane,
+            });
+        }
+        // Where each output axis comes from: the input axis and the sign.
+        let mut from = [(0usize, 1.0f64); 3];
+        for (b, f) in from.iter_mut().enumerate() {
+            let row = p.rot.row(b);
+            let a = (0..3)
+                .max_by(|&i, &j| row[i].abs().total_cmp(&row[j].abs()))
+                .unwrap_or(b);
+            if (row[a].abs() - 1.0).abs() > 1e-6 {
+                return Err(
+                    "a clip box in patient space needs an axis-aligned volume (its index axes \
+                     along patient axes); this volume is oblique: use clip planes"
+                        .to_string(),
+                );
+            }
+            *f = (a, row[a].signum());
+        }
+        let big = f64::MAX;
+        let lo_in = self.min.unwrap_or([-big; 3]);
+        let hi_in = self.max.unwrap_or([big; 3]);
+        let (mut lo, mut hi) = ([0.0; 3], [0.0; 3]);
+        for b in 0..3 {
+            let (a, s) = from[b];
+            let (l, h) = if s > 0.0 {
+                (lo_in[a], hi_in[a])
+            } else {
+                (-hi_in[a], -lo_in[a])
+            };
+            // An unbounded side stays unbounded (no shift added to MAX).
+            let shift = |v: f64| if v.abs() >= big { v } else { v + p.shift[b] };
+            (lo[b], hi[b]) = (shift(l), shift(h));
+        }
+        let given = |c: [f64; 3], inf: f64| {
+            if c.iter().all(|&v| v == inf) {
+                None
+            } else {
+                Some(c)
+            }
+        };
+        Ok(Clip {
+            min: given(lo, -big),
+            max: given(hi, big),
+            plane,
+        })
+    }
+
     /// True when it keeps everything.
     pub fn is_none(&self) -> bool {
         self.min.is_none() && self.max.is_none() && self.plane.is_empty()

@@ -8,7 +8,7 @@
 //! - model code shared by both backends: [`options`] (the render options),
 //!   [`params`] (the GPU parameter block), [`filter`], [`transfer`],
 //!   [`integral`], [`composite`], [`estimate`], [`attributes`],
-//!   [`subdivision`], [`grid`], [`camera`], [`clip`], [`brick`], [`volume`],
+//!   [`subdivision`], [`grid`], [`camera`], [`orientation`], [`clip`], [`brick`], [`volume`],
 //!   [`formats`], [`scene`], [`picture`];
 //! - [`cpu`]: the reference renderer, one module per shader it mirrors;
 //! - [`gpu`]: the Vulkan layer (`vulkan`), one module per pass (`passes`)
@@ -33,6 +33,7 @@ pub mod gpu;
 pub mod grid;
 pub mod integral;
 pub mod options;
+pub mod orientation;
 pub mod params;
 pub mod parts;
 pub mod picture;

@@ -97,7 +97,7 @@ fn nrrd_hand_written_variants() {
     // directions (spacing = vector length) and a byte skip.
     let mut bytes = b"NRRD0004\r\n# made by hand\r\ncontent: my:=thing\r\nType: uchar\r\n\
         dimension: 3\r\nspace dimension: 3\r\nsizes: 4 3 2\r\nmodality:=CT\r\n\
-        space directions: (0,-1,0) (0.375,0,0.5) (0,0,2.5)\r\nspace origin: (1,2,3)\r\n\
+        space directions: (0,-1,0) (0.375,0,0.5) (-2,0,1.5)\r\nspace origin: (1,2,3)\r\n\
         kinds: domain domain domain\r\nbyte skip: 3\r\nencoding: raw\r\n\r\n"
         .to_vec();
     bytes.extend_from_slice(&[9, 9, 9]);
@@ -106,6 +106,19 @@ fn nrrd_hand_written_variants() {
     assert_eq!(v.bits, 8);
     assert_eq!(v.spacing, [1.0, 0.625, 2.5]);
     assert_eq!(v.data, (0..24u16).map(|i| i * 10).collect::<Vec<_>>());
+    // Directions that are not orthogonal are a shear no rigid placement
+    // renders: refused with the field and the numbers.
+    let at = bytes.windows(10).position(|w| w == b"(-2,0,1.5)").unwrap();
+    let mut sheared = bytes.clone();
+    sheared.splice(at..at + 10, b"(0,0,2.5)".iter().copied());
+    let e = nrrd::read(&put(&dir, "sheared.nrrd", &sheared)).unwrap_err();
+    let text = e.to_string();
+    assert!(
+        text.contains("space directions")
+            && text.contains("0.800000")
+            && text.contains("sheared.nrrd"),
+        "{text}"
+    );
 
     // Detached header in another folder, line skip then byte skip, no
     // blank line at the end.

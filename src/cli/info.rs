@@ -12,7 +12,8 @@ use precast::params::Method;
 /// Volume statistics of a scene and the Vulkan devices.
 #[derive(clap::Args)]
 pub struct Args {
-    /// A scene file (.toml) to describe; without one, only the devices.
+    /// A scene file (.toml) to describe, or a volume file or DICOM folder
+    /// (as `inspect`); without one, only the devices.
     scene: Option<PathBuf>,
     /// As `render --host-memory-budget`.
     #[arg(long, value_name = "BYTES")]
@@ -21,6 +22,12 @@ pub struct Args {
 
 pub fn run(a: Args) -> Result<()> {
     if let Some(path) = a.scene {
+        let is_scene = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
+        if !is_scene {
+            return super::volume::inspect(super::volume::InspectArgs { volume: path });
+        }
         let opts = super::load_options(a.host_memory_budget.as_deref())?;
         let sc = super::load_scene_with(&path, &opts)?;
         let v = &sc.volume;
@@ -55,6 +62,16 @@ pub fn run(a: Args) -> Result<()> {
             s[0],
             s[1],
             s[2]
+        );
+        let (code, transform) = sc.orientation.describe();
+        println!("  orient     {code}");
+        println!("  transform  {transform}");
+        println!(
+            "  camera     in {} space",
+            match sc.space {
+                precast::scene::Space::Patient => "patient (RAS mm)",
+                precast::scene::Space::Volume => "volume (voxel frame, centred)",
+            }
         );
         for (i, s) in sc.transfer.surfaces.iter().enumerate() {
             let value = sc.physical_value_text(s.value);

@@ -153,6 +153,12 @@ pub struct RenderArgs {
     /// Render the whole volume, ignoring the scene's [clip].
     #[arg(long)]
     pub no_clip: bool,
+    /// Look at the volume from this side of the patient (orthographic,
+    /// framing its patient box; replaces the scene's camera). The file's
+    /// orientation places the patient; a volume that stores none is taken
+    /// as RAS.
+    #[arg(long, value_enum)]
+    pub view: Option<precast::orientation::View>,
     /// Cap on the device memory a GPU render allocates: bytes, or with a
     /// unit (512MiB, 2G; K/M/G/T are powers of 1024, kB/MB/GB powers of
     /// 1000). Default: the scene's [render] memory_budget, else the largest
@@ -251,7 +257,16 @@ impl RenderArgs {
 
     /// Loads `path` under these flags (see [`load_scene`]).
     pub fn load_scene(&self, path: &Path) -> Result<Scene> {
-        load_scene_with(path, &self.load_options()?)
+        let mut sc = load_scene_with(path, &self.load_options()?)?;
+        if let Some(view) = self.view {
+            let (w, h) = match &self.size {
+                Some(s) => parse_size(s)?,
+                None => (sc.render.width, sc.render.height),
+            };
+            let camera = sc.anatomical_camera(view, f64::from(w) / f64::from(h.max(1)));
+            sc.set_camera(camera);
+        }
+        Ok(sc)
     }
 
     /// `scene`'s render options with these flags applied.

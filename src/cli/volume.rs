@@ -9,7 +9,7 @@ use anyhow::{bail, Context as _, Result};
 #[derive(clap::Args)]
 pub struct InspectArgs {
     /// The volume file, or a DICOM series folder.
-    volume: PathBuf,
+    pub volume: PathBuf,
 }
 
 /// Convert a volume between formats (.mhd/.mha/.nrrd/.nhdr/.nii/.nii.gz,
@@ -49,6 +49,9 @@ pub fn inspect(a: InspectArgs) -> Result<()> {
         "  rescale   slope {} intercept {}",
         v.rescale.0, v.rescale.1
     );
+    let (code, transform) = v.orientation.describe();
+    println!("  orient    {code}");
+    println!("  transform {transform}");
     match v.range() {
         Some((lo, hi)) => println!("  range     {lo} ..= {hi}"),
         None => println!("  range     (no finite value)"),
@@ -74,7 +77,9 @@ pub fn convert(a: ConvertArgs) -> Result<()> {
                 .and_then(|(lo, hi)| Some([lo.trim().parse().ok()?, hi.trim().parse().ok()?]))
                 .with_context(|| format!("--window must be LO,HI (two numbers), got '{w}'"))?;
             let vol = v.to_volume(Some(pair), a.bits)?;
-            precast::formats::FileVolume::from_volume(&a.output, &vol)
+            let mut windowed = precast::formats::FileVolume::from_volume(&a.output, &vol);
+            windowed.orientation = v.orientation;
+            windowed
         }
         None if a.bits.is_some() => bail!("--bits needs --window"),
         None => v,

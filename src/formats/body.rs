@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 
 use super::raw::{file_voxel_count, read_block_region, DataOffset};
 use super::{decode, in_file, load_path_region, Endian, FileVolume, Region, ScalarType};
+use crate::orientation::Orientation;
 use crate::volume::{checked_voxel_count, VolumeError};
 
 /// What a header says about its voxels: the grid, the element type, and
@@ -26,6 +27,8 @@ pub(crate) struct Layout<C> {
     /// The file the voxels are in (the header's own for attached data).
     pub data_path: PathBuf,
     pub data: Data<C>,
+    /// Where the voxels lie in the patient.
+    pub orientation: Orientation,
 }
 
 /// How a header's voxels are stored.
@@ -49,7 +52,7 @@ impl<C> Layout<C> {
     ) -> Result<FileVolume, VolumeError> {
         file_voxel_count(path, self.dims, region)?;
         let (dims, scalar, endian, spacing) = (self.dims, self.scalar, self.endian, self.spacing);
-        match &self.data {
+        let mut v = match &self.data {
             Data::Raw(offset) => read_block_region(
                 &self.data_path,
                 dims,
@@ -67,7 +70,9 @@ impl<C> Layout<C> {
                     None => Ok(v),
                 }
             }
-        }
+        }?;
+        v.orientation = at_region(&self.orientation, region, spacing);
+        Ok(v)
     }
 
     /// The [`Probe`] of the header file `path`: uncompressed data can be
@@ -81,7 +86,9 @@ impl<C> Layout<C> {
             }),
             Data::Compressed(_) => None,
         };
-        Probe::of(path, self.dims, self.spacing, self.scalar, block)
+        let mut p = Probe::of(path, self.dims, self.spacing, self.scalar, block);
+        p.orientation = self.orientation;
+        p
     }
 
     /// Reads the voxels from `stream`, the decompressed body of
@@ -103,6 +110,14 @@ impl<C> Layout<C> {
             self.endian,
             &bytes,
         )
+    }
+}
+
+/// The orientation of the box `region` of a volume oriented `o`.
+fn at_region(o: &Orientation, region: Option<&Region>, spacing: [f64; 3]) -> Orientation {
+    match region {
+        Some(r) => o.cropped(r.start, spacing),
+        None => *o,
     }
 }
 
@@ -227,6 +242,8 @@ pub struct Probe {
     pub scalar: ScalarType,
     /// `(slope, intercept)` as [`FileVolume::rescale`].
     pub rescale: (f64, f64),
+    /// Where the voxels lie in the patient.
+    pub orientation: Orientation,
     /// Where the uncompressed voxel block lies, if it is one.
     pub(crate) block: Option<Block>,
 }
@@ -255,6 +272,7 @@ impl Probe {
             spacing,
             scalar,
             rescale: (1.0, 0.0),
+            orientation: Orientation::default(),
             block,
         }
     }
@@ -279,6 +297,7 @@ impl Probe {
                     Some(region),
                 )?;
                 v.rescale = self.rescale;
+                v.orientation = at_region(&self.orientation, Some(region), self.spacing);
                 Ok(v)
             }
             None => load_path_region(&self.path, region),

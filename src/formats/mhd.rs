@@ -16,8 +16,9 @@
 //! stream is decoded to exactly the voxel bytes), `HeaderSize` (bytes to
 //! skip before the data; `-1` means "the data is the last bytes of the
 //! file", not allowed with compression), and one
-//! `ElementDataFile`. Everything else is either ignored (orientation,
-//! offset, comments...) or refused with a message saying what is not
+//! `ElementDataFile`, and the orientation (`TransformMatrix`, `Offset`,
+//! `AnatomicalOrientation`; see `orientation`). Everything else is either
+//! ignored (comments...) or refused with a message saying what is not
 //! supported. Unknown keys are ignored, as MetaIO does.
 //!
 //! The header is read line by line through a reader capped at
@@ -36,7 +37,9 @@ use std::path::{Path, PathBuf};
 use super::body::{Data, Layout};
 use super::raw::DataOffset;
 use super::{encode, io_err, shorten, Endian, FileVolume, HeaderLines, Region, ScalarType};
+use crate::orientation::Orientation;
 use crate::volume::{Volume, VolumeError};
+use glam::DVec3;
 
 /// The largest header we parse. Real headers are a few hundred bytes; the
 /// cap bounds memory use when a `.mha` has no `ElementDataFile` line or a
@@ -48,7 +51,7 @@ pub const MAX_HEADER_BYTES: u64 = 1 << 20;
 const MAX_VALUE_BYTES: usize = 4096;
 
 /// The header keys we interpret, in the order we validate them.
-const KEYS: [&str; 13] = [
+const KEYS: [&str; 21] = [
     "ObjectType",
     "NDims",
     "DimSize",
@@ -62,6 +65,14 @@ const KEYS: [&str; 13] = [
     "CompressedDataSize",
     "HeaderSize",
     "ElementNumberOfChannels",
+    "TransformMatrix",
+    "Rotation",
+    "Orientation",
+    "Offset",
+    "Position",
+    "Origin",
+    "CenterOfRotation",
+    "AnatomicalOrientation",
 ];
 
 /// Raw header values of the keys in [`KEYS`], plus `ElementDataFile` and the
@@ -233,18 +244,100 @@ pub(super) fn parse(path: &Path) -> Result<Parsed, VolumeError> {
         let dir = path.parent().unwrap_or_else(|| Path::new(""));
         (dir.join(data_file), skip)
     };
+    let orientation = orientation(&header).map_err(fmt)?;
     Ok(Parsed {
         dims,
         spacing,
         scalar,
         endian,
         data_path,
+        orientation,
         data: if compressed {
             Data::Compressed(offset)
         } else {
             Data::Raw(offset)
         },
     })
+}
+
+/// The orientation of a header: MetaIO's `TransformMatrix` (or its
+/// synonyms `Rotation`, `Orientation`), nine numbers whose consecutive
+/// triples are the LPS directions of the index axes (as ITK's MetaImageIO
+/// reads them), and `Offset` (or `Position`, `Origin`), the LPS position of
+/// voxel 0. Without a matrix, `AnatomicalOrientation` gives the axes in
+/// ITK's letters (each names the side an axis runs *from*: `RAI` is LPS).
+/// `CenterOfRotation` does not move an image (ITK ignores it for images
+/// too) and is only checked to be three numbers.
+fn orientation(header: &RawHeader) -> Result<Orientation, String> {
+    let first = |keys: &[&'static str]| keys.iter().find_map(|k| header.get(k).map(|v| (*k, v)));
+    let numbers = |key: &str, text: &str, n: usize| -> Result<Vec<f64>, String> {
+        let v: Vec<f64> = text
+            .split_whitespace()
+            .map(|t| t.parse::<f64>().ok().filter(|x| x.is_finite()))
+            .collect::<Option<_>>()
+            .ok_or_else(|| format!("{key} = {}: not finite numbers", shorten(text)))?;
+        if v.len() != n {
+            return Err(format!(
+                "{key} = {}: expected {n} numbers, found {}",
+                shorten(text),
+                v.len()
+            ));
+        }
+        Ok(v)
+    };
+    let origin = match first(&["Offset", "Position", "Origin"]) {
+        Some((k, text)) => {
+            let v = numbers(k, text, 3)?;
+            DVec3::new(v[0], v[1], v[2])
+        }
+        None => DVec3::ZERO,
+    };
+    if let Some(text) = header.get("CenterOfRotation") {
+        numbers("CenterOfRotation", text, 3)?;
+    }
+    let axes = match first(&["TransformMatrix", "Rotation", "Orientation"]) {
+        Some((k, text)) => {
+            let m = numbers(k, text, 9)?;
+            let axes = [0, 1, 2].map(|a| DVec3::new(m[3 * a], m[3 * a + 1], m[3 * a + 2]));
+            return Orientation::from_lps(axes, origin).map_err(|e| format!("{k}: {e}"));
+        }
+        None => match header.get("AnatomicalOrientation") {
+            Some(code) if code != "?" && !code.starts_with("??") => from_itk_code(code)?,
+            _ => [DVec3::X, DVec3::Y, DVec3::Z],
+        },
+    };
+    Orientation::from_lps(axes, origin)
+}
+
+/// The LPS axis directions of an ITK orientation code: three letters, one
+/// per index axis, each the side it runs from (R: towards L, +x in LPS).
+fn from_itk_code(code: &str) -> Result<[DVec3; 3], String> {
+    let bad = || {
+        format!(
+            "AnatomicalOrientation = {}: expected three letters from R/L, A/P, S/I, one of each pair",
+            shorten(code)
+        )
+    };
+    let letters: Vec<char> = code.chars().map(|c| c.to_ascii_uppercase()).collect();
+    if letters.len() != 3 {
+        return Err(bad());
+    }
+    let mut axes = [DVec3::ZERO; 3];
+    for (a, c) in letters.iter().enumerate() {
+        axes[a] = match c {
+            'R' => DVec3::X,
+            'L' => -DVec3::X,
+            'A' => DVec3::Y,
+            'P' => -DVec3::Y,
+            'I' => DVec3::Z,
+            'S' => -DVec3::Z,
+            _ => return Err(bad()),
+        };
+    }
+    if axes[0].cross(axes[1]).dot(axes[2]) == 0.0 {
+        return Err(bad());
+    }
+    Ok(axes)
 }
 
 /// Reads zlib-compressed voxels (MetaIO's `CompressedData = True`) starting
@@ -377,6 +470,12 @@ fn scalar_from_met(name: &str) -> Option<ScalarType> {
     }
 }
 
+/// The ITK letters of an orientation (the side each axis runs from: the
+/// opposite of [`Orientation::code`]'s letter).
+fn itk_code(o: &Orientation) -> String {
+    o.code().chars().map(crate::orientation::opposite).collect()
+}
+
 /// The MetaImage name of a scalar type.
 fn met_name(scalar: ScalarType) -> &'static str {
     match scalar {
@@ -433,11 +532,18 @@ pub fn write_samples(path: &Path, vol: &FileVolume, compress: bool) -> Result<()
         };
     let [nx, ny, nz] = vol.dims;
     let [sx, sy, sz] = vol.spacing;
+    let (axes, origin) = vol.orientation.to_lps();
+    // `+ 0.0` writes -0 as 0.
+    let [m0, m1, m2, m3, m4, m5, m6, m7, m8] = axes.to_cols_array().map(|x| x + 0.0);
+    let [ox, oy, oz] = origin.to_array().map(|x| x + 0.0);
     // `{}` on f64 prints the shortest text that parses back to the same
     // value, so spacing round-trips exactly.
     let header = format!(
         "ObjectType = Image\n\
          NDims = 3\n\
+         TransformMatrix = {m0} {m1} {m2} {m3} {m4} {m5} {m6} {m7} {m8}\n\
+         Offset = {ox} {oy} {oz}\n\
+         AnatomicalOrientation = {}\n\
          DimSize = {nx} {ny} {nz}\n\
          ElementSpacing = {sx} {sy} {sz}\n\
          ElementType = {}\n\
@@ -445,6 +551,7 @@ pub fn write_samples(path: &Path, vol: &FileVolume, compress: bool) -> Result<()
          BinaryData = True\n\
          CompressedData = {}\n\
          ElementDataFile = {data_name}\n",
+        itk_code(&vol.orientation),
         met_name(scalar),
         if compress { "True" } else { "False" }
     );

@@ -28,6 +28,7 @@ mod samples;
 
 use std::path::{Path, PathBuf};
 
+use crate::orientation::Orientation;
 use crate::volume::{check_spacing, checked_voxel_count, crop_rows, Volume, VolumeError, Window};
 
 pub(crate) use body::Block;
@@ -47,6 +48,9 @@ pub struct FileVolume {
     pub samples: Samples,
     /// `(slope, intercept)`; `(1, 0)` when the file has none.
     pub rescale: (f64, f64),
+    /// Where the voxels lie in the patient (RAS); the default (axes along
+    /// R, A, S, voxel 0 at the origin) for a file that stores none.
+    pub orientation: Orientation,
 }
 
 impl FileVolume {
@@ -86,6 +90,7 @@ impl FileVolume {
             spacing,
             samples,
             rescale,
+            orientation: Orientation::default(),
         })
     }
 
@@ -103,6 +108,7 @@ impl FileVolume {
             spacing: vol.spacing,
             samples,
             rescale: (1.0, 0.0),
+            orientation: Orientation::default(),
         }
     }
 
@@ -311,7 +317,9 @@ impl FileVolume {
             Samples::I16(v) => Samples::I16(crop_rows(v, d, r0, n)),
             Samples::F32(v) => Samples::F32(crop_rows(v, d, r0, n)),
         };
-        FileVolume::new(&self.path, region.size, self.spacing, samples, self.rescale)
+        let mut v = FileVolume::new(&self.path, region.size, self.spacing, samples, self.rescale)?;
+        v.orientation = self.orientation.cropped(region.start, self.spacing);
+        Ok(v)
     }
 }
 

@@ -17,9 +17,9 @@
 //! `scl_slope` / `scl_inter`, kept as the [`FileVolume`] rescale (so scaled
 //! data needs a window in physical units, like any non-`u8`/`u16` data);
 //! like the reference library `nifti1_io.c`, a non-finite slope or
-//! intercept counts as 0, and a zero slope means "no scaling". Orientation
-//! (`qform` / `sform`), units and intent are ignored: voxels are taken in
-//! file order.
+//! intercept counts as 0, and a zero slope means "no scaling". The
+//! orientation comes from the sform or the qform (`orientation`); units
+//! and intent are ignored.
 //!
 //! Whether a file is gzipped is decided from its first two bytes (the gzip
 //! magic), not its name. Sizes are validated before the data is read, the
@@ -39,7 +39,9 @@ use flate2::Compression;
 use super::body::{check_decoded_len, read_at_most, stream_err};
 use super::raw::{read_block_region, DataOffset};
 use super::{decode, encode, in_file, io_err, Endian, FileVolume, ScalarType};
+use crate::orientation::Orientation;
 use crate::volume::{checked_voxel_count, Volume, VolumeError};
+use glam::{DMat3, DVec3};
 
 /// Size of the NIfTI-1 header (`sizeof_hdr`).
 pub const HEADER_BYTES: usize = 348;
@@ -58,6 +60,11 @@ const OFF_SCL_SLOPE: usize = 112; // float scl_slope
 const OFF_SCL_INTER: usize = 116; // float scl_inter
 const OFF_XYZT_UNITS: usize = 123; // char xyzt_units
 const OFF_DESCRIP: usize = 148; // char descrip[80]
+const OFF_QFORM_CODE: usize = 252; // short qform_code
+const OFF_SFORM_CODE: usize = 254; // short sform_code
+const OFF_QUATERN_B: usize = 256; // float quatern_b, quatern_c, quatern_d
+const OFF_QOFFSET_X: usize = 268; // float qoffset_x, qoffset_y, qoffset_z
+const OFF_SROW_X: usize = 280; // float srow_x[4], srow_y[4], srow_z[4]
 const OFF_MAGIC: usize = 344; // char magic[4]
 
 /// `datatype` codes (nifti1.h `NIFTI_TYPE_*`).
@@ -75,6 +82,7 @@ struct Header {
     spacing: [f64; 3],
     vox_offset: u64,
     rescale: (f64, f64),
+    orientation: Orientation,
 }
 
 /// Reads a NIfTI-1 single-file volume, plain (`.nii`) or gzipped
@@ -131,6 +139,7 @@ pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
             None,
         )?;
         v.rescale = h.rescale;
+        v.orientation = h.orientation;
         return Ok(v);
     }
 
@@ -165,13 +174,15 @@ pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
         h.scalar,
         "voxel data after vox_offset",
     )?;
-    FileVolume::new(
+    let mut v = FileVolume::new(
         path,
         h.dims,
         h.spacing,
         decode(&bytes, h.scalar, h.endian),
         h.rescale,
-    )
+    )?;
+    v.orientation = h.orientation;
+    Ok(v)
 }
 
 /// Validates the 348 header bytes `h` of `path` and extracts what we use.
@@ -298,6 +309,7 @@ fn parse_header(path: &Path, h: &[u8]) -> Result<Header, VolumeError> {
         (widen(s), widen(i))
     };
 
+    let orientation = orientation(&float, &short).map_err(fmt)?;
     Ok(Header {
         endian,
         dims,
@@ -305,7 +317,115 @@ fn parse_header(path: &Path, h: &[u8]) -> Result<Header, VolumeError> {
         spacing,
         vox_offset,
         rescale,
+        orientation,
     })
+}
+
+/// The orientation of a header, with the precedence nibabel's
+/// `get_best_affine` uses: the sform where `sform_code > 0` (its columns'
+/// directions; the spacing stays `pixdim`), else the qform where
+/// `qform_code > 0` (the quaternion `b, c, d` with `a = sqrt(1 - b^2 -
+/// c^2 - d^2)`, `qfac = pixdim[0]` reversing k when -1, as nifti1.h
+/// defines it), else nifti1.h's method 1: axes along R, A, S from the
+/// origin.
+fn orientation(
+    float: &dyn Fn(usize) -> f32,
+    short: &dyn Fn(usize) -> i16,
+) -> Result<Orientation, String> {
+    let (qform, sform) = (short(OFF_QFORM_CODE), short(OFF_SFORM_CODE));
+    let f = |o: usize| f64::from(float(o));
+    if sform > 0 {
+        let row = |r: usize| [0, 1, 2, 3].map(|c| f(OFF_SROW_X + 16 * r + 4 * c));
+        let [x, y, z] = [row(0), row(1), row(2)];
+        if !x.iter().chain(&y).chain(&z).all(|v| v.is_finite()) {
+            return Err("the sform (srow_x, srow_y, srow_z) is not finite".to_string());
+        }
+        let axes = [0, 1, 2].map(|c| DVec3::new(x[c], y[c], z[c]));
+        return Orientation::new(axes, DVec3::new(x[3], y[3], z[3]))
+            .map_err(|e| format!("sform (sform_code {sform}): {e}"));
+    }
+    if qform > 0 {
+        let [b, c, d] = [0, 1, 2].map(|i| f(OFF_QUATERN_B + 4 * i));
+        let offset = DVec3::new(f(OFF_QOFFSET_X), f(OFF_QOFFSET_X + 4), f(OFF_QOFFSET_X + 8));
+        let sum = b * b + c * c + d * d;
+        // An f32 unit quaternion's b, c, d may sum to just over 1 (a = 0
+        // within rounding, as nifti1_io.c allows); further is no rotation.
+        if !(sum.is_finite() && sum <= 1.0 + 1e-5 && offset.is_finite()) {
+            return Err(format!(
+                "qform quaternion (b, c, d) = ({}, {}, {}) is out of range: b^2 + c^2 + d^2 = \
+                 {sum:.6} exceeds 1, or the quaternion or qoffset is not finite",
+                b as f32, c as f32, d as f32
+            ));
+        }
+        let a = (1.0 - sum).max(0.0).sqrt();
+        let qfac = if f(OFF_PIXDIM) < 0.0 { -1.0 } else { 1.0 };
+        let r = DMat3::from_cols(
+            DVec3::new(
+                a * a + b * b - c * c - d * d,
+                2.0 * (b * c + a * d),
+                2.0 * (b * d - a * c),
+            ),
+            DVec3::new(
+                2.0 * (b * c - a * d),
+                a * a + c * c - b * b - d * d,
+                2.0 * (c * d + a * b),
+            ),
+            DVec3::new(
+                2.0 * (b * d + a * c),
+                2.0 * (c * d - a * b),
+                a * a + d * d - c * c - b * b,
+            ) * qfac,
+        );
+        return Orientation::new([r.x_axis, r.y_axis, r.z_axis], offset)
+            .map_err(|e| format!("qform (qform_code {qform}): {e}"));
+    }
+    Ok(Orientation::default())
+}
+
+/// The qform of an orientation: the quaternion `(b, c, d)` of its proper
+/// rotation and `qfac` (-1 where k is reversed to make it proper), by
+/// the largest-diagonal method of nifti1_io.c's `nifti_mat44_to_quatern`.
+fn quaternion(o: &Orientation) -> ([f64; 3], f64) {
+    let mut m = o.axes;
+    let qfac = if m.determinant() < 0.0 {
+        m.z_axis = -m.z_axis;
+        -1.0
+    } else {
+        1.0
+    };
+    // m.col(c)[r] is row r, column c.
+    let e = |r: usize, c: usize| m.col(c)[r];
+    let trace = e(0, 0) + e(1, 1) + e(2, 2);
+    let (a, b, c, d);
+    if trace > 0.0 {
+        let s = (1.0 + trace).sqrt() * 2.0;
+        a = 0.25 * s;
+        b = (e(2, 1) - e(1, 2)) / s;
+        c = (e(0, 2) - e(2, 0)) / s;
+        d = (e(1, 0) - e(0, 1)) / s;
+    } else if e(0, 0) > e(1, 1) && e(0, 0) > e(2, 2) {
+        let s = (1.0 + e(0, 0) - e(1, 1) - e(2, 2)).sqrt() * 2.0;
+        a = (e(2, 1) - e(1, 2)) / s;
+        b = 0.25 * s;
+        c = (e(0, 1) + e(1, 0)) / s;
+        d = (e(0, 2) + e(2, 0)) / s;
+    } else if e(1, 1) > e(2, 2) {
+        let s = (1.0 + e(1, 1) - e(0, 0) - e(2, 2)).sqrt() * 2.0;
+        a = (e(0, 2) - e(2, 0)) / s;
+        b = (e(0, 1) + e(1, 0)) / s;
+        c = 0.25 * s;
+        d = (e(1, 2) + e(2, 1)) / s;
+    } else {
+        let s = (1.0 + e(2, 2) - e(0, 0) - e(1, 1)).sqrt() * 2.0;
+        a = (e(1, 0) - e(0, 1)) / s;
+        b = (e(0, 2) + e(2, 0)) / s;
+        c = (e(1, 2) + e(2, 1)) / s;
+        d = 0.25 * s;
+    }
+    // nifti1.h keeps a >= 0 (the quaternion and its negative are the same
+    // rotation).
+    let sign = if a < 0.0 { -1.0 } else { 1.0 };
+    ([b * sign, c * sign, d * sign], qfac)
 }
 
 /// An `f32` header value as the `f64` of its shortest decimal form, so that a
@@ -342,8 +462,8 @@ fn datatype_name(code: i16) -> &'static str {
 /// name ends in `.gz` (normally `NAME.nii.gz`, any case), else plain
 /// (`NAME.nii`). The voxels are `uint8` (datatype 2) if `vol.bits == 8`, else
 /// `uint16` (512), from `vox_offset` 352, with no extensions, no scaling,
-/// spacing in `pixdim[1..=3]` (as `f32`, units mm) and no orientation
-/// (`qform_code = sform_code = 0`), since a [`Volume`] carries none.
+/// spacing in `pixdim[1..=3]` (as `f32`, units mm) and the default
+/// orientation (axes along R, A, S from the origin) in qform and sform.
 ///
 /// Errors if a dimension exceeds the format's 32767 or a spacing does not
 /// fit an `f32` (overflows, or rounds to 0).
@@ -352,7 +472,8 @@ pub fn write(path: &Path, vol: &Volume) -> Result<(), VolumeError> {
 }
 
 /// Writes the stored values of `vol` (any type), its rescale as
-/// `scl_slope` / `scl_inter` (as `f32`; refused if they do not fit exactly).
+/// `scl_slope` / `scl_inter` (as `f32`; refused if they do not fit exactly)
+/// and its orientation as both qform and sform (as `f32`, code 1).
 pub fn write_samples(path: &Path, vol: &FileVolume) -> Result<(), VolumeError> {
     let fmt = |msg: String| VolumeError::Format {
         path: path.to_path_buf(),
@@ -416,6 +537,29 @@ pub fn write_samples(path: &Path, vol: &FileVolume) -> Result<(), VolumeError> {
     put(OFF_SCL_SLOPE, &slope.to_le_bytes());
     put(OFF_SCL_INTER, &inter.to_le_bytes());
     put(OFF_XYZT_UNITS, &[2]); // NIFTI_UNITS_MM
+                               // Both forms, code 1 (NIFTI_XFORM_SCANNER_ANAT): the qform as the
+                               // quaternion, the sform as the matrix with the spacing in it.
+    let o = &vol.orientation;
+    let ([b, c, d], qfac) = quaternion(o);
+    put(OFF_PIXDIM, &(qfac as f32).to_le_bytes());
+    put(OFF_QFORM_CODE, &1i16.to_le_bytes());
+    put(OFF_SFORM_CODE, &1i16.to_le_bytes());
+    for (i, q) in [b, c, d].into_iter().enumerate() {
+        put(OFF_QUATERN_B + 4 * i, &(q as f32).to_le_bytes());
+    }
+    for a in 0..3 {
+        put(OFF_QOFFSET_X + 4 * a, &(o.origin[a] as f32).to_le_bytes());
+    }
+    for r in 0..3 {
+        for col in 0..3 {
+            let v = o.axes.col(col)[r] * f64::from(pixdim[col + 1]);
+            put(OFF_SROW_X + 16 * r + 4 * col, &(v as f32).to_le_bytes());
+        }
+        put(
+            OFF_SROW_X + 16 * r + 12,
+            &(o.origin[r] as f32).to_le_bytes(),
+        );
+    }
     put(OFF_DESCRIP, b"precast");
     put(OFF_MAGIC, b"n+1\0");
     // Bytes 348..352, the extension flag, stay 0: no extensions.

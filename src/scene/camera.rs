@@ -4,7 +4,7 @@
 
 use glam::DVec3;
 
-use super::schema::CameraSpec;
+use super::schema::{CameraSpec, Space};
 use crate::camera::{Camera, Projection};
 
 /// `v` as a unit vector; `name` names it in the error for a zero or
@@ -24,9 +24,50 @@ pub(super) fn unit(v: [f64; 3], name: &str) -> std::result::Result<DVec3, String
     Ok(v.normalize())
 }
 
-/// The camera `c` describes (its projection's parameter required);
-/// `Camera::validate` checks the geometry.
-pub(super) fn camera_from(c: &CameraSpec) -> std::result::Result<Camera, String> {
+/// The camera `c` describes in its own space (its projection's parameter
+/// required; `Camera::validate` checks the geometry), or for a `view` the
+/// anatomical view of the patient box `bounds` for an image of `aspect`.
+pub(super) fn camera_from(
+    c: &CameraSpec,
+    bounds: (DVec3, DVec3),
+    aspect: f64,
+) -> std::result::Result<Camera, String> {
+    if let Some(view) = c.view {
+        if c.space == Some(Space::Volume) {
+            return Err(format!(
+                "camera.view = \"{}\" is a patient-space view: leave out camera.space or set it to \"patient\"",
+                view.name()
+            ));
+        }
+        if c.eye.is_some() || c.target.is_some() || c.up.is_some() {
+            return Err(format!(
+                "camera.view = \"{}\" places the camera: leave out camera.eye, camera.target and camera.up",
+                view.name()
+            ));
+        }
+        let mut cam = view.camera(bounds, aspect);
+        match c.projection.as_str() {
+            "orthographic" => {
+                if let Some(h) = c.height {
+                    cam.projection = Projection::Orthographic { height: h };
+                }
+            }
+            "perspective" => {
+                let fov_y = c
+                    .fov
+                    .ok_or("camera.fov is required for a perspective camera")?;
+                cam = perspective_view(&cam, bounds, fov_y);
+            }
+            other => {
+                return Err(format!(
+                    "camera.projection must be \"orthographic\" or \"perspective\", got \"{other}\""
+                ))
+            }
+        }
+        return Ok(cam);
+    }
+    let eye = c.eye.ok_or("camera.eye is required (or camera.view)")?;
+    let up = c.up.ok_or("camera.up is required (or camera.view)")?;
     let projection = match c.projection.as_str() {
         "orthographic" => Projection::Orthographic {
             height: c
@@ -45,11 +86,29 @@ pub(super) fn camera_from(c: &CameraSpec) -> std::result::Result<Camera, String>
         }
     };
     Ok(Camera {
-        eye: DVec3::from_array(c.eye),
-        target: DVec3::from_array(c.target),
-        up: DVec3::from_array(c.up),
+        eye: DVec3::from_array(eye),
+        target: DVec3::from_array(c.target.unwrap_or_default()),
+        up: DVec3::from_array(up),
         projection,
+        mirrored: false,
     })
+}
+
+/// The perspective camera of `fov_y` degrees along an orthographic view
+/// `ortho`'s axis that fits its image height at the near face of the box
+/// `bounds`.
+fn perspective_view(ortho: &Camera, bounds: (DVec3, DVec3), fov_y: f64) -> Camera {
+    let Projection::Orthographic { height } = ortho.projection else {
+        return *ortho;
+    };
+    let back = (ortho.eye - ortho.target).normalize();
+    let depth = (bounds.1 - bounds.0).dot(back.abs());
+    let distance = 0.5 * height / (0.5 * fov_y.to_radians()).tan() + 0.5 * depth;
+    Camera {
+        eye: ortho.target + back * distance,
+        projection: Projection::Perspective { fov_y },
+        ..*ortho
+    }
 }
 
 #[cfg(test)]

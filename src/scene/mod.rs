@@ -17,6 +17,7 @@ use std::path::{Path, PathBuf};
 
 use crate::camera::Camera;
 use crate::error::{Error, Result};
+use crate::orientation::{Orientation, Placement, View};
 use crate::params::RenderOptions;
 use crate::source::VolumeSource;
 use crate::transfer::{Table, Transfer};
@@ -33,6 +34,7 @@ use schema::SceneFile;
 use transfer::transfer_of;
 use volume::load_volume;
 
+pub use schema::Space;
 pub use transfer::PresetContext;
 pub use view::with_view;
 
@@ -63,6 +65,14 @@ pub struct Scene {
     pub render: RenderOptions,
     /// How presets map into this scene (`Scene::preset_table`).
     pub presets: PresetContext,
+    /// Where the volume lies in the patient (`orientation`).
+    pub orientation: Orientation,
+    /// What the scene file's camera, lights and clip are given in; `camera`,
+    /// `transfer` and `render.clip` above are always in the world.
+    pub space: Space,
+    /// Whether the headlight and shading view are the camera's (the scene
+    /// gives no `[[light]]` and no `shading.view`).
+    pub lights_follow_camera: bool,
 }
 
 impl Scene {
@@ -99,24 +109,46 @@ impl Scene {
         };
         let file: SceneFile =
             toml::from_str(text).map_err(|e| err(e.to_string().trim_end().to_string()))?;
-        let (volume, values) = load_volume(file.volume.clone(), base, opts)?;
+        let (volume, values, orientation) = load_volume(file.volume.clone(), base, opts)?;
+        let space = file.camera.space();
+        let placement = orientation.placement(volume.dims(), volume.spacing());
+        let to_world = (space == Space::Patient).then_some(placement);
 
-        let camera = camera_from(&file.camera).map_err(err)?;
-        camera.validate().map_err(err)?;
+        let bounds = orientation.bounding_box(volume.dims(), volume.spacing());
+        let aspect = f64::from(file.render.width) / f64::from(file.render.height.max(1));
+        let scene_camera = camera_from(&file.camera, bounds, aspect).map_err(err)?;
+        scene_camera.validate().map_err(err)?;
+        let camera = to_world.map_or(scene_camera, |p| p.camera(&scene_camera));
 
         let unit_length = volume
             .spacing()
             .iter()
             .copied()
             .fold(f64::INFINITY, f64::min);
-        let (transfer, presets) =
-            transfer_of(&file, &camera, base, unit_length, values, volume.bits()).map_err(err)?;
+        let (transfer, presets) = transfer_of(
+            &file,
+            &scene_camera,
+            base,
+            unit_length,
+            values,
+            volume.bits(),
+        )
+        .map_err(err)?;
+        let transfer = placed_shading(transfer, to_world.as_ref());
         transfer.validate().map_err(err)?;
         file.clip
             .validate()
             .map_err(|m| err(format!("[clip]: {m}")))?;
         let mut render = file.render;
-        render.clip = file.clip;
+        render.clip = match &to_world {
+            Some(p) => file
+                .clip
+                .placed(p)
+                .map_err(|m| err(format!("[clip]: {m}")))?,
+            None => file.clip,
+        };
+        let lights_follow_camera =
+            file.light.is_empty() && file.shading.as_ref().and_then(|s| s.view).is_none();
         render
             .validate()
             .map_err(|m| err(format!("[render]: {m}")))?;
@@ -127,7 +159,45 @@ impl Scene {
             transfer,
             render,
             presets,
+            orientation,
+            space,
+            lights_follow_camera,
         })
+    }
+
+    /// The rigid map from patient space to the renderer's world.
+    pub fn patient_to_world(&self) -> Placement {
+        self.orientation
+            .placement(self.volume.dims(), self.volume.spacing())
+    }
+
+    /// The map from the scene file's coordinates to the world: `None` for
+    /// a scene in volume space (they are the world).
+    pub fn to_world(&self) -> Option<Placement> {
+        (self.space == Space::Patient).then(|| self.patient_to_world())
+    }
+
+    /// The world camera of the anatomical `view` framing the volume's
+    /// patient box, for an image of `aspect` (width / height).
+    pub fn anatomical_camera(&self, view: View, aspect: f64) -> Camera {
+        let bounds = self
+            .orientation
+            .bounding_box(self.volume.dims(), self.volume.spacing());
+        self.patient_to_world().camera(&view.camera(bounds, aspect))
+    }
+
+    /// Makes `camera` (world) the scene's camera; where the scene's light
+    /// and shading view follow the camera (no `[[light]]`, no `shading.view`)
+    /// they follow this one.
+    pub fn set_camera(&mut self, camera: Camera) {
+        self.camera = camera;
+        if self.lights_follow_camera {
+            let view = (camera.eye - camera.target).normalize();
+            self.transfer.shading.view = view;
+            if let Some(l) = self.transfer.shading.lights.first_mut() {
+                l.direction = view;
+            }
+        }
     }
 
     /// The scene's (physical) value of the renderer's raw value `raw`:
@@ -189,7 +259,12 @@ impl Scene {
         let file: SceneFile =
             toml::from_str(&text).map_err(|e| err(e.to_string().trim_end().to_string()))?;
         let base = self.path.parent().unwrap_or(Path::new(".")).to_path_buf();
-        let camera = camera_from(&file.camera).map_err(err)?;
+        let to_world = self.to_world();
+        let bounds = self
+            .orientation
+            .bounding_box(self.volume.dims(), self.volume.spacing());
+        let aspect = f64::from(file.render.width) / f64::from(file.render.height.max(1));
+        let camera = camera_from(&file.camera, bounds, aspect).map_err(err)?;
         let c = self.presets.clone();
         let (transfer, presets) = transfer_of(
             &file,
@@ -200,11 +275,25 @@ impl Scene {
             self.volume.bits(),
         )
         .map_err(err)?;
+        let transfer = placed_shading(transfer, to_world.as_ref());
         transfer.validate().map_err(err)?;
         self.transfer = transfer;
         self.presets = presets;
         Ok(())
     }
+}
+
+/// `transfer` with its shading view and light directions mapped by `p`
+/// (from the scene file's space to the world).
+fn placed_shading(mut transfer: Transfer, p: Option<&Placement>) -> Transfer {
+    if let Some(p) = p {
+        let sh = &mut transfer.shading;
+        sh.view = p.vector(sh.view);
+        for l in &mut sh.lights {
+            l.direction = p.vector(l.direction);
+        }
+    }
+    transfer
 }
 
 /// A value for people: at most 6 decimals, trailing zeros dropped.

@@ -170,11 +170,21 @@ pub(super) struct TransferSpec {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(super) struct CameraSpec {
+    #[serde(default = "orthographic")]
     pub(super) projection: String,
-    pub(super) eye: [f64; 3],
     #[serde(default)]
-    pub(super) target: [f64; 3],
-    pub(super) up: [f64; 3],
+    pub(super) eye: Option<[f64; 3]>,
+    #[serde(default)]
+    pub(super) target: Option<[f64; 3]>,
+    #[serde(default)]
+    pub(super) up: Option<[f64; 3]>,
+    /// What the camera's (and the lights', shading view's and clip's)
+    /// coordinates are in.
+    #[serde(default)]
+    pub(super) space: Option<Space>,
+    /// An anatomical view in place of eye, target and up (patient space).
+    #[serde(default)]
+    pub(super) view: Option<crate::orientation::View>,
     #[serde(default)]
     pub(super) height: Option<f64>,
     #[serde(default)]
@@ -189,6 +199,17 @@ pub(super) struct ShadingSpec {
     pub(super) specular: f64,
     pub(super) shininess: f64,
     pub(super) view: Option<[f64; 3]>,
+}
+
+impl CameraSpec {
+    /// The space the scene's coordinates are in: patient for a `view`.
+    pub(super) fn space(&self) -> Space {
+        match (self.space, self.view) {
+            (Some(s), _) => s,
+            (None, Some(_)) => Space::Patient,
+            (None, None) => Space::Volume,
+        }
+    }
 }
 
 impl Default for ShadingSpec {
@@ -210,6 +231,23 @@ pub(super) struct LightSpec {
     #[serde(default = "one")]
     pub(super) intensity: f64,
 }
+fn orthographic() -> String {
+    "orthographic".to_string()
+}
+
+/// The coordinates a scene's camera, lights and clip are given in.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Space {
+    /// The volume's voxel frame, centred (`camera`): what every scene
+    /// without a `space` key means.
+    #[default]
+    Volume,
+    /// Patient RAS millimetres (`orientation`), from the volume file's
+    /// orientation.
+    Patient,
+}
+
 pub(super) fn one() -> f64 {
     1.0
 }

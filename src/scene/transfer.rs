@@ -288,7 +288,12 @@ mod tests {
             "",
         );
         let file: SceneFile = toml::from_str(&format!("{text}{extra}")).unwrap();
-        let camera = super::super::camera::camera_from(&file.camera).unwrap();
+        let camera = super::super::camera::camera_from(
+            &file.camera,
+            (glam::DVec3::splat(-1.0), glam::DVec3::splat(1.0)),
+            1.0,
+        )
+        .unwrap();
         transfer_of(&file, &camera, Path::new("."), 0.5, ct(), 16)
     }
 

@@ -33,7 +33,15 @@ pub fn with_view(
             msg: e.to_string(),
         })?;
     let v3 = |v: DVec3| Value::Array(vec![v.x.into(), v.y.into(), v.z.into()]);
+    // The viewer's objects are in the world; a scene in patient space is
+    // written back in patient coordinates.
+    let from_world = scene.to_world().map(|p| p.inverse());
+    let camera = &from_world.map_or(*camera, |p| p.camera(camera));
+    let vector = |v: DVec3| from_world.map_or(v, |p| p.vector(v));
     let mut cam = Table::new();
+    if from_world.is_some() {
+        cam.insert("space".into(), "patient".into());
+    }
     match camera.projection {
         Projection::Orthographic { height } => {
             cam.insert("projection".into(), "orthographic".into());
@@ -66,14 +74,14 @@ pub fn with_view(
     shading.insert("diffuse".into(), sh.diffuse.into());
     shading.insert("specular".into(), sh.specular.into());
     shading.insert("shininess".into(), sh.shininess.into());
-    shading.insert("view".into(), v3(sh.view));
+    shading.insert("view".into(), v3(vector(sh.view)));
     doc.insert("shading".into(), Value::Table(shading));
     let lights = sh
         .lights
         .iter()
         .map(|l| {
             let mut t = Table::new();
-            t.insert("direction".into(), v3(l.direction));
+            t.insert("direction".into(), v3(vector(l.direction)));
             t.insert("intensity".into(), l.intensity.into());
             Value::Table(t)
         })
@@ -84,10 +92,17 @@ pub fn with_view(
         msg: format!("cannot write the render options: {e}"),
     })?;
     doc.insert("render".into(), r);
-    if render.clip.is_none() {
+    let clip = match &from_world {
+        Some(p) => render.clip.placed(p).map_err(|msg| Error::Scene {
+            path: label.to_path_buf(),
+            msg,
+        })?,
+        None => render.clip.clone(),
+    };
+    if clip.is_none() {
         doc.remove("clip");
     } else {
-        let c = Value::try_from(&render.clip).map_err(|e| Error::Scene {
+        let c = Value::try_from(&clip).map_err(|e| Error::Scene {
             path: label.to_path_buf(),
             msg: format!("cannot write the clip: {e}"),
         })?;
@@ -119,6 +134,7 @@ mod tests {
             target: DVec3::new(0.5, 0.0, 0.0),
             up: DVec3::new(0.0, 0.0, 1.0),
             projection: Projection::Perspective { fov_y: 35.0 },
+            mirrored: false,
         };
         let mut transfer = s.transfer.clone();
         transfer.surfaces[0].value = 120.25;

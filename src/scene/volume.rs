@@ -9,6 +9,7 @@ use super::schema::VolumeSpec;
 use super::LoadOptions;
 use crate::error::Result;
 use crate::formats::{self, raw::RawSpec, FileVolume};
+use crate::orientation::Orientation;
 use crate::source::{self, VolumeSource};
 use crate::volume::{self, Volume, VolumeError, Window};
 
@@ -105,33 +106,63 @@ fn file_volume(
     bits: Option<u8>,
     budget: u64,
     load: impl FnOnce(Option<&formats::Region>) -> std::result::Result<FileVolume, VolumeError>,
-) -> Result<(VolumeSource, ValueMap)> {
+) -> Result<(VolumeSource, ValueMap, Orientation)> {
     if let Some(probe) = probe {
         let file_bits = probe.scalar.bits();
+        let orientation = match &region {
+            Some(r) => probe.orientation.cropped(r.start, probe.spacing),
+            None => probe.orientation,
+        };
         if let Some(s) = VolumeSource::stream(probe, region, window, bits, budget)? {
             let map = ValueMap::of(window, file_bits, s.bits());
-            return Ok((s, map));
+            return Ok((s, map, orientation));
         }
     }
     let file = load(region.as_ref())?;
     let v = file.to_volume(window, bits)?;
     let map = ValueMap::of(window, file.samples.scalar().bits(), v.bits);
-    Ok((v.into(), map))
+    Ok((v.into(), map, file.orientation))
 }
 
-/// The volume `spec` describes (paths relative to `base`) and the map of
-/// its values.
+/// The volume `spec` describes (paths relative to `base`), the map of its
+/// values and where it lies in the patient: a file's own orientation, and
+/// for synthetic volumes and raw files (which store none) axes along R, A,
+/// S centred at the origin, so that patient space is the world.
 pub(super) fn load_volume(
     spec: VolumeSpec,
     base: &Path,
     opts: &LoadOptions,
-) -> Result<(VolumeSource, ValueMap)> {
+) -> Result<(VolumeSource, ValueMap, Orientation)> {
+    let (source, map, orientation) = load_source(spec, base, opts)?;
+    let orientation = orientation.unwrap_or_else(|| centred(source.dims(), source.spacing()));
+    Ok((source, map, orientation))
+}
+
+/// Axes along R, A, S with the volume's centre at the origin.
+fn centred(dims: [u32; 3], spacing: [f64; 3]) -> Orientation {
+    let half = (glam::DVec3::from_array(dims.map(f64::from)) - 1.0)
+        * 0.5
+        * glam::DVec3::from_array(spacing);
+    Orientation {
+        axes: glam::DMat3::IDENTITY,
+        origin: -half,
+    }
+}
+
+/// [`load_volume`]'s source and map, and the file's orientation (`None`
+/// where there is no file orientation).
+fn load_source(
+    spec: VolumeSpec,
+    base: &Path,
+    opts: &LoadOptions,
+) -> Result<(VolumeSource, ValueMap, Option<Orientation>)> {
     let budget = |scene: Option<u64>| {
         opts.host_memory_budget
             .or(scene)
             .unwrap_or_else(source::default_host_budget)
     };
-    let id = |v: Volume| (VolumeSource::from(v), ValueMap::IDENTITY);
+    let id = |v: Volume| (VolumeSource::from(v), ValueMap::IDENTITY, None);
+    let some = |(s, m, o): (VolumeSource, ValueMap, Orientation)| (s, m, Some(o));
     Ok(match spec {
         VolumeSpec::MarschnerLobb { size, bits } => id(volume::marschner_lobb(size, bits)?),
         VolumeSpec::SheppLogan {
@@ -153,10 +184,17 @@ pub(super) fn load_volume(
             let b = budget(host_memory_budget);
             // A crop reads only its box where the format allows
             // (`formats::load_path_region`).
-            file_volume(probe, region, window, bits, b, |region| match region {
-                Some(r) => formats::load_path_region(&path, r),
-                None => formats::load_path(&path),
-            })?
+            some(file_volume(
+                probe,
+                region,
+                window,
+                bits,
+                b,
+                |region| match region {
+                    Some(r) => formats::load_path_region(&path, r),
+                    None => formats::load_path(&path),
+                },
+            )?)
         }
         VolumeSpec::Raw {
             path,
@@ -181,9 +219,10 @@ pub(super) fn load_volume(
             let region = crop.map(|c| c.region());
             let probe = Some(formats::raw::probe(&path, &spec));
             let b = budget(host_memory_budget);
-            file_volume(probe, region, window, bits, b, |region| {
+            let (s, m, _) = file_volume(probe, region, window, bits, b, |region| {
                 formats::raw::load_region(&path, &spec, region)
-            })?
+            })?;
+            (s, m, None)
         }
         VolumeSpec::Ramp {
             dims,

@@ -141,18 +141,24 @@ pub fn look(c: &Camera, world_up: DVec3, yaw: f64, pitch: f64) -> Camera {
     }
 }
 
-/// The view along world axis `axis` (0 x, 1 y, 2 z), from the positive side
-/// if `positive`, at the current distance from the target, with a fixed up
-/// (z for the x and y views, y for the z views).
-pub fn axis_view(c: &Camera, axis: usize, positive: bool) -> Camera {
-    let r = (c.eye - c.target).length();
-    let mut dir = DVec3::ZERO;
-    dir[axis.min(2)] = if positive { 1.0 } else { -1.0 };
-    let up = if axis >= 2 { DVec3::Y } else { DVec3::Z };
-    Camera {
-        eye: c.target + dir * r,
-        up,
-        ..*c
+/// The anatomical view `framed` (a world camera of `Scene::anatomical_camera`)
+/// taken from the current camera `c`: its framing for an orthographic `c`;
+/// for a perspective one, its direction, target and up at `c`'s distance,
+/// keeping `c`'s field of view.
+pub fn anatomical_view(c: &Camera, framed: &Camera) -> Camera {
+    match c.projection {
+        Projection::Orthographic { .. } => *framed,
+        Projection::Perspective { .. } => {
+            let r = (c.eye - c.target).length();
+            let towards = (framed.eye - framed.target).normalize();
+            Camera {
+                eye: framed.target + towards * r,
+                target: framed.target,
+                up: framed.up,
+                projection: c.projection,
+                mirrored: framed.mirrored,
+            }
+        }
     }
 }
 
@@ -185,6 +191,7 @@ mod tests {
             target: DVec3::new(1.0, 2.0, 3.0),
             up: DVec3::Z,
             projection: Projection::Orthographic { height: 40.0 },
+            mirrored: false,
         }
     }
 
@@ -246,16 +253,31 @@ mod tests {
     }
 
     #[test]
-    fn axis_views_look_along_the_axis() {
-        let c = cam();
-        for axis in 0..3 {
-            for positive in [true, false] {
-                let v = axis_view(&c, axis, positive);
-                assert!(v.validate().is_ok());
-                let f = (v.target - v.eye).normalize();
-                let s = if positive { -1.0 } else { 1.0 };
-                assert!((f[axis] - s).abs() < 1e-12, "{axis} {positive} {f:?}");
-            }
-        }
+    fn anatomical_views_keep_a_perspective_distance() {
+        let c = Camera {
+            projection: Projection::Perspective { fov_y: 30.0 },
+            ..cam()
+        };
+        let framed = Camera {
+            eye: DVec3::new(0.0, 90.0, 0.0),
+            target: DVec3::ZERO,
+            up: DVec3::Z,
+            projection: Projection::Orthographic { height: 10.0 },
+            mirrored: true,
+        };
+        let v = anatomical_view(&c, &framed);
+        assert!(v.validate().is_ok());
+        let d = (c.eye - c.target).length();
+        assert!(((v.eye - v.target).length() - d).abs() < 1e-9);
+        assert!(((v.eye - v.target).normalize() - DVec3::Y).length() < 1e-12);
+        assert_eq!(
+            (v.projection, v.up, v.mirrored),
+            (c.projection, DVec3::Z, true)
+        );
+        let ortho = Camera {
+            projection: Projection::Orthographic { height: 3.0 },
+            ..c
+        };
+        assert_eq!(anatomical_view(&ortho, &framed), framed);
     }
 }

@@ -244,8 +244,13 @@ impl App {
                 "f" => self.fly = !self.fly,
                 "r" => self.camera = self.scene.camera,
                 d @ ("1" | "2" | "3" | "4" | "5" | "6") => {
-                    let k = d.as_bytes()[0] - b'1';
-                    self.camera = controls::axis_view(&self.camera, usize::from(k / 2), k % 2 == 0);
+                    // 1-6: anterior, posterior, left, right, superior,
+                    // inferior (by the file's orientation).
+                    let view = crate::orientation::View::ALL[usize::from(d.as_bytes()[0] - b'1')];
+                    let aspect =
+                        f64::from(self.render.width) / f64::from(self.render.height.max(1));
+                    let framed = self.scene.anatomical_camera(view, aspect);
+                    self.camera = controls::anatomical_view(&self.camera, &framed);
                 }
                 "m" => {
                     self.render.method = match self.render.method {

@@ -13,7 +13,7 @@ use crate::plot;
 pub const HELP: &[&str] = &[
     "drag: orbit   shift/right drag: pan   wheel: zoom",
     "F: fly mode (WASD move, E/Q up/down, drag: look)   R: reset",
-    "1-6: views along +x -x +y -y +z -z",
+    "1-6: from anterior, posterior, left, right, superior, inferior",
     "M: method   , .: step   [ ]: E_b or pixel budget   B: RRL bits",
     "E: per-pixel budget on/off (adaptive)",
     "Tab: next iso   up/down: value   left/right: opacity",

@@ -53,6 +53,9 @@ case("mhd_ndims2.mha", mha(swap(GOOD, "NDims", "NDims = 2") + [LOCAL]), "only 3-
 case("mhd_missing_data.mhd", mha(GOOD + ["ElementDataFile = nothere.raw"], b""), "nothere.raw")
 case("mhd_list.mhd", mha(GOOD + ["ElementDataFile = LIST"], b""), "multi-file")
 case("mhd_no_datafile.mha", mha(GOOD, b""), "missing ElementDataFile")
+case("mhd_sheared.mha", mha(GOOD + ["TransformMatrix = 1 0 0 0.6 0.8 0 0 0 1", LOCAL]), "cosine is 0.600000")
+case("mhd_singular.mha", mha(GOOD + ["TransformMatrix = 1 0 0 0 0 0 0 0 1", LOCAL]), "singular")
+case("mhd_bad_orientation_code.mha", mha(GOOD + ["AnatomicalOrientation = RAX", LOCAL]), "AnatomicalOrientation")
 
 # --------------------------------------------------------------------- NRRD
 def nrrd(fields, data=b"\x07" * 24, magic="NRRD0004"):
@@ -69,11 +72,21 @@ case("nrrd_no_endian.nrrd", nrrd(swap(NGOOD, "type", "type: uint16"), b"\x07" * 
 case("nrrd_non_utf8.nrrd", nrrd(NGOOD + ["content: \xff\xfe"]).replace("\xff\xfe".encode(), b"\xff\xfe"), "UTF-8")
 case("nrrd_dimension4.nrrd", nrrd(swap(NGOOD, "dimension", "dimension: 4")), "only 3-D")
 case("nrrd_type_double.nrrd", nrrd(swap(NGOOD, "type", "type: double")), "unsupported NRRD type double")
+NSPACE = [l for l in NGOOD if not l.startswith("spacings")] + ["space: left-posterior-superior"]
+case("nrrd_sheared.nrrd", nrrd(NSPACE + ["space directions: (1,0,0) (0.6,0.8,0) (0,0,1)"]), "cosine is 0.600000")
+case("nrrd_unknown_space.nrrd", nrrd(NSPACE[:-1] + ["space: right-left-up", "space directions: (1,0,0) (0,1,0) (0,0,1)"]),
+     "right-left-up")
 
 # -------------------------------------------------------------------- NIfTI
 def nii(dim=(3, 4, 3, 2, 1, 1, 1, 1), datatype=2, bitpix=8, pixdim=(1, 1, 1, 1, 1, 1, 1, 1),
-        vox_offset=352.0, magic=b"n+1\0", sizeof=348, data=b"\x07" * 24):
+        vox_offset=352.0, magic=b"n+1\0", sizeof=348, data=b"\x07" * 24, qform=None, sform=None):
     h = bytearray(352)
+    if qform is not None:  # qform_code 1 and quatern_b, c, d (nifti1.h offsets)
+        struct.pack_into("<h", h, 252, 1)
+        struct.pack_into("<3f", h, 256, *qform)
+    if sform is not None:  # sform_code 1 and srow_x, y, z
+        struct.pack_into("<h", h, 254, 1)
+        struct.pack_into("<12f", h, 280, *sform)
     struct.pack_into("<i", h, 0, sizeof)
     struct.pack_into("<8h", h, 40, *dim)
     struct.pack_into("<h", h, 70, datatype)
@@ -91,6 +104,8 @@ case("nifti_bad_gzip.nii.gz", b"\x1f\x8b\x08\x00" + b"\x00" * 40, "gzip stream i
 case("nifti_zero_pixdim.nii", nii(pixdim=(1, 1, 0, 1, 1, 1, 1, 1)), "pixdim[2]")
 case("nifti_float64.nii", nii(datatype=64, bitpix=64), "unsupported NIfTI datatype 64")
 case("nifti_negative_dim.nii", nii(dim=(3, 4, -3, 2, 1, 1, 1, 1)), "dim[2] = -3")
+case("nifti_qform_range.nii", nii(qform=(0.9, 0.9, 0.0)), "out of range")
+case("nifti_sform_singular.nii", nii(sform=(1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0)), "singular")
 
 # -------------------------------------------------------------------- DICOM
 series = os.path.join(SUPPORT, "series5")
@@ -209,6 +224,13 @@ case("scene_no_classification.toml", ML + CAM, "or a [transfer] table")
 case("scene_transfer_bad_space.toml", TF + 'opacity = [[0.0, 0.5]]\ncolour = [[0.0, 1.0, 1.0, 1.0]]\ncolour_space = "CMYK"\n',
      "colour_space: 'CMYK'")
 case("scene_zero_size.toml", ML + CAM + ISO + "[render]\nwidth = 0\n", "image size must be 1..=16384")
+case("scene_view_and_eye.toml", ML + CAM + 'view = "anterior"\n' + ISO, "leave out camera.eye")
+case("scene_view_in_volume_space.toml", ML + '[camera]\nspace = "volume"\nview = "left"\n' + ISO, "patient-space view")
+case("scene_unknown_view.toml", ML + '[camera]\nview = "frontal"\n' + ISO, "frontal")
+with open(os.path.join(SUPPORT, "oblique.mha"), "wb") as f:
+    f.write(mha(GOOD + ["TransformMatrix = 0.8 0.6 0 -0.6 0.8 0 0 0 1", LOCAL]))
+case("scene_oblique_clip_box.toml", '[volume]\nkind = "file"\npath = "../support/oblique.mha"\n'
+     + CAM.replace("[camera]", '[camera]\nspace = "patient"') + ISO + "[clip]\nmax = [1.0, 1.0, 1.0]\n", "oblique")
 with open(os.path.join(SUPPORT, "nan_f32.nii"), "wb") as f:
     f.write(nii(datatype=16, bitpix=32, data=struct.pack("<24f", *([1.0] * 23 + [float("nan")]))))
 case("scene_nan_voxels.toml", '[volume]\nkind = "file"\npath = "../support/nan_f32.nii"\nwindow = [0.0, 2.0]\n' + CAM + ISO,

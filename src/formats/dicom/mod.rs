@@ -13,8 +13,9 @@
 //! and a gap more than 1% off the series' median gap is a missing (or
 //! stray) slice, both refused naming the two files, since stacking them
 //! anyway would give a silently sheared image. The volume's axes are the
-//! row, column and normal directions; orientation is otherwise not
-//! applied (a [`crate::volume::Volume`] has no orientation matrix).
+//! row, column and normal directions, converted from DICOM's LPS to the
+//! RAS of [`crate::orientation`], with the first slice's position as the
+//! origin.
 //!
 //! Rescale Slope / Intercept (the Modality LUT) become the
 //! [`FileVolume::rescale`] when every slice has the same; otherwise each
@@ -38,6 +39,7 @@ use dicom_pixeldata::{ConvertOptions, ModalityLutOption, PixelDecoder};
 use glam::DVec3;
 
 use super::{FileVolume, Samples, ScalarType};
+use crate::orientation::Orientation;
 use crate::volume::{checked_voxel_count, VolumeError};
 
 mod structure;
@@ -195,7 +197,19 @@ pub fn load(dir: &Path) -> Result<FileVolume, VolumeError> {
         };
         (samples, slices[0].rescale)
     };
-    FileVolume::new(dir, dims, spacing, samples, rescale)
+    let mut v = FileVolume::new(dir, dims, spacing, samples, rescale)?;
+    let axes = [
+        DVec3::new(o[0], o[1], o[2]),
+        DVec3::new(o[3], o[4], o[5]),
+        normal,
+    ];
+    v.orientation = Orientation::from_lps(axes, slices[0].position).map_err(|e| {
+        format_err(
+            &slices[0].path,
+            format!("ImageOrientationPatient / ImagePositionPatient: {e}"),
+        )
+    })?;
+    Ok(v)
 }
 
 /// The uniform gap between consecutive sorted slices, or the error naming

@@ -3,9 +3,13 @@
 use super::*;
 
 /// Writes `vol` as a DICOM CT series into folder `dir` (created if
-/// missing): files `slice0000.dcm`, ... in Explicit VR Little Endian, axial
-/// orientation, z positions `k * spacing[2]`, the rescale as Rescale Slope
-/// / Intercept. `f32` samples are refused (DICOM CT pixels are integers).
+/// missing): files `slice0000.dcm`, ... in Explicit VR Little Endian, the
+/// orientation as Image Orientation (Patient) from the i and j axes and
+/// each slice's Image Position (Patient) `origin + k * spacing[2] * k_axis`
+/// (LPS), the rescale as Rescale Slope / Intercept. `f32` samples are
+/// refused (DICOM CT pixels are integers). DICOM's slices run along the
+/// normal `i x j`: where the k axis runs against it, the reader gets the
+/// slices back in the other order (the same voxels at the same places).
 pub fn write_series(dir: &Path, vol: &FileVolume) -> Result<(), VolumeError> {
     let err = |msg: String| format_err(dir, msg);
     let (bits, signed) = match vol.samples.scalar() {
@@ -26,7 +30,13 @@ pub fn write_series(dir: &Path, vol: &FileVolume) -> Result<(), VolumeError> {
         u16::try_from(nx).map_err(|_| err(format!("{nx} columns do not fit DICOM")))?,
     );
     let per = nx as usize * ny as usize;
-    let ds = |v: f64| format!("{v}");
+    let ds = decimal_string;
+    let (axes, origin) = vol.orientation.to_lps();
+    let iop: Vec<String> = [axes.x_axis, axes.y_axis]
+        .iter()
+        .flat_map(|v| v.to_array())
+        .map(ds)
+        .collect();
     let series = "2.25.1000000000000000000000000000000001";
     for k in 0..nz as usize {
         let range = k * per..(k + 1) * per;
@@ -58,7 +68,7 @@ pub fn write_series(dir: &Path, vol: &FileVolume) -> Result<(), VolumeError> {
             Samples::F32(_) => unreachable_f32(dir)?,
         };
         let instance = format!("{series}.{}", k + 1);
-        let z = k as f64 * vol.spacing[2];
+        let at = origin + axes.z_axis * (k as f64 * vol.spacing[2]);
         let obj = InMemDicomObject::from_element_iter([
             DataElement::new(tags::SOP_CLASS_UID, VR::UI, uids::CT_IMAGE_STORAGE),
             DataElement::new(tags::SOP_INSTANCE_UID, VR::UI, instance.as_str()),
@@ -78,17 +88,12 @@ pub fn write_series(dir: &Path, vol: &FileVolume) -> Result<(), VolumeError> {
             DataElement::new(
                 tags::IMAGE_POSITION_PATIENT,
                 VR::DS,
-                PrimitiveValue::Strs([ds(0.0), ds(0.0), ds(z)].into_iter().collect()),
+                PrimitiveValue::Strs(at.to_array().into_iter().map(ds).collect()),
             ),
             DataElement::new(
                 tags::IMAGE_ORIENTATION_PATIENT,
                 VR::DS,
-                PrimitiveValue::Strs(
-                    ["1", "0", "0", "0", "1", "0"]
-                        .into_iter()
-                        .map(String::from)
-                        .collect(),
-                ),
+                PrimitiveValue::Strs(iop.iter().cloned().collect()),
             ),
             DataElement::new(tags::SAMPLES_PER_PIXEL, VR::US, PrimitiveValue::from(1u16)),
             DataElement::new(tags::PHOTOMETRIC_INTERPRETATION, VR::CS, "MONOCHROME2"),
@@ -140,4 +145,26 @@ pub(super) fn unreachable_f32<T>(dir: &Path) -> Result<T, VolumeError> {
         dir,
         "f32 samples cannot be written as DICOM".to_string(),
     ))
+}
+
+/// `v` as a DICOM Decimal String: at most 16 characters (PS3.5 6.2), the
+/// shortest text that reads back exactly where it fits, else the most
+/// significant digits that fit; -0 as 0.
+pub(super) fn decimal_string(v: f64) -> String {
+    let v = v + 0.0;
+    let exact = format!("{v}");
+    if exact.len() <= 16 {
+        return exact;
+    }
+    for digits in (1..=16).rev() {
+        let t = format!("{:.*e}", digits - 1, v);
+        let fixed = format!("{}", t.parse::<f64>().unwrap_or(v));
+        if fixed.len() <= 16 {
+            return fixed;
+        }
+        if t.len() <= 16 {
+            return t;
+        }
+    }
+    format!("{v:e}")
 }

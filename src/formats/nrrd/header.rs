@@ -2,6 +2,7 @@
 //! precast interprets and their values.
 
 use super::*;
+use glam::DVec3;
 
 /// Reads the magic and the header lines up to the blank line (or the end of
 /// a detached header).
@@ -268,4 +269,68 @@ pub(super) fn parse_directions(text: &str, space_dim: Option<usize>) -> Result<[
             "expected 3 vectors (dimension: 3), found {count}"
         )))
     }
+}
+
+/// The three `space directions` vectors when each has three components
+/// (a 3-D space), `None` otherwise; `text` has passed [`parse_directions`].
+pub(super) fn direction_vectors(text: &str) -> Option<[DVec3; 3]> {
+    let mut out = Vec::new();
+    for part in text.split(')') {
+        let inner = part.trim().strip_prefix('(')?;
+        let v: Vec<f64> = inner
+            .split(',')
+            .map(|c| c.trim().parse::<f64>().ok())
+            .collect::<Option<_>>()?;
+        out.push(DVec3::new(*v.first()?, *v.get(1)?, *v.get(2)?));
+        if v.len() != 3 {
+            return None;
+        }
+        if out.len() == 3 {
+            break;
+        }
+    }
+    <[DVec3; 3]>::try_from(out).ok()
+}
+
+/// The `space origin` vector `(x,y,z)`.
+pub(super) fn parse_origin(text: &str) -> Result<DVec3, String> {
+    let bad = || {
+        format!(
+            "space origin: {}: expected one (x,y,z) vector of finite numbers",
+            shorten(text)
+        )
+    };
+    let inner = text
+        .trim()
+        .strip_prefix('(')
+        .and_then(|t| t.strip_suffix(')'))
+        .ok_or_else(bad)?;
+    let v: Vec<f64> = inner
+        .split(',')
+        .map(|c| c.trim().parse::<f64>().ok().filter(|x| x.is_finite()))
+        .collect::<Option<_>>()
+        .ok_or_else(bad)?;
+    match v[..] {
+        [x, y, z] => Ok(DVec3::new(x, y, z)),
+        _ => Err(bad()),
+    }
+}
+
+/// The map from a NRRD `space`'s coordinates to RAS: `None` for a space
+/// precast does not know. The anatomical spaces negate the axes that point
+/// the other way; `scanner-xyz` and `3D-right-handed` are taken as RAS
+/// (they have no anatomical labels, and RAS is the right-handed frame
+/// precast renders in), `3D-left-handed` as RAS with z reversed (so it
+/// stays a reflection of a right-handed frame, as written). The `-time`
+/// variants are the same spaces with a time axis, which a volume lacks.
+pub(super) fn space_to_ras(space: &str) -> Option<DVec3> {
+    let s = space.trim().to_ascii_lowercase();
+    let s = s.strip_suffix("-time").unwrap_or(&s);
+    Some(match s {
+        "right-anterior-superior" | "ras" | "scanner-xyz" | "3d-right-handed" => DVec3::ONE,
+        "left-anterior-superior" | "las" => DVec3::new(-1.0, 1.0, 1.0),
+        "left-posterior-superior" | "lps" => DVec3::new(-1.0, -1.0, 1.0),
+        "3d-left-handed" => DVec3::new(1.0, 1.0, -1.0),
+        _ => return None,
+    })
 }

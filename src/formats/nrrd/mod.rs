@@ -18,8 +18,9 @@
 //! of the file"; for gzip, bytes skipped in the decompressed stream, as the
 //! spec says, and `-1` is refused). Field identifiers and type / encoding
 //! names are matched case-insensitively, as the spec allows. Fields that do
-//! not change how the voxels are laid out (`content`, `kinds`, `space
-//! origin`, `units`...) and unknown fields are ignored; everything that
+//! not change how the voxels are laid out (`content`, `kinds`, `units`...)
+//! and unknown fields are ignored; `space`, `space directions` and `space
+//! origin` give the orientation (see `orientation`); everything that
 //! would change the layout and is not supported (`ascii` / `hex` / `bzip2`
 //! encodings, multi-file `data file: LIST`, 'none' axes...) is refused with
 //! a message saying so.
@@ -42,7 +43,9 @@ use flate2::Compression;
 use super::body::{stream_err, Data, Layout};
 use super::raw::DataOffset;
 use super::{encode, io_err, shorten, Endian, FileVolume, HeaderLines, Region, ScalarType};
+use crate::orientation::Orientation;
 use crate::volume::{Volume, VolumeError};
+use glam::{DMat3, DVec3};
 
 mod header;
 mod write;
@@ -59,7 +62,7 @@ pub const MAX_HEADER_BYTES: u64 = 1 << 20;
 const MAX_VALUE_BYTES: usize = 4096;
 
 /// The fields we interpret, by their canonical (lower-case, spaced) names.
-const FIELDS: [&str; 11] = [
+const FIELDS: [&str; 13] = [
     "type",
     "dimension",
     "sizes",
@@ -71,6 +74,8 @@ const FIELDS: [&str; 11] = [
     "byte skip",
     "line skip",
     "data file",
+    "space",
+    "space origin",
 ];
 
 /// Values of the fields in [`FIELDS`] and where the header text ends.
@@ -298,6 +303,7 @@ pub(super) fn parse(path: &Path) -> Result<Parsed, VolumeError> {
             },
         }),
     };
+    let orientation = orientation(&header).map_err(fmt)?;
     Ok(Parsed {
         dims,
         spacing,
@@ -305,6 +311,41 @@ pub(super) fn parse(path: &Path) -> Result<Parsed, VolumeError> {
         endian,
         data_path,
         data,
+        orientation,
+    })
+}
+
+/// The orientation of a header: `space directions` (their directions; the
+/// lengths are the spacing) and `space origin`, in the coordinates of
+/// `space` converted to RAS ([`space_to_ras`]; coordinates with no `space`
+/// are taken as RAS). Without `space directions` the axes are R, A, S.
+fn orientation(header: &RawHeader) -> Result<Orientation, String> {
+    let flip = match header.get("space") {
+        Some(space) => space_to_ras(space).ok_or_else(|| {
+            format!(
+                "space: {}: not a space precast knows (right-anterior-superior, \
+                 left-anterior-superior, left-posterior-superior, scanner-xyz, \
+                 3D-right-handed, 3D-left-handed, their -time forms or RAS, LAS, LPS)",
+                shorten(space)
+            )
+        })?,
+        None => DVec3::ONE,
+    };
+    let origin = match header.get("space origin") {
+        Some(text) => parse_origin(text)?,
+        None => DVec3::ZERO,
+    };
+    let axes = match header.get("space directions").and_then(direction_vectors) {
+        Some(v) => v,
+        None => [DVec3::X, DVec3::Y, DVec3::Z],
+    };
+    // Checked in the file's own space (its numbers in the message), then
+    // converted: a sign flip per axis commutes with the checks.
+    let o = Orientation::new(axes, origin).map_err(|e| format!("space directions: {e}"))?;
+    let flip = DMat3::from_diagonal(flip);
+    Ok(Orientation {
+        axes: flip * o.axes,
+        origin: flip * o.origin,
     })
 }
 

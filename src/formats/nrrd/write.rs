@@ -3,8 +3,10 @@
 use super::*;
 
 /// Writes `vol` as NRRD (`NRRD0004`), little endian, `uint8` if
-/// `vol.bits == 8` else `uint16`, with `spacings` (written exactly), and
-/// the voxels `raw` or, if `gzip`, gzip-compressed.
+/// `vol.bits == 8` else `uint16`, with the orientation and spacing as
+/// `space: right-anterior-superior`, `space directions` and `space origin`
+/// (axis-aligned spacing reads back exactly), and the voxels `raw` or, if
+/// `gzip`, gzip-compressed.
 ///
 /// For `NAME.nhdr` (any case) a detached header is written to `path` and the
 /// data to `NAME.raw` (`NAME.raw.gz` if `gzip`) beside it; for any other
@@ -29,9 +31,11 @@ pub fn write_samples(path: &Path, vol: &FileVolume, gzip: bool) -> Result<(), Vo
         .is_some_and(|e| e.eq_ignore_ascii_case("nhdr"));
     let data_path = path.with_extension(if gzip { "raw.gz" } else { "raw" });
     let [nx, ny, nz] = vol.dims;
-    let [sx, sy, sz] = vol.spacing;
     // `{}` on f64 prints the shortest text that parses back to the same
-    // value, so spacing round-trips exactly.
+    // value; `+ 0.0` writes -0 as 0.
+    let v3 = |v: glam::DVec3| format!("({},{},{})", v.x + 0.0, v.y + 0.0, v.z + 0.0);
+    let o = &vol.orientation;
+    let directions = [0, 1, 2].map(|a| v3(o.axes.col(a) * vol.spacing[a]));
     let mut header = format!(
         "NRRD0004\n\
          # Complete NRRD file format specification at:\n\
@@ -39,8 +43,14 @@ pub fn write_samples(path: &Path, vol: &FileVolume, gzip: bool) -> Result<(), Vo
          type: {}\n\
          dimension: 3\n\
          sizes: {nx} {ny} {nz}\n\
-         spacings: {sx} {sy} {sz}\n",
-        nrrd_name(scalar)
+         space: right-anterior-superior\n\
+         space directions: {} {} {}\n\
+         space origin: {}\n",
+        nrrd_name(scalar),
+        directions[0],
+        directions[1],
+        directions[2],
+        v3(o.origin),
     );
     if scalar.size_bytes() > 1 {
         header.push_str("endian: little\n");

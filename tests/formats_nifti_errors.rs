@@ -75,14 +75,14 @@ fn nifti_bad_inputs() {
 
     // Datatype and bitpix.
     bad(
-        "double.nii",
-        &with(&|h| (h.datatype, h.bitpix) = (64, 64)),
-        &["unsupported NIfTI datatype 64 (float64)"],
+        "int64.nii",
+        &with(&|h| (h.datatype, h.bitpix) = (1024, 64)),
+        &["unsupported NIfTI datatype 1024 (int64)"],
     );
     bad(
-        "int32.nii",
-        &with(&|h| (h.datatype, h.bitpix) = (8, 32)),
-        &["unsupported NIfTI datatype 8 (int32)"],
+        "complex.nii",
+        &with(&|h| (h.datatype, h.bitpix) = (32, 64)),
+        &["unsupported NIfTI datatype 32 (complex64)"],
     );
     // float32 with only 24 bytes of data: the length check names the type size.
     bad(

@@ -105,17 +105,17 @@ fn nrrd_bad_inputs() {
 
     // Type.
     bad(
-        "double.nrrd",
-        &good_with("type", "type: double"),
+        "int64.nrrd",
+        &good_with("type", "type: int64"),
         &[
-            "unsupported NRRD type double",
-            "uint8, int8, uint16, int16 and float",
+            "unsupported NRRD type int64",
+            "uint8, int8, uint16, int16, int32, uint32, float and double",
         ],
     );
     bad(
-        "int32.nrrd",
-        &good_with("type", "type: int32"),
-        &["unsupported NRRD type int32"],
+        "block.nrrd",
+        &good_with("type", "type: block"),
+        &["unsupported NRRD type block"],
     );
     bad(
         "float.nrrd",

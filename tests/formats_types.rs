@@ -1,4 +1,5 @@
-//! Signed, float and rescaled voxels (i8, i16, f32, slope/intercept), the
+//! Signed, wide, float and rescaled voxels (i8, i16, i32, u32, f32, f64,
+//! slope/intercept), NumPy arrays, the
 //! explicit value window that converts them, compressed MetaImage, and DICOM
 //! series: round trips through every writer, the conversion formula checked
 //! against hand-computed values, and the series-assembly errors (missing,
@@ -31,6 +32,32 @@ fn pattern(t: ScalarType) -> Samples {
                 0 => f32::MIN_POSITIVE,
                 1 => f32::MAX,
                 _ => (k as f32 - 30.0) * 1.25e3 + 0.125,
+            })
+            .collect(),
+        ),
+        ScalarType::I32 => Samples::I32(
+            i.map(|k| match k {
+                0 => i32::MIN,
+                1 => i32::MAX,
+                _ => (k * 987_654_321 % 4_294_967_296 - 2_147_483_648) as i32,
+            })
+            .collect(),
+        ),
+        ScalarType::U32 => Samples::U32(
+            i.map(|k| match k {
+                0 => 0,
+                1 => u32::MAX,
+                _ => (k * 2_654_435_761 % 4_294_967_296) as u32,
+            })
+            .collect(),
+        ),
+        // 0.1 steps: values an f32 would round, so a reader that narrowed
+        // them fails.
+        ScalarType::F64 => Samples::F64(
+            i.map(|k| match k {
+                0 => f64::MIN_POSITIVE,
+                1 => f64::MAX,
+                _ => (k as f64 - 30.0) * 1.25e3 + 0.1,
             })
             .collect(),
         ),
@@ -80,10 +107,19 @@ fn every_type_round_trips_through_every_writer() {
             nifti::write_samples(&p, &v).unwrap();
             check(&p, load_path(&p).unwrap());
         }
-        if t != ScalarType::F32 {
-            let p = dir.join(format!("{name}-dicom"));
+        // NumPy arrays hold no spacing: the values and the grid come back.
+        let p = dir.join(format!("{name}.npy"));
+        formats::write_path(&p, &v, false).unwrap();
+        let got = load_path(&p).unwrap();
+        assert_eq!((&got.samples, got.dims), (&v.samples, DIMS), "{t:?} npy");
+        // DICOM: the 8- and 16-bit integers; the rest refused by name.
+        let p = dir.join(format!("{name}-dicom"));
+        if t.bits() == 8 || matches!(t, ScalarType::U16 | ScalarType::I16) {
             dicom::write_series(&p, &v).unwrap();
             check(&p, load_path(&p).unwrap());
+        } else {
+            let e = dicom::write_series(&p, &v).unwrap_err();
+            assert_format(e, &format!("{name}-dicom"), &[name, "cannot be written"]);
         }
     }
     let _ = std::fs::remove_dir_all(&dir);
@@ -624,4 +660,162 @@ fn assert_format_parts(e: &str, parts: &[&str]) {
     for part in parts {
         assert!(e.contains(part), "{e:?} lacks {part:?}");
     }
+}
+
+/// A `.npy` file as NumPy writes one: magic, version, header length
+/// (u16 for 1.0, u32 for 2.0), the dict padded to 64 bytes, then `data`.
+fn npy_bytes(version: u8, dict: &str, data: &[u8]) -> Vec<u8> {
+    let pre = if version == 1 { 10 } else { 12 };
+    let mut d = dict.to_string();
+    while (pre + d.len() + 1) % 64 != 0 {
+        d.push(' ');
+    }
+    d.push('\n');
+    let mut b = b"\x93NUMPY".to_vec();
+    b.extend([version, 0]);
+    if version == 1 {
+        b.extend((d.len() as u16).to_le_bytes());
+    } else {
+        b.extend((d.len() as u32).to_le_bytes());
+    }
+    b.extend(d.as_bytes());
+    b.extend(data);
+    b
+}
+
+/// NumPy's layouts read in memory order: a C-order `(z, y, x)` array and
+/// the Fortran-order `(x, y, z)` array of the same memory are the same
+/// volume; big-endian data, version 2.0 headers and a 2-D array (one
+/// slice) read; the crop of a `.npy` equals the crop of the whole.
+#[test]
+fn npy_layouts_read_in_memory_order() {
+    let dir = temp_dir("npy_layouts");
+    let vals: Vec<u16> = (0..60).map(|k| k * 1031 + 7).collect();
+    let le: Vec<u8> = vals.iter().flat_map(|v| v.to_le_bytes()).collect();
+    let be: Vec<u8> = vals.iter().flat_map(|v| v.to_be_bytes()).collect();
+    let cases = [
+        (
+            "c.npy",
+            1,
+            "{'descr': '<u2', 'fortran_order': False, 'shape': (3, 4, 5), }",
+            &le,
+            [5, 4, 3],
+        ),
+        (
+            "f.npy",
+            1,
+            "{'descr': '<u2', 'fortran_order': True, 'shape': (5, 4, 3), }",
+            &le,
+            [5, 4, 3],
+        ),
+        (
+            "be.npy",
+            2,
+            "{'descr': '>u2', 'fortran_order': False, 'shape': (3, 4, 5), }",
+            &be,
+            [5, 4, 3],
+        ),
+        (
+            "flat.npy",
+            1,
+            "{'descr': '<u2', 'fortran_order': False, 'shape': (12, 5), }",
+            &le,
+            [5, 12, 1],
+        ),
+    ];
+    for (name, version, dict, data, dims) in cases {
+        let p = dir.join(name);
+        std::fs::write(&p, npy_bytes(version, dict, data)).unwrap();
+        let v = load_path(&p).unwrap();
+        assert_eq!(v.dims, dims, "{name}");
+        assert_eq!(v.samples, Samples::U16(vals.clone()), "{name}");
+        assert_eq!(v.spacing, [1.0; 3], "{name}");
+    }
+    let region = formats::Region {
+        start: [1, 2, 1],
+        size: [3, 2, 2],
+    };
+    let p = dir.join("c.npy");
+    let whole = load_path(&p).unwrap().crop(&region).unwrap();
+    let part = formats::load_path_region(&p, &region).unwrap();
+    assert_eq!(part.samples, whole.samples);
+    assert!(
+        formats::probe_path(&p).unwrap().unwrap().streams(),
+        "a .npy streams by box"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// What a .npy may hold that is no volume is refused with the file and
+/// the field: object, boolean and complex arrays, 1-D and 4-D shapes, a
+/// zero axis, structured dtypes, data shorter or longer than the shape.
+#[test]
+fn npy_refusals_name_the_field() {
+    let dir = temp_dir("npy_refusals");
+    let d24 = [7u8; 24];
+    let cases: [(&str, &str, &[u8], &[&str]); 9] = [
+        (
+            "object.npy",
+            "{'descr': '|O', 'fortran_order': False, 'shape': (2, 3, 4), }",
+            &d24,
+            &["object array"],
+        ),
+        (
+            "bool.npy",
+            "{'descr': '|b1', 'fortran_order': False, 'shape': (2, 3, 4), }",
+            &d24,
+            &["boolean"],
+        ),
+        (
+            "complex.npy",
+            "{'descr': '<c8', 'fortran_order': False, 'shape': (1, 1, 3), }",
+            &d24,
+            &["complex"],
+        ),
+        (
+            "int64.npy",
+            "{'descr': '<i8', 'fortran_order': False, 'shape': (1, 1, 3), }",
+            &d24,
+            &["'<i8'"],
+        ),
+        (
+            "one_d.npy",
+            "{'descr': '|u1', 'fortran_order': False, 'shape': (24,), }",
+            &d24,
+            &["1 axes"],
+        ),
+        (
+            "four_d.npy",
+            "{'descr': '|u1', 'fortran_order': False, 'shape': (1, 2, 3, 4), }",
+            &d24,
+            &["4 axes"],
+        ),
+        (
+            "zero.npy",
+            "{'descr': '|u1', 'fortran_order': False, 'shape': (0, 3, 4), }",
+            &d24,
+            &["shape"],
+        ),
+        (
+            "short.npy",
+            "{'descr': '|u1', 'fortran_order': False, 'shape': (2, 3, 5), }",
+            &d24,
+            &["truncated"],
+        ),
+        (
+            "struct.npy",
+            "{'descr': [('a', '<f4')], 'fortran_order': False, 'shape': (2, 3, 4), }",
+            &d24,
+            &["descr"],
+        ),
+    ];
+    for (name, dict, data, needles) in cases {
+        let p = dir.join(name);
+        std::fs::write(&p, npy_bytes(1, dict, data)).unwrap();
+        assert_format(load_path(&p).unwrap_err(), name, needles);
+    }
+    let p = dir.join("magic.npy");
+    std::fs::write(&p, b"PK\x03\x04 a zip archive, as np.savez writes").unwrap();
+    assert_format(load_path(&p).unwrap_err(), "magic.npy", &["magic"]);
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -325,12 +325,12 @@ fn mhd_bad_inputs() {
     header_lines(
         &dir,
         "float.mhd",
-        &good_with("ElementType", "ElementType = MET_DOUBLE"),
+        &good_with("ElementType", "ElementType = MET_LONG_LONG"),
     );
     assert_format(
         read("float.mhd"),
         "float.mhd",
-        &["unsupported element type MET_DOUBLE", "MET_FLOAT"],
+        &["unsupported element type MET_LONG_LONG", "MET_DOUBLE"],
     );
     header_lines(
         &dir,

@@ -143,7 +143,13 @@ fn boxes_of_a_file_larger_than_any_volume() {
          ElementSpacing = 1 1 1\nElementDataFile = huge.raw\n",
     )
     .unwrap();
-    assert_eq!(formats::load_path_region(&mhd, &r).unwrap(), part);
+    // (A MetaImage without a matrix is ITK's LPS: the same voxels, another
+    // orientation than the raw file's.)
+    let via_header = formats::load_path_region(&mhd, &r).unwrap();
+    assert_eq!(
+        (via_header.dims, via_header.samples),
+        (part.dims, part.samples)
+    );
     assert!(formats::load_path(&mhd).is_err());
 }
 

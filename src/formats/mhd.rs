@@ -182,7 +182,7 @@ pub(super) fn parse(path: &Path) -> Result<Parsed, VolumeError> {
     let scalar = scalar_from_met(type_name).ok_or_else(|| {
         fmt(format!(
             "unsupported element type {type_name} (supported: MET_UCHAR, MET_CHAR, \
-             MET_USHORT, MET_SHORT, MET_FLOAT)"
+             MET_USHORT, MET_SHORT, MET_INT, MET_UINT, MET_FLOAT, MET_DOUBLE)"
         ))
     })?;
 
@@ -466,6 +466,9 @@ fn scalar_from_met(name: &str) -> Option<ScalarType> {
         "MET_USHORT" => Some(ScalarType::U16),
         "MET_SHORT" => Some(ScalarType::I16),
         "MET_FLOAT" => Some(ScalarType::F32),
+        "MET_INT" => Some(ScalarType::I32),
+        "MET_UINT" => Some(ScalarType::U32),
+        "MET_DOUBLE" => Some(ScalarType::F64),
         _ => None,
     }
 }
@@ -484,6 +487,9 @@ fn met_name(scalar: ScalarType) -> &'static str {
         ScalarType::U16 => "MET_USHORT",
         ScalarType::I16 => "MET_SHORT",
         ScalarType::F32 => "MET_FLOAT",
+        ScalarType::I32 => "MET_INT",
+        ScalarType::U32 => "MET_UINT",
+        ScalarType::F64 => "MET_DOUBLE",
     }
 }
 

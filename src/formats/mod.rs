@@ -4,7 +4,8 @@
 //! describe with a [`raw::RawSpec`]; MetaImage (`.mhd` header + data file, or
 //! `.mha` with the data after the header; [`mhd`]); NRRD (`.nrrd` attached or
 //! `.nhdr` detached, raw or gzip; [`nrrd`]); NIfTI-1 (`.nii`, `.nii.gz`;
-//! [`nifti`]). All read 8- and 16-bit unsigned voxels.
+//! [`nifti`]); NumPy arrays (`.npy`; [`npy`]); DICOM series ([`dicom`]).
+//! Element types: u8, i8, u16, i16, u32, i32, f32, f64 ([`ScalarType`]).
 //!
 //! The readers reduce to one primitive, decoding a block of bytes of a
 //! given [`ScalarType`] and [`Endian`] into `u16` voxels; new element types
@@ -20,6 +21,7 @@
 pub mod dicom;
 pub mod mhd;
 pub mod nifti;
+pub mod npy;
 pub mod nrrd;
 pub mod raw;
 
@@ -261,10 +263,13 @@ pub fn load_path(path: &Path) -> Result<FileVolume, VolumeError> {
         Some("mhd") | Some("mha") => mhd::load(path),
         Some("nrrd") | Some("nhdr") => nrrd::load(path),
         Some("nii") => nifti::load(path),
+        Some("npy") => npy::load(path),
+        Some("dcm") | Some("dicom") | Some("ima") => dicom::load_file(path),
+        _ if dicom::has_magic(path) => dicom::load_file(path),
         _ => Err(VolumeError::Format {
             path: path.to_path_buf(),
             msg: "unrecognised volume file extension (expected .mhd, .mha, .nrrd, \
-                  .nhdr, .nii or .nii.gz, or a folder of DICOM files); for a headerless raw file give its raw \
+                  .nhdr, .nii, .nii.gz, .npy or .dcm, or a folder of DICOM files); for a headerless raw file give its raw \
                   parameters (dims, scalar type, endianness, spacing, header bytes)"
                 .to_string(),
         }),
@@ -316,6 +321,9 @@ impl FileVolume {
             Samples::U16(v) => Samples::U16(crop_rows(v, d, r0, n)),
             Samples::I16(v) => Samples::I16(crop_rows(v, d, r0, n)),
             Samples::F32(v) => Samples::F32(crop_rows(v, d, r0, n)),
+            Samples::I32(v) => Samples::I32(crop_rows(v, d, r0, n)),
+            Samples::U32(v) => Samples::U32(crop_rows(v, d, r0, n)),
+            Samples::F64(v) => Samples::F64(crop_rows(v, d, r0, n)),
         };
         let mut v = FileVolume::new(&self.path, region.size, self.spacing, samples, self.rescale)?;
         v.orientation = self.orientation.cropped(region.start, self.spacing);
@@ -333,6 +341,7 @@ pub fn load_path_region(path: &Path, region: &Region) -> Result<FileVolume, Volu
         _ if path.is_dir() => load_path(path)?.crop(region),
         Some("mhd") | Some("mha") => mhd::load_region(path, Some(region)),
         Some("nrrd") | Some("nhdr") => nrrd::load_region(path, Some(region)),
+        Some("npy") => npy::load_region(path, Some(region)),
         _ => load_path(path)?.crop(region),
     }
 }
@@ -344,6 +353,7 @@ pub fn probe_path(path: &Path) -> Result<Option<Probe>, VolumeError> {
         _ if path.is_dir() => Ok(None),
         Some("mhd") | Some("mha") => Ok(Some(mhd::parse(path)?.probe(path))),
         Some("nrrd") | Some("nhdr") => Ok(Some(nrrd::parse(path)?.probe(path))),
+        Some("npy") => Ok(Some(npy::probe(path)?)),
         _ => Ok(None),
     }
 }
@@ -363,11 +373,13 @@ pub fn write_path(out: &Path, v: &FileVolume, compress: bool) -> Result<(), Volu
         nrrd::write_samples(out, v, compress)
     } else if lower.ends_with(".nii") || lower.ends_with(".nii.gz") {
         nifti::write_samples(out, v)
+    } else if lower.ends_with(".npy") {
+        npy::write_samples(out, v)
     } else {
         Err(VolumeError::Format {
             path: out.to_path_buf(),
             msg: "unrecognised output format (use .mhd, .mha, .nrrd, .nhdr, .nii, .nii.gz, \
-                  or a folder name ending in '/' for a DICOM series)"
+                  .npy, or a folder name ending in '/' for a DICOM series)"
                 .to_string(),
         })
     }

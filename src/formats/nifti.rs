@@ -12,7 +12,8 @@
 //! [`HEADER_BYTES`]) rather than through a crate. Only what `precast` needs
 //! is read: magic `n+1` (single file), `dim[0] = 3` (or 4 with
 //! `dim[4] = 1`), `dim[1..=3]`, `datatype` 2 (`uint8`), 256 (`int8`), 512
-//! (`uint16`), 4 (`int16`) or 16 (`float32`) with a matching `bitpix`,
+//! (`uint16`), 4 (`int16`), 8 (`int32`), 768 (`uint32`), 16 (`float32`) or
+//! 64 (`float64`) with a matching `bitpix`,
 //! `pixdim[1..=3]` as spacing, `vox_offset`, and the value scaling
 //! `scl_slope` / `scl_inter`, kept as the [`FileVolume`] rescale (so scaled
 //! data needs a window in physical units, like any non-`u8`/`u16` data);
@@ -73,6 +74,9 @@ const DT_INT16: i16 = 4;
 const DT_FLOAT32: i16 = 16;
 const DT_INT8: i16 = 256;
 const DT_UINT16: i16 = 512;
+const DT_INT32: i16 = 8;
+const DT_FLOAT64: i16 = 64;
+const DT_UINT32: i16 = 768;
 
 /// What the header says about the voxels.
 struct Header {
@@ -264,10 +268,13 @@ fn parse_header(path: &Path, h: &[u8]) -> Result<Header, VolumeError> {
         DT_UINT16 => (ScalarType::U16, 16),
         DT_INT16 => (ScalarType::I16, 16),
         DT_FLOAT32 => (ScalarType::F32, 32),
+        DT_INT32 => (ScalarType::I32, 32),
+        DT_UINT32 => (ScalarType::U32, 32),
+        DT_FLOAT64 => (ScalarType::F64, 64),
         other => {
             return Err(fmt(format!(
                 "unsupported NIfTI datatype {other}{} (precast reads 2 uint8, 256 int8, \
-                 512 uint16, 4 int16 and 16 float32)",
+                 512 uint16, 4 int16, 8 int32, 768 uint32, 16 float32 and 64 float64)",
                 datatype_name(other)
             )))
         }
@@ -485,6 +492,9 @@ pub fn write_samples(path: &Path, vol: &FileVolume) -> Result<(), VolumeError> {
         ScalarType::U16 => (DT_UINT16, 16),
         ScalarType::I16 => (DT_INT16, 16),
         ScalarType::F32 => (DT_FLOAT32, 32),
+        ScalarType::I32 => (DT_INT32, 32),
+        ScalarType::U32 => (DT_UINT32, 32),
+        ScalarType::F64 => (DT_FLOAT64, 64),
     };
     let (slope, inter) = (vol.rescale.0 as f32, vol.rescale.1 as f32);
     if widen(slope) != vol.rescale.0 || widen(inter) != vol.rescale.1 {

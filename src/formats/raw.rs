@@ -199,7 +199,11 @@ pub(crate) fn read_block_region(
                 bytes.extend_from_slice(&row);
             }
         }
-        return decoded(path, r.size, spacing, scalar, endian, &bytes);
+        // A box of a file with no stored orientation lies where the crop
+        // of the whole would (its first voxel's place as the origin).
+        let mut v = decoded(path, r.size, spacing, scalar, endian, &bytes)?;
+        v.orientation = crate::orientation::Orientation::default().cropped(r.start, spacing);
+        return Ok(v);
     }
     // The length check above bounds the allocation by the real file size.
     let len = usize::try_from(data_bytes)

@@ -18,16 +18,25 @@ pub enum ScalarType {
     I16,
     /// IEEE 754 single precision (MetaImage `MET_FLOAT`).
     F32,
+    /// Signed 32-bit integer (MetaImage `MET_INT`), e.g. dose or label maps.
+    I32,
+    /// Unsigned 32-bit integer (MetaImage `MET_UINT`).
+    U32,
+    /// IEEE 754 double precision (MetaImage `MET_DOUBLE`), e.g. simulations.
+    F64,
 }
 
 impl ScalarType {
     /// Every type, for tests and messages.
-    pub const ALL: [ScalarType; 5] = [
+    pub const ALL: [ScalarType; 8] = [
         ScalarType::U8,
         ScalarType::I8,
         ScalarType::U16,
         ScalarType::I16,
         ScalarType::F32,
+        ScalarType::I32,
+        ScalarType::U32,
+        ScalarType::F64,
     ];
 
     /// Bytes per voxel in the file.
@@ -35,7 +44,8 @@ impl ScalarType {
         match self {
             ScalarType::U8 | ScalarType::I8 => 1,
             ScalarType::U16 | ScalarType::I16 => 2,
-            ScalarType::F32 => 4,
+            ScalarType::F32 | ScalarType::I32 | ScalarType::U32 => 4,
+            ScalarType::F64 => 8,
         }
     }
 
@@ -66,7 +76,15 @@ impl ScalarType {
             ScalarType::U16 => "u16",
             ScalarType::I16 => "i16",
             ScalarType::F32 => "f32",
+            ScalarType::I32 => "i32",
+            ScalarType::U32 => "u32",
+            ScalarType::F64 => "f64",
         }
+    }
+
+    /// True for the floating-point types (whose values may be NaN).
+    pub fn is_float(self) -> bool {
+        matches!(self, ScalarType::F32 | ScalarType::F64)
     }
 }
 
@@ -88,6 +106,9 @@ pub enum Samples {
     U16(Vec<u16>),
     I16(Vec<i16>),
     F32(Vec<f32>),
+    I32(Vec<i32>),
+    U32(Vec<u32>),
+    F64(Vec<f64>),
 }
 
 impl Samples {
@@ -99,6 +120,9 @@ impl Samples {
             Samples::U16(_) => ScalarType::U16,
             Samples::I16(_) => ScalarType::I16,
             Samples::F32(_) => ScalarType::F32,
+            Samples::I32(_) => ScalarType::I32,
+            Samples::U32(_) => ScalarType::U32,
+            Samples::F64(_) => ScalarType::F64,
         }
     }
 
@@ -110,6 +134,9 @@ impl Samples {
             Samples::U16(v) => v.len(),
             Samples::I16(v) => v.len(),
             Samples::F32(v) => v.len(),
+            Samples::I32(v) => v.len(),
+            Samples::U32(v) => v.len(),
+            Samples::F64(v) => v.len(),
         }
     }
 
@@ -126,6 +153,9 @@ impl Samples {
             Samples::U16(v) => f64::from(v[i]),
             Samples::I16(v) => f64::from(v[i]),
             Samples::F32(v) => f64::from(v[i]),
+            Samples::I32(v) => f64::from(v[i]),
+            Samples::U32(v) => f64::from(v[i]),
+            Samples::F64(v) => v[i],
         }
     }
 }
@@ -163,6 +193,15 @@ pub fn decode(bytes: &[u8], scalar: ScalarType, endian: Endian) -> Samples {
         ScalarType::F32 => {
             Samples::F32(words(bytes, endian, f32::from_le_bytes, f32::from_be_bytes))
         }
+        ScalarType::I32 => {
+            Samples::I32(words(bytes, endian, i32::from_le_bytes, i32::from_be_bytes))
+        }
+        ScalarType::U32 => {
+            Samples::U32(words(bytes, endian, u32::from_le_bytes, u32::from_be_bytes))
+        }
+        ScalarType::F64 => {
+            Samples::F64(words(bytes, endian, f64::from_le_bytes, f64::from_be_bytes))
+        }
     }
 }
 
@@ -187,5 +226,8 @@ pub fn encode(samples: &Samples, endian: Endian) -> Vec<u8> {
         Samples::U16(v) => put(v, endian, u16::to_le_bytes, u16::to_be_bytes),
         Samples::I16(v) => put(v, endian, i16::to_le_bytes, i16::to_be_bytes),
         Samples::F32(v) => put(v, endian, f32::to_le_bytes, f32::to_be_bytes),
+        Samples::I32(v) => put(v, endian, i32::to_le_bytes, i32::to_be_bytes),
+        Samples::U32(v) => put(v, endian, u32::to_le_bytes, u32::to_be_bytes),
+        Samples::F64(v) => put(v, endian, f64::to_le_bytes, f64::to_be_bytes),
     }
 }

@@ -45,7 +45,7 @@ case("mhd_too_long.mha", mha(GOOD + [LOCAL], b"\x07" * 30), "longer than expecte
 case("mhd_overflow.mha", mha(swap(GOOD, "DimSize", "DimSize = 100000 100000 100000") + [LOCAL]), "exceed")
 case("mhd_zero_spacing.mha", mha(swap(GOOD, "ElementSpacing", "ElementSpacing = 1 0 1") + [LOCAL]), "> 0")
 case("mhd_negative_spacing.mha", mha(swap(GOOD, "ElementSpacing", "ElementSpacing = 1 1 -2") + [LOCAL]), "> 0")
-case("mhd_unknown_type.mha", mha(swap(GOOD, "ElementType", "ElementType = MET_DOUBLE") + [LOCAL]), "unsupported element type MET_DOUBLE")
+case("mhd_unknown_type.mha", mha(swap(GOOD, "ElementType", "ElementType = MET_LONG_LONG") + [LOCAL]), "unsupported element type MET_LONG_LONG")
 case("mhd_bad_zlib.mha", mha(GOOD + ["CompressedData = True", LOCAL], b"not a zlib stream at all"), "zlib stream is corrupt")
 case("mhd_short_zlib.mha", mha(GOOD + ["CompressedData = True", LOCAL], zlib.compress(b"\x07" * 20)), "zlib data is truncated")
 case("mhd_non_utf8.mha", mha(GOOD + ["Comment = caf\xe9".encode("latin-1").decode("latin-1"), LOCAL]).replace("caf\u00e9".encode(), b"caf\xe9"), "not valid UTF-8")
@@ -71,7 +71,7 @@ case("nrrd_bad_gzip.nrrd", nrrd(swap(NGOOD, "encoding", "encoding: gzip"), b"\x1
 case("nrrd_no_endian.nrrd", nrrd(swap(NGOOD, "type", "type: uint16"), b"\x07" * 48), "missing 'endian'")
 case("nrrd_non_utf8.nrrd", nrrd(NGOOD + ["content: \xff\xfe"]).replace("\xff\xfe".encode(), b"\xff\xfe"), "UTF-8")
 case("nrrd_dimension4.nrrd", nrrd(swap(NGOOD, "dimension", "dimension: 4")), "only 3-D")
-case("nrrd_type_double.nrrd", nrrd(swap(NGOOD, "type", "type: double")), "unsupported NRRD type double")
+case("nrrd_type_int64.nrrd", nrrd(swap(NGOOD, "type", "type: int64")), "unsupported NRRD type int64")
 NSPACE = [l for l in NGOOD if not l.startswith("spacings")] + ["space: left-posterior-superior"]
 case("nrrd_sheared.nrrd", nrrd(NSPACE + ["space directions: (1,0,0) (0.6,0.8,0) (0,0,1)"]), "cosine is 0.600000")
 case("nrrd_unknown_space.nrrd", nrrd(NSPACE[:-1] + ["space: right-left-up", "space directions: (1,0,0) (0,1,0) (0,0,1)"]),
@@ -102,10 +102,26 @@ case("nifti_bad_magic.nii", nii(magic=b"xyz\0"), "bad magic")
 case("nifti_truncated.nii", nii(data=b"\x07" * 3), "truncated")
 case("nifti_bad_gzip.nii.gz", b"\x1f\x8b\x08\x00" + b"\x00" * 40, "gzip stream is corrupt")
 case("nifti_zero_pixdim.nii", nii(pixdim=(1, 1, 0, 1, 1, 1, 1, 1)), "pixdim[2]")
-case("nifti_float64.nii", nii(datatype=64, bitpix=64), "unsupported NIfTI datatype 64")
+case("nifti_int64.nii", nii(datatype=1024, bitpix=64), "unsupported NIfTI datatype 1024")
 case("nifti_negative_dim.nii", nii(dim=(3, 4, -3, 2, 1, 1, 1, 1)), "dim[2] = -3")
 case("nifti_qform_range.nii", nii(qform=(0.9, 0.9, 0.0)), "out of range")
 case("nifti_sform_singular.nii", nii(sform=(1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1, 0)), "singular")
+
+# -------------------------------------------------------------------- NumPy
+def npy(dict_text, data=b"\x07" * 24, version=1):
+    pre = 10 if version == 1 else 12
+    d = dict_text
+    while (pre + len(d) + 1) % 64:
+        d += " "
+    d += "\n"
+    size = struct.pack("<H", len(d)) if version == 1 else struct.pack("<I", len(d))
+    return b"\x93NUMPY" + bytes([version, 0]) + size + d.encode() + data
+
+case("npy_object.npy", npy("{'descr': '|O', 'fortran_order': False, 'shape': (2, 3, 4), }"), "object array")
+case("npy_4d.npy", npy("{'descr': '|u1', 'fortran_order': False, 'shape': (1, 2, 3, 4), }"), "4 axes")
+case("npy_truncated.npy", npy("{'descr': '<u2', 'fortran_order': False, 'shape': (2, 3, 4), }"), "truncated")
+case("npy_bad_header.npy", npy("descr = u1"), "not a dict literal")
+case("npy_version9.npy", npy("{}", version=1).replace(b"NUMPY\x01", b"NUMPY\x09"), "version 9.0")
 
 # -------------------------------------------------------------------- DICOM
 series = os.path.join(SUPPORT, "series5")

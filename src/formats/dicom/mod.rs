@@ -1,6 +1,8 @@
 //! DICOM series reader and writer: one folder, one series, one file per
 //! slice, parsed with dicom-rs (`dicom-object`; pixel data decoded by
-//! `dicom-pixeldata`, native and RLE Lossless transfer syntaxes).
+//! `dicom-pixeldata`: native, RLE Lossless, JPEG baseline, extended and
+//! lossless, and JPEG 2000 transfer syntaxes, all pure Rust; JPEG-LS,
+//! which only a C++ codec decodes, is refused with its name).
 //!
 //! Assembling a volume from slices follows DICOM PS3.3 C.7.6.2 (Image Plane
 //! Module): `ImageOrientationPatient` gives the row and column direction
@@ -26,7 +28,9 @@
 //! except `DICOMDIR` must be a DICOM file of the same series (one
 //! `SeriesInstanceUID`, rows, columns, pixel spacing, orientation, bits
 //! allocated and pixel representation); anything else is an error naming
-//! the file. Subfolders are ignored.
+//! the file. Subfolders are ignored. A single file given as the path
+//! (`.dcm`, `.dicom`, `.ima`, or any name with the `DICM` magic) is read
+//! alone, a one-slice volume: the folder is the way to the series.
 
 use std::path::{Path, PathBuf};
 
@@ -96,6 +100,30 @@ pub fn load(dir: &Path) -> Result<FileVolume, VolumeError> {
     if files.is_empty() {
         return Err(format_err(dir, "folder holds no DICOM files".to_string()));
     }
+    load_files(dir, &files)
+}
+
+/// Reads one DICOM file as a volume: a single slice is one voxel deep (its
+/// Slice Thickness, else 1 mm, as the spacing along the normal). The file
+/// alone is read, not its series: a folder reads the series.
+pub fn load_file(path: &Path) -> Result<FileVolume, VolumeError> {
+    load_files(path, &[path.to_path_buf()])
+}
+
+/// True when `path` starts as a DICOM Part 10 file does (128 bytes of
+/// preamble, then `DICM`).
+pub fn has_magic(path: &Path) -> bool {
+    use std::io::Read;
+    let mut head = [0u8; 132];
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_exact(&mut head))
+        .is_ok_and(|()| &head[128..] == b"DICM")
+}
+
+/// The volume of the slices in `files` (one series), named `label` in
+/// errors about the whole.
+fn load_files(label: &Path, files: &[PathBuf]) -> Result<FileVolume, VolumeError> {
+    let dir = label;
     let mut slices = files
         .iter()
         .map(|p| read_slice(p))
@@ -377,10 +405,15 @@ fn read_slice(path: &Path) -> Result<Slice, VolumeError> {
     let want = u64::from(rows) * u64::from(cols) * u64::from(bits_allocated / 8);
     match pixel.value() {
         dicom_core::value::Value::PixelSequence(seq) => {
-            // Encapsulated (RLE here): a PackBits run of 2 bytes decodes to at
-            // most 128, so a frame holds at most 64x its compressed size.
+            // Encapsulated: a PackBits (RLE) run of 2 bytes decodes to at
+            // most 128, so an RLE frame holds at most 64x its compressed
+            // size; JPEG and JPEG 2000 reach further (a flat 8x8 block in a
+            // few bits), so they get 4096x: still a bound on what a small
+            // file can make the decoders allocate.
             let have: u64 = seq.fragments().iter().map(|f| f.len() as u64).sum();
-            if want > 64 * have + 64 {
+            let rle = obj.meta().transfer_syntax().trim_end_matches('\0') == "1.2.840.10008.1.2.5";
+            let ratio = if rle { 64 } else { 4096 };
+            if want > ratio * have + 64 {
                 return Err(err(format!(
                     "PixelData is {have} compressed bytes, too few for {cols}x{rows} \
                      {bits_allocated}-bit pixels ({want} bytes)"

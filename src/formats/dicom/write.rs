@@ -17,10 +17,19 @@ pub fn write_series(dir: &Path, vol: &FileVolume) -> Result<(), VolumeError> {
         ScalarType::I8 => (8, 1),
         ScalarType::U16 => (16, 0),
         ScalarType::I16 => (16, 1),
-        ScalarType::F32 => {
-            return Err(err(
-                "DICOM pixel data is integer: f32 samples cannot be written".to_string(),
-            ))
+        ScalarType::F32 | ScalarType::F64 => {
+            return Err(err(format!(
+                "DICOM pixel data is integer: {} samples cannot be written (convert with \
+                 --window to 8 or 16 bits)",
+                vol.samples.scalar().name()
+            )))
+        }
+        ScalarType::I32 | ScalarType::U32 => {
+            return Err(err(format!(
+                "{} samples cannot be written as DICOM: precast writes 8- and 16-bit pixels \
+                 (convert with --window to 8 or 16 bits)",
+                vol.samples.scalar().name()
+            )))
         }
     };
     std::fs::create_dir_all(dir).map_err(crate::formats::io_err(dir))?;
@@ -65,7 +74,9 @@ pub fn write_series(dir: &Path, vol: &FileVolume) -> Result<(), VolumeError> {
                 VR::OW,
                 PrimitiveValue::U16(v[range].iter().map(|&x| x as u16).collect()),
             ),
-            Samples::F32(_) => unreachable_f32(dir)?,
+            Samples::F32(_) | Samples::F64(_) | Samples::I32(_) | Samples::U32(_) => {
+                unwritable(dir, vol.samples.scalar())?
+            }
         };
         let instance = format!("{series}.{}", k + 1);
         let at = origin + axes.z_axis * (k as f64 * vol.spacing[2]);
@@ -140,10 +151,10 @@ pub fn write_series(dir: &Path, vol: &FileVolume) -> Result<(), VolumeError> {
 
 /// The f32 case is refused before the loop; this keeps the match total
 /// without a panic.
-pub(super) fn unreachable_f32<T>(dir: &Path) -> Result<T, VolumeError> {
+pub(super) fn unwritable<T>(dir: &Path, scalar: ScalarType) -> Result<T, VolumeError> {
     Err(format_err(
         dir,
-        "f32 samples cannot be written as DICOM".to_string(),
+        format!("{} samples cannot be written as DICOM", scalar.name()),
     ))
 }
 

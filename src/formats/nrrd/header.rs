@@ -166,6 +166,9 @@ pub(super) fn scalar_from_nrrd(name: &str) -> Option<ScalarType> {
             Some(ScalarType::I16)
         }
         "float" => Some(ScalarType::F32),
+        "int" | "signed int" | "int32" | "int32_t" => Some(ScalarType::I32),
+        "uint" | "unsigned int" | "uint32" | "uint32_t" => Some(ScalarType::U32),
+        "double" => Some(ScalarType::F64),
         _ => None,
     }
 }
@@ -178,6 +181,9 @@ pub(super) fn nrrd_name(scalar: ScalarType) -> &'static str {
         ScalarType::U16 => "uint16",
         ScalarType::I16 => "int16",
         ScalarType::F32 => "float",
+        ScalarType::I32 => "int32",
+        ScalarType::U32 => "uint32",
+        ScalarType::F64 => "double",
     }
 }
 

@@ -158,8 +158,8 @@ pub(super) fn parse(path: &Path) -> Result<Parsed, VolumeError> {
     let type_name = need("type")?;
     let scalar = scalar_from_nrrd(type_name).ok_or_else(|| {
         fmt(format!(
-            "unsupported NRRD type {type_name} (precast reads uint8, int8, uint16, int16 \
-             and float voxels)"
+            "unsupported NRRD type {type_name} (precast reads uint8, int8, uint16, int16, \
+             int32, uint32, float and double voxels)"
         ))
     })?;
 
@@ -453,7 +453,10 @@ mod tests {
             assert_eq!(scalar_from_nrrd(n), Some(ScalarType::I16), "{n}");
         }
         assert_eq!(scalar_from_nrrd("float"), Some(ScalarType::F32));
-        for n in ["char", "double", "uint32", "block", ""] {
+        assert_eq!(scalar_from_nrrd("double"), Some(ScalarType::F64));
+        assert_eq!(scalar_from_nrrd("unsigned int"), Some(ScalarType::U32));
+        assert_eq!(scalar_from_nrrd("int32_t"), Some(ScalarType::I32));
+        for n in ["char", "int64", "long long", "block", ""] {
             assert_eq!(scalar_from_nrrd(n), None, "{n}");
         }
     }

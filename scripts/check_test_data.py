@@ -14,8 +14,7 @@ library cannot decode to a 2-D, 3-D or 4-D array of numbers are skipped.
 precast converts the same file to a `.npy` (`precast convert FILE
 OUT.npy`: physical values, x fastest in memory, a C-order (z, y, x)
 array) and the two arrays are compared value for value (a 4-D NIfTI is
-compared as its first volume, which precast reads only when the fourth
-dimension is 1). A file precast refuses must fail with exit status 1 and
+compared as its first volume, `--frame 0`). A file precast refuses must fail with exit status 1 and
 one `error:` line, which is recorded.
 
 Prints one line per file and a summary: equal, different (with the largest
@@ -53,8 +52,24 @@ def decode_dicom(path):
     if a.ndim not in (2, 3) or a.dtype.kind not in "iuf":
         return None, f"array of {a.ndim} axes, dtype {a.dtype}"
     a = np.asarray(apply_modality_lut(a, ds), dtype=np.float64)
+    if "DoseGridScaling" in ds and "RescaleSlope" not in ds:
+        # RT Dose: stored values times Dose Grid Scaling are Gy (PS3.3
+        # C.8.8.3), which the modality LUT leaves out.
+        a = a * float(ds.DoseGridScaling)
     # precast: x = column (fastest), y = row, z = frame.
     return (a[np.newaxis] if a.ndim == 2 else a), None
+
+
+def scaled(path):
+    import nibabel
+    d = nibabel.load(path).dataobj  # nibabel moves scl_* here at load
+    slope, inter = float(getattr(d, "slope", 1.0)), float(getattr(d, "inter", 0.0))
+    return (slope, inter) != (1.0, 0.0)
+
+
+def four_d(path):
+    import nibabel
+    return len(nibabel.load(path).shape) == 4
 
 
 def decode_nifti(path):
@@ -65,18 +80,19 @@ def decode_nifti(path):
         return None, f"array of {a.ndim} axes, dtype {a.dtype}"
     a = np.asarray(a, dtype=np.float64)
     if a.ndim == 4:
-        a = a[..., 0]
+        a = a[..., 0]  # precast: --frame 0
     if a.ndim == 2:
         a = a[..., np.newaxis]
     # nibabel indexes (i, j, k); precast's .npy is (k, j, i).
     return a.transpose(2, 1, 0), None
 
 
-def precast_read(exe, path, tmp):
+def precast_read(exe, path, tmp, frame=None):
     out = os.path.join(tmp, "v.npy")
     if os.path.exists(out):
         os.remove(out)
-    r = subprocess.run([exe, "-q", "convert", path, out], capture_output=True, text=True)
+    extra = ["--frame", str(frame)] if frame is not None else []
+    r = subprocess.run([exe, "-q", "convert", path, out] + extra, capture_output=True, text=True)
     if r.returncode != 0:
         lines = [l for l in r.stderr.splitlines() if l.strip()]
         clear = r.returncode == 1 and len(lines) >= 1 and lines[0].startswith("error: ") and "panicked" not in r.stderr
@@ -101,7 +117,8 @@ def main():
                 if want is None:
                     rows.append({"kind": kind, "file": name, "result": "skipped", "why": why})
                     continue
-                got, err, clear = precast_read(args.precast, path, tmp)
+                frame = 0 if kind == "nifti" and four_d(path) else None
+                got, err, clear = precast_read(args.precast, path, tmp, frame)
                 if got is None:
                     rows.append({"kind": kind, "file": name, "result": "refused" if clear else "unclear",
                                  "why": err})
@@ -111,7 +128,13 @@ def main():
                 else:
                     same = np.array_equal(got, want, equal_nan=True)
                     diff = float(np.nanmax(np.abs(got - want))) if got.size else 0.0
-                    rows.append({"kind": kind, "file": name, "result": "equal" if same else "different",
+                    # NIfTI's scl_slope / scl_inter are f32: precast reads
+                    # them as their shortest decimal (0.1, not 0.100000001),
+                    # nibabel as the f32, so scaled values agree to f32
+                    # precision only.
+                    close = kind == "nifti" and scaled(path) and np.allclose(got, want, rtol=1e-6, atol=0)
+                    result = "equal" if same else "equal_f32_rescale" if close else "different"
+                    rows.append({"kind": kind, "file": name, "result": result,
                                  "why": "" if same else f"largest difference {diff:g}"})
                 r = rows[-1]
                 print(f"{r['result']:9} {r['file']}  {r['why']}")

@@ -63,7 +63,7 @@ fn nifti_bad_inputs() {
     bad(
         "dim4.nii",
         &with(&|h| (h.dim[0], h.dim[4]) = (4, 3)),
-        &["dim[0] = 4 with dim[4] = 3", "3-D"],
+        &["dim[0] = 4 with dim[4] = 3 volumes", "frame = N"],
     );
     bad("dimzero.nii", &with(&|h| h.dim[2] = 0), &["dim[2] = 0"]);
     bad("dimneg.nii", &with(&|h| h.dim[1] = -5), &["dim[1] = -5"]);

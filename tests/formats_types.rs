@@ -360,7 +360,7 @@ fn dicom_series_errors_name_the_file_and_the_problem() {
     std::fs::copy(other.join("slice0000.dcm"), d.join("zz.dcm")).unwrap();
     let e = load_path(&d).unwrap_err().to_string();
     assert!(
-        e.contains("zz.dcm") && e.contains("one folder must hold one series"),
+        e.contains("zz.dcm") && e.contains("2 series") && e.contains("1 file(s)"),
         "{e}"
     );
     // A file that is not DICOM.
@@ -817,5 +817,74 @@ fn npy_refusals_name_the_field() {
     let p = dir.join("magic.npy");
     std::fs::write(&p, b"PK\x03\x04 a zip archive, as np.savez writes").unwrap();
     assert_format(load_path(&p).unwrap_err(), "magic.npy", &["magic"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A 4-D NIfTI (dim[0] = 4, three volumes), plain and gzipped: each frame
+/// reads its own volume; without a frame, with one beyond dim[4], or with a
+/// frame on a format that holds one volume, the error says what to give.
+#[test]
+fn a_4d_nifti_reads_the_frame_asked_for() {
+    let dir = temp_dir("nifti_frames");
+    let frames: Vec<Vec<i16>> = (0..3)
+        .map(|f| (0..24).map(|k| (100 * f + k) as i16).collect())
+        .collect();
+    let first = FileVolume::new(
+        &dir,
+        [4, 3, 2],
+        [1.0, 1.5, 2.0],
+        Samples::I16(frames[0].clone()),
+        (1.0, 0.0),
+    )
+    .unwrap();
+    let p3 = dir.join("3d.nii");
+    nifti::write_samples(&p3, &first).unwrap();
+    let mut b = std::fs::read(&p3).unwrap();
+    // nifti1.h: dim[0] at byte 40, dim[4] at 48 (i16 each).
+    b[40..42].copy_from_slice(&4i16.to_le_bytes());
+    b[48..50].copy_from_slice(&3i16.to_le_bytes());
+    for f in &frames[1..] {
+        b.extend(f.iter().flat_map(|v| v.to_le_bytes()));
+    }
+    let plain = dir.join("4d.nii");
+    std::fs::write(&plain, &b).unwrap();
+    let gz = dir.join("4d.nii.gz");
+    let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+    std::io::Write::write_all(&mut enc, &b).unwrap();
+    std::fs::write(&gz, enc.finish().unwrap()).unwrap();
+    for p in [&plain, &gz] {
+        for (f, want) in frames.iter().enumerate() {
+            let v = formats::load_path_frame(p, f as u32).unwrap();
+            assert_eq!(
+                v.samples,
+                Samples::I16(want.clone()),
+                "{} frame {f}",
+                p.display()
+            );
+            assert_eq!((v.dims, v.spacing), ([4, 3, 2], [1.0, 1.5, 2.0]));
+            assert_eq!(
+                v.orientation, first.orientation,
+                "every frame lies in the same place"
+            );
+        }
+        let name = p.file_name().unwrap().to_str().unwrap();
+        assert_format(
+            load_path(p).unwrap_err(),
+            name,
+            &["dim[4] = 3", "frame = N", "0..=2"],
+        );
+        assert_format(
+            formats::load_path_frame(p, 3).unwrap_err(),
+            name,
+            &["frame = 3", "3 volume"],
+        );
+    }
+    let mhd = dir.join("one.mhd");
+    mhd::write_samples(&mhd, &first, false).unwrap();
+    assert_format(
+        formats::load_path_frame(&mhd, 0).unwrap_err(),
+        "one.mhd",
+        &["4-D NIfTI"],
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

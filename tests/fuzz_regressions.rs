@@ -147,7 +147,7 @@ fn dicom_pixel_count_is_checked_before_decoding() {
     assert!(
         e.contains("slice0000.dcm")
             && e.contains(
-                "PixelData holds 12 bytes, Rows x Columns = 3x60000 16-bit pixels need 360000"
+                "PixelData holds 12 bytes, 1 frame(s) of Rows x Columns = 3x60000 16-bit pixels need 360000"
             ),
         "{e}"
     );

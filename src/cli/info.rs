@@ -26,7 +26,11 @@ pub fn run(a: Args) -> Result<()> {
             .extension()
             .is_some_and(|e| e.eq_ignore_ascii_case("toml"));
         if !is_scene {
-            return super::volume::inspect(super::volume::InspectArgs { volume: path });
+            return super::volume::inspect(super::volume::InspectArgs {
+                volume: path,
+                frame: None,
+                series: None,
+            });
         }
         let opts = super::load_options(a.host_memory_budget.as_deref())?;
         let sc = super::load_scene_with(&path, &opts)?;

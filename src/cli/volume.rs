@@ -10,6 +10,13 @@ use anyhow::{bail, Context as _, Result};
 pub struct InspectArgs {
     /// The volume file, or a DICOM series folder.
     pub volume: PathBuf,
+    /// The volume (from 0) of a 4-D NIfTI file.
+    #[arg(long, value_name = "N")]
+    pub frame: Option<u32>,
+    /// The series of a DICOM folder holding several: its index in the
+    /// listing `inspect FOLDER` prints, or its Series Instance UID.
+    #[arg(long, value_name = "N|UID")]
+    pub series: Option<String>,
 }
 
 /// Convert a volume between formats (.mhd/.mha/.nrrd/.nhdr/.nii/.nii.gz,
@@ -32,11 +39,53 @@ pub struct ConvertArgs {
     /// Compress (zlib MetaImage, gzip NRRD).
     #[arg(long)]
     compress: bool,
+    /// The volume (from 0) of a 4-D NIfTI file to convert.
+    #[arg(long, value_name = "N")]
+    frame: Option<u32>,
+    /// The series of a DICOM folder holding several (index or UID).
+    #[arg(long, value_name = "N|UID")]
+    series: Option<String>,
+}
+
+/// The pick of `--frame` and `--series` (a number is an index).
+fn pick(frame: Option<u32>, series: Option<&str>) -> precast::formats::Pick {
+    use precast::formats::dicom::SeriesChoice;
+    precast::formats::Pick {
+        frame,
+        series: series.map(|s| match s.trim().parse() {
+            Ok(i) => SeriesChoice::Index(i),
+            Err(_) => SeriesChoice::Uid(s.trim().to_string()),
+        }),
+    }
+}
+
+/// The volume of `path` that `pick` names.
+fn load(
+    path: &std::path::Path,
+    pick: &precast::formats::Pick,
+) -> Result<precast::formats::FileVolume> {
+    precast::formats::load_path_picked(path, pick)
+        .with_context(|| format!("reading {}", path.display()))
 }
 
 pub fn inspect(a: InspectArgs) -> Result<()> {
-    let v = precast::formats::load_path(&a.volume)
-        .with_context(|| format!("reading {}", a.volume.display()))?;
+    let p = pick(a.frame, a.series.as_deref());
+    if a.volume.is_dir() && p.series.is_none() {
+        let all = precast::formats::dicom::list_series(&a.volume)
+            .with_context(|| format!("reading {}", a.volume.display()))?;
+        if all.len() > 1 {
+            println!(
+                "{}: {} series (pick one with --series N or UID)",
+                a.volume.display(),
+                all.len()
+            );
+            for (i, s) in all.iter().enumerate() {
+                println!("  [{i}] {s}");
+            }
+            return Ok(());
+        }
+    }
+    let v = load(&a.volume, &p)?;
     let [nx, ny, nz] = v.dims;
     println!("{}", a.volume.display());
     println!("  type      {}", v.samples.scalar().name());
@@ -68,8 +117,7 @@ pub fn inspect(a: InspectArgs) -> Result<()> {
 }
 
 pub fn convert(a: ConvertArgs) -> Result<()> {
-    let v = precast::formats::load_path(&a.input)
-        .with_context(|| format!("reading {}", a.input.display()))?;
+    let v = load(&a.input, &pick(a.frame, a.series.as_deref()))?;
     let v = match a.window {
         Some(w) => {
             let pair = w

@@ -276,6 +276,51 @@ pub fn load_path(path: &Path) -> Result<FileVolume, VolumeError> {
     }
 }
 
+/// Which volume of a file or folder holding several to read: a frame of a
+/// 4-D NIfTI, a series of a DICOM folder.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Pick {
+    pub frame: Option<u32>,
+    pub series: Option<dicom::SeriesChoice>,
+}
+
+/// [`load_path`] of the volume `pick` names (the only one without).
+pub fn load_path_picked(path: &Path, pick: &Pick) -> Result<FileVolume, VolumeError> {
+    let refuse = |msg: String| {
+        Err(VolumeError::Format {
+            path: path.to_path_buf(),
+            msg,
+        })
+    };
+    match (pick.frame, &pick.series) {
+        (None, None) => load_path(path),
+        (Some(f), None) => load_path_frame(path, f),
+        (None, Some(c)) if path.is_dir() => dicom::load_series(path, Some(c)),
+        (None, Some(_)) => refuse(
+            "series picks a series of a DICOM folder; this is a file (leave series out)".into(),
+        ),
+        (Some(_), Some(_)) => {
+            refuse("give frame (4-D NIfTI) or series (DICOM folder), not both".into())
+        }
+    }
+}
+
+/// [`load_path`] of volume `frame` (from 0) of a 4-D file: NIfTI holds
+/// them ([`nifti::load_frame`]); any other path is refused for a frame.
+pub fn load_path_frame(path: &Path, frame: u32) -> Result<FileVolume, VolumeError> {
+    let name = path.to_string_lossy().to_ascii_lowercase();
+    if !path.is_dir() && (name.ends_with(".nii") || name.ends_with(".nii.gz")) {
+        return nifti::load_frame(path, Some(frame));
+    }
+    Err(VolumeError::Format {
+        path: path.to_path_buf(),
+        msg: format!(
+            "frame = {frame} picks a volume of a 4-D NIfTI file; this file holds one volume \
+             (leave frame out)"
+        ),
+    })
+}
+
 /// The extension of `path`'s name in lower case (formats are chosen by
 /// name in any case).
 fn lower_extension(path: &Path) -> Option<String> {

@@ -39,7 +39,7 @@ use flate2::Compression;
 
 use super::body::{check_decoded_len, read_at_most, stream_err};
 use super::raw::{read_block_region, DataOffset};
-use super::{decode, encode, in_file, io_err, Endian, FileVolume, ScalarType};
+use super::{decode, encode, in_file, io_err, Endian, FileVolume, Region, ScalarType};
 use crate::orientation::Orientation;
 use crate::volume::{checked_voxel_count, Volume, VolumeError};
 use glam::{DMat3, DVec3};
@@ -82,6 +82,10 @@ const DT_UINT32: i16 = 768;
 struct Header {
     endian: Endian,
     dims: [u32; 3],
+    /// Volumes along dim[4] (1 for a 3-D file).
+    frames: u32,
+    /// The volume read: its data starts `frame` volumes after vox_offset.
+    frame: u32,
     scalar: ScalarType,
     spacing: [f64; 3],
     vox_offset: u64,
@@ -104,6 +108,13 @@ pub fn read(path: &Path) -> Result<Volume, VolumeError> {
 /// Like [`read`], without converting the values (any supported datatype,
 /// with `scl_slope` / `scl_inter` as the rescale).
 pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
+    load_frame(path, None)
+}
+
+/// Like [`load`], volume `frame` (from 0) of a 4-D file (dim[0] = 4:
+/// fMRI, DWI, dynamic series); `None` for a 3-D file. A 4-D file with more
+/// than one volume needs a frame, and a frame beyond dim[4] is refused.
+pub fn load_frame(path: &Path, frame: Option<u32>) -> Result<FileVolume, VolumeError> {
     let fmt = |msg: String| VolumeError::Format {
         path: path.to_path_buf(),
         msg,
@@ -125,7 +136,7 @@ pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
         }
         let mut raw = [0u8; HEADER_BYTES];
         file.read_exact(&mut raw).map_err(io_err(path))?;
-        let h = parse_header(path, &raw)?;
+        let h = parse_header(path, &raw, frame)?;
         if h.vox_offset > file_len {
             return Err(fmt(format!(
                 "vox_offset {} is beyond the end of the file ({file_len} bytes)",
@@ -133,14 +144,22 @@ pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
             )));
         }
         drop(file);
+        // The frames are one block of nz x frames slices: its length is
+        // checked whole and the frame's slices alone are read.
+        let [nx, ny, nz] = h.dims;
+        let all = [nx, ny, nz.saturating_mul(h.frames)];
+        let region = Region {
+            start: [0, 0, nz * h.frame],
+            size: h.dims,
+        };
         let mut v = read_block_region(
             path,
-            h.dims,
+            all,
             h.scalar,
             h.endian,
             h.spacing,
             DataOffset::At(h.vox_offset),
-            None,
+            (h.frames > 1).then_some(&region),
         )?;
         v.rescale = h.rescale;
         v.orientation = h.orientation;
@@ -156,8 +175,11 @@ pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
             raw.len()
         )));
     }
-    let h = parse_header(path, &raw)?;
-    let skip = h.vox_offset - HEADER_BYTES as u64;
+    let h = parse_header(path, &raw, frame)?;
+    // Cannot overflow: the voxel count was checked against MAX_VOXELS.
+    let data_bytes =
+        checked_voxel_count(h.dims).map_err(|e| in_file(path, e))? * h.scalar.size_bytes();
+    let skip = h.vox_offset - HEADER_BYTES as u64 + u64::from(h.frame) * data_bytes;
     let skipped = io::copy(&mut (&mut decoder).take(skip), &mut io::sink())
         .map_err(stream_err(path, "gzip"))?;
     if skipped < skip {
@@ -167,10 +189,10 @@ pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
             HEADER_BYTES as u64 + skipped
         )));
     }
-    // Cannot overflow: the voxel count was checked against MAX_VOXELS.
-    let data_bytes =
-        checked_voxel_count(h.dims).map_err(|e| in_file(path, e))? * h.scalar.size_bytes();
-    let bytes = read_at_most(&mut decoder, data_bytes + 1).map_err(stream_err(path, "gzip"))?;
+    // The last volume must end the stream; an earlier one is followed by
+    // the rest.
+    let more = u64::from(h.frame + 1 == h.frames);
+    let bytes = read_at_most(&mut decoder, data_bytes + more).map_err(stream_err(path, "gzip"))?;
     check_decoded_len(
         path,
         bytes.len(),
@@ -189,8 +211,9 @@ pub fn load(path: &Path) -> Result<FileVolume, VolumeError> {
     Ok(v)
 }
 
-/// Validates the 348 header bytes `h` of `path` and extracts what we use.
-fn parse_header(path: &Path, h: &[u8]) -> Result<Header, VolumeError> {
+/// Validates the 348 header bytes `h` of `path` and extracts what we use,
+/// for volume `frame` of a 4-D file.
+fn parse_header(path: &Path, h: &[u8], frame: Option<u32>) -> Result<Header, VolumeError> {
     let fmt = |msg: String| VolumeError::Format {
         path: path.to_path_buf(),
         msg,
@@ -240,17 +263,35 @@ fn parse_header(path: &Path, h: &[u8]) -> Result<Header, VolumeError> {
 
     let dim = |i: usize| short(OFF_DIM + 2 * i);
     let (ndim, dim4) = (dim(0), dim(4));
-    if !(ndim == 3 || (ndim == 4 && dim4 == 1)) {
-        let extra = if ndim == 4 {
-            format!(" with dim[4] = {dim4}")
-        } else {
-            String::new()
-        };
-        return Err(fmt(format!(
-            "dim[0] = {ndim}{extra}: only 3-D volumes are supported \
-             (dim[0] = 3, or 4 with dim[4] = 1)"
-        )));
-    }
+    let frames = match ndim {
+        3 => 1,
+        4 if dim4 >= 1 => dim4 as u32,
+        4 => {
+            return Err(fmt(format!("dim[4] = {dim4} is not a volume count >= 1")));
+        }
+        _ => {
+            return Err(fmt(format!(
+                "dim[0] = {ndim}: precast reads 3-D volumes and the volumes of 4-D files \
+                 (dim[0] = 3 or 4)"
+            )))
+        }
+    };
+    let frame = match frame {
+        None if frames > 1 => {
+            return Err(fmt(format!(
+                "dim[0] = 4 with dim[4] = {frames} volumes: choose one with `frame = N` \
+                 (0..={}) in the scene's [volume] table (or --frame N)",
+                frames - 1
+            )))
+        }
+        None => 0,
+        Some(f) if f >= frames => {
+            return Err(fmt(format!(
+                "frame = {f} is beyond the file's {frames} volume(s) (dim[4]; frames count from 0)"
+            )))
+        }
+        Some(f) => f,
+    };
     let mut dims = [0u32; 3];
     for (a, d) in dims.iter_mut().enumerate() {
         let v = dim(a + 1);
@@ -318,6 +359,8 @@ fn parse_header(path: &Path, h: &[u8]) -> Result<Header, VolumeError> {
 
     let orientation = orientation(&float, &short).map_err(fmt)?;
     Ok(Header {
+        frames,
+        frame,
         endian,
         dims,
         scalar,

@@ -61,6 +61,12 @@ pub(super) enum VolumeSpec {
         window: Option<[f64; 2]>,
         #[serde(default)]
         bits: Option<u8>,
+        /// The volume (from 0) of a 4-D NIfTI file.
+        #[serde(default)]
+        frame: Option<u32>,
+        /// The series of a DICOM folder holding several (index or UID).
+        #[serde(default)]
+        series: Option<crate::formats::dicom::SeriesChoice>,
         /// Host memory the volume may take (bytes, or a string with a unit);
         /// beyond it the file is streamed box by box (`source`).
         #[serde(default, deserialize_with = "crate::bytes::deserialize_opt")]

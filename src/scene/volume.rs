@@ -176,11 +176,19 @@ fn load_source(
             crop,
             window,
             bits,
+            frame,
+            series,
             host_memory_budget,
         } => {
             let path = base.join(path);
             let region = crop.map(|c| c.region());
-            let probe = formats::probe_path(&path)?;
+            let pick = formats::Pick { frame, series };
+            // A picked volume is read whole (NIfTI and DICOM are not
+            // streamed).
+            let probe = match pick == formats::Pick::default() {
+                true => formats::probe_path(&path)?,
+                false => None,
+            };
             let b = budget(host_memory_budget);
             // A crop reads only its box where the format allows
             // (`formats::load_path_region`).
@@ -190,9 +198,11 @@ fn load_source(
                 window,
                 bits,
                 b,
-                |region| match region {
-                    Some(r) => formats::load_path_region(&path, r),
-                    None => formats::load_path(&path),
+                |region| match (region, pick == formats::Pick::default()) {
+                    (Some(r), true) => formats::load_path_region(&path, r),
+                    (None, true) => formats::load_path(&path),
+                    (Some(r), false) => formats::load_path_picked(&path, &pick)?.crop(r),
+                    (None, false) => formats::load_path_picked(&path, &pick),
                 },
             )?)
         }

@@ -1,8 +1,8 @@
 //! DICOM series reader and writer: one folder, one series, one file per
 //! slice, parsed with dicom-rs (`dicom-object`; pixel data decoded by
-//! `dicom-pixeldata`: native, RLE Lossless, JPEG baseline, extended and
-//! lossless, and JPEG 2000 transfer syntaxes, all pure Rust; JPEG-LS,
-//! which only a C++ codec decodes, is refused with its name).
+//! `dicom-pixeldata`: native, RLE Lossless, 8-bit JPEG (baseline,
+//! lossless) and JPEG 2000 transfer syntaxes, all pure Rust; JPEG-LS,
+//! which only a C++ codec decodes, and 12-bit JPEG are refused by name).
 //!
 //! Assembling a volume from slices follows DICOM PS3.3 C.7.6.2 (Image Plane
 //! Module): `ImageOrientationPatient` gives the row and column direction
@@ -30,7 +30,22 @@
 //! allocated and pixel representation); anything else is an error naming
 //! the file. Subfolders are ignored. A single file given as the path
 //! (`.dcm`, `.dicom`, `.ima`, or any name with the `DICM` magic) is read
-//! alone, a one-slice volume: the folder is the way to the series.
+//! alone: the folder is the way to the series.
+//!
+//! A multi-frame file (NumberOfFrames > 1) is its frames as slices, each
+//! placed by its Per-frame Functional Groups (Plane Position; orientation,
+//! pixel measures and pixel value transformation from the per-frame, then
+//! the shared groups, then the top level, PS3.3 C.7.6.16), or for an RT
+//! Dose by Grid Frame Offset Vector along the normal from the Image
+//! Position (C.8.8.3.2), with Dose Grid Scaling as the slope where there is
+//! no Rescale Slope; frames that say nowhere where they lie are refused.
+//! Then they are sorted and checked as a series' slices are. Pixels are 8,
+//! 16 or 32 bits (32-bit ones read from the decoded bytes, masked to Bits
+//! Stored and sign-extended); only grayscale (MONOCHROME1/2) images. A
+//! single-frame image with no Pixel Spacing (Imager Pixel Spacing taken
+//! where given), Image Orientation or Image Position (a CR, a secondary
+//! capture) reads with 1 mm pixels, axes along the patient's, at 0: a
+//! multi-frame one or a series needs them.
 
 use std::path::{Path, PathBuf};
 
@@ -80,8 +95,51 @@ fn format_err(path: &Path, msg: String) -> VolumeError {
     }
 }
 
-/// Reads the DICOM series in folder `dir` (see the module notes).
-pub fn load(dir: &Path) -> Result<FileVolume, VolumeError> {
+/// Which series of a folder holding several to read: by its position in
+/// [`list_series`]' order (from 0) or by its Series Instance UID.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Deserialize)]
+#[serde(untagged)]
+pub enum SeriesChoice {
+    Index(usize),
+    Uid(String),
+}
+
+/// One series of a folder, as [`list_series`] describes it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SeriesInfo {
+    pub uid: String,
+    pub number: Option<i64>,
+    pub modality: String,
+    pub description: String,
+    /// Its files, sorted by name.
+    pub files: Vec<PathBuf>,
+}
+
+impl std::fmt::Display for SeriesInfo {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let first = self
+            .files
+            .first()
+            .and_then(|p| p.file_name())
+            .unwrap_or_default();
+        write!(
+            f,
+            "{} ({}, {} file(s) from {}",
+            self.uid,
+            self.modality,
+            self.files.len(),
+            first.to_string_lossy()
+        )?;
+        if !self.description.is_empty() {
+            write!(f, ", \"{}\"", self.description)?;
+        }
+        write!(f, ")")
+    }
+}
+
+/// The files of folder `dir` a series is read from: every regular,
+/// non-hidden file but `DICOMDIR`, sorted by name.
+fn folder_files(dir: &Path) -> Result<Vec<PathBuf>, VolumeError> {
     let entries = std::fs::read_dir(dir).map_err(super::io_err(dir))?;
     let mut files = Vec::new();
     for entry in entries {
@@ -100,7 +158,103 @@ pub fn load(dir: &Path) -> Result<FileVolume, VolumeError> {
     if files.is_empty() {
         return Err(format_err(dir, "folder holds no DICOM files".to_string()));
     }
-    load_files(dir, &files)
+    Ok(files)
+}
+
+/// The series in folder `dir`, by Series Number then UID (the order
+/// [`SeriesChoice::Index`] counts in). Reads the headers only; a file that
+/// is not DICOM is an error naming it.
+pub fn list_series(dir: &Path) -> Result<Vec<SeriesInfo>, VolumeError> {
+    let mut series: Vec<SeriesInfo> = Vec::new();
+    for path in folder_files(dir)? {
+        let err = |msg: String| format_err(&path, msg);
+        let bytes = std::fs::read(&path).map_err(super::io_err(&path))?;
+        check_structure(&bytes).map_err(&err)?;
+        drop(bytes);
+        let obj = OpenFileOptions::new()
+            .read_preamble(dicom_object::file::ReadPreamble::Always)
+            .read_until(tags::PIXEL_DATA)
+            .open_file(&path)
+            .map_err(|e| err(format!("not a readable DICOM file: {e}")))?;
+        let text = |tag| -> String {
+            obj.element_opt(tag)
+                .ok()
+                .flatten()
+                .and_then(|e| {
+                    e.to_str()
+                        .ok()
+                        .map(|s| s.trim_end_matches(['\0', ' ']).to_string())
+                })
+                .unwrap_or_default()
+        };
+        let uid = text(tags::SERIES_INSTANCE_UID);
+        if uid.is_empty() {
+            return Err(err(
+                "missing SeriesInstanceUID, needed to build a volume".to_string()
+            ));
+        }
+        match series.iter_mut().find(|s| s.uid == uid) {
+            Some(s) => s.files.push(path.clone()),
+            None => series.push(SeriesInfo {
+                number: text(tags::SERIES_NUMBER).trim().parse().ok(),
+                modality: text(tags::MODALITY),
+                description: text(tags::SERIES_DESCRIPTION),
+                uid,
+                files: vec![path.clone()],
+            }),
+        }
+    }
+    series.sort_by(|a, b| (a.number, &a.uid).cmp(&(b.number, &b.uid)));
+    Ok(series)
+}
+
+/// Reads the DICOM series in folder `dir` (see the module notes): its only
+/// series, or the one `choice` names where it holds several.
+pub fn load_series(dir: &Path, choice: Option<&SeriesChoice>) -> Result<FileVolume, VolumeError> {
+    let all = list_series(dir)?;
+    let listing = || {
+        all.iter()
+            .enumerate()
+            .map(|(i, s)| format!("[{i}] {s}"))
+            .collect::<Vec<_>>()
+            .join("; ")
+    };
+    let chosen = match choice {
+        None if all.len() == 1 => &all[0],
+        None => {
+            return Err(format_err(
+                dir,
+                format!(
+                    "folder holds {} series: {}; choose one with `series = N` or \
+                     `series = \"UID\"` in the scene's [volume] table (or --series)",
+                    all.len(),
+                    listing()
+                ),
+            ))
+        }
+        Some(SeriesChoice::Index(i)) => all.get(*i).ok_or_else(|| {
+            format_err(
+                dir,
+                format!(
+                    "series = {i}: the folder holds {}: {}",
+                    all.len(),
+                    listing()
+                ),
+            )
+        })?,
+        Some(SeriesChoice::Uid(u)) => all.iter().find(|s| &s.uid == u).ok_or_else(|| {
+            format_err(
+                dir,
+                format!("series = \"{u}\" is not in the folder: {}", listing()),
+            )
+        })?,
+    };
+    load_files(dir, &chosen.files)
+}
+
+/// Reads the DICOM series in folder `dir`: [`load_series`] with no choice.
+pub fn load(dir: &Path) -> Result<FileVolume, VolumeError> {
+    load_series(dir, None)
 }
 
 /// Reads one DICOM file as a volume: a single slice is one voxel deep (its
@@ -124,10 +278,10 @@ pub fn has_magic(path: &Path) -> bool {
 /// errors about the whole.
 fn load_files(label: &Path, files: &[PathBuf]) -> Result<FileVolume, VolumeError> {
     let dir = label;
-    let mut slices = files
-        .iter()
-        .map(|p| read_slice(p))
-        .collect::<Result<Vec<_>, _>>()?;
+    let mut slices = Vec::new();
+    for p in files {
+        slices.extend(read_slices(p, files.len() == 1)?);
+    }
 
     let first = &slices[0];
     for s in &slices[1..] {
@@ -221,7 +375,9 @@ fn load_files(label: &Path, files: &[PathBuf]) -> Result<FileVolume, VolumeError
             (8, false) => Samples::U8(all.map(|x| x as u8).collect()),
             (8, true) => Samples::I8(all.map(|x| x as i8).collect()),
             (16, false) => Samples::U16(all.map(|x| x as u16).collect()),
-            _ => Samples::I16(all.map(|x| x as i16).collect()),
+            (16, true) => Samples::I16(all.map(|x| x as i16).collect()),
+            (_, false) => Samples::U32(all.map(|x| x as u32).collect()),
+            (_, true) => Samples::I32(all.map(|x| x as i32).collect()),
         };
         (samples, slices[0].rescale)
     };
@@ -284,8 +440,55 @@ fn slice_gap(slices: &[Slice], depth: &dyn Fn(&Slice) -> f64) -> Result<f64, Vol
 /// Deepest nesting of sequences and items accepted (real files use a few).
 const MAX_NESTING: usize = 32;
 
-/// Parses one slice file.
-fn read_slice(path: &Path) -> Result<Slice, VolumeError> {
+/// An element of a functional group: `seq` (a functional group macro's
+/// sequence, e.g. Plane Position) of the first of `groups` that holds it,
+/// its first item's `tag`.
+fn group_element<'a>(
+    groups: &[Option<&'a InMemDicomObject>],
+    seq: dicom_core::Tag,
+    tag: dicom_core::Tag,
+) -> Option<&'a dicom_object::mem::InMemElement> {
+    groups.iter().flatten().find_map(|g| {
+        let item = g.element_opt(seq).ok()??.items()?.first()?;
+        item.element_opt(tag).ok()?
+    })
+}
+
+/// The numbers an element holds: none for an empty one (a Type 2
+/// attribute left blank), a Decimal String's text where a file stores it
+/// as bytes of unknown VR (UN), else its values.
+fn floats_of(e: &dicom_object::mem::InMemElement) -> Result<Vec<f64>, String> {
+    match e.value().primitive() {
+        Some(PrimitiveValue::Empty) => Ok(Vec::new()),
+        Some(PrimitiveValue::U8(bytes)) if e.vr() == VR::UN => {
+            let text =
+                std::str::from_utf8(bytes).map_err(|_| "bytes that are not text".to_string())?;
+            text.trim_end_matches(['\0', ' '])
+                .split('\\')
+                .map(|t| {
+                    t.trim()
+                        .parse::<f64>()
+                        .map_err(|_| format!("'{t}' is not a number"))
+                })
+                .collect()
+        }
+        _ => e.to_multi_float64().map_err(|err| err.to_string()),
+    }
+}
+
+/// The numbers of `e` (`name` in errors): `n` finite values.
+fn numbers(e: &dicom_object::mem::InMemElement, name: &str, n: usize) -> Result<Vec<f64>, String> {
+    let v = floats_of(e).map_err(|err| format!("{name} is not numeric: {err}"))?;
+    if v.len() != n || v.iter().any(|x| !x.is_finite()) {
+        return Err(format!("{name} must be {n} finite numbers, got {v:?}"));
+    }
+    Ok(v)
+}
+
+/// Parses one file into its slices: one for a single-frame file, one per
+/// frame of a multi-frame one (each frame's position from the Per-frame
+/// Functional Groups, or for an RT Dose from Grid Frame Offset Vector).
+fn read_slices(path: &Path, lone: bool) -> Result<Vec<Slice>, VolumeError> {
     let err = |msg: String| format_err(path, msg);
     let bytes = std::fs::read(path).map_err(super::io_err(path))?;
     check_structure(&bytes).map_err(&err)?;
@@ -306,36 +509,31 @@ fn read_slice(path: &Path) -> Result<Slice, VolumeError> {
             .to_int::<u32>()
             .map_err(|e| err(format!("{name} is not a whole number: {e}")))
     };
-    let floats = |tag, name: &str, n: usize| -> Result<Vec<f64>, VolumeError> {
-        let v = need(tag, name)?
-            .to_multi_float64()
-            .map_err(|e| err(format!("{name} is not numeric: {e}")))?;
-        if v.len() != n || v.iter().any(|x| !x.is_finite()) {
-            return Err(err(format!("{name} must be {n} finite numbers, got {v:?}")));
-        }
-        Ok(v)
-    };
-    let opt_float = |tag, name: &str| -> Result<Option<f64>, VolumeError> {
-        match get(tag, name)? {
+    let opt_float = |e: Option<&dicom_object::mem::InMemElement>,
+                     name: &str|
+     -> Result<Option<f64>, VolumeError> {
+        match e {
             None => Ok(None),
             Some(e) => {
-                let v = e
-                    .to_float64()
-                    .map_err(|e| err(format!("{name} is not numeric: {e}")))?;
-                if v.is_finite() {
-                    Ok(Some(v))
-                } else {
-                    Err(err(format!("{name} is {v}")))
+                let v = floats_of(e).map_err(|e| err(format!("{name} is not numeric: {e}")))?;
+                match v.first() {
+                    None => Ok(None),
+                    Some(v) if v.is_finite() => Ok(Some(*v)),
+                    Some(v) => Err(err(format!("{name} is {v}"))),
                 }
             }
         }
     };
 
-    let series = need(tags::SERIES_INSTANCE_UID, "SeriesInstanceUID")?
-        .to_str()
-        .map_err(|e| err(format!("SeriesInstanceUID: {e}")))?
-        .trim_end_matches(['\0', ' '])
-        .to_string();
+    // A lone file needs no series to belong to.
+    let series = match get(tags::SERIES_INSTANCE_UID, "SeriesInstanceUID")? {
+        None if lone => String::new(),
+        _ => need(tags::SERIES_INSTANCE_UID, "SeriesInstanceUID")?
+            .to_str()
+            .map_err(|e| err(format!("SeriesInstanceUID: {e}")))?
+            .trim_end_matches(['\0', ' '])
+            .to_string(),
+    };
     let rows = uint(tags::ROWS, "Rows")?;
     let cols = uint(tags::COLUMNS, "Columns")?;
     if rows == 0 || cols == 0 {
@@ -347,19 +545,32 @@ fn read_slice(path: &Path) -> Result<Slice, VolumeError> {
             "SamplesPerPixel = {samples}: only single-channel (grayscale) images are supported"
         )));
     }
-    if let Some(f) = get(tags::NUMBER_OF_FRAMES, "NumberOfFrames")? {
-        let n = f.to_int::<u32>().unwrap_or(0);
-        if n != 1 {
+    if let Some(e) = get(
+        tags::PHOTOMETRIC_INTERPRETATION,
+        "PhotometricInterpretation",
+    )? {
+        let pi = e.to_str().unwrap_or_default();
+        let pi = pi.trim_end_matches(['\0', ' ']);
+        if pi != "MONOCHROME1" && pi != "MONOCHROME2" {
             return Err(err(format!(
-                "NumberOfFrames = {}: multi-frame files are not supported (one slice per file)",
-                f.to_str().unwrap_or_default()
+                "PhotometricInterpretation = {pi}: precast reads grayscale images (MONOCHROME1, \
+                 MONOCHROME2), not palette or colour ones"
             )));
         }
     }
+    let frames = match get(tags::NUMBER_OF_FRAMES, "NumberOfFrames")? {
+        None => 1,
+        Some(f) => f.to_int::<u32>().ok().filter(|&n| n >= 1).ok_or_else(|| {
+            err(format!(
+                "NumberOfFrames = {}: not a frame count",
+                f.to_str().unwrap_or_default()
+            ))
+        })?,
+    };
     let bits_allocated = uint(tags::BITS_ALLOCATED, "BitsAllocated")?;
-    if bits_allocated != 8 && bits_allocated != 16 {
+    if ![8, 16, 32].contains(&bits_allocated) {
         return Err(err(format!(
-            "BitsAllocated = {bits_allocated}: precast reads 8- and 16-bit pixels"
+            "BitsAllocated = {bits_allocated}: precast reads 8-, 16- and 32-bit pixels"
         )));
     }
     let signed = match uint(tags::PIXEL_REPRESENTATION, "PixelRepresentation")? {
@@ -371,15 +582,55 @@ fn read_slice(path: &Path) -> Result<Slice, VolumeError> {
             )))
         }
     };
-    let ps = floats(tags::PIXEL_SPACING, "PixelSpacing", 2)?;
+
+    // Geometry per frame: the frame's own functional groups, then the
+    // shared ones, then the top-level attributes (PS3.3 C.7.6.16).
+    let item = |tag| -> Option<Vec<&InMemDicomObject>> {
+        Some(obj.element_opt(tag).ok()??.items()?.iter().collect())
+    };
+    let shared = item(tags::SHARED_FUNCTIONAL_GROUPS_SEQUENCE).and_then(|v| v.first().copied());
+    let per_frame = item(tags::PER_FRAME_FUNCTIONAL_GROUPS_SEQUENCE).unwrap_or_default();
+    if frames > 1 && !per_frame.is_empty() && per_frame.len() != frames as usize {
+        return Err(err(format!(
+            "PerFrameFunctionalGroupsSequence has {} items for NumberOfFrames = {frames}",
+            per_frame.len()
+        )));
+    }
+    let top: &InMemDicomObject = &obj;
+    let groups = |f: usize| [per_frame.get(f).copied(), shared, Some(top)];
+    let lookup = |f: usize, seq, tag| {
+        group_element(&groups(f), seq, tag).or_else(|| top.element_opt(tag).ok().flatten())
+    };
+    let single = frames == 1;
+    let ps = match lookup(0, tags::PIXEL_MEASURES_SEQUENCE, tags::PIXEL_SPACING)
+        .or_else(|| top.element_opt(tags::IMAGER_PIXEL_SPACING).ok().flatten())
+    {
+        Some(e) => numbers(e, "PixelSpacing", 2).map_err(&err)?,
+        // A lone projection image (CR, DX, secondary capture) may carry
+        // none: 1 mm, as the pixel's size in an image with no scale.
+        None if single => vec![1.0, 1.0],
+        None => {
+            return Err(err(
+                "missing PixelSpacing, needed to build a volume".to_string()
+            ))
+        }
+    };
     if ps.iter().any(|&s| s <= 0.0) {
         return Err(err(format!("PixelSpacing {ps:?} must be > 0")));
     }
-    let iop = floats(
+    let iop = match lookup(
+        0,
+        tags::PLANE_ORIENTATION_SEQUENCE,
         tags::IMAGE_ORIENTATION_PATIENT,
-        "ImageOrientationPatient",
-        6,
-    )?;
+    ) {
+        Some(e) => numbers(e, "ImageOrientationPatient", 6).map_err(&err)?,
+        None if single => vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0],
+        None => {
+            return Err(err(
+                "missing ImageOrientationPatient, needed to build a volume".to_string(),
+            ))
+        }
+    };
     let (r, c) = (
         DVec3::new(iop[0], iop[1], iop[2]),
         DVec3::new(iop[3], iop[4], iop[5]),
@@ -389,20 +640,91 @@ fn read_slice(path: &Path) -> Result<Slice, VolumeError> {
             "ImageOrientationPatient {iop:?} is not two orthogonal unit vectors"
         )));
     }
-    let ipp = floats(tags::IMAGE_POSITION_PATIENT, "ImagePositionPatient", 3)?;
-    let slope = opt_float(tags::RESCALE_SLOPE, "RescaleSlope")?.unwrap_or(1.0);
-    let intercept = opt_float(tags::RESCALE_INTERCEPT, "RescaleIntercept")?.unwrap_or(0.0);
-    if slope == 0.0 {
-        return Err(err("RescaleSlope is 0".to_string()));
+    let normal = r.cross(c);
+    // RT Dose: frames at Grid Frame Offset Vector along the normal from
+    // the Image Position (PS3.3 C.8.8.3.2; offsets relative to the first).
+    let offsets = match get(tags::GRID_FRAME_OFFSET_VECTOR, "GridFrameOffsetVector")? {
+        Some(e) if frames > 1 => {
+            Some(numbers(e, "GridFrameOffsetVector", frames as usize).map_err(&err)?)
+        }
+        _ => None,
+    };
+    let mut positions = Vec::with_capacity(frames as usize);
+    for f in 0..frames as usize {
+        let own = group_element(
+            &[per_frame.get(f).copied(), shared],
+            tags::PLANE_POSITION_SEQUENCE,
+            tags::IMAGE_POSITION_PATIENT,
+        );
+        let p = match (own, &offsets) {
+            (Some(e), _) => {
+                DVec3::from_slice(&numbers(e, "ImagePositionPatient", 3).map_err(&err)?)
+            }
+            (None, Some(o)) => {
+                let e = need(tags::IMAGE_POSITION_PATIENT, "ImagePositionPatient")?;
+                let p0 = DVec3::from_slice(&numbers(e, "ImagePositionPatient", 3).map_err(&err)?);
+                p0 + normal * (o[f] - o[0])
+            }
+            (None, None) if single => {
+                match get(tags::IMAGE_POSITION_PATIENT, "ImagePositionPatient")? {
+                    Some(e) => {
+                        DVec3::from_slice(&numbers(e, "ImagePositionPatient", 3).map_err(&err)?)
+                    }
+                    None => DVec3::ZERO,
+                }
+            }
+            (None, None) => {
+                return Err(err(format!(
+                    "NumberOfFrames = {frames} with no position per frame (no Plane Position \
+                     functional group, no GridFrameOffsetVector): the frames cannot be placed"
+                )))
+            }
+        };
+        positions.push(p);
     }
-    let thickness = opt_float(tags::SLICE_THICKNESS, "SliceThickness")?.filter(|&t| t > 0.0);
+    // Rescale: Pixel Value Transformation, the top level, or an RT Dose's
+    // Dose Grid Scaling.
+    let rescale_of = |f: usize| -> Result<(f64, f64), VolumeError> {
+        let slope = opt_float(
+            lookup(
+                f,
+                tags::PIXEL_VALUE_TRANSFORMATION_SEQUENCE,
+                tags::RESCALE_SLOPE,
+            ),
+            "RescaleSlope",
+        )?;
+        let dose = opt_float(
+            top.element_opt(tags::DOSE_GRID_SCALING).ok().flatten(),
+            "DoseGridScaling",
+        )?;
+        let slope = slope.or(dose).unwrap_or(1.0);
+        let intercept = opt_float(
+            lookup(
+                f,
+                tags::PIXEL_VALUE_TRANSFORMATION_SEQUENCE,
+                tags::RESCALE_INTERCEPT,
+            ),
+            "RescaleIntercept",
+        )?
+        .unwrap_or(0.0);
+        if slope == 0.0 {
+            return Err(err("RescaleSlope is 0".to_string()));
+        }
+        Ok((slope, intercept))
+    };
+    let thickness = opt_float(
+        lookup(0, tags::PIXEL_MEASURES_SEQUENCE, tags::SLICE_THICKNESS),
+        "SliceThickness",
+    )?
+    .filter(|&t| t > 0.0);
 
     // The decoders allocate Rows x Columns samples (and precast 8 bytes per
     // sample) from the header's word alone: check that the pixel data can
     // hold that many before decoding, so a small file claiming a huge image
     // fails fast (a fuzz finding: inputs of a few KB cost up to 1.3 GB).
     let pixel = need(tags::PIXEL_DATA, "PixelData")?;
-    let want = u64::from(rows) * u64::from(cols) * u64::from(bits_allocated / 8);
+    let per = u64::from(rows) * u64::from(cols);
+    let want = per * u64::from(frames) * u64::from(bits_allocated / 8);
     match pixel.value() {
         dicom_core::value::Value::PixelSequence(seq) => {
             // Encapsulated: a PackBits (RLE) run of 2 bytes decodes to at
@@ -415,58 +737,130 @@ fn read_slice(path: &Path) -> Result<Slice, VolumeError> {
             let ratio = if rle { 64 } else { 4096 };
             if want > ratio * have + 64 {
                 return Err(err(format!(
-                    "PixelData is {have} compressed bytes, too few for {cols}x{rows} \
-                     {bits_allocated}-bit pixels ({want} bytes)"
+                    "PixelData is {have} compressed bytes, too few for {frames} frame(s) of \
+                     {cols}x{rows} {bits_allocated}-bit pixels ({want} bytes)"
                 )));
             }
         }
         _ => {
             let have = pixel.header().length().get().map(u64::from);
-            // Odd lengths are padded to even (PS3.5 7.1.1).
-            if have != Some(want) && have != Some(want + 1) {
+            // Odd lengths are padded to even (PS3.5 7.1.1); bytes beyond
+            // the frames (trailing padding, as pydicom also allows) are
+            // not read.
+            if !have.is_some_and(|h| h >= want) {
                 return Err(err(format!(
-                    "PixelData holds {} bytes, Rows x Columns = {cols}x{rows} \
+                    "PixelData holds {} bytes, {frames} frame(s) of Rows x Columns = {cols}x{rows} \
                      {bits_allocated}-bit pixels need {want}",
                     have.map_or("an undefined number of".to_string(), |h| h.to_string())
                 )));
             }
         }
     }
-    let decoded = obj
-        .decode_pixel_data()
-        .map_err(|e| err(format!("cannot decode PixelData: {e}")))?;
+    let decoded = obj.decode_pixel_data().map_err(|e| {
+        let ts = obj.meta().transfer_syntax().trim_end_matches('\0');
+        let why = match ts {
+            "1.2.840.10008.1.2.4.80" | "1.2.840.10008.1.2.4.81" => {
+                " (JPEG-LS: only the CharLS C++ codec decodes it, and precast builds pure-Rust \
+                 codecs only)"
+            }
+            "1.2.840.10008.1.2.4.51" => " (JPEG extended: 12-bit JPEG is not decoded)",
+            _ => "",
+        };
+        err(format!(
+            "cannot decode PixelData of transfer syntax {ts}{why}: {e}"
+        ))
+    })?;
     let options = ConvertOptions::new().with_modality_lut(ModalityLutOption::None);
-    let mut values: Vec<f64> = decoded
-        .to_vec_with_options(&options)
-        .map_err(|e| err(format!("cannot convert PixelData: {e}")))?;
-    if bits_allocated == 8 && signed {
-        // dicom-pixeldata 0.10 yields signed 8-bit samples as their unsigned
-        // bytes (0..=255); reinterpret them as two's complement.
+    let mut values: Vec<f64> = if bits_allocated == 32 {
+        // dicom-pixeldata 0.10 converts 1-, 8- and 16-bit samples only: its
+        // decoded bytes (in the transfer syntax's byte order) are read here, masked to BitsStored
+        // and sign-extended as PS3.5 8.1.1 says.
+        let stored = match get(tags::BITS_STORED, "BitsStored")? {
+            Some(e) => e
+                .to_int::<u32>()
+                .ok()
+                .filter(|b| (1..=32).contains(b))
+                .unwrap_or(32),
+            None => 32,
+        };
+        let shift = 32 - stored;
+        let big = obj.meta().transfer_syntax().trim_end_matches('\0') == "1.2.840.10008.1.2.2";
+        decoded
+            .data()
+            .chunks_exact(4)
+            .map(|c| {
+                let b = [c[0], c[1], c[2], c[3]];
+                // dicom-object swaps an OW value's 16-bit words into
+                // native order, leaving a big-endian file's word pairs
+                // high word first.
+                let w = if big {
+                    (u32::from(u16::from_le_bytes([b[0], b[1]])) << 16)
+                        | u32::from(u16::from_le_bytes([b[2], b[3]]))
+                } else {
+                    u32::from_le_bytes(b)
+                } << shift;
+                if signed {
+                    f64::from((w as i32) >> shift)
+                } else {
+                    f64::from(w >> shift)
+                }
+            })
+            .collect()
+    } else {
+        decoded
+            .to_vec_with_options(&options)
+            .map_err(|e| err(format!("cannot convert PixelData: {e}")))?
+    };
+    if signed && bits_allocated < 32 {
+        // Values a signed BitsStored cannot hold are its two's complement
+        // read unsigned: dicom-pixeldata 0.10 yields signed 8-bit samples as
+        // their bytes (0..=255), and a JPEG 2000 codestream may say unsigned
+        // where Pixel Representation says signed (pydicom, too, follows
+        // the data set).
+        let stored = match get(tags::BITS_STORED, "BitsStored")? {
+            Some(e) => e
+                .to_int::<u32>()
+                .ok()
+                .filter(|b| (1..=bits_allocated).contains(b)),
+            None => None,
+        }
+        .unwrap_or(bits_allocated);
+        let full = f64::from(1u32 << stored);
         for v in &mut values {
-            if *v > 127.0 {
-                *v -= 256.0;
+            if *v >= full / 2.0 {
+                *v -= full;
             }
         }
     }
-    let expected = u64::from(rows) * u64::from(cols);
-    if values.len() as u64 != expected {
+    let expected = per * u64::from(frames);
+    if (values.len() as u64) < expected {
         return Err(err(format!(
-            "PixelData holds {} pixels, Rows x Columns = {cols}x{rows} need {expected}",
+            "PixelData holds {} pixels, {frames} frame(s) of Rows x Columns = {cols}x{rows} need \
+             {expected}",
             values.len()
         )));
     }
-    Ok(Slice {
-        path: path.to_path_buf(),
-        series,
-        rows,
-        cols,
-        pixel_spacing: [ps[0], ps[1]],
-        orientation: [iop[0], iop[1], iop[2], iop[3], iop[4], iop[5]],
-        position: DVec3::new(ipp[0], ipp[1], ipp[2]),
-        bits_allocated: bits_allocated as u16,
-        signed,
-        rescale: (slope, intercept),
-        thickness,
-        values,
-    })
+    values.truncate(expected as usize);
+    let mut out = Vec::with_capacity(frames as usize);
+    for (f, chunk) in values.chunks_exact(per as usize).enumerate() {
+        out.push(Slice {
+            path: if single {
+                path.to_path_buf()
+            } else {
+                PathBuf::from(format!("{} (frame {})", path.display(), f + 1))
+            },
+            series: series.clone(),
+            rows,
+            cols,
+            pixel_spacing: [ps[0], ps[1]],
+            orientation: [iop[0], iop[1], iop[2], iop[3], iop[4], iop[5]],
+            position: positions[f],
+            bits_allocated: bits_allocated as u16,
+            signed,
+            rescale: rescale_of(f)?,
+            thickness,
+            values: chunk.to_vec(),
+        });
+    }
+    Ok(out)
 }

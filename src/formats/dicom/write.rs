@@ -46,7 +46,8 @@ pub fn write_series(dir: &Path, vol: &FileVolume) -> Result<(), VolumeError> {
         .flat_map(|v| v.to_array())
         .map(ds)
         .collect();
-    let series = "2.25.1000000000000000000000000000000001";
+    let series = series_uid(vol);
+    let series = series.as_str();
     for k in 0..nz as usize {
         let range = k * per..(k + 1) * per;
         let pixel = match &vol.samples {
@@ -156,6 +157,38 @@ pub(super) fn unwritable<T>(dir: &Path, scalar: ScalarType) -> Result<T, VolumeE
         dir,
         format!("{} samples cannot be written as DICOM", scalar.name()),
     ))
+}
+
+/// A Series Instance UID for `vol`: `2.25.` and a 128-bit FNV-1a hash of
+/// its grid, placement and values as a decimal (PS3.5 B.2: a UUID-style
+/// UID), so that different volumes written into one folder are different
+/// series while writing the same volume twice gives the same files.
+fn series_uid(vol: &FileVolume) -> String {
+    let mut h: u128 = 0x6c62272e07bb014262b821756295c58d;
+    let mut eat = |bytes: &[u8]| {
+        for &b in bytes {
+            h ^= u128::from(b);
+            h = h.wrapping_mul(0x0000000001000000000000000000013b);
+        }
+    };
+    for d in vol.dims {
+        eat(&d.to_le_bytes());
+    }
+    for v in vol
+        .spacing
+        .iter()
+        .chain(&vol.orientation.axes.to_cols_array())
+    {
+        eat(&v.to_le_bytes());
+    }
+    eat(&vol.orientation.origin.x.to_le_bytes());
+    eat(&vol.orientation.origin.y.to_le_bytes());
+    eat(&vol.orientation.origin.z.to_le_bytes());
+    eat(&crate::formats::encode(
+        &vol.samples,
+        crate::formats::Endian::Little,
+    ));
+    format!("2.25.{h}")
 }
 
 /// `v` as a DICOM Decimal String: at most 16 characters (PS3.5 6.2), the

@@ -12,7 +12,7 @@ secs=${1:-600}
 shift || true
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
-  targets=(mhd nrrd nifti npy dicom raw scene)
+  targets=(mhd nrrd nifti npy tiff dicom raw scene)
 fi
 mkdir -p fuzz/logs
 for t in "${targets[@]}"; do

@@ -39,11 +39,11 @@ fn nifti_bad_inputs() {
     put(&dir, "good.nii", &Nii::good().bytes(&d24));
     assert_eq!(nifti::read(&dir.join("good.nii")).unwrap().spacing, SPACING);
 
-    // Not NIfTI-1.
+    // Neither NIfTI-1 nor NIfTI-2; a NIfTI-1 body claiming 540 bytes fails as NIfTI-2.
     bad(
         "size.nii",
         &with(&|h| h.sizeof_hdr = 349),
-        &["sizeof_hdr is 349", "not a NIfTI-1"],
+        &["sizeof_hdr is 349", "not a NIfTI file"],
     );
     bad("nifti2.nii", &with(&|h| h.sizeof_hdr = 540), &["NIfTI-2"]);
     bad("magic.nii", &with(&|h| h.magic = *b"n+2\0"), &["bad magic"]);

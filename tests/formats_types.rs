@@ -888,3 +888,98 @@ fn a_4d_nifti_reads_the_frame_asked_for() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A NIfTI-2 file (nifti2.h's 540-byte header, f64 and i64 fields) of
+/// `v`'s values with an sform `srow`, in `endian` order, as nibabel writes
+/// one.
+fn nifti2_bytes(v: &FileVolume, srow: [[f64; 4]; 3], endian: Endian) -> Vec<u8> {
+    let mut h = vec![0u8; 544];
+    let mut put = |o: usize, b: &[u8]| {
+        let mut b = b.to_vec();
+        if endian == Endian::Big {
+            b.reverse();
+        }
+        h[o..o + b.len()].copy_from_slice(&b);
+    };
+    put(0, &540i32.to_le_bytes());
+    put(12, &4i16.to_le_bytes()); // int16
+    put(14, &16i16.to_le_bytes());
+    let dims = [
+        3i64,
+        v.dims[0].into(),
+        v.dims[1].into(),
+        v.dims[2].into(),
+        1,
+        1,
+        1,
+        1,
+    ];
+    for (i, d) in dims.iter().enumerate() {
+        put(16 + 8 * i, &d.to_le_bytes());
+    }
+    let pixdim = [
+        1.0,
+        v.spacing[0],
+        v.spacing[1],
+        v.spacing[2],
+        1.0,
+        1.0,
+        1.0,
+        1.0,
+    ];
+    for (i, p) in pixdim.iter().enumerate() {
+        put(104 + 8 * i, &p.to_le_bytes());
+    }
+    put(168, &544i64.to_le_bytes());
+    put(176, &2.0f64.to_le_bytes()); // scl_slope
+    put(184, &(-3.0f64).to_le_bytes()); // scl_inter
+    put(348, &1i32.to_le_bytes()); // sform_code
+    for (r, row) in srow.iter().enumerate() {
+        for (c, x) in row.iter().enumerate() {
+            put(400 + 32 * r + 8 * c, &x.to_le_bytes());
+        }
+    }
+    h[4..12].copy_from_slice(b"n+2\0\r\n\x1a\n");
+    h.extend(formats::encode(&v.samples, endian));
+    h
+}
+
+/// NIfTI-2, both byte orders, plain and gzipped: the values, spacing,
+/// rescale and sform-given orientation come back as written.
+#[test]
+fn nifti2_reads_like_nifti1() {
+    let dir = temp_dir("nifti2");
+    let v = file_volume(&dir, ScalarType::I16, (1.0, 0.0));
+    // An oblique sform: axes turned 30 degrees about z, scaled by the
+    // spacing, voxel 0 at (5, -6, 7).
+    let (s, c) = 30f64.to_radians().sin_cos();
+    let sp = v.spacing;
+    let srow = [
+        [c * sp[0], -s * sp[1], 0.0, 5.0],
+        [s * sp[0], c * sp[1], 0.0, -6.0],
+        [0.0, 0.0, sp[2], 7.0],
+    ];
+    for endian in [Endian::Little, Endian::Big] {
+        let bytes = nifti2_bytes(&v, srow, endian);
+        let plain = dir.join(format!("{endian:?}.nii"));
+        std::fs::write(&plain, &bytes).unwrap();
+        let gz = dir.join(format!("{endian:?}.nii.gz"));
+        let mut enc = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::fast());
+        std::io::Write::write_all(&mut enc, &bytes).unwrap();
+        std::fs::write(&gz, enc.finish().unwrap()).unwrap();
+        for p in [&plain, &gz] {
+            let got = load_path(p).unwrap();
+            assert_eq!(
+                (&got.samples, got.dims, got.spacing),
+                (&v.samples, DIMS, SPACING),
+                "{}",
+                p.display()
+            );
+            assert_eq!(got.rescale, (2.0, -3.0));
+            let x = got.orientation.axes.x_axis;
+            assert!((x - glam::DVec3::new(c, s, 0.0)).length() < 1e-12, "{x}");
+            assert_eq!(got.orientation.origin, glam::DVec3::new(5.0, -6.0, 7.0));
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -4,7 +4,8 @@
 //! describe with a [`raw::RawSpec`]; MetaImage (`.mhd` header + data file, or
 //! `.mha` with the data after the header; [`mhd`]); NRRD (`.nrrd` attached or
 //! `.nhdr` detached, raw or gzip; [`nrrd`]); NIfTI-1 (`.nii`, `.nii.gz`;
-//! [`nifti`]); NumPy arrays (`.npy`; [`npy`]); DICOM series ([`dicom`]).
+//! [`nifti`]); NumPy arrays (`.npy`; [`npy`]); TIFF stacks ([`tiff`]);
+//! DICOM series ([`dicom`]).
 //! Element types: u8, i8, u16, i16, u32, i32, f32, f64 ([`ScalarType`]).
 //!
 //! The readers reduce to one primitive, decoding a block of bytes of a
@@ -24,6 +25,7 @@ pub mod nifti;
 pub mod npy;
 pub mod nrrd;
 pub mod raw;
+pub mod tiff;
 
 mod body;
 mod samples;
@@ -249,6 +251,11 @@ pub fn read_path(path: &Path) -> Result<Volume, VolumeError> {
 /// A folder is read as a DICOM series ([`dicom::load`]).
 pub fn load_path(path: &Path) -> Result<FileVolume, VolumeError> {
     if path.is_dir() {
+        // A folder of TIFF pages is a stack; any other folder a DICOM series.
+        let files = tiff_folder(path)?;
+        if !files.is_empty() {
+            return tiff::load_folder(path, &files);
+        }
         return dicom::load(path);
     }
     let name = path
@@ -264,12 +271,13 @@ pub fn load_path(path: &Path) -> Result<FileVolume, VolumeError> {
         Some("nrrd") | Some("nhdr") => nrrd::load(path),
         Some("nii") => nifti::load(path),
         Some("npy") => npy::load(path),
+        Some("tif") | Some("tiff") => tiff::load(path),
         Some("dcm") | Some("dicom") | Some("ima") => dicom::load_file(path),
         _ if dicom::has_magic(path) => dicom::load_file(path),
         _ => Err(VolumeError::Format {
             path: path.to_path_buf(),
             msg: "unrecognised volume file extension (expected .mhd, .mha, .nrrd, \
-                  .nhdr, .nii, .nii.gz, .npy or .dcm, or a folder of DICOM files); for a headerless raw file give its raw \
+                  .nhdr, .nii, .nii.gz, .npy, .tif or .dcm, or a folder of DICOM or TIFF files); for a headerless raw file give its raw \
                   parameters (dims, scalar type, endianness, spacing, header bytes)"
                 .to_string(),
         }),
@@ -319,6 +327,25 @@ pub fn load_path_frame(path: &Path, frame: u32) -> Result<FileVolume, VolumeErro
              (leave frame out)"
         ),
     })
+}
+
+/// The files of folder `dir`, sorted by name, when every one (hidden
+/// files aside) is a TIFF; empty otherwise.
+fn tiff_folder(dir: &Path) -> Result<Vec<PathBuf>, VolumeError> {
+    let mut files = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(io_err(dir))? {
+        let entry = entry.map_err(io_err(dir))?;
+        let p = entry.path();
+        if entry.file_name().to_string_lossy().starts_with('.') || !p.is_file() {
+            continue;
+        }
+        if !tiff::is_tiff_name(&p) {
+            return Ok(Vec::new());
+        }
+        files.push(p);
+    }
+    files.sort();
+    Ok(files)
 }
 
 /// The extension of `path`'s name in lower case (formats are chosen by

@@ -1,4 +1,5 @@
-//! NIfTI-1 single-file (`.nii`, and gzipped `.nii.gz`) reader and writer.
+//! NIfTI-1 and NIfTI-2 single-file (`.nii`, and gzipped `.nii.gz`)
+//! reader, and NIfTI-1 writer.
 //!
 //! NIfTI-1 is the neuroimaging format defined by the NIfTI Data Format
 //! Working Group in `nifti1.h` (<https://nifti.nimh.nih.gov/nifti-1/>): a
@@ -10,8 +11,8 @@
 //!
 //! The header is parsed here directly (it is a few fixed offsets, see
 //! [`HEADER_BYTES`]) rather than through a crate. Only what `precast` needs
-//! is read: magic `n+1` (single file), `dim[0] = 3` (or 4 with
-//! `dim[4] = 1`), `dim[1..=3]`, `datatype` 2 (`uint8`), 256 (`int8`), 512
+//! is read: magic `n+1` (single file), `dim[0] = 3` (or 4: one volume of
+//! it, `frame`), `dim[1..=3]`, `datatype` 2 (`uint8`), 256 (`int8`), 512
 //! (`uint16`), 4 (`int16`), 8 (`int32`), 768 (`uint32`), 16 (`float32`) or
 //! 64 (`float64`) with a matching `bitpix`,
 //! `pixdim[1..=3]` as spacing, `vox_offset`, and the value scaling
@@ -21,6 +22,10 @@
 //! intercept counts as 0, and a zero slope means "no scaling". The
 //! orientation comes from the sform or the qform (`orientation`); units
 //! and intent are ignored.
+//!
+//! NIfTI-2 (`nifti2.h`: `sizeof_hdr` 540, magic `n+2\0\r\n\x1a\n`, the same
+//! fields as 64-bit integers and doubles at their own offsets) is read
+//! into the same fields ([`Fields`]) and checked alike.
 //!
 //! Whether a file is gzipped is decided from its first two bytes (the gzip
 //! magic), not its name. Sizes are validated before the data is read, the
@@ -134,8 +139,18 @@ pub fn load_frame(path: &Path, frame: Option<u32>) -> Result<FileVolume, VolumeE
                 "file is {file_len} bytes, shorter than the {HEADER_BYTES}-byte NIfTI-1 header"
             )));
         }
-        let mut raw = [0u8; HEADER_BYTES];
+        let mut raw = vec![0u8; HEADER_BYTES];
         file.read_exact(&mut raw).map_err(io_err(path))?;
+        if version(path, &raw)?.0 == 2 {
+            if file_len < HEADER2_BYTES as u64 {
+                return Err(fmt(format!(
+                    "file is {file_len} bytes, shorter than the {HEADER2_BYTES}-byte NIfTI-2 header"
+                )));
+            }
+            raw.resize(HEADER2_BYTES, 0);
+            file.read_exact(&mut raw[HEADER_BYTES..])
+                .map_err(io_err(path))?;
+        }
         let h = parse_header(path, &raw, frame)?;
         if h.vox_offset > file_len {
             return Err(fmt(format!(
@@ -167,7 +182,8 @@ pub fn load_frame(path: &Path, frame: Option<u32>) -> Result<FileVolume, VolumeE
     }
 
     let mut decoder = MultiGzDecoder::new(BufReader::new(file));
-    let raw = read_at_most(&mut decoder, HEADER_BYTES as u64).map_err(stream_err(path, "gzip"))?;
+    let mut raw =
+        read_at_most(&mut decoder, HEADER_BYTES as u64).map_err(stream_err(path, "gzip"))?;
     if raw.len() < HEADER_BYTES {
         return Err(fmt(format!(
             "gzip data decompresses to {} bytes, shorter than the {HEADER_BYTES}-byte \
@@ -175,18 +191,30 @@ pub fn load_frame(path: &Path, frame: Option<u32>) -> Result<FileVolume, VolumeE
             raw.len()
         )));
     }
+    if version(path, &raw)?.0 == 2 {
+        let more = read_at_most(&mut decoder, (HEADER2_BYTES - HEADER_BYTES) as u64)
+            .map_err(stream_err(path, "gzip"))?;
+        raw.extend(more);
+        if raw.len() < HEADER2_BYTES {
+            return Err(fmt(format!(
+                "gzip data decompresses to {} bytes, shorter than the {HEADER2_BYTES}-byte \
+                 NIfTI-2 header",
+                raw.len()
+            )));
+        }
+    }
     let h = parse_header(path, &raw, frame)?;
     // Cannot overflow: the voxel count was checked against MAX_VOXELS.
     let data_bytes =
         checked_voxel_count(h.dims).map_err(|e| in_file(path, e))? * h.scalar.size_bytes();
-    let skip = h.vox_offset - HEADER_BYTES as u64 + u64::from(h.frame) * data_bytes;
+    let skip = h.vox_offset - raw.len() as u64 + u64::from(h.frame) * data_bytes;
     let skipped = io::copy(&mut (&mut decoder).take(skip), &mut io::sink())
         .map_err(stream_err(path, "gzip"))?;
     if skipped < skip {
         return Err(fmt(format!(
             "vox_offset {} is beyond the end of the decompressed data ({} bytes)",
             h.vox_offset,
-            HEADER_BYTES as u64 + skipped
+            raw.len() as u64 + skipped
         )));
     }
     // The last volume must end the stream; an earlier one is followed by
@@ -211,64 +239,144 @@ pub fn load_frame(path: &Path, frame: Option<u32>) -> Result<FileVolume, VolumeE
     Ok(v)
 }
 
-/// Validates the 348 header bytes `h` of `path` and extracts what we use,
-/// for volume `frame` of a 4-D file.
+/// Size of the NIfTI-2 header.
+pub const HEADER2_BYTES: usize = 540;
+
+/// The fields of a NIfTI-1 or NIfTI-2 header precast uses, widened to the
+/// NIfTI-2 types (f32 fields of NIfTI-1 through [`widen`] where they are
+/// lengths or the rescale, exactly otherwise).
+struct Fields {
+    dim: [i64; 8],
+    datatype: i16,
+    bitpix: i16,
+    pixdim: [f64; 8],
+    vox_offset: f64,
+    scl: (f64, f64),
+    qform_code: i32,
+    sform_code: i32,
+    quatern: [f64; 3],
+    qoffset: [f64; 3],
+    srow: [[f64; 4]; 3],
+}
+
+/// The header's version (1 or 2) and byte order, from `sizeof_hdr` (the
+/// first 4 bytes of `h`), or the error naming what it is.
+fn version(path: &Path, h: &[u8]) -> Result<(u8, Endian), VolumeError> {
+    let w = [h[0], h[1], h[2], h[3]];
+    let (le, be) = (i32::from_le_bytes(w), i32::from_be_bytes(w));
+    for (n, v) in [(HEADER_BYTES as i32, 1), (HEADER2_BYTES as i32, 2)] {
+        if le == n {
+            return Ok((v, Endian::Little));
+        }
+        if be == n {
+            return Ok((v, Endian::Big));
+        }
+    }
+    Err(VolumeError::Format {
+        path: path.to_path_buf(),
+        msg: format!(
+            "sizeof_hdr is {le} (expected {HEADER_BYTES} for NIfTI-1 or {HEADER2_BYTES} for \
+             NIfTI-2, in either byte order): not a NIfTI file"
+        ),
+    })
+}
+
+/// Reads the fields of header `h` (348 bytes for version 1, 540 for 2).
+fn fields(h: &[u8], v: u8, endian: Endian) -> Fields {
+    let bytes = |o: usize, n: usize| {
+        let mut b = [0u8; 8];
+        b[..n].copy_from_slice(&h[o..o + n]);
+        if endian == Endian::Big {
+            b[..n].reverse();
+        }
+        b
+    };
+    let i16_at = |o: usize| {
+        let b = bytes(o, 2);
+        i16::from_le_bytes([b[0], b[1]])
+    };
+    let i32_at = |o: usize| {
+        let b = bytes(o, 4);
+        i32::from_le_bytes([b[0], b[1], b[2], b[3]])
+    };
+    let f32_at = |o: usize| {
+        let b = bytes(o, 4);
+        f32::from_le_bytes([b[0], b[1], b[2], b[3]])
+    };
+    let i64_at = |o: usize| i64::from_le_bytes(bytes(o, 8));
+    let f64_at = |o: usize| f64::from_le_bytes(bytes(o, 8));
+    if v == 1 {
+        let f = |o: usize| f64::from(f32_at(o));
+        Fields {
+            dim: std::array::from_fn(|i| i64::from(i16_at(OFF_DIM + 2 * i))),
+            datatype: i16_at(OFF_DATATYPE),
+            bitpix: i16_at(OFF_BITPIX),
+            pixdim: std::array::from_fn(|i| widen(f32_at(OFF_PIXDIM + 4 * i))),
+            vox_offset: f(OFF_VOX_OFFSET),
+            scl: (widen(f32_at(OFF_SCL_SLOPE)), widen(f32_at(OFF_SCL_INTER))),
+            qform_code: i32::from(i16_at(OFF_QFORM_CODE)),
+            sform_code: i32::from(i16_at(OFF_SFORM_CODE)),
+            quatern: std::array::from_fn(|i| f(OFF_QUATERN_B + 4 * i)),
+            qoffset: std::array::from_fn(|i| f(OFF_QOFFSET_X + 4 * i)),
+            srow: std::array::from_fn(|r| std::array::from_fn(|c| f(OFF_SROW_X + 16 * r + 4 * c))),
+        }
+    } else {
+        // nifti2.h `nifti_2_header`.
+        Fields {
+            dim: std::array::from_fn(|i| i64_at(16 + 8 * i)),
+            datatype: i16_at(12),
+            bitpix: i16_at(14),
+            pixdim: std::array::from_fn(|i| f64_at(104 + 8 * i)),
+            vox_offset: i64_at(168) as f64,
+            scl: (f64_at(176), f64_at(184)),
+            qform_code: i32_at(344),
+            sform_code: i32_at(348),
+            quatern: std::array::from_fn(|i| f64_at(352 + 8 * i)),
+            qoffset: std::array::from_fn(|i| f64_at(376 + 8 * i)),
+            srow: std::array::from_fn(|r| std::array::from_fn(|c| f64_at(400 + 32 * r + 8 * c))),
+        }
+    }
+}
+
+/// Validates header `h` of `path` (348 bytes of NIfTI-1 or 540 of
+/// NIfTI-2) and extracts what we use, for volume `frame` of a 4-D file.
 fn parse_header(path: &Path, h: &[u8], frame: Option<u32>) -> Result<Header, VolumeError> {
     let fmt = |msg: String| VolumeError::Format {
         path: path.to_path_buf(),
         msg,
     };
-    let word = |o: usize| [h[o], h[o + 1], h[o + 2], h[o + 3]];
-    let (le, be) = (i32::from_le_bytes(word(0)), i32::from_be_bytes(word(0)));
-    let endian = if le == HEADER_BYTES as i32 {
-        Endian::Little
-    } else if be == HEADER_BYTES as i32 {
-        Endian::Big
-    } else if le == 540 || be == 540 {
-        return Err(fmt(
-            "sizeof_hdr is 540: NIfTI-2 is not supported (precast reads NIfTI-1)".to_string(),
-        ));
+    let (version, endian) = version(path, h)?;
+    let (magic, min_offset): (&[u8], u64) = if version == 1 {
+        (&h[OFF_MAGIC..OFF_MAGIC + 4], MIN_VOX_OFFSET)
     } else {
-        return Err(fmt(format!(
-            "sizeof_hdr is {le} (expected {HEADER_BYTES} in either byte order): \
-             not a NIfTI-1 file"
-        )));
+        (&h[4..12], HEADER2_BYTES as u64 + 4)
     };
-    let short = |o: usize| match endian {
-        Endian::Little => i16::from_le_bytes([h[o], h[o + 1]]),
-        Endian::Big => i16::from_be_bytes([h[o], h[o + 1]]),
-    };
-    let float = |o: usize| match endian {
-        Endian::Little => f32::from_le_bytes(word(o)),
-        Endian::Big => f32::from_be_bytes(word(o)),
-    };
-
-    match &h[OFF_MAGIC..OFF_MAGIC + 4] {
-        b"n+1\0" => {}
-        b"ni1\0" => {
-            return Err(fmt(
-                "magic ni1: two-file NIfTI-1 (.hdr + .img) is not supported; \
+    match magic {
+        b"n+1\0" | b"n+2\0\r\n\x1a\n" => {}
+        b"ni1\0" | b"ni2\0\r\n\x1a\n" => {
+            return Err(fmt(format!(
+                "magic ni{version}: two-file NIfTI-{version} (.hdr + .img) is not supported; \
                  use a single-file .nii"
-                    .to_string(),
-            ))
+            )))
         }
         other => {
             return Err(fmt(format!(
-                "bad magic {:?} (expected \"n+1\\0\"): not a single-file NIfTI-1 \
+                "bad magic {:?} (expected \"n+{version}\"): not a single-file NIfTI-{version} \
                  (an ANALYZE 7.5 header?)",
                 String::from_utf8_lossy(other)
             )))
         }
     }
+    let fl = fields(h, version, endian);
 
-    let dim = |i: usize| short(OFF_DIM + 2 * i);
+    let dim = |i: usize| fl.dim[i];
     let (ndim, dim4) = (dim(0), dim(4));
     let frames = match ndim {
         3 => 1,
-        4 if dim4 >= 1 => dim4 as u32,
-        4 => {
-            return Err(fmt(format!("dim[4] = {dim4} is not a volume count >= 1")));
-        }
+        4 => u32::try_from(dim4)
+            .ok()
+            .filter(|&n| n >= 1)
+            .ok_or_else(|| fmt(format!("dim[4] = {dim4} is not a volume count >= 1")))?,
         _ => {
             return Err(fmt(format!(
                 "dim[0] = {ndim}: precast reads 3-D volumes and the volumes of 4-D files \
@@ -302,7 +410,7 @@ fn parse_header(path: &Path, h: &[u8], frame: Option<u32>) -> Result<Header, Vol
     }
     checked_voxel_count(dims).map_err(|e| in_file(path, e))?;
 
-    let (datatype, bitpix) = (short(OFF_DATATYPE), short(OFF_BITPIX));
+    let (datatype, bitpix) = (fl.datatype, fl.bitpix);
     let (scalar, bits) = match datatype {
         DT_UINT8 => (ScalarType::U8, 8),
         DT_INT8 => (ScalarType::I8, 8),
@@ -328,36 +436,31 @@ fn parse_header(path: &Path, h: &[u8], frame: Option<u32>) -> Result<Header, Vol
 
     let mut spacing = [0.0f64; 3];
     for (a, s) in spacing.iter_mut().enumerate() {
-        let v = float(OFF_PIXDIM + 4 * (a + 1));
+        let v = fl.pixdim[a + 1];
         if !(v.is_finite() && v > 0.0) {
             return Err(fmt(format!(
                 "pixdim[{}] = {v} is not a finite spacing > 0",
                 a + 1
             )));
         }
-        *s = widen(v);
+        *s = v;
     }
 
-    let offset = float(OFF_VOX_OFFSET);
-    if !(offset.is_finite() && offset.fract() == 0.0 && offset >= MIN_VOX_OFFSET as f32) {
+    let offset = fl.vox_offset;
+    if !(offset.is_finite() && offset.fract() == 0.0 && offset >= min_offset as f64) {
         return Err(fmt(format!(
             "vox_offset {offset} is invalid (it must be a whole number of bytes >= \
-             {MIN_VOX_OFFSET})"
+             {min_offset})"
         )));
     }
     // Saturates for absurd values, which then fail the length checks.
     let vox_offset = offset as u64;
 
-    let (slope, inter) = (float(OFF_SCL_SLOPE), float(OFF_SCL_INTER));
-    let finite_or_zero = |v: f32| if v.is_finite() { v } else { 0.0 };
-    let (s, i) = (finite_or_zero(slope), finite_or_zero(inter));
-    let rescale = if s == 0.0 {
-        (1.0, 0.0)
-    } else {
-        (widen(s), widen(i))
-    };
+    let finite_or_zero = |v: f64| if v.is_finite() { v } else { 0.0 };
+    let (s, i) = (finite_or_zero(fl.scl.0), finite_or_zero(fl.scl.1));
+    let rescale = if s == 0.0 { (1.0, 0.0) } else { (s, i) };
 
-    let orientation = orientation(&float, &short).map_err(fmt)?;
+    let orientation = orientation(&fl).map_err(fmt)?;
     Ok(Header {
         frames,
         frame,
@@ -378,15 +481,10 @@ fn parse_header(path: &Path, h: &[u8], frame: Option<u32>) -> Result<Header, Vol
 /// c^2 - d^2)`, `qfac = pixdim[0]` reversing k when -1, as nifti1.h
 /// defines it), else nifti1.h's method 1: axes along R, A, S from the
 /// origin.
-fn orientation(
-    float: &dyn Fn(usize) -> f32,
-    short: &dyn Fn(usize) -> i16,
-) -> Result<Orientation, String> {
-    let (qform, sform) = (short(OFF_QFORM_CODE), short(OFF_SFORM_CODE));
-    let f = |o: usize| f64::from(float(o));
+fn orientation(fl: &Fields) -> Result<Orientation, String> {
+    let (qform, sform) = (fl.qform_code, fl.sform_code);
     if sform > 0 {
-        let row = |r: usize| [0, 1, 2, 3].map(|c| f(OFF_SROW_X + 16 * r + 4 * c));
-        let [x, y, z] = [row(0), row(1), row(2)];
+        let [x, y, z] = fl.srow;
         if !x.iter().chain(&y).chain(&z).all(|v| v.is_finite()) {
             return Err("the sform (srow_x, srow_y, srow_z) is not finite".to_string());
         }
@@ -395,8 +493,8 @@ fn orientation(
             .map_err(|e| format!("sform (sform_code {sform}): {e}"));
     }
     if qform > 0 {
-        let [b, c, d] = [0, 1, 2].map(|i| f(OFF_QUATERN_B + 4 * i));
-        let offset = DVec3::new(f(OFF_QOFFSET_X), f(OFF_QOFFSET_X + 4), f(OFF_QOFFSET_X + 8));
+        let [b, c, d] = fl.quatern;
+        let offset = DVec3::from_array(fl.qoffset);
         let sum = b * b + c * c + d * d;
         // An f32 unit quaternion's b, c, d may sum to just over 1 (a = 0
         // within rounding, as nifti1_io.c allows); further is no rotation.
@@ -408,7 +506,7 @@ fn orientation(
             ));
         }
         let a = (1.0 - sum).max(0.0).sqrt();
-        let qfac = if f(OFF_PIXDIM) < 0.0 { -1.0 } else { 1.0 };
+        let qfac = if fl.pixdim[0] < 0.0 { -1.0 } else { 1.0 };
         let r = DMat3::from_cols(
             DVec3::new(
                 a * a + b * b - c * c - d * d,

@@ -145,6 +145,23 @@ impl Samples {
         self.len() == 0
     }
 
+    /// Appends `other`'s values; false (and nothing appended) where its
+    /// element type differs.
+    pub fn append(&mut self, other: Samples) -> bool {
+        macro_rules! cat {
+            ($($t:ident),*) => {
+                match (self, other) {
+                    $((Samples::$t(a), Samples::$t(b)) => {
+                        a.extend(b);
+                        true
+                    })*
+                    _ => false,
+                }
+            };
+        }
+        cat!(U8, I8, U16, I16, F32, I32, U32, F64)
+    }
+
     /// Value `i` as `f64` (exact for every type).
     pub fn get(&self, i: usize) -> f64 {
         match self {

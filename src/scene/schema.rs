@@ -67,6 +67,10 @@ pub(super) enum VolumeSpec {
         /// The series of a DICOM folder holding several (index or UID).
         #[serde(default)]
         series: Option<crate::formats::dicom::SeriesChoice>,
+        /// Replaces the file's voxel spacing (for `.npy` and TIFF, which
+        /// store none, or a file whose header is wrong).
+        #[serde(default)]
+        spacing: Option<[f64; 3]>,
         /// Host memory the volume may take (bytes, or a string with a unit);
         /// beyond it the file is streamed box by box (`source`).
         #[serde(default, deserialize_with = "crate::bytes::deserialize_opt")]

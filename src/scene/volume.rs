@@ -178,9 +178,13 @@ fn load_source(
             bits,
             frame,
             series,
+            spacing,
             host_memory_budget,
         } => {
             let path = base.join(path);
+            if let Some(s) = spacing {
+                volume::check_spacing(s).map_err(|e| formats::in_file(&path, e))?;
+            }
             let region = crop.map(|c| c.region());
             let pick = formats::Pick { frame, series };
             // A picked volume is read whole (NIfTI and DICOM are not
@@ -188,23 +192,24 @@ fn load_source(
             let probe = match pick == formats::Pick::default() {
                 true => formats::probe_path(&path)?,
                 false => None,
-            };
+            }
+            .map(|mut p| {
+                p.spacing = spacing.unwrap_or(p.spacing);
+                p
+            });
             let b = budget(host_memory_budget);
             // A crop reads only its box where the format allows
             // (`formats::load_path_region`).
-            some(file_volume(
-                probe,
-                region,
-                window,
-                bits,
-                b,
-                |region| match (region, pick == formats::Pick::default()) {
+            some(file_volume(probe, region, window, bits, b, |region| {
+                let mut v = match (region, pick == formats::Pick::default()) {
                     (Some(r), true) => formats::load_path_region(&path, r),
                     (None, true) => formats::load_path(&path),
                     (Some(r), false) => formats::load_path_picked(&path, &pick)?.crop(r),
                     (None, false) => formats::load_path_picked(&path, &pick),
-                },
-            )?)
+                }?;
+                v.spacing = spacing.unwrap_or(v.spacing);
+                Ok(v)
+            })?)
         }
         VolumeSpec::Raw {
             path,

@@ -123,6 +123,33 @@ case("npy_truncated.npy", npy("{'descr': '<u2', 'fortran_order': False, 'shape':
 case("npy_bad_header.npy", npy("descr = u1"), "not a dict literal")
 case("npy_version9.npy", npy("{}", version=1).replace(b"NUMPY\x01", b"NUMPY\x09"), "version 9.0")
 
+# --------------------------------------------------------------------- TIFF
+def tif(pages):
+    """A little-endian baseline TIFF of uncompressed pages (w, h, bits, samples per pixel)."""
+    out = bytearray(b"II*\0\0\0\0\0")
+    link = 4  # where the next IFD's offset goes
+    for (w, h, bits, spp) in pages:
+        data = bytes(w * h * spp * bits // 8)
+        data_at = len(out)
+        out += data
+        if len(out) % 2:
+            out += b"\0"
+        entries = [(256, 3, 1, w), (257, 3, 1, h), (258, 3, 1, bits), (259, 3, 1, 1),
+                   (262, 3, 1, 1 if spp == 1 else 2), (273, 4, 1, data_at), (277, 3, 1, spp),
+                   (278, 3, 1, h), (279, 4, 1, len(data))]
+        ifd_at = len(out)
+        struct.pack_into("<I", out, link, ifd_at)
+        out += struct.pack("<H", len(entries))
+        for tag, typ, count, value in entries:
+            out += struct.pack("<HHII", tag, typ, count, value) if typ == 4 else struct.pack("<HHIHH", tag, typ, count, value, 0)
+        link = len(out)
+        out += b"\0\0\0\0"
+    return bytes(out)
+
+case("tiff_mixed_sizes.tif", tif([(4, 3, 16, 1), (5, 3, 16, 1)]), "page 1")
+case("tiff_rgb.tif", tif([(4, 3, 8, 3)]), "grayscale")
+case("tiff_not_tiff.tif", b"II*\0" + b"\xff" * 20, "not a readable TIFF")
+
 # -------------------------------------------------------------------- DICOM
 series = os.path.join(SUPPORT, "series5")
 small = os.path.join(SUPPORT, "small_i16.nrrd")

@@ -747,7 +747,7 @@ fn read_slices(path: &Path, lone: bool) -> Result<Vec<Slice>, VolumeError> {
             // Odd lengths are padded to even (PS3.5 7.1.1); bytes beyond
             // the frames (trailing padding, as pydicom also allows) are
             // not read.
-            if !have.is_some_and(|h| h >= want) {
+            if have.is_none_or(|h| h < want) {
                 return Err(err(format!(
                     "PixelData holds {} bytes, {frames} frame(s) of Rows x Columns = {cols}x{rows} \
                      {bits_allocated}-bit pixels need {want}",

@@ -332,3 +332,124 @@ fn a_folder_of_two_series_is_read_by_choice() {
         "{text}"
     );
 }
+
+/// PackBits as PS3.5 G.3.1 (and Apple's TN1023) define it: a run
+/// `1 - n` long for `n < 0`, `n + 1` literals for `n >= 0`, -128 a no-op.
+fn packbits(bytes: &[u8]) -> Vec<u8> {
+    // One literal run of at most 128 bytes at a time: the simplest valid
+    // encoding, and the decoder's literal path.
+    let mut out = Vec::new();
+    for chunk in bytes.chunks(128) {
+        out.push((chunk.len() - 1) as u8);
+        out.extend_from_slice(chunk);
+    }
+    out
+}
+
+/// A 32-bit RLE Lossless RT Dose (dicom-rs decodes RLE to 16 bits; precast
+/// decodes the four byte planes itself), two frames, each a fragment with
+/// its 64-byte segment header; one plane uses replicate runs and a -128
+/// no-op, so both PackBits paths are exercised.
+#[test]
+fn a_32_bit_rle_file_reads_its_frames() {
+    use dicom_core::value::PixelFragmentSequence;
+    let dir = temp_dir("rle32");
+    let n = (COLS * ROWS) as usize;
+    // The first 4 pixels share their top byte, for a replicate run.
+    let value = |f: usize, p: usize| match p {
+        0..4 => 0x7f00_0000 + (16 * f + p) as u32,
+        _ => 0x0102_0304u32.wrapping_mul((f * n + p + 1) as u32),
+    };
+    let mut fragments = Vec::new();
+    for f in 0..2 {
+        let planes: Vec<Vec<u8>> = (0..4)
+            .map(|b| (0..n).map(|p| value(f, p).to_be_bytes()[b]).collect())
+            .collect();
+        let mut segments: Vec<Vec<u8>> = planes.iter().map(|p| packbits(p)).collect();
+        // The top plane of frame 1 as a -128 no-op, a replicate run of the
+        // first byte (when the plane starts with a repeat) and literals.
+        if f == 1 {
+            let p = &planes[0];
+            let mut s = vec![0x80];
+            let same = p.iter().take_while(|&&b| b == p[0]).count().min(128);
+            assert_eq!(same, 4, "the replicate run the test means to write");
+            if same >= 2 {
+                s.push((1i8 - same as i8) as u8);
+                s.push(p[0]);
+                s.extend(packbits(&p[same..]));
+            } else {
+                s.extend(packbits(p));
+            }
+            segments[0] = s;
+        }
+        let mut frag = vec![0u8; 64];
+        frag[..4].copy_from_slice(&4u32.to_le_bytes());
+        let mut at = 64u32;
+        for (k, seg) in segments.iter().enumerate() {
+            frag[4 + 4 * k..8 + 4 * k].copy_from_slice(&at.to_le_bytes());
+            at += seg.len() as u32;
+        }
+        for seg in &segments {
+            frag.extend_from_slice(seg);
+        }
+        if frag.len() % 2 == 1 {
+            frag.push(0);
+        }
+        fragments.push(frag);
+    }
+    let mut elements = image(2, 32, Vec::new());
+    elements.retain(|e| e.header().tag != tags::PIXEL_DATA);
+    elements.push(DataElement::new(
+        tags::PIXEL_DATA,
+        VR::OB,
+        PixelFragmentSequence::new(Vec::<u32>::new(), fragments),
+    ));
+    elements.extend([
+        DataElement::new(tags::PIXEL_SPACING, VR::DS, strs(&[2.0, 2.0])),
+        DataElement::new(
+            tags::IMAGE_ORIENTATION_PATIENT,
+            VR::DS,
+            strs(&[1.0, 0.0, 0.0, 0.0, 1.0, 0.0]),
+        ),
+        DataElement::new(tags::IMAGE_POSITION_PATIENT, VR::DS, strs(&[0.0, 0.0, 0.0])),
+        DataElement::new(tags::GRID_FRAME_OFFSET_VECTOR, VR::DS, strs(&[0.0, 4.0])),
+    ]);
+    let path = dir.join("rle.dcm");
+    InMemDicomObject::from_element_iter(elements)
+        .with_meta(FileMetaTableBuilder::new().transfer_syntax(uids::RLE_LOSSLESS))
+        .unwrap()
+        .write_to_file(&path)
+        .unwrap();
+    let v = load_path(&path).unwrap();
+    let Samples::U32(got) = &v.samples else {
+        panic!("{:?}", v.samples.scalar())
+    };
+    let want: Vec<u32> = (0..2)
+        .flat_map(|f| (0..n).map(move |p| value(f, p)))
+        .collect();
+    assert_eq!(got, &want);
+    assert_eq!(v.spacing, [2.0, 2.0, 4.0]);
+}
+
+/// A 1-bit image (a segmentation's bitmap), packed 8 pixels to a byte,
+/// the first in the lowest bit.
+#[test]
+fn a_1_bit_image_reads_as_zeros_and_ones() {
+    let dir = temp_dir("onebit");
+    let n = (COLS * ROWS) as usize; // 12 pixels: 2 bytes
+    let bits: Vec<u8> = (0..n).map(|p| u8::from(p % 3 == 0 || p == 7)).collect();
+    let mut packed = vec![0u8; n.div_ceil(8)];
+    for (p, &b) in bits.iter().enumerate() {
+        packed[p / 8] |= b << (p % 8);
+    }
+    let mut elements = image(1, 1, Vec::new());
+    elements.retain(|e| e.header().tag != tags::PIXEL_DATA);
+    elements.push(DataElement::new(
+        tags::PIXEL_DATA,
+        VR::OB,
+        PrimitiveValue::from(packed),
+    ));
+    let path = write(&dir.join("bits.dcm"), elements);
+    let v = load_path(&path).unwrap();
+    assert_eq!(v.samples, Samples::U8(bits));
+}

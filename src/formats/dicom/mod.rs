@@ -39,9 +39,12 @@
 //! Dose by Grid Frame Offset Vector along the normal from the Image
 //! Position (C.8.8.3.2), with Dose Grid Scaling as the slope where there is
 //! no Rescale Slope; frames that say nowhere where they lie are refused.
-//! Then they are sorted and checked as a series' slices are. Pixels are 8,
-//! 16 or 32 bits (32-bit ones read from the decoded bytes, masked to Bits
-//! Stored and sign-extended); only grayscale (MONOCHROME1/2) images. A
+//! Then they are sorted and checked as a series' slices are. Pixels are 1
+//! (a segmentation's bitmap, native only), 8, 16 or 32 bits (32-bit ones
+//! read from the decoded bytes, or for RLE decoded here, masked to Bits
+//! Stored and sign-extended); only grayscale (MONOCHROME1/2) images; the
+//! deflated syntax is inflated (through a 1032:1 cap) for the structure
+//! check and parsed by dicom-rs. A
 //! single-frame image with no Pixel Spacing (Imager Pixel Spacing taken
 //! where given), Image Orientation or Image Position (a CR, a secondary
 //! capture) reads with 1 mm pixels, axes along the patient's, at 0: a
@@ -372,7 +375,7 @@ fn load_files(label: &Path, files: &[PathBuf]) -> Result<FileVolume, VolumeError
         // Stored values are integers in the declared type's range (the
         // decoder masks to BitsStored and sign-extends), so the casts are exact.
         let samples = match (bits_allocated, signed) {
-            (8, false) => Samples::U8(all.map(|x| x as u8).collect()),
+            (1 | 8, false) => Samples::U8(all.map(|x| x as u8).collect()),
             (8, true) => Samples::I8(all.map(|x| x as i8).collect()),
             (16, false) => Samples::U16(all.map(|x| x as u16).collect()),
             (16, true) => Samples::I16(all.map(|x| x as i16).collect()),
@@ -452,6 +455,81 @@ fn group_element<'a>(
         let item = g.element_opt(seq).ok()??.items()?.first()?;
         item.element_opt(tag).ok()?
     })
+}
+
+/// The 32-bit pixels of RLE Lossless `fragments` (PS3.5 Annex G): one
+/// fragment per frame, each a 64-byte header (the segment count, 4, and
+/// their offsets) then four PackBits segments, the most significant byte
+/// first.
+fn rle_words(fragments: &[Vec<u8>], frames: u32, per: u64) -> Result<Vec<u32>, String> {
+    if fragments.len() != frames as usize {
+        return Err(format!(
+            "RLE PixelData has {} fragments for {frames} frame(s): precast reads one per frame",
+            fragments.len()
+        ));
+    }
+    let per = per as usize;
+    let mut out = Vec::with_capacity(per * frames as usize);
+    for (f, frag) in fragments.iter().enumerate() {
+        let word = |i: usize| {
+            frag.get(4 * i..4 * i + 4)
+                .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
+        };
+        if word(0) != Some(4) {
+            return Err(format!(
+                "RLE frame {f}: {:?} segments, 32-bit pixels need 4",
+                word(0)
+            ));
+        }
+        let mut planes = Vec::with_capacity(4);
+        for seg in 0..4 {
+            let start = word(1 + seg).unwrap_or(usize::MAX);
+            let end = if seg == 3 {
+                frag.len()
+            } else {
+                word(2 + seg).unwrap_or(usize::MAX)
+            };
+            let data = frag
+                .get(start..end)
+                .ok_or_else(|| format!("RLE frame {f}: segment {seg} lies outside the fragment"))?;
+            let plane = packbits(data, per);
+            if plane.len() < per {
+                return Err(format!(
+                    "RLE frame {f}: segment {seg} decodes to {} of {per} bytes",
+                    plane.len()
+                ));
+            }
+            planes.push(plane);
+        }
+        out.extend(
+            (0..per).map(|i| {
+                u32::from_be_bytes([planes[0][i], planes[1][i], planes[2][i], planes[3][i]])
+            }),
+        );
+    }
+    Ok(out)
+}
+
+/// A PackBits stream decoded to at most `limit` bytes.
+fn packbits(data: &[u8], limit: usize) -> Vec<u8> {
+    let mut out = Vec::with_capacity(limit);
+    let mut i = 0;
+    while i < data.len() && out.len() < limit {
+        let n = data[i] as i8;
+        i += 1;
+        if n >= 0 {
+            let k = (n as usize + 1).min(data.len() - i);
+            out.extend_from_slice(&data[i..i + k]);
+            i += k;
+        } else if n != -128 {
+            if let Some(&b) = data.get(i) {
+                out.extend(std::iter::repeat_n(b, (1 - isize::from(n)) as usize));
+            }
+            i += 1;
+        }
+    }
+    out.truncate(limit);
+    out
 }
 
 /// The numbers an element holds: none for an empty one (a Type 2
@@ -568,9 +646,10 @@ fn read_slices(path: &Path, lone: bool) -> Result<Vec<Slice>, VolumeError> {
         })?,
     };
     let bits_allocated = uint(tags::BITS_ALLOCATED, "BitsAllocated")?;
-    if ![8, 16, 32].contains(&bits_allocated) {
+    if ![1, 8, 16, 32].contains(&bits_allocated) {
         return Err(err(format!(
-            "BitsAllocated = {bits_allocated}: precast reads 8-, 16- and 32-bit pixels"
+            "BitsAllocated = {bits_allocated}: precast reads 1-bit (segmentation), 8-, 16- and \
+             32-bit pixels"
         )));
     }
     let signed = match uint(tags::PIXEL_REPRESENTATION, "PixelRepresentation")? {
@@ -724,7 +803,8 @@ fn read_slices(path: &Path, lone: bool) -> Result<Vec<Slice>, VolumeError> {
     // fails fast (a fuzz finding: inputs of a few KB cost up to 1.3 GB).
     let pixel = need(tags::PIXEL_DATA, "PixelData")?;
     let per = u64::from(rows) * u64::from(cols);
-    let want = per * u64::from(frames) * u64::from(bits_allocated / 8);
+    // 1-bit pixels are packed 8 to a byte across frames (PS3.5 8.1.1).
+    let want = (per * u64::from(frames) * u64::from(bits_allocated)).div_ceil(8);
     match pixel.value() {
         dicom_core::value::Value::PixelSequence(seq) => {
             // Encapsulated: a PackBits (RLE) run of 2 bytes decodes to at
@@ -756,25 +836,37 @@ fn read_slices(path: &Path, lone: bool) -> Result<Vec<Slice>, VolumeError> {
             }
         }
     }
-    let decoded = obj.decode_pixel_data().map_err(|e| {
-        let ts = obj.meta().transfer_syntax().trim_end_matches('\0');
-        let why = match ts {
-            "1.2.840.10008.1.2.4.80" | "1.2.840.10008.1.2.4.81" => {
-                " (JPEG-LS: only the CharLS C++ codec decodes it, and precast builds pure-Rust \
-                 codecs only)"
-            }
-            "1.2.840.10008.1.2.4.51" => " (JPEG extended: 12-bit JPEG is not decoded)",
-            _ => "",
-        };
-        err(format!(
-            "cannot decode PixelData of transfer syntax {ts}{why}: {e}"
-        ))
-    })?;
+    let ts = obj
+        .meta()
+        .transfer_syntax()
+        .trim_end_matches('\0')
+        .to_string();
+    // dicom-rs 0.10 decodes RLE Lossless up to 16 bits: 32-bit RLE frames
+    // are decoded here (`rle_words`).
+    let rle32 = bits_allocated == 32 && ts == "1.2.840.10008.1.2.5";
+    let decoded = if rle32 {
+        None
+    } else {
+        Some(obj.decode_pixel_data().map_err(|e| {
+            let why = match ts.as_str() {
+                "1.2.840.10008.1.2.4.80" | "1.2.840.10008.1.2.4.81" => {
+                    " (JPEG-LS: only the CharLS C++ codec decodes it, and precast builds \
+                     pure-Rust codecs only)"
+                }
+                "1.2.840.10008.1.2.4.51" => " (JPEG extended: 12-bit JPEG is not decoded)",
+                _ => "",
+            };
+            err(format!(
+                "cannot decode PixelData of transfer syntax {ts}{why}: {e}"
+            ))
+        })?)
+    };
+    let decoded_bytes = || decoded.as_ref().map_or(&[][..], |d| d.data());
     let options = ConvertOptions::new().with_modality_lut(ModalityLutOption::None);
     let mut values: Vec<f64> = if bits_allocated == 32 {
-        // dicom-pixeldata 0.10 converts 1-, 8- and 16-bit samples only: its
-        // decoded bytes (in the transfer syntax's byte order) are read here, masked to BitsStored
-        // and sign-extended as PS3.5 8.1.1 says.
+        // dicom-pixeldata 0.10 converts 1-, 8- and 16-bit samples only: the
+        // 32-bit words are read here, masked to BitsStored and sign-extended
+        // as PS3.5 8.1.1 says.
         let stored = match get(tags::BITS_STORED, "BitsStored")? {
             Some(e) => e
                 .to_int::<u32>()
@@ -784,21 +876,32 @@ fn read_slices(path: &Path, lone: bool) -> Result<Vec<Slice>, VolumeError> {
             None => 32,
         };
         let shift = 32 - stored;
-        let big = obj.meta().transfer_syntax().trim_end_matches('\0') == "1.2.840.10008.1.2.2";
-        decoded
-            .data()
-            .chunks_exact(4)
-            .map(|c| {
-                let b = [c[0], c[1], c[2], c[3]];
-                // dicom-object swaps an OW value's 16-bit words into
-                // native order, leaving a big-endian file's word pairs
-                // high word first.
-                let w = if big {
-                    (u32::from(u16::from_le_bytes([b[0], b[1]])) << 16)
-                        | u32::from(u16::from_le_bytes([b[2], b[3]]))
-                } else {
-                    u32::from_le_bytes(b)
-                } << shift;
+        let big = ts == "1.2.840.10008.1.2.2";
+        let words: Vec<u32> = if rle32 {
+            let dicom_core::value::Value::PixelSequence(seq) = pixel.value() else {
+                return Err(err("RLE PixelData is not encapsulated".to_string()));
+            };
+            rle_words(seq.fragments(), frames, per).map_err(&err)?
+        } else {
+            decoded_bytes()
+                .chunks_exact(4)
+                .map(|c| {
+                    // dicom-object swaps an OW value's 16-bit words into
+                    // native order, leaving a big-endian file's word pairs
+                    // high word first.
+                    if big {
+                        (u32::from(u16::from_le_bytes([c[0], c[1]])) << 16)
+                            | u32::from(u16::from_le_bytes([c[2], c[3]]))
+                    } else {
+                        u32::from_le_bytes([c[0], c[1], c[2], c[3]])
+                    }
+                })
+                .collect()
+        };
+        words
+            .into_iter()
+            .map(|w| {
+                let w = w << shift;
                 if signed {
                     f64::from((w as i32) >> shift)
                 } else {
@@ -806,8 +909,21 @@ fn read_slices(path: &Path, lone: bool) -> Result<Vec<Slice>, VolumeError> {
                 }
             })
             .collect()
+    } else if bits_allocated == 1 {
+        // Packed 8 to a byte, the first pixel in the lowest bit (PS3.5
+        // 8.1.1, 8.2); dicom-pixeldata 0.10 does not convert 1-bit data.
+        // Native (uncompressed) data only: the element's bytes.
+        let bytes = pixel
+            .to_bytes()
+            .map_err(|e| err(format!("1-bit PixelData: {e}")))?;
+        bytes
+            .iter()
+            .flat_map(|&byte| (0..8).map(move |bit| f64::from((byte >> bit) & 1)))
+            .collect()
     } else {
         decoded
+            .as_ref()
+            .ok_or_else(|| err("PixelData was not decoded".to_string()))?
             .to_vec_with_options(&options)
             .map_err(|e| err(format!("cannot convert PixelData: {e}")))?
     };

@@ -58,7 +58,32 @@ pub fn check_structure(bytes: &[u8]) -> Result<(), String> {
         "1.2.840.10008.1.2" => (false, false),
         "1.2.840.10008.1.2.2" => (true, true),
         "1.2.840.10008.1.2.1.99" => {
-            return Err("deflated transfer syntax (1.2.840.10008.1.2.1.99) is not supported".into())
+            // Deflated explicit VR little endian (PS3.5 A.5): the data set
+            // is a raw deflate stream. Inflated through a cap (deflate
+            // cannot expand more than about 1032:1) and checked as the
+            // plain syntax.
+            use std::io::Read;
+            let cap = ((bytes.len() - pos) as u64)
+                .saturating_mul(1032)
+                .min(1 << 31);
+            let mut inflated = Vec::new();
+            flate2::read::DeflateDecoder::new(&bytes[pos..])
+                .take(cap + 1)
+                .read_to_end(&mut inflated)
+                .map_err(|e| format!("the deflated data set is corrupt: {e}"))?;
+            if inflated.len() as u64 > cap {
+                return Err("the deflated data set inflates beyond 1032x its size".into());
+            }
+            return scan(
+                &inflated,
+                0,
+                inflated.len(),
+                true,
+                false,
+                Contents::Elements,
+                0,
+            )
+            .map(|_| ());
         }
         _ => (true, false),
     };

@@ -2,14 +2,15 @@
 # Installs what precast needs at run and test time on Debian/Ubuntu, if it is
 # missing: the Vulkan loader, Mesa's lavapipe (a CPU Vulkan driver, used when
 # there is no GPU), the Khronos validation layer (the tests count its errors),
-# a C++ compiler (the glslang crate builds its C++ once per clean build),
+# a C++ compiler and cmake (the glslang crate builds its C++, and the
+# CharLS JPEG-LS codec its C++ through cmake, once per clean build),
 # and for the viewer the X11 client libraries winit loads at run time plus
 # Xvfb (a virtual X server: the viewer's tests open their window on it).
 # Idempotent and quiet when everything is present. Rust itself (cargo 1.85+)
 # must already be installed.
 set -euo pipefail
 need=()
-for pkg in libvulkan1 mesa-vulkan-drivers vulkan-validationlayers g++ \
+for pkg in libvulkan1 mesa-vulkan-drivers vulkan-validationlayers g++ cmake \
     xvfb libx11-6 libx11-xcb1 libxcursor1 libxrandr2 libxi6 libxkbcommon0 libxkbcommon-x11-0; do
     dpkg-query -W -f='${Status}' "$pkg" 2>/dev/null | grep -q "install ok installed" || need+=("$pkg")
 done

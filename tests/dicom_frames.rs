@@ -453,3 +453,93 @@ fn a_1_bit_image_reads_as_zeros_and_ones() {
     let v = load_path(&path).unwrap();
     assert_eq!(v.samples, Samples::U8(bits));
 }
+
+/// A JPEG-LS lossless file (transcoded by dicom-rs through CharLS) reads
+/// back the values it was made from, exactly.
+#[test]
+fn a_jpeg_ls_file_reads_its_values() {
+    use dicom_encoding::TransferSyntaxIndex;
+    use dicom_pixeldata::Transcode;
+    use dicom_transfer_syntax_registry::TransferSyntaxRegistry;
+    let dir = temp_dir("jpegls");
+    let n = (COLS * ROWS) as usize;
+    let values: Vec<u16> = (0..n).map(|p| (p * 997 % 4096) as u16).collect();
+    let mut elements = image(1, 16, values.iter().flat_map(|v| v.to_le_bytes()).collect());
+    elements.retain(|e| e.header().tag != tags::BITS_STORED && e.header().tag != tags::HIGH_BIT);
+    elements.push(DataElement::new(
+        tags::BITS_STORED,
+        VR::US,
+        PrimitiveValue::from(12u16),
+    ));
+    elements.push(DataElement::new(
+        tags::HIGH_BIT,
+        VR::US,
+        PrimitiveValue::from(11u16),
+    ));
+    let mut obj = InMemDicomObject::from_element_iter(elements)
+        .with_meta(FileMetaTableBuilder::new().transfer_syntax(uids::EXPLICIT_VR_LITTLE_ENDIAN))
+        .unwrap();
+    let ts = TransferSyntaxRegistry.get(uids::JPEGLS_LOSSLESS).unwrap();
+    obj.transcode(ts).unwrap();
+    assert_eq!(
+        obj.meta().transfer_syntax().trim_end_matches('\0'),
+        uids::JPEGLS_LOSSLESS
+    );
+    let path = dir.join("jpegls.dcm");
+    obj.write_to_file(&path).unwrap();
+    let v = load_path(&path).unwrap();
+    assert_eq!(v.samples, Samples::U16(values));
+}
+
+/// A JPEG baseline file (8-bit, transcoded by dicom-rs's pure-Rust
+/// encoder) reads within JPEG's loss of its source: a smooth 16 x 16 ramp,
+/// whose DCT blocks lose little to quantisation, within 10 levels at every
+/// pixel; a decoder reading the wrong component, bit depth or block order
+/// misses by far more (the ramp spans 0..240).
+#[test]
+fn a_jpeg_baseline_file_reads_within_its_loss() {
+    use dicom_encoding::TransferSyntaxIndex;
+    use dicom_pixeldata::Transcode;
+    use dicom_transfer_syntax_registry::TransferSyntaxRegistry;
+    let dir = temp_dir("jpeg");
+    let side = 16u16;
+    let values: Vec<u8> = (0..side * side)
+        .map(|p| ((p % side) * 8 + (p / side) * 7) as u8)
+        .collect();
+    let mut elements = image(1, 8, values.clone());
+    elements.retain(|e| ![tags::ROWS, tags::COLUMNS].contains(&e.header().tag));
+    elements.push(DataElement::new(
+        tags::ROWS,
+        VR::US,
+        PrimitiveValue::from(side),
+    ));
+    elements.push(DataElement::new(
+        tags::COLUMNS,
+        VR::US,
+        PrimitiveValue::from(side),
+    ));
+    let mut obj = InMemDicomObject::from_element_iter(elements)
+        .with_meta(FileMetaTableBuilder::new().transfer_syntax(uids::EXPLICIT_VR_LITTLE_ENDIAN))
+        .unwrap();
+    let ts = TransferSyntaxRegistry
+        .get(uids::JPEG_BASELINE8_BIT)
+        .unwrap();
+    obj.transcode(ts).unwrap();
+    assert_eq!(
+        obj.meta().transfer_syntax().trim_end_matches('\0'),
+        uids::JPEG_BASELINE8_BIT
+    );
+    let path = dir.join("jpeg.dcm");
+    obj.write_to_file(&path).unwrap();
+    let v = load_path(&path).unwrap();
+    let Samples::U8(got) = &v.samples else {
+        panic!("{:?}", v.samples.scalar())
+    };
+    let worst = got
+        .iter()
+        .zip(&values)
+        .map(|(&a, &b)| a.abs_diff(b))
+        .max()
+        .unwrap();
+    assert!(worst <= 10, "JPEG decoded {worst} levels off the source");
+}

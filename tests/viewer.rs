@@ -36,6 +36,10 @@ impl Xvfb {
                 "640x480x24",
                 "-nolisten",
                 "tcp",
+                // No server reset when the last client leaves: a test's
+                // next window would otherwise race the reset and fail to
+                // connect (seen once on a loaded 2-core VM).
+                "-noreset",
             ])
             .stdout(Stdio::null())
             .stderr(Stdio::null())

@@ -1,8 +1,8 @@
 //! DICOM series reader and writer: one folder, one series, one file per
 //! slice, parsed with dicom-rs (`dicom-object`; pixel data decoded by
 //! `dicom-pixeldata`: native, RLE Lossless, 8-bit JPEG (baseline,
-//! lossless) and JPEG 2000 transfer syntaxes, all pure Rust; JPEG-LS,
-//! which only a C++ codec decodes, and 12-bit JPEG are refused by name).
+//! lossless) and JPEG 2000 in Rust, JPEG-LS through CharLS; 12-bit JPEG,
+//! which no Rust decoder reads, is refused by name).
 //!
 //! Assembling a volume from slices follows DICOM PS3.3 C.7.6.2 (Image Plane
 //! Module): `ImageOrientationPatient` gives the row and column direction
@@ -849,10 +849,6 @@ fn read_slices(path: &Path, lone: bool) -> Result<Vec<Slice>, VolumeError> {
     } else {
         Some(obj.decode_pixel_data().map_err(|e| {
             let why = match ts.as_str() {
-                "1.2.840.10008.1.2.4.80" | "1.2.840.10008.1.2.4.81" => {
-                    " (JPEG-LS: only the CharLS C++ codec decodes it, and precast builds \
-                     pure-Rust codecs only)"
-                }
                 "1.2.840.10008.1.2.4.51" => " (JPEG extended: 12-bit JPEG is not decoded)",
                 _ => "",
             };

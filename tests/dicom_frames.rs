@@ -454,13 +454,26 @@ fn a_1_bit_image_reads_as_zeros_and_ones() {
     assert_eq!(v.samples, Samples::U8(bits));
 }
 
+/// `elements` written to `path` in transfer syntax `uid`, transcoded from
+/// native data by dicom-rs's encoders (checked to have happened).
+fn transcoded(elements: Vec<DataElement<InMemDicomObject>>, uid: &str, path: &Path) -> PathBuf {
+    use dicom_encoding::TransferSyntaxIndex;
+    use dicom_pixeldata::Transcode;
+    use dicom_transfer_syntax_registry::TransferSyntaxRegistry;
+    let mut obj = InMemDicomObject::from_element_iter(elements)
+        .with_meta(FileMetaTableBuilder::new().transfer_syntax(uids::EXPLICIT_VR_LITTLE_ENDIAN))
+        .unwrap();
+    obj.transcode(TransferSyntaxRegistry.get(uid).unwrap())
+        .unwrap();
+    assert_eq!(obj.meta().transfer_syntax().trim_end_matches('\0'), uid);
+    obj.write_to_file(path).unwrap();
+    path.to_path_buf()
+}
+
 /// A JPEG-LS lossless file (transcoded by dicom-rs through CharLS) reads
 /// back the values it was made from, exactly.
 #[test]
 fn a_jpeg_ls_file_reads_its_values() {
-    use dicom_encoding::TransferSyntaxIndex;
-    use dicom_pixeldata::Transcode;
-    use dicom_transfer_syntax_registry::TransferSyntaxRegistry;
     let dir = temp_dir("jpegls");
     let n = (COLS * ROWS) as usize;
     let values: Vec<u16> = (0..n).map(|p| (p * 997 % 4096) as u16).collect();
@@ -476,17 +489,7 @@ fn a_jpeg_ls_file_reads_its_values() {
         VR::US,
         PrimitiveValue::from(11u16),
     ));
-    let mut obj = InMemDicomObject::from_element_iter(elements)
-        .with_meta(FileMetaTableBuilder::new().transfer_syntax(uids::EXPLICIT_VR_LITTLE_ENDIAN))
-        .unwrap();
-    let ts = TransferSyntaxRegistry.get(uids::JPEGLS_LOSSLESS).unwrap();
-    obj.transcode(ts).unwrap();
-    assert_eq!(
-        obj.meta().transfer_syntax().trim_end_matches('\0'),
-        uids::JPEGLS_LOSSLESS
-    );
-    let path = dir.join("jpegls.dcm");
-    obj.write_to_file(&path).unwrap();
+    let path = transcoded(elements, uids::JPEGLS_LOSSLESS, &dir.join("jpegls.dcm"));
     let v = load_path(&path).unwrap();
     assert_eq!(v.samples, Samples::U16(values));
 }
@@ -498,9 +501,6 @@ fn a_jpeg_ls_file_reads_its_values() {
 /// misses by far more (the ramp spans 0..240).
 #[test]
 fn a_jpeg_baseline_file_reads_within_its_loss() {
-    use dicom_encoding::TransferSyntaxIndex;
-    use dicom_pixeldata::Transcode;
-    use dicom_transfer_syntax_registry::TransferSyntaxRegistry;
     let dir = temp_dir("jpeg");
     let side = 16u16;
     let values: Vec<u8> = (0..side * side)
@@ -518,19 +518,7 @@ fn a_jpeg_baseline_file_reads_within_its_loss() {
         VR::US,
         PrimitiveValue::from(side),
     ));
-    let mut obj = InMemDicomObject::from_element_iter(elements)
-        .with_meta(FileMetaTableBuilder::new().transfer_syntax(uids::EXPLICIT_VR_LITTLE_ENDIAN))
-        .unwrap();
-    let ts = TransferSyntaxRegistry
-        .get(uids::JPEG_BASELINE8_BIT)
-        .unwrap();
-    obj.transcode(ts).unwrap();
-    assert_eq!(
-        obj.meta().transfer_syntax().trim_end_matches('\0'),
-        uids::JPEG_BASELINE8_BIT
-    );
-    let path = dir.join("jpeg.dcm");
-    obj.write_to_file(&path).unwrap();
+    let path = transcoded(elements, uids::JPEG_BASELINE8_BIT, &dir.join("jpeg.dcm"));
     let v = load_path(&path).unwrap();
     let Samples::U8(got) = &v.samples else {
         panic!("{:?}", v.samples.scalar())

@@ -189,9 +189,11 @@ fn load_source(
             let pick = formats::Pick { frame, series };
             // A picked volume is read whole (NIfTI and DICOM are not
             // streamed).
-            let probe = match pick == formats::Pick::default() {
-                true => formats::probe_path(&path)?,
-                false => None,
+            let whole = pick == formats::Pick::default();
+            let probe = if whole {
+                formats::probe_path(&path)?
+            } else {
+                None
             }
             .map(|mut p| {
                 p.spacing = spacing.unwrap_or(p.spacing);
@@ -201,7 +203,7 @@ fn load_source(
             // A crop reads only its box where the format allows
             // (`formats::load_path_region`).
             some(file_volume(probe, region, window, bits, b, |region| {
-                let mut v = match (region, pick == formats::Pick::default()) {
+                let mut v = match (region, whole) {
                     (Some(r), true) => formats::load_path_region(&path, r),
                     (None, true) => formats::load_path(&path),
                     (Some(r), false) => formats::load_path_picked(&path, &pick)?.crop(r),

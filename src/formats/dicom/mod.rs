@@ -801,6 +801,21 @@ fn read_slices(path: &Path, lone: bool) -> Result<Vec<Slice>, VolumeError> {
     // sample) from the header's word alone: check that the pixel data can
     // hold that many before decoding, so a small file claiming a huge image
     // fails fast (a fuzz finding: inputs of a few KB cost up to 1.3 GB).
+    let ts = obj
+        .meta()
+        .transfer_syntax()
+        .trim_end_matches('\0')
+        .to_string();
+    // Bits Stored (1..=BitsAllocated; BitsAllocated where absent or out of
+    // range): what 32-bit words are masked to, signed values extended from.
+    let stored = match get(tags::BITS_STORED, "BitsStored")? {
+        Some(e) => e
+            .to_int::<u32>()
+            .ok()
+            .filter(|b| (1..=bits_allocated).contains(b)),
+        None => None,
+    }
+    .unwrap_or(bits_allocated);
     let pixel = need(tags::PIXEL_DATA, "PixelData")?;
     let per = u64::from(rows) * u64::from(cols);
     // 1-bit pixels are packed 8 to a byte across frames (PS3.5 8.1.1).
@@ -813,7 +828,7 @@ fn read_slices(path: &Path, lone: bool) -> Result<Vec<Slice>, VolumeError> {
             // few bits), so they get 4096x: still a bound on what a small
             // file can make the decoders allocate.
             let have: u64 = seq.fragments().iter().map(|f| f.len() as u64).sum();
-            let rle = obj.meta().transfer_syntax().trim_end_matches('\0') == "1.2.840.10008.1.2.5";
+            let rle = ts == "1.2.840.10008.1.2.5";
             let ratio = if rle { 64 } else { 4096 };
             if want > ratio * have + 64 {
                 return Err(err(format!(
@@ -836,11 +851,6 @@ fn read_slices(path: &Path, lone: bool) -> Result<Vec<Slice>, VolumeError> {
             }
         }
     }
-    let ts = obj
-        .meta()
-        .transfer_syntax()
-        .trim_end_matches('\0')
-        .to_string();
     // dicom-rs 0.10 decodes RLE Lossless up to 16 bits: 32-bit RLE frames
     // are decoded here (`rle_words`).
     let rle32 = bits_allocated == 32 && ts == "1.2.840.10008.1.2.5";
@@ -863,14 +873,6 @@ fn read_slices(path: &Path, lone: bool) -> Result<Vec<Slice>, VolumeError> {
         // dicom-pixeldata 0.10 converts 1-, 8- and 16-bit samples only: the
         // 32-bit words are read here, masked to BitsStored and sign-extended
         // as PS3.5 8.1.1 says.
-        let stored = match get(tags::BITS_STORED, "BitsStored")? {
-            Some(e) => e
-                .to_int::<u32>()
-                .ok()
-                .filter(|b| (1..=32).contains(b))
-                .unwrap_or(32),
-            None => 32,
-        };
         let shift = 32 - stored;
         let big = ts == "1.2.840.10008.1.2.2";
         let words: Vec<u32> = if rle32 {
@@ -929,14 +931,6 @@ fn read_slices(path: &Path, lone: bool) -> Result<Vec<Slice>, VolumeError> {
         // their bytes (0..=255), and a JPEG 2000 codestream may say unsigned
         // where Pixel Representation says signed (pydicom, too, follows
         // the data set).
-        let stored = match get(tags::BITS_STORED, "BitsStored")? {
-            Some(e) => e
-                .to_int::<u32>()
-                .ok()
-                .filter(|b| (1..=bits_allocated).contains(b)),
-            None => None,
-        }
-        .unwrap_or(bits_allocated);
         let full = f64::from(1u32 << stored);
         for v in &mut values {
             if *v >= full / 2.0 {

@@ -9,7 +9,7 @@
 //!   [`params`] (the GPU parameter block), [`filter`], [`transfer`],
 //!   [`integral`], [`composite`], [`estimate`], [`attributes`],
 //!   [`subdivision`], [`grid`], [`camera`], [`orientation`], [`clip`], [`brick`], [`volume`],
-//!   [`formats`], [`scene`], [`picture`];
+//!   [`formats`], [`scene`] (and [`tree`], scene tables given as trees), [`picture`];
 //! - [`cpu`]: the reference renderer, one module per shader it mirrors;
 //! - [`gpu`]: the Vulkan layer (`vulkan`), one module per pass (`passes`)
 //!   and the renderer that runs them;
@@ -46,6 +46,7 @@ pub mod stats;
 pub mod subdivision;
 pub mod transfer;
 pub mod transfer_table;
+pub mod tree;
 pub mod viewer;
 pub mod volume;
 

@@ -23,7 +23,7 @@ impl FloatImage {
     }
 
     pub fn save_png(&self, path: &Path) -> Result<(), Error> {
-        save_gray_png(path, self.width, self.height, &self.to_u8())
+        self.write_png(PngOut::File(path), false)
     }
 
     /// The 16-bit gray image: round(256 I), clamped to 0 ..= 65535 (so
@@ -44,25 +44,37 @@ impl FloatImage {
 
     /// Writes the 16-bit gray PNG of [`to_u16`](Self::to_u16).
     pub fn save_png16(&self, path: &Path) -> Result<(), Error> {
-        let img = image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_raw(
-            self.width,
-            self.height,
-            self.to_u16(),
-        )
-        .ok_or_else(|| Error::Image {
-            path: path.to_path_buf(),
-            msg: format!(
-                "{} pixels do not make a {}x{} image",
-                self.data.len(),
-                self.width,
-                self.height
-            ),
-        })?;
-        img.save_with_format(path, image::ImageFormat::Png)
-            .map_err(|e| Error::Image {
-                path: path.to_path_buf(),
-                msg: e.to_string(),
-            })
+        self.write_png(PngOut::File(path), true)
+    }
+
+    /// The gray PNG of [`save_png`](Self::save_png) (or with `sixteen` of
+    /// [`save_png16`](Self::save_png16)), to a file or to memory.
+    pub fn write_png(&self, out: PngOut, sixteen: bool) -> Result<(), Error> {
+        let (w, h) = (self.width, self.height);
+        let label = out.label();
+        let done = if sixteen {
+            put_png::<image::Luma<u16>>(out, w, h, self.to_u16())
+        } else {
+            put_png::<image::Luma<u8>>(out, w, h, self.to_u8())
+        };
+        done.map_err(|msg| Error::Image { path: label, msg })
+    }
+}
+
+/// Where a PNG goes: a file, or a buffer, which it replaces (the Python
+/// package's `_repr_png_`). Both get the same bytes.
+pub enum PngOut<'a> {
+    File(&'a Path),
+    Memory(&'a mut Vec<u8>),
+}
+
+impl PngOut<'_> {
+    /// The path errors name (`<memory>` for a buffer).
+    fn label(&self) -> std::path::PathBuf {
+        match self {
+            PngOut::File(p) => p.to_path_buf(),
+            PngOut::Memory(_) => "<memory>".into(),
+        }
     }
 }
 
@@ -76,7 +88,7 @@ pub fn save_png_alpha(
     transmittance: &FloatImage,
     sixteen: bool,
 ) -> Result<(), Error> {
-    save_straight(path, &[image], transmittance, sixteen)
+    write_straight(PngOut::File(path), &[image], transmittance, sixteen)
 }
 
 /// Writes an RGBA PNG of a colour render with straight alpha, as
@@ -90,22 +102,30 @@ pub fn save_colour_png(
     transmittance: &FloatImage,
     sixteen: bool,
 ) -> Result<(), Error> {
+    write_colour_png(PngOut::File(path), rgb, transmittance, sixteen)
+}
+
+/// [`save_colour_png`] to a file or to memory.
+pub fn write_colour_png(
+    out: PngOut,
+    rgb: &[FloatImage; 3],
+    transmittance: &FloatImage,
+    sixteen: bool,
+) -> Result<(), Error> {
     let [r, g, b] = rgb.each_ref();
-    save_straight(path, &[r, g, b], transmittance, sixteen)
+    write_straight(out, &[r, g, b], transmittance, sixteen)
 }
 
 /// [`save_png_alpha`] (one plane: gray + alpha) and [`save_colour_png`]
 /// (three: RGBA).
-fn save_straight(
-    path: &Path,
+fn write_straight(
+    out: PngOut,
     planes: &[&FloatImage],
     transmittance: &FloatImage,
     sixteen: bool,
 ) -> Result<(), Error> {
-    let err = |msg: String| Error::Image {
-        path: path.to_path_buf(),
-        msg,
-    };
+    let label = out.label();
+    let err = |msg: String| Error::Image { path: label, msg };
     let (w, h) = (transmittance.width, transmittance.height);
     if planes.iter().any(|c| (c.width, c.height) != (w, h)) {
         return Err(err(
@@ -137,8 +157,8 @@ fn save_straight(
             })
             .collect();
         match planes.len() {
-            1 => write_png::<image::LumaA<u16>>(path, w, h, px),
-            _ => write_png::<image::Rgba<u16>>(path, w, h, px),
+            1 => put_png::<image::LumaA<u16>>(out, w, h, px),
+            _ => put_png::<image::Rgba<u16>>(out, w, h, px),
         }
     } else {
         let px: Vec<u8> = values
@@ -151,23 +171,30 @@ fn save_straight(
             })
             .collect();
         match planes.len() {
-            1 => write_png::<image::LumaA<u8>>(path, w, h, px),
-            _ => write_png::<image::Rgba<u8>>(path, w, h, px),
+            1 => put_png::<image::LumaA<u8>>(out, w, h, px),
+            _ => put_png::<image::Rgba<u8>>(out, w, h, px),
         }
     };
     saved.map_err(err)
 }
 
-/// Writes `px` as a PNG of pixel type `P`.
-fn write_png<P>(path: &Path, w: u32, h: u32, px: Vec<P::Subpixel>) -> Result<(), String>
+/// Writes `px` as a PNG of pixel type `P` to `out`.
+fn put_png<P>(out: PngOut, w: u32, h: u32, px: Vec<P::Subpixel>) -> Result<(), String>
 where
     P: image::Pixel + image::PixelWithColorType,
     [P::Subpixel]: image::EncodableLayout,
 {
-    image::ImageBuffer::<P, Vec<P::Subpixel>>::from_raw(w, h, px)
-        .ok_or_else(|| "pixel count".to_string())?
-        .save_with_format(path, image::ImageFormat::Png)
-        .map_err(|e| e.to_string())
+    let n = px.len();
+    let img = image::ImageBuffer::<P, Vec<P::Subpixel>>::from_raw(w, h, px)
+        .ok_or_else(|| format!("{n} values do not make a {w}x{h} image"))?;
+    match out {
+        PngOut::File(path) => img.save_with_format(path, image::ImageFormat::Png),
+        PngOut::Memory(buf) => {
+            buf.clear();
+            img.write_to(&mut std::io::Cursor::new(buf), image::ImageFormat::Png)
+        }
+    }
+    .map_err(|e| e.to_string())
 }
 
 /// Writes an OpenEXR image for compositing: `R = G = B = intensity / 255`
@@ -361,19 +388,12 @@ pub fn rms(a: &[f64], b: &[f64]) -> Option<f64> {
 
 /// Writes 8-bit gray pixels as PNG.
 pub fn save_gray_png(path: &Path, width: u32, height: u32, pixels: &[u8]) -> Result<(), Error> {
-    let img =
-        image::GrayImage::from_raw(width, height, pixels.to_vec()).ok_or_else(|| Error::Image {
+    put_png::<image::Luma<u8>>(PngOut::File(path), width, height, pixels.to_vec()).map_err(|msg| {
+        Error::Image {
             path: path.to_path_buf(),
-            msg: format!(
-                "{} pixels do not make a {width}x{height} image",
-                pixels.len()
-            ),
-        })?;
-    img.save_with_format(path, image::ImageFormat::Png)
-        .map_err(|e| Error::Image {
-            path: path.to_path_buf(),
-            msg: e.to_string(),
-        })
+            msg,
+        }
+    })
 }
 
 /// Reads a PNG as 8-bit gray (colour images are converted by luma).

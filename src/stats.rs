@@ -48,12 +48,46 @@ impl Rendered {
         path: &std::path::Path,
         sixteen: bool,
     ) -> Result<(), crate::error::Error> {
-        match (&self.colour, sixteen) {
-            (Some(rgb), _) => {
-                crate::picture::save_colour_png(path, rgb, &self.transmittance, sixteen)
-            }
-            (None, true) => self.image.save_png16(path),
-            (None, false) => self.image.save_png(path),
+        self.write_png(crate::picture::PngOut::File(path), sixteen)
+    }
+
+    /// Writes the image as `render -o PATH` does: OpenEXR for a name
+    /// ending in `.exr` (`picture::save_exr`), else a PNG, 16-bit with
+    /// `sixteen`; a gray render with `alpha` as gray + alpha
+    /// (`picture::save_png_alpha`), a colour one always as RGBA.
+    pub fn save(
+        &self,
+        path: &std::path::Path,
+        sixteen: bool,
+        alpha: bool,
+    ) -> Result<(), crate::error::Error> {
+        let exr = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("exr"));
+        if exr {
+            crate::picture::save_exr(
+                path,
+                &self.image,
+                self.colour.as_deref(),
+                &self.transmittance,
+                &self.depth,
+            )
+        } else if alpha && self.colour.is_none() {
+            crate::picture::save_png_alpha(path, &self.image, &self.transmittance, sixteen)
+        } else {
+            self.save_png(path, sixteen)
+        }
+    }
+
+    /// [`save_png`](Self::save_png) to a file or to memory.
+    pub fn write_png(
+        &self,
+        out: crate::picture::PngOut,
+        sixteen: bool,
+    ) -> Result<(), crate::error::Error> {
+        match &self.colour {
+            Some(rgb) => crate::picture::write_colour_png(out, rgb, &self.transmittance, sixteen),
+            None => self.image.write_png(out, sixteen),
         }
     }
 

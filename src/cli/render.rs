@@ -147,20 +147,10 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(shard) = part {
         let id = precast::parts::render_id(&sc, &sc.camera, &opts)?;
         precast::parts::save(&a.out, &res, shard.index, shard.count, &id)?;
-    } else if exr {
-        precast::picture::save_exr(
-            &a.out,
-            &res.image,
-            res.colour.as_deref(),
-            &res.transmittance,
-            &res.depth,
-        )?;
-    } else if a.alpha && res.colour.is_none() {
-        precast::picture::save_png_alpha(&a.out, &res.image, &res.transmittance, a.png16)?;
     } else {
         // Colour renders are RGBA (straight alpha = 1 - T) with or without
         // --alpha.
-        res.save_png(&a.out, a.png16)?;
+        res.save(&a.out, a.png16, a.alpha)?;
     }
     if let Some(path) = &a.error_map {
         let map = match a.error_map_kind {

@@ -222,6 +222,22 @@ impl FileVolume {
         Volume::new(self.dims, self.spacing, bits, data).map_err(|e| in_file(&self.path, e))
     }
 
+    /// [`to_volume`](Self::to_volume), taking the samples: 16-bit samples
+    /// kept as they are move into the volume instead of being copied.
+    pub fn into_volume(
+        self,
+        window: Option<[f64; 2]>,
+        bits: Option<u8>,
+    ) -> Result<Volume, VolumeError> {
+        if window.is_none() && bits.is_none_or(|b| b == 16) && self.rescale == (1.0, 0.0) {
+            if let Samples::U16(data) = self.samples {
+                return Volume::new(self.dims, self.spacing, 16, data)
+                    .map_err(|e| in_file(&self.path, e));
+            }
+        }
+        self.to_volume(window, bits)
+    }
+
     /// The `u8` / `u16` samples as a volume of their own precision.
     fn direct(&self) -> Result<Volume, VolumeError> {
         let (bits, data) = match &self.samples {

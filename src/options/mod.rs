@@ -296,6 +296,27 @@ impl RenderOptions {
         }
     }
 
+    /// These options with the `[render]` keys of `keys` (an object, keys
+    /// and values as a scene file's `[render]` table gives them) put in
+    /// their place, validated: the Python package's keyword arguments.
+    /// What no table holds (the clip, a brick, the bench's cap) is kept.
+    pub fn with_keys(&self, keys: serde_json::Value) -> Result<RenderOptions, String> {
+        let serde_json::Value::Object(keys) = keys else {
+            return Err("render options must be a table of keys".into());
+        };
+        let mut all = match serde_json::to_value(self) {
+            Ok(serde_json::Value::Object(m)) => m,
+            _ => return Err("internal: render options do not serialise as a table".into()),
+        };
+        all.extend(keys);
+        let mut o: RenderOptions = crate::tree::from_tree(serde_json::Value::Object(all))?;
+        o.clip = self.clip.clone();
+        o.brick = self.brick;
+        o.pixel_ert_cap = self.pixel_ert_cap;
+        o.validate()?;
+        Ok(o)
+    }
+
     /// The values both backends derive from these options and the
     /// transfer function, computed here once (the GPU block carries them,
     /// the CPU casters read them).

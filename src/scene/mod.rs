@@ -32,7 +32,7 @@ mod volume;
 use camera::camera_from;
 use schema::SceneFile;
 use transfer::transfer_of;
-use volume::load_volume;
+pub use volume::SceneVolume;
 
 pub use schema::Space;
 pub use transfer::PresetContext;
@@ -109,7 +109,55 @@ impl Scene {
         };
         let file: SceneFile =
             toml::from_str(text).map_err(|e| err(e.to_string().trim_end().to_string()))?;
-        let (volume, values, orientation) = load_volume(file.volume.clone(), base, opts)?;
+        Scene::from_file(file, None, label, base, opts)
+    }
+
+    /// A scene from `value`, a tree with the scene file's structure (the
+    /// Python package's dicts: tables are objects, keys as the file's), and
+    /// `volume` in place of its `[volume]` table where given. `label` names
+    /// it in errors and `base` resolves relative paths.
+    pub fn from_value(
+        value: serde_json::Value,
+        volume: Option<SceneVolume>,
+        label: &Path,
+        base: &Path,
+        opts: &LoadOptions,
+    ) -> Result<Scene> {
+        let file: SceneFile = crate::tree::from_tree(value).map_err(|msg| Error::Scene {
+            path: label.to_path_buf(),
+            msg,
+        })?;
+        Scene::from_file(file, volume, label, base, opts)
+    }
+
+    /// The scene `file` describes, its volume given (`volume`) or loaded
+    /// from its `[volume]` table.
+    fn from_file(
+        file: SceneFile,
+        given: Option<SceneVolume>,
+        label: &Path,
+        base: &Path,
+        opts: &LoadOptions,
+    ) -> Result<Scene> {
+        let err = |msg: String| Error::Scene {
+            path: label.to_path_buf(),
+            msg,
+        };
+        let loaded = match (given, file.volume.clone()) {
+            (Some(_), Some(_)) => {
+                return Err(err(
+                    "the volume is given twice: as a volume and as a [volume] table".into(),
+                ))
+            }
+            (Some(v), None) => v,
+            (None, Some(spec)) => SceneVolume::load(spec, base, opts)?,
+            (None, None) => return Err(err("missing field `volume`".into())),
+        };
+        let SceneVolume {
+            source: volume,
+            values,
+            orientation,
+        } = loaded;
         let space = file.camera.space();
         let placement = orientation.placement(volume.dims(), volume.spacing());
         let to_world = (space == Space::Patient).then_some(placement);
@@ -184,6 +232,26 @@ impl Scene {
             .orientation
             .bounding_box(self.volume.dims(), self.volume.spacing());
         self.patient_to_world().camera(&view.camera(bounds, aspect))
+    }
+
+    /// The world camera of a `[camera]` table given as a tree (`value`,
+    /// keys as the scene file's, in its own `space`), framed for an image
+    /// of `aspect` (width / height) where it is an anatomical `view`.
+    pub fn camera_from_value(&self, value: serde_json::Value, aspect: f64) -> Result<Camera> {
+        let err = |msg: String| Error::Scene {
+            path: self.path.clone(),
+            msg: format!("camera: {msg}"),
+        };
+        let spec: schema::CameraSpec = crate::tree::from_tree(value).map_err(err)?;
+        let bounds = self
+            .orientation
+            .bounding_box(self.volume.dims(), self.volume.spacing());
+        let camera = camera_from(&spec, bounds, aspect).map_err(err)?;
+        camera.validate().map_err(err)?;
+        Ok(match spec.space() {
+            Space::Patient => self.patient_to_world().camera(&camera),
+            Space::Volume => camera,
+        })
     }
 
     /// Makes `camera` (world) the scene's camera; where the scene's light

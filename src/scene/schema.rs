@@ -19,7 +19,10 @@ pub(super) struct SceneFile {
     #[serde(default)]
     #[allow(dead_code)]
     pub(super) description: Option<String>,
-    pub(super) volume: VolumeSpec,
+    /// Required in a file; absent where the volume is given apart
+    /// (`Scene::from_value`).
+    #[serde(default)]
+    pub(super) volume: Option<VolumeSpec>,
     pub(super) camera: CameraSpec,
     #[serde(default)]
     pub(super) iso: Vec<IsoSurface>,

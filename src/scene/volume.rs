@@ -124,18 +124,72 @@ fn file_volume(
     Ok((v.into(), map, file.orientation))
 }
 
-/// The volume `spec` describes (paths relative to `base`), the map of its
-/// values and where it lies in the patient: a file's own orientation, and
-/// for synthetic volumes and raw files (which store none) axes along R, A,
-/// S centred at the origin, so that patient space is the world.
-pub(super) fn load_volume(
-    spec: VolumeSpec,
-    base: &Path,
-    opts: &LoadOptions,
-) -> Result<(VolumeSource, ValueMap, Orientation)> {
-    let (source, map, orientation) = load_source(spec, base, opts)?;
-    let orientation = orientation.unwrap_or_else(|| centred(source.dims(), source.spacing()));
-    Ok((source, map, orientation))
+/// A scene's volume as loaded: the renderer's volume, the map between the
+/// scene's physical values and its raw ones, and where it lies in the
+/// patient. A scene file's `[volume]` table gives one
+/// ([`SceneVolume::from_value`] for the table as a tree); the Python
+/// package makes one from an array ([`SceneVolume::from_samples`]).
+#[derive(Clone, Debug)]
+pub struct SceneVolume {
+    pub source: VolumeSource,
+    pub(super) values: ValueMap,
+    pub orientation: Orientation,
+}
+
+impl SceneVolume {
+    /// The volume `spec` describes (paths relative to `base`): a file's own
+    /// orientation, and for synthetic volumes and raw files (which store
+    /// none) axes along R, A, S centred at the origin, so that patient
+    /// space is the world.
+    pub(super) fn load(spec: VolumeSpec, base: &Path, opts: &LoadOptions) -> Result<SceneVolume> {
+        let (source, values, orientation) = load_source(spec, base, opts)?;
+        let orientation = orientation.unwrap_or_else(|| centred(source.dims(), source.spacing()));
+        Ok(SceneVolume {
+            source,
+            values,
+            orientation,
+        })
+    }
+
+    /// The volume of a `[volume]` table given as a tree (`value`, keys as
+    /// the scene file's; `label` names it in errors).
+    pub fn from_value(
+        value: serde_json::Value,
+        label: &Path,
+        base: &Path,
+        opts: &LoadOptions,
+    ) -> Result<SceneVolume> {
+        let spec: VolumeSpec =
+            crate::tree::from_tree(value).map_err(|e| crate::error::Error::Scene {
+                path: label.to_path_buf(),
+                msg: format!("volume: {e}"),
+            })?;
+        SceneVolume::load(spec, base, opts)
+    }
+
+    /// The volume of samples held in memory, through `window` to `bits` as
+    /// a file's (`FileVolume::to_volume`), with axes along R, A, S centred
+    /// at the origin (as a raw file's).
+    pub fn from_samples(
+        samples: FileVolume,
+        window: Option<[f64; 2]>,
+        bits: Option<u8>,
+    ) -> Result<SceneVolume> {
+        let file_bits = samples.samples.scalar().bits();
+        let v = samples.into_volume(window, bits)?;
+        let values = ValueMap::of(window, file_bits, v.bits);
+        let orientation = centred(v.dims, v.spacing);
+        Ok(SceneVolume {
+            source: v.into(),
+            values,
+            orientation,
+        })
+    }
+
+    /// The scene's physical value of the renderer's raw value `raw`.
+    pub fn physical_value(&self, raw: f64) -> f64 {
+        self.values.physical(raw)
+    }
 }
 
 /// Axes along R, A, S with the volume's centre at the origin.
@@ -149,7 +203,7 @@ fn centred(dims: [u32; 3], spacing: [f64; 3]) -> Orientation {
     }
 }
 
-/// [`load_volume`]'s source and map, and the file's orientation (`None`
+/// [`SceneVolume::load`]'s source and map, and the file's orientation (`None`
 /// where there is no file orientation).
 fn load_source(
     spec: VolumeSpec,

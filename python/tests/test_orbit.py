@@ -1,0 +1,50 @@
+"""A camera move on one renderer reuses its attributes, as the viewer's
+frames do: the attribute pass runs once for an orbit, and each frame
+equals a fresh renderer's image of the same camera."""
+
+import math
+
+import numpy as np
+
+import precast
+from conftest import ROOT
+
+
+def orbit(n: int):
+    for i in range(n):
+        a = 2 * math.pi * i / n
+        yield {"eye": [300 * math.sin(a), -300 * math.cos(a), 0], "target": [0, 0, 0],
+               "up": [0, 0, 1], "height": 120}
+
+
+def test_orbit_reuses_the_attribute_pass():
+    scene = precast.Scene.load(ROOT / "scenes" / "jaw.toml")
+    r = precast.Renderer(scene)
+    assert r.validation_enabled and r.device != "cpu"
+    frames = [r.render(c, size=48) for c in orbit(4)]
+    assert [f.stats["attribute_passes"] for f in frames] == [1, 1, 1, 1]
+    assert [f.stats["attributes_reused"] for f in frames] == [False, True, True, True]
+    assert all(f.stats["attribute_ms"] is None for f in frames[1:])
+    assert r.attribute_passes == 1
+    # Frames differ (the camera moved) and each is what a new renderer makes.
+    assert not np.array_equal(frames[0].image, frames[1].image)
+    fresh = precast.Renderer(scene).render(list(orbit(4))[2], size=48)
+    assert np.array_equal(fresh.image, frames[2].image)
+    # A change of method needs no new attributes either; a change of the
+    # per-pixel budget's model does (it is part of the attributes' key).
+    r.render(size=48, method="rsc")
+    assert r.attribute_passes == 1
+    r.render(size=48, pixel_error=1.0)
+    assert r.attribute_passes == 2
+    assert r.validation_errors == 0
+
+
+def test_anatomical_views():
+    vol = precast.Volume.load(ROOT / "scenes" / "data" / "headsq_64x64x93_u16le.mhd")
+    r = precast.Renderer(vol, iso=[{"value": 1400.5, "opacity": 1, "thickness": 1}])
+    front = r.render(view="anterior", size=32)
+    back = r.render(view="posterior", size=32)
+    assert front.image.max() > 0 and back.image.max() > 0
+    # The back is the front mirrored, not the same picture.
+    assert not np.array_equal(front.image, back.image)
+    assert r.attribute_passes <= 1  # R(SC), the scene default, has no attributes

@@ -17,8 +17,9 @@ array) and the two arrays are compared value for value (a 4-D NIfTI is
 compared as its first volume, `--frame 0`). A file precast refuses must fail with exit status 1 and
 one `error:` line, which is recorded.
 
-Prints one line per file and a summary: equal, different (with the largest
-difference), refused (with the reason), skipped. Exit status 1 if any file
+Prints one line per file and a summary: equal, equal_idct (lossy DCT JPEG
+within one stored level, as decoders' inverse DCTs round differently),
+different (with the largest difference), refused (with the reason), skipped. Exit status 1 if any file
 differs or any refusal is not one clear line; refusals themselves are
 expected (formats precast does not read yet) and counted.
 """
@@ -100,6 +101,18 @@ def precast_read(exe, path, tmp, frame=None):
     return np.asarray(np.load(out), dtype=np.float64), None, True
 
 
+def dct_jpeg(path):
+    """Whether a DICOM file holds lossy DCT JPEG (baseline or extended)."""
+    import pydicom
+    ts = pydicom.dcmread(path, stop_before_pixels=True).file_meta.TransferSyntaxUID
+    return ts in ("1.2.840.10008.1.2.4.50", "1.2.840.10008.1.2.4.51")
+
+
+def dicom_slope(path):
+    import pydicom
+    return abs(float(pydicom.dcmread(path, stop_before_pixels=True).get("RescaleSlope", 1) or 1))
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--precast", default=os.path.join(os.path.dirname(__file__), "..", "target", "release", "precast"))
@@ -133,7 +146,21 @@ def main():
                     # nibabel as the f32, so scaled values agree to f32
                     # precision only.
                     close = kind == "nifti" and scaled(path) and np.allclose(got, want, rtol=1e-6, atol=0)
-                    result = "equal" if same else "equal_f32_rescale" if close else "different"
+                    # Lossy DCT JPEG: the inverse DCT's rounding is the
+                    # decoder's (T.81 A.3.3, IEEE 1180's peak error of one
+                    # level), so decoders agree to one stored level, the
+                    # rescale slope in physical values.
+                    idct = (kind == "dicom" and dct_jpeg(path)
+                            and diff <= dicom_slope(path) * (1 + 1e-9))
+                    result = ("equal" if same else "equal_f32_rescale" if close
+                              else "equal_idct" if idct else "different")
+                    if result == "equal_idct":
+                        off = int(np.sum(got != want))
+                        rows.append({"kind": kind, "file": name, "result": result,
+                                     "why": f"{off} of {got.size} samples one level apart"})
+                        r = rows[-1]
+                        print(f"{r['result']:9} {r['file']}  {r['why']}")
+                        continue
                     rows.append({"kind": kind, "file": name, "result": result,
                                  "why": "" if same else f"largest difference {diff:g}"})
                 r = rows[-1]

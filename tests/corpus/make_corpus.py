@@ -198,6 +198,18 @@ dicom_case("dicom_deep_nesting", slices, "nested deeper than 32", deep)
 dicom_case("dicom_empty", [], "no DICOM files",
            lambda d: open(os.path.join(d, ".gitkeep"), "w").close())
 
+# JPEG Extended (precast's own decoder), damaged inside the JPEG stream of
+# a file DCMTK encoded (tests/data/jpeg_extended), its length unchanged so
+# that the DICOM structure stays valid.
+JPX = open(os.path.join(ROOT, "tests", "data", "jpeg_extended", "gray12_37x21.dcm"), "rb").read()
+def jpeg_patch(find, offset, replace):
+    at = JPX.find(find)
+    assert at > 0, find
+    return JPX[: at + offset] + replace + JPX[at + offset + len(replace):]
+case("dicom_jpeg_progressive.dcm", jpeg_patch(b"\xff\xc1", 0, b"\xff\xc2"), "progressive JPEG is not supported")
+# An end-of-image marker 40 bytes into the scan's entropy-coded data.
+case("dicom_jpeg_cut_scan.dcm", jpeg_patch(b"\xff\xda", 50, b"\xff\xd9"), "JPEG data ends after")
+
 # ------------------------------------------------------------------- scenes
 CAM = """[camera]
 projection = "orthographic"

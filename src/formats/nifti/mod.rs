@@ -21,7 +21,8 @@
 //! like the reference library `nifti1_io.c`, a non-finite slope or
 //! intercept counts as 0, and a zero slope means "no scaling". The
 //! orientation comes from the sform or the qform (`orientation`); units
-//! and intent are ignored.
+//! are ignored, and of the intent only CIFTI-2's codes are read (to refuse
+//! its matrices by name). The writer is `write`.
 //!
 //! NIfTI-2 (`nifti2.h`: `sizeof_hdr` 540, magic `n+2\0\r\n\x1a\n`, the same
 //! fields as 64-bit integers and doubles at their own offsets) is read
@@ -58,6 +59,7 @@ pub const MIN_VOX_OFFSET: u64 = 352;
 
 // Byte offsets of the header fields we use (nifti1.h, `nifti_1_header`).
 const OFF_DIM: usize = 40; // short dim[8]
+const OFF_INTENT_CODE: usize = 68; // short intent_code
 const OFF_DATATYPE: usize = 70; // short datatype
 const OFF_BITPIX: usize = 72; // short bitpix
 const OFF_PIXDIM: usize = 76; // float pixdim[8]
@@ -242,102 +244,6 @@ pub fn load_frame(path: &Path, frame: Option<u32>) -> Result<FileVolume, VolumeE
 /// Size of the NIfTI-2 header.
 pub const HEADER2_BYTES: usize = 540;
 
-/// The fields of a NIfTI-1 or NIfTI-2 header precast uses, widened to the
-/// NIfTI-2 types (f32 fields of NIfTI-1 through [`widen`] where they are
-/// lengths or the rescale, exactly otherwise).
-struct Fields {
-    dim: [i64; 8],
-    datatype: i16,
-    bitpix: i16,
-    pixdim: [f64; 8],
-    vox_offset: f64,
-    scl: (f64, f64),
-    qform_code: i32,
-    sform_code: i32,
-    quatern: [f64; 3],
-    qoffset: [f64; 3],
-    srow: [[f64; 4]; 3],
-}
-
-/// The header's version (1 or 2) and byte order, from `sizeof_hdr` (the
-/// first 4 bytes of `h`), or the error naming what it is.
-fn version(path: &Path, h: &[u8]) -> Result<(u8, Endian), VolumeError> {
-    let w = [h[0], h[1], h[2], h[3]];
-    let (le, be) = (i32::from_le_bytes(w), i32::from_be_bytes(w));
-    for (n, v) in [(HEADER_BYTES as i32, 1), (HEADER2_BYTES as i32, 2)] {
-        if le == n {
-            return Ok((v, Endian::Little));
-        }
-        if be == n {
-            return Ok((v, Endian::Big));
-        }
-    }
-    Err(VolumeError::Format {
-        path: path.to_path_buf(),
-        msg: format!(
-            "sizeof_hdr is {le} (expected {HEADER_BYTES} for NIfTI-1 or {HEADER2_BYTES} for \
-             NIfTI-2, in either byte order): not a NIfTI file"
-        ),
-    })
-}
-
-/// Reads the fields of header `h` (348 bytes for version 1, 540 for 2).
-fn fields(h: &[u8], v: u8, endian: Endian) -> Fields {
-    let bytes = |o: usize, n: usize| {
-        let mut b = [0u8; 8];
-        b[..n].copy_from_slice(&h[o..o + n]);
-        if endian == Endian::Big {
-            b[..n].reverse();
-        }
-        b
-    };
-    let i16_at = |o: usize| {
-        let b = bytes(o, 2);
-        i16::from_le_bytes([b[0], b[1]])
-    };
-    let i32_at = |o: usize| {
-        let b = bytes(o, 4);
-        i32::from_le_bytes([b[0], b[1], b[2], b[3]])
-    };
-    let f32_at = |o: usize| {
-        let b = bytes(o, 4);
-        f32::from_le_bytes([b[0], b[1], b[2], b[3]])
-    };
-    let i64_at = |o: usize| i64::from_le_bytes(bytes(o, 8));
-    let f64_at = |o: usize| f64::from_le_bytes(bytes(o, 8));
-    if v == 1 {
-        let f = |o: usize| f64::from(f32_at(o));
-        Fields {
-            dim: std::array::from_fn(|i| i64::from(i16_at(OFF_DIM + 2 * i))),
-            datatype: i16_at(OFF_DATATYPE),
-            bitpix: i16_at(OFF_BITPIX),
-            pixdim: std::array::from_fn(|i| widen(f32_at(OFF_PIXDIM + 4 * i))),
-            vox_offset: f(OFF_VOX_OFFSET),
-            scl: (widen(f32_at(OFF_SCL_SLOPE)), widen(f32_at(OFF_SCL_INTER))),
-            qform_code: i32::from(i16_at(OFF_QFORM_CODE)),
-            sform_code: i32::from(i16_at(OFF_SFORM_CODE)),
-            quatern: std::array::from_fn(|i| f(OFF_QUATERN_B + 4 * i)),
-            qoffset: std::array::from_fn(|i| f(OFF_QOFFSET_X + 4 * i)),
-            srow: std::array::from_fn(|r| std::array::from_fn(|c| f(OFF_SROW_X + 16 * r + 4 * c))),
-        }
-    } else {
-        // nifti2.h `nifti_2_header`.
-        Fields {
-            dim: std::array::from_fn(|i| i64_at(16 + 8 * i)),
-            datatype: i16_at(12),
-            bitpix: i16_at(14),
-            pixdim: std::array::from_fn(|i| f64_at(104 + 8 * i)),
-            vox_offset: i64_at(168) as f64,
-            scl: (f64_at(176), f64_at(184)),
-            qform_code: i32_at(344),
-            sform_code: i32_at(348),
-            quatern: std::array::from_fn(|i| f64_at(352 + 8 * i)),
-            qoffset: std::array::from_fn(|i| f64_at(376 + 8 * i)),
-            srow: std::array::from_fn(|r| std::array::from_fn(|c| f64_at(400 + 32 * r + 8 * c))),
-        }
-    }
-}
-
 /// Validates header `h` of `path` (348 bytes of NIfTI-1 or 540 of
 /// NIfTI-2) and extracts what we use, for volume `frame` of a 4-D file.
 fn parse_header(path: &Path, h: &[u8], frame: Option<u32>) -> Result<Header, VolumeError> {
@@ -369,6 +275,15 @@ fn parse_header(path: &Path, h: &[u8], frame: Option<u32>) -> Result<Header, Vol
     }
     let fl = fields(h, version, endian);
 
+    // CIFTI-2 (intent codes 3000-3099, NIFTI_INTENT_CONNECTIVITY_* and
+    // the like) stores matrices over brainordinates in dims 5 and up.
+    if (3000..=3099).contains(&fl.intent_code) {
+        return Err(fmt(format!(
+            "intent_code {}: a CIFTI-2 matrix (over brainordinates, in dim[5] and up), not an \
+             image of a patient's volume; precast reads images",
+            fl.intent_code
+        )));
+    }
     let dim = |i: usize| fl.dim[i];
     let (ndim, dim4) = (dim(0), dim(4));
     let frames = match ndim {
@@ -530,54 +445,6 @@ fn orientation(fl: &Fields) -> Result<Orientation, String> {
     Ok(Orientation::default())
 }
 
-/// The qform of an orientation: the quaternion `(b, c, d)` of its proper
-/// rotation and `qfac` (-1 where k is reversed to make it proper), by
-/// the largest-diagonal method of nifti1_io.c's `nifti_mat44_to_quatern`.
-fn quaternion(o: &Orientation) -> ([f64; 3], f64) {
-    let mut m = o.axes;
-    let qfac = if m.determinant() < 0.0 {
-        m.z_axis = -m.z_axis;
-        -1.0
-    } else {
-        1.0
-    };
-    // m.col(c)[r] is row r, column c.
-    let e = |r: usize, c: usize| m.col(c)[r];
-    let trace = e(0, 0) + e(1, 1) + e(2, 2);
-    let (a, b, c, d);
-    if trace > 0.0 {
-        let s = (1.0 + trace).sqrt() * 2.0;
-        a = 0.25 * s;
-        b = (e(2, 1) - e(1, 2)) / s;
-        c = (e(0, 2) - e(2, 0)) / s;
-        d = (e(1, 0) - e(0, 1)) / s;
-    } else if e(0, 0) > e(1, 1) && e(0, 0) > e(2, 2) {
-        let s = (1.0 + e(0, 0) - e(1, 1) - e(2, 2)).sqrt() * 2.0;
-        a = (e(2, 1) - e(1, 2)) / s;
-        b = 0.25 * s;
-        c = (e(0, 1) + e(1, 0)) / s;
-        d = (e(0, 2) + e(2, 0)) / s;
-    } else if e(1, 1) > e(2, 2) {
-        let s = (1.0 + e(1, 1) - e(0, 0) - e(2, 2)).sqrt() * 2.0;
-        a = (e(0, 2) - e(2, 0)) / s;
-        b = (e(0, 1) + e(1, 0)) / s;
-        c = 0.25 * s;
-        d = (e(1, 2) + e(2, 1)) / s;
-    } else {
-        let s = (1.0 + e(2, 2) - e(0, 0) - e(1, 1)).sqrt() * 2.0;
-        a = (e(1, 0) - e(0, 1)) / s;
-        b = (e(0, 2) + e(2, 0)) / s;
-        c = (e(1, 2) + e(2, 1)) / s;
-        d = 0.25 * s;
-    }
-    // nifti1.h keeps a >= 0 (the quaternion and its negative are the same
-    // rotation).
-    let sign = if a < 0.0 { -1.0 } else { 1.0 };
-    ([b * sign, c * sign, d * sign], qfac)
-}
-
-/// An `f32` header value as the `f64` of its shortest decimal form, so that a
-/// spacing written as `3.2` (stored as the nearest `f32`) reads back as
 /// `3.2`, not `3.2000000476837158`.
 fn widen(v: f32) -> f64 {
     v.to_string().parse::<f64>().unwrap_or(f64::from(v))
@@ -614,121 +481,11 @@ fn datatype_name(code: i16) -> &'static str {
 /// orientation (axes along R, A, S from the origin) in qform and sform.
 ///
 /// Errors if a dimension exceeds the format's 32767 or a spacing does not
-/// fit an `f32` (overflows, or rounds to 0).
-pub fn write(path: &Path, vol: &Volume) -> Result<(), VolumeError> {
-    write_samples(path, &FileVolume::from_volume(path, vol))
-}
+mod header;
+mod write;
 
-/// Writes the stored values of `vol` (any type), its rescale as
-/// `scl_slope` / `scl_inter` (as `f32`; refused if they do not fit exactly)
-/// and its orientation as both qform and sform (as `f32`, code 1).
-pub fn write_samples(path: &Path, vol: &FileVolume) -> Result<(), VolumeError> {
-    let fmt = |msg: String| VolumeError::Format {
-        path: path.to_path_buf(),
-        msg,
-    };
-    let (datatype, bitpix) = match vol.samples.scalar() {
-        ScalarType::U8 => (DT_UINT8, 8i16),
-        ScalarType::I8 => (DT_INT8, 8),
-        ScalarType::U16 => (DT_UINT16, 16),
-        ScalarType::I16 => (DT_INT16, 16),
-        ScalarType::F32 => (DT_FLOAT32, 32),
-        ScalarType::I32 => (DT_INT32, 32),
-        ScalarType::U32 => (DT_UINT32, 32),
-        ScalarType::F64 => (DT_FLOAT64, 64),
-    };
-    let (slope, inter) = (vol.rescale.0 as f32, vol.rescale.1 as f32);
-    if widen(slope) != vol.rescale.0 || widen(inter) != vol.rescale.1 {
-        return Err(fmt(format!(
-            "rescale {:?} does not fit NIfTI's f32 scl_slope / scl_inter exactly",
-            vol.rescale
-        )));
-    }
-    let gzip = path
-        .file_name()
-        .and_then(|n| n.to_str())
-        .is_some_and(|n| n.to_ascii_lowercase().ends_with(".gz"));
-
-    let mut h = vec![0u8; MIN_VOX_OFFSET as usize];
-    let mut put = |o: usize, bytes: &[u8]| h[o..o + bytes.len()].copy_from_slice(bytes);
-    put(0, &(HEADER_BYTES as i32).to_le_bytes());
-    let mut dim = [1i16; 8];
-    dim[0] = 3;
-    for a in 0..3 {
-        dim[a + 1] = i16::try_from(vol.dims[a]).map_err(|_| {
-            fmt(format!(
-                "dims {}x{}x{} do not fit NIfTI-1 (at most {} per axis)",
-                vol.dims[0],
-                vol.dims[1],
-                vol.dims[2],
-                i16::MAX
-            ))
-        })?;
-    }
-    for (i, d) in dim.iter().enumerate() {
-        put(OFF_DIM + 2 * i, &d.to_le_bytes());
-    }
-    put(OFF_DATATYPE, &datatype.to_le_bytes());
-    put(OFF_BITPIX, &bitpix.to_le_bytes());
-    let mut pixdim = [1.0f32; 8];
-    for a in 0..3 {
-        let s = vol.spacing[a] as f32;
-        if !(s.is_finite() && s > 0.0) {
-            return Err(fmt(format!(
-                "spacing {:?} does not fit a NIfTI-1 f32 pixdim",
-                vol.spacing[a]
-            )));
-        }
-        pixdim[a + 1] = s;
-    }
-    for (i, p) in pixdim.iter().enumerate() {
-        put(OFF_PIXDIM + 4 * i, &p.to_le_bytes());
-    }
-    put(OFF_VOX_OFFSET, &(MIN_VOX_OFFSET as f32).to_le_bytes());
-    put(OFF_SCL_SLOPE, &slope.to_le_bytes());
-    put(OFF_SCL_INTER, &inter.to_le_bytes());
-    put(OFF_XYZT_UNITS, &[2]); // NIFTI_UNITS_MM
-                               // Both forms, code 1 (NIFTI_XFORM_SCANNER_ANAT): the qform as the
-                               // quaternion, the sform as the matrix with the spacing in it.
-    let o = &vol.orientation;
-    let ([b, c, d], qfac) = quaternion(o);
-    put(OFF_PIXDIM, &(qfac as f32).to_le_bytes());
-    put(OFF_QFORM_CODE, &1i16.to_le_bytes());
-    put(OFF_SFORM_CODE, &1i16.to_le_bytes());
-    for (i, q) in [b, c, d].into_iter().enumerate() {
-        put(OFF_QUATERN_B + 4 * i, &(q as f32).to_le_bytes());
-    }
-    for a in 0..3 {
-        put(OFF_QOFFSET_X + 4 * a, &(o.origin[a] as f32).to_le_bytes());
-    }
-    for r in 0..3 {
-        for col in 0..3 {
-            let v = o.axes.col(col)[r] * f64::from(pixdim[col + 1]);
-            put(OFF_SROW_X + 16 * r + 4 * col, &(v as f32).to_le_bytes());
-        }
-        put(
-            OFF_SROW_X + 16 * r + 12,
-            &(o.origin[r] as f32).to_le_bytes(),
-        );
-    }
-    put(OFF_DESCRIP, b"precast");
-    put(OFF_MAGIC, b"n+1\0");
-    // Bytes 348..352, the extension flag, stay 0: no extensions.
-
-    let data = encode(&vol.samples, Endian::Little);
-    let file = File::create(path).map_err(io_err(path))?;
-    let mut out = BufWriter::new(file);
-    if gzip {
-        let mut encoder = GzEncoder::new(&mut out, Compression::default());
-        encoder.write_all(&h).map_err(io_err(path))?;
-        encoder.write_all(&data).map_err(io_err(path))?;
-        encoder.finish().map_err(io_err(path))?;
-    } else {
-        out.write_all(&h).map_err(io_err(path))?;
-        out.write_all(&data).map_err(io_err(path))?;
-    }
-    out.flush().map_err(io_err(path))
-}
+use header::{fields, version, Fields};
+pub use write::{write, write_samples};
 
 #[cfg(test)]
 mod tests {

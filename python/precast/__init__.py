@@ -41,7 +41,7 @@ SCENE_KEYS = ("iso", "transfer", "preset", "shading", "light", "clip", "descript
 class Volume:
     """A volume ready to render.
 
-    ``Volume(array, spacing=(1, 1, 1), window=None, bits=None)`` takes a 3-D
+    ``Volume(array, spacing=None, window=None, bits=None, affine=None)`` takes a 3-D
     numpy array of uint8, int8, uint16, int16, int32, uint32, float32 or
     float64 (other byte orders are converted first). Axes follow the
     array's memory order, as ``.npy`` files do: a C-order array is
@@ -49,6 +49,12 @@ class Volume:
     ``a[x, y, z]`` (nibabel's). ``spacing`` is (x, y, z) in world units.
     The array is read through its strides, once, into the renderer's 8 or
     16-bit grid (a contiguous copy is never made first).
+
+    ``affine`` (a 4 x 4 matrix, nibabel's ``img.affine``) places the
+    volume in the patient: it maps the (x, y, z) index (x the array's
+    fastest axis in memory) to RAS millimetres, its columns' lengths being
+    the spacing (so ``spacing`` is not given with it). Without one the
+    array is RAS, centred at the origin, of ``spacing`` (default 1, 1, 1).
 
     ``window = (lo, hi)`` maps values onto the renderer's range (required
     for signed, float and 32-bit data; iso values and transfer tables are
@@ -63,16 +69,21 @@ class Volume:
     def __init__(
         self,
         array: np.ndarray,
-        spacing: Sequence[float] = (1.0, 1.0, 1.0),
+        spacing: Optional[Sequence[float]] = None,
         window: Optional[Sequence[float]] = None,
         bits: Optional[int] = None,
+        affine: Optional[Any] = None,
     ) -> None:
         if not isinstance(array, np.ndarray):
             raise ValueError(f"a volume is a numpy array, got {type(array).__name__}")
         if array.dtype.byteorder not in ("=", "|") and not array.dtype.isnative:
             array = array.astype(array.dtype.newbyteorder("="))
         self._native = _precast.Volume.from_array(
-            array, _triple(spacing, "spacing"), _pair(window, "window"), _bits(bits)
+            array,
+            None if spacing is None else _triple(spacing, "spacing"),
+            _pair(window, "window"),
+            _bits(bits),
+            None if affine is None else _affine(affine),
         )
 
     @classmethod
@@ -449,6 +460,16 @@ def _pair(v: Optional[Sequence[float]], name: str) -> Optional[Tuple[float, floa
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be two numbers (lo, hi), got {v!r}") from None
     return lo, hi
+
+
+def _affine(m: Any) -> list:
+    try:
+        a = np.asarray(m, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"affine must be a 4 x 4 matrix of numbers, got {m!r}") from None
+    if a.shape != (4, 4):
+        raise ValueError(f"affine must be a 4 x 4 matrix, got shape {a.shape}")
+    return a.tolist()
 
 
 def _bits(b: Optional[int]) -> Optional[int]:

@@ -16,6 +16,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 use precast::formats::{FileVolume, Samples};
+use precast::orientation::Orientation;
 
 /// What errors name an array by.
 pub const LABEL: &str = "<array>";
@@ -70,4 +71,23 @@ fn voxels<T: Element + Copy>(a: &Bound<'_, PyArrayDyn<T>>) -> PyResult<([u32; 3]
     // Refused before anything is allocated (a zero axis, too many voxels).
     precast::volume::checked_voxel_count(dims).map_err(|e| PyValueError::new_err(e.to_string()))?;
     Ok((dims, view.iter().copied().collect()))
+}
+
+/// The spacing and orientation of a voxel-to-RAS `affine` (rows; its last
+/// row 0 0 0 1): each column's length is that axis's spacing, its
+/// direction the axis, the last column the position of voxel (0, 0, 0), as
+/// a NIfTI sform (nibabel's `img.affine`) gives them.
+pub fn placement(m: &[[f64; 4]; 4]) -> PyResult<([f64; 3], Orientation)> {
+    let bad = |msg: String| PyValueError::new_err(format!("affine: {msg}"));
+    if m.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(bad("every entry must be a finite number".into()));
+    }
+    if m[3] != [0.0, 0.0, 0.0, 1.0] {
+        return Err(bad(format!("the last row must be 0 0 0 1, got {:?}", m[3])));
+    }
+    let col = |c: usize| glam::DVec3::new(m[0][c], m[1][c], m[2][c]);
+    let cols = [col(0), col(1), col(2)];
+    let spacing = cols.map(|c| c.length());
+    let o = Orientation::new(cols, col(3)).map_err(bad)?;
+    Ok((spacing, o))
 }

@@ -25,15 +25,30 @@ pub struct PyVolume {
 #[pymethods]
 impl PyVolume {
     /// From a 3-D numpy array (axes as `array` says) of spacing (x, y, z),
-    /// through `window` to `bits`, as a file's voxels.
+    /// through `window` to `bits`, as a file's voxels; `affine` (4 x 4,
+    /// rows) maps its (x, y, z) index to RAS millimetres, spacing included,
+    /// in place of `spacing`.
     #[staticmethod]
-    #[pyo3(signature = (array, spacing, window=None, bits=None))]
+    #[pyo3(signature = (array, spacing, window=None, bits=None, affine=None))]
     fn from_array(
         array: &Bound<'_, PyAny>,
-        spacing: [f64; 3],
+        spacing: Option<[f64; 3]>,
         window: Option<[f64; 2]>,
         bits: Option<u8>,
+        affine: Option<[[f64; 4]; 4]>,
     ) -> PyResult<PyVolume> {
+        let (spacing, orientation) = match (affine, spacing) {
+            (Some(_), Some(_)) => {
+                return Err(PyValueError::new_err(
+                    "give spacing or affine, not both: an affine's columns carry the spacing",
+                ))
+            }
+            (Some(m), None) => {
+                let (spacing, o) = array::placement(&m)?;
+                (spacing, Some(o))
+            }
+            (None, s) => (s.unwrap_or([1.0; 3]), None),
+        };
         let fv = array::file_volume(array, spacing)?;
         if window.is_none() && !fv.is_direct() {
             let range = match fv.range() {
@@ -46,7 +61,7 @@ impl PyVolume {
             )));
         }
         // Everything refused here is about the array or its keywords.
-        let inner = SceneVolume::from_samples(fv, window, bits)
+        let inner = SceneVolume::from_samples(fv, window, bits, orientation)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok(PyVolume { inner })
     }

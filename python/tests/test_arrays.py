@@ -98,3 +98,48 @@ def test_spacing_scales_the_world():
     rows = np.nonzero(img.max(axis=1) > 0)[0]
     cols = np.nonzero(img.max(axis=0) > 0)[0]
     assert rows.size > 2 * cols.size, (rows.size, cols.size)
+
+
+def test_an_affine_places_the_array_in_the_patient():
+    """A nibabel-style affine: the same anatomy stored mirrored along x
+    (radiological, the affine's x column negative) renders from the front
+    as the RAS array does, on the CPU reference bit for bit (the same
+    samples at the same patient points); read without the affine it is the
+    mirror image."""
+    a = phantom().astype(np.uint8)  # a[z, y, x], off-centre along x
+    ras = np.diag([1.0, 1.0, 1.0, 1.0])
+    flipped = np.ascontiguousarray(a[:, :, ::-1])
+    lr = np.diag([-1.0, 1.0, 1.0, 1.0])
+    lr[0, 3] = a.shape[2] - 1  # voxel x = n - 1 lands where x = 0 did
+    def front(vol):
+        return precast.render(vol, iso=ISO, view="anterior", size=32, method="rsc",
+                              step=0.25, backend="cpu").image
+    want = front(precast.Volume(a, affine=ras))
+    assert want.max() > 50
+    assert precast.Volume(flipped, affine=lr).orientation == "LAS"
+    assert np.array_equal(front(precast.Volume(flipped, affine=lr)), want)
+    assert not np.array_equal(front(precast.Volume(flipped)), want)
+    # The affine's column lengths are the spacing.
+    scaled = np.diag([0.5, 1.0, 2.0, 1.0])
+    assert precast.Volume(a, affine=scaled).spacing == (0.5, 1.0, 2.0)
+
+
+@pytest.mark.parametrize(
+    "affine, needle",
+    [
+        (np.zeros((4, 4)), "last row"),
+        (np.diag([1.0, 0.0, 1.0, 1.0]), "singular"),
+        ([[1, 0.6, 0, 0], [0, 0.8, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]], "not orthogonal"),
+        (np.full((4, 4), np.nan), "finite"),
+        (np.eye(3), "4 x 4"),
+        ("eye", "4 x 4"),
+    ],
+)
+def test_bad_affines(affine, needle):
+    with pytest.raises(ValueError, match=needle):
+        precast.Volume(phantom().astype(np.uint8), affine=affine)
+
+
+def test_spacing_and_affine_together_are_refused():
+    with pytest.raises(ValueError, match="spacing or affine"):
+        precast.Volume(phantom().astype(np.uint8), spacing=(1, 1, 1), affine=np.eye(4))

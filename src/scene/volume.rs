@@ -1,7 +1,8 @@
-//! The scene's volume from its `[volume]` table (synthetic, a volume file
-//! or a raw file, cropped, windowed, streamed beyond the host memory budget)
-//! and the [`ValueMap`] between the scene's physical values and the
-//! renderer's raw ones, which is the volume's own [`Window`].
+//! The scene's volume ([`SceneVolume`]) from its `[volume]` table
+//! (synthetic, a volume file or a raw file, cropped, windowed, streamed
+//! beyond the host memory budget) or from samples in memory (the Python
+//! package's arrays), and the [`ValueMap`] between the scene's physical
+//! values and the renderer's raw ones, which is the volume's own [`Window`].
 
 use std::path::Path;
 
@@ -168,17 +169,19 @@ impl SceneVolume {
     }
 
     /// The volume of samples held in memory, through `window` to `bits` as
-    /// a file's (`FileVolume::to_volume`), with axes along R, A, S centred
-    /// at the origin (as a raw file's).
+    /// a file's (`FileVolume::to_volume`), placed in the patient by
+    /// `orientation`, or without one with axes along R, A, S centred at
+    /// the origin (as a raw file's).
     pub fn from_samples(
         samples: FileVolume,
         window: Option<[f64; 2]>,
         bits: Option<u8>,
+        orientation: Option<Orientation>,
     ) -> Result<SceneVolume> {
         let file_bits = samples.samples.scalar().bits();
         let v = samples.into_volume(window, bits)?;
         let values = ValueMap::of(window, file_bits, v.bits);
-        let orientation = centred(v.dims, v.spacing);
+        let orientation = orientation.unwrap_or_else(|| centred(v.dims, v.spacing));
         Ok(SceneVolume {
             source: v.into(),
             values,

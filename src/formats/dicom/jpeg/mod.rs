@@ -111,6 +111,11 @@ impl<'a> Bits<'a> {
                             byte = 0xFF;
                             self.pos += 2;
                         }
+                        // A fill byte before a marker (T.81 B.1.1.2).
+                        Some(&0xFF) => {
+                            self.pos += 1;
+                            continue;
+                        }
                         Some(&m) => self.marker = Some(m),
                         None => self.marker = Some(0xD9),
                     },
@@ -178,6 +183,12 @@ impl<'a> Bits<'a> {
     /// Past a restart marker: bits from the byte after it on, and the
     /// marker found where the interval's data ends (None for none).
     fn restart(&mut self) -> Option<u8> {
+        while self.marker.is_none()
+            && self.data.get(self.pos) == Some(&0xFF)
+            && self.data.get(self.pos + 1) == Some(&0xFF)
+        {
+            self.pos += 1;
+        }
         let m = self.marker.take().or_else(|| {
             (self.data.get(self.pos) == Some(&0xFF))
                 .then(|| self.data.get(self.pos + 1).copied())

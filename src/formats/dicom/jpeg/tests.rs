@@ -164,6 +164,17 @@ fn flat_blocks_decode_exactly_with_restarts() {
         assert_eq!(img.precision, f.precision);
         assert_eq!(img.samples, expected(&f, blocks), "restart {}", f.restart);
     }
+    // Fill bytes (0xFF) before each restart marker are skipped.
+    let data = TWELVE.encode(&BLOCKS);
+    let mut filled = Vec::new();
+    for (i, &b) in data.iter().enumerate() {
+        if b == 0xFF && data.get(i + 1).is_some_and(|m| (0xD0..=0xD7).contains(m)) {
+            filled.extend([0xFF, 0xFF]);
+        }
+        filled.push(b);
+    }
+    assert!(filled.len() > data.len());
+    assert_eq!(decode(&filled).unwrap().samples, expected(&TWELVE, &BLOCKS));
     // The stream exercised byte stuffing.
     let data = TWELVE.encode(&BLOCKS);
     assert!(data.windows(2).any(|w| w == [0xFF, 0x00]));

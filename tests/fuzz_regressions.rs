@@ -23,6 +23,11 @@
 //!   set as big endian, where a 402 MB length appears; the structure check
 //!   stopped at the foreign tag and checked the data set as little endian.
 //!   It now reads the meta group as dicom-object does.
+//! - dicom/jpeg-frame-size: a JPEG Extended file whose JPEG frame header
+//!   says 65498 x 65002 samples (Rows x Columns 21 x 37): the decoder
+//!   allocated the frame (8.5 GB) before decoding it. The frame's size is
+//!   now checked against Rows x Columns (and its blocks against the data's
+//!   bits) first.
 //! - (dicom_pixel_count_is_checked_before_decoding) Rows x Columns far
 //!   beyond the pixel data made the decoders allocate up to 1.3 GB.
 
@@ -68,6 +73,10 @@ fn dicom_findings_are_clear_errors() {
             // length), its first bad element is an earlier one than the
             // 55769-byte claim the first structure check reported.
             "element (D9D9,D9D9) at byte 430 claims 3654932953 bytes, but only 397 remain",
+        ),
+        (
+            "jpeg-frame-size",
+            "frame 1: the JPEG image is 65498x65002, Columns x Rows say 37x21",
         ),
         (
             "meta-group-off-group-tag",

@@ -198,7 +198,7 @@ pub(super) fn values(
     Ok(values)
 }
 
-/// The samples of JPEG Extended `fragments` ([`jpeg::decode`]), frame by
+/// The samples of JPEG Extended `fragments` ([`jpeg::decode_frame`]), frame by
 /// frame, each frame `cols` x `rows`.
 fn jpeg_values(
     fragments: &[Vec<u8>],
@@ -213,15 +213,8 @@ fn jpeg_values(
         .iter()
         .enumerate()
     {
-        let img = jpeg::decode(data).map_err(|e| format!("frame {}: {e}", f + 1))?;
-        if (img.width, img.height) != (cols, rows) {
-            return Err(format!(
-                "frame {}: the JPEG image is {}x{}, Columns x Rows say {cols}x{rows}",
-                f + 1,
-                img.width,
-                img.height
-            ));
-        }
+        let img =
+            jpeg::decode_frame(data, cols, rows).map_err(|e| format!("frame {}: {e}", f + 1))?;
         out.extend(img.samples.iter().map(|&v| f64::from(v)));
     }
     Ok(out)

@@ -212,8 +212,21 @@ struct Tables {
     restart: u16,
 }
 
-/// Decodes one JPEG image (SOI ... EOI).
+/// Decodes one JPEG image (SOI ... EOI) of any size.
+#[cfg(test)]
 pub fn decode(data: &[u8]) -> Result<Image, String> {
+    decode_sized(data, None)
+}
+
+/// [`decode`] of an image that must be `width` x `height` (a DICOM
+/// frame's Columns x Rows, which the reader has checked against the data's
+/// size): a frame header saying otherwise is refused before anything is
+/// allocated.
+pub fn decode_frame(data: &[u8], width: u32, height: u32) -> Result<Image, String> {
+    decode_sized(data, Some((width, height)))
+}
+
+fn decode_sized(data: &[u8], size: Option<(u32, u32)>) -> Result<Image, String> {
     if data.get(..2) != Some(&[0xFF, 0xD8][..]) {
         return Err("JPEG data does not start with SOI (FF D8)".into());
     }
@@ -270,6 +283,11 @@ pub fn decode(data: &[u8]) -> Result<Image, String> {
             0xDA => {
                 let (w, h, precision, id, tq) =
                     frame.ok_or("JPEG scan (SOS) comes before its frame header (SOF)")?;
+                if let Some((ew, eh)) = size.filter(|&s| s != (w, h)) {
+                    return Err(format!(
+                        "the JPEG image is {w}x{h}, Columns x Rows say {ew}x{eh}"
+                    ));
+                }
                 let q = t.quant[usize::from(tq)]
                     .ok_or_else(|| format!("JPEG quantisation table {tq} is missing"))?;
                 let (td, ta) = read_scan(body, id)?;
@@ -419,6 +437,18 @@ fn decode_scan(
 ) -> Result<Vec<u16>, String> {
     let (bw, bh) = (width.div_ceil(8) as usize, height.div_ceil(8) as usize);
     let (w, h) = (width as usize, height as usize);
+    // Every block takes at least two bits (a DC code and an end of block),
+    // so a frame of more blocks than its data has bits is cut short: said
+    // before its samples are allocated (a small stream claiming 65535 x
+    // 65535 samples would otherwise allocate 8.6 GB; a fuzz finding).
+    let bits_left = 8 * data.len().saturating_sub(start);
+    if bw * bh > bits_left {
+        return Err(format!(
+            "JPEG frame of {width}x{height} samples ({} blocks) in {} bytes of data: cut short",
+            bw * bh,
+            data.len().saturating_sub(start)
+        ));
+    }
     let mut out = vec![0u16; w * h];
     let idct = Idct::new();
     let shift = f64::from(1u32 << (precision - 1));

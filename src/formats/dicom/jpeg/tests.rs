@@ -232,3 +232,19 @@ fn mutated_streams_never_panic() {
         let _ = decode(&data[..at]);
     }
 }
+
+/// A frame header claiming more samples than the data can code is refused
+/// before the samples are allocated; a frame of another size than the one
+/// asked for, before anything is decoded.
+#[test]
+fn sizes_are_checked_before_allocating() {
+    let data = TWELVE.encode(&BLOCKS);
+    let sof = data.windows(2).position(|w| w == [0xFF, 0xC1]).unwrap();
+    let mut huge = data.clone();
+    huge[sof + 5..sof + 9].copy_from_slice(&[0xFF, 0xF0, 0xFF, 0xF0]);
+    let e = decode(&huge).unwrap_err();
+    assert!(e.contains("65520x65520") && e.contains("cut short"), "{e}");
+    let e = decode_frame(&data, 20, 13).unwrap_err();
+    assert!(e.contains("is 20x12, Columns x Rows say 20x13"), "{e}");
+    assert_eq!(decode_frame(&data, 20, 12).unwrap().samples.len(), 240);
+}

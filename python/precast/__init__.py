@@ -29,7 +29,14 @@ import numpy as np
 from . import _precast
 from ._precast import PrecastError
 
-__all__ = ["Volume", "Scene", "Renderer", "Result", "render", "PrecastError"]
+__all__ = ["Volume", "Scene", "Renderer", "Result", "render", "devices", "PrecastError"]
+
+try:
+    from importlib.metadata import version as _version
+
+    __version__ = _version("precast")
+except Exception:  # not installed as a distribution (a source checkout)
+    __version__ = "unknown"
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -391,6 +398,14 @@ class Renderer:
     def device(self) -> str:
         """The device's name ("cpu" for the CPU reference)."""
         return self._native.device
+
+
+def devices() -> list:
+    """Every Vulkan device, as ``precast info`` lists them: dicts of
+    ``index`` (what ``device=`` takes), ``name``, ``kind``, ``api_version``,
+    ``driver``, ``usable`` and ``reason`` (why not, for an unusable one)."""
+    keys = ("index", "name", "kind", "api_version", "driver", "usable", "reason")
+    return [dict(zip(keys, d)) for d in _precast.devices()]
 
 
 def render(

@@ -47,9 +47,31 @@ fn arg_err(e: precast::error::Error) -> PyErr {
     }
 }
 
+/// Every Vulkan device with whether precast can use it (`precast info`):
+/// (index, name, kind, api_version, driver, usable, reason).
+#[pyfunction]
+fn devices() -> PyResult<Vec<(usize, String, String, String, String, bool, Option<String>)>> {
+    let list = precast::gpu::Context::list_devices().map_err(|e| lib_err(e.into()))?;
+    Ok(list
+        .into_iter()
+        .map(|d| {
+            (
+                d.index,
+                d.name,
+                d.kind,
+                d.api_version,
+                d.driver,
+                d.usable,
+                d.reason,
+            )
+        })
+        .collect())
+}
+
 #[pymodule]
 fn _precast(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("PrecastError", m.py().get_type::<PrecastError>())?;
+    m.add_function(wrap_pyfunction!(devices, m)?)?;
     m.add_class::<scene::PyVolume>()?;
     m.add_class::<scene::PyScene>()?;
     m.add_class::<render::PyRenderer>()?;

@@ -48,3 +48,16 @@ def test_anatomical_views():
     # The back is the front mirrored, not the same picture.
     assert not np.array_equal(front.image, back.image)
     assert r.attribute_passes <= 1  # R(SC), the scene default, has no attributes
+
+
+def test_devices_and_picking_one():
+    devs = precast.devices()
+    usable = [d for d in devs if d["usable"]]
+    assert usable, devs
+    d = usable[0]
+    assert set(d) == {"index", "name", "kind", "api_version", "driver", "usable", "reason"}
+    # By index and by a substring of the name, as --device takes them.
+    for pick in (d["index"], d["name"][:6]):
+        r = precast.Renderer(precast.Scene.load(ROOT / "scenes" / "jaw.toml"), device=pick)
+        assert r.device == d["name"]
+    assert isinstance(precast.__version__, str) and precast.__version__ != ""

@@ -228,6 +228,16 @@ impl VolumeSource {
     }
 
     /// The volume in host memory, if it is there (`None`: streamed).
+    /// Whether `other` is this very volume (one shared in memory or one
+    /// stream), not merely an equal one.
+    pub fn is(&self, other: &VolumeSource) -> bool {
+        match (&self.0, &other.0) {
+            (Inner::Memory(a), Inner::Memory(b)) => Arc::ptr_eq(a, b),
+            (Inner::Stream(a), Inner::Stream(b)) => Arc::ptr_eq(a, b),
+            _ => false,
+        }
+    }
+
     pub fn resident(&self) -> Option<&Arc<Volume>> {
         match &self.0 {
             Inner::Memory(v) => Some(v),

@@ -156,3 +156,29 @@ fn png_in_memory_is_the_file() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `Scene::scene_volume` shares the volume (the Python package's
+/// `Renderer.update` relies on telling one volume from an equal copy).
+#[test]
+fn a_scene_volume_is_the_scenes_own() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/jaw.toml");
+    let a = Scene::load(&path).unwrap();
+    let b = Scene::load(&path).unwrap();
+    assert!(a.scene_volume().source.is(&a.volume));
+    assert!(
+        !b.volume.is(&a.volume),
+        "an equal volume read again is another"
+    );
+    let mut tree = tree_of(&path);
+    tree.as_object_mut().unwrap().remove("volume");
+    let opts = LoadOptions::default();
+    let c = Scene::from_value(
+        tree,
+        Some(a.scene_volume()),
+        &path,
+        path.parent().unwrap(),
+        &opts,
+    )
+    .unwrap();
+    assert!(c.volume.is(&a.volume));
+}

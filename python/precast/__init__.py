@@ -207,13 +207,59 @@ class Scene:
         self._native = _precast.Scene.from_dict(
             tree, native_volume, None if base is None else os.fspath(base)
         )
+        self._tree, self._base = tree, base
 
     @classmethod
     def load(cls, path: PathLike) -> "Scene":
         """Reads a scene file (TOML), as ``precast render`` does."""
         sc = cls.__new__(cls)
         sc._native = _precast.Scene.load(os.fspath(path))
+        sc._tree, sc._base = None, None
+        sc._path = os.fspath(path)
         return sc
+
+    def replace(self, **tables: Any) -> "Scene":
+        """This scene with some of its tables replaced, on the same volume
+        (shared, not read again): ``iso``, ``transfer``, ``preset`` (for
+        ``transfer={"builtin": ...}``), ``shading``, ``light``, ``clip``,
+        ``camera``, ``render``; a table given as None is removed. What
+        :meth:`Renderer.update` renders with."""
+        known = ("iso", "transfer", "preset", "shading", "light", "clip", "camera", "render")
+        unknown = sorted(set(tables) - set(known))
+        if unknown:
+            raise ValueError(f"replace takes the tables {', '.join(known)}; not {', '.join(unknown)}")
+        if "preset" in tables:
+            if "transfer" in tables:
+                raise ValueError("give preset or transfer, not both")
+            preset = tables.pop("preset")
+            tables["transfer"] = None if preset is None else {"builtin": preset}
+        tree = dict(self._source_tree())
+        tree.pop("volume", None)
+        for key, value in tables.items():
+            if value is None:
+                tree.pop(key, None)
+            else:
+                tree[key] = value
+        sc = Scene.__new__(Scene)
+        base = self._base if self._tree is not None else os.path.dirname(self._path) or "."
+        sc._native = _precast.Scene.from_dict(
+            tree, self._native.volume(), None if base is None else os.fspath(base)
+        )
+        sc._tree, sc._base = tree, base
+        return sc
+
+    def _source_tree(self) -> Mapping[str, Any]:
+        if self._tree is not None:
+            return self._tree
+        try:
+            import tomllib
+        except ImportError:  # Python < 3.11
+            try:
+                import tomli as tomllib  # type: ignore[no-redef]
+            except ImportError:
+                raise PrecastError("Scene.replace on a scene file needs tomllib (Python 3.11) or tomli") from None
+        with open(self._path, "rb") as f:
+            return tomllib.load(f)
 
     @classmethod
     def from_dict(cls, tree: Mapping[str, Any], base: Optional[PathLike] = None) -> "Scene":
@@ -222,6 +268,7 @@ class Scene:
         working directory)."""
         sc = cls.__new__(cls)
         sc._native = _precast.Scene.from_dict(tree, None, None if base is None else os.fspath(base))
+        sc._tree, sc._base = dict(tree), base
         return sc
 
     @property
@@ -379,6 +426,16 @@ class Renderer:
             options["method"] = "adaptive"
         native = self._native.render(camera, **options)
         return Result(native)
+
+    def update(self, **tables: Any) -> None:
+        """Renders from now on the scene with some tables replaced
+        (:meth:`Scene.replace`: ``iso``, ``transfer``, ``preset``,
+        ``shading``, ``light``, ``clip``, ``camera``, ``render``), keeping
+        the device, the uploaded volume and the pipelines: a new iso value
+        costs one attribute pass, not a new renderer (a Jupyter slider)."""
+        scene = self.scene.replace(**tables)
+        self._native.set_scene(scene._native)
+        self.scene = scene
 
     @property
     def attribute_passes(self) -> int:

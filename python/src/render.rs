@@ -117,6 +117,21 @@ impl PyRenderer {
         })
     }
 
+    /// Renders `scene` from now on: another classification or shading of
+    /// the same volume (the scene's own volume object), keeping the device
+    /// state; the attribute pass reruns for the new transfer function.
+    fn set_scene(&mut self, scene: PyRef<'_, PyScene>) -> PyResult<()> {
+        if !scene.inner.volume.is(&self.scene.volume) {
+            return Err(PyValueError::new_err(
+                "a renderer renders one volume: this scene holds another (make a new Renderer \
+                 for it, or build the scene from this renderer's scene's volume)",
+            ));
+        }
+        self.renderer.set_transfer(scene.inner.transfer.clone());
+        self.scene = scene.inner.clone();
+        Ok(())
+    }
+
     /// How many times the attribute pass has run on this renderer.
     #[getter]
     fn attribute_passes(&self) -> u32 {

@@ -153,6 +153,13 @@ impl PyScene {
         Ok(PyScene { inner })
     }
 
+    /// The scene's volume (shared, not copied).
+    fn volume(&self) -> PyVolume {
+        PyVolume {
+            inner: self.inner.scene_volume(),
+        }
+    }
+
     /// The scene's render options (its `[render]` table) as JSON.
     fn render_json(&self) -> PyResult<String> {
         serde_json::to_string(&self.inner.render).map_err(|e| PyValueError::new_err(e.to_string()))

@@ -5,6 +5,7 @@ equals a fresh renderer's image of the same camera."""
 import math
 
 import numpy as np
+import pytest
 
 import precast
 from conftest import ROOT
@@ -61,3 +62,34 @@ def test_devices_and_picking_one():
         r = precast.Renderer(precast.Scene.load(ROOT / "scenes" / "jaw.toml"), device=pick)
         assert r.device == d["name"]
     assert isinstance(precast.__version__, str) and precast.__version__ != ""
+
+
+def test_update_keeps_the_renderer_and_renders_the_new_scene():
+    """A new iso value on the same renderer: one more attribute pass, and
+    the image a new renderer of the replaced scene makes, bit for bit."""
+    scene = precast.Scene.load(ROOT / "scenes" / "jaw.toml")
+    r = precast.Renderer(scene)
+    first = r.render(size=40)
+    iso = [{"value": 60.5, "opacity": 1.0, "thickness": 1.0}]
+    r.update(iso=iso)
+    moved = r.render(size=40)
+    assert r.attribute_passes == 2
+    assert not np.array_equal(first.image, moved.image)
+    fresh = precast.Renderer(scene.replace(iso=iso)).render(size=40)
+    assert np.array_equal(fresh.image, moved.image)
+    # Back to the scene's own classification: the first image again.
+    r.update(iso=scene.replace()._tree["iso"])
+    assert np.array_equal(r.render(size=40).image, first.image)
+    # A dict-built scene replaces too; a table set to None goes.
+    vol = precast.Volume.load(ROOT / "scenes" / "data" / "headsq_64x64x93_u16le.mhd")
+    s = precast.Scene(vol, iso=[{"value": 1400.5, "opacity": 1, "thickness": 1}])
+    with pytest.raises(ValueError, match=r"need 1..=4 \[\[iso\]\] surfaces"):
+        s.replace(iso=None)
+    assert s.replace(preset="ct-bone", iso=None).render_options == s.render_options
+    with pytest.raises(ValueError, match="replace takes"):
+        s.replace(volume={})
+    # Another volume is another renderer.
+    other = precast.Scene(precast.Volume(np.zeros((4, 4, 4), np.uint8)),
+                          iso=[{"value": 1, "opacity": 1, "thickness": 1}])
+    with pytest.raises(ValueError, match="renders one volume"):
+        r._native.set_scene(other._native)

@@ -213,6 +213,17 @@ impl Scene {
         })
     }
 
+    /// The scene's volume as loaded, shared rather than copied: what
+    /// [`Scene::from_value`] takes to make another scene of this volume
+    /// (other iso surfaces, another transfer table).
+    pub fn scene_volume(&self) -> SceneVolume {
+        SceneVolume {
+            source: self.volume.clone(),
+            values: self.presets.values,
+            orientation: self.orientation,
+        }
+    }
+
     /// The rigid map from patient space to the renderer's world.
     pub fn patient_to_world(&self) -> Placement {
         self.orientation

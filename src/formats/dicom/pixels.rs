@@ -3,6 +3,8 @@
 //! other compressed syntaxes through dicom-pixeldata; checked against the
 //! size the header claims before anything is decoded.
 
+use std::borrow::Cow;
+
 use dicom_object::DefaultDicomObject;
 
 use super::*;
@@ -11,20 +13,22 @@ use super::*;
 const JPEG_EXTENDED: &str = "1.2.840.10008.1.2.4.51";
 
 /// What the pixel data must hold: `frames` of `rows` x `cols` samples of
-/// `bits_allocated`, signed or not.
+/// `bits_allocated`, of which `stored` bits (Bits Stored), signed or not.
 pub(super) struct Shape {
     pub rows: u32,
     pub cols: u32,
     pub frames: u32,
     pub bits_allocated: u32,
+    pub stored: u32,
     pub signed: bool,
 }
 
-/// The values of the pixel data of `obj` as stored (before the Modality
-/// LUT), frame after frame, row by row: decoded, 32-bit words and 1-bit
-/// bits unpacked, signed values sign-extended from Bits Stored.
+/// The values of `obj`'s pixel data element `pixel` as stored (before the
+/// Modality LUT), frame after frame, row by row: decoded, 32-bit words and
+/// 1-bit bits unpacked, signed values sign-extended from Bits Stored.
 pub(super) fn values(
     obj: &DefaultDicomObject,
+    pixel: &dicom_object::mem::InMemElement,
     shape: &Shape,
     err: &dyn Fn(String) -> VolumeError,
 ) -> Result<Vec<f64>, VolumeError> {
@@ -33,15 +37,9 @@ pub(super) fn values(
         cols,
         frames,
         bits_allocated,
+        stored,
         signed,
     } = shape;
-    let get = |tag, name: &str| {
-        obj.element_opt(tag)
-            .map_err(|e| err(format!("{name}: {e}")))
-    };
-    let need = |tag, name: &str| {
-        get(tag, name)?.ok_or_else(|| err(format!("missing {name}, needed to build a volume")))
-    };
     // The decoders allocate Rows x Columns samples (and precast 8 bytes per
     // sample) from the header's word alone: check that the pixel data can
     // hold that many before decoding, so a small file claiming a huge image
@@ -51,17 +49,6 @@ pub(super) fn values(
         .transfer_syntax()
         .trim_end_matches('\0')
         .to_string();
-    // Bits Stored (1..=BitsAllocated; BitsAllocated where absent or out of
-    // range): what 32-bit words are masked to, signed values extended from.
-    let stored = match get(tags::BITS_STORED, "BitsStored")? {
-        Some(e) => e
-            .to_int::<u32>()
-            .ok()
-            .filter(|b| (1..=bits_allocated).contains(b)),
-        None => None,
-    }
-    .unwrap_or(bits_allocated);
-    let pixel = need(tags::PIXEL_DATA, "PixelData")?;
     let per = u64::from(rows) * u64::from(cols);
     // 1-bit pixels are packed 8 to a byte across frames (PS3.5 8.1.1).
     let want = (per * u64::from(frames) * u64::from(bits_allocated)).div_ceil(8);
@@ -225,17 +212,27 @@ fn jpeg_values(
 /// there are as many; else the frames the Basic Offset Table starts
 /// (offsets of item starts, each item 8 bytes of header and its
 /// fragment); else a new frame at each fragment beginning with SOI.
-fn frame_streams(
-    fragments: &[Vec<u8>],
+fn frame_streams<'a>(
+    fragments: &'a [Vec<u8>],
     offsets: &[u32],
     frames: u32,
-) -> Result<Vec<Vec<u8>>, String> {
+) -> Result<Vec<Cow<'a, [u8]>>, String> {
+    // A frame of one fragment is borrowed, one of several joined.
+    let join = |part: &'a [Vec<u8>]| -> Cow<'a, [u8]> {
+        match part {
+            [one] => Cow::Borrowed(one.as_slice()),
+            many => Cow::Owned(many.concat()),
+        }
+    };
     let n = frames as usize;
     if n == 1 {
-        return Ok(vec![fragments.concat()]);
+        return Ok(vec![join(fragments)]);
     }
     if fragments.len() == n {
-        return Ok(fragments.to_vec());
+        return Ok(fragments
+            .iter()
+            .map(|f| Cow::Borrowed(f.as_slice()))
+            .collect());
     }
     let mut starts: Vec<usize> = Vec::with_capacity(n);
     if offsets.len() == n {
@@ -269,7 +266,7 @@ fn frame_streams(
     Ok((0..n)
         .map(|f| {
             let end = starts.get(f + 1).copied().unwrap_or(fragments.len());
-            fragments[starts[f]..end].concat()
+            join(&fragments[starts[f]..end])
         })
         .collect())
 }

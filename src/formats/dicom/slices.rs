@@ -283,15 +283,27 @@ pub(super) fn read_slices(path: &Path, lone: bool) -> Result<Vec<Slice>, VolumeE
     )?
     .filter(|&t| t > 0.0);
 
+    // Bits Stored (1..=BitsAllocated; BitsAllocated where absent or out of
+    // range): what 32-bit words are masked to, signed values extended from.
+    let stored = match get(tags::BITS_STORED, "BitsStored")? {
+        Some(e) => e
+            .to_int::<u32>()
+            .ok()
+            .filter(|b| (1..=bits_allocated).contains(b)),
+        None => None,
+    }
+    .unwrap_or(bits_allocated);
+    let pixel = need(tags::PIXEL_DATA, "PixelData")?;
     let per = u64::from(rows) * u64::from(cols);
     let shape = pixels::Shape {
         rows,
         cols,
         frames,
         bits_allocated,
+        stored,
         signed,
     };
-    let values = pixels::values(&obj, &shape, &err)?;
+    let values = pixels::values(&obj, pixel, &shape, &err)?;
     let mut out = Vec::with_capacity(frames as usize);
     for (f, chunk) in values.chunks_exact(per as usize).enumerate() {
         out.push(Slice {

@@ -72,11 +72,6 @@ layout(set = 0, binding = 9, rg32f) uniform image2D u_colour;
 #define SAMPLE_AT sample_rsc
 #endif
 
-// mirrors: cpu::raycast::chord_subintervals
-uint chord_subintervals(float len, float step) {
-    return uint(clamp(ceil(len / step), 1.0, float(MAX_RAY_SAMPLES)));
-}
-
 void main() {
     uvec2 px = invocation_pixel();
     if (px.x >= P.options.width || px.y >= P.options.height) {

@@ -18,6 +18,7 @@
 pub mod attribute_maps;
 pub mod attributes;
 pub mod batch;
+pub mod blend;
 pub mod brick;
 pub mod bytes;
 pub mod camera;
@@ -27,6 +28,7 @@ pub mod cpu;
 pub mod error;
 pub mod estimate;
 pub mod experiment;
+pub mod extrema;
 pub mod filter;
 pub mod formats;
 pub mod gpu;

@@ -16,6 +16,9 @@ use exr::prelude::{
     WritableImage,
 };
 
+use clap::ValueEnum;
+
+use crate::blend::{combine, Blend, Projection};
 use crate::brick::composite_planes;
 use crate::error::Error;
 use crate::picture::FloatImage;
@@ -32,6 +35,10 @@ pub struct Part {
     pub width: u32,
     pub height: u32,
     pub id: String,
+    /// What the render's rays did with their samples: a projection's parts
+    /// compose by `blend::combine` (a MIP by the largest value), not by
+    /// compositing.
+    pub blend: Blend,
     /// Intensity (0..255) per pixel: one plane, or a colour render's red,
     /// green and blue; then transmittance and entry per pixel.
     pub intensity: Vec<Vec<f32>>,
@@ -96,8 +103,13 @@ pub fn save(path: &Path, r: &Rendered, index: u32, count: u32, id: &str) -> Resu
         Text::from(ATTRIBUTE),
         AttributeValue::Text(Text::from(
             format!(
-                "{index}/{count} {w}x{h} {id}{}",
-                if r.colour.is_some() { " colour" } else { "" }
+                "{index}/{count} {w}x{h} {id}{}{}",
+                if r.colour.is_some() { " colour" } else { "" },
+                if r.stats.blend.is_empty() || r.stats.blend == "composite" {
+                    String::new()
+                } else {
+                    format!(" blend={}", r.stats.blend)
+                }
             )
             .as_str(),
         )),
@@ -138,9 +150,16 @@ pub fn load(path: &Path) -> Result<Part, Error> {
         let (i, n) = words.next()?.split_once('/')?;
         let (w, h) = words.next()?.split_once('x')?;
         let id = words.next()?.to_string();
-        let colour = match (words.next(), words.next()) {
-            (None, _) => false,
-            (Some("colour"), None) => true,
+        let rest: Vec<&str> = words.collect();
+        let (colour, rest) = match rest.split_first() {
+            Some((&"colour", tail)) => (true, tail),
+            _ => (false, &rest[..]),
+        };
+        let blend = match rest {
+            [] => Blend::Composite,
+            [b] => Blend::from_str(b.strip_prefix("blend=")?, false)
+                .ok()
+                .filter(|b| b.projects())?,
             _ => return None,
         };
         Some((
@@ -150,9 +169,10 @@ pub fn load(path: &Path) -> Result<Part, Error> {
             h.parse().ok()?,
             id,
             colour,
+            blend,
         ))
     })();
-    let Some((index, count, width, height, id, colour)) = parsed else {
+    let Some((index, count, width, height, id, colour, blend)) = parsed else {
         return Err(bad(
             path,
             format!("malformed {ATTRIBUTE} attribute '{label}'"),
@@ -194,6 +214,7 @@ pub fn load(path: &Path) -> Result<Part, Error> {
         width,
         height,
         id,
+        blend,
         intensity,
         transmittance,
         entry: plane("entry")?,
@@ -274,6 +295,10 @@ pub fn composite_parts(parts: &[Part]) -> Result<(Vec<FloatImage>, FloatImage), 
     };
     let mut images = Vec::new();
     let mut trans = Vec::new();
+    if first.blend.projects() {
+        let (image, t) = project_parts(parts, first.blend);
+        return Ok((vec![plane(image)], plane(t)));
+    }
     for c in 0..first.intensity.len() {
         let planes: Vec<[&[f32]; 3]> = parts
             .iter()
@@ -284,4 +309,29 @@ pub fn composite_parts(parts: &[Part]) -> Result<(Vec<FloatImage>, FloatImage), 
         trans = t;
     }
     Ok((images, plane(trans)))
+}
+
+/// A projection's parts combined per pixel, front to back by entry
+/// (`blend::combine`): the projected gray level and the transmittance (0
+/// where any part took a sample).
+fn project_parts(parts: &[Part], blend: Blend) -> (Vec<f64>, Vec<f64>) {
+    let n = parts.first().map_or(0, |p| p.transmittance.len());
+    let mut order: Vec<&Part> = Vec::with_capacity(parts.len());
+    let (mut image, mut trans) = (Vec::with_capacity(n), Vec::with_capacity(n));
+    for i in 0..n {
+        order.clear();
+        order.extend(parts);
+        order.sort_by(|a, b| a.entry[i].total_cmp(&b.entry[i]));
+        let p = order.iter().fold(Projection::default(), |acc, part| {
+            let this = Projection {
+                value: f64::from(part.intensity[0][i]),
+                hit: part.transmittance[i] < 1.0,
+                at: 0.0,
+            };
+            combine(acc, this, blend)
+        });
+        image.push(if p.hit { p.value } else { 0.0 });
+        trans.push(if p.hit { 0.0 } else { 1.0 });
+    }
+    (image, trans)
 }

@@ -104,6 +104,13 @@ impl Renderer {
         opts.validate().map_err(Error::Options)?;
         camera.validate().map_err(Error::Options)?;
         self.transfer.validate().map_err(Error::Options)?;
+        if opts.blend.projects() && opts.brick.is_some() && self.transfer.is_colour() {
+            return Err(Error::Options(format!(
+                "a colour {} cannot be rendered in parts: its colour is the whole ray's \
+                 projected value's (render it whole, or its parts in gray)",
+                opts.blend.name()
+            )));
+        }
         let on_gpu = matches!(self.inner, Inner::Gpu(_));
         let mut one = |tf: &Transfer| -> Result<Rendered> {
             match &mut self.inner {
@@ -119,7 +126,8 @@ impl Renderer {
         // A colour transfer table on the CPU: one render per component,
         // each a gray render of its own tau with the shared sigma
         // (`transfer`); the GPU casts the three in one walk.
-        if !self.transfer.is_colour() || on_gpu {
+        // (A projection's colour is its projected value's, made once.)
+        if !self.transfer.is_colour() || on_gpu || opts.blend.projects() {
             let tf = self.transfer.clone();
             return one(&tf);
         }

@@ -165,6 +165,9 @@ impl Rendered {
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct RenderStats {
     pub method: String,
+    /// What the rays did with their samples: "composite", "mip", "minip"
+    /// or "average" (`blend::Blend`).
+    pub blend: String,
     pub backend: String,
     pub device: String,
     pub width: u32,
@@ -274,6 +277,7 @@ impl RenderStats {
         let adaptive = opts.method == Method::Adaptive;
         RenderStats {
             method: opts.method.name().into(),
+            blend: opts.blend.name().into(),
             device: device.into(),
             width: opts.width,
             height: opts.height,

@@ -161,9 +161,15 @@ impl Table {
 
     /// The colour component tau carries at value `f` (1 for gray).
     pub fn colour(&self, f: f64) -> f64 {
-        let Some(c) = self.component() else {
-            return 1.0;
-        };
+        match self.component() {
+            Some(c) => self.colour_component(c, f),
+            None => 1.0,
+        }
+    }
+
+    /// Colour component `c` (0, 1 or 2) at value `f`, whatever `channel`
+    /// says; the table must have colour.
+    pub fn colour_component(&self, c: usize, f: f64) -> f64 {
         piecewise_by(
             self.colour.len(),
             |i| (self.colour[i][0], self.colour[i][1 + c]),

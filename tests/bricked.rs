@@ -507,3 +507,43 @@ fn large_attribute_pass_steps_its_progress_bar_per_slab() {
     assert_eq!(out.image.data, expected.image.data);
     common::assert_validation_clean(&ctx);
 }
+
+/// A projection's bricks carry its running value (the extreme so far, or
+/// the mean's partial sum) from brick to brick: every blend, R(SC) and
+/// (SC)R values, equals the whole render. A projection under a pixel
+/// budget renders whole only, and says so under a budget that would
+/// brick it.
+#[test]
+fn bricked_projections_equal_whole_renders() {
+    use precast::blend::Blend;
+    let sc = common::shipped("jaw.toml");
+    for blend in [Blend::Mip, Blend::Minip, Blend::Average] {
+        for m in [Method::Rsc, Method::Scr] {
+            let o = RenderOptions {
+                blend,
+                ..opts(m, (40, 32))
+            };
+            compare(&sc, &o, &format!("jaw {m:?} {blend:?}"));
+        }
+    }
+    let ctx = common::own_ctx();
+    let mut r = GpuRenderer::new(&ctx, &sc.volume).unwrap();
+    let pixel = RenderOptions {
+        blend: Blend::Mip,
+        pixel_error: Some(1.0),
+        ..opts(Method::Adaptive, (16, 16))
+    };
+    let small = RenderOptions {
+        memory_budget: Some(budget_for(&ctx, &r, &opts(Method::Rsc, (16, 16)), 8)),
+        ..pixel
+    };
+    let e = r
+        .render(&sc.camera, &sc.transfer, &small)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("a mip under a pixel budget renders the volume whole"),
+        "{e}"
+    );
+    common::assert_validation_clean(&ctx);
+}

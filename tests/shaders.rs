@@ -291,9 +291,10 @@ fn check_layout(name: &str, bytes: &[u8]) -> Result<(), String> {
 }
 
 /// The shaders the renderer loads; the compiled variants must cover exactly these.
-const TESTED: [&str; 5] = [
+const TESTED: [&str; 6] = [
     "adaptive",
     "attributes",
+    "project",
     "raycast",
     "rmf_support",
     "scr_cells",
@@ -316,9 +317,10 @@ fn every_shader_is_covered() {
     // 2 R(SC) in runs (gray, colour) + 3 (SC)R layouts (cells gray only) x
     // 2 sample schedules (RAYCAST_RUNS) + 3 attribute tau/sigma formats x
     // 2 (gray, colour: ATTR_COLOUR) x 2 dispatches (ATTR_LIST)) + 3
-    // RMF-support formats + 1 cell gather: each one a pipeline of
+    // RMF-support formats + 1 cell gather + 2 x 3 projections (R(SC),
+    // (SC)R values, R(SC) under a pixel budget): each one a pipeline of
     // gpu::passes::pipelines (tested there), none unused.
-    assert_eq!(precast::gpu::spirv::VARIANTS.len(), 52);
+    assert_eq!(precast::gpu::spirv::VARIANTS.len(), 58);
 }
 
 /// Guards against SPIR-V that glslang emits but that is invalid or uses

@@ -407,11 +407,14 @@ class Renderer:
         right, superior, inferior) frames the patient from that side.
         ``size`` is (W, H) or N. The other keywords are ``[render]`` keys
         over the scene's own: ``method`` ("rsc", "scr", "adaptive"),
-        ``step``, ``eb``, ``bits``, ``pixel_error`` (every pixel within E
-        gray levels), ``refine``, ``estimate``, ``ert_residual``,
+        ``blend`` ("composite", "mip", "minip", "average"), ``step``,
+        ``eb``, ``bits``, ``pixel_error`` (every pixel within E gray
+        levels), ``refine``, ``estimate``, ``ert_residual``,
         ``tau_sigma_format``, ...; what is not given is the scene's, as
         with the CLI's flags. ``pixel_error``, ``eb`` or ``bits`` without a
-        ``method`` mean the adaptive method, the one they are for.
+        ``method`` mean the adaptive method, the one they are for; a
+        projection (``blend="mip"``, ...) without either projects with
+        R(SC) on a scene made for the adaptive method.
         """
         if view is not None:
             if camera is not None:

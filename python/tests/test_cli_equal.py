@@ -65,6 +65,36 @@ def test_per_pixel_mode_and_error_map_equal_the_cli(cli, tmp_path):
         assert png16_of(plane) == read_png16(tmp_path / name)
 
 
+@pytest.mark.parametrize("blend", ["mip", "minip", "average"])
+def test_projection_equals_the_cli(blend, cli, tmp_path):
+    """`--blend` (a colour scene: the host colours the projected value) and
+    `blend=`; without a method both project with R(SC) on a scene made
+    for the adaptive method."""
+    scene = ROOT / "scenes" / "head_ct_colour.toml"
+    out = tmp_path / "cli.png"
+    run_cli(cli, "render", str(scene), "-o", str(out), "--size", "48", "--blend", blend,
+            "--png16", "--quiet")
+    res = precast.render(scene, size=48, blend=blend)
+    res.save(tmp_path / "py.png", png16=True)
+    assert (tmp_path / "py.png").read_bytes() == out.read_bytes()
+    assert res.stats["blend"] == blend and res.stats["method"] == "rsc"
+    assert res.image.shape == (48, 48, 4)
+
+
+def test_projection_under_a_budget_equals_the_cli(cli, tmp_path):
+    """`--method adaptive --pixel-error 1 --blend mip --error-map`: image and
+    map (the projection's per-ray bound) alike."""
+    scene = ROOT / "scenes" / "head_ct.toml"
+    run_cli(cli, "render", str(scene), "-o", str(tmp_path / "a.png"), "--size", "40",
+            "--blend", "mip", "--pixel-error", "1", "--method", "adaptive", "--png16",
+            "--error-map", str(tmp_path / "m.png"), "--quiet")
+    res = precast.render(scene, size=40, blend="mip", pixel_error=1.0)
+    res.save(tmp_path / "pa.png", png16=True)
+    assert (tmp_path / "pa.png").read_bytes() == (tmp_path / "a.png").read_bytes()
+    assert res.error_map is not None and float(res.error_map.max()) <= 1.0
+    assert png16_of(res.error_map) == read_png16(tmp_path / "m.png")
+
+
 def test_cpu_backend_equals_the_cli(cli, tmp_path):
     scene = ROOT / "scenes" / "jaw.toml"
     out = tmp_path / "cli.exr"

@@ -30,6 +30,13 @@ bool clip_chord(vec3 o, vec3 d, out float t0, out float t1) {
     return t1 > t0;
 }
 
+// The constant-step casters' subintervals of a chord of length len
+// (raycast.comp, project.comp).
+// mirrors: cpu::raycast::chord_subintervals
+uint chord_subintervals(float len, float step) {
+    return uint(clamp(ceil(len / step), 1.0, float(MAX_RAY_SAMPLES)));
+}
+
 // mirrors: brick::sample_range
 void sample_range(float o, float d, float h, uint n, vec2 faces, out uint k0, out uint k1) {
     if (d == 0.0) {

@@ -96,6 +96,14 @@ pub struct RenderArgs {
     /// Ray-casting method (default: the scene's [render] method).
     #[arg(long, value_enum)]
     pub method: Option<Method>,
+    /// What the rays do with their samples: composite them, or project the
+    /// value along the ray: its largest (mip), smallest (minip) or mean
+    /// (average), with R(SC) or (SC)R values at the constant --step, or
+    /// with --method adaptive --pixel-error E within E (default: the
+    /// scene's [render] blend). Without --method on a scene whose method is
+    /// the adaptive one and no pixel budget, a projection uses R(SC).
+    #[arg(long, value_enum)]
+    pub blend: Option<precast::blend::Blend>,
     /// Constant step of R(SC) / (SC)R, in voxels.
     #[arg(long, allow_negative_numbers = true)]
     pub step: Option<f64>,
@@ -188,6 +196,9 @@ impl RenderArgs {
         if let Some(m) = self.method {
             o.method = m;
         }
+        if let Some(b) = self.blend {
+            o.blend = b;
+        }
         if let Some(v) = self.step {
             o.step = v;
         }
@@ -244,6 +255,9 @@ impl RenderArgs {
                     })
                 })
                 .collect::<Result<_>>()?;
+        }
+        if self.blend.is_some() && self.method.is_none() {
+            o.project_by_default();
         }
         o.validate()
             .map_err(|m| anyhow::anyhow!("invalid option: {m}"))?;

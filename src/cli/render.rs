@@ -154,6 +154,9 @@ pub fn run(a: Args) -> Result<()> {
     }
     if let Some(path) = &a.error_map {
         let map = match a.error_map_kind {
+            // (A projection's bound is made per ray from its own samples:
+            // its one map.)
+            MapKind::Estimate if opts.blend.projects() => res.error_map.as_ref(),
             MapKind::Estimate => res.error_estimate.as_ref(),
             MapKind::Bound => res.error_map.as_ref(),
         };

@@ -9,6 +9,7 @@
 
 pub mod adaptive;
 pub mod attributes;
+pub mod project;
 pub mod raycast;
 pub mod renderer;
 pub mod rmf_support;

@@ -17,7 +17,7 @@ use crate::cpu::{no_entry, Chord, RayStats};
 use crate::layout::MAX_RAY_SAMPLES;
 
 /// Number of subintervals of a chord of length `len` at `step`.
-/// Mirrors `chord_subintervals` in `raycast.comp`.
+/// Mirrors `chord_subintervals` in `clip.glsl`.
 pub fn chord_subintervals(len: f64, step: f64) -> u32 {
     ((len / step).ceil()).clamp(1.0, MAX_RAY_SAMPLES as f64) as u32
 }

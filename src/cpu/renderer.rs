@@ -4,12 +4,16 @@
 
 use std::time::Instant;
 
+use glam::DVec3;
+
 use crate::attributes::AttributeKey;
+use crate::blend::{colour_projection, gray_scale};
 use crate::camera::{pixel_ray, Camera};
 use crate::cpu::adaptive::Precision;
 use crate::cpu::sample::sample_rsc;
-use crate::cpu::{self, attributes::AttributeVolume};
+use crate::cpu::{self, attributes::AttributeVolume, project};
 use crate::estimate::refine_list;
+use crate::extrema::{region_bounds, RegionBounds};
 use crate::grid::Grid;
 use crate::params::{Method, RenderOptions};
 use crate::stats::{RenderStats, Rendered};
@@ -23,6 +27,9 @@ pub struct CpuRenderer {
     cached: Option<(AttributeKey, AttributeVolume)>,
     /// How many times the attribute pass has run.
     pub attribute_passes: u32,
+    /// The regions' value bounds of the projections' pixel budget
+    /// (`extrema`), made by the first render that needs them.
+    extrema: Option<RegionBounds>,
 }
 
 impl CpuRenderer {
@@ -31,6 +38,7 @@ impl CpuRenderer {
             volume: volume.clone(),
             cached: None,
             attribute_passes: 0,
+            extrema: None,
         }
     }
 
@@ -60,6 +68,9 @@ impl CpuRenderer {
         opts: &RenderOptions,
         progress: Option<&indicatif::ProgressBar>,
     ) -> Rendered {
+        if opts.blend.projects() {
+            return self.project(camera, tf, opts, progress);
+        }
         let start = Instant::now();
         let (w, h) = (opts.width, opts.height);
         let mut stats = RenderStats::new(opts, "cpu (f64 reference)");
@@ -166,6 +177,93 @@ impl CpuRenderer {
             entry,
             stats,
         }
+    }
+
+    /// A value projection (`blend`): R(SC) or (SC)R values at the constant
+    /// step, from the volume alone (no attribute pass), coloured through a
+    /// colour table on the host.
+    fn project(
+        &mut self,
+        camera: &Camera,
+        tf: &Transfer,
+        opts: &RenderOptions,
+        progress: Option<&indicatif::ProgressBar>,
+    ) -> Rendered {
+        let start = Instant::now();
+        let (w, h) = (opts.width, opts.height);
+        let mut stats = RenderStats::new(opts, "cpu (f64 reference)");
+        stats.backend = "cpu".into();
+        let vol = &self.volume;
+        let grid = Grid::new(vol.dims, vol.spacing);
+        let mut bounds = opts.clip.bounds(&grid);
+        bounds.brick = opts.brick;
+        let scale = gray_scale(vol.bits);
+        let scr = opts.method == Method::Scr;
+        let px = match opts.pixel_error {
+            // The adaptive method's projection: the pixel budget.
+            Some(e) => {
+                if self.extrema.is_none() {
+                    let t = Instant::now();
+                    self.extrema = Some(region_bounds(vol));
+                    stats.attribute_ms = Some(t.elapsed().as_secs_f64() * 1e3);
+                }
+                let b = self
+                    .extrema
+                    .as_ref()
+                    .unwrap_or_else(|| unreachable!("made above"));
+                stats.attributes_reused = stats.attribute_ms.is_none();
+                cpu::render_pixels(w, h, progress, |x, y| {
+                    let (o, d) = pixel_ray(camera, &grid, x, y, w, h);
+                    project::march_pixel(
+                        o,
+                        d,
+                        &bounds,
+                        vol.dims,
+                        opts.blend,
+                        scale,
+                        e,
+                        |c| b.at(c),
+                        |p| project::value_rsc(vol, p),
+                    )
+                })
+            }
+            None => cpu::render_pixels(w, h, progress, |x, y| {
+                let (o, d) = pixel_ray(camera, &grid, x, y, w, h);
+                let march = |value: &dyn Fn(DVec3) -> f64| {
+                    project::march(o, d, &bounds, opts.step, opts.blend, scale, scr, value)
+                };
+                if scr {
+                    march(&|p| project::value_scr(vol, p))
+                } else {
+                    march(&|p| project::value_rsc(vol, p))
+                }
+            }),
+        };
+        stats.samples = px.stats.samples;
+        stats.scr_samples = px.stats.scr_samples;
+        stats.segments = px.stats.segments;
+        stats.wall_ms = start.elapsed().as_secs_f64() * 1e3;
+        stats.raycast_ms = Some(stats.wall_ms - stats.attribute_ms.unwrap_or(0.0));
+        let error_map = opts.pixel_error.map(|_| px.errors);
+        stats.finish(error_map.as_ref(), None);
+        let (mut depth, mut entry) = (px.depth, px.entry);
+        for v in depth.data.iter_mut().chain(entry.data.iter_mut()) {
+            *v *= grid.unit() as f32;
+        }
+        let mut out = Rendered {
+            colour: None,
+            image: px.image,
+            error_map,
+            error_estimate: None,
+            transmittance: px.transmittance,
+            depth,
+            entry,
+            stats,
+        };
+        if let Some(t) = tf.table.as_ref().filter(|t| t.is_colour()) {
+            colour_projection(&mut out, t, scale);
+        }
+        out
     }
 }
 

@@ -7,6 +7,12 @@
 render_options! {
     /// The ray-casting method (`layout::METHOD_*` on the GPU).
     pub method: Method = Method::Rsc => uint,
+    /// What a ray does with its samples: composite them (the paper's
+    /// model), or project the reconstructed value, its largest (`mip`),
+    /// smallest (`minip`) or mean (`average`) along the ray (`blend`). A
+    /// projection casts at the constant `step` with R(SC) (Catmull-Rom) or
+    /// (SC)R (trilinear) values.
+    pub blend: Blend = Blend::Composite,
     /// Constant step of R(SC) and (SC)R, in ray-length units (voxels).
     pub step: f64 = 0.1 => float,
     /// The paper's error bound E_b of the adaptive method (gray levels):

@@ -6,6 +6,7 @@
 //! checks it before any render. The GPU parameter block (`params`) is built
 //! from these options and knows nothing the CPU side does not.
 
+use crate::blend::Blend;
 use crate::brick::Brick;
 use crate::clip::Clip;
 use crate::params::layout;
@@ -247,6 +248,10 @@ impl RenderOptions {
         if self.brick.is_some() || self.pixel_error.is_some() {
             return 0.0;
         }
+        // A projection's every sample can change it: no termination.
+        if self.blend.projects() {
+            return 0.0;
+        }
         self.ert_residual
     }
 
@@ -255,7 +260,10 @@ impl RenderOptions {
     /// it has left, which that residual then spends. Off with `--no-ert`
     /// and in the parts of a bricked render.
     pub fn ert_on_budget(&self) -> bool {
-        self.pixel_error.is_some() && self.brick.is_none() && self.ert_residual > 0.0
+        self.pixel_error.is_some()
+            && self.brick.is_none()
+            && self.ert_residual > 0.0
+            && !self.blend.projects()
     }
 
     /// The per-pixel mode's cap on its termination's residual (gray
@@ -275,12 +283,13 @@ impl RenderOptions {
             && self.refine > 1.0
             && self.brick.is_none()
             && self.method == Method::Adaptive
+            && !self.blend.projects()
     }
 
     /// Whether the caster makes the a posteriori estimate: asked for, or
     /// for refinement, in a whole per-pixel render.
     pub fn estimates(&self) -> bool {
-        self.pixel_error.is_some() && (self.estimate || self.refines())
+        self.pixel_error.is_some() && (self.estimate || self.refines()) && !self.blend.projects()
     }
 
     /// A refinement round's options for a pixel rendered with quadrature
@@ -308,13 +317,29 @@ impl RenderOptions {
             Ok(serde_json::Value::Object(m)) => m,
             _ => return Err("internal: render options do not serialise as a table".into()),
         };
+        let blend_alone = keys.contains_key("blend") && !keys.contains_key("method");
         all.extend(keys);
         let mut o: RenderOptions = crate::tree::from_tree(serde_json::Value::Object(all))?;
+        if blend_alone {
+            o.project_by_default();
+        }
         o.clip = self.clip.clone();
         o.brick = self.brick;
         o.pixel_ert_cap = self.pixel_ert_cap;
         o.validate()?;
         Ok(o)
+    }
+
+    /// A projection asked for (`blend`) without a method, over options
+    /// whose method is the adaptive one without a pixel budget (a scene
+    /// made for compositing, as the shipped ones are): R(SC) at the
+    /// constant step, since the adaptive method projects only under a
+    /// pixel budget. The CLI's `--blend` and the Python package's `blend=`
+    /// without a method apply it; an explicit method is never changed.
+    pub fn project_by_default(&mut self) {
+        if self.blend.projects() && self.method == Method::Adaptive && self.pixel_error.is_none() {
+            self.method = Method::Rsc;
+        }
     }
 
     /// The values both backends derive from these options and the
@@ -361,6 +386,14 @@ impl RenderOptions {
             return Err(format!(
                 "image size must be 1..={MAX_IMAGE_EDGE} per side, got {}x{}",
                 self.width, self.height
+            ));
+        }
+        if self.blend.projects() && self.method == Method::Adaptive && self.pixel_error.is_none() {
+            return Err(format!(
+                "blend = \"{}\" with the adaptive method needs a pixel error budget \
+                 (--pixel-error E): the paper's E_b bounds compositing, not a projection \
+                 (or use method rsc or scr at a constant step)",
+                self.blend.name()
             ));
         }
         if let Some(e) = self.pixel_error {

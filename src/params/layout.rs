@@ -101,3 +101,10 @@ pub const METHOD_ADAPTIVE: u32 = 2;
 /// `RAYCAST_METHOD` of the raycast.comp variant doing (SC)R from the
 /// cell-gathered R8 tau/sigma (never in `Params::options.method`, which says (SC)R).
 pub const METHOD_SCR_CELLS: u32 = 3;
+/// `RenderOptions::blend` (`blend::Blend`): front-to-back compositing, or a
+/// projection of the reconstructed value along the ray (its largest,
+/// smallest or mean value).
+pub const BLEND_COMPOSITE: u32 = 0;
+pub const BLEND_MIP: u32 = 1;
+pub const BLEND_MINIP: u32 = 2;
+pub const BLEND_AVERAGE: u32 = 3;

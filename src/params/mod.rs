@@ -22,6 +22,7 @@ use crate::transfer::Transfer;
 
 pub mod layout;
 
+pub use crate::blend::Blend;
 pub use crate::options::{
     Method, RenderOptions, TexFormat, DEFAULT_ERT_RESIDUAL, MAX_IMAGE_EDGE, MIN_STEP,
 };

@@ -177,6 +177,11 @@ impl App {
                 None => format!("adaptive E_b {} bits {}", r.eb, r.bits),
             },
         };
+        let method = if r.blend.projects() {
+            format!("{} of {method}", r.blend.name().to_uppercase())
+        } else {
+            method
+        };
         let mut lines = vec![
             format!(
                 "{method}  {}x{}{}{}",

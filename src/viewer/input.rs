@@ -255,6 +255,8 @@ impl App {
                 "m" => {
                     self.render.method = match self.render.method {
                         Method::Rsc => Method::Scr,
+                        // A projection casts at a constant step only.
+                        Method::Scr if self.render.blend.projects() => Method::Rsc,
                         Method::Scr => Method::Adaptive,
                         Method::Adaptive => Method::Rsc,
                     };
@@ -292,12 +294,22 @@ impl App {
                 // from the paper's: the attribute pass reruns, once).
                 "e" => {
                     self.render.method = Method::Adaptive;
+                    self.render.blend = crate::blend::Blend::Composite;
                     self.render.pixel_error = match self.render.pixel_error {
                         Some(_) => None,
                         None => Some(1.0),
                     };
                 }
                 "b" => self.render.bits = self.render.bits % 7 + 1,
+                // The blend: compositing, then the value projections, which
+                // cast at a constant step (R(SC) unless (SC)R is on).
+                "i" => {
+                    self.render.blend = self.render.blend.next();
+                    if self.render.blend.projects() && self.render.method == Method::Adaptive {
+                        self.render.method = Method::Rsc;
+                        self.render.pixel_error = None;
+                    }
+                }
                 a @ ("x" | "y" | "z") => self.cut_clip(usize::from(a.as_bytes()[0] - b'x'), shift),
                 "k" => {
                     self.render.clip = Clip::default();

@@ -15,7 +15,7 @@ pub const HELP: &[&str] = &[
     "F: fly mode (WASD move, E/Q up/down, drag: look)   R: reset",
     "1-6: from anterior, posterior, left, right, superior, inferior",
     "M: method   , .: step   [ ]: E_b or pixel budget   B: RRL bits",
-    "E: per-pixel budget on/off (adaptive)",
+    "E: per-pixel budget on/off (adaptive)   I: composite, MIP, MinIP, average",
     "Tab: next iso   up/down: value   left/right: opacity",
     "+/Ins: add iso   -/Del: remove iso   L / shift+L: add / remove light",
     "PgUp/PgDn: thickness   ctrl+arrows: light direction",

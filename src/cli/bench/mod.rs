@@ -12,6 +12,7 @@
 //! - GPU memory per voxel of each method (allocated image sizes).
 
 mod pixel;
+mod projection;
 mod scale;
 mod startup;
 mod sweep;
@@ -192,6 +193,12 @@ pub struct Args {
     /// least 8 (default 256x256, as in the full report; 64x64 with --quick).
     #[arg(long, value_name = "WxH", requires = "pixel")]
     size: Option<String>,
+    /// With --pixel: rows of this value projection under the pixel
+    /// budget against the same projection at its largest constant R(SC)
+    /// step meeting the criterion (shipped scenes: the head CT and the
+    /// phantom, or --scene files).
+    #[arg(long, value_enum, requires = "pixel")]
+    blend: Option<precast::blend::Blend>,
     /// Vulkan device by index or name substring (see `precast info`).
     #[arg(long)]
     device: Option<String>,
@@ -223,6 +230,61 @@ pub fn run(a: Args) -> Result<()> {
     let size = if quick { 128 } else { 256 };
     let reps = if quick { 1 } else { 3 };
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    if let Some(blend) = a.blend.filter(|b| b.projects()) {
+        let scenes: Vec<(String, PathBuf)> = if a.scene.is_empty() {
+            let shipped: &[&str] = if quick {
+                &["head_ct"]
+            } else {
+                &["head_ct", "shepp_logan"]
+            };
+            shipped
+                .iter()
+                .map(|n| (n.to_string(), root.join(format!("{n}.toml"))))
+                .collect()
+        } else {
+            a.scene
+                .iter()
+                .map(|p| {
+                    let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned());
+                    (stem.unwrap_or_else(|| p.display().to_string()), p.clone())
+                })
+                .collect()
+        };
+        let (budgets, bisections): (&[f64], usize) = if quick {
+            (&[1.0], 4)
+        } else {
+            (&[2.0, 1.0, 0.5], 8)
+        };
+        let edge = if quick { 64 } else { 256 };
+        let size = pixel_size.unwrap_or((edge, edge));
+        let bar = Bar::new(scenes.len() as u64, "scenes");
+        let mut rows = Vec::new();
+        for (name, path) in &scenes {
+            bar.set_message(format!("[projection] {name}"));
+            let sc = precast::scene::Scene::load(path)?;
+            rows.extend(projection::rows(
+                &ctx, name, &sc, blend, size, budgets, reps, bisections,
+            )?);
+            bar.inc();
+        }
+        drop(bar);
+        crate::cli::check_validation(&ctx)?;
+        if json {
+            let rep = serde_json::json!({
+                "provenance": precast::provenance::Provenance::new(ctx.device_name(), ctx.driver_info()),
+                "validation_errors": ctx.validation_errors(),
+                "projection": rows,
+            });
+            println!("{}", serde_json::to_string(&rep)?);
+        } else {
+            println!(
+                "{}",
+                precast::provenance::Provenance::new(ctx.device_name(), ctx.driver_info()).line()
+            );
+            projection::print(&rows);
+        }
+        return Ok(());
+    }
     if a.pixel {
         let bar = Bar::new(pixel::scene_count(&a.scene, quick) as u64, "scenes");
         let rows =

@@ -22,7 +22,7 @@ use crate::gpu::vulkan::error::{GpuError, GpuResult};
 use crate::gpu::vulkan::pipeline::{BindingKind, ComputePipeline};
 use crate::layout::{ERROR_MODEL_PIXEL, METHOD_RSC, METHOD_SCR, METHOD_SCR_CELLS};
 use crate::options::RenderOptions;
-use crate::params::TexFormat;
+use crate::params::{Blend, TexFormat};
 use crate::stats::PipelineBuild;
 use crate::transfer::Transfer;
 
@@ -54,6 +54,16 @@ pub enum Pass {
         scr_path: bool,
         colour: bool,
         mode: CastMode,
+    },
+    /// `project.comp`: a value projection (`blend`: MIP, or the
+    /// specialization constants 8 `PROJECT_MINIP` and 9 `PROJECT_AVERAGE`)
+    /// of R(SC) values or, `scr`, (SC)R ones.
+    /// `pixel`: the adaptive method's, under a pixel budget
+    /// (`PROJECT_PIXEL=1`, R(SC) values).
+    Project {
+        scr: bool,
+        blend: Blend,
+        pixel: bool,
     },
     /// `scr_cells.comp`, the (SC)R cell gather.
     CellGather,
@@ -183,6 +193,14 @@ impl Pass {
                     scr_path as u32, colour as u32
                 ),
             ),
+            Pass::Project { scr, pixel, .. } => (
+                "project",
+                format!(
+                    "{b},PROJECT_METHOD={},PROJECT_PIXEL={}",
+                    if scr { METHOD_SCR } else { METHOD_RSC },
+                    pixel as u32
+                ),
+            ),
             Pass::CellGather => ("scr_cells", String::new()),
         }
     }
@@ -227,6 +245,12 @@ impl Pass {
                 },
                 colour_name(colour)
             ),
+            Pass::Project { scr, blend, pixel } => format!(
+                "project {}, {}{}",
+                if scr { "(SC)R" } else { "R(SC)" },
+                blend.name(),
+                if pixel { ", per pixel" } else { "" }
+            ),
             Pass::CellGather => String::from("(SC)R cell gather"),
         }
     }
@@ -237,7 +261,9 @@ impl Pass {
             Pass::RmfSupport(_) => attributes::SUPPORT_BINDINGS,
             // The constant-step casters leave bindings 5 and 6 (attributes,
             // error bounds) unused: one layout for both casters.
-            Pass::Rsc { .. } | Pass::Scr { .. } | Pass::Adaptive { .. } => raycast::BINDINGS,
+            Pass::Rsc { .. } | Pass::Scr { .. } | Pass::Adaptive { .. } | Pass::Project { .. } => {
+                raycast::BINDINGS
+            }
             Pass::CellGather => scr_cells::BINDINGS,
         }
     }
@@ -292,6 +318,10 @@ impl Pipelines {
         }
         if let Pass::Adaptive { mode, .. } = key.pass {
             spec.extend(mode.constants());
+        }
+        if let Pass::Project { blend, .. } = key.pass {
+            spec.push((8, u32::from(blend == Blend::Minip)));
+            spec.push((9, u32::from(blend == Blend::Average)));
         }
         let pipeline =
             ComputePipeline::new(ctx, &key.pass.name(), code, key.pass.bindings(), &spec)?;
@@ -431,6 +461,13 @@ mod tests {
                     mode: CastMode::default(),
                 });
             }
+        }
+        for (scr, pixel) in [(false, false), (true, false), (false, true)] {
+            passes.push(Pass::Project {
+                scr,
+                blend: Blend::Mip,
+                pixel,
+            });
         }
         for bits in [8, 16] {
             for p in &passes {

@@ -92,6 +92,21 @@ pub fn takes_runs(opts: &RenderOptions) -> bool {
 ///   E_q)) + segments;
 ///
 /// each segment capped at `MAX_SEGMENT_SUBINTERVALS`.
+/// The most samples a ray of the projections' pixel budget takes, where
+/// no region's second-derivative bound exceeds `m2_max` (raw units of a
+/// volume of `scale` gray levels per raw value): the chord's two ends, one
+/// per region in the first walk, and in the second the budget's
+/// subintervals over the whole diagonal plus one per region.
+pub fn worst_projection_samples(grid: &Grid, opts: &RenderOptions, m2_max: f64, scale: f64) -> f64 {
+    let diag = (grid.dims_f() * grid.ratio()).length();
+    let segments = grid.dims.iter().map(|&d| f64::from(d)).sum::<f64>() + 1.0;
+    let e_raw = opts.pixel_error.unwrap_or(1.0) / scale;
+    let k = crate::blend::error_constant(opts.blend);
+    let per_length = (m2_max / (k * e_raw)).sqrt();
+    let cap = segments * f64::from(MAX_SEGMENT_SUBINTERVALS);
+    (2.0 + 2.0 * segments + diag * per_length).min(cap + segments + 2.0)
+}
+
 pub fn worst_samples_per_ray(grid: &Grid, opts: &RenderOptions, max_code: Option<u8>) -> f64 {
     let diag = (grid.dims_f() * grid.ratio()).length();
     match opts.method {

@@ -138,6 +138,8 @@ impl GpuRenderer {
         let c = self.colour;
         let ts = if c { 1 } else { 2 } * image(dims, attributes::tau_sigma_format(f, c));
         let pre = match opts.method {
+            // (A projection reads the volume alone.)
+            _ if opts.blend.projects() => 0,
             Method::Rsc => 0,
             Method::Scr => {
                 ts + image([1; 3], vk::Format::R8_UINT)
@@ -446,6 +448,7 @@ impl GpuRenderer {
             }
             raycast_ms = add_ms(raycast_ms, r.stats.raycast_ms);
             attribute_ms = match opts.method {
+                _ if opts.blend.projects() => None,
                 Method::Rsc => None,
                 _ => add_ms(attribute_ms, r.stats.attribute_ms),
             };

@@ -98,6 +98,12 @@ pub struct GpuRenderer {
     host: VolumeSource,
     /// Stand-in for bindings a pass does not read (R(SC)'s voxel tau/sigma).
     placeholder: Image,
+    /// The regions' value bounds (`extrema::RegionBounds`, RGBA32F) of the
+    /// projections' pixel budget, made by the first render that needs
+    /// them (they depend on the volume alone).
+    extrema: Option<Image>,
+    /// The largest second-derivative bound among them (tile sizing).
+    extrema_m2_max: f64,
     /// The attribute textures and the key they were made for. For a colour
     /// table: one RGBA tau/sigma texture and attribute bytes whose D(c) is
     /// the largest component's, which the one walk of the three components
@@ -177,6 +183,8 @@ impl GpuRenderer {
             extent: dims,
             host: volume,
             placeholder,
+            extrema: None,
+            extrema_m2_max: 0.0,
             cached: None,
             colour: false,
             output: None,
@@ -319,6 +327,10 @@ impl GpuRenderer {
     /// The pre-pass pipelines a render with `opts` dispatches (in order).
     fn prepass_passes(&self, opts: &RenderOptions) -> Vec<Pass> {
         let (f, c) = (opts.tau_sigma_format, self.colour);
+        if opts.blend.projects() {
+            // A projection reads the volume alone.
+            return vec![];
+        }
         match opts.method {
             Method::Rsc => vec![],
             Method::Scr if self.uses_cells(opts) => {
@@ -337,6 +349,13 @@ impl GpuRenderer {
     /// of a bricked render), given the cached attributes (the adaptive
     /// variant depends on them).
     fn raycast_pass(&self, opts: &RenderOptions, bricked: bool) -> Pass {
+        if opts.blend.projects() {
+            return Pass::Project {
+                scr: opts.method == Method::Scr,
+                blend: opts.blend,
+                pixel: opts.pixel_error.is_some(),
+            };
+        }
         match opts.method {
             Method::Rsc => Pass::Rsc {
                 colour: self.colour,
@@ -396,6 +415,7 @@ impl GpuRenderer {
     /// RGBA texture).
     fn uses_cells(&self, opts: &RenderOptions) -> bool {
         opts.method == Method::Scr
+            && !opts.blend.projects()
             && opts.scr_cells
             && opts.tau_sigma_format == TexFormat::R8
             && !self.colour

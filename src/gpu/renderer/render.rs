@@ -27,14 +27,29 @@ impl GpuRenderer {
         let saved = self.apply_budget(opts);
         let start = Instant::now();
         self.last_box_edge = None;
-        let first = if self.renders_whole(opts) {
+        let whole = self.renders_whole(opts);
+        if opts.blend.projects() && opts.pixel_error.is_some() && !whole {
+            self.restore_budget(saved);
+            return Err(GpuError::Usage(format!(
+                "a {} under a pixel budget renders the volume whole, which does not fit the \
+                 device (or its memory budget) here: give a larger --memory-budget, or \
+                 render it at a constant step (method rsc or scr)",
+                opts.blend.name()
+            )));
+        }
+        let first = if whole {
             self.ensure_whole()
                 .and_then(|()| self.render_pass(camera, tf, opts, None))
         } else {
             self.render_bricked(camera, tf, opts)
         };
-        let out = self.retry_loop_limit(first, camera, tf, opts, start);
+        let mut out = self.retry_loop_limit(first, camera, tf, opts, start);
         self.restore_budget(saved);
+        if let (Ok(r), Some(t)) = (&mut out, tf.table.as_ref()) {
+            if opts.blend.projects() && t.is_colour() {
+                crate::blend::colour_projection(r, t, crate::blend::gray_scale(self.bits));
+            }
+        }
         out
     }
 
@@ -131,7 +146,27 @@ impl GpuRenderer {
         opts: &RenderOptions,
     ) -> GpuResult<(Prepass, bool)> {
         let mut prepass = Prepass::Reused;
-        if opts.method != Method::Rsc {
+        if opts.blend.projects() && opts.pixel_error.is_some() && self.extrema.is_none() {
+            // The projections' pixel budget reads the regions' value
+            // bounds, made on the host from the whole volume (the renders
+            // that use them run whole).
+            let t = Instant::now();
+            let vol = self
+                .host
+                .whole()
+                .map_err(|e| GpuError::Usage(e.to_string()))?;
+            let b = crate::extrema::region_bounds(vol);
+            self.extrema_m2_max = b.texels.iter().map(|t| f64::from(t[2])).fold(0.0, f64::max);
+            self.extrema = Some(sampled_3d(
+                &self.ctx,
+                "region value bounds",
+                b.dims,
+                vk::Format::R32G32B32A32_SFLOAT,
+                &b.bytes(),
+            )?);
+            prepass = Prepass::Ran(Some(t.elapsed().as_secs_f64() * 1e3));
+        }
+        if opts.method != Method::Rsc && !opts.blend.projects() {
             let need = AttributeKey::for_render(tf, opts);
             prepass = self.ensure_attributes(camera, tf, opts, need, false)?.0;
         }
@@ -170,7 +205,12 @@ impl GpuRenderer {
         }
         let max_code = self.max_code().filter(|_| opts.method == Method::Adaptive);
         let tile = self.knobs.tile.unwrap_or_else(|| {
-            let per_ray = raycast::worst_samples_per_ray(&self.grid, opts, max_code);
+            let per_ray = if opts.blend.projects() && opts.pixel_error.is_some() {
+                let scale = crate::blend::gray_scale(self.bits);
+                raycast::worst_projection_samples(&self.grid, opts, self.extrema_m2_max, scale)
+            } else {
+                raycast::worst_samples_per_ray(&self.grid, opts, max_code)
+            };
             raycast::tile_edge(per_ray, raycast::tile_budget(self.ctx.is_cpu()))
         });
         let output = Output::ensure(&mut self.output, &self.ctx, opts, self.colour)?;
@@ -182,7 +222,11 @@ impl GpuRenderer {
             pipeline.bind_buffer(10, &output.list);
         }
         let error = (opts.method == Method::Adaptive).then_some((&output.error, &output.budget));
-        let green_blue = output.green_blue.as_ref().filter(|_| self.colour);
+        // (A projection is cast in gray and coloured on the host.)
+        let green_blue = output
+            .green_blue
+            .as_ref()
+            .filter(|_| self.colour && !opts.blend.projects());
         raycast::run(
             &self.ctx,
             pipeline,
@@ -212,6 +256,17 @@ impl GpuRenderer {
         cells: bool,
     ) -> GpuResult<()> {
         pipeline.bind_sampled_image(1, self.volume_image()?);
+        if opts.blend.projects() {
+            pipeline.bind_sampled_image(2, &self.placeholder);
+            pipeline.bind_sampled_image(3, &self.placeholder);
+            if opts.pixel_error.is_some() {
+                let b = self.extrema.as_ref().ok_or_else(|| {
+                    GpuError::Usage("the region value bounds were not made".into())
+                })?;
+                pipeline.bind_sampled_image(5, b);
+            }
+            return Ok(());
+        }
         match (&self.cached, self.cells()) {
             (_, Some(c)) if cells => {
                 pipeline.bind_sampled_image(2, c);
@@ -237,7 +292,7 @@ impl GpuRenderer {
     /// times the largest emission, the bound early termination uses, over
     /// 1/256 gray level, the 16-bit PNG's resolution).
     fn check_loop_limit(&self, opts: &RenderOptions, result: &RaycastOutput) -> GpuResult<()> {
-        let flag = if opts.method == Method::Adaptive {
+        let flag = if opts.method == Method::Adaptive && !opts.blend.projects() {
             2.0
         } else {
             1.0
@@ -267,7 +322,11 @@ impl GpuRenderer {
         stats.raycast_ms = result.gpu_ms;
         (stats.attribute_ms, stats.attributes_reused) = match prepass {
             Prepass::Ran(ms) => (ms, false),
-            Prepass::Reused => (None, opts.method != Method::Rsc),
+            Prepass::Reused => (
+                None,
+                (opts.method != Method::Rsc && !opts.blend.projects())
+                    || opts.pixel_error.is_some(),
+            ),
         };
         for t in &result.texels {
             stats.samples += t[1] as u64;

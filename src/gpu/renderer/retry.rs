@@ -43,7 +43,10 @@ impl GpuRenderer {
         let min_edge = self.knobs.min_loop_brick_edge;
         let mut cuts = Vec::new();
         let mut out = first;
-        while matches!(out, Err(GpuError::LoopLimit { .. })) {
+        // (A projection under a pixel budget renders whole only: the
+        // driver's limit is then its error.)
+        let whole_only = opts.blend.projects() && opts.pixel_error.is_some();
+        while !whole_only && matches!(out, Err(GpuError::LoopLimit { .. })) {
             let tried = self.last_box_edge.take().unwrap_or(whole);
             cuts.push(tried);
             if tried <= min_edge {

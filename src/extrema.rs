@@ -1,0 +1,395 @@
+//! Per-region bounds of the reconstructed value field, for the value
+//! projections' pixel budget (`blend`, docs/design.md "Projections"):
+//! over each voxel region (the cube of side 1 around a voxel, the
+//! adaptive walk's regions), an upper and a lower bound of the
+//! Catmull-Rom reconstruction and a bound `m2` of its second derivative
+//! along any direction of unit index-space length.
+//!
+//! Derivation (every constant is checked in the tests below): a point of
+//! region c reads the taps `floor(p) - 1 ..= floor(p) + 2` per axis, all
+//! inside the 5^3 voxels `c - 2 ..= c + 2`.
+//! - Value: the weights sum to 1 and their absolute values per axis to at
+//!   most 1.25 (at t = 1/2), so the tensor product's negative weights sum
+//!   to at most (1.25^3 - 1) / 2 < 0.477 and `lo - 0.477 (hi - lo) <= f <=
+//!   hi + 0.477 (hi - lo)` with `lo`, `hi` the 5^3 voxels' range.
+//! - Second derivative along an axis: `sum_i w_i''(t) v_i = (2 - 3t) D_0 +
+//!   (3t - 1) D_1` with `D_0`, `D_1` the row's two second differences, and
+//!   `|2 - 3t| + |3t - 1| <= 3`, so `|f_xx| <= 3 * 1.25^2 * max |D_xx|`
+//!   (the other two axes' value weights).
+//! - Mixed: `sum_i w_i'(t) v_i = sum_i c_i(t) (v_(i+1) - v_i)` with
+//!   `sum |c_i| <= 1.5` (at t = 1/2), so `|f_xy| <= 1.5^2 * 1.25 * max
+//!   |mixed difference|`.
+//! - Along a unit direction u, `|u^T H u| <= sum_ab |u_a| |u_b| B_ab`, at
+//!   most the largest eigenvalue of the nonnegative bound matrix B, at
+//!   most its largest row sum (Gershgorin).
+//!
+//! A ray's direction has at most unit index-space length per unit of ray
+//! parameter (`grid::Grid::index_ray`), so `m2` bounds the second
+//! derivative along the ray as well. Catmull-Rom is C1 with a piecewise
+//! polynomial second derivative, which is all Taylor's theorem with the
+//! integral remainder needs. The bounds are computed on the host, in f64,
+//! and stored in f32 rounded outwards; both backends read the same
+//! texels (one `[hi, lo, m2, 0]` per region: 16 bytes per voxel).
+
+use rayon::prelude::*;
+
+use crate::volume::Volume;
+
+/// Sum of the Catmull-Rom weights' absolute values per axis, at most.
+pub const VALUE_WEIGHTS: f64 = 1.25;
+/// `sup |2 - 3t| + |3t - 1|` on [0, 1]: the second-difference form of the
+/// Catmull-Rom second derivative.
+pub const SECOND_DIFFERENCE_WEIGHTS: f64 = 3.0;
+/// `sup sum |c_i(t)|` on [0, 1]: the first-difference form of the
+/// Catmull-Rom first derivative.
+pub const FIRST_DIFFERENCE_WEIGHTS: f64 = 1.5;
+/// The negative weights' largest sum, `(1.25^3 - 1) / 2` rounded up.
+pub const OVERSHOOT: f64 = 0.477;
+
+/// The bounds of every region of a volume, x fastest.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RegionBounds {
+    pub dims: [u32; 3],
+    /// `[hi, lo, m2, 0]` per region, raw units (`m2` per unit index
+    /// length squared).
+    pub texels: Vec<[f32; 4]>,
+}
+
+impl RegionBounds {
+    /// The bounds of region `c` (inside the volume).
+    pub fn at(&self, c: [i32; 3]) -> [f32; 4] {
+        let [nx, ny, _] = self.dims;
+        self.texels[c[0] as usize + nx as usize * (c[1] as usize + ny as usize * c[2] as usize)]
+    }
+
+    /// The texels as bytes (an RGBA32F texture's upload).
+    pub fn bytes(&self) -> Vec<u8> {
+        self.texels
+            .iter()
+            .flat_map(|t| t.iter().flat_map(|v| v.to_le_bytes()))
+            .collect()
+    }
+}
+
+/// The next f32 above (`up`) or below `x` unless `x as f32` is already on
+/// that side of it: an f64 bound stored in f32 without losing its side.
+fn outward(x: f64, up: bool) -> f32 {
+    let f = x as f32;
+    let beyond = if up {
+        f64::from(f) >= x
+    } else {
+        f64::from(f) <= x
+    };
+    if beyond || !f.is_finite() {
+        return f;
+    }
+    let bits = f.to_bits();
+    // Positive floats grow with their bits, negative ones shrink.
+    let step_up = (f > 0.0) == up;
+    if f == 0.0 {
+        let tiny = f32::from_bits(1);
+        return if up { tiny } else { -tiny };
+    }
+    f32::from_bits(if step_up { bits + 1 } else { bits - 1 })
+}
+
+/// A per-voxel plane of a volume (x fastest) and its dims.
+struct Plane<'a> {
+    dims: [usize; 3],
+    data: &'a [f64],
+}
+
+/// The largest value of `src` over the window `[q + a, q + b]` along
+/// `axis` (clamped to the volume), at every voxel q.
+fn window_max(src: &Plane, axis: usize, a: i64, b: i64) -> Vec<f64> {
+    window(src, axis, a, b, f64::max, f64::NEG_INFINITY)
+}
+
+fn window_min(src: &Plane, axis: usize, a: i64, b: i64) -> Vec<f64> {
+    window(src, axis, a, b, f64::min, f64::INFINITY)
+}
+
+fn window(
+    src: &Plane,
+    axis: usize,
+    a: i64,
+    b: i64,
+    pick: fn(f64, f64) -> f64,
+    none: f64,
+) -> Vec<f64> {
+    let [nx, ny, nz] = src.dims;
+    let n = src.dims[axis] as i64;
+    let stride = [1, nx, nx * ny][axis];
+    let mut out = vec![0.0; nx * ny * nz];
+    out.par_chunks_mut(nx * ny)
+        .enumerate()
+        .for_each(|(z, slice)| {
+            for y in 0..ny {
+                for x in 0..nx {
+                    let i = x + nx * (y + ny * z);
+                    let q = [x, y, z][axis] as i64;
+                    let (lo, hi) = ((q + a).max(0), (q + b).min(n - 1));
+                    let mut m = none;
+                    for k in lo..=hi {
+                        let j = (i as i64 + (k - q) * stride as i64) as usize;
+                        m = pick(m, src.data[j]);
+                    }
+                    slice[x + nx * y] = m;
+                }
+            }
+        });
+    out
+}
+
+/// The bounds of every region of `vol` (see the module note).
+pub fn region_bounds(vol: &Volume) -> RegionBounds {
+    let d = [
+        vol.dims[0] as usize,
+        vol.dims[1] as usize,
+        vol.dims[2] as usize,
+    ];
+    let [nx, ny, nz] = d;
+    let v: Vec<f64> = vol.data.iter().map(|&x| f64::from(x)).collect();
+    let get = |x: i64, y: i64, z: i64| {
+        let c = |q: i64, n: usize| q.clamp(0, n as i64 - 1) as usize;
+        v[c(x, nx) + nx * (c(y, ny) + ny * c(z, nz))]
+    };
+    // Per voxel: each axis's second difference centred there and each
+    // pair of axes' mixed difference with its lower corner there (clamped
+    // reads, as the reconstruction's; beyond the volume both are 0).
+    let per_voxel = |f: &(dyn Fn(i64, i64, i64) -> f64 + Sync)| -> Vec<f64> {
+        let mut out = vec![0.0; nx * ny * nz];
+        out.par_chunks_mut(nx * ny).enumerate().for_each(|(z, s)| {
+            for y in 0..ny {
+                for x in 0..nx {
+                    s[x + nx * y] = f(x as i64, y as i64, z as i64);
+                }
+            }
+        });
+        out
+    };
+    let unit = |a: usize| {
+        let mut e = [0i64; 3];
+        e[a] = 1;
+        e
+    };
+    let second = |a: usize| {
+        let e = unit(a);
+        per_voxel(&move |x, y, z| {
+            (get(x - e[0], y - e[1], z - e[2]) - 2.0 * get(x, y, z)
+                + get(x + e[0], y + e[1], z + e[2]))
+            .abs()
+        })
+    };
+    let mixed = |a: usize, b: usize| {
+        let (ea, eb) = (unit(a), unit(b));
+        per_voxel(&move |x, y, z| {
+            let at = |i: i64, j: i64| {
+                get(
+                    x + i * ea[0] + j * eb[0],
+                    y + i * ea[1] + j * eb[1],
+                    z + i * ea[2] + j * eb[2],
+                )
+            };
+            (at(1, 1) - at(1, 0) - at(0, 1) + at(0, 0)).abs()
+        })
+    };
+    // A windowed maximum over a box given per axis as offsets [a, b].
+    let boxed = |data: Vec<f64>, win: [(i64, i64); 3], max: bool| -> Vec<f64> {
+        let mut cur = data;
+        for (axis, (a, b)) in win.into_iter().enumerate() {
+            let p = Plane {
+                dims: d,
+                data: &cur,
+            };
+            cur = if max {
+                window_max(&p, axis, a, b)
+            } else {
+                window_min(&p, axis, a, b)
+            };
+        }
+        cur
+    };
+    let all = (-2, 2);
+    let hi = boxed(v.clone(), [all; 3], true);
+    let lo = boxed(v.clone(), [all; 3], false);
+    // Second differences along a: centres c - 1 ..= c + 1 along a, rows
+    // c - 2 ..= c + 2 across; mixed ones: lower corners c - 2 ..= c along
+    // both of their axes, c - 2 ..= c + 2 along the third.
+    let dd: Vec<Vec<f64>> = (0..3)
+        .map(|a| {
+            let mut w = [all; 3];
+            w[a] = (-1, 1);
+            boxed(second(a), w, true)
+        })
+        .collect();
+    let mm = |a: usize, b: usize| {
+        let mut w = [all; 3];
+        w[a] = (-2, 0);
+        w[b] = (-2, 0);
+        boxed(mixed(a, b), w, true)
+    };
+    let (mxy, mxz, myz) = (mm(0, 1), mm(0, 2), mm(1, 2));
+    let kd = SECOND_DIFFERENCE_WEIGHTS * VALUE_WEIGHTS * VALUE_WEIGHTS;
+    let km = FIRST_DIFFERENCE_WEIGHTS * FIRST_DIFFERENCE_WEIGHTS * VALUE_WEIGHTS;
+    let texels = (0..nx * ny * nz)
+        .into_par_iter()
+        .map(|i| {
+            let rows = [
+                kd * dd[0][i] + km * (mxy[i] + mxz[i]),
+                kd * dd[1][i] + km * (mxy[i] + myz[i]),
+                kd * dd[2][i] + km * (mxz[i] + myz[i]),
+            ];
+            let m2 = rows[0].max(rows[1]).max(rows[2]);
+            let range = hi[i] - lo[i];
+            [
+                outward(hi[i] + OVERSHOOT * range, true),
+                outward(lo[i] - OVERSHOOT * range, false),
+                outward(m2, true),
+                0.0,
+            ]
+        })
+        .collect();
+    RegionBounds {
+        dims: vol.dims,
+        texels,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::filter::{c1_2ef, catmull_rom};
+
+    fn grid(n: usize) -> impl Iterator<Item = f64> {
+        (0..=n).map(move |i| i as f64 / n as f64)
+    }
+
+    /// The constants are the suprema they are said to be (to 1e-9 on a
+    /// fine grid, and attained where stated).
+    #[test]
+    fn constants_are_the_filters_suprema() {
+        let abs_sum = |w: [f64; 4]| w.iter().map(|x| x.abs()).sum::<f64>();
+        let v = grid(10_000)
+            .map(|t| abs_sum(catmull_rom(t)))
+            .fold(0.0, f64::max);
+        assert!((v - VALUE_WEIGHTS).abs() < 1e-9, "{v}");
+        let s = grid(10_000)
+            .map(|t| (2.0 - 3.0 * t).abs() + (3.0 * t - 1.0).abs())
+            .fold(0.0, f64::max);
+        assert!((s - SECOND_DIFFERENCE_WEIGHTS).abs() < 1e-9, "{s}");
+        // Catmull-Rom's derivative weights, by differentiating its
+        // weights numerically, in first-difference form.
+        let dw = |t: f64| {
+            let e = 1e-6;
+            let (a, b) = (catmull_rom(t + e), catmull_rom(t - e));
+            [0, 1, 2, 3].map(|i| (a[i] - b[i]) / (2.0 * e))
+        };
+        let f = grid(2_000)
+            .map(|t| {
+                let w = dw(t.clamp(1e-5, 1.0 - 1e-5));
+                w[0].abs() + (w[0] + w[1]).abs() + w[3].abs()
+            })
+            .fold(0.0, f64::max);
+        assert!((f - FIRST_DIFFERENCE_WEIGHTS).abs() < 1e-6, "{f}");
+        assert!(OVERSHOOT >= (VALUE_WEIGHTS.powi(3) - 1.0) / 2.0);
+        // (C1-2EF, the gradient filter, is not what the bound needs: the
+        // bound is of the Catmull-Rom value's own derivatives.)
+        assert!(c1_2ef(0.5).iter().map(|x| x.abs()).sum::<f64>() <= 1.5);
+    }
+
+    /// The second-difference form of the second derivative is an
+    /// identity: on random rows it equals the weights' second derivative
+    /// applied directly.
+    #[test]
+    fn second_difference_form_is_exact() {
+        let w2 = |t: f64| [2.0 - 3.0 * t, 9.0 * t - 5.0, 4.0 - 9.0 * t, 3.0 * t - 1.0];
+        // w2 is the second derivative of catmull_rom (checked numerically).
+        for t in [0.1, 0.37, 0.8] {
+            let e = 1e-4;
+            let (a, b, c) = (catmull_rom(t + e), catmull_rom(t), catmull_rom(t - e));
+            for i in 0..4 {
+                let num = (a[i] - 2.0 * b[i] + c[i]) / (e * e);
+                assert!((num - w2(t)[i]).abs() < 1e-5, "t {t} tap {i}: {num}");
+            }
+            let v = [3.0, -7.0, 11.0, 2.5];
+            let direct: f64 = (0..4).map(|i| w2(t)[i] * v[i]).sum();
+            let (d0, d1) = (v[0] - 2.0 * v[1] + v[2], v[1] - 2.0 * v[2] + v[3]);
+            assert!((direct - ((2.0 - 3.0 * t) * d0 + (3.0 * t - 1.0) * d1)).abs() < 1e-12);
+        }
+    }
+
+    /// On random volumes, the reconstruction and its second derivative
+    /// along random unit directions, at random points of every region,
+    /// stay within the region's bounds (the Hessian by central differences
+    /// of `filter::reconstruct`, away from the cell faces where Catmull-Rom's
+    /// second derivative jumps).
+    #[test]
+    fn bounds_hold_on_random_volumes() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let dims = [7u32, 6, 5];
+        let n = (dims[0] * dims[1] * dims[2]) as usize;
+        let data: Vec<u16> = (0..n).map(|_| (rnd() * 4000.0) as u16).collect();
+        let vol = Volume::new(dims, [1.0; 3], 16, data).unwrap();
+        let b = region_bounds(&vol);
+        let mut worst: f64 = 0.0;
+        for z in 0..5 {
+            for y in 0..6 {
+                for x in 0..7 {
+                    let [hi, lo, m2, _] = b.at([x, y, z]);
+                    for _ in 0..40 {
+                        // A point of the region, away from the cell faces
+                        // at integer + 0 (region c spans c - 1/2 .. c + 1/2).
+                        let mut q = [0.0; 3];
+                        for (a, c) in [x, y, z].iter().enumerate() {
+                            let mut off = rnd() - 0.5;
+                            if off.abs() < 0.01 {
+                                off = 0.02;
+                            }
+                            q[a] = *c as f64 + off.clamp(-0.49, 0.49);
+                        }
+                        let p = glam::DVec3::from_array(q);
+                        let f = |p: glam::DVec3| crate::filter::reconstruct(&vol, p).0;
+                        let v = f(p);
+                        assert!(
+                            v <= f64::from(hi) && v >= f64::from(lo),
+                            "{v} outside {lo}..{hi}"
+                        );
+                        let u = glam::DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
+                        let e = 1e-3;
+                        let d2 = (f(p + u * e) - 2.0 * v + f(p - u * e)) / (e * e);
+                        assert!(
+                            d2.abs() <= f64::from(m2) * (1.0 + 1e-6) + 1e-3,
+                            "{d2} > {m2}"
+                        );
+                        worst = worst.max(d2.abs() / f64::from(m2).max(1e-9));
+                    }
+                }
+            }
+        }
+        // Not vacuous: the bound is approached within a factor of 10.
+        assert!(worst > 0.1, "largest |f''| / m2 only {worst}");
+    }
+
+    #[test]
+    fn outward_rounding_keeps_the_side() {
+        for x in [0.1f64, -0.1, 1e-30, 12_345.678_901_234, -7.3e5, 0.0] {
+            assert!(f64::from(outward(x, true)) >= x);
+            assert!(f64::from(outward(x, false)) <= x);
+        }
+    }
+
+    /// A constant volume has no curvature and its value for bounds.
+    #[test]
+    fn constant_volume_is_flat() {
+        let vol = Volume::new([4, 4, 4], [1.0; 3], 8, vec![77; 64]).unwrap();
+        let b = region_bounds(&vol);
+        assert!(b.texels.iter().all(|t| *t == [77.0, 77.0, 0.0, 0.0]));
+    }
+}

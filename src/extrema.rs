@@ -93,51 +93,55 @@ fn outward(x: f64, up: bool) -> f32 {
     f32::from_bits(if step_up { bits + 1 } else { bits - 1 })
 }
 
-/// A per-voxel plane of a volume (x fastest) and its dims.
-struct Plane<'a> {
-    dims: [usize; 3],
-    data: &'a [f64],
-}
-
-/// The largest value of `src` over the window `[q + a, q + b]` along
-/// `axis` (clamped to the volume), at every voxel q.
-fn window_max(src: &Plane, axis: usize, a: i64, b: i64) -> Vec<f64> {
-    window(src, axis, a, b, f64::max, f64::NEG_INFINITY)
-}
-
-fn window_min(src: &Plane, axis: usize, a: i64, b: i64) -> Vec<f64> {
-    window(src, axis, a, b, f64::min, f64::INFINITY)
-}
-
-fn window(
-    src: &Plane,
-    axis: usize,
-    a: i64,
-    b: i64,
-    pick: fn(f64, f64) -> f64,
-    none: f64,
-) -> Vec<f64> {
-    let [nx, ny, nz] = src.dims;
-    let n = src.dims[axis] as i64;
-    let stride = [1, nx, nx * ny][axis];
-    let mut out = vec![0.0; nx * ny * nz];
-    out.par_chunks_mut(nx * ny)
-        .enumerate()
-        .for_each(|(z, slice)| {
-            for y in 0..ny {
-                for x in 0..nx {
-                    let i = x + nx * (y + ny * z);
-                    let q = [x, y, z][axis] as i64;
-                    let (lo, hi) = ((q + a).max(0), (q + b).min(n - 1));
-                    let mut m = none;
-                    for k in lo..=hi {
-                        let j = (i as i64 + (k - q) * stride as i64) as usize;
-                        m = pick(m, src.data[j]);
-                    }
-                    slice[x + nx * y] = m;
-                }
+/// The largest (`max`) or smallest value of `src` (x fastest, `dims`)
+/// over the window `[q + a, q + b]` along `axis` (clamped to the volume),
+/// at every voxel q. Every value the bounds take through it is an integer
+/// below 2^24 (voxel values and their differences), so f32 holds it
+/// exactly.
+fn window(src: &[f32], dims: [usize; 3], axis: usize, a: i64, b: i64, max: bool) -> Vec<f32> {
+    let [nx, ny, _] = dims;
+    let pick = move |x: f32, y: f32| if max { x.max(y) } else { x.min(y) };
+    let range = |q: usize, n: usize| {
+        let q = q as i64;
+        ((q + a).max(0) as usize, (q + b).min(n as i64 - 1) as usize)
+    };
+    // The window's lines, combined element by element: whole slices (z),
+    // whole rows within a slice (y), single values within a row (x).
+    let combine = |out: &mut [f32], lines: &mut dyn Iterator<Item = &[f32]>| {
+        if let Some(first) = lines.next() {
+            out.copy_from_slice(first);
+        }
+        for line in lines {
+            for (o, v) in out.iter_mut().zip(line) {
+                *o = pick(*o, *v);
             }
-        });
+        }
+    };
+    let mut out = vec![0.0f32; src.len()];
+    let slice = nx * ny;
+    match axis {
+        2 => {
+            let nz = src.len() / slice.max(1);
+            out.par_chunks_mut(slice).enumerate().for_each(|(z, o)| {
+                let (lo, hi) = range(z, nz);
+                combine(o, &mut (lo..=hi).map(|k| &src[k * slice..(k + 1) * slice]));
+            });
+        }
+        1 => out.par_chunks_mut(slice).enumerate().for_each(|(z, o)| {
+            let s = &src[z * slice..(z + 1) * slice];
+            for (y, row) in o.chunks_mut(nx).enumerate() {
+                let (lo, hi) = range(y, ny);
+                combine(row, &mut (lo..=hi).map(|k| &s[k * nx..(k + 1) * nx]));
+            }
+        }),
+        _ => out.par_chunks_mut(nx).enumerate().for_each(|(r, o)| {
+            let row = &src[r * nx..(r + 1) * nx];
+            for (x, v) in o.iter_mut().enumerate() {
+                let (lo, hi) = range(x, nx);
+                *v = row[lo..=hi].iter().copied().fold(row[lo], pick);
+            }
+        }),
+    }
     out
 }
 
@@ -149,64 +153,52 @@ pub fn region_bounds(vol: &Volume) -> RegionBounds {
         vol.dims[2] as usize,
     ];
     let [nx, ny, nz] = d;
-    let v: Vec<f64> = vol.data.iter().map(|&x| f64::from(x)).collect();
-    let get = |x: i64, y: i64, z: i64| {
-        let c = |q: i64, n: usize| q.clamp(0, n as i64 - 1) as usize;
-        v[c(x, nx) + nx * (c(y, ny) + ny * c(z, nz))]
-    };
+    let v: Vec<f32> = vol.data.iter().map(|&x| f32::from(x)).collect();
     // Per voxel: each axis's second difference centred there and each
     // pair of axes' mixed difference with its lower corner there (clamped
-    // reads, as the reconstruction's; beyond the volume both are 0).
-    let per_voxel = |f: &(dyn Fn(i64, i64, i64) -> f64 + Sync)| -> Vec<f64> {
-        let mut out = vec![0.0; nx * ny * nz];
+    // reads, as the reconstruction's; beyond the volume both are 0). The
+    // neighbour of voxel i along axis a, clamped: its index.
+    let strides = [1, nx, nx * ny];
+    let step = move |i: usize, q: [usize; 3], a: usize, up: bool| -> usize {
+        match (up, q[a]) {
+            (true, c) if c + 1 < d[a] => i + strides[a],
+            (false, c) if c > 0 => i - strides[a],
+            _ => i,
+        }
+    };
+    let per_voxel = |f: &(dyn Fn(usize, [usize; 3]) -> f32 + Sync)| -> Vec<f32> {
+        let mut out = vec![0.0f32; nx * ny * nz];
         out.par_chunks_mut(nx * ny).enumerate().for_each(|(z, s)| {
             for y in 0..ny {
                 for x in 0..nx {
-                    s[x + nx * y] = f(x as i64, y as i64, z as i64);
+                    s[x + nx * y] = f(x + nx * (y + ny * z), [x, y, z]);
                 }
             }
         });
         out
     };
-    let unit = |a: usize| {
-        let mut e = [0i64; 3];
-        e[a] = 1;
-        e
-    };
     let second = |a: usize| {
-        let e = unit(a);
-        per_voxel(&move |x, y, z| {
-            (get(x - e[0], y - e[1], z - e[2]) - 2.0 * get(x, y, z)
-                + get(x + e[0], y + e[1], z + e[2]))
-            .abs()
+        let v = &v;
+        per_voxel(&move |i, q| {
+            (v[step(i, q, a, false)] - 2.0 * v[i] + v[step(i, q, a, true)]).abs()
         })
     };
     let mixed = |a: usize, b: usize| {
-        let (ea, eb) = (unit(a), unit(b));
-        per_voxel(&move |x, y, z| {
-            let at = |i: i64, j: i64| {
-                get(
-                    x + i * ea[0] + j * eb[0],
-                    y + i * ea[1] + j * eb[1],
-                    z + i * ea[2] + j * eb[2],
-                )
-            };
-            (at(1, 1) - at(1, 0) - at(0, 1) + at(0, 0)).abs()
+        let v = &v;
+        per_voxel(&move |i, q| {
+            let (ia, ib) = (step(i, q, a, true), step(i, q, b, true));
+            let mut qa = q;
+            qa[a] = (q[a] + 1).min(d[a] - 1);
+            let iab = step(ia, qa, b, true);
+            (v[iab] - v[ia] - v[ib] + v[i]).abs()
         })
     };
-    // A windowed maximum over a box given per axis as offsets [a, b].
-    let boxed = |data: Vec<f64>, win: [(i64, i64); 3], max: bool| -> Vec<f64> {
+    // A windowed maximum (or minimum) over a box given per axis as
+    // offsets [a, b].
+    let boxed = |data: Vec<f32>, win: [(i64, i64); 3], max: bool| -> Vec<f32> {
         let mut cur = data;
         for (axis, (a, b)) in win.into_iter().enumerate() {
-            let p = Plane {
-                dims: d,
-                data: &cur,
-            };
-            cur = if max {
-                window_max(&p, axis, a, b)
-            } else {
-                window_min(&p, axis, a, b)
-            };
+            cur = window(&cur, d, axis, a, b, max);
         }
         cur
     };
@@ -216,7 +208,7 @@ pub fn region_bounds(vol: &Volume) -> RegionBounds {
     // Second differences along a: centres c - 1 ..= c + 1 along a, rows
     // c - 2 ..= c + 2 across; mixed ones: lower corners c - 2 ..= c along
     // both of their axes, c - 2 ..= c + 2 along the third.
-    let dd: Vec<Vec<f64>> = (0..3)
+    let dd: Vec<Vec<f32>> = (0..3)
         .map(|a| {
             let mut w = [all; 3];
             w[a] = (-1, 1);
@@ -235,16 +227,19 @@ pub fn region_bounds(vol: &Volume) -> RegionBounds {
     let texels = (0..nx * ny * nz)
         .into_par_iter()
         .map(|i| {
+            let f = |p: &[Vec<f32>], a: usize| f64::from(p[a][i]);
+            let (mxy, mxz, myz) = (f64::from(mxy[i]), f64::from(mxz[i]), f64::from(myz[i]));
             let rows = [
-                kd * dd[0][i] + km * (mxy[i] + mxz[i]),
-                kd * dd[1][i] + km * (mxy[i] + myz[i]),
-                kd * dd[2][i] + km * (mxz[i] + myz[i]),
+                kd * f(&dd, 0) + km * (mxy + mxz),
+                kd * f(&dd, 1) + km * (mxy + myz),
+                kd * f(&dd, 2) + km * (mxz + myz),
             ];
             let m2 = rows[0].max(rows[1]).max(rows[2]);
-            let range = hi[i] - lo[i];
+            let (hi, lo) = (f64::from(hi[i]), f64::from(lo[i]));
+            let range = hi - lo;
             [
-                outward(hi[i] + OVERSHOOT * range, true),
-                outward(lo[i] - OVERSHOOT * range, false),
+                outward(hi + OVERSHOOT * range, true),
+                outward(lo - OVERSHOOT * range, false),
                 outward(m2, true),
                 0.0,
             ]
@@ -260,6 +255,16 @@ pub fn region_bounds(vol: &Volume) -> RegionBounds {
 mod tests {
     use super::*;
     use crate::filter::{c1_2ef, catmull_rom};
+
+    /// Marsaglia's xorshift64 from `seed`: the tests' random volumes.
+    fn xorshift(mut seed: u64) -> impl FnMut() -> u64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        }
+    }
 
     fn grid(n: usize) -> impl Iterator<Item = f64> {
         (0..=n).map(move |i| i as f64 / n as f64)
@@ -326,13 +331,8 @@ mod tests {
     /// second derivative jumps).
     #[test]
     fn bounds_hold_on_random_volumes() {
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut bits = xorshift(0x9e37_79b9_7f4a_7c15);
+        let mut rnd = move || (bits() >> 11) as f64 / (1u64 << 53) as f64;
         let dims = [7u32, 6, 5];
         let n = (dims[0] * dims[1] * dims[2]) as usize;
         let data: Vec<u16> = (0..n).map(|_| (rnd() * 4000.0) as u16).collect();
@@ -375,6 +375,89 @@ mod tests {
         }
         // Not vacuous: the bound is approached within a factor of 10.
         assert!(worst > 0.1, "largest |f''| / m2 only {worst}");
+    }
+
+    /// The separable passes give, bit for bit, the bounds written out per
+    /// region from its 5^3 clamped voxels as the module note states them
+    /// (a straightforward reading of the derivation, region by region), on
+    /// a random volume with one axis of a single voxel.
+    #[test]
+    fn separable_passes_equal_the_per_region_reading() {
+        let mut bits = xorshift(0x2545_f491_4f6c_dd1d);
+        let mut rnd = move || (bits() >> 40) as u16 % 3000;
+        for dims in [[6u32, 5, 4], [7, 1, 3]] {
+            let n = (dims[0] * dims[1] * dims[2]) as usize;
+            let vol = Volume::new(dims, [1.0; 3], 16, (0..n).map(|_| rnd()).collect()).unwrap();
+            let b = region_bounds(&vol);
+            let g = |p: [i64; 3]| vol.get(p[0], p[1], p[2]);
+            for z in 0..dims[2] as i64 {
+                for y in 0..dims[1] as i64 {
+                    for x in 0..dims[0] as i64 {
+                        let c = [x, y, z];
+                        let (mut hi, mut lo) = (f64::MIN, f64::MAX);
+                        let mut dd = [0.0f64; 3];
+                        let mut mm = [[0.0f64; 3]; 3];
+                        for k in -2..=2i64 {
+                            for j in -2..=2i64 {
+                                for i in -2..=2i64 {
+                                    let o = [i, j, k];
+                                    let p = [c[0] + i, c[1] + j, c[2] + k];
+                                    hi = hi.max(g(p));
+                                    lo = lo.min(g(p));
+                                    for a in 0..3 {
+                                        let mut e = [0i64; 3];
+                                        e[a] = 1;
+                                        let at = |s: i64| {
+                                            g([p[0] + s * e[0], p[1] + s * e[1], p[2] + s * e[2]])
+                                        };
+                                        if o[a].abs() <= 1 {
+                                            dd[a] = dd[a].max((at(-1) - 2.0 * at(0) + at(1)).abs());
+                                        }
+                                        for bb in a + 1..3 {
+                                            if o[a] <= 0 && o[bb] <= 0 {
+                                                let mut f = [0i64; 3];
+                                                f[bb] = 1;
+                                                let q = |s: i64, t: i64| {
+                                                    g([
+                                                        p[0] + s * e[0] + t * f[0],
+                                                        p[1] + s * e[1] + t * f[1],
+                                                        p[2] + s * e[2] + t * f[2],
+                                                    ])
+                                                };
+                                                let m =
+                                                    (q(1, 1) - q(1, 0) - q(0, 1) + q(0, 0)).abs();
+                                                mm[a][bb] = mm[a][bb].max(m);
+                                                mm[bb][a] = mm[a][bb];
+                                            }
+                                        }
+                                    }
+                                }
+                            }
+                        }
+                        let kd = SECOND_DIFFERENCE_WEIGHTS * VALUE_WEIGHTS * VALUE_WEIGHTS;
+                        let km =
+                            FIRST_DIFFERENCE_WEIGHTS * FIRST_DIFFERENCE_WEIGHTS * VALUE_WEIGHTS;
+                        let m2 = (0..3)
+                            .map(|a| {
+                                kd * dd[a]
+                                    + km * (0..3)
+                                        .filter(|&bb| bb != a)
+                                        .map(|bb| mm[a][bb])
+                                        .sum::<f64>()
+                            })
+                            .fold(0.0, f64::max);
+                        let want = [
+                            outward(hi + OVERSHOOT * (hi - lo), true),
+                            outward(lo - OVERSHOOT * (hi - lo), false),
+                            outward(m2, true),
+                            0.0,
+                        ];
+                        let c32 = [x as i32, y as i32, z as i32];
+                        assert_eq!(b.at(c32), want, "{dims:?} region {c:?}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]

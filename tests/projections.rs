@@ -602,3 +602,49 @@ fn parts_combine_by_the_blend() {
         }
     }
 }
+
+/// The looseness docs/design.md ("Projections") quotes for the test
+/// fields, from the library's own bounds: on the blob (second derivative
+/// 2k = 100 in every direction) an interior region's m2 is 3 x 1.25^2 x
+/// 100 = 468.75, 4.7x it; on the ridge (second differences 60 along x,
+/// 240 along y, mixed 120) 4.6875 x 240 + 2.8125 x 120 = 1462.5, 4.9x
+/// its largest directional second derivative 2k |grad u|^2 = 300, and 49x
+/// the 30 along the test camera's rays, (1, 0, -1) / sqrt 2.
+#[test]
+fn bounds_of_the_test_fields() {
+    let (k, c) = (50.0, [11.0, 12.0, 11.0]);
+    let blob = Volume::new(
+        [N; 3],
+        [1.0; 3],
+        16,
+        (0..N * N * N)
+            .map(|i| {
+                let (x, y, z) = ((i % N) as f64, ((i / N) % N) as f64, (i / (N * N)) as f64);
+                (50_000.0 - k * ((x - c[0]).powi(2) + (y - c[1]).powi(2) + (z - c[2]).powi(2)))
+                    as u16
+            })
+            .collect(),
+    )
+    .unwrap();
+    let m2 = f64::from(precast::extrema::region_bounds(&blob).at([11, 12, 11])[2]);
+    assert_eq!(m2, 468.75);
+    assert!((m2 / (2.0 * k) - 4.6875).abs() < 1e-12);
+    let kr = 30.0;
+    let ridge = Volume::new(
+        [N; 3],
+        [1.0; 3],
+        16,
+        (0..N * N * N)
+            .map(|i| {
+                let (x, y) = ((i % N) as f64, ((i / N) % N) as f64);
+                (40_000.0 - kr * ((x - 11.0) + 2.0 * (y - 12.0)).powi(2)) as u16
+            })
+            .collect(),
+    )
+    .unwrap();
+    let m2 = f64::from(precast::extrema::region_bounds(&ridge).at([11, 12, 11])[2]);
+    assert_eq!(m2, 1462.5);
+    let largest = 2.0 * kr * 5.0;
+    let along_rays = 2.0 * kr * 0.5;
+    assert!((m2 / largest - 4.875).abs() < 1e-12 && (m2 / along_rays - 48.75).abs() < 1e-12);
+}

@@ -236,6 +236,16 @@ mod tests {
         assert!(!Blend::Composite.projects() && Blend::Average.projects());
     }
 
+    /// The window's map, by hand: full scale is 255 gray levels at both
+    /// bit depths (the closed-form tests take their expected gray levels
+    /// through this function, so it is pinned here).
+    #[test]
+    fn gray_scale_maps_full_scale_to_255() {
+        assert_eq!(gray_scale(8), 1.0);
+        assert_eq!(gray_scale(16) * 65535.0, 255.0);
+        assert_eq!(gray_scale(16), 255.0 / 65535.0);
+    }
+
     /// Splitting a ray's samples at any point and combining the two
     /// stretches gives the whole ray's projection: what bricks and parts
     /// rely on.

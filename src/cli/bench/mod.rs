@@ -164,6 +164,36 @@ pub(crate) fn timed_in_turns<const N: usize>(
         .map_err(|_| anyhow::anyhow!("timed_in_turns: {N} renders expected"))
 }
 
+/// Prints one kind of rows alone (`--pixel`, `--pixel --blend`), after
+/// checking the validation layer: as JSON with the full report's keys for
+/// them beside its provenance and device, or as the provenance line and
+/// `print`'s table.
+fn rows_report<R: serde::Serialize>(
+    ctx: &Context,
+    json: bool,
+    key: &str,
+    rows: &[R],
+    print: impl FnOnce(),
+) -> Result<()> {
+    crate::cli::check_validation(ctx)?;
+    let provenance = precast::provenance::Provenance::new(ctx.device_name(), ctx.driver_info());
+    if json {
+        let mut rep = serde_json::json!({
+            "provenance": provenance,
+            "device": ctx.device_name(),
+            "driver": ctx.driver_info(),
+            "validation_layer": ctx.validation_enabled(),
+            "validation_errors": ctx.validation_errors(),
+        });
+        rep[key] = serde_json::to_value(rows)?;
+        println!("{}", serde_json::to_string(&rep)?);
+    } else {
+        println!("{}", provenance.line());
+        print();
+    }
+    Ok(())
+}
+
 /// Shader benchmarks (GPU times, samples/s, ratios).
 #[derive(clap::Args)]
 pub struct Args {
@@ -231,85 +261,21 @@ pub fn run(a: Args) -> Result<()> {
     let reps = if quick { 1 } else { 3 };
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     if let Some(blend) = a.blend.filter(|b| b.projects()) {
-        let scenes: Vec<(String, PathBuf)> = if a.scene.is_empty() {
-            let shipped: &[&str] = if quick {
-                &["head_ct"]
-            } else {
-                &["head_ct", "shepp_logan"]
-            };
-            shipped
-                .iter()
-                .map(|n| (n.to_string(), root.join(format!("{n}.toml"))))
-                .collect()
+        let shipped: &[&str] = if quick {
+            &["head_ct"]
         } else {
-            a.scene
-                .iter()
-                .map(|p| {
-                    let stem = p.file_stem().map(|s| s.to_string_lossy().into_owned());
-                    (stem.unwrap_or_else(|| p.display().to_string()), p.clone())
-                })
-                .collect()
+            &["head_ct", "shepp_logan"]
         };
-        let (budgets, bisections): (&[f64], usize) = if quick {
-            (&[1.0], 4)
-        } else {
-            (&[2.0, 1.0, 0.5], 8)
-        };
-        let edge = if quick { 64 } else { 256 };
-        let size = pixel_size.unwrap_or((edge, edge));
-        let bar = Bar::new(scenes.len() as u64, "scenes");
-        let mut rows = Vec::new();
-        for (name, path) in &scenes {
-            bar.set_message(format!("[projection] {name}"));
-            let sc = precast::scene::Scene::load(path)?;
-            rows.extend(projection::rows(
-                &ctx, name, &sc, blend, size, budgets, reps, bisections,
-            )?);
-            bar.inc();
-        }
-        drop(bar);
-        crate::cli::check_validation(&ctx)?;
-        if json {
-            let rep = serde_json::json!({
-                "provenance": precast::provenance::Provenance::new(ctx.device_name(), ctx.driver_info()),
-                "validation_errors": ctx.validation_errors(),
-                "projection": rows,
-            });
-            println!("{}", serde_json::to_string(&rep)?);
-        } else {
-            println!(
-                "{}",
-                precast::provenance::Provenance::new(ctx.device_name(), ctx.driver_info()).line()
-            );
-            projection::print(&rows);
-        }
-        return Ok(());
+        let scenes = pixel::named_scenes(&root, &a.scene, shipped);
+        let rows = projection::run(&ctx, &scenes, blend, quick, pixel_size, reps)?;
+        return rows_report(&ctx, json, "projection", &rows, || projection::print(&rows));
     }
     if a.pixel {
         let bar = Bar::new(pixel::scene_count(&a.scene, quick) as u64, "scenes");
         let rows =
             pixel::shipped_or_own(&ctx, &root, &a.scene, quick, pixel_size, reps, json, &bar)?;
         drop(bar);
-        crate::cli::check_validation(&ctx)?;
-        if json {
-            // The same keys as the full report's, for its pixel rows.
-            let rep = serde_json::json!({
-                "provenance": precast::provenance::Provenance::new(ctx.device_name(), ctx.driver_info()),
-                "device": ctx.device_name(),
-                "driver": ctx.driver_info(),
-                "validation_layer": ctx.validation_enabled(),
-                "validation_errors": ctx.validation_errors(),
-                "pixel": rows,
-            });
-            println!("{}", serde_json::to_string(&rep)?);
-        } else {
-            println!(
-                "{}",
-                precast::provenance::Provenance::new(ctx.device_name(), ctx.driver_info()).line()
-            );
-            pixel::print(&rows);
-        }
-        return Ok(());
+        return rows_report(&ctx, json, "pixel", &rows, || pixel::print(&rows));
     }
     let mut rep = Report {
         provenance: precast::provenance::Provenance::new(ctx.device_name(), ctx.driver_info()),

@@ -339,24 +339,7 @@ pub fn shipped_or_own(
     } else {
         (&[2.0, 1.0, 0.5], 7)
     };
-    let scenes: Vec<(String, PathBuf)> = if own.is_empty() {
-        shipped
-            .iter()
-            .map(|n| (n.to_string(), root.join(format!("{n}.toml"))))
-            .collect()
-    } else {
-        let stem = |p: &PathBuf| p.file_stem().map(|s| s.to_string_lossy().into_owned());
-        own.iter()
-            .map(|p| {
-                let shared = own.iter().filter(|q| stem(q) == stem(p)).count() > 1;
-                let name = match stem(p) {
-                    Some(s) if !shared => s,
-                    _ => p.display().to_string(),
-                };
-                (name, p.clone())
-            })
-            .collect()
-    };
+    let scenes = named_scenes(root, own, shipped);
     let edge = if quick { 64 } else { 256 };
     let size = size.unwrap_or((edge, edge));
     let mut out = Vec::new();
@@ -367,6 +350,29 @@ pub fn shipped_or_own(
         bar.inc();
     }
     Ok(out)
+}
+
+/// The scenes a row set runs: the shipped ones named (`root/NAME.toml`),
+/// or the files `own`, each named by its stem, or by the path as given
+/// where two files share a stem.
+pub fn named_scenes(root: &Path, own: &[PathBuf], shipped: &[&str]) -> Vec<(String, PathBuf)> {
+    if own.is_empty() {
+        return shipped
+            .iter()
+            .map(|n| (n.to_string(), root.join(format!("{n}.toml"))))
+            .collect();
+    }
+    let stem = |p: &PathBuf| p.file_stem().map(|s| s.to_string_lossy().into_owned());
+    own.iter()
+        .map(|p| {
+            let shared = own.iter().filter(|q| stem(q) == stem(p)).count() > 1;
+            let name = match stem(p) {
+                Some(s) if !shared => s,
+                _ => p.display().to_string(),
+            };
+            (name, p.clone())
+        })
+        .collect()
 }
 
 /// How many scenes [`shipped_or_own`] benchmarks.

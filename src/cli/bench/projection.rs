@@ -18,6 +18,7 @@ use precast::picture::FloatImage;
 use precast::scene::Scene;
 
 use super::timed_in_turns;
+use crate::cli::progress::Bar;
 
 /// The criterion: the share of pixels that must be within E.
 const WITHIN: f64 = 0.999;
@@ -169,6 +170,36 @@ pub fn rows(
             sample_ratio: c.stats.mean_samples_per_ray / a.stats.mean_samples_per_ray,
             speedup: step_ms / frame_ms,
         });
+    }
+    Ok(out)
+}
+
+/// The rows of `scenes` (named) for `blend`: E = 2, 1, 0.5 at 256^2
+/// (`--quick`: E = 1 at 64^2, fewer bisection steps), or at `size`.
+pub fn run(
+    ctx: &std::sync::Arc<Context>,
+    scenes: &[(String, std::path::PathBuf)],
+    blend: Blend,
+    quick: bool,
+    size: Option<(u32, u32)>,
+    reps: usize,
+) -> Result<Vec<ProjectionRow>> {
+    let (budgets, bisections): (&[f64], usize) = if quick {
+        (&[1.0], 4)
+    } else {
+        (&[2.0, 1.0, 0.5], 8)
+    };
+    let edge = if quick { 64 } else { 256 };
+    let size = size.unwrap_or((edge, edge));
+    let bar = Bar::new(scenes.len() as u64, "scenes");
+    let mut out = Vec::new();
+    for (name, path) in scenes {
+        bar.set_message(format!("[projection] {name}"));
+        let sc = Scene::load(path)?;
+        out.extend(rows(
+            ctx, name, &sc, blend, size, budgets, reps, bisections,
+        )?);
+        bar.inc();
     }
     Ok(out)
 }

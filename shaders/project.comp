@@ -10,8 +10,8 @@
 // midpoints; in a brick, those in its slab) without early termination.
 // PROJECT_PIXEL = 1 is the adaptive method's projection under the pixel
 // budget P.options.pixel_error (R(SC) values; cpu::project::march_pixel):
-// a region walk reading each region's value bounds (u_bounds, the
-// extrema::RegionBounds texels) and writing each pixel's error bound
+// a region walk reading each block's and region's value bounds (u_blocks,
+// u_bounds: the extrema::RegionBounds texels) and writing each pixel's error bound
 // (u_error.x); whole renders only.
 // Outputs as raycast.comp's: u_out = (gray level, samples, (SC)R samples,
 // 0), u_aux = (1 - hit, ray parameter of the extreme sample, brick entry,
@@ -27,8 +27,10 @@ layout(set = 0, binding = 1) uniform utexture3D u_volume_tiles;
 layout(set = 0, binding = 4, rgba32f) uniform image2D u_out;
 layout(set = 0, binding = 7, rgba32f) uniform image2D u_aux;
 #if PROJECT_PIXEL == 1
-// (hi, lo, m2, 0) of each voxel region.
+// (hi, lo, m2, 0) of each voxel region, and the largest hi, smallest lo
+// and largest m2 of each block of PROJECT_BLOCK^3 regions.
 layout(set = 0, binding = 5) uniform texture3D u_bounds;
+layout(set = 0, binding = 2) uniform texture3D u_blocks;
 layout(set = 0, binding = 6, rg32f) uniform image2D u_error;
 #endif
 #include "filter.glsl"
@@ -136,6 +138,8 @@ float march_pixel(vec3 o, vec3 d, float t0, float len, float scale, inout vec3 a
     // (cpu::project::march_pixel).
     walk_start(o, d, dims, cell, next);
     float t = 0.0, tn = 0.0, h = 0.0;
+    ivec3 checked = ivec3(-1);
+    float checked_value = 0.0;
     uint n = 0u, i = 0u;
     bool started = false, done = false;
     uint passes = guard * (MAX_SEGMENT_SUBINTERVALS + 1u);
@@ -153,24 +157,50 @@ float march_pixel(vec3 o, vec3 d, float t0, float len, float scale, inout vec3 a
                     t = tn;
                 }
                 started = true;
-                tn = min(min(next.x, next.y), min(next.z, len));
-                vec4 b = texelFetch(u_bounds, cell, 0);
-                float over = beyond(acc, b, scale);
-                bool settled = extremum && over <= e_gray;
-                if (tn > t && settled) {
-                    err = max(err, over);
-                } else if (tn > t) {
-                    n = projection_subintervals(tn - t, b.z, e_raw, k);
-                    h = (tn - t) / float(n);
-                    taken += n;
-                    segments++;
-                    float e = scale * b.z * h * h / k;
-                    if (PROJECT_AVERAGE) {
-                        err += e * (tn - t) / len;
-                    } else {
-                        err = max(err, e);
+                // A block the value so far settles is left whole (its
+                // regions would all be passed over); a block is checked on
+                // entry and again once a sample has moved the value.
+                // (Flags, not `continue`: with a `continue` here llvmpipe
+                // (Mesa 22.3) took other samples than the CPU on some rays;
+                // docs/performance.md, "Projections".)
+                ivec3 blk = cell / int(PROJECT_BLOCK);
+                bool left = false;
+                if (extremum && (any(notEqual(blk, checked)) || acc.x != checked_value)) {
+                    checked = blk;
+                    checked_value = acc.x;
+                    float over_block = beyond(acc, texelFetch(u_blocks, blk, 0), scale);
+                    if (over_block <= e_gray) {
+                        err = max(err, over_block);
+                        left = true;
+                        done = leave_block(o, d, int(PROJECT_BLOCK), len, dims, cell, next, t);
                     }
+                }
+                if (done) {
                     break;
+                }
+                if (left) {
+                    // The walk is in its next region, not yet read.
+                    started = false;
+                } else {
+                    tn = min(min(next.x, next.y), min(next.z, len));
+                    vec4 b = texelFetch(u_bounds, cell, 0);
+                    float over = beyond(acc, b, scale);
+                    bool settled = extremum && over <= e_gray;
+                    if (tn > t && settled) {
+                        err = max(err, over);
+                    } else if (tn > t) {
+                        n = projection_subintervals(tn - t, b.z, e_raw, k);
+                        h = (tn - t) / float(n);
+                        taken += n;
+                        segments++;
+                        float e = scale * b.z * h * h / k;
+                        if (PROJECT_AVERAGE) {
+                            err += e * (tn - t) / len;
+                        } else {
+                            err = max(err, e);
+                        }
+                        break;
+                    }
                 }
             }
             if (done || n == 0u) {

@@ -220,13 +220,8 @@ mod tests {
     /// on random voxels, including regions clamped at the volume's corner.
     #[test]
     fn region_reconstruction_equals_pointwise() {
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 40) as u16 % 4096
-        };
+        let mut bits = crate::test_rng::xorshift(0x2545_f491_4f6c_dd1d);
+        let mut rnd = move || (bits() >> 40) as u16 % 4096;
         let dims = [7u32, 6, 5];
         let data: Vec<u16> = (0..7 * 6 * 5).map(|_| rnd()).collect();
         let vol = Volume::new(dims, [1.0; 3], 16, data).unwrap();

@@ -112,39 +112,112 @@ pub fn walk(
     t1: f64,
     mut visit: impl FnMut([i32; 3], f64, f64),
 ) -> u32 {
-    let p = o + d * t0;
-    let mut cell = [0i32; 3];
-    let mut next = [f64::INFINITY; 3];
-    for a in 0..3 {
-        // Cell containing the entry point, clamped because the entry lies on
-        // the box surface and rounding may put it just outside.
-        let c = (p[a] + 0.5).floor() as i64;
-        cell[a] = c.clamp(0, dims[a] as i64 - 1) as i32;
-        next[a] = crossing(o[a], d[a], cell[a]);
-    }
-    let mut t = t0;
+    let mut w = RegionWalk::start(o, d, dims, t0);
     let mut visits = 0;
-    while t < t1 {
-        let tn = next[0].min(next[1]).min(next[2]).min(t1);
-        visit(cell, t, tn);
+    while w.t < t1 {
+        let tn = w.exit(t1);
+        visit(w.cell, w.t, tn);
         visits += 1;
-        if tn >= t1 {
-            break;
-        }
-        let mut outside = false;
-        for a in 0..3 {
-            if next[a] == tn {
-                cell[a] += if d[a] > 0.0 { 1 } else { -1 };
-                outside |= cell[a] < 0 || cell[a] >= dims[a] as i32;
-                next[a] = crossing(o[a], d[a], cell[a]);
-            }
-        }
-        t = tn;
-        if outside {
+        if tn >= t1 || w.step(tn) {
             break;
         }
     }
     visits
+}
+
+/// [`walk`]'s state, one step at a time, for walks that also leave whole
+/// blocks of regions at once ([`RegionWalk::leave_block`]).
+#[derive(Clone, Debug)]
+pub struct RegionWalk {
+    o: DVec3,
+    d: DVec3,
+    dims: [u32; 3],
+    /// The region the walk is in.
+    pub cell: [i32; 3],
+    /// Where the ray leaves it along each axis.
+    next: [f64; 3],
+    /// Where the walk entered it.
+    pub t: f64,
+}
+
+impl RegionWalk {
+    /// The walk from ray parameter `t0` (on the volume's box or inside).
+    pub fn start(o: DVec3, d: DVec3, dims: [u32; 3], t0: f64) -> RegionWalk {
+        let p = o + d * t0;
+        let mut cell = [0i32; 3];
+        let mut next = [f64::INFINITY; 3];
+        for a in 0..3 {
+            // Cell containing the entry point, clamped because the entry
+            // lies on the box surface and rounding may put it just outside.
+            let c = (p[a] + 0.5).floor() as i64;
+            cell[a] = c.clamp(0, dims[a] as i64 - 1) as i32;
+            next[a] = crossing(o[a], d[a], cell[a]);
+        }
+        RegionWalk {
+            o,
+            d,
+            dims,
+            cell,
+            next,
+            t: t0,
+        }
+    }
+
+    /// Where the walk leaves its region, at most `t1`.
+    pub fn exit(&self, t1: f64) -> f64 {
+        self.next[0].min(self.next[1]).min(self.next[2]).min(t1)
+    }
+
+    /// Leaves the region at `tn` (its exit): every axis whose crossing is
+    /// `tn` advances. True when the walk left the volume.
+    pub fn step(&mut self, tn: f64) -> bool {
+        let mut outside = false;
+        for a in 0..3 {
+            if self.next[a] == tn {
+                outside |= self.advance(a);
+            }
+        }
+        self.t = tn;
+        outside
+    }
+
+    fn advance(&mut self, a: usize) -> bool {
+        self.cell[a] += if self.d[a] > 0.0 { 1 } else { -1 };
+        self.next[a] = crossing(self.o[a], self.d[a], self.cell[a]);
+        self.cell[a] < 0 || self.cell[a] >= self.dims[a] as i32
+    }
+
+    /// Leaves the block of `side`^3 regions (aligned to multiples of
+    /// `side`, clipped to the volume) holding the walk's region, or stops
+    /// at `t1` if that comes first: the walk is then where stepping region
+    /// by region would have left it, bit for bit (the block's exit is its
+    /// last regions' crossing, and every axis takes the steps whose
+    /// crossings lie at or before it). True when the walk is over (it
+    /// reached `t1` or left the volume).
+    pub fn leave_block(&mut self, side: i32, t1: f64) -> bool {
+        let mut out = t1;
+        for a in 0..3 {
+            let base = self.cell[a].div_euclid(side) * side;
+            let last = if self.d[a] > 0.0 {
+                (base + side - 1).min(self.dims[a] as i32 - 1)
+            } else {
+                base
+            };
+            out = out.min(crossing(self.o[a], self.d[a], last));
+        }
+        if out >= t1 {
+            self.t = t1;
+            return true;
+        }
+        let mut outside = false;
+        for a in 0..3 {
+            while self.next[a] <= out {
+                outside |= self.advance(a);
+            }
+        }
+        self.t = out;
+        outside
+    }
 }
 
 /// Ray parameter where the ray leaves cell `c` along one axis.
@@ -155,5 +228,62 @@ fn crossing(o: f64, d: f64, c: i32) -> f64 {
         (c as f64 - 0.5 - o) / d
     } else {
         f64::INFINITY
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Leaving a block lands the walk, bit for bit, where stepping region
+    /// by region reaches the first region outside the block (or the end),
+    /// on random rays from inside and from the faces of a volume whose
+    /// sides are not multiples of the block.
+    #[test]
+    fn leaving_a_block_is_stepping_through_it() {
+        let mut rnd = crate::test_rng::unit(0x853c_49e6_748f_ea9bu64);
+        let dims = [13u32, 9, 11];
+        let mut leaves = 0;
+        for ray in 0..400 {
+            let o = DVec3::new(rnd() * 12.0, rnd() * 8.0, rnd() * 10.0);
+            let mut d = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5);
+            if ray % 5 == 0 {
+                // An axis-aligned or planar ray: crossings tie or are infinite.
+                d[ray % 3] = 0.0;
+            }
+            let d = d.normalize();
+            let (t1, side) = (6.0 + rnd() * 20.0, 2 + (ray % 3) as i32);
+            let mut fast = RegionWalk::start(o, d, dims, 0.0);
+            let mut slow = fast.clone();
+            while fast.t < t1 {
+                let block = fast.cell.map(|c| c.div_euclid(side));
+                let fast_done = fast.leave_block(side, t1);
+                // Stepping: until the region is outside the block, or the
+                // walk ends.
+                let slow_done = loop {
+                    let tn = slow.exit(t1);
+                    if tn >= t1 {
+                        slow.t = t1;
+                        break true;
+                    }
+                    if slow.step(tn) {
+                        break true;
+                    }
+                    if slow.cell.map(|c| c.div_euclid(side)) != block {
+                        break false;
+                    }
+                };
+                assert_eq!(fast_done, slow_done, "ray {ray}");
+                if fast_done {
+                    assert_eq!(fast.t, slow.t, "ray {ray}: the walk's end");
+                    break;
+                }
+                assert_eq!(fast.cell, slow.cell, "ray {ray}");
+                assert_eq!(fast.next, slow.next, "ray {ray}");
+                assert_eq!(fast.t, slow.t, "ray {ray}");
+                leaves += 1;
+            }
+        }
+        assert!(leaves > 300, "only {leaves} blocks left mid-walk");
     }
 }

@@ -46,6 +46,8 @@ pub mod scene;
 pub mod source;
 pub mod stats;
 pub mod subdivision;
+#[cfg(test)]
+mod test_rng;
 pub mod transfer;
 pub mod transfer_table;
 pub mod tree;

@@ -361,6 +361,60 @@ fn gpu_projections_match_the_cpu_on_the_shipped_scenes() {
     common::assert_validation_clean(&ctx);
 }
 
+/// Under a pixel budget the GPU's walk (blocks passed over whole, regions
+/// sampled at the budget's spacing) lands within the budget of the CPU's
+/// on the shipped scenes: both results are values of the same field, a
+/// MIP's at most E below its maximum and never above it (a MinIP's
+/// mirrored), so they differ by at most E, plus the f32 rounding of the
+/// GPU's reconstruction and sample positions (as in the constant-step
+/// comparison above: its sum of |weight x value| and the positions'
+/// 2^-24 of the largest index coordinate, twice, times the steepest
+/// change a voxel's reconstruction allows); and they take the same samples up to the ceilings
+/// f32 and f64 segment lengths put on either side of an integer (0.5 %).
+#[test]
+fn gpu_pixel_budget_matches_the_cpu_on_the_shipped_scenes() {
+    let ctx = common::ctx();
+    for name in ["jaw.toml", "head_ct.toml", "shepp_logan.toml"] {
+        let sc = common::shipped(name);
+        let edge = f64::from(*sc.volume.dims().iter().max().unwrap_or(&1));
+        let eps = 1.0 / 16_777_216.0;
+        let tol = (64.0 * 1.96 + 2.0) * 255.0 * eps
+            + 2.0 * edge * eps * f64::from(precast::layout::FAR_GRADIENT_MARGIN) * 255.0;
+        let mut g = Renderer::new(&sc, Backend::Gpu, Some(ctx.clone())).unwrap();
+        let mut c = Renderer::new(&sc, Backend::Cpu, None).unwrap();
+        for (blend, e) in [(Blend::Mip, 1.0), (Blend::Minip, 0.5), (Blend::Mip, 0.25)] {
+            let o = RenderOptions {
+                method: Method::Adaptive,
+                blend,
+                pixel_error: Some(e),
+                width: 48,
+                height: 48,
+                ..sc.render.clone()
+            };
+            let (gi, ci) = (
+                g.render(&sc.camera, &o).unwrap(),
+                c.render(&sc.camera, &o).unwrap(),
+            );
+            let what = format!("{name} {blend:?} E {e}");
+            let worst = gi
+                .image
+                .data
+                .iter()
+                .zip(&ci.image.data)
+                .map(|(x, y)| (f64::from(*x) - f64::from(*y)).abs())
+                .fold(0.0, f64::max);
+            eprintln!("{what}: largest difference {worst:.3e}");
+            assert!(worst <= e + tol, "{what}: GPU and CPU {worst} apart");
+            let (gs, cs) = (gi.stats.samples as f64, ci.stats.samples as f64);
+            assert!(
+                (gs - cs).abs() <= 5e-3 * cs,
+                "{what}: GPU {gs} against CPU {cs} samples"
+            );
+        }
+    }
+    common::assert_validation_clean(&ctx);
+}
+
 /// What a projection cannot do is refused by name: the adaptive method
 /// without a pixel budget (the paper's E_b bounds compositing), a pixel
 /// budget at a constant step, and a colour projection in parts.

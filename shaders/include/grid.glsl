@@ -46,3 +46,29 @@ bool step_region(vec3 o, vec3 d, float tn, ivec3 dims, inout ivec3 cell, inout v
     }
     return outside;
 }
+
+// mirrors: grid::RegionWalk::leave_block (the walk's state in cell, next
+// and t; the block of side^3 regions holding cell, clipped to the volume)
+bool leave_block(vec3 o, vec3 d, int side, float t1, ivec3 dims, inout ivec3 cell, inout vec3 next, inout float t) {
+    float out_t = t1;
+    [[unroll]] for (int a = 0; a < 3; a++) {
+        int base = (cell[a] / side) * side;
+        int last = d[a] > 0.0 ? min(base + side - 1, dims[a] - 1) : base;
+        out_t = min(out_t, crossing(o[a], d[a], last));
+    }
+    if (out_t >= t1) {
+        t = t1;
+        return true;
+    }
+    bool outside = false;
+    [[unroll]] for (int a = 0; a < 3; a++) {
+        // At most side steps per axis: the block's crossings.
+        for (int s = 0; s <= side && next[a] <= out_t; s++) {
+            cell[a] += d[a] > 0.0 ? 1 : -1;
+            outside = outside || cell[a] < 0 || cell[a] >= dims[a];
+            next[a] = crossing(o[a], d[a], cell[a]);
+        }
+    }
+    t = out_t;
+    return outside;
+}

@@ -18,7 +18,8 @@ use crate::cpu::adaptive::RayResult;
 use crate::cpu::raycast::chord_subintervals;
 use crate::cpu::{no_entry, Chord, RayStats};
 use crate::filter;
-use crate::grid::walk;
+use crate::grid::RegionWalk;
+use crate::layout::PROJECT_BLOCK;
 use crate::volume::Volume;
 
 /// R(SC)'s value at index-space point `p`: Catmull-Rom
@@ -87,8 +88,11 @@ pub fn march(
 /// at the budget's subintervals, only the regions whose `hi` exceeds the
 /// value so far by more than the budget. A region passed over cannot hold
 /// a maximum more than the budget above the result; a sampled one holds
-/// none more than `m2 h^2 / 8` above its samples. A MinIP mirrors
-/// this with `lo`. The result's error bound is the largest of those
+/// none more than `m2 h^2 / 8` above its samples. A block of
+/// `PROJECT_BLOCK`^3 regions (`block`, the largest `hi` and smallest `lo`
+/// of its regions, by block index) that the value so far settles is left
+/// whole: every region in it would have been passed over, so the samples
+/// are the region walk's, in fewer steps. A MinIP mirrors this with `lo`. The result's error bound is the largest of those
 /// amounts over the regions (an average's: the segments' `m2 h^2 / 24`
 /// weighted by their share of the chord), in gray levels.
 #[allow(clippy::too_many_arguments)]
@@ -101,6 +105,7 @@ pub fn march_pixel(
     scale: f64,
     e_gray: f64,
     region: impl Fn([i32; 3]) -> [f32; 4],
+    block: impl Fn([i32; 3]) -> [f32; 4],
     value: impl Fn(DVec3) -> f64,
 ) -> RayResult {
     let mut acc = Projection::default();
@@ -128,39 +133,64 @@ pub fn march_pixel(
             }
             st.samples += 2;
         }
-        walk(chord.o, d, dims, 0.0, len, |c, ta, tb| {
-            let [hi, lo, m2, _] = region(c).map(f64::from);
-            if tb <= ta {
-                return;
-            }
+        let mut w = RegionWalk::start(chord.o, d, dims, 0.0);
+        let side = PROJECT_BLOCK as i32;
+        // The block last checked and the value it was checked against: a
+        // block is checked again only when the walk enters the next one
+        // or a sample has moved the value.
+        let mut checked: Option<([i32; 3], f64)> = None;
+        while w.t < len {
             if extremum {
-                let over = beyond(&acc, hi, lo);
-                if over <= e_gray {
-                    err = err.max(over);
-                    return;
+                let blk = w.cell.map(|c| c.div_euclid(side));
+                if checked != Some((blk, acc.value)) {
+                    checked = Some((blk, acc.value));
+                    let [hi, lo, _, _] = block(blk).map(f64::from);
+                    let over = beyond(&acc, hi, lo);
+                    if over <= e_gray {
+                        err = err.max(over);
+                        if w.leave_block(side, len) {
+                            break;
+                        }
+                        continue;
+                    }
                 }
             }
-            st.segments += 1;
-            let n = projection_subintervals(tb - ta, m2, e_raw, k);
-            let h = (tb - ta) / f64::from(n);
-            for i in 0..n {
-                let m = ta + (f64::from(i) + 0.5) * h;
-                project_sample(
-                    &mut acc,
-                    blend,
-                    value(chord.o + d * m) * scale,
-                    h / len,
-                    chord.t0 + m,
-                );
-            }
-            st.samples += u64::from(n);
-            let e = scale * m2 * h * h / k;
-            err = if extremum {
-                err.max(e)
+            let (c, ta, tb) = (w.cell, w.t, w.exit(len));
+            let [hi, lo, m2, _] = region(c).map(f64::from);
+            let over = if extremum {
+                beyond(&acc, hi, lo)
             } else {
-                err + e * (tb - ta) / len
+                f64::INFINITY
             };
-        });
+            if tb <= ta {
+            } else if over <= e_gray {
+                err = err.max(over);
+            } else {
+                st.segments += 1;
+                let n = projection_subintervals(tb - ta, m2, e_raw, k);
+                let h = (tb - ta) / f64::from(n);
+                for i in 0..n {
+                    let m = ta + (f64::from(i) + 0.5) * h;
+                    project_sample(
+                        &mut acc,
+                        blend,
+                        value(chord.o + d * m) * scale,
+                        h / len,
+                        chord.t0 + m,
+                    );
+                }
+                st.samples += u64::from(n);
+                let e = scale * m2 * h * h / k;
+                err = if extremum {
+                    err.max(e)
+                } else {
+                    err + e * (tb - ta) / len
+                };
+            }
+            if tb >= len || w.step(tb) {
+                break;
+            }
+        }
     }
     RayResult {
         error_bound: err,
@@ -183,5 +213,85 @@ pub fn finish(acc: Projection, blend: Blend, entry: f64, stats: RayStats) -> Ray
         entry,
         stats,
         ..RayResult::default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::extrema::region_bounds;
+
+    /// Passing over the blocks the value so far settles takes the samples
+    /// the region walk takes (the same image, bit for bit), and only
+    /// widens the error bound within the budget (a block's bounds hold its
+    /// regions'): on random rays through a volume of bright and dark blobs
+    /// with a noisy floor, for a MIP and a MinIP.
+    #[test]
+    fn passing_over_blocks_keeps_the_samples() {
+        let dims = [22u32, 19, 17];
+        let mut rnd = crate::test_rng::unit(0x2545_f491_4f6c_dd1du64);
+        let mut data = Vec::new();
+        for z in 0..dims[2] {
+            for y in 0..dims[1] {
+                for x in 0..dims[0] {
+                    let p = DVec3::new(x as f64, y as f64, z as f64);
+                    let blob = |c: DVec3, r: f64| (-(p - c).length_squared() / (r * r)).exp();
+                    let v = 20_000.0 + 30_000.0 * blob(DVec3::new(6.0, 9.0, 8.0), 3.0)
+                        - 15_000.0 * blob(DVec3::new(15.0, 8.0, 9.0), 2.5)
+                        + 300.0 * rnd();
+                    data.push(v as u16);
+                }
+            }
+        }
+        let vol = Volume::new(dims, [1.0; 3], 16, data).unwrap();
+        let b = region_bounds(&vol);
+        let bounds = Bounds::volume(DVec3::new(22.0, 19.0, 17.0));
+        let scale = crate::blend::gray_scale(16);
+        let centre = DVec3::new(10.5, 9.0, 8.0);
+        let mut widened = 0;
+        for ray in 0..300 {
+            let u = DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5).normalize();
+            let o = centre + u * 40.0;
+            let target = centre + DVec3::new(rnd() - 0.5, rnd() - 0.5, rnd() - 0.5) * 14.0;
+            let d = (target - o).normalize();
+            let blend = if ray % 2 == 0 {
+                Blend::Mip
+            } else {
+                Blend::Minip
+            };
+            let e = [0.5, 1.0, 2.0][ray % 3];
+            let run = |block: &dyn Fn([i32; 3]) -> [f32; 4]| {
+                let value = |p| value_rsc(&vol, p);
+                march_pixel(
+                    o,
+                    d,
+                    &bounds,
+                    dims,
+                    blend,
+                    scale,
+                    e,
+                    |c| b.at(c),
+                    block,
+                    value,
+                )
+            };
+            let with = run(&|c| b.block(c));
+            let without = run(&|_| [f32::MAX, f32::MIN, 0.0, 0.0]);
+            assert_eq!(with.intensity, without.intensity, "ray {ray}");
+            assert_eq!(with.depth, without.depth, "ray {ray}");
+            assert_eq!(with.stats.samples, without.stats.samples, "ray {ray}");
+            assert!(
+                with.error_bound >= without.error_bound && with.error_bound <= e,
+                "ray {ray}: {} against {} (E {e})",
+                with.error_bound,
+                without.error_bound
+            );
+            if with.error_bound > without.error_bound {
+                widened += 1;
+            }
+        }
+        // Not vacuous: blocks were passed over (their bounds, wider than
+        // their regions', showed in the error bound).
+        assert!(widened > 30, "only {widened} rays passed over a block");
     }
 }

@@ -223,6 +223,7 @@ impl CpuRenderer {
                         scale,
                         e,
                         |c| b.at(c),
+                        |c| b.block(c),
                         |p| project::value_rsc(vol, p),
                     )
                 })

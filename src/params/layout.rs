@@ -58,6 +58,9 @@ pub const GHOST: u32 = 3;
 /// Cap on the subintervals of one voxel segment (Eq. 12 with RRL 127 would
 /// ask for ~1e19); a segment never takes more than this many samples.
 pub const MAX_SEGMENT_SUBINTERVALS: u32 = 4096;
+/// Side, in voxel regions, of the blocks whose value bounds the value
+/// projections' region walk reads before their regions' (`extrema`).
+pub const PROJECT_BLOCK: u32 = 4;
 /// Cap on the samples of one constant-step ray (guards against GPU hangs).
 pub const MAX_RAY_SAMPLES: u32 = 1048576;
 /// Below this optical depth x = sigma*h the compositing weight (1-e^-x)/sigma

@@ -138,7 +138,13 @@ impl GpuRenderer {
         let c = self.colour;
         let ts = if c { 1 } else { 2 } * image(dims, attributes::tau_sigma_format(f, c));
         let pre = match opts.method {
-            // (A projection reads the volume alone.)
+            // (A projection reads the volume alone; under a pixel budget
+            // also the regions' and blocks' value bounds, `extrema`.)
+            _ if opts.blend.projects() && opts.pixel_error.is_some() => {
+                let blocks = dims.map(|n| n.div_ceil(crate::layout::PROJECT_BLOCK));
+                image(dims, vk::Format::R32G32B32A32_SFLOAT)
+                    + image(blocks, vk::Format::R32G32B32A32_SFLOAT)
+            }
             _ if opts.blend.projects() => 0,
             Method::Rsc => 0,
             Method::Scr => {

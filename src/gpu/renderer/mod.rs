@@ -98,10 +98,11 @@ pub struct GpuRenderer {
     host: VolumeSource,
     /// Stand-in for bindings a pass does not read (R(SC)'s voxel tau/sigma).
     placeholder: Image,
-    /// The regions' value bounds (`extrema::RegionBounds`, RGBA32F) of the
+    /// The regions' and blocks' value bounds (`extrema::RegionBounds`,
+    /// two RGBA32F textures) of the
     /// projections' pixel budget, made by the first render that needs
     /// them (they depend on the volume alone).
-    extrema: Option<Image>,
+    extrema: Option<(Image, Image)>,
     /// The largest second-derivative bound among them (tile sizing).
     extrema_m2_max: f64,
     /// The attribute textures and the key they were made for. For a colour

@@ -157,13 +157,22 @@ impl GpuRenderer {
                 .map_err(|e| GpuError::Usage(e.to_string()))?;
             let b = crate::extrema::region_bounds(vol);
             self.extrema_m2_max = b.texels.iter().map(|t| f64::from(t[2])).fold(0.0, f64::max);
-            self.extrema = Some(sampled_3d(
-                &self.ctx,
-                "region value bounds",
-                b.dims,
-                vk::Format::R32G32B32A32_SFLOAT,
-                &b.bytes(),
-            )?);
+            self.extrema = Some((
+                sampled_3d(
+                    &self.ctx,
+                    "region value bounds",
+                    b.dims,
+                    vk::Format::R32G32B32A32_SFLOAT,
+                    &b.bytes(),
+                )?,
+                sampled_3d(
+                    &self.ctx,
+                    "block value bounds",
+                    b.block_dims,
+                    vk::Format::R32G32B32A32_SFLOAT,
+                    &b.block_bytes(),
+                )?,
+            ));
             prepass = Prepass::Ran(Some(t.elapsed().as_secs_f64() * 1e3));
         }
         if opts.method != Method::Rsc && !opts.blend.projects() {
@@ -257,13 +266,15 @@ impl GpuRenderer {
     ) -> GpuResult<()> {
         pipeline.bind_sampled_image(1, self.volume_image()?);
         if opts.blend.projects() {
-            pipeline.bind_sampled_image(2, &self.placeholder);
             pipeline.bind_sampled_image(3, &self.placeholder);
             if opts.pixel_error.is_some() {
-                let b = self.extrema.as_ref().ok_or_else(|| {
+                let (regions, blocks) = self.extrema.as_ref().ok_or_else(|| {
                     GpuError::Usage("the region value bounds were not made".into())
                 })?;
-                pipeline.bind_sampled_image(5, b);
+                pipeline.bind_sampled_image(5, regions);
+                pipeline.bind_sampled_image(2, blocks);
+            } else {
+                pipeline.bind_sampled_image(2, &self.placeholder);
             }
             return Ok(());
         }

@@ -8,10 +8,8 @@
 //! Derivation (every constant is checked in the tests below): a point of
 //! region c reads the taps `floor(p) - 1 ..= floor(p) + 2` per axis, all
 //! inside the 5^3 voxels `c - 2 ..= c + 2`.
-//! - Value: the weights sum to 1 and their absolute values per axis to at
-//!   most 1.25 (at t = 1/2), so the tensor product's negative weights sum
-//!   to at most (1.25^3 - 1) / 2 < 0.477 and `lo - 0.477 (hi - lo) <= f <=
-//!   hi + 0.477 (hi - lo)` with `lo`, `hi` the 5^3 voxels' range.
+//! - Value: the largest and smallest of the reconstruction's Bezier
+//!   control points over the region (`hull`, exact).
 //! - Second derivative along an axis: `sum_i w_i''(t) v_i = (2 - 3t) D_0 +
 //!   (3t - 1) D_1` with `D_0`, `D_1` the row's two second differences, and
 //!   `|2 - 3t| + |3t - 1| <= 3`, so `|f_xx| <= 3 * 1.25^2 * max |D_xx|`
@@ -29,11 +27,18 @@
 //! polynomial second derivative, which is all Taylor's theorem with the
 //! integral remainder needs. The bounds are computed on the host, in f64,
 //! and stored in f32 rounded outwards; both backends read the same
-//! texels (one `[hi, lo, m2, 0]` per region: 16 bytes per voxel).
+//! texels (one `[hi, lo, m2, 0]` per region: 16 bytes per voxel), and
+//! the same per block of `PROJECT_BLOCK`^3 regions (their largest `hi`,
+//! smallest `lo` and largest `m2`), which let the walk pass over a block
+//! the value so far settles in one step.
 
 use rayon::prelude::*;
 
+use crate::layout::PROJECT_BLOCK;
 use crate::volume::Volume;
+
+mod hull;
+pub use hull::{region_net, NET_SCALE};
 
 /// Sum of the Catmull-Rom weights' absolute values per axis, at most.
 pub const VALUE_WEIGHTS: f64 = 1.25;
@@ -43,16 +48,19 @@ pub const SECOND_DIFFERENCE_WEIGHTS: f64 = 3.0;
 /// `sup sum |c_i(t)|` on [0, 1]: the first-difference form of the
 /// Catmull-Rom first derivative.
 pub const FIRST_DIFFERENCE_WEIGHTS: f64 = 1.5;
-/// The negative weights' largest sum, `(1.25^3 - 1) / 2` rounded up.
-pub const OVERSHOOT: f64 = 0.477;
-
-/// The bounds of every region of a volume, x fastest.
+/// The bounds of every region of a volume, x fastest, and of every block
+/// of `PROJECT_BLOCK`^3 regions.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RegionBounds {
     pub dims: [u32; 3],
     /// `[hi, lo, m2, 0]` per region, raw units (`m2` per unit index
     /// length squared).
     pub texels: Vec<[f32; 4]>,
+    /// The blocks per axis: `ceil(dims / PROJECT_BLOCK)`.
+    pub block_dims: [u32; 3],
+    /// Per block (x fastest), the largest `hi`, smallest `lo` and largest
+    /// `m2` of its regions (those inside the volume).
+    pub blocks: Vec<[f32; 4]>,
 }
 
 impl RegionBounds {
@@ -62,13 +70,54 @@ impl RegionBounds {
         self.texels[c[0] as usize + nx as usize * (c[1] as usize + ny as usize * c[2] as usize)]
     }
 
-    /// The texels as bytes (an RGBA32F texture's upload).
-    pub fn bytes(&self) -> Vec<u8> {
-        self.texels
-            .iter()
-            .flat_map(|t| t.iter().flat_map(|v| v.to_le_bytes()))
-            .collect()
+    /// The bounds of block `b` (inside the volume's blocks).
+    pub fn block(&self, b: [i32; 3]) -> [f32; 4] {
+        let [nx, ny, _] = self.block_dims;
+        self.blocks[b[0] as usize + nx as usize * (b[1] as usize + ny as usize * b[2] as usize)]
     }
+
+    /// The regions' texels as bytes (an RGBA32F texture's upload).
+    pub fn bytes(&self) -> Vec<u8> {
+        texel_bytes(&self.texels)
+    }
+
+    /// The blocks' texels as bytes.
+    pub fn block_bytes(&self) -> Vec<u8> {
+        texel_bytes(&self.blocks)
+    }
+}
+
+fn texel_bytes(t: &[[f32; 4]]) -> Vec<u8> {
+    t.iter()
+        .flat_map(|t| t.iter().flat_map(|v| v.to_le_bytes()))
+        .collect()
+}
+
+/// The blocks of `texels` (regions of a `dims` volume): per block of
+/// `PROJECT_BLOCK`^3 regions, the largest `hi`, smallest `lo`, largest
+/// `m2`.
+fn blocks_of(texels: &[[f32; 4]], dims: [u32; 3]) -> ([u32; 3], Vec<[f32; 4]>) {
+    let side = PROJECT_BLOCK;
+    let bd = dims.map(|n| n.div_ceil(side));
+    let [nx, ny, _] = dims.map(|n| n as usize);
+    let blocks = (0..bd[0] * bd[1] * bd[2])
+        .into_par_iter()
+        .map(|i| {
+            let b = [i % bd[0], (i / bd[0]) % bd[1], i / (bd[0] * bd[1])];
+            let range = |a: usize| b[a] * side..((b[a] + 1) * side).min(dims[a]);
+            let mut t = [f32::MIN, f32::MAX, 0.0, 0.0];
+            for z in range(2) {
+                for y in range(1) {
+                    for x in range(0) {
+                        let r = texels[x as usize + nx * (y as usize + ny * z as usize)];
+                        t = [t[0].max(r[0]), t[1].min(r[1]), t[2].max(r[2]), 0.0];
+                    }
+                }
+            }
+            t
+        })
+        .collect();
+    (bd, blocks)
 }
 
 /// The next f32 above (`up`) or below `x` unless `x as f32` is already on
@@ -203,8 +252,9 @@ pub fn region_bounds(vol: &Volume) -> RegionBounds {
         cur
     };
     let all = (-2, 2);
-    let hi = boxed(v.clone(), [all; 3], true);
-    let lo = boxed(v.clone(), [all; 3], false);
+    let values: Vec<f64> = v.iter().map(|&x| f64::from(x)).collect();
+    let value = hull::hull(&values, d);
+    drop(values);
     // Second differences along a: centres c - 1 ..= c + 1 along a, rows
     // c - 2 ..= c + 2 across; mixed ones: lower corners c - 2 ..= c along
     // both of their axes, c - 2 ..= c + 2 along the third.
@@ -224,7 +274,7 @@ pub fn region_bounds(vol: &Volume) -> RegionBounds {
     let (mxy, mxz, myz) = (mm(0, 1), mm(0, 2), mm(1, 2));
     let kd = SECOND_DIFFERENCE_WEIGHTS * VALUE_WEIGHTS * VALUE_WEIGHTS;
     let km = FIRST_DIFFERENCE_WEIGHTS * FIRST_DIFFERENCE_WEIGHTS * VALUE_WEIGHTS;
-    let texels = (0..nx * ny * nz)
+    let texels: Vec<[f32; 4]> = (0..nx * ny * nz)
         .into_par_iter()
         .map(|i| {
             let f = |p: &[Vec<f32>], a: usize| f64::from(p[a][i]);
@@ -235,19 +285,21 @@ pub fn region_bounds(vol: &Volume) -> RegionBounds {
                 kd * f(&dd, 2) + km * (mxz + myz),
             ];
             let m2 = rows[0].max(rows[1]).max(rows[2]);
-            let (hi, lo) = (f64::from(hi[i]), f64::from(lo[i]));
-            let range = hi - lo;
+            let (hi, lo) = value[i];
             [
-                outward(hi + OVERSHOOT * range, true),
-                outward(lo - OVERSHOOT * range, false),
+                outward(hi, true),
+                outward(lo, false),
                 outward(m2, true),
                 0.0,
             ]
         })
         .collect();
+    let (block_dims, blocks) = blocks_of(&texels, vol.dims);
     RegionBounds {
         dims: vol.dims,
         texels,
+        block_dims,
+        blocks,
     }
 }
 
@@ -255,16 +307,7 @@ pub fn region_bounds(vol: &Volume) -> RegionBounds {
 mod tests {
     use super::*;
     use crate::filter::{c1_2ef, catmull_rom};
-
-    /// Marsaglia's xorshift64 from `seed`: the tests' random volumes.
-    fn xorshift(mut seed: u64) -> impl FnMut() -> u64 {
-        move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            seed
-        }
-    }
+    use crate::test_rng::xorshift;
 
     fn grid(n: usize) -> impl Iterator<Item = f64> {
         (0..=n).map(move |i| i as f64 / n as f64)
@@ -297,7 +340,6 @@ mod tests {
             })
             .fold(0.0, f64::max);
         assert!((f - FIRST_DIFFERENCE_WEIGHTS).abs() < 1e-6, "{f}");
-        assert!(OVERSHOOT >= (VALUE_WEIGHTS.powi(3) - 1.0) / 2.0);
         // (C1-2EF, the gradient filter, is not what the bound needs: the
         // bound is of the Catmull-Rom value's own derivatives.)
         assert!(c1_2ef(0.5).iter().map(|x| x.abs()).sum::<f64>() <= 1.5);
@@ -394,7 +436,6 @@ mod tests {
                 for y in 0..dims[1] as i64 {
                     for x in 0..dims[0] as i64 {
                         let c = [x, y, z];
-                        let (mut hi, mut lo) = (f64::MIN, f64::MAX);
                         let mut dd = [0.0f64; 3];
                         let mut mm = [[0.0f64; 3]; 3];
                         for k in -2..=2i64 {
@@ -402,8 +443,6 @@ mod tests {
                                 for i in -2..=2i64 {
                                     let o = [i, j, k];
                                     let p = [c[0] + i, c[1] + j, c[2] + k];
-                                    hi = hi.max(g(p));
-                                    lo = lo.min(g(p));
                                     for a in 0..3 {
                                         let mut e = [0i64; 3];
                                         e[a] = 1;
@@ -446,9 +485,38 @@ mod tests {
                                         .sum::<f64>()
                             })
                             .fold(0.0, f64::max);
+                        // The value: the largest and smallest of the 7^3
+                        // tensor-product Bezier points, each the net's
+                        // weights of the three axes applied to the 5^3
+                        // voxels (integers, so exact in any order).
+                        let w = |k: usize, t: usize| {
+                            let mut e = [0.0; 5];
+                            e[t] = 1.0;
+                            region_net(e)[k]
+                        };
+                        let (mut hi, mut lo) = (f64::MIN, f64::MAX);
+                        for pk in 0..7 {
+                            for pj in 0..7 {
+                                for pi in 0..7 {
+                                    let mut point = 0.0;
+                                    for (k, tk) in (-2..=2i64).enumerate() {
+                                        for (j, tj) in (-2..=2i64).enumerate() {
+                                            for (i, ti) in (-2..=2i64).enumerate() {
+                                                point += w(pi, i)
+                                                    * w(pj, j)
+                                                    * w(pk, k)
+                                                    * g([c[0] + ti, c[1] + tj, c[2] + tk]);
+                                            }
+                                        }
+                                    }
+                                    hi = hi.max(point / NET_SCALE.powi(3));
+                                    lo = lo.min(point / NET_SCALE.powi(3));
+                                }
+                            }
+                        }
                         let want = [
-                            outward(hi + OVERSHOOT * (hi - lo), true),
-                            outward(lo - OVERSHOOT * (hi - lo), false),
+                            outward(hi, true),
+                            outward(lo, false),
                             outward(m2, true),
                             0.0,
                         ];

@@ -92,9 +92,10 @@ pub fn march(
 /// `PROJECT_BLOCK`^3 regions (`block`, the largest `hi` and smallest `lo`
 /// of its regions, by block index) that the value so far settles is left
 /// whole: every region in it would have been passed over, so the samples
-/// are the region walk's, in fewer steps. A MinIP mirrors this with `lo`. The result's error bound is the largest of those
-/// amounts over the regions (an average's: the segments' `m2 h^2 / 24`
-/// weighted by their share of the chord), in gray levels.
+/// are the region walk's, in fewer steps. A MinIP mirrors this with
+/// `lo`. The result's error bound is the largest of those amounts over
+/// the regions (an average's: the segments' `m2 h^2 / 24` weighted by
+/// their share of the chord), in gray levels.
 #[allow(clippy::too_many_arguments)]
 pub fn march_pixel(
     o: DVec3,
@@ -162,10 +163,9 @@ pub fn march_pixel(
             } else {
                 f64::INFINITY
             };
-            if tb <= ta {
-            } else if over <= e_gray {
+            if tb > ta && over <= e_gray {
                 err = err.max(over);
-            } else {
+            } else if tb > ta {
                 st.segments += 1;
                 let n = projection_subintervals(tb - ta, m2, e_raw, k);
                 let h = (tb - ta) / f64::from(n);

@@ -66,14 +66,12 @@ pub struct RegionBounds {
 impl RegionBounds {
     /// The bounds of region `c` (inside the volume).
     pub fn at(&self, c: [i32; 3]) -> [f32; 4] {
-        let [nx, ny, _] = self.dims;
-        self.texels[c[0] as usize + nx as usize * (c[1] as usize + ny as usize * c[2] as usize)]
+        self.texels[index(self.dims, c)]
     }
 
     /// The bounds of block `b` (inside the volume's blocks).
     pub fn block(&self, b: [i32; 3]) -> [f32; 4] {
-        let [nx, ny, _] = self.block_dims;
-        self.blocks[b[0] as usize + nx as usize * (b[1] as usize + ny as usize * b[2] as usize)]
+        self.blocks[index(self.block_dims, b)]
     }
 
     /// The regions' texels as bytes (an RGBA32F texture's upload).
@@ -85,6 +83,12 @@ impl RegionBounds {
     pub fn block_bytes(&self) -> Vec<u8> {
         texel_bytes(&self.blocks)
     }
+}
+
+/// Where cell `c` of a `dims` grid (x fastest) lies.
+fn index(dims: [u32; 3], c: [i32; 3]) -> usize {
+    let [nx, ny, _] = dims.map(|n| n as usize);
+    c[0] as usize + nx * (c[1] as usize + ny * c[2] as usize)
 }
 
 fn texel_bytes(t: &[[f32; 4]]) -> Vec<u8> {

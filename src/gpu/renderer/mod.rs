@@ -99,9 +99,8 @@ pub struct GpuRenderer {
     /// Stand-in for bindings a pass does not read (R(SC)'s voxel tau/sigma).
     placeholder: Image,
     /// The regions' and blocks' value bounds (`extrema::RegionBounds`,
-    /// two RGBA32F textures) of the
-    /// projections' pixel budget, made by the first render that needs
-    /// them (they depend on the volume alone).
+    /// two RGBA32F textures) of the projections' pixel budget, made by the
+    /// first render that needs them (they depend on the volume alone).
     extrema: Option<(Image, Image)>,
     /// The largest second-derivative bound among them (tile sizing).
     extrema_m2_max: f64,

@@ -156,7 +156,8 @@ impl GpuRenderer {
                 .whole()
                 .map_err(|e| GpuError::Usage(e.to_string()))?;
             let b = crate::extrema::region_bounds(vol);
-            self.extrema_m2_max = b.texels.iter().map(|t| f64::from(t[2])).fold(0.0, f64::max);
+            // (Each block holds its regions' largest m2.)
+            self.extrema_m2_max = b.blocks.iter().map(|t| f64::from(t[2])).fold(0.0, f64::max);
             self.extrema = Some((
                 sampled_3d(
                     &self.ctx,
